@@ -1,0 +1,35 @@
+"""graylitho-cad: parametric 3D microstructures to calibrated grayscale lithography masks.
+
+The pipeline, one module a stage::
+
+    recipe.py -> scene.py -> raster.py -> mask.py (with calibration.py) -> io/
+
+>>> from graylitho_cad import Recipe, Shape, render
+>>> recipe = Recipe.create(size=(20, 10), pixel=1, max_depth=5, polarity="mold",
+...                        shapes=[Shape.of("cube", size=[4, 4, 5], at=(10, 5))])
+>>> render(recipe).gray[5, 8:12].tolist()
+[255, 255, 255, 255]
+"""
+
+from __future__ import annotations
+
+__version__ = "0.1.0"
+
+__all__ = ["Recipe", "Shape", "load_recipe", "render", "__version__"]
+
+
+def __getattr__(name: str):
+    # Lazy, so that ``graylitho --help`` does not import numba or pydantic.
+    if name in ("Recipe", "load_recipe"):
+        from . import recipe
+
+        return getattr(recipe, name)
+    if name == "Shape":
+        from .library import Shape
+
+        return Shape
+    if name == "render":
+        from .render import render
+
+        return render
+    raise AttributeError(f"module 'graylitho_cad' has no attribute {name!r}")

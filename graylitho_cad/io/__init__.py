@@ -1,0 +1,1 @@
+"""Writing masks, depth maps, previews and sidecars to disk."""

@@ -1,0 +1,45 @@
+"""Atomic file output: a crash never leaves a half-written file under the final name."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
+
+from ..errors import OutputExistsError
+
+
+def check_writable(path: str | os.PathLike, *, force: bool) -> Path:
+    """Refuse an existing ``path`` unless ``force``; return it as a Path."""
+    path = Path(path)
+    if path.exists() and not force:
+        raise OutputExistsError(f"{path} exists; pass --force to overwrite it")
+    if path.is_dir():
+        raise OutputExistsError(f"{path} is a directory")
+    if not path.parent.is_dir():
+        raise OutputExistsError(f"folder {path.parent} does not exist")
+    return path
+
+
+@contextlib.contextmanager
+def atomic_path(path: str | os.PathLike, *, force: bool) -> Iterator[Path]:
+    """Yield a temporary path beside ``path``; rename it into place when the block succeeds."""
+    path = check_writable(path, force=force)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
+    os.close(fd)
+    tmp_path = Path(tmp)
+    try:
+        yield tmp_path
+        os.chmod(tmp_path, 0o644)
+        os.replace(tmp_path, path)
+    finally:
+        tmp_path.unlink(missing_ok=True)
+
+
+def write_bytes(path: str | os.PathLike, data: bytes, *, force: bool) -> Path:
+    """Write ``data`` to ``path`` atomically."""
+    with atomic_path(path, force=force) as tmp:
+        tmp.write_bytes(data)
+    return Path(path)

@@ -1,0 +1,46 @@
+"""TIFF output: the mask (8 or 16-bit, uncompressed, min-is-black) and the float32 depth map."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from .atomic import atomic_path
+
+
+def _resolution(pixel: float) -> dict:
+    # Pixels per centimetre: TIFF has no micrometre unit.
+    per_cm = 1e4 / pixel
+    return {"resolution": (per_cm, per_cm), "resolutionunit": "CENTIMETER"}
+
+
+def write_tiff(path: str | os.PathLike, image: np.ndarray, *, pixel: float,
+               force: bool = False) -> Path:
+    """Write a single-channel image as an uncompressed, min-is-black TIFF.
+
+    Parameters
+    ----------
+    path : path
+        Output file; written atomically.
+    image : (rows, cols) ndarray of uint8, uint16 or float32
+        Row 0 is the top of the image.
+    pixel : float, > 0
+        Pixel size, µm; stored as X/Y resolution in pixels per centimetre.
+    force : bool
+        Overwrite an existing file.
+
+    The file carries no timestamp and no free-text description, so that the same image gives the
+    same bytes.
+    """
+    import tifffile
+
+    image = np.ascontiguousarray(image)
+    if image.ndim != 2 or image.dtype not in (np.uint8, np.uint16, np.float32):
+        raise TypeError(f"write_tiff takes a 2-D uint8, uint16 or float32 array, not "
+                        f"{image.ndim}-D {image.dtype}")
+    with atomic_path(path, force=force) as tmp:
+        tifffile.imwrite(tmp, image, photometric="minisblack", compression=None,
+                         metadata=None, software=False, **_resolution(pixel))
+    return Path(path)

@@ -1,0 +1,12 @@
+"""The shape library: every registered shape, importable without build123d.
+
+>>> sorted(REGISTRY)[:4]
+['array', 'cone', 'cube', 'cylinder']
+"""
+
+from . import arrays, booleans, solids, surfaces  # noqa: F401  (registers the shapes)
+from .build import build_part
+from .node import Shape
+from .registry import REGISTRY, Length, Length0, ShapeType, lookup, shape
+
+__all__ = ["REGISTRY", "Length", "Length0", "Shape", "ShapeType", "build_part", "lookup", "shape"]

@@ -1,0 +1,99 @@
+"""Arrays: the same shape on a square or hex grid. The scene places instances without fusing
+them (the height map's maximum is their union)."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Annotated, Literal
+
+import numpy as np
+from pydantic import BeforeValidator, Field
+
+from .node import Shape
+from .registry import Length, Params, shape
+from .solids import _check_lens
+
+if TYPE_CHECKING:
+    from build123d import Part
+
+
+def _pair(value: object) -> object:
+    return (value, value) if isinstance(value, (int, float, str)) else value
+
+
+#: Centre-to-centre spacing [px, py] (one number for both), µm.
+Pitch = Annotated[tuple[Length, Length], BeforeValidator(_pair)]
+#: Number of instances [nx, ny] (one number for both), each >= 1.
+Count = Annotated[tuple[Annotated[int, Field(ge=1)], Annotated[int, Field(ge=1)]],
+                  BeforeValidator(_pair)]
+Packing = Literal["square", "hex"]
+
+
+class LensSpec(Params):
+    """A lens of a lens array: diameter and sag, µm."""
+
+    diameter: Length
+    sag: Length
+
+
+def grid_positions(*, pitch: tuple[float, float], count: tuple[int, int],
+                   packing: str = "square") -> np.ndarray:
+    """(n, 2) centres, row j counted from −y, rows in order; their bounding box is centred on 0.
+
+    ``hex`` shifts odd rows by +px/2.
+
+    >>> grid_positions(pitch=(10, 10), count=(2, 2), packing="hex").tolist()
+    [[-7.5, -5.0], [2.5, -5.0], [-2.5, 5.0], [7.5, 5.0]]
+    """
+    (px, py), (nx, ny) = pitch, count
+    i, j = np.meshgrid(np.arange(nx), np.arange(ny), indexing="xy")
+    x = i * px + (j % 2) * (px / 2 if packing == "hex" else 0.0)
+    y = j * py
+    points = np.column_stack([x.ravel(), y.ravel()]).astype(np.float64)
+    return points - (points.min(axis=0) + points.max(axis=0)) / 2
+
+
+def _check_lens_array(p: Params) -> str | None:
+    problem = _check_lens(p.lens)
+    return f"lens.{problem}" if problem else None
+
+
+@shape(kind="array", check=_check_lens_array)
+def lens_array(*, lens: LensSpec, pitch: Pitch, count: Count, packing: Packing = "square") -> Part:
+    """Microlens array: lenses on a grid whose bounding box of centres is centred on `at`.
+
+    lens : {diameter, sag}
+        The lens, µm (0 < sag <= diameter/2).
+    pitch : [px, py] or float, > 0
+        Centre-to-centre spacing, µm.
+    count : [nx, ny] or int, >= 1
+        Lenses along x and y.
+    packing : square or hex
+        hex shifts odd rows (counted from −y) by +px/2.
+    """
+    from .solids import lens as make_lens
+
+    return _placed_copies(make_lens(diameter=lens.diameter, sag=lens.sag),
+                          grid_positions(pitch=pitch, count=count, packing=packing))
+
+
+@shape(kind="array")
+def array(*, of: Shape, pitch: Pitch, count: Count, packing: Packing = "square") -> Part:
+    """Any shape tiled on a grid whose bounding box of centres is centred on `at`.
+
+    of : shape
+        The tile; its own `at` offsets it from each grid point.
+    pitch : [px, py] or float, > 0
+        µm.
+    count : [nx, ny] or int, >= 1
+    packing : square or hex
+    """
+    from .build import build_part
+
+    return _placed_copies(build_part(of), grid_positions(pitch=pitch, count=count,
+                                                         packing=packing))
+
+
+def _placed_copies(part, positions: np.ndarray):
+    from build123d import Compound, Pos
+
+    return Compound([Pos(float(x), float(y), 0) * part for x, y in positions])

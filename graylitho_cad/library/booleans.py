@@ -1,0 +1,58 @@
+"""Booleans of shapes. Members are placed in the group's frame (its `at`, default [0, 0]).
+
+The scene evaluates difference and intersection exactly with manifold3d; a union needs no
+boolean for a top view and stays a set of instances."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Annotated
+
+from pydantic import Field
+
+from .node import Shape
+from .registry import shape
+
+if TYPE_CHECKING:
+    from build123d import Part
+
+Shapes = Annotated[tuple[Shape, ...], Field(min_length=1)]
+
+
+@shape(kind="boolean")
+def union(*, shapes: Shapes) -> Part:
+    """Union of the shapes.
+
+    shapes : list of shapes
+    """
+    from build123d import Part
+
+    from .build import build_part
+
+    return Part() + [build_part(s) for s in shapes]
+
+
+@shape(kind="boolean")
+def difference(*, base: Shape, minus: Shapes) -> Part:
+    """The base with every shape of `minus` cut away.
+
+    base : shape
+    minus : list of shapes
+    """
+    from .build import build_part
+
+    return build_part(base) - [build_part(s) for s in minus]
+
+
+@shape(kind="boolean")
+def intersection(*, shapes: Shapes) -> Part:
+    """What all the shapes share.
+
+    shapes : list of shapes
+    """
+    from .build import build_part
+
+    parts = [build_part(s) for s in shapes]
+    result = parts[0]
+    for part in parts[1:]:
+        result = result & part
+    return result

@@ -1,0 +1,249 @@
+"""Shape nodes: a registered shape with its validated parameters and its placement.
+
+A :class:`Shape` is plain data. It is what a YAML recipe entry becomes, and what a design script
+builds in Python; the scene turns a tree of them into placed meshes.
+
+>>> cone = Shape.of("cone", radius=10, height="15 um", at=(150, 270))
+>>> cone.params.height, cone.at
+(15.0, (150.0, 270.0))
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import typing
+from dataclasses import dataclass, field
+from typing import Any
+
+from pydantic import ValidationError
+
+from ..errors import GrayLithoError, ShapeError
+from ..units import parse_length
+from .registry import Params, lookup
+
+#: Keys every shape takes besides its own parameters.
+PLACEMENT_KEYS = ("type", "at", "rotate", "z")
+
+
+@dataclass(frozen=True)
+class Shape:
+    """A shape placed on the canvas (or in its parent's frame).
+
+    Parameters
+    ----------
+    type : str
+        A registered shape name (see ``graylitho shapes``).
+    params : Params
+        The validated parameters, lengths in µm.
+    at : (float, float)
+        Centre of the footprint, µm. For union, difference and intersection it is the origin of
+        the group's own frame (members are placed in it), default (0, 0).
+    rotate : float
+        Turn about the vertical axis through ``at``, degrees counter-clockwise seen from above.
+    z : float, >= 0
+        Elevation of the base, µm.
+    where : str
+        Where the shape was given (``recipe.yaml, line 7: shapes[1]``), for error messages.
+    """
+
+    type: str
+    params: Params
+    at: tuple[float, float] = (0.0, 0.0)
+    rotate: float = 0.0
+    z: float = 0.0
+    where: str = field(default="", compare=False)
+
+    @classmethod
+    def of(cls, type: str, *, at=(0.0, 0.0), rotate: float = 0.0, z: float = 0.0,
+           **params: Any) -> Shape:
+        """Build a shape from Python values, validated exactly as a recipe entry is."""
+        return cls.from_dict({"type": type, "at": at, "rotate": rotate, "z": z, **params},
+                             where=type)
+
+    @classmethod
+    def from_dict(cls, data: Any, *, where: str = "shape") -> Shape:
+        """Validate a mapping such as a YAML entry ``{type: cone, at: [1, 2], radius: 3, ...}``.
+
+        Nested shapes (``of``, ``shapes``, ``base``, ``minus``) are parsed recursively; every
+        error names ``where`` with the path of the bad field.
+        """
+        if isinstance(data, Shape):
+            return data
+        if not isinstance(data, dict):
+            raise ShapeError(f"{_at_line(where, data)}: a shape must be a mapping with a 'type', "
+                             f"not {_describe(data)}")
+        if "type" not in data:
+            raise ShapeError(f"{_at_line(where, data)}: shape has no 'type'")
+        try:
+            spec = lookup(data["type"])
+        except ShapeError as error:
+            raise ShapeError(f"{_at_line(where, data, 'type')}: {error}") from None
+        label = f"{where} ({spec.name})"
+        values = {}
+        for key, value in data.items():
+            if key in PLACEMENT_KEYS:
+                continue
+            if key not in spec.params.model_fields:
+                known = [*spec.params.model_fields, *PLACEMENT_KEYS[1:]]
+                close = difflib.get_close_matches(str(key), known, n=1)
+                hint = f"; did you mean {close[0]!r}?" if close else ""
+                raise ShapeError(f"{_at_line(label, data, key)}: unknown key {key!r}{hint} "
+                                 f"(known: {', '.join(known)})")
+            nested = _nested_kind(spec.params.model_fields[key].annotation)
+            if nested == "one":
+                value = cls.from_dict(value, where=f"{where}.{key}")
+            elif nested == "list":
+                if not isinstance(value, (list, tuple)) or not value:
+                    raise ShapeError(f"{_at_line(label, data, key)}: {key} must be a non-empty "
+                                     f"list of shapes")
+                value = tuple(cls.from_dict(item, where=f"{where}.{key}[{i}]")
+                              for i, item in enumerate(value))
+            values[key] = value
+        try:
+            at = _pair(data.get("at", (0.0, 0.0)), "at")
+            rotate = _number(data.get("rotate", 0.0), "rotate")
+            z = parse_length(data.get("z", 0.0))
+            if z < 0:
+                raise ShapeError(f"z={z:g} must be >= 0")
+        except GrayLithoError as error:
+            bad = next((k for k in ("at", "rotate", "z") if k in str(error)), None)
+            raise ShapeError(f"{_at_line(label, data, bad)}: {_strip(error, spec.name)}") from None
+        try:
+            params = spec.validate(values)
+        except ValidationError as error:
+            first = error.errors()[0]
+            key = first["loc"][0] if first["loc"] else None
+            raise ShapeError(f"{_at_line(label, data, key)}: {pydantic_message(first)}") from None
+        except ShapeError as error:
+            raise ShapeError(f"{_at_line(label, data)}: {_strip(error, spec.name)}") from None
+        return cls(type=spec.name, params=params, at=at, rotate=rotate, z=z, where=label)
+
+    @classmethod
+    def from_part(cls, part: Any, *, name: str = "part", at=(0.0, 0.0), rotate: float = 0.0,
+                  z: float = 0.0) -> Shape:
+        """Place a custom build123d solid: its footprint is centred on ``at``, its base on ``z``.
+
+        Parameters
+        ----------
+        part : build123d Part or Solid
+            Any closed solid, lengths in µm.
+        name : str
+            How errors and the sidecar call it.
+        """
+        if not hasattr(part, "wrapped"):
+            raise ShapeError(f"{name}: from_part takes a build123d solid, not {_describe(part)}")
+        at = _pair(at, "at")
+        z = parse_length(z)
+        if z < 0:
+            raise ShapeError(f"{name}: z={z:g} must be >= 0")
+        return cls(type="part", params=PartParams(part=part, name=name), at=at,
+                   rotate=_number(rotate, "rotate"), z=z, where=name)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The resolved recipe entry (lengths in µm), for sidecars and round trips."""
+        out: dict[str, Any] = {"type": self.type, "at": list(self.at)}
+        if self.rotate:
+            out["rotate"] = self.rotate
+        if self.z:
+            out["z"] = self.z
+        if self.type == "part":
+            out["name"] = self.params.name
+            return out
+        for key, value in self.params:
+            out[key] = _plain(value)
+        return out
+
+
+class PartParams(Params):
+    """A custom build123d solid given in Python; compared and hashed by identity."""
+
+    part: Any
+    name: str = "part"
+
+    def __hash__(self) -> int:
+        return id(self.part)
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, PartParams) and other.part is self.part
+
+
+def pydantic_message(error: dict) -> str:
+    """One sentence for a pydantic error: ``radius=-3 must be > 0``."""
+    loc = ".".join(str(part) for part in error["loc"])
+    kind, given, ctx = error["type"], error.get("input"), error.get("ctx", {})
+    shown = f"{loc}={_show(given)}"
+    if kind in ("greater_than", "greater_than_equal", "less_than", "less_than_equal"):
+        op = {"greater_than": ">", "greater_than_equal": ">=", "less_than": "<",
+              "less_than_equal": "<="}[kind]
+        bound = next(iter(ctx.values()))
+        return f"{shown} must be {op} {bound}"
+    if kind == "missing":
+        return f"{loc} is required"
+    if kind == "extra_forbidden":
+        return f"unknown key {loc!r}"
+    if kind in ("float_type", "float_parsing", "int_type", "int_parsing", "int_from_float"):
+        what = "a whole number" if kind.startswith("int") else "a number"
+        return f"{shown} must be {what}"
+    if kind == "literal_error":
+        return f"{shown} must be one of {ctx.get('expected')}"
+    if kind == "value_error":
+        return f"{loc}: {str(ctx.get('error', error['msg']))}"
+    if kind in ("tuple_type", "list_type", "too_short", "too_long"):
+        return f"{shown} {error['msg'].lower()}"
+    return f"{shown}: {error['msg']}"
+
+
+def _nested_kind(annotation: Any) -> str | None:
+    if annotation is Shape:
+        return "one"
+    origin = typing.get_origin(annotation)
+    if origin in (tuple, list) and typing.get_args(annotation)[:1] == (Shape,):
+        return "list"
+    return None
+
+
+def _pair(value: Any, name: str) -> tuple[float, float]:
+    if isinstance(value, (int, float, str)) or not hasattr(value, "__len__") or len(value) != 2:
+        raise ShapeError(f"{name}={_show(value)} must be a pair [x, y]")
+    return (parse_length(value[0]), parse_length(value[1]))
+
+
+def _number(value: Any, name: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ShapeError(f"{name}={_show(value)} must be a number (degrees)")
+    return float(value)
+
+
+def _at_line(label: str, data: Any, key: Any = None) -> str:
+    """``label`` prefixed with the recipe file and line where the YAML loader recorded them."""
+    source = getattr(data, "source", None)
+    lines = getattr(data, "key_lines", {})
+    line = lines.get(key, getattr(data, "line", None))
+    if source is None or line is None:
+        return label
+    return f"{source}, line {line}: {label}"
+
+
+def _strip(error: Exception, name: str) -> str:
+    text = str(error)
+    return text[len(name) + 2:] if text.startswith(f"{name}: ") else text
+
+
+def _show(value: Any) -> str:
+    return f"{value:g}" if isinstance(value, float) else repr(value) if isinstance(value, str) \
+        else str(value)
+
+
+def _describe(value: Any) -> str:
+    return f"the {type(value).__name__} {value!r}"
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, Shape):
+        return value.to_dict()
+    if isinstance(value, Params):
+        return {k: _plain(v) for k, v in value}
+    if isinstance(value, (tuple, list)):
+        return [_plain(v) for v in value]
+    return value

@@ -1,0 +1,132 @@
+"""The shape registry: one declaration per shape, read by Python, YAML, the CLI and sweeps.
+
+A shape is a function with keyword-only, annotated parameters. :func:`shape` registers it under its
+name and derives a pydantic model from its signature, so the signature *is* the schema:
+
+    @shape(kind="solid")
+    def cone(*, radius: Length, height: Length, top_radius: Length0 = 0.0) -> Part:
+        ...
+
+Solid shapes return a build123d ``Part`` whose footprint is centred on the origin and whose base
+stands on z = 0. A solid shape may also name a ``mesher``: a function with the same parameters plus
+``tolerance`` that returns the closed triangle mesh of the same solid directly, for surfaces that
+OCP tessellates slowly (a sinusoid at 0.005 µm chord tolerance takes BRepMesh over 15 s).
+Composite shapes (arrays, booleans) are declared the same way and expanded by the scene.
+"""
+
+from __future__ import annotations
+
+import difflib
+import inspect
+import typing
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, create_model
+
+from ..errors import ShapeError
+from ..units import parse_length
+
+
+def _length(value: object) -> float:
+    return parse_length(value)
+
+
+#: A length in µm, > 0. Strings with units are accepted: ``"250 nm"``.
+Length = Annotated[float, BeforeValidator(_length), Field(gt=0)]
+#: A length in µm, >= 0.
+Length0 = Annotated[float, BeforeValidator(_length), Field(ge=0)]
+#: Any length in µm (may be negative), e.g. an offset.
+Coordinate = Annotated[float, BeforeValidator(_length)]
+
+Kind = Literal["solid", "array", "boolean"]
+
+
+class Params(BaseModel):
+    """Base of every shape's parameter model: unknown keys are errors, values are immutable."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, arbitrary_types_allowed=True)
+
+
+@dataclass(frozen=True)
+class ShapeType:
+    """A registered shape: its name, builder, parameter model and documentation."""
+
+    name: str
+    kind: Kind
+    build: Callable[..., Any]
+    params: type[Params]
+    check: Callable[[Params], str | None] | None = None
+    mesher: Callable[..., Any] | None = None
+    summary: str = ""
+    units: dict[str, str] = field(default_factory=dict)
+
+    def validate(self, values: dict[str, Any]) -> Params:
+        """Validate raw parameters (µm or unit strings) into the shape's parameter model.
+
+        Raises pydantic's ``ValidationError`` for the schema and :class:`ShapeError` for rules
+        that tie parameters together.
+        """
+        params = self.params.model_validate(values)
+        if self.check is not None:
+            problem = self.check(params)
+            if problem:
+                raise ShapeError(f"{self.name}: {problem}")
+        return params
+
+    def parameters(self) -> list[tuple[str, str, Any]]:
+        """(name, type, default) of each parameter, for ``graylitho shapes``."""
+        rows = []
+        for name, info in self.params.model_fields.items():
+            default = "required" if info.is_required() else info.default
+            rows.append((name, _type_name(info), default))
+        return rows
+
+
+REGISTRY: dict[str, ShapeType] = {}
+
+
+def shape(*, kind: Kind = "solid", check: Callable[[Params], str | None] | None = None,
+          mesher: Callable[..., Any] | None = None) -> Callable[[Callable], Callable]:
+    """Register a shape function under its own name; duplicates are refused."""
+
+    def register(func: Callable) -> Callable:
+        name = func.__name__
+        if name in REGISTRY:
+            raise ValueError(f"shape {name!r} is registered twice")
+        hints = typing.get_type_hints(func, localns={"Part": Any}, include_extras=True)
+        fields = {}
+        for pname, parameter in inspect.signature(func).parameters.items():
+            if parameter.kind is not inspect.Parameter.KEYWORD_ONLY:
+                raise TypeError(f"shape {name}: parameter {pname} must be keyword-only")
+            default = ... if parameter.default is inspect.Parameter.empty else parameter.default
+            fields[pname] = (hints[pname], default)
+        model = create_model(f"{name}_params", __base__=Params, **fields)
+        summary = (inspect.getdoc(func) or "").split("\n\n")[0].replace("\n", " ")
+        REGISTRY[name] = ShapeType(name=name, kind=kind, build=func, params=model, check=check,
+                                   mesher=mesher, summary=summary)
+        return func
+
+    return register
+
+
+def lookup(name: object) -> ShapeType:
+    """The registered shape called ``name``; an unknown name gets "did you mean …?"."""
+    if not isinstance(name, str) or name not in REGISTRY:
+        close = difflib.get_close_matches(str(name), REGISTRY, n=1)
+        hint = f"; did you mean {close[0]!r}?" if close else ""
+        known = ", ".join(sorted(REGISTRY))
+        raise ShapeError(f"unknown shape type {name!r}{hint} (known: {known})")
+    return REGISTRY[name]
+
+
+def _type_name(info) -> str:
+    annotation = info.annotation
+    for meta in info.metadata:
+        if getattr(meta, "gt", None) is not None:
+            return "length > 0"
+        if getattr(meta, "ge", None) is not None:
+            return "length >= 0"
+    text = getattr(annotation, "__name__", None) or str(annotation)
+    return text.replace("typing.", "").replace("graylitho_cad.library.", "")

@@ -1,0 +1,109 @@
+"""Height-field surfaces. Each is declared once with a build123d builder (a B-spline top face,
+for export and custom booleans) and a mesher that triangulates the closed-form surface directly
+within the tolerance, which the scene uses: OCP's mesher needs over 15 s for a 250 µm sinusoid at
+0.005 µm."""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ..mesh import TriMesh, heightfield
+from .registry import Length, Length0, Params, shape
+from .solids import Size2
+
+if TYPE_CHECKING:
+    from build123d import Part
+
+#: Period [px, py] in µm; null drops that factor.
+Period = tuple[Length | None, Length | None]
+
+
+def sinusoid_height(u: np.ndarray, v: np.ndarray, *, period, amplitude: float,
+                    offset: float) -> np.ndarray:
+    """offset + amplitude·sin(2πu/px)·sin(2πv/py), u and v from the footprint's −x, −y corner."""
+    px, py = period
+    fu = np.sin(2 * np.pi * u / px) if px else 1.0
+    fv = np.sin(2 * np.pi * v / py) if py else 1.0
+    return offset + amplitude * fu * fv
+
+
+def _offset(p: Params) -> float:
+    return p.amplitude if p.offset is None else p.offset
+
+
+def _check_sinusoid(p: Params) -> str | None:
+    if _offset(p) < p.amplitude:
+        return (f"offset={_offset(p):g} must be >= amplitude={p.amplitude:g} "
+                f"(the surface would dip below z = 0)")
+    return None
+
+
+def _grid(length: float, period: float | None, phase_step: float) -> np.ndarray:
+    if not period:
+        return np.array([0.0, length])
+    step = phase_step * period / (2 * np.pi)
+    return np.linspace(0.0, length, max(2, math.ceil(length / step) + 1))
+
+
+def sinusoid_mesh(*, size, period, amplitude: float, offset: float | None = None,
+                  tolerance: float) -> TriMesh:
+    """Closed mesh of the sinusoid whose top deviates from the surface by at most ``tolerance``.
+
+    With |∂²f| bounded by amplitude·(a|du| + b|dv|)², a = 2π/px, b = 2π/py, linear interpolation
+    on a cell of phase steps a·hx + b·hy = s errs by at most amplitude·s²/8.
+    """
+    offset = amplitude if offset is None else offset
+    sx, sy = size
+    factors = sum(1 for p in period if p)
+    total = math.sqrt(8 * tolerance / amplitude)
+    step = total / max(factors, 1)
+    us, vs = _grid(sx, period[0], step), _grid(sy, period[1], step)
+    heights = sinusoid_height(us[:, None], vs[None, :], period=period, amplitude=amplitude,
+                              offset=offset)
+    return heightfield(us - sx / 2, vs - sy / 2, heights)
+
+
+@shape(check=_check_sinusoid, mesher=sinusoid_mesh)
+def sinusoid(*, size: Size2, period: Period, amplitude: Length,
+             offset: Length0 | None = None) -> Part:
+    """Sinusoidal surface: offset + amplitude·sin(2πu/px)·sin(2πv/py) over the footprint.
+
+    size : [sx, sy], > 0
+        Footprint, µm.
+    period : [px, py], > 0 or null
+        Periods along x and y, µm; null drops that factor.
+    amplitude : float, > 0
+        µm.
+    offset : float, >= amplitude
+        Mean height, µm; defaults to the amplitude, so the surface just touches z = 0.
+    """
+    from build123d import Edge, Face, Shell, Solid, Vector, Wire
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeFace
+    from OCP.GeomAPI import GeomAPI_PointsToBSplineSurface
+    from OCP.OCP.collections import Array2_double
+
+    offset = amplitude if offset is None else offset
+    sx, sy = size
+    us, vs = _grid(sx, period[0], 2 * np.pi / 32), _grid(sy, period[1], 2 * np.pi / 32)
+    us, vs = np.linspace(0, sx, max(len(us), 4)), np.linspace(0, sy, max(len(vs), 4))
+    heights = sinusoid_height(us[:, None], vs[None, :], period=period, amplitude=amplitude,
+                              offset=offset)
+    grid = Array2_double(1, len(us), 1, len(vs))
+    for i in range(len(us)):
+        for j in range(len(vs)):
+            grid.SetValue(i + 1, j + 1, float(heights[i, j]))
+    spline = GeomAPI_PointsToBSplineSurface()
+    spline.Interpolate(grid, -sx / 2, float(us[1] - us[0]), -sy / 2, float(vs[1] - vs[0]))
+    top = Face(BRepBuilderAPI_MakeFace(spline.Surface(), 1e-7).Face())
+    sides = []
+    for edge in top.edges():
+        a, b = edge.start_point(), edge.end_point()
+        a0, b0 = Vector(a.X, a.Y, 0), Vector(b.X, b.Y, 0)
+        sides.append(Face(Wire([edge, Edge.make_line(b, b0), Edge.make_line(b0, a0),
+                                Edge.make_line(a0, a)])))
+    bottom = Face(Wire.make_polygon([(-sx / 2, -sy / 2, 0), (sx / 2, -sy / 2, 0),
+                                     (sx / 2, sy / 2, 0), (-sx / 2, sy / 2, 0)], close=True))
+    return Solid(Shell([top, *sides, bottom]))

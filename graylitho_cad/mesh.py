@@ -1,0 +1,144 @@
+"""Triangle meshes: the plain data between tessellation, booleans and rasterization.
+
+A :class:`TriMesh` holds float64 vertices (µm) and int32 triangles, counter-clockwise seen from
+outside. Conversions to and from manifold3d live here, so the rest of the package never touches
+manifold3d's mesh types.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import ShapeError
+
+
+@dataclass(frozen=True, eq=False)
+class TriMesh:
+    """A closed triangle mesh.
+
+    Parameters
+    ----------
+    vertices : (V, 3) float64 ndarray
+        Positions, µm.
+    triangles : (T, 3) int32 ndarray
+        Vertex indices of each triangle, outward normals by the right-hand rule.
+    """
+
+    vertices: np.ndarray
+    triangles: np.ndarray
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "vertices", np.ascontiguousarray(self.vertices, np.float64))
+        object.__setattr__(self, "triangles", np.ascontiguousarray(self.triangles, np.int32))
+
+    @property
+    def bounds(self) -> np.ndarray:
+        """[[xmin, ymin, zmin], [xmax, ymax, zmax]], µm."""
+        if len(self.vertices) == 0:
+            return np.zeros((2, 3))
+        return np.array([self.vertices.min(axis=0), self.vertices.max(axis=0)])
+
+    def volume(self) -> float:
+        """Enclosed volume, µm³ (divergence theorem)."""
+        a, b, c = (self.vertices[self.triangles[:, k]] for k in range(3))
+        return float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
+
+    def footprint_hull(self) -> np.ndarray:
+        """The (x, y) vertices on the convex hull of the footprint, counter-clockwise."""
+        return convex_hull_2d(self.vertices[:, :2])
+
+
+def weld(vertices: np.ndarray, triangles: np.ndarray, *, tolerance: float) -> TriMesh:
+    """Merge vertices closer than about ``tolerance`` and drop the triangles that collapse.
+
+    OCP triangulates each face on its own, so the same point appears once per face; manifold3d
+    needs one vertex per point.
+    """
+    vertices = np.asarray(vertices, np.float64)
+    keys = np.round(vertices / tolerance).astype(np.int64)
+    unique, first, inverse = np.unique(keys, axis=0, return_index=True, return_inverse=True)
+    inverse = inverse.ravel()
+    welded = vertices[first]
+    tris = inverse[np.asarray(triangles)]
+    ok = (tris[:, 0] != tris[:, 1]) & (tris[:, 1] != tris[:, 2]) & (tris[:, 0] != tris[:, 2])
+    return TriMesh(welded, tris[ok])
+
+
+def heightfield(xs: np.ndarray, ys: np.ndarray, heights: np.ndarray) -> TriMesh:
+    """Closed mesh of the solid between z = 0 and ``heights`` over the grid ``xs`` x ``ys``.
+
+    Parameters
+    ----------
+    xs, ys : 1-D ndarrays, increasing
+        Grid lines, µm.
+    heights : (len(xs), len(ys)) ndarray, >= 0
+        Top surface at the grid nodes, µm.
+
+    The top is split into two triangles per grid cell, the four sides into quads down to z = 0,
+    and the bottom into a fan around its centre.
+    """
+    nx, ny = len(xs), len(ys)
+    gx, gy = np.meshgrid(xs, ys, indexing="ij")
+    top = np.column_stack([gx.ravel(), gy.ravel(), np.asarray(heights, np.float64).ravel()])
+    index = np.arange(nx * ny).reshape(nx, ny)
+    a, b = index[:-1, :-1].ravel(), index[1:, :-1].ravel()
+    c, d = index[1:, 1:].ravel(), index[:-1, 1:].ravel()
+    faces = [np.column_stack([a, b, c]), np.column_stack([a, c, d])]
+    # Boundary loop, counter-clockwise seen from above.
+    ring = np.concatenate([index[:, 0], index[-1, 1:], index[-2::-1, -1], index[0, -2:0:-1]])
+    n_ring = len(ring)
+    bottom = top[ring].copy()
+    bottom[:, 2] = 0.0
+    base = nx * ny
+    centre = base + n_ring
+    bottom_index = base + np.arange(n_ring)
+    nxt = np.roll(np.arange(n_ring), -1)
+    faces.append(np.column_stack([ring, bottom_index, bottom_index[nxt]]))
+    faces.append(np.column_stack([ring, bottom_index[nxt], ring[nxt]]))
+    faces.append(np.column_stack([np.full(n_ring, centre), bottom_index[nxt], bottom_index]))
+    centre_point = [[(xs[0] + xs[-1]) / 2, (ys[0] + ys[-1]) / 2, 0.0]]
+    vertices = np.concatenate([top, bottom, centre_point])
+    mesh = TriMesh(vertices, np.concatenate(faces))
+    if np.any(heights <= 0):
+        # Zero-height nodes on the rim make side triangles collapse: weld them away.
+        mesh = weld(mesh.vertices, mesh.triangles, tolerance=1e-9)
+    return mesh
+
+
+def convex_hull_2d(points: np.ndarray) -> np.ndarray:
+    """Convex hull of 2-D points (Andrew's monotone chain), counter-clockwise."""
+    pts = np.unique(np.round(np.asarray(points, np.float64), 12), axis=0)
+    if len(pts) <= 2:
+        return pts
+
+    def half(seq):
+        out: list = []
+        for p in seq:
+            while len(out) >= 2 and ((out[-1][0] - out[-2][0]) * (p[1] - out[-2][1])
+                                     - (out[-1][1] - out[-2][1]) * (p[0] - out[-2][0])) <= 0:
+                out.pop()
+            out.append(p)
+        return out
+
+    lower, upper = half(pts), half(pts[::-1])
+    return np.array(lower[:-1] + upper[:-1])
+
+
+def to_manifold(mesh: TriMesh, *, label: str = "mesh"):
+    """The manifold3d ``Manifold`` of a closed mesh; an open or self-touching mesh is an error."""
+    import manifold3d
+
+    manifold = manifold3d.Manifold(manifold3d.Mesh64(
+        vert_properties=mesh.vertices, tri_verts=mesh.triangles.astype(np.uint32)))
+    status = manifold.status()
+    if status != manifold3d.Error.NoError:
+        raise ShapeError(f"{label}: the tessellated solid is not a closed manifold ({status.name})")
+    return manifold
+
+
+def from_manifold(manifold) -> TriMesh:
+    """A TriMesh of a manifold3d ``Manifold``."""
+    out = manifold.to_mesh64()
+    return TriMesh(np.asarray(out.vert_properties)[:, :3], np.asarray(out.tri_verts))

@@ -1,0 +1,210 @@
+"""YAML recipes: load, validate and report errors with the file, line and field.
+
+    canvas: {size: [960, 540], pixel: 0.5}
+    max_depth: 15
+    polarity: resist
+    calibration: linear
+    shapes:
+      - {type: cone, at: [150, 270], radius: 10, height: 15}
+"""
+
+from __future__ import annotations
+
+import difflib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from .errors import InputFileError, RecipeError
+from .library import Shape
+from .library.node import _at_line, pydantic_message
+from .library.registry import Length
+from .raster import Canvas
+from .tessellate import DEFAULT_TOLERANCE
+
+
+class LineDict(dict):
+    """A YAML mapping that remembers its file, its line and the line of each key."""
+
+    source: str | None = None
+    line: int | None = None
+    key_lines: dict
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.key_lines = {}
+
+
+class _Loader(yaml.SafeLoader):
+    source: str = "recipe"
+
+
+def _construct_mapping(loader: _Loader, node: yaml.MappingNode) -> LineDict:
+    loader.flatten_mapping(node)
+    out = LineDict()
+    out.source = loader.source
+    out.line = node.start_mark.line + 1
+    for key_node, value_node in node.value:
+        key = loader.construct_object(key_node, deep=True)
+        if key in out:
+            raise RecipeError(f"{loader.source}, line {key_node.start_mark.line + 1}: "
+                              f"key {key!r} is given twice")
+        out[key] = loader.construct_object(value_node, deep=True)
+        out.key_lines[key] = key_node.start_mark.line + 1
+    return out
+
+
+_Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
+
+
+class _CanvasModel(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    size: tuple[Length, Length]
+    pixel: Length
+
+
+class _RecipeModel(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    version: Literal[1] = 1
+    description: str = ""
+    canvas: _CanvasModel
+    max_depth: Length
+    polarity: Literal["resist", "mold"] = "resist"
+    tone: Literal["positive", "negative"] = "positive"
+    mirror: Literal["none", "x", "y"] = "none"
+    antialias: int = Field(default=1, ge=1, le=16)
+    calibration: str = "linear"
+    dither: Literal["none", "floyd-steinberg"] = "none"
+    bits: Literal[8, 16] = 8
+    tolerance: Length = DEFAULT_TOLERANCE
+    shapes: list[Any] = Field(min_length=1)
+
+
+TOP_LEVEL_KEYS = tuple(_RecipeModel.model_fields)
+
+
+@dataclass
+class Recipe:
+    """A validated recipe; every length in µm. Build one from YAML with :func:`load_recipe` or
+    in Python with :meth:`Recipe.create`."""
+
+    canvas: Canvas
+    max_depth: float
+    shapes: list[Shape]
+    polarity: str = "resist"
+    tone: str = "positive"
+    mirror: str = "none"
+    antialias: int = 1
+    calibration: str = "linear"
+    dither: str = "none"
+    bits: int = 8
+    tolerance: float = DEFAULT_TOLERANCE
+    description: str = ""
+    version: int = 1
+    source: Path | None = None
+    raw: dict = field(default_factory=dict, repr=False)
+
+    @classmethod
+    def create(cls, *, size, pixel, max_depth, shapes, **options: Any) -> Recipe:
+        """A recipe from Python values, validated exactly like YAML.
+
+        ``shapes`` may mix :class:`Shape` objects (including custom build123d parts made with
+        :meth:`Shape.from_part`) and recipe mappings.
+        """
+        data = {"canvas": {"size": list(size), "pixel": pixel}, "max_depth": max_depth,
+                "shapes": list(shapes), **options}
+        return recipe_from_dict(data, source=None)
+
+    @property
+    def g_max(self) -> int:
+        return 2 ** self.bits - 1
+
+    def resolved(self) -> dict:
+        """The recipe with every default filled in and every length in µm."""
+        return {"version": self.version, "description": self.description,
+                "canvas": {"size": [self.canvas.width, self.canvas.height],
+                           "pixel": self.canvas.pixel},
+                "max_depth": self.max_depth, "polarity": self.polarity, "tone": self.tone,
+                "mirror": self.mirror, "antialias": self.antialias,
+                "calibration": self.calibration, "dither": self.dither, "bits": self.bits,
+                "tolerance": self.tolerance, "shapes": [s.to_dict() for s in self.shapes]}
+
+
+def load_recipe(path: str | Path) -> Recipe:
+    """Read and validate a YAML recipe."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputFileError(f"recipe {path} does not exist") from None
+    except (OSError, UnicodeDecodeError) as error:
+        raise InputFileError(f"cannot read recipe {path}: {error}") from None
+    return parse_recipe(text, source=str(path))
+
+
+def parse_recipe(text: str, *, source: str = "recipe") -> Recipe:
+    """Validate recipe YAML given as text."""
+    loader = _Loader(text)
+    loader.source = source
+    try:
+        data = loader.get_single_data()
+    except yaml.YAMLError as error:
+        mark = getattr(error, "problem_mark", None)
+        where = f", line {mark.line + 1}" if mark else ""
+        problem = getattr(error, "problem", None) or str(error).splitlines()[0]
+        raise RecipeError(f"{source}{where}: malformed YAML: {problem}") from None
+    finally:
+        loader.dispose()
+    if not isinstance(data, dict):
+        raise RecipeError(f"{source}: a recipe is a mapping with canvas, max_depth and shapes")
+    return recipe_from_dict(data, source=source)
+
+
+def recipe_from_dict(data: dict, *, source: str | None) -> Recipe:
+    """Validate a recipe mapping (as loaded from YAML)."""
+    label = source or "recipe"
+    for key in data:
+        if key not in TOP_LEVEL_KEYS:
+            close = difflib.get_close_matches(str(key), TOP_LEVEL_KEYS, n=1)
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+            raise RecipeError(f"{_at_line(label, data, key)}: unknown key {key!r}{hint} "
+                              f"(known: {', '.join(TOP_LEVEL_KEYS)})")
+    try:
+        model = _RecipeModel.model_validate(data)
+    except ValidationError as error:
+        first = error.errors()[0]
+        loc = first["loc"]
+        holder = data.get(loc[0]) if loc and loc[0] == "canvas" and len(loc) > 1 else data
+        key = loc[1] if holder is not data else (loc[0] if loc else None)
+        if not isinstance(holder, dict):
+            holder, key = data, loc[0]
+        raise RecipeError(f"{_at_line(label, holder, key)}: {pydantic_message(first)}") from None
+    shapes = [Shape.from_dict(entry, where=f"shapes[{i}]") for i, entry in
+              enumerate(model.shapes)]
+    canvas_where = _at_line(label, data, "canvas")
+    try:
+        canvas = Canvas(model.canvas.size[0], model.canvas.size[1], model.canvas.pixel)
+    except RecipeError:
+        raise
+    except ValueError as error:
+        raise RecipeError(f"{canvas_where}: {error}") from None
+    return Recipe(canvas=canvas, max_depth=model.max_depth, shapes=shapes,
+                  polarity=model.polarity, tone=model.tone, mirror=model.mirror,
+                  antialias=model.antialias, calibration=model.calibration, dither=model.dither,
+                  bits=model.bits, tolerance=model.tolerance, description=model.description,
+                  version=model.version, source=Path(source) if source else None,
+                  raw=_plain(data))
+
+
+def _plain(value: Any) -> Any:
+    """The loaded YAML as plain JSON-ready data (for the sidecar)."""
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, Shape):
+        return value.to_dict()
+    return value

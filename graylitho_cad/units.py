@@ -1,0 +1,63 @@
+"""Lengths in micrometres.
+
+Inside the package every length is a float in µm. This module is the one place where a length
+given by a user (a bare number, or a string with a unit) becomes such a float.
+
+>>> parse_length("250 nm")
+0.25
+>>> parse_length("0.25 mm")
+250.0
+>>> parse_length(12.5)
+12.5
+"""
+
+from __future__ import annotations
+
+import math
+import re
+
+from .errors import UnitError
+
+#: Micrometres per unit, for every unit a length string may carry.
+UNITS: dict[str, float] = {
+    "nm": 1e-3,
+    "um": 1.0,
+    "µm": 1.0,  # micro sign U+00B5
+    "μm": 1.0,  # Greek mu U+03BC
+    "mm": 1e3,
+}
+
+_NUMBER_UNIT = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*([^\s\d.+-]*)\s*$")
+
+
+def parse_length(value: object) -> float:
+    """Return a length in µm from a number (µm) or a string such as ``"12.5 um"``.
+
+    Parameters
+    ----------
+    value : float, int or str
+        A bare number is µm; a string may carry one of the units nm, um, µm, mm.
+
+    Raises
+    ------
+    UnitError
+        For a boolean, a non-finite number, a malformed string or an unknown unit.
+    """
+    if isinstance(value, bool):
+        raise UnitError(f"{value!r} is not a length")
+    if isinstance(value, (int, float)):
+        number = float(value)
+    elif isinstance(value, str):
+        match = _NUMBER_UNIT.match(value)
+        if match is None:
+            raise UnitError(f"{value!r} is not a length (write e.g. 12.5, '12.5 um' or '250 nm')")
+        digits, unit = match.groups()
+        if unit and unit not in UNITS:
+            known = ", ".join(sorted(set(UNITS) - {"μm"}))
+            raise UnitError(f"{value!r} has unknown unit {unit!r} (known: {known})")
+        number = float(digits) * UNITS.get(unit or "um")
+    else:
+        raise UnitError(f"{value!r} is not a length")
+    if not math.isfinite(number):
+        raise UnitError(f"{value!r} is not a finite length")
+    return number
