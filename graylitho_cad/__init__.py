@@ -29,7 +29,7 @@ def __getattr__(name: str):
 
         return Shape
     if name == "render":
-        from .render import render
+        from .pipeline import render
 
         return render
     raise AttributeError(f"module 'graylitho_cad' has no attribute {name!r}")

@@ -13,86 +13,43 @@ EXIT_BAD_INPUT = 2
 
 
 def _render(args: argparse.Namespace) -> int:
-    from . import __version__
-    from .errors import UsageError
-    from .io.atomic import check_writable
-    from .io.mask_file import mask_format, write_mask
-    from .io.preview import write_preview
-    from .io.sidecar import file_sha256, write_sidecar
-    from .io.tiff import write_tiff
-    from .mask import mirrored
+    from .pipeline import check_outputs, render, write_outputs
     from .recipe import load_recipe
-    from .render import render, sidecar_path
 
-    mask_format(args.output)
-    outputs = [Path(args.output), sidecar_path(args.output)]
-    outputs += [Path(p) for p in (args.depth, args.preview) if p]
-    if len({p.resolve() for p in outputs}) != len(outputs):
-        raise UsageError("the mask, sidecar, depth and preview files must all be different")
-    for path in outputs:
-        check_writable(path, force=args.force)
-    recipe = load_recipe(args.recipe)
-    rendering = render(recipe)
+    check_outputs(args.output, depth=args.depth, preview=args.preview, force=args.force)
+    rendering = render(load_recipe(args.recipe))
     for warning in rendering.warnings:
         print(f"graylitho: warning: {warning}", file=sys.stderr)
-    pixel = recipe.canvas.pixel
-    written = mirrored(rendering.gray, recipe.mirror)
-    write_mask(args.output, written, pixel=pixel, force=args.force)
-    if args.depth:
-        write_tiff(args.depth, rendering.depth.astype("float32"), pixel=pixel, force=args.force)
-    if args.preview:
-        write_preview(args.preview, rendering.gray, pixel=pixel, force=args.force,
-                      g_max=rendering.calibration.g_max,
-                      gray_to_depth=rendering.calibration.gray_to_depth,
-                      title=f"{Path(args.recipe).name}: {recipe.polarity}, "
-                            f"max_depth {recipe.max_depth:g} um, mirror {recipe.mirror}")
-    rows, cols = written.shape
-    payload = {
-        "graylitho_cad": __version__,
-        "recipe_file": str(args.recipe),
-        "recipe": recipe.raw,
-        "resolved": recipe.resolved(),
-        "calibration": rendering.calibration.describe(),
-        "image": {"file": Path(args.output).name, "sha256": file_sha256(args.output),
-                  "rows": rows, "cols": cols, "dtype": str(written.dtype),
-                  "pixel_um": pixel, "gray_min": int(written.min()),
-                  "gray_max": int(written.max())},
-        "orientation": {"row0": "top (largest y)", "col0": "left (x = 0)",
-                        "sample": "pixel centres: x = (c + 0.5) p, y = H - (r + 0.5) p",
-                        "mirror": recipe.mirror,
-                        "antialias": recipe.antialias},
-        "polarity": recipe.polarity,
-        "tone": recipe.tone,
-        "depth_file": str(args.depth) if args.depth else None,
-        "warnings": rendering.warnings,
-    }
-    write_sidecar(sidecar_path(args.output), payload, force=args.force)
+    sidecar = write_outputs(rendering, args.output, depth=args.depth, preview=args.preview,
+                            force=args.force)
     if not args.quiet:
-        print(f"wrote {args.output}: {cols} x {rows} px at {pixel:g} µm, "
-              f"{written.dtype.itemsize * 8}-bit, gray {payload['image']['gray_min']}.."
-              f"{payload['image']['gray_max']}, {recipe.polarity}, "
-              f"calibration {rendering.calibration.describe().get('name', recipe.calibration)}")
+        image, recipe = sidecar["image"], rendering.recipe
+        print(f"wrote {args.output}: {image['cols']} x {image['rows']} px at "
+              f"{image['pixel_um']:g} µm, {image['bits']}-bit, gray {image['gray_min']}.."
+              f"{image['gray_max']}, {recipe.polarity}, calibration "
+              f"{sidecar['calibration'].get('name', recipe.calibration)}")
     return 0
 
 
 def _shapes(args: argparse.Namespace) -> int:
+    import inspect
+
     from .library import REGISTRY, lookup
 
     if args.name:
         spec = lookup(args.name)
         print(f"{spec.name} ({spec.kind}): {spec.summary}")
         print("parameters (lengths in µm; strings such as '250 nm' or '0.25 mm' accepted):")
-        for name, kind, default in spec.parameters():
+        rows = [*spec.parameters(), ("at", "[x, y] µm", (0, 0)), ("rotate", "degrees", 0),
+                ("z", "length >= 0", 0)]
+        width = max(len(kind) for _, kind, _ in rows)
+        for name, kind, default in rows:
             shown = "required" if default == "required" else f"default {default!r}"
-            print(f"  {name:12s} {kind:28s} {shown}")
-        print("  at           [x, y] µm                    default [0, 0]")
-        print("  rotate       degrees                      default 0")
-        print("  z            length >= 0                  default 0")
-        doc = (spec.build.__doc__ or "").strip().split("\n\n", 1)
+            print(f"  {name:12s} {kind:{width}s}  {shown}")
+        doc = (inspect.getdoc(spec.build) or "").split("\n\n", 1)
         if len(doc) > 1:
             print()
-            print("\n".join(line.strip() and "  " + line.strip() for line in
-                            doc[1].splitlines()))
+            print("\n".join("  " + line if line else "" for line in doc[1].splitlines()))
         return 0
     print("shapes (every one also takes at: [x, y], rotate: deg, z; lengths in µm):")
     for name in sorted(REGISTRY):
@@ -158,6 +115,9 @@ def main(argv: list[str] | None = None) -> int:
     except GrayLithoError as error:
         print(f"graylitho: error: {error}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except BrokenPipeError:
+        sys.stderr.close()  # the reader went away (e.g. `graylitho shapes | head`)
+        return 0
     except KeyboardInterrupt:
         print("graylitho: interrupted", file=sys.stderr)
         return 130

@@ -39,7 +39,7 @@ def check_heights(items, *, max_depth: float) -> None:
     for item in items:
         top = item.top()
         if top > max_depth * (1 + 1e-9):
-            raise DepthError(f"{item.label}: its top at {top:.6g} µm is above "
+            raise DepthError(f"{item.label}: its top at {top:.4g} µm is above "
                              f"max_depth={max_depth:g} µm, so its depth would be negative")
 
 

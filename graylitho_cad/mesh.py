@@ -8,6 +8,7 @@ manifold3d's mesh types.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -33,7 +34,7 @@ class TriMesh:
         object.__setattr__(self, "vertices", np.ascontiguousarray(self.vertices, np.float64))
         object.__setattr__(self, "triangles", np.ascontiguousarray(self.triangles, np.int32))
 
-    @property
+    @cached_property
     def bounds(self) -> np.ndarray:
         """[[xmin, ymin, zmin], [xmax, ymax, zmax]], µm."""
         if len(self.vertices) == 0:
@@ -45,6 +46,7 @@ class TriMesh:
         a, b, c = (self.vertices[self.triangles[:, k]] for k in range(3))
         return float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
 
+    @cached_property
     def footprint_hull(self) -> np.ndarray:
         """The (x, y) vertices on the convex hull of the footprint, counter-clockwise."""
         return convex_hull_2d(self.vertices[:, :2])
@@ -78,11 +80,14 @@ def heightfield(xs: np.ndarray, ys: np.ndarray, heights: np.ndarray) -> TriMesh:
 
     The top is split into two triangles per grid cell, the four sides into quads down to z = 0,
     and the bottom into a fan around its centre.
+
+    >>> heightfield(np.array([0.0, 1.0]), np.array([0.0, 2.0]), np.ones((2, 2))).volume()
+    2.0
     """
     nx, ny = len(xs), len(ys)
     gx, gy = np.meshgrid(xs, ys, indexing="ij")
     top = np.column_stack([gx.ravel(), gy.ravel(), np.asarray(heights, np.float64).ravel()])
-    index = np.arange(nx * ny).reshape(nx, ny)
+    index = np.arange(nx * ny, dtype=np.int32).reshape(nx, ny)
     a, b = index[:-1, :-1].ravel(), index[1:, :-1].ravel()
     c, d = index[1:, 1:].ravel(), index[:-1, 1:].ravel()
     faces = [np.column_stack([a, b, c]), np.column_stack([a, c, d])]
@@ -100,30 +105,28 @@ def heightfield(xs: np.ndarray, ys: np.ndarray, heights: np.ndarray) -> TriMesh:
     faces.append(np.column_stack([np.full(n_ring, centre), bottom_index[nxt], bottom_index]))
     centre_point = [[(xs[0] + xs[-1]) / 2, (ys[0] + ys[-1]) / 2, 0.0]]
     vertices = np.concatenate([top, bottom, centre_point])
+    # Where the rim touches z = 0 its side triangles have zero area: harmless for the z-buffer
+    # (seen edge-on) and for manifold3d, and the mesh stays closed.
     mesh = TriMesh(vertices, np.concatenate(faces))
-    if np.any(heights <= 0):
-        # Zero-height nodes on the rim make side triangles collapse: weld them away.
-        mesh = weld(mesh.vertices, mesh.triangles, tolerance=1e-9)
+    # The footprint is the grid's rectangle: no need to search millions of vertices for it.
+    mesh.__dict__["footprint_hull"] = np.array([[xs[0], ys[0]], [xs[-1], ys[0]],
+                                                [xs[-1], ys[-1]], [xs[0], ys[-1]]])
     return mesh
 
 
 def convex_hull_2d(points: np.ndarray) -> np.ndarray:
-    """Convex hull of 2-D points (Andrew's monotone chain), counter-clockwise."""
-    pts = np.unique(np.round(np.asarray(points, np.float64), 12), axis=0)
-    if len(pts) <= 2:
-        return pts
+    """Convex hull of 2-D points, counter-clockwise (Qhull; degenerate sets as they are)."""
+    from scipy.spatial import ConvexHull, QhullError
 
-    def half(seq):
-        out: list = []
-        for p in seq:
-            while len(out) >= 2 and ((out[-1][0] - out[-2][0]) * (p[1] - out[-2][1])
-                                     - (out[-1][1] - out[-2][1]) * (p[0] - out[-2][0])) <= 0:
-                out.pop()
-            out.append(p)
-        return out
-
-    lower, upper = half(pts), half(pts[::-1])
-    return np.array(lower[:-1] + upper[:-1])
+    points = np.asarray(points, np.float64)
+    if len(points) < 3:
+        return points
+    try:
+        hull = ConvexHull(points)
+    except QhullError:  # all points on a line
+        return points[[np.argmin(points[:, 0] + points[:, 1]),
+                       np.argmax(points[:, 0] + points[:, 1])]]
+    return points[hull.vertices]
 
 
 def to_manifold(mesh: TriMesh, *, label: str = "mesh"):

@@ -77,6 +77,8 @@ class _RecipeModel(BaseModel):
     mirror: Literal["none", "x", "y"] = "none"
     antialias: int = Field(default=1, ge=1, le=16)
     calibration: str = "linear"
+    levels: int | None = Field(default=None, ge=2)
+    clip: bool = False
     dither: Literal["none", "floyd-steinberg"] = "none"
     bits: Literal[8, 16] = 8
     tolerance: Length = DEFAULT_TOLERANCE
@@ -99,6 +101,8 @@ class Recipe:
     mirror: str = "none"
     antialias: int = 1
     calibration: str = "linear"
+    levels: int | None = None
+    clip: bool = False
     dither: str = "none"
     bits: int = 8
     tolerance: float = DEFAULT_TOLERANCE
@@ -129,7 +133,8 @@ class Recipe:
                            "pixel": self.canvas.pixel},
                 "max_depth": self.max_depth, "polarity": self.polarity, "tone": self.tone,
                 "mirror": self.mirror, "antialias": self.antialias,
-                "calibration": self.calibration, "dither": self.dither, "bits": self.bits,
+                "calibration": self.calibration, "levels": self.levels, "clip": self.clip,
+                "dither": self.dither, "bits": self.bits,
                 "tolerance": self.tolerance, "shapes": [s.to_dict() for s in self.shapes]}
 
 
@@ -165,7 +170,7 @@ def parse_recipe(text: str, *, source: str = "recipe") -> Recipe:
 
 def recipe_from_dict(data: dict, *, source: str | None) -> Recipe:
     """Validate a recipe mapping (as loaded from YAML)."""
-    label = source or "recipe"
+    label = "" if isinstance(data, LineDict) else (source or "recipe")
     for key in data:
         if key not in TOP_LEVEL_KEYS:
             close = difflib.get_close_matches(str(key), TOP_LEVEL_KEYS, n=1)
@@ -184,16 +189,14 @@ def recipe_from_dict(data: dict, *, source: str | None) -> Recipe:
         raise RecipeError(f"{_at_line(label, holder, key)}: {pydantic_message(first)}") from None
     shapes = [Shape.from_dict(entry, where=f"shapes[{i}]") for i, entry in
               enumerate(model.shapes)]
-    canvas_where = _at_line(label, data, "canvas")
     try:
         canvas = Canvas(model.canvas.size[0], model.canvas.size[1], model.canvas.pixel)
-    except RecipeError:
-        raise
     except ValueError as error:
-        raise RecipeError(f"{canvas_where}: {error}") from None
+        raise RecipeError(f"{_at_line(label, data, 'canvas')}: {error}") from None
     return Recipe(canvas=canvas, max_depth=model.max_depth, shapes=shapes,
                   polarity=model.polarity, tone=model.tone, mirror=model.mirror,
-                  antialias=model.antialias, calibration=model.calibration, dither=model.dither,
+                  antialias=model.antialias, calibration=model.calibration,
+                  levels=model.levels, clip=model.clip, dither=model.dither,
                   bits=model.bits, tolerance=model.tolerance, description=model.description,
                   version=model.version, source=Path(source) if source else None,
                   raw=_plain(data))

@@ -9,6 +9,7 @@ intersection are evaluated exactly with manifold3d and become one new mesh.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -71,7 +72,7 @@ class Item:
         """[[xmin, ymin], [xmax, ymax]] of the exact footprint, µm."""
         lows, highs = [], []
         for placement in self.placements:
-            hull = placement.mesh.footprint_hull()
+            hull = placement.mesh.footprint_hull
             points = apply(placement.transforms, np.column_stack([hull, np.zeros(len(hull))]))
             lows.append(points[..., :2].reshape(-1, 2).min(axis=0))
             highs.append(points[..., :2].reshape(-1, 2).max(axis=0))
@@ -92,6 +93,9 @@ class Scene:
 
     items: list[Item] = field(default_factory=list)
     tolerance: float = DEFAULT_TOLERANCE
+    #: Seconds spent building solids, tessellating them and evaluating booleans.
+    timings: dict = field(default_factory=lambda: {"build": 0.0, "tessellate": 0.0,
+                                                   "boolean": 0.0})
     _meshes: dict = field(default_factory=dict, repr=False)
 
     @classmethod
@@ -122,8 +126,27 @@ class Scene:
     def _mesh(self, node: Shape) -> TriMesh:
         key = (node.type, node.params)
         if key not in self._meshes:
-            self._meshes[key] = _solid_mesh(node, self.tolerance)
+            self._meshes[key] = self._solid_mesh(node)
         return self._meshes[key]
+
+    def _solid_mesh(self, node: Shape) -> TriMesh:
+        start = time.perf_counter()
+        if node.type == "part":
+            part = node.params.part
+        else:
+            spec = lookup(node.type)
+            if spec.mesher is not None:
+                mesh = spec.mesher(**dict(node.params), tolerance=self.tolerance)
+                self.timings["tessellate"] += time.perf_counter() - start
+                return mesh
+            part = spec.build(**dict(node.params))
+        built = time.perf_counter()
+        self.timings["build"] += built - start
+        mesh = tessellate(part, tolerance=self.tolerance)
+        if node.type == "part":
+            mesh = _centred(mesh)
+        self.timings["tessellate"] += time.perf_counter() - built
+        return mesh
 
     def _expand(self, node: Shape) -> list[Placement]:
         """Placements of ``node`` in its parent's frame."""
@@ -169,22 +192,18 @@ class Scene:
 
         params = node.params
         if node.type == "difference":
-            result = solid([params.base]) - solid(params.minus)
+            base, minus = solid([params.base]), solid(params.minus)
+            start = time.perf_counter()
+            result = base - minus
         else:
-            shapes = list(params.shapes)
-            result = solid(shapes[:1])
-            for other in shapes[1:]:
-                result = result ^ solid([other])
-        return from_manifold(result)
-
-
-def _solid_mesh(node: Shape, tolerance: float) -> TriMesh:
-    if node.type == "part":
-        return _centred(tessellate(node.params.part, tolerance=tolerance))
-    spec = lookup(node.type)
-    if spec.mesher is not None:
-        return spec.mesher(**dict(node.params), tolerance=tolerance)
-    return tessellate(spec.build(**dict(node.params)), tolerance=tolerance)
+            operands = [solid([child]) for child in params.shapes]
+            start = time.perf_counter()
+            result = operands[0]
+            for other in operands[1:]:
+                result = result ^ other
+        mesh = from_manifold(result)
+        self.timings["boolean"] += time.perf_counter() - start
+        return mesh
 
 
 def _centred(mesh: TriMesh) -> TriMesh:

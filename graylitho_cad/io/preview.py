@@ -23,10 +23,14 @@ def nice_length(target: float) -> float:
     return 10 ** exponent
 
 
-def render_preview(gray: np.ndarray, *, pixel: float, g_max: int, gray_to_depth,
-                   title: str = "") -> bytes:
+def render_preview(gray: np.ndarray, *, pixel: float, g_max: int,
+                   level_table: tuple[np.ndarray, np.ndarray], title: str = "") -> bytes:
     """PNG bytes: the mask (8-bit view), a scale bar and a bar from gray 0 to g_max labelled in
-    developed depth (µm), both below the image."""
+    developed depth (µm), both below the image.
+
+    ``level_table`` is the calibration's achievable (gray, depth) pairs; the bar is labelled at
+    gray 0, at the level nearest half the reach and at the deepest level.
+    """
     from PIL import Image, ImageDraw, ImageFont
 
     view = gray.astype(np.float64) * (255.0 / g_max) if g_max != 255 else gray
@@ -53,9 +57,11 @@ def render_preview(gray: np.ndarray, *, pixel: float, g_max: int, gray_to_depth,
     x0, bar_w = width - 266, 256
     ramp = np.tile(np.linspace(0, 255, bar_w).astype(np.uint8), (12, 1))
     canvas.paste(Image.fromarray(ramp, mode="L"), (x0, y))
-    for level in (0, g_max // 2, g_max):
-        x = x0 + round(level / g_max * (bar_w - 1))
-        depth = float(gray_to_depth(np.array([level]))[0])
+    levels, depths = (np.asarray(a) for a in level_table)
+    middle = int(np.argmin(np.abs(depths - depths[-1] / 2)))
+    for level, depth in ((levels[0], depths[0]), (levels[middle], depths[middle]),
+                         (levels[-1], depths[-1])):
+        x = x0 + round(int(level) / g_max * (bar_w - 1))
         draw.line([x, y + 12, x, y + 16], fill=255)
         draw.text((max(0, min(x - 15, width - 60)), y + 18), f"{depth:.3g} um", fill=255,
                   font=font)

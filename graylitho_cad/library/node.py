@@ -117,7 +117,8 @@ class Shape:
             raise ShapeError(f"{_at_line(label, data, key)}: {pydantic_message(first)}") from None
         except ShapeError as error:
             raise ShapeError(f"{_at_line(label, data)}: {_strip(error, spec.name)}") from None
-        return cls(type=spec.name, params=params, at=at, rotate=rotate, z=z, where=label)
+        return cls(type=spec.name, params=params, at=at, rotate=rotate, z=z,
+                   where=_at_line(label, data))
 
     @classmethod
     def from_part(cls, part: Any, *, name: str = "part", at=(0.0, 0.0), rotate: float = 0.0,
@@ -221,8 +222,8 @@ def _at_line(label: str, data: Any, key: Any = None) -> str:
     lines = getattr(data, "key_lines", {})
     line = lines.get(key, getattr(data, "line", None))
     if source is None or line is None:
-        return label
-    return f"{source}, line {line}: {label}"
+        return label or "recipe"
+    return f"{source}, line {line}: {label}" if label else f"{source}, line {line}"
 
 
 def _strip(error: Exception, name: str) -> str:

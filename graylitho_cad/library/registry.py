@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import difflib
 import inspect
+import types
 import typing
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -122,11 +123,35 @@ def lookup(name: object) -> ShapeType:
 
 
 def _type_name(info) -> str:
-    annotation = info.annotation
-    for meta in info.metadata:
-        if getattr(meta, "gt", None) is not None:
-            return "length > 0"
-        if getattr(meta, "ge", None) is not None:
-            return "length >= 0"
-    text = getattr(annotation, "__name__", None) or str(annotation)
-    return text.replace("typing.", "").replace("graylitho_cad.library.", "")
+    return describe_type(info.annotation, info.metadata)
+
+
+def describe_type(annotation: Any, metadata: list | tuple = ()) -> str:
+    """A reader's name for a parameter type: ``length > 0``, ``[length > 0, length > 0]``, ..."""
+    if typing.get_origin(annotation) is Annotated:
+        inner, *extra = typing.get_args(annotation)
+        flat = [m for e in extra for m in (getattr(e, "metadata", None) or [e])]
+        return describe_type(inner, [*metadata, *flat])
+    bounds = [(op, getattr(meta, attr)) for meta in metadata
+              for attr, op in (("gt", ">"), ("ge", ">=")) if getattr(meta, attr, None) is not None]
+    bound = f" {bounds[0][0]} {bounds[0][1]}" if bounds else ""
+    if annotation is float:
+        lengthy = any(isinstance(m, BeforeValidator) for m in metadata)
+        return ("length" if lengthy else "number") + bound
+    if annotation is int:
+        return "integer" + bound
+    if annotation is str:
+        return "text"
+    origin, args = typing.get_origin(annotation), typing.get_args(annotation)
+    if origin is Literal:
+        return " | ".join(str(a) for a in args)
+    if origin in (typing.Union, types.UnionType):
+        named = [describe_type(a) for a in args if a is not type(None)]
+        return " or ".join(named) + (" or null" if type(None) in args else "")
+    if origin is tuple:
+        if len(args) == 2 and args[1] is Ellipsis:
+            return f"list of {describe_type(args[0])}"
+        return "[" + ", ".join(describe_type(a) for a in args) + "]"
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return "{" + ", ".join(annotation.model_fields) + "}"
+    return getattr(annotation, "__name__", str(annotation)).lower()
