@@ -1,0 +1,415 @@
+"""Calibrations: developed depth (µm) <-> gray level.
+
+A calibration is a value object. ``depth_to_gray`` maps a depth map to integer levels,
+``gray_to_depth`` maps levels back to the depth they develop. Depth 0 maps to gray 0 (no light).
+
+Two kinds exist:
+
+- :class:`LinearCalibration` (``calibration: linear``): ``g = round(g_max · d / max_depth)``.
+- :class:`FittedCalibration`: a fitted, monotone contrast curve (see :mod:`graylitho_cad.contrast`)
+  inverted exactly through a lookup table of every usable level.
+
+Both take ``levels=N`` (a machine that only takes N evenly spaced levels
+``round(k · g_max / (N - 1))``, k = 0..N-1) and ``clip=True`` (depths beyond the reach are clipped
+to it, with a warning that counts them, instead of raising :class:`DepthError`).
+
+:func:`load_calibration` resolves what a recipe's ``calibration:`` names: ``linear``, a name in a
+``calibrations/`` folder, a fitted YAML or a raw CSV (fitted on the fly with the ``auto`` model).
+"""
+
+from __future__ import annotations
+
+import difflib
+import hashlib
+import json
+import os
+import warnings
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .errors import CalibrationError, DepthError
+
+#: The calibrations bundled with the project: the top-level calibrations/ folder of a source
+#: checkout, installed as graylitho_cad/calibrations by pip.
+BUNDLED_DIR = next((d for d in (Path(__file__).resolve().parent / "calibrations",
+                                Path(__file__).resolve().parent.parent / "calibrations")
+                    if d.is_dir()), Path(__file__).resolve().parent / "calibrations")
+
+#: Depths, µm, closer than this are the same depth; a level removes material if it develops more.
+DEPTH_RESOLUTION = 1e-6
+
+#: File suffixes a calibration name may resolve to, in order of preference.
+CALIBRATION_SUFFIXES = (".yaml", ".yml", ".csv")
+
+
+def gray_dtype(g_max: int) -> np.dtype:
+    """The smallest unsigned dtype that holds levels 0..g_max (uint8 or uint16)."""
+    if g_max <= 255:
+        return np.dtype(np.uint8)
+    if g_max <= 65535:
+        return np.dtype(np.uint16)
+    raise CalibrationError(f"g_max={g_max} needs more than 16 bits")
+
+
+class Calibration(ABC):
+    """Maps developed depth (µm) to gray levels 0..g_max and back."""
+
+    #: Largest gray level the machine takes (255 for 8 bits).
+    g_max: int
+    #: Number of evenly spaced levels the machine takes, or None for all of 0..g_max.
+    levels: int | None = None
+    #: Clip depths beyond the reach (with a warning) instead of raising DepthError.
+    clip: bool = False
+
+    @property
+    @abstractmethod
+    def max_reach(self) -> float:
+        """Deepest depth, µm, that some gray level develops."""
+
+    @abstractmethod
+    def gray_to_depth(self, gray: np.ndarray) -> np.ndarray:
+        """Depth, µm, developed by each gray level (float64)."""
+
+    @abstractmethod
+    def depth_to_gray(self, depth: np.ndarray) -> np.ndarray:
+        """Nearest gray level for each depth (µm); uint8 or uint16 by ``g_max``."""
+
+    @abstractmethod
+    def describe(self) -> dict:
+        """JSON-ready description for the sidecar: kind, name, parameters and ``sha256``."""
+
+    def usable_levels(self) -> np.ndarray:
+        """Gray levels the machine takes and the calibration may use, ascending (int64)."""
+        return allowed_levels(self.g_max, self.levels)
+
+    def level_table(self) -> tuple[np.ndarray, np.ndarray]:
+        """The achievable (gray, depth) pairs, depth strictly increasing, starting at (0, 0).
+
+        Of several levels that develop the same depth only the lowest is kept; levels that
+        remove no material (below the exposure threshold) are dropped. This is the table that
+        nearest-level quantization and dithering choose from.
+        """
+        gray = self.usable_levels()
+        return _distinct(gray, self.gray_to_depth(gray))
+
+    def count_beyond_reach(self, depth: np.ndarray) -> int:
+        """Number of depths (µm) deeper than :attr:`max_reach`."""
+        depth = np.asarray(depth, dtype=np.float64)
+        return int(np.count_nonzero(depth > self.max_reach * (1 + 1e-9)))
+
+    def _label(self) -> str:
+        return "the calibration"
+
+    def _check_reach(self, depth: np.ndarray) -> np.ndarray:
+        """Refuse negative depths; refuse (or with ``clip`` clip and count) depths too deep."""
+        if depth.size and float(np.min(depth)) < 0:
+            raise DepthError(f"depth {float(np.min(depth)):.4g} µm is negative")
+        deepest = float(np.max(depth)) if depth.size else 0.0
+        if deepest > self.max_reach * (1 + 1e-9):
+            if not self.clip:
+                raise DepthError(
+                    f"depth {deepest:.4g} µm is beyond what {self._label()} reaches "
+                    f"(deepest reachable depth {self.max_reach:.4g} µm)"
+                )
+            count = self.count_beyond_reach(depth)
+            warnings.warn(f"{count} depths beyond the deepest reachable depth "
+                          f"{self.max_reach:.4g} µm of {self._label()} were clipped to it "
+                          f"(deepest {deepest:.4g} µm)", stacklevel=3)
+            return np.minimum(depth, self.max_reach)
+        return depth
+
+
+def allowed_levels(g_max: int, levels: int | None) -> np.ndarray:
+    """Levels 0..g_max, or with ``levels=N`` the N evenly spaced ``round(k·g_max/(N-1))``.
+
+    >>> allowed_levels(255, 5)
+    array([  0,  64, 128, 191, 255])
+    """
+    if levels is None:
+        return np.arange(g_max + 1, dtype=np.int64)
+    if isinstance(levels, bool) or not isinstance(levels, (int, np.integer)) \
+            or not 2 <= levels <= g_max + 1:
+        raise CalibrationError(f"levels={levels!r} must be an integer in 2..{g_max + 1} "
+                               f"(g_max={g_max})")
+    k = np.arange(levels, dtype=np.float64)
+    return np.unique(np.floor(k * g_max / (levels - 1) + 0.5).astype(np.int64))
+
+
+def _distinct(gray: np.ndarray, depth: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Keep (0, 0) and the lowest gray of each distinct depth (depth non-decreasing).
+
+    A level is kept when it develops more than :data:`DEPTH_RESOLUTION` beyond the last level
+    kept, so levels below the exposure threshold and levels on a saturated plateau drop out.
+    """
+    gray = np.asarray(gray, dtype=np.int64)
+    depth = np.asarray(depth, dtype=np.float64)
+    keep_gray, keep_depth = [0], [0.0]
+    last = 0.0
+    for g, d in zip(gray.tolist(), depth.tolist()):
+        if g > 0 and d > last + DEPTH_RESOLUTION:
+            keep_gray.append(g)
+            keep_depth.append(d)
+            last = d
+    return np.asarray(keep_gray, dtype=np.int64), np.asarray(keep_depth, dtype=np.float64)
+
+
+def nearest_level(depth: np.ndarray, gray: np.ndarray, level_depth: np.ndarray) -> np.ndarray:
+    """Quantize depths (µm, >= 0) through a level table from :meth:`Calibration.level_table`.
+
+    Depth 0 gives gray 0. Any positive depth gives the level of nearest depth among the levels
+    that remove material (halves go to the deeper level), so a depth between 0 and the shallowest
+    level's depth gives the smallest level that removes material, never gray 0.
+    """
+    depth = np.asarray(depth, dtype=np.float64)
+    positive_gray, positive_depth = gray[1:], level_depth[1:]
+    if positive_gray.size == 0:
+        return np.zeros(depth.shape, dtype=np.int64)
+    mids = (positive_depth[:-1] + positive_depth[1:]) / 2
+    index = np.searchsorted(mids, depth, side="right")
+    return np.where(depth > 0, positive_gray[index], 0)
+
+
+def _sha256_of(payload: dict) -> str:
+    return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()
+
+
+@dataclass(frozen=True)
+class LinearCalibration(Calibration):
+    """``g = round(g_max · d / max_depth)``, rounding halves up.
+
+    Parameters
+    ----------
+    max_depth : float, > 0
+        Depth, µm, that gray level ``g_max`` develops.
+    g_max : int, 1..65535
+        Largest gray level, 255 by default.
+    levels : int, 2..g_max+1, optional
+        Only N evenly spaced levels are usable; each depth takes the level of nearest depth.
+    clip : bool
+        Clip depths beyond ``max_depth`` (with a warning) instead of raising DepthError.
+
+    >>> LinearCalibration(15.0).depth_to_gray(np.array([0.0, 7.5, 15.0]))
+    array([  0, 128, 255], dtype=uint8)
+    """
+
+    max_depth: float
+    g_max: int = 255
+    levels: int | None = None
+    clip: bool = False
+
+    def __post_init__(self) -> None:
+        if not self.max_depth > 0:
+            raise CalibrationError(f"linear calibration: max_depth={self.max_depth} must be > 0")
+        if not 1 <= self.g_max <= 65535:
+            raise CalibrationError(f"linear calibration: g_max={self.g_max} must be in 1..65535")
+        allowed_levels(self.g_max, self.levels)
+
+    @property
+    def max_reach(self) -> float:
+        return self.max_depth
+
+    def gray_to_depth(self, gray: np.ndarray) -> np.ndarray:
+        return np.asarray(gray, dtype=np.float64) * (self.max_depth / self.g_max)
+
+    def depth_to_gray(self, depth: np.ndarray) -> np.ndarray:
+        depth = self._check_reach(np.asarray(depth, dtype=np.float64))
+        if self.levels is not None:
+            gray, level_depth = self.level_table()
+            # Halves up, like the unrestricted rule; depth 0 is level 0.
+            mids = (level_depth[:-1] + level_depth[1:]) / 2
+            index = np.searchsorted(mids, depth, side="right")
+            return gray[index].astype(gray_dtype(self.g_max))
+        levels = np.floor(depth * (self.g_max / self.max_depth) + 0.5)
+        return np.clip(levels, 0, self.g_max).astype(gray_dtype(self.g_max))
+
+    def level_table(self) -> tuple[np.ndarray, np.ndarray]:
+        gray = self.usable_levels()
+        return gray, self.gray_to_depth(gray)
+
+    def _label(self) -> str:
+        return f"the linear calibration (max_depth {self.max_depth:.4g} µm)"
+
+    def describe(self) -> dict:
+        payload = {"kind": "linear", "name": "linear", "max_depth": self.max_depth,
+                   "g_max": self.g_max}
+        if self.levels is not None:
+            payload["levels"] = self.levels
+        if self.clip:
+            payload["clip"] = True
+        return {**payload, "sha256": _sha256_of(payload)}
+
+
+
+class FittedCalibration(Calibration):
+    """A fitted contrast curve, inverted exactly through a lookup table.
+
+    Parameters
+    ----------
+    fit : contrast.CurveFit
+        The fitted curve (from :func:`graylitho_cad.contrast.fit_curve` or a fitted YAML).
+    g_max : int, 1..65535, optional
+        Largest gray level of the machine the mask is for; the fit's own ``g_max`` by default. A
+        different value rescales gray levels as fractions of full scale (a curve measured at
+        8 bits drives a 16-bit mask through ``g · fit.g_max / g_max``).
+    levels : int, optional
+        Only N evenly spaced levels are usable (see :func:`allowed_levels`).
+    clip : bool
+        Clip depths beyond the reach (warning with their count) instead of raising DepthError.
+
+    Notes
+    -----
+    Usable levels are 0 and the allowed levels up to the highest measured gray (the curve is not
+    extrapolated). ``depth_to_gray`` is the exact nearest-depth inverse over those levels:
+
+    - depth 0 -> gray 0;
+    - a depth between 0 and the shallowest depth any level removes -> that smallest level that
+      removes material (never gray 0, which would leave the resist untouched);
+    - otherwise the level of nearest developed depth, halves to the deeper level; of levels that
+      develop the same depth the lowest is used;
+    - a depth beyond the deepest reachable one -> :class:`DepthError` naming it (or clipped).
+    """
+
+    def __init__(self, fit, *, g_max: int | None = None, levels: int | None = None,
+                 clip: bool = False) -> None:
+        self.fit = fit
+        self.g_max = int(fit.g_max if g_max is None else g_max)
+        if not 1 <= self.g_max <= 65535:
+            raise CalibrationError(f"calibration {fit.name!r}: g_max={g_max} must be in 1..65535")
+        self.levels = levels
+        self.clip = bool(clip)
+        self._scale = fit.g_max / self.g_max
+        self.top_gray = int(np.floor(fit.measured_gray[1] / self._scale + 1e-9))
+        table = fit.evaluate(np.arange(self.top_gray + 1) * self._scale)
+        table = np.maximum.accumulate(np.maximum(table, 0.0))
+        table[0] = 0.0
+        self._table = table
+        allowed = allowed_levels(self.g_max, levels)
+        allowed = allowed[allowed <= self.top_gray]
+        self._gray, self._depth = _distinct(allowed, table[allowed])
+        if self._gray.size < 2:
+            raise CalibrationError(f"calibration {fit.name!r}: no usable gray level removes "
+                                   f"material (levels={levels}, highest measured gray "
+                                   f"{fit.measured_gray[1]})")
+
+    @property
+    def name(self) -> str:
+        return self.fit.name
+
+    @property
+    def max_reach(self) -> float:
+        return float(self._depth[-1])
+
+    @property
+    def reach_gray(self) -> int:
+        """The lowest level that develops the deepest reachable depth."""
+        return int(self._gray[-1])
+
+    @property
+    def threshold_gray(self) -> int:
+        """The smallest usable level that removes material."""
+        return int(self._gray[1])
+
+    def _label(self) -> str:
+        return f"calibration {self.name!r}"
+
+    def level_table(self) -> tuple[np.ndarray, np.ndarray]:
+        return self._gray.copy(), self._depth.copy()
+
+    def gray_to_depth(self, gray: np.ndarray) -> np.ndarray:
+        """Depth, µm, of each gray level; levels above the highest measured one are errors."""
+        gray = np.asarray(gray)
+        if gray.size and (np.min(gray) < 0 or np.max(gray) > self.top_gray):
+            bad = int(np.max(gray)) if np.max(gray) > self.top_gray else int(np.min(gray))
+            raise CalibrationError(f"gray level {bad} is outside the measured range 0.."
+                                   f"{self.top_gray} of {self._label()}")
+        return self._table[np.asarray(np.rint(gray), dtype=np.int64)]
+
+    def depth_to_gray(self, depth: np.ndarray) -> np.ndarray:
+        depth = self._check_reach(np.asarray(depth, dtype=np.float64))
+        return nearest_level(depth, self._gray, self._depth).astype(gray_dtype(self.g_max))
+
+    def describe(self) -> dict:
+        payload = {"kind": "fitted", "name": self.name, "model": self.fit.model,
+                   "parameters": self.fit.params, "fit_g_max": self.fit.g_max,
+                   "measured_gray": list(self.fit.measured_gray), "g_max": self.g_max,
+                   "levels": self.levels, "clip": self.clip,
+                   "source_sha256": self.fit.source.get("sha256", ""),
+                   "illustrative": bool(self.fit.metadata.get("illustrative", False))}
+        return {**payload, "max_reach": self.max_reach, "sha256": _sha256_of(payload)}
+
+
+def known_calibrations(*, base_dir: str | os.PathLike | None = None) -> list[str]:
+    """Names :func:`load_calibration` finds: ``linear`` and the files in the search folders."""
+    names = {"linear"}
+    for folder in _search_dirs(base_dir)[::2]:  # the calibrations/ folders, not the recipe's
+        if folder.is_dir():
+            names.update(p.stem for p in folder.iterdir()
+                         if p.suffix in CALIBRATION_SUFFIXES and not p.name.endswith(".meta.yaml"))
+    return sorted(names)
+
+
+def _search_dirs(base_dir) -> list[Path]:
+    base = Path(base_dir) if base_dir is not None else Path.cwd()
+    return [base / "calibrations", base, BUNDLED_DIR]
+
+
+def resolve_calibration(spec: str, *, base_dir: str | os.PathLike | None = None) -> Path:
+    """The file a calibration name or path refers to.
+
+    A spec with a folder or a ``.yaml``/``.yml``/``.csv`` suffix is a path (relative to
+    ``base_dir``, the recipe's folder, or the current folder). A bare name is looked up as
+    ``NAME.yaml``, ``NAME.yml`` then ``NAME.csv`` in ``base_dir/calibrations``, ``base_dir`` and
+    the bundled :data:`BUNDLED_DIR`, in that order.
+    """
+    path = Path(spec)
+    base = Path(base_dir) if base_dir is not None else Path.cwd()
+    if path.suffix in CALIBRATION_SUFFIXES or len(path.parts) > 1 or path.is_absolute():
+        full = path if path.is_absolute() else base / path
+        if full.is_file():
+            return full
+        raise CalibrationError(f"calibration file {full} does not exist")
+    for folder in _search_dirs(base_dir):
+        for suffix in CALIBRATION_SUFFIXES:
+            candidate = folder / f"{spec}{suffix}"
+            if candidate.is_file():
+                return candidate
+    known = known_calibrations(base_dir=base_dir)
+    close = difflib.get_close_matches(spec, known, n=1)
+    hint = f"did you mean {close[0]!r}? " if close else ""
+    raise CalibrationError(f"unknown calibration {spec!r} ({hint}known: {', '.join(known)})")
+
+
+def load_calibration(spec: str, *, max_depth: float, g_max: int = 255, levels: int | None = None,
+                     base_dir: str | os.PathLike | None = None, clip: bool = False) -> Calibration:
+    """The calibration a recipe names.
+
+    Parameters
+    ----------
+    spec : str
+        ``linear``; a name in a ``calibrations/`` folder (see :func:`resolve_calibration`); a
+        path to a fitted YAML; or a path to a measured CSV, fitted on the fly with ``auto``.
+    max_depth : float, > 0
+        Designed relief depth D, µm; used by ``linear`` (gray g_max develops D). A fitted curve
+        has its own reach and ignores it.
+    g_max : int
+        Largest gray level of the mask (255 for 8 bits, 65535 for 16).
+    levels : int, optional
+        Only N evenly spaced levels are usable.
+    base_dir : path, optional
+        Folder relative paths and names are looked up in first (the recipe's folder).
+    clip : bool
+        Clip depths beyond the reach (with a warning) instead of raising DepthError.
+    """
+    if spec == "linear":
+        return LinearCalibration(max_depth=max_depth, g_max=g_max, levels=levels, clip=clip)
+    from . import contrast
+
+    path = resolve_calibration(spec, base_dir=base_dir)
+    if path.suffix == ".csv":
+        fit = contrast.fit_curve(contrast.read_curve(path, g_max=g_max), model="auto")
+    else:
+        fit = contrast.read_fit(path)
+    return FittedCalibration(fit, g_max=g_max, levels=levels, clip=clip)
