@@ -10,6 +10,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -187,7 +188,7 @@ def recipe_from_dict(data: dict, *, source: str | None) -> Recipe:
         if not isinstance(holder, dict):
             holder, key = data, loc[0]
         raise RecipeError(f"{_at_line(label, holder, key)}: {pydantic_message(first)}") from None
-    shapes = [Shape.from_dict(entry, where=f"shapes[{i}]") for i, entry in
+    shapes = [_named(Shape.from_dict(entry, where=f"shapes[{i}]"), i) for i, entry in
               enumerate(model.shapes)]
     try:
         canvas = Canvas(model.canvas.size[0], model.canvas.size[1], model.canvas.pixel)
@@ -200,6 +201,13 @@ def recipe_from_dict(data: dict, *, source: str | None) -> Recipe:
                   bits=model.bits, tolerance=model.tolerance, description=model.description,
                   version=model.version, source=Path(source) if source else None,
                   raw=_plain(data))
+
+
+def _named(shape: Shape, index: int) -> Shape:
+    """A shape made in Python (labelled by its type alone) gets its place in the list."""
+    if shape.where.startswith(f"shapes[{index}]") or ", line " in shape.where:
+        return shape
+    return dataclasses.replace(shape, where=f"shapes[{index}] ({shape.where})")
 
 
 def _plain(value: Any) -> Any:

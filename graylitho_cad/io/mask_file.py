@@ -34,10 +34,7 @@ def write_mask(path: str | os.PathLike, gray: np.ndarray, *, pixel: float,
     if kind == "bmp" and gray.dtype != np.uint8:
         raise RecipeError(f"{path}: BMP holds 8-bit masks only; use .tif or .png for 16 bits")
     dpi = 25400.0 / pixel
-    if gray.dtype == np.uint16:
-        image = Image.fromarray(gray.astype(np.uint16), mode="I;16")
-    else:
-        image = Image.fromarray(gray, mode="L")
+    image = Image.fromarray(np.ascontiguousarray(gray))  # "L" for uint8, "I;16" for uint16
     with atomic_path(path, force=force) as tmp:
         image.save(tmp, format=kind.upper(), dpi=(dpi, dpi))
     return Path(path)

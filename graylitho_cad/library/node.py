@@ -59,7 +59,7 @@ class Shape:
            **params: Any) -> Shape:
         """Build a shape from Python values, validated exactly as a recipe entry is."""
         return cls.from_dict({"type": type, "at": at, "rotate": rotate, "z": z, **params},
-                             where=type)
+                             where="")
 
     @classmethod
     def from_dict(cls, data: Any, *, where: str = "shape") -> Shape:
@@ -79,7 +79,7 @@ class Shape:
             spec = lookup(data["type"])
         except ShapeError as error:
             raise ShapeError(f"{_at_line(where, data, 'type')}: {error}") from None
-        label = f"{where} ({spec.name})"
+        label = f"{where} ({spec.name})" if where else spec.name
         values = {}
         for key, value in data.items():
             if key in PLACEMENT_KEYS:
@@ -92,12 +92,13 @@ class Shape:
                                  f"(known: {', '.join(known)})")
             nested = _nested_kind(spec.params.model_fields[key].annotation)
             if nested == "one":
-                value = cls.from_dict(value, where=f"{where}.{key}")
+                value = cls.from_dict(value, where=f"{where}.{key}" if where else key)
             elif nested == "list":
                 if not isinstance(value, (list, tuple)) or not value:
                     raise ShapeError(f"{_at_line(label, data, key)}: {key} must be a non-empty "
                                      f"list of shapes")
-                value = tuple(cls.from_dict(item, where=f"{where}.{key}[{i}]")
+                value = tuple(cls.from_dict(item, where=f"{where}.{key}[{i}]" if where else
+                                            f"{key}[{i}]")
                               for i, item in enumerate(value))
             values[key] = value
         try:

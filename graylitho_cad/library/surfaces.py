@@ -25,8 +25,9 @@ def sinusoid_height(u: np.ndarray, v: np.ndarray, *, period, amplitude: float,
                     offset: float) -> np.ndarray:
     """offset + amplitude·sin(2πu/px)·sin(2πv/py), u and v from the footprint's −x, −y corner."""
     px, py = period
-    fu = np.sin(2 * np.pi * u / px) if px else 1.0
-    fv = np.sin(2 * np.pi * v / py) if py else 1.0
+    u, v = np.asarray(u, np.float64), np.asarray(v, np.float64)
+    fu = np.sin(2 * np.pi * u / px) if px else np.ones_like(u)
+    fv = np.sin(2 * np.pi * v / py) if py else np.ones_like(v)
     return offset + amplitude * fu * fv
 
 
