@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
 import warnings as warnings_module
 from dataclasses import dataclass, field
@@ -11,10 +12,11 @@ import numpy as np
 
 from .calibration import Calibration, load_calibration
 from .errors import CanvasError
-from .mask import check_heights, depth_from_heights, gray_from_depth
-from .raster import Canvas, block_mean, rasterize
+from .mask import check_heights, depth_from_heights, gray_from_depth, mirrored
+from .raster import Canvas, Plan, Window, block_mean
 from .recipe import Recipe
 from .scene import Scene
+from .tiles import Progress, map_windows, tile_windows
 
 
 @dataclass
@@ -53,26 +55,133 @@ def calibration_for(recipe: Recipe) -> Calibration:
                             levels=recipe.levels, clip=recipe.clip, base_dir=base)
 
 
-def render(recipe: Recipe, *, calibration: Calibration | None = None) -> Rendering:
-    """Render a recipe to heights, depth and gray levels.
+@dataclass
+class Prepared:
+    """A recipe ready to rasterize: its scene checked, its calibration loaded, its plan made."""
+
+    recipe: Recipe
+    scene: Scene
+    calibration: Calibration
+    plan: Plan
+    warnings: list[str]
+    timings: dict[str, float]
+
+
+def prepare(recipe: Recipe, *, calibration: Calibration | None = None,
+            cache: bool = True) -> Prepared:
+    """Build and check the scene of ``recipe`` and plan its rasterization.
 
     Parameters
     ----------
     recipe : Recipe
     calibration : Calibration, optional
         Overrides the recipe's ``calibration``.
+    cache : bool
+        Reuse tessellations from the on-disk cache (see :mod:`graylitho_cad.cache`).
     """
     timings: dict[str, float] = {}
     start = time.perf_counter()
     calibration = calibration or calibration_for(recipe)
-    scene = Scene.build(recipe.shapes, tolerance=recipe.tolerance)
+    scene = Scene.build(recipe.shapes, tolerance=recipe.tolerance, cache=cache)
     timings.update(scene.timings)
     timings["scene"] = time.perf_counter() - start
     check_heights(scene.items, max_depth=recipe.max_depth)
     warnings = check_canvas(scene, recipe.canvas)
     start = time.perf_counter()
-    n = recipe.antialias
-    heights = block_mean(rasterize(scene.placements, recipe.canvas.grid(subsamples=n)), n)
+    plan = Plan(scene.placements, recipe.canvas.grid(subsamples=recipe.antialias))
+    timings["plan"] = time.perf_counter() - start
+    return Prepared(recipe, scene, calibration, plan, warnings, timings)
+
+
+@dataclass(frozen=True)
+class WindowJob:
+    """What one window of the canvas renders to; picklable, so tiles can go to other processes.
+
+    ``mode="heights"`` returns the pixel heights (µm) of a design window; ``mode="tile"`` takes a
+    window of the *written* image (after ``mirror``) and returns its gray levels, its depths (in
+    design orientation, or None) and the number of depths clipped to the calibration's reach.
+    """
+
+    plan: Plan
+    subsamples: int
+    max_depth: float
+    polarity: str
+    tone: str
+    calibration: Calibration
+    mirror: str
+    rows: int
+    cols: int
+    mode: str = "heights"
+    with_depth: bool = False
+
+    def design_window(self, window: Window) -> Window:
+        """The design pixels shown by a window of the written image."""
+        r0, c0 = window.r0, window.c0
+        if self.mirror == "x":
+            c0 = self.cols - (window.c0 + window.cols)
+        elif self.mirror == "y":
+            r0 = self.rows - (window.r0 + window.rows)
+        return Window(r0, c0, window.rows, window.cols)
+
+    def heights(self, window: Window) -> np.ndarray:
+        n = self.subsamples
+        samples = self.plan.heights(Window(window.r0 * n, window.c0 * n, window.rows * n,
+                                           window.cols * n))
+        return block_mean(samples, n)
+
+    def __call__(self, window: Window):
+        if self.mode == "heights":
+            return self.heights(window)
+        design = self.design_window(window)
+        depth = depth_from_heights(self.heights(design), max_depth=self.max_depth,
+                                   polarity=self.polarity)
+        clipped = self.calibration.count_beyond_reach(depth) if self.calibration.clip else 0
+        with warnings_module.catch_warnings():
+            warnings_module.simplefilter("ignore")  # clipping is counted over all tiles
+            gray = gray_from_depth(depth, self.calibration, tone=self.tone)
+        return (mirrored(gray, self.mirror), depth if self.with_depth else None, clipped)
+
+
+def _job(prepared: Prepared, **options) -> WindowJob:
+    recipe = prepared.recipe
+    rows, cols = recipe.canvas.shape
+    return WindowJob(prepared.plan, recipe.antialias, recipe.max_depth, recipe.polarity,
+                     recipe.tone, prepared.calibration, recipe.mirror, rows, cols, **options)
+
+
+def render(recipe: Recipe, *, calibration: Calibration | None = None, workers: int = 1,
+           scheduler=None, cache: bool = True) -> Rendering:
+    """Render a recipe in memory to heights, depth and gray levels.
+
+    Parameters
+    ----------
+    recipe : Recipe
+    calibration : Calibration, optional
+        Overrides the recipe's ``calibration``.
+    workers : int, >= 1
+        Local worker processes rasterizing bands of rows.
+    scheduler : str or distributed.Client, optional
+        A Dask distributed scheduler to rasterize on instead.
+    cache : bool
+        Reuse tessellations from the on-disk cache.
+    """
+    prepared = prepare(recipe, calibration=calibration, cache=cache)
+    return render_prepared(prepared, workers=workers, scheduler=scheduler)
+
+
+def render_prepared(prepared: Prepared, *, workers: int = 1, scheduler=None) -> Rendering:
+    """Rasterize a :class:`Prepared` recipe in memory (see :func:`render`)."""
+    recipe, calibration = prepared.recipe, prepared.calibration
+    timings, warnings = dict(prepared.timings), list(prepared.warnings)
+    start = time.perf_counter()
+    rows, cols = recipe.canvas.shape
+    if workers > 1 or scheduler is not None:
+        band = max(16, -(-rows // (4 * max(workers, 2))))
+        windows = [Window(r, 0, min(band, rows - r), cols) for r in range(0, rows, band)]
+        heights = np.concatenate(list(map_windows(_job(prepared), windows, workers=workers,
+                                                  scheduler=scheduler)))
+    else:
+        heights = _job(prepared).heights(Window(0, 0, rows, cols))
     timings["rasterize"] = time.perf_counter() - start
     start = time.perf_counter()
     depth = depth_from_heights(heights, max_depth=recipe.max_depth, polarity=recipe.polarity)
@@ -82,8 +191,9 @@ def render(recipe: Recipe, *, calibration: Calibration | None = None) -> Renderi
                                dither=None if recipe.dither == "none" else recipe.dither)
     warnings += [str(w.message) for w in caught]
     timings["calibrate"] = time.perf_counter() - start
-    return Rendering(recipe=recipe, scene=scene, calibration=calibration, heights=heights,
-                     depth=depth, gray=gray, warnings=warnings, timings=timings)
+    return Rendering(recipe=recipe, scene=prepared.scene, calibration=calibration,
+                     heights=heights, depth=depth, gray=gray, warnings=warnings,
+                     timings=timings)
 
 
 def sidecar_path(mask: str | Path) -> Path:
@@ -111,13 +221,10 @@ def write_outputs(rendering: Rendering, mask: str | Path, *, depth=None, preview
                   force: bool = False) -> dict:
     """Write the mask (mirrored as the recipe asks), its sidecar JSON and, if asked, the depth
     map (float32 µm, before mirroring) and a PNG preview. Return the sidecar's content."""
-    from . import __version__
     from .io.mask_file import write_mask
     from .io.preview import write_preview
-    from .io.sidecar import file_sha256, write_sidecar
+    from .io.sidecar import write_sidecar
     from .io.tiff import write_tiff
-    from .mask import mirrored
-
     check_outputs(mask, depth=depth, preview=preview, force=force)
     recipe, calibration = rendering.recipe, rendering.calibration
     pixel = recipe.canvas.pixel
@@ -131,16 +238,33 @@ def write_outputs(rendering: Rendering, mask: str | Path, *, depth=None, preview
                       g_max=calibration.g_max, level_table=calibration.level_table(),
                       title=f"{name}: {recipe.polarity}, max_depth {recipe.max_depth:g} um, "
                             f"mirror {recipe.mirror} (preview shows the unmirrored design)")
-    rows, cols = written.shape
-    payload = {
+    payload = sidecar_payload(rendering.recipe, rendering.scene, calibration, mask,
+                              gray_range=(int(written.min()), int(written.max())),
+                              bits=written.dtype.itemsize * 8, depth=depth, preview=preview,
+                              warnings=rendering.warnings)
+    write_sidecar(sidecar_path(mask), payload, force=force)
+    return payload
+
+
+def sidecar_payload(recipe: Recipe, scene: Scene, calibration: Calibration, mask, *,
+                    gray_range: tuple[int, int], bits: int, depth=None, preview=None,
+                    warnings: list[str] = (), tile: int | None = None) -> dict:
+    """The provenance of a written mask (deterministic: no times, no absolute paths)."""
+    from . import __version__
+    from .io.sidecar import file_sha256
+
+    rows, cols = recipe.canvas.shape
+    pixel = recipe.canvas.pixel
+    return {
         "graylitho_cad": __version__,
         "recipe_file": recipe.source.name if recipe.source else None,
         "recipe": recipe.raw,
         "resolved": recipe.resolved(),
         "calibration": calibration.describe(),
         "image": {"file": Path(mask).name, "sha256": file_sha256(mask), "rows": rows,
-                  "cols": cols, "bits": written.dtype.itemsize * 8, "pixel_um": pixel,
-                  "gray_min": int(written.min()), "gray_max": int(written.max())},
+                  "cols": cols, "bits": bits, "pixel_um": pixel, "gray_min": gray_range[0],
+                  "gray_max": gray_range[1],
+                  "layout": f"tiled BigTIFF, {tile} x {tile} px tiles" if tile else "strips"},
         "orientation": {"row0": "top (largest y)", "col0": "left (x = 0)",
                         "sample": "pixel centres: x = (c + 0.5) p, y = H - (r + 0.5) p",
                         "mirror": recipe.mirror, "antialias": recipe.antialias},
@@ -148,11 +272,165 @@ def write_outputs(rendering: Rendering, mask: str | Path, *, depth=None, preview
         "tone": recipe.tone,
         "depth_file": Path(depth).name if depth else None,
         "preview_file": Path(preview).name if preview else None,
-        "scene": {"shapes": len(rendering.scene.items),
-                  "unique_meshes": rendering.scene.unique_meshes(),
-                  "triangles": sum(i.triangle_count() for i in rendering.scene.items),
+        "scene": {"shapes": len(scene.items), "unique_meshes": scene.unique_meshes(),
+                  "triangles": sum(i.triangle_count() for i in scene.items),
                   "tolerance_um": recipe.tolerance},
-        "warnings": rendering.warnings,
+        "warnings": list(warnings),
     }
+
+
+#: Canvases larger than this many pixels are rendered tile by tile into a tiled BigTIFF.
+STREAM_PIXELS = 64_000_000
+#: TIFF tile side for streamed masks, pixels.
+DEFAULT_TILE = 1024
+#: The streamed preview is sampled to at most this many pixels a side.
+PREVIEW_SIDE = 2048
+
+
+def streams(recipe: Recipe, tile: int | None) -> bool:
+    """Whether a render goes tile by tile to a tiled BigTIFF (asked for, or a large canvas)."""
+    rows, cols = recipe.canvas.shape
+    return tile is not None or rows * cols > STREAM_PIXELS
+
+
+def render_tiled(recipe: Recipe, mask: str | Path, *, tile: int | None = None, depth=None,
+                 preview=None, force: bool = False, workers: int = 1, scheduler=None,
+                 cache: bool = True, progress: bool = False) -> dict:
+    """Render ``recipe`` tile by tile straight into a tiled BigTIFF mask, with bounded memory.
+
+    The bytes depend on the recipe and ``tile`` alone, not on ``workers`` or ``scheduler``.
+    Returns the sidecar's content.
+
+    Parameters
+    ----------
+    tile : int, multiple of 16
+        TIFF tile side, pixels (default 1024); also the unit of work.
+    depth, preview : path, optional
+        Also write the depth map (tiled float32 BigTIFF) and a sampled PNG preview.
+    workers : int
+        Local worker processes.
+    scheduler : str or distributed.Client, optional
+        Dask distributed scheduler address.
+    """
+    from .errors import UsageError
+    from .io.mask_file import mask_format
+    from .io.preview import write_preview
+    from .io.sidecar import write_sidecar
+    from .io.tiff import write_tiled_tiff
+
+    tile = DEFAULT_TILE if tile is None else tile
+    if tile <= 0 or tile % 16:
+        raise UsageError(f"--tile {tile} must be a positive multiple of 16 pixels")
+    if mask_format(mask) != "tiff":
+        raise UsageError(f"{mask}: tiled masks are written as TIFF; use a .tif name")
+    if recipe.dither != "none":
+        raise UsageError("dither: floyd-steinberg diffuses error across the whole image and "
+                         "cannot be rendered tile by tile; render in one piece (no --tile)")
+    check_outputs(mask, depth=depth, preview=preview, force=force)
+    prepared = prepare(recipe, cache=cache)
+    calibration = prepared.calibration
+    rows, cols = recipe.canvas.shape
+    windows = tile_windows(rows, cols, tile)
+    stride = max(1, -(-max(rows, cols) // PREVIEW_SIDE))
+    sampled = np.zeros((-(-rows // stride), -(-cols // stride)),
+                       dtype=calibration.depth_to_gray(np.zeros(1)).dtype) if preview else None
+    stats = {"min": None, "max": None, "clipped": 0}
+    pixel = recipe.canvas.pixel
+    job = _job(prepared, mode="tile", with_depth=bool(depth) and recipe.mirror == "none")
+    meter = Progress(len(windows), enabled=progress)
+
+    def gray_tiles():
+        for window, (gray, depth_tile, clipped) in zip(
+                windows, map_windows(job, windows, workers=workers, scheduler=scheduler)):
+            stats["clipped"] += clipped
+            low, high = int(gray.min()), int(gray.max())
+            stats["min"] = low if stats["min"] is None else min(stats["min"], low)
+            stats["max"] = high if stats["max"] is None else max(stats["max"], high)
+            if sampled is not None:
+                design = job.design_window(window)
+                _sample_into(sampled, mirrored(gray, recipe.mirror), design, stride)
+            if depth_tile is not None:
+                depth_queue.put(depth_tile.astype(np.float32))
+            meter.step()
+            yield gray
+
+    depth_queue = _Queue(maxsize=4)
+    writer = None
+    if depth and job.with_depth:
+        writer = _thread_writer(depth, depth_queue, rows, cols, tile, pixel, force)
+    try:
+        write_tiled_tiff(mask, gray_tiles(), shape=(rows, cols),
+                         dtype=calibration.depth_to_gray(np.zeros(1)).dtype, tile=tile,
+                         pixel=pixel, force=force)
+    finally:
+        if writer is not None:
+            depth_queue.put(None)
+            writer.join()
+    if writer is not None and writer.error:
+        raise writer.error
+    if depth and not job.with_depth:
+        # A mirrored mask is written in another tile order than the depth map: second pass.
+        depth_job = dataclasses.replace(job, mirror="none", with_depth=True)
+        tiles = (d.astype(np.float32) for _, d, _ in
+                 map_windows(depth_job, windows, workers=workers, scheduler=scheduler))
+        write_tiled_tiff(depth, tiles, shape=(rows, cols), dtype=np.float32, tile=tile,
+                         pixel=pixel, force=force)
+    warnings = list(prepared.warnings)
+    if stats["clipped"]:
+        warnings.append(f"{stats['clipped']} pixels deeper than the deepest reachable depth "
+                        f"{calibration.max_reach:.4g} µm were clipped to it")
+    if preview:
+        name = recipe.source.name if recipe.source else "recipe"
+        write_preview(preview, sampled, pixel=pixel * stride, force=force,
+                      g_max=calibration.g_max, level_table=calibration.level_table(),
+                      title=f"{name}: {recipe.polarity}, every {stride}th pixel, mirror "
+                            f"{recipe.mirror} (preview shows the unmirrored design)")
+    payload = sidecar_payload(recipe, prepared.scene, calibration, mask,
+                              gray_range=(stats["min"], stats["max"]),
+                              bits=8 if calibration.g_max <= 255 else 16, depth=depth,
+                              preview=preview, warnings=warnings, tile=tile)
     write_sidecar(sidecar_path(mask), payload, force=force)
     return payload
+
+
+def _sample_into(sampled: np.ndarray, gray: np.ndarray, window: Window, stride: int) -> None:
+    """Copy the pixels of ``gray`` (design window) whose indices are multiples of ``stride``."""
+    r_first = -(-window.r0 // stride) * stride
+    c_first = -(-window.c0 // stride) * stride
+    block = gray[r_first - window.r0::stride, c_first - window.c0::stride]
+    sampled[r_first // stride:r_first // stride + block.shape[0],
+            c_first // stride:c_first // stride + block.shape[1]] = block
+
+
+def _Queue(maxsize: int):
+    import queue
+
+    return queue.Queue(maxsize=maxsize)
+
+
+def _thread_writer(path, source, rows, cols, tile, pixel, force):
+    """Write float32 tiles taken from ``source`` (ended by None) into a tiled BigTIFF, in a
+    thread, so that one pass over the tiles feeds both the mask and the depth map."""
+    import threading
+
+    from .io.tiff import write_tiled_tiff
+
+    def tiles():
+        while (item := source.get()) is not None:
+            yield item
+
+    class Writer(threading.Thread):
+        error = None
+
+        def run(self):
+            try:
+                write_tiled_tiff(path, tiles(), shape=(rows, cols), dtype=np.float32, tile=tile,
+                                 pixel=pixel, force=force)
+            except BaseException as error:  # re-raised in the main thread
+                self.error = error
+                while source.get() is not None:  # drain, so the producer never blocks
+                    pass
+
+    writer = Writer(daemon=True)
+    writer.start()
+    return writer

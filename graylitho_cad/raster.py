@@ -71,86 +71,228 @@ class Canvas:
                 self.height - (np.arange(rows) + 0.5) * self.pixel)
 
 
+#: Sub-pixel phases closer than 1/PHASE_QUANTUM of a sample are one phase.
+PHASE_QUANTUM = 1 << 24
+#: Patches of instanced meshes are kept for reuse across windows up to this many bytes.
+PATCH_CACHE_BYTES = 256 << 20
+
+
+@dataclass(frozen=True)
+class Window:
+    """Rows r0..r0+rows-1 and columns c0..c0+cols-1 of a grid."""
+
+    r0: int
+    c0: int
+    rows: int
+    cols: int
+
+
 @numba.njit(cache=True, nogil=True)
-def _zbuffer(vertices, triangles, transforms, x0, y_top, step, out):  # pragma: no cover (jit)
+def _patch(vertices, triangles, c, s, tz, f, g, step, i0, j0, out):  # pragma: no cover (jit)
+    """Z-buffer of one mesh, turned by (c, s) and lifted by tz, into local samples.
+
+    Local sample (i, j) lies at x = (j + 0.5 − f)·step, y = −(i + 0.5 − g)·step; ``out`` holds
+    samples i0.. and j0... Each sample's value depends only on (i, j), never on the window, so
+    any split of the canvas gives the same numbers.
+    """
     rows, cols = out.shape
-    n_vertices = vertices.shape[0]
-    xs = np.empty(n_vertices)
-    ys = np.empty(n_vertices)
-    zs = np.empty(n_vertices)
-    x_end = x0 + cols * step
-    y_end = y_top - rows * step
+    n = vertices.shape[0]
+    xs = np.empty(n)
+    ys = np.empty(n)
+    zs = np.empty(n)
+    for k in range(n):
+        xs[k] = c * vertices[k, 0] - s * vertices[k, 1]
+        ys[k] = s * vertices[k, 0] + c * vertices[k, 1]
+        zs[k] = vertices[k, 2] + tz
     eps = 1e-9
-    for k in range(transforms.shape[0]):
-        c, s, tx, ty, tz = (transforms[k, 0], transforms[k, 1], transforms[k, 2],
-                            transforms[k, 3], transforms[k, 4])
-        xmin = np.inf
-        xmax = -np.inf
-        ymin = np.inf
-        ymax = -np.inf
-        for i in range(n_vertices):
-            x = c * vertices[i, 0] - s * vertices[i, 1] + tx
-            y = s * vertices[i, 0] + c * vertices[i, 1] + ty
-            xs[i] = x
-            ys[i] = y
-            zs[i] = vertices[i, 2] + tz
-            xmin = min(xmin, x)
-            xmax = max(xmax, x)
-            ymin = min(ymin, y)
-            ymax = max(ymax, y)
-        if xmax < x0 or xmin > x_end or ymax < y_end or ymin > y_top:
+    for t in range(triangles.shape[0]):
+        a = triangles[t, 0]
+        b = triangles[t, 1]
+        d = triangles[t, 2]
+        ax, ay, bx, by, dx, dy = xs[a], ys[a], xs[b], ys[b], xs[d], ys[d]
+        area = (bx - ax) * (dy - ay) - (dx - ax) * (by - ay)
+        if area <= 1e-12 * ((bx - ax) ** 2 + (by - ay) ** 2 + (dx - ax) ** 2 + (dy - ay) ** 2):
+            continue  # facing down or seen edge-on: never the top of a closed solid
+        lo_x = min(ax, bx, dx)
+        hi_x = max(ax, bx, dx)
+        lo_y = min(ay, by, dy)
+        hi_y = max(ay, by, dy)
+        j_lo = max(j0, int(np.ceil(lo_x / step - 0.5 + f - eps)))
+        j_hi = min(j0 + cols - 1, int(np.floor(hi_x / step - 0.5 + f + eps)))
+        i_lo = max(i0, int(np.ceil(g - 0.5 - hi_y / step - eps)))
+        i_hi = min(i0 + rows - 1, int(np.floor(g - 0.5 - lo_y / step + eps)))
+        if j_lo > j_hi or i_lo > i_hi:
             continue
-        for t in range(triangles.shape[0]):
-            a = triangles[t, 0]
-            b = triangles[t, 1]
-            d = triangles[t, 2]
-            ax, ay, bx, by, dx, dy = xs[a], ys[a], xs[b], ys[b], xs[d], ys[d]
-            area = (bx - ax) * (dy - ay) - (dx - ax) * (by - ay)
-            if area <= 1e-12 * ((bx - ax) ** 2 + (by - ay) ** 2 + (dx - ax) ** 2
-                                + (dy - ay) ** 2):
-                continue  # facing down or seen edge-on
-            lo_x = min(ax, bx, dx)
-            hi_x = max(ax, bx, dx)
-            lo_y = min(ay, by, dy)
-            hi_y = max(ay, by, dy)
-            c0 = max(0, int(np.ceil((lo_x - x0) / step - 0.5 - eps)))
-            c1 = min(cols - 1, int(np.floor((hi_x - x0) / step - 0.5 + eps)))
-            r0 = max(0, int(np.ceil((y_top - hi_y) / step - 0.5 - eps)))
-            r1 = min(rows - 1, int(np.floor((y_top - lo_y) / step - 0.5 + eps)))
-            if c0 > c1 or r0 > r1:
-                continue
-            za, zb, zd = zs[a], zs[b], zs[d]
-            inv = 1.0 / area
-            for r in range(r0, r1 + 1):
-                py = y_top - (r + 0.5) * step
-                for col in range(c0, c1 + 1):
-                    px = x0 + (col + 0.5) * step
-                    wa = ((bx - px) * (dy - py) - (dx - px) * (by - py)) * inv
-                    wb = ((dx - px) * (ay - py) - (ax - px) * (dy - py)) * inv
-                    wd = 1.0 - wa - wb
-                    if wa >= -eps and wb >= -eps and wd >= -eps:
-                        z = wa * za + wb * zb + wd * zd
-                        if z > out[r, col]:
-                            out[r, col] = z
+        za, zb, zd = zs[a], zs[b], zs[d]
+        inv = 1.0 / area
+        for i in range(i_lo, i_hi + 1):
+            py = -(i + 0.5 - g) * step
+            for j in range(j_lo, j_hi + 1):
+                px = (j + 0.5 - f) * step
+                wa = ((bx - px) * (dy - py) - (dx - px) * (by - py)) * inv
+                wb = ((dx - px) * (ay - py) - (ax - px) * (dy - py)) * inv
+                wd = 1.0 - wa - wb
+                if wa >= -eps and wb >= -eps and wd >= -eps:
+                    z = wa * za + wb * zb + wd * zd
+                    if z > out[i - i0, j - j0]:
+                        out[i - i0, j - j0] = z
 
 
-def rasterize(placements, grid: Grid, *, out: np.ndarray | None = None) -> np.ndarray:
-    """Height map (rows, cols), µm, of placed meshes over ``grid``: 0 where there is no solid.
+@numba.njit(cache=True, nogil=True)
+def _stamp(patch, i0, j0, anchors, r0, c0, out):  # pragma: no cover (jit)
+    """Raise ``out`` (window at r0, c0) to ``patch`` (local samples i0.., j0..) at every anchor."""
+    rows, cols = out.shape
+    p_rows, p_cols = patch.shape
+    for k in range(anchors.shape[0]):
+        top = anchors[k, 0] + i0 - r0
+        left = anchors[k, 1] + j0 - c0
+        if top >= rows or left >= cols or top + p_rows <= 0 or left + p_cols <= 0:
+            continue
+        for r in range(max(0, top), min(rows, top + p_rows)):
+            for col in range(max(0, left), min(cols, left + p_cols)):
+                v = patch[r - top, col - left]
+                if v > out[r, col]:
+                    out[r, col] = v
+
+
+class Group:
+    """Instances of one mesh that share rotation, lift and sub-sample phase.
+
+    They differ only by whole samples, so the mesh is rasterized once (a patch) and stamped at
+    each instance's anchor (m, n): local sample (i, j) is grid sample (m + i, n + j).
+    """
+
+    def __init__(self, mesh, c: float, s: float, tz: float, f: float, g: float,
+                 anchors: np.ndarray, step: float) -> None:
+        self.mesh, self.c, self.s, self.tz, self.f, self.g = mesh, c, s, tz, f, g
+        self.anchors = np.ascontiguousarray(anchors, dtype=np.int64)
+        self.step = step
+        xy = mesh.vertices[:, :2]
+        xs = c * xy[:, 0] - s * xy[:, 1]
+        ys = s * xy[:, 0] + c * xy[:, 1]
+        eps = 1e-9
+        self.j_lo = int(np.ceil(xs.min() / step - 0.5 + f - eps))
+        self.j_hi = int(np.floor(xs.max() / step - 0.5 + f + eps))
+        self.i_lo = int(np.ceil(g - 0.5 - ys.max() / step - eps))
+        self.i_hi = int(np.floor(g - 0.5 - ys.min() / step + eps))
+        # Bounding box of every instance's patch, in grid samples.
+        self.bounds = (int(self.anchors[:, 0].min()) + self.i_lo,
+                       int(self.anchors[:, 0].max()) + self.i_hi,
+                       int(self.anchors[:, 1].min()) + self.j_lo,
+                       int(self.anchors[:, 1].max()) + self.j_hi)
+        self._patch: np.ndarray | None = None
+
+    @property
+    def count(self) -> int:
+        return len(self.anchors)
+
+    def patch(self, i0: int, i1: int, j0: int, j1: int) -> np.ndarray:
+        """Local samples i0..i1, j0..j1 (inclusive) of the mesh's heights."""
+        out = np.zeros((i1 - i0 + 1, j1 - j0 + 1))
+        _patch(self.mesh.vertices, self.mesh.triangles, self.c, self.s, self.tz, self.f, self.g,
+               self.step, i0, j0, out)
+        return out
+
+    def full_patch(self) -> np.ndarray:
+        if self._patch is None:
+            self._patch = self.patch(self.i_lo, self.i_hi, self.j_lo, self.j_hi)
+        return self._patch
+
+    def raise_window(self, window: Window, out: np.ndarray, cache: bool) -> None:
+        """Raise ``out`` (the samples of ``window``) to this group's heights."""
+        if self.count == 1 and not cache:
+            m, n = self.anchors[0]
+            i0 = max(self.i_lo, window.r0 - m)
+            i1 = min(self.i_hi, window.r0 + window.rows - 1 - m)
+            j0 = max(self.j_lo, window.c0 - n)
+            j1 = min(self.j_hi, window.c0 + window.cols - 1 - n)
+            if i0 > i1 or j0 > j1:
+                return
+            _stamp(self.patch(i0, i1, j0, j1), i0, j0, self.anchors, window.r0, window.c0, out)
+            return
+        _stamp(self.full_patch(), self.i_lo, self.j_lo, self.anchors, window.r0, window.c0, out)
+
+
+class Plan:
+    """Placed meshes grouped for rasterization on one grid; render any window of it.
 
     Parameters
     ----------
     placements : iterable of scene.Placement
     grid : Grid
-    out : (rows, cols) float64 ndarray, optional
-        Heights to raise in place (the maximum is kept).
+        The whole sampling grid (its origin fixes every instance's anchor and phase).
     """
-    if out is None:
-        out = np.zeros((grid.rows, grid.cols))
-    for placement in placements:
-        mesh = placement.mesh
-        _zbuffer(mesh.vertices, mesh.triangles, np.ascontiguousarray(placement.transforms),
-                 float(grid.x0), float(grid.y_top), float(grid.step), out)
-    return out
+
+    def __init__(self, placements, grid: Grid) -> None:
+        self.grid = grid
+        self.groups: list[Group] = []
+        step = grid.step
+        for placement in placements:
+            if not len(placement.mesh.triangles):
+                continue
+            t = placement.transforms
+            u = (t[:, 2] - grid.x0) / step
+            v = (grid.y_top - t[:, 3]) / step
+            n, f = _phase(u)
+            m, g = _phase(v)
+            keys = np.column_stack([t[:, 0], t[:, 1], t[:, 4], f, g])
+            unique, inverse = np.unique(keys, axis=0, return_inverse=True)
+            inverse = inverse.ravel()
+            order = np.argsort(inverse, kind="stable")
+            splits = np.cumsum(np.bincount(inverse, minlength=len(unique)))[:-1]
+            for key, members in zip(unique, np.split(order, splits)):
+                c, s, tz, fk, gk = key
+                anchors = np.column_stack([m[members], n[members]])
+                self.groups.append(Group(placement.mesh, c, s, tz, fk / PHASE_QUANTUM,
+                                         gk / PHASE_QUANTUM, anchors, step))
+        bounds = np.array([grp.bounds for grp in self.groups], dtype=np.int64).reshape(-1, 4)
+        self._bounds = bounds
+        # Keep the patches of the groups with most instances, within the byte budget.
+        budget = PATCH_CACHE_BYTES
+        self._cached = np.zeros(len(self.groups), dtype=bool)
+        for index in sorted(range(len(self.groups)), key=lambda k: -self.groups[k].count):
+            grp = self.groups[index]
+            size = 8 * (grp.i_hi - grp.i_lo + 1) * (grp.j_hi - grp.j_lo + 1)
+            if grp.count > 1 and size <= budget:
+                self._cached[index] = True
+                budget -= size
+
+    def heights(self, window: Window | None = None) -> np.ndarray:
+        """Heights (µm) of the samples of ``window`` (the whole grid by default)."""
+        if window is None:
+            window = Window(0, 0, self.grid.rows, self.grid.cols)
+        out = np.zeros((window.rows, window.cols))
+        b = self._bounds
+        hits = np.flatnonzero((b[:, 0] <= window.r0 + window.rows - 1) & (b[:, 1] >= window.r0)
+                              & (b[:, 2] <= window.c0 + window.cols - 1) & (b[:, 3] >= window.c0))
+        for index in hits:
+            self.groups[index].raise_window(window, out, bool(self._cached[index]))
+        return out
+
+
+def _phase(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Whole and quantized fractional parts of sample coordinates: u ≈ n + f / PHASE_QUANTUM."""
+    n = np.floor(u)
+    f = np.rint((u - n) * PHASE_QUANTUM)
+    wrap = f >= PHASE_QUANTUM
+    n = n + wrap
+    f = np.where(wrap, 0.0, f)
+    return n.astype(np.int64), f
+
+
+def rasterize(placements, grid: Grid, window: Window | None = None) -> np.ndarray:
+    """Height map, µm, of placed meshes over ``grid`` (or one ``window`` of it): the highest
+    surface above each sample point, 0 where there is no solid.
+
+    Parameters
+    ----------
+    placements : iterable of scene.Placement
+    grid : Grid
+    window : Window, optional
+        Rows and columns of ``grid`` to render; any split of a grid into windows gives exactly
+        the values of the whole.
+    """
+    return Plan(placements, grid).heights(window)
 
 
 def block_mean(samples: np.ndarray, n: int) -> np.ndarray:

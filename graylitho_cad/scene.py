@@ -73,9 +73,15 @@ class Item:
         lows, highs = [], []
         for placement in self.placements:
             hull = placement.mesh.footprint_hull
-            points = apply(placement.transforms, np.column_stack([hull, np.zeros(len(hull))]))
-            lows.append(points[..., :2].reshape(-1, 2).min(axis=0))
-            highs.append(points[..., :2].reshape(-1, 2).max(axis=0))
+            t = placement.transforms
+            # Instances that share a rotation share the turned hull's extent: add translations.
+            turns, which = np.unique(t[:, :2], axis=0, return_inverse=True)
+            for k, (c, s) in enumerate(turns):
+                x = c * hull[:, 0] - s * hull[:, 1]
+                y = s * hull[:, 0] + c * hull[:, 1]
+                moves = t[which.ravel() == k, 2:4]
+                lows.append(moves.min(axis=0) + [x.min(), y.min()])
+                highs.append(moves.max(axis=0) + [x.max(), y.max()])
         return np.array([np.min(lows, axis=0), np.max(highs, axis=0)])
 
     def top(self) -> float:
@@ -93,13 +99,15 @@ class Scene:
 
     items: list[Item] = field(default_factory=list)
     tolerance: float = DEFAULT_TOLERANCE
+    cache: bool = True
     #: Seconds spent building solids, tessellating them and evaluating booleans.
     timings: dict = field(default_factory=lambda: {"build": 0.0, "tessellate": 0.0,
                                                    "boolean": 0.0})
     _meshes: dict = field(default_factory=dict, repr=False)
 
     @classmethod
-    def build(cls, shapes: list[Shape], *, tolerance: float = DEFAULT_TOLERANCE) -> Scene:
+    def build(cls, shapes: list[Shape], *, tolerance: float = DEFAULT_TOLERANCE,
+              cache: bool = True) -> Scene:
         """Expand and tessellate ``shapes`` (top-level shapes are united).
 
         Parameters
@@ -107,8 +115,10 @@ class Scene:
         shapes : list of Shape
         tolerance : float, > 0
             Largest distance between a curved surface and its triangles, µm.
+        cache : bool
+            Load and store tessellations in the on-disk cache (:mod:`graylitho_cad.cache`).
         """
-        scene = cls(tolerance=tolerance)
+        scene = cls(tolerance=tolerance, cache=cache)
         for node in shapes:
             placements = tuple(p for p in scene._expand(node) if len(p.mesh.triangles))
             if not placements:
@@ -126,8 +136,22 @@ class Scene:
     def _mesh(self, node: Shape) -> TriMesh:
         key = (node.type, node.params)
         if key not in self._meshes:
-            self._meshes[key] = self._solid_mesh(node)
+            self._meshes[key] = self._cached(node, self._solid_mesh)
         return self._meshes[key]
+
+    def _cached(self, node: Shape, make) -> TriMesh:
+        """``make(node)``, through the on-disk cache (custom build123d parts are not cached)."""
+        if not self.cache or _has_part(node):
+            return make(node)
+        from . import cache
+
+        description = {k: v for k, v in node.to_dict().items() if k not in ("at", "rotate", "z")}
+        key = cache.mesh_key(description, self.tolerance)
+        mesh = cache.load_mesh(key)
+        if mesh is None:
+            mesh = make(node)
+            cache.store_mesh(key, mesh)
+        return mesh
 
     def _solid_mesh(self, node: Shape) -> TriMesh:
         start = time.perf_counter()
@@ -172,7 +196,10 @@ class Scene:
         if node.type == "union":
             return [Placement(p.mesh, compose(here, p.transforms))
                     for child in params.shapes for p in self._expand(child)]
-        return [Placement(self._boolean(node), here)]
+        key = (node.type, node.params)
+        if key not in self._meshes:
+            self._meshes[key] = self._cached(node, self._boolean)
+        return [Placement(self._meshes[key], here)]
 
     def _boolean(self, node: Shape) -> TriMesh:
         import manifold3d
@@ -204,6 +231,17 @@ class Scene:
         mesh = from_manifold(result)
         self.timings["boolean"] += time.perf_counter() - start
         return mesh
+
+
+def _has_part(node: Shape) -> bool:
+    """Whether a custom build123d part is in ``node``'s tree (it has no stable cache key)."""
+    if node.type == "part":
+        return True
+    for _, value in node.params:
+        members = value if isinstance(value, tuple) else (value,)
+        if any(isinstance(m, Shape) and _has_part(m) for m in members):
+            return True
+    return False
 
 
 def _centred(mesh: TriMesh) -> TriMesh:

@@ -44,3 +44,27 @@ def write_tiff(path: str | os.PathLike, image: np.ndarray, *, pixel: float,
         tifffile.imwrite(tmp, image, photometric="minisblack", compression=None,
                          metadata=None, software=False, **_resolution(pixel))
     return Path(path)
+
+
+def write_tiled_tiff(path: str | os.PathLike, tiles, *, shape: tuple[int, int], dtype,
+                     tile: int, pixel: float, force: bool = False) -> Path:
+    """Write a tiled BigTIFF from an iterable of tiles in row-major order, atomically.
+
+    Each tile is ``tile`` x ``tile`` pixels except at the right and bottom edges; only a few
+    tiles are ever held in memory.
+    """
+    import tifffile
+
+    def padded():
+        for block in tiles:
+            if block.shape != (tile, tile):
+                full = np.zeros((tile, tile), dtype=block.dtype)
+                full[:block.shape[0], :block.shape[1]] = block
+                block = full
+            yield np.ascontiguousarray(block)
+
+    with atomic_path(path, force=force) as tmp:
+        tifffile.imwrite(tmp, padded(), shape=shape, dtype=np.dtype(dtype), tile=(tile, tile),
+                         bigtiff=True, photometric="minisblack", compression=None,
+                         metadata=None, software=False, **_resolution(pixel))
+    return Path(path)

@@ -1,0 +1,129 @@
+"""Rendering by windows: any canvas in tiles, serially, in worker processes or on a Dask cluster.
+
+Every window of a plan gives exactly the numbers of the same pixels of the whole (see
+:class:`graylitho_cad.raster.Plan`), so a mask is byte-identical whatever the tiling and the
+number of workers. Results come back in order, with a bounded number in flight, so memory stays
+bounded by a few tiles.
+"""
+
+from __future__ import annotations
+
+import collections
+import sys
+from collections.abc import Callable, Iterable, Iterator
+from typing import Any
+
+from .raster import Window
+
+#: Tiles in flight per worker: enough to keep workers busy, few enough to bound memory.
+IN_FLIGHT_PER_WORKER = 2
+
+_JOB: Any = None  # the job a forked worker process runs, set before the pool starts
+
+
+def tile_windows(rows: int, cols: int, tile: int) -> list[Window]:
+    """Row-major tiles of ``tile`` x ``tile`` pixels covering rows x cols (edges smaller).
+
+    >>> [(w.r0, w.c0, w.rows, w.cols) for w in tile_windows(3, 5, 2)]
+    [(0, 0, 2, 2), (0, 2, 2, 2), (0, 4, 2, 1), (2, 0, 1, 2), (2, 2, 1, 2), (2, 4, 1, 1)]
+    """
+    return [Window(r, c, min(tile, rows - r), min(tile, cols - c))
+            for r in range(0, rows, tile) for c in range(0, cols, tile)]
+
+
+def _run_forked(window: Window):
+    return _JOB(window)
+
+
+def map_windows(job: Callable[[Window], Any], windows: Iterable[Window], *, workers: int = 1,
+                scheduler: str | None = None) -> Iterator[Any]:
+    """``job(window)`` for each window, in order.
+
+    Parameters
+    ----------
+    job : callable
+        Must be picklable for a Dask ``scheduler``; worker processes inherit it by fork.
+    workers : int, >= 1
+        Local worker processes (1: this process).
+    scheduler : str, optional
+        Address of a Dask distributed scheduler (``tcp://host:8786``), or a
+        ``distributed.Client``; the job is sent to the cluster once.
+    """
+    windows = list(windows)
+    if scheduler is not None:
+        yield from _map_dask(job, windows, scheduler)
+    elif workers <= 1 or len(windows) <= 1:
+        for window in windows:
+            yield job(window)
+    else:
+        yield from _map_processes(job, windows, workers)
+
+
+def _bounded(submit: Callable[[Window], Any], result: Callable[[Any], Any],
+             windows: list[Window], limit: int) -> Iterator[Any]:
+    pending: collections.deque = collections.deque()
+    feed = iter(windows)
+    for window in feed:
+        pending.append(submit(window))
+        if len(pending) >= limit:
+            break
+    while pending:
+        done = pending.popleft()
+        for window in feed:
+            pending.append(submit(window))
+            break
+        yield result(done)
+
+
+def _map_processes(job, windows: list[Window], workers: int) -> Iterator[Any]:
+    import concurrent.futures
+    import multiprocessing
+
+    global _JOB
+    _JOB = job
+    context = multiprocessing.get_context("fork")
+    with concurrent.futures.ProcessPoolExecutor(max_workers=workers,
+                                                mp_context=context) as pool:
+        yield from _bounded(lambda w: pool.submit(_run_forked, w), lambda f: f.result(),
+                            windows, workers * IN_FLIGHT_PER_WORKER)
+    _JOB = None
+
+
+def _map_dask(job, windows: list[Window], scheduler) -> Iterator[Any]:
+    try:
+        from distributed import Client
+    except ImportError:  # pragma: no cover
+        from .errors import UsageError
+
+        raise UsageError("--scheduler needs Dask distributed: pip install "
+                         "'graylitho-cad[cluster]'") from None
+    own = not hasattr(scheduler, "submit")
+    client = Client(scheduler, set_as_default=False) if own else scheduler
+    try:
+        remote_job = client.scatter(job, broadcast=True)
+        workers = max(1, len(client.scheduler_info().get("workers", {})))
+        yield from _bounded(lambda w: client.submit(_call, remote_job, w, pure=False),
+                            lambda f: f.result(), windows, workers * IN_FLIGHT_PER_WORKER)
+    finally:
+        if own:
+            client.close()
+
+
+def _call(job, window):
+    return job(window)
+
+
+class Progress:
+    """A one-line progress count on stderr, shown only on a terminal and for several tiles."""
+
+    def __init__(self, total: int, *, enabled: bool = True, label: str = "tiles") -> None:
+        self.total, self.done, self.label = total, 0, label
+        self.enabled = enabled and total > 4 and sys.stderr.isatty()
+
+    def step(self) -> None:
+        self.done += 1
+        if self.enabled:
+            sys.stderr.write(f"\rrendering {self.label}: {self.done}/{self.total}")
+            if self.done == self.total:
+                sys.stderr.write("\n")
+            sys.stderr.flush()
