@@ -1,0 +1,198 @@
+"""Tiles, workers, clusters and caches change how a mask is made, never what it is."""
+
+from __future__ import annotations
+
+import hashlib
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+import tifffile
+
+from graylitho_cad import Recipe, Shape
+from graylitho_cad.cli import main
+from graylitho_cad.errors import UsageError
+from graylitho_cad.pipeline import prepare, render, render_tiled
+from graylitho_cad.raster import Window, rasterize
+from graylitho_cad.recipe import load_recipe
+
+SCENE = [
+    Shape.of("lens_array", lens={"diameter": 14, "sag": 5}, pitch=[16, 15.3], count=[6, 5],
+             packing="hex", at=(50, 45), rotate=10),
+    Shape.of("sinusoid", size=[40, 30], period=[20, None], amplitude=2, at=(120, 40)),
+    Shape.of("difference", base={"type": "cube", "at": [150, 60], "size": [30, 30, 8]},
+             minus=[{"type": "cylinder", "at": [150, 60], "radius": 8, "height": 6, "z": 3}]),
+    Shape.of("cone", radius=12, height=9, at=(185, 20)),
+]
+
+
+@pytest.fixture(scope="module")
+def recipe() -> Recipe:
+    return Recipe.create(size=(200, 90), pixel=0.5, max_depth=10, shapes=SCENE)
+
+
+@pytest.fixture(scope="module")
+def whole(recipe):
+    return render(recipe)
+
+
+def sha(path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+@pytest.mark.parametrize("rows, cols", [(1, 1), (37, 53), (64, 400), (180, 7)])
+def test_any_split_into_windows_gives_the_whole(recipe, whole, rows, cols):
+    plan = prepare(recipe).plan
+    height, width = whole.heights.shape
+    out = np.zeros_like(whole.heights)
+    for r in range(0, height, rows):
+        for c in range(0, width, cols):
+            window = Window(r, c, min(rows, height - r), min(cols, width - c))
+            out[r:r + window.rows, c:c + window.cols] = plan.heights(window)
+    assert np.array_equal(out, whole.heights)  # exactly, not approximately
+
+
+def test_instances_share_one_patch_per_phase(recipe):
+    prepared = prepare(recipe)
+    by_mesh: dict[int, int] = {}
+    for group in prepared.plan.groups:
+        by_mesh[id(group.mesh)] = by_mesh.get(id(group.mesh), 0) + group.count
+    assert sorted(by_mesh.values()) == [1, 1, 1, 30]  # every instance in exactly one group
+    square = Recipe.create(size=(200, 90), pixel=0.5, max_depth=10, shapes=[
+        Shape.of("lens_array", lens={"diameter": 14, "sag": 5}, pitch=16, count=[10, 4],
+                 at=(100, 45))])
+    groups = prepare(square).plan.groups
+    assert [g.count for g in groups] == [40]  # a 32-pixel pitch: one phase, one patch
+
+
+def test_grouped_rasterization_matches_one_mesh_per_instance(recipe, whole):
+    """Stamping patches gives the z-buffer of each instance rasterized on its own."""
+    scene = prepare(recipe).scene
+    grid = recipe.canvas.grid()
+    one_by_one = np.zeros(recipe.canvas.shape)
+    for placement in scene.placements:
+        for t in placement.transforms:
+            single = type(placement)(placement.mesh, t[None, :])
+            one_by_one = np.maximum(one_by_one, rasterize([single], grid))
+    assert np.array_equal(one_by_one, whole.heights)
+
+
+def test_workers_give_the_same_rendering(recipe, whole):
+    parallel = render(recipe, workers=2)
+    assert np.array_equal(parallel.gray, whole.gray)
+    assert np.array_equal(parallel.depth, whole.depth)
+
+
+def write_recipe(tmp_path, extra: str = "") -> str:
+    path = tmp_path / "r.yaml"
+    path.write_text(textwrap.dedent(f"""\
+        canvas: {{size: [200, 90], pixel: 0.5}}
+        max_depth: 10
+        {extra}
+        shapes:
+          - {{type: lens_array, at: [55, 45], lens: {{diameter: 14, sag: 5}}, pitch: [16, 15.3],
+              count: [5, 4], packing: hex, rotate: 10}}
+          - {{type: sinusoid, at: [120, 40], size: [40, 30], period: [20, null], amplitude: 2}}
+          - {{type: cone, at: [185, 20], radius: 12, height: 9}}
+        """))
+    return str(path)
+
+
+@pytest.mark.parametrize("mirror", ["none", "x", "y"])
+def test_tiled_bigtiff_holds_the_one_piece_mask(tmp_path, mirror):
+    recipe = write_recipe(tmp_path, f"mirror: {mirror}")
+    one, tiled = tmp_path / "one.tif", tmp_path / "tiled.tif"
+    assert main(["render", recipe, "-o", str(one), "--depth", str(tmp_path / "one-d.tif"),
+                 "-q"]) == 0
+    assert main(["render", recipe, "-o", str(tiled), "--tile", "64", "--depth",
+                 str(tmp_path / "tiled-d.tif"), "--preview", str(tmp_path / "p.png"), "-q"]) == 0
+    with tifffile.TiffFile(tiled) as tif:
+        page = tif.pages[0]
+        assert tif.is_bigtiff and page.is_tiled and (page.tilelength, page.tilewidth) == (64, 64)
+        assert page.compression == 1 and page.photometric == 1
+        tiled_mask = page.asarray()
+    assert np.array_equal(tiled_mask, tifffile.imread(one))
+    assert np.array_equal(tifffile.imread(tmp_path / "tiled-d.tif"),
+                          tifffile.imread(tmp_path / "one-d.tif"))
+
+
+def test_tiled_bytes_do_not_depend_on_workers(tmp_path):
+    recipe = write_recipe(tmp_path)
+    outputs = []
+    for workers in ("1", "2"):
+        folder = tmp_path / f"w{workers}"
+        folder.mkdir()
+        mask = folder / "m.tif"
+        assert main(["render", recipe, "-o", str(mask), "--tile", "96", "--workers", workers,
+                     "--depth", str(folder / "d.tif"), "-q"]) == 0
+        outputs.append([sha(folder / name) for name in ("m.tif", "d.tif", "m.json")])
+    assert outputs[0] == outputs[1]
+
+
+def test_dask_cluster_renders_the_same_bytes(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    recipe = write_recipe(tmp_path)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        assert main(["render", recipe, "-o", str(tmp_path / "cluster.tif"), "--tile", "64",
+                     "--scheduler", cluster.scheduler_address, "-q"]) == 0
+        assert main(["render", recipe, "-o", str(tmp_path / "local2.tif"), "--tile", "64",
+                     "-q"]) == 0
+    assert sha(tmp_path / "cluster.tif") == sha(tmp_path / "local2.tif")
+    assert np.array_equal(tifffile.imread(tmp_path / "cluster.tif"),
+                          render(load_recipe(recipe)).gray)
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--tile", "100"], "--tile 100 must be a positive multiple of 16 pixels"),
+    (["--workers", "0"], "--workers 0 must be >= 1"),
+])
+def test_bad_tiling_options(tmp_path, capsys, args, message):
+    recipe = write_recipe(tmp_path)
+    assert main(["render", recipe, "-o", str(tmp_path / "m.tif"), *args]) == 2
+    assert capsys.readouterr().err == f"graylitho: error: {message}\n"
+    assert not (tmp_path / "m.tif").exists()
+
+
+def test_dither_cannot_be_tiled(tmp_path):
+    recipe = Recipe.create(size=(40, 40), pixel=0.5, max_depth=10, dither="floyd-steinberg",
+                           shapes=[Shape.of("cone", radius=10, height=9, at=(20, 20))])
+    with pytest.raises(UsageError, match="cannot be rendered tile by tile"):
+        render_tiled(recipe, tmp_path / "m.tif", tile=64)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_no_progress_when_not_a_terminal(tmp_path):
+    recipe = write_recipe(tmp_path)
+    done = subprocess.run([sys.executable, "-m", "graylitho_cad.cli", "render", recipe, "-o",
+                           str(tmp_path / "m.tif"), "--tile", "32"], capture_output=True,
+                          text=True)
+    assert done.returncode == 0 and done.stderr == ""
+
+
+def test_second_render_loads_meshes_without_build123d(tmp_path):
+    recipe = write_recipe(tmp_path)
+    env_cache = {"GRAYLITHO_CACHE": str(tmp_path / "cache")}
+    probe = ("import sys; from graylitho_cad.cli import main; "
+             "status = main(sys.argv[1:]); print('build123d' in sys.modules); sys.exit(status)")
+    runs = []
+    for name in ("a", "b"):
+        done = subprocess.run([sys.executable, "-c", probe, "render", recipe, "-o",
+                               str(tmp_path / f"{name}.tif"), "-q"], capture_output=True,
+                              text=True, env={**__import__("os").environ, **env_cache})
+        assert done.returncode == 0, done.stderr
+        runs.append(done.stdout.strip())
+    assert runs == ["True", "False"]
+    assert sha(tmp_path / "a.tif") == sha(tmp_path / "b.tif")
+    assert main(["render", recipe, "-o", str(tmp_path / "c.tif"), "--no-cache", "-q"]) == 0
+    assert sha(tmp_path / "c.tif") == sha(tmp_path / "a.tif")
+
+
+def test_cli_help_imports_nothing_heavy():
+    probe = ("import sys; from graylitho_cad.cli import build_parser; build_parser(); "
+             "print(sorted(m for m in ('numba', 'build123d', 'numpy', 'scipy', 'manifold3d') "
+             "if m in sys.modules))")
+    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True)
+    assert done.stdout.strip() == "[]", done.stderr
