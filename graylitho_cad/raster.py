@@ -226,25 +226,13 @@ class Plan:
     def __init__(self, placements, grid: Grid) -> None:
         self.grid = grid
         self.groups: list[Group] = []
-        step = grid.step
+        #: Placements evaluated per window (regional booleans), with ``meshes_for(box)``.
+        self.regional = []
         for placement in placements:
-            if not len(placement.mesh.triangles):
-                continue
-            t = placement.transforms
-            u = (t[:, 2] - grid.x0) / step
-            v = (grid.y_top - t[:, 3]) / step
-            n, f = _phase(u)
-            m, g = _phase(v)
-            keys = np.column_stack([t[:, 0], t[:, 1], t[:, 4], f, g])
-            unique, inverse = np.unique(keys, axis=0, return_inverse=True)
-            inverse = inverse.ravel()
-            order = np.argsort(inverse, kind="stable")
-            splits = np.cumsum(np.bincount(inverse, minlength=len(unique)))[:-1]
-            for key, members in zip(unique, np.split(order, splits)):
-                c, s, tz, fk, gk = key
-                anchors = np.column_stack([m[members], n[members]])
-                self.groups.append(Group(placement.mesh, c, s, tz, fk / PHASE_QUANTUM,
-                                         gk / PHASE_QUANTUM, anchors, step))
+            if hasattr(placement, "meshes_for"):
+                self.regional.append(placement)
+            elif len(placement.mesh.triangles):
+                self.groups += groups_of(placement.mesh, placement.transforms, grid)
         bounds = np.array([grp.bounds for grp in self.groups], dtype=np.int64).reshape(-1, 4)
         self._bounds = bounds
         # Keep the patches of the groups with most instances, within the byte budget.
@@ -267,7 +255,36 @@ class Plan:
                               & (b[:, 2] <= window.c0 + window.cols - 1) & (b[:, 3] >= window.c0))
         for index in hits:
             self.groups[index].raise_window(window, out, bool(self._cached[index]))
+        if self.regional:
+            g = self.grid
+            box = np.array([[g.x0 + window.c0 * g.step, g.y_top - (window.r0 + window.rows) * g.step],
+                            [g.x0 + (window.c0 + window.cols) * g.step, g.y_top - window.r0 * g.step]])
+            for placement in self.regional:
+                for mesh in placement.meshes_for(box):
+                    for group in groups_of(mesh, placement.transforms, g):
+                        group.raise_window(window, out, False)
         return out
+
+
+def groups_of(mesh, transforms: np.ndarray, grid: Grid) -> list[Group]:
+    """The instances of one mesh, grouped by rotation, lift and sub-sample phase on ``grid``."""
+    step = grid.step
+    u = (transforms[:, 2] - grid.x0) / step
+    v = (grid.y_top - transforms[:, 3]) / step
+    n, f = _phase(u)
+    m, g = _phase(v)
+    keys = np.column_stack([transforms[:, 0], transforms[:, 1], transforms[:, 4], f, g])
+    unique, inverse = np.unique(keys, axis=0, return_inverse=True)
+    inverse = inverse.ravel()
+    order = np.argsort(inverse, kind="stable")
+    splits = np.cumsum(np.bincount(inverse, minlength=len(unique)))[:-1]
+    groups = []
+    for key, members in zip(unique, np.split(order, splits)):
+        c, s, tz, fk, gk = key
+        anchors = np.column_stack([m[members], n[members]])
+        groups.append(Group(mesh, c, s, tz, fk / PHASE_QUANTUM, gk / PHASE_QUANTUM, anchors,
+                            step))
+    return groups
 
 
 def _phase(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

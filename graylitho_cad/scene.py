@@ -3,7 +3,9 @@
 Each unique solid is tessellated once at the origin (footprint centred, base on z = 0) and placed
 by transforms ``(cos θ, sin θ, tx, ty, tz)``. Arrays and unions stay sets of instances: the top
 view of a union is the maximum of the instances' heights, so no boolean is needed. Difference and
-intersection are evaluated exactly with manifold3d and become one new mesh.
+intersection are evaluated exactly with manifold3d and become one new mesh; when their operands
+are large (a plate minus a million holes) they are evaluated cell by cell, only in the cells a
+render needs, over the instances that touch each cell (:class:`RegionalBoolean`).
 """
 
 from __future__ import annotations
@@ -21,6 +23,12 @@ from .mesh import TriMesh, from_manifold, to_manifold
 from .tessellate import DEFAULT_TOLERANCE, tessellate
 
 IDENTITY = np.array([[1.0, 0.0, 0.0, 0.0, 0.0]])
+#: Booleans whose operands hold more triangles than this are evaluated cell by cell.
+REGIONAL_TRIANGLES = 2_000_000
+#: Side, µm, of the fixed cells (in the boolean's own frame) of a regional boolean.
+BOOLEAN_CELL = 200.0
+#: Cells of a regional boolean kept evaluated at once.
+CELLS_KEPT = 64
 
 
 def transform(*, at=(0.0, 0.0), rotate: float = 0.0, z: float = 0.0) -> np.ndarray:
@@ -56,6 +64,32 @@ class Placement:
     def count(self) -> int:
         return len(self.transforms)
 
+    def footprint(self) -> np.ndarray:
+        """[[xmin, ymin], [xmax, ymax]] over all instances, µm."""
+        boxes = self.instance_boxes()
+        return np.array([boxes[:, :2].min(axis=0), boxes[:, 2:].max(axis=0)])
+
+    def instance_boxes(self) -> np.ndarray:
+        """(n, 4) [xmin, ymin, xmax, ymax] of each instance's exact footprint, µm."""
+        hull = self.mesh.footprint_hull
+        t = self.transforms
+        boxes = np.empty((len(t), 4))
+        # Instances that share a rotation share the turned hull's extent: add translations.
+        turns, which = np.unique(t[:, :2], axis=0, return_inverse=True)
+        which = which.ravel()
+        for k, (c, s) in enumerate(turns):
+            x = c * hull[:, 0] - s * hull[:, 1]
+            y = s * hull[:, 0] + c * hull[:, 1]
+            rows = which == k
+            boxes[rows] = t[rows][:, [2, 3, 2, 3]] + [x.min(), y.min(), x.max(), y.max()]
+        return boxes
+
+    def top(self) -> float:
+        return float(self.mesh.bounds[1, 2] + self.transforms[:, 4].max())
+
+    def triangle_count(self) -> int:
+        return len(self.mesh.triangles) * self.count
+
 
 @dataclass(frozen=True, eq=False)
 class Item:
@@ -69,28 +103,17 @@ class Item:
         return self.shape.where or self.shape.type
 
     def footprint(self) -> np.ndarray:
-        """[[xmin, ymin], [xmax, ymax]] of the exact footprint, µm."""
-        lows, highs = [], []
-        for placement in self.placements:
-            hull = placement.mesh.footprint_hull
-            t = placement.transforms
-            # Instances that share a rotation share the turned hull's extent: add translations.
-            turns, which = np.unique(t[:, :2], axis=0, return_inverse=True)
-            for k, (c, s) in enumerate(turns):
-                x = c * hull[:, 0] - s * hull[:, 1]
-                y = s * hull[:, 0] + c * hull[:, 1]
-                moves = t[which.ravel() == k, 2:4]
-                lows.append(moves.min(axis=0) + [x.min(), y.min()])
-                highs.append(moves.max(axis=0) + [x.max(), y.max()])
-        return np.array([np.min(lows, axis=0), np.max(highs, axis=0)])
+        """[[xmin, ymin], [xmax, ymax]] of the footprint, µm (of a regional boolean: of its
+        base, or of what all its operands share)."""
+        boxes = np.array([p.footprint() for p in self.placements])
+        return np.array([boxes[:, 0].min(axis=0), boxes[:, 1].max(axis=0)])
 
     def top(self) -> float:
-        """Highest z of the shape, µm."""
-        return max(float(p.mesh.bounds[1, 2] + p.transforms[:, 4].max()) for p in self.placements
-                   if len(p.mesh.triangles))
+        """Highest z of the shape, µm (of a regional boolean: of its base)."""
+        return max(p.top() for p in self.placements)
 
     def triangle_count(self) -> int:
-        return sum(len(p.mesh.triangles) * p.count for p in self.placements)
+        return sum(p.triangle_count() for p in self.placements)
 
 
 @dataclass
@@ -120,7 +143,7 @@ class Scene:
         """
         scene = cls(tolerance=tolerance, cache=cache)
         for node in shapes:
-            placements = tuple(p for p in scene._expand(node) if len(p.mesh.triangles))
+            placements = tuple(p for p in scene._expand(node) if p.triangle_count())
             if not placements:
                 raise ShapeError(f"{node.where or node.type}: the shape is empty")
             scene.items.append(Item(shape=node, placements=placements))
@@ -197,40 +220,143 @@ class Scene:
             return [Placement(p.mesh, compose(here, p.transforms))
                     for child in params.shapes for p in self._expand(child)]
         key = (node.type, node.params)
-        if key not in self._meshes:
-            self._meshes[key] = self._cached(node, self._boolean)
+        if key in self._meshes:
+            return [Placement(self._meshes[key], here)]
+        children = [params.base, *params.minus] if node.type == "difference" else \
+            list(params.shapes)
+        operands = [self._expand(child) for child in children]
+        if node.type == "difference":
+            operands = [operands[0], [p for group in operands[1:] for p in group]]
+        size = sum(p.triangle_count() for group in operands for p in group)
+        if size > REGIONAL_TRIANGLES:
+            return [RegionalPlacement(RegionalBoolean(node, operands), here)]
+        self._meshes[key] = self._cached(node, lambda _: self._boolean(node, operands))
         return [Placement(self._meshes[key], here)]
 
-    def _boolean(self, node: Shape) -> TriMesh:
-        import manifold3d
-
-        def solid(children) -> manifold3d.Manifold:
-            parts = []
-            for child in children:
-                for p in self._expand(child):
-                    base = to_manifold(p.mesh, label=child.where or child.type)
-                    for t in p.transforms:
-                        c, s, tx, ty, tz = t
-                        matrix = [[c, -s, 0.0, tx], [s, c, 0.0, ty], [0.0, 0.0, 1.0, tz]]
-                        parts.append(base.transform(matrix))
-            if len(parts) == 1:
-                return parts[0]
-            return manifold3d.Manifold.batch_boolean(parts, manifold3d.OpType.Add)
-
-        params = node.params
-        if node.type == "difference":
-            base, minus = solid([params.base]), solid(params.minus)
-            start = time.perf_counter()
-            result = base - minus
-        else:
-            operands = [solid([child]) for child in params.shapes]
-            start = time.perf_counter()
-            result = operands[0]
-            for other in operands[1:]:
-                result = result ^ other
-        mesh = from_manifold(result)
+    def _boolean(self, node: Shape, operands: list[list[Placement]]) -> TriMesh:
+        start = time.perf_counter()
+        mesh = evaluate_boolean(node.type, operands, label=node.where or node.type)
         self.timings["boolean"] += time.perf_counter() - start
         return mesh
+
+
+def evaluate_boolean(kind: str, operands: list[list[Placement]], *, label: str,
+                     box: tuple[float, float, float, float] | None = None) -> TriMesh:
+    """The mesh of ``difference`` (first operand minus the others) or ``intersection``.
+
+    Each operand is the union of its placed instances; with ``box`` (xmin, ymin, xmax, ymax) the
+    result is clipped to that vertical prism and only instances touching it take part.
+    """
+    import manifold3d
+
+    def solid(placements: list[Placement]):
+        parts = []
+        for p in placements:
+            transforms = p.transforms
+            if box is not None:
+                b = p.instance_boxes()
+                transforms = transforms[(b[:, 0] <= box[2]) & (b[:, 2] >= box[0]) &
+                                        (b[:, 1] <= box[3]) & (b[:, 3] >= box[1])]
+            if not len(transforms):
+                continue
+            base = to_manifold(p.mesh, label=label)
+            for c, s, tx, ty, tz in transforms:
+                parts.append(base.transform([[c, -s, 0.0, tx], [s, c, 0.0, ty],
+                                             [0.0, 0.0, 1.0, tz]]))
+        if not parts:
+            return manifold3d.Manifold()
+        return parts[0] if len(parts) == 1 else \
+            manifold3d.Manifold.batch_boolean(parts, manifold3d.OpType.Add)
+
+    solids = [solid(group) for group in operands]
+    if box is not None:
+        top = max((p.top() for group in operands for p in group), default=0.0)
+        clip = manifold3d.Manifold.cube([box[2] - box[0], box[3] - box[1], top + 2.0]) \
+            .translate([box[0], box[1], -1.0])
+        solids[0] = solids[0] ^ clip
+    result = solids[0]
+    for other in solids[1:]:
+        result = result - other if kind == "difference" else result ^ other
+    return from_manifold(result)
+
+
+class RegionalBoolean:
+    """A large difference or intersection, evaluated only in the cells that a render needs.
+
+    Cells are squares of :data:`BOOLEAN_CELL` µm fixed in the boolean's own frame, so the numbers
+    rendered never depend on how a canvas is split into tiles. Each cell takes only the operand
+    instances that touch it and is clipped to its prism, so its top surface is exactly that of
+    the whole boolean there.
+    """
+
+    def __init__(self, node: Shape, operands: list[list[Placement]]) -> None:
+        self.node, self.operands = node, operands
+        self.label = node.where or node.type
+        boxes = [np.array([p.footprint() for p in group]) for group in operands]
+        spans = [np.array([b[:, 0].min(axis=0), b[:, 1].max(axis=0)]) for b in boxes if len(b)]
+        if node.type == "difference":
+            self.bounds = spans[0]
+            self.top = max(p.top() for p in operands[0])
+        else:
+            self.bounds = np.array([np.max([s[0] for s in spans], axis=0),
+                                    np.min([s[1] for s in spans], axis=0)])
+            self.top = min(max(p.top() for p in group) for group in operands)
+        self.triangles = sum(p.triangle_count() for group in operands for p in group)
+        self._cells: dict[tuple[int, int], TriMesh | None] = {}
+
+    def cells(self, box: np.ndarray) -> list[tuple[int, int]]:
+        """Cells that meet ``box`` [[xmin, ymin], [xmax, ymax]] (boolean frame) and the bounds."""
+        low = np.maximum(box[0], self.bounds[0])
+        high = np.minimum(box[1], self.bounds[1])
+        if np.any(low > high):
+            return []
+        (i0, j0), (i1, j1) = np.floor(low / BOOLEAN_CELL), np.floor(high / BOOLEAN_CELL)
+        return [(i, j) for j in range(int(j0), int(j1) + 1) for i in range(int(i0), int(i1) + 1)]
+
+    def cell(self, index: tuple[int, int]) -> TriMesh | None:
+        """The boolean clipped to one cell (None where it is empty)."""
+        if index not in self._cells:
+            if len(self._cells) >= CELLS_KEPT:
+                self._cells.pop(next(iter(self._cells)))
+            x0, y0 = index[0] * BOOLEAN_CELL, index[1] * BOOLEAN_CELL
+            mesh = evaluate_boolean(self.node.type, self.operands, label=self.label,
+                                    box=(x0, y0, x0 + BOOLEAN_CELL, y0 + BOOLEAN_CELL))
+            self._cells[index] = mesh if len(mesh.triangles) else None
+        return self._cells[index]
+
+
+@dataclass(frozen=True, eq=False)
+class RegionalPlacement:
+    """A regional boolean placed by one transform."""
+
+    regional: RegionalBoolean
+    transforms: np.ndarray
+
+    @property
+    def count(self) -> int:
+        return 1
+
+    def footprint(self) -> np.ndarray:
+        (x0, y0), (x1, y1) = self.regional.bounds
+        corners = apply(self.transforms, np.array([[x0, y0, 0], [x1, y0, 0], [x1, y1, 0],
+                                                   [x0, y1, 0.0]]))[0, :, :2]
+        return np.array([corners.min(axis=0), corners.max(axis=0)])
+
+    def top(self) -> float:
+        return self.regional.top + float(self.transforms[0, 4])
+
+    def triangle_count(self) -> int:
+        return self.regional.triangles
+
+    def meshes_for(self, box: np.ndarray) -> list[TriMesh]:
+        """Cell meshes that cover ``box`` [[xmin, ymin], [xmax, ymax]] in canvas µm."""
+        c, s, tx, ty, _ = self.transforms[0]
+        corners = np.array([[box[0, 0], box[0, 1]], [box[1, 0], box[0, 1]],
+                            [box[1, 0], box[1, 1]], [box[0, 0], box[1, 1]]]) - [tx, ty]
+        local = np.column_stack([c * corners[:, 0] + s * corners[:, 1],
+                                 -s * corners[:, 0] + c * corners[:, 1]])
+        cells = self.regional.cells(np.array([local.min(axis=0), local.max(axis=0)]))
+        return [m for m in (self.regional.cell(i) for i in cells) if m is not None]
 
 
 def _has_part(node: Shape) -> bool:

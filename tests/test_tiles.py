@@ -14,7 +14,7 @@ import tifffile
 from graylitho_cad import Recipe, Shape
 from graylitho_cad.cli import main
 from graylitho_cad.errors import UsageError
-from graylitho_cad.pipeline import prepare, render, render_tiled
+from graylitho_cad.pipeline import prepare, render, render_prepared, render_tiled
 from graylitho_cad.raster import Window, rasterize
 from graylitho_cad.recipe import load_recipe
 
@@ -196,3 +196,30 @@ def test_cli_help_imports_nothing_heavy():
              "if m in sys.modules))")
     done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True)
     assert done.stdout.strip() == "[]", done.stderr
+
+
+def test_large_boolean_is_evaluated_cell_by_cell_and_exactly(monkeypatch):
+    import graylitho_cad.scene as scene_module
+
+    plate = Shape.of("difference", base={"type": "cube", "at": [100, 60], "size": [150, 90, 8],
+                                         "rotate": 4},
+                     minus=[{"type": "array", "at": [100, 60], "pitch": 11, "count": [12, 7],
+                             "packing": "hex",
+                             "of": {"type": "cylinder", "radius": 4, "height": 6, "z": 3}}])
+    recipe = Recipe.create(size=(200, 120), pixel=0.5, max_depth=10, shapes=[plate])
+    direct = render(recipe)
+    assert type(direct.scene.items[0].placements[0]).__name__ == "Placement"
+    monkeypatch.setattr(scene_module, "REGIONAL_TRIANGLES", 1000)
+    monkeypatch.setattr(scene_module, "BOOLEAN_CELL", 40.0)
+    prepared = prepare(recipe)
+    (placement,) = prepared.scene.items[0].placements
+    assert type(placement).__name__ == "RegionalPlacement"
+    corner = prepared.plan.heights(Window(0, 0, 60, 60))  # 30 x 30 µm at the top-left
+    assert 0 < len(placement.regional._cells) <= 4  # only the cells that window touches
+    assert np.abs(corner - direct.heights[:60, :60]).max() <= 1e-9
+    regional = render_prepared(prepared)
+    assert np.abs(regional.heights - direct.heights).max() <= 1e-9
+    # Heights exactly on a rounding half (z = 3 gives 178.5) may round either way by 1e-15.
+    assert np.abs(regional.gray.astype(int) - direct.gray).max() <= 1
+    tiled = render_prepared(prepared, workers=2)
+    assert np.array_equal(tiled.heights, regional.heights)  # cells are fixed, not per tile
