@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
 EXIT_BAD_INPUT = 2
 
@@ -107,13 +106,12 @@ def build_parser() -> argparse.ArgumentParser:
     shapes.add_argument("name", nargs="?", help="show one shape in full")
     shapes.set_defaults(func=_shapes)
 
-    try:
-        from .cli_calibration import register_calibrate, register_chip
-    except ImportError:  # pragma: no cover
-        pass
-    else:
-        register_chip(commands)
-        register_calibrate(commands)
+    from .cli_calibration import register_calibrate, register_chip
+    from .cli_sweep import register_sweep
+
+    register_sweep(commands)
+    register_chip(commands)
+    register_calibrate(commands)
     return parser
 
 

@@ -46,3 +46,7 @@ class InputFileError(GrayLithoError, OSError):
 
 class UsageError(GrayLithoError, ValueError):
     """Command-line arguments that contradict each other."""
+
+
+class SweepError(RecipeError):
+    """A sweep recipe that cannot be expanded or laid out."""

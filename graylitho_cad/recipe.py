@@ -139,20 +139,19 @@ class Recipe:
                 "tolerance": self.tolerance, "shapes": [s.to_dict() for s in self.shapes]}
 
 
-def load_recipe(path: str | Path) -> Recipe:
-    """Read and validate a YAML recipe."""
+def read_text(path: str | Path, *, what: str = "recipe") -> str:
+    """The UTF-8 text of an input file; a missing or unreadable file is one clear error."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        return path.read_text(encoding="utf-8")
     except FileNotFoundError:
-        raise InputFileError(f"recipe {path} does not exist") from None
+        raise InputFileError(f"{what} {path} does not exist") from None
     except (OSError, UnicodeDecodeError) as error:
-        raise InputFileError(f"cannot read recipe {path}: {error}") from None
-    return parse_recipe(text, source=str(path))
+        raise InputFileError(f"cannot read {what} {path}: {error}") from None
 
 
-def parse_recipe(text: str, *, source: str = "recipe") -> Recipe:
-    """Validate recipe YAML given as text."""
+def parse_yaml_mapping(text: str, *, source: str, what: str) -> dict:
+    """YAML text as a :class:`LineDict` (lines recorded for messages); it must be a mapping."""
     loader = _Loader(text)
     loader.source = source
     try:
@@ -165,7 +164,19 @@ def parse_recipe(text: str, *, source: str = "recipe") -> Recipe:
     finally:
         loader.dispose()
     if not isinstance(data, dict):
-        raise RecipeError(f"{source}: a recipe is a mapping with canvas, max_depth and shapes")
+        raise RecipeError(f"{source}: {what}")
+    return data
+
+
+def load_recipe(path: str | Path) -> Recipe:
+    """Read and validate a YAML recipe."""
+    return parse_recipe(read_text(path), source=str(path))
+
+
+def parse_recipe(text: str, *, source: str = "recipe") -> Recipe:
+    """Validate recipe YAML given as text."""
+    data = parse_yaml_mapping(text, source=source,
+                              what="a recipe is a mapping with canvas, max_depth and shapes")
     return recipe_from_dict(data, source=source)
 
 

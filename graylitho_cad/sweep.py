@@ -1,0 +1,1155 @@
+"""Parametric sweeps: many variants of one shape on one chip, labelled, with a manifest.
+
+A sweep recipe (YAML) names a ``base`` shape and the values its parameters take; every
+combination becomes a *cell* of a grid on the canvas, rendered exactly as the same shape rendered
+alone at that position, with its own polarity and calibration::
+
+    canvas: {size: [960, 540], pixel: 0.5}
+    max_depth: 15
+    calibration: linear
+    base: {type: cone, radius: 5, height: 10}   # the shape every cell varies (no `at`)
+    sweep:
+      combine: product                          # or zip
+      params:                                   # any parameter, nested ones dotted
+        radius: [2.5, 5, 7.5]                   # a list ...
+        height: {start: 5, stop: 15, num: 3}    # ... or a range ({start, stop, step} too)
+      polarity: [resist, mold]                  # optional
+    layout: {cell: [40, 40], gap: 10, columns: auto, labels: true}
+
+Schema
+------
+Top level: ``version`` (1), ``description``, ``canvas``, ``max_depth``, ``polarity``, ``tone``,
+``mirror``, ``antialias``, ``calibration``, ``levels``, ``clip``, ``dither``, ``bits``,
+``tolerance`` (all as in a render recipe; ``polarity`` and ``calibration`` are the values of cells
+that do not sweep them), ``base``, ``sweep``, ``layout``. Unknown keys are errors naming the file
+and line; lengths take units (``"2.5 um"``, ``"250 nm"``) everywhere.
+
+``base``
+    One shape mapping (any registered type, with ``rotate`` and ``z`` if wanted, but no ``at``:
+    the layout places it), or a list of them: a list is swept like a parameter, as the axis
+    ``shape``, which is always the first axis.
+``sweep``
+    ``combine``: ``product`` (default: every combination) or ``zip`` (the i-th value of every
+    axis together; all axes must have the same length). ``params``: a mapping from a parameter
+    path to its values. A path is a parameter name (``radius``), a dotted path into nested
+    parameters (``lens.sag``, ``of.radius``, ``minus.0.radius``, ``size.2``, ``period.0``), or
+    ``rotate`` / ``z``. Values are a non-empty list (anything the parameter takes: numbers, unit
+    strings, pairs, names) or a range: ``{start, stop, num}`` (``num`` evenly spaced values from
+    start to stop inclusive) or ``{start, stop, step}`` (start, start + step, ... up to stop
+    inclusive). ``polarity``: a list of ``resist`` / ``mold``. ``calibration``: a list of
+    calibration names or paths.
+``layout``
+    ``cell``: the cell size, ``s`` or ``[w, h]`` µm, or ``auto`` (every cell as large as the
+    largest footprint, rounded up to whole pixels: a grid packed by the shapes' footprints).
+    ``gap`` (default 10 µm): space between cells. ``columns``: a number, or ``auto`` (default):
+    the length of the last axis for a product of two or more axes, so rows and columns are a
+    table; otherwise ``ceil(sqrt(N · W / H))`` for N cells on a W x H canvas. ``origin``:
+    ``[x, y]``, the lower-left corner of the layout (cells and labels) in µm, or ``centre``
+    (default, centred and snapped down to whole pixels). ``labels``: ``true`` (default),
+    ``false``, or ``{stroke, depth, clearance, mark}``. Cell sizes, gaps, origins, strokes and
+    clearances must be whole numbers of pixels, so every cell covers whole pixels and identical
+    shapes are sampled identically in every cell.
+
+Order of cells
+--------------
+Axes are taken in this order: ``shape`` (a list ``base``), then the keys of ``sweep`` as written,
+``params`` contributing its keys in the order written. With ``product`` the first axis varies
+slowest and the last fastest (as nested loops, or ``itertools.product``). Cells fill the grid in
+reading order: left to right, then top to bottom, as the image is seen. Cell ids are the row name
+and the column number, as the labels show them: ``A1`` is the top-left cell, ``B3`` the third cell
+of the second row (rows run A..Z, AA, AB, ...).
+
+Depth, background and labels
+----------------------------
+Each cell is rendered in its own window, the cell rectangle: heights of its shape alone, then its
+polarity's depth (``resist``: D − h, so the window is developed to D around the shape; ``mold``: h)
+and its calibration's gray levels. Outside the cell windows the chip is left unexposed: depth 0,
+gray 0 (no light), whatever the polarities, so a resist cell is a developed well of depth D with
+its shape standing in it, and the unexposed frame between cells carries the labels. Labels
+(:mod:`graylitho_cad.labels`) are cubes ``depth`` µm tall (default ``max_depth``) rendered as a
+mold: grooves ``depth`` deep in the resist (raised, and mirrored, on a cast). Row names stand left
+of each row, column numbers above each column, an L-shaped orientation mark (long arm along the
+top, short arm down the left) in the top-left corner; every label keeps ``clearance`` (default
+the larger of ``gap`` and two strokes) from every cell. Labels and background use the top-level
+``calibration``; depth 0 is gray 0 in every calibration.
+
+Checks
+------
+Before any rasterizing: unknown keys and parameters (with "did you mean"), empty ranges, zips of
+unequal lengths, invalid values (validated through the shape registry; the message names the cell
+id and the parameter), shapes taller than ``max_depth``, a footprint larger than its cell, labels
+wider than a cell, and a layout that does not fit the canvas.
+"""
+
+from __future__ import annotations
+
+import csv
+import difflib
+import io
+import itertools
+import math
+import time
+import warnings as warnings_module
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from . import labels as labels_module
+from .calibration import Calibration, gray_dtype, load_calibration
+from .errors import CanvasError, GrayLithoError, ShapeError, SweepError, UsageError
+from .labels import Box
+from .library import Shape, lookup
+from .library.node import _at_line, pydantic_message
+from .library.registry import Length
+from .raster import Canvas
+from .recipe import LineDict, _CanvasModel, _plain, parse_yaml_mapping, read_text
+from .tessellate import DEFAULT_TOLERANCE
+from .units import parse_length
+
+COMBINE = ("product", "zip")
+SWEEP_KEYS = ("combine", "params", "polarity", "calibration")
+LAYOUT_KEYS = ("cell", "gap", "columns", "origin", "labels")
+LABEL_KEYS = ("stroke", "depth", "clearance", "mark")
+RANGE_KEYS = ("start", "stop", "num", "step")
+POLARITIES = ("resist", "mold")
+
+#: Columns of the manifest CSV before and after the swept parameters.
+MANIFEST_HEAD = ("id", "row", "column", "shape")
+MANIFEST_TAIL = ("polarity", "calibration", "x_um", "y_um", "xmin_um", "ymin_um", "xmax_um",
+                 "ymax_um", "top_um", "measured_height_um", "measured_top_diameter_um", "notes")
+#: The empty columns of the manifest, to be filled in after measuring.
+MEASUREMENTS = ("measured_height_um", "measured_top_diameter_um", "notes")
+
+#: Label dots are at least this wide by default, µm (rounded up to whole pixels).
+DEFAULT_STROKE = 1.5
+#: Most values one range may produce.
+MAX_RANGE_VALUES = 10_000
+
+
+class _OptionsModel(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    version: Literal[1] = 1
+    description: str = ""
+    canvas: _CanvasModel
+    max_depth: Length
+    polarity: Literal["resist", "mold"] = "resist"
+    tone: Literal["positive", "negative"] = "positive"
+    mirror: Literal["none", "x", "y"] = "none"
+    antialias: int = Field(default=1, ge=1, le=16)
+    calibration: str = "linear"
+    levels: int | None = Field(default=None, ge=2)
+    clip: bool = False
+    dither: Literal["none", "floyd-steinberg"] = "none"
+    bits: Literal[8, 16] = 8
+    tolerance: Length = DEFAULT_TOLERANCE
+    base: Any
+    sweep: Any
+    layout: Any = None
+
+
+TOP_LEVEL_KEYS = tuple(_OptionsModel.model_fields)
+
+
+# ----------------------------------------------------------------------------------- the model
+
+
+@dataclass(frozen=True)
+class Axis:
+    """One swept quantity: a parameter path, ``shape``, ``polarity`` or ``calibration``."""
+
+    name: str
+    kind: Literal["param", "shape", "polarity", "calibration"]
+    values: tuple
+    #: Where it was written (for error messages): the holding mapping and its key.
+    holder: Any = field(default=None, compare=False, repr=False)
+    key: Any = field(default=None, compare=False, repr=False)
+
+    @property
+    def path(self) -> tuple:
+        return tuple(int(p) if p.isdigit() else p for p in self.name.split("."))
+
+
+@dataclass(frozen=True)
+class Labels:
+    """Label options, µm: dot width, groove depth, clearance to cells, orientation mark."""
+
+    enabled: bool = True
+    stroke: float | None = None
+    depth: float | None = None
+    clearance: float | None = None
+    mark: bool = True
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Layout options as given: ``cell`` None means ``auto``; ``columns`` None means ``auto``;
+    ``origin`` None means centred."""
+
+    cell: tuple[float, float] | None = None
+    gap: float = 10.0
+    columns: int | None = None
+    origin: tuple[float, float] | None = None
+    labels: Labels = field(default_factory=Labels)
+
+
+@dataclass
+class Sweep:
+    """A validated sweep recipe; lengths in µm. Build one with :func:`load_sweep` or
+    :meth:`Sweep.from_dict`."""
+
+    canvas: Canvas
+    max_depth: float
+    base: list[dict]
+    axes: list[Axis]
+    combine: str = "product"
+    layout: Layout = field(default_factory=Layout)
+    polarity: str = "resist"
+    tone: str = "positive"
+    mirror: str = "none"
+    antialias: int = 1
+    calibration: str = "linear"
+    levels: int | None = None
+    clip: bool = False
+    dither: str = "none"
+    bits: int = 8
+    tolerance: float = DEFAULT_TOLERANCE
+    description: str = ""
+    version: int = 1
+    source: Path | None = None
+    raw: dict = field(default_factory=dict, repr=False)
+    #: The base mapping(s) as written, for error messages with lines.
+    base_given: list = field(default_factory=list, repr=False, compare=False)
+    #: Where the layout was given (``sweep.yaml, line 12: layout``), for messages.
+    layout_where: str = "layout"
+
+    @classmethod
+    def from_dict(cls, data: dict, *, source: str | None = None) -> Sweep:
+        """Validate a sweep mapping (as loaded from YAML, or plain Python values)."""
+        return sweep_from_dict(data, source=source)
+
+    @property
+    def g_max(self) -> int:
+        return 2 ** self.bits - 1
+
+    @property
+    def cell_count(self) -> int:
+        lengths = [len(a.values) for a in self.axes]
+        return math.prod(lengths) if self.combine == "product" else lengths[0]
+
+    def resolved(self) -> dict:
+        """Every option with its default filled in, lengths in µm."""
+        lay = self.layout
+        return {"version": self.version, "description": self.description,
+                "canvas": {"size": [self.canvas.width, self.canvas.height],
+                           "pixel": self.canvas.pixel},
+                "max_depth": self.max_depth, "polarity": self.polarity, "tone": self.tone,
+                "mirror": self.mirror, "antialias": self.antialias,
+                "calibration": self.calibration, "levels": self.levels, "clip": self.clip,
+                "dither": self.dither, "bits": self.bits, "tolerance": self.tolerance,
+                "base": self.base, "combine": self.combine,
+                "axes": [{"name": a.name, "values": _plain(list(a.values))} for a in self.axes],
+                "layout": {"cell": list(lay.cell) if lay.cell else "auto", "gap": lay.gap,
+                           "columns": lay.columns or "auto",
+                           "origin": list(lay.origin) if lay.origin else "centre",
+                           "labels": vars(lay.labels)}}
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One cell of a sweep, placed on the canvas.
+
+    Attributes
+    ----------
+    index : int
+        1-based position in reading order (the order of :func:`expand`).
+    id : str
+        Row name and column number, as the labels show them (``B3``).
+    row, column : int
+        1-based, from the top and from the left.
+    values : dict
+        Each axis's value for this cell, as validated (``{"radius": 2.5, "polarity": "mold"}``;
+        the ``shape`` axis gives the shape type).
+    shape : Shape
+        The shape placed at its position: what :func:`render` of a one-shape recipe would draw.
+    polarity, calibration : str
+    centre : (float, float)
+        Centre of the cell (and of the shape's footprint), µm.
+    bbox : (float, float, float, float)
+        The shape's footprint (xmin, ymin, xmax, ymax), µm.
+    window : (float, float, float, float)
+        The cell rectangle (xmin, ymin, xmax, ymax), µm; the area the cell renders.
+    pixels : (int, int, int, int)
+        The window in the image: first row, first column, rows, columns.
+    top : float
+        Highest point of the shape, µm.
+    """
+
+    index: int
+    id: str
+    row: int
+    column: int
+    values: dict
+    shape: Shape
+    polarity: str
+    calibration: str
+    centre: tuple[float, float]
+    bbox: tuple[float, float, float, float]
+    window: tuple[float, float, float, float]
+    pixels: tuple[int, int, int, int]
+    top: float
+
+    def manifest_row(self, axes: list[Axis]) -> dict:
+        """The manifest entry: the columns of :func:`manifest_columns`."""
+        row = {"id": self.id, "row": self.row, "column": self.column, "shape": self.shape.type}
+        for axis in axes:
+            if axis.kind == "param":
+                row[axis.name] = self.values[axis.name]
+            elif axis.kind == "shape":
+                row["shape_params"] = self.shape.to_dict()
+        row.update({"polarity": self.polarity, "calibration": self.calibration,
+                    "x_um": self.centre[0], "y_um": self.centre[1],
+                    "xmin_um": self.bbox[0], "ymin_um": self.bbox[1], "xmax_um": self.bbox[2],
+                    "ymax_um": self.bbox[3], "top_um": self.top})
+        row.update({k: None for k in MEASUREMENTS})
+        return row
+
+
+@dataclass
+class Plan:
+    """A sweep expanded and laid out, checked, ready to rasterize."""
+
+    sweep: Sweep
+    cells: list[Cell]
+    columns: int
+    rows: int
+    cell_size: tuple[float, float]
+    block: Box
+    label_boxes: list[Box]
+    mark_boxes: list[Box]
+    label_texts: list[tuple[str, Box]]
+    label_depth: float | None
+    label_stroke: float | None
+    clearance: float | None
+    scene: Any = field(repr=False, default=None)
+    label_scene: Any = field(repr=False, default=None)
+    calibrations: dict = field(repr=False, default_factory=dict)
+    timings: dict = field(default_factory=dict)
+
+
+@dataclass
+class SweepRendering:
+    """A rendered sweep: the assembled gray and depth images (row 0 at the top, before
+    ``mirror``), the cells and everything needed to write the outputs."""
+
+    sweep: Sweep
+    plan: Plan
+    gray: np.ndarray
+    depth: np.ndarray
+    warnings: list[str] = field(default_factory=list)
+    timings: dict = field(default_factory=dict)
+
+    @property
+    def cells(self) -> list[Cell]:
+        return self.plan.cells
+
+
+# ------------------------------------------------------------------------------------- parsing
+
+
+def load_sweep(path: str | Path) -> Sweep:
+    """Read and validate a sweep recipe YAML."""
+    return parse_sweep(read_text(path, what="sweep recipe"), source=str(path))
+
+
+def parse_sweep(text: str, *, source: str = "sweep") -> Sweep:
+    """Validate sweep YAML given as text."""
+    data = parse_yaml_mapping(text, source=source, what="a sweep recipe is a mapping with "
+                                                        "canvas, max_depth, base and sweep")
+    return sweep_from_dict(data, source=source)
+
+
+def _where(data: Any, key: Any, label: str) -> str:
+    return _at_line(label, data, key)
+
+
+def _fail(data: Any, key: Any, label: str, message: str) -> SweepError:
+    return SweepError(f"{_where(data, key, label)}: {message}")
+
+
+def _check_keys(data: dict, known: tuple, label: str) -> None:
+    for key in data:
+        if key not in known:
+            close = difflib.get_close_matches(str(key), known, n=1)
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+            raise _fail(data, key, label, f"unknown key {key!r}{hint} (known: {', '.join(known)})")
+
+
+def _mapping(value: Any, holder: Any, key: str, label: str, what: str) -> dict:
+    if not isinstance(value, dict):
+        raise _fail(holder, key, label, f"{key} must be a mapping ({what}), not "
+                                        f"{type(value).__name__} {value!r}")
+    return value
+
+
+def sweep_from_dict(data: dict, *, source: str | None = None) -> Sweep:
+    """Validate a sweep mapping. ``source`` names the file in messages and resolves relative
+    calibration paths."""
+    top = "" if isinstance(data, LineDict) else (source or "sweep")
+    _check_keys(data, TOP_LEVEL_KEYS, top)
+    for required in ("canvas", "max_depth", "base", "sweep"):
+        if required not in data:
+            raise _fail(data, None, top, f"{required} is required")
+    try:
+        model = _OptionsModel.model_validate(data)
+    except ValidationError as error:
+        first = error.errors()[0]
+        loc = first["loc"]
+        holder = data.get(loc[0]) if loc and loc[0] == "canvas" and len(loc) > 1 else data
+        key = loc[1] if holder is not data else (loc[0] if loc else None)
+        if not isinstance(holder, dict):
+            holder, key = data, loc[0]
+        raise SweepError(f"{_at_line(top, holder, key)}: {pydantic_message(first)}") from None
+    try:
+        canvas = Canvas(model.canvas.size[0], model.canvas.size[1], model.canvas.pixel)
+    except ValueError as error:
+        raise _fail(data, "canvas", top, str(error)) from None
+
+    base_given, base = _parse_base(data["base"], data)
+    sweep_data = _mapping(data["sweep"], data, "sweep", top, "combine, params, polarity, "
+                                                            "calibration")
+    _check_keys(sweep_data, SWEEP_KEYS, "sweep")
+    combine = sweep_data.get("combine", "product")
+    if combine not in COMBINE:
+        raise _fail(sweep_data, "combine", "sweep", f"combine={combine!r} must be one of "
+                                                   f"'product' or 'zip'")
+    axes: list[Axis] = []
+    if isinstance(data["base"], list):
+        axes.append(Axis("shape", "shape", tuple(range(len(base))), data, "base"))
+    for key in sweep_data:
+        if key == "params":
+            params = _mapping(sweep_data["params"], sweep_data, "params", "sweep",
+                              "parameter path: values")
+            if not params:
+                raise _fail(sweep_data, "params", "sweep", "params is empty")
+            for path in params:
+                name = str(path)
+                for i, resolved in enumerate(base):
+                    _check_path(resolved, name, params, path,
+                                base_label="base" if len(base) == 1 and not
+                                isinstance(data["base"], list) else f"base[{i}]")
+                values = _axis_values(params[path], params, path, f"sweep.params.{name}")
+                axes.append(Axis(name, "param", values, params, path))
+        elif key in ("polarity", "calibration"):
+            values = _axis_values(sweep_data[key], sweep_data, key, f"sweep.{key}",
+                                  ranges=False)
+            for value in values:
+                if key == "polarity" and value not in POLARITIES:
+                    raise _fail(sweep_data, key, "sweep", f"polarity={value!r} must be one of "
+                                                          f"'resist' or 'mold'")
+                if key == "calibration" and not isinstance(value, str):
+                    raise _fail(sweep_data, key, "sweep", f"calibration={value!r} must be a "
+                                                          f"name or a path")
+            axes.append(Axis(key, key, values, sweep_data, key))
+    if not axes:
+        raise _fail(data, "sweep", top, "nothing to sweep: give sweep.params, sweep.polarity "
+                                        "or sweep.calibration, or a list of shapes as base")
+    if combine == "zip":
+        lengths = {a.name: len(a.values) for a in axes}
+        if len(set(lengths.values())) > 1:
+            shown = ", ".join(f"{n} has {k}" for n, k in lengths.items())
+            raise _fail(sweep_data, "combine", "sweep", f"combine: zip needs axes of equal "
+                                                        f"length, but {shown} values")
+    layout = _parse_layout(data.get("layout"), data, canvas.pixel)
+    return Sweep(canvas=canvas, max_depth=model.max_depth, base=base, axes=axes, combine=combine,
+                 layout=layout, polarity=model.polarity, tone=model.tone, mirror=model.mirror,
+                 antialias=model.antialias, calibration=model.calibration, levels=model.levels,
+                 clip=model.clip, dither=model.dither, bits=model.bits,
+                 tolerance=model.tolerance, description=model.description,
+                 version=model.version, source=Path(source) if source else None,
+                 raw=_plain(data), base_given=base_given,
+                 layout_where=_at_line("layout", data, "layout"))
+
+
+def _parse_base(value: Any, data: dict) -> tuple[list, list[dict]]:
+    """The base shape(s) as given and resolved: validated, defaults filled in, without ``at``."""
+    top = "" if isinstance(data, LineDict) else "sweep"
+    entries = value if isinstance(value, list) else [value]
+    if isinstance(value, list) and not value:
+        raise _fail(data, "base", top, "base is an empty list of shapes")
+    resolved = []
+    for i, entry in enumerate(entries):
+        label = f"base[{i}]" if isinstance(value, list) else "base"
+        if not isinstance(entry, dict):
+            raise _fail(data, "base", top, f"{label} must be a shape mapping with a 'type', not "
+                                           f"{type(entry).__name__} {entry!r}")
+        if "at" in entry:
+            raise _fail(entry, "at", label, "'at' is set by the layout (each cell centres its "
+                                            "shape); leave it out")
+        shape = Shape.from_dict(entry, where=label)
+        tree = shape.to_dict()
+        tree.pop("at", None)
+        tree.setdefault("rotate", 0.0)
+        tree.setdefault("z", 0.0)
+        resolved.append(tree)
+    return entries, resolved
+
+
+def _check_path(tree: dict, name: str, holder: Any, key: Any, *, base_label: str) -> None:
+    """Refuse a parameter path that the base shape does not have, with "did you mean"."""
+    label = "sweep.params"
+    parts = name.split(".")
+    if parts[0] == "at":
+        raise _fail(holder, key, label, "'at' is set by the layout and cannot be swept")
+    if parts[0] == "type":
+        raise _fail(holder, key, label, "to sweep the shape type, give base a list of shapes")
+    node: Any = tree
+    for depth, part in enumerate(parts):
+        here = ".".join(parts[:depth + 1])
+        if isinstance(node, dict):
+            known = [".".join([*parts[:depth], k]) for k in node if k != "type"]
+            if part not in node or part == "type":
+                close = difflib.get_close_matches(here, known, n=1)
+                hint = f"; did you mean {close[0]!r}?" if close else ""
+                raise _fail(holder, key, label,
+                            f"unknown parameter {here!r} of {base_label} ({tree['type']}){hint} "
+                            f"(known: {', '.join(known)})")
+            node = node[part]
+        elif isinstance(node, list):
+            if not part.isdigit() or int(part) >= len(node):
+                raise _fail(holder, key, label,
+                            f"parameter {here!r} of {base_label} ({tree['type']}): "
+                            f"{'.'.join(parts[:depth])} is a list of {len(node)}; use an index "
+                            f"0..{len(node) - 1}")
+            node = node[int(part)]
+        else:
+            raise _fail(holder, key, label,
+                        f"parameter {here!r} of {base_label} ({tree['type']}): "
+                        f"{'.'.join(parts[:depth])} is a single value with no parts")
+
+
+def _axis_values(spec: Any, holder: Any, key: Any, label: str, *, ranges: bool = True) -> tuple:
+    """A non-empty list as given, or the values of a range mapping."""
+    if isinstance(spec, (list, tuple)):
+        if not spec:
+            raise _fail(holder, key, label.rsplit(".", 1)[0],
+                        f"{key}: empty list of values (give at least one)")
+        return tuple(spec)
+    if ranges and isinstance(spec, dict):
+        return _range_values(spec, label)
+    what = "a list of values or a range {start, stop, num} or {start, stop, step}" if ranges \
+        else "a list of values"
+    raise _fail(holder, key, label.rsplit(".", 1)[0], f"{key}={spec!r} must be {what}")
+
+
+def _range_values(spec: dict, label: str) -> tuple[float, ...]:
+    _check_keys(spec, RANGE_KEYS, label)
+    for required in ("start", "stop"):
+        if required not in spec:
+            raise _fail(spec, None, label, "a range needs start and stop (and num or step)")
+    if ("num" in spec) == ("step" in spec):
+        raise _fail(spec, None, label, "a range needs exactly one of num or step")
+    start = _length_of(spec["start"], spec, "start", label)
+    stop = _length_of(spec["stop"], spec, "stop", label)
+    if "num" in spec:
+        num = spec["num"]
+        if isinstance(num, bool) or not isinstance(num, int):
+            raise _fail(spec, "num", label, f"num={num!r} must be a whole number")
+        if num < 1:
+            raise _fail(spec, "num", label, f"empty range: num={num} gives no values "
+                                            f"(num must be >= 1)")
+        if num > MAX_RANGE_VALUES:
+            raise _fail(spec, "num", label, f"num={num} is more than {MAX_RANGE_VALUES} values")
+        if num == 1:
+            return (start,)
+        return tuple(_clean(start + (stop - start) * i / (num - 1)) for i in range(num))
+    step = _length_of(spec["step"], spec, "step", label)
+    if step == 0:
+        raise _fail(spec, "step", label, "step=0 must not be 0")
+    count = math.floor((stop - start) / step + 1e-9) + 1
+    if count < 1:
+        raise _fail(spec, "step", label, f"empty range: start={start:g} to stop={stop:g} in "
+                                         f"steps of {step:g} gives no values")
+    if count > MAX_RANGE_VALUES:
+        raise _fail(spec, "step", label, f"the range gives {count} values, more than "
+                                         f"{MAX_RANGE_VALUES}")
+    return tuple(_clean(start + step * i) for i in range(count))
+
+
+def _clean(value: float) -> float:
+    """Drop the last bits of float noise (2.5 + 0.1·3 is 2.8, not 2.8000000000000003)."""
+    return float(f"{value:.12g}")
+
+
+def _whole(value: float, pixel: float, holder: Any, key: str, label: str, *,
+           positive: bool = True) -> float:
+    count = value / pixel
+    if positive and not value > 0:
+        raise _fail(holder, key, label, f"{key}={value:g} must be > 0")
+    if not value >= 0:
+        raise _fail(holder, key, label, f"{key}={value:g} must be >= 0")
+    if abs(count - round(count)) > 1e-9 * max(1.0, abs(count)):
+        raise _fail(holder, key, label, f"{key}={value:g} µm is not a whole number of "
+                                        f"{pixel:g} µm pixels ({count:.6g})")
+    return round(count) * pixel
+
+
+def _length_of(value: Any, holder: Any, key: str, label: str) -> float:
+    try:
+        return parse_length(value)
+    except GrayLithoError as error:
+        raise _fail(holder, key, label, f"{key}: {error}") from None
+
+
+def _pair_of(value: Any, holder: Any, key: str, label: str) -> tuple[float, float]:
+    if isinstance(value, (list, tuple)):
+        if len(value) != 2:
+            raise _fail(holder, key, label, f"{key}={value!r} must be a pair [x, y]")
+        return (_length_of(value[0], holder, key, label), _length_of(value[1], holder, key,
+                                                                     label))
+    one = _length_of(value, holder, key, label)
+    return (one, one)
+
+
+def _parse_layout(value: Any, data: dict, pixel: float) -> Layout:
+    top = "" if isinstance(data, LineDict) else "sweep"
+    if value is None:
+        raise _fail(data, None, top, "layout is required (at least layout: {cell: [w, h]} or "
+                                     "{cell: auto})")
+    lay = _mapping(value, data, "layout", top, "cell, gap, columns, origin, labels")
+    _check_keys(lay, LAYOUT_KEYS, "layout")
+    if "cell" not in lay:
+        raise _fail(lay, None, "layout", "cell is required: a size s, [w, h] or auto")
+    cell = None
+    if lay["cell"] != "auto":
+        w, h = _pair_of(lay["cell"], lay, "cell", "layout")
+        cell = (_whole(w, pixel, lay, "cell", "layout"), _whole(h, pixel, lay, "cell", "layout"))
+    gap = _whole(_length_of(lay.get("gap", 10.0), lay, "gap", "layout"), pixel, lay, "gap",
+                 "layout", positive=False)
+    columns = lay.get("columns", "auto")
+    if columns == "auto":
+        columns = None
+    elif isinstance(columns, bool) or not isinstance(columns, int) or columns < 1:
+        raise _fail(lay, "columns", "layout", f"columns={columns!r} must be a whole number >= 1 "
+                                              f"or auto")
+    origin = lay.get("origin", "centre")
+    if origin in ("centre", "center"):
+        origin = None
+    else:
+        x, y = _pair_of(origin, lay, "origin", "layout")
+        origin = (_whole(x, pixel, lay, "origin", "layout", positive=False),
+                  _whole(y, pixel, lay, "origin", "layout", positive=False))
+    return Layout(cell=cell, gap=gap, columns=columns, origin=origin,
+                  labels=_parse_labels(lay.get("labels", True), lay, pixel))
+
+
+def _parse_labels(value: Any, lay: dict, pixel: float) -> Labels:
+    if isinstance(value, bool):
+        return Labels(enabled=value)
+    spec = _mapping(value, lay, "labels", "layout", "true, false or {stroke, depth, "
+                                                    "clearance, mark}")
+    _check_keys(spec, LABEL_KEYS, "layout.labels")
+    out: dict[str, Any] = {}
+    for key in ("stroke", "clearance"):
+        if key in spec:
+            out[key] = _whole(_length_of(spec[key], spec, key, "layout.labels"), pixel, spec,
+                              key, "layout.labels")
+    if "depth" in spec:
+        depth = _length_of(spec["depth"], spec, "depth", "layout.labels")
+        if not depth > 0:
+            raise _fail(spec, "depth", "layout.labels", f"depth={depth:g} must be > 0")
+        out["depth"] = depth
+    if "mark" in spec:
+        if not isinstance(spec["mark"], bool):
+            raise _fail(spec, "mark", "layout.labels", f"mark={spec['mark']!r} must be true or "
+                                                       f"false")
+        out["mark"] = spec["mark"]
+    return Labels(enabled=True, **out)
+
+
+# ----------------------------------------------------------------------- expansion and layout
+
+
+def combinations(sweep: Sweep) -> list[dict[str, Any]]:
+    """The value of every axis in each cell, in cell order (see the module docstring)."""
+    names = [a.name for a in sweep.axes]
+    if sweep.combine == "zip":
+        rows = zip(*(a.values for a in sweep.axes))
+    else:
+        rows = itertools.product(*(a.values for a in sweep.axes))
+    return [dict(zip(names, row)) for row in rows]
+
+
+def auto_columns(sweep: Sweep) -> int:
+    """The ``columns: auto`` of a sweep (see the module docstring)."""
+    count = sweep.cell_count
+    if sweep.combine == "product" and len(sweep.axes) >= 2:
+        return len(sweep.axes[-1].values)
+    aspect = sweep.canvas.width / sweep.canvas.height
+    return max(1, min(count, math.ceil(math.sqrt(count * aspect) - 1e-9)))
+
+
+def _set(tree: Any, path: tuple, value: Any) -> None:
+    for part in path[:-1]:
+        tree = tree[part]
+    tree[path[-1]] = value
+
+
+def _get(tree: Any, path: tuple) -> Any:
+    for part in path:
+        tree = tree[part]
+    return tree
+
+
+def _copy(tree: Any) -> Any:
+    if isinstance(tree, dict):
+        return {k: _copy(v) for k, v in tree.items()}
+    if isinstance(tree, (list, tuple)):
+        return [_copy(v) for v in tree]
+    return tree
+
+
+def _describe_values(values: dict, axes: list[Axis], base: list[dict]) -> str:
+    shown = []
+    for axis in axes:
+        value = values[axis.name]
+        shown.append(f"shape={base[value]['type']}" if axis.kind == "shape"
+                     else f"{axis.name}={value}")
+    return ", ".join(shown)
+
+
+def _cell_shapes(sweep: Sweep, combos: list[dict], ids: list[str]) -> list[tuple]:
+    """(shape at the origin, values, polarity, calibration) of each cell, validated."""
+    out = []
+    for values, cell_id in zip(combos, ids):
+        tree = _copy(sweep.base[values["shape"]] if "shape" in values else sweep.base[0])
+        for axis in sweep.axes:
+            if axis.kind == "param":
+                _set(tree, axis.path, values[axis.name])
+        try:
+            shape = Shape.from_dict(tree, where=f"cell {cell_id}")
+        except ShapeError as error:
+            text = str(error)
+            axis = next((a for a in sweep.axes if a.kind == "param" and
+                         f"{a.name.split('.')[-1]}" in text), None)
+            holder, key = (axis.holder, axis.key) if axis else (sweep.raw, "base")
+            prefix = _at_line("", holder, key) if isinstance(holder, LineDict) else ""
+            swept = _describe_values(values, sweep.axes, sweep.base)
+            raise ShapeError(f"{prefix + ': ' if prefix else ''}{text} (swept: {swept})") \
+                from None
+        resolved = {}
+        for axis in sweep.axes:
+            if axis.kind == "param":
+                params = shape.to_dict()
+                params.setdefault("rotate", 0.0)
+                params.setdefault("z", 0.0)
+                resolved[axis.name] = _get(params, axis.path)
+            elif axis.kind == "shape":
+                resolved["shape"] = shape.type
+            else:
+                resolved[axis.name] = values[axis.name]
+        out.append((shape, resolved, values.get("polarity", sweep.polarity),
+                    values.get("calibration", sweep.calibration)))
+    return out
+
+
+def _px(value: float, pixel: float) -> int:
+    return int(round(value / pixel))
+
+
+def plan(sweep: Sweep) -> Plan:
+    """Expand a sweep into placed cells and labels, running every check; rasterizes nothing.
+
+    Raises
+    ------
+    RecipeError, ShapeError, CanvasError, DepthError, CalibrationError
+        For any input that cannot be rendered, before any rendering.
+    """
+    from .mask import check_heights
+    from .scene import Scene
+
+    timings: dict[str, float] = {}
+    start = time.perf_counter()
+    p = sweep.canvas.pixel
+    lay = sweep.layout
+    combos = combinations(sweep)
+    count = len(combos)
+    columns = lay.columns or auto_columns(sweep)
+    columns = min(columns, count)
+    rows = math.ceil(count / columns)
+    ids = [f"{labels_module.row_name(k // columns)}{k % columns + 1}" for k in range(count)]
+    entries = _cell_shapes(sweep, combos, ids)
+
+    base_dir = sweep.source.parent if sweep.source else None
+    calibrations: dict[str, Calibration] = {}
+    for name in [sweep.calibration, *(e[3] for e in entries)]:
+        if name not in calibrations:
+            try:
+                calibrations[name] = load_calibration(
+                    name, max_depth=sweep.max_depth, g_max=sweep.g_max, levels=sweep.levels,
+                    clip=sweep.clip, base_dir=base_dir)
+            except GrayLithoError as error:
+                axis = next((a for a in sweep.axes if a.kind == "calibration"), None)
+                holder, key = (axis.holder, axis.key) if axis and name != sweep.calibration \
+                    else (sweep.raw, "calibration")
+                prefix = _at_line("", holder, key) if isinstance(holder, LineDict) else ""
+                raise type(error)(f"{prefix + ': ' if prefix else ''}{error}") from None
+
+    # Footprints: build at the origin when the cell size depends on them, else in place.
+    width_px, height_px = _px(sweep.canvas.width, p), _px(sweep.canvas.height, p)
+    origin_scene = None
+    if lay.cell is None:
+        origin_scene = Scene.build([e[0] for e in entries], tolerance=sweep.tolerance)
+        check_heights(origin_scene.items, max_depth=sweep.max_depth)
+        spans = np.array([np.diff(item.footprint(), axis=0)[0] for item in origin_scene.items])
+        cw = max(1, math.ceil(spans[:, 0].max() / p - 1e-9))
+        ch = max(1, math.ceil(spans[:, 1].max() / p - 1e-9))
+    else:
+        cw, ch = _px(lay.cell[0], p), _px(lay.cell[1], p)
+    g = _px(lay.gap, p)
+
+    lab = lay.labels
+    m = k = 0
+    label_depth = None
+    if lab.enabled:
+        m = _px(lab.stroke, p) if lab.stroke else max(1, math.ceil(DEFAULT_STROKE / p - 1e-9))
+        k = _px(lab.clearance, p) if lab.clearance else max(g, 2 * m)
+        label_depth = lab.depth if lab.depth is not None else sweep.max_depth
+        if label_depth > sweep.max_depth * (1 + 1e-9):
+            raise SweepError(_label_prefix(sweep) + f"labels: depth={label_depth:g} must be "
+                                                     f"<= max_depth={sweep.max_depth:g}")
+        glyph_h = 7 * m
+        longest_row = max(len(labels_module.row_name(r)) for r in range(rows))
+        col_w = (len(str(columns)) * 6 - 1) * m
+        if col_w > cw:
+            raise SweepError(_label_prefix(sweep) + f"column labels up to {columns} are "
+                              f"{col_w * p:g} µm wide but the cells only {cw * p:g} µm; use "
+                              f"a smaller labels.stroke or labels: false")
+        if glyph_h + m > ch + g:
+            raise SweepError(_label_prefix(sweep) + f"row labels are {glyph_h * p:g} µm tall, "
+                              f"more than a cell and a gap less one stroke "
+                              f"({(ch + g - m) * p:g} µm); use a smaller labels.stroke or "
+                              f"labels: false")
+        # A row label taller than its cell overhangs it equally above and below.
+        overhang = max(0, math.ceil((glyph_h - ch) / 2))
+        band_w = (max(longest_row, 2) * 6 - 1) * m + k
+        band_h = glyph_h + k + overhang
+    else:
+        band_w = band_h = overhang = 0
+    block_w = band_w + columns * cw + (columns - 1) * g
+    block_h = band_h + rows * ch + (rows - 1) * g + overhang
+    if lay.origin is None:
+        left, bottom = (width_px - block_w) // 2, (height_px - block_h) // 2
+    else:
+        left, bottom = _px(lay.origin[0], p), _px(lay.origin[1], p)
+    if left < 0 or bottom < 0 or left + block_w > width_px or bottom + block_h > height_px:
+        where = "" if lay.origin is None else f" at origin [{left * p:g}, {bottom * p:g}]"
+        raise CanvasError(
+            f"{_label_prefix(sweep)}the sweep does not fit the canvas: {count} cells of "
+            f"{cw * p:g} x {ch * p:g} µm with gap {g * p:g} µm in {columns} columns x {rows} "
+            f"rows{' and their labels' if lab.enabled else ''} need {block_w * p:g} x "
+            f"{block_h * p:g} µm{where}, but the canvas is {sweep.canvas.width:g} x "
+            f"{sweep.canvas.height:g} µm; change layout.columns, cell or gap, or enlarge the "
+            f"canvas")
+    top_px = bottom + block_h
+    cells_top = top_px - band_h
+
+    placed, windows = [], []
+    for index, (shape, _values, _pol, _cal) in enumerate(entries):
+        r, c = divmod(index, columns)
+        x0 = left + band_w + c * (cw + g)
+        y1 = cells_top - r * (ch + g)
+        windows.append((x0, y1 - ch, x0 + cw, y1))
+        centre = ((x0 + cw / 2) * p, (y1 - ch / 2) * p)
+        placed.append(_moved(shape, centre))
+    scene = Scene.build(placed, tolerance=sweep.tolerance)
+    if origin_scene is None:
+        check_heights(scene.items, max_depth=sweep.max_depth)
+    # A solid or an array is centred on its `at` by definition; a boolean's `at` is only the
+    # origin of its members' frame, so centre its footprint on the cell.
+    offsets = []
+    for item, (x0, y0, x1, y1) in zip(scene.items, windows):
+        if lookup(item.shape.type).kind != "boolean":
+            offsets.append((0.0, 0.0))
+            continue
+        (fx0, fy0), (fx1, fy1) = item.footprint()
+        offsets.append((_clean((x0 + x1) * p / 2 - (fx0 + fx1) / 2),
+                        _clean((y0 + y1) * p / 2 - (fy0 + fy1) / 2)))
+    if any(abs(dx) > 1e-6 or abs(dy) > 1e-6 for dx, dy in offsets):
+        placed = [_moved(s, (s.at[0] + dx, s.at[1] + dy)) if abs(dx) > 1e-6 or abs(dy) > 1e-6
+                  else s for s, (dx, dy) in zip(placed, offsets)]
+        scene = Scene.build(placed, tolerance=sweep.tolerance)
+    timings["scene"] = time.perf_counter() - start
+
+    cells = []
+    for index, ((shape, values, pol, cal), item, win) in enumerate(
+            zip(entries, scene.items, windows)):
+        (fx0, fy0), (fx1, fy1) = item.footprint()
+        if fx1 - fx0 > cw * p * (1 + 1e-9) + 1e-9 or fy1 - fy0 > ch * p * (1 + 1e-9) + 1e-9:
+            raise CanvasError(
+                f"{_label_prefix(sweep)}cell {ids[index]} "
+                f"({_describe_values(combos[index], sweep.axes, sweep.base)}): the "
+                f"{shape.type}'s footprint, {fx1 - fx0:.4g} x {fy1 - fy0:.4g} µm, does not fit "
+                f"the {cw * p:g} x {ch * p:g} µm cell; enlarge layout.cell or use cell: auto")
+        x0, y0, x1, y1 = win
+        r, c = divmod(index, columns)
+        cells.append(Cell(
+            index=index + 1, id=ids[index], row=r + 1, column=c + 1, values=values,
+            shape=placed[index], polarity=pol, calibration=cal,
+            centre=((x0 + x1) * p / 2, (y0 + y1) * p / 2),
+            bbox=(_clean(fx0), _clean(fy0), _clean(fx1), _clean(fy1)),
+            window=(x0 * p, y0 * p, x1 * p, y1 * p),
+            pixels=(height_px - y1, x0, ch, cw), top=_clean(item.top())))
+
+    label_boxes: list[Box] = []
+    mark_boxes: list[Box] = []
+    texts: list[tuple[str, Box]] = []
+    label_scene = None
+    if lab.enabled:
+        to_um = p
+
+        def text(name: str, x_px: int, ytop_px: int) -> None:
+            boxes = labels_module.text_boxes(name, x0=x_px * to_um, y_top=ytop_px * to_um,
+                                             stroke=m * to_um)
+            w, h = labels_module.text_size(name, stroke=m * to_um)
+            texts.append((name, Box(x_px * to_um, ytop_px * to_um - h, x_px * to_um + w,
+                                    ytop_px * to_um)))
+            label_boxes.extend(boxes)
+
+        col_w_px = lambda n: (len(n) * 6 - 1) * m  # noqa: E731
+        for c in range(min(columns, count)):
+            name = str(c + 1)
+            x0 = left + band_w + c * (cw + g) + (cw - col_w_px(name)) // 2
+            text(name, x0, top_px)
+        for r in range(rows):
+            name = labels_module.row_name(r)
+            y_top = cells_top - r * (ch + g) - (ch - 7 * m) // 2
+            text(name, left, y_top)
+        if lab.mark:
+            mark_boxes = labels_module.mark_boxes(
+                x0=left * p, y_top=top_px * p, long=(band_w - k) * p, short=7 * m * p,
+                stroke=m * p)
+        clearance = k * p
+        for box in [*label_boxes, *mark_boxes]:
+            for cell in cells:
+                gap_um = box.gap_to(Box(*cell.window))
+                assert gap_um >= clearance - 1e-9, (
+                    f"label box {box} is {gap_um:g} µm from cell {cell.id}, less than the "
+                    f"clearance {clearance:g} µm")
+        label_scene = Scene.build(labels_module.cubes([*label_boxes, *mark_boxes],
+                                                      depth=label_depth),
+                                  tolerance=sweep.tolerance)
+        reach = calibrations[sweep.calibration].max_reach
+        if label_depth > reach * (1 + 1e-9) and not sweep.clip:
+            raise SweepError(f"{_label_prefix(sweep)}labels: depth={label_depth:g} µm is "
+                              f"beyond what calibration {sweep.calibration!r} reaches "
+                              f"({reach:.4g} µm); give layout.labels.depth")
+    timings["plan"] = time.perf_counter() - start
+    return Plan(sweep=sweep, cells=cells, columns=columns, rows=rows,
+                cell_size=(cw * p, ch * p),
+                block=Box(left * p, bottom * p, (left + block_w) * p, top_px * p),
+                label_boxes=label_boxes, mark_boxes=mark_boxes, label_texts=texts,
+                label_depth=label_depth, label_stroke=m * p if lab.enabled else None,
+                clearance=k * p if lab.enabled else None, scene=scene,
+                label_scene=label_scene, calibrations=calibrations, timings=timings)
+
+
+def _label_prefix(sweep: Sweep) -> str:
+    """``file, line N: layout: `` for layout-level messages."""
+    return f"{sweep.layout_where}: "
+
+
+def _moved(shape: Shape, at: tuple[float, float]) -> Shape:
+    from dataclasses import replace
+
+    return replace(shape, at=(float(at[0]), float(at[1])))
+
+
+def expand(sweep: Sweep) -> list[Cell]:
+    """The cells of a sweep, placed and checked, in reading order (see the module docstring)."""
+    return plan(sweep).cells
+
+
+# ------------------------------------------------------------------------------------ rendering
+
+
+def render_sweep(sweep: Sweep | Plan) -> SweepRendering:
+    """Render every cell in its own window and assemble the chip.
+
+    Returns the gray image (``uint8`` or ``uint16``), the depth map (µm) and the cells.
+    """
+    from .mask import depth_from_heights, gray_from_depth
+    from .raster import Window, block_mean, rasterize
+
+    the_plan = sweep if isinstance(sweep, Plan) else plan(sweep)
+    sweep = the_plan.sweep
+    timings = dict(the_plan.timings)
+    start = time.perf_counter()
+    canvas, n = sweep.canvas, sweep.antialias
+    rows_px, cols_px = canvas.shape
+    default = the_plan.calibrations[sweep.calibration]
+    dither = None if sweep.dither == "none" else sweep.dither
+    warnings: list[str] = []
+    with warnings_module.catch_warnings(record=True) as caught:
+        warnings_module.simplefilter("always")
+        if the_plan.label_scene is not None:
+            # The cubes are flat-topped: snap their interpolated tops to the exact level.
+            heights = rasterize(the_plan.label_scene.placements, canvas.grid())
+            depth = np.where(heights > the_plan.label_depth / 2, the_plan.label_depth, 0.0)
+        else:
+            depth = np.zeros((rows_px, cols_px))
+        gray = gray_from_depth(depth, default, tone=sweep.tone).astype(gray_dtype(sweep.g_max))
+        grid = canvas.grid(subsamples=n)
+        for cell, item in zip(the_plan.cells, the_plan.scene.items):
+            r0, c0, rows, cols = cell.pixels
+            window = Window(r0 * n, c0 * n, rows * n, cols * n)
+            heights = block_mean(rasterize(item.placements, grid, window), n)
+            cell_depth = depth_from_heights(heights, max_depth=sweep.max_depth,
+                                            polarity=cell.polarity)
+            depth[r0:r0 + rows, c0:c0 + cols] = cell_depth
+            gray[r0:r0 + rows, c0:c0 + cols] = gray_from_depth(
+                cell_depth, the_plan.calibrations[cell.calibration], tone=sweep.tone,
+                dither=dither)
+    warnings += sorted({str(w.message) for w in caught})
+    timings["render"] = time.perf_counter() - start
+    return SweepRendering(sweep=sweep, plan=the_plan, gray=gray, depth=depth, warnings=warnings,
+                          timings=timings)
+
+
+# ------------------------------------------------------------------------------------- outputs
+
+
+def manifest_columns(sweep: Sweep) -> list[str]:
+    """Columns of the manifest CSV: id, row, column, shape, every swept parameter (by its path),
+    ``shape_params`` when the shape is swept, polarity, calibration, the centre and footprint
+    (µm), the designed top and the empty measurement columns."""
+    middle = [a.name for a in sweep.axes if a.kind == "param"]
+    if any(a.kind == "shape" for a in sweep.axes):
+        middle.append("shape_params")
+    return [*MANIFEST_HEAD, *middle, *MANIFEST_TAIL]
+
+
+def _csv_value(value: Any) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, bool):
+        return str(value).lower()
+    if isinstance(value, float):
+        text = f"{value:.6f}".rstrip("0").rstrip(".")
+        return text if text not in ("", "-0") else "0"
+    if isinstance(value, dict):
+        return " ".join(f"{k}={_csv_value(v)}" for k, v in value.items()
+                        if k not in ("type", "at") and v is not None)
+    if isinstance(value, (list, tuple)):
+        return "[" + " ".join(_csv_value(v) for v in value) + "]"
+    return str(value)
+
+
+def manifest_text(rendering: SweepRendering | Plan) -> str:
+    """The manifest CSV (``\\n`` newlines); measurement columns are empty."""
+    the_plan = rendering.plan if isinstance(rendering, SweepRendering) else rendering
+    columns = manifest_columns(the_plan.sweep)
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(columns)
+    for cell in the_plan.cells:
+        row = cell.manifest_row(the_plan.sweep.axes)
+        writer.writerow([_csv_value(row.get(c)) for c in columns])
+    return buffer.getvalue()
+
+
+def output_paths(mask: str | Path, *, manifest=None) -> tuple[Path, Path, Path]:
+    """(mask, sidecar JSON, manifest CSV): ``CHIP.json`` and ``CHIP.cells.csv`` by default."""
+    mask = Path(mask)
+    return mask, mask.with_suffix(".json"), Path(manifest) if manifest else \
+        mask.with_suffix(".cells.csv")
+
+
+def check_sweep_outputs(mask, *, manifest=None, depth=None, preview=None,
+                        force: bool = False) -> None:
+    """Refuse, before any work, outputs that exist (without ``force``), clash or have an unknown
+    format."""
+    from .io.atomic import check_writable
+    from .io.mask_file import mask_format
+
+    mask_format(mask)
+    paths = [*output_paths(mask, manifest=manifest), *(Path(x) for x in (depth, preview) if x)]
+    if len({x.resolve() for x in paths}) != len(paths):
+        raise UsageError("the mask, its sidecar (.json), the manifest (.cells.csv), the depth "
+                         "map and the preview must be different files")
+    for path in paths:
+        check_writable(path, force=force)
+
+
+def write_sweep(rendering: SweepRendering, mask: str | Path, *, manifest=None, depth=None,
+                preview=None, force: bool = False) -> dict:
+    """Write the chip mask (mirrored as the sweep asks), the manifest CSV, the sidecar JSON
+    (provenance and every cell) and, if asked, the depth map (float32 µm) and a preview PNG.
+
+    Returns the sidecar's content.
+    """
+    from . import __version__
+    from .io.atomic import write_bytes
+    from .io.mask_file import write_mask
+    from .io.preview import write_preview
+    from .io.sidecar import file_sha256, write_sidecar
+    from .io.tiff import write_tiff
+    from .mask import mirrored
+
+    check_sweep_outputs(mask, manifest=manifest, depth=depth, preview=preview, force=force)
+    mask, sidecar, manifest = output_paths(mask, manifest=manifest)
+    sweep, the_plan = rendering.sweep, rendering.plan
+    p = sweep.canvas.pixel
+    written = mirrored(rendering.gray, sweep.mirror)
+    write_mask(mask, written, pixel=p, force=force)
+    write_bytes(manifest, manifest_text(rendering).encode("utf-8"), force=force)
+    if depth:
+        write_tiff(depth, rendering.depth.astype(np.float32), pixel=p, force=force)
+    default = the_plan.calibrations[sweep.calibration]
+    if preview:
+        name = sweep.source.name if sweep.source else "sweep"
+        write_preview(preview, rendering.gray, pixel=p, force=force, g_max=default.g_max,
+                      level_table=default.level_table(),
+                      title=f"{name}: {len(the_plan.cells)} cells, max_depth "
+                            f"{sweep.max_depth:g} um, gray bar: {sweep.calibration}")
+    rows, cols = written.shape
+    payload = {
+        "graylitho_cad": __version__,
+        "kind": "sweep",
+        "recipe_file": sweep.source.name if sweep.source else None,
+        "recipe": sweep.raw,
+        "resolved": sweep.resolved(),
+        "calibrations": {k: v.describe() for k, v in sorted(the_plan.calibrations.items())},
+        "image": {"file": mask.name, "sha256": file_sha256(mask), "rows": rows, "cols": cols,
+                  "bits": written.dtype.itemsize * 8, "pixel_um": p,
+                  "gray_min": int(written.min()), "gray_max": int(written.max())},
+        "orientation": {"row0": "top (largest y)", "col0": "left (x = 0)",
+                        "sample": "pixel centres: x = (c + 0.5) p, y = H - (r + 0.5) p",
+                        "mirror": sweep.mirror, "antialias": sweep.antialias},
+        "tone": sweep.tone,
+        "order": "axes in the order written (shape first); product: first axis slowest; cells "
+                 "in reading order, left to right then top to bottom",
+        "background": "depth 0 (gray 0) outside the cell windows",
+        "layout": {"columns": the_plan.columns, "rows": the_plan.rows,
+                   "cell_um": list(the_plan.cell_size), "gap_um": sweep.layout.gap,
+                   "block_um": the_plan.block.as_list()},
+        "labels": None if sweep.layout.labels.enabled is False else {
+            "stroke_um": the_plan.label_stroke, "depth_um": the_plan.label_depth,
+            "clearance_um": the_plan.clearance,
+            "texts": [{"text": t, "box_um": b.as_list()} for t, b in the_plan.label_texts],
+            "mark": {"shape": "L: long arm along the top, short arm down the left",
+                     "boxes_um": [b.as_list() for b in the_plan.mark_boxes]}},
+        "manifest_file": manifest.name,
+        "manifest_columns": manifest_columns(sweep),
+        "cells": [{**{k: v for k, v in cell.manifest_row(sweep.axes).items()
+                      if k != "shape_params"},
+                   "index": cell.index, "window_um": list(cell.window),
+                   "placed_shape": cell.shape.to_dict()} for cell in the_plan.cells],
+        "depth_file": Path(depth).name if depth else None,
+        "preview_file": Path(preview).name if preview else None,
+        "warnings": rendering.warnings,
+    }
+    write_sidecar(sidecar, payload, force=force)
+    return payload
