@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import queue
 import time
 import warnings as warnings_module
 from dataclasses import dataclass, field
@@ -354,7 +355,7 @@ def render_tiled(recipe: Recipe, mask: str | Path, *, tile: int | None = None, d
             meter.step()
             yield gray
 
-    depth_queue = _Queue(maxsize=4)
+    depth_queue: queue.Queue = queue.Queue(maxsize=4)
     writer = None
     if depth and job.with_depth:
         writer = _thread_writer(depth, depth_queue, rows, cols, tile, pixel, force)
@@ -400,12 +401,6 @@ def _sample_into(sampled: np.ndarray, gray: np.ndarray, window: Window, stride: 
     block = gray[r_first - window.r0::stride, c_first - window.c0::stride]
     sampled[r_first // stride:r_first // stride + block.shape[0],
             c_first // stride:c_first // stride + block.shape[1]] = block
-
-
-def _Queue(maxsize: int):
-    import queue
-
-    return queue.Queue(maxsize=maxsize)
 
 
 def _thread_writer(path, source, rows, cols, tile, pixel, force):
