@@ -28,6 +28,7 @@ from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from pathlib import Path
 
+import numba
 import numpy as np
 
 from .errors import CalibrationError, DepthError
@@ -172,6 +173,14 @@ def nearest_level(depth: np.ndarray, gray: np.ndarray, level_depth: np.ndarray) 
     return np.where(depth > 0, positive_gray[index], 0)
 
 
+@numba.njit(cache=True, nogil=True)
+def _linear_levels(depth, scale, g_max, out):  # pragma: no cover (jit)
+    """out = clip(floor(depth · scale + 0.5), 0, g_max), in one pass."""
+    for k in range(depth.shape[0]):
+        level = np.floor(depth[k] * scale + 0.5)
+        out[k] = 0 if level < 0 else (g_max if level > g_max else int(level))
+
+
 def _sha256_of(payload: dict) -> str:
     return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()
 
@@ -222,8 +231,10 @@ class LinearCalibration(Calibration):
             mids = (level_depth[:-1] + level_depth[1:]) / 2
             index = np.searchsorted(mids, depth, side="right")
             return gray[index].astype(gray_dtype(self.g_max))
-        levels = np.floor(depth * (self.g_max / self.max_depth) + 0.5)
-        return np.clip(levels, 0, self.g_max).astype(gray_dtype(self.g_max))
+        out = np.empty(depth.shape, dtype=gray_dtype(self.g_max))
+        _linear_levels(depth.reshape(-1), self.g_max / self.max_depth, self.g_max,
+                       out.reshape(-1))
+        return out
 
     def level_table(self) -> tuple[np.ndarray, np.ndarray]:
         gray = self.usable_levels()

@@ -26,12 +26,12 @@ def depth_from_heights(heights: np.ndarray, *, max_depth: float,
     if top > max_depth * (1 + 1e-9):
         raise DepthError(f"a height of {top:.4g} µm exceeds max_depth={max_depth:g} µm")
     if polarity == "resist":
-        depth = max_depth - heights
+        depth = np.subtract(max_depth, heights, dtype=np.float64)
     elif polarity == "mold":
         depth = heights.astype(np.float64, copy=True)
     else:
         raise ValueError(f"polarity={polarity!r} must be 'resist' or 'mold'")
-    return np.clip(depth, 0.0, max_depth)
+    return np.clip(depth, 0.0, max_depth, out=depth)
 
 
 def check_heights(items, *, max_depth: float) -> None:

@@ -46,10 +46,18 @@ class TriMesh:
         a, b, c = (self.vertices[self.triangles[:, k]] for k in range(3))
         return float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
 
-    @cached_property
-    def footprint_hull(self) -> np.ndarray:
-        """The (x, y) vertices on the convex hull of the footprint, counter-clockwise."""
-        return convex_hull_2d(self.vertices[:, :2])
+    def turned_extent(self, c: float, s: float) -> np.ndarray:
+        """[xmin, ymin, xmax, ymax] of the footprint turned by (cos, sin) about the origin."""
+        if c == 1.0 and s == 0.0:
+            low, high = self.bounds
+            return np.array([low[0], low[1], high[0], high[1]])
+        cache = self.__dict__.setdefault("_extents", {})
+        if (c, s) not in cache:
+            x, y = self.vertices[:, 0], self.vertices[:, 1]
+            turned_x, turned_y = c * x - s * y, s * x + c * y
+            cache[(c, s)] = np.array([turned_x.min(), turned_y.min(), turned_x.max(),
+                                      turned_y.max()])
+        return cache[(c, s)]
 
 
 def weld(vertices: np.ndarray, triangles: np.ndarray, *, tolerance: float) -> TriMesh:
@@ -107,26 +115,7 @@ def heightfield(xs: np.ndarray, ys: np.ndarray, heights: np.ndarray) -> TriMesh:
     vertices = np.concatenate([top, bottom, centre_point])
     # Where the rim touches z = 0 its side triangles have zero area: harmless for the z-buffer
     # (seen edge-on) and for manifold3d, and the mesh stays closed.
-    mesh = TriMesh(vertices, np.concatenate(faces))
-    # The footprint is the grid's rectangle: no need to search millions of vertices for it.
-    mesh.__dict__["footprint_hull"] = np.array([[xs[0], ys[0]], [xs[-1], ys[0]],
-                                                [xs[-1], ys[-1]], [xs[0], ys[-1]]])
-    return mesh
-
-
-def convex_hull_2d(points: np.ndarray) -> np.ndarray:
-    """Convex hull of 2-D points, counter-clockwise (Qhull; degenerate sets as they are)."""
-    from scipy.spatial import ConvexHull, QhullError
-
-    points = np.asarray(points, np.float64)
-    if len(points) < 3:
-        return points
-    try:
-        hull = ConvexHull(points)
-    except QhullError:  # all points on a line
-        return points[[np.argmin(points[:, 0] + points[:, 1]),
-                       np.argmax(points[:, 0] + points[:, 1])]]
-    return points[hull.vertices]
+    return TriMesh(vertices, np.concatenate(faces))
 
 
 def to_manifold(mesh: TriMesh, *, label: str = "mesh"):

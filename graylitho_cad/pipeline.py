@@ -150,6 +150,10 @@ def _job(prepared: Prepared, **options) -> WindowJob:
                      recipe.tone, prepared.calibration, recipe.mirror, rows, cols, **options)
 
 
+#: Pixels rasterized per band of an in-memory render.
+BAND_PIXELS = 1 << 20
+
+
 def render(recipe: Recipe, *, calibration: Calibration | None = None, workers: int = 1,
            scheduler=None, cache: bool = True) -> Rendering:
     """Render a recipe in memory to heights, depth and gray levels.
@@ -176,13 +180,13 @@ def render_prepared(prepared: Prepared, *, workers: int = 1, scheduler=None) -> 
     timings, warnings = dict(prepared.timings), list(prepared.warnings)
     start = time.perf_counter()
     rows, cols = recipe.canvas.shape
-    if workers > 1 or scheduler is not None:
-        band = max(16, -(-rows // (4 * max(workers, 2))))
-        windows = [Window(r, 0, min(band, rows - r), cols) for r in range(0, rows, band)]
-        heights = np.concatenate(list(map_windows(_job(prepared), windows, workers=workers,
-                                                  scheduler=scheduler)))
-    else:
-        heights = _job(prepared).heights(Window(0, 0, rows, cols))
+    # Bands of rows keep the working set in cache and give the same numbers as the whole.
+    band = max(16, min(BAND_PIXELS // cols, -(-rows // max(1, 2 * workers))))
+    windows = [Window(r, 0, min(band, rows - r), cols) for r in range(0, rows, band)]
+    heights = np.empty((rows, cols))
+    for window, block in zip(windows, map_windows(_job(prepared), windows, workers=workers,
+                                                  scheduler=scheduler)):
+        heights[window.r0:window.r0 + window.rows] = block
     timings["rasterize"] = time.perf_counter() - start
     start = time.perf_counter()
     depth = depth_from_heights(heights, max_depth=recipe.max_depth, polarity=recipe.polarity)

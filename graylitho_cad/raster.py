@@ -87,50 +87,53 @@ class Window:
     cols: int
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def _patch(vertices, triangles, c, s, tz, f, g, step, i0, j0, out):  # pragma: no cover (jit)
     """Z-buffer of one mesh, turned by (c, s) and lifted by tz, into local samples.
 
     Local sample (i, j) lies at x = (j + 0.5 − f)·step, y = −(i + 0.5 − g)·step; ``out`` holds
-    samples i0.. and j0... Each sample's value depends only on (i, j), never on the window, so
-    any split of the canvas gives the same numbers.
+    samples i0.. and j0... Vertices are mapped into sample space, where sample (i, j) is the
+    lattice point (j, i), so each value depends only on (i, j), never on the window: any split
+    of the canvas gives the same numbers.
     """
     rows, cols = out.shape
     n = vertices.shape[0]
-    xs = np.empty(n)
-    ys = np.empty(n)
-    zs = np.empty(n)
+    pts = np.empty((n, 3))  # (j, i, z) side by side: one cache line per vertex
+    inv = 1.0 / step
     for k in range(n):
-        xs[k] = c * vertices[k, 0] - s * vertices[k, 1]
-        ys[k] = s * vertices[k, 0] + c * vertices[k, 1]
-        zs[k] = vertices[k, 2] + tz
+        pts[k, 0] = (c * vertices[k, 0] - s * vertices[k, 1]) * inv - 0.5 + f
+        pts[k, 1] = g - 0.5 - (s * vertices[k, 0] + c * vertices[k, 1]) * inv
+        pts[k, 2] = vertices[k, 2] + tz
     eps = 1e-9
+    j_last = j0 + cols - 1
+    i_last = i0 + rows - 1
     for t in range(triangles.shape[0]):
         a = triangles[t, 0]
         b = triangles[t, 1]
         d = triangles[t, 2]
-        ax, ay, bx, by, dx, dy = xs[a], ys[a], xs[b], ys[b], xs[d], ys[d]
-        area = (bx - ax) * (dy - ay) - (dx - ax) * (by - ay)
-        if area <= 1e-12 * ((bx - ax) ** 2 + (by - ay) ** 2 + (dx - ax) ** 2 + (dy - ay) ** 2):
-            continue  # facing down or seen edge-on: never the top of a closed solid
-        lo_x = min(ax, bx, dx)
-        hi_x = max(ax, bx, dx)
-        lo_y = min(ay, by, dy)
-        hi_y = max(ay, by, dy)
-        j_lo = max(j0, int(np.ceil(lo_x / step - 0.5 + f - eps)))
-        j_hi = min(j0 + cols - 1, int(np.floor(hi_x / step - 0.5 + f + eps)))
-        i_lo = max(i0, int(np.ceil(g - 0.5 - hi_y / step - eps)))
-        i_hi = min(i0 + rows - 1, int(np.floor(g - 0.5 - lo_y / step + eps)))
-        if j_lo > j_hi or i_lo > i_hi:
+        # Reject by the column range first: most small triangles cover no sample at all.
+        ax, bx, dx = pts[a, 0], pts[b, 0], pts[d, 0]
+        j_lo = max(j0, int(np.ceil(min(ax, bx, dx) - eps)))
+        j_hi = min(j_last, int(np.floor(max(ax, bx, dx) + eps)))
+        if j_lo > j_hi:
             continue
-        za, zb, zd = zs[a], zs[b], zs[d]
-        inv = 1.0 / area
+        ay, by, dy = pts[a, 1], pts[b, 1], pts[d, 1]
+        i_lo = max(i0, int(np.ceil(min(ay, by, dy) - eps)))
+        i_hi = min(i_last, int(np.floor(max(ay, by, dy) + eps)))
+        if i_lo > i_hi:
+            continue
+        # Counter-clockwise seen from above is clockwise in (j, i), whose i axis points down.
+        area = (dx - ax) * (by - ay) - (bx - ax) * (dy - ay)
+        if area <= 0.0:
+            continue  # facing down or seen edge-on: never the top of a closed solid
+        if area <= 1e-12 * ((bx - ax) ** 2 + (by - ay) ** 2 + (dx - ax) ** 2 + (dy - ay) ** 2):
+            continue
+        za, zb, zd = pts[a, 2], pts[b, 2], pts[d, 2]
+        inv_area = 1.0 / area
         for i in range(i_lo, i_hi + 1):
-            py = -(i + 0.5 - g) * step
             for j in range(j_lo, j_hi + 1):
-                px = (j + 0.5 - f) * step
-                wa = ((bx - px) * (dy - py) - (dx - px) * (by - py)) * inv
-                wb = ((dx - px) * (ay - py) - (ax - px) * (dy - py)) * inv
+                wa = ((dx - j) * (by - i) - (bx - j) * (dy - i)) * inv_area
+                wb = ((ax - j) * (dy - i) - (dx - j) * (ay - i)) * inv_area
                 wd = 1.0 - wa - wb
                 if wa >= -eps and wb >= -eps and wd >= -eps:
                     z = wa * za + wb * zb + wd * zd
@@ -167,14 +170,12 @@ class Group:
         self.mesh, self.c, self.s, self.tz, self.f, self.g = mesh, c, s, tz, f, g
         self.anchors = np.ascontiguousarray(anchors, dtype=np.int64)
         self.step = step
-        xy = mesh.vertices[:, :2]
-        xs = c * xy[:, 0] - s * xy[:, 1]
-        ys = s * xy[:, 0] + c * xy[:, 1]
+        x_min, y_min, x_max, y_max = mesh.turned_extent(c, s)
         eps = 1e-9
-        self.j_lo = int(np.ceil(xs.min() / step - 0.5 + f - eps))
-        self.j_hi = int(np.floor(xs.max() / step - 0.5 + f + eps))
-        self.i_lo = int(np.ceil(g - 0.5 - ys.max() / step - eps))
-        self.i_hi = int(np.floor(g - 0.5 - ys.min() / step + eps))
+        self.j_lo = int(np.ceil(x_min / step - 0.5 + f - eps))
+        self.j_hi = int(np.floor(x_max / step - 0.5 + f + eps))
+        self.i_lo = int(np.ceil(g - 0.5 - y_max / step - eps))
+        self.i_hi = int(np.floor(g - 0.5 - y_min / step + eps))
         # Bounding box of every instance's patch, in grid samples.
         self.bounds = (int(self.anchors[:, 0].min()) + self.i_lo,
                        int(self.anchors[:, 0].max()) + self.i_hi,
@@ -274,13 +275,12 @@ def groups_of(mesh, transforms: np.ndarray, grid: Grid) -> list[Group]:
     n, f = _phase(u)
     m, g = _phase(v)
     keys = np.column_stack([transforms[:, 0], transforms[:, 1], transforms[:, 4], f, g])
-    unique, inverse = np.unique(keys, axis=0, return_inverse=True)
-    inverse = inverse.ravel()
-    order = np.argsort(inverse, kind="stable")
-    splits = np.cumsum(np.bincount(inverse, minlength=len(unique)))[:-1]
+    order = np.lexsort(keys.T[::-1])  # by cos, then sin, lift and phases; stable
+    ordered = keys[order]
+    starts = np.flatnonzero(np.r_[True, np.any(ordered[1:] != ordered[:-1], axis=1)])
     groups = []
-    for key, members in zip(unique, np.split(order, splits)):
-        c, s, tz, fk, gk = key
+    for start, members in zip(starts, np.split(order, starts[1:])):
+        c, s, tz, fk, gk = ordered[start]
         anchors = np.column_stack([m[members], n[members]])
         groups.append(Group(mesh, c, s, tz, fk / PHASE_QUANTUM, gk / PHASE_QUANTUM, anchors,
                             step))

@@ -71,17 +71,14 @@ class Placement:
 
     def instance_boxes(self) -> np.ndarray:
         """(n, 4) [xmin, ymin, xmax, ymax] of each instance's exact footprint, µm."""
-        hull = self.mesh.footprint_hull
         t = self.transforms
         boxes = np.empty((len(t), 4))
-        # Instances that share a rotation share the turned hull's extent: add translations.
+        # Instances that share a rotation share the turned mesh's extent: add translations.
         turns, which = np.unique(t[:, :2], axis=0, return_inverse=True)
         which = which.ravel()
         for k, (c, s) in enumerate(turns):
-            x = c * hull[:, 0] - s * hull[:, 1]
-            y = s * hull[:, 0] + c * hull[:, 1]
             rows = which == k
-            boxes[rows] = t[rows][:, [2, 3, 2, 3]] + [x.min(), y.min(), x.max(), y.max()]
+            boxes[rows] = t[rows][:, [2, 3, 2, 3]] + self.mesh.turned_extent(c, s)
         return boxes
 
     def top(self) -> float:
