@@ -72,8 +72,15 @@ def _shapes(args: argparse.Namespace) -> int:
     return 0
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse, with usage errors as one line like every other error."""
+
+    def error(self, message: str):
+        self.exit(EXIT_BAD_INPUT, f"graylitho: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="graylitho",
         description="Parametric 3D microstructures to calibrated grayscale lithography masks.")
     parser.add_argument("--version", action="store_true", help="print the version and exit")

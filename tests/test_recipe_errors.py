@@ -176,3 +176,11 @@ def test_entry_point_prints_no_traceback(tmp_path):
                                   f"unknown key 'colour'")
     assert "Traceback" not in done.stderr
     assert done.stdout == ""
+
+
+def test_usage_errors_are_one_line_too(tmp_path):
+    done = subprocess.run([sys.executable, "-m", "graylitho_cad.cli", "render", "r.yaml"],
+                          capture_output=True, text=True, cwd=tmp_path)
+    assert done.returncode == 2
+    assert done.stderr == ("graylitho: error: the following arguments are required: "
+                           "-o/--output (see graylitho render --help)\n")
