@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import subprocess
 import sys
@@ -28,7 +29,8 @@ polarity: resist
 shapes:
   - {type: lens_array, at: [700, 700], lens: {diameter: 30, sag: 7}, pitch: 32, count: 40}
 """
-STAGES = ("import", "build", "tessellate", "boolean", "rasterize", "calibrate", "write")
+STAGES = ("import", "build", "tessellate", "boolean", "plan", "rasterize", "calibrate",
+          "write")
 
 
 def one(recipe: str) -> dict:
@@ -52,7 +54,7 @@ def one(recipe: str) -> dict:
 
     times["import"] = time.perf_counter() - start
     rendering = render(load_recipe(recipe))
-    for key in ("build", "tessellate", "boolean", "rasterize", "calibrate"):
+    for key in ("build", "tessellate", "boolean", "plan", "rasterize", "calibrate"):
         times[key] = rendering.timings[key]
     with tempfile.TemporaryDirectory() as folder:
         start = time.perf_counter()
@@ -70,6 +72,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("recipes", nargs="*")
     parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--cache", action="store_true",
+                        help="use the tessellation cache (default: off, so build and "
+                             "tessellate are measured)")
     parser.add_argument("--one", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.one:
@@ -83,13 +88,17 @@ def main() -> None:
             recipes.append(str(lens40))
         header = f"{'recipe':28s}" + "".join(f"{s:>11s}" for s in STAGES) + \
             f"{'render':>9s}{'peak MB':>9s}{'Mtri':>7s}{'Mpx':>6s}"
-        print(f"medians of {args.repeat} runs, seconds (render = all stages after import)")
+        print(f"medians of {args.repeat} runs, seconds (render = all stages after import); "
+              f"tessellation cache {'on' if args.cache else 'off'}")
         print(header)
         for recipe in recipes:
             runs = []
             for _ in range(args.repeat):
+                env = dict(os.environ)
+                if not args.cache:
+                    env["GRAYLITHO_CACHE"] = "off"
                 out = subprocess.run([sys.executable, __file__, "--one", recipe], check=True,
-                                     capture_output=True, text=True, cwd=ROOT)
+                                     capture_output=True, text=True, cwd=ROOT, env=env)
                 runs.append(json.loads(out.stdout.strip().splitlines()[-1]))
             med = {k: statistics.median(r["times"][k] for r in runs)
                    for k in (*STAGES, "render")}
