@@ -1,0 +1,51 @@
+"""Every solid the library makes tessellates to a closed manifold of the right volume."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from graylitho_cad.library import REGISTRY, Shape
+from graylitho_cad.mesh import to_manifold
+from graylitho_cad.scene import Scene
+
+LENS_R = (10**2 + 4**2) / (2 * 4)  # diameter 20, sag 4
+
+#: (parameters, analytic volume µm³) for each solid shape.
+SOLIDS = {
+    "cube": ({"size": [10, 6, 4]}, 240.0),
+    "cylinder": ({"radius": 5, "height": 3}, math.pi * 25 * 3),
+    "cone": ({"radius": 5, "height": 6, "top_radius": 2},
+             math.pi * 6 / 3 * (25 + 10 + 4)),
+    "pyramid": ({"base": 10, "height": 6, "top": 4}, 6 / 3 * (100 + 40 + 16)),
+    "hemisphere": ({"radius": 5}, 2 / 3 * math.pi * 125),
+    "lens": ({"diameter": 20, "sag": 4}, math.pi * 16 * (3 * LENS_R - 4) / 3),
+    "ramp": ({"size": [20, 10], "height": 5}, 20 * 10 * 5 / 2),
+    "stairs": ({"size": [20, 10], "steps": 4, "height": 8}, 5 * 10 * (2 + 4 + 6 + 8)),
+    "sinusoid": ({"size": [40, 20], "period": [20, 10], "amplitude": 2, "offset": 3},
+                 40 * 20 * 3),
+}
+
+
+def test_every_solid_shape_has_a_case():
+    solids = sorted(name for name, spec in REGISTRY.items() if spec.kind == "solid")
+    assert sorted(SOLIDS) == solids
+
+
+@pytest.mark.parametrize("name", sorted(SOLIDS))
+def test_tessellation_is_a_closed_manifold_of_the_analytic_volume(name):
+    params, volume = SOLIDS[name]
+    scene = Scene.build([Shape.of(name, **params)], cache=False)
+    (placement,) = scene.placements
+    mesh = placement.mesh
+    manifold = to_manifold(mesh, label=name)  # raises unless manifold3d accepts it
+    assert manifold.volume() == pytest.approx(volume, rel=2e-3)
+    assert mesh.volume() == pytest.approx(volume, rel=2e-3)
+    # Inscribed tessellations lose a little volume, never gain it beyond rounding.
+    assert mesh.volume() <= volume * (1 + 1e-9)
+    low, high = mesh.bounds
+    assert low[2] == pytest.approx(0, abs=1e-9)  # the base stands on z = 0
+    # The footprint is centred, to within the chord tolerance of an inscribed rim polygon.
+    assert (low[0] + high[0]) / 2 == pytest.approx(0, abs=scene.tolerance)
+    assert (low[1] + high[1]) / 2 == pytest.approx(0, abs=scene.tolerance)
