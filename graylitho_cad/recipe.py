@@ -67,7 +67,9 @@ class _CanvasModel(BaseModel):
     pixel: Length
 
 
-class _RecipeModel(BaseModel):
+class RenderOptions(BaseModel):
+    """The top-level keys every recipe takes (renders and sweeps alike)."""
+
     model_config = ConfigDict(extra="forbid")
     version: Literal[1] = 1
     description: str = ""
@@ -83,6 +85,9 @@ class _RecipeModel(BaseModel):
     dither: Literal["none", "floyd-steinberg"] = "none"
     bits: Literal[8, 16] = 8
     tolerance: Length = DEFAULT_TOLERANCE
+
+
+class _RecipeModel(RenderOptions):
     shapes: list[Any] = Field(min_length=1)
 
 

@@ -95,7 +95,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import ValidationError
 
 from . import labels as labels_module
 from .calibration import Calibration, gray_dtype, load_calibration
@@ -103,9 +103,8 @@ from .errors import CanvasError, GrayLithoError, ShapeError, SweepError, UsageEr
 from .labels import Box
 from .library import Shape, lookup
 from .library.node import _at_line, pydantic_message
-from .library.registry import Length
 from .raster import Canvas
-from .recipe import LineDict, _CanvasModel, _plain, parse_yaml_mapping, read_text
+from .recipe import LineDict, RenderOptions, _plain, parse_yaml_mapping, read_text
 from .tessellate import DEFAULT_TOLERANCE
 from .units import parse_length
 
@@ -129,22 +128,7 @@ DEFAULT_STROKE = 1.5
 MAX_RANGE_VALUES = 10_000
 
 
-class _OptionsModel(BaseModel):
-    model_config = ConfigDict(extra="forbid")
-    version: Literal[1] = 1
-    description: str = ""
-    canvas: _CanvasModel
-    max_depth: Length
-    polarity: Literal["resist", "mold"] = "resist"
-    tone: Literal["positive", "negative"] = "positive"
-    mirror: Literal["none", "x", "y"] = "none"
-    antialias: int = Field(default=1, ge=1, le=16)
-    calibration: str = "linear"
-    levels: int | None = Field(default=None, ge=2)
-    clip: bool = False
-    dither: Literal["none", "floyd-steinberg"] = "none"
-    bits: Literal[8, 16] = 8
-    tolerance: Length = DEFAULT_TOLERANCE
+class _OptionsModel(RenderOptions):
     base: Any
     sweep: Any
     layout: Any = None
