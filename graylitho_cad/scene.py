@@ -187,6 +187,8 @@ class Scene:
         built = time.perf_counter()
         self.timings["build"] += built - start
         mesh = tessellate(part, tolerance=self.tolerance)
+        # OCP meshes each face on its own: the welded result must be one closed manifold.
+        to_manifold(mesh, label=node.where or node.type)
         if node.type == "part":
             mesh = _centred(mesh)
         self.timings["tessellate"] += time.perf_counter() - built

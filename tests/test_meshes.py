@@ -49,3 +49,14 @@ def test_tessellation_is_a_closed_manifold_of_the_analytic_volume(name):
     # The footprint is centred, to within the chord tolerance of an inscribed rim polygon.
     assert (low[0] + high[0]) / 2 == pytest.approx(0, abs=scene.tolerance)
     assert (low[1] + high[1]) / 2 == pytest.approx(0, abs=scene.tolerance)
+
+
+def test_an_open_custom_solid_is_refused_by_name():
+    from build123d import Face, Rectangle
+
+    from graylitho_cad.errors import ShapeError
+
+    sheet = Face(Rectangle(10, 10).wire())  # a face, not a closed solid
+    with pytest.raises(ShapeError, match=r"flat sheet: the tessellated solid is not a closed "
+                                         r"manifold"):
+        Scene.build([Shape.from_part(sheet, name="flat sheet", at=(20, 20))], cache=False)
