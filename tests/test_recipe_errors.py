@@ -184,3 +184,29 @@ def test_usage_errors_are_one_line_too(tmp_path):
     assert done.returncode == 2
     assert done.stderr == ("graylitho: error: the following arguments are required: "
                            "-o/--output (see graylitho render --help)\n")
+
+
+def test_depth_beyond_the_calibration(tmp_path, capsys):
+    status, err, mask = run(tmp_path, capsys, """\
+        canvas: {size: [60, 40], pixel: 0.5}
+        max_depth: 30
+        polarity: mold
+        calibration: illustrative-thick-positive
+        shapes:
+          - {type: cylinder, at: [30, 20], radius: 8, height: 28}
+        """)
+    assert status == 2
+    assert err == ("graylitho: error: depth 28 µm is beyond what calibration "
+                   "'illustrative-thick-positive' reaches (deepest reachable depth 25.31 µm)\n")
+    assert not mask.exists()
+
+
+def test_unreadable_contrast_curve(tmp_path, capsys):
+    measured = tmp_path / "measured.csv"
+    measured.write_text("gray,depth_um\n10,0.5\n20,oops\n")
+    out = tmp_path / "fit.yaml"
+    assert main(["calibrate", str(measured), "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("graylitho: error: ") and err.count("\n") == 1
+    assert "line 3" in err and "oops" in err
+    assert not out.exists()
