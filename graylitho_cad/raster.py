@@ -200,18 +200,24 @@ class Group:
         return self._patch
 
     def raise_window(self, window: Window, out: np.ndarray, cache: bool) -> None:
-        """Raise ``out`` (the samples of ``window``) to this group's heights."""
-        if self.count == 1 and not cache:
-            m, n = self.anchors[0]
-            i0 = max(self.i_lo, window.r0 - m)
-            i1 = min(self.i_hi, window.r0 + window.rows - 1 - m)
-            j0 = max(self.j_lo, window.c0 - n)
-            j1 = min(self.j_hi, window.c0 + window.cols - 1 - n)
-            if i0 > i1 or j0 > j1:
-                return
-            _stamp(self.patch(i0, i1, j0, j1), i0, j0, self.anchors, window.r0, window.c0, out)
+        """Raise ``out`` (the samples of ``window``) to this group's heights.
+
+        With ``cache`` the whole patch is made once and kept; otherwise each instance that meets
+        the window gets just the part of the patch inside it, so memory stays bounded by the
+        window whatever the size of the mesh.
+        """
+        if cache:
+            _stamp(self.full_patch(), self.i_lo, self.j_lo, self.anchors, window.r0, window.c0,
+                   out)
             return
-        _stamp(self.full_patch(), self.i_lo, self.j_lo, self.anchors, window.r0, window.c0, out)
+        m, n = self.anchors[:, 0], self.anchors[:, 1]
+        i0 = np.maximum(self.i_lo, window.r0 - m)
+        i1 = np.minimum(self.i_hi, window.r0 + window.rows - 1 - m)
+        j0 = np.maximum(self.j_lo, window.c0 - n)
+        j1 = np.minimum(self.j_hi, window.c0 + window.cols - 1 - n)
+        for k in np.flatnonzero((i0 <= i1) & (j0 <= j1)):
+            _stamp(self.patch(i0[k], i1[k], j0[k], j1[k]), i0[k], j0[k], self.anchors[k:k + 1],
+                   window.r0, window.c0, out)
 
 
 class Plan:

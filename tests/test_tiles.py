@@ -223,3 +223,17 @@ def test_large_boolean_is_evaluated_cell_by_cell_and_exactly(monkeypatch):
     assert np.abs(regional.gray.astype(int) - direct.gray).max() <= 1
     tiled = render_prepared(prepared, workers=2)
     assert np.array_equal(tiled.heights, regional.heights)  # cells are fixed, not per tile
+
+
+def test_patches_beyond_the_cache_budget_give_the_same_heights(recipe, whole, monkeypatch):
+    import graylitho_cad.raster as raster_module
+
+    monkeypatch.setattr(raster_module, "PATCH_CACHE_BYTES", 0)
+    plan = prepare(recipe).plan
+    assert not plan._cached.any()
+    height, width = whole.heights.shape
+    out = np.zeros_like(whole.heights)
+    for r in range(0, height, 70):
+        window = Window(r, 0, min(70, height - r), width)
+        out[r:r + window.rows] = plan.heights(window)
+    assert np.array_equal(out, whole.heights)
