@@ -225,15 +225,22 @@ def test_large_boolean_is_evaluated_cell_by_cell_and_exactly(monkeypatch):
     assert np.array_equal(tiled.heights, regional.heights)  # cells are fixed, not per tile
 
 
-def test_patches_beyond_the_cache_budget_give_the_same_heights(recipe, whole, monkeypatch):
+def test_patches_beyond_the_cache_budget_give_the_same_heights(monkeypatch):
     import graylitho_cad.raster as raster_module
 
+    recipe = Recipe.create(size=(200, 90), pixel=0.5, max_depth=10, shapes=[
+        Shape.of("lens_array", lens={"diameter": 14, "sag": 5}, pitch=16, count=[11, 5],
+                 at=(100, 45)),
+        Shape.of("array", of={"type": "cone", "radius": 3, "height": 4}, pitch=[9.25, 30],
+                 count=[20, 3], at=(100, 45))])
+    whole = render(recipe)
     monkeypatch.setattr(raster_module, "PATCH_CACHE_BYTES", 0)
     plan = prepare(recipe).plan
-    assert not plan._cached.any()
+    assert max(g.count for g in plan.groups) > 1 and not plan._cached.any()
     height, width = whole.heights.shape
     out = np.zeros_like(whole.heights)
     for r in range(0, height, 70):
-        window = Window(r, 0, min(70, height - r), width)
-        out[r:r + window.rows] = plan.heights(window)
+        for c in range(0, width, 90):
+            window = Window(r, c, min(70, height - r), min(90, width - c))
+            out[r:r + window.rows, c:c + window.cols] = plan.heights(window)
     assert np.array_equal(out, whole.heights)
