@@ -27,7 +27,7 @@ def _render(args: argparse.Namespace) -> int:
                                progress=not args.quiet, **options)
         warnings = sidecar["warnings"]
     else:
-        rendering = render(recipe, **options)
+        rendering = render(recipe, keep=("depth",) if args.depth else (), **options)
         warnings = rendering.warnings
         sidecar = write_outputs(rendering, args.output, depth=args.depth,
                                 preview=args.preview, force=args.force)

@@ -27,8 +27,8 @@ class Rendering:
     recipe: Recipe
     scene: Scene
     calibration: Calibration
-    heights: np.ndarray
-    depth: np.ndarray
+    heights: np.ndarray | None  # None when not kept (see render's ``keep``)
+    depth: np.ndarray | None
     gray: np.ndarray
     warnings: list[str] = field(default_factory=list)
     timings: dict[str, float] = field(default_factory=dict)
@@ -155,7 +155,8 @@ BAND_PIXELS = 1 << 20
 
 
 def render(recipe: Recipe, *, calibration: Calibration | None = None, workers: int = 1,
-           scheduler=None, cache: bool = True) -> Rendering:
+           scheduler=None, cache: bool = True,
+           keep: tuple[str, ...] = ("heights", "depth")) -> Rendering:
     """Render a recipe in memory to heights, depth and gray levels.
 
     Parameters
@@ -169,12 +170,15 @@ def render(recipe: Recipe, *, calibration: Calibration | None = None, workers: i
         A Dask distributed scheduler to rasterize on instead.
     cache : bool
         Reuse tessellations from the on-disk cache.
+    keep : tuple of "heights", "depth"
+        The maps to keep besides the gray levels; leaving them out saves 8 bytes a pixel each.
     """
     prepared = prepare(recipe, calibration=calibration, cache=cache)
-    return render_prepared(prepared, workers=workers, scheduler=scheduler)
+    return render_prepared(prepared, workers=workers, scheduler=scheduler, keep=keep)
 
 
-def render_prepared(prepared: Prepared, *, workers: int = 1, scheduler=None) -> Rendering:
+def render_prepared(prepared: Prepared, *, workers: int = 1, scheduler=None,
+                    keep: tuple[str, ...] = ("heights", "depth")) -> Rendering:
     """Rasterize a :class:`Prepared` recipe in memory (see :func:`render`)."""
     recipe, calibration = prepared.recipe, prepared.calibration
     timings, warnings = dict(prepared.timings), list(prepared.warnings)
@@ -183,22 +187,47 @@ def render_prepared(prepared: Prepared, *, workers: int = 1, scheduler=None) -> 
     # Bands of rows keep the working set in cache and give the same numbers as the whole.
     band = max(16, min(BAND_PIXELS // cols, -(-rows // max(1, 2 * workers))))
     windows = [Window(r, 0, min(band, rows - r), cols) for r in range(0, rows, band)]
-    heights = np.empty((rows, cols))
-    for window, block in zip(windows, map_windows(_job(prepared), windows, workers=workers,
-                                                  scheduler=scheduler)):
-        heights[window.r0:window.r0 + window.rows] = block
-    timings["rasterize"] = time.perf_counter() - start
-    start = time.perf_counter()
-    depth = depth_from_heights(heights, max_depth=recipe.max_depth, polarity=recipe.polarity)
-    with warnings_module.catch_warnings(record=True) as caught:
-        warnings_module.simplefilter("always")
-        gray = gray_from_depth(depth, calibration, tone=recipe.tone,
-                               dither=None if recipe.dither == "none" else recipe.dither)
-    warnings += [str(w.message) for w in caught]
-    timings["calibrate"] = time.perf_counter() - start
+    options = {"workers": workers, "scheduler": scheduler}
+    heights = depth = None
+    if "heights" in keep or recipe.dither != "none":
+        heights = np.empty((rows, cols))
+        for window, block in zip(windows, map_windows(_job(prepared), windows, **options)):
+            heights[window.r0:window.r0 + window.rows] = block
+        timings["rasterize"] = time.perf_counter() - start
+        start = time.perf_counter()
+        depth = depth_from_heights(heights, max_depth=recipe.max_depth,
+                                   polarity=recipe.polarity)
+        with warnings_module.catch_warnings(record=True) as caught:
+            warnings_module.simplefilter("always")
+            gray = gray_from_depth(depth, calibration, tone=recipe.tone,
+                                   dither=None if recipe.dither == "none" else recipe.dither)
+        warnings += [str(w.message) for w in caught]
+        timings["calibrate"] = time.perf_counter() - start
+    else:
+        # Band by band straight to gray levels: no full-size height map.
+        job = _job(prepared, mode="tile", with_depth="depth" in keep)
+        job = dataclasses.replace(job, mirror="none")
+        gray = np.empty((rows, cols), dtype=calibration.depth_to_gray(np.zeros(1)).dtype)
+        depth = np.empty((rows, cols)) if "depth" in keep else None
+        clipped = 0
+        for window, (block, depth_block, count) in zip(windows,
+                                                       map_windows(job, windows, **options)):
+            gray[window.r0:window.r0 + window.rows] = block
+            if depth is not None:
+                depth[window.r0:window.r0 + window.rows] = depth_block
+            clipped += count
+        if clipped:
+            warnings.append(_clip_warning(clipped, calibration))
+        timings["rasterize+calibrate"] = time.perf_counter() - start
     return Rendering(recipe=recipe, scene=prepared.scene, calibration=calibration,
-                     heights=heights, depth=depth, gray=gray, warnings=warnings,
+                     heights=heights if "heights" in keep else None,
+                     depth=depth if "depth" in keep else None, gray=gray, warnings=warnings,
                      timings=timings)
+
+
+def _clip_warning(count: int, calibration: Calibration) -> str:
+    return (f"{count} pixels deeper than the deepest reachable depth "
+            f"{calibration.max_reach:.4g} µm were clipped to it")
 
 
 def sidecar_path(mask: str | Path) -> Path:
@@ -236,6 +265,9 @@ def write_outputs(rendering: Rendering, mask: str | Path, *, depth=None, preview
     written = mirrored(rendering.gray, recipe.mirror)
     write_mask(mask, written, pixel=pixel, force=force)
     if depth:
+        if rendering.depth is None:
+            raise ValueError("write_outputs: this rendering kept no depth map; render with "
+                             "keep=('depth',)")
         write_tiff(depth, rendering.depth.astype(np.float32), pixel=pixel, force=force)
     if preview:
         name = recipe.source.name if recipe.source else "recipe"
@@ -382,8 +414,7 @@ def render_tiled(recipe: Recipe, mask: str | Path, *, tile: int | None = None, d
                          pixel=pixel, force=force)
     warnings = list(prepared.warnings)
     if stats["clipped"]:
-        warnings.append(f"{stats['clipped']} pixels deeper than the deepest reachable depth "
-                        f"{calibration.max_reach:.4g} µm were clipped to it")
+        warnings.append(_clip_warning(stats["clipped"], calibration))
     if preview:
         name = recipe.source.name if recipe.source else "recipe"
         write_preview(preview, sampled, pixel=pixel * stride, force=force,

@@ -382,7 +382,7 @@ noisy_depths = st.lists(st.floats(min_value=-0.5, max_value=30.0, allow_nan=Fals
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(depths=noisy_depths, model=st.sampled_from(["pchip", "hd", "sigmoid", "poly"]))
 def test_monotone_for_any_noisy_input(depths, model):
-    if max(depths) <= 0:
+    if max(depths) < 0.01:  # a curve that removes nothing measurable is refused, tested apart
         depths[0] = 1.0
     grays = np.floor(np.linspace(1, 200, len(depths)) + 0.5).astype(int)
     fit = fit_curve(ContrastCurve.from_points(grays, depths), model=model, cv=False)

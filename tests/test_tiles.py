@@ -244,3 +244,13 @@ def test_patches_beyond_the_cache_budget_give_the_same_heights(monkeypatch):
             window = Window(r, c, min(70, height - r), min(90, width - c))
             out[r:r + window.rows, c:c + window.cols] = plan.heights(window)
     assert np.array_equal(out, whole.heights)
+
+
+def test_rendering_without_full_maps_gives_the_same_mask(recipe, whole):
+    slim = render(recipe, keep=())
+    assert slim.heights is None and slim.depth is None
+    assert np.array_equal(slim.gray, whole.gray)
+    with_depth = render(recipe, keep=("depth",), workers=2)
+    assert with_depth.heights is None
+    assert np.array_equal(with_depth.depth, whole.depth)
+    assert np.array_equal(with_depth.gray, whole.gray)
