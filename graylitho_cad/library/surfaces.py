@@ -53,14 +53,15 @@ def sinusoid_mesh(*, size, period, amplitude: float, offset: float | None = None
                   tolerance: float) -> TriMesh:
     """Closed mesh of the sinusoid whose top deviates from the surface by at most ``tolerance``.
 
-    With |∂²f| bounded by amplitude·(a|du| + b|dv|)², a = 2π/px, b = 2π/py, linear interpolation
-    on a cell of phase steps a·hx + b·hy = s errs by at most amplitude·s²/8.
+    On a grid of equal phase steps h (radians of 2πu/px and 2πv/py), split along one diagonal,
+    linear interpolation of amplitude·sin·sin errs by at most amplitude·h²/4 (reached at the
+    crests, where the surface is a paraboloid of curvature amplitude), and of a single
+    amplitude·sin factor by amplitude·h²/8; h is the largest step within ``tolerance``.
     """
     offset = amplitude if offset is None else offset
     sx, sy = size
     factors = sum(1 for p in period if p)
-    total = math.sqrt(8 * tolerance / amplitude)
-    step = total / max(factors, 1)
+    step = math.sqrt((4.0 if factors == 2 else 8.0) * tolerance / amplitude)
     us, vs = _grid(sx, period[0], step), _grid(sy, period[1], step)
     heights = sinusoid_height(us[:, None], vs[None, :], period=period, amplitude=amplitude,
                               offset=offset)
