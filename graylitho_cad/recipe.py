@@ -94,14 +94,12 @@ class _RecipeModel(RenderOptions):
 TOP_LEVEL_KEYS = tuple(_RecipeModel.model_fields)
 
 
-@dataclass
-class Recipe:
-    """A validated recipe; every length in µm. Build one from YAML with :func:`load_recipe` or
-    in Python with :meth:`Recipe.create`."""
+@dataclass(kw_only=True)
+class Settings:
+    """What every recipe sets besides its shapes (renders and sweeps alike); lengths in µm."""
 
     canvas: Canvas
     max_depth: float
-    shapes: list[Shape]
     polarity: str = "resist"
     tone: str = "positive"
     mirror: str = "none"
@@ -117,6 +115,29 @@ class Recipe:
     source: Path | None = None
     raw: dict = field(default_factory=dict, repr=False)
 
+    @staticmethod
+    def from_model(model: RenderOptions, canvas: Canvas, data: dict,
+                   source: str | None) -> dict:
+        """The settings of a validated model, as keyword arguments."""
+        return {"canvas": canvas, "max_depth": model.max_depth, "polarity": model.polarity,
+                "tone": model.tone, "mirror": model.mirror, "antialias": model.antialias,
+                "calibration": model.calibration, "levels": model.levels, "clip": model.clip,
+                "dither": model.dither, "bits": model.bits, "tolerance": model.tolerance,
+                "description": model.description, "version": model.version,
+                "source": Path(source) if source else None, "raw": _plain(data)}
+
+    @property
+    def g_max(self) -> int:
+        return 2 ** self.bits - 1
+
+
+@dataclass(kw_only=True)
+class Recipe(Settings):
+    """A validated recipe; every length in µm. Build one from YAML with :func:`load_recipe` or
+    in Python with :meth:`Recipe.create`."""
+
+    shapes: list[Shape]
+
     @classmethod
     def create(cls, *, size, pixel, max_depth, shapes, **options: Any) -> Recipe:
         """A recipe from Python values, validated exactly like YAML.
@@ -127,10 +148,6 @@ class Recipe:
         data = {"canvas": {"size": list(size), "pixel": pixel}, "max_depth": max_depth,
                 "shapes": list(shapes), **options}
         return recipe_from_dict(data, source=None)
-
-    @property
-    def g_max(self) -> int:
-        return 2 ** self.bits - 1
 
     def resolved(self) -> dict:
         """The recipe with every default filled in and every length in µm."""
@@ -210,13 +227,7 @@ def recipe_from_dict(data: dict, *, source: str | None) -> Recipe:
         canvas = Canvas(model.canvas.size[0], model.canvas.size[1], model.canvas.pixel)
     except ValueError as error:
         raise RecipeError(f"{_at_line(label, data, 'canvas')}: {error}") from None
-    return Recipe(canvas=canvas, max_depth=model.max_depth, shapes=shapes,
-                  polarity=model.polarity, tone=model.tone, mirror=model.mirror,
-                  antialias=model.antialias, calibration=model.calibration,
-                  levels=model.levels, clip=model.clip, dither=model.dither,
-                  bits=model.bits, tolerance=model.tolerance, description=model.description,
-                  version=model.version, source=Path(source) if source else None,
-                  raw=_plain(data))
+    return Recipe(shapes=shapes, **Settings.from_model(model, canvas, data, source))
 
 
 def _named(shape: Shape, index: int) -> Shape:

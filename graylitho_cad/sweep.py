@@ -104,8 +104,7 @@ from .labels import Box
 from .library import Shape, lookup
 from .library.node import _at_line, pydantic_message
 from .raster import Canvas
-from .recipe import LineDict, RenderOptions, _plain, parse_yaml_mapping, read_text
-from .tessellate import DEFAULT_TOLERANCE
+from .recipe import LineDict, RenderOptions, Settings, _plain, parse_yaml_mapping, read_text
 from .units import parse_length
 
 COMBINE = ("product", "zip")
@@ -179,31 +178,15 @@ class Layout:
     labels: Labels = field(default_factory=Labels)
 
 
-@dataclass
-class Sweep:
+@dataclass(kw_only=True)
+class Sweep(Settings):
     """A validated sweep recipe; lengths in µm. Build one with :func:`load_sweep` or
     :meth:`Sweep.from_dict`."""
 
-    canvas: Canvas
-    max_depth: float
     base: list[dict]
     axes: list[Axis]
     combine: str = "product"
     layout: Layout = field(default_factory=Layout)
-    polarity: str = "resist"
-    tone: str = "positive"
-    mirror: str = "none"
-    antialias: int = 1
-    calibration: str = "linear"
-    levels: int | None = None
-    clip: bool = False
-    dither: str = "none"
-    bits: int = 8
-    tolerance: float = DEFAULT_TOLERANCE
-    description: str = ""
-    version: int = 1
-    source: Path | None = None
-    raw: dict = field(default_factory=dict, repr=False)
     #: The base mapping(s) as written, for error messages with lines.
     base_given: list = field(default_factory=list, repr=False, compare=False)
     #: Where the layout was given (``sweep.yaml, line 12: layout``), for messages.
@@ -213,10 +196,6 @@ class Sweep:
     def from_dict(cls, data: dict, *, source: str | None = None) -> Sweep:
         """Validate a sweep mapping (as loaded from YAML, or plain Python values)."""
         return sweep_from_dict(data, source=source)
-
-    @property
-    def g_max(self) -> int:
-        return 2 ** self.bits - 1
 
     @property
     def cell_count(self) -> int:
@@ -447,14 +426,9 @@ def sweep_from_dict(data: dict, *, source: str | None = None) -> Sweep:
             raise _fail(sweep_data, "combine", "sweep", f"combine: zip needs axes of equal "
                                                         f"length, but {shown} values")
     layout = _parse_layout(data.get("layout"), data, canvas.pixel)
-    return Sweep(canvas=canvas, max_depth=model.max_depth, base=base, axes=axes, combine=combine,
-                 layout=layout, polarity=model.polarity, tone=model.tone, mirror=model.mirror,
-                 antialias=model.antialias, calibration=model.calibration, levels=model.levels,
-                 clip=model.clip, dither=model.dither, bits=model.bits,
-                 tolerance=model.tolerance, description=model.description,
-                 version=model.version, source=Path(source) if source else None,
-                 raw=_plain(data), base_given=base_given,
-                 layout_where=_at_line("layout", data, "layout"))
+    return Sweep(base=base, axes=axes, combine=combine, layout=layout, base_given=base_given,
+                 layout_where=_at_line("layout", data, "layout"),
+                 **Settings.from_model(model, canvas, data, source))
 
 
 def _parse_base(value: Any, data: dict) -> tuple[list, list[dict]]:
