@@ -130,6 +130,16 @@ class Settings:
     def g_max(self) -> int:
         return 2 ** self.bits - 1
 
+    def resolved_settings(self) -> dict:
+        """The settings with every default filled in, lengths in µm (for sidecars)."""
+        return {"version": self.version, "description": self.description,
+                "canvas": {"size": [self.canvas.width, self.canvas.height],
+                           "pixel": self.canvas.pixel},
+                "max_depth": self.max_depth, "polarity": self.polarity, "tone": self.tone,
+                "mirror": self.mirror, "antialias": self.antialias,
+                "calibration": self.calibration, "levels": self.levels, "clip": self.clip,
+                "dither": self.dither, "bits": self.bits, "tolerance": self.tolerance}
+
 
 @dataclass(kw_only=True)
 class Recipe(Settings):
@@ -151,14 +161,7 @@ class Recipe(Settings):
 
     def resolved(self) -> dict:
         """The recipe with every default filled in and every length in µm."""
-        return {"version": self.version, "description": self.description,
-                "canvas": {"size": [self.canvas.width, self.canvas.height],
-                           "pixel": self.canvas.pixel},
-                "max_depth": self.max_depth, "polarity": self.polarity, "tone": self.tone,
-                "mirror": self.mirror, "antialias": self.antialias,
-                "calibration": self.calibration, "levels": self.levels, "clip": self.clip,
-                "dither": self.dither, "bits": self.bits,
-                "tolerance": self.tolerance, "shapes": [s.to_dict() for s in self.shapes]}
+        return {**self.resolved_settings(), "shapes": [s.to_dict() for s in self.shapes]}
 
 
 def read_text(path: str | Path, *, what: str = "recipe") -> str:
@@ -202,6 +205,27 @@ def parse_recipe(text: str, *, source: str = "recipe") -> Recipe:
     return recipe_from_dict(data, source=source)
 
 
+def validate_settings(model_class: type[RenderOptions], data: dict, label: str,
+                      error: type[RecipeError] = RecipeError) -> tuple[RenderOptions, Canvas]:
+    """Validate ``data`` with ``model_class``; the first problem is raised as ``error`` naming
+    the file, line and field. Returns the model and its canvas."""
+    try:
+        model = model_class.model_validate(data)
+    except ValidationError as problem:
+        first = problem.errors()[0]
+        loc = first["loc"]
+        holder = data.get(loc[0]) if loc and loc[0] == "canvas" and len(loc) > 1 else data
+        key = loc[1] if holder is not data else (loc[0] if loc else None)
+        if not isinstance(holder, dict):
+            holder, key = data, loc[0]
+        raise error(f"{_at_line(label, holder, key)}: {pydantic_message(first)}") from None
+    try:
+        canvas = Canvas(model.canvas.size[0], model.canvas.size[1], model.canvas.pixel)
+    except ValueError as problem:
+        raise error(f"{_at_line(label, data, 'canvas')}: {problem}") from None
+    return model, canvas
+
+
 def recipe_from_dict(data: dict, *, source: str | None) -> Recipe:
     """Validate a recipe mapping (as loaded from YAML)."""
     label = "" if isinstance(data, LineDict) else (source or "recipe")
@@ -211,22 +235,9 @@ def recipe_from_dict(data: dict, *, source: str | None) -> Recipe:
             hint = f"; did you mean {close[0]!r}?" if close else ""
             raise RecipeError(f"{_at_line(label, data, key)}: unknown key {key!r}{hint} "
                               f"(known: {', '.join(TOP_LEVEL_KEYS)})")
-    try:
-        model = _RecipeModel.model_validate(data)
-    except ValidationError as error:
-        first = error.errors()[0]
-        loc = first["loc"]
-        holder = data.get(loc[0]) if loc and loc[0] == "canvas" and len(loc) > 1 else data
-        key = loc[1] if holder is not data else (loc[0] if loc else None)
-        if not isinstance(holder, dict):
-            holder, key = data, loc[0]
-        raise RecipeError(f"{_at_line(label, holder, key)}: {pydantic_message(first)}") from None
+    model, canvas = validate_settings(_RecipeModel, data, label)
     shapes = [_named(Shape.from_dict(entry, where=f"shapes[{i}]"), i) for i, entry in
               enumerate(model.shapes)]
-    try:
-        canvas = Canvas(model.canvas.size[0], model.canvas.size[1], model.canvas.pixel)
-    except ValueError as error:
-        raise RecipeError(f"{_at_line(label, data, 'canvas')}: {error}") from None
     return Recipe(shapes=shapes, **Settings.from_model(model, canvas, data, source))
 
 

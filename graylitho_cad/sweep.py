@@ -95,16 +95,15 @@ from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import ValidationError
 
 from . import labels as labels_module
 from .calibration import Calibration, gray_dtype, load_calibration
 from .errors import CanvasError, GrayLithoError, ShapeError, SweepError, UsageError
 from .labels import Box
 from .library import Shape, lookup
-from .library.node import _at_line, pydantic_message
-from .raster import Canvas
-from .recipe import LineDict, RenderOptions, Settings, _plain, parse_yaml_mapping, read_text
+from .library.node import _at_line
+from .recipe import (LineDict, RenderOptions, Settings, _plain, parse_yaml_mapping, read_text,
+                     validate_settings)
 from .units import parse_length
 
 COMBINE = ("product", "zip")
@@ -205,14 +204,7 @@ class Sweep(Settings):
     def resolved(self) -> dict:
         """Every option with its default filled in, lengths in µm."""
         lay = self.layout
-        return {"version": self.version, "description": self.description,
-                "canvas": {"size": [self.canvas.width, self.canvas.height],
-                           "pixel": self.canvas.pixel},
-                "max_depth": self.max_depth, "polarity": self.polarity, "tone": self.tone,
-                "mirror": self.mirror, "antialias": self.antialias,
-                "calibration": self.calibration, "levels": self.levels, "clip": self.clip,
-                "dither": self.dither, "bits": self.bits, "tolerance": self.tolerance,
-                "base": self.base, "combine": self.combine,
+        return {**self.resolved_settings(), "base": self.base, "combine": self.combine,
                 "axes": [{"name": a.name, "values": _plain(list(a.values))} for a in self.axes],
                 "layout": {"cell": list(lay.cell) if lay.cell else "auto", "gap": lay.gap,
                            "columns": lay.columns or "auto",
@@ -365,20 +357,7 @@ def sweep_from_dict(data: dict, *, source: str | None = None) -> Sweep:
     for required in ("canvas", "max_depth", "base", "sweep"):
         if required not in data:
             raise _fail(data, None, top, f"{required} is required")
-    try:
-        model = _OptionsModel.model_validate(data)
-    except ValidationError as error:
-        first = error.errors()[0]
-        loc = first["loc"]
-        holder = data.get(loc[0]) if loc and loc[0] == "canvas" and len(loc) > 1 else data
-        key = loc[1] if holder is not data else (loc[0] if loc else None)
-        if not isinstance(holder, dict):
-            holder, key = data, loc[0]
-        raise SweepError(f"{_at_line(top, holder, key)}: {pydantic_message(first)}") from None
-    try:
-        canvas = Canvas(model.canvas.size[0], model.canvas.size[1], model.canvas.pixel)
-    except ValueError as error:
-        raise _fail(data, "canvas", top, str(error)) from None
+    model, canvas = validate_settings(_OptionsModel, data, top, SweepError)
 
     base_given, base = _parse_base(data["base"], data)
     sweep_data = _mapping(data["sweep"], data, "sweep", top, "combine, params, polarity, "
