@@ -2,7 +2,7 @@
 
 Meshes are stored as uncompressed ``.npz`` files named by the sha256 of what determines them:
 the shape (type and parameters, with the placement of its members for booleans), the
-tessellation tolerance and the package version. The folder is ``$GRAYLITHO_CACHE`` if set
+tessellation tolerance, the package version and :data:`MESHING_REVISION`. The folder is ``$GRAYLITHO_CACHE`` if set
 (``off`` disables the cache), else ``$XDG_CACHE_HOME/graylitho-cad`` or
 ``~/.cache/graylitho-cad``. A loaded mesh is bit-identical to the one that was stored, so the
 cache never changes an output; deleting the folder is always safe.
@@ -19,6 +19,9 @@ import numpy as np
 
 from .mesh import TriMesh
 
+#: Raised whenever a mesher or the tessellation changes, so that no stale mesh is reused.
+MESHING_REVISION = 2
+
 
 def cache_dir() -> Path | None:
     """The cache folder, or None when caching is off."""
@@ -33,7 +36,8 @@ def mesh_key(description: dict, tolerance: float) -> str:
     """The cache key of a mesh: sha256 over its description, tolerance and package version."""
     from . import __version__
 
-    payload = {"shape": description, "tolerance": tolerance, "version": __version__}
+    payload = {"shape": description, "tolerance": tolerance, "version": __version__,
+               "meshing": MESHING_REVISION}
     return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()
 
 

@@ -216,8 +216,11 @@ class Group:
         j0 = np.maximum(self.j_lo, window.c0 - n)
         j1 = np.minimum(self.j_hi, window.c0 + window.cols - 1 - n)
         for k in np.flatnonzero((i0 <= i1) & (j0 <= j1)):
-            _stamp(self.patch(i0[k], i1[k], j0[k], j1[k]), i0[k], j0[k], self.anchors[k:k + 1],
-                   window.r0, window.c0, out)
+            # Rasterize straight into the window: the maximum with what is there is the union.
+            top, left = m[k] + i0[k] - window.r0, n[k] + j0[k] - window.c0
+            view = out[top:top + i1[k] - i0[k] + 1, left:left + j1[k] - j0[k] + 1]
+            _patch(self.mesh.vertices, self.mesh.triangles, self.c, self.s, self.tz, self.f,
+                   self.g, self.step, int(i0[k]), int(j0[k]), view)
 
 
 class Plan:
