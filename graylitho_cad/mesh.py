@@ -46,6 +46,14 @@ class TriMesh:
         a, b, c = (self.vertices[self.triangles[:, k]] for k in range(3))
         return float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
 
+    @cached_property
+    def upward_triangles(self) -> np.ndarray:
+        """The triangles that face up (normal z > 0): only they can hold the top of a closed
+        solid seen from above, whatever its turn about the vertical."""
+        a, b, c = (self.vertices[self.triangles[:, k], :2] for k in range(3))
+        nz = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (c[:, 0] - a[:, 0]) * (b[:, 1] - a[:, 1])
+        return np.ascontiguousarray(self.triangles[nz > 0])
+
     def turned_extent(self, c: float, s: float) -> np.ndarray:
         """[xmin, ymin, xmax, ymax] of the footprint turned by (cos, sin) about the origin."""
         if c == 1.0 and s == 0.0:

@@ -88,15 +88,15 @@ class Window:
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
-def _patch(vertices, triangles, c, s, tz, f, g, step, i0, j0, out):  # pragma: no cover (jit)
+def _patch(vertices, triangles, c, s, tz, f, g, step, i0, j0, rows, cols, out, r0,
+           c0):  # pragma: no cover (jit)
     """Z-buffer of one mesh, turned by (c, s) and lifted by tz, into local samples.
 
-    Local sample (i, j) lies at x = (j + 0.5 − f)·step, y = −(i + 0.5 − g)·step; ``out`` holds
-    samples i0.. and j0... Vertices are mapped into sample space, where sample (i, j) is the
+    Local sample (i, j) lies at x = (j + 0.5 − f)·step, y = −(i + 0.5 − g)·step; samples
+    i0..i0+rows-1, j0..j0+cols-1 are raised in ``out[r0 + i − i0, c0 + j − j0]``. Vertices are mapped into sample space, where sample (i, j) is the
     lattice point (j, i), so each value depends only on (i, j), never on the window: any split
     of the canvas gives the same numbers.
     """
-    rows, cols = out.shape
     n = vertices.shape[0]
     pts = np.empty((n, 3))  # (j, i, z) side by side: one cache line per vertex
     inv = 1.0 / step
@@ -137,8 +137,8 @@ def _patch(vertices, triangles, c, s, tz, f, g, step, i0, j0, out):  # pragma: n
                 wd = 1.0 - wa - wb
                 if wa >= -eps and wb >= -eps and wd >= -eps:
                     z = wa * za + wb * zb + wd * zd
-                    if z > out[i - i0, j - j0]:
-                        out[i - i0, j - j0] = z
+                    if z > out[r0 + i - i0, c0 + j - j0]:
+                        out[r0 + i - i0, c0 + j - j0] = z
 
 
 @numba.njit(cache=True, nogil=True)
@@ -189,9 +189,10 @@ class Group:
 
     def patch(self, i0: int, i1: int, j0: int, j1: int) -> np.ndarray:
         """Local samples i0..i1, j0..j1 (inclusive) of the mesh's heights."""
-        out = np.zeros((i1 - i0 + 1, j1 - j0 + 1))
-        _patch(self.mesh.vertices, self.mesh.triangles, self.c, self.s, self.tz, self.f, self.g,
-               self.step, i0, j0, out)
+        rows, cols = i1 - i0 + 1, j1 - j0 + 1
+        out = np.zeros((rows, cols))
+        _patch(self.mesh.vertices, self.mesh.upward_triangles, self.c, self.s, self.tz, self.f,
+               self.g, self.step, i0, j0, rows, cols, out, 0, 0)
         return out
 
     def full_patch(self) -> np.ndarray:
@@ -217,10 +218,10 @@ class Group:
         j1 = np.minimum(self.j_hi, window.c0 + window.cols - 1 - n)
         for k in np.flatnonzero((i0 <= i1) & (j0 <= j1)):
             # Rasterize straight into the window: the maximum with what is there is the union.
-            top, left = m[k] + i0[k] - window.r0, n[k] + j0[k] - window.c0
-            view = out[top:top + i1[k] - i0[k] + 1, left:left + j1[k] - j0[k] + 1]
-            _patch(self.mesh.vertices, self.mesh.triangles, self.c, self.s, self.tz, self.f,
-                   self.g, self.step, int(i0[k]), int(j0[k]), view)
+            _patch(self.mesh.vertices, self.mesh.upward_triangles, self.c, self.s, self.tz, self.f,
+                   self.g, self.step, int(i0[k]), int(j0[k]), int(i1[k] - i0[k] + 1),
+                   int(j1[k] - j0[k] + 1), out, int(m[k] + i0[k] - window.r0),
+                   int(n[k] + j0[k] - window.c0))
 
 
 class Plan:
