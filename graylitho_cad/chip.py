@@ -266,15 +266,13 @@ def write_chip(chip: Chip, out_tif: str | os.PathLike, *,
     Both outputs are checked before either is written, and each is written atomically.
     Returns the two paths.
     """
-    from .io.atomic import check_writable, write_bytes
+    from .io.atomic import check_outputs_writable, write_bytes
     from .io.tiff import write_tiff
 
     out_tif = Path(out_tif)
     manifest = Path(manifest) if manifest is not None else out_tif.with_suffix(".csv")
-    if manifest.resolve() == out_tif.resolve():
-        raise CanvasError(f"chip: the manifest {manifest} would overwrite the mask")
-    check_writable(out_tif, force=force)
-    check_writable(manifest, force=force)
+    check_outputs_writable([out_tif, manifest], force=force, names="the chip mask and its "
+                                                                   "manifest")
     write_tiff(out_tif, chip.image, pixel=chip.pixel, force=force)
     write_bytes(manifest, manifest_text(chip).encode("utf-8"), force=force)
     return out_tif, manifest

@@ -119,13 +119,12 @@ def calibrate_command(args: argparse.Namespace) -> int:
 
     from .calibration import FittedCalibration
     from .contrast import fit_curve, get_model, read_curve, write_fit
-    from .io.atomic import check_writable
+    from .io.atomic import check_outputs_writable
 
     if args.model != "auto":
         get_model(args.model)
-    check_writable(args.output, force=args.force)
-    if args.plot:
-        check_writable(args.plot, force=args.force)
+    check_outputs_writable([args.output, *([args.plot] if args.plot else [])], force=args.force,
+                           names="the fitted calibration and its plot")
     curve = read_curve(args.measured, g_max=args.g_max, meta=args.meta)
     name = args.name or str(curve.metadata.get("name", "")) or Path(args.output).stem
     fit = fit_curve(curve, model=args.model, name=name)

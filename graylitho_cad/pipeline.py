@@ -238,17 +238,13 @@ def sidecar_path(mask: str | Path) -> Path:
 def check_outputs(mask: str | Path, *, depth=None, preview=None, force: bool = False) -> None:
     """Refuse, before any work, outputs that exist (without ``force``), clash or have an unknown
     format."""
-    from .errors import UsageError
-    from .io.atomic import check_writable
+    from .io.atomic import check_outputs_writable
     from .io.mask_file import mask_format
 
     mask_format(mask)
-    outputs = [Path(mask), sidecar_path(mask)] + [Path(p) for p in (depth, preview) if p]
-    if len({p.resolve() for p in outputs}) != len(outputs):
-        raise UsageError("the mask, its sidecar (.json), the depth map and the preview must "
-                         "be different files")
-    for path in outputs:
-        check_writable(path, force=force)
+    check_outputs_writable([mask, sidecar_path(mask), *(p for p in (depth, preview) if p)],
+                           force=force, names="the mask, its sidecar (.json), the depth map "
+                                               "and the preview")
 
 
 def write_outputs(rendering: Rendering, mask: str | Path, *, depth=None, preview=None,

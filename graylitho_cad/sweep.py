@@ -98,7 +98,7 @@ import numpy as np
 
 from . import labels as labels_module
 from .calibration import Calibration, gray_dtype, load_calibration
-from .errors import CanvasError, GrayLithoError, ShapeError, SweepError, UsageError
+from .errors import CanvasError, GrayLithoError, ShapeError, SweepError
 from .labels import Box
 from .library import Shape, lookup
 from .library.node import _at_line
@@ -1008,16 +1008,14 @@ def check_sweep_outputs(mask, *, manifest=None, depth=None, preview=None,
                         force: bool = False) -> None:
     """Refuse, before any work, outputs that exist (without ``force``), clash or have an unknown
     format."""
-    from .io.atomic import check_writable
+    from .io.atomic import check_outputs_writable
     from .io.mask_file import mask_format
 
     mask_format(mask)
-    paths = [*output_paths(mask, manifest=manifest), *(Path(x) for x in (depth, preview) if x)]
-    if len({x.resolve() for x in paths}) != len(paths):
-        raise UsageError("the mask, its sidecar (.json), the manifest (.cells.csv), the depth "
-                         "map and the preview must be different files")
-    for path in paths:
-        check_writable(path, force=force)
+    check_outputs_writable([*output_paths(mask, manifest=manifest),
+                            *(x for x in (depth, preview) if x)], force=force,
+                           names="the mask, its sidecar (.json), the manifest (.cells.csv), "
+                                 "the depth map and the preview")
 
 
 def write_sweep(rendering: SweepRendering, mask: str | Path, *, manifest=None, depth=None,

@@ -210,3 +210,19 @@ def test_unreadable_contrast_curve(tmp_path, capsys):
     assert err.startswith("graylitho: error: ") and err.count("\n") == 1
     assert "line 3" in err and "oops" in err
     assert not out.exists()
+
+
+@pytest.mark.parametrize("argv, names", [
+    (["render", "{r}", "-o", "{t}/m.tif", "--depth", "{t}/m.tif"],
+     "the mask, its sidecar (.json), the depth map and the preview"),
+    (["render", "{r}", "-o", "{t}/m.tif", "--preview", "{t}/m.json"],
+     "the mask, its sidecar (.json), the depth map and the preview"),
+    (["chip", "-o", "{t}/c.tif", "--manifest", "{t}/c.tif"], "the chip mask and its manifest"),
+])
+def test_outputs_that_clash_are_refused_before_any_work(tmp_path, capsys, argv, names):
+    recipe = tmp_path / "r.yaml"
+    recipe.write_text(HEAD + "  - {type: cube, at: [50, 25], size: 5}\n")
+    args = [a.format(r=recipe, t=tmp_path) for a in argv]
+    assert main(args) == 2
+    assert capsys.readouterr().err == f"graylitho: error: {names} must be different files\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r.yaml"]

@@ -8,7 +8,7 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
-from ..errors import OutputExistsError
+from ..errors import OutputExistsError, UsageError
 
 
 def check_writable(path: str | os.PathLike, *, force: bool) -> Path:
@@ -21,6 +21,17 @@ def check_writable(path: str | os.PathLike, *, force: bool) -> Path:
     if not path.parent.is_dir():
         raise OutputExistsError(f"folder {path.parent} does not exist")
     return path
+
+
+def check_outputs_writable(paths, *, force: bool, names: str) -> list[Path]:
+    """Check, before any work, that ``paths`` are distinct files that may be written.
+
+    ``names`` says what they are, for the message: ``"the mask and its manifest"``.
+    """
+    paths = [Path(p) for p in paths]
+    if len({p.resolve() for p in paths}) != len(paths):
+        raise UsageError(f"{names} must be different files")
+    return [check_writable(p, force=force) for p in paths]
 
 
 @contextlib.contextmanager
