@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .calibration import Calibration, load_calibration
+from .calibration import Calibration, gray_dtype, load_calibration
 from .errors import CanvasError
 from .mask import check_heights, depth_from_heights, gray_from_depth, mirrored
 from .raster import Canvas, Plan, Window, block_mean
@@ -207,7 +207,7 @@ def render_prepared(prepared: Prepared, *, workers: int = 1, scheduler=None,
         # Band by band straight to gray levels: no full-size height map.
         job = _job(prepared, mode="tile", with_depth="depth" in keep)
         job = dataclasses.replace(job, mirror="none")
-        gray = np.empty((rows, cols), dtype=calibration.depth_to_gray(np.zeros(1)).dtype)
+        gray = np.empty((rows, cols), dtype=gray_dtype(calibration.g_max))
         depth = np.empty((rows, cols)) if "depth" in keep else None
         clipped = 0
         for window, (block, depth_block, count) in zip(windows,
@@ -273,42 +273,52 @@ def write_outputs(rendering: Rendering, mask: str | Path, *, depth=None, preview
                             f"mirror {recipe.mirror} (preview shows the unmirrored design)")
     payload = sidecar_payload(rendering.recipe, rendering.scene, calibration, mask,
                               gray_range=(int(written.min()), int(written.max())),
-                              bits=written.dtype.itemsize * 8, depth=depth, preview=preview,
+                              depth=depth, preview=preview,
                               warnings=rendering.warnings)
     write_sidecar(sidecar_path(mask), payload, force=force)
     return payload
 
 
-def sidecar_payload(recipe: Recipe, scene: Scene, calibration: Calibration, mask, *,
-                    gray_range: tuple[int, int], bits: int, depth=None, preview=None,
-                    warnings: list[str] = (), tile: int | None = None) -> dict:
-    """The provenance of a written mask (deterministic: no times, no absolute paths)."""
+def provenance(settings, mask, *, gray_range: tuple[int, int], depth=None, preview=None,
+               warnings=(), tile: int | None = None) -> dict:
+    """What every sidecar records of a written mask: the recipe as given and resolved, the
+    image, its orientation and the files beside it (deterministic: no times, no absolute
+    paths). ``settings`` is a Recipe or a Sweep."""
     from . import __version__
     from .io.sidecar import file_sha256
 
-    rows, cols = recipe.canvas.shape
-    pixel = recipe.canvas.pixel
+    rows, cols = settings.canvas.shape
     return {
         "graylitho_cad": __version__,
-        "recipe_file": recipe.source.name if recipe.source else None,
-        "recipe": recipe.raw,
-        "resolved": recipe.resolved(),
-        "calibration": calibration.describe(),
+        "recipe_file": settings.source.name if settings.source else None,
+        "recipe": settings.raw,
+        "resolved": settings.resolved(),
         "image": {"file": Path(mask).name, "sha256": file_sha256(mask), "rows": rows,
-                  "cols": cols, "bits": bits, "pixel_um": pixel, "gray_min": gray_range[0],
-                  "gray_max": gray_range[1],
+                  "cols": cols, "bits": settings.bits, "pixel_um": settings.canvas.pixel,
+                  "gray_min": gray_range[0], "gray_max": gray_range[1],
                   "layout": f"tiled BigTIFF, {tile} x {tile} px tiles" if tile else "strips"},
         "orientation": {"row0": "top (largest y)", "col0": "left (x = 0)",
                         "sample": "pixel centres: x = (c + 0.5) p, y = H - (r + 0.5) p",
-                        "mirror": recipe.mirror, "antialias": recipe.antialias},
-        "polarity": recipe.polarity,
-        "tone": recipe.tone,
+                        "mirror": settings.mirror, "antialias": settings.antialias},
+        "tone": settings.tone,
         "depth_file": Path(depth).name if depth else None,
         "preview_file": Path(preview).name if preview else None,
+        "warnings": list(warnings),
+    }
+
+
+def sidecar_payload(recipe: Recipe, scene: Scene, calibration: Calibration, mask, *,
+                    gray_range: tuple[int, int], depth=None, preview=None,
+                    warnings: list[str] = (), tile: int | None = None) -> dict:
+    """The sidecar of a rendered recipe: its :func:`provenance`, calibration and scene."""
+    return {
+        **provenance(recipe, mask, gray_range=gray_range, depth=depth, preview=preview,
+                     warnings=warnings, tile=tile),
+        "calibration": calibration.describe(),
+        "polarity": recipe.polarity,
         "scene": {"shapes": len(scene.items), "unique_meshes": scene.unique_meshes(),
                   "triangles": sum(i.triangle_count() for i in scene.items),
                   "tolerance_um": recipe.tolerance},
-        "warnings": list(warnings),
     }
 
 
@@ -366,7 +376,7 @@ def render_tiled(recipe: Recipe, mask: str | Path, *, tile: int | None = None, d
     windows = tile_windows(rows, cols, tile)
     stride = max(1, -(-max(rows, cols) // PREVIEW_SIDE))
     sampled = np.zeros((-(-rows // stride), -(-cols // stride)),
-                       dtype=calibration.depth_to_gray(np.zeros(1)).dtype) if preview else None
+                       dtype=gray_dtype(calibration.g_max)) if preview else None
     stats = {"min": None, "max": None, "clipped": 0}
     pixel = recipe.canvas.pixel
     job = _job(prepared, mode="tile", with_depth=bool(depth) and recipe.mirror == "none")
@@ -393,7 +403,7 @@ def render_tiled(recipe: Recipe, mask: str | Path, *, tile: int | None = None, d
         writer = _thread_writer(depth, depth_queue, rows, cols, tile, pixel, force)
     try:
         write_tiled_tiff(mask, gray_tiles(), shape=(rows, cols),
-                         dtype=calibration.depth_to_gray(np.zeros(1)).dtype, tile=tile,
+                         dtype=gray_dtype(calibration.g_max), tile=tile,
                          pixel=pixel, force=force)
     finally:
         if writer is not None:
@@ -418,8 +428,7 @@ def render_tiled(recipe: Recipe, mask: str | Path, *, tile: int | None = None, d
                       title=f"{name}: {recipe.polarity}, every {stride}th pixel, mirror "
                             f"{recipe.mirror} (preview shows the unmirrored design)")
     payload = sidecar_payload(recipe, prepared.scene, calibration, mask,
-                              gray_range=(stats["min"], stats["max"]),
-                              bits=8 if calibration.g_max <= 255 else 16, depth=depth,
+                              gray_range=(stats["min"], stats["max"]), depth=depth,
                               preview=preview, warnings=warnings, tile=tile)
     write_sidecar(sidecar_path(mask), payload, force=force)
     return payload

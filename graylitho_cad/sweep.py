@@ -1025,11 +1025,11 @@ def write_sweep(rendering: SweepRendering, mask: str | Path, *, manifest=None, d
 
     Returns the sidecar's content.
     """
-    from . import __version__
     from .io.atomic import write_bytes
     from .io.mask_file import write_mask
     from .io.preview import write_preview
-    from .io.sidecar import file_sha256, write_sidecar
+    from .io.sidecar import write_sidecar
+    from .pipeline import provenance
     from .io.tiff import write_tiff
     from .mask import mirrored
 
@@ -1049,21 +1049,11 @@ def write_sweep(rendering: SweepRendering, mask: str | Path, *, manifest=None, d
                       level_table=default.level_table(),
                       title=f"{name}: {len(the_plan.cells)} cells, max_depth "
                             f"{sweep.max_depth:g} um, gray bar: {sweep.calibration}")
-    rows, cols = written.shape
     payload = {
-        "graylitho_cad": __version__,
+        **provenance(sweep, mask, gray_range=(int(written.min()), int(written.max())),
+                     depth=depth, preview=preview, warnings=rendering.warnings),
         "kind": "sweep",
-        "recipe_file": sweep.source.name if sweep.source else None,
-        "recipe": sweep.raw,
-        "resolved": sweep.resolved(),
         "calibrations": {k: v.describe() for k, v in sorted(the_plan.calibrations.items())},
-        "image": {"file": mask.name, "sha256": file_sha256(mask), "rows": rows, "cols": cols,
-                  "bits": written.dtype.itemsize * 8, "pixel_um": p,
-                  "gray_min": int(written.min()), "gray_max": int(written.max())},
-        "orientation": {"row0": "top (largest y)", "col0": "left (x = 0)",
-                        "sample": "pixel centres: x = (c + 0.5) p, y = H - (r + 0.5) p",
-                        "mirror": sweep.mirror, "antialias": sweep.antialias},
-        "tone": sweep.tone,
         "order": "axes in the order written (shape first); product: first axis slowest; cells "
                  "in reading order, left to right then top to bottom",
         "background": "depth 0 (gray 0) outside the cell windows",
@@ -1082,9 +1072,6 @@ def write_sweep(rendering: SweepRendering, mask: str | Path, *, manifest=None, d
                       if k != "shape_params"},
                    "index": cell.index, "window_um": list(cell.window),
                    "placed_shape": cell.shape.to_dict()} for cell in the_plan.cells],
-        "depth_file": Path(depth).name if depth else None,
-        "preview_file": Path(preview).name if preview else None,
-        "warnings": rendering.warnings,
     }
     write_sidecar(sidecar, payload, force=force)
     return payload
