@@ -136,7 +136,8 @@ def _patch(vertices, triangles, c, s, tz, f, g, step, i0, j0, rows, cols, out, r
                 wb = ((ax - j) * (dy - i) - (dx - j) * (ay - i)) * inv_area
                 wd = 1.0 - wa - wb
                 if wa >= -eps and wb >= -eps and wd >= -eps:
-                    z = wa * za + wb * zb + wd * zd
+                    # Relative to za, so a flat triangle gives its height exactly.
+                    z = za + wb * (zb - za) + wd * (zd - za)
                     if z > out[r0 + i - i0, c0 + j - j0]:
                         out[r0 + i - i0, c0 + j - j0] = z
 

@@ -932,9 +932,8 @@ def render_sweep(sweep: Sweep | Plan) -> SweepRendering:
     with warnings_module.catch_warnings(record=True) as caught:
         warnings_module.simplefilter("always")
         if the_plan.label_scene is not None:
-            # The cubes are flat-topped: snap their interpolated tops to the exact level.
-            heights = rasterize(the_plan.label_scene.placements, canvas.grid())
-            depth = np.where(heights > the_plan.label_depth / 2, the_plan.label_depth, 0.0)
+            # Labels are grooves as deep as the cubes are tall (flat tops rasterize exactly).
+            depth = rasterize(the_plan.label_scene.placements, canvas.grid())
         else:
             depth = np.zeros((rows_px, cols_px))
         gray = gray_from_depth(depth, default, tone=sweep.tone).astype(gray_dtype(sweep.g_max))

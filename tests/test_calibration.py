@@ -7,12 +7,13 @@ import shutil
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from graylitho_cad import contrast
 from graylitho_cad.calibration import (
-    BUNDLED_DIR, FittedCalibration, LinearCalibration, allowed_levels, load_calibration,
+    BUNDLED_DIR, DEPTH_RESOLUTION, FittedCalibration, LinearCalibration, allowed_levels,
+    load_calibration,
 )
 from graylitho_cad.chip import make_chip, manifest_text
 from graylitho_cad.cli_calibration import register_calibrate
@@ -379,16 +380,23 @@ noisy_depths = st.lists(st.floats(min_value=-0.5, max_value=30.0, allow_nan=Fals
                         max_size=40)
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=25, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow])
 @given(depths=noisy_depths, model=st.sampled_from(["pchip", "hd", "sigmoid", "poly"]))
+@example(depths=[0.0] * 6 + [0.5, -0.5], model="pchip")  # noise that pools to nothing
 def test_monotone_for_any_noisy_input(depths, model):
-    if max(depths) < 0.01:  # a curve that removes nothing measurable is refused, tested apart
+    if max(depths) <= 0:
         depths[0] = 1.0
     grays = np.floor(np.linspace(1, 200, len(depths)) + 0.5).astype(int)
     fit = fit_curve(ContrastCurve.from_points(grays, depths), model=model, cv=False)
     table = fit.evaluate(np.arange(0, 201))
     assert table[0] == 0.0 and np.all(np.isfinite(table))
     assert np.all(np.diff(table) >= 0)
+    if table.max() <= DEPTH_RESOLUTION:
+        # The noise pooled to nothing developed: such a curve is refused, with its reason.
+        with pytest.raises(CalibrationError, match="no usable gray level removes material"):
+            FittedCalibration(fit)
+        return
     cal = FittedCalibration(fit)
     g, d = cal.level_table()
     assert np.array_equal(cal.depth_to_gray(d), g)

@@ -139,7 +139,7 @@ def test_sixteen_bit_chip():
     check_squares(chip)
 
 
-@settings(max_examples=20, deadline=None)
+@settings(max_examples=20, deadline=None, derandomize=True)
 @given(count=st.integers(1, 30), size=st.integers(4, 40), gap=st.integers(0, 12),
        pixel=st.sampled_from([1.0, 2.0]))
 def test_any_layout_holds_its_levels(count, size, gap, pixel):

@@ -45,11 +45,11 @@ def test_row0_is_the_top_and_column0_the_left(asymmetric):
     h = asymmetric.heights
     assert h.shape == (20, 40)
     # The block at y 14..18 (near the top edge y = 20) is in rows 2..5; x 2..8 in columns 2..7.
-    assert np.allclose(h[2:6, 2:8], 5, rtol=0, atol=1e-9)
+    assert np.all(h[2:6, 2:8] == 5)  # flat tops rasterize exactly
     assert h[1, 2:8].max() == 0 and h[6, 2:8].max() == 0
     assert h[2:6, 1].max() == 0 and h[2:6, 8].max() == 0
     # The low bar at y 2..4 (near the bottom) is in rows 16..17, columns 28..35.
-    assert np.allclose(h[16:18, 28:36], 3, rtol=0, atol=1e-9)
+    assert np.all(h[16:18, 28:36] == 3)
     assert h[15, 28:36].max() == 0 and h[18, 28:36].max() == 0
     assert h[16:18, 27].max() == 0 and h[16:18, 36].max() == 0
     # Nothing else but the ramp.
@@ -116,7 +116,7 @@ def test_z_lifts_the_base(polarity):
     rendering = render(recipe)
     x, y = centres(20, 20, 0.5)
     r = np.hypot(x - 10, y - 10)
-    assert np.allclose(rendering.heights[r < 4.5], 7, rtol=0, atol=1e-9)
+    assert np.all(rendering.heights[r < 4.5] == 7)
     assert np.all(rendering.heights[r > 5.5] == 0)
     top = 10 - 7 if polarity == "resist" else 7
     assert np.allclose(rendering.depth[r < 4.5], top, rtol=0, atol=1e-9)
