@@ -216,11 +216,11 @@ def test_large_boolean_is_evaluated_cell_by_cell_and_exactly(monkeypatch):
     assert type(placement).__name__ == "RegionalPlacement"
     corner = prepared.plan.heights(Window(0, 0, 60, 60))  # 30 x 30 µm at the top-left
     assert 0 < len(placement.regional._cells) <= 4  # only the cells that window touches
-    assert np.abs(corner - direct.heights[:60, :60]).max() <= 1e-9
+    assert np.array_equal(corner, direct.heights[:60, :60])
     regional = render_prepared(prepared)
-    assert np.abs(regional.heights - direct.heights).max() <= 1e-9
-    # Heights exactly on a rounding half (z = 3 gives 178.5) may round either way by 1e-15.
-    assert np.abs(regional.gray.astype(int) - direct.gray).max() <= 1
+    # Cells triangulate differently, but every top here is flat: the heights agree exactly.
+    assert np.array_equal(regional.heights, direct.heights)
+    assert np.array_equal(regional.gray, direct.gray)
     tiled = render_prepared(prepared, workers=2)
     assert np.array_equal(tiled.heights, regional.heights)  # cells are fixed, not per tile
 
