@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -66,9 +67,10 @@ class Placement:
 
     def footprint(self) -> np.ndarray:
         """[[xmin, ymin], [xmax, ymax]] over all instances, µm."""
-        boxes = self.instance_boxes()
+        boxes = self.instance_boxes
         return np.array([boxes[:, :2].min(axis=0), boxes[:, 2:].max(axis=0)])
 
+    @cached_property
     def instance_boxes(self) -> np.ndarray:
         """(n, 4) [xmin, ymin, xmax, ymax] of each instance's exact footprint, µm."""
         t = self.transforms
@@ -253,7 +255,7 @@ def evaluate_boolean(kind: str, operands: list[list[Placement]], *, label: str,
         for p in placements:
             transforms = p.transforms
             if box is not None:
-                b = p.instance_boxes()
+                b = p.instance_boxes
                 transforms = transforms[(b[:, 0] <= box[2]) & (b[:, 2] >= box[0]) &
                                         (b[:, 1] <= box[3]) & (b[:, 3] >= box[1])]
             if not len(transforms):
