@@ -82,11 +82,13 @@ def _map_processes(job, windows: list[Window], workers: int) -> Iterator[Any]:
     global _JOB
     _JOB = job
     context = multiprocessing.get_context("fork")
-    with concurrent.futures.ProcessPoolExecutor(max_workers=workers,
-                                                mp_context=context) as pool:
-        yield from _bounded(lambda w: pool.submit(_run_forked, w), lambda f: f.result(),
-                            windows, workers * IN_FLIGHT_PER_WORKER)
-    _JOB = None
+    try:
+        with concurrent.futures.ProcessPoolExecutor(max_workers=workers,
+                                                    mp_context=context) as pool:
+            yield from _bounded(lambda w: pool.submit(_run_forked, w), lambda f: f.result(),
+                                windows, workers * IN_FLIGHT_PER_WORKER)
+    finally:
+        _JOB = None  # do not keep the plan alive after the pool
 
 
 def _map_dask(job, windows: list[Window], scheduler) -> Iterator[Any]:
