@@ -90,9 +90,10 @@ def _warm_numba() -> None:
     """Load (or compile) the z-buffer once, so that it is not counted as rasterization."""
     import numpy as np
 
-    from graylitho_cad.mesh import TriMesh
-    from graylitho_cad.raster import Grid, rasterize
-    from graylitho_cad.scene import IDENTITY, Placement
+    from graylitho_cad.library.mesh import TriMesh
+    from graylitho_cad.design.canvas import Grid
+    from graylitho_cad.raster.zbuffer import rasterize
+    from graylitho_cad.geometry.scene import IDENTITY, Placement
 
     tri = TriMesh(np.array([[0, 0, 1.0], [1, 0, 1], [0, 1, 1]]), np.array([[0, 1, 2]]))
     rasterize([Placement(tri, IDENTITY)], Grid(0, 1, 0.5, 2, 2))
@@ -102,10 +103,10 @@ def _case_mesh(case: str):
     """The canvas-frame mesh and grid of a rasterizer comparison case."""
     import numpy as np
 
-    from graylitho_cad.mesh import TriMesh
+    from graylitho_cad.library.mesh import TriMesh
     from graylitho_cad.pipeline import prepare
-    from graylitho_cad.recipe import Recipe, load_recipe
-    from graylitho_cad.scene import apply
+    from graylitho_cad.design.recipe import Recipe, load_recipe
+    from graylitho_cad.geometry.scene import apply
 
     if case == "sinusoid":
         recipe = load_recipe(SINUSOID)
@@ -136,8 +137,8 @@ def child_raster(case: str, repeat: int) -> dict:
     """Ours against trimesh + embreex on one case."""
     import numpy as np
 
-    from graylitho_cad.raster import rasterize
-    from graylitho_cad.scene import IDENTITY, Placement
+    from graylitho_cad.raster.zbuffer import rasterize
+    from graylitho_cad.geometry.scene import IDENTITY, Placement
 
     mesh, grid, instances = _case_mesh(case)
     _warm_numba()
@@ -200,8 +201,8 @@ def child_lenses(count: int, folder: str) -> dict:
     import gc
 
     from graylitho_cad.pipeline import prepare, render_tiled
-    from graylitho_cad.recipe import load_recipe
-    from graylitho_cad.tiles import tile_windows
+    from graylitho_cad.design.recipe import load_recipe
+    from graylitho_cad.raster.tiles import tile_windows
 
     _warm_numba()
     times["import"] = time.perf_counter() - start

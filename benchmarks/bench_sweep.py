@@ -56,7 +56,8 @@ sweep:
 CHILD = r"""
 import json, resource, sys, time
 start = time.perf_counter()
-from graylitho_cad.sweep import load_sweep, render_sweep, write_sweep
+from graylitho_cad.design.sweep import load_sweep
+from graylitho_cad.pipeline.render_sweep import render_sweep, write_sweep
 import build123d, manifold3d, tifffile, PIL.Image  # noqa: F401,E401  (loaded lazily otherwise)
 imported = time.perf_counter()
 rendering = render_sweep(load_sweep(sys.argv[1]))

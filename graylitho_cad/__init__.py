@@ -1,8 +1,9 @@
 """graylitho-cad: parametric 3D microstructures to calibrated grayscale lithography masks.
 
-The pipeline, one module a stage::
+The pipeline, one subpackage a stage::
 
-    recipe.py -> scene.py -> raster.py -> mask.py (with calibration.py) -> io/
+    design/ (recipe) -> geometry/ (scene) -> raster/ (height map) -> exposure/ (depth, gray)
+      -> pipeline/ (render, write) -> io/ (files); cli/ is the command line over all of them
 
 >>> from graylitho_cad import Recipe, Shape, render
 >>> recipe = Recipe.create(size=(20, 10), pixel=1, max_depth=5, polarity="mold",
@@ -13,7 +14,7 @@ The pipeline, one module a stage::
 
 from __future__ import annotations
 
-__version__ = "0.1.0"
+from ._version import __version__
 
 __all__ = ["Recipe", "Shape", "load_recipe", "render", "__version__"]
 
@@ -21,7 +22,7 @@ __all__ = ["Recipe", "Shape", "load_recipe", "render", "__version__"]
 def __getattr__(name: str):
     # Lazy, so that ``graylitho --help`` does not import numba or pydantic.
     if name in ("Recipe", "load_recipe"):
-        from . import recipe
+        from .design import recipe
 
         return getattr(recipe, name)
     if name == "Shape":
@@ -29,7 +30,7 @@ def __getattr__(name: str):
 
         return Shape
     if name == "render":
-        from .pipeline import render
+        from .pipeline.render_recipe import render
 
         return render
     raise AttributeError(f"module 'graylitho_cad' has no attribute {name!r}")

@@ -12,10 +12,10 @@ import tifffile
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from graylitho_cad.chip import (
+from graylitho_cad.exposure.chip import (
     DEFAULT_CANVAS, MANIFEST_COLUMNS, default_levels, make_chip, manifest_text, write_chip,
 )
-from graylitho_cad.cli_calibration import parse_levels, register_chip
+from graylitho_cad.cli.calibrate import parse_levels, register_chip
 from graylitho_cad.errors import CalibrationError, CanvasError, OutputExistsError
 
 

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from graylitho_cad.calibration import FittedCalibration, LinearCalibration
-from graylitho_cad.contrast import ContrastCurve, fit_curve
-from graylitho_cad.dither import floyd_steinberg
+from graylitho_cad.exposure.calibration import FittedCalibration, LinearCalibration
+from graylitho_cad.exposure.contrast import ContrastCurve, fit_curve
+from graylitho_cad.exposure.dither import floyd_steinberg
 from graylitho_cad.errors import DepthError
 
 

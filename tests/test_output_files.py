@@ -17,7 +17,7 @@ from PIL import Image
 
 from graylitho_cad import __version__, render
 from graylitho_cad.cli import main as cli
-from graylitho_cad.recipe import load_recipe
+from graylitho_cad.design.recipe import load_recipe
 
 PIXEL, D = 0.5, 10.0
 ROWS, COLS = 40, 90  # 45 x 20 µm

@@ -11,7 +11,7 @@ import pytest
 
 from graylitho_cad.cli import main
 from graylitho_cad.errors import CanvasError, DepthError, RecipeError, ShapeError
-from graylitho_cad.recipe import parse_recipe
+from graylitho_cad.design.recipe import parse_recipe
 
 HEAD = """\
 canvas: {size: [100, 50], pixel: 0.5}

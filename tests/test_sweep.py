@@ -12,11 +12,12 @@ import numpy as np
 import pytest
 
 from graylitho_cad.errors import GrayLithoError
-from graylitho_cad.labels import GLYPHS, Box
+from graylitho_cad.design.labels import GLYPHS, Box
 from graylitho_cad.pipeline import render
-from graylitho_cad.recipe import Recipe
-from graylitho_cad.sweep import (combinations, expand, load_sweep, parse_sweep, plan,
-                                 render_sweep, write_sweep)
+from graylitho_cad.design.recipe import Recipe
+from graylitho_cad.design.sweep import combinations, load_sweep, parse_sweep
+from graylitho_cad.pipeline.plan_sweep import expand, plan
+from graylitho_cad.pipeline.render_sweep import render_sweep, write_sweep
 
 SHAPES = Path(__file__).resolve().parent.parent / "shapes"
 
@@ -441,7 +442,7 @@ BAD = [
 
 @pytest.mark.parametrize("body, message", BAD)
 def test_bad_input_is_named_before_rendering(body, message, monkeypatch):
-    import graylitho_cad.raster as raster
+    import graylitho_cad.raster.zbuffer as raster
 
     def no_rendering(*args, **kwargs):
         raise AssertionError("rasterized before the check")
@@ -502,7 +503,7 @@ def test_same_sweep_gives_the_same_bytes(tmp_path, cone_rendering):
     ("sweep-lens-sag.yaml", 7, 4),
 ])
 def test_bundled_sweeps_load(name, cells, columns):
-    from graylitho_cad.sweep import auto_columns
+    from graylitho_cad.design.sweep import auto_columns
 
     sweep = load_sweep(SHAPES / name)
     assert len(combinations(sweep)) == cells

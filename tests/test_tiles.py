@@ -15,8 +15,8 @@ from graylitho_cad import Recipe, Shape
 from graylitho_cad.cli import main
 from graylitho_cad.errors import UsageError
 from graylitho_cad.pipeline import prepare, render, render_prepared, render_tiled
-from graylitho_cad.raster import Window, rasterize
-from graylitho_cad.recipe import load_recipe
+from graylitho_cad.raster.zbuffer import Window, rasterize
+from graylitho_cad.design.recipe import load_recipe
 
 SCENE = [
     Shape.of("lens_array", lens={"diameter": 14, "sag": 5}, pitch=[16, 15.3], count=[6, 5],
@@ -199,7 +199,7 @@ def test_cli_help_imports_nothing_heavy():
 
 
 def test_large_boolean_is_evaluated_cell_by_cell_and_exactly(monkeypatch):
-    import graylitho_cad.scene as scene_module
+    import graylitho_cad.geometry.scene as scene_module
 
     plate = Shape.of("difference", base={"type": "cube", "at": [100, 60], "size": [150, 90, 8],
                                          "rotate": 4},
@@ -226,7 +226,7 @@ def test_large_boolean_is_evaluated_cell_by_cell_and_exactly(monkeypatch):
 
 
 def test_patches_beyond_the_cache_budget_give_the_same_heights(monkeypatch):
-    import graylitho_cad.raster as raster_module
+    import graylitho_cad.raster.zbuffer as raster_module
 
     recipe = Recipe.create(size=(200, 90), pixel=0.5, max_depth=10, shapes=[
         Shape.of("lens_array", lens={"diameter": 14, "sag": 5}, pitch=16, count=[11, 5],

@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..mesh import TriMesh, heightfield
+from .mesh import TriMesh, heightfield
 from .registry import Length, Length0, Params, shape
 from .solids import Size2
 

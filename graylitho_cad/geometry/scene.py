@@ -17,10 +17,10 @@ from functools import cached_property
 
 import numpy as np
 
-from .errors import ShapeError
-from .library import Shape, lookup
-from .library.arrays import grid_positions
-from .mesh import TriMesh, from_manifold, to_manifold
+from ..errors import ShapeError
+from ..library import Shape, lookup
+from ..library.arrays import grid_positions
+from ..library.mesh import TriMesh, from_manifold, to_manifold
 from .tessellate import DEFAULT_TOLERANCE, tessellate
 
 IDENTITY = np.array([[1.0, 0.0, 0.0, 0.0, 0.0]])
@@ -138,7 +138,7 @@ class Scene:
         tolerance : float, > 0
             Largest distance between a curved surface and its triangles, µm.
         cache : bool
-            Load and store tessellations in the on-disk cache (:mod:`graylitho_cad.cache`).
+            Load and store tessellations in the on-disk cache (:mod:`graylitho_cad.geometry.cache`).
         """
         scene = cls(tolerance=tolerance, cache=cache)
         for node in shapes:

@@ -90,7 +90,7 @@ def floyd_steinberg(depth: np.ndarray, calibration: Calibration, *,
 
     Examples
     --------
-    >>> from graylitho_cad.calibration import LinearCalibration
+    >>> from graylitho_cad.exposure.calibration import LinearCalibration
     >>> ramp = np.tile(np.linspace(0.0, 1.0, 64), (4, 1))
     >>> gray = floyd_steinberg(ramp, LinearCalibration(10.0, levels=3))
     >>> sorted(set(gray.ravel().tolist()))

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .library import Shape
+from ..library import Shape
 
 #: Dots across and down one glyph.
 GLYPH_COLUMNS, GLYPH_ROWS = 5, 7

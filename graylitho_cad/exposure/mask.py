@@ -7,7 +7,7 @@ from typing import Literal
 import numpy as np
 
 from .calibration import Calibration
-from .errors import DepthError
+from ..errors import DepthError
 
 Polarity = Literal["resist", "mold"]
 Tone = Literal["positive", "negative"]

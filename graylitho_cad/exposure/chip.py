@@ -28,8 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .calibration import gray_dtype
-from .errors import CalibrationError, CanvasError
+from .levels import gray_dtype
+from ..errors import CalibrationError, CanvasError
 
 #: The canvas tried first, µm (a Smart Print UV field); grown when the squares do not fit.
 DEFAULT_CANVAS = (960.0, 540.0)
@@ -266,8 +266,8 @@ def write_chip(chip: Chip, out_tif: str | os.PathLike, *,
     Both outputs are checked before either is written, and each is written atomically.
     Returns the two paths.
     """
-    from .io.atomic import check_outputs_writable, write_bytes
-    from .io.tiff import write_tiff
+    from ..io.atomic import check_outputs_writable, write_bytes
+    from ..io.tiff import write_tiff
 
     out_tif = Path(out_tif)
     manifest = Path(manifest) if manifest is not None else out_tif.with_suffix(".csv")

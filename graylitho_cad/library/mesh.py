@@ -12,7 +12,10 @@ from functools import cached_property
 
 import numpy as np
 
-from .errors import ShapeError
+from ..errors import ShapeError
+
+#: Default largest distance, µm, between a curved surface and its triangles.
+DEFAULT_TOLERANCE = 0.005
 
 
 @dataclass(frozen=True, eq=False)

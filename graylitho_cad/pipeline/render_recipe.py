@@ -11,13 +11,14 @@ from pathlib import Path
 
 import numpy as np
 
-from .calibration import Calibration, gray_dtype, load_calibration
-from .errors import CanvasError
-from .mask import check_heights, depth_from_heights, gray_from_depth, mirrored
-from .raster import Canvas, Plan, Window, block_mean
-from .recipe import Recipe
-from .scene import Scene
-from .tiles import Progress, map_windows, tile_windows
+from ..exposure.calibration import Calibration, gray_dtype, load_calibration
+from ..errors import CanvasError
+from ..exposure.mask import check_heights, depth_from_heights, gray_from_depth, mirrored
+from ..design.canvas import Canvas
+from ..raster.zbuffer import Plan, Window, block_mean
+from ..design.recipe import Recipe
+from ..geometry.scene import Scene
+from ..raster.tiles import Progress, map_windows, tile_windows
 
 
 @dataclass
@@ -78,7 +79,7 @@ def prepare(recipe: Recipe, *, calibration: Calibration | None = None,
     calibration : Calibration, optional
         Overrides the recipe's ``calibration``.
     cache : bool
-        Reuse tessellations from the on-disk cache (see :mod:`graylitho_cad.cache`).
+        Reuse tessellations from the on-disk cache (see :mod:`graylitho_cad.geometry.cache`).
     """
     timings: dict[str, float] = {}
     start = time.perf_counter()
@@ -238,8 +239,8 @@ def sidecar_path(mask: str | Path) -> Path:
 def check_outputs(mask: str | Path, *, depth=None, preview=None, force: bool = False) -> None:
     """Refuse, before any work, outputs that exist (without ``force``), clash or have an unknown
     format."""
-    from .io.atomic import check_outputs_writable
-    from .io.mask_file import mask_format
+    from ..io.atomic import check_outputs_writable
+    from ..io.mask_file import mask_format
 
     mask_format(mask)
     check_outputs_writable([mask, sidecar_path(mask), *(p for p in (depth, preview) if p)],
@@ -251,10 +252,10 @@ def write_outputs(rendering: Rendering, mask: str | Path, *, depth=None, preview
                   force: bool = False) -> dict:
     """Write the mask (mirrored as the recipe asks), its sidecar JSON and, if asked, the depth
     map (float32 µm, before mirroring) and a PNG preview. Return the sidecar's content."""
-    from .io.mask_file import write_mask
-    from .io.preview import write_preview
-    from .io.sidecar import write_sidecar
-    from .io.tiff import write_tiff
+    from ..io.mask_file import write_mask
+    from ..io.preview import write_preview
+    from ..io.sidecar import write_sidecar
+    from ..io.tiff import write_tiff
     check_outputs(mask, depth=depth, preview=preview, force=force)
     recipe, calibration = rendering.recipe, rendering.calibration
     pixel = recipe.canvas.pixel
@@ -284,8 +285,8 @@ def provenance(settings, mask, *, gray_range: tuple[int, int], depth=None, previ
     """What every sidecar records of a written mask: the recipe as given and resolved, the
     image, its orientation and the files beside it (deterministic: no times, no absolute
     paths). ``settings`` is a Recipe or a Sweep."""
-    from . import __version__
-    from .io.sidecar import file_sha256
+    from .._version import __version__
+    from ..io.sidecar import file_sha256
 
     rows, cols = settings.canvas.shape
     return {
@@ -355,11 +356,11 @@ def render_tiled(recipe: Recipe, mask: str | Path, *, tile: int | None = None, d
     scheduler : str or distributed.Client, optional
         Dask distributed scheduler address.
     """
-    from .errors import UsageError
-    from .io.mask_file import mask_format
-    from .io.preview import write_preview
-    from .io.sidecar import write_sidecar
-    from .io.tiff import write_tiled_tiff
+    from ..errors import UsageError
+    from ..io.mask_file import mask_format
+    from ..io.preview import write_preview
+    from ..io.sidecar import write_sidecar
+    from ..io.tiff import write_tiled_tiff
 
     tile = DEFAULT_TILE if tile is None else tile
     if tile <= 0 or tile % 16:
@@ -448,7 +449,7 @@ def _thread_writer(path, source, rows, cols, tile, pixel, force):
     thread, so that one pass over the tiles feeds both the mask and the depth map."""
     import threading
 
-    from .io.tiff import write_tiled_tiff
+    from ..io.tiff import write_tiled_tiff
 
     def tiles():
         while (item := source.get()) is not None:

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .mesh import TriMesh
+from ..library.mesh import TriMesh
 
 #: Raised whenever a mesher or the tessellation changes, so that no stale mesh is reused.
 MESHING_REVISION = 2
@@ -34,7 +34,7 @@ def cache_dir() -> Path | None:
 
 def mesh_key(description: dict, tolerance: float) -> str:
     """The cache key of a mesh: sha256 over its description, tolerance and package version."""
-    from . import __version__
+    from .._version import __version__
 
     payload = {"shape": description, "tolerance": tolerance, "version": __version__,
                "meshing": MESHING_REVISION}

@@ -1,7 +1,7 @@
 """Rendering by windows: any canvas in tiles, serially, in worker processes or on a Dask cluster.
 
 Every window of a plan gives exactly the numbers of the same pixels of the whole (see
-:class:`graylitho_cad.raster.Plan`), so a mask is byte-identical whatever the tiling and the
+:class:`graylitho_cad.raster.zbuffer.Plan`), so a mask is byte-identical whatever the tiling and the
 number of workers. Results come back in order, with a bounded number in flight, so memory stays
 bounded by a few tiles.
 """
@@ -13,7 +13,7 @@ import sys
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any
 
-from .raster import Window
+from .zbuffer import Window
 
 #: Tiles in flight per worker: enough to keep workers busy, few enough to bound memory.
 IN_FLIGHT_PER_WORKER = 2
@@ -95,7 +95,7 @@ def _map_dask(job, windows: list[Window], scheduler) -> Iterator[Any]:
     try:
         from distributed import Client
     except ImportError:  # pragma: no cover
-        from .errors import UsageError
+        from ..errors import UsageError
 
         raise UsageError("--scheduler needs Dask distributed: pip install "
                          "'graylitho-cad[cluster]'") from None

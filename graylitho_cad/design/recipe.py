@@ -19,12 +19,12 @@ from typing import Any, Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from .errors import InputFileError, RecipeError
-from .library import Shape
-from .library.node import _at_line, pydantic_message
-from .library.registry import Length
-from .raster import Canvas
-from .tessellate import DEFAULT_TOLERANCE
+from ..errors import InputFileError, RecipeError
+from ..library import Shape
+from ..library.node import _at_line, pydantic_message
+from ..library.registry import Length
+from ..library.mesh import DEFAULT_TOLERANCE
+from .canvas import Canvas
 
 
 class LineDict(dict):

@@ -12,9 +12,9 @@ EXIT_BAD_INPUT = 2
 
 
 def _render(args: argparse.Namespace) -> int:
-    from .errors import UsageError
-    from .pipeline import check_outputs, render, render_tiled, streams, write_outputs
-    from .recipe import load_recipe
+    from ..errors import UsageError
+    from ..pipeline.render_recipe import check_outputs, render, render_tiled, streams, write_outputs
+    from ..design.recipe import load_recipe
 
     if args.workers < 1:
         raise UsageError(f"--workers {args.workers} must be >= 1")
@@ -45,7 +45,7 @@ def _render(args: argparse.Namespace) -> int:
 def _shapes(args: argparse.Namespace) -> int:
     import inspect
 
-    from .library import REGISTRY, lookup
+    from ..library import REGISTRY, lookup
 
     if args.name:
         spec = lookup(args.name)
@@ -113,8 +113,8 @@ def build_parser() -> argparse.ArgumentParser:
     shapes.add_argument("name", nargs="?", help="show one shape in full")
     shapes.set_defaults(func=_shapes)
 
-    from .cli_calibration import register_calibrate, register_chip
-    from .cli_sweep import register_sweep
+    from .calibrate import register_calibrate, register_chip
+    from .sweep import register_sweep
 
     register_sweep(commands)
     register_chip(commands)
@@ -124,12 +124,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Run the CLI; return the exit status."""
-    from .errors import GrayLithoError
+    from ..errors import GrayLithoError
 
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.version:
-        from . import __version__
+        from .._version import __version__
 
         print(f"graylitho-cad {__version__}")
         return 0
@@ -148,6 +148,3 @@ def main(argv: list[str] | None = None) -> int:
         print("graylitho: interrupted", file=sys.stderr)
         return 130
 
-
-if __name__ == "__main__":
-    sys.exit(main())

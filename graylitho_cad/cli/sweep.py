@@ -36,7 +36,8 @@ def register_sweep(subparsers) -> argparse.ArgumentParser:
 
 def sweep_command(args: argparse.Namespace) -> int:
     """Handler of ``graylitho sweep``."""
-    from .sweep import check_sweep_outputs, load_sweep, output_paths, render_sweep, write_sweep
+    from ..design.sweep import load_sweep
+    from ..pipeline.render_sweep import check_sweep_outputs, output_paths, render_sweep, write_sweep
 
     check_sweep_outputs(args.output, manifest=args.manifest, depth=args.depth,
                         preview=args.preview, force=args.force)

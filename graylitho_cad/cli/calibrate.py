@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import argparse
 
-from .errors import CalibrationError
+from ..errors import CalibrationError
 
 
 def parse_levels(text: str, *, count: int | None) -> list[int]:
@@ -21,7 +21,7 @@ def parse_levels(text: str, *, count: int | None) -> list[int]:
     >>> parse_levels("10,20,30", count=None)
     [10, 20, 30]
     """
-    from .chip import default_levels
+    from ..exposure.chip import default_levels
 
     def integer(part: str) -> int:
         try:
@@ -71,8 +71,8 @@ def register_chip(subparsers) -> argparse.ArgumentParser:
 
 def chip_command(args: argparse.Namespace) -> int:
     """Handler of ``graylitho chip``."""
-    from .chip import make_chip, write_chip
-    from .units import parse_length
+    from ..exposure.chip import make_chip, write_chip
+    from ..units import parse_length
 
     levels = parse_levels(args.levels, count=args.count) if args.levels else None
     canvas = tuple(parse_length(v) for v in args.canvas) if args.canvas else None
@@ -117,9 +117,9 @@ def calibrate_command(args: argparse.Namespace) -> int:
     """Handler of ``graylitho calibrate``."""
     from pathlib import Path
 
-    from .calibration import FittedCalibration
-    from .contrast import fit_curve, get_model, read_curve, write_fit
-    from .io.atomic import check_outputs_writable
+    from ..exposure.calibration import FittedCalibration
+    from ..exposure.contrast import fit_curve, get_model, read_curve, write_fit
+    from ..io.atomic import check_outputs_writable
 
     if args.model != "auto":
         get_model(args.model)
@@ -131,9 +131,9 @@ def calibrate_command(args: argparse.Namespace) -> int:
     cal = FittedCalibration(fit)
     write_fit(fit, args.output, force=args.force)
     if args.plot:
-        from .calibration_plot import write_plot
+        from ..io.calibration_plot import write_plot
 
-        write_plot(fit, args.plot, force=args.force)
+        write_plot(fit, cal, args.plot, force=args.force)
     scores = fit.cv["models"]
     chosen = scores.get(fit.model)
     others = ", ".join(f"{k} {v['rms_um']:.3g}" if v else f"{k} n/a" for k, v in scores.items())

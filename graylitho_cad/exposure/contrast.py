@@ -40,8 +40,9 @@ from typing import Any
 
 import numpy as np
 
-from .errors import CalibrationError, InputFileError
-from .units import parse_length
+from ..errors import CalibrationError, InputFileError
+from .levels import allowed_levels, distinct_levels
+from ..units import parse_length
 
 #: Columns a contrast-curve CSV may have. ``gray`` and ``depth_um`` are required.
 CSV_COLUMNS = ("id", "gray", "x_um", "y_um", "size_um", "depth_um", "std_um", "notes")
@@ -288,7 +289,7 @@ def check_metadata(data: dict, *, where: str, lines: dict | None = None) -> dict
             if not isinstance(value, bool):
                 raise CalibrationError(f"{at}: illustrative={value!r} must be true or false")
         elif key == "thickness":
-            from .errors import UnitError
+            from ..errors import UnitError
 
             try:
                 value = parse_length(value)
@@ -548,9 +549,7 @@ class CurveFit:
 
     def to_dict(self) -> dict:
         """The YAML-ready mapping of a fitted calibration file (see :func:`fit_from_dict`)."""
-        from .calibration import FittedCalibration
-
-        cal = FittedCalibration(self)
+        _, gray, depth = level_table(self, g_max=self.g_max)
         res = np.asarray(self.points["residual_um"])
         return {
             "format": "graylitho-calibration",
@@ -562,8 +561,8 @@ class CurveFit:
             "parameters": _plain(self.params),
             "g_max": self.g_max,
             "measured_gray": list(self.measured_gray),
-            "valid_gray": [cal.threshold_gray, cal.reach_gray],
-            "depth_range_um": [0.0, _round(cal.max_reach)],
+            "valid_gray": [int(gray[1]), int(gray[-1])],
+            "depth_range_um": [0.0, _round(float(depth[-1]))],
             "residuals": {"rms_um": _round(float(np.sqrt(np.mean(res**2)))),
                           "max_um": _round(float(np.max(np.abs(res))))},
             "cv": _plain(self.cv),
@@ -573,6 +572,25 @@ class CurveFit:
             "source": dict(self.source),
             "metadata": dict(self.metadata),
         }
+
+
+def level_table(fit: CurveFit, *, g_max: int, levels: int | None = None
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The depth, µm, each level develops through a fitted curve, for a ``g_max``-level machine.
+
+    Returns the table of every level 0 up to the highest measured one (rescaled as fractions of
+    full scale, non-decreasing, 0 at level 0) and the usable levels with their distinct depths
+    (see :func:`~graylitho_cad.exposure.levels.distinct_levels`).
+    """
+    scale = fit.g_max / g_max
+    top_gray = int(np.floor(fit.measured_gray[1] / scale + 1e-9))
+    table = fit.evaluate(np.arange(top_gray + 1) * scale)
+    table = np.maximum.accumulate(np.maximum(table, 0.0))
+    table[0] = 0.0
+    allowed = allowed_levels(g_max, levels)
+    allowed = allowed[allowed <= top_gray]
+    gray, depth = distinct_levels(allowed, table[allowed])
+    return table, gray, depth
 
 
 def _round(x: float, digits: int = 6) -> float:
@@ -768,6 +786,6 @@ def read_fit(path: str | os.PathLike) -> CurveFit:
 
 def write_fit(fit: CurveFit, path: str | os.PathLike, *, force: bool = False) -> Path:
     """Write a fitted calibration YAML atomically; refuse an existing file unless ``force``."""
-    from .io.atomic import write_bytes
+    from ..io.atomic import write_bytes
 
     return write_bytes(path, dump_fit(fit).encode("utf-8"), force=force)

@@ -80,11 +80,10 @@ class _Axes:
             self.draw.line([(cx - 3, bottom), (cx + 3, bottom)], fill=color)
 
 
-def render_plot(fit, *, size: tuple[int, int] = (1100, 760)):
-    """The plot of a :class:`~graylitho_cad.contrast.CurveFit` as a Pillow RGB image."""
+def render_plot(fit, calibration, *, size: tuple[int, int] = (1100, 760)):
+    """The plot of a :class:`~graylitho_cad.exposure.contrast.CurveFit` and its inverse (the
+    :class:`~graylitho_cad.exposure.calibration.FittedCalibration` of it) as a Pillow RGB image."""
     from PIL import Image, ImageDraw, ImageFont
-
-    from .calibration import FittedCalibration
 
     image = Image.new("RGB", size, "white")
     draw = ImageDraw.Draw(image)
@@ -123,7 +122,7 @@ def render_plot(fit, *, size: tuple[int, int] = (1100, 760)):
     ax_r.line([0, xlim[1]], [0, 0], INK, width=1)
     ax_r.points(gray, resid, POINT)
 
-    cal = FittedCalibration(fit)
+    cal = calibration
     d = np.linspace(0.0, cal.max_reach, 600)
     g = cal.depth_to_gray(d).astype(np.float64)
     ax_i = _Axes(draw, (770, 70, 1070, 480), (0.0, cal.max_reach * 1.02), (0.0, xlim[1]),
@@ -139,11 +138,11 @@ def render_plot(fit, *, size: tuple[int, int] = (1100, 760)):
     return image
 
 
-def write_plot(fit, path: str | os.PathLike, *, force: bool = False) -> Path:
-    """Write the plot of ``fit`` as a PNG, atomically."""
-    from .io.atomic import atomic_path
+def write_plot(fit, calibration, path: str | os.PathLike, *, force: bool = False) -> Path:
+    """Write the plot of ``fit`` and its ``calibration`` as a PNG, atomically."""
+    from .atomic import atomic_path
 
-    image = render_plot(fit)
+    image = render_plot(fit, calibration)
     with atomic_path(path, force=force) as tmp:
         image.save(tmp, format="PNG", optimize=False)
     return Path(path)

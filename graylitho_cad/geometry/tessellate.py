@@ -9,10 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .mesh import TriMesh, weld
+from ..library.mesh import DEFAULT_TOLERANCE, TriMesh, weld
 
-#: Default largest distance, µm, between a curved surface and its triangles.
-DEFAULT_TOLERANCE = 0.005
 #: Default largest angle, radians, between neighbouring triangles' normals on a curved face.
 ANGULAR_TOLERANCE = 0.5
 

@@ -6,7 +6,7 @@ A calibration is a value object. ``depth_to_gray`` maps a depth map to integer l
 Two kinds exist:
 
 - :class:`LinearCalibration` (``calibration: linear``): ``g = round(g_max · d / max_depth)``.
-- :class:`FittedCalibration`: a fitted, monotone contrast curve (see :mod:`graylitho_cad.contrast`)
+- :class:`FittedCalibration`: a fitted, monotone contrast curve (see :mod:`graylitho_cad.exposure.contrast`)
   inverted exactly through a lookup table of every usable level.
 
 Both take ``levels=N`` (a machine that only takes N evenly spaced levels
@@ -31,28 +31,19 @@ from pathlib import Path
 import numba
 import numpy as np
 
-from .errors import CalibrationError, DepthError
+from ..errors import CalibrationError, DepthError
+from . import contrast
+from .levels import (DEPTH_RESOLUTION, allowed_levels, distinct_levels,  # noqa: F401 (re-exported)
+                     gray_dtype, nearest_level)
 
 #: The calibrations bundled with the project: the top-level calibrations/ folder of a source
 #: checkout, installed as graylitho_cad/calibrations by pip.
-BUNDLED_DIR = next((d for d in (Path(__file__).resolve().parent / "calibrations",
-                                Path(__file__).resolve().parent.parent / "calibrations")
-                    if d.is_dir()), Path(__file__).resolve().parent / "calibrations")
-
-#: Depths, µm, closer than this are the same depth; a level removes material if it develops more.
-DEPTH_RESOLUTION = 1e-6
+BUNDLED_DIR = next((d for d in (Path(__file__).resolve().parents[1] / "calibrations",
+                                Path(__file__).resolve().parents[2] / "calibrations")
+                    if d.is_dir()), Path(__file__).resolve().parents[1] / "calibrations")
 
 #: File suffixes a calibration name may resolve to, in order of preference.
 CALIBRATION_SUFFIXES = (".yaml", ".yml", ".csv")
-
-
-def gray_dtype(g_max: int) -> np.dtype:
-    """The smallest unsigned dtype that holds levels 0..g_max (uint8 or uint16)."""
-    if g_max <= 255:
-        return np.dtype(np.uint8)
-    if g_max <= 65535:
-        return np.dtype(np.uint16)
-    raise CalibrationError(f"g_max={g_max} needs more than 16 bits")
 
 
 class Calibration(ABC):
@@ -94,7 +85,7 @@ class Calibration(ABC):
         nearest-level quantization and dithering choose from.
         """
         gray = self.usable_levels()
-        return _distinct(gray, self.gray_to_depth(gray))
+        return distinct_levels(gray, self.gray_to_depth(gray))
 
     def count_beyond_reach(self, depth: np.ndarray) -> int:
         """Number of depths (µm) deeper than :attr:`max_reach`."""
@@ -121,56 +112,6 @@ class Calibration(ABC):
                           f"(deepest {deepest:.4g} µm)", stacklevel=3)
             return np.minimum(depth, self.max_reach)
         return depth
-
-
-def allowed_levels(g_max: int, levels: int | None) -> np.ndarray:
-    """Levels 0..g_max, or with ``levels=N`` the N evenly spaced ``round(k·g_max/(N-1))``.
-
-    >>> allowed_levels(255, 5)
-    array([  0,  64, 128, 191, 255])
-    """
-    if levels is None:
-        return np.arange(g_max + 1, dtype=np.int64)
-    if isinstance(levels, bool) or not isinstance(levels, (int, np.integer)) \
-            or not 2 <= levels <= g_max + 1:
-        raise CalibrationError(f"levels={levels!r} must be an integer in 2..{g_max + 1} "
-                               f"(g_max={g_max})")
-    k = np.arange(levels, dtype=np.float64)
-    return np.unique(np.floor(k * g_max / (levels - 1) + 0.5).astype(np.int64))
-
-
-def _distinct(gray: np.ndarray, depth: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Keep (0, 0) and the lowest gray of each distinct depth (depth non-decreasing).
-
-    A level is kept when it develops more than :data:`DEPTH_RESOLUTION` beyond the last level
-    kept, so levels below the exposure threshold and levels on a saturated plateau drop out.
-    """
-    gray = np.asarray(gray, dtype=np.int64)
-    depth = np.asarray(depth, dtype=np.float64)
-    keep_gray, keep_depth = [0], [0.0]
-    last = 0.0
-    for g, d in zip(gray.tolist(), depth.tolist()):
-        if g > 0 and d > last + DEPTH_RESOLUTION:
-            keep_gray.append(g)
-            keep_depth.append(d)
-            last = d
-    return np.asarray(keep_gray, dtype=np.int64), np.asarray(keep_depth, dtype=np.float64)
-
-
-def nearest_level(depth: np.ndarray, gray: np.ndarray, level_depth: np.ndarray) -> np.ndarray:
-    """Quantize depths (µm, >= 0) through a level table from :meth:`Calibration.level_table`.
-
-    Depth 0 gives gray 0. Any positive depth gives the level of nearest depth among the levels
-    that remove material (halves go to the deeper level), so a depth between 0 and the shallowest
-    level's depth gives the smallest level that removes material, never gray 0.
-    """
-    depth = np.asarray(depth, dtype=np.float64)
-    positive_gray, positive_depth = gray[1:], level_depth[1:]
-    if positive_gray.size == 0:
-        return np.zeros(depth.shape, dtype=np.int64)
-    mids = (positive_depth[:-1] + positive_depth[1:]) / 2
-    index = np.searchsorted(mids, depth, side="right")
-    return np.where(depth > 0, positive_gray[index], 0)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -260,7 +201,7 @@ class FittedCalibration(Calibration):
     Parameters
     ----------
     fit : contrast.CurveFit
-        The fitted curve (from :func:`graylitho_cad.contrast.fit_curve` or a fitted YAML).
+        The fitted curve (from :func:`graylitho_cad.exposure.contrast.fit_curve` or a fitted YAML).
     g_max : int, 1..65535, optional
         Largest gray level of the machine the mask is for; the fit's own ``g_max`` by default. A
         different value rescales gray levels as fractions of full scale (a curve measured at
@@ -291,15 +232,9 @@ class FittedCalibration(Calibration):
             raise CalibrationError(f"calibration {fit.name!r}: g_max={g_max} must be in 1..65535")
         self.levels = levels
         self.clip = bool(clip)
-        self._scale = fit.g_max / self.g_max
-        self.top_gray = int(np.floor(fit.measured_gray[1] / self._scale + 1e-9))
-        table = fit.evaluate(np.arange(self.top_gray + 1) * self._scale)
-        table = np.maximum.accumulate(np.maximum(table, 0.0))
-        table[0] = 0.0
-        self._table = table
-        allowed = allowed_levels(self.g_max, levels)
-        allowed = allowed[allowed <= self.top_gray]
-        self._gray, self._depth = _distinct(allowed, table[allowed])
+        self._table, self._gray, self._depth = contrast.level_table(fit, g_max=self.g_max,
+                                                                    levels=levels)
+        self.top_gray = len(self._table) - 1
         if self._gray.size < 2:
             raise CalibrationError(f"calibration {fit.name!r}: no usable gray level removes "
                                    f"material (levels={levels}, highest measured gray "
@@ -416,8 +351,6 @@ def load_calibration(spec: str, *, max_depth: float, g_max: int = 255, levels: i
     """
     if spec == "linear":
         return LinearCalibration(max_depth=max_depth, g_max=g_max, levels=levels, clip=clip)
-    from . import contrast
-
     path = resolve_calibration(spec, base_dir=base_dir)
     if path.suffix == ".csv":
         fit = contrast.fit_curve(contrast.read_curve(path, g_max=g_max), model="auto")

@@ -1,0 +1,72 @@
+"""Gray levels: their dtype, the usable ones, and quantizing depths through a level table.
+
+The exposure stage's shared vocabulary, imported by the contrast-curve fits and the calibrations
+alike.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import CalibrationError
+
+#: Depths, µm, closer than this are the same depth; a level removes material if it develops more.
+DEPTH_RESOLUTION = 1e-6
+
+def gray_dtype(g_max: int) -> np.dtype:
+    """The smallest unsigned dtype that holds levels 0..g_max (uint8 or uint16)."""
+    if g_max <= 255:
+        return np.dtype(np.uint8)
+    if g_max <= 65535:
+        return np.dtype(np.uint16)
+    raise CalibrationError(f"g_max={g_max} needs more than 16 bits")
+
+
+def allowed_levels(g_max: int, levels: int | None) -> np.ndarray:
+    """Levels 0..g_max, or with ``levels=N`` the N evenly spaced ``round(k·g_max/(N-1))``.
+
+    >>> allowed_levels(255, 5)
+    array([  0,  64, 128, 191, 255])
+    """
+    if levels is None:
+        return np.arange(g_max + 1, dtype=np.int64)
+    if isinstance(levels, bool) or not isinstance(levels, (int, np.integer)) \
+            or not 2 <= levels <= g_max + 1:
+        raise CalibrationError(f"levels={levels!r} must be an integer in 2..{g_max + 1} "
+                               f"(g_max={g_max})")
+    k = np.arange(levels, dtype=np.float64)
+    return np.unique(np.floor(k * g_max / (levels - 1) + 0.5).astype(np.int64))
+
+
+def distinct_levels(gray: np.ndarray, depth: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Keep (0, 0) and the lowest gray of each distinct depth (depth non-decreasing).
+
+    A level is kept when it develops more than :data:`DEPTH_RESOLUTION` beyond the last level
+    kept, so levels below the exposure threshold and levels on a saturated plateau drop out.
+    """
+    gray = np.asarray(gray, dtype=np.int64)
+    depth = np.asarray(depth, dtype=np.float64)
+    keep_gray, keep_depth = [0], [0.0]
+    last = 0.0
+    for g, d in zip(gray.tolist(), depth.tolist()):
+        if g > 0 and d > last + DEPTH_RESOLUTION:
+            keep_gray.append(g)
+            keep_depth.append(d)
+            last = d
+    return np.asarray(keep_gray, dtype=np.int64), np.asarray(keep_depth, dtype=np.float64)
+
+
+def nearest_level(depth: np.ndarray, gray: np.ndarray, level_depth: np.ndarray) -> np.ndarray:
+    """Quantize depths (µm, >= 0) through a level table from :meth:`Calibration.level_table`.
+
+    Depth 0 gives gray 0. Any positive depth gives the level of nearest depth among the levels
+    that remove material (halves go to the deeper level), so a depth between 0 and the shallowest
+    level's depth gives the smallest level that removes material, never gray 0.
+    """
+    depth = np.asarray(depth, dtype=np.float64)
+    positive_gray, positive_depth = gray[1:], level_depth[1:]
+    if positive_gray.size == 0:
+        return np.zeros(depth.shape, dtype=np.int64)
+    mids = (positive_depth[:-1] + positive_depth[1:]) / 2
+    index = np.searchsorted(mids, depth, side="right")
+    return np.where(depth > 0, positive_gray[index], 0)

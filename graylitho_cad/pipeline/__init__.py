@@ -1,0 +1,12 @@
+"""The pipeline: a recipe or a sweep through every stage, to the files a machine takes.
+
+:mod:`.render_recipe` renders a recipe (in memory, or tile by tile into a BigTIFF) and writes the
+mask, depth map, preview and sidecar; :mod:`.plan_sweep` lays out a sweep's cells and checks them;
+:mod:`.render_sweep` renders and writes the chip.
+"""
+
+from .render_recipe import (Rendering, check_outputs, prepare, render, render_prepared,
+                            render_tiled, sidecar_path, streams, write_outputs)
+
+__all__ = ["Rendering", "check_outputs", "prepare", "render", "render_prepared", "render_tiled",
+           "sidecar_path", "streams", "write_outputs"]
