@@ -16,7 +16,7 @@ from graylitho_cad.exposure.calibration import (
     load_calibration,
 )
 from graylitho_cad.exposure.chip import make_chip, manifest_text
-from graylitho_cad.cli.calibrate import register_calibrate
+from graylitho_cad.cli.calibrate import register as register_calibrate
 from graylitho_cad.exposure.contrast import ContrastCurve, fit_curve, read_curve, read_fit
 from graylitho_cad.errors import CalibrationError, DepthError, InputFileError, OutputExistsError
 

@@ -15,7 +15,8 @@ from hypothesis import strategies as st
 from graylitho_cad.exposure.chip import (
     DEFAULT_CANVAS, MANIFEST_COLUMNS, default_levels, make_chip, manifest_text, write_chip,
 )
-from graylitho_cad.cli.calibrate import parse_levels, register_chip
+from graylitho_cad.cli.chip import parse_levels
+from graylitho_cad.cli.chip import register as register_chip
 from graylitho_cad.errors import CalibrationError, CanvasError, OutputExistsError
 
 

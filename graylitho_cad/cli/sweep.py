@@ -12,7 +12,7 @@ import argparse
 import sys
 
 
-def register_sweep(subparsers) -> argparse.ArgumentParser:
+def register(subparsers) -> argparse.ArgumentParser:
     """Add ``graylitho sweep``."""
     p = subparsers.add_parser(
         "sweep", help="parametric sweep of any shape parameter on one chip",

@@ -1,0 +1,90 @@
+"""The ``graylitho chip`` command: a calibration chip of single-gray squares and its manifest.
+
+``register`` adds the subcommand to an argparse ``subparsers`` object and sets ``func`` to its
+handler. The handler takes the parsed arguments, returns the exit status and raises a
+:class:`~graylitho_cad.errors.GrayLithoError` for bad input (``cli.main`` prints it as one line).
+Heavy imports happen inside the handlers.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from ..errors import CalibrationError
+
+
+def parse_levels(text: str, *, count: int | None) -> list[int]:
+    """Levels from ``LO:HI`` (``count`` evenly spaced integers, 50 by default) or ``A,B,C``.
+
+    >>> parse_levels("1:150", count=3)
+    [1, 76, 150]
+    >>> parse_levels("10,20,30", count=None)
+    [10, 20, 30]
+    """
+    from ..exposure.chip import default_levels
+
+    def integer(part: str) -> int:
+        try:
+            value = float(part)
+        except ValueError:
+            raise CalibrationError(f"--levels: {part.strip()!r} is not a gray level") from None
+        if value != int(value):
+            raise CalibrationError(f"--levels: {part.strip()} is not an integer gray level")
+        return int(value)
+
+    if ":" in text:
+        lo_text, _, hi_text = text.partition(":")
+        lo, hi = integer(lo_text), integer(hi_text)
+        if hi < lo:
+            raise CalibrationError(f"--levels {text}: the range must rise (LO:HI)")
+        return default_levels(50 if count is None else count, lo, hi)
+    return [integer(part) for part in text.split(",") if part.strip()]
+
+
+def register(subparsers) -> argparse.ArgumentParser:
+    """Add ``graylitho chip``: a calibration-chip mask and its manifest CSV."""
+    p = subparsers.add_parser(
+        "chip", help="calibration chip: squares of single gray levels + manifest",
+        description="Write a calibration chip: squares of single gray levels with an L-shaped "
+                    "orientation mark (gray g_max, top-left), and a manifest CSV whose depth_um "
+                    "column you fill in after measuring. Lengths take units (default µm).")
+    p.add_argument("-o", "--output", required=True, metavar="CHIP.tif", help="mask TIFF")
+    p.add_argument("--manifest", metavar="M.csv", help="manifest CSV (default: CHIP.csv)")
+    p.add_argument("--count", type=int, help="number of squares (default 50)")
+    p.add_argument("--levels", metavar="LO:HI|A,B,...",
+                   help="gray levels: a range spread over --count squares (default 1:150) "
+                        "or an explicit list")
+    p.add_argument("--size", default="100", help="square side (default 100 µm)")
+    p.add_argument("--gap", default="20", help="space between squares (default 20 µm)")
+    p.add_argument("--pixel", default="0.5", help="pixel size (default 0.5 µm)")
+    p.add_argument("--canvas", nargs=2, metavar=("W", "H"),
+                   help="canvas size (default 960 540 µm, grown if the squares do not fit)")
+    p.add_argument("--order", default="ascending",
+                   help="ascending, descending or shuffled (default ascending)")
+    p.add_argument("--seed", type=int, default=0, help="seed of --order shuffled (default 0)")
+    p.add_argument("--g-max", type=int, default=255,
+                   help="largest gray level, the mark's (default 255; > 255 writes 16 bits)")
+    p.add_argument("--force", action="store_true", help="overwrite existing outputs")
+    p.set_defaults(func=chip_command)
+    return p
+
+
+def chip_command(args: argparse.Namespace) -> int:
+    """Handler of ``graylitho chip``."""
+    from ..exposure.chip import make_chip, write_chip
+    from ..units import parse_length
+
+    levels = parse_levels(args.levels, count=args.count) if args.levels else None
+    canvas = tuple(parse_length(v) for v in args.canvas) if args.canvas else None
+    chip = make_chip(count=args.count, levels=levels, size=parse_length(args.size),
+                     gap=parse_length(args.gap), pixel=parse_length(args.pixel), canvas=canvas,
+                     order=args.order, seed=args.seed, g_max=args.g_max)
+    tif, manifest = write_chip(chip, args.output, manifest=args.manifest, force=args.force)
+    grays = [s.gray for s in chip.squares]
+    rows, cols = chip.image.shape
+    print(f"chip: {len(grays)} squares of {chip.squares[0].size:g} µm, gray {min(grays)}.."
+          f"{max(grays)} ({args.order}), grid {chip.grid[0]} x {chip.grid[1]}, canvas "
+          f"{chip.canvas[0]:g} x {chip.canvas[1]:g} µm at {chip.pixel:g} µm ({cols} x {rows} px);"
+          f" orientation mark: L at gray {chip.g_max}, top-left")
+    print(f"wrote {tif} and {manifest}")
+    return 0
