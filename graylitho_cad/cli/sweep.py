@@ -1,6 +1,6 @@
 """The ``graylitho sweep`` command: a parametric sweep recipe to a labelled chip and manifest.
 
-:func:`register_sweep` adds the subcommand to an argparse ``subparsers`` object and sets ``func``
+:func:`register` adds the subcommand to an argparse ``subparsers`` object and sets ``func``
 to :func:`sweep_command`, which returns the exit status and raises a
 :class:`~graylitho_cad.errors.GrayLithoError` for bad input (``cli.main`` prints it as one line
 and exits 2). Heavy imports happen inside the handler.
