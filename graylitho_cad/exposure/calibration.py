@@ -73,6 +73,15 @@ class Calibration(ABC):
     def describe(self) -> dict:
         """JSON-ready description for the sidecar: kind, name, parameters and ``sha256``."""
 
+    #: ``rising`` (positive resist: more light, deeper) or ``falling`` (negative resist).
+    direction: str = "rising"
+
+    def developed_table(self) -> tuple[np.ndarray, np.ndarray]:
+        """(gray, depth) of every level 0..the highest usable one, whatever ``levels`` allows:
+        the knots of the continuous curve that the forward model interpolates in exposure."""
+        gray = np.arange(self.g_max + 1, dtype=np.int64)
+        return gray, self.gray_to_depth(gray)
+
     def usable_levels(self) -> np.ndarray:
         """Gray levels the machine takes and the calibration may use, ascending (int64)."""
         return allowed_levels(self.g_max, self.levels)
@@ -263,6 +272,9 @@ class FittedCalibration(Calibration):
 
     def level_table(self) -> tuple[np.ndarray, np.ndarray]:
         return self._gray.copy(), self._depth.copy()
+
+    def developed_table(self) -> tuple[np.ndarray, np.ndarray]:
+        return np.arange(self.top_gray + 1, dtype=np.int64), self._table.copy()
 
     def gray_to_depth(self, gray: np.ndarray) -> np.ndarray:
         """Depth, µm, of each gray level; levels above the highest measured one are errors."""

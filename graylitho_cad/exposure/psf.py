@@ -1,0 +1,280 @@
+"""Point spread: how the light of one pixel spreads sideways in the resist.
+
+``psf:`` in a recipe, a machine profile or on the command line is one of::
+
+    "gaussian 1.5 um"                                   # a string: kind and width
+    {kind: gaussian, sigma: 1.5}
+    {kind: lorentzian, gamma: 0.8, radius: 6}           # truncated at radius
+    {kind: sum, terms: [{weight: 0.8, kind: gaussian, sigma: 1},
+                        {weight: 0.2, kind: gaussian, sigma: 4}]}
+    {kind: image, file: psf.tif, pixel: 0.25}           # a measured kernel, centred
+
+The kernel is sampled at pixel-centre offsets (i·p, j·p) and normalised to sum 1. A Gaussian is
+sampled on the square |i|, |j| <= ceil(4 σ / p) (it is separable, and blurred by two 1-D passes);
+a Lorentzian ``1 / (1 + r²/γ²)`` on the disc r <= radius; a measured image is interpolated
+bilinearly at the offsets, its centre pixel at offset 0. Outside the canvas the exposure is 0 (the
+projector is dark there).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import CalibrationError, GrayLithoError
+from ..units import parse_length
+
+#: A Gaussian is sampled out to this many sigmas.
+GAUSSIAN_TRUNCATE = 4.0
+#: Largest kernel half-width, pixels (a wider PSF than this is almost certainly a unit mistake).
+MAX_RADIUS_PX = 2048
+KINDS = ("gaussian", "lorentzian", "sum", "image")
+
+
+@dataclass(frozen=True)
+class PSF:
+    """A point spread function, lengths in µm.
+
+    Build one with :func:`parse_psf`. ``terms`` holds ``(weight, PSF)`` pairs of a sum.
+    """
+
+    kind: str
+    sigma: float | None = None
+    gamma: float | None = None
+    radius: float | None = None
+    terms: tuple = ()
+    file: str | None = None
+    pixel: float | None = None
+
+    # ------------------------------------------------------------------------------ geometry
+
+    def reach(self) -> float:
+        """Half-width, µm, of the sampled kernel (before rounding to pixels)."""
+        if self.kind == "gaussian":
+            return GAUSSIAN_TRUNCATE * self.sigma
+        if self.kind == "lorentzian":
+            return self.radius
+        if self.kind == "sum":
+            return max(term.reach() for _, term in self.terms)
+        image = _read_kernel_image(self.file)
+        return (max(image.shape) - 1) / 2 * self.pixel
+
+    def radius_px(self, pixel: float) -> int:
+        """Half-width of the kernel in pixels: the halo a tile needs."""
+        r = math.ceil(self.reach() / pixel - 1e-9)
+        if r > MAX_RADIUS_PX:
+            raise CalibrationError(f"psf {self.label()}: {self.reach():g} µm is {r} pixels of "
+                                   f"{pixel:g} µm, more than {MAX_RADIUS_PX}; check its units")
+        return r
+
+    def separable(self, pixel: float) -> list[tuple[float, np.ndarray]] | None:
+        """``[(weight, 1-D kernel), ...]`` when the kernel is a weighted sum of outer products
+        ``k ⊗ k`` (Gaussians and sums of them), each ``k`` summing to 1; else None."""
+        if self.kind == "gaussian":
+            r = self.radius_px(pixel)
+            x = np.arange(-r, r + 1) * pixel
+            k = np.exp(-0.5 * (x / self.sigma) ** 2)
+            return [(1.0, k / k.sum())]
+        if self.kind == "sum" and all(t.kind == "gaussian" for _, t in self.terms):
+            r = self.radius_px(pixel)
+            total = sum(w for w, _ in self.terms)
+            out = []
+            for w, term in self.terms:
+                x = np.arange(-r, r + 1) * pixel
+                k = np.exp(-0.5 * (x / term.sigma) ** 2)
+                out.append((w / total, k / k.sum()))
+            return out
+        return None
+
+    def kernel(self, pixel: float) -> np.ndarray:
+        """The 2-D kernel at pixel-centre offsets, (2R+1) x (2R+1), summing to 1.
+
+        >>> k = parse_psf("gaussian 1 um").kernel(0.5)
+        >>> k.shape, round(float(k.sum()), 12), bool(k[8, 8] == k.max())
+        ((17, 17), 1.0, True)
+        """
+        sep = self.separable(pixel)
+        if sep is not None:
+            return sum(w * np.outer(k, k) for w, k in sep)
+        r = self.radius_px(pixel)
+        if self.kind == "lorentzian":
+            k = self._lorentzian(pixel, r)
+        elif self.kind == "sum":
+            total = sum(w for w, _ in self.terms)
+            k = np.zeros((2 * r + 1, 2 * r + 1))
+            for w, term in self.terms:
+                part = term.kernel(pixel)
+                pr = (part.shape[0] - 1) // 2
+                k[r - pr:r + pr + 1, r - pr:r + pr + 1] += (w / total) * part
+        else:
+            k = self._image(pixel, r)
+        return k / k.sum()
+
+    def _lorentzian(self, pixel: float, r: int) -> np.ndarray:
+        x = np.arange(-r, r + 1) * pixel
+        rr = x[:, None] ** 2 + x[None, :] ** 2
+        k = 1.0 / (1.0 + rr / self.gamma**2)
+        return np.where(rr <= self.radius**2 * (1 + 1e-12), k, 0.0)
+
+    def _image(self, pixel: float, r: int) -> np.ndarray:
+        from scipy.ndimage import map_coordinates
+
+        image = _read_kernel_image(self.file)
+        centre = (np.asarray(image.shape, dtype=np.float64) - 1) / 2
+        offsets = np.arange(-r, r + 1) * (pixel / self.pixel)
+        rows = centre[0] + offsets[:, None] * np.ones((1, offsets.size))
+        cols = centre[1] + np.ones((offsets.size, 1)) * offsets[None, :]
+        k = map_coordinates(image, [rows, cols], order=1, mode="constant", cval=0.0)
+        if not k.sum() > 0:
+            raise CalibrationError(f"psf image {self.file}: sampled at {pixel:g} µm pixels the "
+                                   f"kernel is empty")
+        return k
+
+    # ------------------------------------------------------------------------------ applying
+
+    def blur(self, exposure: np.ndarray, pixel: float, *, transpose: bool = False) -> np.ndarray:
+        """K ⊛ e (or, with ``transpose``, its adjoint K^T ⊛ e), the exposure 0 outside."""
+        from scipy import ndimage
+
+        e = np.asarray(exposure, dtype=np.float64)
+        sep = self.separable(pixel)
+        if sep is not None:  # symmetric: the adjoint is the same operation
+            out = None
+            for w, k in sep:
+                part = ndimage.correlate1d(e, k, axis=0, mode="constant", cval=0.0)
+                part = ndimage.correlate1d(part, k, axis=1, mode="constant", cval=0.0)
+                out = w * part if out is None else out + w * part
+            return out
+        from scipy.signal import fftconvolve
+
+        k = self.kernel(pixel)
+        if transpose:
+            k = k[::-1, ::-1]
+        return fftconvolve(e, k, mode="same")
+
+    # --------------------------------------------------------------------------- describing
+
+    def label(self) -> str:
+        if self.kind == "gaussian":
+            return f"gaussian {self.sigma:g} um"
+        if self.kind == "lorentzian":
+            return f"lorentzian gamma {self.gamma:g} um, radius {self.radius:g} um"
+        if self.kind == "sum":
+            return " + ".join(f"{w:g} x ({t.label()})" for w, t in self.terms)
+        return f"image {Path(self.file).name} at {self.pixel:g} um"
+
+    def describe(self) -> dict:
+        """JSON-ready description (for sidecars and machine profiles)."""
+        out: dict = {"kind": self.kind}
+        if self.kind == "gaussian":
+            out["sigma"] = self.sigma
+        elif self.kind == "lorentzian":
+            out.update(gamma=self.gamma, radius=self.radius)
+        elif self.kind == "sum":
+            out["terms"] = [{"weight": w, **t.describe()} for w, t in self.terms]
+        else:
+            import hashlib
+
+            out.update(file=str(self.file), pixel=self.pixel,
+                       sha256=hashlib.sha256(Path(self.file).read_bytes()).hexdigest())
+        return out
+
+
+def _read_kernel_image(file) -> np.ndarray:
+    path = Path(file)
+    try:
+        if path.suffix.lower() in (".tif", ".tiff"):
+            import tifffile
+
+            image = tifffile.imread(path)
+        else:
+            from PIL import Image
+
+            with Image.open(path) as im:
+                image = np.asarray(im.convert("F"))
+    except (OSError, ValueError) as error:
+        raise CalibrationError(f"psf image {file}: cannot be read ({error})") from None
+    image = np.asarray(image, dtype=np.float64)
+    if image.ndim != 2 or not np.all(np.isfinite(image)) or np.min(image) < 0 \
+            or not image.sum() > 0:
+        raise CalibrationError(f"psf image {file}: must be one channel of finite values >= 0, "
+                               f"not all 0")
+    return image
+
+
+def _length(value, where: str, name: str) -> float:
+    try:
+        length = parse_length(value)
+    except GrayLithoError as error:
+        raise CalibrationError(f"{where}: {name}: {error}") from None
+    if not length > 0:
+        raise CalibrationError(f"{where}: {name}={value!r} must be > 0")
+    return length
+
+
+def parse_psf(spec, *, where: str = "psf", base_dir: str | os.PathLike | None = None) -> PSF:
+    """A :class:`PSF` from a recipe's ``psf:`` value (string or mapping, see the module doc).
+
+    >>> parse_psf("gaussian 1.5 um").sigma
+    1.5
+    >>> parse_psf({"kind": "lorentzian", "gamma": "500 nm", "radius": 4}).gamma
+    0.5
+    """
+    if isinstance(spec, PSF):
+        return spec
+    if isinstance(spec, str):
+        kind, _, width = spec.strip().partition(" ")
+        if kind != "gaussian" or not width.strip():
+            raise CalibrationError(f"{where}: {spec!r} must read 'gaussian SIGMA' (e.g. "
+                                   f"'gaussian 1.5 um'), or be a mapping with kind: "
+                                   f"{', '.join(KINDS)}")
+        return PSF("gaussian", sigma=_length(width.strip(), where, "sigma"))
+    if not isinstance(spec, dict):
+        raise CalibrationError(f"{where}: must be 'gaussian SIGMA' or a mapping with kind: "
+                               f"{', '.join(KINDS)}")
+    kind = spec.get("kind")
+    allowed = {"gaussian": {"sigma"}, "lorentzian": {"gamma", "radius"}, "sum": {"terms"},
+               "image": {"file", "pixel"}}
+    if kind not in allowed:
+        raise CalibrationError(f"{where}: kind={kind!r} must be one of {', '.join(KINDS)}")
+    extra = set(spec) - allowed[kind] - {"kind", "weight"}
+    missing = allowed[kind] - set(spec)
+    if extra:
+        raise CalibrationError(f"{where}: unknown key {sorted(extra)[0]!r} for a {kind} psf "
+                               f"(it takes {', '.join(sorted(allowed[kind]))})")
+    if missing:
+        raise CalibrationError(f"{where}: a {kind} psf needs {sorted(missing)[0]}")
+    if kind == "gaussian":
+        return PSF("gaussian", sigma=_length(spec["sigma"], where, "sigma"))
+    if kind == "lorentzian":
+        return PSF("lorentzian", gamma=_length(spec["gamma"], where, "gamma"),
+                   radius=_length(spec["radius"], where, "radius"))
+    if kind == "image":
+        file = Path(str(spec["file"]))
+        if not file.is_absolute() and base_dir is not None:
+            file = Path(base_dir) / file
+        if not file.is_file():
+            raise CalibrationError(f"{where}: file {str(spec['file'])!r} does not exist")
+        _read_kernel_image(file)
+        return PSF("image", file=str(file), pixel=_length(spec["pixel"], where, "pixel"))
+    terms = spec["terms"]
+    if not isinstance(terms, list) or not terms:
+        raise CalibrationError(f"{where}: terms must be a non-empty list of PSFs with weights")
+    parsed = []
+    for i, term in enumerate(terms):
+        here = f"{where}.terms[{i}]"
+        if not isinstance(term, dict) or "weight" not in term:
+            raise CalibrationError(f"{here}: each term is a mapping with a weight and a kind")
+        weight = term["weight"]
+        if isinstance(weight, bool) or not isinstance(weight, (int, float)) \
+                or not math.isfinite(weight) or not weight > 0:
+            raise CalibrationError(f"{here}: weight={weight!r} must be a number > 0")
+        if term.get("kind") == "sum":
+            raise CalibrationError(f"{here}: a sum cannot hold another sum")
+        parsed.append((float(weight), parse_psf({k: v for k, v in term.items() if k != "weight"},
+                                                where=here, base_dir=base_dir)))
+    return PSF("sum", terms=tuple(parsed))
