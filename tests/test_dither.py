@@ -1,4 +1,4 @@
-"""Floyd-Steinberg error diffusion in depth."""
+"""Floyd-Steinberg error diffusion in exposure."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ import pytest
 from graylitho_cad.exposure.calibration import FittedCalibration, LinearCalibration
 from graylitho_cad.exposure.contrast import ContrastCurve, fit_curve
 from graylitho_cad.exposure.dither import floyd_steinberg
+from graylitho_cad.exposure.forward import ForwardModel
 from graylitho_cad.errors import DepthError
 
 
@@ -29,22 +30,25 @@ def slow_ramp(reach, rows=64, cols=512):
 
 
 @pytest.mark.parametrize("make", [lambda: LinearCalibration(10.0, levels=6), "fitted"])
-def test_local_mean_depth_beats_nearest_rounding(make, fitted):
+def test_local_mean_light_beats_nearest_rounding(make, fitted):
+    # Light adds up: the depth a block of pixels develops together is f(mean exposure).
     cal = fitted if make == "fitted" else make()
+    model = ForwardModel(cal, pixel=1.0)
     design = slow_ramp(cal.max_reach * 0.999)
-    gray_levels, level_depth = cal.level_table()
-    lookup = dict(zip(gray_levels.tolist(), level_depth.tolist()))
+    target = model.target_exposure(design)
 
-    def develop(gray):
-        return np.vectorize(lookup.__getitem__)(gray)
+    def developed(gray):
+        return model.develop(block_means(model.exposure(gray)))
 
-    fs = develop(floyd_steinberg(design, cal))
-    nearest = develop(cal.depth_to_gray(design))
-    err_fs = np.sqrt(np.mean((block_means(fs) - block_means(design)) ** 2))
-    err_nearest = np.sqrt(np.mean((block_means(nearest) - block_means(design)) ** 2))
+    fs = floyd_steinberg(design, cal)
+    nearest = cal.depth_to_gray(design)
+    want = model.develop(block_means(target))
+    err_fs = np.sqrt(np.mean((developed(fs) - want) ** 2))
+    err_nearest = np.sqrt(np.mean((developed(nearest) - want) ** 2))
     assert err_fs < 0.25 * err_nearest, (err_fs, err_nearest)
-    # Every pixel is one of the two achievable depths around its design depth (error is bounded).
-    assert np.max(np.abs(fs - design)) < np.max(np.diff(level_depth)) * 1.5
+    # Every pixel is one of the levels around its target exposure (the error is bounded).
+    light = model.exposure(cal.usable_levels())
+    assert np.max(np.abs(model.exposure(fs) - target)) < np.max(np.diff(light)) * 1.5
 
 
 def test_deterministic_and_only_achievable_levels(fitted):
@@ -52,7 +56,7 @@ def test_deterministic_and_only_achievable_levels(fitted):
     design = rng.uniform(0, fitted.max_reach, (40, 60))
     a, b = floyd_steinberg(design, fitted), floyd_steinberg(design.copy(), fitted)
     assert np.array_equal(a, b) and a.dtype == np.uint8
-    assert set(np.unique(a).tolist()) <= set(fitted.level_table()[0].tolist())
+    assert set(np.unique(a).tolist()) <= set(fitted.usable_levels().tolist())
 
 
 def test_zero_depth_stays_gray_zero():

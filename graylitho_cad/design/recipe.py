@@ -85,6 +85,8 @@ class RenderOptions(BaseModel):
     dither: Literal["none", "floyd-steinberg"] = "none"
     bits: Literal[8, 16] = 8
     tolerance: Length = DEFAULT_TOLERANCE
+    psf: str | dict | None = None
+    correction: bool = False
 
 
 class _RecipeModel(RenderOptions):
@@ -110,6 +112,11 @@ class Settings:
     dither: str = "none"
     bits: int = 8
     tolerance: float = DEFAULT_TOLERANCE
+    #: The point spread as given (``"gaussian 1.5 um"`` or a mapping), parsed by the exposure
+    #: stage; ``psf_where`` names its recipe line for messages.
+    psf: Any = None
+    psf_where: str = "psf"
+    correction: bool = False
     description: str = ""
     version: int = 1
     source: Path | None = None
@@ -123,6 +130,8 @@ class Settings:
                 "tone": model.tone, "mirror": model.mirror, "antialias": model.antialias,
                 "calibration": model.calibration, "levels": model.levels, "clip": model.clip,
                 "dither": model.dither, "bits": model.bits, "tolerance": model.tolerance,
+                "psf": _plain(model.psf), "psf_where": _at_line("psf", data, "psf"),
+                "correction": model.correction,
                 "description": model.description, "version": model.version,
                 "source": Path(source) if source else None, "raw": _plain(data)}
 
@@ -138,7 +147,8 @@ class Settings:
                 "max_depth": self.max_depth, "polarity": self.polarity, "tone": self.tone,
                 "mirror": self.mirror, "antialias": self.antialias,
                 "calibration": self.calibration, "levels": self.levels, "clip": self.clip,
-                "dither": self.dither, "bits": self.bits, "tolerance": self.tolerance}
+                "dither": self.dither, "bits": self.bits, "tolerance": self.tolerance,
+                "psf": self.psf, "correction": self.correction}
 
 
 @dataclass(kw_only=True)

@@ -310,6 +310,11 @@ def sweep_from_dict(data: dict, *, source: str | None = None) -> Sweep:
         if required not in data:
             raise _fail(data, None, top, f"{required} is required")
     model, canvas = validate_settings(_OptionsModel, data, top, SweepError)
+    for key in ("psf", "correction"):
+        if key in data:
+            raise _fail(data, key, top, f"{key} applies to recipes: a sweep's cells are rendered "
+                                        f"as designed (simulate the chip with graylitho "
+                                        f"simulate)")
 
     base_given, base = _parse_base(data["base"], data)
     sweep_data = _mapping(data["sweep"], data, "sweep", top, "combine, params, polarity, "

@@ -92,14 +92,18 @@ class ForwardModel:
         """Depth, µm, that a received exposure develops: f(e), interpolated between levels."""
         return np.interp(self._curve_at(np.asarray(exposure, dtype=np.float64)), self._e, self._d)
 
-    def slope(self, exposure: np.ndarray) -> np.ndarray:
-        """df/de at each exposure (the slope of the segment it falls in; 0 beyond the ends)."""
+    def develop_with_slope(self, exposure: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """f(e) and df/de at each exposure (the slope of the segment it falls in, 0 beyond the
+        ends), with one search of the knots."""
         x = self._curve_at(np.asarray(exposure, dtype=np.float64))
-        slopes = np.diff(self._d) / np.diff(self._e)
-        index = np.clip(np.searchsorted(self._e, x, side="right") - 1, 0, len(slopes) - 1)
+        e, d = self._e, self._d
+        slopes = np.diff(d) / np.diff(e)
+        index = np.clip(np.searchsorted(e, x, side="right") - 1, 0, len(slopes) - 1)
         s = slopes[index]
-        s = np.where((x < self._e[0]) | (x > self._e[-1]), 0.0, s)
-        return -s if self.tone == "negative" else s
+        inside = (x >= e[0]) & (x <= e[-1])
+        depth = np.where(inside, d[index] + s * (x - e[index]), np.where(x < e[0], d[0], d[-1]))
+        s = np.where(inside, s, 0.0)
+        return depth, (-s if self.tone == "negative" else s)
 
     def target_exposure(self, depth: np.ndarray) -> np.ndarray:
         """An exposure that develops each depth (the least such one), the inverse of f.
@@ -179,6 +183,15 @@ class ErrorSums:
         if diff.size:
             self.max = max(self.max, float(np.max(np.abs(diff))))
         self.off += int(np.count_nonzero(np.abs(diff) > OFF_FRACTION * self.max_depth))
+
+    def merge(self, other: "ErrorSums | None") -> None:
+        """Add the sums of another window (None adds nothing)."""
+        if other is None:
+            return
+        self.n += other.n
+        self.sq += other.sq
+        self.max = max(self.max, other.max)
+        self.off += other.off
 
     def result(self) -> dict:
         if self.n == 0:

@@ -44,7 +44,7 @@ def check_heights(items, *, max_depth: float) -> None:
 
 
 def gray_from_depth(depth: np.ndarray, calibration: Calibration, *, tone: Tone = "positive",
-                    dither: str | None = None) -> np.ndarray:
+                    dither: str | None = None, response=None) -> np.ndarray:
     """Gray levels of a depth map (µm) through ``calibration``.
 
     Parameters
@@ -54,14 +54,16 @@ def gray_from_depth(depth: np.ndarray, calibration: Calibration, *, tone: Tone =
     tone : positive or negative
         ``negative`` inverts the levels (g_max − g) for negative resists.
     dither : None or "floyd-steinberg"
-        Error diffusion in depth instead of nearest-level rounding.
+        Error diffusion in exposure instead of nearest-level rounding.
+    response : GrayResponse, optional
+        The machine's gray response, which error diffusion works through (linear by default).
     """
     if dither is None or dither == "none":
         gray = calibration.depth_to_gray(depth)
     elif dither == "floyd-steinberg":
         from .dither import floyd_steinberg
 
-        gray = floyd_steinberg(depth, calibration)
+        return floyd_steinberg(depth, calibration, response=response, tone=tone)
     else:
         raise ValueError(f"dither={dither!r} must be 'none' or 'floyd-steinberg'")
     if tone == "negative":

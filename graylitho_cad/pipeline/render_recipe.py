@@ -12,7 +12,9 @@ from pathlib import Path
 import numpy as np
 
 from ..exposure.calibration import Calibration, gray_dtype, load_calibration
-from ..errors import CanvasError
+from ..errors import CalibrationError, CanvasError, UsageError
+from ..exposure.forward import ErrorSums, ForwardModel, depth_error
+from ..exposure.psf import parse_psf
 from ..exposure.mask import check_heights, depth_from_heights, gray_from_depth, mirrored
 from ..design.canvas import Canvas
 from ..raster.zbuffer import Plan, Window, block_mean
@@ -33,6 +35,12 @@ class Rendering:
     gray: np.ndarray
     warnings: list[str] = field(default_factory=list)
     timings: dict[str, float] = field(default_factory=dict)
+    #: What the forward model predicts of the written levels (see :func:`predict`).
+    prediction: dict = field(default_factory=dict)
+    #: The predicted depth map, µm (with blur when a PSF is known), when kept.
+    predicted: np.ndarray | None = None
+    #: How proximity correction changed the mask, when asked for.
+    correction: dict | None = None
 
 
 def check_canvas(scene: Scene, canvas: Canvas) -> list[str]:
@@ -57,6 +65,21 @@ def calibration_for(recipe: Recipe) -> Calibration:
                             levels=recipe.levels, clip=recipe.clip, base_dir=base)
 
 
+def forward_model_for(recipe: Recipe, calibration: Calibration, *, psf=None) -> ForwardModel:
+    """The forward model of a recipe: its calibration, pixel, tone and ``psf`` (or the one
+    given, e.g. on the command line)."""
+    base = recipe.source.parent if recipe.source else None
+    spec, where = (recipe.psf, recipe.psf_where) if psf is None else (psf, "--psf")
+    parsed = None if spec is None else parse_psf(spec, where=where, base_dir=base)
+    tone = recipe.tone
+    if calibration.direction == "falling":
+        if tone == "negative":
+            raise CalibrationError(f"calibration {recipe.calibration!r} falls with exposure: it "
+                                   f"already describes a negative resist; drop tone: negative")
+        tone = "positive"  # the curve itself maps levels to depths
+    return ForwardModel(calibration, recipe.canvas.pixel, psf=parsed, tone=tone)
+
+
 @dataclass
 class Prepared:
     """A recipe ready to rasterize: its scene checked, its calibration loaded, its plan made."""
@@ -67,10 +90,11 @@ class Prepared:
     plan: Plan
     warnings: list[str]
     timings: dict[str, float]
+    model: ForwardModel | None = None
 
 
 def prepare(recipe: Recipe, *, calibration: Calibration | None = None,
-            cache: bool = True) -> Prepared:
+            cache: bool = True, psf=None) -> Prepared:
     """Build and check the scene of ``recipe`` and plan its rasterization.
 
     Parameters
@@ -80,10 +104,13 @@ def prepare(recipe: Recipe, *, calibration: Calibration | None = None,
         Overrides the recipe's ``calibration``.
     cache : bool
         Reuse tessellations from the on-disk cache (see :mod:`graylitho_cad.geometry.cache`).
+    psf : str or mapping, optional
+        Overrides the recipe's ``psf`` (see :func:`graylitho_cad.exposure.psf.parse_psf`).
     """
     timings: dict[str, float] = {}
     start = time.perf_counter()
     calibration = calibration or calibration_for(recipe)
+    model = forward_model_for(recipe, calibration, psf=psf)
     scene = Scene.build(recipe.shapes, tolerance=recipe.tolerance, cache=cache)
     timings.update(scene.timings)
     timings["scene"] = time.perf_counter() - start
@@ -92,7 +119,7 @@ def prepare(recipe: Recipe, *, calibration: Calibration | None = None,
     start = time.perf_counter()
     plan = Plan(scene.placements, recipe.canvas.grid(subsamples=recipe.antialias))
     timings["plan"] = time.perf_counter() - start
-    return Prepared(recipe, scene, calibration, plan, warnings, timings)
+    return Prepared(recipe, scene, calibration, plan, warnings, timings, model)
 
 
 @dataclass(frozen=True)
@@ -115,6 +142,8 @@ class WindowJob:
     cols: int
     mode: str = "heights"
     with_depth: bool = False
+    #: Score each tile's levels against its design depth without blur (partial sums).
+    model: ForwardModel | None = None
 
     def design_window(self, window: Window) -> Window:
         """The design pixels shown by a window of the written image."""
@@ -141,14 +170,19 @@ class WindowJob:
         with warnings_module.catch_warnings():
             warnings_module.simplefilter("ignore")  # clipping is counted over all tiles
             gray = gray_from_depth(depth, self.calibration, tone=self.tone)
-        return (mirrored(gray, self.mirror), depth if self.with_depth else None, clipped)
+        score = None
+        if self.model is not None:
+            score = ErrorSums(self.max_depth)
+            score.add(self.model.predict(gray, blur=False), depth)
+        return (mirrored(gray, self.mirror), depth if self.with_depth else None, clipped, score)
 
 
 def _job(prepared: Prepared, **options) -> WindowJob:
     recipe = prepared.recipe
     rows, cols = recipe.canvas.shape
     return WindowJob(prepared.plan, recipe.antialias, recipe.max_depth, recipe.polarity,
-                     recipe.tone, prepared.calibration, recipe.mirror, rows, cols, **options)
+                     recipe.tone, prepared.calibration, recipe.mirror, rows, cols,
+                     model=prepared.model if options.get("mode") == "tile" else None, **options)
 
 
 #: Pixels rasterized per band of an in-memory render.
@@ -156,9 +190,9 @@ BAND_PIXELS = 1 << 20
 
 
 def render(recipe: Recipe, *, calibration: Calibration | None = None, workers: int = 1,
-           scheduler=None, cache: bool = True,
+           scheduler=None, cache: bool = True, psf=None, correct: bool | None = None,
            keep: tuple[str, ...] = ("heights", "depth")) -> Rendering:
-    """Render a recipe in memory to heights, depth and gray levels.
+    """Render a recipe in memory to heights, depth and gray levels, and predict what they develop.
 
     Parameters
     ----------
@@ -171,17 +205,29 @@ def render(recipe: Recipe, *, calibration: Calibration | None = None, workers: i
         A Dask distributed scheduler to rasterize on instead.
     cache : bool
         Reuse tessellations from the on-disk cache.
-    keep : tuple of "heights", "depth"
+    psf : str or mapping, optional
+        Overrides the recipe's ``psf``.
+    correct : bool, optional
+        Proximity-correct the levels (the recipe's ``correction`` by default); needs a PSF.
+    keep : tuple of "heights", "depth", "predicted"
         The maps to keep besides the gray levels; leaving them out saves 8 bytes a pixel each.
     """
-    prepared = prepare(recipe, calibration=calibration, cache=cache)
-    return render_prepared(prepared, workers=workers, scheduler=scheduler, keep=keep)
+    prepared = prepare(recipe, calibration=calibration, cache=cache, psf=psf)
+    return render_prepared(prepared, workers=workers, scheduler=scheduler, keep=keep,
+                           correct=correct)
 
 
 def render_prepared(prepared: Prepared, *, workers: int = 1, scheduler=None,
-                    keep: tuple[str, ...] = ("heights", "depth")) -> Rendering:
+                    keep: tuple[str, ...] = ("heights", "depth"),
+                    correct: bool | None = None) -> Rendering:
     """Rasterize a :class:`Prepared` recipe in memory (see :func:`render`)."""
-    recipe, calibration = prepared.recipe, prepared.calibration
+    recipe, calibration, model = prepared.recipe, prepared.calibration, prepared.model
+    correct = recipe.correction if correct is None else correct
+    if correct and (model is None or model.psf is None):
+        raise UsageError("correction needs a psf: give psf: in the recipe (e.g. "
+                         "psf: gaussian 1.5 um) or --psf")
+    if correct and recipe.dither != "none":
+        raise UsageError("correction chooses every level itself; drop dither or correction")
     timings, warnings = dict(prepared.timings), list(prepared.warnings)
     start = time.perf_counter()
     rows, cols = recipe.canvas.shape
@@ -189,7 +235,9 @@ def render_prepared(prepared: Prepared, *, workers: int = 1, scheduler=None,
     band = max(16, min(BAND_PIXELS // cols, -(-rows // max(1, 2 * workers))))
     windows = [Window(r, 0, min(band, rows - r), cols) for r in range(0, rows, band)]
     options = {"workers": workers, "scheduler": scheduler}
+    need_depth = "depth" in keep or correct or (model is not None and model.psf is not None)
     heights = depth = None
+    score = ErrorSums(recipe.max_depth)
     if "heights" in keep or recipe.dither != "none":
         heights = np.empty((rows, cols))
         for window, block in zip(windows, map_windows(_job(prepared), windows, **options)):
@@ -201,29 +249,85 @@ def render_prepared(prepared: Prepared, *, workers: int = 1, scheduler=None,
         with warnings_module.catch_warnings(record=True) as caught:
             warnings_module.simplefilter("always")
             gray = gray_from_depth(depth, calibration, tone=recipe.tone,
-                                   dither=None if recipe.dither == "none" else recipe.dither)
+                                   dither=None if recipe.dither == "none" else recipe.dither,
+                                   response=model.response)
         warnings += [str(w.message) for w in caught]
+        score.add(model.predict(gray, blur=False), depth)
         timings["calibrate"] = time.perf_counter() - start
     else:
         # Band by band straight to gray levels: no full-size height map.
-        job = _job(prepared, mode="tile", with_depth="depth" in keep)
+        job = _job(prepared, mode="tile", with_depth=bool(need_depth))
         job = dataclasses.replace(job, mirror="none")
         gray = np.empty((rows, cols), dtype=gray_dtype(calibration.g_max))
-        depth = np.empty((rows, cols)) if "depth" in keep else None
+        depth = np.empty((rows, cols)) if need_depth else None
         clipped = 0
-        for window, (block, depth_block, count) in zip(windows,
-                                                       map_windows(job, windows, **options)):
+        for window, (block, depth_block, count, part) in zip(
+                windows, map_windows(job, windows, **options)):
             gray[window.r0:window.r0 + window.rows] = block
             if depth is not None:
                 depth[window.r0:window.r0 + window.rows] = depth_block
             clipped += count
+            score.merge(part)
         if clipped:
             warnings.append(_clip_warning(clipped, calibration))
         timings["rasterize+calibrate"] = time.perf_counter() - start
+    correction = None
+    if correct:
+        from ..exposure.correct import correct as correct_levels
+
+        start = time.perf_counter()
+        result = correct_levels(depth, model, max_depth=recipe.max_depth, start=gray)
+        gray = result.gray
+        correction = result.describe()
+        score = ErrorSums(recipe.max_depth)
+        score.add(model.predict(gray, blur=False), depth)
+        timings["correct"] = time.perf_counter() - start
+    start = time.perf_counter()
+    prediction, predicted = predict(model, gray, depth, max_depth=recipe.max_depth,
+                                    unblurred=score.result(), keep="predicted" in keep)
+    if correction is not None:
+        prediction["correction"] = correction
+    warnings += prediction_warnings(prediction, recipe.max_depth)
+    timings["predict"] = time.perf_counter() - start
     return Rendering(recipe=recipe, scene=prepared.scene, calibration=calibration,
                      heights=heights if "heights" in keep else None,
                      depth=depth if "depth" in keep else None, gray=gray, warnings=warnings,
-                     timings=timings)
+                     timings=timings, prediction=prediction, predicted=predicted,
+                     correction=correction)
+
+
+def predict(model: ForwardModel, gray: np.ndarray, depth: np.ndarray | None, *,
+            max_depth: float, unblurred: dict,
+            keep: bool = False) -> tuple[dict, np.ndarray | None]:
+    """The sidecar's ``prediction``: the depth error of the written levels against the design,
+    without blur and, when the model has a PSF, with it; and the predicted map if ``keep``."""
+    out = {"model": "d = f(K * e(g)): e the relative exposure of each level, K the psf, f the "
+                    "calibration interpolated between levels in exposure",
+           "psf": None if model.psf is None else model.psf.describe(),
+           "response": model.response.describe(),
+           "without_blur": unblurred, "with_blur": None}
+    predicted = None
+    if model.psf is not None and depth is not None:
+        predicted = model.predict(gray)
+        out["with_blur"] = depth_error(predicted, depth, max_depth=max_depth)
+    elif keep:
+        predicted = model.predict(gray, blur=False)
+    return out, predicted if keep else None
+
+
+def prediction_warnings(prediction: dict, max_depth: float) -> list[str]:
+    """A warning for each prediction far from the design: RMS beyond 5 % of max_depth, or more
+    than 5 % of the pixels off by more than 5 % of it."""
+    out = []
+    for key, what in (("without_blur", "the levels written"), ("with_blur", "under the psf")):
+        stats = prediction.get(key)
+        if not stats or not (stats["rms_um"] > 0.05 * max_depth or stats["fraction_off"] > 0.05):
+            continue
+        out.append(f"the predicted depth of {what} is far from the design: RMS "
+                   f"{stats['rms_um']:.3g} µm ({100 * stats['rms_um'] / max_depth:.1f} % of "
+                   f"max_depth), {100 * stats['fraction_off']:.1f} % of pixels off by more than "
+                   f"5 % of max_depth (largest {stats['max_abs_um']:.3g} µm)")
+    return out
 
 
 def _clip_warning(count: int, calibration: Calibration) -> str:
@@ -236,27 +340,34 @@ def sidecar_path(mask: str | Path) -> Path:
     return Path(mask).with_suffix(".json")
 
 
-def check_outputs(mask: str | Path, *, depth=None, preview=None, force: bool = False) -> None:
+def check_outputs(mask: str | Path, *, depth=None, preview=None, predicted=None,
+                  force: bool = False) -> None:
     """Refuse, before any work, outputs that exist (without ``force``), clash or have an unknown
     format."""
     from ..io.atomic import check_outputs_writable
     from ..io.mask_file import mask_format
 
     mask_format(mask)
-    check_outputs_writable([mask, sidecar_path(mask), *(p for p in (depth, preview) if p)],
-                           force=force, names="the mask, its sidecar (.json), the depth map "
-                                               "and the preview")
+    check_outputs_writable([mask, sidecar_path(mask),
+                            *(p for p in (depth, preview, predicted) if p)],
+                           force=force, names="the mask, its sidecar (.json), the depth map"
+                                               + (", the predicted depth" if predicted else "")
+                                               + " and the preview")
 
 
 def write_outputs(rendering: Rendering, mask: str | Path, *, depth=None, preview=None,
-                  force: bool = False) -> dict:
+                  predicted=None, force: bool = False) -> dict:
     """Write the mask (mirrored as the recipe asks), its sidecar JSON and, if asked, the depth
-    map (float32 µm, before mirroring) and a PNG preview. Return the sidecar's content."""
+    map and the predicted depth (float32 µm, before mirroring) and a PNG preview. Return the
+    sidecar's content."""
     from ..io.mask_file import write_mask
     from ..io.preview import write_preview
     from ..io.sidecar import write_sidecar
     from ..io.tiff import write_tiff
-    check_outputs(mask, depth=depth, preview=preview, force=force)
+    check_outputs(mask, depth=depth, preview=preview, predicted=predicted, force=force)
+    if predicted and rendering.predicted is None:
+        raise UsageError("write_outputs: this rendering kept no predicted depth; render with "
+                         "keep=('predicted',)")
     recipe, calibration = rendering.recipe, rendering.calibration
     pixel = recipe.canvas.pixel
     written = mirrored(rendering.gray, recipe.mirror)
@@ -266,6 +377,8 @@ def write_outputs(rendering: Rendering, mask: str | Path, *, depth=None, preview
             raise ValueError("write_outputs: this rendering kept no depth map; render with "
                              "keep=('depth',)")
         write_tiff(depth, rendering.depth.astype(np.float32), pixel=pixel, force=force)
+    if predicted:
+        write_tiff(predicted, rendering.predicted.astype(np.float32), pixel=pixel, force=force)
     if preview:
         name = recipe.source.name if recipe.source else "recipe"
         write_preview(preview, rendering.gray, pixel=pixel, force=force,
@@ -275,7 +388,8 @@ def write_outputs(rendering: Rendering, mask: str | Path, *, depth=None, preview
     payload = sidecar_payload(rendering.recipe, rendering.scene, calibration, mask,
                               gray_range=(int(written.min()), int(written.max())),
                               depth=depth, preview=preview,
-                              warnings=rendering.warnings)
+                              warnings=rendering.warnings, prediction=rendering.prediction,
+                              predicted=predicted)
     write_sidecar(sidecar_path(mask), payload, force=force)
     return payload
 
@@ -310,8 +424,10 @@ def provenance(settings, mask, *, gray_range: tuple[int, int], depth=None, previ
 
 def sidecar_payload(recipe: Recipe, scene: Scene, calibration: Calibration, mask, *,
                     gray_range: tuple[int, int], depth=None, preview=None,
-                    warnings: list[str] = (), tile: int | None = None) -> dict:
-    """The sidecar of a rendered recipe: its :func:`provenance`, calibration and scene."""
+                    warnings: list[str] = (), tile: int | None = None,
+                    prediction: dict | None = None, predicted=None) -> dict:
+    """The sidecar of a rendered recipe: its :func:`provenance`, calibration, scene and
+    predicted error."""
     return {
         **provenance(recipe, mask, gray_range=gray_range, depth=depth, preview=preview,
                      warnings=warnings, tile=tile),
@@ -320,6 +436,8 @@ def sidecar_payload(recipe: Recipe, scene: Scene, calibration: Calibration, mask
         "scene": {"shapes": len(scene.items), "unique_meshes": scene.unique_meshes(),
                   "triangles": sum(i.triangle_count() for i in scene.items),
                   "tolerance_um": recipe.tolerance},
+        "prediction": prediction,
+        "predicted_file": Path(predicted).name if predicted else None,
     }
 
 
@@ -339,7 +457,7 @@ def streams(recipe: Recipe, tile: int | None) -> bool:
 
 def render_tiled(recipe: Recipe, mask: str | Path, *, tile: int | None = None, depth=None,
                  preview=None, force: bool = False, workers: int = 1, scheduler=None,
-                 cache: bool = True, progress: bool = False) -> dict:
+                 cache: bool = True, progress: bool = False, psf=None) -> dict:
     """Render ``recipe`` tile by tile straight into a tiled BigTIFF mask, with bounded memory.
 
     The bytes depend on the recipe and ``tile`` alone, not on ``workers`` or ``scheduler``.
@@ -356,7 +474,6 @@ def render_tiled(recipe: Recipe, mask: str | Path, *, tile: int | None = None, d
     scheduler : str or distributed.Client, optional
         Dask distributed scheduler address.
     """
-    from ..errors import UsageError
     from ..io.mask_file import mask_format
     from ..io.preview import write_preview
     from ..io.sidecar import write_sidecar
@@ -370,8 +487,11 @@ def render_tiled(recipe: Recipe, mask: str | Path, *, tile: int | None = None, d
     if recipe.dither != "none":
         raise UsageError("dither: floyd-steinberg diffuses error across the whole image and "
                          "cannot be rendered tile by tile; render in one piece (no --tile)")
+    if recipe.correction:
+        raise UsageError("correction optimises the whole mask at once and is not streamed tile "
+                         "by tile; render in one piece (no --tile) or without correction")
     check_outputs(mask, depth=depth, preview=preview, force=force)
-    prepared = prepare(recipe, cache=cache)
+    prepared = prepare(recipe, cache=cache, psf=psf)
     calibration = prepared.calibration
     rows, cols = recipe.canvas.shape
     windows = tile_windows(rows, cols, tile)
@@ -379,14 +499,16 @@ def render_tiled(recipe: Recipe, mask: str | Path, *, tile: int | None = None, d
     sampled = np.zeros((-(-rows // stride), -(-cols // stride)),
                        dtype=gray_dtype(calibration.g_max)) if preview else None
     stats = {"min": None, "max": None, "clipped": 0}
+    score = ErrorSums(recipe.max_depth)
     pixel = recipe.canvas.pixel
     job = _job(prepared, mode="tile", with_depth=bool(depth) and recipe.mirror == "none")
     meter = Progress(len(windows), enabled=progress)
 
     def gray_tiles():
-        for window, (gray, depth_tile, clipped) in zip(
+        for window, (gray, depth_tile, clipped, part) in zip(
                 windows, map_windows(job, windows, workers=workers, scheduler=scheduler)):
             stats["clipped"] += clipped
+            score.merge(part)
             low, high = int(gray.min()), int(gray.max())
             stats["min"] = low if stats["min"] is None else min(stats["min"], low)
             stats["max"] = high if stats["max"] is None else max(stats["max"], high)
@@ -415,13 +537,20 @@ def render_tiled(recipe: Recipe, mask: str | Path, *, tile: int | None = None, d
     if depth and not job.with_depth:
         # A mirrored mask is written in another tile order than the depth map: second pass.
         depth_job = dataclasses.replace(job, mirror="none", with_depth=True)
-        tiles = (d.astype(np.float32) for _, d, _ in
+        tiles = (d.astype(np.float32) for _, d, _, _ in
                  map_windows(depth_job, windows, workers=workers, scheduler=scheduler))
         write_tiled_tiff(depth, tiles, shape=(rows, cols), dtype=np.float32, tile=tile,
                          pixel=pixel, force=force)
     warnings = list(prepared.warnings)
     if stats["clipped"]:
         warnings.append(_clip_warning(stats["clipped"], calibration))
+    prediction, _ = predict(dataclasses.replace(prepared.model, psf=None), np.zeros((0, 0)),
+                            None, max_depth=recipe.max_depth, unblurred=score.result())
+    if prepared.model.psf is not None:
+        prediction["psf"] = prepared.model.psf.describe()
+        prediction["with_blur_note"] = ("not computed while streaming tiles; graylitho "
+                                        "simulate predicts the written mask tile by tile")
+    warnings += prediction_warnings(prediction, recipe.max_depth)
     if preview:
         name = recipe.source.name if recipe.source else "recipe"
         write_preview(preview, sampled, pixel=pixel * stride, force=force,
@@ -430,7 +559,8 @@ def render_tiled(recipe: Recipe, mask: str | Path, *, tile: int | None = None, d
                             f"{recipe.mirror} (preview shows the unmirrored design)")
     payload = sidecar_payload(recipe, prepared.scene, calibration, mask,
                               gray_range=(stats["min"], stats["max"]), depth=depth,
-                              preview=preview, warnings=warnings, tile=tile)
+                              preview=preview, warnings=warnings, tile=tile,
+                              prediction=prediction)
     write_sidecar(sidecar_path(mask), payload, force=force)
     return payload
 

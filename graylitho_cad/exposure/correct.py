@@ -1,0 +1,189 @@
+"""Proximity correction: the levels whose blurred, developed relief is closest to the design.
+
+Light spreads sideways (the PSF), so a mask that is an exact rendering of the design develops
+rounded edges, shallow narrow features and deep wide ones. Correction chooses the exposure of
+every pixel to minimise the summed squared error of the predicted depth against the design::
+
+    min over 0 <= x <= e_top of   sum (f(K ⊛ x) − d)²
+
+with the exact gradient ``K^T ⊛ (2 (f(K ⊛ x) − d) · f'(K ⊛ x))`` (the blur by separable or FFT
+convolution, f piecewise linear between levels) by L-BFGS-B with bounds, started from the
+uncorrected mask's exposure; then each pixel is rounded to the machine level of nearest exposure.
+Where the design asks for more than light can give (a sharp step beside unexposed resist: the
+exposure cannot go below 0 around it), the optimum still errs; those pixels are counted.
+
+Only pixels within reach of a predicted error are free (a flat stretch blurred is itself); large
+canvases are corrected window by window with a halo of twice the kernel's reach plus a margin, so
+that every pixel is optimised with the light of its neighbours present.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import CalibrationError
+from .forward import OFF_FRACTION, ForwardModel, depth_error
+
+#: Iterations of L-BFGS-B (each costs two blurs of the canvas).
+MAX_ITERATIONS = 80
+#: Windows are at most this many pixels a side (plus halos) when correcting in pieces.
+WINDOW = 2048
+
+
+@dataclass
+class Correction:
+    """A corrected mask and how much it gained.
+
+    ``before`` / ``after`` / ``unrounded``: :func:`depth_error` of the uncorrected mask, the
+    corrected levels and the optimiser's continuous exposure, all with blur.
+    """
+
+    gray: np.ndarray
+    before: dict
+    after: dict
+    unrounded: dict
+    iterations: int
+    out_of_reach: int
+    notes: list[str] = field(default_factory=list)
+
+    def describe(self) -> dict:
+        gain = (self.before["rms_um"] / self.after["rms_um"]) if self.after["rms_um"] > 0 \
+            else None
+        return {"method": "L-BFGS-B on f(K * e), exact gradient, then nearest level",
+                "iterations": self.iterations, "before": self.before, "after": self.after,
+                "unrounded": self.unrounded,
+                "gain": None if gain is None else round(gain, 4),
+                "out_of_reach_pixels": self.out_of_reach, "notes": list(self.notes)}
+
+
+def _levels(model: ForwardModel) -> tuple[np.ndarray, np.ndarray]:
+    """The machine levels correction may choose (ascending exposure) and their exposures."""
+    cal = model.calibration
+    top = int(cal.developed_table()[0][-1])
+    gray = cal.usable_levels()
+    gray = gray[gray <= top] if model.tone == "positive" else gray[gray >= cal.g_max - top]
+    light = model.exposure(gray)
+    keep = np.concatenate(([True], np.diff(light) > 0))
+    return gray[keep], light[keep]
+
+
+def nearest_levels(exposure: np.ndarray, gray: np.ndarray, light: np.ndarray) -> np.ndarray:
+    """The level of nearest exposure for each pixel (halves to the brighter level)."""
+    mids = (light[:-1] + light[1:]) / 2
+    return gray[np.searchsorted(mids, exposure, side="right")]
+
+
+def _optimise(design: np.ndarray, start: np.ndarray, free: np.ndarray, model: ForwardModel,
+              bounds, *, max_iterations: int) -> tuple[np.ndarray, int]:
+    """Minimise the squared depth error over the ``free`` pixels, the others held at ``start``."""
+    from scipy.optimize import Bounds, minimize
+
+    n = design.size
+    index = np.flatnonzero(free.ravel())
+    exposure = start.astype(np.float64).ravel()
+
+    def objective(x: np.ndarray):
+        exposure[index] = x
+        depth, slope = model.develop_with_slope(model.blur(exposure.reshape(design.shape)))
+        residual = depth - design
+        value = float(np.dot(residual.ravel(), residual.ravel())) / n
+        grad = model.blur((2.0 / n) * residual * slope, transpose=True)
+        return value, grad.ravel()[index]
+
+    lo, hi = bounds
+    result = minimize(objective, exposure[index].copy(), jac=True, method="L-BFGS-B",
+                      bounds=Bounds(np.full(index.size, lo), np.full(index.size, hi)),
+                      options={"maxiter": max_iterations, "maxcor": 8, "ftol": 1e-12,
+                               "gtol": 1e-10})
+    exposure[index] = np.clip(result.x, lo, hi)
+    return exposure.reshape(design.shape), int(result.nit)
+
+
+def _dilate(mask: np.ndarray, radius: int) -> np.ndarray:
+    """Pixels within ``radius`` (square) of a True pixel."""
+    from scipy.ndimage import maximum_filter1d
+
+    out = maximum_filter1d(mask.astype(np.uint8), 2 * radius + 1, axis=0, mode="constant")
+    return maximum_filter1d(out, 2 * radius + 1, axis=1, mode="constant").astype(bool)
+
+
+def correct(design: np.ndarray, model: ForwardModel, *, max_depth: float,
+            start: np.ndarray | None = None, max_iterations: int = MAX_ITERATIONS,
+            window: int = WINDOW) -> Correction:
+    """Proximity-corrected gray levels for a design depth map.
+
+    Parameters
+    ----------
+    design : (rows, cols) ndarray, µm
+        The design depth (row 0 at the top, before ``mirror``).
+    model : ForwardModel
+        Calibration, PSF, gray response and tone; it must have a PSF.
+    max_depth : float, > 0
+        The design's thickness D, µm (errors beyond 5 % of it count as off).
+    start : (rows, cols) ndarray of levels, optional
+        The uncorrected mask (its nearest levels by default).
+    max_iterations : int
+        L-BFGS-B iterations per window.
+    window : int
+        Largest window side, pixels; larger canvases are corrected in windows with halos.
+
+    Returns
+    -------
+    Correction
+    """
+    if model.psf is None:
+        raise CalibrationError("correction needs a psf (e.g. psf: gaussian 1.5 um)")
+    design = np.asarray(design, dtype=np.float64)
+    cal = model.calibration
+    design = cal._check_reach(design)
+    gray, light = _levels(model)
+    if start is None:
+        start_light = model.target_exposure(design)
+        start = nearest_levels(start_light, gray, light)
+    start = np.asarray(start)
+    x0 = model.exposure(start)
+    bounds = (float(light[0]), float(light[-1]))
+    rows, cols = design.shape
+    halo = model.halo * 2 + 8
+    # Only where the uncorrected prediction errs, and within reach of it, is there work to do:
+    # a flat stretch blurred is itself.
+    wrong = np.abs(model.predict(start) - design) > 1e-9 * max_depth
+    active = _dilate(wrong, halo)
+    exposure = x0.copy()
+    iterations = 0
+    for r0 in range(0, rows, window):
+        for c0 in range(0, cols, window):
+            r1, c1 = min(rows, r0 + window), min(cols, c0 + window)
+            if not active[r0:r1, c0:c1].any():
+                continue
+            a0, b0 = max(0, r0 - halo), max(0, c0 - halo)
+            a1, b1 = min(rows, r1 + halo), min(cols, c1 + halo)
+            # Shrink the window to the active pixels' bounding box (plus the halo).
+            rr = np.flatnonzero(active[r0:r1, c0:c1].any(axis=1)) + r0
+            cc = np.flatnonzero(active[r0:r1, c0:c1].any(axis=0)) + c0
+            r0b, r1b, c0b, c1b = rr[0], rr[-1] + 1, cc[0], cc[-1] + 1
+            a0, b0 = max(a0, r0b - halo), max(b0, c0b - halo)
+            a1, b1 = min(a1, r1b + halo), min(b1, c1b + halo)
+            free = np.zeros((a1 - a0, b1 - b0), dtype=bool)
+            free[r0b - a0:r1b - a0, c0b - b0:c1b - b0] = active[r0b:r1b, c0b:c1b]
+            part, nit = _optimise(design[a0:a1, b0:b1], x0[a0:a1, b0:b1], free, model, bounds,
+                                  max_iterations=max_iterations)
+            exposure[r0b:r1b, c0b:c1b] = part[r0b - a0:r1b - a0, c0b - b0:c1b - b0]
+            iterations = max(iterations, nit)
+    corrected = nearest_levels(exposure, gray, light).astype(start.dtype)
+    scale = max_depth
+    before = depth_error(model.predict(start), design, max_depth=scale)
+    unrounded = depth_error(model.develop(model.blur(exposure)), design, max_depth=scale)
+    predicted = model.predict(corrected)
+    after = depth_error(predicted, design, max_depth=scale)
+    off = int(np.count_nonzero(np.abs(predicted - design) > OFF_FRACTION * scale))
+    notes = []
+    if after["rms_um"] > before["rms_um"]:
+        # Rounding can undo a tiny gain; never hand back a worse mask.
+        corrected, after = start.copy(), before
+        notes.append("the corrected levels predicted no better than the uncorrected mask, "
+                     "which is kept")
+    return Correction(gray=corrected, before=before, after=after, unrounded=unrounded,
+                      iterations=iterations, out_of_reach=off, notes=notes)
