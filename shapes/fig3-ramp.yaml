@@ -6,6 +6,6 @@ description: Ramp, 250 x 250 µm, 0 to 15 µm deep along +x
 canvas: {size: [960, 540], pixel: 0.5}
 max_depth: 15
 polarity: mold
-calibration: linear
+calibration: illustrative-thick-positive   # ILLUSTRATIVE thick-resist curve (reaches ~25 µm), not measured
 shapes:
   - {type: ramp, at: [480, 270], size: [250, 250], height: 15}

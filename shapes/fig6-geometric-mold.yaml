@@ -6,7 +6,7 @@ description: Geometric set of Figure 6 for PDMS molding
 canvas: {size: [960, 540], pixel: 0.5}
 max_depth: 15
 polarity: mold
-calibration: linear
+calibration: illustrative-thick-positive   # ILLUSTRATIVE thick-resist curve (reaches ~25 µm), not measured
 shapes:
   - {type: pyramid, at: [405, 370], base: 5, height: 5}
   - {type: pyramid, at: [480, 370], base: 10, height: 10}

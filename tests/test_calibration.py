@@ -388,10 +388,21 @@ def test_monotone_for_any_noisy_input(depths, model):
     if max(depths) <= 0:
         depths[0] = 1.0
     grays = np.floor(np.linspace(1, 200, len(depths)) + 0.5).astype(int)
-    fit = fit_curve(ContrastCurve.from_points(grays, depths), model=model, cv=False)
+    try:
+        fit = fit_curve(ContrastCurve.from_points(grays, depths), model=model, cv=False)
+    except CalibrationError as error:
+        # Noise monotone in neither direction is no contrast curve: refused, with its reason.
+        assert "monotone in neither direction within their noise" in str(error)
+        return
     table = fit.evaluate(np.arange(0, 201))
-    assert table[0] == 0.0 and np.all(np.isfinite(table))
-    assert np.all(np.diff(table) >= 0)
+    assert np.all(np.isfinite(table))
+    if fit.direction == "falling":
+        assert table[0] == pytest.approx(fit.top_depth) and np.all(np.diff(table) <= 0)
+        cal = FittedCalibration(fit)
+        g, d = cal.level_table()
+        assert np.array_equal(cal.depth_to_gray(d), g)
+        return
+    assert table[0] == 0.0 and np.all(np.diff(table) >= 0)
     if table.max() <= DEPTH_RESOLUTION:
         # The noise pooled to nothing developed: such a curve is refused, with its reason.
         with pytest.raises(CalibrationError, match="no usable gray level removes material"):

@@ -78,7 +78,9 @@ def render_command(args: argparse.Namespace) -> int:
         print(f"wrote {args.output}: {image['cols']} x {image['rows']} px at "
               f"{image['pixel_um']:g} µm, {image['bits']}-bit, gray {image['gray_min']}.."
               f"{image['gray_max']}, {recipe.polarity}, calibration "
-              f"{sidecar['calibration'].get('name', recipe.calibration)}")
+              f"{sidecar['calibration'].get('name', recipe.calibration)}"
+              + (" (ILLUSTRATIVE, not measured)" if sidecar["calibration"].get("illustrative")
+                 else ""))
         print(prediction_line(sidecar.get("prediction")))
     return 0
 

@@ -254,8 +254,17 @@ class FittedCalibration(Calibration):
         return self.fit.name
 
     @property
+    def direction(self) -> str:
+        return self.fit.direction
+
+    @property
     def max_reach(self) -> float:
-        return float(self._depth[-1])
+        return float(np.max(self._depth))
+
+    @property
+    def min_reach(self) -> float:
+        """Shallowest depth, µm, some level develops (0 for a positive resist)."""
+        return float(np.min(self._depth))
 
     @property
     def reach_gray(self) -> int:
@@ -287,10 +296,31 @@ class FittedCalibration(Calibration):
 
     def depth_to_gray(self, depth: np.ndarray) -> np.ndarray:
         depth = self._check_reach(np.asarray(depth, dtype=np.float64))
+        if self.direction == "falling":
+            depth = self._check_shallow(depth)
+            order = np.argsort(self._depth, kind="stable")
+            level_depth, gray = self._depth[order], self._gray[order]
+            mids = (level_depth[:-1] + level_depth[1:]) / 2
+            index = np.searchsorted(mids, depth, side="right")
+            return gray[index].astype(gray_dtype(self.g_max))
         return nearest_level(depth, self._gray, self._depth).astype(gray_dtype(self.g_max))
+
+    def _check_shallow(self, depth: np.ndarray) -> np.ndarray:
+        """A falling curve keeps some resist at every level: shallower depths are refused (or
+        clipped)."""
+        shallow = self.min_reach
+        if depth.size and float(np.min(depth)) < shallow - 1e-9 * max(shallow, 1.0):
+            if not self.clip:
+                raise DepthError(f"depth {float(np.min(depth)):.4g} µm is shallower than "
+                                 f"{self._label()} develops at any level (shallowest "
+                                 f"{shallow:.4g} µm)")
+            return np.maximum(depth, shallow)
+        return depth
 
     def describe(self) -> dict:
         payload = {"kind": "fitted", "name": self.name, "model": self.fit.model,
+                   **({"direction": "falling", "top_depth": self.fit.top_depth}
+                      if self.direction == "falling" else {}),
                    "parameters": self.fit.params, "fit_g_max": self.fit.g_max,
                    "measured_gray": list(self.fit.measured_gray), "g_max": self.g_max,
                    "levels": self.levels, "clip": self.clip,

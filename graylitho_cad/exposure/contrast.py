@@ -29,6 +29,7 @@ them).
 from __future__ import annotations
 
 import csv
+import dataclasses
 import datetime
 import hashlib
 import io
@@ -531,17 +532,26 @@ class CurveFit:
     source: dict            # file, sha256
     metadata: dict
     name: str = ""
+    #: ``rising`` (positive resist) or ``falling`` (negative resist: unexposed resist
+    #: dissolves); a falling curve's model fits the depth *kept*, ``top_depth - d``.
+    direction: str = "rising"
+    #: Depth, µm, developed without light, for a falling curve.
+    top_depth: float = 0.0
 
     def evaluate(self, gray) -> np.ndarray:
         """Depth, µm, at gray levels ``gray`` (floats allowed), clipped to the measured range."""
         g = np.clip(np.asarray(gray, dtype=np.float64), 0.0, float(self.measured_gray[1]))
-        depth = np.maximum(MODELS[self.model].evaluate(self.params, g), 0.0)
-        return np.where(g <= 0, 0.0, np.nan_to_num(depth, nan=0.0))
+        model = np.maximum(MODELS[self.model].evaluate(self.params, g), 0.0)
+        model = np.where(g <= 0, 0.0, np.nan_to_num(model, nan=0.0))
+        if self.direction == "falling":
+            return np.maximum(self.top_depth - model, 0.0)
+        return model
 
     @property
     def reach(self) -> float:
         """Deepest depth, µm, the curve develops within the measured range."""
-        return float(self.evaluate(np.array([self.measured_gray[1]]))[0])
+        at = 0 if self.direction == "falling" else self.measured_gray[1]
+        return float(self.evaluate(np.array([at]))[0])
 
     @property
     def residual_rms(self) -> float:
@@ -558,6 +568,8 @@ class CurveFit:
             "illustrative": bool(self.metadata.get("illustrative", False)),
             "model": self.model,
             "model_summary": MODELS[self.model].summary,
+            **({"direction": "falling", "top_depth_um": _round(self.top_depth)}
+               if self.direction == "falling" else {}),
             "parameters": _plain(self.params),
             "g_max": self.g_max,
             "measured_gray": list(self.measured_gray),
@@ -584,11 +596,15 @@ def level_table(fit: CurveFit, *, g_max: int, levels: int | None = None
     """
     scale = fit.g_max / g_max
     top_gray = int(np.floor(fit.measured_gray[1] / scale + 1e-9))
-    table = fit.evaluate(np.arange(top_gray + 1) * scale)
-    table = np.maximum.accumulate(np.maximum(table, 0.0))
-    table[0] = 0.0
+    table = np.maximum(fit.evaluate(np.arange(top_gray + 1) * scale), 0.0)
     allowed = allowed_levels(g_max, levels)
     allowed = allowed[allowed <= top_gray]
+    if fit.direction == "falling":
+        table = np.minimum.accumulate(table)
+        gray, depth = distinct_levels(allowed, table[allowed], falling=True)
+        return table, gray, depth
+    table = np.maximum.accumulate(table)
+    table[0] = 0.0
     gray, depth = distinct_levels(allowed, table[allowed])
     return table, gray, depth
 
@@ -641,6 +657,44 @@ def cross_validate(model: Model, curve: ContrastCurve) -> dict | None:
             "max_um": _round(float(np.max(np.abs(errors))))}
 
 
+def curve_direction(curve: ContrastCurve) -> str:
+    """``rising`` or ``falling``: the direction the points are monotone in, within their noise.
+
+    The weighted isotonic fit in each direction is compared with the noise: the ``std_um``
+    column where given, else the scatter of second differences (robust, median-based). A curve
+    whose best monotone fit leaves residuals beyond twice the noise (RMS) in both directions is
+    refused: it is not a contrast curve but a measurement to repeat.
+    """
+    from scipy.optimize import isotonic_regression
+
+    d, w = curve.depth, curve.weights
+    if len(d) < 3:
+        return "rising"
+    falling_fit = isotonic_regression(d, weights=w, increasing=False).x
+    rise = d - isotonic_regression(d, weights=w, increasing=True).x
+    fall = d - falling_fit
+    if curve.std is not None and not np.all(np.isnan(curve.std)):
+        chi_rise, chi_fall = float(np.mean(w * rise**2)), float(np.mean(w * fall**2))
+        noise = float(np.sqrt(1.0 / np.mean(w)))
+    else:
+        second = np.diff(d, 2)
+        noise = float(np.median(np.abs(second - np.median(second)))) / 0.6745 / math.sqrt(6)
+        noise = max(noise, 1e-3 * float(np.max(np.abs(d))), 1e-9)
+        chi_rise, chi_fall = (float(np.mean(rise**2)) / noise**2,
+                              float(np.mean(fall**2)) / noise**2)
+    # Falling only when the points clearly fall (a flat curve stays a rising one that
+    # develops nothing, refused as such by the calibration).
+    drop = float(falling_fit[0] - falling_fit[-1])
+    direction = "falling" if chi_fall < chi_rise and drop > 2 * noise else "rising"
+    if min(chi_rise, chi_fall) > 4.0:
+        raise CalibrationError(
+            f"{curve.source}: the points are monotone in neither direction within their noise "
+            f"(the best rising fit leaves {math.sqrt(chi_rise) * noise:.3g} µm RMS, the best "
+            f"falling one {math.sqrt(chi_fall) * noise:.3g} µm, the noise is about "
+            f"{noise:.3g} µm); check the measurement")
+    return direction
+
+
 def fit_curve(curve: ContrastCurve, *, model: str = "auto", name: str = "",
               cv: bool = True) -> CurveFit:
     """Fit a monotone model to a contrast curve.
@@ -663,6 +717,12 @@ def fit_curve(curve: ContrastCurve, *, model: str = "auto", name: str = "",
         For too few points for the model, an unknown model or a failed fit.
     """
     n = len(curve.gray)
+    direction = curve_direction(curve)
+    top_depth = 0.0
+    if direction == "falling":
+        # Fit the depth the light keeps, which rises from 0 like a positive resist's.
+        top_depth = float(isotonic(curve.depth[::-1], curve.weights[::-1])[-1])
+        curve = dataclasses.replace(curve, depth=top_depth - curve.depth)
     if model == "auto":
         candidates = [m for m in MODELS.values() if n - 1 >= m.min_points]
         if not candidates:
@@ -690,22 +750,25 @@ def fit_curve(curve: ContrastCurve, *, model: str = "auto", name: str = "",
     fitted_name = name or str(curve.metadata.get("name", "")) or Path(curve.source).stem
     provisional = CurveFit(model=chosen.name, params=_plain(params), g_max=curve.g_max,
                            measured_gray=(int(curve.gray[0]), int(curve.gray[-1])),
-                           points={}, cv={}, source={}, metadata={})
+                           points={}, cv={}, source={}, metadata={}, direction=direction,
+                           top_depth=top_depth)
+    measured = top_depth - curve.depth if direction == "falling" else curve.depth
     fit_um = provisional.evaluate(curve.gray)
     points = {
         "gray": [int(g) for g in curve.gray],
-        "depth_um": [float(d) for d in curve.depth],
+        "depth_um": [float(d) for d in measured],
         "std_um": None if curve.std is None else
         [None if math.isnan(s) else float(s) for s in curve.std],
         "fit_um": [float(v) for v in fit_um],
-        "residual_um": [float(v) for v in curve.depth - fit_um],
+        "residual_um": [float(v) for v in measured - fit_um],
     }
     cv_info = {"method": "leave-one-out over interior points", "chosen": chosen.name,
                "selected_by": "auto" if model == "auto" else "user", "models": scores}
     return CurveFit(model=chosen.name, params=_plain(params), g_max=curve.g_max,
                     measured_gray=provisional.measured_gray, points=points, cv=cv_info,
                     source={"file": Path(curve.source).name, "sha256": curve.sha256},
-                    metadata=dict(curve.metadata), name=fitted_name)
+                    metadata=dict(curve.metadata), name=fitted_name, direction=direction,
+                    top_depth=top_depth)
 
 
 def fit_from_dict(data: dict, *, where: str) -> CurveFit:
@@ -728,10 +791,19 @@ def fit_from_dict(data: dict, *, where: str) -> CurveFit:
     if not (1 <= g_max <= 65535 and 0 <= lo <= hi <= g_max and hi > 0):
         raise CalibrationError(f"{where}: measured_gray={[lo, hi]} must lie in 1..g_max={g_max}")
     params = data["parameters"]
+    direction = data.get("direction", "rising")
+    if direction not in ("rising", "falling"):
+        raise CalibrationError(f"{where}: direction={direction!r} must be rising or falling")
+    top_depth = data.get("top_depth_um", 0.0)
+    if direction == "falling" and (isinstance(top_depth, bool)
+                                   or not isinstance(top_depth, (int, float))
+                                   or not math.isfinite(top_depth) or not top_depth > 0):
+        raise CalibrationError(f"{where}: a falling curve needs top_depth_um, a depth > 0")
     fit = CurveFit(model=model.name, params=params, g_max=g_max, measured_gray=(lo, hi),
                    points=data.get("points") or {}, cv=data.get("cv") or {},
                    source=data.get("source") or {}, metadata=data.get("metadata") or {},
-                   name=str(data.get("name") or ""))
+                   name=str(data.get("name") or ""), direction=direction,
+                   top_depth=float(top_depth) if direction == "falling" else 0.0)
     try:
         table = fit.evaluate(np.arange(hi + 1))
         raw = model.evaluate(params, np.arange(1, hi + 1, dtype=np.float64))

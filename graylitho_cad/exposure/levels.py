@@ -38,14 +38,24 @@ def allowed_levels(g_max: int, levels: int | None) -> np.ndarray:
     return np.unique(np.floor(k * g_max / (levels - 1) + 0.5).astype(np.int64))
 
 
-def distinct_levels(gray: np.ndarray, depth: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def distinct_levels(gray: np.ndarray, depth: np.ndarray, *,
+                    falling: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Keep (0, 0) and the lowest gray of each distinct depth (depth non-decreasing).
 
     A level is kept when it develops more than :data:`DEPTH_RESOLUTION` beyond the last level
     kept, so levels below the exposure threshold and levels on a saturated plateau drop out.
+    ``falling`` (a negative resist, depth non-increasing): keep level 0 with its depth and then
+    the lowest gray of each shallower depth.
     """
     gray = np.asarray(gray, dtype=np.int64)
     depth = np.asarray(depth, dtype=np.float64)
+    if falling:
+        keep_gray, keep_depth = [int(gray[0])], [float(depth[0])]
+        for g, d in zip(gray[1:].tolist(), depth[1:].tolist()):
+            if d < keep_depth[-1] - DEPTH_RESOLUTION:
+                keep_gray.append(g)
+                keep_depth.append(d)
+        return np.asarray(keep_gray, dtype=np.int64), np.asarray(keep_depth, dtype=np.float64)
     keep_gray, keep_depth = [0], [0.0]
     last = 0.0
     for g, d in zip(gray.tolist(), depth.tolist()):

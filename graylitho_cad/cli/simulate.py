@@ -1,0 +1,172 @@
+"""The ``graylitho simulate`` command: a mask and its calibration (and PSF) to the depth it is
+predicted to develop, float32 µm; with the recipe, the error against the design, per shape.
+
+``register`` adds the subcommand to an argparse ``subparsers`` object; its handler returns the exit
+status and raises a :class:`~graylitho_cad.errors.GrayLithoError` for bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+#: Masks larger than this are predicted and written tile by tile.
+STREAM_PIXELS = 64_000_000
+
+
+def register(commands) -> argparse.ArgumentParser:
+    p = commands.add_parser(
+        "simulate", help="predict the depth a mask develops",
+        description="Predict the developed depth of a mask: d = f(K * e(g)), the exposure e of "
+                    "each level blurred by the psf and developed through the calibration. "
+                    "The pixel size comes from the mask's resolution tags or --pixel. With "
+                    "--recipe, the error against its design depth overall and per shape.")
+    p.add_argument("mask", help="mask image (.tif, .png, .bmp) as written for the machine")
+    p.add_argument("-o", "--output", required=True, metavar="PREDICTED.tif",
+                   help="predicted depth, float32 µm, design orientation (before mirror)")
+    p.add_argument("--calibration", help="linear, a calibration name, a fitted YAML or a CSV "
+                                         "(default: the recipe's)")
+    p.add_argument("--psf", help="point spread, e.g. 'gaussian 1.5 um' (default: the recipe's; "
+                                 "none: no blur)")
+    p.add_argument("--recipe", metavar="RECIPE.yaml",
+                   help="the recipe the mask was rendered from: its calibration, psf, tone, "
+                        "mirror and max_depth, and its design depth to compare with")
+    p.add_argument("--pixel", help="pixel size (e.g. 0.5 or '500 nm'), if the mask has no "
+                                   "resolution tags")
+    p.add_argument("--max-depth", help="max_depth of a linear calibration, µm")
+    p.add_argument("--tone", choices=("positive", "negative"), help="default: the recipe's, or "
+                                                                     "positive")
+    p.add_argument("--mirror", choices=("none", "x", "y"),
+                   help="how the mask was mirrored for the machine (default: the recipe's)")
+    p.add_argument("--error", metavar="ERROR.tif",
+                   help="also write predicted minus design depth, float32 µm (needs --recipe)")
+    p.add_argument("--tile", type=int, metavar="N",
+                   help="predict and write tile by tile (N x N px, multiple of 16); automatic "
+                        "above 64 Mpx")
+    p.add_argument("--force", action="store_true", help="overwrite existing outputs")
+    p.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
+    p.set_defaults(func=simulate_command)
+    return p
+
+
+def simulate_command(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    import numpy as np
+
+    from ..design.recipe import load_recipe
+    from ..errors import UsageError
+    from ..exposure.calibration import load_calibration
+    from ..exposure.forward import ForwardModel, depth_error
+    from ..exposure.mask import mirrored
+    from ..exposure.psf import parse_psf
+    from ..exposure.simulate import predict, predict_tiles, shape_errors
+    from ..io.atomic import check_outputs_writable
+    from ..io.mask_read import read_image
+    from ..io.sidecar import file_sha256, write_sidecar
+    from ..io.tiff import write_tiff, write_tiled_tiff
+    from ..units import parse_length
+
+    output = Path(args.output)
+    sidecar = output.with_suffix(".json")
+    check_outputs_writable([output, sidecar, *([args.error] if args.error else [])],
+                           force=args.force, names="the predicted depth, its sidecar (.json) "
+                                                   "and the error map")
+    if args.error and not args.recipe:
+        raise UsageError("--error compares with the design: give --recipe")
+    if args.tile is not None and (args.tile <= 0 or args.tile % 16):
+        raise UsageError(f"--tile {args.tile} must be a positive multiple of 16 pixels")
+    recipe = load_recipe(args.recipe) if args.recipe else None
+    gray, pixel = read_image(args.mask)
+    if args.pixel is not None:
+        pixel = parse_length(args.pixel)
+    if pixel is None:
+        raise UsageError(f"{args.mask} carries no pixel size in its tags; give --pixel")
+    if gray.dtype.kind not in "ui":
+        raise UsageError(f"{args.mask}: a mask holds integer gray levels, not {gray.dtype}")
+    g_max = 65535 if gray.dtype.itemsize > 1 else 255
+    if recipe is not None:
+        rows, cols = recipe.canvas.shape
+        if gray.shape != (rows, cols) or abs(pixel - recipe.canvas.pixel) > 1e-9 * pixel:
+            raise UsageError(f"{args.mask} is {gray.shape[1]} x {gray.shape[0]} px at {pixel:g} "
+                             f"µm but {args.recipe} renders {cols} x {rows} px at "
+                             f"{recipe.canvas.pixel:g} µm")
+        g_max = recipe.g_max
+    spec = args.calibration or (recipe.calibration if recipe else None)
+    if spec is None:
+        raise UsageError("give --calibration (or --recipe)")
+    if args.max_depth is not None:
+        max_depth = parse_length(args.max_depth)
+    elif recipe is not None:
+        max_depth = recipe.max_depth
+    elif spec == "linear":
+        raise UsageError("the linear calibration needs --max-depth")
+    else:
+        max_depth = None
+    base = recipe.source.parent if recipe and recipe.source else None
+    calibration = load_calibration(spec, max_depth=max_depth or 1.0, g_max=g_max,
+                                   levels=recipe.levels if recipe else None, base_dir=base)
+    if max_depth is None:
+        max_depth = calibration.max_reach
+    psf_spec = args.psf if args.psf is not None else (recipe.psf if recipe else None)
+    psf = None if psf_spec in (None, "none") else parse_psf(
+        psf_spec, where="--psf" if args.psf else recipe.psf_where, base_dir=base)
+    tone = args.tone or (recipe.tone if recipe else "positive")
+    if calibration.direction == "falling":
+        tone = "positive"
+    mirror = args.mirror or (recipe.mirror if recipe else "none")
+    model = ForwardModel(calibration, pixel, psf=psf, tone=tone)
+    design_gray = np.ascontiguousarray(mirrored(gray, mirror))
+    rows, cols = design_gray.shape
+    tile = args.tile if args.tile is not None else (1024 if rows * cols > STREAM_PIXELS else None)
+
+    report = {"mask_file": Path(args.mask).name, "mask_sha256": file_sha256(args.mask),
+              "pixel_um": pixel, "mirror": mirror, "tone": tone,
+              "calibration": calibration.describe(),
+              "psf": None if psf is None else psf.describe(),
+              "model": "d = f(K * e(g)), f interpolated between levels in exposure",
+              "layout": f"tiled BigTIFF, {tile} x {tile} px tiles" if tile else "strips"}
+    if tile and recipe is None:
+        tiles = (part.astype(np.float32) for _, part in predict_tiles(design_gray, model,
+                                                                      tile=tile))
+        write_tiled_tiff(output, tiles, shape=(rows, cols), dtype=np.float32, tile=tile,
+                         pixel=pixel, force=args.force)
+        predicted = None
+    else:
+        predicted = predict(design_gray, model, tile=tile)
+        if tile:
+            write_tiled_tiff(output, (predicted[r:r + tile, c:c + tile].astype(np.float32)
+                                      for r in range(0, rows, tile)
+                                      for c in range(0, cols, tile)),
+                             shape=(rows, cols), dtype=np.float32, tile=tile, pixel=pixel,
+                             force=args.force)
+        else:
+            write_tiff(output, predicted.astype(np.float32), pixel=pixel, force=args.force)
+    report["predicted_file"] = output.name
+    if recipe is not None:
+        from ..pipeline.render_recipe import render
+
+        design = render(recipe, keep=("depth",)).depth
+        report["recipe_file"] = recipe.source.name if recipe.source else None
+        report["error"] = depth_error(predicted, design, max_depth=max_depth)
+        from ..geometry.scene import Scene
+
+        scene = Scene.build(recipe.shapes, tolerance=recipe.tolerance)
+        report["shapes"] = shape_errors(predicted, design, scene.items, pixel=pixel,
+                                        height=recipe.canvas.height, max_depth=max_depth)
+        if args.error:
+            write_tiff(args.error, (predicted - design).astype(np.float32), pixel=pixel,
+                       force=args.force)
+            report["error_file"] = Path(args.error).name
+    write_sidecar(sidecar, report, force=args.force)
+    if not args.quiet:
+        line = f"wrote {output}: predicted depth, {cols} x {rows} px at {pixel:g} µm"
+        if psf is not None:
+            line += f", psf {psf.label()}"
+        print(line)
+        if "error" in report:
+            e = report["error"]
+            print(f"against the design: RMS {e['rms_um']:.3g} µm, max {e['max_abs_um']:.3g} µm, "
+                  f"{100 * e['fraction_off']:.2g} % of pixels off by more than 5 % of "
+                  f"max_depth", file=sys.stdout)
+    return 0
