@@ -50,3 +50,11 @@ class UsageError(GrayLithoError, ValueError):
 
 class SweepError(RecipeError):
     """A sweep recipe that cannot be expanded or laid out."""
+
+
+class ScanError(GrayLithoError, ValueError):
+    """A profilometer scan or height map that cannot be read; the message names file and line."""
+
+
+class MeasurementError(GrayLithoError, ValueError):
+    """A comparison, recalibration or fit that the measured data cannot support."""

@@ -61,3 +61,39 @@ def parse_length(value: object) -> float:
     if not math.isfinite(number):
         raise UnitError(f"{value!r} is not a finite length")
     return number
+
+
+#: Micrometres per unit for measured data (profilometer exports also write Å and A).
+SCAN_UNITS: dict[str, float] = {
+    **UNITS,
+    "Å": 1e-4,  # Angstrom sign U+00C5
+    "\u212b": 1e-4,  # Angstrom sign U+212B
+    "A": 1e-4,
+    "angstrom": 1e-4,
+    "nanometer": 1e-3,
+    "micron": 1.0,
+    "microns": 1.0,
+    "millimeter": 1e3,
+}
+
+
+def unit_scale(unit: str, *, table: dict[str, float] = SCAN_UNITS) -> float:
+    """Micrometres per ``unit`` (e.g. ``"nm"`` -> 0.001), for columns of measured data.
+
+    >>> unit_scale("Å")
+    0.0001
+    >>> unit_scale("mm")
+    1000.0
+
+    Raises
+    ------
+    UnitError
+        For a unit the table does not know.
+    """
+    key = unit.strip()
+    if key not in table and key.lower() in table:
+        key = key.lower()
+    if key not in table:
+        known = ", ".join(k for k in ("nm", "um", "µm", "mm", "Å", "A") if k in table)
+        raise UnitError(f"unknown unit {unit!r} (known: {known})")
+    return table[key]

@@ -1,0 +1,196 @@
+"""The ``graylitho compare`` and ``graylitho recalibrate`` commands: measured profiles against the
+design, and new calibrations from them.
+
+``register`` adds the subcommands to an argparse ``subparsers`` object; the handlers return the
+exit status and raise a :class:`~graylitho_cad.errors.GrayLithoError` for bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+
+def _length(text: str) -> float:
+    from ..units import parse_length
+
+    try:
+        return parse_length(text)
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
+
+
+def register(subparsers) -> argparse.ArgumentParser:
+    """Add ``graylitho compare`` and ``graylitho recalibrate``."""
+    p = subparsers.add_parser(
+        "compare", help="compare a measured profile or height map with the design",
+        description="Align a profilometer scan (Dektak-style CSV/text, plain columns) or a height "
+                    "map (float TIFF, x y z text) with the design depth along a line (fitting "
+                    "shift, offset and tilt), and report residuals overall and per segment as "
+                    "JSON. With --manifest, report a filled chip or sweep manifest instead.")
+    p.add_argument("scan", nargs="?", metavar="SCAN", help="scan or height map file")
+    p.add_argument("--design", metavar="RECIPE.yaml|DEPTH.tif",
+                   help="the recipe, or a float32 depth TIFF (design or predicted depth, µm)")
+    p.add_argument("--line", metavar="X0,Y0,X1,Y1", help="the scanned line, design µm")
+    p.add_argument("-o", "--output", required=True, metavar="REPORT.json")
+    p.add_argument("--x-unit", help="unit of the scan's positions (um, nm, Å, A, mm)")
+    p.add_argument("--z-unit", help="unit of the scan's heights (um, nm, Å, A, mm)")
+    p.add_argument("--pixel", type=_length, help="pixel size of a height map without tags, µm")
+    p.add_argument("--tip-radius", type=_length, default=0.0, metavar="R",
+                   help="stylus tip radius, µm (the expected surface is dilated by the tip)")
+    p.add_argument("--skip-edge", type=_length, default=0.0, metavar="S",
+                   help="µm left out of the statistics either side of the outer transitions")
+    p.add_argument("--segments", metavar="NAME:START:STOP,...",
+                   help="segments (µm along the line) instead of the automatic ones")
+    p.add_argument("--calibration", metavar="C",
+                   help="compare with the depth predicted through this calibration (the "
+                        "recipe's own if only --psf is given)")
+    p.add_argument("--psf", metavar="P", help="point spread for the prediction "
+                                               "('gaussian 1.5 um')")
+    p.add_argument("--mask", metavar="MASK.tif",
+                   help="the mask of a depth TIFF (as rendered, before mirror)")
+    p.add_argument("--max-shift", type=_length, metavar="D", help="largest |shift| searched, µm")
+    p.add_argument("--shift", type=_length, metavar="D", help="keep the shift fixed, µm")
+    p.add_argument("--fit-psf", choices=("gaussian",),
+                   help="also fit the PSF width that makes the prediction match the scan")
+    p.add_argument("--manifest", metavar="CELLS.csv",
+                   help="a filled chip or sweep manifest: report each cell, designed against "
+                        "measured (no SCAN)")
+    p.add_argument("--plot", metavar="PLOT.png", help="also draw the comparison as a PNG")
+    p.add_argument("--force", action="store_true", help="overwrite existing outputs")
+    p.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
+    p.set_defaults(func=compare_command)
+
+    r = subparsers.add_parser(
+        "recalibrate", help="refit a calibration from compare reports of known masks",
+        description="Take (gray, depth) points where the mask is locally constant (farther than "
+                    "3 sigma of the PSF from any edge) from compare reports, and fit them into a "
+                    "new calibration YAML whose metadata names the scans.")
+    r.add_argument("reports", nargs="+", metavar="REPORT.json")
+    r.add_argument("-o", "--output", required=True, metavar="NEW.yaml")
+    r.add_argument("--psf", metavar="P", help="PSF for the 3-sigma margin (default: the reports')")
+    r.add_argument("--margin", type=_length, metavar="M",
+                   help="distance from edges, µm, instead of 3 sigma")
+    r.add_argument("--model", default="auto", help="curve model (default auto)")
+    r.add_argument("--name", help="calibration name (default: the output's stem)")
+    r.add_argument("--min-points", type=int, default=5,
+                   help="fewest scan points a level needs (default 5)")
+    r.add_argument("--plot", metavar="PLOT.png", help="also draw the fit as a PNG")
+    r.add_argument("--force", action="store_true", help="overwrite existing outputs")
+    r.set_defaults(func=recalibrate_command)
+    return p
+
+
+def _outputs(args) -> list[str]:
+    return [args.output, *([args.plot] if args.plot else [])]
+
+
+def compare_command(args: argparse.Namespace) -> int:
+    """Handler of ``graylitho compare``."""
+    from pathlib import Path
+
+    from ..errors import UsageError
+    from ..io.atomic import check_outputs_writable
+
+    check_outputs_writable(_outputs(args), force=args.force,
+                           names="the report and its plot")
+    if args.manifest:
+        if args.scan or args.line:
+            raise UsageError("--manifest reports a manifest: give no SCAN and no --line")
+        return _manifest(args)
+    if not args.scan or not args.design or not args.line:
+        raise UsageError("compare needs SCAN, --design and --line (or --manifest)")
+    from ..measure.compare import parse_segments
+    from ..measure.expected import load_expected
+    from ..measure.profile import parse_line
+    from ..measure.report import compare_scan, map_profile, write_report
+    from ..measure.scan import read_scan
+
+    line = parse_line(args.line)
+    segments = parse_segments(args.segments) if args.segments else None
+    scan = read_scan(args.scan, x_unit=args.x_unit, z_unit=args.z_unit, pixel=args.pixel)
+    expected = load_expected(args.design, calibration=args.calibration, psf=args.psf,
+                             mask=args.mask)
+    report = compare_scan(scan, expected, line, tip_radius=args.tip_radius,
+                          skip_edge=args.skip_edge, segments=segments, max_shift=args.max_shift,
+                          shift=args.shift)
+    if args.fit_psf:
+        from ..measure.psf_fit import fit_gaussian_psf
+
+        x, z = (map_profile(scan, line) if scan.kind == "map" else (scan.x, scan.z))
+        fitted = fit_gaussian_psf(x, z, line, expected, tip_radius=args.tip_radius,
+                                  shift=report["shift"])
+        report["psf_fit"] = fitted
+    write_report(report, args.output, force=args.force)
+    if args.plot:
+        from ..io.profile_plot import render_profile_plot, write_png
+
+        import numpy as np
+
+        c = report["_curves"]
+        ok = np.isfinite(c["residual"])
+        u = c["scan_u"][ok]
+        levelled = c["scan_z"][ok] - c["offset"] - c["tilt"] * u
+        title = (f"{Path(args.scan).name} vs {Path(args.design).name}: shift "
+                 f"{report['shift']:.4g} um, tilt {report['tilt']:.3g}, RMS "
+                 f"{report['rms'] if report['rms'] is None else round(report['rms'], 4)} um")
+        image = render_profile_plot(c["u"], c["design"], u, levelled, c["residual"][ok],
+                                    predicted=c["predicted"], title=title)
+        write_png(image, args.plot, force=args.force)
+    if not args.quiet:
+        rms = "n/a" if report["rms"] is None else f"{report['rms']:.4g} µm"
+        print(f"compare: shift {report['shift']:.4g} µm, offset {report['offset']:.4g} µm, "
+              f"tilt {report['tilt']:.3g}, RMS {rms} over {report['n_points']} points, "
+              f"{len(report['segments'])} segments")
+        if args.fit_psf:
+            f = report["psf_fit"]
+            print(f"compare: PSF fit: {f['psf']} (RMS {f['rms']:.4g} µm; without blur "
+                  f"{f['rms_without_blur']:.4g} µm)"
+                  + (" at the limit of the search" if f["at_search_limit"] else ""))
+        print(f"wrote {args.output}" + (f" and {args.plot}" if args.plot else ""))
+    return 0
+
+
+def _manifest(args) -> int:
+    from ..measure.manifest import manifest_report, write_manifest_plot
+    from ..measure.report import write_report
+
+    report = manifest_report(args.manifest, calibration=args.calibration)
+    write_report(report, args.output, force=args.force)
+    if args.plot:
+        write_manifest_plot(report, args.plot, force=args.force)
+    if not args.quiet:
+        s = report["summary"]
+        print(f"compare: {report['kind']} manifest: {s['cells_measured']} of {s['cells']} cells "
+              f"measured" + (f", RMS error {s['rms']:.4g} µm" if s.get("rms") is not None else ""))
+        print(f"wrote {args.output}" + (f" and {args.plot}" if args.plot else ""))
+    return 0
+
+
+def recalibrate_command(args: argparse.Namespace) -> int:
+    """Handler of ``graylitho recalibrate``."""
+    from pathlib import Path
+
+    from ..exposure.calibration import FittedCalibration
+    from ..exposure.contrast import get_model, write_fit
+    from ..io.atomic import check_outputs_writable
+    from ..measure.recalibrate import recalibrate
+
+    if args.model != "auto":
+        get_model(args.model)
+    check_outputs_writable(_outputs(args), force=args.force,
+                           names="the calibration and its plot")
+    name = args.name or Path(args.output).stem
+    fit, points = recalibrate(args.reports, psf=args.psf, margin=args.margin, model=args.model,
+                              name=name, min_points=args.min_points)
+    cal = FittedCalibration(fit)
+    write_fit(fit, args.output, force=args.force)
+    if args.plot:
+        from ..io.calibration_plot import write_plot
+
+        write_plot(fit, cal, args.plot, force=args.force)
+    print(f"recalibrate: {name}: {len(points['gray'])} levels from {len(args.reports)} "
+          f"report(s) (margin {points['margin']:.3g} µm from edges), model {fit.model}, "
+          f"residual RMS {fit.residual_rms:.3g} µm, valid gray {cal.threshold_gray}.."
+          f"{cal.reach_gray}")
+    print(f"wrote {args.output}" + (f" and {args.plot}" if args.plot else ""))
+    return 0

@@ -1,0 +1,353 @@
+"""Comparing a measured profile with the expected surface along a line.
+
+The expected surface is minus the design depth (or a predicted depth) sampled along the line,
+the unexposed top at 0, optionally dilated by the stylus tip. The scan is modelled as::
+
+    z_scan(x) = expected(x − shift) + offset + tilt · (x − shift)
+
+``shift`` is how far the scan is moved along the line (a feature at distance u from the line's
+start in the design appears at u + shift in the scan); ``offset`` is the scan's height of the
+design's top surface at the line's start and ``tilt`` its slope (µm/µm). Shift, offset and tilt
+are fitted by least squares over every scan point that falls on the line: first a coarse search
+over shifts (each with its exact linear fit of offset and tilt), then a bounded 1-D minimisation
+of the residual around the best one. Residuals are reported overall (leaving out ``skip_edge`` µm
+either side of the outer transitions, where the structure meets the top surface) and per segment.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import MeasurementError
+from .profile import Line
+
+#: Coarse shift candidates are at most this many.
+MAX_CANDIDATES = 4000
+#: A shift must overlap at least this fraction of the best overlap any shift gives.
+MIN_OVERLAP = 0.5
+
+
+@dataclass(frozen=True)
+class Alignment:
+    shift: float
+    offset: float
+    tilt: float
+    sse: float
+    n_points: int
+
+
+def _linear_fit(u: np.ndarray, r: np.ndarray) -> tuple[float, float, float]:
+    """offset, tilt minimising sum (r − offset − tilt·u)²; and that sum."""
+    n = u.size
+    su, sr = u.sum(), r.sum()
+    suu, sur = np.dot(u, u), np.dot(u, r)
+    det = n * suu - su * su
+    if n < 2 or det <= 1e-12 * max(1.0, n * suu):
+        offset, tilt = (sr / n if n else 0.0), 0.0
+    else:
+        tilt = (n * sur - su * sr) / det
+        offset = (sr - tilt * su) / n
+    res = r - offset - tilt * u
+    return float(offset), float(tilt), float(np.dot(res, res))
+
+
+class Aligner:
+    """Least-squares alignment of scan points (x, z) to an expected profile on a uniform grid.
+
+    Parameters
+    ----------
+    grid_u, grid_z : ndarray
+        The expected surface (µm) at distances ``grid_u`` (uniform, from 0 to the line length).
+    x, z : ndarray
+        Scan positions and heights, µm.
+    """
+
+    def __init__(self, grid_u: np.ndarray, grid_z: np.ndarray, x: np.ndarray, z: np.ndarray):
+        self.u, self.e = grid_u, grid_z
+        self.x, self.z = x, z
+        self.length = float(grid_u[-1])
+
+    def evaluate(self, shift: float) -> Alignment:
+        u = self.x - shift
+        inside = (u >= 0) & (u <= self.length)
+        uu = u[inside]
+        if uu.size < 3:
+            return Alignment(shift, 0.0, 0.0, np.inf, int(uu.size))
+        r = self.z[inside] - np.interp(uu, self.u, self.e)
+        offset, tilt, sse = _linear_fit(uu, r)
+        return Alignment(shift, offset, tilt, sse, int(uu.size))
+
+    def align(self, *, step: float, max_shift: float | None = None,
+              shift: float | None = None) -> Alignment:
+        """Fit shift, offset and tilt; ``shift`` given is kept fixed; ``step`` is the coarse
+        search step (µm)."""
+        from scipy.optimize import minimize_scalar
+
+        if shift is not None:
+            return self.evaluate(float(shift))
+        lo = float(self.x[0]) - self.length
+        hi = float(self.x[-1])
+        if max_shift is not None:
+            lo, hi = max(lo, -max_shift), min(hi, max_shift)
+        if not hi > lo:
+            raise MeasurementError("no shift within --max-shift puts the scan on the line")
+        step = max(step, (hi - lo) / MAX_CANDIDATES)
+        candidates = np.arange(lo, hi + step / 2, step)
+        results = [self.evaluate(s) for s in candidates]
+        counts = np.array([a.n_points for a in results])
+        enough = counts >= max(3, MIN_OVERLAP * counts.max())
+        mse = np.array([a.sse / a.n_points if ok else np.inf
+                        for a, ok in zip(results, enough)])
+        best = int(np.argmin(mse))
+        if not np.isfinite(mse[best]):
+            raise MeasurementError("the scan does not overlap the line at any shift")
+        s0 = float(candidates[best])
+        a, b = s0 - 1.5 * step, s0 + 1.5 * step
+        if max_shift is not None:
+            a, b = max(a, -max_shift), min(b, max_shift)
+        n_ref = results[best].n_points
+
+        def cost(s: float) -> float:
+            fit = self.evaluate(s)
+            return fit.sse / fit.n_points if fit.n_points >= MIN_OVERLAP * n_ref else np.inf
+
+        found = minimize_scalar(cost, bounds=(a, b), method="bounded",
+                                options={"xatol": step * 1e-3})
+        s = float(found.x) if found.fun <= mse[best] else s0
+        return self.evaluate(s)
+
+
+# --------------------------------------------------------------------------------- segments
+
+
+@dataclass(frozen=True)
+class Segment:
+    name: str
+    start: float
+    stop: float
+
+
+def parse_segments(text: str) -> list[Segment]:
+    """``"name:start:stop,..."`` (µm along the line) -> segments.
+
+    >>> parse_segments("top:0:20,floor:30:60")[1]
+    Segment(name='floor', start=30.0, stop=60.0)
+    """
+    from ..units import parse_length
+
+    out = []
+    for item in [t for t in text.split(",") if t.strip()]:
+        parts = item.split(":")
+        if len(parts) != 3 or not parts[0].strip():
+            raise MeasurementError(f"--segments: {item!r} must read name:start:stop (µm along "
+                                   f"the line)")
+        try:
+            start, stop = parse_length(parts[1].strip()), parse_length(parts[2].strip())
+        except ValueError as error:
+            raise MeasurementError(f"--segments: {item!r}: {error}") from None
+        if not stop > start:
+            raise MeasurementError(f"--segments: {item!r}: stop must be greater than start")
+        out.append(Segment(parts[0].strip(), start, stop))
+    if not out:
+        raise MeasurementError("--segments: give at least one name:start:stop")
+    return out
+
+
+def _runs(flags: np.ndarray) -> list[tuple[int, int, bool]]:
+    """(first, last + 1, value) of each run of equal values."""
+    change = np.flatnonzero(np.diff(flags.astype(np.int8))) + 1
+    bounds = np.concatenate(([0], change, [flags.size]))
+    return [(int(a), int(b), bool(flags[a])) for a, b in zip(bounds[:-1], bounds[1:])]
+
+
+def auto_segments(u: np.ndarray, z: np.ndarray, *, pixel: float, skip_edge: float
+                  ) -> tuple[list[Segment], list[float]]:
+    """Segments of an expected profile on a uniform grid, and its outer transitions.
+
+    Flat stretches are ``level k`` (the unexposed top is ``top k``); a sloped stretch of
+    constant slope is a ramp, cut in thirds (``ramp k 1/3`` ...); another sloped stretch is a
+    shape's footprint (``shape k``). A sloped stretch no longer than 1.5 pixels is a transition
+    (a wall or a step edge); segments leave out ``skip_edge`` µm next to each transition. The
+    outer transitions are where the profile first leaves and last returns to the top surface.
+    """
+    step = float(u[1] - u[0])
+    depth_scale = max(float(np.max(np.abs(z))), 1e-9)
+    dz = np.diff(z)
+    flat = np.abs(dz) <= 1e-9 * depth_scale + 1e-12
+    top = np.abs(z) <= 1e-9 * depth_scale + 1e-12
+    runs = []
+    for a, b, is_flat in _runs(flat):
+        if is_flat:
+            runs.append((a, b, True))
+            continue
+        # A sloped run splits where the slope jumps (a ramp ending in a wall).
+        slope = np.abs(dz[a:b])
+        ratio = np.maximum(slope[1:], 1e-300) / np.maximum(slope[:-1], 1e-300)
+        cuts = [a, *(a + 1 + np.flatnonzero((ratio > 3) | (ratio < 1 / 3))).tolist(), b]
+        runs += [(p, q, False) for p, q in zip(cuts[:-1], cuts[1:])]
+    pieces = []  # (kind, start u, stop u)
+    for a, b, is_flat in runs:
+        ua, ub = float(u[a]), float(u[b])
+        if is_flat:
+            pieces.append(("top" if top[a] and top[b] else "level", ua, ub))
+        elif ub - ua <= 1.5 * pixel + 2 * step:
+            pieces.append(("edge", ua, ub))
+        else:
+            slope = dz[a:b] / step
+            spread = float(np.max(slope) - np.min(slope))
+            constant = spread <= 0.05 * max(float(np.max(np.abs(slope))), 1e-12) \
+                and np.all(np.sign(slope) == np.sign(slope[0]))
+            pieces.append(("ramp" if constant else "shape", ua, ub))
+    segments: list[Segment] = []
+    counts: dict[str, int] = {}
+    for i, (kind, ua, ub) in enumerate(pieces):
+        if kind == "edge":
+            continue
+        if i > 0 and pieces[i - 1][0] == "edge":
+            ua += skip_edge
+        if i + 1 < len(pieces) and pieces[i + 1][0] == "edge":
+            ub -= skip_edge
+        if not ub > ua:
+            continue
+        counts[kind] = counts.get(kind, 0) + 1
+        name = f"{kind} {counts[kind]}"
+        if kind == "ramp":
+            third = (ub - ua) / 3
+            segments += [Segment(f"{name} {k + 1}/3", ua + k * third, ua + (k + 1) * third)
+                         for k in range(3)]
+        else:
+            segments.append(Segment(name, ua, ub))
+    off_top = np.flatnonzero(~top)
+    outer = [] if off_top.size == 0 else [float(u[max(off_top[0] - 1, 0)]),
+                                          float(u[min(off_top[-1] + 1, u.size - 1)])]
+    return segments, outer
+
+
+# ----------------------------------------------------------------------------------- report
+
+
+def _stats(res: np.ndarray) -> tuple[float | None, float | None]:
+    if res.size == 0:
+        return None, None
+    return float(np.sqrt(np.mean(res**2))), float(np.max(np.abs(res)))
+
+
+def _r(value, digits: int = 6):
+    return None if value is None else float(round(float(value), digits))
+
+
+def compare_profile(x: np.ndarray, z: np.ndarray, line: Line, *, design: np.ndarray,
+                    pixel: float, predicted: np.ndarray | None = None,
+                    gray: np.ndarray | None = None, tip_radius: float = 0.0,
+                    skip_edge: float = 0.0, segments: list[Segment] | None = None,
+                    max_shift: float | None = None, shift: float | None = None,
+                    edge_dist: np.ndarray | None = None) -> dict:
+    """Align a scan with the expected surface along ``line`` and measure the residuals.
+
+    Parameters
+    ----------
+    x, z : ndarray
+        The scan, µm (x increasing).
+    line : Line
+        Design coordinates, µm.
+    design, predicted : (rows, cols) ndarray
+        Design depth and, optionally, predicted depth, µm, on the design grid.
+    pixel : float
+        Design pixel size, µm.
+    gray : ndarray, optional
+        The mask's gray levels; sampled into the report's ``profile`` for recalibration.
+    tip_radius : float, >= 0
+        Stylus tip radius, µm.
+    skip_edge : float, >= 0
+        µm left out either side of the outer transitions (and at transitions inside segments).
+    segments : list of Segment, optional
+        Segments to report instead of the automatic ones.
+    max_shift : float, optional
+        Largest |shift| searched, µm.
+    shift : float, optional
+        Keep the shift fixed instead of fitting it.
+
+    Returns
+    -------
+    dict
+        The report's measurement keys (see :mod:`graylitho_cad.measure.report`) and a
+        ``profile`` with the samples at the scan points and the fine expected curves.
+    """
+    from .profile import sample_bilinear, sample_nearest, tip_dilate
+
+    if tip_radius < 0 or skip_edge < 0:
+        raise MeasurementError("--tip-radius and --skip-edge must be >= 0")
+    length = line.length
+    step = min(pixel / 4, max(float(np.median(np.diff(x))), pixel / 16)) if x.size > 1 \
+        else pixel / 4
+    if tip_radius > 0:  # the tip's flanks are steep: a finer grid for the interpolation
+        step = min(step, tip_radius / 50)
+    n = max(int(np.ceil(length / step)), 2) + 1
+    grid = np.linspace(0.0, length, n)
+    gstep = float(grid[1] - grid[0])
+    design_z = -sample_bilinear(design, pixel, line, grid)
+    predicted_z = None if predicted is None else -sample_bilinear(predicted, pixel, line, grid)
+    surface = design_z if predicted_z is None else predicted_z
+    expected_z = tip_dilate(surface, gstep, tip_radius)
+    aligner = Aligner(grid, expected_z, x, z)
+    fit = aligner.align(step=pixel / 2, max_shift=max_shift, shift=shift)
+    u = x - fit.shift
+    on = (u >= 0) & (u <= length)
+    res = np.full(x.shape, np.nan)
+    res[on] = z[on] - np.interp(u[on], grid, expected_z) - fit.offset - fit.tilt * u[on]
+    auto, outer = auto_segments(grid, design_z, pixel=pixel, skip_edge=skip_edge)
+    keep = on.copy()
+    for t in outer:
+        keep &= ~(np.abs(u - t) < skip_edge)
+    rms, max_abs = _stats(res[keep])
+    chosen = segments if segments is not None else auto
+    seg_out = []
+    for seg in chosen:
+        inside = on & (u >= seg.start) & (u <= seg.stop)
+        s_rms, s_max = _stats(res[inside])
+        mid = np.interp((seg.start + seg.stop) / 2, grid, design_z)
+        seg_out.append({"name": seg.name, "start": _r(seg.start), "stop": _r(seg.stop),
+                        "rms": _r(s_rms), "max_abs": _r(s_max), "n_points": int(inside.sum()),
+                        "design_depth_mid": _r(-mid)})
+    measured_depth = -(z - fit.offset - fit.tilt * u)
+    profile = {
+        "u": [_r(v) for v in u[on]],
+        "z": [_r(v) for v in z[on]],
+        "depth": [_r(v) for v in measured_depth[on]],
+        "expected_depth": [_r(v) for v in -np.interp(u[on], grid, expected_z)],
+        "residual": [_r(v) for v in res[on]],
+    }
+    if gray is not None:
+        profile["gray"] = [int(g) for g in sample_nearest(gray, pixel, line, u[on])]
+    if edge_dist is not None:
+        profile["edge_distance"] = [_r(min(v, 1e9)) for v in
+                                    sample_nearest(edge_dist, pixel, line, u[on])]
+    return {
+        "shift": _r(fit.shift), "offset": _r(fit.offset), "tilt": _r(fit.tilt, 9),
+        "rms": _r(rms), "max_abs": _r(max_abs), "n_points": int(keep.sum()),
+        "segments": seg_out,
+        "outer_transitions": [_r(t) for t in outer],
+        "fit_rms": _r(np.sqrt(fit.sse / max(fit.n_points, 1))), "fit_points": fit.n_points,
+        "_curves": {"u": grid, "design": design_z, "predicted": predicted_z,
+                    "expected": expected_z, "scan_u": u, "scan_z": z, "residual": res,
+                    "offset": fit.offset, "tilt": fit.tilt},
+        "profile": profile,
+    }
+
+
+def refine_shift(aligner: Aligner, shift: float, half_width: float) -> Alignment:
+    """Best alignment with the shift within ``shift ± half_width`` (bounded 1-D search)."""
+    from scipy.optimize import minimize_scalar
+
+    n_ref = aligner.evaluate(shift).n_points
+
+    def cost(s: float) -> float:
+        fit = aligner.evaluate(s)
+        return fit.sse / fit.n_points if fit.n_points >= MIN_OVERLAP * n_ref else np.inf
+
+    found = minimize_scalar(cost, bounds=(shift - half_width, shift + half_width),
+                            method="bounded", options={"xatol": half_width * 1e-4})
+    best = float(found.x) if found.fun <= cost(shift) else shift
+    return aligner.evaluate(best)

@@ -1,0 +1,159 @@
+"""What a scan is compared with: the design depth of a recipe (or a depth TIFF), its mask's gray
+levels, and the depth the forward model predicts for that mask.
+
+All maps are on the design grid (row 0 at the top, before ``mirror``): pixel (r, c) samples
+x = (c + 0.5) p, y = H − (r + 0.5) p.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import MeasurementError, ScanError
+
+
+@dataclass
+class Expected:
+    """The design side of a comparison.
+
+    Attributes
+    ----------
+    depth : (rows, cols) ndarray
+        Design depth, µm (or the depth map given).
+    pixel : float
+        Pixel size, µm.
+    gray : ndarray or None
+        The mask's gray levels, when known (a recipe, or a mask file given).
+    predicted : ndarray or None
+        Predicted developed depth, µm, when a calibration or PSF was given.
+    info : dict
+        Provenance for the report: files, sha256, calibration, psf.
+    """
+
+    depth: np.ndarray
+    pixel: float
+    gray: np.ndarray | None = None
+    predicted: np.ndarray | None = None
+    info: dict = field(default_factory=dict)
+    model: object = None  # the ForwardModel that gave ``predicted`` (or could), if any
+    g_max: int = 255
+
+    @property
+    def height(self) -> float:
+        """Canvas height, µm."""
+        return self.depth.shape[0] * self.pixel
+
+    @property
+    def width(self) -> float:
+        return self.depth.shape[1] * self.pixel
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _read_mask(path: Path, shape) -> np.ndarray:
+    import tifffile
+    from PIL import Image
+
+    try:
+        if path.suffix.lower() in (".tif", ".tiff"):
+            gray = tifffile.imread(path)
+        else:
+            with Image.open(path) as image:
+                gray = np.asarray(image)
+    except (OSError, ValueError) as error:
+        raise ScanError(f"mask {path}: cannot be read ({error})") from None
+    if gray.shape != tuple(shape) or not np.issubdtype(gray.dtype, np.integer):
+        raise MeasurementError(f"mask {path}: must be {shape[1]} x {shape[0]} integer gray "
+                               f"levels like the depth map, not {gray.shape[::-1]} {gray.dtype}")
+    return gray
+
+
+def load_expected(design: str | os.PathLike, *, calibration: str | None = None,
+                  psf: str | None = None, mask: str | os.PathLike | None = None,
+                  predict: bool | None = None) -> Expected:
+    """The design depth (and gray levels, prediction) of a recipe YAML or a depth TIFF.
+
+    Parameters
+    ----------
+    design : path
+        A recipe (``.yaml``/``.yml``), rendered in memory; or a float32 depth TIFF (µm, pixel size
+        from its resolution tags), e.g. a design depth or a predicted depth.
+    calibration : str, optional
+        The calibration the mask was exposed with (name or path) for the prediction; the recipe's
+        own by default.
+    psf : str, optional
+        Point spread for the prediction (``"gaussian 1.5 um"``).
+    mask : path, optional
+        The mask of a depth TIFF (same grid, as rendered: before ``mirror``), for recalibration
+        and PSF fits.
+    predict : bool, optional
+        Predict the developed depth; by default when a calibration or PSF is given.
+    """
+    from ..exposure.calibration import load_calibration
+    from ..exposure.forward import ForwardModel
+    from ..exposure.psf import parse_psf
+
+    path = Path(design)
+    if not path.is_file():
+        raise ScanError(f"design {path} does not exist")
+    predict = (calibration is not None or psf is not None) if predict is None else predict
+    the_psf = parse_psf(psf, where="--psf") if psf is not None else None
+    info: dict = {"design": {"file": path.name, "sha256": _sha256(path)}}
+    if path.suffix.lower() in (".yaml", ".yml"):
+        from ..design.recipe import load_recipe
+        from ..pipeline.render_recipe import render
+
+        recipe = load_recipe(path)
+        rendering = render(recipe, keep=("depth",))
+        depth, gray = rendering.depth, rendering.gray
+        pixel = recipe.canvas.pixel
+        cal = rendering.calibration
+        if calibration is not None:
+            cal = load_calibration(calibration, max_depth=recipe.max_depth, g_max=recipe.g_max,
+                                   base_dir=path.parent)
+        tone = recipe.tone
+        info["design"].update(kind="recipe", max_depth=recipe.max_depth)
+    else:
+        from .scan import read_height_map
+
+        depth_map = read_height_map(path)
+        depth, pixel = depth_map.z, depth_map.pixel
+        if np.any(np.isnan(depth)):
+            raise MeasurementError(f"design {path}: the depth map has NaN pixels")
+        info["design"].update(kind="depth map")
+        gray = None
+        if mask is not None:
+            gray = _read_mask(Path(mask), depth.shape)
+            info["mask"] = {"file": Path(mask).name, "sha256": _sha256(Path(mask))}
+        tone = "positive"
+        cal = None
+        if calibration is not None:
+            g_max = 65535 if gray is not None and gray.dtype == np.uint16 else 255
+            cal = load_calibration(calibration, max_depth=float(np.max(depth)) or 1.0,
+                                   g_max=g_max)
+    info["design"]["pixel"] = pixel
+    model = None
+    if cal is not None:
+        model = ForwardModel(cal, pixel, psf=the_psf, tone=tone)
+        info["calibration"] = cal.describe()
+    if the_psf is not None:
+        info["psf"] = the_psf.describe()
+    predicted = None
+    if predict:
+        if model is None:
+            raise MeasurementError("a prediction needs the calibration the mask was exposed "
+                                   "with: give --calibration")
+        if gray is None:
+            raise MeasurementError(f"design {path}: a prediction needs the mask's gray levels: "
+                                   f"give --mask MASK.tif")
+        predicted = model.predict(gray)
+    return Expected(depth=np.asarray(depth, dtype=np.float64), pixel=float(pixel), gray=gray,
+                    predicted=predicted, info=info, model=model,
+                    g_max=cal.g_max if cal is not None else 255)

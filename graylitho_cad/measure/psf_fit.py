@@ -1,0 +1,107 @@
+"""Fitting the point spread from a scan: the Gaussian width that makes the prediction match.
+
+For each trial sigma the mask is put through the forward model ``f(K_σ ⊛ e(g))`` (on a window
+around the line, wide enough that the blur there is exact), sampled along the line, dilated by
+the stylus tip and aligned with the scan (the shift refined near the first alignment, offset and
+tilt refitted); the sigma of least residual is found on a logarithmic grid, then refined by a
+bounded 1-D minimisation. The result is what a machine profile stores as ``psf``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+
+from ..errors import MeasurementError
+from .compare import Aligner, refine_shift
+from .profile import Line, sample_bilinear, tip_dilate
+
+#: Trial sigmas on the first, logarithmic pass.
+GRID_POINTS = 16
+
+
+def _window(line: Line, shape, pixel: float, margin: float):
+    rows, cols = shape
+    xs, ys = (line.x0, line.x1), (line.y0, line.y1)
+    c0 = max(int(math.floor((min(xs) - margin) / pixel)), 0)
+    c1 = min(int(math.ceil((max(xs) + margin) / pixel)), cols)
+    r0 = max(int(math.floor(rows - (max(ys) + margin) / pixel)), 0)
+    r1 = min(int(math.ceil(rows - (min(ys) - margin) / pixel)), rows)
+    return r0, r1, c0, c1
+
+
+def fit_gaussian_psf(x: np.ndarray, z: np.ndarray, line: Line, expected, *,
+                     tip_radius: float = 0.0, shift: float, sigma_range=None) -> dict:
+    """The Gaussian sigma (µm) whose prediction best matches the scan (x, z) along ``line``.
+
+    Parameters
+    ----------
+    x, z : ndarray
+        The scan, µm.
+    line : Line
+    expected : Expected
+        Needs the mask's gray levels and the calibration the mask was exposed with.
+    tip_radius : float
+        Stylus tip radius, µm.
+    shift : float
+        The shift of a first alignment, µm; refined within ± 2 pixels for each sigma.
+    sigma_range : (float, float), optional
+        Sigmas searched, µm; by default a fifth of a pixel to 20 pixels.
+
+    Returns
+    -------
+    dict
+        ``kind``, ``sigma``, ``psf`` (the ``"gaussian S um"`` string), ``rms`` at the best sigma,
+        ``rms_without_blur``, ``shift``, ``trials`` (sigma, rms pairs of the grid).
+    """
+    from scipy.optimize import minimize_scalar
+
+    from ..exposure.forward import ForwardModel
+    from ..exposure.psf import PSF
+
+    if expected.gray is None or expected.model is None:
+        raise MeasurementError("--fit-psf needs the mask's gray levels and its calibration: "
+                               "compare against a recipe (or a depth map with --mask and "
+                               "--calibration)")
+    pixel = expected.pixel
+    lo, hi = sigma_range or (pixel / 5, 20 * pixel)
+    r0, r1, c0, c1 = _window(line, expected.gray.shape, pixel, 4 * hi + 2 * pixel)
+    gray = expected.gray[r0:r1, c0:c1]
+    rows = expected.gray.shape[0]
+    y_base = (rows - r1) * pixel
+    local = Line(line.x0 - c0 * pixel, line.y0 - y_base, line.x1 - c0 * pixel, line.y1 - y_base)
+    n = max(int(math.ceil(line.length / (pixel / 4))), 2) + 1
+    grid = np.linspace(0.0, line.length, n)
+    step = float(grid[1] - grid[0])
+    base = replace(expected.model, psf=None) if expected.model.psf is not None \
+        else expected.model
+
+    def alignment(sigma: float | None):
+        model = base if sigma is None else ForwardModel(
+            base.calibration, pixel, psf=PSF("gaussian", sigma=float(sigma)),
+            response=base.response, tone=base.tone)
+        predicted = model.predict(gray)
+        surface = tip_dilate(-sample_bilinear(predicted, pixel, local, grid), step, tip_radius)
+        return refine_shift(Aligner(grid, surface, x, z), shift, 2 * pixel)
+
+    def rms(fit) -> float:
+        return float(np.sqrt(fit.sse / max(fit.n_points, 1)))
+
+    sigmas = np.geomspace(lo, hi, GRID_POINTS)
+    trials = [rms(alignment(s)) for s in sigmas]
+    k = int(np.argmin(trials))
+    a, b = sigmas[max(k - 1, 0)], sigmas[min(k + 1, len(sigmas) - 1)]
+    found = minimize_scalar(lambda s: rms(alignment(s)), bounds=(a, b), method="bounded",
+                            options={"xatol": 1e-3 * sigmas[k]})
+    sigma = float(found.x) if found.fun <= trials[k] else float(sigmas[k])
+    best = alignment(sigma)
+    at_edge = k in (0, len(sigmas) - 1)
+    return {"kind": "gaussian", "sigma": float(round(sigma, 6)),
+            "psf": f"gaussian {sigma:.4g} um", "rms": float(round(rms(best), 6)),
+            "rms_without_blur": float(round(rms(alignment(None)), 6)),
+            "shift": float(round(best.shift, 6)),
+            "at_search_limit": bool(at_edge),
+            "search": [float(round(lo, 6)), float(round(hi, 6))],
+            "trials": [[float(round(s, 6)), float(round(t, 6))] for s, t in zip(sigmas, trials)]}

@@ -1,0 +1,144 @@
+"""Recalibration: new contrast-curve points from compare reports of known masks.
+
+A compare report holds, at each scan point on the line, the mask's gray level there and the
+distance to the nearest change of level (in 2-D, on the mask). Where the mask is locally constant
+— farther than a margin, by default 3σ of the PSF, from any edge — the blurred exposure equals the
+level's own, so the measured depth there is the depth that level develops. The points of each
+level (pooled over every report) give one (gray, depth, std) row; the rows are fitted into a new
+calibration like ``graylitho calibrate`` does, with provenance naming the scans.
+
+The depth is measured down from the unexposed top: where a report has enough points of level 0
+away from edges, spread over the line, the scan is levelled again on them alone (offset and tilt
+of the top surface), so that a wrong old curve cannot bias the levelling.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import MeasurementError
+
+#: Fewest points a level needs, on all reports together, to give a row.
+MIN_POINTS = 5
+#: Margin from edges, in PSF sigmas.
+SIGMAS = 3.0
+
+
+def _sigma_of(psf: dict | None) -> float | None:
+    if not psf:
+        return None
+    if psf.get("kind") == "gaussian":
+        return float(psf["sigma"])
+    if psf.get("kind") == "sum":
+        return max(_sigma_of(t) or 0.0 for t in psf["terms"]) or None
+    if psf.get("kind") == "lorentzian":
+        return float(psf["radius"]) / SIGMAS
+    return None
+
+
+def level_points(report: dict, *, margin: float, where: str) -> tuple[np.ndarray, np.ndarray]:
+    """(gray, depth) of the report's scan points farther than ``margin`` µm from any edge, gray
+    level > 0, depths re-levelled on the top surface when it can be."""
+    profile = report.get("profile") or {}
+    if "gray" not in profile or "edge_distance" not in profile:
+        raise MeasurementError(f"{where}: the report has no gray levels along the line; compare "
+                               f"the scan against its recipe (or a depth map with --mask)")
+    u = np.asarray(profile["u"], dtype=np.float64)
+    z = np.asarray(profile["z"], dtype=np.float64)
+    gray = np.asarray(profile["gray"], dtype=np.int64)
+    dist = np.asarray(profile["edge_distance"], dtype=np.float64)
+    depth = np.asarray(profile["depth"], dtype=np.float64)
+    far = dist > margin
+    top = far & (gray == 0)
+    length = float(report.get("length") or (u.max() - u.min() if u.size else 0.0))
+    if top.sum() >= 10 and np.ptp(u[top]) >= 0.2 * length:
+        tilt, offset = np.polyfit(u[top], z[top], 1)
+        depth = -(z - offset - tilt * u)
+    keep = far & (gray > 0)
+    return gray[keep], depth[keep]
+
+
+def recalibration_points(reports: list[tuple[str, dict]], *, psf: dict | None = None,
+                         margin: float | None = None, min_points: int = MIN_POINTS) -> dict:
+    """Pool the reports' constant-level points into one row per gray level.
+
+    Returns ``{"gray", "depth", "std", "count", "margin", "sources"}``.
+    """
+    grays, depths, sources = [], [], []
+    used_margin = None
+    for where, report in reports:
+        m = margin
+        if m is None:
+            sigma = _sigma_of(psf) if psf else _sigma_of(report.get("psf"))
+            if sigma is None:
+                raise MeasurementError(f"{where}: no PSF is known for the margin from edges; "
+                                       f"give --psf or --margin")
+            m = SIGMAS * sigma
+        used_margin = m if used_margin is None else max(used_margin, m)
+        g, d = level_points(report, margin=m, where=where)
+        grays.append(g)
+        depths.append(d)
+        scan = report.get("scan") or {}
+        design = report.get("design") or {}
+        sources.append({"report": Path(where).name, "scan": scan.get("file"),
+                        "scan_sha256": scan.get("sha256"), "design": design.get("file"),
+                        "design_sha256": design.get("sha256"), "margin_um": float(m),
+                        "points": int(g.size), "levels": int(np.unique(g).size)})
+    gray = np.concatenate(grays) if grays else np.empty(0, dtype=np.int64)
+    depth = np.concatenate(depths) if depths else np.empty(0)
+    rows_g, rows_d, rows_s, rows_n = [], [], [], []
+    for level in np.unique(gray):
+        values = depth[gray == level]
+        if values.size < min_points:
+            continue
+        rows_g.append(int(level))
+        rows_d.append(max(float(np.mean(values)), 0.0))
+        std = float(np.std(values, ddof=1)) if values.size > 1 else float("nan")
+        rows_s.append(std if std > 0 else float("nan"))
+        rows_n.append(int(values.size))
+    if len(rows_g) < 2:
+        raise MeasurementError(f"only {len(rows_g)} gray levels have {min_points} or more points "
+                               f"farther than {used_margin:g} µm from an edge; scan wider "
+                               f"regions of constant level (or lower --margin)")
+    return {"gray": rows_g, "depth": rows_d, "std": rows_s, "count": rows_n,
+            "margin": used_margin, "sources": sources}
+
+
+def recalibrate(paths: list[str], *, psf: str | None = None, margin: float | None = None,
+                model: str = "auto", name: str = "", g_max: int | None = None,
+                min_points: int = MIN_POINTS):
+    """A new fitted curve (:class:`~graylitho_cad.exposure.contrast.CurveFit`) from reports.
+
+    Parameters
+    ----------
+    paths : list of path
+        Compare reports (JSON) of scans of known masks.
+    psf : str, optional
+        The PSF the margin is taken from (3σ); by default each report's own.
+    margin : float, optional
+        Distance from edges, µm, instead of 3σ.
+    model : str
+        Curve model (``auto`` chooses by cross-validated error).
+    name : str
+        Name of the new calibration.
+    g_max : int, optional
+        Largest gray level; the reports' by default.
+    """
+    from ..exposure.contrast import ContrastCurve, fit_curve
+    from ..exposure.psf import parse_psf
+    from .report import read_report
+
+    reports = [(str(p), read_report(p)) for p in paths]
+    psf_dict = parse_psf(psf, where="--psf").describe() if psf else None
+    points = recalibration_points(reports, psf=psf_dict, margin=margin, min_points=min_points)
+    g_max = g_max or int(reports[0][1].get("g_max") or 255)
+    metadata = {"name": name, "recalibrated_from": points["sources"],
+                "method": f"mean measured depth of each gray level over scan points farther "
+                          f"than {points['margin']:g} um from any edge of the mask",
+                "points_per_level": points["count"]}
+    curve = ContrastCurve.from_points(points["gray"], points["depth"], points["std"],
+                                      g_max=g_max, source=", ".join(Path(p).name for p in paths),
+                                      metadata=metadata)
+    return fit_curve(curve, model=model, name=name), points

@@ -1,0 +1,113 @@
+"""The compare report: a scan against a design, as one JSON file.
+
+Keys (SPEC "Measurements"): ``shift``, ``offset``, ``tilt``, ``rms``, ``max_abs``, ``n_points``,
+``segments`` (each ``name``, ``start``, ``stop``, ``rms``), all µm except ``tilt`` (µm/µm). Besides
+them: ``format``/``version``, ``units``, the files and their sha256 (``scan``, ``design``,
+``calibration``, ``psf``), the settings (``line``, ``tip_radius``, ``skip_edge``), ``expected``
+(``design`` or ``predicted``), ``g_max`` and ``profile``: the scan points on the line (``u`` along
+the line in design coordinates, raw ``z``, the levelled measured ``depth``, ``expected_depth``,
+``residual`` and, when the mask is known, its ``gray`` level and ``edge_distance`` to the nearest
+change of level), which ``graylitho recalibrate`` reads.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import MeasurementError
+from .compare import compare_profile
+from .profile import Line, check_inside
+
+FORMAT = "graylitho-compare"
+
+
+def map_profile(height_map, line: Line) -> tuple[np.ndarray, np.ndarray]:
+    """A profile along ``line`` through a measured height map (its coordinates taken as the
+    design's), sampled at the map's pixel; missing pixels left out."""
+    n = max(int(np.ceil(line.length / height_map.pixel)), 1) + 1
+    u = np.linspace(0.0, line.length, n)
+    z = height_map.sample(*line.points(u))
+    ok = np.isfinite(z)
+    if ok.sum() < 3:
+        raise MeasurementError(f"{height_map.source}: the line crosses fewer than 3 measured "
+                               f"pixels of the height map")
+    return u[ok], z[ok]
+
+
+def compare_scan(scan, expected, line: Line, *, tip_radius: float = 0.0, skip_edge: float = 0.0,
+                 segments=None, max_shift: float | None = None,
+                 shift: float | None = None) -> dict:
+    """The full report (with private ``_curves`` for plotting) of a scan against a design.
+
+    Parameters
+    ----------
+    scan : Profile or HeightMap
+        From :func:`graylitho_cad.measure.scan.read_scan`.
+    expected : Expected
+        From :func:`graylitho_cad.measure.expected.load_expected`.
+    line : Line
+    """
+    from .profile import edge_distance
+
+    check_inside(line, expected.width, expected.height, where="the design")
+    if scan.kind == "map":
+        x, z = map_profile(scan, line)
+    else:
+        x, z = scan.x, scan.z
+    edges = edge_distance(expected.gray, expected.pixel) if expected.gray is not None else None
+    result = compare_profile(x, z, line, design=expected.depth, pixel=expected.pixel,
+                             predicted=expected.predicted, gray=expected.gray,
+                             tip_radius=tip_radius, skip_edge=skip_edge, segments=segments,
+                             max_shift=max_shift, shift=shift, edge_dist=edges)
+    head = {
+        "format": FORMAT, "version": 1,
+        "units": {"length": "um", "tilt": "um/um"},
+        "scan": {"file": Path(scan.source).name, "sha256": scan.sha256, "kind": scan.kind,
+                 "units": dict(scan.units)},
+        **expected.info,
+        "expected": "predicted" if expected.predicted is not None else "design",
+        "g_max": expected.g_max,
+        "line": [float(v) for v in line.as_list()], "length": float(round(line.length, 6)),
+        "tip_radius": float(tip_radius), "skip_edge": float(skip_edge),
+        "model": "z_scan(x) = expected(x - shift) + offset + tilt * (x - shift)",
+    }
+    return {**head, **result}
+
+
+def public(report: dict) -> dict:
+    """The report without its private plotting arrays."""
+    return {k: v for k, v in report.items() if not k.startswith("_")}
+
+
+def report_text(report: dict) -> str:
+    """Deterministic JSON text of a report."""
+    return json.dumps(public(report), indent=1, ensure_ascii=False) + "\n"
+
+
+def write_report(report: dict, path: str | os.PathLike, *, force: bool = False) -> Path:
+    """Write a report atomically; refuse an existing file unless ``force``."""
+    from ..io.atomic import write_bytes
+
+    return write_bytes(path, report_text(report).encode("utf-8"), force=force)
+
+
+def read_report(path: str | os.PathLike) -> dict:
+    """Read a compare report (for recalibration)."""
+    from ..errors import InputFileError
+
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise InputFileError(f"report {path} does not exist") from None
+    except (OSError, UnicodeDecodeError) as error:
+        raise InputFileError(f"cannot read report {path}: {error}") from None
+    except json.JSONDecodeError as error:
+        raise MeasurementError(f"{path} line {error.lineno}: not valid JSON") from None
+    if not isinstance(data, dict) or data.get("format") != FORMAT:
+        raise MeasurementError(f"{path}: not a compare report (format: {FORMAT} is missing)")
+    return data

@@ -1,0 +1,354 @@
+"""compare: scans read in every form, aligned with the design, residuals per segment.
+
+Synthetic scans are made here from the real rendered design with a known shift, tilt, offset and
+noise, written as the files an instrument would export, and read back through the CLI.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from graylitho_cad.cli import main
+from graylitho_cad.errors import MeasurementError, ScanError
+from graylitho_cad.measure.compare import auto_segments, compare_profile, parse_segments
+from graylitho_cad.measure.profile import Line, parse_line, sample_bilinear, tip_dilate
+from graylitho_cad.measure.scan import read_profile, read_scan
+
+DATA = Path(__file__).parent / "data"
+STAIRS = """\
+canvas: {size: [200, 20], pixel: 0.5}
+max_depth: 10
+polarity: mold
+calibration: linear
+shapes:
+  - {type: stairs, at: [100, 10], size: [150, 20], steps: 5, height: 10}
+"""
+LINE = "10,10,190,10"
+PIXEL = 0.5
+
+
+@pytest.fixture(scope="module")
+def stairs(tmp_path_factory):
+    """The stairs recipe and its rendered design depth."""
+    from graylitho_cad.design.recipe import load_recipe
+    from graylitho_cad.pipeline.render_recipe import render
+
+    folder = tmp_path_factory.mktemp("stairs")
+    recipe = folder / "stairs.yaml"
+    recipe.write_text(STAIRS)
+    depth = render(load_recipe(recipe), keep=("depth",)).depth
+    return recipe, depth
+
+
+def synthetic_scan(depth, line, *, shift, tilt, offset, noise, step=0.2, seed=0, tip=0.0):
+    """Scan positions and heights of the design surface along ``line``, moved by ``shift``."""
+    fine = np.linspace(0.0, line.length, int(line.length / 0.025) + 1)
+    surface = tip_dilate(-sample_bilinear(depth, PIXEL, line, fine), fine[1] - fine[0], tip)
+    x = np.arange(0.0, line.length + shift, step)
+    u = x - shift
+    x, u = x[(u >= 0) & (u <= line.length)], u[(u >= 0) & (u <= line.length)]
+    rng = np.random.default_rng(seed)
+    z = np.interp(u, fine, surface) + offset + tilt * u + rng.normal(0.0, noise, u.size)
+    return x, z
+
+
+def write_dektak(path, x, z):
+    """A Dektak-style CSV: header block, positions in µm, heights in Å, a footer."""
+    lines = ["Dektak XT Export", "Scan Length (µm),180.000", "Stylus Radius (µm),2.0", "",
+             "Lateral (µm),Total Profile (Å)"]
+    lines += [f"{a:.4f},{b * 1e4:.2f}" for a, b in zip(x, z)]
+    lines += ["", "End of data"]
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+
+
+def write_plain(path, x, z):
+    """Two plain columns, positions in mm and heights in nm."""
+    path.write_text("".join(f"{a / 1e3:.7f}\t{b * 1e3:.3f}\n" for a, b in zip(x, z)))
+
+
+def run(argv, capsys):
+    code = main([str(a) for a in argv])
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+# ----------------------------------------------------------------------------------- readers
+
+
+def test_bundled_dektak_sample():
+    scan = read_profile(DATA / "dektak-trench.csv")
+    assert scan.units == {"x": "µm", "z": "Å"}
+    assert scan.x.size == 121 and scan.x[0] == 0.0 and scan.x[-1] == pytest.approx(60.0)
+    # 2 µm trench from x = 20 to 40 µm, 25 nm roughness.
+    inside = (scan.x >= 21) & (scan.x < 39)
+    assert np.mean(scan.z[inside]) == pytest.approx(-2.0, abs=0.01)
+    assert np.max(np.abs(scan.z[scan.x < 19])) <= 0.025 + 1e-12
+
+
+def test_units_from_header_and_flags(tmp_path):
+    path = tmp_path / "scan.txt"
+    path.write_text("x [nm]\tz [A]\n0\t10\n500\t20\n1000\t30\n")
+    scan = read_profile(path)
+    assert scan.x.tolist() == pytest.approx([0.0, 0.5, 1.0])
+    assert scan.z.tolist() == pytest.approx([0.001, 0.002, 0.003])
+    flagged = read_profile(path, x_unit="um", z_unit="nm")  # flags win
+    assert flagged.x.tolist() == [0.0, 500.0, 1000.0]
+    assert flagged.z.tolist() == pytest.approx([0.01, 0.02, 0.03])
+
+
+def test_backwards_scan_is_reversed(tmp_path):
+    path = tmp_path / "back.csv"
+    path.write_text("x (um),z (um)\n2,0.2\n1,0.1\n0,0\n")
+    scan = read_profile(path)
+    assert scan.x.tolist() == [0.0, 1.0, 2.0] and scan.z.tolist() == [0.0, 0.1, 0.2]
+
+
+MALFORMED = [
+    ("header only\nLateral (um),Height (nm)\n", r"scan\.csv: no numeric rows"),
+    ("x (um)\n1\n2\n3\n", r"scan\.csv line 2: a scan needs at least 2 columns .*has 1"),
+    ("x (um),z (mil)\n0,1\n1,2\n", r"scan\.csv line 1: the height column: unknown unit 'mil'"),
+    ("x (um),z (nm)\n0,1\n1,nan\n2,3\n", r"scan\.csv line 3: 'nan' is not a finite number"),
+    ("x (um),z (nm)\n0,1\n1,2\n0.5,3\n", r"scan\.csv line 4: position 0\.5 does not increase"),
+    ("x (um),z (nm)\n0,1\n1,2x\n", r"scan\.csv line 3: '2x' is not a number"),
+    ("0,1\n1,2\n", r"scan\.csv line 1: no unit for the position column.*--x-unit"),
+]
+
+
+@pytest.mark.parametrize("text, message", MALFORMED)
+def test_malformed_scan_is_one_clear_error(tmp_path, stairs, capsys, text, message):
+    scan = tmp_path / "scan.csv"
+    scan.write_text(text)
+    with pytest.raises(ScanError, match=message):
+        read_scan(scan)
+    out = tmp_path / "report.json"
+    code, stdout, err = run(["compare", scan, "--design", stairs[0], "--line", LINE, "-o", out],
+                            capsys)
+    assert code == 2 and stdout == ""
+    assert err.count("\n") == 1 and err.startswith("graylitho: error: ")
+    assert __import__("re").search(message, err)
+    assert not out.exists()
+
+
+# --------------------------------------------------------------------------------- geometry
+
+
+def test_tip_dilation_of_a_narrow_trench():
+    """A trench narrower than the tip: the tip's lowest point reaches R − sqrt(R² − (w/2)²)."""
+    step, radius, width = 0.01, 2.0, 2.0
+    u = np.arange(0, 20 + step / 2, step)
+    z = np.where(np.abs(u - 10) < width / 2, -5.0, 0.0)
+    tipped = tip_dilate(z, step, radius)
+    assert tipped.min() == pytest.approx(-(radius - math.sqrt(radius**2 - 1.0)), abs=2e-3)
+    # Far from the trench the tip rides the surface.
+    assert np.all(tipped[np.abs(u - 10) > width / 2 + radius] == 0.0)
+    assert np.all(tipped >= z)
+
+
+def test_auto_segments_of_stairs_and_ramp():
+    u = np.linspace(0, 100, 801)
+    stairs = -np.where((u >= 20) & (u < 80), np.where(u < 50, 2.0, 4.0), 0.0)
+    segments, outer = auto_segments(u, stairs, pixel=0.5, skip_edge=2.0)
+    names = [s.name for s in segments]
+    assert names == ["top 1", "level 1", "level 2", "top 2"]
+    assert segments[1].start == pytest.approx(20 + 2.0, abs=0.2)
+    assert segments[1].stop == pytest.approx(50 - 2.0, abs=0.2)
+    assert outer == [pytest.approx(20, abs=0.2), pytest.approx(80, abs=0.2)]
+    ramp = -np.clip((u - 20) / 60 * 6.0, 0, None) * (u < 80)
+    segments, _ = auto_segments(u, ramp, pixel=0.5, skip_edge=0.0)
+    thirds = [s for s in segments if s.name.startswith("ramp 1")]
+    assert [s.name for s in thirds] == ["ramp 1 1/3", "ramp 1 2/3", "ramp 1 3/3"]
+    assert [round(s.stop - s.start, 6) for s in thirds] == [pytest.approx(20, abs=0.2)] * 3
+
+
+def test_parse_errors():
+    with pytest.raises(MeasurementError, match="four numbers"):
+        parse_line("1,2,3")
+    with pytest.raises(MeasurementError, match="length 0"):
+        parse_line("5,5,5,5")
+    assert parse_line("0,0,0.1 mm,0").length == 100.0
+    with pytest.raises(MeasurementError, match="name:start:stop"):
+        parse_segments("floor:1")
+    with pytest.raises(MeasurementError, match="stop must be greater"):
+        parse_segments("floor:5:1")
+
+
+# -------------------------------------------------------------------------------- alignment
+
+
+@pytest.mark.parametrize("shift, tilt, offset", [(7.3, 2e-3, 1.5), (-4.13, -1.5e-3, -0.8),
+                                                 (0.11, 0.0, 0.0)])
+def test_recovers_shift_tilt_offset(stairs, shift, tilt, offset):
+    _, depth = stairs
+    line = parse_line(LINE)
+    x, z = synthetic_scan(depth, line, shift=shift, tilt=tilt, offset=offset, noise=0.03,
+                          seed=int(abs(shift) * 100))
+    report = compare_profile(x, z, line, design=depth, pixel=PIXEL, skip_edge=2.0)
+    assert abs(report["shift"] - shift) < PIXEL / 2
+    assert abs(report["shift"] - shift) < 0.05  # in fact far better than half a pixel
+    assert report["tilt"] == pytest.approx(tilt, abs=1e-4)
+    assert report["offset"] == pytest.approx(offset, abs=0.02)
+    assert report["rms"] == pytest.approx(0.03, rel=0.15)
+    levels = [s for s in report["segments"] if s["name"].startswith("level")]
+    assert [s["design_depth_mid"] for s in levels] == pytest.approx([2, 4, 6, 8, 10])
+    assert all(s["rms"] < 0.05 for s in report["segments"])
+
+
+def test_both_file_kinds_give_the_same_report(stairs, tmp_path, capsys):
+    recipe, depth = stairs
+    x, z = synthetic_scan(depth, parse_line(LINE), shift=5.37, tilt=1e-3, offset=0.6,
+                          noise=0.02, seed=3)
+    write_dektak(tmp_path / "scan.csv", x, z)
+    write_plain(tmp_path / "scan.txt", x, z)
+    reports = []
+    for name, flags in (("scan.csv", []), ("scan.txt", ["--x-unit", "mm", "--z-unit", "nm"])):
+        out = tmp_path / f"{name}.json"
+        code, stdout, err = run(["compare", tmp_path / name, "--design", recipe, "--line", LINE,
+                                 "--skip-edge", 2, "-o", out, *flags], capsys)
+        assert code == 0, err
+        assert stdout.startswith("compare: shift 5.37")
+        reports.append(json.loads(out.read_text()))
+    a, b = reports
+    assert a.pop("scan")["units"] == {"x": "µm", "z": "Å"}
+    assert b.pop("scan")["units"] == {"x": "mm", "z": "nm"}
+    assert a == b
+    for key in ("shift", "offset", "tilt", "rms", "max_abs", "n_points", "segments"):
+        assert key in a
+    assert {"name", "start", "stop", "rms"} <= set(a["segments"][0])
+    assert abs(a["shift"] - 5.37) < PIXEL / 2
+
+
+def test_report_is_deterministic_and_never_overwritten(stairs, tmp_path, capsys):
+    recipe, depth = stairs
+    x, z = synthetic_scan(depth, parse_line(LINE), shift=2.0, tilt=0.0, offset=0.0, noise=0.02)
+    write_dektak(tmp_path / "scan.csv", x, z)
+    args = ["compare", tmp_path / "scan.csv", "--design", recipe, "--line", LINE]
+    assert run([*args, "-o", tmp_path / "a.json", "--plot", tmp_path / "a.png"], capsys)[0] == 0
+    assert run([*args, "-o", tmp_path / "b.json", "--plot", tmp_path / "b.png"], capsys)[0] == 0
+    assert (tmp_path / "a.json").read_bytes() == (tmp_path / "b.json").read_bytes()
+    assert (tmp_path / "a.png").read_bytes() == (tmp_path / "b.png").read_bytes()
+    before = (tmp_path / "a.json").read_bytes()
+    code, _, err = run([*args, "-o", tmp_path / "a.json", "--tip-radius", 2], capsys)
+    assert code == 2 and "exists; pass --force" in err
+    assert (tmp_path / "a.json").read_bytes() == before
+    assert run([*args, "-o", tmp_path / "a.json", "--force", "-q"], capsys)[0] == 0
+
+
+def test_tip_radius_explains_the_walls(stairs):
+    _, depth = stairs
+    line = parse_line(LINE)
+    x, z = synthetic_scan(depth, line, shift=3.0, tilt=0.0, offset=0.0, noise=0.01, tip=2.0)
+    plain = compare_profile(x, z, line, design=depth, pixel=PIXEL)
+    tipped = compare_profile(x, z, line, design=depth, pixel=PIXEL, tip_radius=2.0)
+    assert tipped["rms"] < 0.02 < plain["rms"]
+    assert tipped["max_abs"] < 0.1 < 1.0 < plain["max_abs"]
+    assert abs(tipped["shift"] - 3.0) < 0.05
+
+
+def test_given_segments(stairs):
+    _, depth = stairs
+    line = parse_line(LINE)
+    x, z = synthetic_scan(depth, line, shift=1.0, tilt=0.0, offset=0.0, noise=0.0)
+    z = z + np.where((x - 1.0 > 30) & (x - 1.0 < 40), 0.3, 0.0)  # a bump on level 1
+    report = compare_profile(x, z, line, design=depth, pixel=PIXEL, shift=1.0,
+                             segments=parse_segments("bumped:30:40,clean:50:60"))
+    bumped, clean = report["segments"]
+    assert (bumped["name"], bumped["start"], bumped["stop"]) == ("bumped", 30.0, 40.0)
+    assert bumped["rms"] == pytest.approx(0.3 - report["offset"], abs=0.03)
+    assert clean["rms"] < bumped["rms"]
+
+
+def test_depth_tiff_and_height_maps(stairs, tmp_path, capsys):
+    """A depth TIFF as the design; a float TIFF height map and x y z text as the scan."""
+    from graylitho_cad.io.tiff import write_tiff
+
+    recipe, depth = stairs
+    write_tiff(tmp_path / "depth.tif", depth.astype(np.float32), pixel=PIXEL)
+    # The measured map: the surface moved 3 pixels (1.5 µm) in +x, 0.2 µm higher.
+    surface = np.zeros_like(depth)
+    surface[:, 3:] = -depth[:, :-3]
+    surface += 0.2
+    write_tiff(tmp_path / "map.tif", surface.astype(np.float32), pixel=PIXEL)
+    rows, cols = surface.shape
+    with open(tmp_path / "map.xyz", "w") as f:
+        f.write("x (um) y (um) z (nm)\n")
+        for r in range(rows):
+            for c in range(cols):
+                f.write(f"{(c + 0.5) * PIXEL:g} {(rows - r - 0.5) * PIXEL:g} "
+                        f"{surface[r, c] * 1e3:.3f}\n")
+    shifts = []
+    for scan in ("map.tif", "map.xyz"):
+        out = tmp_path / f"{scan}.json"
+        code, _, err = run(["compare", tmp_path / scan, "--design", tmp_path / "depth.tif",
+                            "--line", LINE, "-o", out, "-q"], capsys)
+        assert code == 0, err
+        report = json.loads(out.read_text())
+        assert report["scan"]["kind"] == "map"
+        assert report["design"]["kind"] == "depth map"
+        assert report["offset"] == pytest.approx(0.2, abs=1e-6)
+        assert report["rms"] == pytest.approx(0.0, abs=1e-6)
+        shifts.append(report["shift"])
+    assert shifts == [pytest.approx(1.5, abs=1e-3)] * 2
+
+
+def test_usage_errors(stairs, tmp_path, capsys):
+    recipe, _ = stairs
+    (tmp_path / "s.csv").write_text("x (um),z (um)\n0,0\n1,0\n2,0\n")
+    base = ["compare", tmp_path / "s.csv", "--design", recipe, "-o", tmp_path / "r.json"]
+    code, _, err = run([*base, "--line", "10,10,290,10"], capsys)
+    assert code == 2 and "(290, 10) lies outside the 200 x 20 µm canvas" in err
+    code, _, err = run(base, capsys)
+    assert code == 2 and "compare needs SCAN, --design and --line" in err
+    code, _, err = run([*base, "--line", LINE, "--fit-psf", "gaussian", "--design",
+                        tmp_path / "s.csv"], capsys)
+    assert code == 2 and err.count("\n") == 1
+
+
+# -------------------------------------------------------------------------------- manifests
+
+
+def test_sweep_manifest_report(tmp_path, capsys):
+    manifest = tmp_path / "lens.cells.csv"
+    head = ("id,row,column,shape,lens.sag,polarity,calibration,x_um,y_um,xmin_um,ymin_um,"
+            "xmax_um,ymax_um,top_um,measured_height_um,measured_top_diameter_um,notes\n")
+    rows = ["A1,1,1,lens_array,3,resist,linear,65,475,1,411,129,539,3,2.7,29.5,",
+            "A2,1,2,lens_array,5,resist,linear,215,475,151,411,279,539,5,4.5,,",
+            "A3,1,3,lens_array,7,resist,linear,365,475,301,411,429,539,7,6.3,,ok",
+            "B1,2,1,lens_array,9,resist,linear,65,325,1,261,129,389,9,,,"]
+    manifest.write_text(head + "\n".join(rows) + "\n")
+    out, plot = tmp_path / "r.json", tmp_path / "r.png"
+    code, stdout, err = run(["compare", "--manifest", manifest, "-o", out, "--plot", plot],
+                            capsys)
+    assert code == 0, err
+    assert "3 of 4 cells measured" in stdout
+    report = json.loads(out.read_text())
+    assert report["kind"] == "sweep" and report["parameters"] == ["lens.sag"]
+    assert [c["error"] for c in report["cells"]] == pytest.approx([-0.3, -0.5, -0.7])
+    assert report["summary"]["response"] == {"slope": pytest.approx(0.9),
+                                             "intercept": pytest.approx(0.0, abs=1e-9)}
+    assert [p["value"] for p in report["per_parameter"]["lens.sag"]] == ["3", "5", "7"]
+    assert report["cells"][0]["measured_top_diameter"] == 29.5
+    assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    manifest.write_text(head + rows[0].replace(",2.7,", ",2.7um,") + "\n")
+    code, _, err = run(["compare", "--manifest", manifest, "-o", tmp_path / "x.json"], capsys)
+    assert code == 2
+    assert "lens.cells.csv line 2: measured_height_um='2.7um' is not a number" in err
+
+
+def test_chip_manifest_report(tmp_path, capsys):
+    manifest = tmp_path / "chip.csv"
+    manifest.write_text("id,gray,x_um,y_um,size_um,depth_um\n1,51,60,60,100,2.1\n"
+                        "2,102,180,60,100,3.9\n3,153,300,60,100,\n")
+    out = tmp_path / "r.json"
+    code, stdout, err = run(["compare", "--manifest", manifest, "-o", out, "--calibration",
+                             "linear", "--plot", tmp_path / "p.png"], capsys)
+    assert code == 0, err
+    report = json.loads(out.read_text())
+    assert report["kind"] == "chip" and report["summary"]["cells_measured"] == 2
+    # linear with max_depth 1: gray g develops g / 255 µm.
+    assert [c["expected_depth"] for c in report["cells"]] == pytest.approx([0.2, 0.4])
+    assert [c["error"] for c in report["cells"]] == pytest.approx([1.9, 3.5])
