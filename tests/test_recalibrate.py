@@ -1,0 +1,209 @@
+"""Recalibration and PSF fitting from scans of known masks.
+
+The scans are simulated: the real rendered mask of a ramp (16 levels) exposed through a known
+contrast curve and a known Gaussian PSF with the forward model, sampled along a line with a
+shift, tilt, offset and noise, and written as Dektak exports.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from graylitho_cad.cli import main
+from graylitho_cad.errors import MeasurementError
+from graylitho_cad.measure.profile import parse_line, sample_bilinear
+from graylitho_cad.measure.recalibrate import level_points
+
+RAMP = """\
+canvas: {size: [400, 30], pixel: 1}
+max_depth: 10
+polarity: mold
+calibration: linear
+levels: 16
+shapes:
+  - {type: ramp, at: [200, 15], size: [300, 30], height: 10}
+"""
+LINE = "20,15,380,15"
+PIXEL = 1.0
+
+
+def true_depth(gray):
+    """The curve the resist really follows: threshold at gray 10, saturating towards 12 µm."""
+    g = np.asarray(gray, dtype=np.float64)
+    return np.where(g > 10, 12.0 * (1.0 - np.exp(-(g - 10.0) / 90.0)), 0.0)
+
+
+@pytest.fixture(scope="module")
+def setup(tmp_path_factory):
+    from graylitho_cad.design.recipe import load_recipe
+    from graylitho_cad.exposure.calibration import FittedCalibration
+    from graylitho_cad.exposure.contrast import ContrastCurve, fit_curve, write_fit
+    from graylitho_cad.pipeline.render_recipe import render
+
+    folder = tmp_path_factory.mktemp("ramp")
+    recipe = folder / "ramp.yaml"
+    recipe.write_text(RAMP)
+    gray = np.arange(0, 256, 5)
+    fit = fit_curve(ContrastCurve.from_points(gray, true_depth(gray)), model="pchip",
+                    name="true")
+    write_fit(fit, folder / "true.yaml")
+    rendering = render(load_recipe(recipe), keep=("depth",))
+    return folder, recipe, rendering, FittedCalibration(fit)
+
+
+def simulate(setup, name, *, sigma, shift, tilt, offset, noise, seed):
+    """Write a Dektak export of the ramp exposed through the true curve with a PSF."""
+    from graylitho_cad.exposure.forward import ForwardModel
+    from graylitho_cad.exposure.psf import parse_psf
+
+    folder, _, rendering, true_cal = setup
+    model = ForwardModel(true_cal, PIXEL, psf=parse_psf(f"gaussian {sigma} um"))
+    predicted = model.predict(rendering.gray)
+    line = parse_line(LINE)
+    fine = np.linspace(0.0, line.length, int(line.length / 0.02) + 1)
+    surface = -sample_bilinear(predicted, PIXEL, line, fine)
+    x = np.arange(0.0, line.length + shift, 0.2)
+    u = x - shift
+    on = (u >= 0) & (u <= line.length)
+    rng = np.random.default_rng(seed)
+    z = np.interp(u[on], fine, surface) + offset + tilt * u[on] + rng.normal(0, noise, on.sum())
+    path = folder / name
+    rows = [f"{a:.4f},{b * 1e4:.2f}" for a, b in zip(x[on], z)]
+    path.write_text("Lateral (µm),Total Profile (Å)\n" + "\n".join(rows) + "\n",
+                    encoding="utf-8")
+    return path
+
+
+def run(argv, capsys):
+    code = main([str(a) for a in argv])
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def test_recalibration_recovers_the_curve(setup, capsys):
+    folder, recipe, _, _ = setup
+    scan = simulate(setup, "ramp-1.csv", sigma=1.5, shift=-3.7, tilt=-1e-3, offset=0.4,
+                    noise=0.02, seed=2)
+    report = folder / "ramp-1.json"
+    code, _, err = run(["compare", scan, "--design", recipe, "--line", LINE, "-o", report],
+                       capsys)
+    assert code == 0, err
+    new = folder / "new.yaml"
+    code, stdout, err = run(["recalibrate", report, "-o", new, "--psf", "gaussian 1.5 um",
+                             "--plot", folder / "new.png"], capsys)
+    assert code == 0, err
+    assert "margin 4.5 µm from edges" in stdout
+
+    from graylitho_cad.exposure.calibration import FittedCalibration
+    from graylitho_cad.exposure.contrast import read_fit
+
+    fit = read_fit(new)
+    cal = FittedCalibration(fit)
+    gray = np.arange(cal.threshold_gray, cal.reach_gray + 1)
+    error = fit.evaluate(gray) - true_depth(gray)
+    rms = float(np.sqrt(np.mean(error**2)))
+    assert rms < 0.2
+    assert rms < 0.05  # measured: about 0.005 µm
+    # Every level of the ramp but the last (too narrow once 4.5 µm are left at each edge).
+    assert fit.points["gray"] == list(range(17, 255, 17))
+    assert cal.reach_gray >= 238
+    source = fit.metadata["recalibrated_from"][0]
+    assert source["scan"] == "ramp-1.csv" and source["report"] == "ramp-1.json"
+    assert len(source["scan_sha256"]) == 64 and source["margin_um"] == 4.5
+    # Masks made with it develop what they ask for through the true curve.
+    asked = np.array([2.0, 5.0, 9.0])
+    assert true_depth(cal.depth_to_gray(asked)) == pytest.approx(asked, abs=0.1)
+
+
+def test_psf_fit_recovers_sigma(setup, capsys):
+    folder, recipe, _, _ = setup
+    for sigma in (1.5, 3.0):
+        scan = simulate(setup, f"psf-{sigma}.csv", sigma=sigma, shift=2.2, tilt=5e-4,
+                        offset=-0.3, noise=0.02, seed=int(sigma * 10))
+        report = folder / f"psf-{sigma}.json"
+        code, stdout, err = run(["compare", scan, "--design", recipe, "--line", LINE, "-o",
+                                 report, "--calibration", folder / "true.yaml", "--fit-psf",
+                                 "gaussian"], capsys)
+        assert code == 0, err
+        fitted = json.loads(report.read_text())["psf_fit"]
+        assert fitted["sigma"] == pytest.approx(sigma, rel=0.10)
+        assert fitted["sigma"] == pytest.approx(sigma, rel=0.03)  # measured: within 1 %
+        assert fitted["psf"].startswith("gaussian ") and not fitted["at_search_limit"]
+        assert fitted["rms"] < fitted["rms_without_blur"]
+        assert "PSF fit: gaussian" in stdout
+
+
+def test_prediction_from_a_depth_tiff_and_its_mask(setup, tmp_path, capsys):
+    """--design DEPTH.tif --mask MASK.tif --psf gives the recipe's prediction and alignment."""
+    from graylitho_cad.io.tiff import write_tiff
+
+    folder, recipe, rendering, _ = setup
+    scan = simulate(setup, "tif.csv", sigma=1.5, shift=1.3, tilt=0.0, offset=0.0, noise=0.01,
+                    seed=5)
+    write_tiff(tmp_path / "depth.tif", rendering.depth.astype(np.float32), pixel=PIXEL)
+    write_tiff(tmp_path / "mask.tif", rendering.gray, pixel=PIXEL)
+    reports = []
+    for design in (["--design", recipe],
+                   ["--design", tmp_path / "depth.tif", "--mask", tmp_path / "mask.tif"]):
+        out = tmp_path / f"r{len(reports)}.json"
+        code, _, err = run(["compare", scan, *design, "--line", LINE, "-o", out,
+                            "--calibration", folder / "true.yaml", "--psf", "gaussian 1.5 um"],
+                           capsys)
+        assert code == 0, err
+        reports.append(json.loads(out.read_text()))
+    a, b = reports
+    assert a["expected"] == b["expected"] == "predicted"
+    assert a["shift"] == pytest.approx(1.3, abs=0.01) and b["shift"] == a["shift"]
+    assert a["rms"] == pytest.approx(0.01, rel=0.2) and b["rms"] == a["rms"]
+    assert a["profile"]["gray"] == b["profile"]["gray"]
+
+
+def test_recalibrate_errors(setup, tmp_path, capsys):
+    folder, recipe, rendering, _ = setup
+    from graylitho_cad.io.tiff import write_tiff
+
+    scan = simulate(setup, "e.csv", sigma=1.5, shift=0.0, tilt=0.0, offset=0.0, noise=0.01,
+                    seed=1)
+    write_tiff(tmp_path / "depth.tif", rendering.depth.astype(np.float32), pixel=PIXEL)
+    no_gray = tmp_path / "no-gray.json"
+    assert run(["compare", scan, "--design", tmp_path / "depth.tif", "--line", LINE, "-o",
+                no_gray, "-q"], capsys)[0] == 0
+    code, _, err = run(["recalibrate", no_gray, "-o", tmp_path / "n.yaml", "--margin", 3],
+                       capsys)
+    assert code == 2
+    assert "no-gray.json: the report has no gray levels along the line" in err
+    plain = tmp_path / "plain.json"
+    assert run(["compare", scan, "--design", recipe, "--line", LINE, "-o", plain, "-q"],
+               capsys)[0] == 0
+    code, _, err = run(["recalibrate", plain, "-o", tmp_path / "n.yaml"], capsys)
+    assert code == 2 and "no PSF is known for the margin from edges; give --psf or --margin" \
+        in err
+    code, _, err = run(["recalibrate", plain, "-o", tmp_path / "n.yaml", "--margin", 40],
+                       capsys)
+    assert code == 2 and "only 0 gray levels have 5 or more points farther than 40 µm" in err
+    (tmp_path / "bad.json").write_text("{\n  \"format\": 1,\n")
+    code, _, err = run(["recalibrate", tmp_path / "bad.json", "-o", tmp_path / "n.yaml"], capsys)
+    assert code == 2 and "bad.json line 3: not valid JSON" in err
+    assert not (tmp_path / "n.yaml").exists()
+    code, _, err = run(["compare", scan, "--design", tmp_path / "depth.tif", "--line", LINE,
+                        "-o", tmp_path / "f.json", "--fit-psf", "gaussian"], capsys)
+    assert code == 2 and "--fit-psf needs the mask's gray levels and its calibration" in err
+
+
+def test_level_points_keep_only_constant_regions():
+    u = np.arange(0.0, 100.0, 0.5)
+    gray = np.where(u < 40, 0, np.where(u < 70, 100, 0))
+    edge = np.minimum(np.abs(u - 40), np.abs(u - 70))
+    z = np.where(gray > 0, -5.0, 0.0) + 0.1 + 0.001 * u  # tilted, offset scan
+    report = {"length": 100.0, "profile": {
+        "u": u.tolist(), "z": z.tolist(), "gray": gray.tolist(), "edge_distance": edge.tolist(),
+        "depth": (-z).tolist()}}
+    g, d = level_points(report, margin=4.5, where="r.json")
+    assert set(g.tolist()) == {100}
+    assert g.size == np.count_nonzero((u > 44.5) & (u < 65.5))
+    assert d == pytest.approx(5.0)  # levelled again on the top surface
+    with pytest.raises(MeasurementError, match="r.json: the report has no gray levels"):
+        level_points({"profile": {"u": []}}, margin=1, where="r.json")
