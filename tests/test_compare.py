@@ -302,7 +302,7 @@ def test_usage_errors(stairs, tmp_path, capsys):
     code, _, err = run([*base, "--line", "10,10,290,10"], capsys)
     assert code == 2 and "(290, 10) lies outside the 200 x 20 µm canvas" in err
     code, _, err = run(base, capsys)
-    assert code == 2 and "compare needs SCAN, --design and --line" in err
+    assert code == 2 and "s.csv: a profile scan needs --line" in err
     code, _, err = run([*base, "--line", LINE, "--fit-psf", "gaussian", "--design",
                         tmp_path / "s.csv"], capsys)
     assert code == 2 and err.count("\n") == 1
@@ -352,3 +352,50 @@ def test_chip_manifest_report(tmp_path, capsys):
     # linear with max_depth 1: gray g develops g / 255 µm.
     assert [c["expected_depth"] for c in report["cells"]] == pytest.approx([0.2, 0.4])
     assert [c["error"] for c in report["cells"]] == pytest.approx([1.9, 3.5])
+
+
+BLOCKS = """\
+canvas: {size: [100, 40], pixel: 0.5}
+max_depth: 6
+polarity: mold
+shapes:
+  - {type: cube, at: [30, 20], size: [30, 16, 4]}
+  - {type: cube, at: [70, 15], size: [16, 10, 6]}
+"""
+
+
+def test_height_map_over_its_area(tmp_path, capsys):
+    """A map moved by (1.5, -1.0) µm, tilted and raised: recovered from the whole area."""
+    from scipy.ndimage import shift as move
+
+    from graylitho_cad.design.recipe import load_recipe
+    from graylitho_cad.io.tiff import write_tiff
+    from graylitho_cad.pipeline.render_recipe import render
+
+    recipe = tmp_path / "blocks.yaml"
+    recipe.write_text(BLOCKS)
+    depth = render(load_recipe(recipe), keep=("depth",)).depth
+    rows, cols = depth.shape
+    # Bilinear motion of the design surface: +1.5 µm in x is +3 columns, -1 µm in y +2 rows.
+    surface = move(-depth, (2.0, 3.0), order=1, mode="nearest")
+    y, x = np.mgrid[0:rows, 0:cols]
+    xs, ys = (x + 0.5) * PIXEL - 1.5, (rows - y - 0.5) * PIXEL + 1.0
+    surface = surface + 0.3 + 2e-3 * xs - 1e-3 * ys
+    surface += np.random.default_rng(4).normal(0, 0.01, surface.shape)
+    write_tiff(tmp_path / "map.tif", surface.astype(np.float32), pixel=PIXEL)
+    out = tmp_path / "area.json"
+    code, stdout, err = run(["compare", tmp_path / "map.tif", "--design", recipe, "-o", out],
+                            capsys)
+    assert code == 0, err
+    assert stdout.startswith("compare: over the area: shift")
+    report = json.loads(out.read_text())
+    assert report["area"] is True and report["line"] is None
+    assert report["shift"] == [pytest.approx(1.5, abs=0.05), pytest.approx(-1.0, abs=0.05)]
+    assert report["tilt"] == [pytest.approx(2e-3, abs=1e-4), pytest.approx(-1e-3, abs=1e-4)]
+    assert report["offset"] == pytest.approx(0.3, abs=0.02)
+    levels = [s["depth"] for s in report["segments"]]
+    assert levels == [0.0, 4.0, 6.0]
+    assert report["rms"] < 0.2
+    code, _, err = run(["compare", tmp_path / "map.tif", "--design", recipe, "-o",
+                        tmp_path / "b.json", "--tip-radius", 2], capsys)
+    assert code == 2 and "apply along a --line" in err

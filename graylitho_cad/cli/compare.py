@@ -30,7 +30,8 @@ def register(subparsers) -> argparse.ArgumentParser:
     p.add_argument("scan", nargs="?", metavar="SCAN", help="scan or height map file")
     p.add_argument("--design", metavar="RECIPE.yaml|DEPTH.tif",
                    help="the recipe, or a float32 depth TIFF (design or predicted depth, µm)")
-    p.add_argument("--line", metavar="X0,Y0,X1,Y1", help="the scanned line, design µm")
+    p.add_argument("--line", metavar="X0,Y0,X1,Y1", help="the scanned line, design µm (without it a height map is compared over its "
+                        "area)")
     p.add_argument("-o", "--output", required=True, metavar="REPORT.json")
     p.add_argument("--x-unit", help="unit of the scan's positions (um, nm, Å, A, mm)")
     p.add_argument("--z-unit", help="unit of the scan's heights (um, nm, Å, A, mm)")
@@ -97,7 +98,7 @@ def compare_command(args: argparse.Namespace) -> int:
         if args.scan or args.line:
             raise UsageError("--manifest reports a manifest: give no SCAN and no --line")
         return _manifest(args)
-    if not args.scan or not args.design or not args.line:
+    if not args.scan or not args.design:
         raise UsageError("compare needs SCAN, --design and --line (or --manifest)")
     from ..measure.compare import parse_segments
     from ..measure.expected import load_expected
@@ -105,9 +106,14 @@ def compare_command(args: argparse.Namespace) -> int:
     from ..measure.report import compare_scan, map_profile, write_report
     from ..measure.scan import read_scan
 
-    line = parse_line(args.line)
+    line = parse_line(args.line) if args.line else None
+    if line is None and (args.fit_psf or args.plot):
+        raise UsageError("--fit-psf and --plot work along a --line")
     segments = parse_segments(args.segments) if args.segments else None
     scan = read_scan(args.scan, x_unit=args.x_unit, z_unit=args.z_unit, pixel=args.pixel)
+    if line is None and scan.kind != "map":
+        raise UsageError(f"{args.scan}: a profile scan needs --line (only a height map is "
+                         f"compared over its area)")
     expected = load_expected(args.design, calibration=args.calibration, psf=args.psf,
                              mask=args.mask)
     report = compare_scan(scan, expected, line, tip_radius=args.tip_radius,
@@ -136,7 +142,12 @@ def compare_command(args: argparse.Namespace) -> int:
         image = render_profile_plot(c["u"], c["design"], u, levelled, c["residual"][ok],
                                     predicted=c["predicted"], title=title)
         write_png(image, args.plot, force=args.force)
-    if not args.quiet:
+    if not args.quiet and line is None:
+        print(f"compare: over the area: shift {report['shift']} µm, offset "
+              f"{report['offset']:.4g} µm, tilt {report['tilt']}, RMS {report['rms']:.4g} µm "
+              f"over {report['n_points']} pixels, {len(report['segments'])} flat levels")
+        print(f"wrote {args.output}")
+    elif not args.quiet:
         rms = "n/a" if report["rms"] is None else f"{report['rms']:.4g} µm"
         print(f"compare: shift {report['shift']:.4g} µm, offset {report['offset']:.4g} µm, "
               f"tilt {report['tilt']:.3g}, RMS {rms} over {report['n_points']} points, "

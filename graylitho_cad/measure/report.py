@@ -49,10 +49,14 @@ def compare_scan(scan, expected, line: Line, *, tip_radius: float = 0.0, skip_ed
         From :func:`graylitho_cad.measure.scan.read_scan`.
     expected : Expected
         From :func:`graylitho_cad.measure.expected.load_expected`.
-    line : Line
+    line : Line or None
+        None compares a height map over its area (see :mod:`graylitho_cad.measure.area`).
     """
     from .profile import edge_distance
 
+    if line is None:
+        return _compare_area(scan, expected, tip_radius=tip_radius, skip_edge=skip_edge,
+                             segments=segments)
     check_inside(line, expected.width, expected.height, where="the design")
     if scan.kind == "map":
         x, z = map_profile(scan, line)
@@ -74,6 +78,30 @@ def compare_scan(scan, expected, line: Line, *, tip_radius: float = 0.0, skip_ed
         "line": [float(v) for v in line.as_list()], "length": float(round(line.length, 6)),
         "tip_radius": float(tip_radius), "skip_edge": float(skip_edge),
         "model": "z_scan(x) = expected(x - shift) + offset + tilt * (x - shift)",
+    }
+    return {**head, **result}
+
+
+def _compare_area(scan, expected, *, tip_radius, skip_edge, segments) -> dict:
+    from ..errors import UsageError
+    from .area import compare_area
+
+    if scan.kind != "map":
+        raise UsageError("a profile scan needs --line (only a height map is compared over its "
+                         "area)")
+    if tip_radius or skip_edge or segments:
+        raise UsageError("--tip-radius, --skip-edge and --segments apply along a --line; a "
+                         "height map over its area takes none of them")
+    result = compare_area(scan, expected)
+    head = {
+        "format": FORMAT, "version": 1,
+        "units": {"length": "um", "tilt": "um/um"},
+        "scan": {"file": Path(scan.source).name, "sha256": scan.sha256, "kind": scan.kind,
+                 "units": dict(scan.units), "pixel": scan.pixel,
+                 "origin": [float(v) for v in scan.origin]},
+        **expected.info,
+        "expected": "predicted" if expected.predicted is not None else "design",
+        "g_max": expected.g_max, "line": None, "area": True,
     }
     return {**head, **result}
 
