@@ -101,6 +101,15 @@ def test_units_from_header_and_flags(tmp_path):
     assert flagged.z.tolist() == pytest.approx([0.01, 0.02, 0.03])
 
 
+def test_levelled_column_of_an_export(tmp_path):
+    path = tmp_path / "three.csv"
+    path.write_text("Lateral (um),Raw (nm),Normal (A)\n0,5,10\n1,6,20\n2,7,30\n")
+    assert read_scan(path).z.tolist() == pytest.approx([0.005, 0.006, 0.007])
+    assert read_scan(path, z_column=3).z.tolist() == pytest.approx([0.001, 0.002, 0.003])
+    with pytest.raises(ScanError, match=r"three\.csv line 2: --z-column 4 must be 2\.\.3"):
+        read_scan(path, z_column=4)
+
+
 def test_backwards_scan_is_reversed(tmp_path):
     path = tmp_path / "back.csv"
     path.write_text("x (um),z (um)\n2,0.2\n1,0.1\n0,0\n")

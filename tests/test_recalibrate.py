@@ -159,6 +159,13 @@ def test_prediction_from_a_depth_tiff_and_its_mask(setup, tmp_path, capsys):
     assert a["shift"] == pytest.approx(1.3, abs=0.01) and b["shift"] == a["shift"]
     assert a["rms"] == pytest.approx(0.01, rel=0.2) and b["rms"] == a["rms"]
     assert a["profile"]["gray"] == b["profile"]["gray"]
+    names = ["top 1", "ramp 1 1/3", "ramp 1 2/3", "ramp 1 3/3", "top 2"]
+    assert [s["name"] for s in a["segments"]] == names
+    # The ramp runs from x = 50 to 350 µm: u = 30 to 330 along the line from x = 20.
+    ramp = a["segments"][1:4]
+    assert ramp[0]["start"] == pytest.approx(30, abs=PIXEL)
+    assert ramp[2]["stop"] == pytest.approx(330, abs=PIXEL)
+    assert [s["design_depth_mid"] for s in ramp] == pytest.approx([10 / 6, 5, 50 / 6], abs=0.1)
 
 
 def test_recalibrate_errors(setup, tmp_path, capsys):

@@ -35,6 +35,8 @@ def register(subparsers) -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", required=True, metavar="REPORT.json")
     p.add_argument("--x-unit", help="unit of the scan's positions (um, nm, Å, A, mm)")
     p.add_argument("--z-unit", help="unit of the scan's heights (um, nm, Å, A, mm)")
+    p.add_argument("--z-column", type=int, metavar="N",
+                   help="1-based column of the heights in a profile export (default 2)")
     p.add_argument("--pixel", type=_length, help="pixel size of a height map without tags, µm")
     p.add_argument("--tip-radius", type=_length, default=0.0, metavar="R",
                    help="stylus tip radius, µm (the expected surface is dilated by the tip)")
@@ -110,7 +112,8 @@ def compare_command(args: argparse.Namespace) -> int:
     if line is None and (args.fit_psf or args.plot):
         raise UsageError("--fit-psf and --plot work along a --line")
     segments = parse_segments(args.segments) if args.segments else None
-    scan = read_scan(args.scan, x_unit=args.x_unit, z_unit=args.z_unit, pixel=args.pixel)
+    scan = read_scan(args.scan, x_unit=args.x_unit, z_unit=args.z_unit, pixel=args.pixel,
+                     z_column=args.z_column)
     if line is None and scan.kind != "map":
         raise UsageError(f"{args.scan}: a profile scan needs --line (only a height map is "
                          f"compared over its area)")

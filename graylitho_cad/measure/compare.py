@@ -195,7 +195,9 @@ def auto_segments(u: np.ndarray, z: np.ndarray, *, pixel: float, skip_edge: floa
         elif ub - ua <= 1.5 * pixel + 2 * step:
             pieces.append(("edge", ua, ub))
         else:
-            slope = dz[a:b] / step
+            # The first and last pixel of a sampled ramp meet the flat parts half-way.
+            m = int(np.ceil(pixel / step)) + 1
+            slope = dz[a + m:b - m] / step if b - a > 4 * m else dz[a:b] / step
             spread = float(np.max(slope) - np.min(slope))
             constant = spread <= 0.05 * max(float(np.max(np.abs(slope))), 1e-12) \
                 and np.all(np.sign(slope) == np.sign(slope[0]))
@@ -235,7 +237,7 @@ def _stats(res: np.ndarray) -> tuple[float | None, float | None]:
 
 
 def _r(value, digits: int = 6):
-    return None if value is None else float(round(float(value), digits))
+    return None if value is None else float(round(float(value), digits)) + 0.0  # no -0.0
 
 
 def compare_profile(x: np.ndarray, z: np.ndarray, line: Line, *, design: np.ndarray,

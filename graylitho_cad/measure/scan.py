@@ -174,7 +174,7 @@ def read_table(path: str | os.PathLike, *, columns: tuple[int, ...] = (2,)) -> t
 
 
 def read_profile(path: str | os.PathLike, *, x_unit: str | None = None,
-                 z_unit: str | None = None) -> Profile:
+                 z_unit: str | None = None, z_column: int = 2) -> Profile:
     """Read a line scan (see the module doc); x and z in µm, x increasing.
 
     Parameters
@@ -184,6 +184,8 @@ def read_profile(path: str | os.PathLike, *, x_unit: str | None = None,
     x_unit, z_unit : str, optional
         Units of the position and height columns (``um``, ``nm``, ``Å``, ``A``, ``mm``); they
         override the header's.
+    z_column : int, >= 2
+        The 1-based column of the heights (an export may hold raw and levelled profiles).
 
     Raises
     ------
@@ -193,12 +195,16 @@ def read_profile(path: str | os.PathLike, *, x_unit: str | None = None,
     path = Path(path)
     rows, first, header_line, header = read_table(path)
     where = f"{path} line {header_line or first}"
+    if not 2 <= z_column <= rows.shape[1]:
+        raise ScanError(f"{path} line {first}: --z-column {z_column} must be 2.."
+                        f"{rows.shape[1]} (the scan has {rows.shape[1]} columns)")
     found = _units_in(header) if header else []
     x_name = x_unit if x_unit is not None else (found[0] if found else None)
-    z_name = z_unit if z_unit is not None else (found[1] if len(found) > 1 else None)
+    z_name = z_unit if z_unit is not None else (found[z_column - 1] if len(found) >= z_column
+                                                else None)
     sx = _scale(x_name, where=where, axis="the position column", flag="--x-unit")
     sz = _scale(z_name, where=where, axis="the height column", flag="--z-unit")
-    x, z = rows[:, 0] * sx, rows[:, 1] * sz
+    x, z = rows[:, 0] * sx, rows[:, z_column - 1] * sz
     if len(x) < 2:
         raise ScanError(f"{path} line {first}: a scan needs at least two points")
     step = np.diff(x)
@@ -281,13 +287,14 @@ def _read_tiff_map(path: Path, *, z_unit: str | None, pixel: float | None) -> He
 
 
 def read_scan(path: str | os.PathLike, *, x_unit: str | None = None, z_unit: str | None = None,
-              pixel: float | None = None) -> Profile | HeightMap:
-    """A profile or a height map, by the file: a TIFF or three-column text is a map."""
+              pixel: float | None = None, z_column: int | None = None) -> Profile | HeightMap:
+    """A profile or a height map, by the file: a TIFF, or three-column text whose first two
+    columns repeat (a grid of x y z), is a map; ``z_column`` makes it a profile."""
     path = Path(path)
     if path.suffix.lower() in IMAGE_SUFFIXES:
         return read_height_map(path, z_unit=z_unit, pixel=pixel)
     rows = read_table(path)[0]
-    if rows.shape[1] == 3 and len(np.unique(rows[:, 1])) > 1 \
+    if z_column is None and rows.shape[1] == 3 and len(np.unique(rows[:, 1])) > 1 \
             and len(np.unique(rows[:, 0])) < len(rows):
         return read_height_map(path, x_unit=x_unit, z_unit=z_unit)
-    return read_profile(path, x_unit=x_unit, z_unit=z_unit)
+    return read_profile(path, x_unit=x_unit, z_unit=z_unit, z_column=z_column or 2)
