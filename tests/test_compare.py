@@ -408,3 +408,34 @@ def test_height_map_over_its_area(tmp_path, capsys):
     code, _, err = run(["compare", tmp_path / "map.tif", "--design", recipe, "-o",
                         tmp_path / "b.json", "--tip-radius", 2], capsys)
     assert code == 2 and "apply along a --line" in err
+
+
+LENSES = """\
+canvas: {size: [140, 40], pixel: 0.5}
+max_depth: 8
+shapes:
+  - {type: lens_array, at: [70, 20], lens: {diameter: 30, sag: 7}, pitch: [32, 32],
+     count: [4, 1]}
+"""
+
+
+def test_each_lens_is_a_segment(tmp_path):
+    from graylitho_cad.design.recipe import load_recipe
+    from graylitho_cad.pipeline.render_recipe import render
+
+    recipe = tmp_path / "lenses.yaml"
+    recipe.write_text(LENSES)
+    depth = render(load_recipe(recipe), keep=("depth",)).depth
+    line = parse_line("2,20,138,20")
+    x, z = synthetic_scan(depth, line, shift=1.0, tilt=0.0, offset=0.0, noise=0.02)
+    report = compare_profile(x, z, line, design=depth, pixel=PIXEL)
+    names = [s["name"] for s in report["segments"]]
+    assert names == ["level 1", "shape 1", "level 2", "shape 2", "level 3", "shape 3",
+                     "level 4", "shape 4", "level 5"]
+    lenses = [s for s in report["segments"] if s["name"].startswith("shape")]
+    # Lenses 30 µm wide at 32 µm pitch, the first from x = 7 µm (u = 5).
+    assert [s["start"] for s in lenses] == pytest.approx([5, 37, 69, 101], abs=2 * PIXEL)
+    assert [s["stop"] - s["start"] for s in lenses] == pytest.approx([30] * 4, abs=2 * PIXEL)
+    # The apex of each lens is 1 µm deep (8 µm of resist, sag 7).
+    assert [s["design_depth_mid"] for s in lenses] == pytest.approx([1.0] * 4, abs=0.05)
+    assert abs(report["shift"] - 1.0) < 0.05

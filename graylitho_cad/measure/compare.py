@@ -177,15 +177,29 @@ def auto_segments(u: np.ndarray, z: np.ndarray, *, pixel: float, skip_edge: floa
     dz = np.diff(z)
     flat = np.abs(dz) <= 1e-9 * depth_scale + 1e-12
     top = np.abs(z) <= 1e-9 * depth_scale + 1e-12
+    short = 1.5 * pixel + 2 * step
+    merged: list[list] = []
+    raw = _runs(flat)
+    for i, (a, b, is_flat) in enumerate(raw):
+        # A sliver of flat between two slopes (the apex of a lens between two pixel centres
+        # of equal depth) belongs to the slope.
+        sliver = is_flat and 0 < i < len(raw) - 1 and u[b] - u[a] <= short
+        if merged and not merged[-1][2] and (not is_flat or sliver):
+            merged[-1][1] = b
+        else:
+            merged.append([a, b, is_flat and not sliver])
     runs = []
-    for a, b, is_flat in _runs(flat):
+    for a, b, is_flat in merged:
         if is_flat:
             runs.append((a, b, True))
             continue
-        # A sloped run splits where the slope jumps (a ramp ending in a wall).
+        # A sloped run splits where the slope jumps to (or from) a steep one: a ramp ending
+        # in a wall.
         slope = np.abs(dz[a:b])
         ratio = np.maximum(slope[1:], 1e-300) / np.maximum(slope[:-1], 1e-300)
-        cuts = [a, *(a + 1 + np.flatnonzero((ratio > 3) | (ratio < 1 / 3))).tolist(), b]
+        steep = np.maximum(slope[1:], slope[:-1]) >= 0.25 * slope.max()
+        jumps = np.flatnonzero(((ratio > 3) | (ratio < 1 / 3)) & steep)
+        cuts = [a, *(a + 1 + jumps).tolist(), b]
         runs += [(p, q, False) for p, q in zip(cuts[:-1], cuts[1:])]
     pieces = []  # (kind, start u, stop u)
     for a, b, is_flat in runs:
