@@ -16,7 +16,7 @@ import pytest
 from graylitho_cad.cli import main
 from graylitho_cad.errors import MeasurementError, ScanError
 from graylitho_cad.measure.compare import auto_segments, compare_profile, parse_segments
-from graylitho_cad.measure.profile import Line, parse_line, sample_bilinear, tip_dilate
+from graylitho_cad.measure.profile import parse_line, sample_bilinear, tip_dilate
 from graylitho_cad.measure.scan import read_profile, read_scan
 
 DATA = Path(__file__).parent / "data"

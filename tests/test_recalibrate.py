@@ -118,6 +118,29 @@ def test_recalibration_recovers_the_curve(setup, capsys):
     assert true_depth(cal.depth_to_gray(asked)) == pytest.approx(asked, abs=0.1)
 
 
+def test_recalibration_keeps_an_old_curve_beyond_the_scanned_levels(setup, capsys):
+    folder, recipe, _, _ = setup
+    scan = simulate(setup, "ramp-2.csv", sigma=1.5, shift=0.5, tilt=0.0, offset=0.0,
+                    noise=0.02, seed=7)
+    report = folder / "ramp-2.json"
+    assert run(["compare", scan, "--design", recipe, "--line", LINE, "-o", report, "-q",
+                "--psf", "gaussian 1.5 um"], capsys)[0] == 0
+    new = folder / "merged.yaml"
+    code, stdout, err = run(["recalibrate", report, "-o", new, "--base", folder / "true.yaml"],
+                            capsys)
+    assert code == 0, err
+    assert "kept 7 levels of true.yaml outside the measured range 17..238" in stdout
+
+    from graylitho_cad.exposure.contrast import read_fit
+
+    fit = read_fit(new)
+    assert fit.metadata["base"]["kept_gray"] == [5, 10, 15, 240, 245, 250, 255]
+    assert fit.points["gray"] == [5, 10, 15, *range(17, 255, 17), 240, 245, 250, 255]
+    assert fit.measured_gray == (5, 255)
+    # The margin came from the report's PSF (3 x 1.5 µm).
+    assert fit.metadata["recalibrated_from"][0]["margin_um"] == 4.5
+
+
 def test_psf_fit_recovers_sigma(setup, capsys):
     folder, recipe, _, _ = setup
     for sigma in (1.5, 3.0):
@@ -134,6 +157,9 @@ def test_psf_fit_recovers_sigma(setup, capsys):
         assert fitted["psf"].startswith("gaussian ") and not fitted["at_search_limit"]
         assert fitted["rms"] < fitted["rms_without_blur"]
         assert "PSF fit: gaussian" in stdout
+        entry = fitted["machine_profile"]
+        assert entry["psf"] == {"kind": "gaussian", "sigma": round(fitted["sigma"], 4)}
+        assert f"scan psf-{sigma}.csv sha256" in entry["source"]
 
 
 def test_prediction_from_a_depth_tiff_and_its_mask(setup, tmp_path, capsys):

@@ -73,6 +73,9 @@ def register(subparsers) -> argparse.ArgumentParser:
     r.add_argument("--psf", metavar="P", help="PSF for the 3-sigma margin (default: the reports')")
     r.add_argument("--margin", type=_length, metavar="M",
                    help="distance from edges, µm, instead of 3 sigma")
+    r.add_argument("--base", metavar="OLD",
+                   help="an earlier calibration (name or file) whose points outside the gray "
+                        "range the scans measured are kept")
     r.add_argument("--model", default="auto", help="curve model (default auto)")
     r.add_argument("--name", help="calibration name (default: the output's stem)")
     r.add_argument("--min-points", type=int, default=5,
@@ -128,6 +131,8 @@ def compare_command(args: argparse.Namespace) -> int:
         x, z = (map_profile(scan, line) if scan.kind == "map" else (scan.x, scan.z))
         fitted = fit_gaussian_psf(x, z, line, expected, tip_radius=args.tip_radius,
                                   shift=report["shift"])
+        fitted["machine_profile"]["source"] += f", scan {Path(args.scan).name} sha256 " \
+            f"{scan.sha256[:12]}"
         report["psf_fit"] = fitted
     write_report(report, args.output, force=args.force)
     if args.plot:
@@ -195,7 +200,7 @@ def recalibrate_command(args: argparse.Namespace) -> int:
                            names="the calibration and its plot")
     name = args.name or Path(args.output).stem
     fit, points = recalibrate(args.reports, psf=args.psf, margin=args.margin, model=args.model,
-                              name=name, min_points=args.min_points)
+                              name=name, min_points=args.min_points, base=args.base)
     cal = FittedCalibration(fit)
     write_fit(fit, args.output, force=args.force)
     if args.plot:
@@ -206,5 +211,9 @@ def recalibrate_command(args: argparse.Namespace) -> int:
           f"report(s) (margin {points['margin']:.3g} µm from edges), model {fit.model}, "
           f"residual RMS {fit.residual_rms:.3g} µm, valid gray {cal.threshold_gray}.."
           f"{cal.reach_gray}")
+    if "base" in fit.metadata:
+        kept = fit.metadata["base"]["kept_gray"]
+        print(f"recalibrate: kept {len(kept)} levels of {fit.metadata['base']['file']} outside "
+              f"the measured range {min(points['gray'])}..{max(points['gray'])}")
     print(f"wrote {args.output}" + (f" and {args.plot}" if args.plot else ""))
     return 0

@@ -53,7 +53,8 @@ def fit_gaussian_psf(x: np.ndarray, z: np.ndarray, line: Line, expected, *,
     Returns
     -------
     dict
-        ``kind``, ``sigma``, ``psf`` (the ``"gaussian S um"`` string), ``rms`` at the best sigma,
+        ``kind``, ``sigma``, ``psf`` (the ``"gaussian S um"`` string), ``machine_profile`` (the
+        entry a machine profile stores, with its source), ``rms`` at the best sigma,
         ``rms_without_blur``, ``shift``, ``trials`` (sigma, rms pairs of the grid).
     """
     from scipy.optimize import minimize_scalar
@@ -99,6 +100,10 @@ def fit_gaussian_psf(x: np.ndarray, z: np.ndarray, line: Line, expected, *,
     best = alignment(sigma)
     at_edge = k in (0, len(sigmas) - 1)
     return {"kind": "gaussian", "sigma": float(round(sigma, 6)),
+            "machine_profile": {"psf": {"kind": "gaussian", "sigma": float(round(sigma, 4))},
+                                "source": f"fitted to a profile scan by graylitho compare "
+                                          f"--fit-psf gaussian (residual RMS "
+                                          f"{rms(best):.3g} um)"},
             "psf": f"gaussian {sigma:.4g} um", "rms": float(round(rms(best), 6)),
             "rms_without_blur": float(round(rms(alignment(None)), 6)),
             "shift": float(round(best.shift, 6)),

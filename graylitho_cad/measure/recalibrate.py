@@ -106,9 +106,38 @@ def recalibration_points(reports: list[tuple[str, dict]], *, psf: dict | None = 
             "margin": used_margin, "sources": sources}
 
 
+def base_points(spec: str, *, lo: int, hi: int) -> tuple[list, list, list, dict]:
+    """The points of an earlier calibration (name, fitted YAML or CSV) outside the gray range
+    ``lo..hi`` the scans measured: (gray, depth, std, provenance)."""
+    import hashlib
+    import math
+
+    from ..exposure.calibration import resolve_calibration
+    from ..exposure.contrast import read_curve, read_fit
+
+    path = resolve_calibration(spec)
+    if path.suffix == ".csv":
+        curve = read_curve(path)
+        gray, depth = curve.gray.tolist(), curve.depth.tolist()
+        std = [float("nan")] * len(gray) if curve.std is None else curve.std.tolist()
+    else:
+        points = read_fit(path).points
+        if not points.get("gray"):
+            raise MeasurementError(f"{path}: the calibration holds no measured points to keep")
+        gray, depth = list(points["gray"]), list(points["depth_um"])
+        std = [float("nan") if v is None else v for v in (points.get("std_um") or
+                                                            [None] * len(gray))]
+    keep = [i for i, g in enumerate(gray) if not lo <= g <= hi and g > 0]
+    info = {"file": path.name, "sha256": hashlib.sha256(path.read_bytes()).hexdigest(),
+            "kept_gray": [int(gray[i]) for i in keep]}
+    return ([int(gray[i]) for i in keep], [max(float(depth[i]), 0.0) for i in keep],
+            [float(std[i]) if std[i] is not None and not math.isnan(std[i]) else float("nan")
+             for i in keep], info)
+
+
 def recalibrate(paths: list[str], *, psf: str | None = None, margin: float | None = None,
                 model: str = "auto", name: str = "", g_max: int | None = None,
-                min_points: int = MIN_POINTS):
+                min_points: int = MIN_POINTS, base: str | None = None):
     """A new fitted curve (:class:`~graylitho_cad.exposure.contrast.CurveFit`) from reports.
 
     Parameters
@@ -125,6 +154,16 @@ def recalibrate(paths: list[str], *, psf: str | None = None, margin: float | Non
         Name of the new calibration.
     g_max : int, optional
         Largest gray level; the reports' by default.
+    min_points : int
+        Fewest scan points a level needs.
+    base : str, optional
+        An earlier calibration whose points outside the gray range the scans measured are kept
+        (the scans refresh the levels they cover; the old chip extends the curve beyond them).
+
+    Returns
+    -------
+    (CurveFit, dict)
+        The fit, and the pooled points (see :func:`recalibration_points`).
     """
     from ..exposure.contrast import ContrastCurve, fit_curve
     from ..exposure.psf import parse_psf
@@ -138,7 +177,14 @@ def recalibrate(paths: list[str], *, psf: str | None = None, margin: float | Non
                 "method": f"mean measured depth of each gray level over scan points farther "
                           f"than {points['margin']:g} um from any edge of the mask",
                 "points_per_level": points["count"]}
-    curve = ContrastCurve.from_points(points["gray"], points["depth"], points["std"],
+    gray, depth, std = list(points["gray"]), list(points["depth"]), list(points["std"])
+    if base is not None:
+        g, d, e, info = base_points(base, lo=min(gray), hi=max(gray))
+        gray, depth, std = gray + g, depth + d, std + e
+        metadata["base"] = info
+    order = sorted(range(len(gray)), key=gray.__getitem__)
+    gray, depth, std = ([v[i] for i in order] for v in (gray, depth, std))
+    curve = ContrastCurve.from_points(gray, depth, std,
                                       g_max=g_max, source=", ".join(Path(p).name for p in paths),
                                       metadata=metadata)
     return fit_curve(curve, model=model, name=name), points
