@@ -110,6 +110,14 @@ def test_levelled_column_of_an_export(tmp_path):
         read_scan(path, z_column=4)
 
 
+def test_decimal_commas_with_semicolons(tmp_path):
+    path = tmp_path / "eu.csv"
+    path.write_text("Lateral (µm);Profile (nm)\n0,0;1,5\n0,5;2,5\n1,0;-3\n")
+    scan = read_profile(path)
+    assert scan.x.tolist() == [0.0, 0.5, 1.0]
+    assert scan.z.tolist() == pytest.approx([0.0015, 0.0025, -0.003])
+
+
 def test_backwards_scan_is_reversed(tmp_path):
     path = tmp_path / "back.csv"
     path.write_text("x (um),z (um)\n2,0.2\n1,0.1\n0,0\n")

@@ -25,6 +25,8 @@ from .profile import Line
 
 #: Coarse shift candidates are at most this many.
 MAX_CANDIDATES = 4000
+#: The coarse search uses at most this many scan points.
+COARSE_POINTS = 2000
 #: A shift must overlap at least this fraction of the best overlap any shift gives.
 MIN_OVERLAP = 0.5
 
@@ -95,7 +97,10 @@ class Aligner:
             raise MeasurementError("no shift within --max-shift puts the scan on the line")
         step = max(step, (hi - lo) / MAX_CANDIDATES)
         candidates = np.arange(lo, hi + step / 2, step)
-        results = [self.evaluate(s) for s in candidates]
+        # The coarse search on at most COARSE_POINTS of the scan, evenly spread.
+        stride = max(1, -(-self.x.size // COARSE_POINTS))
+        coarse = Aligner(self.u, self.e, self.x[::stride], self.z[::stride])
+        results = [coarse.evaluate(s) for s in candidates]
         counts = np.array([a.n_points for a in results])
         enough = counts >= max(3, MIN_OVERLAP * counts.max())
         mse = np.array([a.sse / a.n_points if ok else np.inf
@@ -107,7 +112,7 @@ class Aligner:
         a, b = s0 - 1.5 * step, s0 + 1.5 * step
         if max_shift is not None:
             a, b = max(a, -max_shift), min(b, max_shift)
-        n_ref = results[best].n_points
+        n_ref = self.evaluate(s0).n_points
 
         def cost(s: float) -> float:
             fit = self.evaluate(s)
@@ -115,7 +120,7 @@ class Aligner:
 
         found = minimize_scalar(cost, bounds=(a, b), method="bounded",
                                 options={"xatol": step * 1e-3})
-        s = float(found.x) if found.fun <= mse[best] else s0
+        s = float(found.x) if found.fun <= cost(s0) else s0
         return self.evaluate(s)
 
 

@@ -7,7 +7,8 @@ A **profile** is lateral position x and height z along one scan. Read from
   ``(µm)``, ``(um)``, ``[nm]``, ``(Å)``, ``(A)``, ``(mm)`` in the column-name line (the last
   header line before the numbers), or from ``x_unit`` / ``z_unit`` (``--x-unit`` / ``--z-unit``),
   which win over the header. Lines after the block (a footer) are ignored.
-- plain two columns (comma, semicolon, tab or space separated); their units must be given.
+- plain two columns (comma, semicolon, tab or space separated; with semicolons a comma is a
+  decimal comma); their units must be given.
 
 A **height map** is z on a regular grid, row 0 at the top (largest y) like a mask: a float TIFF
 whose X resolution tag gives the pixel size (pixels per cm or per inch; else ``pixel``), or x y z
@@ -89,6 +90,10 @@ def _read_bytes(path: Path) -> bytes:
 
 
 def _fields(line: str) -> list[str]:
+    """The cells of a line; with semicolons as separators a comma is a decimal comma."""
+    if ";" in line:
+        return [f.strip().replace(",", ".") for f in re.split(r"[;\t]", line.strip().strip(";"))
+                if f.strip()]
     return [f for f in _SPLIT.split(line.strip().strip(",;")) if f]
 
 
