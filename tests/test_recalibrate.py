@@ -240,3 +240,22 @@ def test_level_points_keep_only_constant_regions():
     assert d == pytest.approx(5.0)  # levelled again on the top surface
     with pytest.raises(MeasurementError, match="r.json: the report has no gray levels"):
         level_points({"profile": {"u": []}}, margin=1, where="r.json")
+
+
+def test_margin_is_three_sigma_or_the_tip_radius():
+    from graylitho_cad.measure.recalibrate import recalibration_points
+
+    u = np.arange(0.0, 100.0, 0.5)
+    gray = np.select([u < 20, u < 50, u < 80], [0, 50, 100], 0)
+    edge = np.min(np.abs(u[:, None] - np.array([20.0, 50.0, 80.0])[None, :]), axis=1)
+    depth = gray / 20.0
+    report = {"length": 100.0, "psf": {"kind": "gaussian", "sigma": 1.0}, "profile": {
+        "u": u.tolist(), "z": (-depth).tolist(), "gray": gray.tolist(),
+        "edge_distance": edge.tolist(), "depth": depth.tolist()}}
+    points = recalibration_points([("r.json", report)])
+    assert points["margin"] == 3.0 and points["gray"] == [50, 100]
+    assert points["depth"] == pytest.approx([2.5, 5.0])
+    assert points["count"] == [np.count_nonzero((u > 23) & (u < 47))] * 2
+    tipped = recalibration_points([("r.json", {**report, "tip_radius": 6.0})])
+    assert tipped["margin"] == 6.0
+    assert tipped["count"] == [np.count_nonzero((u > 26) & (u < 44))] * 2

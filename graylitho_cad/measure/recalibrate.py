@@ -4,7 +4,8 @@ A compare report holds, at each scan point on the line, the mask's gray level th
 distance to the nearest change of level (in 2-D, on the mask). Where the mask is locally constant
 — farther than a margin, by default 3σ of the PSF, from any edge — the blurred exposure equals the
 level's own, so the measured depth there is the depth that level develops. The points of each
-level (pooled over every report) give one (gray, depth, std) row; the rows are fitted into a new
+level (pooled over every report) give one (gray, depth, std) row (the margin is at least the
+stylus tip radius the report used); the rows are fitted into a new
 calibration like ``graylitho calibrate`` does, with provenance naming the scans.
 
 The depth is measured down from the unexposed top: where a report has enough points of level 0
@@ -75,7 +76,8 @@ def recalibration_points(reports: list[tuple[str, dict]], *, psf: dict | None = 
             if sigma is None:
                 raise MeasurementError(f"{where}: no PSF is known for the margin from edges; "
                                        f"give --psf or --margin")
-            m = SIGMAS * sigma
+            # Nor where the stylus tip cannot follow the surface.
+            m = max(SIGMAS * sigma, float(report.get("tip_radius") or 0.0))
         used_margin = m if used_margin is None else max(used_margin, m)
         g, d = level_points(report, margin=m, where=where)
         grays.append(g)
