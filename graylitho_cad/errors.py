@@ -50,3 +50,7 @@ class UsageError(GrayLithoError, ValueError):
 
 class SweepError(RecipeError):
     """A sweep recipe that cannot be expanded or laid out."""
+
+
+class MachineError(GrayLithoError, ValueError):
+    """A machine profile that cannot be read, or a mask that breaks a machine's limits."""

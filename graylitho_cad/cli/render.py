@@ -21,6 +21,13 @@ def register(commands) -> argparse.ArgumentParser:
     render.add_argument("--preview", metavar="PREVIEW.png",
                         help="also write a PNG preview with scale and gray bars")
     render.add_argument("--force", action="store_true", help="overwrite existing outputs")
+    render.add_argument("--machine", metavar="NAME|PROFILE.yaml",
+                        help="check the mask against a machine profile before writing (and "
+                             "split it into exposure fields if larger than the frame); "
+                             "overrides the recipe's machine:")
+    render.add_argument("--profile", nargs=2, metavar=("X0,Y0,X1,Y1", "PLOT.png"),
+                        help="also plot a cross-section of the design depth (and the predicted "
+                             "depth) along the line from (X0, Y0) to (X1, Y1), µm")
     render.add_argument("--tile", type=int, metavar="N",
                         help="render tile by tile into a tiled BigTIFF with N x N px tiles "
                              "(multiple of 16; automatic, 1024, above 64 Mpx)")
@@ -42,8 +49,12 @@ def render_command(args: argparse.Namespace) -> int:
 
     if args.workers < 1:
         raise UsageError(f"--workers {args.workers} must be >= 1")
+    if args.machine or args.profile:
+        return _machine_render(args)
     check_outputs(args.output, depth=args.depth, preview=args.preview, force=args.force)
     recipe = load_recipe(args.recipe)
+    if recipe.machine or recipe.fields:
+        return _machine_render(args, recipe)
     options = {"workers": args.workers, "scheduler": args.scheduler, "cache": not args.no_cache}
     if streams(recipe, args.tile):
         sidecar = render_tiled(recipe, args.output, tile=args.tile, depth=args.depth,
@@ -51,7 +62,7 @@ def render_command(args: argparse.Namespace) -> int:
                                progress=not args.quiet, **options)
         warnings = sidecar["warnings"]
     else:
-        rendering = render(recipe, keep=("depth",) if args.depth else (), **options)
+        rendering = render(recipe, keep=("depth",) if args.depth or args.preview else (), **options)
         warnings = rendering.warnings
         sidecar = write_outputs(rendering, args.output, depth=args.depth,
                                 preview=args.preview, force=args.force)
@@ -64,3 +75,83 @@ def render_command(args: argparse.Namespace) -> int:
               f"{image['gray_max']}, {recipe.polarity}, calibration "
               f"{sidecar['calibration'].get('name', recipe.calibration)}")
     return 0
+
+
+def _machine_render(args: argparse.Namespace, recipe=None) -> int:
+    """A render for a machine (pre-flight, exposure fields) or with a profile plot: in memory."""
+    from ..design.recipe import load_recipe
+    from ..errors import UsageError
+    from ..pipeline.machine_outputs import (check_machine_outputs, field_grid_for, machine_for,
+                                            preflight, write_fields)
+    from ..pipeline.render_recipe import render, write_outputs
+
+    line = _parse_line(args.profile[0]) if args.profile else None
+    plot = args.profile[1] if args.profile else None
+    recipe = recipe or load_recipe(args.recipe)
+    profile = machine_for(recipe, args.machine)
+    if profile is not None:
+        profile.require_complete()
+    grid = field_grid_for(recipe, profile)
+    if args.tile is not None:
+        raise UsageError("--tile renders one tiled BigTIFF; a render for a machine or with "
+                         "--profile is written in memory (leave --tile out)")
+    check_machine_outputs(args.output, grid, depth=args.depth, preview=args.preview,
+                          profile_plot=plot, force=args.force)
+    keep = ("depth",) if (args.depth or args.preview or plot) else ()
+    rendering = render(recipe, keep=keep, workers=args.workers, scheduler=args.scheduler,
+                       cache=not args.no_cache)
+    if profile is not None:
+        preflight(rendering, args.output, profile, grid)
+    if grid is not None:
+        sidecar = write_fields(rendering, args.output, profile, grid, depth=args.depth,
+                               preview=args.preview, force=args.force)
+    else:
+        sidecar = write_outputs(rendering, args.output, depth=args.depth, preview=args.preview,
+                                force=args.force)
+    if plot:
+        _write_profile_plot(rendering, line, plot, force=args.force,
+                            psf=profile.psf() if profile is not None else None)
+    for warning in rendering.warnings:
+        print(f"graylitho: warning: {warning}", file=sys.stderr)
+    if not args.quiet:
+        image = sidecar["image"]
+        where = f" for {profile.name}" if profile is not None else ""
+        if grid is not None:
+            fields = sidecar["fields"]
+            print(f"wrote {len(fields['files'])} exposure fields{where} ({fields['rows']} x "
+                  f"{fields['cols']} of {grid.frame[1]} x {grid.frame[0]} px, overlap "
+                  f"{fields['overlap_um']:g} µm; {len(fields['skipped_black'])} black fields "
+                  f"skipped) and {fields['manifest']}")
+        else:
+            print(f"wrote {args.output}{where}: {image['cols']} x {image['rows']} px at "
+                  f"{image['pixel_um']:g} µm, {image['bits']}-bit, gray {image['gray_min']}.."
+                  f"{image['gray_max']}")
+        if plot:
+            print(f"wrote {plot}")
+    return 0
+
+
+def _parse_line(text: str) -> tuple[float, float, float, float]:
+    from ..errors import UsageError
+    from ..units import parse_length
+
+    parts = text.split(",")
+    if len(parts) != 4:
+        raise UsageError(f"--profile {text}: the line must read X0,Y0,X1,Y1 (µm)")
+    x0, y0, x1, y1 = (parse_length(p.strip()) for p in parts)
+    if (x0, y0) == (x1, y1):
+        raise UsageError(f"--profile {text}: the line's two ends must differ")
+    return x0, y0, x1, y1
+
+
+def _write_profile_plot(rendering, line, path, *, force: bool, psf=None) -> None:
+    from ..exposure.forward import ForwardModel
+    from ..io.preview import write_profile_plot
+
+    recipe = rendering.recipe
+    predicted = ForwardModel(rendering.calibration, recipe.canvas.pixel, psf=psf,
+                             tone=recipe.tone).predict(rendering.gray)
+    write_profile_plot(path, rendering.depth, line=line, pixel=recipe.canvas.pixel,
+                       max_depth=recipe.max_depth, predicted=predicted, force=force,
+                       title=f"{recipe.source.name if recipe.source else 'recipe'}: "
+                             f"cross-section")

@@ -14,7 +14,7 @@ import dataclasses
 import difflib
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
@@ -22,7 +22,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from ..errors import InputFileError, RecipeError
 from ..library import Shape
 from ..library.node import _at_line, pydantic_message
-from ..library.registry import Length
+from ..library.registry import Length, Length0
 from ..library.mesh import DEFAULT_TOLERANCE
 from .canvas import Canvas
 
@@ -67,6 +67,12 @@ class _CanvasModel(BaseModel):
     pixel: Length
 
 
+class _FieldsModel(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    overlap: Length0 = 0.0
+    blend: Literal["linear"] = "linear"
+
+
 class RenderOptions(BaseModel):
     """The top-level keys every recipe takes (renders and sweeps alike)."""
 
@@ -85,6 +91,8 @@ class RenderOptions(BaseModel):
     dither: Literal["none", "floyd-steinberg"] = "none"
     bits: Literal[8, 16] = 8
     tolerance: Length = DEFAULT_TOLERANCE
+    machine: Annotated[str, Field(min_length=1)] | None = None
+    fields: _FieldsModel | None = None
 
 
 class _RecipeModel(RenderOptions):
@@ -110,6 +118,9 @@ class Settings:
     dither: str = "none"
     bits: int = 8
     tolerance: float = DEFAULT_TOLERANCE
+    machine: str | None = None  # a bundled profile's name or a path (resolved by machines/)
+    machine_where: str = "machine"  # the recipe file and line of machine:, for messages
+    fields: dict | None = None  # {overlap: µm, blend: linear} (split by machines/fields.py)
     description: str = ""
     version: int = 1
     source: Path | None = None
@@ -124,7 +135,10 @@ class Settings:
                 "calibration": model.calibration, "levels": model.levels, "clip": model.clip,
                 "dither": model.dither, "bits": model.bits, "tolerance": model.tolerance,
                 "description": model.description, "version": model.version,
-                "source": Path(source) if source else None, "raw": _plain(data)}
+                "source": Path(source) if source else None, "raw": _plain(data),
+                "machine": model.machine,
+                "machine_where": _at_line("machine", data, "machine") if source else "machine",
+                "fields": model.fields.model_dump() if model.fields else None}
 
     @property
     def g_max(self) -> int:
@@ -138,7 +152,9 @@ class Settings:
                 "max_depth": self.max_depth, "polarity": self.polarity, "tone": self.tone,
                 "mirror": self.mirror, "antialias": self.antialias,
                 "calibration": self.calibration, "levels": self.levels, "clip": self.clip,
-                "dither": self.dither, "bits": self.bits, "tolerance": self.tolerance}
+                "dither": self.dither, "bits": self.bits, "tolerance": self.tolerance,
+                **({"machine": self.machine} if self.machine else {}),
+                **({"fields": self.fields} if self.fields else {})}
 
 
 @dataclass(kw_only=True)

@@ -14,6 +14,12 @@ side (half the cell height), each ``size / 8`` wide. Its arms differ, so every r
 image of the chip can be told apart, and it covers well under half of its cell, so it cannot be
 taken for a square.
 
+With ``labels=True`` each square carries its gray level in the 5 x 7 label font
+(:mod:`graylitho_cad.design.labels`), drawn at gray 0 (no light: the digits stand as resist)
+inside the square's top-left corner: dots ``label_stroke`` pixels square (size / 50, at least 1),
+the text's top-left corner two dots in from the square's, so the middle of the square stays
+flat for the profilometer.
+
 Pixels follow the SPEC convention: pixel (row r, col c) samples x = (c + 0.5) p,
 y = H − (r + 0.5) p, row 0 at the top. Sizes and gaps must be whole numbers of pixels, so every
 square covers whole pixels and the manifest's centres are exact.
@@ -78,6 +84,7 @@ class Chip:
     mark: tuple[float, float, float, float]
     g_max: int = 255
     grid: tuple[int, int] = field(default=(0, 0))  # columns, rows
+    label_stroke: int = 0  # pixels a dot of the level labels; 0 without labels
 
     def manifest_rows(self) -> list[dict]:
         """The manifest as dicts with the keys :data:`MANIFEST_COLUMNS` (depth_um empty)."""
@@ -116,7 +123,7 @@ def _whole_pixels(name: str, value: float, pixel: float) -> int:
 def make_chip(*, count: int | None = None, levels: list[int] | None = None, size: float = 100.0,
               gap: float = 20.0, pixel: float = 0.5,
               canvas: tuple[float, float] | None = None, order: str = "ascending",
-              seed: int = 0, g_max: int = 255) -> Chip:
+              seed: int = 0, g_max: int = 255, labels: bool = False) -> Chip:
     """Lay out a calibration chip.
 
     Parameters
@@ -141,6 +148,8 @@ def make_chip(*, count: int | None = None, levels: list[int] | None = None, size
         Seed of the shuffle (numpy ``default_rng``).
     g_max : int
         Largest gray level of the machine; the mark's level. 255 gives an 8-bit image.
+    labels : bool
+        Print each square's gray level inside it, at gray 0 (see the module doc).
 
     Raises
     ------
@@ -218,6 +227,7 @@ def make_chip(*, count: int | None = None, levels: list[int] | None = None, size
     top = (h_px - grid_h) // 2
 
     image = np.zeros((h_px, w_px), dtype=dtype)
+    stroke = max(1, s_px // 50) if labels else 0
     width_um, height_um = w_px * pixel, h_px * pixel
     squares: list[ChipSquare] = []
     for cell in range(cells):
@@ -232,10 +242,33 @@ def make_chip(*, count: int | None = None, levels: list[int] | None = None, size
             continue
         gray = levels[cell - 1]
         image[r0:r0 + s_px, c0:c0 + s_px] = gray
+        if labels:
+            _draw_level(image, gray, r0 + 2 * stroke, c0 + 2 * stroke, stroke, s_px)
         squares.append(ChipSquare(id=cell, gray=gray, x=(c0 + s_px / 2) * pixel,
                                   y=height_um - (r0 + s_px / 2) * pixel, size=s_px * pixel))
     return Chip(image=image, squares=squares, pixel=float(pixel), canvas=(width_um, height_um),
-                mark=mark, g_max=int(g_max), grid=(cols, rows))
+                mark=mark, g_max=int(g_max), grid=(cols, rows), label_stroke=stroke)
+
+
+def level_glyphs(text: str) -> np.ndarray:
+    """The dots of ``text`` in the label font: (7, 6 n − 1) bool, True where a dot is lit."""
+    from ..design.labels import GLYPH_COLUMNS, GLYPHS
+
+    rows = []
+    for r in range(7):
+        rows.append(" ".join(GLYPHS[ch][r] for ch in text))
+    return np.array([[c == "#" for c in line] for line in rows], dtype=bool) \
+        .reshape(7, len(text) * (GLYPH_COLUMNS + 1) - 1)
+
+
+def _draw_level(image: np.ndarray, gray: int, r0: int, c0: int, stroke: int, side: int) -> None:
+    """Draw ``gray`` as gray-0 dots ``stroke`` px square, top-left at (r0, c0)."""
+    dots = level_glyphs(str(gray))
+    if (dots.shape[1] + 4) * stroke > side or (dots.shape[0] + 4) * stroke > side:
+        raise CanvasError(f"chip: the label {gray} does not fit in a {side} px square")
+    block = np.kron(dots, np.ones((stroke, stroke), dtype=bool))
+    window = image[r0:r0 + block.shape[0], c0:c0 + block.shape[1]]
+    window[block] = 0
 
 
 def _ceil_px(value: float, pixel: float) -> int:

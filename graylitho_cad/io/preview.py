@@ -1,10 +1,17 @@
-"""A PNG preview of a mask for people: the image, a scale bar in µm and a gray bar in depth."""
+"""PNG pictures of a mask for people: the developed depth in false colour with a depth colour bar,
+a scale bar and an orientation mark (preview), and a cross-section along a line (profile plot).
+
+Both take plain arrays and are deterministic: the same arrays give the same bytes. Text is drawn
+with a font that has µ (DejaVu Sans, found with ``fc-match``); without one, lengths read "um".
+"""
 
 from __future__ import annotations
 
 import io as _io
+import functools
 import math
 import os
+import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -23,57 +30,234 @@ def nice_length(target: float) -> float:
     return 10 ** exponent
 
 
+#: Colour map of depth (viridis, sampled at 0, 1/4, 1/2, 3/4 and 1): shallow dark, deep bright.
+COLOURS = np.array([(68, 1, 84), (59, 82, 139), (33, 145, 140), (94, 201, 98), (253, 231, 37)],
+                   dtype=np.float64)
+
+
+@functools.lru_cache(maxsize=None)
+def font_path() -> str | None:
+    """A TrueType font file with the µ sign (DejaVu Sans preferred), or None."""
+    candidates = []
+    try:
+        found = subprocess.run(["fc-match", "-f", "%{file}", "DejaVu Sans:charset=b5"],
+                               capture_output=True, text=True, timeout=10, check=False)
+        candidates.append(found.stdout.strip())
+    except (OSError, subprocess.SubprocessError):
+        pass
+    candidates += ["/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
+                   "/usr/share/fonts/TTF/DejaVuSans.ttf", "/Library/Fonts/DejaVuSans.ttf"]
+    for candidate in candidates:
+        if candidate and os.path.isfile(candidate) and candidate.lower().endswith(".ttf"):
+            return candidate
+    return None
+
+
+def _font(size: int):
+    from PIL import ImageFont
+
+    path = font_path()
+    return ImageFont.truetype(path, size) if path else ImageFont.load_default()
+
+
+def micro() -> str:
+    """``µm`` when the preview font has µ, else ``um``."""
+    return "µm" if font_path() else "um"
+
+
+def false_colour(values: np.ndarray, top: float) -> np.ndarray:
+    """(rows, cols, 3) uint8: ``values`` from 0 to ``top`` through :data:`COLOURS`."""
+    t = np.clip(np.nan_to_num(values / top if top > 0 else values * 0.0), 0.0, 1.0)
+    x = t * (len(COLOURS) - 1)
+    i = np.minimum(x.astype(np.int64), len(COLOURS) - 2)
+    f = (x - i)[..., None]
+    return np.rint(COLOURS[i] * (1 - f) + COLOURS[i + 1] * f).astype(np.uint8)
+
+
+def depth_of_levels(gray: np.ndarray, level_table) -> np.ndarray:
+    """The depth each gray level develops, µm, from the calibration's (gray, depth) pairs."""
+    levels, depths = (np.asarray(a, dtype=np.float64) for a in level_table)
+    return np.interp(gray.astype(np.float64), levels, depths)
+
+
 def render_preview(gray: np.ndarray, *, pixel: float, g_max: int,
-                   level_table: tuple[np.ndarray, np.ndarray], title: str = "") -> bytes:
-    """PNG bytes: the mask (8-bit view), a scale bar and a bar from gray 0 to g_max labelled in
-    developed depth (µm), both below the image.
+                   level_table: tuple[np.ndarray, np.ndarray], title: str = "",
+                   depth: np.ndarray | None = None, calibration: dict | None = None) -> bytes:
+    """PNG bytes: the developed depth in false colour, an orientation mark (x right, y up, at
+    the design's lower-left corner), and below it a scale bar, a depth colour bar and the
+    calibration's name (and whether it is illustrative).
 
-    ``level_table`` is the calibration's achievable (gray, depth) pairs; the bar is labelled at
-    gray 0, at the level nearest half the reach and at the deepest level.
+    Parameters
+    ----------
+    gray : (rows, cols) ndarray
+        The mask as rendered (row 0 at the top, not mirrored).
+    pixel : float, > 0
+        Pixel size, µm.
+    g_max : int
+        Largest gray level.
+    level_table : (ndarray, ndarray)
+        The calibration's achievable (gray, depth) pairs; without ``depth`` the preview shows
+        the depth each pixel's level develops.
+    depth : (rows, cols) ndarray, optional
+        The design depth, µm, shown instead.
+    calibration : dict, optional
+        The calibration's ``describe()``: its ``name`` and ``illustrative`` flag are printed.
     """
-    from PIL import Image, ImageDraw, ImageFont
+    from PIL import Image, ImageDraw
 
-    view = gray.astype(np.float64) * (255.0 / g_max) if g_max != 255 else gray
-    image = Image.fromarray(np.asarray(np.rint(view), np.uint8), mode="L")
+    shown = depth_of_levels(gray, level_table) if depth is None else np.asarray(depth, float)
+    levels, depths = (np.asarray(a) for a in level_table)
+    top = float(max(depths.max() if depths.size else 0.0, shown.max() if shown.size else 0.0))
+    image = Image.fromarray(np.ascontiguousarray(shown, dtype=np.float32), mode="F")
     scale = 1.0
     if image.width > MAX_WIDTH:
         scale = MAX_WIDTH / image.width
         image = image.resize((MAX_WIDTH, max(1, round(image.height * scale))),
                              Image.Resampling.BOX)
-    font = ImageFont.load_default()
-    band = 64
-    width = max(image.width, 480)
-    canvas = Image.new("L", (width, image.height + band), 40)
-    canvas.paste(image, (0, 0))
+    picture = Image.fromarray(false_colour(np.asarray(image, dtype=np.float64), top), "RGB")
+    font, um = _font(13), micro()
+    band = 92
+    width = max(picture.width, 640)
+    canvas = Image.new("RGB", (width, picture.height + band), (40, 40, 40))
+    canvas.paste(picture, (0, 0))
     draw = ImageDraw.Draw(canvas)
-    y = image.height + 10
+    _orientation_mark(draw, picture.height, font, size=max(36, picture.width // 30))
+    y = picture.height + 10
     # Scale bar: about a fifth of the image width, rounded to 1-2-5 µm.
     um_per_px = pixel / scale
-    bar_um = nice_length(image.width * um_per_px / 5)
-    bar_px = round(bar_um / um_per_px)
-    draw.rectangle([10, y, 10 + bar_px, y + 6], fill=255)
-    draw.text((10, y + 12), f"{bar_um:g} um", fill=255, font=font)
-    # Gray bar with depth labels.
-    x0, bar_w = width - 266, 256
-    ramp = np.tile(np.linspace(0, 255, bar_w).astype(np.uint8), (12, 1))
-    canvas.paste(Image.fromarray(ramp, mode="L"), (x0, y))
-    levels, depths = (np.asarray(a) for a in level_table)
-    middle = int(np.argmin(np.abs(depths - depths[-1] / 2)))
-    for level, depth in ((levels[0], depths[0]), (levels[middle], depths[middle]),
-                         (levels[-1], depths[-1])):
-        x = x0 + round(int(level) / g_max * (bar_w - 1))
-        draw.line([x, y + 12, x, y + 16], fill=255)
-        draw.text((max(0, min(x - 15, width - 60)), y + 18), f"{depth:.3g} um", fill=255,
+    bar_um = nice_length(picture.width * um_per_px / 5)
+    bar_px = max(1, round(bar_um / um_per_px))
+    draw.rectangle([10, y, 10 + bar_px, y + 6], fill=(255, 255, 255))
+    draw.text((10, y + 10), f"{bar_um:g} {um}", fill=(255, 255, 255), font=font)
+    # Depth colour bar, 0 to the deepest depth shown.
+    x0, bar_w = width - 276, 256
+    ramp = false_colour(np.tile(np.linspace(0.0, top, bar_w), (12, 1)), top)
+    canvas.paste(Image.fromarray(ramp, "RGB"), (x0, y))
+    for value in (0.0, top / 2, top):
+        x = x0 + round(value / top * (bar_w - 1)) if top > 0 else x0
+        draw.line([x, y + 12, x, y + 16], fill=(255, 255, 255))
+        label = f"{value:.3g} {um}"
+        draw.text((max(0, min(x - 15, width - 70)), y + 18), label, fill=(255, 255, 255),
                   font=font)
-    draw.text((x0 - 150, y), "depth by gray:", fill=255, font=font)
+    draw.text((x0 - 130, y), "developed depth:", fill=(255, 255, 255), font=font)
+    line = y + 38
+    if calibration:
+        name = calibration.get("name", calibration.get("kind", "?"))
+        if calibration.get("kind") == "linear":
+            state = "linear, not measured"
+        elif calibration.get("illustrative"):
+            state = "illustrative, not a measurement"
+        else:
+            state = "measured"
+        draw.text((10, line), f"calibration: {name} ({state})", fill=(230, 230, 230), font=font)
+        line += 18
     if title:
-        draw.text((10, y + 30), title, fill=200, font=font)
+        draw.text((10, line), title.replace(" um", f" {um}"), fill=(200, 200, 200), font=font)
     buffer = _io.BytesIO()
     canvas.save(buffer, format="PNG", optimize=False)
     return buffer.getvalue()
+
+
+def _orientation_mark(draw, height: int, font, *, size: int) -> None:
+    """Arrows x (right) and y (up) from the image's lower-left corner: the design's axes."""
+    ox, oy, n = 12, height - 12, size
+    for dx, dy, label in ((1, 0, "x"), (0, -1, "y")):
+        tip = (ox + dx * n, oy + dy * n)
+        for colour, w in (((0, 0, 0), 4), ((255, 255, 255), 2)):
+            draw.line([ox, oy, *tip], fill=colour, width=w)
+            head = [tip, (tip[0] - dx * 7 - dy * 4, tip[1] - dy * 7 - dx * 4),
+                    (tip[0] - dx * 7 + dy * 4, tip[1] - dy * 7 + dx * 4)]
+            draw.polygon(head, fill=colour)
+        draw.text((tip[0] + dx * 4 - 4 * (dy != 0), tip[1] - 8 + dy * 10), label,
+                  fill=(255, 255, 255), font=font, stroke_width=1, stroke_fill=(0, 0, 0))
 
 
 def write_preview(path: str | os.PathLike, gray: np.ndarray, *, force: bool = False,
                   **options) -> Path:
     """Write :func:`render_preview` to ``path`` atomically."""
     return write_bytes(path, render_preview(gray, **options), force=force)
+
+
+def line_samples(values: np.ndarray, line: tuple[float, float, float, float], *,
+                 pixel: float) -> tuple[np.ndarray, np.ndarray]:
+    """Distance along ``line`` (x0, y0, x1, y1; µm, design coordinates) and the value of the
+    pixel under each point, sampled every half pixel; points off the image are NaN."""
+    rows, cols = values.shape
+    x0, y0, x1, y1 = line
+    length = math.hypot(x1 - x0, y1 - y0)
+    n = max(2, int(math.ceil(length / (pixel / 2))) + 1)
+    t = np.linspace(0.0, 1.0, n)
+    x, y = x0 + t * (x1 - x0), y0 + t * (y1 - y0)
+    c = np.floor(x / pixel).astype(np.int64)
+    r = np.floor((rows * pixel - y) / pixel).astype(np.int64)
+    inside = (c >= 0) & (c < cols) & (r >= 0) & (r < rows)
+    out = np.full(n, np.nan)
+    out[inside] = values[r[inside], c[inside]]
+    return t * length, out
+
+
+def render_profile_plot(depth: np.ndarray, *, line: tuple[float, float, float, float],
+                        pixel: float, max_depth: float, predicted: np.ndarray | None = None,
+                        title: str = "") -> bytes:
+    """PNG bytes: the surface along ``line`` (minus the depth, the unexposed top at 0) of the
+    design and, if given, of the predicted depth, against the distance along the line, µm."""
+    from PIL import Image, ImageDraw
+
+    u, design = line_samples(depth, line, pixel=pixel)
+    curves = [("design", design, (80, 160, 255))]
+    if predicted is not None:
+        curves.append(("predicted", line_samples(predicted, line, pixel=pixel)[1],
+                       (255, 140, 40)))
+    font, um = _font(13), micro()
+    width, height = 900, 420
+    left, right, top, bottom = 80, 20, 56, 60
+    canvas = Image.new("RGB", (width, height), (255, 255, 255))
+    draw = ImageDraw.Draw(canvas)
+    span_u = float(u[-1]) if u[-1] > 0 else 1.0
+    deepest = max(max_depth, *(float(np.nanmax(c)) for _, c, _ in curves
+                               if np.isfinite(c).any()))
+    z_low = -deepest * 1.05 if deepest > 0 else -1.0
+    z_high = deepest * 0.05 if deepest > 0 else 0.1
+
+    def px(ui: float, z: float) -> tuple[float, float]:
+        return (left + ui / span_u * (width - left - right),
+                top + (z_high - z) / (z_high - z_low) * (height - top - bottom))
+
+    draw.rectangle([left, top, width - right, height - bottom], outline=(0, 0, 0))
+    for tick in _ticks(0.0, span_u):
+        x, _ = px(tick, 0.0)
+        draw.line([x, height - bottom, x, height - bottom + 5], fill=(0, 0, 0))
+        draw.text((x - 12, height - bottom + 8), f"{tick:g}", fill=(0, 0, 0), font=font)
+    for tick in _ticks(z_low, z_high):
+        _, y = px(0.0, tick)
+        draw.line([left - 5, y, left, y], fill=(0, 0, 0))
+        draw.text((8, y - 8), f"{tick:g}", fill=(0, 0, 0), font=font)
+    draw.text((left + 200, height - 24), f"distance along the line ({um})", fill=(0, 0, 0),
+              font=font)
+    draw.text((8, 30), f"surface ({um}, unexposed top at 0)", fill=(0, 0, 0), font=font)
+    for k, (name, values, colour) in enumerate(curves):
+        points = [px(float(a), -float(b)) for a, b in zip(u, values) if np.isfinite(b)]
+        if len(points) > 1:
+            draw.line(points, fill=colour, width=2)
+        draw.line([width - 200, 14 + 16 * k, width - 170, 14 + 16 * k], fill=colour, width=2)
+        draw.text((width - 164, 6 + 16 * k), name, fill=(0, 0, 0), font=font)
+    if title:
+        x0, y0, x1, y1 = line
+        draw.text((8, 6), f"{title} from ({x0:g}, {y0:g}) to ({x1:g}, {y1:g}) {um}",
+                  fill=(0, 0, 0), font=font)
+    buffer = _io.BytesIO()
+    canvas.save(buffer, format="PNG", optimize=False)
+    return buffer.getvalue()
+
+
+def _ticks(low: float, high: float) -> list[float]:
+    """About five round tick values between ``low`` and ``high``."""
+    step = nice_length((high - low) / 4) if high > low else 1.0
+    first = math.ceil(low / step) * step
+    return [round(first + k * step, 10) for k in range(int((high - first) / step + 1e-9) + 1)]
+
+
+def write_profile_plot(path: str | os.PathLike, depth: np.ndarray, *, force: bool = False,
+                       **options) -> Path:
+    """Write :func:`render_profile_plot` to ``path`` atomically."""
+    return write_bytes(path, render_profile_plot(depth, **options), force=force)

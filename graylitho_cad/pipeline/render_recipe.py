@@ -270,6 +270,7 @@ def write_outputs(rendering: Rendering, mask: str | Path, *, depth=None, preview
         name = recipe.source.name if recipe.source else "recipe"
         write_preview(preview, rendering.gray, pixel=pixel, force=force,
                       g_max=calibration.g_max, level_table=calibration.level_table(),
+                      depth=rendering.depth, calibration=calibration.describe(),
                       title=f"{name}: {recipe.polarity}, max_depth {recipe.max_depth:g} um, "
                             f"mirror {recipe.mirror} (preview shows the unmirrored design)")
     payload = sidecar_payload(rendering.recipe, rendering.scene, calibration, mask,
@@ -426,6 +427,7 @@ def render_tiled(recipe: Recipe, mask: str | Path, *, tile: int | None = None, d
         name = recipe.source.name if recipe.source else "recipe"
         write_preview(preview, sampled, pixel=pixel * stride, force=force,
                       g_max=calibration.g_max, level_table=calibration.level_table(),
+                      calibration=calibration.describe(),
                       title=f"{name}: {recipe.polarity}, every {stride}th pixel, mirror "
                             f"{recipe.mirror} (preview shows the unmirrored design)")
     payload = sidecar_payload(recipe, prepared.scene, calibration, mask,

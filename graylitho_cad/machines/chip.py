@@ -1,0 +1,76 @@
+"""Calibration chips for a machine: each chip fits one frame, as many chips as the levels need.
+
+The machine gives the pixel (its objective's), the canvas (its frame) and the largest level (its
+gray range). The squares are laid out as :func:`~graylitho_cad.exposure.chip.make_chip` does, with
+each square's level printed inside it at gray 0; when the levels do not fit in one frame they are
+dealt, in order, to chips 1, 2, ... of one frame each (``CHIP_1.tif``, ``CHIP_2.tif``, ...), each
+with its own orientation mark, manifest and sidecar.
+"""
+
+from __future__ import annotations
+
+import math
+
+from ..errors import MachineError
+from ..exposure.chip import Chip, default_levels, make_chip
+from .profile import MachineProfile
+
+
+def frame_capacity(profile: MachineProfile, *, size: float, gap: float, pixel: float) -> int:
+    """How many squares (besides the mark) one frame holds."""
+    fcols, frows = profile.frame
+    pitch = (size + gap) / pixel
+    cols = max(int(round((fcols - gap / pixel) // pitch)), 0)
+    rows = max(int(round((frows - gap / pixel) // pitch)), 0)
+    return cols * rows - 1
+
+
+def machine_chips(profile: MachineProfile, *, count: int | None = None,
+                  levels: list[int] | None = None, size: float = 100.0, gap: float = 20.0,
+                  pixel: float | None = None, order: str = "ascending",
+                  seed: int = 0) -> list[Chip]:
+    """The chips, one frame each, that carry ``levels`` (by default ``count`` levels, 50, from 1
+    to 150, or to the machine's highest level if lower), dealt in order to as few frames as hold
+    them, as evenly as possible.
+
+    Parameters
+    ----------
+    pixel : float, optional
+        Overrides the objective's pixel (µm); needed when the profile states none.
+
+    >>> from graylitho_cad.machines.profile import load_machine
+    >>> [len(c.squares) for c in machine_chips(load_machine("smartprint-uv-x10"))]
+    [25, 25]
+    """
+    profile.require_complete()
+    if profile.frame is None:
+        raise MachineError(f"{profile.label()} states no frame; a chip for it needs one")
+    pixel = pixel if pixel is not None else profile.pixel
+    if pixel is None:
+        raise MachineError(f"{profile.label()} states no pixel size; give --pixel")
+    g_max = profile.gray_range[1] if profile.gray_range else 255
+    if levels is None:
+        levels = default_levels(50 if count is None else count, 1, min(150, g_max))
+    elif count is not None and count != len(levels):
+        raise MachineError(f"chip: count={count} does not match the {len(levels)} levels given")
+    capacity = frame_capacity(profile, size=size, gap=gap, pixel=pixel)
+    if capacity < 1:
+        raise MachineError(f"chip: a {size:g} µm square with gap {gap:g} µm and the mark do not "
+                           f"fit in the {profile.frame[0]} x {profile.frame[1]} px frame of "
+                           f"{profile.label()}")
+    levels = [int(v) for v in levels]
+    if len(set(levels)) != len(levels):
+        repeated = next(v for v in levels if levels.count(v) > 1)
+        raise MachineError(f"chip: level {repeated} is given twice; levels must be distinct")
+    if order in ("ascending", "descending"):
+        levels = sorted(levels, reverse=order == "descending")
+    elif order == "shuffled":
+        import numpy as np
+
+        levels = [levels[i] for i in np.random.default_rng(seed).permutation(len(levels))]
+    n = math.ceil(len(levels) / capacity)
+    per = math.ceil(len(levels) / n)
+    canvas = (profile.frame[0] * pixel, profile.frame[1] * pixel)
+    return [make_chip(levels=levels[k:k + per], size=size, gap=gap, pixel=pixel, canvas=canvas,
+                      order=order, seed=seed, g_max=g_max, labels=True)
+            for k in range(0, len(levels), per)]

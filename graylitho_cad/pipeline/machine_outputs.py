@@ -1,0 +1,152 @@
+"""A rendering written for a machine: pre-flight against its profile, then one mask or its
+exposure fields (``STEM_rRR_cCC.EXT`` and ``STEM.fields.csv``) with a sidecar.
+
+The recipe's ``machine:`` (or ``--machine``) names the profile; ``fields:`` asks for a split (and
+so does a canvas larger than the machine's frame). The split works on the rendered, unmirrored gray
+levels; each field file is then mirrored as the recipe asks, like a single mask.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import MachineError
+from ..machines.fields import FieldGrid, manifest_text, plan_fields, split_fields
+from ..machines.preflight import check_limits
+from ..machines.profile import MachineProfile, load_machine
+
+
+def machine_for(settings, override: str | None = None) -> MachineProfile | None:
+    """The profile a recipe (or sweep) names, or ``override`` (``--machine``) if given; None
+    without either. A recipe's path is relative to the recipe; errors name its line."""
+    if override:
+        return load_machine(override, base_dir=Path.cwd(), where="--machine")
+    if not settings.machine:
+        return None
+    base = settings.source.parent if settings.source else None
+    return load_machine(settings.machine, base_dir=base, where=settings.machine_where)
+
+
+def field_grid_for(recipe, profile: MachineProfile | None) -> FieldGrid | None:
+    """The exposure fields of a recipe on a machine: asked for with ``fields:``, or needed
+    because the canvas is larger than the frame; None when the canvas is one mask."""
+    rows, cols = recipe.canvas.shape
+    wanted = recipe.fields is not None
+    if profile is None or profile.frame is None:
+        if wanted:
+            raise MachineError(f"{recipe.machine_where}: fields: needs a machine whose profile "
+                               f"states its frame (machine: NAME or --machine)")
+        return None
+    fcols, frows = profile.frame
+    if not wanted and cols <= fcols and rows <= frows:
+        return None
+    overlap = float((recipe.fields or {}).get("overlap", 0.0))
+    return plan_fields((rows, cols), profile.frame, overlap=overlap, pixel=recipe.canvas.pixel)
+
+
+def field_paths(mask: str | os.PathLike, grid: FieldGrid) -> tuple[list[Path], Path]:
+    """Every field file the grid can write, and the manifest ``STEM.fields.csv``."""
+    mask = Path(mask)
+    names = [mask.with_name(f"{mask.stem}_r{r:02d}_c{c:02d}{mask.suffix}")
+             for r in range(grid.counts[0]) for c in range(grid.counts[1])]
+    return names, mask.with_name(f"{mask.stem}.fields.csv")
+
+
+def check_machine_outputs(mask, grid: FieldGrid | None, *, depth=None, preview=None,
+                          profile_plot=None, force: bool = False) -> None:
+    """Refuse, before any work, outputs that exist (without ``force``) or clash."""
+    from ..io.atomic import check_outputs_writable
+    from ..io.mask_file import mask_format
+    from .render_recipe import check_outputs, sidecar_path
+
+    if grid is None:
+        check_outputs(mask, depth=depth, preview=preview, force=force)
+        extra = [profile_plot] if profile_plot else []
+    else:
+        mask_format(mask)
+        files, manifest = field_paths(mask, grid)
+        extra = [*files, manifest, sidecar_path(mask),
+                 *(p for p in (depth, preview, profile_plot) if p)]
+    if extra:
+        check_outputs_writable(extra, force=force, names="the masks, manifest, sidecar, depth "
+                                                         "map, preview and profile plot")
+
+
+def preflight(rendering, mask, profile: MachineProfile, grid: FieldGrid | None) -> None:
+    """Every limit of ``profile`` the rendered mask (or each of its fields) breaks, at once."""
+    from ..io.mask_file import mask_format
+
+    recipe, gray = rendering.recipe, rendering.gray
+    lit = gray[gray > 0]
+    rows, cols = grid.frame if grid is not None else gray.shape
+    check_limits(profile, what=f"{Path(mask).name}" + (" (each field)" if grid else ""),
+                 rows=rows, cols=cols, pixel=recipe.canvas.pixel, bits=8 * gray.itemsize,
+                 gray_low=int(lit.min()) if lit.size else None,
+                 gray_high=int(gray.max()) if gray.size else None,
+                 file_format=mask_format(mask), mirror=recipe.mirror)
+
+
+def write_fields(rendering, mask, profile: MachineProfile, grid: FieldGrid, *, depth=None,
+                 preview=None, force: bool = False) -> dict:
+    """Split the rendering into exposure fields and write them, the manifest and the sidecar
+    (and the whole design's depth map and preview, if asked). Returns the sidecar's content."""
+    from ..exposure.mask import mirrored
+    from ..io.atomic import write_bytes
+    from ..io.mask_file import write_mask
+    from ..io.sidecar import file_sha256, write_sidecar
+    from ..io.tiff import write_tiff
+    from .render_recipe import sidecar_path, sidecar_payload
+
+    recipe, calibration = rendering.recipe, rendering.calibration
+    mask = Path(mask)
+    pixel = recipe.canvas.pixel
+    fields = split_fields(rendering.gray, grid, profile.response(calibration.g_max))
+    _, manifest = field_paths(mask, grid)
+    written = []
+    for f in fields:
+        if f.black:
+            continue
+        path = mask.with_name(f.name(mask.stem, mask.suffix))
+        write_mask(path, mirrored(f.gray, recipe.mirror), pixel=pixel, force=force)
+        written.append((f, path))
+    write_bytes(manifest, manifest_text(fields, stem=mask.stem, suffix=mask.suffix).encode(),
+                force=force)
+    if depth:
+        write_tiff(depth, rendering.depth.astype(np.float32), pixel=pixel, force=force)
+    if preview:
+        _preview(rendering, preview, force=force)
+    payload = sidecar_payload(recipe, rendering.scene, calibration, manifest,
+                              gray_range=(int(rendering.gray.min()), int(rendering.gray.max())),
+                              depth=depth, preview=preview, warnings=rendering.warnings)
+    rows, cols = rendering.gray.shape
+    payload["image"] = {
+        "file": None, "rows": rows, "cols": cols, "bits": recipe.bits, "pixel_um": pixel,
+        "gray_min": int(rendering.gray.min()), "gray_max": int(rendering.gray.max()),
+        "layout": f"{grid.counts[0]} x {grid.counts[1]} exposure fields of "
+                  f"{grid.frame[1]} x {grid.frame[0]} px"}
+    payload["fields"] = {
+        "manifest": manifest.name, "sha256": file_sha256(manifest),
+        "rows": grid.counts[0], "cols": grid.counts[1],
+        "frame_px": [grid.frame[1], grid.frame[0]], "overlap_um": grid.overlap * pixel,
+        "blend": (recipe.fields or {}).get("blend", "linear"),
+        "files": [{"file": p.name, "row": f.row, "col": f.col, "x": f.x, "y": f.y,
+                   "sha256": file_sha256(p)} for f, p in written],
+        "skipped_black": [f.name(mask.stem, mask.suffix) for f in fields if f.black]}
+    payload["machine"] = profile.describe()
+    write_sidecar(sidecar_path(mask), payload, force=force)
+    return payload
+
+
+def _preview(rendering, preview, *, force: bool) -> None:
+    from ..io.preview import write_preview
+
+    recipe, calibration = rendering.recipe, rendering.calibration
+    name = recipe.source.name if recipe.source else "recipe"
+    write_preview(preview, rendering.gray, pixel=recipe.canvas.pixel, force=force,
+                  g_max=calibration.g_max, level_table=calibration.level_table(),
+                  depth=rendering.depth, calibration=calibration.describe(),
+                  title=f"{name}: {recipe.polarity}, max_depth {recipe.max_depth:g} µm, "
+                        f"mirror {recipe.mirror} (preview shows the unmirrored design)")
