@@ -25,9 +25,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="store_true", help="print the version and exit")
     commands = parser.add_subparsers(dest="command", metavar="COMMAND")
 
-    from . import calibrate, chip, render, shapes, sweep
+    from . import calibrate, chip, machines, render, shapes, sweep
 
-    for command in (render, shapes, sweep, chip, calibrate):
+    for command in (render, shapes, sweep, chip, calibrate, machines):
         command.register(commands)
     return parser
 

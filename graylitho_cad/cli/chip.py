@@ -56,14 +56,19 @@ def register(subparsers) -> argparse.ArgumentParser:
                         "or an explicit list")
     p.add_argument("--size", default="100", help="square side (default 100 µm)")
     p.add_argument("--gap", default="20", help="space between squares (default 20 µm)")
-    p.add_argument("--pixel", default="0.5", help="pixel size (default 0.5 µm)")
+    p.add_argument("--pixel", help="pixel size (default 0.5 µm, or the machine's)")
     p.add_argument("--canvas", nargs=2, metavar=("W", "H"),
                    help="canvas size (default 960 540 µm, grown if the squares do not fit)")
     p.add_argument("--order", default="ascending",
                    help="ascending, descending or shuffled (default ascending)")
     p.add_argument("--seed", type=int, default=0, help="seed of --order shuffled (default 0)")
-    p.add_argument("--g-max", type=int, default=255,
+    p.add_argument("--g-max", type=int,
                    help="largest gray level, the mark's (default 255; > 255 writes 16 bits)")
+    p.add_argument("--machine", metavar="NAME|PROFILE.yaml",
+                   help="chips for a machine: its pixel, frame and gray range; each chip fits "
+                        "one frame (CHIP_1.tif, CHIP_2.tif, ... when the levels need several), "
+                        "each square's level printed in it, with a sidecar JSON")
+    p.add_argument("--preview", metavar="P.png", help="also write a PNG preview (--machine)")
     p.add_argument("--force", action="store_true", help="overwrite existing outputs")
     p.set_defaults(func=chip_command)
     return p
@@ -75,10 +80,18 @@ def chip_command(args: argparse.Namespace) -> int:
     from ..units import parse_length
 
     levels = parse_levels(args.levels, count=args.count) if args.levels else None
+    if args.machine:
+        return _machine_chip(args, levels)
+    if args.preview:
+        from ..errors import UsageError
+
+        raise UsageError("--preview goes with --machine (a plain chip writes its mask and "
+                         "manifest)")
     canvas = tuple(parse_length(v) for v in args.canvas) if args.canvas else None
     chip = make_chip(count=args.count, levels=levels, size=parse_length(args.size),
-                     gap=parse_length(args.gap), pixel=parse_length(args.pixel), canvas=canvas,
-                     order=args.order, seed=args.seed, g_max=args.g_max)
+                     gap=parse_length(args.gap), pixel=parse_length(args.pixel or "0.5"),
+                     canvas=canvas, order=args.order, seed=args.seed,
+                     g_max=255 if args.g_max is None else args.g_max)
     tif, manifest = write_chip(chip, args.output, manifest=args.manifest, force=args.force)
     grays = [s.gray for s in chip.squares]
     rows, cols = chip.image.shape
@@ -88,3 +101,34 @@ def chip_command(args: argparse.Namespace) -> int:
           f" orientation mark: L at gray {chip.g_max}, top-left")
     print(f"wrote {tif} and {manifest}")
     return 0
+
+
+def _machine_chip(args: argparse.Namespace, levels) -> int:
+    """``graylitho chip --machine``: chips that each fit one frame of the machine."""
+    from ..errors import UsageError
+    from ..machines.chip import machine_chips, write_machine_chips
+    from ..machines.profile import load_machine
+    from ..units import parse_length
+
+    if args.canvas:
+        raise UsageError("--canvas and --machine: the machine's frame is the canvas")
+    profile = load_machine(args.machine, where="--machine")
+    pixel = parse_length(args.pixel) if args.pixel else None
+    if args.g_max is not None:
+        raise UsageError("--g-max and --machine: the machine's gray range gives the levels")
+    chips = machine_chips(profile, count=args.count, levels=levels, size=parse_length(args.size),
+                          gap=parse_length(args.gap), pixel=pixel, order=args.order,
+                          seed=args.seed)
+    paths = write_machine_chips(chips, profile, args.output, manifest=args.manifest,
+                                preview=args.preview, force=args.force)
+    for chip, files in zip(chips, paths):
+        grays = [s.gray for s in chip.squares]
+        rows, cols = chip.image.shape
+        print(f"chip {files['tif'].name} for {profile.name}: {len(grays)} squares of "
+              f"{chip.squares[0].size:g} µm, gray {min(grays)}..{max(grays)}, grid "
+              f"{chip.grid[0]} x {chip.grid[1]}, {cols} x {rows} px at {chip.pixel:g} µm (one "
+              f"frame), levels printed at gray 0")
+    names = [p.name for files in paths for p in files.values() if p]
+    print(f"wrote {', '.join(names)}")
+    return 0
+

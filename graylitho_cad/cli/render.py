@@ -101,7 +101,7 @@ def _machine_render(args: argparse.Namespace, recipe=None) -> int:
     rendering = render(recipe, keep=keep, workers=args.workers, scheduler=args.scheduler,
                        cache=not args.no_cache)
     if profile is not None:
-        preflight(rendering, args.output, profile, grid)
+        preflight(recipe, rendering.gray, args.output, profile, grid)
     if grid is not None:
         sidecar = write_fields(rendering, args.output, profile, grid, depth=args.depth,
                                preview=args.preview, force=args.force)

@@ -29,6 +29,9 @@ def register(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--depth", metavar="D.tif", help="also write the depth map, float32 µm")
     p.add_argument("--preview", metavar="P.png", help="also write a PNG preview")
     p.add_argument("--force", action="store_true", help="overwrite existing outputs")
+    p.add_argument("--machine", metavar="NAME|PROFILE.yaml",
+                   help="check the chip against a machine profile before writing (overrides "
+                        "the recipe's machine:)")
     p.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
     p.set_defaults(func=sweep_command)
     return p
@@ -41,7 +44,15 @@ def sweep_command(args: argparse.Namespace) -> int:
 
     check_sweep_outputs(args.output, manifest=args.manifest, depth=args.depth,
                         preview=args.preview, force=args.force)
-    rendering = render_sweep(load_sweep(args.recipe))
+    sweep = load_sweep(args.recipe)
+    from ..pipeline.machine_outputs import machine_for, preflight
+
+    profile = machine_for(sweep, args.machine)
+    if profile is not None:
+        profile.require_complete()
+    rendering = render_sweep(sweep)
+    if profile is not None:
+        preflight(sweep, rendering.gray, args.output, profile, None)
     for warning in rendering.warnings:
         print(f"graylitho: warning: {warning}", file=sys.stderr)
     sidecar = write_sweep(rendering, args.output, manifest=args.manifest, depth=args.depth,

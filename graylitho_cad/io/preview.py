@@ -82,7 +82,8 @@ def depth_of_levels(gray: np.ndarray, level_table) -> np.ndarray:
 
 def render_preview(gray: np.ndarray, *, pixel: float, g_max: int,
                    level_table: tuple[np.ndarray, np.ndarray], title: str = "",
-                   depth: np.ndarray | None = None, calibration: dict | None = None) -> bytes:
+                   depth: np.ndarray | None = None, calibration: dict | None = None,
+                   quantity: str = "developed depth", unit: str | None = None) -> bytes:
     """PNG bytes: the developed depth in false colour, an orientation mark (x right, y up, at
     the design's lower-left corner), and below it a scale bar, a depth colour bar and the
     calibration's name (and whether it is illustrative).
@@ -102,6 +103,8 @@ def render_preview(gray: np.ndarray, *, pixel: float, g_max: int,
         The design depth, µm, shown instead.
     calibration : dict, optional
         The calibration's ``describe()``: its ``name`` and ``illustrative`` flag are printed.
+    quantity, unit : str
+        What the colours show and its unit (µm by default), for the colour bar.
     """
     from PIL import Image, ImageDraw
 
@@ -116,6 +119,7 @@ def render_preview(gray: np.ndarray, *, pixel: float, g_max: int,
                              Image.Resampling.BOX)
     picture = Image.fromarray(false_colour(np.asarray(image, dtype=np.float64), top), "RGB")
     font, um = _font(13), micro()
+    shown_unit = um if unit is None else unit
     band = 92
     width = max(picture.width, 640)
     canvas = Image.new("RGB", (width, picture.height + band), (40, 40, 40))
@@ -136,10 +140,10 @@ def render_preview(gray: np.ndarray, *, pixel: float, g_max: int,
     for value in (0.0, top / 2, top):
         x = x0 + round(value / top * (bar_w - 1)) if top > 0 else x0
         draw.line([x, y + 12, x, y + 16], fill=(255, 255, 255))
-        label = f"{value:.3g} {um}"
+        label = f"{value:.3g} {shown_unit}".rstrip()
         draw.text((max(0, min(x - 15, width - 70)), y + 18), label, fill=(255, 255, 255),
                   font=font)
-    draw.text((x0 - 130, y), "developed depth:", fill=(255, 255, 255), font=font)
+    draw.text((x0 - 10, y), f"{quantity}:", fill=(255, 255, 255), font=font, anchor="ra")
     line = y + 38
     if calibration:
         name = calibration.get("name", calibration.get("kind", "?"))

@@ -74,3 +74,75 @@ def machine_chips(profile: MachineProfile, *, count: int | None = None,
     return [make_chip(levels=levels[k:k + per], size=size, gap=gap, pixel=pixel, canvas=canvas,
                       order=order, seed=seed, g_max=g_max, labels=True)
             for k in range(0, len(levels), per)]
+
+
+def chip_paths(out, count: int, *, manifest=None, preview=None) -> list[dict]:
+    """The files of each chip: ``tif``, ``manifest``, ``sidecar`` and ``preview`` (or None).
+    One chip keeps the names given; several get ``_1``, ``_2``, ... before the suffix."""
+    from pathlib import Path
+
+    def numbered(path, k):
+        path = Path(path)
+        return path if count == 1 else path.with_name(f"{path.stem}_{k}{path.suffix}")
+
+    out = Path(out)
+    manifest = Path(manifest) if manifest else out.with_suffix(".csv")
+    return [{"tif": numbered(out, k), "manifest": numbered(manifest, k),
+             "sidecar": numbered(out.with_suffix(".json"), k),
+             "preview": numbered(preview, k) if preview else None}
+            for k in range(1, count + 1)]
+
+
+def write_machine_chips(chips: list[Chip], profile: MachineProfile, out, *, manifest=None,
+                        preview=None, force: bool = False) -> list[dict]:
+    """Check every chip against the machine and every output, then write each chip's mask,
+    manifest, sidecar JSON and (if asked) preview. Returns the file sets."""
+    import numpy as np
+
+    from .._version import __version__
+    from ..exposure.chip import write_chip
+    from ..io.atomic import check_outputs_writable
+    from ..io.mask_file import mask_format
+    from ..io.preview import write_preview
+    from ..io.sidecar import file_sha256, write_sidecar
+    from .preflight import check_limits
+
+    paths = chip_paths(out, len(chips), manifest=manifest, preview=preview)
+    for k, (chip, files) in enumerate(zip(chips, paths), start=1):
+        rows, cols = chip.image.shape
+        lit = chip.image[chip.image > 0]
+        check_limits(profile, what=files["tif"].name, rows=rows, cols=cols, pixel=chip.pixel,
+                     bits=8 * chip.image.itemsize, gray_low=int(lit.min()),
+                     gray_high=int(chip.image.max()), file_format=mask_format(files["tif"]))
+    check_outputs_writable([p for files in paths for p in files.values() if p], force=force,
+                           names="the chip masks, manifests, sidecars and previews")
+    for k, (chip, files) in enumerate(zip(chips, paths), start=1):
+        write_chip(chip, files["tif"], manifest=files["manifest"], force=force)
+        if files["preview"]:
+            g = np.arange(chip.g_max + 1)
+            write_preview(files["preview"], chip.image, pixel=chip.pixel, force=force,
+                          g_max=chip.g_max, level_table=(g, g), quantity="gray level", unit="",
+                          title=f"calibration chip {k} of {len(chips)} for {profile.name}: "
+                                f"colour = gray level (no calibration yet); each square's "
+                                f"level printed in it at gray 0")
+        rows, cols = chip.image.shape
+        payload = {
+            "graylitho_cad": __version__,
+            "chip": {"number": k, "of": len(chips), "file": files["tif"].name,
+                     "sha256": file_sha256(files["tif"]), "rows": rows, "cols": cols,
+                     "pixel_um": chip.pixel, "g_max": chip.g_max,
+                     "canvas_um": list(chip.canvas), "grid": list(chip.grid),
+                     "mark_um": list(chip.mark)},
+            "labels": {"font": "5 x 7 dots (graylitho_cad.design.labels)", "gray": 0,
+                       "stroke_px": chip.label_stroke,
+                       "place": "top-left corner of each square, two dots in"},
+            "manifest_file": files["manifest"].name,
+            "preview_file": files["preview"].name if files["preview"] else None,
+            "squares": [{"id": s.id, "gray": s.gray, "x": s.x, "y": s.y, "size": s.size}
+                        for s in chip.squares],
+            "machine": profile.describe(),
+            "orientation": {"row0": "top (largest y)", "col0": "left (x = 0)",
+                            "mark": "L at gray g_max in the top-left cell"},
+        }
+        write_sidecar(files["sidecar"], payload, force=force)
+    return paths

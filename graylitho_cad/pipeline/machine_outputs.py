@@ -37,8 +37,9 @@ def field_grid_for(recipe, profile: MachineProfile | None) -> FieldGrid | None:
     wanted = recipe.fields is not None
     if profile is None or profile.frame is None:
         if wanted:
-            raise MachineError(f"{recipe.machine_where}: fields: needs a machine whose profile "
-                               f"states its frame (machine: NAME or --machine)")
+            where = f"{recipe.source}: " if recipe.source else ""
+            raise MachineError(f"{where}fields: needs a machine whose profile states its frame "
+                               f"(machine: NAME or --machine)")
         return None
     fcols, frows = profile.frame
     if not wanted and cols <= fcols and rows <= frows:
@@ -75,11 +76,12 @@ def check_machine_outputs(mask, grid: FieldGrid | None, *, depth=None, preview=N
                                                          "map, preview and profile plot")
 
 
-def preflight(rendering, mask, profile: MachineProfile, grid: FieldGrid | None) -> None:
-    """Every limit of ``profile`` the rendered mask (or each of its fields) breaks, at once."""
+def preflight(recipe, gray: np.ndarray, mask, profile: MachineProfile,
+              grid: FieldGrid | None) -> None:
+    """Every limit of ``profile`` the rendered mask (or each of its fields) breaks, at once.
+    ``recipe`` is the Recipe or Sweep, ``gray`` its rendered levels."""
     from ..io.mask_file import mask_format
 
-    recipe, gray = rendering.recipe, rendering.gray
     lit = gray[gray > 0]
     rows, cols = grid.frame if grid is not None else gray.shape
     check_limits(profile, what=f"{Path(mask).name}" + (" (each field)" if grid else ""),
