@@ -144,3 +144,27 @@ def test_render_for_the_machine_and_machines_command(tmp_path, capsys):
     shown = capsys.readouterr().out
     assert "objective x10 (in use): 0.5 µm per pixel" in shown
     assert "not stated (left out, not guessed): response, mirror, psf" in shown
+
+
+def test_python_render_checks_the_machine_name(tmp_path):
+    from graylitho_cad.design.recipe import load_recipe
+    from graylitho_cad.pipeline.render_recipe import render
+
+    recipe = tmp_path / "r.yaml"
+    recipe.write_text(RECIPE.replace("MACHINE", "nowhere/profile.yaml"))
+    with pytest.raises(MachineError, match=r"r.yaml, line 3: machine: machine profile .*"
+                                           r"nowhere/profile.yaml does not exist"):
+        render(load_recipe(recipe))
+
+
+def test_sweep_preflight(tmp_path, capsys):
+    shapes = Path(__file__).resolve().parent.parent / "shapes"
+    profile = tmp_path / "tiny.yaml"
+    profile.write_text("name: tiny\nframe: {value: [100, 100], source: test}\n")
+    out = tmp_path / "s.tif"
+    assert main(["sweep", str(shapes / "sweep-lens-sag.yaml"), "-o", str(out), "--machine",
+                 str(profile)]) == 2
+    err = capsys.readouterr().err
+    assert "s.tif breaks a limit of machine tiny: the mask is " in err
+    assert "larger than the 100 x 100 px frame" in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["tiny.yaml"]

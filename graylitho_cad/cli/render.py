@@ -102,15 +102,23 @@ def _machine_render(args: argparse.Namespace, recipe=None) -> int:
                        cache=not args.no_cache)
     if profile is not None:
         preflight(recipe, rendering.gray, args.output, profile, grid)
+    plot_png = _profile_plot(rendering, line, profile=profile) if plot else None
     if grid is not None:
         sidecar = write_fields(rendering, args.output, profile, grid, depth=args.depth,
                                preview=args.preview, force=args.force)
     else:
         sidecar = write_outputs(rendering, args.output, depth=args.depth, preview=args.preview,
                                 force=args.force)
+        if profile is not None:  # the sidecar also names the machine checked against
+            from ..io.sidecar import write_sidecar
+            from ..pipeline.render_recipe import sidecar_path
+
+            sidecar["machine"] = profile.describe()
+            write_sidecar(sidecar_path(args.output), sidecar, force=True)
     if plot:
-        _write_profile_plot(rendering, line, plot, force=args.force,
-                            psf=profile.psf() if profile is not None else None)
+        from ..io.atomic import write_bytes
+
+        write_bytes(plot, plot_png, force=args.force)
     for warning in rendering.warnings:
         print(f"graylitho: warning: {warning}", file=sys.stderr)
     if not args.quiet:
@@ -144,14 +152,18 @@ def _parse_line(text: str) -> tuple[float, float, float, float]:
     return x0, y0, x1, y1
 
 
-def _write_profile_plot(rendering, line, path, *, force: bool, psf=None) -> None:
+def _profile_plot(rendering, line, *, profile=None) -> bytes:
+    """The PNG of the design's cross-section along ``line`` and the predicted depth (with the
+    machine's gray response and point spread when its profile states them)."""
     from ..exposure.forward import ForwardModel
-    from ..io.preview import write_profile_plot
+    from ..io.preview import render_profile_plot
 
     recipe = rendering.recipe
+    psf = profile.psf() if profile is not None else None
+    response = profile.response(rendering.calibration.g_max) if profile is not None else None
     predicted = ForwardModel(rendering.calibration, recipe.canvas.pixel, psf=psf,
-                             tone=recipe.tone).predict(rendering.gray)
-    write_profile_plot(path, rendering.depth, line=line, pixel=recipe.canvas.pixel,
-                       max_depth=recipe.max_depth, predicted=predicted, force=force,
-                       title=f"{recipe.source.name if recipe.source else 'recipe'}: "
-                             f"cross-section")
+                             response=response, tone=recipe.tone).predict(rendering.gray)
+    return render_profile_plot(rendering.depth, line=line, pixel=recipe.canvas.pixel,
+                               max_depth=recipe.max_depth, predicted=predicted,
+                               title=f"{recipe.source.name if recipe.source else 'recipe'}: "
+                                     f"cross-section")

@@ -178,26 +178,63 @@ def split_fields(gray: np.ndarray, grid: FieldGrid, response) -> list[ExposureFi
         raise ValueError(f"split_fields: gray is {gray.shape}, the grid is for {grid.design}")
     levels = response.levels()
     dtype = gray_dtype(response.g_max)
-    remaining = response.exposure(gray)
-    weight_left = np.ones(gray.shape)
+    remaining = response.exposure(gray) if grid.overlap else None
+    weight_left = np.ones(gray.shape) if grid.overlap else None
     out = []
     for row in range(grid.counts[0]):
         for col in range(grid.counts[1]):
             design_at, field_at = _windows(grid, row, col)
             image = np.zeros(grid.frame, dtype=dtype)
-            if design_at[0].stop > design_at[0].start and design_at[1].stop > design_at[1].start:
-                w = np.outer(grid.weights(0, row)[field_at[0]], grid.weights(1, col)[field_at[1]])
-                left = weight_left[design_at]
+            image[field_at] = gray[design_at]  # weight 1 inside: the design's own levels
+            wy, wx = grid.weights(0, row), grid.weights(1, col)
+            for rows, cols in _blended_blocks(wy, wx, field_at):
+                r0, c0 = grid.top_left(row, col)
+                at = (slice(rows.start + r0, rows.stop + r0), slice(cols.start + c0,
+                                                                    cols.stop + c0))
+                w = np.outer(wy[rows], wx[cols])
+                left = weight_left[at]
                 last = left - w <= 1e-9
                 share = np.where(last, 1.0, w / np.where(last, 1.0, left))
-                level = _nearest_level(remaining[design_at] * share, levels)
-                level = np.where(w == 1.0, gray[design_at], level).astype(dtype)
-                image[field_at] = level
-                remaining[design_at] -= levels[level]
-                weight_left[design_at] = np.where(last, 0.0, left - w)
+                level = _nearest_level(remaining[at] * share, levels)
+                level = np.where(w == 1.0, gray[at], level).astype(dtype)
+                image[rows, cols] = level
+                remaining[at] -= levels[level]
+                weight_left[at] = np.where(last, 0.0, left - w)
             x, y = grid.centre(row, col)
             out.append(ExposureField(row, col, image, x, y))
     return out
+
+
+def _blended_blocks(wy: np.ndarray, wx: np.ndarray, field_at) -> list[tuple[slice, slice]]:
+    """Disjoint blocks (field slices, within ``field_at``) that cover every pixel of the field
+    whose weight is below 1: bands of rows, then bands of columns between them."""
+    rows, cols = field_at
+    if rows.stop <= rows.start or cols.stop <= cols.start:
+        return []
+    low_r = np.flatnonzero(wy[rows] < 1.0) + rows.start
+    low_c = np.flatnonzero(wx[cols] < 1.0) + cols.start
+    blocks = []
+    row_bands = _runs(low_r)
+    for band in row_bands:
+        blocks.append((band, cols))
+    # Columns bands, over the rows not in a row band.
+    free = np.ones(rows.stop - rows.start, dtype=bool)
+    for band in row_bands:
+        free[band.start - rows.start:band.stop - rows.start] = False
+    for rband in _runs(np.flatnonzero(free) + rows.start):
+        for cband in _runs(low_c):
+            blocks.append((rband, cband))
+    return blocks
+
+
+def _runs(index: np.ndarray) -> list[slice]:
+    """Consecutive runs of sorted indices, as slices."""
+    if not index.size:
+        return []
+    breaks = np.flatnonzero(np.diff(index) > 1)
+    starts = np.concatenate(([index[0]], index[breaks + 1]))
+    stops = np.concatenate((index[breaks] + 1, [index[-1] + 1]))
+    return [slice(int(a), int(b)) for a, b in zip(starts, stops)]
 
 
 def field_exposure_sum(fields: list[ExposureField], grid: FieldGrid, response) -> np.ndarray:

@@ -83,6 +83,11 @@ def prepare(recipe: Recipe, *, calibration: Calibration | None = None,
     """
     timings: dict[str, float] = {}
     start = time.perf_counter()
+    if recipe.machine:  # an unknown machine or a bad profile fails here, naming its line
+        from ..machines.profile import load_machine
+
+        load_machine(recipe.machine, where=recipe.machine_where,
+                     base_dir=recipe.source.parent if recipe.source else None)
     calibration = calibration or calibration_for(recipe)
     scene = Scene.build(recipe.shapes, tolerance=recipe.tolerance, cache=cache)
     timings.update(scene.timings)

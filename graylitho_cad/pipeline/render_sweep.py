@@ -170,7 +170,8 @@ def write_sweep(rendering: SweepRendering, mask: str | Path, *, manifest=None, d
     if preview:
         name = sweep.source.name if sweep.source else "sweep"
         write_preview(preview, rendering.gray, pixel=p, force=force, g_max=default.g_max,
-                      level_table=default.level_table(),
+                      level_table=default.level_table(), depth=rendering.depth,
+                      calibration=default.describe(),
                       title=f"{name}: {len(the_plan.cells)} cells, max_depth "
                             f"{sweep.max_depth:g} um, gray bar: {sweep.calibration}")
     payload = {
