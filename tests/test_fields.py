@@ -141,8 +141,7 @@ def test_field_round_trip_through_the_cli(tmp_path):
     again.mkdir()
     assert main(["render", str(recipe), "-o", str(again / "die.tif"), "-q"]) == 0
     for path in sorted(out.iterdir()):
-        if path.name != "die.json":
-            assert (again / path.name).read_bytes() == path.read_bytes(), path.name
+        assert (again / path.name).read_bytes() == path.read_bytes(), path.name
 
 
 def test_fields_need_a_machine_with_a_frame(tmp_path, capsys):
@@ -169,3 +168,18 @@ def test_existing_fields_are_not_overwritten(tmp_path):
     assert main(["render", str(recipe), "-o", str(tmp_path / "die.tif")]) == 2
     assert (tmp_path / "die_r01_c01.tif").read_bytes() == b"keep"
     assert not (tmp_path / "die.fields.csv").exists()
+
+
+def test_blended_levels_below_the_machine_range_are_refused(tmp_path, capsys):
+    _write_inputs(tmp_path)
+    (tmp_path / "small-dmd.yaml").write_text(MACHINE + "gray_range: {value: [40, 255], "
+                                                       "source: test}\n")
+    flat = RECIPE.replace("  - {type: ramp, at: [30, 25], size: [50, 30], height: 10}\n"
+                          "  - {type: cone, at: [60, 40], radius: 6, height: 9}\n",
+                          "  - {type: cube, at: [35, 25], size: [70, 50, 5]}\n")
+    (tmp_path / "die.yaml").write_text(flat)
+    assert main(["render", str(tmp_path / "die.yaml"), "-o", str(tmp_path / "die.tif")]) == 2
+    err = capsys.readouterr().err
+    assert "die.tif (the blended fields) breaks a limit of machine small-dmd: gray level " in err
+    assert "is below the machine's lowest level 40" in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["die.yaml", "small-dmd.yaml"]

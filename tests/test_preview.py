@@ -77,3 +77,9 @@ def test_profile_plot_is_deterministic():
     depth = np.tile(np.linspace(0, 8, 80), (20, 1))
     options = dict(line=(0.0, 5.0, 40.0, 5.0), pixel=0.5, max_depth=10.0, predicted=depth * 0.9)
     assert render_profile_plot(depth, **options) == render_profile_plot(depth, **options)
+
+
+def test_profile_plot_of_a_line_off_the_canvas():
+    depth = np.ones((20, 40))
+    png = render_profile_plot(depth, line=(-10.0, -10.0, -5.0, -5.0), pixel=0.5, max_depth=2.0)
+    assert Image.open(io.BytesIO(png)).size == (900, 420)

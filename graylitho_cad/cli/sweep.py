@@ -48,6 +48,11 @@ def sweep_command(args: argparse.Namespace) -> int:
     from ..pipeline.machine_outputs import machine_for, preflight
 
     profile = machine_for(sweep, args.machine)
+    if sweep.fields is not None:
+        from ..errors import UsageError
+
+        raise UsageError(f"{args.recipe}: fields: splits a render into exposure fields; a sweep "
+                         f"chip is written whole (lay it out to fit the machine's frame)")
     if profile is not None:
         profile.require_complete()
     rendering = render_sweep(sweep)

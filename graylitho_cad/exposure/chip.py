@@ -265,7 +265,9 @@ def _draw_level(image: np.ndarray, gray: int, r0: int, c0: int, stroke: int, sid
     """Draw ``gray`` as gray-0 dots ``stroke`` px square, top-left at (r0, c0)."""
     dots = level_glyphs(str(gray))
     if (dots.shape[1] + 4) * stroke > side or (dots.shape[0] + 4) * stroke > side:
-        raise CanvasError(f"chip: the label {gray} does not fit in a {side} px square")
+        raise CanvasError(f"chip: the label {gray} ({dots.shape[1]} x 7 dots of {stroke} px, "
+                          f"with a 2-dot margin) does not fit in a {side} px square; use "
+                          f"larger squares")
     block = np.kron(dots, np.ones((stroke, stroke), dtype=bool))
     window = image[r0:r0 + block.shape[0], c0:c0 + block.shape[1]]
     window[block] = 0

@@ -148,7 +148,7 @@ def render_preview(gray: np.ndarray, *, pixel: float, g_max: int,
     if calibration:
         name = calibration.get("name", calibration.get("kind", "?"))
         if calibration.get("kind") == "linear":
-            state = "linear, not measured"
+            state = "not measured"
         elif calibration.get("illustrative"):
             state = "illustrative, not a measurement"
         else:
@@ -208,18 +208,18 @@ def render_profile_plot(depth: np.ndarray, *, line: tuple[float, float, float, f
     from PIL import Image, ImageDraw
 
     u, design = line_samples(depth, line, pixel=pixel)
-    curves = [("design", design, (80, 160, 255))]
+    curves = [("design", design, (80, 160, 255), 5)]
     if predicted is not None:
         curves.append(("predicted", line_samples(predicted, line, pixel=pixel)[1],
-                       (255, 140, 40)))
+                       (255, 140, 40), 2))
     font, um = _font(13), micro()
     width, height = 900, 420
     left, right, top, bottom = 80, 20, 56, 60
     canvas = Image.new("RGB", (width, height), (255, 255, 255))
     draw = ImageDraw.Draw(canvas)
     span_u = float(u[-1]) if u[-1] > 0 else 1.0
-    deepest = max(max_depth, *(float(np.nanmax(c)) for _, c, _ in curves
-                               if np.isfinite(c).any()))
+    deepest = max([max_depth, *(float(np.nanmax(c)) for _, c, _, _ in curves
+                                if np.isfinite(c).any())])
     z_low = -deepest * 1.05 if deepest > 0 else -1.0
     z_high = deepest * 0.05 if deepest > 0 else 0.1
 
@@ -239,11 +239,12 @@ def render_profile_plot(depth: np.ndarray, *, line: tuple[float, float, float, f
     draw.text((left + 200, height - 24), f"distance along the line ({um})", fill=(0, 0, 0),
               font=font)
     draw.text((8, 30), f"surface ({um}, unexposed top at 0)", fill=(0, 0, 0), font=font)
-    for k, (name, values, colour) in enumerate(curves):
+    for k, (name, values, colour, line_width) in enumerate(curves):
         points = [px(float(a), -float(b)) for a, b in zip(u, values) if np.isfinite(b)]
         if len(points) > 1:
-            draw.line(points, fill=colour, width=2)
-        draw.line([width - 200, 14 + 16 * k, width - 170, 14 + 16 * k], fill=colour, width=2)
+            draw.line(points, fill=colour, width=line_width)
+        draw.line([width - 200, 14 + 16 * k, width - 170, 14 + 16 * k], fill=colour,
+                  width=line_width)
         draw.text((width - 164, 6 + 16 * k), name, fill=(0, 0, 0), font=font)
     if title:
         x0, y0, x1, y1 = line

@@ -106,6 +106,11 @@ def write_fields(rendering, mask, profile: MachineProfile, grid: FieldGrid, *, d
     mask = Path(mask)
     pixel = recipe.canvas.pixel
     fields = split_fields(rendering.gray, grid, profile.response(calibration.g_max))
+    lows = [int(f.gray[f.gray > 0].min()) for f in fields if not f.black]
+    if lows:  # blending shares levels out: the fields' lowest level may be below the design's
+        check_limits(profile, what=f"{mask.name} (the blended fields)", rows=grid.frame[0],
+                     cols=grid.frame[1], pixel=pixel, bits=8 * rendering.gray.itemsize,
+                     gray_low=min(lows))
     _, manifest = field_paths(mask, grid)
     written = []
     for f in fields:
