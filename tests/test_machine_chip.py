@@ -73,8 +73,9 @@ def test_machine_chip_reruns_are_identical(tmp_path):
 
 def test_levels_above_the_range_are_refused_before_writing(tmp_path, capsys):
     profile = tmp_path / "m.yaml"
-    profile.write_text("name: m\nframe: {value: [800, 600], source: s}\nobjectives: {a: {value: 0.5, "
-                       "source: s}}\ngray_range: {value: [0, 200], source: s}\n")
+    profile.write_text("name: m\nframe: {value: [800, 600], source: s}\n"
+                       "objectives: {a: {value: 0.5, source: s}}\n"
+                       "gray_range: {value: [0, 200], source: s}\n")
     assert main(["chip", "--machine", str(profile), "--levels", "10,250", "-o",
                  str(tmp_path / "c.tif")]) == 2
     assert "level 250 is outside 1..200" in capsys.readouterr().err

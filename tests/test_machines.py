@@ -168,3 +168,18 @@ def test_sweep_preflight(tmp_path, capsys):
     assert "s.tif breaks a limit of machine tiny: the mask is " in err
     assert "larger than the 100 x 100 px frame" in err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["tiny.yaml"]
+
+
+@pytest.mark.parametrize("line, message", [
+    ("machine: 5", r"r.yaml, line 3: machine=5: Input should be a valid string"),
+    ("machine: ''", r"r.yaml, line 3: machine='': String should have at least 1 character"),
+    ("fields: {overlap: -2}", r"r.yaml, line 3: fields.overlap=-2 must be >= 0"),
+    ("fields: {overlp: 2}", r"r.yaml, line 3: unknown key 'fields.overlp'"),
+])
+def test_recipe_keys_are_validated_at_load(line, message):
+    from graylitho_cad.design.recipe import parse_recipe
+    from graylitho_cad.errors import RecipeError
+
+    text = RECIPE.replace("machine: MACHINE", line)
+    with pytest.raises(RecipeError, match=message):
+        parse_recipe(text, source="r.yaml")

@@ -131,4 +131,3 @@ def _machine_chip(args: argparse.Namespace, levels) -> int:
     names = [p.name for files in paths for p in files.values() if p]
     print(f"wrote {', '.join(names)}")
     return 0
-

@@ -19,7 +19,8 @@ def register(commands) -> argparse.ArgumentParser:
     render.add_argument("--depth", metavar="DEPTH.tif",
                         help="also write the depth map, float32 µm")
     render.add_argument("--preview", metavar="PREVIEW.png",
-                        help="also write a PNG preview with scale and gray bars")
+                        help="also write a PNG preview: depth in false colour, depth and "
+                             "scale bars")
     render.add_argument("--force", action="store_true", help="overwrite existing outputs")
     render.add_argument("--machine", metavar="NAME|PROFILE.yaml",
                         help="check the mask against a machine profile before writing (and "
@@ -62,7 +63,8 @@ def render_command(args: argparse.Namespace) -> int:
                                progress=not args.quiet, **options)
         warnings = sidecar["warnings"]
     else:
-        rendering = render(recipe, keep=("depth",) if args.depth or args.preview else (), **options)
+        keep = ("depth",) if args.depth or args.preview else ()
+        rendering = render(recipe, keep=keep, **options)
         warnings = rendering.warnings
         sidecar = write_outputs(rendering, args.output, depth=args.depth,
                                 preview=args.preview, force=args.force)

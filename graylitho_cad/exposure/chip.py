@@ -252,13 +252,10 @@ def make_chip(*, count: int | None = None, levels: list[int] | None = None, size
 
 def level_glyphs(text: str) -> np.ndarray:
     """The dots of ``text`` in the label font: (7, 6 n − 1) bool, True where a dot is lit."""
-    from ..design.labels import GLYPH_COLUMNS, GLYPHS
+    from ..design.labels import GLYPH_ROWS, GLYPHS
 
-    rows = []
-    for r in range(7):
-        rows.append(" ".join(GLYPHS[ch][r] for ch in text))
-    return np.array([[c == "#" for c in line] for line in rows], dtype=bool) \
-        .reshape(7, len(text) * (GLYPH_COLUMNS + 1) - 1)
+    lines = [".".join(GLYPHS[char][r] for char in text) for r in range(GLYPH_ROWS)]
+    return np.array([[dot == "#" for dot in line] for line in lines], dtype=bool)
 
 
 def _draw_level(image: np.ndarray, gray: int, r0: int, c0: int, stroke: int, side: int) -> None:
