@@ -58,3 +58,5 @@ class ScanError(GrayLithoError, ValueError):
 
 class MeasurementError(GrayLithoError, ValueError):
     """A comparison, recalibration or fit that the measured data cannot support."""
+class MachineError(GrayLithoError, ValueError):
+    """A machine profile that cannot be read, or a mask that breaks a machine's limits."""

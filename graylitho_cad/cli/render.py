@@ -19,7 +19,8 @@ def register(commands) -> argparse.ArgumentParser:
     render.add_argument("--depth", metavar="DEPTH.tif",
                         help="also write the depth map, float32 µm")
     render.add_argument("--preview", metavar="PREVIEW.png",
-                        help="also write a PNG preview with scale and gray bars")
+                        help="also write a PNG preview: depth in false colour, depth and "
+                             "scale bars")
     render.add_argument("--predicted", metavar="PREDICTED.tif",
                         help="also write the predicted depth, float32 µm (with the psf's blur "
                              "when one is known)")
@@ -29,6 +30,13 @@ def register(commands) -> argparse.ArgumentParser:
     render.add_argument("--correct", action="store_true",
                         help="proximity-correct the levels for the psf (as correction: true)")
     render.add_argument("--force", action="store_true", help="overwrite existing outputs")
+    render.add_argument("--machine", metavar="NAME|PROFILE.yaml",
+                        help="check the mask against a machine profile before writing (and "
+                             "split it into exposure fields if larger than the frame); "
+                             "overrides the recipe's machine:")
+    render.add_argument("--profile", nargs=2, metavar=("X0,Y0,X1,Y1", "PLOT.png"),
+                        help="also plot a cross-section of the design depth (and the predicted "
+                             "depth) along the line from (X0, Y0) to (X1, Y1), µm")
     render.add_argument("--tile", type=int, metavar="N",
                         help="render tile by tile into a tiled BigTIFF with N x N px tiles "
                              "(multiple of 16; automatic, 1024, above 64 Mpx)")
@@ -50,9 +58,13 @@ def render_command(args: argparse.Namespace) -> int:
 
     if args.workers < 1:
         raise UsageError(f"--workers {args.workers} must be >= 1")
+    if args.machine or args.profile:
+        return _machine_render(args)
     check_outputs(args.output, depth=args.depth, preview=args.preview, predicted=args.predicted,
                   force=args.force)
     recipe = load_recipe(args.recipe)
+    if recipe.machine or recipe.fields:
+        return _machine_render(args, recipe)
     options = {"workers": args.workers, "scheduler": args.scheduler, "cache": not args.no_cache,
                "psf": args.psf}
     if streams(recipe, args.tile):
@@ -65,7 +77,8 @@ def render_command(args: argparse.Namespace) -> int:
                                progress=not args.quiet, **options)
         warnings = sidecar["warnings"]
     else:
-        keep = tuple(k for k, v in (("depth", args.depth), ("predicted", args.predicted)) if v)
+        keep = tuple(k for k, v in (("depth", args.depth or args.preview),
+                                    ("predicted", args.predicted)) if v)
         rendering = render(recipe, keep=keep, correct=True if args.correct else None, **options)
         warnings = rendering.warnings
         sidecar = write_outputs(rendering, args.output, depth=args.depth,
@@ -100,3 +113,108 @@ def prediction_line(prediction: dict | None) -> str:
         parts.append(f"corrected: RMS {correction['before']['rms_um']:.3g} -> "
                      f"{correction['after']['rms_um']:.3g} µm")
     return "predicted depth error: " + "; ".join(parts)
+
+
+def _machine_render(args: argparse.Namespace, recipe=None) -> int:
+    """A render for a machine (pre-flight, exposure fields) or with a profile plot: in memory."""
+    from ..design.recipe import load_recipe
+    from ..errors import UsageError
+    from ..pipeline.machine_outputs import (check_machine_outputs, field_grid_for, machine_for,
+                                            preflight, write_fields)
+    from ..pipeline.render_recipe import render, write_outputs
+
+    line = _parse_line(args.profile[0]) if args.profile else None
+    plot = args.profile[1] if args.profile else None
+    recipe = recipe or load_recipe(args.recipe)
+    profile = machine_for(recipe, args.machine)
+    if profile is not None:
+        profile.require_complete()
+    grid = field_grid_for(recipe, profile)
+    if args.tile is not None:
+        raise UsageError("--tile renders one tiled BigTIFF; a render for a machine or with "
+                         "--profile is written in memory (leave --tile out)")
+    check_machine_outputs(args.output, grid, depth=args.depth, preview=args.preview,
+                          profile_plot=plot, force=args.force)
+    if grid is not None and (args.predicted or args.correct):
+        raise UsageError("--predicted and --correct work on one mask; a design split into "
+                         "exposure fields is predicted field by field with graylitho simulate")
+    if args.predicted:
+        from ..pipeline.render_recipe import check_outputs
+
+        check_outputs(args.output, predicted=args.predicted, force=args.force)
+    keep = tuple(k for k, v in (("depth", args.depth or args.preview or plot),
+                                ("predicted", args.predicted or plot)) if v)
+    rendering = render(recipe, keep=keep, workers=args.workers, scheduler=args.scheduler,
+                       cache=not args.no_cache, psf=args.psf, machine=profile,
+                       correct=True if args.correct else None)
+    if profile is not None:
+        preflight(recipe, rendering.gray, args.output, profile, grid)
+    plot_png = _profile_plot(rendering, line, profile=profile) if plot else None
+    if grid is not None:
+        sidecar = write_fields(rendering, args.output, profile, grid, depth=args.depth,
+                               preview=args.preview, force=args.force)
+    else:
+        sidecar = write_outputs(rendering, args.output, depth=args.depth, preview=args.preview,
+                                predicted=args.predicted, force=args.force)
+        if profile is not None:  # the sidecar also names the machine checked against
+            from ..io.sidecar import write_sidecar
+            from ..pipeline.render_recipe import sidecar_path
+
+            sidecar["machine"] = profile.describe()
+            write_sidecar(sidecar_path(args.output), sidecar, force=True)
+    if plot:
+        from ..io.atomic import write_bytes
+
+        write_bytes(plot, plot_png, force=args.force)
+    for warning in rendering.warnings:
+        print(f"graylitho: warning: {warning}", file=sys.stderr)
+    if not args.quiet:
+        image = sidecar["image"]
+        where = f" for {profile.name}" if profile is not None else ""
+        if grid is not None:
+            fields = sidecar["fields"]
+            print(f"wrote {len(fields['files'])} exposure fields{where} ({fields['rows']} x "
+                  f"{fields['cols']} of {grid.frame[1]} x {grid.frame[0]} px, overlap "
+                  f"{fields['overlap_um']:g} µm; {len(fields['skipped_black'])} black fields "
+                  f"skipped) and {fields['manifest']}")
+        else:
+            print(f"wrote {args.output}{where}: {image['cols']} x {image['rows']} px at "
+                  f"{image['pixel_um']:g} µm, {image['bits']}-bit, gray {image['gray_min']}.."
+                  f"{image['gray_max']}")
+        print(prediction_line(rendering.prediction))
+        if plot:
+            print(f"wrote {plot}")
+    return 0
+
+
+def _parse_line(text: str) -> tuple[float, float, float, float]:
+    from ..errors import UsageError
+    from ..units import parse_length
+
+    parts = text.split(",")
+    if len(parts) != 4:
+        raise UsageError(f"--profile {text}: the line must read X0,Y0,X1,Y1 (µm)")
+    x0, y0, x1, y1 = (parse_length(p.strip()) for p in parts)
+    if (x0, y0) == (x1, y1):
+        raise UsageError(f"--profile {text}: the line's two ends must differ")
+    return x0, y0, x1, y1
+
+
+def _profile_plot(rendering, line, *, profile=None) -> bytes:
+    """The PNG of the design's cross-section along ``line`` and the predicted depth (with the
+    machine's gray response and point spread when its profile states them)."""
+    from ..exposure.forward import ForwardModel
+    from ..io.preview import render_profile_plot
+
+    recipe = rendering.recipe
+    predicted = rendering.predicted
+    if predicted is None:
+        psf = profile.psf() if profile is not None else None
+        response = profile.response(rendering.calibration.g_max) if profile is not None \
+            else None
+        predicted = ForwardModel(rendering.calibration, recipe.canvas.pixel, psf=psf,
+                                 response=response, tone=recipe.tone).predict(rendering.gray)
+    return render_profile_plot(rendering.depth, line=line, pixel=recipe.canvas.pixel,
+                               max_depth=recipe.max_depth, predicted=predicted,
+                               title=f"{recipe.source.name if recipe.source else 'recipe'}: "
+                                     f"cross-section")

@@ -65,19 +65,25 @@ def calibration_for(recipe: Recipe) -> Calibration:
                             levels=recipe.levels, clip=recipe.clip, base_dir=base)
 
 
-def forward_model_for(recipe: Recipe, calibration: Calibration, *, psf=None) -> ForwardModel:
-    """The forward model of a recipe: its calibration, pixel, tone and ``psf`` (or the one
-    given, e.g. on the command line)."""
+def forward_model_for(recipe: Recipe, calibration: Calibration, *, psf=None,
+                      machine=None) -> ForwardModel:
+    """The forward model of a recipe: its calibration, pixel, tone and point spread (``psf``
+    given, e.g. on the command line; else the recipe's; else the machine profile's), with the
+    machine's gray response when it states one."""
     base = recipe.source.parent if recipe.source else None
     spec, where = (recipe.psf, recipe.psf_where) if psf is None else (psf, "--psf")
     parsed = None if spec is None else parse_psf(spec, where=where, base_dir=base)
+    if parsed is None and machine is not None:
+        parsed = machine.psf()
+    response = machine.response(calibration.g_max) if machine is not None else None
     tone = recipe.tone
     if calibration.direction == "falling":
         if tone == "negative":
             raise CalibrationError(f"calibration {recipe.calibration!r} falls with exposure: it "
                                    f"already describes a negative resist; drop tone: negative")
         tone = "positive"  # the curve itself maps levels to depths
-    return ForwardModel(calibration, recipe.canvas.pixel, psf=parsed, tone=tone)
+    return ForwardModel(calibration, recipe.canvas.pixel, psf=parsed, response=response,
+                        tone=tone)
 
 
 @dataclass
@@ -94,7 +100,7 @@ class Prepared:
 
 
 def prepare(recipe: Recipe, *, calibration: Calibration | None = None,
-            cache: bool = True, psf=None) -> Prepared:
+            cache: bool = True, psf=None, machine=None) -> Prepared:
     """Build and check the scene of ``recipe`` and plan its rasterization.
 
     Parameters
@@ -106,11 +112,19 @@ def prepare(recipe: Recipe, *, calibration: Calibration | None = None,
         Reuse tessellations from the on-disk cache (see :mod:`graylitho_cad.geometry.cache`).
     psf : str or mapping, optional
         Overrides the recipe's ``psf`` (see :func:`graylitho_cad.exposure.psf.parse_psf`).
+    machine : MachineProfile, optional
+        Overrides the recipe's ``machine`` (its gray response and point spread feed the
+        prediction).
     """
     timings: dict[str, float] = {}
     start = time.perf_counter()
+    if machine is None and recipe.machine:  # a bad profile fails here, naming its line
+        from ..machines.profile import load_machine
+
+        machine = load_machine(recipe.machine, where=recipe.machine_where,
+                               base_dir=recipe.source.parent if recipe.source else None)
     calibration = calibration or calibration_for(recipe)
-    model = forward_model_for(recipe, calibration, psf=psf)
+    model = forward_model_for(recipe, calibration, psf=psf, machine=machine)
     scene = Scene.build(recipe.shapes, tolerance=recipe.tolerance, cache=cache)
     timings.update(scene.timings)
     timings["scene"] = time.perf_counter() - start
@@ -191,7 +205,7 @@ BAND_PIXELS = 1 << 20
 
 def render(recipe: Recipe, *, calibration: Calibration | None = None, workers: int = 1,
            scheduler=None, cache: bool = True, psf=None, correct: bool | None = None,
-           keep: tuple[str, ...] = ("heights", "depth")) -> Rendering:
+           machine=None, keep: tuple[str, ...] = ("heights", "depth")) -> Rendering:
     """Render a recipe in memory to heights, depth and gray levels, and predict what they develop.
 
     Parameters
@@ -209,10 +223,12 @@ def render(recipe: Recipe, *, calibration: Calibration | None = None, workers: i
         Overrides the recipe's ``psf``.
     correct : bool, optional
         Proximity-correct the levels (the recipe's ``correction`` by default); needs a PSF.
+    machine : MachineProfile, optional
+        Overrides the recipe's ``machine``.
     keep : tuple of "heights", "depth", "predicted"
         The maps to keep besides the gray levels; leaving them out saves 8 bytes a pixel each.
     """
-    prepared = prepare(recipe, calibration=calibration, cache=cache, psf=psf)
+    prepared = prepare(recipe, calibration=calibration, cache=cache, psf=psf, machine=machine)
     return render_prepared(prepared, workers=workers, scheduler=scheduler, keep=keep,
                            correct=correct)
 
@@ -383,6 +399,7 @@ def write_outputs(rendering: Rendering, mask: str | Path, *, depth=None, preview
         name = recipe.source.name if recipe.source else "recipe"
         write_preview(preview, rendering.gray, pixel=pixel, force=force,
                       g_max=calibration.g_max, level_table=calibration.level_table(),
+                      depth=rendering.depth, calibration=calibration.describe(),
                       title=f"{name}: {recipe.polarity}, max_depth {recipe.max_depth:g} um, "
                             f"mirror {recipe.mirror} (preview shows the unmirrored design)")
     payload = sidecar_payload(rendering.recipe, rendering.scene, calibration, mask,
@@ -555,6 +572,7 @@ def render_tiled(recipe: Recipe, mask: str | Path, *, tile: int | None = None, d
         name = recipe.source.name if recipe.source else "recipe"
         write_preview(preview, sampled, pixel=pixel * stride, force=force,
                       g_max=calibration.g_max, level_table=calibration.level_table(),
+                      calibration=calibration.describe(),
                       title=f"{name}: {recipe.polarity}, every {stride}th pixel, mirror "
                             f"{recipe.mirror} (preview shows the unmirrored design)")
     payload = sidecar_payload(recipe, prepared.scene, calibration, mask,
