@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import math
+import tempfile
+from pathlib import Path
 
+import numpy as np
 import pytest
 
 from graylitho_cad.library import REGISTRY, Shape
@@ -12,8 +15,29 @@ from graylitho_cad.geometry.scene import Scene
 
 LENS_R = (10**2 + 4**2) / (2 * 4)  # diameter 20, sag 4
 
+
+
+def _import_files() -> Path:
+    """A 10 x 6 x 4 box as STL and STEP, and a 4 x 3 px height map of ones."""
+    import tifffile
+    import trimesh
+    from build123d import Align, Box, Unit, export_step
+
+    folder = Path(tempfile.mkdtemp(prefix="graylitho-test-imports-"))
+    trimesh.creation.box(extents=(10, 6, 4)).export(folder / "box.stl")
+    export_step(Box(10, 6, 4, align=(Align.MIN, Align.MIN, Align.MIN)), folder / "box.step",
+                unit=Unit.MC)
+    tifffile.imwrite(folder / "ones.tif", np.ones((3, 4), np.float32))
+    return folder
+
+
+FILES = _import_files()
+
 #: (parameters, analytic volume µm³) for each solid shape.
 SOLIDS = {
+    "mesh": ({"file": str(FILES / "box.stl")}, 240.0),
+    "step": ({"file": str(FILES / "box.step")}, 240.0),
+    "heightmap": ({"file": str(FILES / "ones.tif"), "pixel": 2, "height": 5}, 8 * 6 * 5),
     "cube": ({"size": [10, 6, 4]}, 240.0),
     "cylinder": ({"radius": 5, "height": 3}, math.pi * 25 * 3),
     "cone": ({"radius": 5, "height": 6, "top_radius": 2},

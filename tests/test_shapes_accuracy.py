@@ -12,8 +12,10 @@ A new registered shape without a case here fails ``test_every_registered_shape_h
 from __future__ import annotations
 
 import math
+import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -151,6 +153,39 @@ class Case:
     min_cover: float = 0.75  # fraction of the footprint that must be compared
 
 
+def _import_files() -> Path:
+    """Files for the import cases: a finely tessellated hemisphere STL (radius 12), a STEP
+    export of the library's cone (radius 14, height 12) and a float TIFF of a sampled sinusoid
+    (0.25 µm samples of the 50 x 40 µm, periods 20 x 25 µm, amplitude 2.5, offset 4 surface)."""
+    import tifffile
+    import trimesh
+    from build123d import Unit, export_step
+
+    from graylitho_cad.library import lookup
+
+    folder = Path(tempfile.mkdtemp(prefix="graylitho-test-imports-"))
+    theta = np.linspace(0, np.pi / 2, 61)[1:]  # polar angle of each ring, from the pole
+    phi = np.linspace(0, 2 * np.pi, 241)[:-1]
+    t, f = np.meshgrid(theta, phi, indexing="ij")
+    rings = 12 * np.stack([np.sin(t) * np.cos(f), np.sin(t) * np.sin(f), np.cos(t)], -1)
+    vertices = np.concatenate([[[0, 0, 12.0]], rings.reshape(-1, 3), [[0, 0, 0.0]]])
+    n, m = len(theta), len(phi)
+    idx = 1 + np.arange(n * m).reshape(n, m)
+    nxt = np.roll(idx, -1, axis=1)
+    faces = [np.column_stack([np.zeros(m, int), idx[0], nxt[0]])]
+    faces += [np.column_stack([idx[:-1].ravel(), idx[1:].ravel(), nxt[1:].ravel()]),
+              np.column_stack([idx[:-1].ravel(), nxt[1:].ravel(), nxt[:-1].ravel()])]
+    faces.append(np.column_stack([np.full(m, len(vertices) - 1), nxt[-1], idx[-1]]))
+    trimesh.Trimesh(vertices, np.concatenate(faces), process=False).export(folder / "ball.stl")
+    export_step(lookup("cone").build(radius=14, height=12), folder / "cone.step", unit=Unit.MC)
+    q = 0.25
+    u, v = (np.arange(200) + 0.5) * q, (np.arange(160)[::-1] + 0.5) * q  # row 0 at the top
+    wave = 4 + 2.5 * np.sin(2 * np.pi * u[None, :] / 20) * np.sin(2 * np.pi * v[:, None] / 25)
+    tifffile.imwrite(folder / "wave.tif", wave.astype(np.float32))
+    np.float64(wave.astype(np.float32).max()).tofile(folder / "wave.max")  # the height to give
+    return folder
+
+
 def _cases() -> list[Case]:
     cases = []
     add = cases.append
@@ -278,6 +313,20 @@ def _cases() -> list[Case]:
               "shapes": [{"type": "cube", "at": list(cube_at), "size": [20, 30, 8]},
                          {"type": "hemisphere", "at": list(ball_at), "radius": 12}]},
              both, polarity="mold", min_cover=0.6))
+    files = _import_files()
+    at = (37.2, 30.4)
+    add(Case("mesh-stl-hemisphere", "mesh",
+             {"type": "mesh", "at": at, "file": str(files / "ball.stl")},
+             hemisphere_h(12, at), min_cover=0.6))
+    at = (41.3, 28.8)
+    add(Case("step-cone", "step", {"type": "step", "at": at, "file": str(files / "cone.step")},
+             cone_h(14, 12, at), polarity="mold"))
+    at = (40.2, 29.9)
+    wave = float(np.fromfile(files / "wave.max")[0])
+    add(Case("heightmap-sinusoid-rotated", "heightmap",
+             {"type": "heightmap", "at": at, "rotate": 10, "file": str(files / "wave.tif"),
+              "pixel": 0.25, "height": wave},
+             sinusoid_h(50, 40, (20, 25), 2.5, 4, at, rotate=10)))
     return cases
 
 

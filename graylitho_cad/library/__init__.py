@@ -4,7 +4,7 @@
 ['array', 'cone', 'cube', 'cylinder']
 """
 
-from . import arrays, booleans, solids, surfaces  # noqa: F401  (registers the shapes)
+from . import arrays, booleans, imports, solids, surfaces  # noqa: F401  (registers the shapes)
 from .build import build_part
 from .node import Shape
 from .registry import REGISTRY, Length, Length0, ShapeType, lookup, shape

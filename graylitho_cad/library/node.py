@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import difflib
 import math
+import os
 import typing
 from dataclasses import dataclass, field
 from typing import Any
@@ -111,7 +112,7 @@ class Shape:
             bad = next((k for k in ("at", "rotate", "z") if k in str(error)), None)
             raise ShapeError(f"{_at_line(label, data, bad)}: {_strip(error, spec.name)}") from None
         try:
-            params = spec.validate(values)
+            params = spec.validate(values, base=_base_folder(data))
         except ValidationError as error:
             first = error.errors()[0]
             key = first["loc"][0] if first["loc"] else None
@@ -225,6 +226,12 @@ def _at_line(label: str, data: Any, key: Any = None) -> str:
     if source is None or line is None:
         return label or "recipe"
     return f"{source}, line {line}: {label}" if label else f"{source}, line {line}"
+
+
+def _base_folder(data: Any) -> str | None:
+    """The folder of the recipe file a YAML entry came from (relative imports start there)."""
+    source = getattr(data, "source", None)
+    return os.path.dirname(os.path.abspath(source)) if source else None
 
 
 def _strip(error: Exception, name: str) -> str:

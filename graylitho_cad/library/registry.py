@@ -63,13 +63,14 @@ class ShapeType:
     summary: str = ""
     units: dict[str, str] = field(default_factory=dict)
 
-    def validate(self, values: dict[str, Any]) -> Params:
+    def validate(self, values: dict[str, Any], *, base: str | None = None) -> Params:
         """Validate raw parameters (µm or unit strings) into the shape's parameter model.
 
-        Raises pydantic's ``ValidationError`` for the schema and :class:`ShapeError` for rules
-        that tie parameters together.
+        ``base`` is the folder that relative file paths (imports) are relative to: the recipe
+        file's, or the working folder when None. Raises pydantic's ``ValidationError`` for the
+        schema and :class:`ShapeError` for rules that tie parameters together.
         """
-        params = self.params.model_validate(values)
+        params = self.params.model_validate(values, context={"base": base})
         if self.check is not None:
             problem = self.check(params)
             if problem:

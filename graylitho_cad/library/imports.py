@@ -1,0 +1,378 @@
+"""Imported shapes: triangle meshes (STL, OBJ, PLY, 3MF), STEP solids and height-map images.
+
+They place, tile and boolean like any other shape: the footprint is centred on ``at`` and the
+base stands on ``z``. A relative ``file`` is relative to the recipe file it is written in (to
+the working folder for shapes made in Python). Validation reads the file once, records the
+sha256 of its bytes in the ``sha256`` parameter (so sidecars and the tessellation cache know the
+content, and a recipe may pin it) and parses it; a missing, unreadable or malformed file is one
+error naming the recipe line. Parsed files are kept in memory by path and content hash.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import math
+import os
+from collections import OrderedDict
+from pathlib import Path
+from typing import TYPE_CHECKING, Annotated, Any
+
+import numpy as np
+from pydantic import BeforeValidator, Field, ValidationInfo
+
+from ..errors import ShapeError
+from .mesh import DEFAULT_TOLERANCE, TriMesh, heightfield
+from .registry import Length, Params, shape
+
+if TYPE_CHECKING:
+    from build123d import Part
+
+#: File suffixes read by trimesh.
+MESH_SUFFIXES = (".stl", ".obj", ".ply", ".3mf")
+#: Largest number of grid nodes of a height map's mesh after refinement (see :func:`heightmap`).
+HEIGHTMAP_NODES = 4_000_000
+#: Parsed files kept in memory.
+LOADED_KEPT = 8
+_LOADED: OrderedDict = OrderedDict()
+
+
+class File(str):
+    """A file named in a recipe: the text is the path as given (what sidecars record);
+    ``absolute`` is where it was found and ``digest`` the sha256 of its bytes."""
+
+    absolute: Path
+    digest: str
+
+    @classmethod
+    def __get_pydantic_core_schema__(cls, source: Any, handler: Any):
+        from pydantic_core import core_schema
+
+        return core_schema.with_info_plain_validator_function(_resolve_file)
+
+    @classmethod
+    def __get_pydantic_json_schema__(cls, schema: Any, handler: Any) -> dict:
+        return {"type": "string", "description": "file path, relative to the recipe file"}
+
+
+def _resolve_file(value: Any, info: ValidationInfo) -> File:
+    """A path (relative to ``info.context["base"]``) checked to be a readable file."""
+    if isinstance(value, File):
+        return value
+    if isinstance(value, os.PathLike):
+        value = os.fspath(value)
+    if not isinstance(value, str) or not value.strip():
+        raise ValueError(f"{value!r} must be a file path")
+    base = (info.context or {}).get("base")
+    path = Path(value).expanduser()
+    absolute = Path(os.path.abspath(path if path.is_absolute() else Path(base or ".") / path))
+    try:
+        data = absolute.read_bytes()
+    except FileNotFoundError:
+        raise ValueError(f"{value} does not exist (looked for {absolute})") from None
+    except OSError as error:
+        raise ValueError(f"cannot read {absolute}: {error.strerror or error}") from None
+    out = File(value)
+    out.absolute = absolute
+    out.digest = hashlib.sha256(data).hexdigest()
+    _remember(("bytes", str(absolute), out.digest), data)
+    return out
+
+
+def _fill_digest(value: Any, info: ValidationInfo) -> Any:
+    """The file's sha256 when not given; a given one must match the file."""
+    file = info.data.get("file")
+    if not isinstance(file, File):
+        return value
+    if value is None:
+        return file.digest
+    if not isinstance(value, str) or value.lower() != file.digest:
+        raise ValueError(f"{value} is not the sha256 of {file.absolute} ({file.digest}): the "
+                         f"file has changed")
+    return file.digest
+
+
+#: Any file path; relative paths are relative to the recipe file.
+FilePath = File
+#: The sha256 of the file's bytes: filled in when omitted, checked when given.
+Digest = Annotated[str | None, BeforeValidator(_fill_digest), Field(validate_default=True)]
+#: A plain factor, > 0.
+Factor = Annotated[float, Field(gt=0)]
+
+
+def _remember(key: tuple, value: Any) -> Any:
+    _LOADED[key] = value
+    _LOADED.move_to_end(key)
+    while len(_LOADED) > LOADED_KEPT:
+        _LOADED.popitem(last=False)
+    return value
+
+
+def _file_bytes(file: File, digest: str) -> bytes:
+    """The bytes of ``file``, from memory or read again (and checked against ``digest``)."""
+    key = ("bytes", str(file.absolute), digest)
+    if key in _LOADED:
+        return _LOADED[key]
+    try:
+        data = file.absolute.read_bytes()
+    except OSError as error:
+        raise ShapeError(f"cannot read {file.absolute}: {error.strerror or error}") from None
+    if hashlib.sha256(data).hexdigest() != digest:
+        raise ShapeError(f"{file.absolute} has changed since the recipe was read")
+    return _remember(key, data)
+
+
+def _loaded(kind: str, file: File, digest: str, load) -> Any:
+    """``load(file)``, once per path and content hash."""
+    key = (kind, str(file.absolute), digest)
+    if key not in _LOADED:
+        _remember(key, load(file, digest))
+    _LOADED.move_to_end(key)
+    return _LOADED[key]
+
+
+# --- meshes --------------------------------------------------------------------------------------
+
+def _read_mesh(file: File, digest: str) -> TriMesh:
+    """The closed mesh in ``file`` (file units), outward normals; open meshes are errors."""
+    import trimesh
+
+    suffix = file.absolute.suffix.lower()
+    if suffix not in MESH_SUFFIXES:
+        raise ShapeError(f"{file}: unknown mesh format {suffix or '(no suffix)'!r} (use .stl, "
+                         f".obj, .ply or .3mf)")
+    data = _file_bytes(file, digest)
+    try:
+        loaded = trimesh.load(io.BytesIO(data), file_type=suffix[1:], force="mesh")
+    except ModuleNotFoundError as error:
+        raise ShapeError(f"reading {file} needs the Python package {error.name} "
+                         f"(pip install 'graylitho-cad[3mf]')") from None
+    except Exception as error:  # trimesh raises many kinds for a malformed file
+        raise ShapeError(f"cannot read the mesh {file}: {error}") from None
+    if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
+        raise ShapeError(f"{file} holds no triangles")
+    if not loaded.is_watertight:
+        open_edges = len(trimesh.grouping.group_rows(loaded.edges_sorted, require_count=1))
+        raise ShapeError(f"the mesh {file} is not closed (watertight): {open_edges} edges "
+                         f"belong to one triangle only; close its holes first")
+    if not loaded.is_winding_consistent:
+        raise ShapeError(f"the mesh {file} has inconsistently oriented triangles")
+    mesh = TriMesh(np.asarray(loaded.vertices), np.asarray(loaded.faces))
+    if mesh.volume() < 0:
+        mesh = TriMesh(mesh.vertices, mesh.triangles[:, ::-1])
+    return mesh
+
+
+def _centred(vertices: np.ndarray) -> np.ndarray:
+    """Vertices moved so the footprint is centred on the origin and the base is on z = 0."""
+    low, high = vertices.min(axis=0), vertices.max(axis=0)
+    return vertices - [(low[0] + high[0]) / 2, (low[1] + high[1]) / 2, low[2]]
+
+
+def mesh_mesh(*, file: File, scale: float = 1.0, sha256: str | None = None,
+              tolerance: float = DEFAULT_TOLERANCE) -> TriMesh:
+    """The imported mesh scaled to µm, footprint centred, base on z = 0 (used as it is:
+    ``tolerance`` does not apply, the file's facets are the surface)."""
+    loaded = _loaded("mesh", file, sha256 or file.digest, _read_mesh)
+    return TriMesh(_centred(loaded.vertices * scale), loaded.triangles)
+
+
+def _check_mesh(p: Params) -> str | None:
+    try:
+        _loaded("mesh", p.file, p.sha256, _read_mesh)
+    except ShapeError as error:
+        return str(error)
+    return None
+
+
+@shape(check=_check_mesh, mesher=mesh_mesh)
+def mesh(*, file: FilePath, scale: Factor = 1.0, sha256: Digest = None) -> Part:
+    """A closed triangle mesh from an STL, OBJ, PLY or 3MF file (read by trimesh).
+
+    file : path
+        The mesh; relative to the recipe file. It must be closed (watertight).
+    scale : float, > 0
+        µm per file unit (an STL drawn in mm needs 1000).
+    sha256 : text, optional
+        The file's sha256; filled in when omitted, an error when the file differs.
+
+    The footprint (bounding box in x, y) is centred on ``at`` and the lowest point stands on
+    ``z``; the facets are used as they are, so the accuracy is the file's own.
+    """
+    return _solid_of(mesh_mesh(file=file, scale=scale, sha256=sha256))
+
+
+# --- STEP ----------------------------------------------------------------------------------------
+
+def _read_step(file: File, digest: str):
+    """The solids of a STEP file, in µm (OCCT converts the file's length unit to mm)."""
+    from build123d import import_step
+
+    _file_bytes(file, digest)  # checks the content is still what was validated
+    try:
+        part = import_step(str(file.absolute))
+    except Exception as error:  # OCP reports a malformed file in several ways
+        raise ShapeError(f"cannot read the STEP file {file}: {error}") from None
+    solids = part.solids()
+    if not solids:
+        raise ShapeError(f"the STEP file {file} holds no solid")
+    return part.scale(1000.0)  # mm -> µm
+
+
+def _check_step(p: Params) -> str | None:
+    try:
+        _loaded("step", p.file, p.sha256, _read_step)
+    except ShapeError as error:
+        return str(error)
+    return None
+
+
+@shape(check=_check_step)
+def step(*, file: FilePath, scale: Factor = 1.0, sha256: Digest = None) -> Part:
+    """The solids of a STEP file (build123d's ``import_step``; cadquery models export to STEP).
+
+    file : path
+        The STEP file; relative to the recipe file. Its length unit is honoured: a part drawn in
+        mm comes in at 1000 µm per mm (build123d's ``export_step`` writes mm unless given
+        ``unit=Unit.MC``).
+    scale : float, > 0
+        Extra factor on the converted lengths.
+    sha256 : text, optional
+        The file's sha256; filled in when omitted, an error when the file differs.
+
+    The footprint is centred on ``at`` and the lowest point stands on ``z``.
+    """
+    from build123d import Location
+
+    part = _loaded("step", file, sha256 or file.digest, _read_step)
+    if scale != 1.0:
+        part = part.scale(scale)
+    box = part.bounding_box()
+    return Location((-(box.min.X + box.max.X) / 2, -(box.min.Y + box.max.Y) / 2,
+                     -box.min.Z)) * part
+
+
+# --- height maps ---------------------------------------------------------------------------------
+
+def _read_image(file: File, digest: str) -> np.ndarray:
+    """The single-channel image in ``file`` as float64 (row 0 at the top), checked."""
+    data = _file_bytes(file, digest)
+    suffix = file.absolute.suffix.lower()
+    try:
+        if suffix in (".tif", ".tiff"):
+            import tifffile
+
+            values = tifffile.imread(io.BytesIO(data))
+        else:
+            from PIL import Image
+
+            with Image.open(io.BytesIO(data)) as image:
+                if image.mode not in ("1", "L", "I", "F") and not image.mode.startswith("I;16"):
+                    raise ShapeError(f"the height map {file} is a {image.mode} image; use a "
+                                     f"single-channel (grayscale) image")
+                values = np.array(image)
+    except ShapeError:
+        raise
+    except Exception as error:  # Pillow and tifffile raise many kinds for a malformed file
+        raise ShapeError(f"cannot read the height map {file}: {error}") from None
+    values = np.asarray(values)
+    if values.ndim == 3 and values.shape[-1] == 1:
+        values = values[..., 0]
+    if values.ndim != 2 or min(values.shape) < 1:
+        raise ShapeError(f"the height map {file} must be one 2-D channel, not an array of "
+                         f"shape {values.shape}")
+    values = values.astype(np.float64)
+    if not np.isfinite(values).all():
+        raise ShapeError(f"the height map {file} holds NaN or infinite values")
+    if values.min() < 0:
+        raise ShapeError(f"the height map {file} holds negative values (min {values.min():g}); "
+                         f"heights are measured up from its zero")
+    if values.max() <= 0:
+        raise ShapeError(f"the height map {file} is zero everywhere")
+    return values
+
+
+def _bilinear_nodes(values: np.ndarray, k: int) -> np.ndarray:
+    """``values`` resampled by exact bilinear interpolation at k nodes per sample step."""
+    for axis in (0, 1):
+        n = values.shape[axis]
+        t = np.arange((n - 1) * k + 1) / k
+        i0 = np.minimum(np.floor(t).astype(np.intp), max(n - 2, 0))
+        f = t - i0
+        a = np.take(values, i0, axis=axis)
+        b = np.take(values, np.minimum(i0 + 1, n - 1), axis=axis)
+        shape = [1, 1]
+        shape[axis] = len(t)
+        f = f.reshape(shape)
+        values = a * (1 - f) + b * f
+    return values
+
+
+def heightmap_mesh(*, file: File, pixel: float, height: float, sha256: str | None = None,
+                   tolerance: float = DEFAULT_TOLERANCE) -> TriMesh:
+    """Closed mesh of the height map's solid; its top is within ``tolerance`` of the bilinear
+    interpolation of the samples (see :func:`heightmap`)."""
+    values = _loaded("image", file, sha256 or file.digest, _read_image)
+    rows, cols = values.shape
+    # Grid index i runs along +x (columns), j along +y (rows from the bottom of the image).
+    grid = values[::-1, :].T * (height / values.max())
+    twist = 0.0
+    if cols > 1 and rows > 1:
+        twist = float(np.abs(grid[1:, 1:] - grid[1:, :-1] - grid[:-1, 1:] + grid[:-1, :-1]).max())
+    k = max(1, math.ceil(math.sqrt(twist / (4 * tolerance)))) if twist > 0 else 1
+    budget = max(1, int(math.sqrt(HEIGHTMAP_NODES / (cols * rows))))
+    k = min(k, budget)
+    fine = _bilinear_nodes(grid, k)
+    xs = ((np.arange(fine.shape[0]) / k) + 0.5 - cols / 2) * pixel
+    ys = ((np.arange(fine.shape[1]) / k) + 0.5 - rows / 2) * pixel
+    # Half a pixel of constant border: the footprint is the whole image, cols x rows pixels.
+    xs = np.concatenate([[-cols * pixel / 2], xs, [cols * pixel / 2]])
+    ys = np.concatenate([[-rows * pixel / 2], ys, [rows * pixel / 2]])
+    fine = np.pad(fine, 1, mode="edge")
+    return heightfield(xs, ys, fine)
+
+
+def _check_heightmap(p: Params) -> str | None:
+    try:
+        _loaded("image", p.file, p.sha256, _read_image)
+    except ShapeError as error:
+        return str(error)
+    return None
+
+
+@shape(check=_check_heightmap, mesher=heightmap_mesh)
+def heightmap(*, file: FilePath, pixel: Length, height: Length, sha256: Digest = None) -> Part:
+    """A height map image (8 or 16-bit, or a float TIFF) as a solid over its footprint.
+
+    file : path
+        One channel, row 0 at the top (the design seen from above); values >= 0. Relative to
+        the recipe file.
+    pixel : float, > 0
+        Side of one image pixel, µm; the footprint is cols·pixel by rows·pixel.
+    height : float, > 0
+        Height of the image's largest value, µm; a value v stands at height·v / max (0 at 0).
+    sha256 : text, optional
+        The file's sha256; filled in when omitted, an error when the file differs.
+
+    Sample (r, c) sits at the centre of its pixel, dx = (c + 0.5 − cols/2)·pixel,
+    dy = (rows/2 − r − 0.5)·pixel. Between centres the surface is the bilinear interpolation of
+    the four neighbours, held constant across the half-pixel border. The mesh resamples that
+    bilinear surface on a grid k times finer (k = ceil(sqrt(t / (4·tolerance))) for the largest
+    cell twist t = |h00 − h10 − h01 + h11|, at most :data:`HEIGHTMAP_NODES` nodes) and splits
+    each fine cell along one diagonal; the rasterizer interpolates those triangles linearly, so
+    the rendered top is within t / (4 k²) <= tolerance of the bilinear surface.
+    """
+    return _solid_of(heightmap_mesh(file=file, pixel=pixel, height=height, sha256=sha256))
+
+
+# --- build123d solids of meshes ------------------------------------------------------------------
+
+def _solid_of(mesh: TriMesh):
+    """A polyhedral build123d solid of a closed mesh (for export and custom booleans; slow for
+    meshes of many triangles, which the scene never needs: it uses the mesh directly)."""
+    from build123d import Face, Shell, Solid, Wire
+
+    faces = [Face(Wire.make_polygon([tuple(v) for v in mesh.vertices[t]], close=True))
+             for t in mesh.triangles
+             if np.linalg.norm(np.cross(*(mesh.vertices[t[1:]] - mesh.vertices[t[0]]))) > 0]
+    return Solid(Shell(faces))

@@ -1,0 +1,246 @@
+"""Imported shapes: meshes, STEP files and height maps in recipes, placed, tiled and booleaned like
+any other shape; paths relative to the recipe; content hashes; one clear error per bad file.
+
+The closed-form accuracy of each import (STL hemisphere, STEP cone, height-map sinusoid) is in
+``test_shapes_accuracy.py``; their volumes in ``test_meshes.py``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+
+import numpy as np
+import pytest
+import tifffile
+import trimesh
+from PIL import Image
+
+from graylitho_cad import Recipe, render
+from graylitho_cad.cli import main
+from graylitho_cad.design.recipe import load_recipe, parse_recipe
+from graylitho_cad.errors import ShapeError
+from graylitho_cad.library import Shape, lookup
+from graylitho_cad.library.imports import _LOADED
+
+W, H, PIXEL, D = 60.0, 40.0, 0.5, 12.0
+
+
+def box_stl(path, extents=(10, 6, 4)):
+    trimesh.creation.box(extents=extents).export(path)
+    return path
+
+
+def render_shapes(*shapes, polarity="mold"):
+    recipe = Recipe.create(size=(W, H), pixel=PIXEL, max_depth=D, shapes=list(shapes),
+                           polarity=polarity)
+    return render(recipe)
+
+
+def test_relative_file_is_relative_to_the_recipe_not_the_working_folder(tmp_path, monkeypatch):
+    (tmp_path / "designs" / "parts").mkdir(parents=True)
+    box_stl(tmp_path / "designs" / "parts" / "box.stl")
+    recipe = tmp_path / "designs" / "r.yaml"
+    recipe.write_text("canvas: {size: [60, 40], pixel: 0.5}\nmax_depth: 12\npolarity: mold\n"
+                      "shapes:\n  - {type: mesh, file: parts/box.stl, at: [30, 20]}\n")
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    mask = elsewhere / "m.tif"
+    assert main(["render", str(recipe), "-o", str(mask), "-q"]) == 0
+    depth = render(load_recipe(recipe)).depth
+    # A 10 x 6 x 4 box centred at (30, 20): 20 x 12 pixels at 4 µm, the rest 0.
+    assert (depth == 4.0).sum() == 20 * 12 and set(np.unique(depth)) == {0.0, 4.0}
+    sidecar = json.loads((elsewhere / "m.json").read_text())
+    shape = sidecar["resolved"]["shapes"][0]
+    assert shape["file"] == "parts/box.stl"  # as given: no absolute path in the sidecar
+    digest = __import__("hashlib").sha256((tmp_path / "designs/parts/box.stl").read_bytes())
+    assert shape["sha256"] == digest.hexdigest()
+
+
+def test_missing_file_is_one_error_naming_the_recipe_line(tmp_path, capsys):
+    recipe = tmp_path / "r.yaml"
+    recipe.write_text("canvas: {size: [60, 40], pixel: 0.5}\nmax_depth: 12\nshapes:\n"
+                      "  - {type: cone, at: [10, 10], radius: 5, height: 5}\n"
+                      "  - type: heightmap\n    at: [30, 20]\n    file: afm/scan.tif\n"
+                      "    pixel: 0.5\n    height: 3\n")
+    assert main(["render", str(recipe), "-o", str(tmp_path / "m.tif")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert f"{recipe}, line 7: shapes[1] (heightmap): file: afm/scan.tif does not exist " \
+           f"(looked for {tmp_path / 'afm' / 'scan.tif'})" in err
+    assert not (tmp_path / "m.tif").exists()
+
+
+def test_open_mesh_is_refused_naming_the_file(tmp_path):
+    box = trimesh.creation.box(extents=(4, 4, 4))
+    trimesh.Trimesh(box.vertices, box.faces[:-1]).export(tmp_path / "open.stl")
+    with pytest.raises(ShapeError, match=r"shapes\[0\] \(mesh\): the mesh open.stl is not "
+                                         r"closed \(watertight\): 3 edges belong to one "
+                                         r"triangle only"):
+        parse_recipe("canvas: {size: [60, 40], pixel: 0.5}\nmax_depth: 12\nshapes:\n"
+                     f"  - {{type: mesh, file: open.stl}}\n",
+                     source=str(tmp_path / "r.yaml"))
+
+
+@pytest.mark.parametrize("name, text, message", [
+    ("bad.stl", b"solid nothing\nendsolid nothing\n", r"bad.stl holds no triangles|cannot "
+                                                      r"read the mesh bad.stl"),
+    ("shape.dxf", b"0\nEOF\n", r"unknown mesh format '.dxf' \(use .stl, .obj, .ply or .3mf\)"),
+])
+def test_malformed_mesh_files(tmp_path, name, text, message):
+    (tmp_path / name).write_bytes(text)
+    with pytest.raises(ShapeError, match=message):
+        Shape.of("mesh", file=str(tmp_path / name))
+
+
+def test_height_map_errors(tmp_path):
+    Image.fromarray(np.zeros((4, 4, 3), np.uint8)).save(tmp_path / "rgb.png")
+    with pytest.raises(ShapeError, match=r"rgb.png is a RGB image; use a single-channel"):
+        Shape.of("heightmap", file=str(tmp_path / "rgb.png"), pixel=1, height=2)
+    tifffile.imwrite(tmp_path / "neg.tif", np.array([[-1.0, 2.0]], np.float32))
+    with pytest.raises(ShapeError, match=r"neg.tif holds negative values \(min -1\)"):
+        Shape.of("heightmap", file=str(tmp_path / "neg.tif"), pixel=1, height=2)
+    (tmp_path / "junk.png").write_bytes(b"not an image")
+    with pytest.raises(ShapeError, match=r"cannot read the height map .*junk.png"):
+        Shape.of("heightmap", file=str(tmp_path / "junk.png"), pixel=1, height=2)
+
+
+def test_pinned_sha256_must_match_the_file(tmp_path):
+    path = box_stl(tmp_path / "box.stl")
+    pinned = Shape.of("mesh", file=str(path)).params.sha256
+    assert Shape.of("mesh", file=str(path), sha256=pinned).params.sha256 == pinned
+    box_stl(path, extents=(10, 6, 5))
+    with pytest.raises(ShapeError, match=r"sha256: [0-9a-f]{64} is not the sha256 of .*box.stl "
+                                         r"\([0-9a-f]{64}\): the file has changed"):
+        Shape.of("mesh", file=str(path), sha256=pinned)
+
+
+def test_files_are_parsed_once_per_content_and_edits_are_seen(tmp_path):
+    path = box_stl(tmp_path / "box.stl")
+    first = Shape.of("mesh", file=str(path))
+    parsed = [v for k, v in _LOADED.items() if k[0] == "mesh" and k[1] == str(path)]
+    Shape.of("mesh", file=str(path), at=(5, 5))
+    assert [v for k, v in _LOADED.items() if k[0] == "mesh" and k[1] == str(path)] == parsed
+    assert render_shapes(first.to_dict() | {"at": [30, 20]}).depth.max() == 4.0
+    box_stl(path, extents=(10, 6, 5))  # same name, new content: a new hash, a new mesh
+    edited = Shape.of("mesh", file=str(path), at=(30, 20))
+    assert edited.params.sha256 != first.params.sha256
+    assert render_shapes(edited).depth.max() == 5.0  # not the cached 4 µm box
+
+
+def test_mesh_scale_and_placement(tmp_path):
+    # A box drawn in mm, off the origin: scale 1000 makes µm; the footprint is re-centred on at.
+    box = trimesh.creation.box(extents=(0.010, 0.006, 0.004))
+    box.apply_translation([0.5, -0.2, 0.3])
+    box.export(tmp_path / "mm.obj")
+    depth = render_shapes({"type": "mesh", "file": str(tmp_path / "mm.obj"), "scale": 1000,
+                           "at": [30, 20], "z": 2, "rotate": 90}).depth
+    rows, cols = np.nonzero(depth)
+    assert depth.max() == pytest.approx(6.0) and len(rows) == 12 * 20  # turned: 6 x 10 µm
+    assert cols.min() == 54 and cols.max() == 65 and rows.min() == 30 and rows.max() == 49
+
+
+@pytest.mark.parametrize("suffix", [".ply", ".3mf", ".stl", ".obj"])
+def test_every_mesh_format_reads(tmp_path, suffix):
+    path = box_stl(tmp_path / f"box{suffix}", extents=(4, 6, 2))
+    assert render_shapes({"type": "mesh", "file": str(path), "at": [30, 20]}).depth.sum() == \
+        pytest.approx(2.0 * 8 * 12)
+
+
+def test_imports_tile_and_boolean_like_any_shape(tmp_path):
+    path = str(box_stl(tmp_path / "box.stl", extents=(4, 4, 4)))
+    tiled = render_shapes({"type": "array", "at": [30, 20], "pitch": [10, 10], "count": [3, 2],
+                           "of": {"type": "mesh", "file": path}}).depth
+    assert (tiled == 4.0).sum() == 6 * 8 * 8
+    cut = render_shapes({"type": "difference",
+                         "base": {"type": "cube", "at": [30, 20], "size": [20, 20, 6]},
+                         "minus": [{"type": "mesh", "file": path, "at": [30, 20], "z": 3}]}).depth
+    assert (cut == 3.0).sum() == 8 * 8 and (cut == 6.0).sum() == 40 * 40 - 8 * 8
+
+
+def test_step_export_of_a_library_shape_renders_like_the_shape(tmp_path):
+    from build123d import Unit, export_step
+
+    export_step(lookup("cone").build(radius=12, height=9, top_radius=3), tmp_path / "cone.step",
+                unit=Unit.MC)
+    at = [28.3, 19.6]
+    native = render_shapes({"type": "cone", "at": at, "radius": 12, "height": 9,
+                            "top_radius": 3}, polarity="resist")
+    imported = render_shapes({"type": "step", "at": at, "file": str(tmp_path / "cone.step")},
+                             polarity="resist")
+    assert np.array_equal(native.depth > 0, imported.depth > 0)
+    assert np.abs(native.depth - imported.depth).max() <= 1e-6
+    assert np.array_equal(native.gray, imported.gray)
+
+
+def test_step_units_are_honoured(tmp_path):
+    from build123d import Align, Box, export_step
+
+    # Drawn as 0.01 x 0.006 x 0.004 mm: comes in as 10 x 6 x 4 µm; scale multiplies it.
+    export_step(Box(0.01, 0.006, 0.004, align=(Align.MIN, Align.MIN, Align.MIN)),
+                tmp_path / "mm.step")
+    depth = render_shapes({"type": "step", "file": str(tmp_path / "mm.step"), "at": [30, 20],
+                           "scale": 2}).depth
+    assert depth.max() == pytest.approx(8.0) and (depth > 0).sum() == 40 * 24
+
+
+def pixel_at(x, y):
+    """(row, col) of the canvas pixel centred on (x, y)."""
+    row, col = (H - y) / PIXEL - 0.5, x / PIXEL - 0.5
+    assert row == round(row) and col == round(col)
+    return round(row), round(col)
+
+
+def test_height_map_orientation_and_levels(tmp_path):
+    # 8-bit, 4 x 3 px: row 0 (the top of the image) is the largest y; 255 is the largest value.
+    image = np.array([[0, 51, 102, 153], [204, 255, 0, 0], [0, 0, 0, 255]], np.uint8)
+    Image.fromarray(image).save(tmp_path / "map.png")
+    depth = render_shapes({"type": "heightmap", "file": str(tmp_path / "map.png"),
+                           "pixel": 5, "height": 10, "at": [30.25, 20.25]}).depth
+    # The footprint is 20 x 15 µm centred on at; sample (r, c) is centred on
+    # x = 22.75 + 5 c, y = 25.25 - 5 r, a canvas pixel centre.
+    for r in range(3):
+        for c in range(4):
+            row, col = pixel_at(22.75 + 5 * c, 25.25 - 5 * r)
+            assert depth[row, col] == pytest.approx(10 * float(image[r, c]) / 255, abs=1e-9), (r, c)
+    # Between samples the surface is bilinear: a fifth of the way from 0 to 51 along x, and
+    # the mean of four samples at the middle of their square.
+    row, col = pixel_at(23.75, 25.25)
+    assert depth[row, col] == pytest.approx(10 * 51 / 255 * 0.2, abs=1e-9)
+    row, col = pixel_at(25.25, 22.75)
+    expected = 10 / 255 * np.mean([0, 51, 204, 255])
+    assert depth[row, col] == pytest.approx(expected, abs=0.005)  # within the mesh tolerance
+    # The half-pixel border holds the edge samples: the footprint ends at x = 20.25, y = 27.75.
+    row, col = pixel_at(20.75, 27.25)
+    assert depth[row, col] == 0.0 and depth[row, col + 2] == 0.0
+    row, col = pixel_at(40.25 - 0.5, 25.25)
+    assert depth[row, col] == pytest.approx(10 * 153 / 255, abs=1e-9)
+    assert depth[row, col + 2] == 0.0  # x = 40.75: outside
+
+
+def test_16_bit_height_map(tmp_path):
+    image = np.array([[0, 1000], [30000, 60000]], np.uint16)
+    Image.fromarray(image).save(tmp_path / "map16.png")
+    depth = render_shapes({"type": "heightmap", "file": str(tmp_path / "map16.png"),
+                           "pixel": 10, "height": 6, "at": [30.25, 20.25]}).depth
+    assert depth.max() == pytest.approx(6.0)
+    assert depth[pixel_at(35.25, 15.25)] == pytest.approx(6.0)  # bottom right: 60000
+    assert depth[pixel_at(25.25, 15.25)] == pytest.approx(3.0)  # bottom left: 30000
+    assert depth[pixel_at(35.25, 25.25)] == pytest.approx(0.1)  # top right: 1000
+
+
+def test_imports_are_listed_by_the_shapes_command(capsys):
+    assert main(["shapes"]) == 0
+    out = capsys.readouterr().out
+    for name in ("mesh", "step", "heightmap"):
+        assert name in out
+
+
+def test_python_shapes_resolve_against_the_working_folder(tmp_path, monkeypatch):
+    box_stl(tmp_path / "box.stl")
+    monkeypatch.chdir(tmp_path)
+    node = Shape.of("mesh", file="box.stl")
+    assert node.params.file.absolute == tmp_path / "box.stl"
+    os.remove(tmp_path / "box.stl")
+    assert render_shapes(node.to_dict() | {"at": [30, 20]}).depth.max() == 4.0  # kept in memory
