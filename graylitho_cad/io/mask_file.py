@@ -1,4 +1,4 @@
-"""Mask files by suffix: TIFF (default), PNG or BMP, each carrying the pixel size."""
+"""Mask files by suffix: TIFF (default), PNG, BMP or GDSII, each carrying the pixel size."""
 
 from __future__ import annotations
 
@@ -11,24 +11,30 @@ from ..errors import RecipeError
 from .atomic import atomic_path
 from .tiff import write_tiff
 
-SUFFIXES = {".tif": "tiff", ".tiff": "tiff", ".png": "png", ".bmp": "bmp"}
+SUFFIXES = {".tif": "tiff", ".tiff": "tiff", ".png": "png", ".bmp": "bmp", ".gds": "gds"}
 
 
 def mask_format(path: str | os.PathLike) -> str:
-    """``tiff``, ``png`` or ``bmp`` from the file name; anything else is an error."""
+    """``tiff``, ``png``, ``bmp`` or ``gds`` from the file name; anything else is an error."""
     suffix = Path(path).suffix.lower()
     if suffix not in SUFFIXES:
         raise RecipeError(f"{path}: unknown mask format {suffix or '(no suffix)'!r} "
-                          f"(use .tif, .png or .bmp)")
+                          f"(use .tif, .png, .bmp or .gds)")
     return SUFFIXES[suffix]
 
 
 def write_mask(path: str | os.PathLike, gray: np.ndarray, *, pixel: float,
                force: bool = False) -> Path:
-    """Write gray levels (uint8 or uint16) in the format the suffix names, atomically."""
+    """Write gray levels (uint8 or uint16) in the format the suffix names, atomically (GDSII:
+    one layer per level, see :mod:`graylitho_cad.io.gds`)."""
     kind = mask_format(path)
     if kind == "tiff":
         return write_tiff(path, gray, pixel=pixel, force=force)
+    if kind == "gds":
+        from .gds import write_gds
+
+        write_gds(path, gray, pixel=pixel, force=force)
+        return Path(path)
     from PIL import Image
 
     if kind == "bmp" and gray.dtype != np.uint8:

@@ -276,6 +276,10 @@ def write_outputs(rendering: Rendering, mask: str | Path, *, depth=None, preview
                               gray_range=(int(written.min()), int(written.max())),
                               depth=depth, preview=preview,
                               warnings=rendering.warnings)
+    if Path(mask).suffix.lower() == ".gds":
+        from ..io.gds import describe_layers
+
+        payload["gds"] = describe_layers(written)
     write_sidecar(sidecar_path(mask), payload, force=force)
     return payload
 
