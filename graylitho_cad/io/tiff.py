@@ -11,9 +11,17 @@ from .atomic import atomic_path
 
 
 def _resolution(pixel: float) -> dict:
-    # Pixels per centimetre: TIFF has no micrometre unit.
+    # Pixels per centimetre: TIFF has no micrometre unit. ImageJ reads "unit=um" in an ImageJ
+    # description as "the resolution is per cm, show it in µm" (it multiplies by 10^4).
+    from .._version import __version__
+
     per_cm = 1e4 / pixel
-    return {"resolution": (per_cm, per_cm), "resolutionunit": "CENTIMETER"}
+    return {"resolution": (per_cm, per_cm), "resolutionunit": "CENTIMETER",
+            "description": IMAGEJ_DESCRIPTION, "software": f"graylitho-cad {__version__}"}
+
+
+#: The ImageJ description every TIFF carries: ImageJ shows the pixel size in µm.
+IMAGEJ_DESCRIPTION = "ImageJ=1.11a\nunit=um\n"
 
 
 def write_tiff(path: str | os.PathLike, image: np.ndarray, *, pixel: float,
@@ -31,8 +39,9 @@ def write_tiff(path: str | os.PathLike, image: np.ndarray, *, pixel: float,
     force : bool
         Overwrite an existing file.
 
-    The file carries no timestamp and no free-text description, so that the same image gives the
-    same bytes.
+    The file carries a Software tag (``graylitho-cad VERSION``) and an ImageJ description
+    (``unit=um``, so ImageJ shows the pixel size in µm), but no timestamp, so that the same image
+    gives the same bytes.
     """
     import tifffile
 
@@ -42,7 +51,7 @@ def write_tiff(path: str | os.PathLike, image: np.ndarray, *, pixel: float,
                         f"{image.ndim}-D {image.dtype}")
     with atomic_path(path, force=force) as tmp:
         tifffile.imwrite(tmp, image, photometric="minisblack", compression=None,
-                         metadata=None, software=False, **_resolution(pixel))
+                         metadata=None, **_resolution(pixel))
     return Path(path)
 
 
@@ -66,5 +75,5 @@ def write_tiled_tiff(path: str | os.PathLike, tiles, *, shape: tuple[int, int], 
     with atomic_path(path, force=force) as tmp:
         tifffile.imwrite(tmp, padded(), shape=shape, dtype=np.dtype(dtype), tile=(tile, tile),
                          bigtiff=True, photometric="minisblack", compression=None,
-                         metadata=None, software=False, **_resolution(pixel))
+                         metadata=None, **_resolution(pixel))
     return Path(path)
