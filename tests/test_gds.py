@@ -155,3 +155,14 @@ def test_existing_gds_is_not_overwritten(tmp_path, capsys):
     written_mask(tmp_path)
     assert main(["render", str(tmp_path / "r.yaml"), "-o", str(tmp_path / "m.gds")]) == 2
     assert "m.gds exists; pass --force to overwrite it" in capsys.readouterr().err
+
+
+def test_sweep_to_gds_records_the_layer_map(tmp_path):
+    sweep = tmp_path / "sweep.yaml"
+    sweep.write_text("canvas: {size: [100, 40], pixel: 0.5}\nmax_depth: 10\n"
+                     "base: {type: cube, size: [10, 10, 5]}\nsweep:\n  params:\n"
+                     "    size: [[10, 10, 2], [10, 10, 6]]\n"
+                     "layout: {cell: 30, gap: 10, labels: false}\n")
+    assert main(["sweep", str(sweep), "-o", str(tmp_path / "chip.gds"), "-q"]) == 0
+    sidecar = json.loads((tmp_path / "chip.json").read_text())
+    assert sidecar["gds"]["layers"] == {"102": 102, "204": 204, "255": 255}

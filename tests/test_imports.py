@@ -174,6 +174,17 @@ def test_step_export_of_a_library_shape_renders_like_the_shape(tmp_path):
     assert np.array_equal(native.gray, imported.gray)
 
 
+def test_malformed_step_files(tmp_path):
+    (tmp_path / "part.step").write_text("solid nothing\n")
+    with pytest.raises(ShapeError, match=r"step: .*part.step is not a STEP file \(it does not "
+                                         r"start with ISO-10303-21\)"):
+        Shape.of("step", file=str(tmp_path / "part.step"))
+    (tmp_path / "empty.step").write_text("ISO-10303-21;\nHEADER;\nENDSEC;\nDATA;\nENDSEC;\n"
+                                         "END-ISO-10303-21;\n")
+    with pytest.raises(ShapeError, match=r"the STEP file .*empty.step holds no solid"):
+        render_shapes({"type": "step", "file": str(tmp_path / "empty.step"), "at": [30, 20]})
+
+
 def test_step_units_are_honoured(tmp_path):
     from build123d import Align, Box, export_step
 
@@ -244,3 +255,19 @@ def test_python_shapes_resolve_against_the_working_folder(tmp_path, monkeypatch)
     assert node.params.file.absolute == tmp_path / "box.stl"
     os.remove(tmp_path / "box.stl")
     assert render_shapes(node.to_dict() | {"at": [30, 20]}).depth.max() == 4.0  # kept in memory
+
+
+def test_sweep_base_file_is_relative_to_the_sweep_file(tmp_path, monkeypatch):
+    (tmp_path / "maps").mkdir()
+    Image.fromarray(np.full((8, 8), 200, np.uint8)).save(tmp_path / "maps" / "flat.png")
+    sweep = tmp_path / "sweep.yaml"
+    sweep.write_text("canvas: {size: [100, 40], pixel: 0.5}\nmax_depth: 10\npolarity: mold\n"
+                     "base: {type: heightmap, file: maps/flat.png, pixel: 2, height: 5}\n"
+                     "sweep:\n  params:\n    height: [2, 6]\n"
+                     "layout: {cell: 30, gap: 10, labels: false}\n")
+    monkeypatch.chdir(tmp_path / "maps")
+    assert main(["sweep", str(sweep), "-o", str(tmp_path / "chip.tif"), "-q"]) == 0
+    chip = tifffile.imread(tmp_path / "chip.tif")
+    assert set(np.unique(chip)) == {0, 51, 153}  # 2 and 6 µm of 10 µm, linear
+    cells = json.loads((tmp_path / "chip.json").read_text())["cells"]
+    assert [c["placed_shape"]["file"] for c in cells] == ["maps/flat.png"] * 2

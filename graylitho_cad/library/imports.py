@@ -220,10 +220,14 @@ def _read_step(file: File, digest: str):
 
 
 def _check_step(p: Params) -> str | None:
+    # Only the header: parsing needs the CAD kernel, which a re-render from the tessellation
+    # cache never loads otherwise; the solids are read when the shape is first built.
     try:
-        _loaded("step", p.file, p.sha256, _read_step)
+        head = _file_bytes(p.file, p.sha256)[:64].lstrip()
     except ShapeError as error:
         return str(error)
+    if not head.startswith(b"ISO-10303-21"):
+        return f"{p.file} is not a STEP file (it does not start with ISO-10303-21)"
     return None
 
 
@@ -358,9 +362,10 @@ def heightmap(*, file: FilePath, pixel: Length, height: Length, sha256: Digest =
     dy = (rows/2 − r − 0.5)·pixel. Between centres the surface is the bilinear interpolation of
     the four neighbours, held constant across the half-pixel border. The mesh resamples that
     bilinear surface on a grid k times finer (k = ceil(sqrt(t / (4·tolerance))) for the largest
-    cell twist t = |h00 − h10 − h01 + h11|, at most :data:`HEIGHTMAP_NODES` nodes) and splits
-    each fine cell along one diagonal; the rasterizer interpolates those triangles linearly, so
-    the rendered top is within t / (4 k²) <= tolerance of the bilinear surface.
+    cell twist t = |h00 − h10 − h01 + h11|) and splits each fine cell along one diagonal; the
+    rasterizer interpolates those triangles linearly, so the rendered top is within
+    t / (4 k²) <= tolerance of the bilinear surface (unless k is capped to keep the mesh
+    within 4 million nodes, for large noisy maps).
     """
     return _solid_of(heightmap_mesh(file=file, pixel=pixel, height=height, sha256=sha256))
 

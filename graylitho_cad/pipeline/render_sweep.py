@@ -197,5 +197,9 @@ def write_sweep(rendering: SweepRendering, mask: str | Path, *, manifest=None, d
                    "index": cell.index, "window_um": list(cell.window),
                    "placed_shape": cell.shape.to_dict()} for cell in the_plan.cells],
     }
+    if Path(mask).suffix.lower() == ".gds":
+        from ..io.gds import describe_layers
+
+        payload["gds"] = describe_layers(written)
     write_sidecar(sidecar, payload, force=force)
     return payload
