@@ -271,3 +271,29 @@ def test_sweep_base_file_is_relative_to_the_sweep_file(tmp_path, monkeypatch):
     assert set(np.unique(chip)) == {0, 51, 153}  # 2 and 6 µm of 10 µm, linear
     cells = json.loads((tmp_path / "chip.json").read_text())["cells"]
     assert [c["placed_shape"]["file"] for c in cells] == ["maps/flat.png"] * 2
+
+
+def test_height_map_of_a_sampled_sinusoid_is_within_the_bilinear_bound(tmp_path):
+    # Samples every q = 0.25 µm of the 40 x 30 µm sinusoid (periods 20 x 25, amplitude 2.5,
+    # offset 4). Bilinear interpolation of f = A sin(2πu/px) sin(2πv/py) errs by at most
+    # (|f_uu| + |f_vv|) q² / 8 <= A ((2π/px)² + (2π/py)²) q² / 8 = 0.0032 µm; each of the two
+    # meshes (the height map's and the sinusoid's own) adds at most the 0.005 µm tolerance.
+    q, amplitude, (px, py), (sx, sy) = 0.25, 2.5, (20.0, 25.0), (40.0, 30.0)
+    u = (np.arange(round(sx / q)) + 0.5) * q
+    v = (np.arange(round(sy / q))[::-1] + 0.5) * q  # row 0 at the top
+    wave = (4 + amplitude * np.sin(2 * np.pi * u[None, :] / px)
+            * np.sin(2 * np.pi * v[:, None] / py)).astype(np.float32)
+    tifffile.imwrite(tmp_path / "wave.tif", wave)
+    at = (30.1, 19.9)
+    imported = render_shapes({"type": "heightmap", "file": str(tmp_path / "wave.tif"),
+                              "pixel": q, "height": float(wave.max()), "at": at}).depth
+    native = render_shapes({"type": "sinusoid", "size": [sx, sy], "period": [px, py],
+                            "amplitude": amplitude, "offset": 4, "at": at}).depth
+    x, y = np.meshgrid((np.arange(120) + 0.5) * PIXEL, H - (np.arange(80) + 0.5) * PIXEL)
+    inside = (np.abs(x - at[0]) < sx / 2 - 1) & (np.abs(y - at[1]) < sy / 2 - 1)
+    bound = amplitude * ((2 * np.pi / px) ** 2 + (2 * np.pi / py) ** 2) * q ** 2 / 8 + 2 * 0.005
+    error = np.abs(imported - native)[inside]
+    print(f"\nheight map vs sinusoid: max {error.max():.5f} µm, rms "
+          f"{np.sqrt(np.mean(error ** 2)):.5f} µm, bound {bound:.5f} µm over {inside.sum()} px")
+    assert inside.sum() == 76 * 56
+    assert error.max() <= bound
