@@ -297,3 +297,13 @@ def test_height_map_of_a_sampled_sinusoid_is_within_the_bilinear_bound(tmp_path)
           f"{np.sqrt(np.mean(error ** 2)):.5f} µm, bound {bound:.5f} µm over {inside.sum()} px")
     assert inside.sum() == 76 * 56
     assert error.max() <= bound
+
+
+def test_imports_build_as_build123d_solids(tmp_path):
+    from graylitho_cad.library import build_part
+
+    path = box_stl(tmp_path / "box.stl")
+    part = build_part(Shape.of("mesh", file=str(path), at=(1, 2), z=3))
+    assert part.volume == pytest.approx(240.0)
+    box = part.bounding_box()
+    assert (box.min.X, box.min.Y, box.min.Z, box.max.Z) == pytest.approx((-4, -1, 3, 7))
