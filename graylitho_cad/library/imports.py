@@ -127,6 +127,7 @@ def _loaded(kind: str, file: File, digest: str, load) -> Any:
     key = (kind, str(file.absolute), digest)
     if key not in _LOADED:
         _remember(key, load(file, digest))
+        _LOADED.pop(("bytes", str(file.absolute), digest), None)  # parsed: the bytes can go
     _LOADED.move_to_end(key)
     return _LOADED[key]
 
