@@ -79,7 +79,7 @@ def test_open_mesh_is_refused_naming_the_file(tmp_path):
                                          r"closed \(watertight\): 3 edges belong to one "
                                          r"triangle only"):
         parse_recipe("canvas: {size: [60, 40], pixel: 0.5}\nmax_depth: 12\nshapes:\n"
-                     f"  - {{type: mesh, file: open.stl}}\n",
+                     "  - {type: mesh, file: open.stl}\n",
                      source=str(tmp_path / "r.yaml"))
 
 
