@@ -13,9 +13,9 @@ import sys
 def register(commands) -> argparse.ArgumentParser:
     render = commands.add_parser("render", help="render a YAML recipe to a mask",
                                  description="Render a YAML recipe to a mask (TIFF by default; "
-                                             ".png or .bmp by suffix) and a sidecar JSON.")
+                                             ".png, .bmp or .gds by suffix) and a sidecar JSON.")
     render.add_argument("recipe", help="recipe YAML file")
-    render.add_argument("-o", "--output", required=True, help="mask file (.tif, .png, .bmp)")
+    render.add_argument("-o", "--output", required=True, help="mask file (.tif, .png, .bmp, .gds)")
     render.add_argument("--depth", metavar="DEPTH.tif",
                         help="also write the depth map, float32 µm")
     render.add_argument("--preview", metavar="PREVIEW.png",
@@ -29,6 +29,10 @@ def register(commands) -> argparse.ArgumentParser:
                              "'gaussian 1.5 um' (overrides the recipe's psf)")
     render.add_argument("--correct", action="store_true",
                         help="proximity-correct the levels for the psf (as correction: true)")
+    render.add_argument("--relief", metavar="RELIEF.stl|.glb",
+                        help="also write the designed relief as a closed 3D mesh for viewers")
+    render.add_argument("--predicted-relief", metavar="RELIEF.stl|.glb",
+                        help="also write the predicted relief (with the psf's blur) as a mesh")
     render.add_argument("--force", action="store_true", help="overwrite existing outputs")
     render.add_argument("--machine", metavar="NAME|PROFILE.yaml",
                         help="check the mask against a machine profile before writing (and "
@@ -62,6 +66,15 @@ def render_command(args: argparse.Namespace) -> int:
         return _machine_render(args)
     check_outputs(args.output, depth=args.depth, preview=args.preview, predicted=args.predicted,
                   force=args.force)
+    reliefs = [r for r in (args.relief, args.predicted_relief) if r]
+    if reliefs:
+        from ..io.atomic import check_outputs_writable
+        from ..io.relief import relief_format
+
+        for relief in reliefs:
+            relief_format(relief)
+        check_outputs_writable([args.output, *reliefs], force=args.force,
+                               names="the mask and the reliefs")
     recipe = load_recipe(args.recipe)
     if recipe.machine or recipe.fields:
         return _machine_render(args, recipe)
@@ -72,18 +85,30 @@ def render_command(args: argparse.Namespace) -> int:
             raise UsageError(f"{'--correct' if args.correct else '--predicted'} works on masks "
                              f"rendered in one piece; for a tiled mask run graylitho simulate "
                              f"on it")
+        if reliefs:
+            raise UsageError("--relief needs the whole depth map at once; it is not written "
+                             "by a tiled render")
         sidecar = render_tiled(recipe, args.output, tile=args.tile, depth=args.depth,
                                preview=args.preview, force=args.force,
                                progress=not args.quiet, **options)
         warnings = sidecar["warnings"]
     else:
-        keep = tuple(k for k, v in (("depth", args.depth or args.preview),
-                                    ("predicted", args.predicted)) if v)
+        keep = tuple(k for k, v in (("depth", args.depth or args.preview or args.relief
+                                     or args.predicted_relief),
+                                    ("predicted", args.predicted or args.predicted_relief)) if v)
         rendering = render(recipe, keep=keep, correct=True if args.correct else None, **options)
         warnings = rendering.warnings
         sidecar = write_outputs(rendering, args.output, depth=args.depth,
                                 preview=args.preview, predicted=args.predicted,
                                 force=args.force)
+        for path, depth in ((args.relief, rendering.depth),
+                            (args.predicted_relief, rendering.predicted)):
+            if path:
+                from ..io.relief import write_relief
+
+                relief = recipe.max_depth - depth if recipe.polarity == "resist" else depth
+                write_relief(path, relief.clip(min=0.0, max=recipe.max_depth),
+                             pixel=recipe.canvas.pixel, force=args.force)
     for warning in warnings:
         print(f"graylitho: warning: {warning}", file=sys.stderr)
     if not args.quiet:

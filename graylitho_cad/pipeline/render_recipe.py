@@ -407,6 +407,10 @@ def write_outputs(rendering: Rendering, mask: str | Path, *, depth=None, preview
                               depth=depth, preview=preview,
                               warnings=rendering.warnings, prediction=rendering.prediction,
                               predicted=predicted)
+    if Path(mask).suffix.lower() == ".gds":
+        from ..io.gds import describe_layers
+
+        payload["gds"] = describe_layers(written)
     write_sidecar(sidecar_path(mask), payload, force=force)
     return payload
 
