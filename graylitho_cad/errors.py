@@ -11,6 +11,10 @@ from __future__ import annotations
 class GrayLithoError(Exception):
     """Base of every error graylitho-cad raises for bad input."""
 
+    def for_command_line(self) -> str:
+        """The message as the CLI prints it (see :class:`OutputExistsError`)."""
+        return str(self)
+
 
 class UnitError(GrayLithoError, ValueError):
     """A length string with an unknown unit or a malformed number."""
@@ -37,7 +41,17 @@ class CalibrationError(GrayLithoError, ValueError):
 
 
 class OutputExistsError(GrayLithoError, FileExistsError):
-    """An output file exists and ``force`` was not given."""
+    """An output file exists and ``force`` was not given.
+
+    The message names the Python keyword (``pass force=True``); the CLI names its flag.
+    """
+
+    def for_command_line(self) -> str:
+        return str(self).replace("force=True", "--force")
+
+
+class OutputFolderError(GrayLithoError, FileNotFoundError):
+    """The folder an output file is to be written in does not exist."""
 
 
 class InputFileError(GrayLithoError, OSError):
@@ -46,6 +60,11 @@ class InputFileError(GrayLithoError, OSError):
 
 class UsageError(GrayLithoError, ValueError):
     """Command-line arguments that contradict each other."""
+
+
+class GrayLithoWarning(UserWarning):
+    """A result that needs attention but is written: a shape clipped at the canvas edge, depths
+    clipped to a calibration's reach. Python callers get it through :mod:`warnings`."""
 
 
 class SweepError(RecipeError):

@@ -411,7 +411,7 @@ def test_yaml_round_trip_gives_the_same_table(tmp_path, acceptance_fit):
     a, b = FittedCalibration(acceptance_fit), FittedCalibration(back)
     assert np.array_equal(a.level_table()[1], b.level_table()[1])
     assert a.describe()["sha256"] == b.describe()["sha256"]
-    with pytest.raises(OutputExistsError, match=r"known\.yaml exists; pass --force"):
+    with pytest.raises(OutputExistsError, match=r"known\.yaml exists; pass force=True"):
         contrast.write_fit(acceptance_fit, path)
 
 
@@ -502,7 +502,7 @@ def test_calibrate_command_writes_yaml_and_plot(tmp_path, capsys):
     assert run_calibrate([str(csv), "-o", str(out), "--plot", str(plot), "--model", "pchip",
                           "--force"]) == 0
     assert plot.read_bytes() == first  # deterministic
-    with pytest.raises(OutputExistsError, match=r"m\.yaml exists; pass --force"):
+    with pytest.raises(OutputExistsError, match=r"m\.yaml exists; pass force=True"):
         run_calibrate([str(csv), "-o", str(out)])
 
 

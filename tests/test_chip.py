@@ -176,7 +176,7 @@ def test_written_files_are_deterministic_and_not_overwritten(tmp_path):
     with tifffile.TiffFile(tmp_path / "a.tif") as t:
         page = t.pages[0]
         assert page.tags["XResolution"].value == (5000, 1)  # 2 µm pixels: 5000 px/cm
-    with pytest.raises(OutputExistsError, match=r"b\.tif exists; pass --force"):
+    with pytest.raises(OutputExistsError, match=r"b\.tif exists; pass force=True"):
         write_chip(chip, tmp_path / "b.tif")
     # The manifest is checked before the mask is written.
     (tmp_path / "c.csv").write_text("keep")

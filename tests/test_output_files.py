@@ -200,8 +200,20 @@ def test_png_and_bmp_masks_by_suffix(tmp_path, base, rendering, suffix, fmt):
         assert image.mode == "L" and image.size == (COLS, ROWS)
         assert np.array_equal(np.asarray(image), rendering.gray)
         assert image.info["dpi"][0] == pytest.approx(25400 / PIXEL, rel=1e-3)
-    sidecar = json.loads(mask.with_suffix(".json").read_text())
+    sidecar = json.loads((tmp_path / f"mask{suffix}.json").read_text())
     assert sidecar["image"]["sha256"] == sha256(mask) and sidecar["image"]["file"] == mask.name
+
+
+def test_every_format_of_one_stem_keeps_its_own_sidecar(tmp_path, base):
+    # o.tif keeps o.json; any other format writes o.EXT.json beside it.
+    for suffix in (".tif", ".bmp", ".png"):
+        assert run(base / "recipe.yaml", "-o", tmp_path / f"o{suffix}") == 0
+    names = sorted(p.name for p in tmp_path.iterdir())
+    assert names == ["o.bmp", "o.bmp.json", "o.json", "o.png", "o.png.json", "o.tif"]
+    for mask, sidecar in (("o.tif", "o.json"), ("o.bmp", "o.bmp.json"), ("o.png", "o.png.json")):
+        payload = json.loads((tmp_path / sidecar).read_text())
+        assert payload["image"]["file"] == mask
+        assert payload["image"]["sha256"] == sha256(tmp_path / mask)
 
 
 def test_sixteen_bit_png_mask(tmp_path):

@@ -25,16 +25,18 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="store_true", help="print the version and exit")
     commands = parser.add_subparsers(dest="command", metavar="COMMAND")
 
-    from . import calibrate, chip, render, shapes, sweep
+    from . import calibrate, chip, render, schema, shapes, sweep, watch
 
-    for command in (render, shapes, sweep, chip, calibrate):
+    for command in (render, shapes, sweep, chip, calibrate, watch, schema):
         command.register(commands)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     """Run the CLI; return the exit status."""
-    from ..errors import GrayLithoError
+    import warnings
+
+    from ..errors import GrayLithoError, GrayLithoWarning
 
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -47,9 +49,12 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return EXIT_BAD_INPUT
     try:
-        return args.func(args)
+        with warnings.catch_warnings():
+            # Commands print the warnings of a render themselves, one line each.
+            warnings.simplefilter("ignore", GrayLithoWarning)
+            return args.func(args)
     except GrayLithoError as error:
-        print(f"graylitho: error: {error}", file=sys.stderr)
+        print(f"graylitho: error: {error.for_command_line()}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except BrokenPipeError:
         sys.stderr.close()  # the reader went away (e.g. `graylitho shapes | head`)

@@ -14,8 +14,11 @@ def register(commands) -> argparse.ArgumentParser:
     render = commands.add_parser("render", help="render a YAML recipe to a mask",
                                  description="Render a YAML recipe to a mask (TIFF by default; "
                                              ".png or .bmp by suffix) and a sidecar JSON.")
-    render.add_argument("recipe", help="recipe YAML file")
-    render.add_argument("-o", "--output", required=True, help="mask file (.tif, .png, .bmp)")
+    render.add_argument("recipe", nargs="+",
+                        help="recipe YAML file; several render in one process into the folder -o")
+    render.add_argument("-o", "--output", required=True,
+                        help="mask file (.tif, .png, .bmp), or with several recipes a folder "
+                             "(FOLDER/STEM.tif each)")
     render.add_argument("--depth", metavar="DEPTH.tif",
                         help="also write the depth map, float32 µm")
     render.add_argument("--preview", metavar="PREVIEW.png",
@@ -42,6 +45,14 @@ def render_command(args: argparse.Namespace) -> int:
 
     if args.workers < 1:
         raise UsageError(f"--workers {args.workers} must be >= 1")
+    if args.tile is not None and (args.tile <= 0 or args.tile % 16):
+        raise UsageError(f"--tile {args.tile} must be a positive multiple of 16 pixels")
+    if not isinstance(args.recipe, str):
+        from .resident import is_batch, render_batch
+
+        if is_batch(args.recipe, args.output):
+            return render_batch(args, render_command)
+        args = argparse.Namespace(**{**vars(args), "recipe": args.recipe[0]})
     check_outputs(args.output, depth=args.depth, preview=args.preview, force=args.force)
     recipe = load_recipe(args.recipe)
     options = {"workers": args.workers, "scheduler": args.scheduler, "cache": not args.no_cache}

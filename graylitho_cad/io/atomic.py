@@ -8,18 +8,18 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
-from ..errors import OutputExistsError, UsageError
+from ..errors import OutputExistsError, OutputFolderError, UsageError
 
 
 def check_writable(path: str | os.PathLike, *, force: bool) -> Path:
     """Refuse an existing ``path`` unless ``force``; return it as a Path."""
     path = Path(path)
     if path.exists() and not force:
-        raise OutputExistsError(f"{path} exists; pass --force to overwrite it")
+        raise OutputExistsError(f"{path} exists; pass force=True to overwrite it")
     if path.is_dir():
         raise OutputExistsError(f"{path} is a directory")
     if not path.parent.is_dir():
-        raise OutputExistsError(f"folder {path.parent} does not exist")
+        raise OutputFolderError(f"folder {path.parent} does not exist (create it first)")
     return path
 
 

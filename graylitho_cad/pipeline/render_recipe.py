@@ -175,7 +175,18 @@ def render(recipe: Recipe, *, calibration: Calibration | None = None, workers: i
         The maps to keep besides the gray levels; leaving them out saves 8 bytes a pixel each.
     """
     prepared = prepare(recipe, calibration=calibration, cache=cache)
-    return render_prepared(prepared, workers=workers, scheduler=scheduler, keep=keep)
+    rendering = render_prepared(prepared, workers=workers, scheduler=scheduler, keep=keep)
+    _warn(rendering.warnings)
+    return rendering
+
+
+def _warn(messages) -> None:
+    """Tell a Python caller each warning of a render through :mod:`warnings` (the CLI prints
+    them itself)."""
+    from ..errors import GrayLithoWarning
+
+    for message in messages:
+        warnings_module.warn(message, GrayLithoWarning, stacklevel=3)
 
 
 def render_prepared(prepared: Prepared, *, workers: int = 1, scheduler=None,
@@ -232,8 +243,11 @@ def _clip_warning(count: int, calibration: Calibration) -> str:
 
 
 def sidecar_path(mask: str | Path) -> Path:
-    """Where the provenance JSON of a mask goes: beside it, ``.json``."""
-    return Path(mask).with_suffix(".json")
+    """Where the provenance JSON of a mask goes (see :func:`graylitho_cad.io.sidecar.sidecar_for`):
+    ``MASK.json`` beside a ``.tif`` mask, ``MASK.EXT.json`` beside any other."""
+    from ..io.sidecar import sidecar_for
+
+    return sidecar_for(mask)
 
 
 def check_outputs(mask: str | Path, *, depth=None, preview=None, force: bool = False) -> None:
@@ -364,12 +378,12 @@ def render_tiled(recipe: Recipe, mask: str | Path, *, tile: int | None = None, d
 
     tile = DEFAULT_TILE if tile is None else tile
     if tile <= 0 or tile % 16:
-        raise UsageError(f"--tile {tile} must be a positive multiple of 16 pixels")
+        raise UsageError(f"tile={tile} must be a positive multiple of 16 pixels")
     if mask_format(mask) != "tiff":
         raise UsageError(f"{mask}: tiled masks are written as TIFF; use a .tif name")
     if recipe.dither != "none":
         raise UsageError("dither: floyd-steinberg diffuses error across the whole image and "
-                         "cannot be rendered tile by tile; render in one piece (no --tile)")
+                         "cannot be rendered tile by tile; render in one piece (without tiles)")
     check_outputs(mask, depth=depth, preview=preview, force=force)
     prepared = prepare(recipe, cache=cache)
     calibration = prepared.calibration
@@ -432,6 +446,7 @@ def render_tiled(recipe: Recipe, mask: str | Path, *, tile: int | None = None, d
                               gray_range=(stats["min"], stats["max"]), depth=depth,
                               preview=preview, warnings=warnings, tile=tile)
     write_sidecar(sidecar_path(mask), payload, force=force)
+    _warn(warnings)
     return payload
 
 

@@ -125,8 +125,10 @@ def manifest_text(rendering: SweepRendering | Plan) -> str:
 
 def output_paths(mask: str | Path, *, manifest=None) -> tuple[Path, Path, Path]:
     """(mask, sidecar JSON, manifest CSV): ``CHIP.json`` and ``CHIP.cells.csv`` by default."""
+    from ..io.sidecar import sidecar_for
+
     mask = Path(mask)
-    return mask, mask.with_suffix(".json"), Path(manifest) if manifest else \
+    return mask, sidecar_for(mask), Path(manifest) if manifest else \
         mask.with_suffix(".cells.csv")
 
 
