@@ -11,7 +11,6 @@
 from __future__ import annotations
 
 import dataclasses
-import difflib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -25,6 +24,7 @@ from ..library.node import _at_line, pydantic_message
 from ..library.registry import Length
 from ..library.mesh import DEFAULT_TOLERANCE
 from .canvas import Canvas
+from .hints import key_hint
 
 
 class LineDict(dict):
@@ -92,6 +92,19 @@ class _RecipeModel(RenderOptions):
 
 
 TOP_LEVEL_KEYS = tuple(_RecipeModel.model_fields)
+
+#: A resist's tone, often written where the polarity goes.
+TONES = ("positive", "negative")
+POLARITY_IS_NOT_TONE = "for a positive/negative resist use tone: positive|negative"
+
+
+def shape_keys() -> tuple[str, ...]:
+    """Every key some registered shape takes (for "did you mean" across sections)."""
+    from ..library import REGISTRY
+    from ..library.node import PLACEMENT_KEYS
+
+    return tuple(sorted({*PLACEMENT_KEYS, *(k for spec in REGISTRY.values()
+                                            for k in spec.params.model_fields)}))
 
 
 @dataclass(kw_only=True)
@@ -209,6 +222,9 @@ def validate_settings(model_class: type[RenderOptions], data: dict, label: str,
                       error: type[RecipeError] = RecipeError) -> tuple[RenderOptions, Canvas]:
     """Validate ``data`` with ``model_class``; the first problem is raised as ``error`` naming
     the file, line and field. Returns the model and its canvas."""
+    if data.get("polarity") in TONES:
+        raise error(f"{_at_line(label, data, 'polarity')}: polarity={data['polarity']!r} must "
+                    f"be one of 'resist' or 'mold'; {POLARITY_IS_NOT_TONE}")
     try:
         model = model_class.model_validate(data)
     except ValidationError as problem:
@@ -231,8 +247,8 @@ def recipe_from_dict(data: dict, *, source: str | None) -> Recipe:
     label = "" if isinstance(data, LineDict) else (source or "recipe")
     for key in data:
         if key not in TOP_LEVEL_KEYS:
-            close = difflib.get_close_matches(str(key), TOP_LEVEL_KEYS, n=1)
-            hint = f"; did you mean {close[0]!r}?" if close else ""
+            hint = key_hint(key, TOP_LEVEL_KEYS, {"canvas": tuple(_CanvasModel.model_fields),
+                                                  "shapes[i]": shape_keys()})
             raise RecipeError(f"{_at_line(label, data, key)}: unknown key {key!r}{hint} "
                               f"(known: {', '.join(TOP_LEVEL_KEYS)})")
     model, canvas = validate_settings(_RecipeModel, data, label)

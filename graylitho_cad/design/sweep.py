@@ -21,7 +21,8 @@ Schema
 Top level: ``version`` (1), ``description``, ``canvas``, ``max_depth``, ``polarity``, ``tone``,
 ``mirror``, ``antialias``, ``calibration``, ``levels``, ``clip``, ``dither``, ``bits``,
 ``tolerance`` (all as in a render recipe; ``polarity`` and ``calibration`` are the values of cells
-that do not sweep them), ``base``, ``sweep``, ``layout``. Unknown keys are errors naming the file
+that do not sweep them), ``base``, ``sweep``, ``layout``; ``canvas``, ``max_depth``,
+``base``, ``sweep`` and ``layout`` are required. Unknown keys are errors naming the file
 and line; lengths take units (``"2.5 um"``, ``"250 nm"``) everywhere.
 
 ``base``
@@ -38,8 +39,8 @@ and line; lengths take units (``"2.5 um"``, ``"250 nm"``) everywhere.
     start to stop inclusive) or ``{start, stop, step}`` (start, start + step, ... up to stop
     inclusive). ``polarity``: a list of ``resist`` / ``mold``. ``calibration``: a list of
     calibration names or paths.
-``layout``
-    ``cell``: the cell size, ``s`` or ``[w, h]`` µm, or ``auto`` (every cell as large as the
+``layout`` (required)
+    ``cell`` (required): the cell size, ``s`` or ``[w, h]`` µm, or ``auto`` (every cell as large as the
     largest footprint, rounded up to whole pixels: a grid packed by the shapes' footprints).
     ``gap`` (default 10 µm): space between cells. ``columns``: a number, or ``auto`` (default):
     the length of the last axis for a product of two or more axes, so rows and columns are a
@@ -94,8 +95,9 @@ from ..errors import GrayLithoError, ShapeError, SweepError
 from ..library import Shape
 from ..library.node import _at_line
 from ..units import parse_length
-from .recipe import (LineDict, RenderOptions, Settings, _plain, parse_yaml_mapping, read_text,
-                     validate_settings)
+from .hints import key_hint
+from .recipe import (POLARITY_IS_NOT_TONE, TONES, LineDict, RenderOptions, Settings, _CanvasModel,
+                     _plain, parse_yaml_mapping, read_text, validate_settings)
 
 COMBINE = ("product", "zip")
 SWEEP_KEYS = ("combine", "params", "polarity", "calibration")
@@ -286,12 +288,19 @@ def _fail(data: Any, key: Any, label: str, message: str) -> SweepError:
     return SweepError(f"{_where(data, key, label)}: {message}")
 
 
-def _check_keys(data: dict, known: tuple, label: str) -> None:
+def _check_keys(data: dict, known: tuple, label: str, *, section: str | None = None) -> None:
     for key in data:
         if key not in known:
-            close = difflib.get_close_matches(str(key), known, n=1)
-            hint = f"; did you mean {close[0]!r}?" if close else ""
+            elsewhere = {} if section is None else \
+                {path: keys for path, keys in _sections().items() if path != section}
+            hint = key_hint(key, known, elsewhere)
             raise _fail(data, key, label, f"unknown key {key!r}{hint} (known: {', '.join(known)})")
+
+
+def _sections() -> dict[str, tuple]:
+    """The keys of each section of a sweep recipe, by dotted path ("" is the top level)."""
+    return {"": TOP_LEVEL_KEYS, "canvas": tuple(_CanvasModel.model_fields), "sweep": SWEEP_KEYS,
+            "layout": LAYOUT_KEYS, "layout.labels": LABEL_KEYS}
 
 
 def _mapping(value: Any, holder: Any, key: str, label: str, what: str) -> dict:
@@ -305,7 +314,7 @@ def sweep_from_dict(data: dict, *, source: str | None = None) -> Sweep:
     """Validate a sweep mapping. ``source`` names the file in messages and resolves relative
     calibration paths."""
     top = "" if isinstance(data, LineDict) else (source or "sweep")
-    _check_keys(data, TOP_LEVEL_KEYS, top)
+    _check_keys(data, TOP_LEVEL_KEYS, top, section="")
     for required in ("canvas", "max_depth", "base", "sweep"):
         if required not in data:
             raise _fail(data, None, top, f"{required} is required")
@@ -314,7 +323,7 @@ def sweep_from_dict(data: dict, *, source: str | None = None) -> Sweep:
     base_given, base = _parse_base(data["base"], data)
     sweep_data = _mapping(data["sweep"], data, "sweep", top, "combine, params, polarity, "
                                                             "calibration")
-    _check_keys(sweep_data, SWEEP_KEYS, "sweep")
+    _check_keys(sweep_data, SWEEP_KEYS, "sweep", section="sweep")
     combine = sweep_data.get("combine", "product")
     if combine not in COMBINE:
         raise _fail(sweep_data, "combine", "sweep", f"combine={combine!r} must be one of "
@@ -341,8 +350,9 @@ def sweep_from_dict(data: dict, *, source: str | None = None) -> Sweep:
                                   ranges=False)
             for value in values:
                 if key == "polarity" and value not in POLARITIES:
+                    tone = f"; {POLARITY_IS_NOT_TONE}" if value in TONES else ""
                     raise _fail(sweep_data, key, "sweep", f"polarity={value!r} must be one of "
-                                                          f"'resist' or 'mold'")
+                                                          f"'resist' or 'mold'{tone}")
                 if key == "calibration" and not isinstance(value, str):
                     raise _fail(sweep_data, key, "sweep", f"calibration={value!r} must be a "
                                                           f"name or a path")
@@ -508,7 +518,7 @@ def _parse_layout(value: Any, data: dict, pixel: float) -> Layout:
         raise _fail(data, None, top, "layout is required (at least layout: {cell: [w, h]} or "
                                      "{cell: auto})")
     lay = _mapping(value, data, "layout", top, "cell, gap, columns, origin, labels")
-    _check_keys(lay, LAYOUT_KEYS, "layout")
+    _check_keys(lay, LAYOUT_KEYS, "layout", section="layout")
     if "cell" not in lay:
         raise _fail(lay, None, "layout", "cell is required: a size s, [w, h] or auto")
     cell = None
@@ -539,7 +549,7 @@ def _parse_labels(value: Any, lay: dict, pixel: float) -> Labels:
         return Labels(enabled=value)
     spec = _mapping(value, lay, "labels", "layout", "true, false or {stroke, depth, "
                                                     "clearance, mark}")
-    _check_keys(spec, LABEL_KEYS, "layout.labels")
+    _check_keys(spec, LABEL_KEYS, "layout.labels", section="layout.labels")
     out: dict[str, Any] = {}
     for key in ("stroke", "clearance"):
         if key in spec:

@@ -85,7 +85,9 @@ def array(*, of: Shape, pitch: Pitch, count: Count, packing: Packing = "square")
     pitch : [px, py] or float, > 0
         µm.
     count : [nx, ny] or int, >= 1
+        Tiles along x and y.
     packing : square or hex
+        hex shifts odd rows (counted from −y) by +px/2.
     """
     from .build import build_part
 

@@ -23,6 +23,7 @@ def union(*, shapes: Shapes) -> Part:
     """Union of the shapes.
 
     shapes : list of shapes
+        The members, placed in the union's own frame (its `at`, `rotate` and `z`).
     """
     from build123d import Part
 
@@ -36,7 +37,9 @@ def difference(*, base: Shape, minus: Shapes) -> Part:
     """The base with every shape of `minus` cut away.
 
     base : shape
+        What is cut, placed in the difference's own frame.
     minus : list of shapes
+        What is cut away from it, in the same frame.
     """
     from .build import build_part
 
@@ -48,6 +51,7 @@ def intersection(*, shapes: Shapes) -> Part:
     """What all the shapes share.
 
     shapes : list of shapes
+        The members, placed in the intersection's own frame.
     """
     from .build import build_part
 

@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .mesh import TriMesh, heightfield
-from .registry import Length, Length0, Params, shape
+from .registry import Coordinate, Length, Params, shape
 from .solids import Size2
 
 if TYPE_CHECKING:
@@ -70,7 +70,7 @@ def sinusoid_mesh(*, size, period, amplitude: float, offset: float | None = None
 
 @shape(check=_check_sinusoid, mesher=sinusoid_mesh)
 def sinusoid(*, size: Size2, period: Period, amplitude: Length,
-             offset: Length0 | None = None) -> Part:
+             offset: Coordinate | None = None) -> Part:
     """Sinusoidal surface: offset + amplitude·sin(2πu/px)·sin(2πv/py) over the footprint.
 
     size : [sx, sy], > 0

@@ -1,0 +1,154 @@
+"""The ``graylitho schema`` command: the reference of every key, generated from the code.
+
+    graylitho schema                      # the reference page (Markdown), as in docs/schema.md
+    graylitho schema recipe|sweep|shapes|calibration|calibration-metadata
+                                          # JSON Schema for editors
+    graylitho schema -o docs/schema.md --force   # regenerate the committed page
+
+``register`` adds the subcommand to an argparse ``subparsers`` object; its handler returns the exit
+status and raises a :class:`~graylitho_cad.errors.GrayLithoError` for bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+SECTIONS = ("recipe", "sweep", "shapes", "calibration", "calibration-metadata")
+
+
+def register(commands) -> argparse.ArgumentParser:
+    schema = commands.add_parser(
+        "schema", help="the reference of every recipe key, or a JSON Schema",
+        description="Print the reference of every recipe, sweep, shape, calibration and chip "
+                    "key (Markdown), or the JSON Schema of one kind of file for editors.")
+    schema.add_argument("section", nargs="?", choices=SECTIONS,
+                        help="print this JSON Schema instead of the reference page")
+    schema.add_argument("-o", "--output", metavar="FILE", help="write to FILE instead of stdout")
+    schema.add_argument("--force", action="store_true", help="overwrite FILE")
+    schema.set_defaults(func=schema_command)
+    return schema
+
+
+def schema_command(args: argparse.Namespace) -> int:
+    text = json_schema_text(args.section) if args.section else reference_page()
+    if args.output:
+        from ..io.atomic import write_bytes
+
+        write_bytes(args.output, text.encode("utf-8"), force=args.force)
+    else:
+        print(text, end="")
+    return 0
+
+
+def json_schema(section: str) -> dict:
+    """The JSON Schema of ``section`` (one of :data:`SECTIONS`)."""
+    from ..design import schema
+    from ..exposure.schema import calibration_schema, metadata_schema
+
+    makers = {"recipe": schema.recipe_schema, "sweep": schema.sweep_schema,
+              "shapes": schema.shapes_schema, "calibration": calibration_schema,
+              "calibration-metadata": metadata_schema}
+    return makers[section]()
+
+
+def json_schema_text(section: str) -> str:
+    import json
+
+    return json.dumps(json_schema(section), indent=2, ensure_ascii=False) + "\n"
+
+
+# ------------------------------------------------------------------------- the reference page
+
+
+HEADER = """\
+# graylitho-cad file reference
+
+Generated from the code by `graylitho schema -o docs/schema.md --force`; a test compares this page
+with the code, so it lists exactly the keys the loaders accept. For editors, `graylitho schema
+recipe` (or `sweep`, `shapes`, `calibration`, `calibration-metadata`) prints a JSON Schema.
+
+Lengths are µm: a bare number is µm, and a string with a unit is accepted wherever a length is
+(`"250 nm"`, `"12.5 um"`, `"12.5 µm"`, `"0.25 mm"`). An unknown key is an error that names the
+file and line, with "did you mean" for a close spelling or a key of another section. *Default*
+"required" means the key must be given; "none" means it is optional and unset by default.
+"""
+
+
+def _cell(value) -> str:
+    text = str(value).replace("|", "\\|").replace("\n", " ")
+    return text
+
+
+def _default(value) -> str:
+    from ..design.schema import REQUIRED
+
+    if isinstance(value, str) and value == REQUIRED:
+        return "required"
+    if value is None:
+        return "none"
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return f"`{value}`" if value else '`""`'
+    if isinstance(value, float):
+        return f"{value:g}"
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_default(v).strip("`") for v in value) + "]"
+    return str(value)
+
+
+def table(keys, *, columns=("key", "type", "unit", "default", "bounds", "meaning")) -> str:
+    """A Markdown table of :class:`~graylitho_cad.design.schema.Key` rows."""
+    get = {"key": lambda k: f"`{k.path}`", "type": lambda k: k.type, "unit": lambda k: k.unit,
+           "default": lambda k: _default(k.default), "bounds": lambda k: k.bounds,
+           "meaning": lambda k: k.description}
+    lines = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
+    lines += ["| " + " | ".join(_cell(get[c](k)) for c in columns) + " |" for k in keys]
+    return "\n".join(lines) + "\n"
+
+
+def reference_page() -> str:
+    """The reference page: every key of every file the package reads, as Markdown."""
+    from ..design import schema
+    from ..exposure import schema as calibration
+
+    recipe = schema.recipe_keys()
+    shared = {(k.path, k.type, repr(k.default)) for k in recipe}
+    sweep = [k for k in schema.sweep_keys()
+             if (k.path, k.type, repr(k.default)) not in shared]
+    parts = [HEADER,
+             "\n## Render recipe (`graylitho render`)\n\n"
+             "Top-level shapes are united; every shape is a mapping with a `type` (see Shapes).\n\n",
+             table(recipe),
+             "\n## Sweep recipe (`graylitho sweep`)\n\n"
+             "Every key of a render recipe except `shapes`, with the same types and defaults "
+             "(`polarity` and `calibration` are the values of cells that do not sweep them), "
+             "and:\n\n",
+             table(sweep),
+             "\nA range, as a value of `sweep.params`, is a mapping of:\n\n",
+             table(schema.range_keys()),
+             "\n## Shapes\n\n"
+             "Every shape takes `type` and the placement keys `at`, `rotate`, `z` besides its own "
+             "parameters (`graylitho shapes NAME` shows one in full).\n\n",
+             table(schema.placement_keys())]
+    for section in schema.shape_sections():
+        own = [k for k in section.keys if k.path not in ("at", "rotate", "z")]
+        parts += [f"\n### `{section.name}` ({section.kind})\n\n{section.summary}\n\n", table(own)]
+    parts += ["\n## Calibration files\n\n"
+              "`calibration:` names `linear`, a file in a `calibrations/` folder, a fitted "
+              "calibration YAML or a measured CSV.\n\n"
+              "### Measured contrast curve (CSV)\n\n"
+              "A header line of column names, then one row per gray level; lines starting "
+              "with `#` are comments.\n\n",
+              table(calibration.csv_keys()),
+              "\n### Contrast-curve metadata (`NAME.meta.yaml` beside `NAME.csv`)\n\n",
+              table(calibration.metadata_keys(), columns=("key", "type", "unit", "meaning")),
+              "\n### Fitted calibration (YAML, written by `graylitho calibrate`)\n\n",
+              table(calibration.fitted_keys(), columns=("key", "type", "default", "meaning")),
+              "\n## Calibration chip (`graylitho chip`)\n\n"
+              "Options (`--count`, `--levels`, ... on the command line; keyword arguments of "
+              "`make_chip` in Python):\n\n",
+              table(calibration.chip_keys()),
+              "\nThe manifest CSV, one row per square:\n\n",
+              table(calibration.manifest_keys(), columns=("key", "unit", "meaning"))]
+    return "".join(parts)

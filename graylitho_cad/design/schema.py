@@ -1,0 +1,561 @@
+"""The recipe reference, generated from the models and key lists the loaders validate with.
+
+Every key a render recipe, a sweep recipe or a shape takes, with its type, unit, default, bounds
+and meaning, as rows for the reference page (``docs/schema.md``) and as JSON Schema for editors
+(``graylitho schema recipe|sweep|shapes``). Types, defaults and bounds are read from the pydantic
+models (:mod:`graylitho_cad.design.recipe`, the shape registry) and from the key tuples of
+:mod:`graylitho_cad.design.sweep`, so a key added to a loader appears here without an edit; what
+a key *means* is written once below (:data:`DESCRIPTIONS`, or a field's own ``description``),
+and :func:`undocumented` lists every accepted key that still lacks a meaning.
+"""
+
+from __future__ import annotations
+
+import inspect
+import re
+import types
+import typing
+from dataclasses import dataclass, field
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, BeforeValidator
+
+#: Marks a key that has no default.
+REQUIRED = "required"
+
+#: JSON Schema of a length string with a unit ("250 nm", "12.5 um", "0.25 mm").
+LENGTH_STRING = {"type": "string", "pattern": r"^\s*[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?\s*"
+                                              r"(nm|um|µm|μm|mm)?\s*$"}
+
+#: What each key of a render recipe and of a sweep means (types, defaults and bounds come from
+#: the models). Keys of the sections below the top level are dotted: ``layout.labels.stroke``.
+DESCRIPTIONS = {
+    "recipe": {
+        "version": "Format version of the recipe; 1 is the only one so far.",
+        "description": "Free text, copied into the sidecar.",
+        "canvas": "The exposure field: x in [0, W], y in [0, H], origin lower-left, y up.",
+        "canvas.size": "[W, H], the canvas width and height; whole numbers of pixels.",
+        "canvas.pixel": "Pixel size p; the image is W/p columns by H/p rows.",
+        "max_depth": "D, the designed thickness of the relief; depths lie in [0, D].",
+        "polarity": "resist: the model is the resist left after development (depth D - h); "
+                    "mold: the model is the part cast from the resist (depth h). For the "
+                    "resist's tone use tone.",
+        "tone": "positive: more light removes more resist (deeper is brighter); negative "
+                "inverts the levels.",
+        "mirror": "Flip the written mask left-right (x) or top-bottom (y); depth map and "
+                  "preview stay as designed.",
+        "antialias": "Average the depth over N x N sub-samples per pixel.",
+        "calibration": "linear, a name in calibrations/, or a path to a fitted YAML or a "
+                       "measured CSV (relative to the recipe).",
+        "levels": "Use only N evenly spaced gray levels (a machine with fewer levels).",
+        "clip": "Clip depths beyond the calibration's reach (and report how many) instead of "
+                "refusing them.",
+        "dither": "floyd-steinberg diffuses the quantization error in exposure.",
+        "bits": "Bit depth of the mask: 8 (gray 0..255) or 16 (0..65535).",
+        "tolerance": "Largest distance between a curved surface and its triangles.",
+        "shapes": "The shapes, united; each a mapping with a type (see the shape section).",
+    },
+    "sweep": {
+        "base": "The shape every cell varies (no at: the layout places it), or a list of "
+                "shapes, swept as the first axis, shape.",
+        "sweep": "What varies and how the axes combine.",
+        "sweep.combine": "product: every combination (first axis slowest); zip: the i-th "
+                         "value of every axis together (equal lengths).",
+        "sweep.params": "Parameter path (radius, lens.sag, of.radius, size.0, rotate, z) to "
+                        "its values: a list, or a range {start, stop, num} or {start, stop, "
+                        "step}.",
+        "sweep.polarity": "A list of resist / mold, one axis.",
+        "sweep.calibration": "A list of calibration names or paths, one axis.",
+        "range.start": "First value of a range.",
+        "range.stop": "Last value of a range (included when the steps reach it).",
+        "range.num": "Number of evenly spaced values from start to stop inclusive.",
+        "range.step": "Step from start towards stop (give num or step, not both).",
+        "layout": "How cells are placed on the canvas.",
+        "layout.cell": "Cell size s or [w, h], or auto (as large as the largest footprint, "
+                       "rounded up to whole pixels).",
+        "layout.gap": "Space between cells; whole pixels.",
+        "layout.columns": "Columns of the grid, or auto (the last axis of a product of two or "
+                          "more, else about square cells over the canvas).",
+        "layout.origin": "[x, y] lower-left corner of the layout, or centre.",
+        "layout.labels": "true, false, or a mapping of label options.",
+        "layout.labels.stroke": "Width of a label dot; whole pixels (default 1.5 µm rounded up "
+                                "to whole pixels).",
+        "layout.labels.depth": "Depth of the label grooves (default max_depth).",
+        "layout.labels.clearance": "Space kept between labels and cells (default the larger of "
+                                   "gap and two strokes).",
+        "layout.labels.mark": "Draw the L-shaped orientation mark in the top-left corner.",
+    },
+    "shape": {
+        "type": "The shape's name in the library.",
+        "at": "[x, y], centre of the footprint (for union, difference and intersection the "
+              "origin of the group's own frame).",
+        "rotate": "Turn about the vertical axis through at, counter-clockwise seen from above.",
+        "z": "Elevation of the base.",
+    },
+}
+
+#: Sweep sub-sections read from the key tuples of the sweep loader, with what each key takes
+#: (the loader parses them by hand, not with a model). JSON Schema, default, unit, bounds.
+LENGTH = {"anyOf": [{"type": "number"}, {"$ref": "#/$defs/length_string"}]}
+_PAIR = {"anyOf": [LENGTH, {"type": "array", "items": LENGTH, "minItems": 2, "maxItems": 2}]}
+SWEEP_KEY_TYPES = {
+    "sweep.combine": ({"enum": ["product", "zip"]}, "product", "", ""),
+    "sweep.params": ({"type": "object", "additionalProperties": {"anyOf": [
+        {"type": "array", "minItems": 1}, {"$ref": "#/$defs/range"}]}}, None, "", "non-empty"),
+    "sweep.polarity": ({"type": "array", "items": {"enum": ["resist", "mold"]}, "minItems": 1},
+                       None, "", "non-empty"),
+    "sweep.calibration": ({"type": "array", "items": {"type": "string"}, "minItems": 1}, None,
+                          "", "non-empty"),
+    "range.start": (LENGTH, REQUIRED, "µm", ""),
+    "range.stop": (LENGTH, REQUIRED, "µm", ""),
+    "range.num": ({"type": "integer", "minimum": 1, "maximum": 10000}, None, "", "1..10000"),
+    "range.step": (LENGTH, None, "µm", "!= 0"),
+    "layout.cell": ({"anyOf": [_PAIR, {"const": "auto"}]}, REQUIRED, "µm", "> 0, whole pixels"),
+    "layout.gap": (LENGTH, 10.0, "µm", ">= 0, whole pixels"),
+    "layout.columns": ({"anyOf": [{"type": "integer", "minimum": 1}, {"const": "auto"}]},
+                       "auto", "", ">= 1"),
+    "layout.origin": ({"anyOf": [_PAIR, {"enum": ["centre", "center"]}]}, "centre", "µm",
+                      ">= 0, whole pixels"),
+    "layout.labels": ({"anyOf": [{"type": "boolean"}, {"$ref": "#/$defs/labels"}]}, True, "", ""),
+    "layout.labels.stroke": (LENGTH, None, "µm", "> 0, whole pixels"),
+    "layout.labels.depth": (LENGTH, None, "µm", "> 0"),
+    "layout.labels.clearance": (LENGTH, None, "µm", "> 0, whole pixels"),
+    "layout.labels.mark": ({"type": "boolean"}, True, "", ""),
+}
+
+
+@dataclass(frozen=True)
+class Key:
+    """One key of a section: where it goes and what it takes."""
+
+    path: str
+    type: str
+    unit: str
+    default: Any
+    bounds: str
+    description: str
+    json: dict = field(repr=False, default_factory=dict)
+
+    @property
+    def required(self) -> bool:
+        return isinstance(self.default, str) and self.default == REQUIRED
+
+
+# ------------------------------------------------------------------------- types of the models
+
+
+def _flat_metadata(annotation: Any, metadata=()) -> tuple[Any, list]:
+    """The annotation without ``Annotated`` and every constraint on it."""
+    metadata = list(metadata)
+    while typing.get_origin(annotation) is Annotated:
+        annotation, *extra = typing.get_args(annotation)
+        metadata += [m for e in extra for m in (getattr(e, "metadata", None) or [e])]
+    return annotation, metadata
+
+
+def _is_length(metadata) -> bool:
+    return any(isinstance(m, BeforeValidator) and getattr(m.func, "__name__", "") == "_length"
+               for m in metadata)
+
+
+def _scalar_too(metadata) -> bool:
+    """A pair or triple that also takes one number for all (``pitch: 32``, ``size: 5``)."""
+    return any(isinstance(m, BeforeValidator) and getattr(m.func, "__name__", "") in
+               ("_pair", "_triple") for m in metadata)
+
+
+_BOUNDS = (("gt", ">", "exclusiveMinimum"), ("ge", ">=", "minimum"),
+           ("lt", "<", "exclusiveMaximum"), ("le", "<=", "maximum"))
+
+
+def bounds_of(annotation: Any, metadata=()) -> str:
+    """``> 0``, ``>= 1, <= 16``, ``each > 0``: the bounds of a value, as a reader writes them."""
+    annotation, metadata = _flat_metadata(annotation, metadata)
+    own = [f"{op} {getattr(m, attr):g}" for m in metadata for attr, op, _ in _BOUNDS
+           if getattr(m, attr, None) is not None]
+    own += [f"at least {m.min_length}" for m in metadata
+            if getattr(m, "min_length", None) is not None]
+    if own:
+        return ", ".join(own)
+    origin, args = typing.get_origin(annotation), typing.get_args(annotation)
+    if origin in (typing.Union, types.UnionType):
+        inner = {bounds_of(a) for a in args if a is not type(None)} - {""}
+        return ", ".join(sorted(inner))
+    if origin is tuple:
+        inner = {bounds_of(a) for a in args if a is not Ellipsis} - {""}
+        return "each " + ", ".join(sorted(inner)) if inner else ""
+    return ""
+
+
+def type_of(annotation: Any, metadata=()) -> str:
+    """A reader's name for a type, without bounds: ``length``, ``[length, length]``, ..."""
+    from ..library.node import Shape
+
+    annotation, metadata = _flat_metadata(annotation, metadata)
+    scalar = _scalar_too(metadata)
+    if annotation is float:
+        return "length" if _is_length(metadata) else "number"
+    if annotation is bool:
+        return "boolean"
+    if annotation is int:
+        return "integer"
+    if annotation is str:
+        return "text"
+    if annotation is Shape:
+        return "shape"
+    if annotation is Any:
+        return "see below"
+    origin, args = typing.get_origin(annotation), typing.get_args(annotation)
+    if origin is Literal:
+        return " | ".join(str(a).lower() if isinstance(a, bool) else str(a) for a in args)
+    if origin in (typing.Union, types.UnionType):
+        named = [type_of(a) for a in args if a is not type(None)]
+        return " or ".join(named) + (" or null" if type(None) in args else "")
+    if origin in (tuple, list):
+        if origin is list or (len(args) == 2 and args[1] is Ellipsis):
+            return f"list of {type_of(args[0])}"
+        text = "[" + ", ".join(type_of(a) for a in args) + "]"
+        return f"{type_of(args[0])} or {text}" if scalar else text
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return "{" + ", ".join(annotation.model_fields) + "}"
+    return getattr(annotation, "__name__", str(annotation)).lower()
+
+
+def json_of(annotation: Any, metadata=()) -> dict:
+    """The JSON Schema of a value of ``annotation`` (lengths also as unit strings)."""
+    from ..library.node import Shape
+
+    annotation, metadata = _flat_metadata(annotation, metadata)
+    limits = {key: getattr(m, attr) for m in metadata for attr, _, key in _BOUNDS
+              if getattr(m, attr, None) is not None}
+    if annotation is float:
+        number = {"type": "number", **limits}
+        return {"anyOf": [number, {"$ref": "#/$defs/length_string"}]} if _is_length(metadata) \
+            else number
+    if annotation is bool:
+        return {"type": "boolean"}
+    if annotation is int:
+        return {"type": "integer", **limits}
+    if annotation is str:
+        return {"type": "string"}
+    if annotation is Shape:
+        return {"$ref": "#/$defs/shape"}
+    if annotation is Any:
+        return {}
+    origin, args = typing.get_origin(annotation), typing.get_args(annotation)
+    if origin is Literal:
+        return {"enum": list(args)}
+    if origin in (typing.Union, types.UnionType):
+        return {"anyOf": [json_of(a) if a is not type(None) else {"type": "null"}
+                          for a in args]}
+    if origin in (tuple, list):
+        lengths = {k: getattr(m, k) for m in metadata for k in ("min_length", "max_length")
+                   if getattr(m, k, None) is not None}
+        if origin is list or (len(args) == 2 and args[1] is Ellipsis):
+            out = {"type": "array", "items": json_of(args[0])}
+            if "min_length" in lengths:
+                out["minItems"] = lengths["min_length"]
+            return out
+        out = {"type": "array", "prefixItems": [json_of(a) for a in args],
+               "minItems": len(args), "maxItems": len(args)}
+        return {"anyOf": [json_of(args[0]), out]} if _scalar_too(metadata) else out
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return object_schema(model_keys(annotation, descriptions={}))
+    return {}
+
+
+def _default(info) -> Any:
+    if info.is_required():
+        return REQUIRED
+    return info.default
+
+
+def model_keys(model: type[BaseModel], *, descriptions: dict, prefix: str = "",
+               units: dict | None = None) -> list[Key]:
+    """A :class:`Key` for every field of ``model`` (and of the models nested in it)."""
+    keys = []
+    for name, info in model.model_fields.items():
+        path = f"{prefix}{name}"
+        annotation, metadata = info.annotation, list(info.metadata)
+        _, flat = _flat_metadata(annotation, metadata)
+        unit = (units or {}).get(name, "µm" if _is_length(flat) or _has_length(annotation)
+                                 else "")
+        keys.append(Key(path=path, type=type_of(annotation, metadata), unit=unit,
+                        default=_default(info), bounds=bounds_of(annotation, metadata),
+                        description=info.description or descriptions.get(path, ""),
+                        json=json_of(annotation, metadata)))
+        inner = annotation if isinstance(annotation, type) and issubclass(annotation,
+                                                                          BaseModel) else None
+        if inner is not None:
+            keys += model_keys(inner, descriptions=descriptions, prefix=f"{path}.")
+    return keys
+
+
+def _has_length(annotation: Any) -> bool:
+    annotation, metadata = _flat_metadata(annotation)
+    if _is_length(metadata):
+        return True
+    return any(_has_length(a) for a in typing.get_args(annotation)
+               if a is not type(None) and a is not Ellipsis)
+
+
+def object_schema(keys: list[Key], *, extra: dict | None = None) -> dict:
+    """A closed JSON Schema object of the top-level keys in ``keys`` (nested ones included)."""
+    top = [k for k in keys if "." not in k.path]
+    props = {}
+    for key in top:
+        sub = [k for k in keys if k.path.startswith(key.path + ".")]
+        schema = object_schema([_strip(k, key.path) for k in sub]) if sub else dict(key.json)
+        if key.description:
+            schema = {"description": key.description, **schema}
+        if not key.required:
+            schema["default"] = key.default
+        props[key.path] = schema
+    out = {"type": "object", "properties": props, "additionalProperties": False}
+    required = [k.path for k in top if k.required]
+    if required:
+        out["required"] = required
+    return {**out, **(extra or {})}
+
+
+def _strip(key: Key, prefix: str) -> Key:
+    return Key(path=key.path[len(prefix) + 1:], type=key.type, unit=key.unit,
+               default=key.default, bounds=key.bounds, description=key.description,
+               json=key.json)
+
+
+# -------------------------------------------------------------------------------- the sections
+
+
+def recipe_keys() -> list[Key]:
+    """Every key of a render recipe, from the model the recipe loader validates with."""
+    from .recipe import _RecipeModel
+
+    keys = model_keys(_RecipeModel, descriptions=DESCRIPTIONS["recipe"])
+    return [_shapes_key(k) if k.path == "shapes" else k for k in keys]
+
+
+def _shapes_key(key: Key) -> Key:
+    return Key(path=key.path, type="list of shape", unit="", default=REQUIRED,
+               bounds="at least 1", description=key.description,
+               json={"type": "array", "items": {"$ref": "#/$defs/shape"}, "minItems": 1})
+
+
+def sweep_keys() -> list[Key]:
+    """Every key of a sweep recipe: the model's top level, then the sections the sweep loader
+    reads by hand, from its key tuples (``SWEEP_KEYS``, ``LAYOUT_KEYS``, ``LABEL_KEYS``,
+    ``RANGE_KEYS``)."""
+    from . import sweep
+
+    shared = DESCRIPTIONS["recipe"]
+    own = DESCRIPTIONS["sweep"]
+    keys = []
+    for key in model_keys(sweep._OptionsModel, descriptions={**shared, **own}):
+        if key.path in ("base", "sweep", "layout"):
+            continue
+        if key.path == "polarity" or key.path == "calibration":
+            key = Key(key.path, key.type, key.unit, key.default, key.bounds,
+                      key.description + " The value of cells that do not sweep it.", key.json)
+        keys.append(key)
+    keys.append(Key("base", "shape (without at) or list of shape", "", REQUIRED, "",
+                    own.get("base", ""), {"anyOf": [{"$ref": "#/$defs/shape"}, {
+                        "type": "array", "items": {"$ref": "#/$defs/shape"}, "minItems": 1}]}))
+    keys.append(Key("sweep", "{" + ", ".join(sweep.SWEEP_KEYS) + "}", "", REQUIRED, "",
+                    own.get("sweep", ""), {}))
+    keys += _tuple_keys("sweep", sweep.SWEEP_KEYS)
+    keys.append(Key("layout", "{" + ", ".join(sweep.LAYOUT_KEYS) + "}", "", REQUIRED, "",
+                    own.get("layout", ""), {}))
+    keys += [k for k in _tuple_keys("layout", sweep.LAYOUT_KEYS)]
+    keys += _tuple_keys("layout.labels", sweep.LABEL_KEYS, nested=True)
+    return keys
+
+
+def range_keys() -> list[Key]:
+    """The keys of a range of values in ``sweep.params``."""
+    from . import sweep
+
+    return _tuple_keys("range", sweep.RANGE_KEYS)
+
+
+def _tuple_keys(section: str, names: tuple, *, nested: bool = False) -> list[Key]:
+    keys = []
+    for name in names:
+        path = f"{section}.{name}"
+        schema, default, unit, bounds = SWEEP_KEY_TYPES.get(path, ({}, None, "", ""))
+        keys.append(Key(path=path, type=_type_text(schema), unit=unit,
+                        default=REQUIRED if default == REQUIRED else default, bounds=bounds,
+                        description=DESCRIPTIONS["sweep"].get(path, ""), json=schema))
+    return keys
+
+
+def _type_text(schema: dict) -> str:
+    """A reader's name for one of the hand-written schemas of :data:`SWEEP_KEY_TYPES`."""
+    if not schema:
+        return "?"
+    if "$ref" in schema:
+        return {"#/$defs/length_string": "length", "#/$defs/labels": "{...}",
+                "#/$defs/range": "range", "#/$defs/shape": "shape"}[schema["$ref"]]
+    if "anyOf" in schema:
+        if schema is LENGTH:
+            return "length"
+        return " or ".join(_type_text(s) for s in schema["anyOf"])
+    if "enum" in schema:
+        return " | ".join(str(v) for v in schema["enum"])
+    if "const" in schema:
+        return str(schema["const"])
+    kind = schema.get("type")
+    if kind == "array":
+        items = schema.get("items")
+        return f"list of {_type_text(items)}" if items else "list"
+    if kind == "object":
+        return "mapping"
+    return {"number": "number", "integer": "integer", "boolean": "boolean",
+            "string": "text"}.get(kind, str(kind))
+
+
+@dataclass(frozen=True)
+class ShapeKeys:
+    """The keys of one registered shape: its parameters, then the placement keys."""
+
+    name: str
+    kind: str
+    summary: str
+    keys: list[Key]
+
+
+def shape_sections() -> list[ShapeKeys]:
+    """Every registered shape with its parameters, from the registry."""
+    from ..library import REGISTRY
+
+    return [ShapeKeys(name, REGISTRY[name].kind, REGISTRY[name].summary, shape_keys(name))
+            for name in sorted(REGISTRY)]
+
+
+def shape_keys(name: str) -> list[Key]:
+    """The parameters of shape ``name`` (from its model; meanings from its docstring) and the
+    placement keys every shape takes."""
+    from ..library import REGISTRY
+
+    spec = REGISTRY[name]
+    documented = parameter_docs(spec.build)
+    keys = []
+    for key in model_keys(spec.params, descriptions={}):
+        if "." in key.path:
+            continue
+        spec_text, text = documented.get(key.path, ("", ""))
+        comma = _outside_brackets(spec_text).find(",")
+        stated = spec_text[comma + 1:].strip() if comma >= 0 else ""
+        keys.append(Key(key.path, key.type, key.unit, key.default, stated or key.bounds, text,
+                        key.json))
+    return keys + placement_keys()
+
+
+def placement_keys() -> list[Key]:
+    """``at``, ``rotate`` and ``z``: what every shape takes besides its parameters."""
+    shape = DESCRIPTIONS["shape"]
+    return [Key("at", "[length, length]", "µm", [0.0, 0.0], "", shape["at"],
+                {"type": "array", "prefixItems": [LENGTH, LENGTH], "minItems": 2,
+                 "maxItems": 2}),
+            Key("rotate", "number", "degrees", 0.0, "", shape["rotate"], {"type": "number"}),
+            Key("z", "length", "µm", 0.0, ">= 0", shape["z"],
+                {"anyOf": [{"type": "number", "minimum": 0},
+                           {"$ref": "#/$defs/length_string"}]})]
+
+
+def _outside_brackets(text: str) -> str:
+    """``text`` with the commas inside brackets blanked (``[px, py], > 0`` -> one comma)."""
+    out, depth = [], 0
+    for char in text:
+        depth += char in "[{("
+        depth -= char in "]})"
+        out.append(" " if depth and char == "," else char)
+    return "".join(out)
+
+
+_PARAM = re.compile(r"^(\w+) : (.*)$")
+
+
+def parameter_docs(function) -> dict[str, tuple[str, str]]:
+    """``name -> (type line, description)`` of the numpydoc-style parameters in a docstring."""
+    doc = inspect.getdoc(function) or ""
+    found: dict[str, tuple[str, list[str]]] = {}
+    current = None
+    for line in doc.splitlines():
+        match = _PARAM.match(line)
+        if match:
+            current = match.group(1)
+            found[current] = (match.group(2).strip(), [])
+        elif current and line.startswith("    ") and line.strip():
+            found[current][1].append(line.strip())
+        elif not line.strip():
+            current = None
+    return {name: (spec, " ".join(lines)) for name, (spec, lines) in found.items()}
+
+
+# ----------------------------------------------------------------------------- JSON Schemas
+
+
+def _shape_defs() -> dict:
+    """``$defs`` for shapes: one closed object per registered shape, and ``shape`` (any)."""
+    defs = {}
+    for section in shape_sections():
+        keys = [Key("type", "text", "", REQUIRED, "", DESCRIPTIONS["shape"]["type"],
+                    {"const": section.name}), *section.keys]
+        defs[f"shape_{section.name}"] = object_schema(keys, extra={"title": section.name,
+                                                                   "description":
+                                                                       section.summary})
+    defs["shape"] = {"oneOf": [{"$ref": f"#/$defs/shape_{name}"} for name in
+                               sorted(s.name for s in shape_sections())]}
+    return defs
+
+
+def _defs(**extra) -> dict:
+    return {"length_string": LENGTH_STRING, **_shape_defs(), **extra}
+
+
+SCHEMA_URL = "https://json-schema.org/draft/2020-12/schema"
+
+
+def recipe_schema() -> dict:
+    """JSON Schema of a render recipe."""
+    body = object_schema(recipe_keys())
+    return {"$schema": SCHEMA_URL, "title": "graylitho-cad recipe", **body, "$defs": _defs()}
+
+
+def sweep_schema() -> dict:
+    """JSON Schema of a sweep recipe."""
+    keys = sweep_keys()
+    body = object_schema([k for k in keys if not k.path.startswith("layout.labels.")])
+    labels = object_schema([_strip(k, "layout.labels") for k in keys
+                            if k.path.startswith("layout.labels.")])
+    ranges = object_schema([_strip(k, "range") for k in range_keys()],
+                           extra={"required": ["start", "stop"]})
+    return {"$schema": SCHEMA_URL, "title": "graylitho-cad sweep recipe", **body,
+            "$defs": _defs(labels=labels, range=ranges)}
+
+
+def shapes_schema() -> dict:
+    """JSON Schema of one shape mapping (any registered shape)."""
+    return {"$schema": SCHEMA_URL, "title": "graylitho-cad shape", "$ref": "#/$defs/shape",
+            "$defs": _defs()}
+
+
+def properties_of(schema: dict, path: str = "") -> set[str]:
+    """Every dotted key a JSON Schema object lists (nested objects included)."""
+    out = set()
+    for name, sub in schema.get("properties", {}).items():
+        here = f"{path}{name}"
+        out.add(here)
+        out |= properties_of(sub, f"{here}.")
+    return out
+
+
+def undocumented() -> list[str]:
+    """Every key the recipe and sweep loaders accept that has no meaning or no type here."""
+    missing = [f"recipe: {k.path}" for k in recipe_keys() if not k.description]
+    missing += [f"sweep: {k.path}" for k in [*sweep_keys(), *range_keys()]
+                if not k.description or k.type == "?"]
+    for section in shape_sections():
+        missing += [f"shape {section.name}: {k.path}" for k in section.keys
+                    if not k.description]
+    return missing
