@@ -165,14 +165,17 @@ class Scene:
         """``make(node)``, through the on-disk cache (custom build123d parts are not cached)."""
         if not self.cache or _has_part(node):
             return make(node)
-        from . import cache
+        from . import cache, warm
 
         description = {k: v for k, v in node.to_dict().items() if k not in ("at", "rotate", "z")}
         key = cache.mesh_key(description, self.tolerance)
-        mesh = cache.load_mesh(key)
+        mesh = warm.recall(key)
+        if mesh is None:
+            mesh = cache.load_mesh(key)
         if mesh is None:
             mesh = make(node)
             cache.store_mesh(key, mesh)
+        warm.remember(key, mesh)
         return mesh
 
     def _solid_mesh(self, node: Shape) -> TriMesh:

@@ -1,0 +1,59 @@
+"""Many renders in one process: ``graylitho render A.yaml B.yaml ... -o FOLDER``.
+
+Imports, compiled kernels and meshes (:mod:`graylitho_cad.geometry.warm`) are paid for once.
+Every recipe is read and every output checked before the first mask is written, so a bad
+recipe or an existing output stops the batch with nothing written.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+def is_batch(recipes: list[str], output: str) -> bool:
+    """Whether ``render`` was given several recipes, or a folder (existing, or ending in /)."""
+    return len(recipes) > 1 or output.endswith(("/", "\\")) or Path(output).is_dir()
+
+
+def batch_outputs(recipes: list[str], folder: str | Path) -> list[Path]:
+    """``FOLDER/STEM.tif`` for each recipe; two recipes of one stem are refused."""
+    from ..errors import UsageError
+
+    folder = Path(folder)
+    seen: dict[str, str] = {}
+    for recipe in recipes:
+        stem = Path(recipe).stem
+        if stem in seen:
+            raise UsageError(f"{seen[stem]} and {recipe} would both write {folder / stem}.tif; "
+                             f"render them into different folders")
+        seen[stem] = recipe
+    return [folder / f"{Path(r).stem}.tif" for r in recipes]
+
+
+def render_batch(args: argparse.Namespace, render_one) -> int:
+    """Render every recipe of ``args.recipe`` into the folder ``args.output`` with
+    ``render_one`` (the single-recipe handler), in this process."""
+    from ..design.recipe import load_recipe
+    from ..errors import OutputFolderError, UsageError
+    from ..geometry.warm import keep_meshes
+    from ..pipeline.render_recipe import check_outputs
+
+    if args.depth or args.preview:
+        raise UsageError("--depth and --preview name one file each: render one recipe at a time "
+                         "to write them")
+    folder = Path(args.output)
+    if not folder.is_dir():
+        raise OutputFolderError(f"folder {folder} does not exist (create it first)")
+    masks = batch_outputs(args.recipe, folder)
+    for mask in masks:
+        check_outputs(mask, force=args.force)
+    for recipe in args.recipe:
+        load_recipe(recipe)
+    with keep_meshes():
+        for recipe, mask in zip(args.recipe, masks):
+            status = render_one(argparse.Namespace(**{**vars(args), "recipe": recipe,
+                                                      "output": str(mask)}))
+            if status:
+                return status
+    return 0

@@ -1,0 +1,226 @@
+"""The ``graylitho watch`` command: re-render a recipe on every save, in one warm process.
+
+    graylitho watch RECIPE.yaml -o MASK.tif [--preview P.png] [--depth D.tif]
+
+Renders once, then polls the modification times of the recipe and of the files it names (a
+calibration file, imported meshes or images) every ``--interval`` seconds and renders again when
+one changes. Imports, compiled kernels and meshes stay loaded (:mod:`graylitho_cad.geometry.warm`),
+so a one-number edit costs only the work it changes. Each render prints one line: the predicted
+depth error when the sidecar has one, else the usual summary; a bad edit prints its one-line
+error and the watch waits for the next save. Outputs that exist before the watch starts are
+refused without ``--force``; after that the watch rewrites its own outputs. Ctrl-C ends it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from pathlib import Path
+
+
+def register(commands) -> argparse.ArgumentParser:
+    watch = commands.add_parser(
+        "watch", help="re-render a recipe on every save",
+        description="Render a recipe, then render it again each time it (or a file it names, "
+                    "such as a calibration) is saved, keeping everything loaded in between.")
+    watch.add_argument("recipe", help="recipe YAML file")
+    watch.add_argument("-o", "--output", required=True, help="mask file (.tif, .png, .bmp)")
+    watch.add_argument("--depth", metavar="DEPTH.tif", help="also write the depth map")
+    watch.add_argument("--preview", metavar="PREVIEW.png", help="also write a PNG preview")
+    watch.add_argument("--force", action="store_true",
+                       help="overwrite outputs that exist before the watch starts")
+    watch.add_argument("--interval", type=float, default=0.05, metavar="S",
+                       help="seconds between checks of the files (default 0.05)")
+    watch.add_argument("--max-renders", type=int, metavar="N",
+                       help="stop after N renders, failed ones included (default: never)")
+    watch.add_argument("--no-cache", action="store_true",
+                       help="neither read nor write the tessellation cache")
+    watch.set_defaults(func=watch_command)
+    return watch
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """What one render of a watch gave: ``ok`` and the line printed for it."""
+
+    ok: bool
+    message: str
+    seconds: float
+
+
+def watch_command(args: argparse.Namespace) -> int:
+    from ..errors import UsageError
+    from ..pipeline.render_recipe import check_outputs
+
+    if not args.interval > 0:
+        raise UsageError(f"--interval {args.interval:g} must be > 0")
+    if args.max_renders is not None and args.max_renders < 1:
+        raise UsageError(f"--max-renders {args.max_renders} must be >= 1")
+    check_outputs(args.output, depth=args.depth, preview=args.preview, force=args.force)
+
+    def report(outcome: Outcome) -> None:
+        stream = sys.stdout if outcome.ok else sys.stderr
+        print(outcome.message, file=stream, flush=True)
+
+    try:
+        watch_recipe(args.recipe, args.output, depth=args.depth, preview=args.preview,
+                     cache=not args.no_cache, interval=args.interval,
+                     max_renders=args.max_renders, report=report)
+    except KeyboardInterrupt:
+        return 0
+    return 0
+
+
+def watch_recipe(recipe: str | Path, output: str | Path, *, depth=None, preview=None,
+                 cache: bool = True, interval: float = 0.05, max_renders: int | None = None,
+                 report: Callable[[Outcome], None] = print,
+                 sleep: Callable[[float], None] = time.sleep) -> int:
+    """Render ``recipe`` to ``output`` now and after every change of it or the files it names.
+
+    Parameters
+    ----------
+    recipe, output : path
+        The recipe YAML and the mask it renders to (rewritten on every render).
+    depth, preview : path, optional
+        Also write the depth map and the preview.
+    cache : bool
+        Use the on-disk tessellation cache (and keep meshes in memory).
+    interval : float, > 0
+        Seconds between checks of the modification times.
+    max_renders : int, optional
+        Return after this many renders (failed ones included); never by default.
+    report : callable
+        Called with the :class:`Outcome` of each render.
+    sleep : callable
+        Waits between checks (``time.sleep``).
+
+    Returns
+    -------
+    int
+        The number of renders.
+    """
+    from ..geometry.warm import keep_meshes
+
+    recipe = Path(recipe)
+    watched: tuple[Path, ...] = (recipe,)
+    renders = 0
+    with keep_meshes():
+        while True:
+            before = _stamps(watched)
+            outcome, named = render_once(recipe, output, depth=depth, preview=preview,
+                                         cache=cache)
+            renders += 1
+            report(outcome)
+            if named is not None:
+                watched = (recipe, *named)
+                before = {p: before.get(p, s) for p, s in _stamps(watched).items()}
+            if max_renders is not None and renders >= max_renders:
+                return renders
+            while _stamps(watched) == before:
+                sleep(interval)
+
+
+def render_once(recipe: Path, output, *, depth=None, preview=None,
+                cache: bool = True) -> tuple[Outcome, tuple[Path, ...] | None]:
+    """Render ``recipe`` once, overwriting the outputs: the outcome and the files the recipe
+    names (None when it could not be read)."""
+    import json
+
+    from ..errors import GrayLithoError
+    from ..pipeline.render_recipe import sidecar_path
+    from .render import render_command
+
+    start = time.perf_counter()
+    args = argparse.Namespace(recipe=str(recipe), output=str(output), depth=depth,
+                              preview=preview, force=True, tile=None, workers=1,
+                              scheduler=None, no_cache=not cache, quiet=True)
+    try:
+        render_command(args)
+    except GrayLithoError as error:
+        seconds = time.perf_counter() - start
+        return Outcome(False, f"graylitho: error: {error.for_command_line()}", seconds), \
+            _named_files(recipe)
+    seconds = time.perf_counter() - start
+    sidecar = json.loads(sidecar_path(output).read_text(encoding="utf-8"))
+    return Outcome(True, f"{recipe.name} ({seconds:.2f} s): {summary(output, sidecar)}",
+                   seconds), _named_files(recipe)
+
+
+def summary(output, sidecar: dict) -> str:
+    """The predicted depth error of a render when its sidecar has one, else what was written."""
+    prediction = sidecar.get("prediction")
+    if prediction:
+        return f"wrote {output}; predicted depth error: {_describe(prediction)}"
+    image = sidecar["image"]
+    return (f"wrote {output}: {image['cols']} x {image['rows']} px at {image['pixel_um']:g} µm, "
+            f"{image['bits']}-bit, gray {image['gray_min']}..{image['gray_max']}, "
+            f"{sidecar.get('polarity', '')}, calibration "
+            f"{sidecar.get('calibration', {}).get('name', '')}")
+
+
+def _describe(value, prefix: str = "") -> str:
+    """A prediction block on one line: ``rms 0.012, max 0.05, ...`` (nested blocks prefixed)."""
+    if isinstance(value, dict):
+        parts = [_describe(v, f"{prefix}{k} " if not isinstance(v, dict) else f"{prefix}{k}.")
+                 for k, v in value.items() if v is not None]
+        return ", ".join(p for p in parts if p)
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return f"{prefix}{value}" if isinstance(value, str) else ""
+    return f"{prefix}{value:.4g}"
+
+
+def _named_files(recipe: Path) -> tuple[Path, ...] | None:
+    """The files a recipe names that exist: its calibration file and every ``file:`` value
+    (relative paths from the recipe's folder). None when the recipe cannot be read."""
+    from ..design.recipe import parse_yaml_mapping
+    from ..errors import GrayLithoError
+
+    try:
+        data = parse_yaml_mapping(recipe.read_text(encoding="utf-8"), source=str(recipe),
+                                  what="a recipe is a mapping")
+    except (GrayLithoError, OSError, UnicodeDecodeError):
+        return None
+    found = []
+    calibration = data.get("calibration")
+    if isinstance(calibration, str) and calibration != "linear":
+        found += _calibration_files(calibration, recipe.parent)
+    found += [recipe.parent / value for value in _file_values(data)]
+    return tuple(dict.fromkeys(p for p in found if p.is_file()))
+
+
+def _calibration_files(spec: str, base: Path) -> list[Path]:
+    from ..errors import GrayLithoError
+    from ..exposure.calibration import resolve_calibration
+    from ..exposure.contrast import sidecar_path
+
+    try:
+        path = resolve_calibration(spec, base_dir=base)
+    except GrayLithoError:
+        return []
+    return [path, sidecar_path(path)] if path.suffix == ".csv" else [path]
+
+
+def _file_values(data) -> Iterable[str]:
+    if isinstance(data, dict):
+        for key, value in data.items():
+            if key == "file" and isinstance(value, str):
+                yield value
+            else:
+                yield from _file_values(value)
+    elif isinstance(data, list):
+        for item in data:
+            yield from _file_values(item)
+
+
+def _stamps(paths: Iterable[Path]) -> dict[Path, tuple[int, int] | None]:
+    out = {}
+    for path in paths:
+        try:
+            stat = path.stat()
+            out[path] = (stat.st_mtime_ns, stat.st_size)
+        except OSError:
+            out[path] = None
+    return out
