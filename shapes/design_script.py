@@ -1,10 +1,12 @@
 """A design written in Python: library shapes as objects, plus a custom build123d solid.
 
-    python shapes/design_script.py [OUTPUT_FOLDER] [--force]
+    python shapes/design_script.py [OUTPUT_FOLDER]
 
 Writes design.tif (the 8-bit mask), design.json (its sidecar), design-depth.tif and
-design-preview.png into OUTPUT_FOLDER (default: the current folder). The custom solid is a
-four-zone Fresnel lens, revolved from its sawtooth profile with build123d.
+design-preview.png into OUTPUT_FOLDER (default: the current folder; made if missing), and
+rewrites them on every run: they are this script's own outputs (``force=True``). Warnings, such
+as a shape clipped at the canvas edge, arrive through Python's :mod:`warnings`. The custom
+solid is a four-zone Fresnel lens, revolved from its sawtooth profile with build123d.
 """
 
 from __future__ import annotations
@@ -54,13 +56,11 @@ def design() -> Recipe:
 
 
 def main(argv: list[str]) -> int:
-    force = "--force" in argv
     folder = Path(next((a for a in argv if not a.startswith("--")), "."))
+    folder.mkdir(parents=True, exist_ok=True)
     rendering = render(design())
-    for warning in rendering.warnings:
-        print(f"warning: {warning}", file=sys.stderr)
     sidecar = write_outputs(rendering, folder / "design.tif", depth=folder / "design-depth.tif",
-                            preview=folder / "design-preview.png", force=force)
+                            preview=folder / "design-preview.png", force=True)
     print(f"wrote {folder / 'design.tif'}: {sidecar['scene']['triangles']} triangles, "
           f"gray {sidecar['image']['gray_min']}..{sidecar['image']['gray_max']}")
     return 0

@@ -118,7 +118,8 @@ def reference_page() -> str:
              if (k.path, k.type, repr(k.default)) not in shared]
     parts = [HEADER,
              "\n## Render recipe (`graylitho render`)\n\n"
-             "Top-level shapes are united; every shape is a mapping with a `type` (see Shapes).\n\n",
+             "Top-level shapes are united; every shape is a mapping with a `type` "
+             "(see Shapes).\n\n",
              table(recipe),
              "\n## Sweep recipe (`graylitho sweep`)\n\n"
              "Every key of a render recipe except `shapes`, with the same types and defaults "

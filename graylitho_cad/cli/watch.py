@@ -4,11 +4,12 @@
 
 Renders once, then polls the modification times of the recipe and of the files it names (a
 calibration file, imported meshes or images) every ``--interval`` seconds and renders again when
-one changes. Imports, compiled kernels and meshes stay loaded (:mod:`graylitho_cad.geometry.warm`),
-so a one-number edit costs only the work it changes. Each render prints one line: the predicted
-depth error when the sidecar has one, else the usual summary; a bad edit prints its one-line
-error and the watch waits for the next save. Outputs that exist before the watch starts are
-refused without ``--force``; after that the watch rewrites its own outputs. Ctrl-C ends it.
+one changes (and then stays unchanged for one interval). Imports, compiled kernels and meshes
+stay loaded (:mod:`graylitho_cad.geometry.warm`), so a one-number edit costs only the work it
+changes. Each render prints one line: the predicted depth error when the sidecar has one, else
+the usual summary; a bad edit prints its one-line error and the watch waits for the next save.
+Outputs that exist before the watch starts are refused without ``--force``; after that the watch
+rewrites its own outputs. Ctrl-C ends it.
 """
 
 from __future__ import annotations
@@ -112,6 +113,8 @@ def watch_recipe(recipe: str | Path, output: str | Path, *, depth=None, preview=
             before = _stamps(watched)
             outcome, named = render_once(recipe, output, depth=depth, preview=preview,
                                          cache=cache)
+            if not outcome.ok and _stamps(watched) != before:
+                continue  # read while being saved: render what the save ends with
             renders += 1
             report(outcome)
             if named is not None:
@@ -121,6 +124,19 @@ def watch_recipe(recipe: str | Path, output: str | Path, *, depth=None, preview=
                 return renders
             while _stamps(watched) == before:
                 sleep(interval)
+            _settle(watched, interval, sleep)
+
+
+def _settle(paths, interval: float, sleep) -> None:
+    """Wait until the files stop changing for one interval (an editor's save may take several
+    writes)."""
+    seen = _stamps(paths)
+    while True:
+        sleep(interval)
+        now = _stamps(paths)
+        if now == seen:
+            return
+        seen = now
 
 
 def render_once(recipe: Path, output, *, depth=None, preview=None,

@@ -21,8 +21,8 @@ Schema
 Top level: ``version`` (1), ``description``, ``canvas``, ``max_depth``, ``polarity``, ``tone``,
 ``mirror``, ``antialias``, ``calibration``, ``levels``, ``clip``, ``dither``, ``bits``,
 ``tolerance`` (all as in a render recipe; ``polarity`` and ``calibration`` are the values of cells
-that do not sweep them), ``base``, ``sweep``, ``layout``; ``canvas``, ``max_depth``,
-``base``, ``sweep`` and ``layout`` are required. Unknown keys are errors naming the file
+that do not sweep them), ``base``, ``sweep``, ``layout``; ``canvas``, ``max_depth``, ``base``,
+``sweep`` and ``layout`` are required. Unknown keys are errors naming the file
 and line; lengths take units (``"2.5 um"``, ``"250 nm"``) everywhere.
 
 ``base``
@@ -40,7 +40,8 @@ and line; lengths take units (``"2.5 um"``, ``"250 nm"``) everywhere.
     inclusive). ``polarity``: a list of ``resist`` / ``mold``. ``calibration``: a list of
     calibration names or paths.
 ``layout`` (required)
-    ``cell`` (required): the cell size, ``s`` or ``[w, h]`` µm, or ``auto`` (every cell as large as the
+    ``cell`` (required): the cell size, ``s`` or ``[w, h]`` µm, or ``auto`` (every cell as large as
+    the
     largest footprint, rounded up to whole pixels: a grid packed by the shapes' footprints).
     ``gap`` (default 10 µm): space between cells. ``columns``: a number, or ``auto`` (default):
     the length of the last axis for a product of two or more axes, so rows and columns are a
@@ -96,8 +97,9 @@ from ..library import Shape
 from ..library.node import _at_line
 from ..units import parse_length
 from .hints import key_hint
-from .recipe import (POLARITY_IS_NOT_TONE, TONES, LineDict, RenderOptions, Settings, _CanvasModel,
-                     _plain, parse_yaml_mapping, read_text, validate_settings)
+from .recipe import (POLARITY_IS_NOT_TONE, TONES, LineDict, RenderOptions, Settings,
+                     _CanvasModel, _plain, parse_yaml_mapping, read_text, shape_keys,
+                     validate_settings)
 
 COMBINE = ("product", "zip")
 SWEEP_KEYS = ("combine", "params", "polarity", "calibration")
@@ -300,7 +302,7 @@ def _check_keys(data: dict, known: tuple, label: str, *, section: str | None = N
 def _sections() -> dict[str, tuple]:
     """The keys of each section of a sweep recipe, by dotted path ("" is the top level)."""
     return {"": TOP_LEVEL_KEYS, "canvas": tuple(_CanvasModel.model_fields), "sweep": SWEEP_KEYS,
-            "layout": LAYOUT_KEYS, "layout.labels": LABEL_KEYS}
+            "layout": LAYOUT_KEYS, "layout.labels": LABEL_KEYS, "base": shape_keys()}
 
 
 def _mapping(value: Any, holder: Any, key: str, label: str, what: str) -> dict:

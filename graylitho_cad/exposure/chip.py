@@ -210,7 +210,7 @@ def make_chip(*, count: int | None = None, levels: list[int] | None = None, size
             raise CanvasError(
                 f"chip: canvas {canvas[0]:g} x {canvas[1]:g} µm holds {cols * rows_fit} cells of "
                 f"{size:g} µm with gap {gap:g} µm, but {len(levels)} squares and the mark need "
-                f"{cells}; enlarge the canvas or leave --canvas out to grow it")
+                f"{cells}; enlarge the canvas or leave it unset to grow it")
     cols = min(cols, cells)
     rows = math.ceil(cells / cols)
     grid_w, grid_h = extent(cols) - 2 * g_px, extent(rows) - 2 * g_px

@@ -97,7 +97,7 @@ def _map_dask(job, windows: list[Window], scheduler) -> Iterator[Any]:
     except ImportError:  # pragma: no cover
         from ..errors import UsageError
 
-        raise UsageError("--scheduler needs Dask distributed: pip install "
+        raise UsageError("a Dask scheduler needs Dask distributed: pip install "
                          "'graylitho-cad[cluster]'") from None
     own = not hasattr(scheduler, "submit")
     client = Client(scheduler, set_as_default=False) if own else scheduler

@@ -1,0 +1,144 @@
+"""Resident mode: a re-render in ``graylitho watch`` after a one-number edit, and the seven figure
+recipes in one ``graylitho render`` process.
+
+    python benchmarks/bench_watch.py [--repeat 9] [--batch-repeat 5]
+
+Watch: ``graylitho watch`` runs in its own process on a copy of ``shapes/fig3-sinusoid.yaml``;
+each edit changes one number and saves the recipe in one step (a temporary file renamed over
+it). Times run from the save to the moment the new mask is in place (its inode changes: masks are
+written to a temporary file and renamed), and to the watch's printed line (mask, sidecar and
+line written). Two edits: the position (``at: [480, 270]`` -> ``[480.5, 270]``, the mesh is
+reused) and the amplitude (7.5 -> 7.25 µm, a new mesh). Target: under 0.2 s, save to mask.
+
+Batch: ``graylitho render shapes/fig*.yaml -o DIR/`` as a whole process (start-up included), and
+the same seven recipes as seven ``graylitho render`` processes, for the ratio. Target: the batch
+under 2.5 s. Both use your normal tessellation cache (warmed by a first run that is not counted).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import queue
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+GRAYLITHO = [sys.executable, "-m", "graylitho_cad.cli"]
+SINUSOID = ROOT / "shapes" / "fig3-sinusoid.yaml"
+EDITS = {
+    "position (mesh reused)": ("at: [480, 270]", "at: [480.5, 270]"),
+    "amplitude (new mesh)": ("amplitude: 7.5", "amplitude: 7.25"),
+}
+
+
+def save(path: Path, text: str) -> float:
+    """Save ``text`` in one step; return the time of the save."""
+    tmp = path.with_suffix(".part")
+    tmp.write_text(text)
+    now = time.perf_counter()
+    os.replace(tmp, path)
+    return now
+
+
+def inode(path: Path) -> int | None:
+    try:
+        return path.stat().st_ino
+    except OSError:
+        return None
+
+
+def bench_watch(repeat: int) -> dict[str, tuple[list[float], list[float]]]:
+    folder = Path(tempfile.mkdtemp(prefix="bench-watch-"))
+    try:
+        recipe, mask = folder / "fig3-sinusoid.yaml", folder / "mask.tif"
+        original = SINUSOID.read_text(encoding="utf-8")
+        recipe.write_text(original)
+        process = subprocess.Popen([*GRAYLITHO, "watch", str(recipe), "-o", str(mask),
+                                    "--interval", "0.02"], stdout=subprocess.PIPE,
+                                   stderr=subprocess.STDOUT, text=True, bufsize=1)
+        lines: queue.Queue = queue.Queue()
+        threading.Thread(target=lambda: [lines.put((time.perf_counter(), line))
+                                         for line in process.stdout], daemon=True).start()
+        lines.get(timeout=120)  # the first render (start-up included)
+        results = {}
+        for name, (old, new) in EDITS.items():
+            assert old in original, old
+            to_mask, to_line = [], []
+            for i in range(repeat + 1):  # the first of each kind warms it up
+                text = original.replace(old, new) if i % 2 == 0 else original
+                before = inode(mask)
+                saved = save(recipe, text)
+                while inode(mask) == before:
+                    time.sleep(0.0005)
+                written = time.perf_counter()
+                printed, line = lines.get(timeout=60)
+                if "error" in line:
+                    raise SystemExit(f"watch failed: {line}")
+                if i:
+                    to_mask.append(written - saved)
+                    to_line.append(printed - saved)
+            results[name] = (to_mask, to_line)
+        process.terminate()
+        process.wait(timeout=10)
+        return results
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+
+
+def bench_batch(repeat: int) -> tuple[list[float], list[float]]:
+    recipes = sorted(str(p) for p in (ROOT / "shapes").glob("fig*.yaml"))
+    assert len(recipes) == 7, recipes
+    folder = Path(tempfile.mkdtemp(prefix="bench-batch-"))
+    try:
+        def batch() -> float:
+            start = time.perf_counter()
+            subprocess.run([*GRAYLITHO, "render", *recipes, "-o", f"{folder}/", "--force",
+                            "-q"], check=True)
+            return time.perf_counter() - start
+
+        def separate() -> float:
+            start = time.perf_counter()
+            for recipe in recipes:
+                subprocess.run([*GRAYLITHO, "render", recipe, "-o",
+                                str(folder / f"{Path(recipe).stem}.tif"), "--force", "-q"],
+                               check=True)
+            return time.perf_counter() - start
+
+        batch()  # warm the tessellation and numba caches
+        return [batch() for _ in range(repeat)], [separate() for _ in range(max(1, repeat // 2))]
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--repeat", type=int, default=9, help="edits of each kind (default 9)")
+    parser.add_argument("--batch-repeat", type=int, default=5, help="batches (default 5)")
+    args = parser.parse_args()
+    print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
+    print(f"\nwatch, fig3-sinusoid.yaml, {args.repeat} edits of each kind (median, max; s)")
+    print(f"  {'edit':26s} {'save -> mask':>16s} {'save -> line':>16s}  target < 0.2 s")
+    for name, (to_mask, to_line) in bench_watch(args.repeat).items():
+        median = statistics.median(to_mask)
+        print(f"  {name:26s} {median:8.3f} ({max(to_mask):5.3f}) "
+              f"{statistics.median(to_line):8.3f} ({max(to_line):5.3f})  "
+              f"{'ok' if median < 0.2 else 'MISSED'}")
+    batches, separate = bench_batch(args.batch_repeat)
+    median = statistics.median(batches)
+    print(f"\nthe 7 figure recipes (median over {len(batches)}; s)")
+    print(f"  one process (graylitho render shapes/fig*.yaml -o DIR/): {median:.2f}  "
+          f"target < 2.5 s: {'ok' if median < 2.5 else 'MISSED'}")
+    print(f"  seven processes:                                        "
+          f"{statistics.median(separate):.2f}  ratio {statistics.median(separate) / median:.1f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
