@@ -181,6 +181,16 @@ def test_the_shape_schema_checks_names_and_values(entry, message):
         assert errors and message in errors[0]
 
 
+def test_the_sweep_schema_refuses_a_base_with_at_as_the_loader_does():
+    validator = jsonschema.Draft202012Validator(json_schema("sweep"))
+    data = yaml.safe_load(SWEEP)
+    assert list(validator.iter_errors(data)) == []
+    data["base"]["at"] = [1, 2]
+    assert list(validator.iter_errors(data))
+    with pytest.raises(SweepError, match="'at' is set by the layout"):
+        parse_sweep(SWEEP.replace("height: 10}", "height: 10, at: [1, 2]}"))
+
+
 def test_the_recipe_schema_requires_what_the_loader_requires():
     assert set(json_schema("recipe")["required"]) == {"canvas", "max_depth", "shapes"}
     assert set(json_schema("sweep")["required"]) == {"canvas", "max_depth", "base", "sweep",

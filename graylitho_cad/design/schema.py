@@ -357,9 +357,10 @@ def sweep_keys() -> list[Key]:
             key = Key(key.path, key.type, key.unit, key.default, key.bounds,
                       key.description + " The value of cells that do not sweep it.", key.json)
         keys.append(key)
+    placed_by_layout = {"allOf": [{"$ref": "#/$defs/shape"}, {"not": {"required": ["at"]}}]}
     keys.append(Key("base", "shape (without at) or list of shape", "", REQUIRED, "",
-                    own.get("base", ""), {"anyOf": [{"$ref": "#/$defs/shape"}, {
-                        "type": "array", "items": {"$ref": "#/$defs/shape"}, "minItems": 1}]}))
+                    own.get("base", ""), {"anyOf": [placed_by_layout, {
+                        "type": "array", "items": placed_by_layout, "minItems": 1}]}))
     keys.append(Key("sweep", "{" + ", ".join(sweep.SWEEP_KEYS) + "}", "", REQUIRED, "",
                     own.get("sweep", ""), {}))
     keys += _tuple_keys("sweep", sweep.SWEEP_KEYS)
