@@ -267,6 +267,13 @@ def test_polarity_positive_points_to_tone():
         parse_sweep(SWEEP.replace("  params:", "  polarity: [resist, negative]\n  params:"),
                     source="s.yaml")
     assert parse_recipe(RECIPE + "tone: negative\n").tone == "negative"
+    from graylitho_cad import Recipe, Shape
+
+    with pytest.raises(RecipeError, match=r"recipe: polarity='positive' must be one of 'resist' "
+                                          r"or 'mold'; for a positive/negative resist pass "
+                                          r"tone='positive' or tone='negative'$"):
+        Recipe.create(size=(10, 10), pixel=0.5, max_depth=2, polarity="positive",
+                      shapes=[Shape.of("cube", size=1, at=(5, 5))])
 
 
 def test_shapes_sinusoid_gives_offset_one_bound(capsys):

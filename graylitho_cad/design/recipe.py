@@ -223,8 +223,10 @@ def validate_settings(model_class: type[RenderOptions], data: dict, label: str,
     """Validate ``data`` with ``model_class``; the first problem is raised as ``error`` naming
     the file, line and field. Returns the model and its canvas."""
     if data.get("polarity") in TONES:
+        hint = POLARITY_IS_NOT_TONE if isinstance(data, LineDict) else \
+            "for a positive/negative resist pass tone='positive' or tone='negative'"
         raise error(f"{_at_line(label, data, 'polarity')}: polarity={data['polarity']!r} must "
-                    f"be one of 'resist' or 'mold'; {POLARITY_IS_NOT_TONE}")
+                    f"be one of 'resist' or 'mold'; {hint}")
     try:
         model = model_class.model_validate(data)
     except ValidationError as problem:
