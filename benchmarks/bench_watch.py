@@ -12,7 +12,8 @@ reused) and the amplitude (7.5 -> 7.25 µm, a new mesh). Target: under 0.2 s, sa
 
 Batch: ``graylitho render shapes/fig*.yaml -o DIR/`` as a whole process (start-up included), and
 the same seven recipes as seven ``graylitho render`` processes, for the ratio. Target: the batch
-under 2.5 s. Both use your normal tessellation cache (warmed by a first run that is not counted).
+under 2.5 s. The batch's CPU time is printed too: on a machine busy with other work the wall time
+waits for a core, the CPU time does not. Both use your normal tessellation cache (warmed by a first run that is not counted).
 """
 
 from __future__ import annotations
@@ -92,15 +93,25 @@ def bench_watch(repeat: int) -> dict[str, tuple[list[float], list[float]]]:
         shutil.rmtree(folder, ignore_errors=True)
 
 
-def bench_batch(repeat: int) -> tuple[list[float], list[float]]:
+def _children_cpu() -> float:
+    """User + system CPU seconds of the finished child processes."""
+    import resource
+
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def bench_batch(repeat: int) -> tuple[list[float], list[float], list[float]]:
     recipes = sorted(str(p) for p in (ROOT / "shapes").glob("fig*.yaml"))
     assert len(recipes) == 7, recipes
     folder = Path(tempfile.mkdtemp(prefix="bench-batch-"))
     try:
         def batch() -> float:
             start = time.perf_counter()
+            used = _children_cpu()
             subprocess.run([*GRAYLITHO, "render", *recipes, "-o", f"{folder}/", "--force",
                             "-q"], check=True)
+            cpu.append(_children_cpu() - used)
             return time.perf_counter() - start
 
         def separate() -> float:
@@ -111,8 +122,11 @@ def bench_batch(repeat: int) -> tuple[list[float], list[float]]:
                                check=True)
             return time.perf_counter() - start
 
+        cpu: list[float] = []
         batch()  # warm the tessellation and numba caches
-        return [batch() for _ in range(repeat)], [separate() for _ in range(max(1, repeat // 2))]
+        cpu.clear()
+        walls = [batch() for _ in range(repeat)]
+        return walls, list(cpu), [separate() for _ in range(max(1, repeat // 2))]
     finally:
         shutil.rmtree(folder, ignore_errors=True)
 
@@ -130,11 +144,13 @@ def main() -> int:
         print(f"  {name:26s} {median:8.3f} ({max(to_mask):5.3f}) "
               f"{statistics.median(to_line):8.3f} ({max(to_line):5.3f})  "
               f"{'ok' if median < 0.2 else 'MISSED'}")
-    batches, separate = bench_batch(args.batch_repeat)
+    batches, cpu, separate = bench_batch(args.batch_repeat)
     median = statistics.median(batches)
     print(f"\nthe 7 figure recipes (median over {len(batches)}; s)")
     print(f"  one process (graylitho render shapes/fig*.yaml -o DIR/): {median:.2f}  "
           f"target < 2.5 s: {'ok' if median < 2.5 else 'MISSED'}")
+    print(f"  its CPU time (user + system; single-threaded, so about its wall time idle): "
+          f"{statistics.median(cpu):.2f}")
     print(f"  seven processes:                                        "
           f"{statistics.median(separate):.2f}  ratio {statistics.median(separate) / median:.1f}")
     return 0
