@@ -177,6 +177,27 @@ def test_watch_also_follows_the_calibration_a_recipe_names(tmp_path):
     assert _named_files(recipe) is None
 
 
+def test_watch_renders_again_when_the_calibration_changes(tmp_path):
+    calibration = tmp_path / "curve.csv"
+    curve = "gray,depth_um\n0,0\n50,4\n100,8\n150,11\n200,12\n"
+    calibration.write_text(curve)
+    recipe = write(tmp_path / "r.yaml", replace={"polarity: mold": "polarity: mold\n"
+                                                                   "calibration: curve.csv"})
+    mask, stamp = tmp_path / "m.tif", [time.time_ns()]
+    outcomes: queue.Queue = queue.Queue()
+    thread = threading.Thread(target=watch_recipe, args=(recipe, mask),
+                              kwargs={"interval": 0.01, "max_renders": 2,
+                                      "report": outcomes.put}, daemon=True)
+    thread.start()
+    assert outcomes.get(timeout=60).ok
+    first = sha(mask)
+    touch(calibration, curve.replace("100,8", "100,9"), stamp)
+    second = outcomes.get(timeout=60)
+    assert second.ok and "calibration curve" in second.message
+    thread.join(timeout=60)
+    assert sha(mask) != first
+
+
 def test_watch_command_stops_after_max_renders(tmp_path, capsys):
     recipe, mask = write(tmp_path / "r.yaml"), tmp_path / "m.tif"
     assert main(["watch", str(recipe), "-o", str(mask), "--max-renders", "1"]) == 0

@@ -110,16 +110,15 @@ def watch_recipe(recipe: str | Path, output: str | Path, *, depth=None, preview=
     renders = 0
     with keep_meshes():
         while True:
-            before = _stamps(watched)
-            outcome, named = render_once(recipe, output, depth=depth, preview=preview,
-                                         cache=cache)
+            named = _named_files(recipe)
+            if named is not None:  # else keep following what the last readable recipe named
+                watched = (recipe, *named)
+            before = _stamps(watched)  # before rendering: a save during the render is seen
+            outcome = render_once(recipe, output, depth=depth, preview=preview, cache=cache)
             if not outcome.ok and _stamps(watched) != before:
                 continue  # read while being saved: render what the save ends with
             renders += 1
             report(outcome)
-            if named is not None:
-                watched = (recipe, *named)
-                before = {p: before.get(p, s) for p, s in _stamps(watched).items()}
             if max_renders is not None and renders >= max_renders:
                 return renders
             while _stamps(watched) == before:
@@ -140,9 +139,8 @@ def _settle(paths, interval: float, sleep) -> None:
 
 
 def render_once(recipe: Path, output, *, depth=None, preview=None,
-                cache: bool = True) -> tuple[Outcome, tuple[Path, ...] | None]:
-    """Render ``recipe`` once, overwriting the outputs: the outcome and the files the recipe
-    names (None when it could not be read)."""
+                cache: bool = True) -> Outcome:
+    """Render ``recipe`` once, overwriting the outputs, and say how it went."""
     import json
 
     from ..errors import GrayLithoError
@@ -157,12 +155,11 @@ def render_once(recipe: Path, output, *, depth=None, preview=None,
         render_command(args)
     except GrayLithoError as error:
         seconds = time.perf_counter() - start
-        return Outcome(False, f"graylitho: error: {error.for_command_line()}", seconds), \
-            _named_files(recipe)
+        return Outcome(False, f"graylitho: error: {error.for_command_line()}", seconds)
     seconds = time.perf_counter() - start
     sidecar = json.loads(sidecar_path(output).read_text(encoding="utf-8"))
     return Outcome(True, f"{recipe.name} ({seconds:.2f} s): {summary(output, sidecar)}",
-                   seconds), _named_files(recipe)
+                   seconds)
 
 
 def summary(output, sidecar: dict) -> str:
