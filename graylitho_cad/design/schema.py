@@ -444,7 +444,7 @@ def shape_keys(name: str) -> list[Key]:
         if "." in key.path:
             continue
         spec_text, text = documented.get(key.path, ("", ""))
-        comma = _outside_brackets(spec_text).find(",")
+        comma = outside_brackets(spec_text).find(",")
         stated = spec_text[comma + 1:].strip() if comma >= 0 else ""
         keys.append(Key(key.path, key.type, key.unit, key.default, stated or key.bounds, text,
                         key.json))
@@ -463,7 +463,7 @@ def placement_keys() -> list[Key]:
                            {"$ref": "#/$defs/length_string"}]})]
 
 
-def _outside_brackets(text: str) -> str:
+def outside_brackets(text: str) -> str:
     """``text`` with the commas inside brackets blanked (``[px, py], > 0`` -> one comma)."""
     out, depth = [], 0
     for char in text:

@@ -17,8 +17,8 @@ from __future__ import annotations
 
 import inspect
 
-from ..design.schema import LENGTH, LENGTH_STRING, REQUIRED, SCHEMA_URL, Key, object_schema, \
-    parameter_docs
+from ..design.schema import (LENGTH, LENGTH_STRING, REQUIRED, SCHEMA_URL, Key, object_schema,
+                             outside_brackets, parameter_docs)
 
 DESCRIPTIONS = {
     "csv": {
@@ -140,8 +140,11 @@ def chip_keys() -> list[Key]:
     out = []
     for name, parameter in inspect.signature(make_chip).parameters.items():
         spec, text = documented.get(name, ("", ""))
-        kind, _, bounds = spec.partition(",")
+        comma = outside_brackets(spec).find(",")
+        kind, bounds = (spec[:comma], spec[comma + 1:]) if comma >= 0 else (spec, "")
+        bounds = ", ".join(b.strip() for b in bounds.split(",") if b.strip() != "optional")
         unit = "µm" if "µm" in text else ""
+        kind = "length" if unit and kind.strip() == "float" else kind
         default = REQUIRED if parameter.default is inspect.Parameter.empty else parameter.default
         out.append(Key(name, kind.strip(), unit, default, bounds.strip(), text))
     return out
