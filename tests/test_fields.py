@@ -149,8 +149,8 @@ def test_fields_need_a_machine_with_a_frame(tmp_path, capsys):
     recipe.write_text(RECIPE.replace("machine: small-dmd.yaml\n", ""))
     assert main(["render", str(recipe), "-o", str(tmp_path / "m.tif")]) == 2
     assert capsys.readouterr().err == (f"graylitho: error: {recipe}: fields: needs a machine "
-                                       f"whose profile states its frame (machine: NAME or "
-                                       f"--machine)\n")
+                                       f"whose profile states its frame (machine: NAME in the "
+                                       f"recipe, or machine=)\n")
     with pytest.raises(RecipeError, match=r"b.yaml, line 4: fields.blend='cosine' must be one "
                                           r"of 'linear'"):
         load_recipe(_bad_blend(tmp_path))

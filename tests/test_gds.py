@@ -140,7 +140,7 @@ def test_rectangles_tile_each_level_exactly():
 def test_gds_sidecar_and_byte_identical_reruns(tmp_path):
     written_mask(tmp_path)
     first = hashlib.sha256((tmp_path / "m.gds").read_bytes()).hexdigest()
-    sidecar = json.loads((tmp_path / "m.json").read_text())
+    sidecar = json.loads((tmp_path / "m.gds.json").read_text())
     assert sidecar["gds"]["datatype"] == 0 and sidecar["gds"]["database_unit_um"] == 0.001
     assert sidecar["gds"]["layers"] == {str(k): k for k in sorted(
         int(k) for k in sidecar["gds"]["layers"])}
@@ -164,5 +164,5 @@ def test_sweep_to_gds_records_the_layer_map(tmp_path):
                      "    size: [[10, 10, 2], [10, 10, 6]]\n"
                      "layout: {cell: 30, gap: 10, labels: false}\n")
     assert main(["sweep", str(sweep), "-o", str(tmp_path / "chip.gds"), "-q"]) == 0
-    sidecar = json.loads((tmp_path / "chip.json").read_text())
+    sidecar = json.loads((tmp_path / "chip.gds.json").read_text())
     assert sidecar["gds"]["layers"] == {"102": 102, "204": 204, "255": 255}

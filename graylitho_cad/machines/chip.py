@@ -47,7 +47,7 @@ def machine_chips(profile: MachineProfile, *, count: int | None = None,
         raise MachineError(f"{profile.label()} states no frame; a chip for it needs one")
     pixel = pixel if pixel is not None else profile.pixel
     if pixel is None:
-        raise MachineError(f"{profile.label()} states no pixel size; give --pixel")
+        raise MachineError(f"{profile.label()} states no pixel size; give pixel=")
     g_max = profile.gray_range[1] if profile.gray_range else 255
     if levels is None:
         levels = default_levels(50 if count is None else count, 1, min(150, g_max))

@@ -23,7 +23,7 @@ def machine_for(settings, override: str | None = None) -> MachineProfile | None:
     """The profile a recipe (or sweep) names, or ``override`` (``--machine``) if given; None
     without either. A recipe's path is relative to the recipe; errors name its line."""
     if override:
-        return load_machine(override, base_dir=Path.cwd(), where="--machine")
+        return load_machine(override, base_dir=Path.cwd(), where="machine")
     if not settings.machine:
         return None
     base = settings.source.parent if settings.source else None
@@ -39,7 +39,7 @@ def field_grid_for(recipe, profile: MachineProfile | None) -> FieldGrid | None:
         if wanted:
             where = f"{recipe.source}: " if recipe.source else ""
             raise MachineError(f"{where}fields: needs a machine whose profile states its frame "
-                               f"(machine: NAME or --machine)")
+                               f"(machine: NAME in the recipe, or machine=)")
         return None
     fcols, frows = profile.frame
     if not wanted and cols <= fcols and rows <= frows:

@@ -71,7 +71,7 @@ def forward_model_for(recipe: Recipe, calibration: Calibration, *, psf=None,
     given, e.g. on the command line; else the recipe's; else the machine profile's), with the
     machine's gray response when it states one."""
     base = recipe.source.parent if recipe.source else None
-    spec, where = (recipe.psf, recipe.psf_where) if psf is None else (psf, "--psf")
+    spec, where = (recipe.psf, recipe.psf_where) if psf is None else (psf, "psf")
     parsed = None if spec is None else parse_psf(spec, where=where, base_dir=base)
     if parsed is None and machine is not None:
         parsed = machine.psf()
@@ -229,8 +229,19 @@ def render(recipe: Recipe, *, calibration: Calibration | None = None, workers: i
         The maps to keep besides the gray levels; leaving them out saves 8 bytes a pixel each.
     """
     prepared = prepare(recipe, calibration=calibration, cache=cache, psf=psf, machine=machine)
-    return render_prepared(prepared, workers=workers, scheduler=scheduler, keep=keep,
-                           correct=correct)
+    rendering = render_prepared(prepared, workers=workers, scheduler=scheduler, keep=keep,
+                                correct=correct)
+    _warn(rendering.warnings)
+    return rendering
+
+
+def _warn(messages) -> None:
+    """Tell a Python caller each warning of a render through :mod:`warnings` (the CLI prints
+    them itself)."""
+    from ..errors import GrayLithoWarning
+
+    for message in messages:
+        warnings_module.warn(message, GrayLithoWarning, stacklevel=3)
 
 
 def render_prepared(prepared: Prepared, *, workers: int = 1, scheduler=None,
@@ -241,7 +252,7 @@ def render_prepared(prepared: Prepared, *, workers: int = 1, scheduler=None,
     correct = recipe.correction if correct is None else correct
     if correct and (model is None or model.psf is None):
         raise UsageError("correction needs a psf: give psf: in the recipe (e.g. "
-                         "psf: gaussian 1.5 um) or --psf")
+                         "psf: gaussian 1.5 um) or psf=")
     if correct and recipe.dither != "none":
         raise UsageError("correction chooses every level itself; drop dither or correction")
     timings, warnings = dict(prepared.timings), list(prepared.warnings)
@@ -335,11 +346,14 @@ def prediction_warnings(prediction: dict, max_depth: float) -> list[str]:
     """A warning for each prediction far from the design: RMS beyond 5 % of max_depth, or more
     than 5 % of the pixels off by more than 5 % of it."""
     out = []
-    for key, what in (("without_blur", "the levels written"), ("with_blur", "under the psf")):
+    # A corrected mask is meant to be judged under its psf, not level by level.
+    keys = ("with_blur",) if prediction.get("correction") else ("without_blur", "with_blur")
+    for key in keys:
+        what = "of the levels written" if key == "without_blur" else "under the psf"
         stats = prediction.get(key)
         if not stats or not (stats["rms_um"] > 0.05 * max_depth or stats["fraction_off"] > 0.05):
             continue
-        out.append(f"the predicted depth of {what} is far from the design: RMS "
+        out.append(f"the predicted depth {what} is far from the design: RMS "
                    f"{stats['rms_um']:.3g} µm ({100 * stats['rms_um'] / max_depth:.1f} % of "
                    f"max_depth), {100 * stats['fraction_off']:.1f} % of pixels off by more than "
                    f"5 % of max_depth (largest {stats['max_abs_um']:.3g} µm)")
@@ -352,8 +366,11 @@ def _clip_warning(count: int, calibration: Calibration) -> str:
 
 
 def sidecar_path(mask: str | Path) -> Path:
-    """Where the provenance JSON of a mask goes: beside it, ``.json``."""
-    return Path(mask).with_suffix(".json")
+    """Where the provenance JSON of a mask goes (see :func:`graylitho_cad.io.sidecar.sidecar_for`):
+    ``MASK.json`` beside a ``.tif`` mask, ``MASK.EXT.json`` beside any other."""
+    from ..io.sidecar import sidecar_for
+
+    return sidecar_for(mask)
 
 
 def check_outputs(mask: str | Path, *, depth=None, preview=None, predicted=None,
@@ -502,15 +519,15 @@ def render_tiled(recipe: Recipe, mask: str | Path, *, tile: int | None = None, d
 
     tile = DEFAULT_TILE if tile is None else tile
     if tile <= 0 or tile % 16:
-        raise UsageError(f"--tile {tile} must be a positive multiple of 16 pixels")
+        raise UsageError(f"tile={tile} must be a positive multiple of 16 pixels")
     if mask_format(mask) != "tiff":
         raise UsageError(f"{mask}: tiled masks are written as TIFF; use a .tif name")
     if recipe.dither != "none":
         raise UsageError("dither: floyd-steinberg diffuses error across the whole image and "
-                         "cannot be rendered tile by tile; render in one piece (no --tile)")
+                         "cannot be rendered tile by tile; render in one piece (without tiles)")
     if recipe.correction:
         raise UsageError("correction optimises the whole mask at once and is not streamed tile "
-                         "by tile; render in one piece (no --tile) or without correction")
+                         "by tile; render in one piece (without tiles) or without correction")
     check_outputs(mask, depth=depth, preview=preview, force=force)
     prepared = prepare(recipe, cache=cache, psf=psf)
     calibration = prepared.calibration
@@ -584,6 +601,7 @@ def render_tiled(recipe: Recipe, mask: str | Path, *, tile: int | None = None, d
                               preview=preview, warnings=warnings, tile=tile,
                               prediction=prediction)
     write_sidecar(sidecar_path(mask), payload, force=force)
+    _warn(warnings)
     return payload
 
 
