@@ -7,8 +7,8 @@ every pixel to minimise the summed squared error of the predicted depth against 
     min over 0 <= x <= e_top of   sum (f(K ⊛ x) − d)²
 
 with the exact gradient ``K^T ⊛ (2 (f(K ⊛ x) − d) · f'(K ⊛ x))`` (the blur by separable or FFT
-convolution, f piecewise linear between levels) by L-BFGS-B with bounds, started from the
-uncorrected mask's exposure; then each pixel is rounded to the machine level of nearest exposure.
+convolution, f piecewise linear between levels) by a spectral projected gradient with bounds,
+started from the uncorrected mask's exposure; then each pixel is rounded to the machine level of nearest exposure.
 Where the design asks for more than light can give (a sharp step beside unexposed resist: the
 exposure cannot go below 0 around it), the optimum still errs; those pixels are counted.
 
@@ -26,8 +26,8 @@ import numpy as np
 from ..errors import CalibrationError
 from .forward import OFF_FRACTION, ForwardModel, depth_error
 
-#: Iterations of L-BFGS-B (each costs two blurs of the canvas).
-MAX_ITERATIONS = 80
+#: Iterations of the projected gradient (each costs about two blurs of the canvas).
+MAX_ITERATIONS = 150
 #: Windows are at most this many pixels a side (plus halos) when correcting in pieces.
 WINDOW = 2048
 
@@ -51,7 +51,8 @@ class Correction:
     def describe(self) -> dict:
         gain = (self.before["rms_um"] / self.after["rms_um"]) if self.after["rms_um"] > 0 \
             else None
-        return {"method": "L-BFGS-B on f(K * e), exact gradient, then nearest level",
+        return {"method": "spectral projected gradient on f(K * e), exact gradient, then nearest "
+                          "level",
                 "iterations": self.iterations, "before": self.before, "after": self.after,
                 "unrounded": self.unrounded,
                 "gain": None if gain is None else round(gain, 4),
@@ -77,14 +78,18 @@ def nearest_levels(exposure: np.ndarray, gray: np.ndarray, light: np.ndarray) ->
 
 def _optimise(design: np.ndarray, start: np.ndarray, free: np.ndarray, model: ForwardModel,
               bounds, *, max_iterations: int) -> tuple[np.ndarray, int]:
-    """Minimise the squared depth error over the ``free`` pixels, the others held at ``start``."""
-    from scipy.optimize import Bounds, minimize
+    """Minimise the squared depth error over the ``free`` pixels, the others held at ``start``.
 
+    Spectral projected gradient (Barzilai-Borwein steps, projection on the bounds, a
+    non-monotone Armijo line search over the last few values): each iteration costs about one
+    evaluation, two blurs, and a few vector operations, whatever the number of pixels at a bound.
+    """
     n = design.size
     index = np.flatnonzero(free.ravel())
     exposure = start.astype(np.float64).ravel()
+    lo, hi = bounds
 
-    def objective(x: np.ndarray):
+    def objective(x: np.ndarray) -> tuple[float, np.ndarray]:
         exposure[index] = x
         depth, slope = model.develop_with_slope(model.blur(exposure.reshape(design.shape)))
         residual = depth - design
@@ -92,13 +97,32 @@ def _optimise(design: np.ndarray, start: np.ndarray, free: np.ndarray, model: Fo
         grad = model.blur((2.0 / n) * residual * slope, transpose=True)
         return value, grad.ravel()[index]
 
-    lo, hi = bounds
-    result = minimize(objective, exposure[index].copy(), jac=True, method="L-BFGS-B",
-                      bounds=Bounds(np.full(index.size, lo), np.full(index.size, hi)),
-                      options={"maxiter": max_iterations, "maxcor": 8, "ftol": 1e-12,
-                               "gtol": 1e-10})
-    exposure[index] = np.clip(result.x, lo, hi)
-    return exposure.reshape(design.shape), int(result.nit)
+    x = np.clip(exposure[index], lo, hi)
+    value, grad = objective(x)
+    history = [value]
+    step = 1.0 / max(float(np.max(np.abs(np.clip(x - grad, lo, hi) - x))), 1e-12)
+    iterations = 0
+    for iterations in range(1, max_iterations + 1):
+        direction = np.clip(x - step * grad, lo, hi) - x
+        if not np.max(np.abs(direction)) > 1e-9:
+            break
+        slope_along = float(np.dot(grad, direction))
+        reference = max(history[-8:])
+        lam = 1.0
+        for _ in range(12):
+            trial = x + lam * direction
+            trial_value, trial_grad = objective(trial)
+            if trial_value <= reference + 1e-4 * lam * slope_along:
+                break
+            lam *= 0.5
+        s_vec, y_vec = trial - x, trial_grad - grad
+        sy = float(np.dot(s_vec, y_vec))
+        step = float(np.dot(s_vec, s_vec)) / sy if sy > 0 else step * 10.0
+        step = min(max(step, 1e-12), 1e12)
+        x, value, grad = trial, trial_value, trial_grad
+        history.append(value)
+    exposure[index] = x
+    return exposure.reshape(design.shape), iterations
 
 
 def _dilate(mask: np.ndarray, radius: int) -> np.ndarray:
@@ -125,7 +149,7 @@ def correct(design: np.ndarray, model: ForwardModel, *, max_depth: float,
     start : (rows, cols) ndarray of levels, optional
         The uncorrected mask (its nearest levels by default).
     max_iterations : int
-        L-BFGS-B iterations per window.
+        Projected-gradient iterations per window.
     window : int
         Largest window side, pixels; larger canvases are corrected in windows with halos.
 
