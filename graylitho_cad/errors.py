@@ -50,3 +50,7 @@ class UsageError(GrayLithoError, ValueError):
 
 class SweepError(RecipeError):
     """A sweep recipe that cannot be expanded or laid out."""
+
+
+class CacheWarning(UserWarning):
+    """A damaged tessellation cache entry was discarded (and its mesh rebuilt)."""

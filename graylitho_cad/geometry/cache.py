@@ -10,17 +10,23 @@ cache never changes an output; deleting the folder is always safe.
 
 from __future__ import annotations
 
+import errno
 import hashlib
 import json
 import os
+import stat
+import warnings
 from pathlib import Path
 
 import numpy as np
 
+from ..errors import CacheWarning
 from ..library.mesh import TriMesh
 
 #: Raised whenever a mesher or the tessellation changes, so that no stale mesh is reused.
 MESHING_REVISION = 2
+#: The layout of an entry (arrays plus a JSON ``meta`` with key, inputs and content hash).
+ENTRY_FORMAT = 2
 
 
 def cache_dir() -> Path | None:
@@ -32,37 +38,149 @@ def cache_dir() -> Path | None:
     return Path(base) / "graylitho-cad"
 
 
-def mesh_key(description: dict, tolerance: float) -> str:
-    """The cache key of a mesh: sha256 over its description, tolerance and package version."""
+def mesh_inputs(description: dict, tolerance: float) -> dict:
+    """What a cached mesh depends on (its key is the sha256 of this, as sorted JSON)."""
     from .._version import __version__
 
-    payload = {"shape": description, "tolerance": tolerance, "version": __version__,
-               "meshing": MESHING_REVISION}
-    return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()
+    return {"shape": description, "tolerance": tolerance, "version": __version__,
+            "meshing": MESHING_REVISION, "format": ENTRY_FORMAT}
+
+
+def _inputs_key(inputs: dict) -> str:
+    return hashlib.sha256(json.dumps(inputs, sort_keys=True).encode()).hexdigest()
+
+
+def mesh_key(description: dict, tolerance: float) -> str:
+    """The cache key of a mesh: sha256 over its description, tolerance and package version."""
+    inputs = mesh_inputs(description, tolerance)
+    key = _inputs_key(inputs)
+    _INPUTS[key] = inputs  # recorded in the entry by store_mesh, checked on load
+    return key
+
+
+#: The inputs of every key made in this process.
+_INPUTS: dict[str, dict] = {}
 
 
 def load_mesh(key: str) -> TriMesh | None:
-    """The cached mesh of ``key``, or None (missing, unreadable or caching off)."""
+    """The cached mesh of ``key``, or None (missing, unreadable or caching off).
+
+    An entry that is not a regular file, cannot be parsed, was stored under another key or whose
+    content hash does not match is deleted with a :class:`~graylitho_cad.errors.CacheWarning`,
+    and None is returned, so the mesh is rebuilt: a damaged cache never changes a mask.
+    """
     folder = cache_dir()
     if folder is None:
         return None
     path = folder / f"{key}.npz"
     try:
-        with np.load(path, allow_pickle=False) as data:
-            return TriMesh(data["vertices"], data["triangles"])
-    except (OSError, KeyError, ValueError):
+        mesh = read_entry(path, key)
+    except FileNotFoundError:
         return None
+    except (OSError, RecursionError):  # an unusable folder: as if caching were off
+        return None
+    except DamagedEntry as problem:
+        _discard(path, str(problem))
+        return None
+    return mesh
+
+
+class DamagedEntry(Exception):
+    """A cache entry that must not be used."""
+
+
+def read_entry(path: Path, key: str) -> TriMesh:
+    """The mesh stored in ``path`` after checking that it is a regular file stored for ``key``
+    with a matching content hash; :class:`DamagedEntry` otherwise."""
+    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOFOLLOW", 0)
+    try:
+        fd = os.open(path, flags)
+    except OSError as error:
+        if error.errno == errno.ELOOP:
+            raise DamagedEntry("it is a symbolic link") from None
+        raise
+    with os.fdopen(fd, "rb") as handle:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            raise DamagedEntry("it is not a regular file")
+        try:
+            with np.load(handle, allow_pickle=False) as data:
+                meta = json.loads(bytes(data["meta"]).decode("utf-8"))
+                vertices, triangles = data["vertices"], data["triangles"]
+        except Exception as error:  # any malformed archive: zip, npy header, JSON
+            raise DamagedEntry(f"it cannot be read: {type(error).__name__}") from None
+    if not isinstance(meta, dict) or meta.get("key") != key or \
+            _inputs_key(meta.get("inputs")) != key:
+        raise DamagedEntry("it was stored for other inputs")
+    if vertices.dtype != np.float64 or vertices.ndim != 2 or vertices.shape[1:] != (3,) or \
+            triangles.dtype != np.int32 or triangles.ndim != 2 or triangles.shape[1:] != (3,):
+        raise DamagedEntry("its arrays have the wrong type or shape")
+    if meta.get("sha256") != content_hash(vertices, triangles):
+        raise DamagedEntry("its content hash does not match")
+    if not np.isfinite(vertices).all() or (triangles.size and (
+            triangles.min() < 0 or triangles.max() >= len(vertices))):
+        raise DamagedEntry("its mesh is malformed")
+    return TriMesh(vertices, triangles)
+
+
+def content_hash(vertices: np.ndarray, triangles: np.ndarray) -> str:
+    """sha256 over the shapes, types and bytes of a mesh's arrays."""
+    digest = hashlib.sha256()
+    for array in (vertices, triangles):
+        array = np.ascontiguousarray(array)
+        digest.update(f"{array.dtype.str}{array.shape};".encode())
+        digest.update(array.tobytes())
+    return digest.hexdigest()
+
+
+def _discard(path: Path, why: str) -> None:
+    warnings.warn(f"tessellation cache entry {path.name} is damaged ({why}); it was removed and "
+                  f"the mesh rebuilt", CacheWarning, stacklevel=3)
+    try:
+        if path.is_symlink() or not path.is_dir():
+            path.unlink(missing_ok=True)
+    except OSError:
+        pass
 
 
 def store_mesh(key: str, mesh: TriMesh) -> None:
-    """Keep ``mesh`` under ``key``; a cache that cannot be written is silently skipped."""
+    """Keep ``mesh`` under ``key``; a cache that cannot be written is silently skipped (and leaves
+    no partial file behind)."""
     folder = cache_dir()
     if folder is None:
         return
+    tmp = None
     try:
         folder.mkdir(parents=True, exist_ok=True)
+        remove_stale_parts(folder)
         tmp = folder / f".{key}.{os.getpid()}.part.npz"
-        np.savez(tmp, vertices=mesh.vertices, triangles=mesh.triangles)
+        vertices, triangles = mesh.vertices, mesh.triangles
+        meta = {"key": key, "sha256": content_hash(vertices, triangles),
+                "inputs": _INPUTS.get(key)}
+        if meta["inputs"] is None:
+            return
+        blob = np.frombuffer(json.dumps(meta, sort_keys=True).encode("utf-8"), np.uint8)
+        np.savez(tmp, vertices=vertices, triangles=triangles, meta=blob)
         os.replace(tmp, folder / f"{key}.npz")
-    except OSError:
+        tmp = None
+    except (OSError, RecursionError, ValueError):
         pass
+    finally:
+        if tmp is not None:
+            try:
+                tmp.unlink(missing_ok=True)
+            except OSError:
+                pass
+
+
+_cleaned: set = set()
+
+
+def remove_stale_parts(folder: Path) -> None:
+    """Delete ``.part.npz`` files left in ``folder`` by processes that are no longer alive
+    (once per folder and process)."""
+    from ..io.atomic import remove_stale_parts as remove
+
+    if folder in _cleaned:
+        return
+    _cleaned.add(folder)
+    remove(folder, suffix=".part.npz")

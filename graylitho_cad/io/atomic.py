@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import re
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
@@ -38,7 +39,8 @@ def check_outputs_writable(paths, *, force: bool, names: str) -> list[Path]:
 def atomic_path(path: str | os.PathLike, *, force: bool) -> Iterator[Path]:
     """Yield a temporary path beside ``path``; rename it into place when the block succeeds."""
     path = check_writable(path, force=force)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.{os.getpid()}.", suffix=".part",
+                               dir=path.parent)
     os.close(fd)
     tmp_path = Path(tmp)
     try:
@@ -54,3 +56,46 @@ def write_bytes(path: str | os.PathLike, data: bytes, *, force: bool) -> Path:
     with atomic_path(path, force=force) as tmp:
         tmp.write_bytes(data)
     return Path(path)
+
+
+#: Temporary files of this package: ``.NAME.PID.XXXXXXXX.part``, ``.STEM.PID.XXXXXXXX.part.SUFFIX``
+#: and ``.KEY.PID.part.npz`` (the tessellation cache).
+PART_NAME = re.compile(r"^\.(?P<stem>.+)\.(?P<pid>\d+)(?:\.[A-Za-z0-9_]+)?\.part(?:\.[A-Za-z0-9]+)?$")
+
+
+def pid_alive(pid: int) -> bool:
+    """Whether a process with this id runs on this machine."""
+    if pid <= 0:
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OverflowError):
+        return pid < 2 ** 31  # it exists (owned by someone else) / cannot be a pid
+    return True
+
+
+def remove_stale_parts(folder: str | os.PathLike, *, names=(), suffix: str = "") -> list[Path]:
+    """Delete the temporary files left in ``folder`` by processes no longer alive.
+
+    Only files named like this package's temporaries (:data:`PART_NAME`) are touched; with
+    ``names``, only those of these output names (or their stems). Returns what was removed.
+    """
+    removed = []
+    stems = {n for name in names for n in (Path(name).name, Path(name).stem)}
+    try:
+        entries = list(os.scandir(folder))
+    except (OSError, RecursionError):
+        return removed
+    for entry in entries:
+        match = PART_NAME.match(entry.name)
+        if not match or not entry.name.endswith(suffix) or (stems and match["stem"] not in stems):
+            continue
+        try:
+            if entry.is_file(follow_symlinks=False) and not pid_alive(int(match["pid"])):
+                os.unlink(entry.path)
+                removed.append(Path(entry.path))
+        except OSError:
+            continue
+    return removed

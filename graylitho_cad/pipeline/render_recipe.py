@@ -256,35 +256,40 @@ def write_outputs(rendering: Rendering, mask: str | Path, *, depth=None, preview
     from ..io.preview import write_preview
     from ..io.sidecar import write_sidecar
     from ..io.tiff import write_tiff
+    from ..io.commit import OutputSet
     check_outputs(mask, depth=depth, preview=preview, force=force)
     recipe, calibration = rendering.recipe, rendering.calibration
     pixel = recipe.canvas.pixel
     written = mirrored(rendering.gray, recipe.mirror)
-    write_mask(mask, written, pixel=pixel, force=force)
-    if depth:
-        if rendering.depth is None:
-            raise ValueError("write_outputs: this rendering kept no depth map; render with "
-                             "keep=('depth',)")
-        write_tiff(depth, rendering.depth.astype(np.float32), pixel=pixel, force=force)
-    if preview:
-        name = recipe.source.name if recipe.source else "recipe"
-        write_preview(preview, rendering.gray, pixel=pixel, force=force,
-                      g_max=calibration.g_max, level_table=calibration.level_table(),
-                      title=f"{name}: {recipe.polarity}, max_depth {recipe.max_depth:g} um, "
-                            f"mirror {recipe.mirror} (preview shows the unmirrored design)")
-    payload = sidecar_payload(rendering.recipe, rendering.scene, calibration, mask,
-                              gray_range=(int(written.min()), int(written.max())),
-                              depth=depth, preview=preview,
-                              warnings=rendering.warnings)
-    write_sidecar(sidecar_path(mask), payload, force=force)
+    if depth and rendering.depth is None:
+        raise ValueError("write_outputs: this rendering kept no depth map; render with "
+                         "keep=('depth',)")
+    with OutputSet(mask, sidecar=sidecar_path(mask), others=(depth, preview),
+                   force=force) as out:
+        write_mask(out.part(mask), written, pixel=pixel, force=True)
+        if depth:
+            write_tiff(out.part(depth), rendering.depth.astype(np.float32), pixel=pixel,
+                       force=True)
+        if preview:
+            name = recipe.source.name if recipe.source else "recipe"
+            write_preview(out.part(preview), rendering.gray, pixel=pixel, force=True,
+                          g_max=calibration.g_max, level_table=calibration.level_table(),
+                          title=f"{name}: {recipe.polarity}, max_depth {recipe.max_depth:g} um, "
+                                f"mirror {recipe.mirror} (preview shows the unmirrored design)")
+        payload = sidecar_payload(rendering.recipe, rendering.scene, calibration, mask,
+                                  gray_range=(int(written.min()), int(written.max())),
+                                  depth=depth, preview=preview,
+                                  warnings=rendering.warnings, hashed=out.part(mask))
+        write_sidecar(out.part(sidecar_path(mask)), payload, force=True)
     return payload
 
 
 def provenance(settings, mask, *, gray_range: tuple[int, int], depth=None, preview=None,
-               warnings=(), tile: int | None = None) -> dict:
+               warnings=(), tile: int | None = None, hashed=None) -> dict:
     """What every sidecar records of a written mask: the recipe as given and resolved, the
     image, its orientation and the files beside it (deterministic: no times, no absolute
-    paths). ``settings`` is a Recipe or a Sweep."""
+    paths). ``settings`` is a Recipe or a Sweep; ``hashed`` is the file holding the mask's
+    bytes when it is not yet in place (default ``mask``)."""
     from .._version import __version__
     from ..io.sidecar import file_sha256
 
@@ -294,7 +299,7 @@ def provenance(settings, mask, *, gray_range: tuple[int, int], depth=None, previ
         "recipe_file": settings.source.name if settings.source else None,
         "recipe": settings.raw,
         "resolved": settings.resolved(),
-        "image": {"file": Path(mask).name, "sha256": file_sha256(mask), "rows": rows,
+        "image": {"file": Path(mask).name, "sha256": file_sha256(hashed or mask), "rows": rows,
                   "cols": cols, "bits": settings.bits, "pixel_um": settings.canvas.pixel,
                   "gray_min": gray_range[0], "gray_max": gray_range[1],
                   "layout": f"tiled BigTIFF, {tile} x {tile} px tiles" if tile else "strips"},
@@ -310,11 +315,11 @@ def provenance(settings, mask, *, gray_range: tuple[int, int], depth=None, previ
 
 def sidecar_payload(recipe: Recipe, scene: Scene, calibration: Calibration, mask, *,
                     gray_range: tuple[int, int], depth=None, preview=None,
-                    warnings: list[str] = (), tile: int | None = None) -> dict:
+                    warnings: list[str] = (), tile: int | None = None, hashed=None) -> dict:
     """The sidecar of a rendered recipe: its :func:`provenance`, calibration and scene."""
     return {
         **provenance(recipe, mask, gray_range=gray_range, depth=depth, preview=preview,
-                     warnings=warnings, tile=tile),
+                     warnings=warnings, tile=tile, hashed=hashed),
         "calibration": calibration.describe(),
         "polarity": recipe.polarity,
         "scene": {"shapes": len(scene.items), "unique_meshes": scene.unique_meshes(),
@@ -357,6 +362,7 @@ def render_tiled(recipe: Recipe, mask: str | Path, *, tile: int | None = None, d
         Dask distributed scheduler address.
     """
     from ..errors import UsageError
+    from ..io.commit import OutputSet
     from ..io.mask_file import mask_format
     from ..io.preview import write_preview
     from ..io.sidecar import write_sidecar
@@ -399,39 +405,42 @@ def render_tiled(recipe: Recipe, mask: str | Path, *, tile: int | None = None, d
             yield gray
 
     depth_queue: queue.Queue = queue.Queue(maxsize=4)
-    writer = None
-    if depth and job.with_depth:
-        writer = _thread_writer(depth, depth_queue, rows, cols, tile, pixel, force)
-    try:
-        write_tiled_tiff(mask, gray_tiles(), shape=(rows, cols),
-                         dtype=gray_dtype(calibration.g_max), tile=tile,
-                         pixel=pixel, force=force)
-    finally:
-        if writer is not None:
-            depth_queue.put(None)
-            writer.join()
-    if writer is not None and writer.error:
-        raise writer.error
-    if depth and not job.with_depth:
-        # A mirrored mask is written in another tile order than the depth map: second pass.
-        depth_job = dataclasses.replace(job, mirror="none", with_depth=True)
-        tiles = (d.astype(np.float32) for _, d, _ in
-                 map_windows(depth_job, windows, workers=workers, scheduler=scheduler))
-        write_tiled_tiff(depth, tiles, shape=(rows, cols), dtype=np.float32, tile=tile,
-                         pixel=pixel, force=force)
-    warnings = list(prepared.warnings)
-    if stats["clipped"]:
-        warnings.append(_clip_warning(stats["clipped"], calibration))
-    if preview:
-        name = recipe.source.name if recipe.source else "recipe"
-        write_preview(preview, sampled, pixel=pixel * stride, force=force,
-                      g_max=calibration.g_max, level_table=calibration.level_table(),
-                      title=f"{name}: {recipe.polarity}, every {stride}th pixel, mirror "
-                            f"{recipe.mirror} (preview shows the unmirrored design)")
-    payload = sidecar_payload(recipe, prepared.scene, calibration, mask,
-                              gray_range=(stats["min"], stats["max"]), depth=depth,
-                              preview=preview, warnings=warnings, tile=tile)
-    write_sidecar(sidecar_path(mask), payload, force=force)
+    with OutputSet(mask, sidecar=sidecar_path(mask), others=(depth, preview),
+                   force=force) as out:
+        writer = None
+        if depth and job.with_depth:
+            writer = _thread_writer(out.part(depth), depth_queue, rows, cols, tile, pixel, True)
+        try:
+            write_tiled_tiff(out.part(mask), gray_tiles(), shape=(rows, cols),
+                             dtype=gray_dtype(calibration.g_max), tile=tile,
+                             pixel=pixel, force=True)
+        finally:
+            if writer is not None:
+                depth_queue.put(None)
+                writer.join()
+        if writer is not None and writer.error:
+            raise writer.error
+        if depth and not job.with_depth:
+            # A mirrored mask is written in another tile order than the depth map: second pass.
+            depth_job = dataclasses.replace(job, mirror="none", with_depth=True)
+            tiles = (d.astype(np.float32) for _, d, _ in
+                     map_windows(depth_job, windows, workers=workers, scheduler=scheduler))
+            write_tiled_tiff(out.part(depth), tiles, shape=(rows, cols), dtype=np.float32,
+                             tile=tile, pixel=pixel, force=True)
+        warnings = list(prepared.warnings)
+        if stats["clipped"]:
+            warnings.append(_clip_warning(stats["clipped"], calibration))
+        if preview:
+            name = recipe.source.name if recipe.source else "recipe"
+            write_preview(out.part(preview), sampled, pixel=pixel * stride, force=True,
+                          g_max=calibration.g_max, level_table=calibration.level_table(),
+                          title=f"{name}: {recipe.polarity}, every {stride}th pixel, mirror "
+                                f"{recipe.mirror} (preview shows the unmirrored design)")
+        payload = sidecar_payload(recipe, prepared.scene, calibration, mask,
+                                  gray_range=(stats["min"], stats["max"]), depth=depth,
+                                  preview=preview, warnings=warnings, tile=tile,
+                                  hashed=out.part(mask))
+        write_sidecar(out.part(sidecar_path(mask)), payload, force=True)
     return payload
 
 
@@ -451,9 +460,12 @@ def _thread_writer(path, source, rows, cols, tile, pixel, force):
 
     from ..io.tiff import write_tiled_tiff
 
+    ended = threading.Event()  # the producer's None was taken: nothing more will come
+
     def tiles():
         while (item := source.get()) is not None:
             yield item
+        ended.set()
 
     class Writer(threading.Thread):
         error = None
@@ -464,8 +476,8 @@ def _thread_writer(path, source, rows, cols, tile, pixel, force):
                                  pixel=pixel, force=force)
             except BaseException as error:  # re-raised in the main thread
                 self.error = error
-                while source.get() is not None:  # drain, so the producer never blocks
-                    pass
+                while not ended.is_set() and source.get() is not None:
+                    pass  # drain, so the producer never blocks (until its None)
 
     writer = Writer(daemon=True)
     writer.start()

@@ -151,31 +151,42 @@ def write_sweep(rendering: SweepRendering, mask: str | Path, *, manifest=None, d
 
     Returns the sidecar's content.
     """
+    from ..io.commit import OutputSet
+
+    check_sweep_outputs(mask, manifest=manifest, depth=depth, preview=preview, force=force)
+    mask, sidecar, manifest = output_paths(mask, manifest=manifest)
+    written = mirrored(rendering.gray, rendering.sweep.mirror)
+    out = OutputSet(mask, sidecar=sidecar, others=(manifest, depth, preview), force=force)
+    with out:
+        _write_sweep_parts(rendering, out, mask, sidecar, manifest, depth, preview, written)
+    return out.payload
+
+
+def _write_sweep_parts(rendering, out, mask, sidecar, manifest, depth, preview, written):
+    """Write every output of :func:`write_sweep` to its temporary in ``out``."""
     from ..io.atomic import write_bytes
     from ..io.mask_file import write_mask
     from ..io.preview import write_preview
     from ..io.sidecar import write_sidecar
     from ..io.tiff import write_tiff
 
-    check_sweep_outputs(mask, manifest=manifest, depth=depth, preview=preview, force=force)
-    mask, sidecar, manifest = output_paths(mask, manifest=manifest)
     sweep, the_plan = rendering.sweep, rendering.plan
-    p = sweep.canvas.pixel
-    written = mirrored(rendering.gray, sweep.mirror)
-    write_mask(mask, written, pixel=p, force=force)
-    write_bytes(manifest, manifest_text(rendering).encode("utf-8"), force=force)
+    p, force = sweep.canvas.pixel, True
+    write_mask(out.part(mask), written, pixel=p, force=force)
+    write_bytes(out.part(manifest), manifest_text(rendering).encode("utf-8"), force=force)
     if depth:
-        write_tiff(depth, rendering.depth.astype(np.float32), pixel=p, force=force)
+        write_tiff(out.part(depth), rendering.depth.astype(np.float32), pixel=p, force=force)
     default = the_plan.calibrations[sweep.calibration]
     if preview:
         name = sweep.source.name if sweep.source else "sweep"
-        write_preview(preview, rendering.gray, pixel=p, force=force, g_max=default.g_max,
-                      level_table=default.level_table(),
+        write_preview(out.part(preview), rendering.gray, pixel=p, force=force,
+                      g_max=default.g_max, level_table=default.level_table(),
                       title=f"{name}: {len(the_plan.cells)} cells, max_depth "
                             f"{sweep.max_depth:g} um, gray bar: {sweep.calibration}")
     payload = {
         **provenance(sweep, mask, gray_range=(int(written.min()), int(written.max())),
-                     depth=depth, preview=preview, warnings=rendering.warnings),
+                     depth=depth, preview=preview, warnings=rendering.warnings,
+                     hashed=out.part(mask)),
         "kind": "sweep",
         "calibrations": {k: v.describe() for k, v in sorted(the_plan.calibrations.items())},
         "order": "axes in the order written (shape first); product: first axis slowest; cells "
@@ -197,5 +208,5 @@ def write_sweep(rendering: SweepRendering, mask: str | Path, *, manifest=None, d
                    "index": cell.index, "window_um": list(cell.window),
                    "placed_shape": cell.shape.to_dict()} for cell in the_plan.cells],
     }
-    write_sidecar(sidecar, payload, force=force)
-    return payload
+    write_sidecar(out.part(sidecar), payload, force=force)
+    out.payload = payload

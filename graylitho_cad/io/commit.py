@@ -1,0 +1,105 @@
+"""Outputs that belong together (a mask, its depth map, preview, manifest and sidecar), written
+to temporaries and committed in an order that keeps them consistent.
+
+Each file is first written in full to a temporary beside it (``.STEM.PID.XXXXXXXX.part.SUFFIX``).
+Only when all are written are they put in place:
+
+1. the old sidecar is removed (from here on, what stands is described by no sidecar);
+2. the old companions (depth map, preview, manifest) that are replaced are removed;
+3. the mask is renamed over the old one (atomic: a whole mask is always there);
+4. the new companions are renamed into place;
+5. the new sidecar is renamed into place.
+
+An interruption at any point leaves the old set, the new set, or a mask with a subset of its own
+companions and no sidecar: never a sidecar or depth map beside a mask it does not describe, and
+never a missing or half-written mask. Temporaries of a process that died are removed by the next
+run that writes the same outputs (:func:`~graylitho_cad.io.atomic.remove_stale_parts`).
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+from .atomic import check_writable, remove_stale_parts
+
+
+class OutputSet:
+    """A mask and the files that describe it, committed together.
+
+    Use as a context manager: write each file's content to :meth:`part` and leave the block; the
+    set is committed if the block succeeds, and every temporary is removed either way.
+
+    Parameters
+    ----------
+    mask : path
+    sidecar : path
+        The provenance JSON, put in place last.
+    others : paths
+        The companions (depth map, preview, manifest); None entries are skipped.
+    force : bool
+        Overwrite existing files.
+    """
+
+    def __init__(self, mask, *, sidecar, others=(), force: bool = False):
+        self.mask = Path(mask)
+        self.sidecar = Path(sidecar)
+        self.others = [Path(p) for p in others if p]
+        self.force = force
+        self.parts: dict[Path, Path] = {}
+        for path in (self.mask, self.sidecar, *self.others):
+            remove_stale_parts(path.parent, names=[path.name])
+
+    def part(self, path) -> Path:
+        """The temporary file that holds the new content of ``path`` (made on first call)."""
+        path = Path(path)
+        if path not in self.parts:
+            fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.{os.getpid()}.",
+                                       suffix=f".part{path.suffix}", dir=path.parent)
+            os.close(fd)
+            self.parts[path] = Path(tmp)
+        return self.parts[path]
+
+    def __enter__(self) -> OutputSet:
+        return self
+
+    def __exit__(self, kind, value, traceback) -> None:
+        try:
+            if kind is None:
+                self.commit()
+        finally:
+            self.discard()
+
+    def commit(self) -> None:
+        """Put every written part in place, in the order described in the module docstring."""
+        for path in self.parts:
+            check_writable(path, force=self.force)
+        for part in self.parts.values():
+            os.chmod(part, 0o644)
+        companions = [p for p in self.others if p in self.parts]
+        if self.sidecar in self.parts:
+            _remove(self.sidecar)
+        for path in companions:
+            _remove(path)
+        if self.mask in self.parts:
+            os.replace(self.parts.pop(self.mask), self.mask)
+        for path in companions:
+            os.replace(self.parts.pop(path), path)
+        if self.sidecar in self.parts:
+            os.replace(self.parts.pop(self.sidecar), self.sidecar)
+
+    def discard(self) -> None:
+        """Remove every temporary not yet committed."""
+        for part in self.parts.values():
+            try:
+                part.unlink(missing_ok=True)
+            except OSError:
+                pass
+        self.parts.clear()
+
+
+def _remove(path: Path) -> None:
+    """Remove a file that is about to be replaced (a symbolic link itself, not its target)."""
+    if path.is_symlink() or path.exists():
+        path.unlink()
