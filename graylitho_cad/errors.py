@@ -54,3 +54,25 @@ class SweepError(RecipeError):
 
 class CacheWarning(UserWarning):
     """A damaged tessellation cache entry was discarded (and its mesh rebuilt)."""
+
+
+#: Longest value, in characters, that a message echoes.
+SHOWN_CHARS = 80
+
+
+def shorten(text: str, limit: int = SHOWN_CHARS) -> str:
+    """``text`` cut to ``limit`` characters, marked with an ellipsis and its full length."""
+    text = str(text)
+    if len(text) <= limit:
+        return text
+    mark = f"…({len(text)} characters)"
+    return text[:max(1, limit - len(mark))] + mark
+
+
+def one_line(message: str, *, limit: int = 600) -> str:
+    """A message as one printable line: control characters escaped, each word of more than
+    :data:`SHOWN_CHARS` characters shortened, the whole cut to ``limit`` characters."""
+    text = "".join(c if c.isprintable() else " " if c in "\n\r\t" else f"\\x{ord(c):02x}"
+                   if ord(c) < 256 else f"\\u{ord(c):04x}" for c in str(message))
+    text = " ".join(shorten(word) for word in text.split(" "))
+    return shorten(text, limit)

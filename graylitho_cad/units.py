@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 import re
 
-from .errors import UnitError
+from .errors import UnitError, shorten
 
 #: Micrometres per unit, for every unit a length string may carry.
 UNITS: dict[str, float] = {
@@ -44,20 +44,23 @@ def parse_length(value: object) -> float:
         For a boolean, a non-finite number, a malformed string or an unknown unit.
     """
     if isinstance(value, bool):
-        raise UnitError(f"{value!r} is not a length")
+        raise UnitError(f"{shorten(repr(value))} is not a length")
     if isinstance(value, (int, float)):
-        number = float(value)
+        try:
+            number = float(value)
+        except OverflowError:
+            raise UnitError(f"{shorten(repr(value))} is not a finite length") from None
     elif isinstance(value, str):
         match = _NUMBER_UNIT.match(value)
         if match is None:
-            raise UnitError(f"{value!r} is not a length (write e.g. 12.5, '12.5 um' or '250 nm')")
+            raise UnitError(f"{shorten(repr(value))} is not a length (write e.g. 12.5, '12.5 um' or '250 nm')")
         digits, unit = match.groups()
         if unit and unit not in UNITS:
             known = ", ".join(sorted(set(UNITS) - {"μm"}))
-            raise UnitError(f"{value!r} has unknown unit {unit!r} (known: {known})")
+            raise UnitError(f"{shorten(repr(value))} has unknown unit {shorten(repr(unit))} (known: {known})")
         number = float(digits) * UNITS.get(unit or "um")
     else:
-        raise UnitError(f"{value!r} is not a length")
+        raise UnitError(f"{shorten(repr(value))} is not a length")
     if not math.isfinite(number):
-        raise UnitError(f"{value!r} is not a finite length")
+        raise UnitError(f"{shorten(repr(value))} is not a finite length")
     return number

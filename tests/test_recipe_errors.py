@@ -196,8 +196,9 @@ def test_depth_beyond_the_calibration(tmp_path, capsys):
           - {type: cylinder, at: [30, 20], radius: 8, height: 28}
         """)
     assert status == 2
-    assert err == ("graylitho: error: depth 28 µm is beyond what calibration "
-                   "'illustrative-thick-positive' reaches (deepest reachable depth 25.31 µm)\n")
+    assert err == (f"graylitho: error: {tmp_path / 'recipe.yaml'}, line 4: calibration: depth 28 µm "
+                   "is beyond what calibration 'illustrative-thick-positive' reaches (deepest "
+                   "reachable depth 25.31 µm)\n")
     assert not mask.exists()
 
 

@@ -34,7 +34,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Run the CLI; return the exit status."""
-    from ..errors import GrayLithoError
+    import warnings
+
+    from ..errors import GrayLithoError, one_line
 
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -47,14 +49,30 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return EXIT_BAD_INPUT
     try:
-        return args.func(args)
+        with warnings.catch_warnings():
+            warnings.showwarning = _show_warning
+            return args.func(args)
     except GrayLithoError as error:
-        print(f"graylitho: error: {error}", file=sys.stderr)
+        print(f"graylitho: error: {one_line(str(error))}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except RecursionError:
+        print("graylitho: error: the input is nested too deeply", file=sys.stderr)
         return EXIT_BAD_INPUT
     except BrokenPipeError:
         sys.stderr.close()  # the reader went away (e.g. `graylitho shapes | head`)
         return 0
+    except OSError as error:  # e.g. a read-only folder or a full disk while writing
+        where = f"{error.filename}: " if error.filename else ""
+        print(f"graylitho: error: {one_line(where + (error.strerror or str(error)))}",
+              file=sys.stderr)
+        return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("graylitho: interrupted", file=sys.stderr)
         return 130
 
+
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """Python warnings (a discarded cache entry, ...) as one line each."""
+    from ..errors import one_line
+
+    print(f"graylitho: warning: {one_line(str(message))}", file=sys.stderr)

@@ -37,13 +37,26 @@ def register(commands) -> argparse.ArgumentParser:
 
 def render_command(args: argparse.Namespace) -> int:
     from ..errors import UsageError
-    from ..pipeline.render_recipe import check_outputs, render, render_tiled, streams, write_outputs
+    from ..pipeline.located import calibration_located
+    from ..pipeline.render_recipe import check_outputs
+    from ..design.budget import check_scheduler, check_tile
     from ..design.recipe import load_recipe
 
     if args.workers < 1:
         raise UsageError(f"--workers {args.workers} must be >= 1")
+    if args.scheduler is not None:
+        check_scheduler(args.scheduler)
+    if args.tile is not None:
+        check_tile(args.tile)
     check_outputs(args.output, depth=args.depth, preview=args.preview, force=args.force)
     recipe = load_recipe(args.recipe)
+    with calibration_located(recipe):
+        return _render(args, recipe)
+
+
+def _render(args: argparse.Namespace, recipe) -> int:
+    from ..pipeline.render_recipe import render, render_tiled, streams, write_outputs
+
     options = {"workers": args.workers, "scheduler": args.scheduler, "cache": not args.no_cache}
     if streams(recipe, args.tile):
         sidecar = render_tiled(recipe, args.output, tile=args.tile, depth=args.depth,

@@ -24,7 +24,9 @@ from ..library import Shape
 from ..library.node import _at_line, pydantic_message
 from ..library.registry import Length
 from ..library.mesh import DEFAULT_TOLERANCE
+from .budget import check_canvas_budget, check_structure, check_tolerance
 from .canvas import Canvas
+from .yaml_numbers import use_yaml12_numbers
 
 
 class LineDict(dict):
@@ -50,6 +52,9 @@ def _construct_mapping(loader: _Loader, node: yaml.MappingNode) -> LineDict:
     out.line = node.start_mark.line + 1
     for key_node, value_node in node.value:
         key = loader.construct_object(key_node, deep=True)
+        if not isinstance(key, (str, int, float, bool, type(None))):
+            raise RecipeError(f"{loader.source}, line {key_node.start_mark.line + 1}: a key "
+                              f"must be a name, not a {type(key).__name__}")
         if key in out:
             raise RecipeError(f"{loader.source}, line {key_node.start_mark.line + 1}: "
                               f"key {key!r} is given twice")
@@ -59,6 +64,7 @@ def _construct_mapping(loader: _Loader, node: yaml.MappingNode) -> LineDict:
 
 
 _Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
+use_yaml12_numbers(_Loader)
 
 
 class _CanvasModel(BaseModel):
@@ -114,6 +120,8 @@ class Settings:
     version: int = 1
     source: Path | None = None
     raw: dict = field(default_factory=dict, repr=False)
+    #: The line of each top-level key in the recipe file (empty for recipes made in Python).
+    lines: dict = field(default_factory=dict, repr=False, compare=False)
 
     @staticmethod
     def from_model(model: RenderOptions, canvas: Canvas, data: dict,
@@ -124,7 +132,8 @@ class Settings:
                 "calibration": model.calibration, "levels": model.levels, "clip": model.clip,
                 "dither": model.dither, "bits": model.bits, "tolerance": model.tolerance,
                 "description": model.description, "version": model.version,
-                "source": Path(source) if source else None, "raw": _plain(data)}
+                "source": Path(source) if source else None, "raw": _plain(data),
+                "lines": dict(getattr(data, "key_lines", {}))}
 
     @property
     def g_max(self) -> int:
@@ -177,10 +186,17 @@ def read_text(path: str | Path, *, what: str = "recipe") -> str:
 
 def parse_yaml_mapping(text: str, *, source: str, what: str) -> dict:
     """YAML text as a :class:`LineDict` (lines recorded for messages); it must be a mapping."""
-    loader = _Loader(text)
+    try:
+        loader = _Loader(text)
+    except yaml.reader.ReaderError as error:
+        line = text[:error.position].count("\n") + 1 if isinstance(text, str) else 1
+        raise RecipeError(f"{source}, line {line}: malformed YAML: the character "
+                          f"U+{error.character:04X} is not allowed") from None
     loader.source = source
     try:
         data = loader.get_single_data()
+    except RecursionError:
+        raise RecipeError(f"{source}: the YAML is nested too deeply") from None
     except yaml.YAMLError as error:
         mark = getattr(error, "problem_mark", None)
         where = f", line {mark.line + 1}" if mark else ""
@@ -190,6 +206,7 @@ def parse_yaml_mapping(text: str, *, source: str, what: str) -> dict:
         loader.dispose()
     if not isinstance(data, dict):
         raise RecipeError(f"{source}: {what}")
+    check_structure(data, source)
     return data
 
 
@@ -223,6 +240,8 @@ def validate_settings(model_class: type[RenderOptions], data: dict, label: str,
         canvas = Canvas(model.canvas.size[0], model.canvas.size[1], model.canvas.pixel)
     except ValueError as problem:
         raise error(f"{_at_line(label, data, 'canvas')}: {problem}") from None
+    check_canvas_budget(*canvas.shape, model.antialias, _at_line(label, data, "canvas"))
+    check_tolerance(model.tolerance, _at_line(label, data, "tolerance"))
     return model, canvas
 
 

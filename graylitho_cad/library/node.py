@@ -18,7 +18,7 @@ from typing import Any
 
 from pydantic import ValidationError
 
-from ..errors import GrayLithoError, ShapeError
+from ..errors import GrayLithoError, ShapeError, shorten
 from ..units import parse_length
 from .registry import Params, lookup
 
@@ -206,7 +206,8 @@ def _nested_kind(annotation: Any) -> str | None:
 
 
 def _pair(value: Any, name: str) -> tuple[float, float]:
-    if isinstance(value, (int, float, str)) or not hasattr(value, "__len__") or len(value) != 2:
+    if isinstance(value, (int, float, str, dict, set, frozenset)) or \
+            not hasattr(value, "__len__") or len(value) != 2:
         raise ShapeError(f"{name}={_show(value)} must be a pair [x, y]")
     return (parse_length(value[0]), parse_length(value[1]))
 
@@ -233,12 +234,12 @@ def _strip(error: Exception, name: str) -> str:
 
 
 def _show(value: Any) -> str:
-    return f"{value:g}" if isinstance(value, float) else repr(value) if isinstance(value, str) \
-        else str(value)
+    return shorten(f"{value:g}" if isinstance(value, float) else repr(value)
+                   if isinstance(value, str) else str(value))
 
 
 def _describe(value: Any) -> str:
-    return f"the {type(value).__name__} {value!r}"
+    return f"the {type(value).__name__} {shorten(repr(value))}"
 
 
 def _plain(value: Any) -> Any:

@@ -26,7 +26,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, create_model
 
-from ..errors import ShapeError
+from ..errors import ShapeError, shorten
 from ..units import parse_length
 
 
@@ -118,7 +118,7 @@ def lookup(name: object) -> ShapeType:
         close = difflib.get_close_matches(str(name), REGISTRY, n=1)
         hint = f"; did you mean {close[0]!r}?" if close else ""
         known = ", ".join(sorted(REGISTRY))
-        raise ShapeError(f"unknown shape type {name!r}{hint} (known: {known})")
+        raise ShapeError(f"unknown shape type {shorten(repr(name))}{hint} (known: {known})")
     return REGISTRY[name]
 
 

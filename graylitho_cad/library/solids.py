@@ -178,7 +178,7 @@ def _check_stairs(p: Params) -> str | None:
     if p.levels is not None:
         if p.steps is not None or p.height is not None:
             return "give either levels or steps and height, not both"
-        return None
+        return None if p.levels else "levels must list at least one height"
     if p.steps is None or p.height is None:
         return "give steps and height (or levels)"
     return None

@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from ..design import labels as labels_module
+from ..design.budget import check_cells, check_shapes_budget
 from ..design.labels import Box
 from ..design.recipe import LineDict
 from ..design.sweep import (DEFAULT_STROKE, Cell, Sweep, _cell_shapes, _clean, _describe_values,
@@ -63,6 +64,7 @@ def plan(sweep: Sweep) -> Plan:
     start = time.perf_counter()
     p = sweep.canvas.pixel
     lay = sweep.layout
+    check_cells(sweep.cell_count, str(sweep.source or "sweep"))
     combos = combinations(sweep)
     count = len(combos)
     columns = lay.columns or auto_columns(sweep)
@@ -70,6 +72,8 @@ def plan(sweep: Sweep) -> Plan:
     rows = math.ceil(count / columns)
     ids = [f"{labels_module.row_name(k // columns)}{k % columns + 1}" for k in range(count)]
     entries = _cell_shapes(sweep, combos, ids)
+    check_shapes_budget([e[0] for e in entries], max_depth=sweep.max_depth,
+                        tolerance=sweep.tolerance, where=str(sweep.source or "sweep"))
 
     base_dir = sweep.source.parent if sweep.source else None
     calibrations: dict[str, Calibration] = {}

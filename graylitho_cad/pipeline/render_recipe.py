@@ -14,6 +14,7 @@ import numpy as np
 from ..exposure.calibration import Calibration, gray_dtype, load_calibration
 from ..errors import CanvasError
 from ..exposure.mask import check_heights, depth_from_heights, gray_from_depth, mirrored
+from ..design.budget import check_shapes_budget, check_tile
 from ..design.canvas import Canvas
 from ..raster.zbuffer import Plan, Window, block_mean
 from ..design.recipe import Recipe
@@ -83,6 +84,8 @@ def prepare(recipe: Recipe, *, calibration: Calibration | None = None,
     """
     timings: dict[str, float] = {}
     start = time.perf_counter()
+    check_shapes_budget(recipe.shapes, max_depth=recipe.max_depth, tolerance=recipe.tolerance,
+                        where=str(recipe.source or "recipe"))
     calibration = calibration or calibration_for(recipe)
     scene = Scene.build(recipe.shapes, tolerance=recipe.tolerance, cache=cache)
     timings.update(scene.timings)
@@ -371,6 +374,7 @@ def render_tiled(recipe: Recipe, mask: str | Path, *, tile: int | None = None, d
     tile = DEFAULT_TILE if tile is None else tile
     if tile <= 0 or tile % 16:
         raise UsageError(f"--tile {tile} must be a positive multiple of 16 pixels")
+    check_tile(tile)
     if mask_format(mask) != "tiff":
         raise UsageError(f"{mask}: tiled masks are written as TIFF; use a .tif name")
     if recipe.dither != "none":

@@ -1,0 +1,86 @@
+"""Numbers in recipes are read by the YAML 1.2 core schema, not PyYAML's YAML 1.1 rules.
+
+YAML 1.1 reads ``015`` as octal 13, ``08`` as a string and ``1:30`` as the base-60 number 90: a
+recipe would silently say something else than its author meant. Here:
+
+- an integer is ``[-+]?[0-9]+`` and always **decimal**, leading zeros included (``015`` is 15,
+  ``08`` is 8); ``0o17`` is octal and ``0x1F`` hexadecimal, as in YAML 1.2;
+- a float is ``[-+]?(.5 | 5 | 5. | 5.5)`` with an optional exponent (``1e-3`` is a number, as
+  in YAML 1.2), or ``.inf``, ``-.inf``, ``.nan``;
+- anything else (``1:30``, ``1_000``, ``0b11``) is a string, which a length or count refuses
+  with a clear message;
+- an integer of more than :data:`MAX_DIGITS` digits is an error naming its line.
+
+>>> import yaml
+>>> class L(yaml.SafeLoader): pass
+>>> use_yaml12_numbers(L)
+>>> yaml.load("[015, 08, 010, 1:30, 1e3, 0x1F, 0o17]", Loader=L)
+[15, 8, 10, '1:30', 1000.0, 31, 15]
+"""
+
+from __future__ import annotations
+
+import re
+
+import yaml
+
+INT_TAG = "tag:yaml.org,2002:int"
+FLOAT_TAG = "tag:yaml.org,2002:float"
+
+#: Longest integer accepted, in digits (Python refuses to convert more than 4300).
+MAX_DIGITS = 1000
+
+_INT = re.compile(r"^(?:[-+]?[0-9]+|0o[0-7]+|0x[0-9a-fA-F]+)$")
+_FLOAT = re.compile(r"^(?:[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]+)?"
+                    r"|[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$")
+
+
+def use_yaml12_numbers(loader: type[yaml.SafeLoader]) -> None:
+    """Make ``loader`` (a SafeLoader subclass) read ints and floats by the YAML 1.2 core schema."""
+    loader.yaml_implicit_resolvers = {
+        first: [(tag, regexp) for tag, regexp in resolvers if tag not in (INT_TAG, FLOAT_TAG)]
+        for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()}
+    loader.add_implicit_resolver(INT_TAG, _INT, list("-+0123456789"))
+    loader.add_implicit_resolver(FLOAT_TAG, _FLOAT, list("-+.0123456789"))
+    loader.add_constructor(INT_TAG, construct_int)
+    loader.add_constructor(FLOAT_TAG, construct_float)
+
+
+def construct_int(loader, node) -> int:
+    """A YAML 1.2 integer: decimal (leading zeros allowed), ``0o`` octal or ``0x`` hex."""
+    text = str(loader.construct_scalar(node)).strip()
+    if not _INT.match(text):
+        raise yaml.constructor.ConstructorError(
+            None, None, f"{_short(text)} is not an integer", node.start_mark)
+    if len(text) > MAX_DIGITS:
+        raise yaml.constructor.ConstructorError(
+            None, None, f"an integer of {len(text)} digits is too long (at most {MAX_DIGITS})",
+            node.start_mark)
+    if text.startswith("0o"):
+        return int(text[2:], 8)
+    if text.startswith("0x"):
+        return int(text[2:], 16)
+    return int(text, 10)
+
+
+def construct_float(loader, node) -> float:
+    """A YAML 1.2 float (``1.5``, ``1e-3``, ``.inf``, ``.nan``)."""
+    text = str(loader.construct_scalar(node)).strip()
+    if not _FLOAT.match(text) and not _INT.match(text):
+        raise yaml.constructor.ConstructorError(
+            None, None, f"{_short(text)} is not a number", node.start_mark)
+    if len(text) > MAX_DIGITS:
+        raise yaml.constructor.ConstructorError(
+            None, None, f"a number of {len(text)} characters is too long", node.start_mark)
+    lowered = text.lower()
+    if lowered.endswith(".inf"):
+        return float("-inf") if lowered.startswith("-") else float("inf")
+    if lowered == ".nan":
+        return float("nan")
+    if _INT.match(text) and text[:2] in ("0o", "0x"):
+        return float(construct_int(loader, node))
+    return float(text)
+
+
+def _short(text: str, limit: int = 40) -> str:
+    return repr(text if len(text) <= limit else text[:limit] + "…")
