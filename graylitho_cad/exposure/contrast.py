@@ -40,7 +40,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import CalibrationError, InputFileError
+from ..errors import CalibrationError, InputFileError, shorten
 from .levels import allowed_levels, distinct_levels
 from ..units import parse_length
 
@@ -159,10 +159,24 @@ def _number(text: str, *, where: str, column: str) -> float:
     try:
         value = float(text)
     except ValueError:
-        raise CalibrationError(f"{where}: {column}={text!r} is not a number") from None
+        raise CalibrationError(f"{where}: {column}={shorten(repr(text))} is not a number") \
+            from None
     if not math.isfinite(value):
-        raise CalibrationError(f"{where}: {column}={text!r} is not a finite number")
+        raise CalibrationError(f"{where}: {column}={shorten(repr(text))} is not a finite number")
     return value
+
+
+#: Deepest depth (and largest std_um) a measured curve may give, µm; smallest std_um, µm.
+MAX_CURVE_DEPTH, MIN_STD = 10_000.0, 1e-6
+#: Highest polynomial degree a fitted calibration may carry.
+MAX_POLY_DEGREE = 32
+
+
+def _csv_cells(line: str, where: str) -> list[str]:
+    try:
+        return next(csv.reader([line]))
+    except csv.Error as error:
+        raise CalibrationError(f"{where}: malformed CSV ({error})") from None
 
 
 def _parse_csv(data: bytes, *, source: str, g_max: int, metadata: dict,
@@ -178,7 +192,8 @@ def _parse_csv(data: bytes, *, source: str, g_max: int, metadata: dict,
     if not lines:
         raise CalibrationError(f"{source} is empty: expected a header gray,depth_um[,std_um]")
     header_line, header_text = lines[0]
-    header = [h.strip().lower() for h in next(csv.reader([header_text]))]
+    header = [h.strip().lower() for h in
+              _csv_cells(header_text, f"{source} {label} {header_line}")]
     unknown = [h for h in header if h not in CSV_COLUMNS]
     if unknown or "gray" not in header or "depth_um" not in header:
         what = (f"unknown column {unknown[0]!r}" if unknown
@@ -194,7 +209,7 @@ def _parse_csv(data: bytes, *, source: str, g_max: int, metadata: dict,
     seen: dict[int, int] = {}
     for number, line in lines[1:]:
         where = f"{source} {label} {number}"
-        cells = [c.strip() for c in next(csv.reader([line]))]
+        cells = [c.strip() for c in _csv_cells(line, where)]
         if len(cells) != len(header):
             raise CalibrationError(f"{where}: {len(cells)} values where the header has "
                                    f"{len(header)} columns")
@@ -214,6 +229,9 @@ def _parse_csv(data: bytes, *, source: str, g_max: int, metadata: dict,
                                    f"(average repeated measurements into one row with std_um)")
         seen[gray] = number
         depth = _number(depth_text, where=where, column="depth_um")
+        if depth > MAX_CURVE_DEPTH:
+            raise CalibrationError(f"{where}: depth_um={shorten(depth_text)} is beyond "
+                                   f"{MAX_CURVE_DEPTH:g} µm")
         if depth < -NEGATIVE_DEPTH_TOLERANCE:
             raise CalibrationError(f"{where}: depth_um={depth_text} is negative beyond "
                                    f"measurement noise; depths are measured down from the "
@@ -223,6 +241,9 @@ def _parse_csv(data: bytes, *, source: str, g_max: int, metadata: dict,
             std = _number(cells[col["std_um"]], where=where, column="std_um")
             if not std > 0:
                 raise CalibrationError(f"{where}: std_um={cells[col['std_um']]} must be > 0")
+            if not MIN_STD <= std <= MAX_CURVE_DEPTH:
+                raise CalibrationError(f"{where}: std_um={shorten(cells[col['std_um']])} must "
+                                       f"lie in {MIN_STD:g}..{MAX_CURVE_DEPTH:g} µm")
         grays.append(gray)
         depths.append(depth)
         stds.append(std)
@@ -728,6 +749,13 @@ def fit_from_dict(data: dict, *, where: str) -> CurveFit:
     if not (1 <= g_max <= 65535 and 0 <= lo <= hi <= g_max and hi > 0):
         raise CalibrationError(f"{where}: measured_gray={[lo, hi]} must lie in 1..g_max={g_max}")
     params = data["parameters"]
+    if not isinstance(params, dict):
+        raise CalibrationError(f"{where}: parameters must be a mapping")
+    degree = params.get("degree", 1)
+    if isinstance(degree, bool) or not isinstance(degree, int) or \
+            not 1 <= degree <= MAX_POLY_DEGREE:
+        raise CalibrationError(f"{where}: parameters: degree={shorten(repr(degree))} must be a "
+                               f"whole number in 1..{MAX_POLY_DEGREE}")
     fit = CurveFit(model=model.name, params=params, g_max=g_max, measured_gray=(lo, hi),
                    points=data.get("points") or {}, cv=data.get("cv") or {},
                    source=data.get("source") or {}, metadata=data.get("metadata") or {},
@@ -735,9 +763,10 @@ def fit_from_dict(data: dict, *, where: str) -> CurveFit:
     try:
         table = fit.evaluate(np.arange(hi + 1))
         raw = model.evaluate(params, np.arange(1, hi + 1, dtype=np.float64))
-    except (KeyError, TypeError, ValueError) as error:
+    except (KeyError, TypeError, ValueError, IndexError, OverflowError, ZeroDivisionError,
+            AttributeError) as error:
         raise CalibrationError(f"{where}: parameters of the {model.name} model are malformed "
-                               f"({error!r})") from None
+                               f"({shorten(repr(error))})") from None
     if not (np.all(np.isfinite(table)) and np.all(np.isfinite(raw))) \
             or np.any(np.diff(raw) < -1e-9):
         raise CalibrationError(f"{where}: the {model.name} curve is not monotone non-decreasing")
@@ -777,6 +806,8 @@ def read_fit(path: str | os.PathLike) -> CurveFit:
         raise CalibrationError(f"{path} is not a UTF-8 text file") from None
     try:
         data = yaml.safe_load(io.StringIO(text))
+    except RecursionError:
+        raise CalibrationError(f"{path}: the YAML is nested too deeply") from None
     except yaml.YAMLError as error:
         mark = getattr(error, "problem_mark", None)
         line = f" line {mark.line + 1}" if mark is not None else ""
