@@ -44,6 +44,10 @@ class InputFileError(GrayLithoError, OSError):
     """An input file that cannot be read."""
 
 
+class OutputError(GrayLithoError, OSError):
+    """Outputs that could not be written (a full disk, a read-only folder); none was changed."""
+
+
 class UsageError(GrayLithoError, ValueError):
     """Command-line arguments that contradict each other."""
 

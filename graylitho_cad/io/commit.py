@@ -22,6 +22,7 @@ import os
 import tempfile
 from pathlib import Path
 
+from ..errors import GrayLithoError, OutputError
 from .atomic import check_writable, remove_stale_parts
 
 
@@ -68,8 +69,17 @@ class OutputSet:
         try:
             if kind is None:
                 self.commit()
+        except OSError as error:
+            raise self._failed(error) from None
         finally:
             self.discard()
+        if kind is not None and issubclass(kind, OSError) and \
+                not issubclass(kind, GrayLithoError):
+            raise self._failed(value) from None
+
+    def _failed(self, error: OSError) -> OutputError:
+        what = error.strerror or str(error) or type(error).__name__
+        return OutputError(f"cannot write {self.mask} and the files beside it: {what}")
 
     def commit(self) -> None:
         """Put every written part in place, in the order described in the module docstring."""
@@ -82,12 +92,10 @@ class OutputSet:
             _remove(self.sidecar)
         for path in companions:
             _remove(path)
-        if self.mask in self.parts:
-            os.replace(self.parts.pop(self.mask), self.mask)
-        for path in companions:
-            os.replace(self.parts.pop(path), path)
-        if self.sidecar in self.parts:
-            os.replace(self.parts.pop(self.sidecar), self.sidecar)
+        for path in [self.mask, *companions, self.sidecar]:
+            if path in self.parts:
+                os.replace(self.parts[path], path)
+                del self.parts[path]
 
     def discard(self) -> None:
         """Remove every temporary not yet committed."""

@@ -1,0 +1,548 @@
+"""No silent wrong mask, no traceback, no hang, no unbounded work: poisoned caches, YAML 1.1
+numbers, interrupted commits, kills, budgets and the one error path."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from graylitho_cad.cli import main
+from graylitho_cad.design.recipe import parse_recipe
+from graylitho_cad.errors import CacheWarning, one_line, shorten
+from graylitho_cad.geometry import cache
+from graylitho_cad.io.commit import OutputSet
+from graylitho_cad.io.sidecar import file_sha256
+
+SMALL = """\
+canvas: {size: [20, 10], pixel: 1}
+max_depth: 15
+"""
+CONE = SMALL + "shapes:\n  - {type: hemisphere, at: [10, 5], radius: 4}\n"
+CALIBRATIONS = Path(__file__).resolve().parents[1] / "calibrations"
+
+
+def write(tmp_path: Path, text: str, name: str = "recipe.yaml") -> Path:
+    path = tmp_path / name
+    path.write_text(textwrap.dedent(text), encoding="utf-8")
+    return path
+
+
+def render(recipe: Path, out: Path, *extra: str) -> int:
+    return main(["render", str(recipe), "-o", str(out), "-q", "--force", *extra])
+
+
+def parts(folder: Path) -> list[str]:
+    return sorted(p.name for p in folder.iterdir() if ".part" in p.name)
+
+
+# --------------------------------------------------------------------------- tessellation cache
+
+
+@pytest.fixture
+def own_cache(tmp_path, monkeypatch):
+    folder = tmp_path / "cache"
+    monkeypatch.setenv("GRAYLITHO_CACHE", str(folder))
+    return folder
+
+
+def _entry(folder: Path) -> Path:
+    (entry,) = [p for p in folder.iterdir() if p.suffix == ".npz"]
+    return entry
+
+
+def _resave(entry: Path, **arrays) -> None:
+    """Rewrite an entry's arrays, keeping its meta (key, inputs and the old content hash)."""
+    with np.load(entry) as data:
+        stored = {k: data[k] for k in data.files}
+    stored.update(arrays)
+    with open(entry, "wb") as handle:
+        np.savez(handle, **stored)
+
+
+POISONS = {
+    "z scaled by 0.6": lambda v, t: {"vertices": v * np.array([1, 1, 0.6])},
+    "x moved 5 um": lambda v, t: {"vertices": v + np.array([5.0, 0, 0])},
+    "winding reversed": lambda v, t: {"triangles": np.ascontiguousarray(t[:, ::-1])},
+}
+
+
+@pytest.mark.parametrize("poison", list(POISONS))
+def test_a_poisoned_cache_entry_is_discarded_and_the_mask_unchanged(tmp_path, own_cache, poison,
+                                                                    capsys):
+    recipe = write(tmp_path, CONE)
+    assert render(recipe, tmp_path / "clean.tif", "--no-cache") == 0
+    assert render(recipe, tmp_path / "first.tif") == 0
+    entry = _entry(own_cache)
+    with np.load(entry) as data:
+        vertices, triangles = data["vertices"], data["triangles"]
+    _resave(entry, **POISONS[poison](vertices, triangles))
+    capsys.readouterr()
+    assert render(recipe, tmp_path / "again.tif") == 0
+    err = capsys.readouterr().err
+    assert re.fullmatch(r"graylitho: warning: tessellation cache entry \w+\.npz is damaged "
+                        r"\(its content hash does not match\); it was removed and the mesh "
+                        r"rebuilt\n", err)
+    assert (tmp_path / "again.tif").read_bytes() == (tmp_path / "clean.tif").read_bytes()
+    # The rebuilt entry is whole again: the next render is silent.
+    assert render(recipe, tmp_path / "third.tif") == 0
+    assert capsys.readouterr().err == ""
+
+
+@pytest.mark.parametrize("damage, why", [
+    (lambda e: e.write_bytes(b""), "it cannot be read"),
+    (lambda e: e.write_bytes(e.read_bytes()[:len(e.read_bytes()) // 2]), "it cannot be read"),
+    (lambda e: e.write_bytes(b"PK\x03\x04 not a zip at all"), "it cannot be read"),
+    (lambda e: _resave(e, meta=np.frombuffer(b"{]", np.uint8)), "it cannot be read"),
+    (lambda e: _resave(e, meta=np.frombuffer(json.dumps({"key": "0" * 64}).encode(), np.uint8)),
+     "it was stored for other inputs"),
+    (lambda e: _resave(e, vertices=np.zeros((3, 2))), "its arrays have the wrong type"),
+])
+def test_a_truncated_or_malformed_entry_is_rebuilt_with_a_warning(tmp_path, own_cache, damage,
+                                                                 why):
+    recipe = parse_recipe(CONE)
+    from graylitho_cad.pipeline.render_recipe import render as render_recipe
+
+    clean = render_recipe(recipe, cache=False).gray
+    render_recipe(recipe)
+    damage(_entry(own_cache))
+    with pytest.warns(CacheWarning, match=re.escape(why)):
+        again = render_recipe(recipe).gray
+    assert np.array_equal(again, clean)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert np.array_equal(render_recipe(recipe).gray, clean)
+
+
+def test_an_entry_copied_under_another_key_is_refused(tmp_path, own_cache):
+    from graylitho_cad.pipeline.render_recipe import render as render_recipe
+
+    small = parse_recipe(CONE)
+    big = parse_recipe(CONE.replace("radius: 4", "radius: 5"))
+    clean = render_recipe(big, cache=False).gray
+    render_recipe(small)
+    small_entry = _entry(own_cache)
+    render_recipe(big)
+    big_entry = next(p for p in own_cache.iterdir() if p.suffix == ".npz" and p != small_entry)
+    big_entry.write_bytes(small_entry.read_bytes())
+    with pytest.warns(CacheWarning, match="stored for other inputs"):
+        assert np.array_equal(render_recipe(big).gray, clean)
+
+
+def test_a_fifo_in_the_cache_does_not_hang(tmp_path, own_cache):
+    from graylitho_cad.pipeline.render_recipe import render as render_recipe
+
+    recipe = parse_recipe(CONE)
+    render_recipe(recipe)
+    entry = _entry(own_cache)
+    entry.unlink()
+    os.mkfifo(entry)
+    start = time.perf_counter()
+    with pytest.warns(CacheWarning, match="not a regular file"):
+        render_recipe(recipe)
+    assert time.perf_counter() - start < 30
+    assert entry.is_file() and not entry.is_symlink()
+
+
+def test_failed_cache_writes_leave_no_partial_file(tmp_path, own_cache):
+    key = cache.mesh_key({"type": "probe"}, 0.005)
+    own_cache.mkdir()
+    (own_cache / f"{key}.npz").mkdir()  # the rename onto it fails
+    mesh = parse_recipe(CONE).shapes[0]
+    from graylitho_cad.geometry.scene import Scene
+
+    built = Scene.build([mesh], cache=False)._meshes
+    cache.store_mesh(key, next(iter(built.values())))
+    assert parts(own_cache) == []
+
+
+def test_stale_cache_parts_of_dead_processes_are_removed(tmp_path, own_cache):
+    own_cache.mkdir()
+    dead = own_cache / f".{'a' * 64}.{_dead_pid()}.part.npz"
+    alive = own_cache / f".{'b' * 64}.{os.getpid()}.part.npz"
+    dead.write_bytes(b"x")
+    alive.write_bytes(b"x")
+    cache._cleaned.clear()
+    from graylitho_cad.pipeline.render_recipe import render as render_recipe
+
+    render_recipe(parse_recipe(CONE))
+    assert not dead.exists() and alive.exists()
+
+
+def test_a_cache_folder_2000_levels_deep_is_as_if_caching_were_off(tmp_path, monkeypatch):
+    monkeypatch.setenv("GRAYLITHO_CACHE", str(tmp_path / "/".join(["d"] * 2000)))
+    recipe = write(tmp_path, CONE)
+    assert render(recipe, tmp_path / "m.tif") == 0
+
+
+def _dead_pid() -> int:
+    child = subprocess.Popen([sys.executable, "-c", "pass"])
+    child.wait()
+    return child.pid
+
+
+# ------------------------------------------------------------------------------ YAML numbers
+
+
+@pytest.mark.parametrize("text, value", [
+    ("015", 15), ("08", 8), ("[012, 08, 010]", [12, 8, 10]), ("0o17", 15), ("0x1F", 31),
+    ("1e3", 1000.0), ("-2.5", -2.5), ("1:30", "1:30"), ("1_000", "1_000"), (".inf", np.inf),
+])
+def test_numbers_are_read_as_yaml_1_2(text, value):
+    from graylitho_cad.design.recipe import parse_yaml_mapping
+
+    assert parse_yaml_mapping(f"x: {text}", source="r", what="")["x"] == value
+
+
+def test_a_leading_zero_max_depth_is_decimal(tmp_path):
+    recipe = parse_recipe(CONE.replace("max_depth: 15", "max_depth: 015"))
+    assert recipe.max_depth == 15.0
+
+
+def test_sexagesimal_is_not_a_number(tmp_path, capsys):
+    recipe = write(tmp_path, CONE.replace("radius: 4", "radius: 1:30"))
+    assert render(recipe, tmp_path / "m.tif") == 2
+    assert capsys.readouterr().err == (
+        f"graylitho: error: {recipe}, line 4: shapes[0] (hemisphere): radius: '1:30' is not a "
+        f"length (write e.g. 12.5, '12.5 um' or '250 nm')\n")
+
+
+# --------------------------------------------------------------------- outputs kept in step
+
+
+def _sidecar_matches(mask: Path) -> bool:
+    side = mask.with_suffix(".json")
+    return json.loads(side.read_text())["image"]["sha256"] == file_sha256(mask)
+
+
+def test_every_interruption_of_a_commit_leaves_a_consistent_set(tmp_path, monkeypatch):
+    recipe_a = write(tmp_path, CONE, "a.yaml")
+    recipe_b = write(tmp_path, CONE.replace("radius: 4", "radius: 3"), "b.yaml")
+    mask, depth = tmp_path / "m.tif", tmp_path / "d.tif"
+    assert render(recipe_a, mask, "--depth", str(depth)) == 0
+    old = {p: p.read_bytes() for p in (mask, depth, mask.with_suffix(".json"))}
+    real = os.replace
+    seen_states = set()
+    for fail_at in range(4):
+        calls = []
+
+        def flaky(src, dst, _calls=calls, _fail_at=fail_at):
+            if Path(dst).parent == tmp_path and ".part" not in Path(dst).name:
+                _calls.append(dst)
+                if len(_calls) > _fail_at:
+                    raise OSError(28, "No space left on device", str(dst))
+            return real(src, dst)
+
+        for path, data in old.items():
+            path.write_bytes(data)
+        monkeypatch.setattr("graylitho_cad.io.commit.os.replace", flaky)
+        assert render(recipe_b, mask, "--depth", str(depth)) == (2 if fail_at < 3 else 0)
+        monkeypatch.setattr("graylitho_cad.io.commit.os.replace", real)
+        assert mask.is_file()  # a whole mask, old or new, is always there
+        side = mask.with_suffix(".json")
+        if side.exists():
+            assert _sidecar_matches(mask)
+            described = json.loads(side.read_text())["recipe_file"]
+            seen_states.add(described)
+        if depth.exists():  # a depth map beside a mask belongs to it
+            new_mask = mask.read_bytes() != old[mask]
+            assert (depth.read_bytes() != old[depth]) == new_mask
+        assert parts(tmp_path) == []
+    assert seen_states == {"b.yaml"}  # the old sidecar is retired first: never kept beside b
+
+
+def test_output_set_removes_stale_parts_of_dead_processes_only(tmp_path):
+    recipe = write(tmp_path, CONE)
+    mask = tmp_path / "m.tif"
+    dead = tmp_path / f".m.{_dead_pid()}.abcdefgh.part.tif"
+    alive = tmp_path / f".m.{os.getpid()}.abcdefgh.part.tif"
+    other = tmp_path / f".other.{_dead_pid()}.abcdefgh.part.tif"
+    for path in (dead, alive, other):
+        path.write_bytes(b"x" * 100)
+    assert render(recipe, mask) == 0
+    assert not dead.exists() and alive.exists() and other.exists()
+
+
+def test_a_failed_write_leaves_no_part_and_the_old_set_intact(tmp_path, monkeypatch, capsys):
+    recipe = write(tmp_path, CONE)
+    mask = tmp_path / "m.tif"
+    assert render(recipe, mask, "--preview", str(tmp_path / "p.png")) == 0
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir() if p.suffix != ".yaml"}
+
+    def full(*args, **kwargs):
+        raise OSError(28, "No space left on device", str(tmp_path / "p.png"))
+
+    monkeypatch.setattr("graylitho_cad.io.preview.write_bytes", full)
+    capsys.readouterr()
+    assert render(recipe, mask, "--preview", str(tmp_path / "p.png")) == 2
+    assert capsys.readouterr().err == (f"graylitho: error: cannot write {mask} and the files "
+                                       f"beside it: No space left on device\n")
+    after = {p.name: p.read_bytes() for p in tmp_path.iterdir() if p.suffix != ".yaml"}
+    assert after == before
+
+
+def test_a_real_full_disk_is_one_line_and_leaves_nothing(tmp_path):
+    """A file-size limit makes every write beyond 4 KB fail as a full disk would."""
+    recipe = write(tmp_path, SMALL.replace("[20, 10]", "[200, 200]") +
+                   "shapes:\n  - {type: cone, at: [100, 100], radius: 50, height: 10}\n")
+    code = ("import resource, signal, sys; signal.signal(signal.SIGXFSZ, signal.SIG_IGN); "
+            "resource.setrlimit(resource.RLIMIT_FSIZE, (4096, 4096)); "
+            "from graylitho_cad.cli import main; sys.exit(main(sys.argv[1:]))")
+    done = subprocess.run([sys.executable, "-c", code, "render", str(recipe), "-o",
+                           str(tmp_path / "m.tif"), "-q", "--no-cache"],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2
+    assert re.fullmatch(rf"graylitho: error: cannot write {re.escape(str(tmp_path))}/m.tif and "
+                        rf"the files beside it: .*\n", done.stderr)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["recipe.yaml"]
+
+
+def test_a_kill_during_a_large_tiled_render_keeps_the_old_set(tmp_path):
+    env = {**os.environ, "GRAYLITHO_CACHE": "off"}
+    small = write(tmp_path, SMALL.replace("[20, 10]", "[256, 256]") +
+                  "shapes:\n  - {type: cone, at: [128, 128], radius: 50, height: 10}\n", "s.yaml")
+    large = write(tmp_path, SMALL.replace("[20, 10]", "[6000, 6000]").replace("pixel: 1",
+                                                                              "pixel: 0.5") +
+                  "shapes:\n  - {type: lens_array, at: [3000, 3000], lens: {diameter: 9, sag: 3},"
+                  " pitch: 10, count: 590}\n", "l.yaml")
+    mask = tmp_path / "m.tif"
+    cmd = [sys.executable, "-m", "graylitho_cad.cli", "render", "-q", "--force", "-o", str(mask),
+           "--tile", "256"]
+    assert render(small, mask, "--tile", "256", "--no-cache") == 0
+    old_mask, old_side = mask.read_bytes(), mask.with_suffix(".json").read_bytes()
+    child = subprocess.Popen([*cmd, str(large)], env=env, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 120
+    part = None
+    while time.monotonic() < deadline and child.poll() is None:
+        part = next((p for p in tmp_path.iterdir() if ".part" in p.name), None)
+        if part is not None and part.stat().st_size > 200_000:
+            break
+        time.sleep(0.05)
+    assert child.poll() is None, "the large render ended before it could be killed"
+    child.send_signal(signal.SIGKILL)
+    child.wait()
+    assert mask.read_bytes() == old_mask
+    assert mask.with_suffix(".json").read_bytes() == old_side
+    assert parts(tmp_path)  # the dead process's temporary is still there ...
+    assert render(small, mask, "--tile", "256", "--no-cache") == 0
+    assert parts(tmp_path) == []  # ... until the next run writing the same outputs
+    assert _sidecar_matches(mask)
+
+
+# ----------------------------------------------------------------------------------- deadlock
+
+
+def test_a_tiled_render_with_depth_fails_instead_of_hanging(tmp_path):
+    recipe = write(tmp_path, f"""\
+        canvas: {{size: [200, 200], pixel: 1}}
+        max_depth: 30
+        calibration: {CALIBRATIONS / 'illustrative-thick-positive.yaml'}
+        shapes:
+          - {{type: cone, at: [100, 100], radius: 60, height: 30}}
+        """)
+    done = subprocess.run([sys.executable, "-m", "graylitho_cad.cli", "render", str(recipe),
+                           "-o", str(tmp_path / "m.tif"), "--tile", "64", "--depth",
+                           str(tmp_path / "d.tif"), "-q"], capture_output=True, text=True,
+                          timeout=120, env={**os.environ, "GRAYLITHO_CACHE": "off"})
+    assert done.returncode == 2
+    assert re.fullmatch(rf"graylitho: error: {re.escape(str(recipe))}, line 3: calibration: "
+                        rf"depth 30 µm is beyond what calibration .* reaches \(deepest "
+                        rf"reachable depth 25.31 µm\)\n", done.stderr)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["recipe.yaml"]
+
+
+# ------------------------------------------------------------------------------------ budgets
+
+
+def _fails(tmp_path, capsys, text: str, *extra: str) -> str:
+    recipe = write(tmp_path, text)
+    status = render(recipe, tmp_path / "m.tif", *extra)
+    err = capsys.readouterr().err
+    assert status == 2 and err.count("\n") == 1 and err.startswith("graylitho: error: "), err
+    assert not (tmp_path / "m.tif").exists()
+    return err
+
+
+@pytest.mark.parametrize("text, message", [
+    ("canvas: {size: [1e6, 1e6], pixel: 0.01}\nmax_depth: 15\nshapes:\n"
+     "  - {type: cone, at: [5, 5], radius: 3, height: 5}\n",
+     r"line 1: 100000000 x 100000000 = 1e\+16 px is more than the 4e\+09 px a mask may have; "
+     r"use a coarser pixel or a smaller canvas"),
+    ("canvas: {size: [8000, 8000], pixel: 1}\nmax_depth: 15\nantialias: 16\nshapes:\n"
+     "  - {type: cone, at: [5, 5], radius: 3, height: 5}\n",
+     r"antialias 16 on 6.4e\+07 px is 1.64e\+10 samples, more than 4e\+09; use a smaller "
+     r"antialias"),
+    (SMALL + "shapes:\n  - {type: lens_array, at: [10, 5], lens: {diameter: 1, sag: 0.1}, "
+             "pitch: 1, count: [100000, 100000]}\n",
+     r"shapes\[0\] \(lens_array\): the recipe places over 10,000,000 instances"),
+    (SMALL + "shapes:\n  - {type: array, at: [5, 5], of: {type: cone, radius: 0.3, height: 5}, "
+             "pitch: [1, 1], count: [9223372036854775808, 1]}\n", r"over 10,000,000 instances"),
+    (SMALL + "shapes:\n  - {type: hemisphere, at: [10, 5], radius: 20000}\n",
+     r"line 4: shapes\[0\] \(hemisphere\): its top at 2e\+04 µm is above max_depth=15 µm"),
+    (SMALL + "shapes:\n  - {type: union, shapes: [{type: cube, size: 2, z: 14}]}\n",
+     r"shapes\[0\] \(union\): its top at 16 µm is above max_depth=15 µm"),
+    (SMALL + "tolerance: 1e-7\nshapes:\n  - {type: hemisphere, at: [10, 5], radius: 3}\n",
+     r"line 3: tolerance=1e-07 µm must lie in 0.0001..100 µm"),
+    (SMALL + "shapes:\n  - {type: lens, at: [10, 5], diameter: 10000, sag: 10}\n",
+     r"meshing it within tolerance=0.005 µm takes about 1.2\de\+09 triangles, more than 2e\+07; "
+     r"use a coarser tolerance"),
+    (SMALL + "shapes:\n  - {type: union, shapes: [{type: cone, at: [5, 5], radius: 3, height: 5},"
+             " {type: cone, at: [1e30, 5], radius: 3, height: 5}]}\n",
+     r"shapes\[0\].shapes\[1\] \(cone\): at=1e\+30 µm is beyond ±1e\+08 µm"),
+    (SMALL + "shapes:\n  - {type: cube, at: [5, 5], size: 1e-8}\n",
+     r"size=1e-08 µm is smaller than 0.001 µm, the smallest length meshed"),
+    (SMALL + "shapes:\n  - {type: sinusoid, at: [10, 5], size: [10, 5], period: [1e-300, null], "
+             "amplitude: 1}\n", r"period=1e-300 µm is smaller than 0.001 µm"),
+    (SMALL + "shapes:\n  - {type: sinusoid, at: [10, 5], size: [10, 5], period: [0.01, 0.01], "
+             "amplitude: 1}\n", r"about 1.97e\+09 triangles"),
+])
+def test_budgets_are_checked_before_any_work(tmp_path, capsys, text, message):
+    start = time.perf_counter()
+    assert re.search(message, _fails(tmp_path, capsys, text))
+    assert time.perf_counter() - start < 20
+
+
+def test_a_huge_tile_is_refused(tmp_path, capsys):
+    err = _fails(tmp_path, capsys, CONE, "--tile", "1048576")
+    assert err == "graylitho: error: --tile 1048576 is larger than 8192 px; use a smaller tile " \
+                  "(1024 is the default)\n"
+
+
+def test_a_sweep_of_a_million_cells_is_refused(tmp_path, capsys):
+    sweep = write(tmp_path, SMALL.replace("[20, 10]", "[2000, 2000]") + """\
+        base: {type: cone, radius: 1, height: 1}
+        sweep:
+          params:
+            radius: {start: 1, stop: 2, step: 0.001}
+            height: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10]
+          polarity: [resist, mold]
+        layout: {cell: 10}
+        """.replace("        ", ""))
+    status = main(["sweep", str(sweep), "-o", str(tmp_path / "c.tif"), "-q"])
+    err = capsys.readouterr().err
+    assert status == 2
+    assert re.fullmatch(r"graylitho: error: .*: the sweep has 2.002e\+04 cells, more than "
+                        r"10,000; sweep fewer values or split it into several chips\n", err)
+
+
+def test_a_garbage_scheduler_fails_at_once(tmp_path, capsys):
+    start = time.perf_counter()
+    err = _fails(tmp_path, capsys, CONE, "--scheduler", "garbage")
+    assert time.perf_counter() - start < 5
+    assert err == ("graylitho: error: --scheduler 'garbage' is not a scheduler address; write "
+                   "tcp://host:port (e.g. tcp://127.0.0.1:8786)\n")
+
+
+# ----------------------------------------------------------------------- one error path
+
+
+HEAD = "canvas: {size: [20, 10], pixel: 1}\nmax_depth: 15\n"
+OK_SHAPE = "shapes:\n  - {type: cone, at: [5, 5], radius: 3, height: 5}\n"
+
+
+@pytest.mark.parametrize("text, message", [
+    pytest.param(HEAD + OK_SHAPE + "? [1, 2]\n: 3\n", r"line 5: a key must be a name, not a list",
+                 id="list-as-key"),
+    pytest.param(HEAD + "shapes:\n  - " + "[" * 300 + "]" * 300 + "\n",
+                 r"the YAML is nested too deeply", id="nesting-300"),
+    pytest.param(HEAD + "shapes:\n  - " + "[" * 70 + "]" * 70 + "\n",
+                 r"the YAML is nested more than 64 levels deep", id="nesting-70"),
+    pytest.param(HEAD + "description: a\x00b\n" + OK_SHAPE,
+                 r"line 3: malformed YAML: the character U\+0000 is not allowed", id="NUL"),
+    pytest.param(HEAD + "description: a\x07b\n" + OK_SHAPE,
+                 r"line 3: malformed YAML: the character U\+0007 is not allowed", id="BEL"),
+    pytest.param(HEAD + "shapes:\n  - {type: cone, at: [5, 5], radius: " + "9" * 4400 +
+                 ", height: 5}\n", r"line 4: malformed YAML: an integer of 4400 digits is too "
+                                   r"long \(at most 1000\)", id="4400-digits"),
+    pytest.param(HEAD + "shapes:\n  - {type: cone, at: [5, 5], radius: " + "9" * 400 +
+                 ", height: 5}\n", r"radius: 9{60,}…\(400 characters\) is not a finite length$",
+                 id="400-digit-length"),
+    pytest.param(HEAD + "shapes:\n  - {type: cone, at: {x: 5, y: 5}, radius: 3, height: 5}\n",
+                 r"line 4: shapes\[0\] \(cone\): at=\{'x': 5, 'y': 5\} must be a pair \[x, y\]",
+                 id="at-mapping"),
+    pytest.param(HEAD + "shapes:\n  - {type: cone, at: !!set {5: null, 6: null}, radius: 3, "
+                        "height: 5}\n", r"at=\{5, 6\} must be a pair \[x, y\]", id="at-set"),
+    pytest.param("canvas: {size: [20, 10], pixel: 1e30}\nmax_depth: 15\n" + OK_SHAPE,
+                 r"line 1: the canvas is 0 x 0 px; it needs at least one pixel", id="pixel-1e30"),
+    pytest.param(HEAD + "shapes:\n  - {type: stairs, at: [10, 5], size: [10, 5], levels: []}\n",
+                 r"line 4: shapes\[0\] \(stairs\): levels must list at least one height",
+                 id="stairs-no-levels"),
+    pytest.param(HEAD + "shapes:\n  - {type: " + "c" * 300 + ", at: [5, 5]}\n",
+                 r"unknown shape type 'c{40,}…\(302 characters\) \(known: array,", id="name-300"),
+    pytest.param(HEAD + "shapes:\n  - &a {type: union, shapes: [*a]}\n",
+                 r"line 4: malformed YAML: found unconstructable recursive node",
+                 id="alias-cycle"),
+    pytest.param(HEAD + "calibration: nosuch\n" + OK_SHAPE,
+                 r"recipe.yaml, line 3: calibration: unknown calibration 'nosuch'",
+                 id="unknown-calibration"),
+])
+def test_bad_input_is_one_line(tmp_path, capsys, text, message):
+    err = _fails(tmp_path, capsys, text)
+    assert re.search(message, err.rstrip("\n")), err
+    assert len(err) < 700
+
+
+def test_an_alias_bomb_is_refused_before_it_expands(tmp_path, capsys):
+    lines = [HEAD, "x0: &x0 {type: cone, at: [5, 5], radius: 3, height: 5}\n"]
+    for k in range(1, 10):
+        lines.append(f"x{k}: &x{k} [" + ", ".join([f"*x{k - 1}"] * 10) + "]\n")
+    text = "".join(lines).replace("x0: &x0", "shapes:\n  - &x0") + "shapes2: *x9\n"
+    err = _fails(tmp_path, capsys, text)
+    assert "values once its aliases are expanded" in err
+
+
+def test_an_output_name_over_255_characters_is_one_line(tmp_path, capsys):
+    recipe = write(tmp_path, CONE)
+    status = render(recipe, tmp_path / ("n" * 300 + ".tif"))
+    err = capsys.readouterr().err
+    assert status == 2 and re.fullmatch(r"graylitho: error: .*…\(\d+ characters\) File name "
+                                        r"too long\n", err)
+
+
+def test_oversized_csv_fields_and_poly_degrees_are_one_line(tmp_path, capsys):
+    big = tmp_path / "big.csv"
+    big.write_text("gray,depth_um\n1," + "2" * 200_000 + "\n")
+    assert main(["calibrate", str(big), "-o", str(tmp_path / "f.yaml")]) == 2
+    assert capsys.readouterr().err == (f"graylitho: error: {big} line 2: malformed CSV (field "
+                                       f"larger than field limit (131072))\n")
+    fitted = (CALIBRATIONS / "illustrative-thick-positive.yaml").read_text()
+    for degree in ("1000000000", "1.0e+9", "1000000"):
+        (tmp_path / "deg.yaml").write_text(fitted.replace("degree: 4", f"degree: {degree}"))
+        recipe = write(tmp_path, CONE.replace("max_depth: 15", "max_depth: 15\ncalibration: "
+                                              "deg.yaml"))
+        start = time.perf_counter()
+        assert render(recipe, tmp_path / "m.tif") == 2
+        err = capsys.readouterr().err
+        assert re.fullmatch(rf"graylitho: error: {re.escape(str(recipe))}, line 3: calibration: "
+                            rf".*deg.yaml: parameters: degree=.* must be a whole number in "
+                            rf"1..32\n", err)
+        assert time.perf_counter() - start < 10
+
+
+def test_messages_are_one_line_with_values_shortened():
+    assert shorten("x" * 50) == "x" * 50
+    assert shorten("x" * 500) == "x" * 63 + "…(500 characters)"
+    assert len(shorten("x" * 500)) == 80
+    assert one_line("a\nb\x00c " + "y" * 200) == "a b\\x00c " + "y" * 63 + "…(200 characters)"
+
+
+def test_the_bundled_recipes_have_no_yaml_1_1_numbers():
+    """Every number in the bundled recipes reads the same under YAML 1.1 and 1.2."""
+    from graylitho_cad.design.recipe import parse_yaml_mapping
+    from graylitho_cad.design.recipe import _plain
+
+    for path in sorted((Path(__file__).resolve().parents[1] / "shapes").glob("*.yaml")):
+        text = path.read_text()
+        assert _plain(parse_yaml_mapping(text, source=str(path), what="")) == \
+            yaml.safe_load(text), path
