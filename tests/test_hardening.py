@@ -267,11 +267,13 @@ def test_output_set_removes_stale_parts_of_dead_processes_only(tmp_path):
     mask = tmp_path / "m.tif"
     dead = tmp_path / f".m.{_dead_pid()}.abcdefgh.part.tif"
     alive = tmp_path / f".m.{os.getpid()}.abcdefgh.part.tif"
+    pid = _dead_pid()
+    nested = tmp_path / f"..m.{pid}.abcdefgh.part.tif.{pid}.ijklmnop.part"
     other = tmp_path / f".other.{_dead_pid()}.abcdefgh.part.tif"
-    for path in (dead, alive, other):
+    for path in (dead, alive, other, nested):
         path.write_bytes(b"x" * 100)
     assert render(recipe, mask) == 0
-    assert not dead.exists() and alive.exists() and other.exists()
+    assert not dead.exists() and not nested.exists() and alive.exists() and other.exists()
 
 
 def test_a_failed_write_leaves_no_part_and_the_old_set_intact(tmp_path, monkeypatch, capsys):
@@ -546,3 +548,20 @@ def test_the_bundled_recipes_have_no_yaml_1_1_numbers():
         text = path.read_text()
         assert _plain(parse_yaml_mapping(text, source=str(path), what="")) == \
             yaml.safe_load(text), path
+
+
+def test_a_boolean_of_a_boolean_renders_without_the_cache(tmp_path, capsys):
+    """Found by the fuzz tests: manifold3d's result arrays are read-only, and meshing a boolean
+    of them again failed with a TypeError."""
+    recipe = write(tmp_path, SMALL + """\
+        shapes:
+          - type: intersection
+            at: [10, 5]
+            shapes:
+              - {type: intersection, shapes: [{type: cube, size: [8, 8, 5]},
+                                              {type: cylinder, radius: 3, height: 4}]}
+              - {type: cube, size: [5, 5, 3]}
+        """.replace("        ", ""))
+    assert render(recipe, tmp_path / "m.tif", "--no-cache") == 0
+    assert render(recipe, tmp_path / "c.tif") == 0
+    assert (tmp_path / "m.tif").read_bytes() == (tmp_path / "c.tif").read_bytes()

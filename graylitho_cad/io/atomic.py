@@ -90,7 +90,12 @@ def remove_stale_parts(folder: str | os.PathLike, *, names=(), suffix: str = "")
         return removed
     for entry in entries:
         match = PART_NAME.match(entry.name)
-        if not match or not entry.name.endswith(suffix) or (stems and match["stem"] not in stems):
+        if not match or not entry.name.endswith(suffix):
+            continue
+        stem = match["stem"]
+        while inner := PART_NAME.match(stem):  # the temporary of a temporary
+            stem = inner["stem"]
+        if stems and stem not in stems:
             continue
         try:
             if entry.is_file(follow_symlinks=False) and not pid_alive(int(match["pid"])):

@@ -144,4 +144,6 @@ def to_manifold(mesh: TriMesh, *, label: str = "mesh"):
 def from_manifold(manifold) -> TriMesh:
     """A TriMesh of a manifold3d ``Manifold``."""
     out = manifold.to_mesh64()
-    return TriMesh(np.asarray(out.vert_properties)[:, :3], np.asarray(out.tri_verts))
+    # Copies: manifold3d's arrays are read-only, and a boolean of this mesh must be writable.
+    return TriMesh(np.array(out.vert_properties, dtype=np.float64)[:, :3],
+                   np.array(out.tri_verts))
