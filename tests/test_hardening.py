@@ -565,3 +565,19 @@ def test_a_boolean_of_a_boolean_renders_without_the_cache(tmp_path, capsys):
     assert render(recipe, tmp_path / "m.tif", "--no-cache") == 0
     assert render(recipe, tmp_path / "c.tif") == 0
     assert (tmp_path / "m.tif").read_bytes() == (tmp_path / "c.tif").read_bytes()
+
+
+def test_a_sweep_cell_error_names_the_file_and_line_of_its_axis(tmp_path, capsys):
+    sweep = write(tmp_path, """\
+        canvas: {size: [200, 100], pixel: 1}
+        max_depth: 15
+        base: {type: cone, radius: 3, height: 5}
+        sweep:
+          params:
+            height: [5, 16]
+        layout: {cell: 20, gap: 5}
+        """)
+    assert main(["sweep", str(sweep), "-o", str(tmp_path / "c.tif"), "-q"]) == 2
+    assert capsys.readouterr().err == (f"graylitho: error: {sweep}, line 6: cell A2 (cone): its "
+                                       f"top at 16 µm is above max_depth=15 µm, so its depth "
+                                       f"would be negative\n")

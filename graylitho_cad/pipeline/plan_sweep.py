@@ -72,8 +72,13 @@ def plan(sweep: Sweep) -> Plan:
     rows = math.ceil(count / columns)
     ids = [f"{labels_module.row_name(k // columns)}{k % columns + 1}" for k in range(count)]
     entries = _cell_shapes(sweep, combos, ids)
-    check_shapes_budget([e[0] for e in entries], max_depth=sweep.max_depth,
-                        tolerance=sweep.tolerance, where=str(sweep.source or "sweep"))
+    try:
+        check_shapes_budget([e[0] for e in entries], max_depth=sweep.max_depth,
+                            tolerance=sweep.tolerance, where=str(sweep.source or "sweep"))
+    except GrayLithoError as error:
+        axis = next((a for a in sweep.axes if isinstance(a.holder, LineDict)), None)
+        prefix = _at_line("", axis.holder, axis.key) if axis else ""
+        raise type(error)(f"{prefix + ': ' if prefix else ''}{error}") from None
 
     base_dir = sweep.source.parent if sweep.source else None
     calibrations: dict[str, Calibration] = {}
