@@ -581,3 +581,15 @@ def test_a_sweep_cell_error_names_the_file_and_line_of_its_axis(tmp_path, capsys
     assert capsys.readouterr().err == (f"graylitho: error: {sweep}, line 6: cell A2 (cone): its "
                                        f"top at 16 µm is above max_depth=15 µm, so its depth "
                                        f"would be negative\n")
+
+
+@pytest.mark.parametrize("row, message", [
+    ("150,1e300,0.2", r"line 3: depth_um=1e300 is beyond 10000 µm"),
+    ("150,25,1e-9", r"line 3: std_um=1e-9 must lie in 1e-06..10000 µm"),
+])
+def test_curves_with_absurd_depths_or_spreads_are_refused(tmp_path, capsys, row, message):
+    curve = tmp_path / "curve.csv"
+    curve.write_text("gray,depth_um,std_um\n1,0,0.2\n" + row + "\n60,10,0.2\n90,15,0.2\n")
+    assert main(["calibrate", str(curve), "-o", str(tmp_path / "fit.yaml")]) == 2
+    err = capsys.readouterr().err
+    assert re.fullmatch(rf"graylitho: error: {re.escape(str(curve))} {message}\n", err), err
