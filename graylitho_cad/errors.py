@@ -58,8 +58,24 @@ class InputFileError(GrayLithoError, OSError):
     """An input file that cannot be read."""
 
 
+class OutputError(GrayLithoError, OSError):
+    """Outputs that could not be written (a full disk, a read-only folder); none was changed."""
+
+
 class UsageError(GrayLithoError, ValueError):
-    """Command-line arguments that contradict each other."""
+    """Options that contradict each other or are out of range.
+
+    The message names the Python keyword (``tile=20000``); the CLI names its option
+    (``--tile 20000``).
+    """
+
+    #: Keywords that are command-line options of the same name.
+    OPTIONS = ("tile", "scheduler", "workers")
+
+    def for_command_line(self) -> str:
+        import re
+
+        return re.sub(rf"\b({'|'.join(self.OPTIONS)})=", r"--\1 ", str(self))
 
 
 class GrayLithoWarning(UserWarning):
@@ -77,5 +93,33 @@ class ScanError(GrayLithoError, ValueError):
 
 class MeasurementError(GrayLithoError, ValueError):
     """A comparison, recalibration or fit that the measured data cannot support."""
+
+
 class MachineError(GrayLithoError, ValueError):
     """A machine profile that cannot be read, or a mask that breaks a machine's limits."""
+
+
+class CacheWarning(UserWarning):
+    """A damaged tessellation cache entry was discarded (and its mesh rebuilt)."""
+
+
+#: Longest value, in characters, that a message echoes.
+SHOWN_CHARS = 80
+
+
+def shorten(text: str, limit: int = SHOWN_CHARS) -> str:
+    """``text`` cut to ``limit`` characters, marked with an ellipsis and its full length."""
+    text = str(text)
+    if len(text) <= limit:
+        return text
+    mark = f"…({len(text)} characters)"
+    return text[:max(1, limit - len(mark))] + mark
+
+
+def one_line(message: str, *, limit: int = 600) -> str:
+    """A message as one printable line: control characters escaped, each word of more than
+    :data:`SHOWN_CHARS` characters shortened, the whole cut to ``limit`` characters."""
+    text = "".join(c if c.isprintable() else " " if c in "\n\r\t" else f"\\x{ord(c):02x}"
+                   if ord(c) < 256 else f"\\u{ord(c):04x}" for c in str(message))
+    text = " ".join(shorten(word) for word in text.split(" "))
+    return shorten(text, limit)

@@ -38,7 +38,7 @@ def main(argv: list[str] | None = None) -> int:
     """Run the CLI; return the exit status."""
     import warnings
 
-    from ..errors import GrayLithoError, GrayLithoWarning
+    from ..errors import GrayLithoError, GrayLithoWarning, one_line
 
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -52,16 +52,32 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_BAD_INPUT
     try:
         with warnings.catch_warnings():
-            # Commands print the warnings of a render themselves, one line each.
+            # Commands print the warnings of a render themselves, one line each; any other
+            # Python warning (a discarded cache entry, ...) is one line too.
             warnings.simplefilter("ignore", GrayLithoWarning)
+            warnings.showwarning = _show_warning
             return args.func(args)
     except GrayLithoError as error:
-        print(f"graylitho: error: {error.for_command_line()}", file=sys.stderr)
+        print(f"graylitho: error: {one_line(error.for_command_line())}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except RecursionError:
+        print("graylitho: error: the input is nested too deeply", file=sys.stderr)
         return EXIT_BAD_INPUT
     except BrokenPipeError:
         sys.stderr.close()  # the reader went away (e.g. `graylitho shapes | head`)
         return 0
+    except OSError as error:  # e.g. a read-only folder or a full disk while writing
+        where = f"{error.filename}: " if error.filename else ""
+        print(f"graylitho: error: {one_line(where + (error.strerror or str(error)))}",
+              file=sys.stderr)
+        return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("graylitho: interrupted", file=sys.stderr)
         return 130
 
+
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """Python warnings (a discarded cache entry, ...) as one line each."""
+    from ..errors import one_line
+
+    print(f"graylitho: warning: {one_line(str(message))}", file=sys.stderr)

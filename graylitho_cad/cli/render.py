@@ -60,13 +60,17 @@ def register(commands) -> argparse.ArgumentParser:
 
 def render_command(args: argparse.Namespace) -> int:
     from ..errors import UsageError
-    from ..pipeline.render_recipe import check_outputs, render, render_tiled, streams, write_outputs
+    from ..pipeline.located import calibration_located
+    from ..pipeline.render_recipe import check_outputs
+    from ..design.budget import check_scheduler, check_tile
     from ..design.recipe import load_recipe
 
     if args.workers < 1:
         raise UsageError(f"--workers {args.workers} must be >= 1")
-    if args.tile is not None and (args.tile <= 0 or args.tile % 16):
-        raise UsageError(f"--tile {args.tile} must be a positive multiple of 16 pixels")
+    if args.scheduler is not None:
+        check_scheduler(args.scheduler)
+    if args.tile is not None:
+        check_tile(args.tile)
     if not isinstance(args.recipe, str):
         from .resident import is_batch, render_batch
 
@@ -87,8 +91,16 @@ def render_command(args: argparse.Namespace) -> int:
         check_outputs_writable([args.output, *reliefs], force=args.force,
                                names="the mask and the reliefs")
     recipe = load_recipe(args.recipe)
-    if recipe.machine or recipe.fields:
-        return _machine_render(args, recipe)
+    with calibration_located(recipe):
+        if recipe.machine or recipe.fields:
+            return _machine_render(args, recipe)
+        return _render(args, recipe, reliefs)
+
+
+def _render(args: argparse.Namespace, recipe, reliefs: list) -> int:
+    from ..errors import UsageError
+    from ..pipeline.render_recipe import render, render_tiled, streams, write_outputs
+
     options = {"workers": args.workers, "scheduler": args.scheduler, "cache": not args.no_cache,
                "psf": args.psf}
     if streams(recipe, args.tile):

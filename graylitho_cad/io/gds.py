@@ -113,7 +113,7 @@ def _cell_name(path: Path) -> str:
 
 def write_gds(path: str | os.PathLike, gray: np.ndarray, *, pixel: float,
               layers: dict[int, int] | None = None, include_zero: bool = False,
-              force: bool = False) -> dict:
+              force: bool = False, name: str | None = None) -> dict:
     """Write gray levels as a GDSII file, one layer per level, atomically.
 
     Parameters
@@ -130,6 +130,8 @@ def write_gds(path: str | os.PathLike, gray: np.ndarray, *, pixel: float,
         Also write level 0 (no light) as polygons.
     force : bool
         Overwrite an existing file.
+    name : str, optional
+        Name of the top cell (from ``path`` by default; give it when ``path`` is a temporary).
 
     Returns
     -------
@@ -146,7 +148,7 @@ def write_gds(path: str | os.PathLike, gray: np.ndarray, *, pixel: float,
     table = layer_map(gray, layers=layers, include_zero=include_zero)
     path = Path(path)
     library = gdstk.Library("graylitho-cad", unit=USER_UNIT, precision=DATABASE_UNIT)
-    cell = library.new_cell(_cell_name(path))
+    cell = library.new_cell(_cell_name(Path(name) if name else path))
     counts = {}
     levels, rects = level_rectangles(gray)
     for level, layer in table.items():

@@ -24,7 +24,7 @@ def mask_format(path: str | os.PathLike) -> str:
 
 
 def write_mask(path: str | os.PathLike, gray: np.ndarray, *, pixel: float,
-               force: bool = False) -> Path:
+               force: bool = False, name: str | None = None) -> Path:
     """Write gray levels (uint8 or uint16) in the format the suffix names, atomically (GDSII:
     one layer per level, see :mod:`graylitho_cad.io.gds`)."""
     kind = mask_format(path)
@@ -33,7 +33,7 @@ def write_mask(path: str | os.PathLike, gray: np.ndarray, *, pixel: float,
     if kind == "gds":
         from .gds import write_gds
 
-        write_gds(path, gray, pixel=pixel, force=force)
+        write_gds(path, gray, pixel=pixel, force=force, name=name)
         return Path(path)
     from PIL import Image
 
