@@ -374,3 +374,51 @@ def test_curve_monotone_in_neither_direction_is_refused():
     with pytest.raises(CalibrationError, match=r"monotone in neither direction within their "
                                                r"noise"):
         fit_curve(ContrastCurve.from_points(g, hump))
+
+
+# --- curves measured against dose -----------------------------------------------------------------
+
+
+def dose_csv(path, dose, depth):
+    path.write_text("dose_mJ_cm2,depth_um\n" + "".join(f"{float(a)!r},{float(b)!r}\n"
+                                                     for a, b in zip(dose, depth)))
+    return path
+
+
+def test_a_curve_measured_against_dose_converts_through_the_machine(tmp_path):
+    from graylitho_cad.exposure.contrast import read_curve
+
+    g = np.floor(np.linspace(1, 150, 40) + 0.5)
+    depth = np.where(g > 12, 30.0 * (1 - np.exp(-(g - 12) / 80.0)), 0.0)
+    scale = DoseScale(irradiance=1920.0, time=5.0)
+    path = dose_csv(tmp_path / "dose.csv", g / 255 * scale.full_dose, depth)
+    by_dose = read_curve(path, dose=scale)
+    assert np.allclose(by_dose.gray, g, atol=1e-6)
+    assert by_dose.metadata["measured_against"] == "dose_mJ_cm2"
+    by_gray = ContrastCurve.from_points(g.astype(int), depth)
+    a = FittedCalibration(fit_curve(by_dose, model="pchip", cv=False))
+    b = FittedCalibration(fit_curve(by_gray, model="pchip", cv=False))
+    assert np.allclose(a.developed_table()[1], b.developed_table()[1], atol=1e-6)
+    # Through a gamma-like response, the same doses are other gray levels.
+    response = GrayResponse(255, table=((0, 0), (128, 0.25), (255, 1)))
+    gamma = read_curve(path, dose=scale, response=response)
+    assert np.allclose(response.exposure(gamma.gray), g / 255, atol=1e-9)
+    with pytest.raises(CalibrationError, match=r"measured against dose .* needs the machine's "
+                                               r"irradiance and exposure time"):
+        read_curve(path)
+    beyond = dose_csv(tmp_path / "beyond.csv", [0.0, 20000.0], [0.0, 5.0])
+    with pytest.raises(CalibrationError, match=r"line 3: dose_mJ_cm2=20000.0 is outside the "
+                                               r"machine's range 0..9600"):
+        read_curve(beyond, dose=scale)
+
+
+def test_calibrate_command_takes_irradiance_and_time(tmp_path, capsys):
+    g = np.floor(np.linspace(1, 150, 30) + 0.5)
+    depth = np.where(g > 12, 30.0 * (1 - np.exp(-(g - 12) / 80.0)), 0.0)
+    path = dose_csv(tmp_path / "dose.csv", g / 255 * 9600.0, depth)
+    out = tmp_path / "fit.yaml"
+    assert main(["calibrate", str(path), "-o", str(out), "--irradiance", "1920"]) == 2
+    assert "--irradiance and --exposure-time go together" in capsys.readouterr().err
+    assert main(["calibrate", str(path), "-o", str(out), "--irradiance", "1920",
+                 "--exposure-time", "5"]) == 0
+    assert "full_dose_mJ_cm2: 9600.0" in out.read_text()

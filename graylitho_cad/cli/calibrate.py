@@ -29,6 +29,14 @@ def register(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--plot", metavar="PLOT.png", help="also draw the fit as a PNG")
     p.add_argument("--g-max", type=int, default=255,
                    help="largest gray level of the machine (default 255)")
+    p.add_argument("--irradiance", type=float, metavar="MW_CM2",
+                   help="for a curve measured against dose (a dose_mJ_cm2 column): the "
+                        "irradiance at full gray, mW/cm²")
+    p.add_argument("--exposure-time", type=float, metavar="S",
+                   help="with --irradiance: the exposure time, s")
+    p.add_argument("--machine", metavar="NAME|PROFILE.yaml",
+                   help="take irradiance, exposure time and gray response from a machine "
+                        "profile")
     p.add_argument("--force", action="store_true", help="overwrite existing outputs")
     p.set_defaults(func=calibrate_command)
     return p
@@ -46,7 +54,22 @@ def calibrate_command(args: argparse.Namespace) -> int:
         get_model(args.model)
     check_outputs_writable([args.output, *([args.plot] if args.plot else [])], force=args.force,
                            names="the fitted calibration and its plot")
-    curve = read_curve(args.measured, g_max=args.g_max, meta=args.meta)
+    dose = response = None
+    if args.machine:
+        from ..machines.profile import load_machine
+
+        profile = load_machine(args.machine, base_dir=Path.cwd(), where="--machine")
+        dose, response = profile.dose(), profile.response(args.g_max)
+    if (args.irradiance is None) != (args.exposure_time is None):
+        from ..errors import UsageError
+
+        raise UsageError("--irradiance and --exposure-time go together")
+    if args.irradiance is not None:
+        from ..exposure.response import DoseScale
+
+        dose = DoseScale(irradiance=args.irradiance, time=args.exposure_time)
+    curve = read_curve(args.measured, g_max=args.g_max, meta=args.meta, dose=dose,
+                       response=response)
     name = args.name or str(curve.metadata.get("name", "")) or Path(args.output).stem
     fit = fit_curve(curve, model=args.model, name=name)
     cal = FittedCalibration(fit)

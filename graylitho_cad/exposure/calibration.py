@@ -371,7 +371,8 @@ def resolve_calibration(spec: str, *, base_dir: str | os.PathLike | None = None)
 
 
 def load_calibration(spec: str, *, max_depth: float, g_max: int = 255, levels: int | None = None,
-                     base_dir: str | os.PathLike | None = None, clip: bool = False) -> Calibration:
+                     base_dir: str | os.PathLike | None = None, clip: bool = False,
+                     dose=None, response=None) -> Calibration:
     """The calibration a recipe names.
 
     Parameters
@@ -390,12 +391,15 @@ def load_calibration(spec: str, *, max_depth: float, g_max: int = 255, levels: i
         Folder relative paths and names are looked up in first (the recipe's folder).
     clip : bool
         Clip depths beyond the reach (with a warning) instead of raising DepthError.
+    dose, response : DoseScale, GrayResponse, optional
+        The machine's irradiance and time and gray response, for a measured CSV of dose.
     """
     if spec == "linear":
         return LinearCalibration(max_depth=max_depth, g_max=g_max, levels=levels, clip=clip)
     path = resolve_calibration(spec, base_dir=base_dir)
     if path.suffix == ".csv":
-        fit = contrast.fit_curve(contrast.read_curve(path, g_max=g_max), model="auto")
+        fit = contrast.fit_curve(contrast.read_curve(path, g_max=g_max, dose=dose,
+                                                     response=response), model="auto")
     else:
         fit = contrast.read_fit(path)
     return FittedCalibration(fit, g_max=g_max, levels=levels, clip=clip)

@@ -46,7 +46,8 @@ from .levels import allowed_levels, distinct_levels
 from ..units import parse_length
 
 #: Columns a contrast-curve CSV may have. ``gray`` and ``depth_um`` are required.
-CSV_COLUMNS = ("id", "gray", "x_um", "y_um", "size_um", "depth_um", "std_um", "notes")
+CSV_COLUMNS = ("id", "gray", "dose_mj_cm2", "x_um", "y_um", "size_um", "depth_um", "std_um",
+               "notes")
 
 #: Measured depths below this (µm) are taken as a sign error, not profilometer noise.
 NEGATIVE_DEPTH_TOLERANCE = 1.0
@@ -117,7 +118,7 @@ class ContrastCurve:
 
 
 def read_curve(path: str | os.PathLike, *, g_max: int = 255,
-               meta: str | os.PathLike | None = None) -> ContrastCurve:
+               meta: str | os.PathLike | None = None, dose=None, response=None) -> ContrastCurve:
     """Read a contrast curve from a CSV file and its metadata.
 
     Parameters
@@ -129,6 +130,12 @@ def read_curve(path: str | os.PathLike, *, g_max: int = 255,
         Largest gray level of the machine; levels outside ``0..g_max`` are errors.
     meta : path, optional
         Metadata YAML; by default ``NAME.meta.yaml`` beside ``NAME.csv`` if it exists.
+    dose : DoseScale, optional
+        The machine's irradiance and exposure time, for a curve measured against dose (a
+        ``dose_mJ_cm2`` column instead of ``gray``): each dose becomes the (fractional) gray
+        level that gives it, through ``response`` (linear by default).
+    response : GrayResponse, optional
+        The machine's gray response.
 
     Raises
     ------
@@ -147,7 +154,8 @@ def read_curve(path: str | os.PathLike, *, g_max: int = 255,
         sidecar = sidecar_path(path)
         meta = sidecar if sidecar.is_file() else None
     metadata = read_metadata(meta) if meta is not None else {}
-    return _parse_csv(data, source=str(path), g_max=g_max, metadata=metadata, label="line")
+    return _parse_csv(data, source=str(path), g_max=g_max, metadata=metadata, label="line",
+                      dose=dose, response=response)
 
 
 def sidecar_path(csv_path: str | os.PathLike) -> Path:
@@ -181,7 +189,7 @@ def _csv_cells(line: str, where: str) -> list[str]:
 
 
 def _parse_csv(data: bytes, *, source: str, g_max: int, metadata: dict,
-               label: str) -> ContrastCurve:
+               label: str, dose=None, response=None) -> ContrastCurve:
     if not 1 <= int(g_max) <= 65535:
         raise CalibrationError(f"g_max={g_max} must be in 1..65535")
     try:
@@ -196,6 +204,20 @@ def _parse_csv(data: bytes, *, source: str, g_max: int, metadata: dict,
     header = [h.strip().lower() for h in
               _csv_cells(header_text, f"{source} {label} {header_line}")]
     unknown = [h for h in header if h not in CSV_COLUMNS]
+    by_dose = "dose_mj_cm2" in header and "gray" not in header
+    if by_dose and not unknown and "depth_um" in header:
+        if dose is None:
+            raise CalibrationError(f"{source} {label} {header_line}: the curve is measured "
+                                   f"against dose (dose_mJ_cm2); turning doses into gray "
+                                   f"levels needs the machine's irradiance and exposure time "
+                                   f"(a machine profile that states them, or --irradiance and "
+                                   f"--exposure-time)")
+        from .response import GrayResponse
+
+        response = response or GrayResponse(g_max)
+        header = ["gray" if h == "dose_mj_cm2" else h for h in header]
+        metadata = {**metadata, "measured_against": "dose_mJ_cm2",
+                    "full_dose_mJ_cm2": dose.full_dose, "gray_response": response.describe()}
     if unknown or "gray" not in header or "depth_um" not in header:
         what = (f"unknown column {unknown[0]!r}" if unknown
                 else f"missing column {'gray' if 'gray' not in header else 'depth_um'!r}")
@@ -218,10 +240,16 @@ def _parse_csv(data: bytes, *, source: str, g_max: int, metadata: dict,
         if depth_text == "":
             raise CalibrationError(f"{where}: depth_um is empty (fill in the measured depth or "
                                    f"delete the line)")
-        gray_value = _number(gray_text, where=where, column="gray")
-        if gray_value != int(gray_value):
+        gray_value = _number(gray_text, where=where, column="dose_mJ_cm2" if by_dose else "gray")
+        if by_dose:
+            if not 0 <= gray_value <= dose.full_dose * (1 + 1e-9):
+                raise CalibrationError(f"{where}: dose_mJ_cm2={gray_text} is outside the "
+                                       f"machine's range 0..{dose.full_dose:g} (irradiance x "
+                                       f"exposure time)")
+            gray_value = round(float(response.gray_for(dose.exposure(gray_value))), 6)
+        elif gray_value != int(gray_value):
             raise CalibrationError(f"{where}: gray={gray_text} is not an integer level")
-        gray = int(gray_value)
+        gray = gray_value if by_dose else int(gray_value)
         if not 0 <= gray <= g_max:
             raise CalibrationError(f"{where}: gray={gray} is outside the machine's range "
                                    f"0..{g_max}")
@@ -251,7 +279,7 @@ def _parse_csv(data: bytes, *, source: str, g_max: int, metadata: dict,
     if not grays:
         raise CalibrationError(f"{source} has a header but no data rows")
     order = np.argsort(grays, kind="stable")
-    gray_arr = np.asarray(grays, dtype=np.int64)[order]
+    gray_arr = np.asarray(grays, dtype=np.float64 if by_dose else np.int64)[order]
     depth_arr = np.asarray(depths, dtype=np.float64)[order]
     std_arr = np.asarray(stds, dtype=np.float64)[order] if "std_um" in col else None
     if not np.max(depth_arr) > 0:
@@ -770,13 +798,14 @@ def fit_curve(curve: ContrastCurve, *, model: str = "auto", name: str = "",
     params = _fit_model(chosen, curve.gray, curve.depth, weight, source=curve.source)
     fitted_name = name or str(curve.metadata.get("name", "")) or Path(curve.source).stem
     provisional = CurveFit(model=chosen.name, params=_plain(params), g_max=curve.g_max,
-                           measured_gray=(int(curve.gray[0]), int(curve.gray[-1])),
+                           measured_gray=(int(np.floor(curve.gray[0] + 1e-6)),
+                                          int(np.floor(curve.gray[-1] + 1e-6))),
                            points={}, cv={}, source={}, metadata={}, direction=direction,
                            top_depth=top_depth)
     measured = top_depth - curve.depth if direction == "falling" else curve.depth
     fit_um = provisional.evaluate(curve.gray)
     points = {
-        "gray": [int(g) for g in curve.gray],
+        "gray": [int(g) if float(g).is_integer() else float(g) for g in curve.gray],
         "depth_um": [float(d) for d in measured],
         "std_um": None if curve.std is None else
         [None if math.isnan(s) else float(s) for s in curve.std],

@@ -75,6 +75,20 @@ class GrayResponse:
         points = np.asarray(self.table)
         return np.interp(gray, points[:, 0], points[:, 1])
 
+    def gray_for(self, exposure) -> np.ndarray:
+        """The (fractional) gray level that gives each relative exposure: the inverse of
+        :meth:`exposure` (on a flat stretch of the table, its lowest level).
+
+        >>> float(GrayResponse(255, table=((0, 0), (128, 0.25), (255, 1))).gray_for(0.125))
+        64.0
+        """
+        e = np.asarray(exposure, dtype=np.float64)
+        if self.table is None:
+            return e * self.g_max
+        points = np.asarray(self.table)
+        keep = np.concatenate(([True], np.diff(points[:, 1]) > 0))
+        return np.interp(e, points[keep, 1], points[keep, 0])
+
     def levels(self) -> np.ndarray:
         """Exposure of every level 0..g_max."""
         return self.exposure(np.arange(self.g_max + 1))

@@ -22,7 +22,12 @@ from ..design.schema import (LENGTH, LENGTH_STRING, REQUIRED, SCHEMA_URL, Key, o
 
 DESCRIPTIONS = {
     "csv": {
-        "gray": ("integer", "", REQUIRED, "0..g_max, each once", "Gray level of the square."),
+        "gray": ("integer", "", "gray or dose_mj_cm2", "0..g_max, each once",
+                 "Gray level of the square."),
+        "dose_mj_cm2": ("number", "mJ/cm²", "gray or dose_mj_cm2", "0..irradiance x time",
+                        "Dose of the square, instead of gray (header dose_mJ_cm2); converted "
+                        "to gray through the machine's irradiance, exposure time and gray "
+                        "response (calibrate --irradiance/--exposure-time or --machine)."),
         "depth_um": ("number", "µm", REQUIRED, ">= -1 (noise)",
                      "Developed depth measured down from the unexposed resist surface."),
         "std_um": ("number", "µm", "", "> 0",

@@ -59,11 +59,15 @@ def check_canvas(scene: Scene, canvas: Canvas) -> list[str]:
     return warnings
 
 
-def calibration_for(recipe: Recipe) -> Calibration:
-    """The calibration a recipe names, at its bit depth."""
+def calibration_for(recipe: Recipe, machine=None) -> Calibration:
+    """The calibration a recipe names, at its bit depth (a curve measured against dose is
+    converted through the machine's irradiance, time and gray response)."""
     base = recipe.source.parent if recipe.source else None
+    dose = machine.dose() if machine is not None else None
+    response = machine.response(recipe.g_max) if machine is not None else None
     return load_calibration(recipe.calibration, max_depth=recipe.max_depth, g_max=recipe.g_max,
-                            levels=recipe.levels, clip=recipe.clip, base_dir=base)
+                            levels=recipe.levels, clip=recipe.clip, base_dir=base, dose=dose,
+                            response=response)
 
 
 def forward_model_for(recipe: Recipe, calibration: Calibration, *, psf=None,
@@ -126,7 +130,7 @@ def prepare(recipe: Recipe, *, calibration: Calibration | None = None,
 
         machine = load_machine(recipe.machine, where=recipe.machine_where,
                                base_dir=recipe.source.parent if recipe.source else None)
-    calibration = calibration or calibration_for(recipe)
+    calibration = calibration or calibration_for(recipe, machine)
     model = forward_model_for(recipe, calibration, psf=psf, machine=machine)
     scene = Scene.build(recipe.shapes, tolerance=recipe.tolerance, cache=cache)
     timings.update(scene.timings)
