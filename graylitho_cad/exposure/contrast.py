@@ -210,8 +210,7 @@ def _parse_csv(data: bytes, *, source: str, g_max: int, metadata: dict,
             raise CalibrationError(f"{source} {label} {header_line}: the curve is measured "
                                    f"against dose (dose_mJ_cm2); turning doses into gray "
                                    f"levels needs the machine's irradiance and exposure time "
-                                   f"(a machine profile that states them, or --irradiance and "
-                                   f"--exposure-time)")
+                                   f"(dose=, or a machine profile that states them)")
         from .response import GrayResponse
 
         response = response or GrayResponse(g_max)

@@ -27,7 +27,7 @@ DESCRIPTIONS = {
         "dose_mj_cm2": ("number", "mJ/cm²", "gray or dose_mj_cm2", "0..irradiance x time",
                         "Dose of the square, instead of gray (header dose_mJ_cm2); converted "
                         "to gray through the machine's irradiance, exposure time and gray "
-                        "response (calibrate --irradiance/--exposure-time or --machine)."),
+                        "response (given to graylitho calibrate, or a machine profile)."),
         "depth_um": ("number", "µm", REQUIRED, ">= -1 (noise)",
                      "Developed depth measured down from the unexposed resist surface."),
         "std_um": ("number", "µm", "", "> 0",
