@@ -46,8 +46,22 @@ TEXT_KEYS = ("name", "description", "kind", "objective", "notes", "template")
 #: Keys whose value is ``{value, source}``.
 VALUE_KEYS = ("frame", "bits", "gray_range", "response", "formats", "mirror", "irradiance",
               "time", "psf")
+#: Keys whose value maps names to ``{value, source}`` entries.
+MAPPING_KEYS = ("objectives",)
+#: The keys of a ``{value, source}`` entry.
+ENTRY_KEYS = ("value", "source")
 KINDS = ("dmd", "laser-writer")
 FORMATS = ("tiff", "png", "bmp", "gds")
+MIRRORS = ("none", "x", "y")
+#: Fewest and most bits per gray level.
+BITS = (1, 16)
+#: Keys that belong elsewhere in a profile, with where.
+ELSEWHERE = {"pixel": "objectives: {NAME: {value: PIXEL, source: \"...\"}}"}
+
+
+def known_fields() -> tuple[str, ...]:
+    """Every top-level key a profile may have, in the order the reference lists them."""
+    return (*TEXT_KEYS, *MAPPING_KEYS, *VALUE_KEYS)
 
 
 @dataclass(frozen=True)
@@ -228,7 +242,12 @@ def _entry(data: dict, key: str, source: str, sources: dict, blanks: list, name:
     entry = data[key]
     name = name or key
     where = _at(data, key, source)
-    if not isinstance(entry, dict) or set(entry) - {"value", "source"} or "value" not in entry:
+    unknown = sorted(map(str, set(entry) - set(ENTRY_KEYS))) if isinstance(entry, dict) else []
+    close = difflib.get_close_matches(unknown[0], ENTRY_KEYS, n=1) if unknown else []
+    if close:
+        raise MachineError(f"{where}: unknown key {unknown[0]!r}; did you mean {close[0]!r}? "
+                           f"(every value is a mapping {{value: ..., source: \"...\"}})")
+    if not isinstance(entry, dict) or unknown or "value" not in entry:
         raise MachineError(f"{where}: must be a mapping {{value: ..., source: \"...\"}} (every "
                            f"value names its source; leave out what nobody measured)")
     value, origin = entry["value"], entry.get("source")
@@ -264,10 +283,11 @@ def _positive(value, where: str) -> float:
 def profile_from_dict(data: dict, *, source: str = "machine profile") -> MachineProfile:
     """Validate a loaded profile mapping (see the module doc)."""
     for key in data:
-        if key not in (*TEXT_KEYS, *VALUE_KEYS, "objectives"):
-            known = (*TEXT_KEYS, "objectives", *VALUE_KEYS)
+        known = known_fields()
+        if key not in known:
             close = difflib.get_close_matches(str(key), known, n=1)
             hint = f"; did you mean {close[0]!r}?" if close else ""
+            hint = f"; did you mean {ELSEWHERE[key]}?" if key in ELSEWHERE else hint
             raise MachineError(f"{_at(data, key, source)}: unknown field {key!r}{hint} (known: "
                                f"{', '.join(known)})")
     name = str(data.get("name") or Path(source).stem)
@@ -288,8 +308,10 @@ def profile_from_dict(data: dict, *, source: str = "machine profile") -> Machine
         if key == "frame":
             value = _ints(value, 2, where, "[columns, rows] in pixels, each >= 1", low=1)
         elif key == "bits":
-            if not isinstance(value, int) or isinstance(value, bool) or not 1 <= value <= 16:
-                raise MachineError(f"{where}: {value!r} must be a whole number of bits, 1..16")
+            if not isinstance(value, int) or isinstance(value, bool) \
+                    or not BITS[0] <= value <= BITS[1]:
+                raise MachineError(f"{where}: {value!r} must be a whole number of bits, "
+                                   f"{BITS[0]}..{BITS[1]}")
         elif key == "gray_range":
             value = _ints(value, 2, where, "[lowest, highest] gray level")
             if value[0] >= value[1]:
@@ -299,8 +321,9 @@ def profile_from_dict(data: dict, *, source: str = "machine profile") -> Machine
             if not isinstance(value, list) or not all(v in FORMATS for v in value):
                 raise MachineError(f"{where}: {value!r} must be a list of {', '.join(FORMATS)}")
         elif key == "mirror":
-            if value not in ("none", "x", "y"):
-                raise MachineError(f"{where}: {value!r} must be none, x or y")
+            if value not in MIRRORS:
+                raise MachineError(f"{where}: {value!r} must be {', '.join(MIRRORS[:-1])} or "
+                                   f"{MIRRORS[-1]}")
         elif key in ("irradiance", "time"):
             value = _positive(value, where)
         values[key] = value
