@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import inspect
 import json
+import re
 from pathlib import Path
 
 import jsonschema
@@ -19,12 +20,14 @@ from graylitho_cad.design import schema
 from graylitho_cad.design import sweep as sweep_module
 from graylitho_cad.design.recipe import parse_recipe
 from graylitho_cad.design.sweep import parse_sweep
-from graylitho_cad.errors import RecipeError, SweepError
+from graylitho_cad.errors import MachineError, RecipeError, SweepError
 from graylitho_cad.exposure import contrast
 from graylitho_cad.exposure import schema as calibration_schema
 from graylitho_cad.exposure.chip import MANIFEST_COLUMNS, make_chip
 from graylitho_cad.library import REGISTRY
 from graylitho_cad.library.node import PLACEMENT_KEYS
+from graylitho_cad.machines import profile as machine_module
+from graylitho_cad.machines import schema as machine_schema
 
 ROOT = Path(__file__).resolve().parent.parent
 PAGE = ROOT / "docs" / "schema.md"
@@ -50,7 +53,31 @@ def accepted() -> dict[str, set[str]]:
     }
     for name, spec in REGISTRY.items():
         out[f"shape {name}"] = {*PLACEMENT_KEYS, *spec.params.model_fields}
-    return out
+    return {**out, **machine_accepted()}
+
+
+def _machine_takes(data: dict, refusal: str = "unknown field") -> bool:
+    """Whether the machine loader gets past its key checks for ``data``."""
+    try:
+        machine_module.profile_from_dict(data, source="p.yaml")
+    except MachineError as error:
+        return not re.search(refusal, str(error))
+    return True
+
+
+def machine_accepted() -> dict[str, set[str]]:
+    """The keys the machine loader takes, found by running it: the keys its refusal of an unknown
+    key lists, and the keys the schema lists, each kept only if the loader takes it."""
+    try:
+        machine_module.profile_from_dict({"no such key": 1}, source="p.yaml")
+    except MachineError as error:
+        listed = set(re.search(r"\(known: (.*)\)$", str(error)).group(1).split(", "))
+    candidates = listed | schema.properties_of(json_schema("machine"))
+    entry = set(json_schema("machine")["$defs"]["entry"]["properties"]) | {"value", "source"}
+    return {"machine": {k for k in candidates if _machine_takes({k: None})},
+            "machine entry": {k for k in entry | set(machine_module.ENTRY_KEYS)
+                              if _machine_takes({"frame": {"value": None, k: ""}},
+                                                r"unknown key|must be a mapping \{value")}}
 
 
 def documented() -> dict[str, set[str]]:
@@ -69,6 +96,9 @@ def documented() -> dict[str, set[str]]:
     }
     for name in REGISTRY:
         out[f"shape {name}"] = set(shapes[f"shape_{name}"]["properties"])
+    machine = json_schema("machine")
+    out["machine"] = schema.properties_of(machine)
+    out["machine entry"] = set(machine["$defs"]["entry"]["properties"])
     return out
 
 
@@ -93,6 +123,7 @@ def test_every_accepted_key_has_a_type_and_a_meaning():
     assert schema.undocumented() == [], "describe them in graylitho_cad/design/schema.py"
     assert calibration_schema.undocumented() == [], \
         "describe them in graylitho_cad/exposure/schema.py"
+    assert machine_schema.undocumented() == [], "describe them in graylitho_cad/machines/schema.py"
 
 
 def test_the_fitted_calibration_keys_are_what_calibrate_writes():
@@ -135,6 +166,78 @@ def test_a_field_added_to_the_recipe_model_appears_by_itself(monkeypatch):
     assert keys["psf_sigma"].unit == "µm" and keys["psf_sigma"].bounds == "> 0"
     assert mismatches() == []
     assert schema.undocumented() == ["recipe: psf_sigma"]
+
+
+def test_a_key_added_to_the_machine_loader_alone_is_caught(monkeypatch):
+    # Accepted by the loader's check but in none of the key tuples the schema reads.
+    known = machine_module.known_fields
+    monkeypatch.setattr(machine_module, "known_fields", lambda: (*known(), "stage"))
+    assert mismatches() == ["machine: stage is accepted but not in the schema"]
+
+
+def test_a_key_added_to_a_machine_tuple_appears_and_is_flagged_undocumented(monkeypatch):
+    monkeypatch.setattr(machine_module, "VALUE_KEYS", (*machine_module.VALUE_KEYS, "spot_size"))
+    assert machine_module.profile_from_dict({"spot_size": {"value": 2, "source": "x"}}).name
+    assert "spot_size" in json_schema("machine")["properties"]
+    assert mismatches() == []
+    assert machine_schema.undocumented() == ["machine: spot_size"]
+    assert reference_page() != PAGE.read_text(encoding="utf-8")
+
+
+def test_a_machine_key_described_but_not_accepted_is_flagged(monkeypatch):
+    monkeypatch.setattr(machine_schema, "DESCRIPTIONS",
+                        {**machine_schema.DESCRIPTIONS, "stage": "Stage travel."})
+    assert machine_schema.undocumented() == ["machine: stage is described but not accepted"]
+    monkeypatch.setattr(machine_module, "ENTRY_KEYS", (*machine_module.ENTRY_KEYS, "date"))
+    assert mismatches() == []
+    assert "machine entry: date" in machine_schema.undocumented()
+
+
+def test_the_machine_keys_follow_the_loader_constants(monkeypatch):
+    keys = {k.path: k for k in machine_schema.machine_keys()}
+    assert keys["bits"].bounds == ">= 1, <= 16" and keys["kind"].default == "dmd"
+    assert keys["objectives"].unit == "µm" and keys["irradiance"].unit == "mW/cm²"
+    monkeypatch.setattr(machine_module, "BITS", (1, 12))
+    monkeypatch.setattr(machine_module, "MIRRORS", ("none", "x", "y", "xy"))
+    keys = {k.path: k for k in machine_schema.machine_keys()}
+    assert keys["bits"].bounds == ">= 1, <= 12" and keys["mirror"].type == "{value: none | x | " \
+                                                                           "y | xy, source}"
+    with pytest.raises(MachineError, match=r"13 must be a whole number of bits, 1\.\.12"):
+        machine_module.profile_from_dict({"bits": {"value": 13, "source": "x"}})
+
+
+@pytest.mark.parametrize("path", sorted((ROOT / "machines").glob("*.yaml")), ids=lambda p: p.name)
+def test_the_bundled_machine_profiles_are_valid_against_their_schema(path):
+    validator = jsonschema.Draft202012Validator(json_schema("machine"))
+    assert [e.message for e in validator.iter_errors(yaml.safe_load(path.read_text()))] == []
+
+
+@pytest.mark.parametrize("profile, valid", [
+    ({"frame": {"value": [1920, 1080], "source": "datasheet p. 2"}}, True),
+    ({"frame": {"value": None, "source": ""}}, True),  # a blank: a template
+    ({"frame": {"value": [1920, 1080]}}, False),  # a value without a source
+    ({"frame": {"value": [1920, 1080], "source": " "}}, False),
+    ({"frame": {"value": [0, 1080], "source": "x"}}, False),
+    ({"frame": [1920, 1080]}, False),
+    ({"bits": {"value": 17, "source": "x"}}, False),
+    ({"bits": {"value": 8, "sorce": "x"}}, False),
+    ({"mirror": {"value": "z", "source": "x"}}, False),
+    ({"formats": {"value": "png", "source": "x"}}, True),
+    ({"objectives": {"x5": {"value": "0.8 um", "source": "x"}}, "objective": "x5"}, True),
+    ({"objectives": {"x5": {"value": -1, "source": "x"}}}, False),
+    ({"psf": {"value": "gaussian 0.4 um", "source": "x"}}, True),
+    ({"psf": {"value": "airy 0.4", "source": "x"}}, False),
+    ({"kind": "stepper"}, False),
+    ({"fram": {"value": [1, 1], "source": "x"}}, False),
+])
+def test_the_machine_schema_agrees_with_the_loader(profile, valid):
+    validator = jsonschema.Draft202012Validator(json_schema("machine"))
+    assert (not list(validator.iter_errors(profile))) is valid
+    if valid:
+        machine_module.profile_from_dict(profile, source="p.yaml")
+    else:
+        with pytest.raises(MachineError):
+            machine_module.profile_from_dict(profile, source="p.yaml")
 
 
 def test_the_committed_page_is_the_generated_one():
@@ -209,6 +312,26 @@ def test_schema_command_prints_json_and_the_page(tmp_path, capsys):
     with pytest.raises(SystemExit) as exit_:
         main(["schema", "machines"])
     assert exit_.value.code == 2 and "invalid choice: 'machines'" in capsys.readouterr().err
+    assert main(["schema", "machine"]) == 0
+    printed = json.loads(capsys.readouterr().out)
+    assert printed["title"] == "graylitho-cad machine profile"
+    assert set(printed["properties"]) == set(machine_module.known_fields())
+
+
+@pytest.mark.parametrize("text, message", [
+    ("fram: {value: [1, 1], source: x}\n",
+     r"p\.yaml, line 1: fram: unknown field 'fram'; did you mean 'frame'\?"),
+    ("bits: {value: 8, sorce: x}\n",
+     r"p\.yaml, line 1: bits: unknown key 'sorce'; did you mean 'source'\? \(every value"),
+    ("objectives:\n  x10: {valeu: 0.5, source: x}\n",
+     r"line 2: x10: unknown key 'valeu'; did you mean 'value'\?"),
+    ("pixel: {value: 0.5, source: x}\n",
+     r"line 1: pixel: unknown field 'pixel'; did you mean objectives: \{NAME: \{value: PIXEL"),
+])
+def test_machine_keys_misspelt_or_misplaced_are_pointed_to(tmp_path, text, message):
+    (tmp_path / "p.yaml").write_text(text)
+    with pytest.raises(MachineError, match=message):
+        machine_module.load_machine(str(tmp_path / "p.yaml"))
 
 
 # --- did you mean, across sections --------------------------------------------------------------

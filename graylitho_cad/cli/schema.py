@@ -1,7 +1,7 @@
 """The ``graylitho schema`` command: the reference of every key, generated from the code.
 
     graylitho schema                      # the reference page (Markdown), as in docs/schema.md
-    graylitho schema recipe|sweep|shapes|calibration|calibration-metadata
+    graylitho schema recipe|sweep|shapes|calibration|calibration-metadata|machine
                                           # JSON Schema for editors
     graylitho schema -o docs/schema.md --force   # regenerate the committed page
 
@@ -13,14 +13,15 @@ from __future__ import annotations
 
 import argparse
 
-SECTIONS = ("recipe", "sweep", "shapes", "calibration", "calibration-metadata")
+SECTIONS = ("recipe", "sweep", "shapes", "calibration", "calibration-metadata",
+            "machine")
 
 
 def register(commands) -> argparse.ArgumentParser:
     schema = commands.add_parser(
         "schema", help="the reference of every recipe key, or a JSON Schema",
-        description="Print the reference of every recipe, sweep, shape, calibration and chip "
-                    "key (Markdown), or the JSON Schema of one kind of file for editors.")
+        description="Print the reference of every recipe, sweep, shape, calibration, chip "
+                    "and machine-profile key (Markdown), or the JSON Schema of one kind of file for editors.")
     schema.add_argument("section", nargs="?", choices=SECTIONS,
                         help="print this JSON Schema instead of the reference page")
     schema.add_argument("-o", "--output", metavar="FILE", help="write to FILE instead of stdout")
@@ -44,10 +45,11 @@ def json_schema(section: str) -> dict:
     """The JSON Schema of ``section`` (one of :data:`SECTIONS`)."""
     from ..design import schema
     from ..exposure.schema import calibration_schema, metadata_schema
+    from ..machines.schema import machine_schema
 
     makers = {"recipe": schema.recipe_schema, "sweep": schema.sweep_schema,
               "shapes": schema.shapes_schema, "calibration": calibration_schema,
-              "calibration-metadata": metadata_schema}
+              "calibration-metadata": metadata_schema, "machine": machine_schema}
     return makers[section]()
 
 
@@ -65,7 +67,8 @@ HEADER = """\
 
 Generated from the code by `graylitho schema -o docs/schema.md --force`; a test compares this page
 with the code, so it lists exactly the keys the loaders accept. For editors, `graylitho schema
-recipe` (or `sweep`, `shapes`, `calibration`, `calibration-metadata`) prints a JSON Schema.
+recipe` (or `sweep`, `shapes`, `calibration`, `calibration-metadata`, `machine`) prints a JSON
+Schema.
 
 Lengths are µm: a bare number is µm, and a string with a unit is accepted wherever a length is
 (`"250 nm"`, `"12.5 um"`, `"12.5 µm"`, `"0.25 mm"`). An unknown key is an error that names the
@@ -152,4 +155,23 @@ def reference_page() -> str:
               table(calibration.chip_keys()),
               "\nThe manifest CSV, one row per square:\n\n",
               table(calibration.manifest_keys(), columns=("key", "unit", "meaning"))]
-    return "".join(parts)
+    return "".join(parts) + machine_section()
+
+
+def machine_section() -> str:
+    """The machine-profile part of the reference page."""
+    from ..machines import schema as machines
+
+    return "".join([
+        "\n## Machine profiles (`machine:` in a recipe, `graylitho machines`)\n\n"
+        "A profile is a YAML mapping, bundled by name (the `machines/` folder) or given by "
+        "path; every key is optional. Every measured value is an entry `{value: ..., source: "
+        "\"...\"}`: the source says where the number comes from. A value nobody measured is "
+        "left out, not guessed (`graylitho machines NAME` lists what is not stated).\n\n",
+        table(machines.machine_keys()),
+        "\nAn entry `{value, source}` is a mapping of:\n\n",
+        table(machines.entry_keys(), columns=("key", "type", "default", "meaning")),
+        "\nA *template* is a profile with blanks (a value given as `null`, `\"\"` or `[]`), "
+        "such as the bundled `template-*` files: copy it, name it, and fill in each blank "
+        "with its source, or delete what nobody states. A template is listed and shown, and "
+        "refused for rendering while any blank is left.\n"])
