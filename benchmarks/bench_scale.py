@@ -1,4 +1,4 @@
-"""Speed and scale of graylitho-cad against the targets of issue 5.
+"""Speed and scale of graylitho-cad against its targets.
 
     python benchmarks/bench_scale.py            # the full set (about 5 to 10 min on 2 cores)
     python benchmarks/bench_scale.py --quick    # a small subset (about 1 min)
