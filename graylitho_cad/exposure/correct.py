@@ -59,17 +59,6 @@ class Correction:
                 "out_of_reach_pixels": self.out_of_reach, "notes": list(self.notes)}
 
 
-def _levels(model: ForwardModel) -> tuple[np.ndarray, np.ndarray]:
-    """The machine levels correction may choose (ascending exposure) and their exposures."""
-    cal = model.calibration
-    top = int(cal.developed_table()[0][-1])
-    gray = cal.usable_levels()
-    gray = gray[gray <= top] if model.tone == "positive" else gray[gray >= cal.g_max - top]
-    light = model.exposure(gray)
-    keep = np.concatenate(([True], np.diff(light) > 0))
-    return gray[keep], light[keep]
-
-
 def nearest_levels(exposure: np.ndarray, gray: np.ndarray, light: np.ndarray) -> np.ndarray:
     """The level of nearest exposure for each pixel (halves to the brighter level)."""
     mids = (light[:-1] + light[1:]) / 2
@@ -160,9 +149,8 @@ def correct(design: np.ndarray, model: ForwardModel, *, max_depth: float,
     if model.psf is None:
         raise CalibrationError("correction needs a psf (e.g. psf: gaussian 1.5 um)")
     design = np.asarray(design, dtype=np.float64)
-    cal = model.calibration
-    design = cal._check_reach(design)
-    gray, light = _levels(model)
+    design = model.calibration._check_reach(design)
+    gray, light = model.levels()
     if start is None:
         start_light = model.target_exposure(design)
         start = nearest_levels(start_light, gray, light)
@@ -197,12 +185,11 @@ def correct(design: np.ndarray, model: ForwardModel, *, max_depth: float,
             exposure[r0b:r1b, c0b:c1b] = part[r0b - a0:r1b - a0, c0b - b0:c1b - b0]
             iterations = max(iterations, nit)
     corrected = nearest_levels(exposure, gray, light).astype(start.dtype)
-    scale = max_depth
-    before = depth_error(model.predict(start), design, max_depth=scale)
-    unrounded = depth_error(model.develop(model.blur(exposure)), design, max_depth=scale)
+    before = depth_error(model.predict(start), design, max_depth=max_depth)
+    unrounded = depth_error(model.develop(model.blur(exposure)), design, max_depth=max_depth)
     predicted = model.predict(corrected)
-    after = depth_error(predicted, design, max_depth=scale)
-    off = int(np.count_nonzero(np.abs(predicted - design) > OFF_FRACTION * scale))
+    after = depth_error(predicted, design, max_depth=max_depth)
+    off = int(np.count_nonzero(np.abs(predicted - design) > OFF_FRACTION * max_depth))
     notes = []
     if after["rms_um"] > before["rms_um"]:
         # Rounding can undo a tiny gain; never hand back a worse mask.

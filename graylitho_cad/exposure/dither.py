@@ -111,12 +111,7 @@ def floyd_steinberg(depth: np.ndarray, calibration: Calibration, *,
         raise ValueError(f"floyd_steinberg takes a 2-D depth map, not {depth.ndim}-D")
     depth = calibration._check_reach(depth)
     model = ForwardModel(calibration, pixel=1.0, response=response, tone=tone)
-    top = int(calibration.developed_table()[0][-1])
-    gray = calibration.usable_levels()
-    gray = gray[gray <= top] if tone == "positive" else gray[gray >= calibration.g_max - top]
-    value = model.exposure(gray)
-    keep = np.concatenate(([True], np.diff(value) > 0))  # equal light: the lowest level
-    gray, value = gray[keep], value[keep]
+    gray, value = model.levels()
     want = model.target_exposure(depth)
     untouched = int(np.argmin(np.abs(value - float(model.target_exposure(np.zeros(1))[0]))))
     index = _diffuse(np.ascontiguousarray(want), np.ascontiguousarray(depth == 0.0),

@@ -76,6 +76,17 @@ class ForwardModel:
         """Exposure of the highest level the calibration covers."""
         return float(self._e[-1])
 
+    def levels(self) -> tuple[np.ndarray, np.ndarray]:
+        """The levels a mask may use (the machine's, within the calibration's range) and their
+        exposures, ascending in exposure; of levels that give the same light, the lowest."""
+        cal = self.calibration
+        top = int(self._gray[-1])
+        gray = cal.usable_levels()
+        gray = gray[gray <= top] if self.tone == "positive" else gray[gray >= cal.g_max - top]
+        light = self.exposure(gray)
+        keep = np.concatenate(([True], np.diff(light) > 0))
+        return gray[keep], light[keep]
+
     def exposure(self, gray: np.ndarray) -> np.ndarray:
         """Relative exposure of each pixel's level, 0..1 (float64)."""
         return self.response.exposure(gray)
