@@ -1,6 +1,7 @@
-"""Fuzzing in the normal test run: generated recipes, sweeps, contrast-curve CSVs and fitted
-calibrations, each answered by success or by exit status 2 with exactly one line on stderr, in
-bounded time. Derandomized, so every run tries the same cases."""
+"""Fuzzing in the normal test run: generated recipes, sweeps, contrast-curve CSVs, fitted
+calibrations, profilometer scans and height maps, and machine profiles, each answered by success
+or by exit status 2 with exactly one line on stderr, in bounded time. Derandomized, so every run
+tries the same cases."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ import time
 from pathlib import Path
 
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from graylitho_cad.cli import main
@@ -17,6 +18,7 @@ from graylitho_cad.cli import main
 #: Seconds one generated case may take.
 CASE_SECONDS = 20.0
 CALIBRATIONS = Path(__file__).resolve().parents[1] / "calibrations"
+MACHINES = Path(__file__).resolve().parents[1] / "machines"
 
 #: Each example gets a fresh ``capsys`` read and writes over the same outputs.
 HEALTH = [HealthCheck.function_scoped_fixture, HealthCheck.too_slow, HealthCheck.data_too_large]
@@ -375,3 +377,312 @@ def test_random_fitted_calibrations(capsys, folder, text):
     render(capsys, folder, "canvas: {size: [20, 10], pixel: 1}\nmax_depth: 20\n"
                            "calibration: fit.yaml\nclip: true\n"
                            "shapes:\n  - {type: cone, at: [10, 5], radius: 4, height: 20}\n")
+
+
+# ----------------------------------------------------------------------------------- scans
+
+#: A 40 x 20 µm canvas at 1 µm with one ramp, scanned along y = 10.
+SCAN_RECIPE = """canvas: {size: [40, 20], pixel: 1}
+max_depth: 5
+polarity: mold
+calibration: linear
+shapes:
+  - {type: ramp, at: [20, 10], size: [30, 16], height: 5}
+"""
+SCAN_LINE = "2,10,38,10"
+
+#: Unit tokens of a column-name line, and the µm each means (None: not a unit the reader knows).
+UNITS = {"(µm)": 1.0, "(um)": 1.0, "[µm]": 1.0, "(nm)": 1e-3, "[nm]": 1e-3, "(Å)": 1e-4,
+         "(A)": 1e-4, "(mm)": 1e3, "(furlong)": None, "(µ m)": None, "()": None, "(%)": None,
+         "": None}
+HEADERS = ["Dektak XT Export", "Scan Length (µm),36.000", "Stylus Radius (µm),2.0",
+           "Date;15.12.2026", "Scan Speed (µm/s) 50", "", "Data", "Σ ∆ \x00 \x7f",
+           "x" * 5000, "1e999 header that starts with a number"]
+CELLS = ["nan", "NaN", "inf", "-inf", "1e308", "1e309", "-1e400", "9" * 400, "", "x", "1,5",
+         "0x10", "1e-320", "--1", "+", "1_000", "٣", "１２", "\x00", "\ufeff1", "1e", ".", "-"]
+FOOTERS = ["", "End of data", "Total;1;2", "1 2 3 4 5", "nan nan"]
+
+
+@st.composite
+def dektak_scan(draw) -> bytes:
+    """A Dektak-style export: header block, column names with units, rows, a footer; mutated."""
+    sep = draw(st.sampled_from([",", ";", "\t", " ", ", "]))
+    xu = draw(mostly(st.sampled_from(["(µm)", "(um)", "(nm)", "(mm)", "(Å)"]),
+                     st.sampled_from(sorted(UNITS))))
+    zu = draw(mostly(st.sampled_from(["(nm)", "(Å)", "(µm)"]), st.sampled_from(sorted(UNITS))))
+    lines = draw(st.lists(st.sampled_from(HEADERS), max_size=4))
+    columns = draw(mostly(st.just(2), st.sampled_from([1, 3, 4]), odds=5))
+    names = [f"Lateral {xu}", f"Total Profile {zu}", f"Raw {zu}", "Extra"][:columns]
+    if draw(mostly(st.just(True), st.just(False), odds=6)):
+        lines.append(sep.join(names))
+    sx, sz = UNITS.get(xu) or 1.0, UNITS.get(zu) or 1.0
+    count = draw(mostly(st.integers(20, 80), st.sampled_from([0, 1, 2, 3000])))
+    step = 36.0 / max(count - 1, 1)
+    backwards = draw(mostly(st.just(False), st.just(True), odds=6))
+    for k in range(count):
+        x = (count - 1 - k if backwards else k) * step
+        z = -min(max(x - 3.0, 0.0), 30.0) / 6.0
+        cells = [f"{x / sx:.6g}", f"{z / sz:.6g}", f"{z / sz:.6g}", "0"][:columns]
+        if sep == ";":
+            cells = [c.replace(".", ",") for c in cells]
+        lines.append(sep.join(cells))
+    for _ in range(draw(mostly(st.just(0), st.integers(1, 4), odds=2))):
+        kind = draw(st.sampled_from(["cell", "row", "swap", "drop", "repeat"]))
+        rows = [i for i, line in enumerate(lines) if line[:1].isdigit()]
+        if not rows:
+            break
+        i = draw(st.sampled_from(rows))
+        if kind == "cell":
+            cells = lines[i].split(sep)
+            cells[draw(st.integers(0, len(cells) - 1))] = draw(st.sampled_from(CELLS))
+            lines[i] = sep.join(cells)
+        elif kind == "row":
+            lines.insert(i, sep.join(draw(st.lists(st.sampled_from(CELLS), max_size=4))))
+        elif kind == "swap" and i + 1 < len(lines):
+            lines[i], lines[i + 1] = lines[i + 1], lines[i]
+        elif kind == "drop":
+            lines[i] = lines[i].split(sep)[0]
+        else:
+            lines.insert(i, lines[i])
+    lines.append(draw(st.sampled_from(FOOTERS)))
+    text = draw(st.sampled_from(["\n", "\r\n", "\r"])).join(lines)
+    data = text.encode(draw(mostly(st.just("utf-8"), st.sampled_from(["latin-1", "utf-16"]))),
+                       errors="replace")
+    return data + draw(mostly(st.just(b"\n"), st.sampled_from([b"", b"\x00\xff\xfe", b"\x1a"])))
+
+
+@st.composite
+def xyz_map(draw) -> bytes:
+    """x y z height-map text on a regular grid, with holes, duplicates and bad steps."""
+    header = draw(mostly(st.sampled_from(["x (µm) y (µm) z (nm)", "X(um),Y(um),Z(um)",
+                                          "x[mm];y[mm];z[nm]"]),
+                         st.sampled_from(["", "x y z", "x (um) y (um) z (furlong)"]), odds=5))
+    sep = ";" if ";" in header else ("," if "," in header else " ")
+    nx, ny = draw(st.integers(1, 12)), draw(st.integers(1, 6))
+    step = draw(mostly(st.just(1.0), st.sampled_from([0.0, -1.0, 1e-300, 1e300, 0.7])))
+    rows = [[x * step + 1.0, y * step + 7.0, -0.1 * x] for y in range(ny) for x in range(nx)]
+    if len(rows) > 1 and draw(mostly(st.just(False), st.just(True), odds=4)):
+        del rows[draw(st.integers(0, len(rows) - 1))]
+    if draw(mostly(st.just(False), st.just(True), odds=4)):
+        rows.append(list(rows[draw(st.integers(0, len(rows) - 1))]))
+    if draw(mostly(st.just(False), st.just(True), odds=4)):
+        rows[draw(st.integers(0, len(rows) - 1))][draw(st.integers(0, 2))] = \
+            draw(st.sampled_from([float("nan"), float("inf"), 1e308, -1e308, 5e-324]))
+    body = "\n".join(sep.join(f"{v:.6g}" for v in r) for r in rows)
+    if sep == ";":
+        body = body.replace(".", ",")
+    return f"{header}\n{body}\n".encode("utf-8")
+
+
+JUNK = [b"", b"\n\n\n", b"\x00" * 64, bytes(range(256)), b"\xff\xd8\xff\xe0JFIF", b"II*\x00",
+        b"1" * 200000, b"1," + b"2" * 100000 + b"\n3,4\n", ("1,2\n" * 20000).encode(),
+        b"1e308,1e308\n1.7e308,1.7e308\n", b"0,0\n1e-300,0\n2e-300,0\n", b"0,0\n0,0\n",
+        b";\n;;\n", b"\xef\xbb\xbf", b"1;2;3;4;5;6\n" * 3, b"5 nan\n6 7\n", "0 (µm)\n".encode()]
+SCAN_FLAGS = [[], [], [], ["--x-unit", "um"], ["--z-unit", "nm"], ["--x-unit", "furlong"],
+              ["--z-column", "3"], ["--z-column", "0"], ["--z-column", "99"],
+              ["--tip-radius", "2"], ["--skip-edge", "50"], ["--max-shift", "0"],
+              ["--shift", "1e300"], ["--segments", "a:0:10,b:10:36"], ["--segments", "a:9:1"],
+              ["--x-unit", "mm", "--z-unit", "Å"]]
+
+
+def compare(capsys, folder: Path, data: bytes, name: str, flags: list[str]) -> tuple[int, str]:
+    recipe = folder / "ramp.yaml"
+    if not recipe.exists():
+        recipe.write_text(SCAN_RECIPE, encoding="utf-8")
+    scan = folder / name
+    scan.write_bytes(data)
+    return answered(capsys, ["compare", str(scan), "--design", str(recipe), "--line", SCAN_LINE,
+                             "-o", str(folder / "report.json"), "--force", "-q", *flags])
+
+
+@settings(derandomize=True, max_examples=220, deadline=None, database=None,
+          suppress_health_check=HEALTH)
+@given(data=dektak_scan(), flags=st.sampled_from(SCAN_FLAGS),
+       name=mostly(st.just("scan.csv"), st.sampled_from(["scan.txt", "scan", "scan.tif"])))
+def test_random_profilometer_scans(capsys, folder, data, flags, name):
+    compare(capsys, folder, data, name, flags)
+
+
+@settings(derandomize=True, max_examples=60, deadline=None, database=None,
+          suppress_health_check=HEALTH)
+@given(data=xyz_map(), flags=st.sampled_from(SCAN_FLAGS[:5]))
+def test_random_height_map_text(capsys, folder, data, flags):
+    compare(capsys, folder, data, "map.xyz", flags)
+
+
+@settings(derandomize=True, max_examples=40, deadline=None, database=None,
+          suppress_health_check=HEALTH)
+@example(data=b"II*\x00", flags=[], name="junk.tif")  # a TIFF header cut short: struct.error
+@given(data=st.one_of(st.sampled_from(JUNK), st.binary(max_size=300)),
+       flags=st.sampled_from(SCAN_FLAGS[:5]),
+       name=st.sampled_from(["junk.csv", "junk.txt", "junk.tif"]))
+def test_junk_scans(capsys, folder, data, flags, name):
+    compare(capsys, folder, data, name, flags)
+
+
+def test_scan_fuzz_reaches_success(capsys, folder):
+    """The generators' plausible cases are compared: the fuzzing reaches the comparison."""
+    data = "Lateral (µm),Total Profile (nm)\n" + "\n".join(
+        f"{x * 0.5:.3f},{-1000 * min(max(x * 0.5 - 3, 0), 30) / 6:.3f}" for x in range(73))
+    assert compare(capsys, folder, data.encode(), "scan.csv", [])[0] == 0
+    report = json.loads((folder / "report.json").read_text())
+    assert report["n_points"] > 50
+
+
+# ------------------------------------------------------------------------ machine profiles
+
+#: A tiny recipe at the 0.5 µm pixel of the bundled seed-paper profile.
+MACHINE_RECIPE = """canvas: {size: [20, 10], pixel: 0.5}
+max_depth: 10
+shapes:
+  - {type: cone, at: [10, 5], radius: 4, height: 8}
+"""
+PROFILES = {p.stem: p.read_text(encoding="utf-8") for p in sorted(MACHINES.glob("*.yaml"))}
+MACHINE_VALUES = ["null", "[]", "{}", "0", "-1", "1", "2", "8", "16", "17", "1e9", "1e300",
+                  "-1e300", ".nan", ".inf", "true", "x", "'8'", "[1920, 1080]", "[0, 0]",
+                  "[-1920, 1080]", "[1e9, 1e9]", "[1, 1]", "[40, 20]", "[4, 2]", "[1920]",
+                  "[1920, 1080, 3]", "[1.5, 2]", "[0, 255]", "[255, 0]", "[0, 65535]",
+                  "[[0, 0], [255, 1]]", "[[0, 0], [128, 0.4], [255, 1]]", "[[0, 0], [255, 2]]",
+                  "[[255, 1], [0, 0]]", "[[0, 0]]", "[[0, 0, 0], [255, 1, 1]]",
+                  "[[0, .nan], [255, 1]]", "[[x, 0], [255, 1]]", "[0, 255, 1]", "tiff",
+                  "[tiff, png]", "[jpeg]", "y", "z", "gaussian 0.8 um", "gaussian -1 um",
+                  "gaussian 1e300 um", "airy", "psf.npy", "'0.5 um'", "'5 furlongs'",
+                  "!!binary aGk=", "&a [*a]", "[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[1]]]]]]]]]]]]]]]]]]]]]]]]]]]]]",
+                  "{value: {value: {value: 1, source: s}, source: s}, source: s}",
+                  "\"\\x00\\x07\\x1b\"", "\"\\t\"", "9" * 400, "'" + "x" * 3000 + "'",
+                  "2020-01-01", "1:30", "015", "0o17", "0x10"]
+MACHINE_KEYS = ["name", "description", "kind", "objective", "frame", "bits", "gray_range",
+                "response", "formats", "mirror", "irradiance", "time", "psf", "objectives",
+                "notes", "template", "frames", "pixel", "source", "value", "? [a]", "1", "null"]
+
+
+@st.composite
+def mutated_profile(draw) -> str:
+    """A bundled profile with values, sources and keys replaced, lines cut or dropped."""
+    lines = PROFILES[draw(st.sampled_from(sorted(PROFILES)))].splitlines()
+    for _ in range(draw(st.integers(1, 4))):
+        i = draw(st.integers(0, len(lines) - 1))
+        line = lines[i]
+        kind = draw(st.sampled_from(["value", "value", "key", "source", "drop", "cut", "add",
+                                     "control"]))
+        if kind == "value" and "value:" in line:
+            head, _, rest = line.partition("value:")
+            tail = ", source" + rest.split(", source", 1)[1] if ", source" in rest else ""
+            lines[i] = f"{head}value: {draw(st.sampled_from(MACHINE_VALUES))}{tail}"
+        elif kind == "value" and ":" in line:
+            key = line.split(":", 1)[0]
+            lines[i] = f"{key}: {draw(st.sampled_from(MACHINE_VALUES))}"
+        elif kind == "key" and ":" in line:
+            indent = line[:len(line) - len(line.lstrip())]
+            lines[i] = f"{indent}{draw(st.sampled_from(MACHINE_KEYS))}:{line.split(':', 1)[1]}"
+        elif kind == "source" and "source" in line:
+            lines[i] = line.split("source", 1)[0] + "source: " + draw(st.sampled_from(
+                ["", "''", "null", "[]", "1", "' '", "\"\\x00\"", "x" * 2000])) + \
+                ("}" if line.rstrip().endswith("}") else "")
+        elif kind == "drop":
+            del lines[i]
+        elif kind == "cut":
+            lines[i] = line[:draw(st.integers(0, len(line)))]
+        elif kind == "add":
+            lines.insert(i, f"{draw(st.sampled_from(MACHINE_KEYS))}: "
+                            f"{{value: {draw(st.sampled_from(MACHINE_VALUES))}, source: test}}")
+        elif kind == "control":
+            at = draw(st.integers(0, len(line)))
+            lines[i] = line[:at] + draw(st.sampled_from(["\x00", "\x07", "\x1b", "\t", "\x85",
+                                                         "\u2028", "\ufeff", "\r"])) + line[at:]
+        if not lines:
+            lines = [""]
+    return "\n".join(lines) + "\n"
+
+
+ENTRY_VALUES = {
+    "frame": mostly(st.sampled_from([[1920, 1080], [40, 20], [64, 64]]),
+                    st.sampled_from([[0, 0], [-1, 5], [1, 1], [3, 2], [2 ** 31, 2 ** 31],
+                                     [10 ** 30, 1], [1.5, 2], ["1920", "1080"], [True, 1], 1920,
+                                     [1920], None, "1920x1080"]), odds=4),
+    "bits": mostly(st.sampled_from([8, 16]), st.sampled_from([0, 1, 17, -8, 8.0, "8", 2 ** 64])),
+    "gray_range": mostly(st.sampled_from([[0, 255], [1, 255]]),
+                         st.sampled_from([[255, 0], [0, 2 ** 40], [-1, 255], [0.5, 255], [0]])),
+    "response": mostly(st.just([[0, 0], [255, 1]]), st.one_of(
+        st.lists(st.lists(st.one_of(st.integers(-5, 300), st.floats(allow_nan=True)),
+                          min_size=1, max_size=3), max_size=5),
+        st.sampled_from([[[0, 0], [255, 1.0000001]], [[0, 0], [0, 0.5], [255, 1]], "linear",
+                         [[0, 0], [65536, 1]], {"0": 0}])), odds=3),
+    "formats": mostly(st.sampled_from([["tiff"], ["tiff", "png"], "tiff"]),
+                      st.sampled_from([["TIFF"], [], [None], "gds", ["tif"], 5])),
+    "mirror": mostly(st.sampled_from(["none", "x", "y"]), st.sampled_from(["z", None, 1, True])),
+    "irradiance": mostly(st.sampled_from([1920, 100.5, "20"]),
+                         st.sampled_from([0, -1, 1e308, float("inf"), float("nan"), "x", True])),
+    "time": mostly(st.sampled_from([5, 0.25]),
+                   st.sampled_from([0, -5, 1e-320, 1e300, float("nan"), [], "5 s"])),
+    "psf": mostly(st.sampled_from(["gaussian 0.8 um", "gaussian 500 nm"]),
+                  st.sampled_from(["gaussian 0 um", "gaussian -1 um", "gaussian 1e9 um",
+                                   "gaussian nan um", "lorentz 1 um", "missing.npy", 5, [],
+                                   {"kind": "gaussian"}])),
+}
+PIXEL = mostly(st.sampled_from([0.5, "0.5 um", "500 nm"]),
+               st.sampled_from([0, -0.5, 1e-300, 1e300, float("nan"), "0.5 furlongs", [], True]))
+
+
+@st.composite
+def structured_profile(draw) -> str:
+    data: dict = {"name": draw(mostly(st.just("fuzz"), st.sampled_from(
+        ["", "x" * 500, "a/b", "\x00", "../..", 5, None, [1]])))}
+    if draw(st.integers(0, 7)) == 0:
+        data["kind"] = draw(st.sampled_from(["laser-writer", "dmd", "laser", 3, None]))
+    for key in draw(st.lists(st.sampled_from(sorted(ENTRY_VALUES)), unique=True, max_size=5)):
+        entry = {"value": draw(ENTRY_VALUES[key]), "source": "datasheet p. 3"}
+        if draw(st.integers(0, 9)) == 0:
+            entry = draw(st.sampled_from([{"value": entry["value"]}, entry["value"],
+                                          {**entry, "source": ""}, {**entry, "unit": "um"},
+                                          {"source": "x"}, {**entry, "source": 7}, []]))
+        data[key] = entry
+    if draw(st.booleans()):
+        objectives = {draw(mostly(st.just("x10"), st.sampled_from(["", "1", "x" * 300]))):
+                      {"value": draw(PIXEL), "source": "datasheet"}}
+        if draw(st.integers(0, 6)) == 0:
+            objectives = draw(st.sampled_from([{}, [], "x10", {"x10": 0.5},
+                                               {"x10": {"value": None, "source": ""}}]))
+        data["objectives"] = objectives
+        if draw(st.integers(0, 3)) == 0:
+            data["objective"] = draw(st.sampled_from(["x10", "x20", 10, None, ["x10"]]))
+    if draw(st.integers(0, 9)) == 0:
+        data[draw(st.sampled_from(["frames", "pixel", "Frame", "source"]))] = 1
+    return json.dumps(data, allow_nan=True)  # JSON is YAML: the loader reads it as a profile
+
+
+def use_profile(capsys, folder: Path, text: str) -> None:
+    profile = folder / "profile.yaml"
+    profile.write_bytes(text.encode("utf-8", "surrogatepass"))
+    recipe = folder / "tiny.yaml"
+    if not recipe.exists():
+        recipe.write_text(MACHINE_RECIPE, encoding="utf-8")
+    for stale in folder.glob("m*"):
+        stale.unlink()
+    answered(capsys, ["machines", str(profile)])
+    answered(capsys, ["render", str(recipe), "--machine", str(profile), "-o",
+                      str(folder / "m.tif"), "-q", "--force"])
+
+
+@settings(derandomize=True, max_examples=200, deadline=None, database=None,
+          suppress_health_check=HEALTH)
+@given(text=mutated_profile())
+def test_mutated_machine_profiles(capsys, folder, text):
+    use_profile(capsys, folder, text)
+
+
+@settings(derandomize=True, max_examples=200, deadline=None, database=None,
+          suppress_health_check=HEALTH)
+@given(text=structured_profile())
+def test_structured_machine_profiles(capsys, folder, text):
+    use_profile(capsys, folder, text)
+
+
+@pytest.mark.parametrize("name", sorted(PROFILES))
+def test_bundled_profiles_answer(capsys, folder, name):
+    """The seeds themselves: the seed-paper profile renders; the rest answer clearly."""
+    use_profile(capsys, folder, PROFILES[name])
+    status, _ = answered(capsys, ["render", str(folder / "tiny.yaml"), "--machine",
+                                  str(folder / "profile.yaml"), "-o", str(folder / "m.tif"),
+                                  "-q", "--force"])
+    assert status == (0 if name in ("smartprint-uv-x10", "generic-dmd-1080p") else 2)

@@ -260,6 +260,8 @@ def read_height_map(path: str | os.PathLike, *, x_unit: str | None = None,
 
 
 def _read_tiff_map(path: Path, *, z_unit: str | None, pixel: float | None) -> HeightMap:
+    import struct
+
     import tifffile
 
     data = _read_bytes(path)
@@ -272,7 +274,8 @@ def _read_tiff_map(path: Path, *, z_unit: str | None, pixel: float | None) -> He
             unit = tags.get("ResolutionUnit")
             per = res.value[0] / res.value[1] if res is not None and res.value[1] else None
             unit_value = int(unit.value) if unit is not None else 1
-    except (OSError, ValueError, IndexError, tifffile.TiffFileError) as error:
+    except (OSError, ValueError, IndexError, KeyError, TypeError, struct.error,
+            tifffile.TiffFileError) as error:  # a truncated header fails in struct.unpack
         raise ScanError(f"{path}: not a readable TIFF ({error})") from None
     if z.ndim != 2 or not np.issubdtype(z.dtype, np.floating):
         raise ScanError(f"{path}: a height map is one channel of floats, not a "
