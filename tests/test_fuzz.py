@@ -491,8 +491,11 @@ def compare(capsys, folder: Path, data: bytes, name: str, flags: list[str]) -> t
         recipe.write_text(SCAN_RECIPE, encoding="utf-8")
     scan = folder / name
     scan.write_bytes(data)
-    return answered(capsys, ["compare", str(scan), "--design", str(recipe), "--line", SCAN_LINE,
-                             "-o", str(folder / "report.json"), "--force", "-q", *flags])
+    status, err = answered(capsys, ["compare", str(scan), "--design", str(recipe), "--line",
+                                    SCAN_LINE, "-o", str(folder / "report.json"), "--force", "-q",
+                                    *flags])
+    assert "encountered in" not in err, err  # numpy's floating-point warnings say nothing
+    return status, err
 
 
 @settings(derandomize=True, max_examples=220, deadline=None, database=None,
@@ -505,6 +508,8 @@ def test_random_profilometer_scans(capsys, folder, data, flags, name):
 
 @settings(derandomize=True, max_examples=60, deadline=None, database=None,
           suppress_health_check=HEALTH)
+@example(data=b"X(um),Y(um),Z(um)\n1,7,-0\n2,7,-0.1\n3,7,-0.2\n4,7,-0.3\n", flags=[])  # a
+# four-point profile: the shift search met inf - inf and printed numpy's warning
 @given(data=xyz_map(), flags=st.sampled_from(SCAN_FLAGS[:5]))
 def test_random_height_map_text(capsys, folder, data, flags):
     compare(capsys, folder, data, "map.xyz", flags)
@@ -518,6 +523,21 @@ def test_random_height_map_text(capsys, folder, data, flags):
        name=st.sampled_from(["junk.csv", "junk.txt", "junk.tif"]))
 def test_junk_scans(capsys, folder, data, flags, name):
     compare(capsys, folder, data, name, flags)
+
+
+@pytest.mark.parametrize("encoding, tail", [("utf-8", b"\x00\xff\xfe"), ("utf-16", b""),
+                                            ("latin-1", b"")])
+def test_scan_encodings_keep_their_units(folder, encoding, tail):
+    """Found by fuzzing: one byte that is not UTF-8 in a footer made the whole export Latin-1,
+    and the header's (µm) an unknown unit 'Âµm'; a UTF-16 export had no numeric rows."""
+    from graylitho_cad.measure.scan import read_profile
+
+    path = folder / "scan.csv"
+    path.write_bytes("Lateral (µm),Total Profile (Å)\n0,0\n1,-10000\n2,-20000\nEnd\n".encode(
+        encoding) + tail)
+    profile = read_profile(path)
+    assert profile.units == {"x": "µm", "z": "Å"}
+    assert profile.x.tolist() == [0, 1, 2] and profile.z.tolist() == [0, -1, -2]
 
 
 def test_scan_fuzz_reaches_success(capsys, folder):
@@ -659,9 +679,10 @@ def use_profile(capsys, folder: Path, text: str) -> None:
         recipe.write_text(MACHINE_RECIPE, encoding="utf-8")
     for stale in folder.glob("m*"):
         stale.unlink()
-    answered(capsys, ["machines", str(profile)])
-    answered(capsys, ["render", str(recipe), "--machine", str(profile), "-o",
-                      str(folder / "m.tif"), "-q", "--force"])
+    for argv in (["machines", str(profile)], ["render", str(recipe), "--machine", str(profile),
+                                               "-o", str(folder / "m.tif"), "-q", "--force"]):
+        err = answered(capsys, argv)[1]
+        assert "encountered in" not in err, err  # numpy's floating-point warnings say nothing
 
 
 @settings(derandomize=True, max_examples=200, deadline=None, database=None,

@@ -118,8 +118,9 @@ class Aligner:
             fit = self.evaluate(s)
             return fit.sse / fit.n_points if fit.n_points >= MIN_OVERLAP * n_ref else np.inf
 
-        found = minimize_scalar(cost, bounds=(a, b), method="bounded",
-                                options={"xatol": step * 1e-3})
+        with np.errstate(invalid="ignore"):  # inf where the overlap is short: inf - inf
+            found = minimize_scalar(cost, bounds=(a, b), method="bounded",
+                                    options={"xatol": step * 1e-3})
         s = float(found.x) if found.fun <= cost(s0) else s0
         return self.evaluate(s)
 

@@ -97,6 +97,27 @@ def _fields(line: str) -> list[str]:
     return [f for f in _SPLIT.split(line.strip().strip(",;")) if f]
 
 
+def _decode(data: bytes) -> str:
+    """The text of an export: UTF-16 after its byte-order mark, else UTF-8 line by line with
+    Latin-1 for a line that is not UTF-8 (older instruments write Å as one byte), so that one
+    stray byte in a footer does not turn every ``µm`` of the header into ``Âµm``."""
+    if data.startswith((b"\xff\xfe", b"\xfe\xff")):
+        try:
+            return data.decode("utf-16")
+        except UnicodeDecodeError:
+            pass
+    if data.startswith(b"\xef\xbb\xbf"):
+        data = data[3:]
+    lines = data.splitlines(keepends=True)
+    out = []
+    for line in lines:
+        try:
+            out.append(line.decode("utf-8"))
+        except UnicodeDecodeError:
+            out.append(line.decode("latin-1"))
+    return "".join(out)
+
+
 def _is_number(text: str) -> bool:
     try:
         float(text)
@@ -135,14 +156,7 @@ def read_table(path: str | os.PathLike, *, columns: tuple[int, ...] = (2,)) -> t
     there is none). ``columns`` are the column counts accepted.
     """
     path = Path(path)
-    data = _read_bytes(path)
-    try:
-        text = data.decode("utf-8-sig")
-    except UnicodeDecodeError:
-        try:
-            text = data.decode("latin-1")  # older instruments write Å as one byte
-        except UnicodeDecodeError:  # pragma: no cover (latin-1 decodes every byte)
-            raise ScanError(f"{path} is not a text file") from None
+    text = _decode(_read_bytes(path))
     rows: list[list[float]] = []
     first = header_line = 0
     header_text = ""
