@@ -694,9 +694,34 @@ def test_mutated_machine_profiles(capsys, folder, text):
 
 @settings(derandomize=True, max_examples=200, deadline=None, database=None,
           suppress_health_check=HEALTH)
+@example(text='{"name": "wide", "frame": {"value": [1000000000000000000000000000000, 1], '
+              '"source": "s"}, "objectives": {"x10": {"value": 0.5, "source": "s"}}}')  # numpy:
+# "Maximum allowed dimension exceeded" making the 20 fields of a 10^30-column frame
+@example(text='{"name": "long", "frame": {"value": [900000, 1], "source": "s"}, "objectives": '
+              '{"x10": {"value": 0.5, "source": "s"}}}')  # 20 fields of 900,000 px each
 @given(text=structured_profile())
 def test_structured_machine_profiles(capsys, folder, text):
     use_profile(capsys, folder, text)
+
+
+def test_frames_and_fields_are_bounded(capsys, folder):
+    """Found by fuzzing: a frame of 10^30 columns passed validation and crashed numpy when the
+    mask was split into fields; a tiny frame could ask for millions of field files."""
+    from graylitho_cad.errors import MachineError
+    from graylitho_cad.machines.fields import plan_fields
+
+    profile = folder / "wide.yaml"
+    profile.write_text("name: wide\nframe: {value: [1000000000000000000000000000000, 1], "
+                       "source: s}\n", encoding="utf-8")
+    assert answered(capsys, ["machines", str(profile)])[1].endswith(
+        "wide.yaml, line 2: frame: [1000000000000000000000000000000, 1] has a side of more than "
+        "1,000,000 pixels (is it in pixels, not nm?)\n")
+    with pytest.raises(MachineError, match=r"fields: the 2000 x 2000 px mask would be split into "
+                                           r"2000 x 2000 fields of the 1 x 1 px frame"):
+        plan_fields((2000, 2000), (1, 1), overlap=0, pixel=1)
+    with pytest.raises(MachineError, match=r"4 x 1 fields of the 1000000 x 1000000 px frame, "
+                                           r"4,000,000,000,000 px in all"):
+        plan_fields((20, 4_000_000), (1_000_000, 1_000_000), overlap=0, pixel=1)
 
 
 @pytest.mark.parametrize("name", sorted(PROFILES))

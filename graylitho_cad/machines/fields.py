@@ -31,6 +31,8 @@ from ..exposure.levels import gray_dtype
 
 #: Columns of the manifest CSV, in order.
 MANIFEST_COLUMNS = ("field", "row", "col", "file", "x", "y")
+#: Most exposure fields of one mask.
+MAX_FIELDS = 10_000
 
 
 @dataclass(frozen=True)
@@ -117,6 +119,15 @@ def plan_fields(design: tuple[int, int], frame: tuple[int, int], *, overlap: flo
         span = count * (f - o) + o
         counts.append(count)
         origin.append(-((span - size) // 2))
+    from ..design.budget import MAX_PIXELS
+
+    total = counts[0] * counts[1]
+    if total > MAX_FIELDS or total * rows_f * cols_f > MAX_PIXELS:
+        raise MachineError(f"fields: the {design[1]} x {design[0]} px mask would be split into "
+                           f"{counts[1]} x {counts[0]} fields of the {cols_f} x {rows_f} px "
+                           f"frame, {total * rows_f * cols_f:,} px in all (at most "
+                           f"{MAX_FIELDS:,} fields and {MAX_PIXELS:,} px); check the machine's "
+                           f"frame and the canvas")
     return FieldGrid(design=(int(design[0]), int(design[1])), frame=(rows_f, cols_f),
                      overlap=o, counts=(counts[0], counts[1]), origin=(origin[0], origin[1]),
                      pixel=float(pixel))

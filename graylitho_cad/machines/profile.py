@@ -47,6 +47,8 @@ TEXT_KEYS = ("name", "description", "kind", "objective", "notes", "template")
 VALUE_KEYS = ("frame", "bits", "gray_range", "response", "formats", "mirror", "irradiance",
               "time", "psf")
 KINDS = ("dmd", "laser-writer")
+#: Largest side of a frame, pixels (each exposure field is written at the full frame).
+MAX_FRAME_SIDE = 1_000_000
 FORMATS = ("tiff", "png", "bmp", "gds")
 
 
@@ -287,6 +289,9 @@ def profile_from_dict(data: dict, *, source: str = "machine profile") -> Machine
         where = _at(data, key, source)
         if key == "frame":
             value = _ints(value, 2, where, "[columns, rows] in pixels, each >= 1", low=1)
+            if max(value) > MAX_FRAME_SIDE:
+                raise MachineError(f"{where}: {value} has a side of more than "
+                                   f"{MAX_FRAME_SIDE:,} pixels (is it in pixels, not nm?)")
         elif key == "bits":
             if not isinstance(value, int) or isinstance(value, bool) or not 1 <= value <= 16:
                 raise MachineError(f"{where}: {value!r} must be a whole number of bits, 1..16")

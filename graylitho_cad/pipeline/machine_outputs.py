@@ -45,7 +45,11 @@ def field_grid_for(recipe, profile: MachineProfile | None) -> FieldGrid | None:
     if not wanted and cols <= fcols and rows <= frows:
         return None
     overlap = float((recipe.fields or {}).get("overlap", 0.0))
-    return plan_fields((rows, cols), profile.frame, overlap=overlap, pixel=recipe.canvas.pixel)
+    try:
+        return plan_fields((rows, cols), profile.frame, overlap=overlap, pixel=recipe.canvas.pixel)
+    except MachineError as error:
+        where = f"{recipe.source}: " if recipe.source else ""
+        raise MachineError(f"{where}{profile.label()}: {error}") from None
 
 
 def field_paths(mask: str | os.PathLike, grid: FieldGrid) -> tuple[list[Path], Path]:
