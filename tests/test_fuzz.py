@@ -398,8 +398,8 @@ UNITS = {"(µm)": 1.0, "(um)": 1.0, "[µm]": 1.0, "(nm)": 1e-3, "[nm]": 1e-3, "(
 HEADERS = ["Dektak XT Export", "Scan Length (µm),36.000", "Stylus Radius (µm),2.0",
            "Date;15.12.2026", "Scan Speed (µm/s) 50", "", "Data", "Σ ∆ \x00 \x7f",
            "x" * 5000, "1e999 header that starts with a number"]
-CELLS = ["nan", "NaN", "inf", "-inf", "1e308", "1e309", "-1e400", "9" * 400, "", "x", "1,5",
-         "0x10", "1e-320", "--1", "+", "1_000", "٣", "１２", "\x00", "\ufeff1", "1e", ".", "-"]
+CELLS = ["nan", "NaN", "inf", "-inf", "1e308", "1e309", "-1e400", "1e306", "-1e14", "1e-310",
+         "9" * 400, "", "x", "1,5", "0x10", "1e-320", "--1", "+", "1_000", "٣", "１２", "\x00", "\ufeff1", "1e", ".", "-"]
 FOOTERS = ["", "End of data", "Total;1;2", "1 2 3 4 5", "nan nan"]
 
 
@@ -482,7 +482,11 @@ SCAN_FLAGS = [[], [], [], ["--x-unit", "um"], ["--z-unit", "nm"], ["--x-unit", "
               ["--z-column", "3"], ["--z-column", "0"], ["--z-column", "99"],
               ["--tip-radius", "2"], ["--skip-edge", "50"], ["--max-shift", "0"],
               ["--shift", "1e300"], ["--segments", "a:0:10,b:10:36"], ["--segments", "a:9:1"],
-              ["--x-unit", "mm", "--z-unit", "Å"]]
+              ["--x-unit", "mm", "--z-unit", "Å"], ["--tip-radius", "1e-6"],
+              ["--tip-radius", "1e300"], ["--tip-radius", "1e6"], ["--skip-edge", "1e300"]]
+#: A plausible scan: 73 points, 0.5 µm apart, in µm.
+PLAIN_SCAN = "".join(f"{k * 0.5:.3f},{-min(max(k * 0.5 - 3, 0), 30) / 6:.4f}\n"
+                     for k in range(73)).encode()
 
 
 def compare(capsys, folder: Path, data: bytes, name: str, flags: list[str]) -> tuple[int, str]:
@@ -500,6 +504,14 @@ def compare(capsys, folder: Path, data: bytes, name: str, flags: list[str]) -> t
 
 @settings(derandomize=True, max_examples=220, deadline=None, database=None,
           suppress_health_check=HEALTH)
+@example(data=PLAIN_SCAN, flags=["--x-unit", "um", "--z-unit", "um", "--tip-radius", "1e-6"],
+         name="scan.csv")  # a 36 µm line sampled R / 50 apart: 1.8e9 samples, 23 GB
+@example(data=PLAIN_SCAN, flags=["--x-unit", "um", "--z-unit", "um", "--tip-radius", "1e300"],
+         name="scan.csv")  # numpy: "`pad_width` must be of integral type"
+@example(data=PLAIN_SCAN, flags=["--x-unit", "um", "--z-unit", "um", "--tip-radius", "1e6"],
+         name="scan.csv")  # 15 s: the tip's 4e6 offsets tried though the line has 145 samples
+@example(data=b"0,0\n1e306,0\n2e306,0\n", flags=["--x-unit", "mm", "--z-unit", "um"],
+         name="scan.csv")  # overflow to inf after the unit: numpy's warning and a wrong message
 @given(data=dektak_scan(), flags=st.sampled_from(SCAN_FLAGS),
        name=mostly(st.just("scan.csv"), st.sampled_from(["scan.txt", "scan", "scan.tif"])))
 def test_random_profilometer_scans(capsys, folder, data, flags, name):
@@ -567,7 +579,7 @@ MACHINE_VALUES = ["null", "[]", "{}", "0", "-1", "1", "2", "8", "16", "17", "1e9
                   "[[0, .nan], [255, 1]]", "[[x, 0], [255, 1]]", "[0, 255, 1]", "tiff",
                   "[tiff, png]", "[jpeg]", "y", "z", "gaussian 0.8 um", "gaussian -1 um",
                   "gaussian 1e300 um", "airy", "psf.npy", "'0.5 um'", "'5 furlongs'",
-                  "!!binary aGk=", "&a [*a]", "[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[1]]]]]]]]]]]]]]]]]]]]]]]]]]]]]",
+                  "!!binary aGk=", "&a [*a]", "[" * 70 + "1" + "]" * 70,
                   "{value: {value: {value: 1, source: s}, source: s}, source: s}",
                   "\"\\x00\\x07\\x1b\"", "\"\\t\"", "9" * 400, "'" + "x" * 3000 + "'",
                   "2020-01-01", "1:30", "015", "0o17", "0x10"]

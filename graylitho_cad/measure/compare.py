@@ -23,6 +23,10 @@ import numpy as np
 from ..errors import MeasurementError
 from .profile import Line
 
+#: The expected surface along a line is sampled at most this many times.
+MAX_GRID = 2_000_000
+#: Largest stylus tip radius or edge margin, µm (1 m).
+MAX_TIP = 1e6
 #: Coarse shift candidates are at most this many.
 MAX_CANDIDATES = 4000
 #: The coarse search uses at most this many scan points.
@@ -299,13 +303,20 @@ def compare_profile(x: np.ndarray, z: np.ndarray, line: Line, *, design: np.ndar
     """
     from .profile import sample_bilinear, sample_nearest, tip_dilate
 
-    if tip_radius < 0 or skip_edge < 0:
-        raise MeasurementError("--tip-radius and --skip-edge must be >= 0")
+    if not (0 <= tip_radius <= MAX_TIP and 0 <= skip_edge <= MAX_TIP):
+        raise MeasurementError(f"--tip-radius and --skip-edge must be >= 0 and at most "
+                               f"{MAX_TIP:g} µm")
     length = line.length
     step = min(pixel / 4, max(float(np.median(np.diff(x))), pixel / 16)) if x.size > 1 \
         else pixel / 4
     if tip_radius > 0:  # the tip's flanks are steep: a finer grid for the interpolation
         step = min(step, tip_radius / 50)
+    if length / step > MAX_GRID:
+        tip = f"--tip-radius {tip_radius:g} µm is too small for " if tip_radius > 0 else ""
+        raise MeasurementError(f"{tip}the {length:g} µm line: the expected surface would need "
+                               f"{length / step:.3g} samples {step:.3g} µm apart, more than "
+                               f"{MAX_GRID:,}" + ("; give a larger tip radius, or 0 for none"
+                                                  if tip_radius > 0 else ""))
     n = max(int(np.ceil(length / step)), 2) + 1
     grid = np.linspace(0.0, length, n)
     gstep = float(grid[1] - grid[0])

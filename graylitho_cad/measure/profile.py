@@ -137,7 +137,9 @@ def tip_dilate(z: np.ndarray, step: float, radius: float) -> np.ndarray:
     if m > 1 and z.size > 1:
         fine = np.interp(np.arange((z.size - 1) * m + 1) / m, np.arange(z.size), z)
         return tip_dilate(fine, step / m, radius)[::m].copy()
-    k = int(math.floor(radius / step + 1e-9))
+    # Beyond the profile's ends the held end value with a lower flank never wins: a tip wider
+    # than the profile reaches no farther than its length.
+    k = min(int(math.floor(radius / step + 1e-9)), z.size)
     if k == 0:
         return z.copy()
     padded = np.pad(z, k, mode="edge")

@@ -35,6 +35,10 @@ from ..units import unit_scale
 #: Suffixes read as images (height maps).
 IMAGE_SUFFIXES = (".tif", ".tiff")
 
+#: Largest magnitude of a number in a scan, in its own unit (a 100 mm scan in Å is 1e12): past
+#: it, the unit scale and differences could overflow.
+MAX_VALUE = 1e15
+
 _SPLIT = re.compile(r"[,;\t ]+")
 _UNIT_TOKEN = re.compile(r"[(\[]\s*([^()\[\]\s]+)\s*[)\]]")
 
@@ -185,6 +189,10 @@ def read_table(path: str | os.PathLike, *, columns: tuple[int, ...] = (2,)) -> t
         if not all(np.isfinite(values)):
             raise ScanError(f"{where}: {cells[int(np.argmin(np.isfinite(values)))]!r} is not a "
                             f"finite number")
+        if max(map(abs, values)) > MAX_VALUE:
+            big = cells[int(np.argmax(np.abs(values)))]
+            raise ScanError(f"{where}: {big!r} is too large for a scan (more than {MAX_VALUE:g} "
+                            f"in its unit)")
         rows.append(values)
     if not rows:
         raise ScanError(f"{path}: no numeric rows (expected columns of position and height, "
