@@ -552,6 +552,22 @@ def test_scan_encodings_keep_their_units(folder, encoding, tail):
     assert profile.x.tolist() == [0, 1, 2] and profile.z.tolist() == [0, -1, -2]
 
 
+@pytest.mark.parametrize("shape", [(1, 1), (1, 40), (20, 1)])
+def test_height_map_tiff_of_one_row_or_column(capsys, folder, shape):
+    """Found by fuzzing: a float TIFF one pixel high or wide, compared over its area, failed in
+    numpy.gradient with a traceback."""
+    import numpy as np
+    import tifffile
+
+    tifffile.imwrite(folder / "map.tif", np.zeros(shape, np.float32), resolution=(1e4, 1e4),
+                     resolutionunit="CENTIMETER")
+    (folder / "ramp.yaml").write_text(SCAN_RECIPE, encoding="utf-8")
+    status, err = answered(capsys, ["compare", str(folder / "map.tif"), "--design",
+                                    str(folder / "ramp.yaml"), "-o", str(folder / "r.json")])
+    assert status == 2 and err.endswith(f"map.tif: a height map needs at least 2 x 2 pixels, "
+                                        f"this one is {shape[1]} x {shape[0]}\n"), err
+
+
 def test_scan_fuzz_reaches_success(capsys, folder):
     """The generators' plausible cases are compared: the fuzzing reaches the comparison."""
     data = "Lateral (µm),Total Profile (nm)\n" + "\n".join(

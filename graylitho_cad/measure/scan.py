@@ -302,6 +302,9 @@ def _read_tiff_map(path: Path, *, z_unit: str | None, pixel: float | None) -> He
     if z.ndim != 2 or not np.issubdtype(z.dtype, np.floating):
         raise ScanError(f"{path}: a height map is one channel of floats, not a "
                         f"{z.ndim}-D {z.dtype} image")
+    if min(z.shape) < 2:
+        raise ScanError(f"{path}: a height map needs at least 2 x 2 pixels, this one is "
+                        f"{z.shape[1]} x {z.shape[0]}")
     if pixel is None:
         if per is None or unit_value not in (2, 3) or not per > 0:
             raise ScanError(f"{path}: no resolution tags give the pixel size; give --pixel")
