@@ -752,6 +752,19 @@ def test_frames_and_fields_are_bounded(capsys, folder):
         plan_fields((20, 4_000_000), (1_000_000, 1_000_000), overlap=0, pixel=1)
 
 
+def test_machine_psf_too_wide_names_the_profile(capsys, folder):
+    """Found by fuzzing: a machine's point spread too wide for the pixel was refused without
+    naming the profile that states it."""
+    (folder / "tiny.yaml").write_text(MACHINE_RECIPE, encoding="utf-8")
+    (folder / "blur.yaml").write_text("name: blur\nobjectives: {x10: {value: 0.5, source: s}}\n"
+                                      "psf: {value: gaussian 1e7 um, source: s}\n")
+    status, err = answered(capsys, ["render", str(folder / "tiny.yaml"), "--machine",
+                                    str(folder / "blur.yaml"), "-o", str(folder / "m.tif")])
+    assert status == 2 and err.startswith("graylitho: error: blur.yaml: machine blur: psf: psf "
+                                          "gaussian 1e+07 um: 4e+07 µm is 80000000 pixels"), err
+    assert not (folder / "m.tif").exists()
+
+
 @pytest.mark.parametrize("name", sorted(PROFILES))
 def test_bundled_profiles_answer(capsys, folder, name):
     """The seeds themselves: the seed-paper profile renders; the rest answer clearly."""

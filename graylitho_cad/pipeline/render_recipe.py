@@ -76,6 +76,14 @@ def forward_model_for(recipe: Recipe, calibration: Calibration, *, psf=None,
     parsed = None if spec is None else parse_psf(spec, where=where, base_dir=base)
     if parsed is None and machine is not None:
         parsed = machine.psf()
+        if parsed is not None:  # too wide for this pixel: say which profile states it
+            try:
+                parsed.radius_px(recipe.canvas.pixel)
+            except CalibrationError as error:
+                from ..errors import MachineError
+
+                raise MachineError(f"{Path(machine.file).name}: {machine.label('psf')}: "
+                                   f"{error}") from None
     response = machine.response(calibration.g_max) if machine is not None else None
     tone = recipe.tone
     if calibration.direction == "falling":
