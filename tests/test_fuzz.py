@@ -399,7 +399,8 @@ HEADERS = ["Dektak XT Export", "Scan Length (µm),36.000", "Stylus Radius (µm),
            "Date;15.12.2026", "Scan Speed (µm/s) 50", "", "Data", "Σ ∆ \x00 \x7f",
            "x" * 5000, "1e999 header that starts with a number"]
 CELLS = ["nan", "NaN", "inf", "-inf", "1e308", "1e309", "-1e400", "1e306", "-1e14", "1e-310",
-         "9" * 400, "", "x", "1,5", "0x10", "1e-320", "--1", "+", "1_000", "٣", "１２", "\x00", "\ufeff1", "1e", ".", "-"]
+         "9" * 400, "", "x", "1,5", "0x10", "1e-320", "--1", "+", "1_000", "٣", "１２", "\x00",
+         "\ufeff1", "1e", ".", "-"]
 FOOTERS = ["", "End of data", "Total;1;2", "1 2 3 4 5", "nan nan"]
 
 
