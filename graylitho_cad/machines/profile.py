@@ -51,6 +51,8 @@ MAPPING_KEYS = ("objectives",)
 #: The keys of a ``{value, source}`` entry.
 ENTRY_KEYS = ("value", "source")
 KINDS = ("dmd", "laser-writer")
+#: Largest side of a frame, pixels (each exposure field is written at the full frame).
+MAX_FRAME_SIDE = 1_000_000
 FORMATS = ("tiff", "png", "bmp", "gds")
 MIRRORS = ("none", "x", "y")
 #: Fewest and most bits per gray level.
@@ -307,6 +309,9 @@ def profile_from_dict(data: dict, *, source: str = "machine profile") -> Machine
         where = _at(data, key, source)
         if key == "frame":
             value = _ints(value, 2, where, "[columns, rows] in pixels, each >= 1", low=1)
+            if max(value) > MAX_FRAME_SIDE:
+                raise MachineError(f"{where}: {value} has a side of more than "
+                                   f"{MAX_FRAME_SIDE:,} pixels (is it in pixels, not nm?)")
         elif key == "bits":
             if not isinstance(value, int) or isinstance(value, bool) \
                     or not BITS[0] <= value <= BITS[1]:

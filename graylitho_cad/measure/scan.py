@@ -35,6 +35,10 @@ from ..units import unit_scale
 #: Suffixes read as images (height maps).
 IMAGE_SUFFIXES = (".tif", ".tiff")
 
+#: Largest magnitude of a number in a scan, in its own unit (a 100 mm scan in Å is 1e12): past
+#: it, the unit scale and differences could overflow.
+MAX_VALUE = 1e15
+
 _SPLIT = re.compile(r"[,;\t ]+")
 _UNIT_TOKEN = re.compile(r"[(\[]\s*([^()\[\]\s]+)\s*[)\]]")
 
@@ -97,6 +101,27 @@ def _fields(line: str) -> list[str]:
     return [f for f in _SPLIT.split(line.strip().strip(",;")) if f]
 
 
+def _decode(data: bytes) -> str:
+    """The text of an export: UTF-16 after its byte-order mark, else UTF-8 line by line with
+    Latin-1 for a line that is not UTF-8 (older instruments write Å as one byte), so that one
+    stray byte in a footer does not turn every ``µm`` of the header into ``Âµm``."""
+    if data.startswith((b"\xff\xfe", b"\xfe\xff")):
+        try:
+            return data.decode("utf-16")
+        except UnicodeDecodeError:
+            pass
+    if data.startswith(b"\xef\xbb\xbf"):
+        data = data[3:]
+    lines = data.splitlines(keepends=True)
+    out = []
+    for line in lines:
+        try:
+            out.append(line.decode("utf-8"))
+        except UnicodeDecodeError:
+            out.append(line.decode("latin-1"))
+    return "".join(out)
+
+
 def _is_number(text: str) -> bool:
     try:
         float(text)
@@ -135,14 +160,7 @@ def read_table(path: str | os.PathLike, *, columns: tuple[int, ...] = (2,)) -> t
     there is none). ``columns`` are the column counts accepted.
     """
     path = Path(path)
-    data = _read_bytes(path)
-    try:
-        text = data.decode("utf-8-sig")
-    except UnicodeDecodeError:
-        try:
-            text = data.decode("latin-1")  # older instruments write Å as one byte
-        except UnicodeDecodeError:  # pragma: no cover (latin-1 decodes every byte)
-            raise ScanError(f"{path} is not a text file") from None
+    text = _decode(_read_bytes(path))
     rows: list[list[float]] = []
     first = header_line = 0
     header_text = ""
@@ -171,6 +189,10 @@ def read_table(path: str | os.PathLike, *, columns: tuple[int, ...] = (2,)) -> t
         if not all(np.isfinite(values)):
             raise ScanError(f"{where}: {cells[int(np.argmin(np.isfinite(values)))]!r} is not a "
                             f"finite number")
+        if max(map(abs, values)) > MAX_VALUE:
+            big = cells[int(np.argmax(np.abs(values)))]
+            raise ScanError(f"{where}: {big!r} is too large for a scan (more than {MAX_VALUE:g} "
+                            f"in its unit)")
         rows.append(values)
     if not rows:
         raise ScanError(f"{path}: no numeric rows (expected columns of position and height, "
@@ -260,6 +282,8 @@ def read_height_map(path: str | os.PathLike, *, x_unit: str | None = None,
 
 
 def _read_tiff_map(path: Path, *, z_unit: str | None, pixel: float | None) -> HeightMap:
+    import struct
+
     import tifffile
 
     data = _read_bytes(path)
@@ -272,11 +296,15 @@ def _read_tiff_map(path: Path, *, z_unit: str | None, pixel: float | None) -> He
             unit = tags.get("ResolutionUnit")
             per = res.value[0] / res.value[1] if res is not None and res.value[1] else None
             unit_value = int(unit.value) if unit is not None else 1
-    except (OSError, ValueError, IndexError, tifffile.TiffFileError) as error:
+    except (OSError, ValueError, IndexError, KeyError, TypeError, struct.error,
+            tifffile.TiffFileError) as error:  # a truncated header fails in struct.unpack
         raise ScanError(f"{path}: not a readable TIFF ({error})") from None
     if z.ndim != 2 or not np.issubdtype(z.dtype, np.floating):
         raise ScanError(f"{path}: a height map is one channel of floats, not a "
                         f"{z.ndim}-D {z.dtype} image")
+    if min(z.shape) < 2:
+        raise ScanError(f"{path}: a height map needs at least 2 x 2 pixels, this one is "
+                        f"{z.shape[1]} x {z.shape[0]}")
     if pixel is None:
         if per is None or unit_value not in (2, 3) or not per > 0:
             raise ScanError(f"{path}: no resolution tags give the pixel size; give --pixel")
