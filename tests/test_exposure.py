@@ -146,6 +146,10 @@ def test_gray_response_table_and_dose():
         GrayResponse(255, table=((0, 0), (100, 0.5), (200, 0.4), (255, 1)))
     dose = DoseScale(irradiance=1920.0, time=5.0)
     assert dose.full_dose == 9600.0 and dose.exposure(np.array([4800.0]))[0] == 0.5
+    with pytest.raises(CalibrationError, match=r"is beyond any dose"):
+        DoseScale(irradiance=1e300, time=1e300)
+    with pytest.raises(CalibrationError, match=r"time=0 must be a number > 0"):
+        DoseScale(irradiance=1.0, time=0)
 
 
 def test_simulate_in_tiles_equals_one_piece(curve):

@@ -121,6 +121,9 @@ class DoseScale:
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
                 raise CalibrationError(f"dose: {name}={value!r} must be a number > 0")
+        if not np.isfinite(self.irradiance * self.time):
+            raise CalibrationError(f"dose: irradiance x time = {self.irradiance:g} x "
+                                   f"{self.time:g} is beyond any dose")
 
     @property
     def full_dose(self) -> float:
