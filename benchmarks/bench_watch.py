@@ -80,7 +80,7 @@ def bench_watch(repeat: int) -> dict[str, tuple[list[float], list[float]]]:
                     time.sleep(0.0005)
                 written = time.perf_counter()
                 printed, line = lines.get(timeout=60)
-                if "error" in line:
+                if line.startswith("graylitho: error"):
                     raise SystemExit(f"watch failed: {line}")
                 if i:
                     to_mask.append(written - saved)
