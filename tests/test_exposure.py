@@ -426,3 +426,17 @@ def test_calibrate_command_takes_irradiance_and_time(tmp_path, capsys):
     assert main(["calibrate", str(path), "-o", str(out), "--irradiance", "1920",
                  "--exposure-time", "5"]) == 0
     assert "full_dose_mJ_cm2: 9600.0" in out.read_text()
+
+
+def test_correction_in_windows_with_halos_still_corrects(curve):
+    recipe = Recipe.create(size=(100, 60), pixel=PIXEL, max_depth=15, polarity="mold",
+                           shapes=[Shape.of("lens_array", lens={"diameter": 10, "sag": 4},
+                                            pitch=12, count=[7, 4], at=(50, 30))])
+    rendering = render(recipe, calibration=curve)
+    model = ForwardModel(curve, PIXEL, psf=parse_psf("gaussian 1.5 um"))
+    whole = correct(rendering.depth, model, max_depth=15, start=rendering.gray)
+    windows = correct(rendering.depth, model, max_depth=15, start=rendering.gray, window=64)
+    before = rms(independent_prediction(rendering.gray, curve), rendering.depth)
+    after = rms(independent_prediction(windows.gray, curve), rendering.depth)
+    assert before / after >= 3.0, before / after  # 64 px windows: 6 of them, with halos
+    assert after <= 2.0 * whole.after["rms_um"]

@@ -14,7 +14,8 @@ exposure cannot go below 0 around it), the optimum still errs; those pixels are 
 
 Only pixels within reach of a predicted error are free (a flat stretch blurred is itself); large
 canvases are corrected window by window with a halo of twice the kernel's reach plus a margin, so
-that every pixel is optimised with the light of its neighbours present.
+that every pixel is optimised with the light of its neighbours present (those of windows already
+corrected with their new exposure).
 """
 
 from __future__ import annotations
@@ -180,8 +181,9 @@ def correct(design: np.ndarray, model: ForwardModel, *, max_depth: float,
             a1, b1 = min(a1, r1b + halo), min(b1, c1b + halo)
             free = np.zeros((a1 - a0, b1 - b0), dtype=bool)
             free[r0b - a0:r1b - a0, c0b - b0:c1b - b0] = active[r0b:r1b, c0b:c1b]
-            part, nit = _optimise(design[a0:a1, b0:b1], x0[a0:a1, b0:b1], free, model, bounds,
-                                  max_iterations=max_iterations)
+            # Windows already corrected lend their new exposure to this one's halo.
+            part, nit = _optimise(design[a0:a1, b0:b1], exposure[a0:a1, b0:b1], free, model,
+                                  bounds, max_iterations=max_iterations)
             exposure[r0b:r1b, c0b:c1b] = part[r0b - a0:r1b - a0, c0b - b0:c1b - b0]
             iterations = max(iterations, nit)
     corrected = nearest_levels(exposure, gray, light).astype(start.dtype)
