@@ -186,7 +186,9 @@ def test_every_render_predicts_its_error_and_warns_when_far():
     assert any("far from the design" in w for w in flat.warnings)
     blurred = render(ramp_recipe(psf="gaussian 1.5 um"), keep=("depth", "predicted"))
     with_blur = blurred.prediction["with_blur"]
-    assert with_blur["rms_um"] > stats["rms_um"] * 0 and with_blur["pixels"] == 240 * 80
+    # Blur rounds the ramp's edges: its error exceeds that of the levels alone.
+    assert with_blur["rms_um"] > 10 * good.prediction["without_blur"]["rms_um"]
+    assert with_blur["pixels"] == 240 * 80
     assert np.allclose(blurred.predicted, independent_prediction(blurred.gray,
                                                                  blurred.calibration))
     assert depth_error(blurred.predicted, blurred.depth, max_depth=15) == with_blur

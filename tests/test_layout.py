@@ -78,22 +78,36 @@ def test_every_module_stands_in_a_known_room():
     assert rooms <= {"", *FOUNDATION, *STAGES, "io", "cli", "calibrations"}, rooms
 
 
+def violations(name: str, edges) -> list[str]:
+    """Every import of ``edges`` that module ``name`` may not make."""
+    here = room(name)
+    out = []
+    for target, what in sorted(edges):
+        there = room(target)
+        if target not in MODULES:
+            out.append(f"{name} imports {target}, which is not a module")
+        elif there == "" and here not in ("", "cli"):
+            out.append(f"{name} imports the package root")
+        elif there == "cli" and here not in ("cli", ""):
+            out.append(f"{name} imports the command line {target}")
+        elif here in ("", "cli") or there == here:
+            continue
+        elif here == "io" or here in FOUNDATION:
+            if there not in FOUNDATION:
+                out.append(f"{name} ({here}) may import only the foundation, not {target}")
+        elif there != "io" and rank(there) > rank(here):
+            out.append(f"{name} ({here}) imports {target} ({there}), a later stage")
+    return out
+
+
 @pytest.mark.parametrize("name", sorted(MODULES))
 def test_imports_follow_the_pipeline(name):
-    here = room(name)
-    for target, what in sorted(EDGES[name]):
-        there = room(target)
-        assert target in MODULES, f"{name} imports {target}, which is not a module"
-        assert there != "" or here in ("", "cli"), f"{name} imports the package root"
-        assert there != "cli" or here in ("cli", ""), f"{name} imports the command line {target}"
-        if here in ("", "cli") or there == here:
-            continue
-        if here == "io" or here in FOUNDATION:
-            assert there in FOUNDATION, f"{name} ({here}) may import only the foundation, " \
-                                        f"not {target}"
-            continue
-        assert there == "io" or rank(there) <= rank(here), (
-            f"{name} ({here}) imports {target} ({there}), a later stage")
+    assert violations(name, EDGES[name]) == []
+
+
+def test_planning_a_sweep_neither_rasterizes_nor_writes():
+    rooms = {room(target) for target, _ in EDGES["pipeline.plan_sweep"]}
+    assert "raster" not in rooms and "io" not in rooms, rooms
 
 
 def test_no_import_cycle():
@@ -129,8 +143,17 @@ def test_no_import_cycle():
     assert cycles == []
 
 
-def test_the_check_sees_a_violation():
+def test_the_check_sees_each_kind_of_violation():
     # The walk resolves relative imports: exposure/calibration.py reads the contrast module.
     assert ("exposure.contrast", "") in EDGES["exposure.calibration"]
     assert ("exposure.levels", "gray_dtype") in EDGES["exposure.chip"]
     assert rank("pipeline") > rank("exposure") > rank("raster") > rank("geometry")
+    later = violations("exposure.mask", {("pipeline.render_recipe", "render")})
+    assert later == ["exposure.mask (exposure) imports pipeline.render_recipe (pipeline), a "
+                     "later stage"]
+    assert violations("io.tiff", {("exposure.levels", "gray_dtype")}) == [
+        "io.tiff (io) may import only the foundation, not exposure.levels"]
+    assert violations("design.recipe", {("cli", "main")}) == [
+        "design.recipe imports the command line cli"]
+    assert violations("units", {("", "__version__")}) == ["units imports the package root"]
+    assert violations("pipeline.render_recipe", {("exposure.levels", ""), ("io.tiff", "")}) == []

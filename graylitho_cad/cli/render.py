@@ -171,7 +171,10 @@ def _machine_render(args: argparse.Namespace, recipe=None) -> int:
                                             preflight, write_fields)
     from ..pipeline.render_recipe import render, write_outputs
 
-    line = _parse_line(args.profile[0]) if args.profile else None
+    from ..measure.profile import parse_line
+
+    line = tuple(parse_line(args.profile[0], option="--profile").as_list()) \
+        if args.profile else None
     plot = args.profile[1] if args.profile else None
     recipe = recipe or load_recipe(args.recipe)
     profile = machine_for(recipe, args.machine)
@@ -233,19 +236,6 @@ def _machine_render(args: argparse.Namespace, recipe=None) -> int:
         if plot:
             print(f"wrote {plot}")
     return 0
-
-
-def _parse_line(text: str) -> tuple[float, float, float, float]:
-    from ..errors import UsageError
-    from ..units import parse_length
-
-    parts = text.split(",")
-    if len(parts) != 4:
-        raise UsageError(f"--profile {text}: the line must read X0,Y0,X1,Y1 (µm)")
-    x0, y0, x1, y1 = (parse_length(p.strip()) for p in parts)
-    if (x0, y0) == (x1, y1):
-        raise UsageError(f"--profile {text}: the line's two ends must differ")
-    return x0, y0, x1, y1
 
 
 def _profile_plot(rendering, line, *, profile=None) -> bytes:

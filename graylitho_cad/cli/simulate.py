@@ -146,13 +146,11 @@ def simulate_command(args: argparse.Namespace) -> int:
     if recipe is not None:
         from ..pipeline.render_recipe import render
 
-        design = render(recipe, keep=("depth",)).depth
+        rendering = render(recipe, keep=("depth",))
+        design = rendering.depth
         report["recipe_file"] = recipe.source.name if recipe.source else None
         report["error"] = depth_error(predicted, design, max_depth=max_depth)
-        from ..geometry.scene import Scene
-
-        scene = Scene.build(recipe.shapes, tolerance=recipe.tolerance)
-        report["shapes"] = shape_errors(predicted, design, scene.items, pixel=pixel,
+        report["shapes"] = shape_errors(predicted, design, rendering.scene.items, pixel=pixel,
                                         height=recipe.canvas.height, max_depth=max_depth)
         if args.error:
             write_tiff(args.error, (predicted - design).astype(np.float32), pixel=pixel,

@@ -38,22 +38,22 @@ class Line:
         return [self.x0, self.y0, self.x1, self.y1]
 
 
-def parse_line(text: str) -> Line:
-    """``"X0,Y0,X1,Y1"`` (µm, or with units) -> :class:`Line`.
+def parse_line(text: str, *, option: str = "--line") -> Line:
+    """``"X0,Y0,X1,Y1"`` (µm, or with units) -> :class:`Line`; messages name ``option``.
 
     >>> parse_line("10,5,110,5").length
     100.0
     """
     parts = [p for p in str(text).split(",")]
     if len(parts) != 4:
-        raise MeasurementError(f"--line {text!r} must be four numbers X0,Y0,X1,Y1 (µm)")
+        raise MeasurementError(f"{option} {text!r} must be four numbers X0,Y0,X1,Y1 (µm)")
     try:
         values = [parse_length(p.strip()) for p in parts]
     except ValueError as error:
-        raise MeasurementError(f"--line {text!r}: {error}") from None
+        raise MeasurementError(f"{option} {text!r}: {error}") from None
     line = Line(*values)
     if not line.length > 0:
-        raise MeasurementError(f"--line {text!r}: the line has length 0")
+        raise MeasurementError(f"{option} {text!r}: the line has length 0")
     return line
 
 

@@ -343,18 +343,24 @@ def predict(model: ForwardModel, gray: np.ndarray, depth: np.ndarray | None, *,
             keep: bool = False) -> tuple[dict, np.ndarray | None]:
     """The sidecar's ``prediction``: the depth error of the written levels against the design,
     without blur and, when the model has a PSF, with it; and the predicted map if ``keep``."""
-    out = {"model": "d = f(K * e(g)): e the relative exposure of each level, K the psf, f the "
-                    "calibration interpolated between levels in exposure",
-           "psf": None if model.psf is None else model.psf.describe(),
-           "response": model.response.describe(),
-           "without_blur": unblurred, "with_blur": None}
-    predicted = None
+    predicted = with_blur = None
     if model.psf is not None and depth is not None:
         predicted = model.predict(gray)
-        out["with_blur"] = depth_error(predicted, depth, max_depth=max_depth)
+        with_blur = depth_error(predicted, depth, max_depth=max_depth)
     elif keep:
         predicted = model.predict(gray, blur=False)
-    return out, predicted if keep else None
+    return prediction_block(model, unblurred=unblurred, with_blur=with_blur), \
+        predicted if keep else None
+
+
+def prediction_block(model: ForwardModel, *, unblurred: dict, with_blur: dict | None) -> dict:
+    """The ``prediction`` a sidecar records: the model, its psf and gray response, and the
+    depth error without and with blur (None when not computed)."""
+    return {"model": "d = f(K * e(g)): e the relative exposure of each level, K the psf, f the "
+                     "calibration interpolated between levels in exposure",
+            "psf": None if model.psf is None else model.psf.describe(),
+            "response": model.response.describe(),
+            "without_blur": unblurred, "with_blur": with_blur}
 
 
 def prediction_warnings(prediction: dict, max_depth: float) -> list[str]:
@@ -607,11 +613,8 @@ def render_tiled(recipe: Recipe, mask: str | Path, *, tile: int | None = None, d
         warnings = list(prepared.warnings)
         if stats["clipped"]:
             warnings.append(_clip_warning(stats["clipped"], calibration))
-        prediction, _ = predict(dataclasses.replace(prepared.model, psf=None),
-                                np.zeros((0, 0)), None, max_depth=recipe.max_depth,
-                                unblurred=score.result())
+        prediction = prediction_block(prepared.model, unblurred=score.result(), with_blur=None)
         if prepared.model.psf is not None:
-            prediction["psf"] = prepared.model.psf.describe()
             prediction["with_blur_note"] = ("not computed while streaming tiles; graylitho "
                                             "simulate predicts the written mask tile by tile")
         warnings += prediction_warnings(prediction, recipe.max_depth)
