@@ -18,8 +18,12 @@ import time
 import numpy as np
 
 from graylitho_cad.exposure.response import GrayResponse
-from graylitho_cad.machines.fields import (field_exposure_sum, overlap_mask, plan_fields,
-                                           split_fields)
+from graylitho_cad.machines.fields import (
+    field_exposure_sum,
+    overlap_mask,
+    plan_fields,
+    split_fields,
+)
 from graylitho_cad.machines.profile import load_machine
 
 

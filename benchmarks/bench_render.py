@@ -41,12 +41,12 @@ def one(recipe: str) -> dict:
     start = time.perf_counter()
     import numpy as np
 
-    from graylitho_cad.pipeline import render, write_outputs
     from graylitho_cad.design.canvas import Grid
-    from graylitho_cad.raster.zbuffer import rasterize
     from graylitho_cad.design.recipe import load_recipe
     from graylitho_cad.geometry.scene import IDENTITY, Placement
     from graylitho_cad.library.mesh import TriMesh
+    from graylitho_cad.pipeline import render, write_outputs
+    from graylitho_cad.raster.zbuffer import rasterize
 
     # Load (or compile) the z-buffer once, so that it is not counted as rasterization.
     tri = TriMesh(np.array([[0, 0, 1.0], [1, 0, 1], [0, 1, 1]]), np.array([[0, 1, 2]]))

@@ -90,10 +90,10 @@ def _warm_numba() -> None:
     """Load (or compile) the z-buffer once, so that it is not counted as rasterization."""
     import numpy as np
 
-    from graylitho_cad.library.mesh import TriMesh
     from graylitho_cad.design.canvas import Grid
-    from graylitho_cad.raster.zbuffer import rasterize
     from graylitho_cad.geometry.scene import IDENTITY, Placement
+    from graylitho_cad.library.mesh import TriMesh
+    from graylitho_cad.raster.zbuffer import rasterize
 
     tri = TriMesh(np.array([[0, 0, 1.0], [1, 0, 1], [0, 1, 1]]), np.array([[0, 1, 2]]))
     rasterize([Placement(tri, IDENTITY)], Grid(0, 1, 0.5, 2, 2))
@@ -103,10 +103,10 @@ def _case_mesh(case: str):
     """The canvas-frame mesh and grid of a rasterizer comparison case."""
     import numpy as np
 
-    from graylitho_cad.library.mesh import TriMesh
-    from graylitho_cad.pipeline import prepare
     from graylitho_cad.design.recipe import Recipe, load_recipe
     from graylitho_cad.geometry.scene import apply
+    from graylitho_cad.library.mesh import TriMesh
+    from graylitho_cad.pipeline import prepare
 
     if case == "sinusoid":
         recipe = load_recipe(SINUSOID)
@@ -137,8 +137,8 @@ def child_raster(case: str, repeat: int) -> dict:
     """Ours against trimesh + embreex on one case."""
     import numpy as np
 
-    from graylitho_cad.raster.zbuffer import rasterize
     from graylitho_cad.geometry.scene import IDENTITY, Placement
+    from graylitho_cad.raster.zbuffer import rasterize
 
     mesh, grid, instances = _case_mesh(case)
     _warm_numba()
@@ -200,8 +200,8 @@ def child_lenses(count: int, folder: str) -> dict:
     start = time.perf_counter()
     import gc
 
-    from graylitho_cad.pipeline import prepare, render_tiled
     from graylitho_cad.design.recipe import load_recipe
+    from graylitho_cad.pipeline import prepare, render_tiled
     from graylitho_cad.raster.tiles import tile_windows
 
     _warm_numba()
@@ -324,7 +324,8 @@ def section_raster(cfg: dict, repeat: int, env: dict) -> None:
           f"        (mesh = the recipe's placements concatenated in canvas coordinates; "
           f"medians of {repeat} calls in one fresh process per case)")
     print(f"{'case':12s}{'Mtri':>6s}{'grid':>11s}{'ours s':>8s}{'1st':>7s}{'ctor s':>8s}"
-          f"{'BVH+cast':>9s}{'cast s':>8s}{'cpu s':>7s}{'ratio':>7s}{'ratio1':>7s}{'max|dz| um':>12s}"
+          f"{'BVH+cast':>9s}{'cast s':>8s}{'cpu s':>7s}{'ratio':>7s}{'ratio1':>7s}"
+          f"{'max|dz| um':>12s}"
           f"{'px>1e-9':>8s}")
     ratios = []
     for case in cfg["raster"]:

@@ -6,9 +6,9 @@ Each run is a fresh process, so "import" is the true cold cost and peak RSS belo
 Runs go twice: with the on-disk tessellation cache off (``GRAYLITHO_CACHE=off``: every solid is
 built and tessellated) and warm (a private cache folder, filled by one extra run first).
 "import" includes build123d, manifold3d, tifffile and Pillow, which the package loads lazily on
-first use. "render" is everything after imports: load, expand and check (build + tessellate every unique
-shape), rasterize every cell window and the labels, calibrate, and write the mask, manifest and
-sidecar. The target is under 5 s of rendering after imports (median of the repeats).
+first use. "render" is everything after imports: load, expand and check (build + tessellate every
+unique shape), rasterize every cell window and the labels, calibrate, and write the mask, manifest
+and sidecar. The target is under 5 s of rendering after imports (median of the repeats).
 """
 
 from __future__ import annotations

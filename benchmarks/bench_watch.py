@@ -13,7 +13,8 @@ reused) and the amplitude (7.5 -> 7.25 µm, a new mesh). Target: under 0.2 s, sa
 Batch: ``graylitho render shapes/fig*.yaml -o DIR/`` as a whole process (start-up included), and
 the same seven recipes as seven ``graylitho render`` processes, for the ratio. Target: the batch
 under 2.5 s. The batch's CPU time is printed too: on a machine busy with other work the wall time
-waits for a core, the CPU time does not. Both use your normal tessellation cache (warmed by a first run that is not counted).
+waits for a core, the CPU time does not. Both use your normal tessellation cache (warmed by a first
+run that is not counted).
 """
 
 from __future__ import annotations

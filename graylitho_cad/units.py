@@ -53,11 +53,13 @@ def parse_length(value: object) -> float:
     elif isinstance(value, str):
         match = _NUMBER_UNIT.match(value)
         if match is None:
-            raise UnitError(f"{shorten(repr(value))} is not a length (write e.g. 12.5, '12.5 um' or '250 nm')")
+            raise UnitError(f"{shorten(repr(value))} is not a length "
+                            "(write e.g. 12.5, '12.5 um' or '250 nm')")
         digits, unit = match.groups()
         if unit and unit not in UNITS:
             known = ", ".join(sorted(set(UNITS) - {"μm"}))
-            raise UnitError(f"{shorten(repr(value))} has unknown unit {shorten(repr(unit))} (known: {known})")
+            raise UnitError(f"{shorten(repr(value))} has unknown unit {shorten(repr(unit))} "
+                            f"(known: {known})")
         number = float(digits) * UNITS.get(unit or "um")
     else:
         raise UnitError(f"{shorten(repr(value))} is not a length")

@@ -12,12 +12,17 @@ import tifffile
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from graylitho_cad.exposure.chip import (
-    DEFAULT_CANVAS, MANIFEST_COLUMNS, default_levels, make_chip, manifest_text, write_chip,
-)
 from graylitho_cad.cli.chip import parse_levels
 from graylitho_cad.cli.chip import register as register_chip
 from graylitho_cad.errors import CalibrationError, CanvasError, OutputExistsError
+from graylitho_cad.exposure.chip import (
+    DEFAULT_CANVAS,
+    MANIFEST_COLUMNS,
+    default_levels,
+    make_chip,
+    manifest_text,
+    write_chip,
+)
 
 
 def pixel_of(chip, x, y):
@@ -210,7 +215,8 @@ def test_chip_command(tmp_path, capsys):
                      "--gap", "10 um", "--pixel", "1", "--canvas", "400", "300"]) == 0
     printed = capsys.readouterr().out
     assert "10 squares of 50 µm, gray 20..200" in printed and "L at gray 255" in printed
-    rows = list(csv.DictReader(open(tmp_path / "chip.csv", encoding="utf-8")))
+    with open(tmp_path / "chip.csv", encoding="utf-8") as manifest:
+        rows = list(csv.DictReader(manifest))
     assert [int(r["gray"]) for r in rows] == default_levels(10, 20, 200)
     assert tifffile.imread(out).shape == (300, 400)
 

@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from graylitho_cad.errors import DepthError
 from graylitho_cad.exposure.calibration import FittedCalibration, LinearCalibration
 from graylitho_cad.exposure.contrast import ContrastCurve, fit_curve
 from graylitho_cad.exposure.dither import floyd_steinberg
 from graylitho_cad.exposure.forward import ForwardModel
-from graylitho_cad.errors import DepthError
 
 
 def block_means(a, n=8):

@@ -12,8 +12,13 @@ from graylitho_cad.cli import main
 from graylitho_cad.design.recipe import load_recipe
 from graylitho_cad.errors import MachineError, RecipeError
 from graylitho_cad.exposure.response import GrayResponse
-from graylitho_cad.machines.fields import (field_exposure_sum, manifest_text, overlap_mask,
-                                           plan_fields, split_fields)
+from graylitho_cad.machines.fields import (
+    field_exposure_sum,
+    manifest_text,
+    overlap_mask,
+    plan_fields,
+    split_fields,
+)
 from graylitho_cad.pipeline.render_recipe import render
 
 MACHINE = """\

@@ -14,11 +14,13 @@ from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from graylitho_cad.cli import main
+from graylitho_cad.exposure import calibration
+from graylitho_cad.machines import profile
 
 #: Seconds one generated case may take.
 CASE_SECONDS = 20.0
-CALIBRATIONS = Path(__file__).resolve().parents[1] / "calibrations"
-MACHINES = Path(__file__).resolve().parents[1] / "machines"
+CALIBRATIONS = calibration.BUNDLED_DIR
+MACHINES = profile.BUNDLED_DIR
 
 #: Each example gets a fresh ``capsys`` read and writes over the same outputs.
 HEALTH = [HealthCheck.function_scoped_fixture, HealthCheck.too_slow, HealthCheck.data_too_large]
@@ -92,13 +94,15 @@ levels: 16
 shapes:
   - {type: sinusoid, at: [10, 5], size: [18, 8], period: [6, null], amplitude: 2}
   - &p {type: pyramid, at: [3, 3], base: 2, height: 3}
-  - {type: union, shapes: [{type: hemisphere, at: [15, 5], radius: 2}, {type: ramp, at: [2, 7], size: [3, 2], height: 1}]}
+  - {type: union, shapes: [{type: hemisphere, at: [15, 5], radius: 2},
+                           {type: ramp, at: [2, 7], size: [3, 2], height: 1}]}
 """,
 ]
 
 #: Text inserted by mutations: YAML syntax, control bytes, numbers PyYAML 1.1 misreads.
-PIECES = [":", "[", "]", "{", "}", ", ", "- ", "\n", "  ", "&a ", "*a", "!!set ", "!!python/name:os.system ",
-          "? ", "#", "'", '"', "\x00", "\x07", "\t", "015", "08", "1:30", "1e30", "-1", "0", "1e-300",
+PIECES = [":", "[", "]", "{", "}", ", ", "- ", "\n", "  ", "&a ", "*a", "!!set ",
+          "!!python/name:os.system ", "? ", "#", "'", '"', "\x00", "\x07", "\t", "015", "08",
+          "1:30", "1e30", "-1", "0", "1e-300",
           "9" * 400, "9" * 4400, "9223372036854775808", ".nan", ".inf", "null", "true", "µm",
           "250 nm", "x" * 300, "type: union", "shapes: [", "levels: []", "count: 1000000000"]
 
@@ -472,7 +476,7 @@ def xyz_map(draw) -> bytes:
     body = "\n".join(sep.join(f"{v:.6g}" for v in r) for r in rows)
     if sep == ";":
         body = body.replace(".", ",")
-    return f"{header}\n{body}\n".encode("utf-8")
+    return f"{header}\n{body}\n".encode()
 
 
 JUNK = [b"", b"\n\n\n", b"\x00" * 64, bytes(range(256)), b"\xff\xd8\xff\xe0JFIF", b"II*\x00",

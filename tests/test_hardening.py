@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import os
 import re
+import shutil
 import signal
 import subprocess
 import sys
@@ -21,6 +22,7 @@ import yaml
 from graylitho_cad.cli import main
 from graylitho_cad.design.recipe import parse_recipe
 from graylitho_cad.errors import CacheWarning, one_line, shorten
+from graylitho_cad.exposure.calibration import BUNDLED_DIR
 from graylitho_cad.geometry import cache
 from graylitho_cad.io.sidecar import file_sha256
 
@@ -29,7 +31,7 @@ canvas: {size: [20, 10], pixel: 1}
 max_depth: 15
 """
 CONE = SMALL + "shapes:\n  - {type: hemisphere, at: [10, 5], radius: 4}\n"
-CALIBRATIONS = Path(__file__).resolve().parents[1] / "calibrations"
+CALIBRATIONS = BUNDLED_DIR
 
 
 def write(tmp_path: Path, text: str, name: str = "recipe.yaml") -> Path:
@@ -297,6 +299,11 @@ def test_a_real_full_disk_is_one_line_and_leaves_nothing(tmp_path):
     """A file-size limit makes every write beyond 4 KB fail as a full disk would."""
     recipe = write(tmp_path, SMALL.replace("[20, 10]", "[200, 200]") +
                    "shapes:\n  - {type: cone, at: [100, 100], radius: 50, height: 10}\n")
+    # Compiled kernels first, without the limit: numba's own cache files are not under test.
+    warm = tmp_path / "warm"
+    warm.mkdir()
+    assert main(["render", str(recipe), "-o", str(warm / "m.tif"), "-q", "--no-cache"]) == 0
+    shutil.rmtree(warm)
     code = ("import resource, signal, sys; signal.signal(signal.SIGXFSZ, signal.SIG_IGN); "
             "resource.setrlimit(resource.RLIMIT_FSIZE, (4096, 4096)); "
             "from graylitho_cad.cli import main; sys.exit(main(sys.argv[1:]))")
@@ -540,8 +547,7 @@ def test_messages_are_one_line_with_values_shortened():
 
 def test_the_bundled_recipes_have_no_yaml_1_1_numbers():
     """Every number in the bundled recipes reads the same under YAML 1.1 and 1.2."""
-    from graylitho_cad.design.recipe import parse_yaml_mapping
-    from graylitho_cad.design.recipe import _plain
+    from graylitho_cad.design.recipe import _plain, parse_yaml_mapping
 
     for path in sorted((Path(__file__).resolve().parents[1] / "shapes").glob("*.yaml")):
         text = path.read_text()

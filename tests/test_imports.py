@@ -306,4 +306,4 @@ def test_imports_build_as_build123d_solids(tmp_path):
     part = build_part(Shape.of("mesh", file=str(path), at=(1, 2), z=3))
     assert part.volume == pytest.approx(240.0)
     box = part.bounding_box()
-    assert (box.min.X, box.min.Y, box.min.Z, box.max.Z) == pytest.approx((-4, -1, 3, 7))
+    assert pytest.approx((-4, -1, 3, 7)) == (box.min.X, box.min.Y, box.min.Z, box.max.Z)

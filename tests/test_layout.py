@@ -82,7 +82,7 @@ def violations(name: str, edges) -> list[str]:
     """Every import of ``edges`` that module ``name`` may not make."""
     here = room(name)
     out = []
-    for target, what in sorted(edges):
+    for target, _what in sorted(edges):
         there = room(target)
         if target not in MODULES:
             out.append(f"{name} imports {target}, which is not a module")

@@ -9,9 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from graylitho_cad.geometry.scene import Scene
 from graylitho_cad.library import REGISTRY, Shape
 from graylitho_cad.library.mesh import to_manifold
-from graylitho_cad.geometry.scene import Scene
 
 LENS_R = (10**2 + 4**2) / (2 * 4)  # diameter 20, sag 4
 

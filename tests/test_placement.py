@@ -12,9 +12,9 @@ from scipy import ndimage
 
 from graylitho_cad import Recipe, Shape, render
 from graylitho_cad.cli import main as cli
-from graylitho_cad.errors import DepthError
 from graylitho_cad.design.canvas import Canvas
 from graylitho_cad.design.recipe import parse_recipe
+from graylitho_cad.errors import DepthError
 
 
 def centres(width, height, pixel):

@@ -9,8 +9,15 @@ import pytest
 from PIL import Image
 
 from graylitho_cad.cli import main
-from graylitho_cad.io.preview import (COLOURS, false_colour, font_path, line_samples, micro,
-                                      render_preview, render_profile_plot)
+from graylitho_cad.io.preview import (
+    COLOURS,
+    false_colour,
+    font_path,
+    line_samples,
+    micro,
+    render_preview,
+    render_profile_plot,
+)
 
 RECIPE = """\
 canvas: {size: [60, 40], pixel: 0.5}

@@ -14,8 +14,12 @@ import pytest
 
 from graylitho_cad import Recipe, Shape, render
 from graylitho_cad.cli import main
-from graylitho_cad.errors import (GrayLithoError, GrayLithoWarning, OutputExistsError,
-                                  OutputFolderError)
+from graylitho_cad.errors import (
+    GrayLithoError,
+    GrayLithoWarning,
+    OutputExistsError,
+    OutputFolderError,
+)
 from graylitho_cad.pipeline import write_outputs
 
 ROOT = Path(__file__).resolve().parent.parent

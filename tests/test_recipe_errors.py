@@ -10,8 +10,8 @@ import textwrap
 import pytest
 
 from graylitho_cad.cli import main
-from graylitho_cad.errors import CanvasError, DepthError, RecipeError, ShapeError
 from graylitho_cad.design.recipe import parse_recipe
+from graylitho_cad.errors import CanvasError, DepthError, RecipeError, ShapeError
 
 HEAD = """\
 canvas: {size: [100, 50], pixel: 0.5}
@@ -40,7 +40,8 @@ BAD_RECIPES = [
                  r"line 4: shapes\[0\] \(cone\): unknown key 'hieght'; did you mean 'height'\?",
                  id="unknown-shape-key"),
     pytest.param("colour: red\n" + HEAD + "  - {type: cube, at: [50, 25], size: 5}\n",
-                 r"recipe\.yaml, line 1: unknown key 'colour' \(known: version, ", id="unknown-top-level-key"),
+                 r"recipe\.yaml, line 1: unknown key 'colour' \(known: version, ",
+                 id="unknown-top-level-key"),
     pytest.param(HEAD + "  - type: cone\n    at: [50, 25]\n    radius: -3\n    height: 5\n",
                  r"line 6: shapes\[0\] \(cone\): radius=-3 must be > 0", id="negative-size"),
     pytest.param(HEAD + "  - {type: cone, at: [50, 25], radius: ten, height: 5}\n",
@@ -68,8 +69,8 @@ BAD_RECIPES = [
     pytest.param("- just\n- a list\n", r"a recipe is a mapping", id="not-a-mapping"),
     pytest.param(HEAD + "  - {type: sinusoid, at: [500, 25], size: [20, 20], period: [10, 10],"
                  " amplitude: 2}\n",
-                 r"line 4: shapes\[0\] \(sinusoid\): the shape lies entirely outside the 100 x 50 µm "
-                 r"canvas", id="shape-off-canvas"),
+                 r"line 4: shapes\[0\] \(sinusoid\): the shape lies entirely outside the 100 x 50 "
+                 r"µm canvas", id="shape-off-canvas"),
     pytest.param(HEAD + "  - {type: sinusoid, at: [50, 25], size: [20, 20], period: [10, 10],"
                  " amplitude: 8}\n",
                  r"line 4: shapes\[0\] \(sinusoid\): its top at 16 µm is above max_depth=15 µm",
@@ -196,8 +197,8 @@ def test_depth_beyond_the_calibration(tmp_path, capsys):
           - {type: cylinder, at: [30, 20], radius: 8, height: 28}
         """)
     assert status == 2
-    assert err == (f"graylitho: error: {tmp_path / 'recipe.yaml'}, line 4: calibration: depth 28 µm "
-                   "is beyond what calibration 'illustrative-thick-positive' reaches (deepest "
+    assert err == (f"graylitho: error: {tmp_path / 'recipe.yaml'}, line 4: calibration: depth 28 "
+                   "µm is beyond what calibration 'illustrative-thick-positive' reaches (deepest "
                    "reachable depth 25.31 µm)\n")
     assert not mask.exists()
 

@@ -32,7 +32,8 @@ def digest(path) -> str:
 def test_round_trip_is_watertight_with_the_canvas_bounds(tmp_path, suffix, stride):
     rng = np.random.default_rng(7)
     heights = rng.uniform(0, 6, (31, 47))
-    heights[0, 0] = heights[5:9, 0] = heights[10:13, 20:25] = 0.0  # touches z = 0 inside and on the rim
+    # Touches z = 0 inside and on the rim.
+    heights[0, 0] = heights[5:9, 0] = heights[10:13, 20:25] = 0.0
     heights[3, 4] = 6.5
     path = write_relief(tmp_path / f"r{suffix}", heights, pixel=0.5, stride=stride)
     mesh = trimesh.load(path, force="mesh")

@@ -23,11 +23,13 @@ from graylitho_cad.design.sweep import parse_sweep
 from graylitho_cad.errors import MachineError, RecipeError, SweepError
 from graylitho_cad.exposure import contrast
 from graylitho_cad.exposure import schema as calibration_schema
+from graylitho_cad.exposure.calibration import BUNDLED_DIR as CALIBRATIONS
 from graylitho_cad.exposure.chip import MANIFEST_COLUMNS, make_chip
 from graylitho_cad.library import REGISTRY
 from graylitho_cad.library.node import PLACEMENT_KEYS
 from graylitho_cad.machines import profile as machine_module
 from graylitho_cad.machines import schema as machine_schema
+from graylitho_cad.machines.profile import BUNDLED_DIR as PROFILES
 
 ROOT = Path(__file__).resolve().parent.parent
 PAGE = ROOT / "docs" / "schema.md"
@@ -127,7 +129,7 @@ def test_every_accepted_key_has_a_type_and_a_meaning():
 
 
 def test_the_fitted_calibration_keys_are_what_calibrate_writes():
-    curve = contrast.read_curve(ROOT / "calibrations" / "illustrative-thick-positive.csv")
+    curve = contrast.read_curve(CALIBRATIONS / "illustrative-thick-positive.csv")
     written = contrast.fit_curve(curve, model="pchip").to_dict()
     assert set(written) == set(json_schema("calibration")["properties"])
     assert set(calibration_schema.FITTED_REQUIRED) <= set(written)
@@ -136,7 +138,8 @@ def test_the_fitted_calibration_keys_are_what_calibrate_writes():
 def test_a_key_added_to_a_loader_alone_is_caught(monkeypatch):
     # The render loader checks TOP_LEVEL_KEYS: a key accepted there but not in the model the
     # schema reads is a mismatch.
-    monkeypatch.setattr(recipe_module, "TOP_LEVEL_KEYS", (*recipe_module.TOP_LEVEL_KEYS, "spot_size"))
+    monkeypatch.setattr(recipe_module, "TOP_LEVEL_KEYS",
+                        (*recipe_module.TOP_LEVEL_KEYS, "spot_size"))
     assert mismatches() == ["recipe: spot_size is accepted but not in the schema"]
 
 
@@ -206,7 +209,7 @@ def test_the_machine_keys_follow_the_loader_constants(monkeypatch):
         machine_module.profile_from_dict({"bits": {"value": 13, "source": "x"}})
 
 
-@pytest.mark.parametrize("path", sorted((ROOT / "machines").glob("*.yaml")), ids=lambda p: p.name)
+@pytest.mark.parametrize("path", sorted(PROFILES.glob("*.yaml")), ids=lambda p: p.name)
 def test_the_bundled_machine_profiles_are_valid_against_their_schema(path):
     validator = jsonschema.Draft202012Validator(json_schema("machine"))
     assert [e.message for e in validator.iter_errors(yaml.safe_load(path.read_text()))] == []

@@ -22,8 +22,8 @@ import pytest
 from scipy import ndimage
 
 from graylitho_cad import Recipe, render
-from graylitho_cad.library import REGISTRY
 from graylitho_cad.design.canvas import Canvas
+from graylitho_cad.library import REGISTRY
 
 W, H, PIXEL, D = 80.0, 60.0, 0.25, 15.0
 MAX_SLOPE = math.tan(math.radians(60))

@@ -11,11 +11,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from graylitho_cad.errors import GrayLithoError
 from graylitho_cad.design.labels import GLYPHS, Box
-from graylitho_cad.pipeline import render
 from graylitho_cad.design.recipe import Recipe
 from graylitho_cad.design.sweep import combinations, load_sweep, parse_sweep
+from graylitho_cad.errors import GrayLithoError
+from graylitho_cad.pipeline import render
 from graylitho_cad.pipeline.plan_sweep import expand, plan
 from graylitho_cad.pipeline.render_sweep import render_sweep, write_sweep
 

@@ -13,10 +13,10 @@ import tifffile
 
 from graylitho_cad import Recipe, Shape
 from graylitho_cad.cli import main
+from graylitho_cad.design.recipe import load_recipe
 from graylitho_cad.errors import UsageError
 from graylitho_cad.pipeline import prepare, render, render_prepared, render_tiled
 from graylitho_cad.raster.zbuffer import Window, rasterize
-from graylitho_cad.design.recipe import load_recipe
 
 SCENE = [
     Shape.of("lens_array", lens={"diameter": 14, "sag": 5}, pitch=[16, 15.3], count=[6, 5],

@@ -30,8 +30,9 @@ def register(subparsers) -> argparse.ArgumentParser:
     p.add_argument("scan", nargs="?", metavar="SCAN", help="scan or height map file")
     p.add_argument("--design", metavar="RECIPE.yaml|DEPTH.tif",
                    help="the recipe, or a float32 depth TIFF (design or predicted depth, µm)")
-    p.add_argument("--line", metavar="X0,Y0,X1,Y1", help="the scanned line, design µm (without it a height map is compared over its "
-                        "area)")
+    p.add_argument("--line", metavar="X0,Y0,X1,Y1",
+                   help="the scanned line, design µm (without it a height map is compared over "
+                        "its area)")
     p.add_argument("-o", "--output", required=True, metavar="REPORT.json")
     p.add_argument("--x-unit", help="unit of the scan's positions (um, nm, Å, A, mm)")
     p.add_argument("--z-unit", help="unit of the scan's heights (um, nm, Å, A, mm)")
@@ -136,9 +137,9 @@ def compare_command(args: argparse.Namespace) -> int:
         report["psf_fit"] = fitted
     write_report(report, args.output, force=args.force)
     if args.plot:
-        from ..io.profile_plot import render_profile_plot, write_png
-
         import numpy as np
+
+        from ..io.profile_plot import render_profile_plot, write_png
 
         c = report["_curves"]
         ok = np.isfinite(c["residual"])

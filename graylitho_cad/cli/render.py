@@ -59,11 +59,11 @@ def register(commands) -> argparse.ArgumentParser:
 
 
 def render_command(args: argparse.Namespace) -> int:
+    from ..design.budget import check_scheduler, check_tile
+    from ..design.recipe import load_recipe
     from ..errors import UsageError
     from ..pipeline.located import calibration_located
     from ..pipeline.render_recipe import check_outputs
-    from ..design.budget import check_scheduler, check_tile
-    from ..design.recipe import load_recipe
 
     if args.workers < 1:
         raise UsageError(f"--workers {args.workers} must be >= 1")
@@ -167,11 +167,15 @@ def _machine_render(args: argparse.Namespace, recipe=None) -> int:
     """A render for a machine (pre-flight, exposure fields) or with a profile plot: in memory."""
     from ..design.recipe import load_recipe
     from ..errors import UsageError
-    from ..pipeline.machine_outputs import (check_machine_outputs, field_grid_for, machine_for,
-                                            preflight, write_fields)
-    from ..pipeline.render_recipe import render, write_outputs
-
     from ..measure.profile import parse_line
+    from ..pipeline.machine_outputs import (
+        check_machine_outputs,
+        field_grid_for,
+        machine_for,
+        preflight,
+        write_fields,
+    )
+    from ..pipeline.render_recipe import render, write_outputs
 
     line = tuple(parse_line(args.profile[0], option="--profile").as_list()) \
         if args.profile else None

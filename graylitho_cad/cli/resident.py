@@ -47,7 +47,8 @@ def render_batch(args: argparse.Namespace, render_one) -> int:
         ("--profile", getattr(args, "profile", None))) if value]
     if single:
         one = len(single) == 1
-        raise UsageError(f"{' and '.join(single)} {'names one file' if one else 'name one file each'}"
+        names = "names one file" if one else "name one file each"
+        raise UsageError(f"{' and '.join(single)} {names}"
                          f": render one recipe at a time to write {'it' if one else 'them'}")
     folder = Path(args.output)
     if not folder.is_dir():

@@ -21,7 +21,8 @@ def register(commands) -> argparse.ArgumentParser:
     schema = commands.add_parser(
         "schema", help="the reference of every recipe key, or a JSON Schema",
         description="Print the reference of every recipe, sweep, shape, calibration, chip "
-                    "and machine-profile key (Markdown), or the JSON Schema of one kind of file for editors.")
+                    "and machine-profile key (Markdown), or the JSON Schema of one kind of file "
+                    "for editors.")
     schema.add_argument("section", nargs="?", choices=SECTIONS,
                         help="print this JSON Schema instead of the reference page")
     schema.add_argument("-o", "--output", metavar="FILE", help="write to FILE instead of stdout")

@@ -19,8 +19,15 @@ import math
 import re
 from typing import Any
 
-from ..errors import (CanvasError, DepthError, RecipeError, ShapeError, SweepError, UsageError,
-                      shorten)
+from ..errors import (
+    CanvasError,
+    DepthError,
+    RecipeError,
+    ShapeError,
+    SweepError,
+    UsageError,
+    shorten,
+)
 
 #: Deepest nesting of YAML mappings and lists.
 MAX_NESTING = 64

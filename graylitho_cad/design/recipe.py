@@ -20,9 +20,9 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from ..errors import InputFileError, RecipeError
 from ..library import Shape
+from ..library.mesh import DEFAULT_TOLERANCE
 from ..library.node import _at_line, pydantic_message
 from ..library.registry import Length, Length0
-from ..library.mesh import DEFAULT_TOLERANCE
 from .budget import check_canvas_budget, check_structure, check_tolerance
 from .canvas import Canvas
 from .hints import key_hint

@@ -68,8 +68,8 @@ polarity's depth (``resist``: D − h, so the window is developed to D around th
 and its calibration's gray levels. Outside the cell windows the chip is left unexposed: depth 0,
 gray 0 (no light), whatever the polarities, so a resist cell is a developed well of depth D with
 its shape standing in it, and the unexposed frame between cells carries the labels. Labels
-(:mod:`graylitho_cad.design.labels`) are cubes ``depth`` µm tall (default ``max_depth``) rendered as a
-mold: grooves ``depth`` deep in the resist (raised, and mirrored, on a cast). Row names stand left
+(:mod:`graylitho_cad.design.labels`) are cubes ``depth`` µm tall (default ``max_depth``) rendered as
+a mold: grooves ``depth`` deep in the resist (raised, and mirrored, on a cast). Row names stand left
 of each row, column numbers above each column, an L-shaped orientation mark (long arm along the
 top, short arm down the left) in the top-left corner; every label keeps ``clearance`` (default
 the larger of ``gap`` and two strokes) from every cell. Labels and background use the top-level
@@ -97,9 +97,19 @@ from ..library import Shape
 from ..library.node import _at_line
 from ..units import parse_length
 from .hints import key_hint
-from .recipe import (POLARITY_IS_NOT_TONE, TONES, LineDict, RenderOptions, Settings,
-                     _CanvasModel, _plain, parse_yaml_mapping, read_text, shape_keys,
-                     validate_settings)
+from .recipe import (
+    POLARITY_IS_NOT_TONE,
+    TONES,
+    LineDict,
+    RenderOptions,
+    Settings,
+    _CanvasModel,
+    _plain,
+    parse_yaml_mapping,
+    read_text,
+    shape_keys,
+    validate_settings,
+)
 
 COMBINE = ("product", "zip")
 SWEEP_KEYS = ("combine", "params", "polarity", "calibration")

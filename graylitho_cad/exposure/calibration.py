@@ -6,8 +6,9 @@ A calibration is a value object. ``depth_to_gray`` maps a depth map to integer l
 Two kinds exist:
 
 - :class:`LinearCalibration` (``calibration: linear``): ``g = round(g_max · d / max_depth)``.
-- :class:`FittedCalibration`: a fitted, monotone contrast curve (see :mod:`graylitho_cad.exposure.contrast`)
-  inverted exactly through a lookup table of every usable level.
+- :class:`FittedCalibration`: a fitted, monotone contrast curve (see
+  :mod:`graylitho_cad.exposure.contrast`) inverted exactly through a lookup table of every usable
+  level.
 
 Both take ``levels=N`` (a machine that only takes N evenly spaced levels
 ``round(k · g_max / (N - 1))``, k = 0..N-1) and ``clip=True`` (depths beyond the reach are clipped
@@ -33,14 +34,10 @@ import numpy as np
 
 from ..errors import CalibrationError, DepthError
 from . import contrast
-from .levels import (DEPTH_RESOLUTION, allowed_levels, distinct_levels,  # noqa: F401 (re-exported)
-                     gray_dtype, nearest_level)
+from .levels import DEPTH_RESOLUTION, allowed_levels, distinct_levels, gray_dtype, nearest_level  # noqa: F401 (re-exported)
 
-#: The calibrations bundled with the project: the top-level calibrations/ folder of a source
-#: checkout, installed as graylitho_cad/calibrations by pip.
-BUNDLED_DIR = next((d for d in (Path(__file__).resolve().parents[1] / "calibrations",
-                                Path(__file__).resolve().parents[2] / "calibrations")
-                    if d.is_dir()), Path(__file__).resolve().parents[1] / "calibrations")
+#: The calibrations bundled with the package (graylitho_cad/calibrations).
+BUNDLED_DIR = Path(__file__).resolve().parents[1] / "calibrations"
 
 #: File suffixes a calibration name may resolve to, in order of preference.
 CALIBRATION_SUFFIXES = (".yaml", ".yml", ".csv")

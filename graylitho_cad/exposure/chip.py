@@ -34,8 +34,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .levels import gray_dtype
 from ..errors import CalibrationError, CanvasError
+from .levels import gray_dtype
 
 #: The canvas tried first, µm (a Smart Print UV field); grown when the squares do not fit.
 DEFAULT_CANVAS = (960.0, 540.0)

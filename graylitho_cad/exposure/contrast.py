@@ -42,8 +42,8 @@ from typing import Any
 import numpy as np
 
 from ..errors import CalibrationError, InputFileError, shorten
-from .levels import allowed_levels, distinct_levels
 from ..units import parse_length
+from .levels import allowed_levels, distinct_levels
 
 #: Columns a contrast-curve CSV may have. ``gray`` and ``depth_um`` are required.
 CSV_COLUMNS = ("id", "gray", "dose_mj_cm2", "x_um", "y_um", "size_um", "depth_um", "std_um",
@@ -93,7 +93,7 @@ class ContrastCurve:
 
     @classmethod
     def from_points(cls, gray, depth, std=None, *, g_max: int = 255, source: str = "<points>",
-                    metadata: dict | None = None) -> "ContrastCurve":
+                    metadata: dict | None = None) -> ContrastCurve:
         """Build a curve from arrays, validating them like a CSV file."""
         gray_list = np.asarray(gray).tolist()
         depth_list = np.asarray(depth, dtype=np.float64).tolist()

@@ -8,7 +8,8 @@ every pixel to minimise the summed squared error of the predicted depth against 
 
 with the exact gradient ``K^T ⊛ (2 (f(K ⊛ x) − d) · f'(K ⊛ x))`` (the blur by separable or FFT
 convolution, f piecewise linear between levels) by a spectral projected gradient with bounds,
-started from the uncorrected mask's exposure; then each pixel is rounded to the machine level of nearest exposure.
+started from the uncorrected mask's exposure; then each pixel is rounded to the machine level of
+nearest exposure.
 Where the design asks for more than light can give (a sharp step beside unexposed resist: the
 exposure cannot go below 0 around it), the optimum still errs; those pixels are counted.
 
@@ -92,7 +93,7 @@ def _optimise(design: np.ndarray, start: np.ndarray, free: np.ndarray, model: Fo
     history = [value]
     step = 1.0 / max(float(np.max(np.abs(np.clip(x - grad, lo, hi) - x))), 1e-12)
     iterations = 0
-    for iterations in range(1, max_iterations + 1):
+    for iterations in range(1, max_iterations + 1):  # noqa: B007 (the count is reported after)
         direction = np.clip(x - step * grad, lo, hi) - x
         if not np.max(np.abs(direction)) > 1e-9:
             break

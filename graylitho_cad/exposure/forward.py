@@ -195,7 +195,7 @@ class ErrorSums:
             self.max = max(self.max, float(np.max(np.abs(diff))))
         self.off += int(np.count_nonzero(np.abs(diff) > OFF_FRACTION * self.max_depth))
 
-    def merge(self, other: "ErrorSums | None") -> None:
+    def merge(self, other: ErrorSums | None) -> None:
         """Add the sums of another window (None adds nothing)."""
         if other is None:
             return

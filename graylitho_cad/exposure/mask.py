@@ -1,4 +1,5 @@
-"""From heights to the mask: polarity (resist or mold), depth checks, depth -> gray, tone, mirror."""
+"""From heights to the mask: polarity (resist or mold), depth checks, depth -> gray, tone,
+mirror."""
 
 from __future__ import annotations
 
@@ -6,8 +7,8 @@ from typing import Literal
 
 import numpy as np
 
-from .calibration import Calibration
 from ..errors import DepthError
+from .calibration import Calibration
 
 Polarity = Literal["resist", "mold"]
 Tone = Literal["positive", "negative"]

@@ -17,8 +17,16 @@ from __future__ import annotations
 
 import inspect
 
-from ..design.schema import (LENGTH, LENGTH_STRING, REQUIRED, SCHEMA_URL, Key, object_schema,
-                             outside_brackets, parameter_docs)
+from ..design.schema import (
+    LENGTH,
+    LENGTH_STRING,
+    REQUIRED,
+    SCHEMA_URL,
+    Key,
+    object_schema,
+    outside_brackets,
+    parameter_docs,
+)
 
 DESCRIPTIONS = {
     "csv": {

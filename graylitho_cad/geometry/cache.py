@@ -2,14 +2,15 @@
 
 Meshes are stored as uncompressed ``.npz`` files named by the sha256 of what determines them:
 the shape (type and parameters, with the placement of its members for booleans), the
-tessellation tolerance, the package version and :data:`MESHING_REVISION`. The folder is ``$GRAYLITHO_CACHE`` if set
-(``off`` disables the cache), else ``$XDG_CACHE_HOME/graylitho-cad`` or
+tessellation tolerance, the package version and :data:`MESHING_REVISION`. The folder is
+``$GRAYLITHO_CACHE`` if set (``off`` disables the cache), else ``$XDG_CACHE_HOME/graylitho-cad`` or
 ``~/.cache/graylitho-cad``. A loaded mesh is bit-identical to the one that was stored, so the
 cache never changes an output; deleting the folder is always safe.
 """
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import hashlib
 import json
@@ -166,10 +167,8 @@ def store_mesh(key: str, mesh: TriMesh) -> None:
         pass
     finally:
         if tmp is not None:
-            try:
+            with contextlib.suppress(OSError):
                 tmp.unlink(missing_ok=True)
-            except OSError:
-                pass
 
 
 _cleaned: set = set()

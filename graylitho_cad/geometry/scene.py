@@ -272,16 +272,19 @@ def evaluate_boolean(kind: str, operands: list[list[Placement]], *, label: str,
         return parts[0] if len(parts) == 1 else \
             manifold3d.Manifold.batch_boolean(parts, manifold3d.OpType.Add)
 
-    solids = [solid(group) for group in operands]
-    if box is not None:
-        top = max((p.top() for group in operands for p in group), default=0.0)
-        clip = manifold3d.Manifold.cube([box[2] - box[0], box[3] - box[1], top + 2.0]) \
-            .translate([box[0], box[1], -1.0])
-        solids[0] = solids[0] ^ clip
-    result = solids[0]
-    for other in solids[1:]:
-        result = result - other if kind == "difference" else result ^ other
-    return from_manifold(result)
+    try:
+        solids = [solid(group) for group in operands]
+        if box is not None:
+            top = max((p.top() for group in operands for p in group), default=0.0)
+            clip = manifold3d.Manifold.cube([box[2] - box[0], box[3] - box[1], top + 2.0]) \
+                .translate([box[0], box[1], -1.0])
+            solids[0] = solids[0] ^ clip
+        result = solids[0]
+        for other in solids[1:]:
+            result = result - other if kind == "difference" else result ^ other
+        return from_manifold(result)
+    except getattr(manifold3d, "ManifoldError", ()) as error:  # manifold3d 4 raises, 3.x did not
+        raise ShapeError(f"{label}: the {kind} failed in manifold3d ({error})") from None
 
 
 class RegionalBoolean:

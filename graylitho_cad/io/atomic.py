@@ -60,7 +60,8 @@ def write_bytes(path: str | os.PathLike, data: bytes, *, force: bool) -> Path:
 
 #: Temporary files of this package: ``.NAME.PID.XXXXXXXX.part``, ``.STEM.PID.XXXXXXXX.part.SUFFIX``
 #: and ``.KEY.PID.part.npz`` (the tessellation cache).
-PART_NAME = re.compile(r"^\.(?P<stem>.+)\.(?P<pid>\d+)(?:\.[A-Za-z0-9_]+)?\.part(?:\.[A-Za-z0-9]+)?$")
+PART_NAME = re.compile(r"^\.(?P<stem>.+)\.(?P<pid>\d+)(?:\.[A-Za-z0-9_]+)?"
+                       r"\.part(?:\.[A-Za-z0-9]+)?$")
 
 
 def pid_alive(pid: int) -> bool:

@@ -18,6 +18,7 @@ run that writes the same outputs (:func:`~graylitho_cad.io.atomic.remove_stale_p
 
 from __future__ import annotations
 
+import contextlib
 import os
 import tempfile
 from pathlib import Path
@@ -100,10 +101,8 @@ class OutputSet:
     def discard(self) -> None:
         """Remove every temporary not yet committed."""
         for part in self.parts.values():
-            try:
+            with contextlib.suppress(OSError):
                 part.unlink(missing_ok=True)
-            except OSError:
-                pass
         self.parts.clear()
 
 

@@ -7,8 +7,8 @@ with a font that has µ (DejaVu Sans, found with ``fc-match``); without one, len
 
 from __future__ import annotations
 
-import io as _io
 import functools
+import io as _io
 import math
 import os
 import subprocess
@@ -35,7 +35,7 @@ COLOURS = np.array([(68, 1, 84), (59, 82, 139), (33, 145, 140), (94, 201, 98), (
                    dtype=np.float64)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def font_path() -> str | None:
     """A TrueType font file with the µ sign (DejaVu Sans preferred), or None."""
     candidates = []

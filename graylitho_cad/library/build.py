@@ -7,11 +7,9 @@ from .registry import lookup
 
 
 def build_part(node: Shape):
-    """The build123d part of ``node``: its shape built at the origin, turned and moved into place."""
+    """The build123d part of ``node``: its shape built at the origin, turned and moved into
+    place."""
     from build123d import Location
 
-    if node.type == "part":
-        part = node.params.part
-    else:
-        part = lookup(node.type).build(**dict(node.params))
+    part = node.params.part if node.type == "part" else lookup(node.type).build(**dict(node.params))
     return Location((node.at[0], node.at[1], node.z), (0, 0, 1), node.rotate) * part

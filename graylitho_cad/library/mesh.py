@@ -133,8 +133,16 @@ def to_manifold(mesh: TriMesh, *, label: str = "mesh"):
     """The manifold3d ``Manifold`` of a closed mesh; an open or self-touching mesh is an error."""
     import manifold3d
 
-    manifold = manifold3d.Manifold(manifold3d.Mesh64(
-        vert_properties=mesh.vertices, tri_verts=mesh.triangles.astype(np.uint32)))
+    # manifold3d 3.x returns a status; 4.x raises ManifoldError("Not manifold") instead. Both
+    # become the same message, the status named as 3.x names it ("NotManifold").
+    mesh64 = manifold3d.Mesh64(vert_properties=mesh.vertices,
+                               tri_verts=mesh.triangles.astype(np.uint32))
+    try:
+        manifold = manifold3d.Manifold(mesh64)
+    except getattr(manifold3d, "ManifoldError", ()) as error:
+        status = "".join(word[:1].upper() + word[1:] for word in str(error).split()) or "Error"
+        raise ShapeError(f"{label}: the tessellated solid is not a closed manifold "
+                         f"({status})") from None
     status = manifold.status()
     if status != manifold3d.Error.NoError:
         raise ShapeError(f"{label}: the tessellated solid is not a closed manifold ({status.name})")

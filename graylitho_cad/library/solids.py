@@ -80,7 +80,8 @@ def _check_cone(p: Params) -> str | None:
 
 @shape(check=_check_cone)
 def cone(*, radius: Length, height: Length, top_radius: Length0 = 0.0) -> Part:
-    """Right circular cone, or frustum when top_radius > 0: linear from height at top_radius to 0 at radius.
+    """Right circular cone, or frustum when top_radius > 0: linear from height at top_radius to 0
+    at radius.
 
     radius : float, > 0
         Base radius, µm.

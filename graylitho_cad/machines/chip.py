@@ -108,7 +108,7 @@ def write_machine_chips(chips: list[Chip], profile: MachineProfile, out, *, mani
     from .preflight import check_limits
 
     paths = chip_paths(out, len(chips), manifest=manifest, preview=preview)
-    for k, (chip, files) in enumerate(zip(chips, paths), start=1):
+    for chip, files in zip(chips, paths):
         rows, cols = chip.image.shape
         lit = chip.image[chip.image > 0]
         check_limits(profile, what=files["tif"].name, rows=rows, cols=cols, pixel=chip.pixel,

@@ -35,11 +35,8 @@ from typing import Any
 
 from ..errors import GrayLithoError, MachineError
 
-#: The bundled profiles: the top-level machines/ folder of a source checkout, installed as
-#: graylitho_cad/machines/profiles by pip.
-BUNDLED_DIR = next((d for d in (Path(__file__).resolve().parent / "profiles",
-                                Path(__file__).resolve().parents[2] / "machines")
-                    if d.is_dir()), Path(__file__).resolve().parent / "profiles")
+#: The bundled profiles (graylitho_cad/machines/profiles).
+BUNDLED_DIR = Path(__file__).resolve().parent / "profiles"
 
 #: Keys of a profile that are plain text, not measured values.
 TEXT_KEYS = ("name", "description", "kind", "objective", "notes", "template")

@@ -5,8 +5,17 @@ mask, depth map, preview and sidecar; :mod:`.plan_sweep` lays out a sweep's cell
 :mod:`.render_sweep` renders and writes the chip.
 """
 
-from .render_recipe import (Rendering, check_outputs, prepare, render, render_prepared,
-                            render_tiled, sidecar_path, streams, write_outputs)
+from .render_recipe import (
+                            Rendering,
+                            check_outputs,
+                            prepare,
+                            render,
+                            render_prepared,
+                            render_tiled,
+                            sidecar_path,
+                            streams,
+                            write_outputs,
+)
 
 __all__ = ["Rendering", "check_outputs", "prepare", "render", "render_prepared", "render_tiled",
            "sidecar_path", "streams", "write_outputs"]

@@ -1,5 +1,6 @@
 """Planning a sweep: its cells placed on the canvas, their footprints measured, labels laid out,
-every check run; nothing is rasterized or written (the schema is in :mod:`graylitho_cad.design.sweep`).
+every check run; nothing is rasterized or written (the schema is in
+:mod:`graylitho_cad.design.sweep`).
 """
 
 from __future__ import annotations
@@ -15,8 +16,16 @@ from ..design import labels as labels_module
 from ..design.budget import check_cells, check_shapes_budget
 from ..design.labels import Box
 from ..design.recipe import LineDict
-from ..design.sweep import (DEFAULT_STROKE, Cell, Sweep, _cell_shapes, _clean, _describe_values,
-                            auto_columns, combinations)
+from ..design.sweep import (
+    DEFAULT_STROKE,
+    Cell,
+    Sweep,
+    _cell_shapes,
+    _clean,
+    _describe_values,
+    auto_columns,
+    combinations,
+)
 from ..errors import CanvasError, GrayLithoError, SweepError
 from ..exposure.calibration import Calibration, load_calibration
 from ..exposure.mask import check_heights

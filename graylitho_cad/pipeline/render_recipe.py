@@ -11,17 +11,17 @@ from pathlib import Path
 
 import numpy as np
 
-from ..exposure.calibration import Calibration, gray_dtype, load_calibration
-from ..errors import CalibrationError, CanvasError, UsageError
-from ..exposure.forward import ErrorSums, ForwardModel, depth_error
-from ..exposure.psf import parse_psf
-from ..exposure.mask import check_heights, depth_from_heights, gray_from_depth, mirrored
 from ..design.budget import check_shapes_budget, check_tile
 from ..design.canvas import Canvas
-from ..raster.zbuffer import Plan, Window, block_mean
 from ..design.recipe import Recipe
+from ..errors import CalibrationError, CanvasError, UsageError
+from ..exposure.calibration import Calibration, gray_dtype, load_calibration
+from ..exposure.forward import ErrorSums, ForwardModel, depth_error
+from ..exposure.mask import check_heights, depth_from_heights, gray_from_depth, mirrored
+from ..exposure.psf import parse_psf
 from ..geometry.scene import Scene
 from ..raster.tiles import Progress, map_windows, tile_windows
+from ..raster.zbuffer import Plan, Window, block_mean
 
 
 @dataclass
@@ -414,11 +414,11 @@ def write_outputs(rendering: Rendering, mask: str | Path, *, depth=None, preview
     """Write the mask (mirrored as the recipe asks), its sidecar JSON and, if asked, the depth
     map and the predicted depth (float32 µm, before mirroring) and a PNG preview. Return the
     sidecar's content."""
+    from ..io.commit import OutputSet
     from ..io.mask_file import write_mask
     from ..io.preview import write_preview
     from ..io.sidecar import write_sidecar
     from ..io.tiff import write_tiff
-    from ..io.commit import OutputSet
     check_outputs(mask, depth=depth, preview=preview, predicted=predicted, force=force)
     if predicted and rendering.predicted is None:
         raise UsageError("write_outputs: this rendering kept no predicted depth; render with "

@@ -14,7 +14,6 @@ import numpy as np
 
 from ..design.canvas import Grid
 
-
 #: Sub-pixel phases closer than 1/PHASE_QUANTUM of a sample are one phase.
 PHASE_QUANTUM = 1 << 24
 #: Patches of instanced meshes are kept for reuse across windows up to this many bytes.
@@ -37,9 +36,9 @@ def _patch(vertices, triangles, c, s, tz, f, g, step, i0, j0, rows, cols, out, r
     """Z-buffer of one mesh, turned by (c, s) and lifted by tz, into local samples.
 
     Local sample (i, j) lies at x = (j + 0.5 − f)·step, y = −(i + 0.5 − g)·step; samples
-    i0..i0+rows-1, j0..j0+cols-1 are raised in ``out[r0 + i − i0, c0 + j − j0]``. Vertices are mapped into sample space, where sample (i, j) is the
-    lattice point (j, i), so each value depends only on (i, j), never on the window: any split
-    of the canvas gives the same numbers.
+    i0..i0+rows-1, j0..j0+cols-1 are raised in ``out[r0 + i − i0, c0 + j − j0]``. Vertices are
+    mapped into sample space, where sample (i, j) is the lattice point (j, i), so each value
+    depends only on (i, j), never on the window: any split of the canvas gives the same numbers.
     """
     n = vertices.shape[0]
     pts = np.empty((n, 3))  # (j, i, z) side by side: one cache line per vertex
@@ -213,8 +212,9 @@ class Plan:
             self.groups[index].raise_window(window, out, bool(self._cached[index]))
         if self.regional:
             g = self.grid
-            box = np.array([[g.x0 + window.c0 * g.step, g.y_top - (window.r0 + window.rows) * g.step],
-                            [g.x0 + (window.c0 + window.cols) * g.step, g.y_top - window.r0 * g.step]])
+            box = np.array(
+                [[g.x0 + window.c0 * g.step, g.y_top - (window.r0 + window.rows) * g.step],
+                 [g.x0 + (window.c0 + window.cols) * g.step, g.y_top - window.r0 * g.step]])
             for placement in self.regional:
                 for mesh in placement.meshes_for(box):
                     for group in groups_of(mesh, placement.transforms, g):
