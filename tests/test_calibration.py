@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import re
 import shutil
 
 import numpy as np
@@ -453,7 +454,13 @@ def test_bundled_yaml_is_the_fit_of_the_bundled_csv():
     csv = BUNDLED_DIR / "illustrative-thick-positive.csv"
     stored = (BUNDLED_DIR / "illustrative-thick-positive.yaml").read_text(encoding="utf-8")
     fit = fit_curve(read_curve(csv), name="illustrative-thick-positive")
-    assert contrast.dump_fit(fit) == stored
+    refit = contrast.dump_fit(fit)
+    # The text is the same but for the last digits a scipy release may move in the fitted
+    # numbers (1e-12 relative); the structure and every other value are exact.
+    number = re.compile(r"-?\d+\.\d+(?:e[-+]?\d+)?")
+    assert number.sub("#", refit) == number.sub("#", stored)
+    assert np.allclose([float(x) for x in number.findall(refit)],
+                       [float(x) for x in number.findall(stored)], rtol=1e-10, atol=0)
     assert "ILLUSTRATIVE, NOT MEASURED" in stored
 
 

@@ -45,6 +45,11 @@ def test_the_package_under_test_is_the_installed_one():
         "`python3 -P -m pytest` after `pip install .` so that they test what users install")
     assert Path(metadata.distribution("graylitho-cad").locate_file(
         "graylitho_cad")).resolve() == INSTALLED
+    # The commands the tests start import the same copy.
+    code = "import graylitho_cad; print(graylitho_cad.__file__)"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          cwd=REPO, timeout=60)
+    assert Path(done.stdout.strip()).resolve().parent == INSTALLED, done.stderr
 
 
 def test_every_file_of_the_source_tree_is_installed():
