@@ -307,3 +307,20 @@ def test_imports_build_as_build123d_solids(tmp_path):
     assert part.volume == pytest.approx(240.0)
     box = part.bounding_box()
     assert pytest.approx((-4, -1, 3, 7)) == (box.min.X, box.min.Y, box.min.Z, box.max.Z)
+
+
+def test_a_step_file_changed_after_hashing_is_imported_as_hashed(tmp_path, monkeypatch):
+    """The solids come from the bytes whose sha256 the recipe records, never from a second read
+    of the disk: B written over A after validation still renders A (under A's key)."""
+    from build123d import Align, Box, Unit, export_step
+
+    monkeypatch.setenv("GRAYLITHO_CACHE", "off")
+    step = tmp_path / "part.step"
+    export_step(Box(10, 6, 4, align=(Align.MIN,) * 3), step, unit=Unit.MC)
+    digest_a = __import__("hashlib").sha256(step.read_bytes()).hexdigest()
+    recipe = Recipe.create(size=(W, H), pixel=PIXEL, max_depth=D, polarity="mold",
+                           shapes=[{"type": "step", "file": str(step), "at": [30, 20]}])
+    export_step(Box(20, 16, 8, align=(Align.MIN,) * 3), step, unit=Unit.MC)  # B over A
+    depth = render(recipe).depth
+    assert depth.max() == pytest.approx(4.0) and (depth > 0).sum() == 20 * 12  # A: 10 x 6 x 4
+    assert recipe.resolved()["shapes"][0]["sha256"] == digest_a

@@ -207,13 +207,20 @@ def mesh(*, file: FilePath, scale: Factor = 1.0, sha256: Digest = None) -> Part:
 
 def _read_step(file: File, digest: str):
     """The solids of a STEP file, in µm (OCCT converts the file's length unit to mm)."""
+    import tempfile
+
     from build123d import import_step
 
-    _file_bytes(file, digest)  # checks the content is still what was validated
-    try:
-        part = import_step(str(file.absolute))
-    except Exception as error:  # OCP reports a malformed file in several ways
-        raise ShapeError(f"cannot read the STEP file {file}: {error}") from None
+    # OCCT reads a path, not bytes: the bytes that were hashed are copied to a private file and
+    # that copy is imported, so the solids always belong to ``digest`` whatever happens on disk.
+    data = _file_bytes(file, digest)
+    with tempfile.TemporaryDirectory(prefix="graylitho-step-") as folder:
+        copy = Path(folder) / "part.step"
+        copy.write_bytes(data)
+        try:
+            part = import_step(str(copy))
+        except Exception as error:  # OCP reports a malformed file in several ways
+            raise ShapeError(f"cannot read the STEP file {file}: {error}") from None
     solids = part.solids()
     if not solids:
         raise ShapeError(f"the STEP file {file} holds no solid")
