@@ -598,3 +598,151 @@ def test_curves_with_absurd_depths_or_spreads_are_refused(tmp_path, capsys, row,
     assert main(["calibrate", str(curve), "-o", str(tmp_path / "fit.yaml")]) == 2
     err = capsys.readouterr().err
     assert re.fullmatch(rf"graylitho: error: {re.escape(str(curve))} {message}\n", err), err
+
+
+# ------------------------------------------------------------------- exposure fields, one commit
+
+FIELD_MACHINE = """\
+name: small-dmd
+frame: {value: [64, 48], source: "test frame"}
+objectives: {x20: {value: 0.5, source: "test objective"}}
+bits: {value: 8, source: "test"}
+formats: {value: [tiff], source: "test"}
+"""
+FIELDS_A = """\
+canvas: {size: [70, 50], pixel: 0.5}
+max_depth: 10
+polarity: mold
+machine: small-dmd.yaml
+fields: {overlap: 4}
+shapes:
+  - {type: ramp, at: [30, 25], size: [50, 30], height: 10}
+  - {type: cone, at: [60, 40], radius: 6, height: 9}
+"""
+#: Only the left-hand fields are lit: the right-hand ones are black and not written.
+FIELDS_B = FIELDS_A.replace("at: [30, 25], size: [50, 30]", "at: [8, 25], size: [10, 30]") \
+    .replace("  - {type: cone, at: [60, 40], radius: 6, height: 9}\n", "")
+
+
+def _field_names(folder: Path) -> set[str]:
+    return {p.name for p in folder.iterdir() if re.fullmatch(r"die_r\d\d_c\d\d\.tif", p.name)}
+
+
+def _fields_consistent(folder: Path) -> str | None:
+    """None when the sidecar (if any) describes exactly the field files and manifest on disk."""
+    side = folder / "die.json"
+    if not side.exists():
+        return None
+    fields = json.loads(side.read_text())["fields"]
+    if fields["sha256"] != file_sha256(folder / "die.fields.csv"):
+        return "the manifest is not the sidecar's"
+    listed = {f["file"]: f["sha256"] for f in fields["files"]}
+    if set(listed) != _field_names(folder):
+        return f"field files {sorted(_field_names(folder))} but the sidecar lists {sorted(listed)}"
+    for name, digest in listed.items():
+        if file_sha256(folder / name) != digest:
+            return f"{name} is not the sidecar's"
+    return None
+
+
+def test_every_interruption_of_a_fields_commit_leaves_a_consistent_set(tmp_path, monkeypatch):
+    (tmp_path / "small-dmd.yaml").write_text(FIELD_MACHINE)
+    recipe_a, recipe_b = write(tmp_path, FIELDS_A, "a.yaml"), write(tmp_path, FIELDS_B, "b.yaml")
+    mask = tmp_path / "die.tif"
+    assert render(recipe_a, mask) == 0
+    old = {p: p.read_bytes() for p in tmp_path.iterdir() if p.name.startswith("die")}
+    real = os.replace
+    for fail_at in range(12):
+        calls = []
+
+        def flaky(src, dst, _calls=calls, _fail_at=fail_at):
+            if Path(dst).parent == tmp_path and ".part" not in Path(dst).name:
+                _calls.append(dst)
+                if len(_calls) > _fail_at:
+                    raise OSError(28, "No space left on device", str(dst))
+            return real(src, dst)
+
+        for path in tmp_path.iterdir():
+            if path.name.startswith("die"):
+                path.unlink()
+        for path, data in old.items():
+            path.write_bytes(data)
+        monkeypatch.setattr("graylitho_cad.io.commit.os.replace", flaky)
+        code = render(recipe_b, mask)
+        monkeypatch.setattr("graylitho_cad.io.commit.os.replace", real)
+        assert _fields_consistent(tmp_path) is None, (fail_at, _fields_consistent(tmp_path))
+        assert parts(tmp_path) == []
+        if code == 0:
+            break
+    assert code == 0 and fail_at > 1  # the commit was interrupted at each of its renames
+    assert json.loads((tmp_path / "die.json").read_text())["recipe_file"] == "b.yaml"
+
+
+def test_fields_no_longer_written_are_removed(tmp_path):
+    """A re-render whose right-hand fields are now black leaves no old file under their names
+    (the sidecar lists them as skipped)."""
+    (tmp_path / "small-dmd.yaml").write_text(FIELD_MACHINE)
+    mask = tmp_path / "die.tif"
+    assert render(write(tmp_path, FIELDS_A, "a.yaml"), mask) == 0
+    before = _field_names(tmp_path)
+    assert render(write(tmp_path, FIELDS_B, "b.yaml"), mask) == 0
+    side = json.loads((tmp_path / "die.json").read_text())["fields"]
+    assert side["skipped_black"] and set(side["skipped_black"]) & before
+    assert _field_names(tmp_path) == {f["file"] for f in side["files"]}
+    assert _fields_consistent(tmp_path) is None
+
+
+def test_kills_during_a_fields_render_leave_a_consistent_set(tmp_path):
+    (tmp_path / "small-dmd.yaml").write_text(FIELD_MACHINE)
+    recipe_a, recipe_b = write(tmp_path, FIELDS_A, "a.yaml"), write(tmp_path, FIELDS_B, "b.yaml")
+    mask = tmp_path / "die.tif"
+    env = {**os.environ, "GRAYLITHO_CACHE": "off"}
+    cmd = [sys.executable, "-m", "graylitho_cad.cli", "render", "-q", "--force", "-o", str(mask)]
+    assert render(recipe_a, mask) == 0
+    for kill in range(6):
+        child = subprocess.Popen([*cmd, str(recipe_b if kill % 2 else recipe_a)], env=env,
+                                 stderr=subprocess.DEVNULL)
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and child.poll() is None and not parts(tmp_path):
+            time.sleep(0.001)
+        time.sleep(0.002 * kill)
+        child.send_signal(signal.SIGKILL)
+        child.wait()
+        assert _fields_consistent(tmp_path) is None, (kill, _fields_consistent(tmp_path))
+    assert render(recipe_a, mask) == 0 and parts(tmp_path) == []
+    assert _fields_consistent(tmp_path) is None
+
+
+def test_two_writers_commit_one_after_the_other(tmp_path, monkeypatch):
+    """Two sets written to the same names at once: the commits are serialized by the folder's
+    lock, so the mask and its sidecar always come from the same writer."""
+    import threading
+
+    from graylitho_cad.io.commit import OutputSet
+
+    real = os.replace
+
+    def slow(src, dst):
+        time.sleep(0.1)
+        return real(src, dst)
+
+    monkeypatch.setattr("graylitho_cad.io.commit.os.replace", slow)
+    mask, side, depth = tmp_path / "m.tif", tmp_path / "m.json", tmp_path / "d.tif"
+
+    def writer(tag: str, with_depth: bool, delay: float):
+        time.sleep(delay)
+        with OutputSet(mask, sidecar=side, others=[depth if with_depth else None],
+                       force=True) as out:
+            out.part(mask).write_text(tag)
+            if with_depth:
+                out.part(depth).write_text(tag)
+            out.part(side).write_text(tag)
+
+    threads = [threading.Thread(target=writer, args=("A", True, 0.0)),
+               threading.Thread(target=writer, args=("B", False, 0.05))]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    assert mask.read_text() == side.read_text()
+    assert parts(tmp_path) == []

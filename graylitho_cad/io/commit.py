@@ -5,10 +5,14 @@ Each file is first written in full to a temporary beside it (``.STEM.PID.XXXXXXX
 Only when all are written are they put in place:
 
 1. the old sidecar is removed (from here on, what stands is described by no sidecar);
-2. the old companions (depth map, preview, manifest) that are replaced are removed;
+2. the old companions (depth map, preview, manifest) that are replaced are removed, and so are
+   the old files the new set no longer has (``removed``: exposure fields now black);
 3. the mask is renamed over the old one (atomic: a whole mask is always there);
 4. the new companions are renamed into place;
 5. the new sidecar is renamed into place.
+
+The commit holds an advisory lock (``fcntl.flock``) on the folder the mask is written in, so two
+processes writing the same outputs at once commit one after the other: the last set wins whole.
 
 An interruption at any point leaves the old set, the new set, or a mask with a subset of its own
 companions and no sidecar: never a sidecar or depth map beside a mask it does not describe, and
@@ -19,6 +23,7 @@ run that writes the same outputs (:func:`~graylitho_cad.io.atomic.remove_stale_p
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import os
 import tempfile
 from pathlib import Path
@@ -39,19 +44,26 @@ class OutputSet:
     sidecar : path
         The provenance JSON, put in place last.
     others : paths
-        The companions (depth map, preview, manifest); None entries are skipped.
+        The companions (depth map, preview, manifest, field files); None entries are skipped.
+    removed : paths
+        Files of an older set that the new one no longer has: removed (if they exist) when the
+        set is committed, after the old sidecar.
     force : bool
         Overwrite existing files.
     """
 
-    def __init__(self, mask, *, sidecar, others=(), force: bool = False):
+    def __init__(self, mask, *, sidecar, others=(), removed=(), force: bool = False):
         self.mask = Path(mask)
         self.sidecar = Path(sidecar)
         self.others = [Path(p) for p in others if p]
+        self.removed = [Path(p) for p in removed if p]
         self.force = force
         self.parts: dict[Path, Path] = {}
+        folders: dict[Path, list[str]] = {}
         for path in (self.mask, self.sidecar, *self.others):
-            remove_stale_parts(path.parent, names=[path.name])
+            folders.setdefault(path.parent, []).append(path.name)
+        for folder, names in folders.items():
+            remove_stale_parts(folder, names=names)
 
     def part(self, path) -> Path:
         """The temporary file that holds the new content of ``path`` (made on first call)."""
@@ -84,14 +96,18 @@ class OutputSet:
 
     def commit(self) -> None:
         """Put every written part in place, in the order described in the module docstring."""
-        for path in self.parts:
+        with folder_lock(self.mask.parent):
+            self._commit()
+
+    def _commit(self) -> None:
+        for path in [*self.parts, *(p for p in self.removed if p.is_symlink() or p.exists())]:
             check_writable(path, force=self.force)
         for part in self.parts.values():
             os.chmod(part, 0o644)
         companions = [p for p in self.others if p in self.parts]
         if self.sidecar in self.parts:
             _remove(self.sidecar)
-        for path in companions:
+        for path in [*companions, *(p for p in self.removed if p not in self.parts)]:
             _remove(path)
         for path in [self.mask, *companions, self.sidecar]:
             if path in self.parts:
@@ -108,5 +124,21 @@ class OutputSet:
 
 def _remove(path: Path) -> None:
     """Remove a file that is about to be replaced (a symbolic link itself, not its target)."""
-    if path.is_symlink() or path.exists():
-        path.unlink()
+    path.unlink(missing_ok=True)
+
+
+@contextlib.contextmanager
+def folder_lock(folder: Path):
+    """Hold an exclusive advisory lock on ``folder`` (``flock`` on the folder itself, so no lock
+    file is left beside the outputs); where the file system has none, go on unlocked."""
+    try:
+        fd = os.open(folder, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
+    except OSError:
+        yield  # the commit itself reports a missing or unreadable folder
+        return
+    try:
+        with contextlib.suppress(OSError):
+            fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)  # closing releases the lock

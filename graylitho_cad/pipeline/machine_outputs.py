@@ -98,9 +98,12 @@ def preflight(recipe, gray: np.ndarray, mask, profile: MachineProfile,
 def write_fields(rendering, mask, profile: MachineProfile, grid: FieldGrid, *, depth=None,
                  preview=None, force: bool = False) -> dict:
     """Split the rendering into exposure fields and write them, the manifest and the sidecar
-    (and the whole design's depth map and preview, if asked). Returns the sidecar's content."""
+    (and the whole design's depth map and preview, if asked) as one
+    :class:`~graylitho_cad.io.commit.OutputSet`: the manifest stands for the mask, the field
+    files are its companions, and field files of an older set that this one does not write
+    (fields now black, or beyond a smaller grid) are removed. Returns the sidecar's content."""
     from ..exposure.mask import mirrored
-    from ..io.atomic import write_bytes
+    from ..io.commit import OutputSet
     from ..io.mask_file import write_mask
     from ..io.sidecar import file_sha256, write_sidecar
     from ..io.tiff import write_tiff
@@ -116,39 +119,56 @@ def write_fields(rendering, mask, profile: MachineProfile, grid: FieldGrid, *, d
                      cols=grid.frame[1], pixel=pixel, bits=8 * rendering.gray.itemsize,
                      gray_low=min(lows))
     _, manifest = field_paths(mask, grid)
-    written = []
-    for f in fields:
-        if f.black:
-            continue
-        path = mask.with_name(f.name(mask.stem, mask.suffix))
-        write_mask(path, mirrored(f.gray, recipe.mirror), pixel=pixel, force=force)
-        written.append((f, path))
-    write_bytes(manifest, manifest_text(fields, stem=mask.stem, suffix=mask.suffix).encode(),
-                force=force)
-    if depth:
-        write_tiff(depth, rendering.depth.astype(np.float32), pixel=pixel, force=force)
-    if preview:
-        _preview(rendering, preview, force=force)
-    payload = sidecar_payload(recipe, rendering.scene, calibration, manifest,
-                              gray_range=(int(rendering.gray.min()), int(rendering.gray.max())),
-                              depth=depth, preview=preview, warnings=rendering.warnings)
-    rows, cols = rendering.gray.shape
-    payload["image"] = {
-        "file": None, "rows": rows, "cols": cols, "bits": recipe.bits, "pixel_um": pixel,
-        "gray_min": int(rendering.gray.min()), "gray_max": int(rendering.gray.max()),
-        "layout": f"{grid.counts[0]} x {grid.counts[1]} exposure fields of "
-                  f"{grid.frame[1]} x {grid.frame[0]} px"}
-    payload["fields"] = {
-        "manifest": manifest.name, "sha256": file_sha256(manifest),
-        "rows": grid.counts[0], "cols": grid.counts[1],
-        "frame_px": [grid.frame[1], grid.frame[0]], "overlap_um": grid.overlap * pixel,
-        "blend": (recipe.fields or {}).get("blend", "linear"),
-        "files": [{"file": p.name, "row": f.row, "col": f.col, "x": f.x, "y": f.y,
-                   "sha256": file_sha256(p)} for f, p in written],
-        "skipped_black": [f.name(mask.stem, mask.suffix) for f in fields if f.black]}
-    payload["machine"] = profile.describe()
-    write_sidecar(sidecar_path(mask), payload, force=force)
+    written = [(f, mask.with_name(f.name(mask.stem, mask.suffix))) for f in fields
+               if not f.black]
+    kept = {p for _, p in written}
+    stale = [p for p in _field_files_on_disk(mask) if p not in kept]
+    with OutputSet(manifest, sidecar=sidecar_path(mask), others=[*kept, depth, preview],
+                   removed=stale, force=force) as out:
+        for f, path in written:
+            write_mask(out.part(path), mirrored(f.gray, recipe.mirror), pixel=pixel, force=True,
+                       name=path.stem)
+        out.part(manifest).write_bytes(
+            manifest_text(fields, stem=mask.stem, suffix=mask.suffix).encode())
+        if depth:
+            write_tiff(out.part(depth), rendering.depth.astype(np.float32), pixel=pixel,
+                       force=True)
+        if preview:
+            _preview(rendering, out.part(preview), force=True)
+        payload = sidecar_payload(recipe, rendering.scene, calibration, manifest,
+                                  gray_range=(int(rendering.gray.min()),
+                                              int(rendering.gray.max())),
+                                  depth=depth, preview=preview, warnings=rendering.warnings,
+                                  hashed=out.part(manifest))
+        rows, cols = rendering.gray.shape
+        payload["image"] = {
+            "file": None, "rows": rows, "cols": cols, "bits": recipe.bits, "pixel_um": pixel,
+            "gray_min": int(rendering.gray.min()), "gray_max": int(rendering.gray.max()),
+            "layout": f"{grid.counts[0]} x {grid.counts[1]} exposure fields of "
+                      f"{grid.frame[1]} x {grid.frame[0]} px"}
+        payload["fields"] = {
+            "manifest": manifest.name, "sha256": file_sha256(out.part(manifest)),
+            "rows": grid.counts[0], "cols": grid.counts[1],
+            "frame_px": [grid.frame[1], grid.frame[0]], "overlap_um": grid.overlap * pixel,
+            "blend": (recipe.fields or {}).get("blend", "linear"),
+            "files": [{"file": p.name, "row": f.row, "col": f.col, "x": f.x, "y": f.y,
+                       "sha256": file_sha256(out.part(p))} for f, p in written],
+            "skipped_black": [f.name(mask.stem, mask.suffix) for f in fields if f.black]}
+        payload["machine"] = profile.describe()
+        write_sidecar(out.part(sidecar_path(mask)), payload, force=True)
     return payload
+
+
+def _field_files_on_disk(mask: Path) -> list[Path]:
+    """The files beside ``mask`` named like its exposure fields (``STEM_rRR_cCC.EXT``)."""
+    import re
+
+    pattern = re.compile(rf"{re.escape(mask.stem)}_r\d{{2,}}_c\d{{2,}}{re.escape(mask.suffix)}")
+    try:
+        names = sorted(os.listdir(mask.parent))
+    except OSError:
+        return []
+    return [mask.with_name(n) for n in names if pattern.fullmatch(n)]
 
 
 def _preview(rendering, preview, *, force: bool) -> None:
