@@ -746,3 +746,46 @@ def test_two_writers_commit_one_after_the_other(tmp_path, monkeypatch):
         thread.join()
     assert mask.read_text() == side.read_text()
     assert parts(tmp_path) == []
+
+
+# ------------------------------------------------------------------ curves and kernels, finite
+
+
+def test_a_poly_calibration_of_absurd_coefficients_is_refused(tmp_path, capsys):
+    """Coefficients of 1e308 overflow to a meaningless curve: refused, not rendered gray."""
+    text = (CALIBRATIONS / "illustrative-thick-positive.yaml").read_text()
+    text = re.sub(r"coefficients: \[.*\]", "coefficients: [0.0, 1e308, 1.5e308, 1.7e308, 1.7e308]",
+                  text)
+    (tmp_path / "big.yaml").write_text(text)
+    recipe = write(tmp_path, CONE.replace("max_depth: 15\n", "max_depth: 15\ncalibration: "
+                                                              "big.yaml\n"))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no overflow warning on the way
+        assert render(recipe, tmp_path / "m.tif") == 2
+    err = capsys.readouterr().err
+    assert re.fullmatch(r"graylitho: error: .*recipe.yaml, line 3: calibration: .*big.yaml: the "
+                        r"poly curve reaches 1.7e\+308 µm, beyond 10000 µm \(or is not a finite "
+                        r"number\); check its parameters\n", err), err
+    assert not (tmp_path / "m.tif").exists()
+
+
+def test_psf_weights_that_overflow_are_refused(tmp_path, capsys):
+    recipe = write(tmp_path, CONE.replace("max_depth: 15\n", "max_depth: 15\npsf: {kind: sum, "
+                                          "terms: [{weight: 1e308, kind: gaussian, sigma: 1}, "
+                                          "{weight: 1e308, kind: gaussian, sigma: 2}]}\n"))
+    assert render(recipe, tmp_path / "m.tif") == 2
+    assert capsys.readouterr().err.endswith(
+        "recipe.yaml, line 3: psf: the weights of the terms must add up to a finite number "
+        "(they are relative: 0.7 and 0.3, or 7 and 3)\n")
+    assert not (tmp_path / "m.tif").exists()
+
+
+def test_a_kernel_that_is_not_a_finite_spread_is_refused():
+    from graylitho_cad.errors import CalibrationError
+    from graylitho_cad.exposure.psf import PSF
+
+    bad = PSF("sum", terms=((1e308, PSF("gaussian", sigma=1.0)), (1e308, PSF("lorentzian",
+                                                                                gamma=1.0,
+                                                                                radius=3.0))))
+    with pytest.raises(CalibrationError, match=r"is not a finite spread that sums to 1"):
+        bad.kernel(0.5)

@@ -861,12 +861,19 @@ def fit_from_dict(data: dict, *, where: str) -> CurveFit:
                    name=str(data.get("name") or ""), direction=direction,
                    top_depth=float(top_depth) if direction == "falling" else 0.0)
     try:
-        table = fit.evaluate(np.arange(hi + 1))
-        raw = model.evaluate(params, np.arange(1, hi + 1, dtype=np.float64))
+        with np.errstate(all="ignore"):  # an overflow is refused below, not warned about
+            table = fit.evaluate(np.arange(hi + 1))
+            raw = model.evaluate(params, np.arange(1, hi + 1, dtype=np.float64))
     except (KeyError, TypeError, ValueError, IndexError, OverflowError, ZeroDivisionError,
             AttributeError) as error:
         raise CalibrationError(f"{where}: parameters of the {model.name} model are malformed "
                                f"({shorten(repr(error))})") from None
+    reach = max(float(np.max(np.abs(raw), initial=0.0)), fit.top_depth) \
+        if np.all(np.isfinite(raw)) else math.inf
+    if not reach <= MAX_CURVE_DEPTH:
+        raise CalibrationError(f"{where}: the {model.name} curve reaches {reach:.4g} µm, beyond "
+                               f"{MAX_CURVE_DEPTH:g} µm (or is not a finite number); check its "
+                               f"parameters")
     if not (np.all(np.isfinite(table)) and np.all(np.isfinite(raw))) \
             or np.any(np.diff(raw) < -1e-9):
         raise CalibrationError(f"{where}: the {model.name} curve is not monotone non-decreasing")

@@ -97,6 +97,14 @@ class PSF:
         >>> k.shape, round(float(k.sum()), 12), bool(k[8, 8] == k.max())
         ((17, 17), 1.0, True)
         """
+        with np.errstate(all="ignore"):  # a kernel that overflows is refused just below
+            k = self._kernel(pixel)
+        if not (np.all(np.isfinite(k)) and abs(float(k.sum()) - 1.0) < 1e-6):
+            raise CalibrationError(f"psf {self.label()}: its kernel at {pixel:g} µm pixels is "
+                                   f"not a finite spread that sums to 1; check its numbers")
+        return k
+
+    def _kernel(self, pixel: float) -> np.ndarray:
         sep = self.separable(pixel)
         if sep is not None:
             return sum(w * np.outer(k, k) for w, k in sep)
@@ -277,4 +285,7 @@ def parse_psf(spec, *, where: str = "psf", base_dir: str | os.PathLike | None = 
             raise CalibrationError(f"{here}: a sum cannot hold another sum")
         parsed.append((float(weight), parse_psf({k: v for k, v in term.items() if k != "weight"},
                                                 where=here, base_dir=base_dir)))
+    if not math.isfinite(sum(w for w, _ in parsed)):
+        raise CalibrationError(f"{where}: the weights of the terms must add up to a finite "
+                               f"number (they are relative: 0.7 and 0.3, or 7 and 3)")
     return PSF("sum", terms=tuple(parsed))
