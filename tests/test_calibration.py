@@ -161,9 +161,10 @@ def test_not_utf8(tmp_path):
 
 
 def test_unreadable_file(tmp_path):
-    with pytest.raises(InputFileError, match=r"cannot read contrast curve .*missing\.csv"):
+    with pytest.raises(InputFileError, match=r"^contrast curve .*missing\.csv does not exist$"):
         read_curve(tmp_path / "missing.csv")
-    with pytest.raises(InputFileError, match=r"cannot read contrast curve"):
+    with pytest.raises(InputFileError, match=r"^contrast curve .* is a folder, not a regular "
+                                             r"file$"):
         read_curve(tmp_path)  # a folder
 
 

@@ -789,3 +789,101 @@ def test_a_kernel_that_is_not_a_finite_spread_is_refused():
                                                                                 radius=3.0))))
     with pytest.raises(CalibrationError, match=r"is not a finite spread that sums to 1"):
         bad.kernel(0.5)
+
+
+# ------------------------------------------------------------------------------ bounded reads
+
+#: How each input kind names its file: (suffix, the command line around the file).
+INPUT_KINDS = {
+    "recipe": (".yaml", lambda f, t: ["render", f, "-o", t / "m.tif"]),
+    "mesh": (".stl", lambda f, t: ["render", _recipe_naming(t, f"{{type: mesh, file: {f}, at: "
+                                                              f"[10, 5]}}"), "-o", t / "m.tif"]),
+    "step": (".step", lambda f, t: ["render", _recipe_naming(t, f"{{type: step, file: {f}, at: "
+                                                                f"[10, 5]}}"), "-o",
+                                    t / "m.tif"]),
+    "heightmap": (".png", lambda f, t: ["render", _recipe_naming(
+        t, f"{{type: heightmap, file: {f}, pixel: 1, height: 2, at: [10, 5]}}"), "-o",
+        t / "m.tif"]),
+    "psf image": (".tif", lambda f, t: ["render", _recipe_naming(
+        t, "{type: cone, at: [10, 5], radius: 3, height: 2}",
+        f"psf: {{kind: image, file: {f}, pixel: 1}}\n"), "-o", t / "m.tif"]),
+    "calibration csv": (".csv", lambda f, t: ["render", _recipe_naming(
+        t, "{type: cone, at: [10, 5], radius: 3, height: 2}", f"calibration: {f}\n"), "-o",
+        t / "m.tif"]),
+    "calibration yaml": (".yaml", lambda f, t: ["render", _recipe_naming(
+        t, "{type: cone, at: [10, 5], radius: 3, height: 2}", f"calibration: {f}\n"), "-o",
+        t / "m.tif"]),
+    "machine profile": (".yaml", lambda f, t: ["render", _recipe_naming(
+        t, "{type: cone, at: [10, 5], radius: 3, height: 2}"), "-o", t / "m.tif", "--machine",
+        f]),
+    "scan": (".csv", lambda f, t: ["compare", f, "--design", _recipe_naming(
+        t, "{type: cone, at: [10, 5], radius: 3, height: 2}"), "--line", "0,5,20,5", "-o",
+        t / "r.json"]),
+    "simulate mask": (".tif", lambda f, t: ["simulate", f, "--pixel", "1", "-o", t / "p.tif"]),
+}
+BAD_FILES = {
+    "fifo": "is a named pipe (FIFO), not a regular file",
+    "/dev/zero": "is a character device, not a regular file",
+    "/dev/urandom": "is a character device, not a regular file",
+    "folder": "is a folder, not a regular file",
+}
+
+
+def _recipe_naming(tmp_path: Path, shape: str, extra: str = "") -> Path:
+    return write(tmp_path, SMALL + extra + f"shapes:\n  - {shape}\n", "naming.yaml")
+
+
+def _bad_file(tmp_path: Path, bad: str, suffix: str) -> Path:
+    path = tmp_path / f"bad{suffix}"
+    if bad == "fifo":
+        os.mkfifo(path)
+    elif bad == "folder":
+        path.mkdir()
+    else:
+        path.symlink_to(bad)  # a device under a name with the kind's suffix
+    return path
+
+
+@pytest.fixture
+def no_hang():
+    """A read that blocks (a FIFO never written) or never ends fails the test after 20 s."""
+    def expired(signum, frame):
+        raise TimeoutError("the command hung")
+
+    old = signal.signal(signal.SIGALRM, expired)
+    signal.alarm(20)
+    yield
+    signal.alarm(0)
+    signal.signal(signal.SIGALRM, old)
+
+
+@pytest.mark.parametrize("bad", list(BAD_FILES))
+@pytest.mark.parametrize("kind", list(INPUT_KINDS))
+def test_only_regular_files_are_read_for_every_input_kind(tmp_path, capsys, no_hang, kind, bad):
+    suffix, command = INPUT_KINDS[kind]
+    path = _bad_file(tmp_path, bad, suffix)
+    assert main([str(a) for a in command(path, tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("graylitho: error: "), err
+    assert f"{path.name} {BAD_FILES[bad]}" in err or \
+        f"{path.name}' {BAD_FILES[bad]}" in err, err
+    assert not (tmp_path / "m.tif").exists()
+
+
+def test_an_input_larger_than_its_bound_is_refused_from_its_size(tmp_path, monkeypatch):
+    from graylitho_cad import files
+    from graylitho_cad.errors import InputFileError
+
+    big = tmp_path / "big.csv"
+    big.write_bytes(b"1,2\n" * 300)
+    with pytest.raises(InputFileError, match=r"^scan .*big.csv is 1,200 bytes, more than the "
+                                             r"1,000 bytes an input file may have$"):
+        files.read_input(big, what="scan", limit=1000)
+    assert files.read_input(big, limit=1200) == b"1,2\n" * 300
+
+
+def test_a_psf_error_names_the_psf_not_max_depth(tmp_path, capsys):
+    recipe = write(tmp_path, CONE)
+    assert render(recipe, tmp_path / "m.tif", "--psf", "gaussian 0 um") == 2
+    err = capsys.readouterr().err
+    assert err.startswith("graylitho: error: psf: ") and "max_depth" not in err, err

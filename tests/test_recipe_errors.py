@@ -103,7 +103,8 @@ def test_unreadable_recipe_bytes(tmp_path, capsys):
     recipe = tmp_path / "bad.yaml"
     recipe.write_bytes(b"canvas: \xff\xfe\n")
     assert main(["render", str(recipe), "-o", str(tmp_path / "m.tif")]) == 2
-    assert "cannot read recipe" in capsys.readouterr().err
+    assert capsys.readouterr().err == (f"graylitho: error: recipe {recipe} is not UTF-8 text "
+                                       f"(byte 9 is 0xff)\n")
 
 
 def test_unknown_output_format(tmp_path, capsys):

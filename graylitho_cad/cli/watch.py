@@ -185,9 +185,10 @@ def _named_files(recipe: Path) -> tuple[Path, ...] | None:
     (relative paths from the recipe's folder). None when the recipe cannot be read."""
     from ..design.recipe import parse_yaml_mapping
     from ..errors import GrayLithoError
+    from ..files import read_input_text
 
     try:
-        data = parse_yaml_mapping(recipe.read_text(encoding="utf-8"), source=str(recipe),
+        data = parse_yaml_mapping(read_input_text(recipe), source=str(recipe),
                                   what="a recipe is a mapping")
     except (GrayLithoError, OSError, UnicodeDecodeError):
         return None

@@ -18,7 +18,7 @@ from typing import Annotated, Any, Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from ..errors import InputFileError, RecipeError
+from ..errors import RecipeError
 from ..library import Shape
 from ..library.mesh import DEFAULT_TOLERANCE
 from ..library.node import _at_line, pydantic_message
@@ -215,13 +215,9 @@ class Recipe(Settings):
 
 def read_text(path: str | Path, *, what: str = "recipe") -> str:
     """The UTF-8 text of an input file; a missing or unreadable file is one clear error."""
-    path = Path(path)
-    try:
-        return path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputFileError(f"{what} {path} does not exist") from None
-    except (OSError, UnicodeDecodeError) as error:
-        raise InputFileError(f"cannot read {what} {path}: {error}") from None
+    from ..files import read_input_text
+
+    return read_input_text(path, what=what)
 
 
 def parse_yaml_mapping(text: str, *, source: str, what: str) -> dict:

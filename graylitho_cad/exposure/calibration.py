@@ -353,7 +353,7 @@ def resolve_calibration(spec: str, *, base_dir: str | os.PathLike | None = None)
     base = Path(base_dir) if base_dir is not None else Path.cwd()
     if path.suffix in CALIBRATION_SUFFIXES or len(path.parts) > 1 or path.is_absolute():
         full = path if path.is_absolute() else base / path
-        if full.is_file():
+        if full.exists():  # the reader refuses a folder or device with its own sentence
             return full
         raise CalibrationError(f"calibration file {full} does not exist")
     for folder in _search_dirs(base_dir):

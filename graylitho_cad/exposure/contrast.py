@@ -41,7 +41,8 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import CalibrationError, InputFileError, shorten
+from ..errors import CalibrationError, shorten
+from ..files import read_input, read_input_text
 from ..units import parse_length
 from .levels import allowed_levels, distinct_levels
 
@@ -145,11 +146,7 @@ def read_curve(path: str | os.PathLike, *, g_max: int = 255,
         For a malformed file; the message names the file, the line and the rule.
     """
     path = Path(path)
-    try:
-        data = path.read_bytes()
-    except OSError as error:
-        raise InputFileError(f"cannot read contrast curve {path}: {error.strerror or error}") \
-            from None
+    data = read_input(path, what="contrast curve")
     if meta is None:
         sidecar = sidecar_path(path)
         meta = sidecar if sidecar.is_file() else None
@@ -297,12 +294,7 @@ def read_metadata(path: str | os.PathLike) -> dict:
     import yaml
 
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as error:
-        raise InputFileError(f"cannot read metadata {path}: {error.strerror or error}") from None
-    except UnicodeDecodeError:
-        raise CalibrationError(f"{path} is not a UTF-8 text file") from None
+    text = read_input_text(path, what="metadata")
     try:
         data = yaml.safe_load(text)
         root = yaml.compose(text)
@@ -904,13 +896,7 @@ def read_fit(path: str | os.PathLike) -> CurveFit:
     import yaml
 
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as error:
-        raise InputFileError(f"cannot read calibration {path}: {error.strerror or error}") \
-            from None
-    except UnicodeDecodeError:
-        raise CalibrationError(f"{path} is not a UTF-8 text file") from None
+    text = read_input_text(path, what="calibration")
     try:
         data = yaml.safe_load(io.StringIO(text))
     except RecursionError:

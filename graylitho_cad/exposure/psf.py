@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import CalibrationError, GrayLithoError
+from ..errors import CalibrationError, GrayLithoError, InputFileError, shorten
 from ..units import parse_length
 
 #: A Gaussian is sampled out to this many sigmas.
@@ -187,24 +187,42 @@ class PSF:
         else:
             import hashlib
 
+            from ..files import read_input
+
             out.update(file=str(self.file), pixel=self.pixel,
-                       sha256=hashlib.sha256(Path(self.file).read_bytes()).hexdigest())
+                       sha256=hashlib.sha256(read_input(self.file, what="psf image"))
+                       .hexdigest())
         return out
 
 
+#: Most pixels of a measured kernel image (4096 x 4096).
+PSF_IMAGE_PIXELS = 1 << 24
+
+
 def _read_kernel_image(file) -> np.ndarray:
+    import io
+
+    from ..files import check_pixels, read_input
+
     path = Path(file)
+    data = read_input(path, what="psf image")
     try:
         if path.suffix.lower() in (".tif", ".tiff"):
             import tifffile
 
-            image = tifffile.imread(path)
+            with tifffile.TiffFile(io.BytesIO(data)) as tif:
+                check_pixels(tif.pages[0].shape, what="psf image", path=path,
+                             limit=PSF_IMAGE_PIXELS)
+                image = tif.pages[0].asarray()
         else:
             from PIL import Image
 
-            with Image.open(path) as im:
+            with Image.open(io.BytesIO(data)) as im:
+                check_pixels(im.size[::-1], what="psf image", path=path, limit=PSF_IMAGE_PIXELS)
                 image = np.asarray(im.convert("F"))
-    except (OSError, ValueError) as error:
+    except GrayLithoError:
+        raise
+    except Exception as error:  # Pillow and tifffile raise many kinds for a malformed file
         raise CalibrationError(f"psf image {file}: cannot be read ({error})") from None
     image = np.asarray(image, dtype=np.float64)
     if image.ndim != 2 or not np.all(np.isfinite(image)) or np.min(image) < 0 \
@@ -265,9 +283,11 @@ def parse_psf(spec, *, where: str = "psf", base_dir: str | os.PathLike | None = 
         file = Path(str(spec["file"]))
         if not file.is_absolute() and base_dir is not None:
             file = Path(base_dir) / file
-        if not file.is_file():
-            raise CalibrationError(f"{where}: file {str(spec['file'])!r} does not exist")
-        _read_kernel_image(file)
+        try:
+            _read_kernel_image(file)
+        except InputFileError as error:
+            raise CalibrationError(f"{where}: file {shorten(str(spec['file']))!r} "
+                                   f"{error.reason}") from None
         return PSF("image", file=str(file), pixel=_length(spec["pixel"], where, "pixel"))
     terms = spec["terms"]
     if not isinstance(terms, list) or not terms:

@@ -19,15 +19,17 @@ def read_image(path: str | os.PathLike) -> tuple[np.ndarray, float | None]:
     TIFF (striped or tiled, 8/16-bit or float32) through tifffile, its X resolution and unit;
     PNG and BMP through Pillow, their pHYs / dpi.
     """
-    path = Path(path)
-    if not path.is_file():
-        raise InputFileError(f"{path}: no such file")
+    from ..files import check_input, check_pixels
+
+    path = check_input(Path(path), what="image", limit=1 << 40)
+    hint = "give a smaller mask (or its fields)"
     try:
         if path.suffix.lower() in (".tif", ".tiff"):
             import tifffile
 
             with tifffile.TiffFile(path) as tif:
                 page = tif.pages[0]
+                check_pixels(page.shape, what="image", path=path, hint=hint)
                 image = page.asarray()
                 pixel = None
                 tag = page.tags.get("XResolution")
@@ -42,11 +44,14 @@ def read_image(path: str | os.PathLike) -> tuple[np.ndarray, float | None]:
             from PIL import Image
 
             with Image.open(path) as im:
+                check_pixels(im.size[::-1], what="image", path=path, hint=hint)
                 dpi = im.info.get("dpi")
                 image = np.asarray(im.convert("I;16") if im.mode.startswith("I") else
                                    im.convert("L"))
             pixel = 25400.0 / float(dpi[0]) if dpi and float(dpi[0]) > 0 else None
-    except (OSError, ValueError) as error:
+    except InputFileError:
+        raise
+    except Exception as error:  # Pillow and tifffile raise many kinds for a malformed file
         raise InputFileError(f"{path}: cannot be read as an image ({error})") from None
     image = np.asarray(image)
     if image.ndim != 2:

@@ -21,7 +21,8 @@ from typing import TYPE_CHECKING, Annotated, Any
 import numpy as np
 from pydantic import BeforeValidator, Field, ValidationInfo
 
-from ..errors import ShapeError
+from ..errors import InputFileError, ShapeError
+from ..files import check_pixels, read_input
 from .mesh import DEFAULT_TOLERANCE, TriMesh, heightfield
 from .registry import Length, Params, shape
 
@@ -32,6 +33,9 @@ if TYPE_CHECKING:
 MESH_SUFFIXES = (".stl", ".obj", ".ply", ".3mf")
 #: Largest number of grid nodes of a height map's mesh after refinement (see :func:`heightmap`).
 HEIGHTMAP_NODES = 4_000_000
+#: Most pixels of a height map (each becomes two triangles at least: the triangle bound).
+HEIGHTMAP_PIXELS = 10_000_000
+_HEIGHTMAP_HINT = "resample it to fewer, larger pixels"
 #: Parsed files kept in memory.
 LOADED_KEPT = 8
 _LOADED: OrderedDict = OrderedDict()
@@ -67,11 +71,9 @@ def _resolve_file(value: Any, info: ValidationInfo) -> File:
     path = Path(value).expanduser()
     absolute = Path(os.path.abspath(path if path.is_absolute() else Path(base or ".") / path))
     try:
-        data = absolute.read_bytes()
-    except FileNotFoundError:
-        raise ValueError(f"{value} does not exist (looked for {absolute})") from None
-    except OSError as error:
-        raise ValueError(f"cannot read {absolute}: {error.strerror or error}") from None
+        data = read_input(absolute)
+    except InputFileError as error:
+        raise ValueError(f"{value} {error.reason} (looked for {absolute})") from None
     out = File(value)
     out.absolute = absolute
     out.digest = hashlib.sha256(data).hexdigest()
@@ -114,9 +116,9 @@ def _file_bytes(file: File, digest: str) -> bytes:
     if key in _LOADED:
         return _LOADED[key]
     try:
-        data = file.absolute.read_bytes()
-    except OSError as error:
-        raise ShapeError(f"cannot read {file.absolute}: {error.strerror or error}") from None
+        data = read_input(file.absolute)
+    except InputFileError as error:
+        raise ShapeError(str(error)) from None
     if hashlib.sha256(data).hexdigest() != digest:
         raise ShapeError(f"{file.absolute} has changed since the recipe was read")
     return _remember(key, data)
@@ -274,17 +276,24 @@ def _read_image(file: File, digest: str) -> np.ndarray:
         if suffix in (".tif", ".tiff"):
             import tifffile
 
-            values = tifffile.imread(io.BytesIO(data))
+            with tifffile.TiffFile(io.BytesIO(data)) as tif:
+                check_pixels(tif.pages[0].shape, what="the height map", path=file,
+                             limit=HEIGHTMAP_PIXELS, hint=_HEIGHTMAP_HINT)
+                values = tif.pages[0].asarray()
         else:
             from PIL import Image
 
             with Image.open(io.BytesIO(data)) as image:
+                check_pixels(image.size[::-1], what="the height map", path=file,
+                             limit=HEIGHTMAP_PIXELS, hint=_HEIGHTMAP_HINT)
                 if image.mode not in ("1", "L", "I", "F") and not image.mode.startswith("I;16"):
                     raise ShapeError(f"the height map {file} is a {image.mode} image; use a "
                                      f"single-channel (grayscale) image")
                 values = np.array(image)
     except ShapeError:
         raise
+    except InputFileError as error:
+        raise ShapeError(str(error)) from None
     except Exception as error:  # Pillow and tifffile raise many kinds for a malformed file
         raise ShapeError(f"cannot read the height map {file}: {error}") from None
     values = np.asarray(values)

@@ -197,7 +197,7 @@ def machine_path(spec: str, *, base_dir: str | os.PathLike | None = None,
         path = Path(text)
         if not path.is_absolute() and base_dir is not None:
             path = Path(base_dir) / path
-        if not path.is_file():
+        if not path.exists():  # a folder or device is refused by the reader, in its words
             raise MachineError(f"{where}: machine profile {path} does not exist")
         return path
     path = BUNDLED_DIR / f"{text}.yaml"

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import MeasurementError, ScanError
+from ..errors import GrayLithoError, MeasurementError, ScanError
 
 
 @dataclass
@@ -54,21 +54,18 @@ class Expected:
 
 
 def _sha256(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
+    from ..files import read_input
+
+    return hashlib.sha256(read_input(path, what="design")).hexdigest()
 
 
 def _read_mask(path: Path, shape) -> np.ndarray:
-    import tifffile
-    from PIL import Image
+    from ..io.mask_read import read_image
 
     try:
-        if path.suffix.lower() in (".tif", ".tiff"):
-            gray = tifffile.imread(path)
-        else:
-            with Image.open(path) as image:
-                gray = np.asarray(image)
-    except (OSError, ValueError) as error:
-        raise ScanError(f"mask {path}: cannot be read ({error})") from None
+        gray, _ = read_image(path)
+    except GrayLithoError as error:
+        raise ScanError(f"mask {error}") from None
     if gray.shape != tuple(shape) or not np.issubdtype(gray.dtype, np.integer):
         raise MeasurementError(f"mask {path}: must be {shape[1]} x {shape[0]} integer gray "
                                f"levels like the depth map, not {gray.shape[::-1]} {gray.dtype}")

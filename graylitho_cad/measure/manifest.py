@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputFileError, MeasurementError
+from ..errors import MeasurementError
 
 CHIP_COLUMNS = ("id", "gray", "x_um", "y_um", "size_um", "depth_um")
 SWEEP_TAIL = ("polarity", "calibration", "x_um", "y_um", "xmin_um", "ymin_um", "xmax_um",
@@ -46,12 +46,9 @@ def _number(text: str, *, where: str, column: str) -> float | None:
 
 
 def _rows(path: Path) -> tuple[list[str], list[tuple[int, dict]], bytes]:
-    try:
-        data = path.read_bytes()
-    except FileNotFoundError:
-        raise InputFileError(f"manifest {path} does not exist") from None
-    except OSError as error:
-        raise InputFileError(f"cannot read manifest {path}: {error.strerror or error}") from None
+    from ..files import read_input
+
+    data = read_input(path, what="manifest")
     try:
         text = data.decode("utf-8-sig")
     except UnicodeDecodeError:

@@ -130,7 +130,10 @@ def base_points(spec: str, *, lo: int, hi: int) -> tuple[list, list, list, dict]
         std = [float("nan") if v is None else v for v in (points.get("std_um") or
                                                             [None] * len(gray))]
     keep = [i for i, g in enumerate(gray) if not lo <= g <= hi and g > 0]
-    info = {"file": path.name, "sha256": hashlib.sha256(path.read_bytes()).hexdigest(),
+    from ..files import read_input
+
+    digest = hashlib.sha256(read_input(path, what="calibration")).hexdigest()
+    info = {"file": path.name, "sha256": digest,
             "kept_gray": [int(gray[i]) for i in keep]}
     return ([int(gray[i]) for i in keep], [max(float(depth[i]), 0.0) for i in keep],
             [float(std[i]) if std[i] is not None and not math.isnan(std[i]) else float("nan")

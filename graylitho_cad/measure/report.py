@@ -125,15 +125,11 @@ def write_report(report: dict, path: str | os.PathLike, *, force: bool = False) 
 
 def read_report(path: str | os.PathLike) -> dict:
     """Read a compare report (for recalibration)."""
-    from ..errors import InputFileError
+    from ..files import read_input_text
 
     path = Path(path)
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputFileError(f"report {path} does not exist") from None
-    except (OSError, UnicodeDecodeError) as error:
-        raise InputFileError(f"cannot read report {path}: {error}") from None
+        data = json.loads(read_input_text(path, what="report"))
     except json.JSONDecodeError as error:
         raise MeasurementError(f"{path} line {error.lineno}: not valid JSON") from None
     if not isinstance(data, dict) or data.get("format") != FORMAT:

@@ -22,6 +22,7 @@ scan recorded backwards, decreasing throughout, is reversed).
 from __future__ import annotations
 
 import hashlib
+import io
 import os
 import re
 from dataclasses import dataclass, field
@@ -32,6 +33,9 @@ import numpy as np
 from ..errors import GrayLithoError, InputFileError, ScanError
 from ..units import unit_scale
 
+#: Largest scan file read, bytes, and most rows of a text scan (a profilometer writes 10⁵).
+MAX_SCAN_BYTES = 256 * 1024 * 1024
+MAX_SCAN_ROWS = 10_000_000
 #: Suffixes read as images (height maps).
 IMAGE_SUFFIXES = (".tif", ".tiff")
 
@@ -85,12 +89,9 @@ def _sha256(data: bytes) -> str:
 
 
 def _read_bytes(path: Path) -> bytes:
-    try:
-        return path.read_bytes()
-    except FileNotFoundError:
-        raise InputFileError(f"scan {path} does not exist") from None
-    except OSError as error:
-        raise InputFileError(f"cannot read scan {path}: {error.strerror or error}") from None
+    from ..files import read_input
+
+    return read_input(path, what="scan", limit=MAX_SCAN_BYTES)
 
 
 def _fields(line: str) -> list[str]:
@@ -159,9 +160,11 @@ def read_table(path: str | os.PathLike, *, columns: tuple[int, ...] = (2,)) -> t
     line, the 1-based line of its first row and the column-name line before it (0 and "" when
     there is none). ``columns`` are the column counts accepted.
     """
+    from array import array
+
     path = Path(path)
     text = _decode(_read_bytes(path))
-    rows: list[list[float]] = []
+    rows = array("d")  # the values row after row: 8 bytes each, not a Python list of lists
     first = header_line = 0
     header_text = ""
     width = 0
@@ -186,6 +189,8 @@ def read_table(path: str | os.PathLike, *, columns: tuple[int, ...] = (2,)) -> t
                                 f"(position and height), this line has {width}")
         elif len(values) != width:
             raise ScanError(f"{where}: {len(values)} values where the rows above have {width}")
+        elif len(rows) >= MAX_SCAN_ROWS * width:
+            raise ScanError(f"{where}: a scan may have at most {MAX_SCAN_ROWS:,} rows")
         if not all(np.isfinite(values)):
             raise ScanError(f"{where}: {cells[int(np.argmin(np.isfinite(values)))]!r} is not a "
                             f"finite number")
@@ -193,11 +198,12 @@ def read_table(path: str | os.PathLike, *, columns: tuple[int, ...] = (2,)) -> t
             big = cells[int(np.argmax(np.abs(values)))]
             raise ScanError(f"{where}: {big!r} is too large for a scan (more than {MAX_VALUE:g} "
                             f"in its unit)")
-        rows.append(values)
+        rows.extend(values)
     if not rows:
         raise ScanError(f"{path}: no numeric rows (expected columns of position and height, "
                         f"after any header lines)")
-    return np.asarray(rows, dtype=np.float64), first, header_line, header_text
+    table = np.frombuffer(rows, dtype=np.float64).reshape(-1, width).copy()
+    return table, first, header_line, header_text
 
 
 def read_profile(path: str | os.PathLike, *, x_unit: str | None = None,
@@ -243,7 +249,7 @@ def read_profile(path: str | os.PathLike, *, x_unit: str | None = None,
                         f"{'increase' if step[0] > 0 else 'decrease'} from {rows[k, 0]:g} on "
                         f"the line before (a scan's positions must be monotone)")
     return Profile(x=np.ascontiguousarray(x), z=np.ascontiguousarray(z), source=str(path),
-                   sha256=_sha256(path.read_bytes()), units={"x": x_name, "z": z_name})
+                   sha256=_sha256(_read_bytes(path)), units={"x": x_name, "z": z_name})
 
 
 def read_height_map(path: str | os.PathLike, *, x_unit: str | None = None,
@@ -277,7 +283,7 @@ def read_height_map(path: str | os.PathLike, *, x_unit: str | None = None,
     z[r, c] = rows[:, 2] * sz
     p = float(dx[0]) * sx
     origin = (float(xs[0]) * sx - p / 2, float(ys[0]) * sx - p / 2)
-    return HeightMap(z=z, pixel=p, source=str(path), sha256=_sha256(path.read_bytes()),
+    return HeightMap(z=z, pixel=p, source=str(path), sha256=_sha256(_read_bytes(path)),
                      origin=origin, units={"x": x_name, "z": z_name})
 
 
@@ -286,16 +292,21 @@ def _read_tiff_map(path: Path, *, z_unit: str | None, pixel: float | None) -> He
 
     import tifffile
 
+    from ..files import check_pixels
+
     data = _read_bytes(path)
     try:
-        with tifffile.TiffFile(path) as tif:
+        with tifffile.TiffFile(io.BytesIO(data)) as tif:
             page = tif.pages[0]
+            check_pixels(page.shape, what="height map", path=path)
             z = page.asarray()
             tags = page.tags
             res = tags.get("XResolution")
             unit = tags.get("ResolutionUnit")
             per = res.value[0] / res.value[1] if res is not None and res.value[1] else None
             unit_value = int(unit.value) if unit is not None else 1
+    except InputFileError:
+        raise
     except (OSError, ValueError, IndexError, KeyError, TypeError, struct.error,
             tifffile.TiffFileError) as error:  # a truncated header fails in struct.unpack
         raise ScanError(f"{path}: not a readable TIFF ({error})") from None

@@ -28,9 +28,22 @@ def calibration_located(settings) -> Iterator[None]:
     try:
         yield
     except (CalibrationError, DepthError) as error:
+        text = str(error)
+        own = next((k for k in OWN_KEYS if text.startswith(f"{k}:") or text.startswith(f"{k} ")),
+                   None)
+        if own is not None:  # a point spread's or a dose's error names its own key
+            where = recipe_location(settings, own) if own in getattr(settings, "lines", {}) \
+                else None
+            if where is None or text.startswith(str(settings.source)):
+                raise
+            raise type(error)(f"{where}: {text}") from None
         key = "calibration" if "calibration" in getattr(settings, "lines", {}) else "max_depth"
         where = recipe_location(settings, key)
-        text = str(error)
         if where is None or text.startswith(str(settings.source)):
             raise
         raise type(error)(f"{where}: {key}: {text}") from None
+
+
+#: Keys whose errors name themselves first (``psf: ...``, ``dose: ...``): never put under
+#: ``calibration`` or ``max_depth``.
+OWN_KEYS = ("psf", "dose")
