@@ -403,8 +403,21 @@ def _fails(tmp_path, capsys, text: str, *extra: str) -> str:
     (SMALL + "tolerance: 1e-7\nshapes:\n  - {type: hemisphere, at: [10, 5], radius: 3}\n",
      r"line 3: tolerance=1e-07 µm must lie in 0.0001..100 µm"),
     (SMALL + "shapes:\n  - {type: lens, at: [10, 5], diameter: 10000, sag: 10}\n",
-     r"meshing it within tolerance=0.005 µm takes about 1.2\de\+09 triangles, more than 2e\+07; "
-     r"use a coarser tolerance"),
+     r"meshing it within tolerance=0.005 µm takes about 1.2\de\+09 triangles, more than "
+     r"2.5e\+05 the CAD kernel meshes \(OCP\); use a coarser tolerance"),
+    # Within the old bound of 2e7 triangles, but OCP ran out of memory or crashed (SIGSEGV).
+    ("canvas: {size: [20, 10], pixel: 1}\nmax_depth: 20000\nshapes:\n"
+     "  - {type: hemisphere, at: [10, 5], radius: 20000}\n",
+     r"line 4: shapes\[0\] \(hemisphere\): meshing it within tolerance=0.005 µm takes about "
+     r"1.97e\+07 triangles, more than 2.5e\+05 the CAD kernel meshes \(OCP\)"),
+    ("canvas: {size: [20, 10], pixel: 1}\nmax_depth: 3000\nshapes:\n"
+     "  - {type: hemisphere, at: [10, 5], radius: 2500}\n", r"about 2.47e\+06 triangles"),
+    (SMALL + "shapes:\n  - {type: stairs, at: [10, 5], size: [10, 5], steps: 1000000, "
+             "height: 5}\n",
+     r"shapes\[0\] \(stairs\): 1,000,000 steps are more than the 2,000 a staircase may have"),
+    (SMALL + "shapes:\n  - {type: pyramid, at: [5, 5], base: 4, height: 3}\n"
+             "  - {type: stairs, at: [10, 5], size: [10, 5], steps: 1000000, height: 5}\n",
+     r"shapes\[1\] \(stairs\): 1,000,000 steps"),
     (SMALL + "shapes:\n  - {type: union, shapes: [{type: cone, at: [5, 5], radius: 3, height: 5},"
              " {type: cone, at: [1e30, 5], radius: 3, height: 5}]}\n",
      r"shapes\[0\].shapes\[1\] \(cone\): at=1e\+30 µm is beyond ±1e\+08 µm"),

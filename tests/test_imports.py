@@ -324,3 +324,19 @@ def test_a_step_file_changed_after_hashing_is_imported_as_hashed(tmp_path, monke
     depth = render(recipe).depth
     assert depth.max() == pytest.approx(4.0) and (depth > 0).sum() == 20 * 12  # A: 10 x 6 x 4
     assert recipe.resolved()["shapes"][0]["sha256"] == digest_a
+
+
+def test_a_step_solid_too_fine_for_the_kernel_is_refused_before_meshing(tmp_path):
+    """A 20 mm STEP sphere at 0.005 µm would be ~10⁷ triangles: OCP crashed (SIGSEGV) on it.
+    Its faces give the estimate before meshing: 4π R² / (0.8 R t) = 3.14e7 for R = 10⁴ µm."""
+    import time
+
+    from build123d import Sphere, export_step
+
+    export_step(Sphere(10), tmp_path / "ball.step")  # mm: 10 mm radius
+    start = time.perf_counter()
+    with pytest.raises(ShapeError, match=r"step\): meshing it within tolerance=0.005 µm takes "
+                                         r"about 3\.14e\+07 triangles, more than 2.5e\+05 the CAD "
+                                         r"kernel meshes \(OCP\); use a coarser tolerance"):
+        render_shapes({"type": "step", "file": str(tmp_path / "ball.step"), "at": [30, 20]})
+    assert time.perf_counter() - start < 30

@@ -41,6 +41,14 @@ MAX_SAMPLES = 4_000_000_000
 MAX_INSTANCES = 10_000_000
 #: Most triangles one solid may be meshed into (estimated from its size and the tolerance).
 MAX_TRIANGLES = 20_000_000
+#: Most triangles one solid meshed by the CAD kernel (OCP's BRepMesh) may have: it takes about
+#: 10 KB and, beyond 10⁵ triangles, minutes a solid (a 500 µm hemisphere at 0.005 µm is 5·10⁵
+#: triangles, 5 GB and 5 minutes; far beyond, it crashes). Shapes with their own mesher (sinusoid,
+#: height map, mesh files) are bounded by :data:`MAX_TRIANGLES`.
+MAX_KERNEL_TRIANGLES = 250_000
+#: Most steps of a staircase (its kernel build grows with the square of the steps: 2000 take
+#: about 10 s).
+MAX_STEPS = 2000
 #: Bounds of the tessellation tolerance, µm.
 MIN_TOLERANCE, MAX_TOLERANCE = 1e-4, 100.0
 #: Smallest positive length of a shape parameter, µm.
@@ -128,14 +136,14 @@ def check_shapes_budget(shapes, *, max_depth: float, tolerance: float, where: st
     check_tolerance(tolerance, where)
     instances = 0
     for shape in shapes:
+        top = shape_top(shape)  # first: a shape too tall is refused for that, whatever its mesh
+        if top is not None and math.isfinite(top) and top > max_depth * (1 + 1e-9):
+            raise DepthError(f"{_label(shape)}: its top at {top:.4g} µm is above "
+                             f"max_depth={max_depth:g} µm, so its depth would be negative")
         instances += _walk(shape, tolerance)
         if instances > MAX_INSTANCES:
             raise ShapeError(f"{_label(shape)}: the recipe places over {MAX_INSTANCES:,} "
                              f"instances; use fewer or coarser arrays")
-        top = shape_top(shape)
-        if top is not None and top > max_depth * (1 + 1e-9):
-            raise DepthError(f"{_label(shape)}: its top at {top:.4g} µm is above "
-                             f"max_depth={max_depth:g} µm, so its depth would be negative")
 
 
 def shape_top(shape) -> float | None:
@@ -244,11 +252,26 @@ def estimated_triangles(shape, tolerance: float) -> float:
 
 
 def _check_triangles(shape, tolerance: float) -> None:
+    from ..library import lookup
+
+    if shape.type == "stairs":
+        steps = len(shape.params.levels) if shape.params.levels else shape.params.steps
+        if steps > MAX_STEPS:
+            raise ShapeError(f"{_label(shape)}: {steps:,} steps are more than the {MAX_STEPS:,} "
+                             f"a staircase may have; use fewer steps (or a ramp)")
     count = estimated_triangles(shape, tolerance)
-    if count > MAX_TRIANGLES:
-        raise ShapeError(f"{_label(shape)}: meshing it within tolerance={tolerance:g} µm takes "
-                         f"about {count:.3g} triangles, more than {MAX_TRIANGLES:.3g}; use a "
-                         f"coarser tolerance or a smaller shape")
+    kernel = shape.type != "part" and lookup(shape.type).mesher is None
+    limit = MAX_KERNEL_TRIANGLES if kernel else MAX_TRIANGLES
+    if count > limit:
+        raise ShapeError(triangles_message(_label(shape), count, tolerance, kernel=kernel))
+
+
+def triangles_message(label: str, count: float, tolerance: float, *, kernel: bool) -> str:
+    """The sentence that refuses a solid of about ``count`` triangles."""
+    limit = MAX_KERNEL_TRIANGLES if kernel else MAX_TRIANGLES
+    by = " the CAD kernel meshes (OCP)" if kernel else ""
+    return (f"{label}: meshing it within tolerance={tolerance:g} µm takes about {count:.3g} "
+            f"triangles, more than {limit:.3g}{by}; use a coarser tolerance or a smaller shape")
 
 
 def _label(shape) -> str:

@@ -191,7 +191,8 @@ class Scene:
             part = spec.build(**dict(node.params))
         built = time.perf_counter()
         self.timings["build"] += built - start
-        mesh = tessellate(part, tolerance=self.tolerance)
+        mesh = tessellate(part, tolerance=self.tolerance, label=node.where or node.type,
+                          estimate=node.type in ("part", "step"))
         # OCP meshes each face on its own: the welded result must be one closed manifold.
         to_manifold(mesh, label=node.where or node.type)
         if node.type == "part":
