@@ -900,3 +900,21 @@ def test_a_psf_error_names_the_psf_not_max_depth(tmp_path, capsys):
     assert render(recipe, tmp_path / "m.tif", "--psf", "gaussian 0 um") == 2
     err = capsys.readouterr().err
     assert err.startswith("graylitho: error: psf: ") and "max_depth" not in err, err
+
+
+def test_a_profile_line_off_the_canvas_is_refused_before_the_render(tmp_path, capsys,
+                                                                     monkeypatch):
+    import graylitho_cad.pipeline.render_recipe as pipeline
+
+    recipe = write(tmp_path, CONE)
+
+    def never(*args, **kwargs):
+        raise AssertionError("rendered before the line was checked")
+
+    monkeypatch.setattr(pipeline, "render", never)
+    assert render(recipe, tmp_path / "m.tif", "--profile", "0,0,1e9,0",
+                  str(tmp_path / "p.png")) == 2
+    assert capsys.readouterr().err == (
+        "graylitho: error: --profile 0,0,1e+09,0: the point (1e+09, 0) lies outside the 20 x 10 "
+        "µm canvas of recipe.yaml\n")
+    assert not (tmp_path / "m.tif").exists() and not (tmp_path / "p.png").exists()

@@ -181,6 +181,12 @@ def _machine_render(args: argparse.Namespace, recipe=None) -> int:
         if args.profile else None
     plot = args.profile[1] if args.profile else None
     recipe = recipe or load_recipe(args.recipe)
+    if line is not None:  # before the render: a line off the canvas is a typo, not a plot
+        from ..measure.profile import Line, check_inside
+
+        check_inside(Line(*line), recipe.canvas.width, recipe.canvas.height,
+                     where=recipe.source.name if recipe.source else "the recipe",
+                     option="--profile")
     profile = machine_for(recipe, args.machine)
     if profile is not None:
         profile.require_complete()

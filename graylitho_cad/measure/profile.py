@@ -57,12 +57,13 @@ def parse_line(text: str, *, option: str = "--line") -> Line:
     return line
 
 
-def check_inside(line: Line, width: float, height: float, *, where: str) -> None:
+def check_inside(line: Line, width: float, height: float, *, where: str,
+                 option: str = "--line") -> None:
     """Refuse a line that leaves the canvas (a typo in a coordinate, mostly)."""
     tol = 1e-9 * max(width, height)
     for x, y in ((line.x0, line.y0), (line.x1, line.y1)):
         if not (-tol <= x <= width + tol and -tol <= y <= height + tol):
-            raise MeasurementError(f"--line {','.join(f'{v:g}' for v in line.as_list())}: the "
+            raise MeasurementError(f"{option} {','.join(f'{v:g}' for v in line.as_list())}: the "
                                    f"point ({x:g}, {y:g}) lies outside the {width:g} x "
                                    f"{height:g} µm canvas of {where}")
 
