@@ -918,3 +918,51 @@ def test_a_profile_line_off_the_canvas_is_refused_before_the_render(tmp_path, ca
         "graylitho: error: --profile 0,0,1e+09,0: the point (1e+09, 0) lies outside the 20 x 10 "
         "µm canvas of recipe.yaml\n")
     assert not (tmp_path / "m.tif").exists() and not (tmp_path / "p.png").exists()
+
+
+# ------------------------------------------------------------------------------------- watch
+
+HALF = SMALL + "shapes:\n  - {type: cone, at: [5, 5], radius: 3, height: 5}\n"
+FULL = HALF + "  - {type: cone, at: [15, 5], radius: 3, height: 5}\n"
+
+
+def test_watch_never_renders_a_recipe_saved_while_it_was_read(tmp_path, monkeypatch):
+    """The second write of a two-step save lands while the first half is parsed: that half is
+    never rendered nor written; the watch settles and renders what the save ends with."""
+    import graylitho_cad.design.recipe as recipes
+    from graylitho_cad.cli.watch import watch_recipe
+
+    recipe, mask = write(tmp_path, HALF, "r.yaml"), tmp_path / "m.tif"
+    real, calls = recipes.load_recipe, []
+
+    def parse_then_second_write(path, *args, **kwargs):
+        parsed = real(path, *args, **kwargs)
+        calls.append(parsed)
+        if len(calls) == 1:
+            recipe.write_text(FULL)
+            later = recipe.stat().st_mtime_ns + 1_000_000_000
+            os.utime(recipe, ns=(later, later))
+        return parsed
+
+    monkeypatch.setattr(recipes, "load_recipe", parse_then_second_write)
+    outcomes = []
+    assert watch_recipe(recipe, mask, max_renders=1, report=outcomes.append,
+                        sleep=lambda s: time.sleep(0.001)) == 1
+    assert len(calls) == 2 and outcomes[0].ok, outcomes
+    assert json.loads(mask.with_suffix(".json").read_text())["scene"]["shapes"] == 2
+
+
+def test_kept_meshes_are_capped_by_memory(monkeypatch):
+    from graylitho_cad.geometry import warm
+    from graylitho_cad.library.mesh import TriMesh
+
+    def mesh(n):  # n vertices and n triangles: 24 n + 12 n bytes (float64, int32)
+        return TriMesh(np.zeros((n, 3)), np.zeros((n, 3), dtype=np.int32))
+
+    monkeypatch.setattr(warm, "KEPT_BYTES", 1000)
+    with warm.keep_meshes():
+        warm.remember("a", mesh(16))  # 576 bytes
+        warm.remember("b", mesh(16))
+        assert warm.recall("a") is None and warm.recall("b") is not None
+        warm.remember("c", mesh(100))  # larger than the cap alone: not kept, b stays
+        assert warm.recall("c") is None and warm.recall("b") is not None

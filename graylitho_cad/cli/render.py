@@ -60,7 +60,6 @@ def register(commands) -> argparse.ArgumentParser:
 
 def render_command(args: argparse.Namespace) -> int:
     from ..design.budget import check_scheduler, check_tile
-    from ..design.recipe import load_recipe
     from ..errors import UsageError
     from ..pipeline.located import calibration_located
     from ..pipeline.render_recipe import check_outputs
@@ -90,11 +89,23 @@ def render_command(args: argparse.Namespace) -> int:
             relief_format(relief)
         check_outputs_writable([args.output, *reliefs], force=args.force,
                                names="the mask and the reliefs")
-    recipe = load_recipe(args.recipe)
+    recipe = _load(args)
     with calibration_located(recipe):
         if recipe.machine or recipe.fields:
             return _machine_render(args, recipe)
         return _render(args, recipe, reliefs)
+
+
+def _load(args: argparse.Namespace):
+    """The recipe of ``args``, handed to ``args.after_parse`` (when set: ``watch`` refuses a
+    recipe saved while it was read) before anything is rendered."""
+    from ..design.recipe import load_recipe
+
+    recipe = load_recipe(args.recipe)
+    check = getattr(args, "after_parse", None)
+    if check is not None:
+        check(recipe)
+    return recipe
 
 
 def _render(args: argparse.Namespace, recipe, reliefs: list) -> int:
@@ -165,7 +176,6 @@ def prediction_line(prediction: dict | None) -> str:
 
 def _machine_render(args: argparse.Namespace, recipe=None) -> int:
     """A render for a machine (pre-flight, exposure fields) or with a profile plot: in memory."""
-    from ..design.recipe import load_recipe
     from ..errors import UsageError
     from ..measure.profile import parse_line
     from ..pipeline.machine_outputs import (
@@ -180,7 +190,7 @@ def _machine_render(args: argparse.Namespace, recipe=None) -> int:
     line = tuple(parse_line(args.profile[0], option="--profile").as_list()) \
         if args.profile else None
     plot = args.profile[1] if args.profile else None
-    recipe = recipe or load_recipe(args.recipe)
+    recipe = recipe or _load(args)
     if line is not None:  # before the render: a line off the canvas is a typo, not a plot
         from ..measure.profile import Line, check_inside
 

@@ -50,6 +50,12 @@ class Outcome:
     ok: bool
     message: str
     seconds: float
+    #: The recipe (or a file it names) changed while it was read: nothing was written.
+    changed: bool = False
+
+
+class _ChangedWhileRead(Exception):
+    """Raised between parsing and rendering when the files changed since they were stamped."""
 
 
 def watch_command(args: argparse.Namespace) -> int:
@@ -114,8 +120,10 @@ def watch_recipe(recipe: str | Path, output: str | Path, *, depth=None, preview=
             if named is not None:  # else keep following what the last readable recipe named
                 watched = (recipe, *named)
             before = _stamps(watched)  # before rendering: a save during the render is seen
-            outcome = render_once(recipe, output, depth=depth, preview=preview, cache=cache)
-            if not outcome.ok and _stamps(watched) != before:
+            outcome = render_once(recipe, output, depth=depth, preview=preview, cache=cache,
+                                  unchanged=lambda w=watched, b=before: _stamps(w) == b)
+            if outcome.changed or (not outcome.ok and _stamps(watched) != before):
+                _settle(watched, interval, sleep)
                 continue  # read while being saved: render what the save ends with
             renders += 1
             report(outcome)
@@ -138,9 +146,11 @@ def _settle(paths, interval: float, sleep) -> None:
         seen = now
 
 
-def render_once(recipe: Path, output, *, depth=None, preview=None,
-                cache: bool = True) -> Outcome:
-    """Render ``recipe`` once, overwriting the outputs, and say how it went."""
+def render_once(recipe: Path, output, *, depth=None, preview=None, cache: bool = True,
+                unchanged: Callable[[], bool] | None = None) -> Outcome:
+    """Render ``recipe`` once, overwriting the outputs, and say how it went. ``unchanged`` is
+    asked once the recipe is parsed: when it says no, nothing is rendered or written (the
+    recipe was read while being saved) and the outcome is ``changed``."""
     import json
 
     from ..errors import GrayLithoError
@@ -156,8 +166,16 @@ def render_once(recipe: Path, output, *, depth=None, preview=None,
             *([] if cache else ["--no-cache"])]
     args = build_parser().parse_args(argv)  # every option at its default, as the CLI sets it
     args.recipe = str(recipe)
+    if unchanged is not None:
+        def after_parse(_recipe) -> None:
+            if not unchanged():
+                raise _ChangedWhileRead
+
+        args.after_parse = after_parse
     try:
         render_command(args)
+    except _ChangedWhileRead:
+        return Outcome(False, "", time.perf_counter() - start, changed=True)
     except GrayLithoError as error:
         seconds = time.perf_counter() - start
         return Outcome(False, f"graylitho: error: {error.for_command_line()}", seconds)

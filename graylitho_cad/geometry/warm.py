@@ -19,8 +19,10 @@ import contextlib
 from collections import OrderedDict
 from collections.abc import Iterator
 
-#: Meshes kept at most (least recently used dropped first).
+#: Meshes kept at most, and their arrays' bytes at most (least recently used dropped first; a
+#: mesh larger than the bytes alone is not kept).
 KEPT = 256
+KEPT_BYTES = 1 << 30
 
 _kept: OrderedDict | None = None
 
@@ -51,7 +53,15 @@ def remember(key: str, mesh) -> None:
     """Keep ``mesh`` under ``key`` while a :func:`keep_meshes` block is open."""
     if _kept is None:
         return
+    _kept.pop(key, None)
+    if _bytes(mesh) > KEPT_BYTES:
+        return
     _kept[key] = mesh
-    _kept.move_to_end(key)
-    while len(_kept) > KEPT:
+    while len(_kept) > KEPT or sum(_bytes(m) for m in _kept.values()) > KEPT_BYTES:
         _kept.popitem(last=False)
+
+
+def _bytes(mesh) -> int:
+    """Bytes of a mesh's arrays (vertices and triangles; 0 for anything else)."""
+    return sum(getattr(getattr(mesh, name, None), "nbytes", 0)
+               for name in ("vertices", "triangles"))
