@@ -27,7 +27,9 @@ UNITS: dict[str, float] = {
     "mm": 1e3,
 }
 
-_NUMBER_UNIT = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*([^\s\d.+-]*)\s*$")
+#: ASCII digits only: Python's ``float`` would take Arabic-Indic or full-width digits too.
+_NUMBER_UNIT = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*([^\s\d.+-]*)\s*$",
+                          re.ASCII)
 
 
 def parse_length(value: object) -> float:

@@ -966,3 +966,47 @@ def test_kept_meshes_are_capped_by_memory(monkeypatch):
         assert warm.recall("a") is None and warm.recall("b") is not None
         warm.remember("c", mesh(100))  # larger than the cap alone: not kept, b stays
         assert warm.recall("c") is None and warm.recall("b") is not None
+
+
+# ------------------------------------------------------------------ YAML 1.2 core schema, digits
+
+
+@pytest.mark.parametrize("text, value", [
+    ("no", "no"), ("yes", "yes"), ("on", "on"), ("off", "off"), ("y", "y"), ("n", "n"),
+    ("true", True), ("False", False), ("TRUE", True),
+])
+def test_booleans_are_read_as_yaml_1_2(text, value):
+    from graylitho_cad.design.recipe import parse_yaml_mapping
+    from graylitho_cad.design.yaml_numbers import load_yaml12
+
+    assert parse_yaml_mapping(f"x: {text}", source="r", what="")["x"] == value
+    assert load_yaml12(f"x: {text}")["x"] == value
+
+
+@pytest.mark.parametrize("line, message", [
+    ("mirror: no", r"line 3: mirror='no' must be one of"),
+    ("antialias: true", r"line 3: antialias"),
+])
+def test_yaml_1_1_booleans_are_not_booleans(tmp_path, capsys, line, message):
+    recipe = write(tmp_path, CONE.replace("max_depth: 15\n", f"max_depth: 15\n{line}\n"))
+    assert render(recipe, tmp_path / "m.tif") == 2
+    err = capsys.readouterr().err
+    assert re.search(message, err) and err.count("\n") == 1, err
+
+
+def test_a_fitted_calibration_is_read_as_yaml_1_2(tmp_path):
+    """In a fitted calibration, measured_gray: [01, 0150] is decimal 1..150 (YAML 1.1 read
+    0150 as octal 104)."""
+    from graylitho_cad.exposure.contrast import read_fit
+
+    text = (CALIBRATIONS / "illustrative-thick-positive.yaml").read_text()
+    text = text.replace("measured_gray: [1, 150]", "measured_gray: [01, 0150]")
+    (tmp_path / "c.yaml").write_text(text)
+    assert read_fit(tmp_path / "c.yaml").measured_gray == (1, 150)
+
+
+@pytest.mark.parametrize("digits", ["٣", "３", "۳ um"])
+def test_digits_other_than_ascii_are_not_lengths(tmp_path, capsys, digits):
+    recipe = write(tmp_path, CONE.replace("radius: 4", f"radius: '{digits}'"))
+    assert render(recipe, tmp_path / "m.tif") == 2
+    assert "is not a length" in capsys.readouterr().err

@@ -90,9 +90,9 @@ class RenderOptions(BaseModel):
     polarity: Literal["resist", "mold"] = "resist"
     tone: Literal["positive", "negative"] = "positive"
     mirror: Literal["none", "x", "y"] = "none"
-    antialias: int = Field(default=1, ge=1, le=16)
+    antialias: int = Field(default=1, ge=1, le=16, strict=True)  # true is not 1
     calibration: str = "linear"
-    levels: int | None = Field(default=None, ge=2)
+    levels: int | None = Field(default=None, ge=2, strict=True)
     clip: bool = False
     dither: Literal["none", "floyd-steinberg"] = "none"
     bits: Literal[8, 16] = 8

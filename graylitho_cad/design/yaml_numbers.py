@@ -1,4 +1,5 @@
-"""Numbers in recipes are read by the YAML 1.2 core schema, not PyYAML's YAML 1.1 rules.
+"""Numbers and booleans in recipes (and every YAML file graylitho-cad reads) follow the YAML 1.2
+core schema, not PyYAML's YAML 1.1 rules.
 
 YAML 1.1 reads ``015`` as octal 13, ``08`` as a string and ``1:30`` as the base-60 number 90: a
 recipe would silently say something else than its author meant. Here:
@@ -9,13 +10,17 @@ recipe would silently say something else than its author meant. Here:
   in YAML 1.2), or ``.inf``, ``-.inf``, ``.nan``;
 - anything else (``1:30``, ``1_000``, ``0b11``) is a string, which a length or count refuses
   with a clear message;
-- an integer of more than :data:`MAX_DIGITS` digits is an error naming its line.
+- an integer of more than :data:`MAX_DIGITS` digits is an error naming its line;
+- a boolean is ``true`` or ``false`` (``True``, ``TRUE``, ``False``, ``FALSE``) only: YAML 1.1's
+  ``yes``, ``no``, ``on``, ``off`` are strings (``mirror: no`` is not ``False``).
 
 >>> import yaml
 >>> class L(yaml.SafeLoader): pass
 >>> use_yaml12_numbers(L)
->>> yaml.load("[015, 08, 010, 1:30, 1e3, 0x1F, 0o17]", Loader=L)
-[15, 8, 10, '1:30', 1000.0, 31, 15]
+>>> yaml.load("[015, 08, 010, 1:30, 1e3, 0x1F, 0o17, no, on, true]", Loader=L)
+[15, 8, 10, '1:30', 1000.0, 31, 15, 'no', 'on', True]
+>>> load_yaml12("{gray: 010, ok: yes}")
+{'gray': 10, 'ok': 'yes'}
 """
 
 from __future__ import annotations
@@ -26,22 +31,27 @@ import yaml
 
 INT_TAG = "tag:yaml.org,2002:int"
 FLOAT_TAG = "tag:yaml.org,2002:float"
+BOOL_TAG = "tag:yaml.org,2002:bool"
 
 #: Longest integer accepted, in digits (Python refuses to convert more than 4300).
 MAX_DIGITS = 1000
 
 _INT = re.compile(r"^(?:[-+]?[0-9]+|0o[0-7]+|0x[0-9a-fA-F]+)$")
+_BOOL = re.compile(r"^(?:true|True|TRUE|false|False|FALSE)$")
 _FLOAT = re.compile(r"^(?:[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]+)?"
                     r"|[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$")
 
 
 def use_yaml12_numbers(loader: type[yaml.SafeLoader]) -> None:
-    """Make ``loader`` (a SafeLoader subclass) read ints and floats by the YAML 1.2 core schema."""
+    """Make ``loader`` (a SafeLoader subclass) read ints, floats and booleans by the YAML 1.2
+    core schema."""
     loader.yaml_implicit_resolvers = {
-        first: [(tag, regexp) for tag, regexp in resolvers if tag not in (INT_TAG, FLOAT_TAG)]
+        first: [(tag, regexp) for tag, regexp in resolvers
+                if tag not in (INT_TAG, FLOAT_TAG, BOOL_TAG)]
         for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()}
     loader.add_implicit_resolver(INT_TAG, _INT, list("-+0123456789"))
     loader.add_implicit_resolver(FLOAT_TAG, _FLOAT, list("-+.0123456789"))
+    loader.add_implicit_resolver(BOOL_TAG, _BOOL, list("tTfF"))
     loader.add_constructor(INT_TAG, construct_int)
     loader.add_constructor(FLOAT_TAG, construct_float)
 
@@ -84,3 +94,15 @@ def construct_float(loader, node) -> float:
 
 def _short(text: str, limit: int = 40) -> str:
     return repr(text if len(text) <= limit else text[:limit] + "…")
+
+
+class _Loader12(yaml.SafeLoader):
+    """A safe loader of the YAML 1.2 core schema (see the module doc)."""
+
+
+use_yaml12_numbers(_Loader12)
+
+
+def load_yaml12(text):
+    """``yaml.safe_load`` by the YAML 1.2 core schema: text or a stream in, Python values out."""
+    return yaml.load(text, Loader=_Loader12)  # noqa: S506 (a SafeLoader subclass)

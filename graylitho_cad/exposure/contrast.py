@@ -41,6 +41,7 @@ from typing import Any
 
 import numpy as np
 
+from ..design.yaml_numbers import load_yaml12
 from ..errors import CalibrationError, shorten
 from ..files import read_input, read_input_text
 from ..units import parse_length
@@ -296,7 +297,7 @@ def read_metadata(path: str | os.PathLike) -> dict:
     path = Path(path)
     text = read_input_text(path, what="metadata")
     try:
-        data = yaml.safe_load(text)
+        data = load_yaml12(text)
         root = yaml.compose(text)
     except yaml.YAMLError as error:
         mark = getattr(error, "problem_mark", None)
@@ -898,7 +899,7 @@ def read_fit(path: str | os.PathLike) -> CurveFit:
     path = Path(path)
     text = read_input_text(path, what="calibration")
     try:
-        data = yaml.safe_load(io.StringIO(text))
+        data = load_yaml12(io.StringIO(text))
     except RecursionError:
         raise CalibrationError(f"{path}: the YAML is nested too deeply") from None
     except yaml.YAMLError as error:
