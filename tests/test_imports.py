@@ -340,3 +340,48 @@ def test_a_step_solid_too_fine_for_the_kernel_is_refused_before_meshing(tmp_path
                                          r"kernel meshes \(OCP\); use a coarser tolerance"):
         render_shapes({"type": "step", "file": str(tmp_path / "ball.step"), "at": [30, 20]})
     assert time.perf_counter() - start < 30
+
+
+def _binary_box(tmp_path, name, damage):
+    """A binary STL box with ``damage(bytearray)`` applied (vertex 0 of triangle i at 84 + 50 i
+    + 12; the triangle count at 80)."""
+    import struct
+
+    box_stl(tmp_path / "box.stl")
+    data = bytearray((tmp_path / "box.stl").read_bytes())
+    damage(data, struct)
+    (tmp_path / name).write_bytes(bytes(data))
+    return tmp_path / name
+
+
+@pytest.mark.parametrize("damage, message", [
+    (lambda d, s: s.pack_into("<f", d, 84 + 12, float("nan")),
+     r"the mesh .*bad.stl has vertices that are not finite numbers \(NaN or infinite "
+     r"coordinates\)"),
+    (lambda d, s: [s.pack_into("<f", d, 84 + 50 * i + 12, 1e30) for i in range(12)],
+     r"the mesh .*bad.stl has a coordinate of 1e\+30 file units, beyond ±1e\+08"),
+    (lambda d, s: s.pack_into("<I", d, 80, 1000),
+     r"the binary STL .*bad.stl says it holds 1,000 triangles, which take 84 \+ 50 x 1,000 = "
+     r"50,084 bytes, but it has 684 bytes: it is truncated or damaged"),
+    (lambda d, s: s.pack_into("<I", d, 80, 10_000_000) or d.extend(bytes(50 * (10_000_000 - 12))),
+     r"the mesh .*bad.stl holds 10,000,000 triangles, more than the 5,000,000 an imported mesh "
+     r"may have; decimate it first"),
+])
+def test_damaged_binary_stl_files_say_what_is_wrong(tmp_path, damage, message):
+    path = _binary_box(tmp_path, "bad.stl", damage)
+    with pytest.raises(ShapeError, match=message):
+        Shape.of("mesh", file=str(path))
+
+
+def test_the_mesh_scale_is_a_factor_not_a_length(tmp_path, capsys):
+    box_stl(tmp_path / "box.stl")
+    recipe = tmp_path / "r.yaml"
+    recipe.write_text("canvas: {size: [60, 40], pixel: 0.5}\nmax_depth: 12\nshapes:\n"
+                      "  - {type: mesh, file: box.stl, scale: 1e-12, at: [30, 20]}\n")
+    assert main(["render", str(recipe), "-o", str(tmp_path / "m.tif")]) == 2
+    err = capsys.readouterr().err
+    assert "scale=1e-12 must be a factor between 1e-09 and 1e+09" in err and "µm" not in err, err
+    recipe.write_text(recipe.read_text().replace("1e-12", "1e8"))
+    assert main(["render", str(recipe), "-o", str(tmp_path / "m.tif")]) == 2
+    assert "with scale=1e+08 the mesh box.stl reaches 5e+08 µm from its origin, beyond ±1e+08 " \
+           "µm" in capsys.readouterr().err

@@ -55,6 +55,10 @@ MIN_TOLERANCE, MAX_TOLERANCE = 1e-4, 100.0
 MIN_LENGTH = 1e-3
 #: Largest length or coordinate, µm (100 m).
 MAX_LENGTH = 1e8
+#: Shape parameters that are plain factors, not lengths (``scale`` of an import), and their
+#: bounds (1/MAX_FACTOR .. MAX_FACTOR).
+FACTORS = ("scale",)
+MAX_FACTOR = 1e9
 #: Most cells of a sweep.
 MAX_CELLS = 10_000
 #: Largest ``--tile`` side, pixels.
@@ -185,6 +189,12 @@ def _walk(shape, tolerance: float) -> int:
         return 1
     for key, value in shape.params:
         if hasattr(value, "params") and hasattr(value, "at"):
+            continue
+        if key in FACTORS:  # a plain number, not a length: µm does not apply
+            for number in _numbers(value):
+                if not (math.isfinite(number) and 1 / MAX_FACTOR <= number <= MAX_FACTOR):
+                    raise ShapeError(f"{_label(shape)}: {key}={number:.4g} must be a factor "
+                                     f"between {1 / MAX_FACTOR:g} and {MAX_FACTOR:g}")
             continue
         for number in _numbers(value):
             _check_length(number, shape, key, positive=True)

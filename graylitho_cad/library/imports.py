@@ -36,6 +36,10 @@ HEIGHTMAP_NODES = 4_000_000
 #: Most pixels of a height map (each becomes two triangles at least: the triangle bound).
 HEIGHTMAP_PIXELS = 10_000_000
 _HEIGHTMAP_HINT = "resample it to fewer, larger pixels"
+#: Most triangles of an imported mesh (trimesh takes about 0.5 KB a triangle to read one).
+MESH_TRIANGLES = 5_000_000
+#: Largest coordinate of a mesh file, in its own units.
+MESH_EXTENT = 1e8
 #: Parsed files kept in memory.
 LOADED_KEPT = 8
 _LOADED: OrderedDict = OrderedDict()
@@ -145,15 +149,32 @@ def _read_mesh(file: File, digest: str) -> TriMesh:
         raise ShapeError(f"{file}: unknown mesh format {suffix or '(no suffix)'!r} (use .stl, "
                          f".obj, .ply or .3mf)")
     data = _file_bytes(file, digest)
+    count = _stated_triangles(file, suffix, data)
+    if count > MESH_TRIANGLES:
+        raise ShapeError(f"the mesh {file} holds {count:,} triangles, more than the "
+                         f"{MESH_TRIANGLES:,} an imported mesh may have; decimate it first")
     try:
-        loaded = trimesh.load(io.BytesIO(data), file_type=suffix[1:], force="mesh")
+        loaded = trimesh.load(io.BytesIO(data), file_type=suffix[1:], force="mesh",
+                              process=False)
     except ModuleNotFoundError as error:
         raise ShapeError(f"reading {file} needs the Python package {error.name} "
                          f"(pip install 'graylitho-cad[3mf]')") from None
     except Exception as error:  # trimesh raises many kinds for a malformed file
-        raise ShapeError(f"cannot read the mesh {file}: {error}") from None
+        raise ShapeError(f"cannot read the mesh {file}: "
+                         f"{str(error) or type(error).__name__}") from None
     if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
         raise ShapeError(f"{file} holds no triangles")
+    if len(loaded.faces) > MESH_TRIANGLES:
+        raise ShapeError(f"the mesh {file} holds {len(loaded.faces):,} triangles, more than the "
+                         f"{MESH_TRIANGLES:,} an imported mesh may have; decimate it first")
+    vertices = np.asarray(loaded.vertices)
+    if not np.isfinite(vertices).all():
+        raise ShapeError(f"the mesh {file} has vertices that are not finite numbers (NaN or "
+                         f"infinite coordinates)")
+    if np.abs(vertices).max() > MESH_EXTENT:
+        raise ShapeError(f"the mesh {file} has a coordinate of {np.abs(vertices).max():.3g} "
+                         f"file units, beyond ±{MESH_EXTENT:g}")
+    loaded.process()  # vertices merged, as trimesh does by default
     if not loaded.is_watertight:
         open_edges = len(trimesh.grouping.group_rows(loaded.edges_sorted, require_count=1))
         raise ShapeError(f"the mesh {file} is not closed (watertight): {open_edges} edges "
@@ -164,6 +185,30 @@ def _read_mesh(file: File, digest: str) -> TriMesh:
     if mesh.volume() < 0:
         mesh = TriMesh(mesh.vertices, mesh.triangles[:, ::-1])
     return mesh
+
+
+def _stated_triangles(file: File, suffix: str, data: bytes) -> int:
+    """The triangles a mesh file says it holds, read before it is parsed (0 when it does not
+    say); a binary STL whose size does not match its count is refused."""
+    if suffix == ".stl" and len(data) >= 84 and not data[:84].lstrip().lower().startswith(
+            b"solid"):
+        count = int.from_bytes(data[80:84], "little")
+        if 84 + 50 * count != len(data):
+            raise ShapeError(f"the binary STL {file} says it holds {count:,} triangles, which "
+                             f"take 84 + 50 x {count:,} = {84 + 50 * count:,} bytes, but it has "
+                             f"{len(data):,} bytes: it is truncated or damaged")
+        return count
+    if suffix == ".stl":
+        return data.count(b"facet normal")
+    if suffix == ".obj":
+        return data.count(b"\nf ")
+    if suffix == ".ply":
+        head = data[:4096].split(b"end_header")[0]
+        for line in head.splitlines():
+            words = line.split()
+            if words[:2] == [b"element", b"face"] and len(words) > 2 and words[2].isdigit():
+                return int(words[2])
+    return 0
 
 
 def _centred(vertices: np.ndarray) -> np.ndarray:
@@ -182,9 +227,13 @@ def mesh_mesh(*, file: File, scale: float = 1.0, sha256: str | None = None,
 
 def _check_mesh(p: Params) -> str | None:
     try:
-        _loaded("mesh", p.file, p.sha256, _read_mesh)
+        loaded = _loaded("mesh", p.file, p.sha256, _read_mesh)
     except ShapeError as error:
         return str(error)
+    reach = float(np.abs(loaded.vertices).max()) * p.scale
+    if not reach <= MESH_EXTENT:
+        return (f"with scale={p.scale:g} the mesh {p.file} reaches {reach:.3g} µm from its "
+                f"origin, beyond ±{MESH_EXTENT:g} µm")
     return None
 
 
