@@ -123,3 +123,22 @@ def one_line(message: str, *, limit: int = 600) -> str:
                    if ord(c) < 256 else f"\\u{ord(c):04x}" for c in str(message))
     text = " ".join(shorten(word) for word in text.split(" "))
     return shorten(text, limit)
+
+
+def os_error_text(error: BaseException) -> str:
+    """What an operating-system error means for the user, in words: a full disk says so (numpy
+    reports a short write as "4096 requested and 1308 written", without an error number)."""
+    import errno
+    import re
+
+    number = getattr(error, "errno", None)
+    text = getattr(error, "strerror", None) or str(error) or type(error).__name__
+    if number == errno.ENOSPC:
+        return f"the disk is full ({text})"
+    if number == getattr(errno, "EDQUOT", -1):
+        return f"the disk quota is used up ({text})"
+    if number == errno.EFBIG:
+        return f"the file is larger than the file system or a file size limit allows ({text})"
+    if number is None and re.search(r"\d+ requested and \d+ written", text):
+        return f"the disk is full or a file size limit was reached (a write stopped short: {text})"
+    return text

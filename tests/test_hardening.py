@@ -290,7 +290,8 @@ def test_a_failed_write_leaves_no_part_and_the_old_set_intact(tmp_path, monkeypa
     capsys.readouterr()
     assert render(recipe, mask, "--preview", str(tmp_path / "p.png")) == 2
     assert capsys.readouterr().err == (f"graylitho: error: cannot write {mask} and the files "
-                                       f"beside it: No space left on device\n")
+                                       f"beside it: the disk is full (No space left on "
+                                       f"device)\n")
     after = {p.name: p.read_bytes() for p in tmp_path.iterdir() if p.suffix != ".yaml"}
     assert after == before
 
@@ -312,7 +313,8 @@ def test_a_real_full_disk_is_one_line_and_leaves_nothing(tmp_path):
                           capture_output=True, text=True, timeout=120)
     assert done.returncode == 2
     assert re.fullmatch(rf"graylitho: error: cannot write {re.escape(str(tmp_path))}/m.tif and "
-                        rf"the files beside it: .*\n", done.stderr)
+                        rf"the files beside it: the (disk is full|file is larger than the file "
+                        rf"system or a file size limit allows).*\n", done.stderr), done.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["recipe.yaml"]
 
 
@@ -1010,3 +1012,19 @@ def test_digits_other_than_ascii_are_not_lengths(tmp_path, capsys, digits):
     recipe = write(tmp_path, CONE.replace("radius: 4", f"radius: '{digits}'"))
     assert render(recipe, tmp_path / "m.tif") == 2
     assert "is not a length" in capsys.readouterr().err
+
+
+def test_a_short_write_says_the_disk_is_full(tmp_path, capsys, monkeypatch):
+    """numpy reports a write cut short by a full disk as "4096 requested and 1308 written",
+    without an error number: the message says what it means."""
+    recipe = write(tmp_path, CONE)
+
+    def short(*args, **kwargs):
+        raise OSError("4096 requested and 1308 written")
+
+    monkeypatch.setattr("graylitho_cad.io.preview.write_bytes", short)
+    assert render(recipe, tmp_path / "m.tif", "--preview", str(tmp_path / "p.png")) == 2
+    assert capsys.readouterr().err.endswith(
+        "beside it: the disk is full or a file size limit was reached (a write stopped short: "
+        "4096 requested and 1308 written)\n")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["recipe.yaml"]

@@ -37,7 +37,7 @@ def main(argv: list[str] | None = None) -> int:
     """Run the CLI; return the exit status."""
     import warnings
 
-    from ..errors import GrayLithoError, GrayLithoWarning, one_line
+    from ..errors import GrayLithoError, GrayLithoWarning, one_line, os_error_text
 
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -67,8 +67,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     except OSError as error:  # e.g. a read-only folder or a full disk while writing
         where = f"{error.filename}: " if error.filename else ""
-        print(f"graylitho: error: {one_line(where + (error.strerror or str(error)))}",
-              file=sys.stderr)
+        print(f"graylitho: error: {one_line(where + os_error_text(error))}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("graylitho: interrupted", file=sys.stderr)

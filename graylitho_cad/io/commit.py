@@ -28,7 +28,7 @@ import os
 import tempfile
 from pathlib import Path
 
-from ..errors import GrayLithoError, OutputError
+from ..errors import GrayLithoError, OutputError, os_error_text
 from .atomic import check_writable, remove_stale_parts
 
 
@@ -91,7 +91,7 @@ class OutputSet:
             raise self._failed(value) from None
 
     def _failed(self, error: OSError) -> OutputError:
-        what = error.strerror or str(error) or type(error).__name__
+        what = os_error_text(error)
         return OutputError(f"cannot write {self.mask} and the files beside it: {what}")
 
     def commit(self) -> None:
