@@ -290,7 +290,8 @@ def test_a_failed_write_leaves_no_part_and_the_old_set_intact(tmp_path, monkeypa
     capsys.readouterr()
     assert render(recipe, mask, "--preview", str(tmp_path / "p.png")) == 2
     assert capsys.readouterr().err == (f"graylitho: error: cannot write {mask} and the files "
-                                       f"beside it: No space left on device\n")
+                                       f"beside it: the disk is full (No space left on "
+                                       f"device)\n")
     after = {p.name: p.read_bytes() for p in tmp_path.iterdir() if p.suffix != ".yaml"}
     assert after == before
 
@@ -312,7 +313,8 @@ def test_a_real_full_disk_is_one_line_and_leaves_nothing(tmp_path):
                           capture_output=True, text=True, timeout=120)
     assert done.returncode == 2
     assert re.fullmatch(rf"graylitho: error: cannot write {re.escape(str(tmp_path))}/m.tif and "
-                        rf"the files beside it: .*\n", done.stderr)
+                        rf"the files beside it: the (disk is full|file is larger than the file "
+                        rf"system or a file size limit allows).*\n", done.stderr), done.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["recipe.yaml"]
 
 
@@ -403,8 +405,21 @@ def _fails(tmp_path, capsys, text: str, *extra: str) -> str:
     (SMALL + "tolerance: 1e-7\nshapes:\n  - {type: hemisphere, at: [10, 5], radius: 3}\n",
      r"line 3: tolerance=1e-07 µm must lie in 0.0001..100 µm"),
     (SMALL + "shapes:\n  - {type: lens, at: [10, 5], diameter: 10000, sag: 10}\n",
-     r"meshing it within tolerance=0.005 µm takes about 1.2\de\+09 triangles, more than 2e\+07; "
-     r"use a coarser tolerance"),
+     r"meshing it within tolerance=0.005 µm takes about 1.2\de\+09 triangles, more than "
+     r"2.5e\+05 the CAD kernel meshes \(OCP\); use a coarser tolerance"),
+    # Within the old bound of 2e7 triangles, but OCP ran out of memory or crashed (SIGSEGV).
+    ("canvas: {size: [20, 10], pixel: 1}\nmax_depth: 20000\nshapes:\n"
+     "  - {type: hemisphere, at: [10, 5], radius: 20000}\n",
+     r"line 4: shapes\[0\] \(hemisphere\): meshing it within tolerance=0.005 µm takes about "
+     r"1.97e\+07 triangles, more than 2.5e\+05 the CAD kernel meshes \(OCP\)"),
+    ("canvas: {size: [20, 10], pixel: 1}\nmax_depth: 3000\nshapes:\n"
+     "  - {type: hemisphere, at: [10, 5], radius: 2500}\n", r"about 2.47e\+06 triangles"),
+    (SMALL + "shapes:\n  - {type: stairs, at: [10, 5], size: [10, 5], steps: 1000000, "
+             "height: 5}\n",
+     r"shapes\[0\] \(stairs\): 1,000,000 steps are more than the 2,000 a staircase may have"),
+    (SMALL + "shapes:\n  - {type: pyramid, at: [5, 5], base: 4, height: 3}\n"
+             "  - {type: stairs, at: [10, 5], size: [10, 5], steps: 1000000, height: 5}\n",
+     r"shapes\[1\] \(stairs\): 1,000,000 steps"),
     (SMALL + "shapes:\n  - {type: union, shapes: [{type: cone, at: [5, 5], radius: 3, height: 5},"
              " {type: cone, at: [1e30, 5], radius: 3, height: 5}]}\n",
      r"shapes\[0\].shapes\[1\] \(cone\): at=1e\+30 µm is beyond ±1e\+08 µm"),
@@ -598,3 +613,418 @@ def test_curves_with_absurd_depths_or_spreads_are_refused(tmp_path, capsys, row,
     assert main(["calibrate", str(curve), "-o", str(tmp_path / "fit.yaml")]) == 2
     err = capsys.readouterr().err
     assert re.fullmatch(rf"graylitho: error: {re.escape(str(curve))} {message}\n", err), err
+
+
+# ------------------------------------------------------------------- exposure fields, one commit
+
+FIELD_MACHINE = """\
+name: small-dmd
+frame: {value: [64, 48], source: "test frame"}
+objectives: {x20: {value: 0.5, source: "test objective"}}
+bits: {value: 8, source: "test"}
+formats: {value: [tiff], source: "test"}
+"""
+FIELDS_A = """\
+canvas: {size: [70, 50], pixel: 0.5}
+max_depth: 10
+polarity: mold
+machine: small-dmd.yaml
+fields: {overlap: 4}
+shapes:
+  - {type: ramp, at: [30, 25], size: [50, 30], height: 10}
+  - {type: cone, at: [60, 40], radius: 6, height: 9}
+"""
+#: Only the left-hand fields are lit: the right-hand ones are black and not written.
+FIELDS_B = FIELDS_A.replace("at: [30, 25], size: [50, 30]", "at: [8, 25], size: [10, 30]") \
+    .replace("  - {type: cone, at: [60, 40], radius: 6, height: 9}\n", "")
+
+
+def _field_names(folder: Path) -> set[str]:
+    return {p.name for p in folder.iterdir() if re.fullmatch(r"die_r\d\d_c\d\d\.tif", p.name)}
+
+
+def _fields_consistent(folder: Path) -> str | None:
+    """None when the sidecar (if any) describes exactly the field files and manifest on disk."""
+    side = folder / "die.json"
+    if not side.exists():
+        return None
+    fields = json.loads(side.read_text())["fields"]
+    if fields["sha256"] != file_sha256(folder / "die.fields.csv"):
+        return "the manifest is not the sidecar's"
+    listed = {f["file"]: f["sha256"] for f in fields["files"]}
+    if set(listed) != _field_names(folder):
+        return f"field files {sorted(_field_names(folder))} but the sidecar lists {sorted(listed)}"
+    for name, digest in listed.items():
+        if file_sha256(folder / name) != digest:
+            return f"{name} is not the sidecar's"
+    return None
+
+
+def test_every_interruption_of_a_fields_commit_leaves_a_consistent_set(tmp_path, monkeypatch):
+    (tmp_path / "small-dmd.yaml").write_text(FIELD_MACHINE)
+    recipe_a, recipe_b = write(tmp_path, FIELDS_A, "a.yaml"), write(tmp_path, FIELDS_B, "b.yaml")
+    mask = tmp_path / "die.tif"
+    assert render(recipe_a, mask) == 0
+    old = {p: p.read_bytes() for p in tmp_path.iterdir() if p.name.startswith("die")}
+    real = os.replace
+    for fail_at in range(12):
+        calls = []
+
+        def flaky(src, dst, _calls=calls, _fail_at=fail_at):
+            if Path(dst).parent == tmp_path and ".part" not in Path(dst).name:
+                _calls.append(dst)
+                if len(_calls) > _fail_at:
+                    raise OSError(28, "No space left on device", str(dst))
+            return real(src, dst)
+
+        for path in tmp_path.iterdir():
+            if path.name.startswith("die"):
+                path.unlink()
+        for path, data in old.items():
+            path.write_bytes(data)
+        monkeypatch.setattr("graylitho_cad.io.commit.os.replace", flaky)
+        code = render(recipe_b, mask)
+        monkeypatch.setattr("graylitho_cad.io.commit.os.replace", real)
+        assert _fields_consistent(tmp_path) is None, (fail_at, _fields_consistent(tmp_path))
+        assert parts(tmp_path) == []
+        if code == 0:
+            break
+    assert code == 0 and fail_at > 1  # the commit was interrupted at each of its renames
+    assert json.loads((tmp_path / "die.json").read_text())["recipe_file"] == "b.yaml"
+
+
+def test_fields_no_longer_written_are_removed(tmp_path):
+    """A re-render whose right-hand fields are now black leaves no old file under their names
+    (the sidecar lists them as skipped)."""
+    (tmp_path / "small-dmd.yaml").write_text(FIELD_MACHINE)
+    mask = tmp_path / "die.tif"
+    assert render(write(tmp_path, FIELDS_A, "a.yaml"), mask) == 0
+    before = _field_names(tmp_path)
+    assert render(write(tmp_path, FIELDS_B, "b.yaml"), mask) == 0
+    side = json.loads((tmp_path / "die.json").read_text())["fields"]
+    assert side["skipped_black"] and set(side["skipped_black"]) & before
+    assert _field_names(tmp_path) == {f["file"] for f in side["files"]}
+    assert _fields_consistent(tmp_path) is None
+
+
+def test_kills_during_a_fields_render_leave_a_consistent_set(tmp_path):
+    (tmp_path / "small-dmd.yaml").write_text(FIELD_MACHINE)
+    recipe_a, recipe_b = write(tmp_path, FIELDS_A, "a.yaml"), write(tmp_path, FIELDS_B, "b.yaml")
+    mask = tmp_path / "die.tif"
+    env = {**os.environ, "GRAYLITHO_CACHE": "off"}
+    cmd = [sys.executable, "-m", "graylitho_cad.cli", "render", "-q", "--force", "-o", str(mask)]
+    assert render(recipe_a, mask) == 0
+    for kill in range(6):
+        child = subprocess.Popen([*cmd, str(recipe_b if kill % 2 else recipe_a)], env=env,
+                                 stderr=subprocess.DEVNULL)
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and child.poll() is None and not parts(tmp_path):
+            time.sleep(0.001)
+        time.sleep(0.002 * kill)
+        child.send_signal(signal.SIGKILL)
+        child.wait()
+        assert _fields_consistent(tmp_path) is None, (kill, _fields_consistent(tmp_path))
+    assert render(recipe_a, mask) == 0 and parts(tmp_path) == []
+    assert _fields_consistent(tmp_path) is None
+
+
+def test_two_writers_commit_one_after_the_other(tmp_path, monkeypatch):
+    """Two sets written to the same names at once: the commits are serialized by the folder's
+    lock, so the mask and its sidecar always come from the same writer."""
+    import threading
+
+    from graylitho_cad.io.commit import OutputSet
+
+    real = os.replace
+
+    def slow(src, dst):
+        time.sleep(0.1)
+        return real(src, dst)
+
+    monkeypatch.setattr("graylitho_cad.io.commit.os.replace", slow)
+    mask, side, depth = tmp_path / "m.tif", tmp_path / "m.json", tmp_path / "d.tif"
+
+    def writer(tag: str, with_depth: bool, delay: float):
+        time.sleep(delay)
+        with OutputSet(mask, sidecar=side, others=[depth if with_depth else None],
+                       force=True) as out:
+            out.part(mask).write_text(tag)
+            if with_depth:
+                out.part(depth).write_text(tag)
+            out.part(side).write_text(tag)
+
+    threads = [threading.Thread(target=writer, args=("A", True, 0.0)),
+               threading.Thread(target=writer, args=("B", False, 0.05))]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    assert mask.read_text() == side.read_text()
+    assert parts(tmp_path) == []
+
+
+# ------------------------------------------------------------------ curves and kernels, finite
+
+
+def test_a_poly_calibration_of_absurd_coefficients_is_refused(tmp_path, capsys):
+    """Coefficients of 1e308 overflow to a meaningless curve: refused, not rendered gray."""
+    text = (CALIBRATIONS / "illustrative-thick-positive.yaml").read_text()
+    text = re.sub(r"coefficients: \[.*\]", "coefficients: [0.0, 1e308, 1.5e308, 1.7e308, 1.7e308]",
+                  text)
+    (tmp_path / "big.yaml").write_text(text)
+    recipe = write(tmp_path, CONE.replace("max_depth: 15\n", "max_depth: 15\ncalibration: "
+                                                              "big.yaml\n"))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no overflow warning on the way
+        assert render(recipe, tmp_path / "m.tif") == 2
+    err = capsys.readouterr().err
+    assert re.fullmatch(r"graylitho: error: .*recipe.yaml, line 3: calibration: .*big.yaml: the "
+                        r"poly curve reaches 1.7e\+308 µm, beyond 10000 µm \(or is not a finite "
+                        r"number\); check its parameters\n", err), err
+    assert not (tmp_path / "m.tif").exists()
+
+
+def test_psf_weights_that_overflow_are_refused(tmp_path, capsys):
+    recipe = write(tmp_path, CONE.replace("max_depth: 15\n", "max_depth: 15\npsf: {kind: sum, "
+                                          "terms: [{weight: 1e308, kind: gaussian, sigma: 1}, "
+                                          "{weight: 1e308, kind: gaussian, sigma: 2}]}\n"))
+    assert render(recipe, tmp_path / "m.tif") == 2
+    assert capsys.readouterr().err.endswith(
+        "recipe.yaml, line 3: psf: the weights of the terms must add up to a finite number "
+        "(they are relative: 0.7 and 0.3, or 7 and 3)\n")
+    assert not (tmp_path / "m.tif").exists()
+
+
+def test_a_kernel_that_is_not_a_finite_spread_is_refused():
+    from graylitho_cad.errors import CalibrationError
+    from graylitho_cad.exposure.psf import PSF
+
+    bad = PSF("sum", terms=((1e308, PSF("gaussian", sigma=1.0)), (1e308, PSF("lorentzian",
+                                                                                gamma=1.0,
+                                                                                radius=3.0))))
+    with pytest.raises(CalibrationError, match=r"is not a finite spread that sums to 1"):
+        bad.kernel(0.5)
+
+
+# ------------------------------------------------------------------------------ bounded reads
+
+#: How each input kind names its file: (suffix, the command line around the file).
+INPUT_KINDS = {
+    "recipe": (".yaml", lambda f, t: ["render", f, "-o", t / "m.tif"]),
+    "mesh": (".stl", lambda f, t: ["render", _recipe_naming(t, f"{{type: mesh, file: {f}, at: "
+                                                              f"[10, 5]}}"), "-o", t / "m.tif"]),
+    "step": (".step", lambda f, t: ["render", _recipe_naming(t, f"{{type: step, file: {f}, at: "
+                                                                f"[10, 5]}}"), "-o",
+                                    t / "m.tif"]),
+    "heightmap": (".png", lambda f, t: ["render", _recipe_naming(
+        t, f"{{type: heightmap, file: {f}, pixel: 1, height: 2, at: [10, 5]}}"), "-o",
+        t / "m.tif"]),
+    "psf image": (".tif", lambda f, t: ["render", _recipe_naming(
+        t, "{type: cone, at: [10, 5], radius: 3, height: 2}",
+        f"psf: {{kind: image, file: {f}, pixel: 1}}\n"), "-o", t / "m.tif"]),
+    "calibration csv": (".csv", lambda f, t: ["render", _recipe_naming(
+        t, "{type: cone, at: [10, 5], radius: 3, height: 2}", f"calibration: {f}\n"), "-o",
+        t / "m.tif"]),
+    "calibration yaml": (".yaml", lambda f, t: ["render", _recipe_naming(
+        t, "{type: cone, at: [10, 5], radius: 3, height: 2}", f"calibration: {f}\n"), "-o",
+        t / "m.tif"]),
+    "machine profile": (".yaml", lambda f, t: ["render", _recipe_naming(
+        t, "{type: cone, at: [10, 5], radius: 3, height: 2}"), "-o", t / "m.tif", "--machine",
+        f]),
+    "scan": (".csv", lambda f, t: ["compare", f, "--design", _recipe_naming(
+        t, "{type: cone, at: [10, 5], radius: 3, height: 2}"), "--line", "0,5,20,5", "-o",
+        t / "r.json"]),
+    "simulate mask": (".tif", lambda f, t: ["simulate", f, "--pixel", "1", "-o", t / "p.tif"]),
+}
+BAD_FILES = {
+    "fifo": "is a named pipe (FIFO), not a regular file",
+    "/dev/zero": "is a character device, not a regular file",
+    "/dev/urandom": "is a character device, not a regular file",
+    "folder": "is a folder, not a regular file",
+}
+
+
+def _recipe_naming(tmp_path: Path, shape: str, extra: str = "") -> Path:
+    return write(tmp_path, SMALL + extra + f"shapes:\n  - {shape}\n", "naming.yaml")
+
+
+def _bad_file(tmp_path: Path, bad: str, suffix: str) -> Path:
+    path = tmp_path / f"bad{suffix}"
+    if bad == "fifo":
+        os.mkfifo(path)
+    elif bad == "folder":
+        path.mkdir()
+    else:
+        path.symlink_to(bad)  # a device under a name with the kind's suffix
+    return path
+
+
+@pytest.fixture
+def no_hang():
+    """A read that blocks (a FIFO never written) or never ends fails the test after 20 s."""
+    def expired(signum, frame):
+        raise TimeoutError("the command hung")
+
+    old = signal.signal(signal.SIGALRM, expired)
+    signal.alarm(20)
+    yield
+    signal.alarm(0)
+    signal.signal(signal.SIGALRM, old)
+
+
+@pytest.mark.parametrize("bad", list(BAD_FILES))
+@pytest.mark.parametrize("kind", list(INPUT_KINDS))
+def test_only_regular_files_are_read_for_every_input_kind(tmp_path, capsys, no_hang, kind, bad):
+    suffix, command = INPUT_KINDS[kind]
+    path = _bad_file(tmp_path, bad, suffix)
+    assert main([str(a) for a in command(path, tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("graylitho: error: "), err
+    assert f"{path.name} {BAD_FILES[bad]}" in err or \
+        f"{path.name}' {BAD_FILES[bad]}" in err, err
+    assert not (tmp_path / "m.tif").exists()
+
+
+def test_an_input_larger_than_its_bound_is_refused_from_its_size(tmp_path, monkeypatch):
+    from graylitho_cad import files
+    from graylitho_cad.errors import InputFileError
+
+    big = tmp_path / "big.csv"
+    big.write_bytes(b"1,2\n" * 300)
+    with pytest.raises(InputFileError, match=r"^scan .*big.csv is 1,200 bytes, more than the "
+                                             r"1,000 bytes an input file may have$"):
+        files.read_input(big, what="scan", limit=1000)
+    assert files.read_input(big, limit=1200) == b"1,2\n" * 300
+
+
+def test_a_psf_error_names_the_psf_not_max_depth(tmp_path, capsys):
+    recipe = write(tmp_path, CONE)
+    assert render(recipe, tmp_path / "m.tif", "--psf", "gaussian 0 um") == 2
+    err = capsys.readouterr().err
+    assert err.startswith("graylitho: error: psf: ") and "max_depth" not in err, err
+
+
+def test_a_profile_line_off_the_canvas_is_refused_before_the_render(tmp_path, capsys,
+                                                                     monkeypatch):
+    import graylitho_cad.pipeline.render_recipe as pipeline
+
+    recipe = write(tmp_path, CONE)
+
+    def never(*args, **kwargs):
+        raise AssertionError("rendered before the line was checked")
+
+    monkeypatch.setattr(pipeline, "render", never)
+    assert render(recipe, tmp_path / "m.tif", "--profile", "0,0,1e9,0",
+                  str(tmp_path / "p.png")) == 2
+    assert capsys.readouterr().err == (
+        "graylitho: error: --profile 0,0,1e+09,0: the point (1e+09, 0) lies outside the 20 x 10 "
+        "µm canvas of recipe.yaml\n")
+    assert not (tmp_path / "m.tif").exists() and not (tmp_path / "p.png").exists()
+
+
+# ------------------------------------------------------------------------------------- watch
+
+HALF = SMALL + "shapes:\n  - {type: cone, at: [5, 5], radius: 3, height: 5}\n"
+FULL = HALF + "  - {type: cone, at: [15, 5], radius: 3, height: 5}\n"
+
+
+def test_watch_never_renders_a_recipe_saved_while_it_was_read(tmp_path, monkeypatch):
+    """The second write of a two-step save lands while the first half is parsed: that half is
+    never rendered nor written; the watch settles and renders what the save ends with."""
+    import graylitho_cad.design.recipe as recipes
+    from graylitho_cad.cli.watch import watch_recipe
+
+    recipe, mask = write(tmp_path, HALF, "r.yaml"), tmp_path / "m.tif"
+    real, calls = recipes.load_recipe, []
+
+    def parse_then_second_write(path, *args, **kwargs):
+        parsed = real(path, *args, **kwargs)
+        calls.append(parsed)
+        if len(calls) == 1:
+            recipe.write_text(FULL)
+            later = recipe.stat().st_mtime_ns + 1_000_000_000
+            os.utime(recipe, ns=(later, later))
+        return parsed
+
+    monkeypatch.setattr(recipes, "load_recipe", parse_then_second_write)
+    outcomes = []
+    assert watch_recipe(recipe, mask, max_renders=1, report=outcomes.append,
+                        sleep=lambda s: time.sleep(0.001)) == 1
+    assert len(calls) == 2 and outcomes[0].ok, outcomes
+    assert json.loads(mask.with_suffix(".json").read_text())["scene"]["shapes"] == 2
+
+
+def test_kept_meshes_are_capped_by_memory(monkeypatch):
+    from graylitho_cad.geometry import warm
+    from graylitho_cad.library.mesh import TriMesh
+
+    def mesh(n):  # n vertices and n triangles: 24 n + 12 n bytes (float64, int32)
+        return TriMesh(np.zeros((n, 3)), np.zeros((n, 3), dtype=np.int32))
+
+    monkeypatch.setattr(warm, "KEPT_BYTES", 1000)
+    with warm.keep_meshes():
+        warm.remember("a", mesh(16))  # 576 bytes
+        warm.remember("b", mesh(16))
+        assert warm.recall("a") is None and warm.recall("b") is not None
+        warm.remember("c", mesh(100))  # larger than the cap alone: not kept, b stays
+        assert warm.recall("c") is None and warm.recall("b") is not None
+
+
+# ------------------------------------------------------------------ YAML 1.2 core schema, digits
+
+
+@pytest.mark.parametrize("text, value", [
+    ("no", "no"), ("yes", "yes"), ("on", "on"), ("off", "off"), ("y", "y"), ("n", "n"),
+    ("true", True), ("False", False), ("TRUE", True),
+])
+def test_booleans_are_read_as_yaml_1_2(text, value):
+    from graylitho_cad.design.recipe import parse_yaml_mapping
+    from graylitho_cad.design.yaml_numbers import load_yaml12
+
+    assert parse_yaml_mapping(f"x: {text}", source="r", what="")["x"] == value
+    assert load_yaml12(f"x: {text}")["x"] == value
+
+
+@pytest.mark.parametrize("line, message", [
+    ("mirror: no", r"line 3: mirror='no' must be one of"),
+    ("antialias: true", r"line 3: antialias"),
+])
+def test_yaml_1_1_booleans_are_not_booleans(tmp_path, capsys, line, message):
+    recipe = write(tmp_path, CONE.replace("max_depth: 15\n", f"max_depth: 15\n{line}\n"))
+    assert render(recipe, tmp_path / "m.tif") == 2
+    err = capsys.readouterr().err
+    assert re.search(message, err) and err.count("\n") == 1, err
+
+
+def test_a_fitted_calibration_is_read_as_yaml_1_2(tmp_path):
+    """In a fitted calibration, measured_gray: [01, 0150] is decimal 1..150 (YAML 1.1 read
+    0150 as octal 104)."""
+    from graylitho_cad.exposure.contrast import read_fit
+
+    text = (CALIBRATIONS / "illustrative-thick-positive.yaml").read_text()
+    text = text.replace("measured_gray: [1, 150]", "measured_gray: [01, 0150]")
+    (tmp_path / "c.yaml").write_text(text)
+    assert read_fit(tmp_path / "c.yaml").measured_gray == (1, 150)
+
+
+@pytest.mark.parametrize("digits", ["٣", "３", "۳ um"])
+def test_digits_other_than_ascii_are_not_lengths(tmp_path, capsys, digits):
+    recipe = write(tmp_path, CONE.replace("radius: 4", f"radius: '{digits}'"))
+    assert render(recipe, tmp_path / "m.tif") == 2
+    assert "is not a length" in capsys.readouterr().err
+
+
+def test_a_short_write_says_the_disk_is_full(tmp_path, capsys, monkeypatch):
+    """numpy reports a write cut short by a full disk as "4096 requested and 1308 written",
+    without an error number: the message says what it means."""
+    recipe = write(tmp_path, CONE)
+
+    def short(*args, **kwargs):
+        raise OSError("4096 requested and 1308 written")
+
+    monkeypatch.setattr("graylitho_cad.io.preview.write_bytes", short)
+    assert render(recipe, tmp_path / "m.tif", "--preview", str(tmp_path / "p.png")) == 2
+    assert capsys.readouterr().err.endswith(
+        "beside it: the disk is full or a file size limit was reached (a write stopped short: "
+        "4096 requested and 1308 written)\n")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["recipe.yaml"]

@@ -307,3 +307,81 @@ def test_imports_build_as_build123d_solids(tmp_path):
     assert part.volume == pytest.approx(240.0)
     box = part.bounding_box()
     assert pytest.approx((-4, -1, 3, 7)) == (box.min.X, box.min.Y, box.min.Z, box.max.Z)
+
+
+def test_a_step_file_changed_after_hashing_is_imported_as_hashed(tmp_path, monkeypatch):
+    """The solids come from the bytes whose sha256 the recipe records, never from a second read
+    of the disk: B written over A after validation still renders A (under A's key)."""
+    from build123d import Align, Box, Unit, export_step
+
+    monkeypatch.setenv("GRAYLITHO_CACHE", "off")
+    step = tmp_path / "part.step"
+    export_step(Box(10, 6, 4, align=(Align.MIN,) * 3), step, unit=Unit.MC)
+    digest_a = __import__("hashlib").sha256(step.read_bytes()).hexdigest()
+    recipe = Recipe.create(size=(W, H), pixel=PIXEL, max_depth=D, polarity="mold",
+                           shapes=[{"type": "step", "file": str(step), "at": [30, 20]}])
+    export_step(Box(20, 16, 8, align=(Align.MIN,) * 3), step, unit=Unit.MC)  # B over A
+    depth = render(recipe).depth
+    assert depth.max() == pytest.approx(4.0) and (depth > 0).sum() == 20 * 12  # A: 10 x 6 x 4
+    assert recipe.resolved()["shapes"][0]["sha256"] == digest_a
+
+
+def test_a_step_solid_too_fine_for_the_kernel_is_refused_before_meshing(tmp_path):
+    """A 20 mm STEP sphere at 0.005 µm would be ~10⁷ triangles: OCP crashed (SIGSEGV) on it.
+    Its faces give the estimate before meshing: 4π R² / (0.8 R t) = 3.14e7 for R = 10⁴ µm."""
+    import time
+
+    from build123d import Sphere, export_step
+
+    export_step(Sphere(10), tmp_path / "ball.step")  # mm: 10 mm radius
+    start = time.perf_counter()
+    with pytest.raises(ShapeError, match=r"step\): meshing it within tolerance=0.005 µm takes "
+                                         r"about 3\.14e\+07 triangles, more than 2.5e\+05 the CAD "
+                                         r"kernel meshes \(OCP\); use a coarser tolerance"):
+        render_shapes({"type": "step", "file": str(tmp_path / "ball.step"), "at": [30, 20]})
+    assert time.perf_counter() - start < 30
+
+
+def _binary_box(tmp_path, name, damage):
+    """A binary STL box with ``damage(bytearray)`` applied (vertex 0 of triangle i at 84 + 50 i
+    + 12; the triangle count at 80)."""
+    import struct
+
+    box_stl(tmp_path / "box.stl")
+    data = bytearray((tmp_path / "box.stl").read_bytes())
+    damage(data, struct)
+    (tmp_path / name).write_bytes(bytes(data))
+    return tmp_path / name
+
+
+@pytest.mark.parametrize("damage, message", [
+    (lambda d, s: s.pack_into("<f", d, 84 + 12, float("nan")),
+     r"the mesh .*bad.stl has vertices that are not finite numbers \(NaN or infinite "
+     r"coordinates\)"),
+    (lambda d, s: [s.pack_into("<f", d, 84 + 50 * i + 12, 1e30) for i in range(12)],
+     r"the mesh .*bad.stl has a coordinate of 1e\+30 file units, beyond ±1e\+08"),
+    (lambda d, s: s.pack_into("<I", d, 80, 1000),
+     r"the binary STL .*bad.stl says it holds 1,000 triangles, which take 84 \+ 50 x 1,000 = "
+     r"50,084 bytes, but it has 684 bytes: it is truncated or damaged"),
+    (lambda d, s: s.pack_into("<I", d, 80, 10_000_000) or d.extend(bytes(50 * (10_000_000 - 12))),
+     r"the mesh .*bad.stl holds 10,000,000 triangles, more than the 5,000,000 an imported mesh "
+     r"may have; decimate it first"),
+])
+def test_damaged_binary_stl_files_say_what_is_wrong(tmp_path, damage, message):
+    path = _binary_box(tmp_path, "bad.stl", damage)
+    with pytest.raises(ShapeError, match=message):
+        Shape.of("mesh", file=str(path))
+
+
+def test_the_mesh_scale_is_a_factor_not_a_length(tmp_path, capsys):
+    box_stl(tmp_path / "box.stl")
+    recipe = tmp_path / "r.yaml"
+    recipe.write_text("canvas: {size: [60, 40], pixel: 0.5}\nmax_depth: 12\nshapes:\n"
+                      "  - {type: mesh, file: box.stl, scale: 1e-12, at: [30, 20]}\n")
+    assert main(["render", str(recipe), "-o", str(tmp_path / "m.tif")]) == 2
+    err = capsys.readouterr().err
+    assert "scale=1e-12 must be a factor between 1e-09 and 1e+09" in err and "µm" not in err, err
+    recipe.write_text(recipe.read_text().replace("1e-12", "1e8"))
+    assert main(["render", str(recipe), "-o", str(tmp_path / "m.tif")]) == 2
+    assert "with scale=1e+08 the mesh box.stl reaches 5e+08 µm from its origin, beyond ±1e+08 " \
+           "µm" in capsys.readouterr().err

@@ -41,7 +41,9 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import CalibrationError, InputFileError, shorten
+from ..design.yaml_numbers import load_yaml12
+from ..errors import CalibrationError, shorten
+from ..files import read_input, read_input_text
 from ..units import parse_length
 from .levels import allowed_levels, distinct_levels
 
@@ -145,11 +147,7 @@ def read_curve(path: str | os.PathLike, *, g_max: int = 255,
         For a malformed file; the message names the file, the line and the rule.
     """
     path = Path(path)
-    try:
-        data = path.read_bytes()
-    except OSError as error:
-        raise InputFileError(f"cannot read contrast curve {path}: {error.strerror or error}") \
-            from None
+    data = read_input(path, what="contrast curve")
     if meta is None:
         sidecar = sidecar_path(path)
         meta = sidecar if sidecar.is_file() else None
@@ -297,14 +295,9 @@ def read_metadata(path: str | os.PathLike) -> dict:
     import yaml
 
     path = Path(path)
+    text = read_input_text(path, what="metadata")
     try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as error:
-        raise InputFileError(f"cannot read metadata {path}: {error.strerror or error}") from None
-    except UnicodeDecodeError:
-        raise CalibrationError(f"{path} is not a UTF-8 text file") from None
-    try:
-        data = yaml.safe_load(text)
+        data = load_yaml12(text)
         root = yaml.compose(text)
     except yaml.YAMLError as error:
         mark = getattr(error, "problem_mark", None)
@@ -861,12 +854,19 @@ def fit_from_dict(data: dict, *, where: str) -> CurveFit:
                    name=str(data.get("name") or ""), direction=direction,
                    top_depth=float(top_depth) if direction == "falling" else 0.0)
     try:
-        table = fit.evaluate(np.arange(hi + 1))
-        raw = model.evaluate(params, np.arange(1, hi + 1, dtype=np.float64))
+        with np.errstate(all="ignore"):  # an overflow is refused below, not warned about
+            table = fit.evaluate(np.arange(hi + 1))
+            raw = model.evaluate(params, np.arange(1, hi + 1, dtype=np.float64))
     except (KeyError, TypeError, ValueError, IndexError, OverflowError, ZeroDivisionError,
             AttributeError) as error:
         raise CalibrationError(f"{where}: parameters of the {model.name} model are malformed "
                                f"({shorten(repr(error))})") from None
+    reach = max(float(np.max(np.abs(raw), initial=0.0)), fit.top_depth) \
+        if np.all(np.isfinite(raw)) else math.inf
+    if not reach <= MAX_CURVE_DEPTH:
+        raise CalibrationError(f"{where}: the {model.name} curve reaches {reach:.4g} µm, beyond "
+                               f"{MAX_CURVE_DEPTH:g} µm (or is not a finite number); check its "
+                               f"parameters")
     if not (np.all(np.isfinite(table)) and np.all(np.isfinite(raw))) \
             or np.any(np.diff(raw) < -1e-9):
         raise CalibrationError(f"{where}: the {model.name} curve is not monotone non-decreasing")
@@ -897,15 +897,9 @@ def read_fit(path: str | os.PathLike) -> CurveFit:
     import yaml
 
     path = Path(path)
+    text = read_input_text(path, what="calibration")
     try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as error:
-        raise InputFileError(f"cannot read calibration {path}: {error.strerror or error}") \
-            from None
-    except UnicodeDecodeError:
-        raise CalibrationError(f"{path} is not a UTF-8 text file") from None
-    try:
-        data = yaml.safe_load(io.StringIO(text))
+        data = load_yaml12(io.StringIO(text))
     except RecursionError:
         raise CalibrationError(f"{path}: the YAML is nested too deeply") from None
     except yaml.YAMLError as error:

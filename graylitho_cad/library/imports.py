@@ -21,7 +21,8 @@ from typing import TYPE_CHECKING, Annotated, Any
 import numpy as np
 from pydantic import BeforeValidator, Field, ValidationInfo
 
-from ..errors import ShapeError
+from ..errors import InputFileError, ShapeError
+from ..files import check_pixels, read_input
 from .mesh import DEFAULT_TOLERANCE, TriMesh, heightfield
 from .registry import Length, Params, shape
 
@@ -32,6 +33,13 @@ if TYPE_CHECKING:
 MESH_SUFFIXES = (".stl", ".obj", ".ply", ".3mf")
 #: Largest number of grid nodes of a height map's mesh after refinement (see :func:`heightmap`).
 HEIGHTMAP_NODES = 4_000_000
+#: Most pixels of a height map (each becomes two triangles at least: the triangle bound).
+HEIGHTMAP_PIXELS = 10_000_000
+_HEIGHTMAP_HINT = "resample it to fewer, larger pixels"
+#: Most triangles of an imported mesh (trimesh takes about 0.5 KB a triangle to read one).
+MESH_TRIANGLES = 5_000_000
+#: Largest coordinate of a mesh file, in its own units.
+MESH_EXTENT = 1e8
 #: Parsed files kept in memory.
 LOADED_KEPT = 8
 _LOADED: OrderedDict = OrderedDict()
@@ -67,11 +75,9 @@ def _resolve_file(value: Any, info: ValidationInfo) -> File:
     path = Path(value).expanduser()
     absolute = Path(os.path.abspath(path if path.is_absolute() else Path(base or ".") / path))
     try:
-        data = absolute.read_bytes()
-    except FileNotFoundError:
-        raise ValueError(f"{value} does not exist (looked for {absolute})") from None
-    except OSError as error:
-        raise ValueError(f"cannot read {absolute}: {error.strerror or error}") from None
+        data = read_input(absolute)
+    except InputFileError as error:
+        raise ValueError(f"{value} {error.reason} (looked for {absolute})") from None
     out = File(value)
     out.absolute = absolute
     out.digest = hashlib.sha256(data).hexdigest()
@@ -114,9 +120,9 @@ def _file_bytes(file: File, digest: str) -> bytes:
     if key in _LOADED:
         return _LOADED[key]
     try:
-        data = file.absolute.read_bytes()
-    except OSError as error:
-        raise ShapeError(f"cannot read {file.absolute}: {error.strerror or error}") from None
+        data = read_input(file.absolute)
+    except InputFileError as error:
+        raise ShapeError(str(error)) from None
     if hashlib.sha256(data).hexdigest() != digest:
         raise ShapeError(f"{file.absolute} has changed since the recipe was read")
     return _remember(key, data)
@@ -143,15 +149,32 @@ def _read_mesh(file: File, digest: str) -> TriMesh:
         raise ShapeError(f"{file}: unknown mesh format {suffix or '(no suffix)'!r} (use .stl, "
                          f".obj, .ply or .3mf)")
     data = _file_bytes(file, digest)
+    count = _stated_triangles(file, suffix, data)
+    if count > MESH_TRIANGLES:
+        raise ShapeError(f"the mesh {file} holds {count:,} triangles, more than the "
+                         f"{MESH_TRIANGLES:,} an imported mesh may have; decimate it first")
     try:
-        loaded = trimesh.load(io.BytesIO(data), file_type=suffix[1:], force="mesh")
+        loaded = trimesh.load(io.BytesIO(data), file_type=suffix[1:], force="mesh",
+                              process=False)
     except ModuleNotFoundError as error:
         raise ShapeError(f"reading {file} needs the Python package {error.name} "
                          f"(pip install 'graylitho-cad[3mf]')") from None
     except Exception as error:  # trimesh raises many kinds for a malformed file
-        raise ShapeError(f"cannot read the mesh {file}: {error}") from None
+        raise ShapeError(f"cannot read the mesh {file}: "
+                         f"{str(error) or type(error).__name__}") from None
     if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
         raise ShapeError(f"{file} holds no triangles")
+    if len(loaded.faces) > MESH_TRIANGLES:
+        raise ShapeError(f"the mesh {file} holds {len(loaded.faces):,} triangles, more than the "
+                         f"{MESH_TRIANGLES:,} an imported mesh may have; decimate it first")
+    vertices = np.asarray(loaded.vertices)
+    if not np.isfinite(vertices).all():
+        raise ShapeError(f"the mesh {file} has vertices that are not finite numbers (NaN or "
+                         f"infinite coordinates)")
+    if np.abs(vertices).max() > MESH_EXTENT:
+        raise ShapeError(f"the mesh {file} has a coordinate of {np.abs(vertices).max():.3g} "
+                         f"file units, beyond ±{MESH_EXTENT:g}")
+    loaded.process()  # vertices merged, as trimesh does by default
     if not loaded.is_watertight:
         open_edges = len(trimesh.grouping.group_rows(loaded.edges_sorted, require_count=1))
         raise ShapeError(f"the mesh {file} is not closed (watertight): {open_edges} edges "
@@ -162,6 +185,30 @@ def _read_mesh(file: File, digest: str) -> TriMesh:
     if mesh.volume() < 0:
         mesh = TriMesh(mesh.vertices, mesh.triangles[:, ::-1])
     return mesh
+
+
+def _stated_triangles(file: File, suffix: str, data: bytes) -> int:
+    """The triangles a mesh file says it holds, read before it is parsed (0 when it does not
+    say); a binary STL whose size does not match its count is refused."""
+    if suffix == ".stl" and len(data) >= 84 and not data[:84].lstrip().lower().startswith(
+            b"solid"):
+        count = int.from_bytes(data[80:84], "little")
+        if 84 + 50 * count != len(data):
+            raise ShapeError(f"the binary STL {file} says it holds {count:,} triangles, which "
+                             f"take 84 + 50 x {count:,} = {84 + 50 * count:,} bytes, but it has "
+                             f"{len(data):,} bytes: it is truncated or damaged")
+        return count
+    if suffix == ".stl":
+        return data.count(b"facet normal")
+    if suffix == ".obj":
+        return data.count(b"\nf ")
+    if suffix == ".ply":
+        head = data[:4096].split(b"end_header")[0]
+        for line in head.splitlines():
+            words = line.split()
+            if words[:2] == [b"element", b"face"] and len(words) > 2 and words[2].isdigit():
+                return int(words[2])
+    return 0
 
 
 def _centred(vertices: np.ndarray) -> np.ndarray:
@@ -180,9 +227,13 @@ def mesh_mesh(*, file: File, scale: float = 1.0, sha256: str | None = None,
 
 def _check_mesh(p: Params) -> str | None:
     try:
-        _loaded("mesh", p.file, p.sha256, _read_mesh)
+        loaded = _loaded("mesh", p.file, p.sha256, _read_mesh)
     except ShapeError as error:
         return str(error)
+    reach = float(np.abs(loaded.vertices).max()) * p.scale
+    if not reach <= MESH_EXTENT:
+        return (f"with scale={p.scale:g} the mesh {p.file} reaches {reach:.3g} µm from its "
+                f"origin, beyond ±{MESH_EXTENT:g} µm")
     return None
 
 
@@ -207,13 +258,20 @@ def mesh(*, file: FilePath, scale: Factor = 1.0, sha256: Digest = None) -> Part:
 
 def _read_step(file: File, digest: str):
     """The solids of a STEP file, in µm (OCCT converts the file's length unit to mm)."""
+    import tempfile
+
     from build123d import import_step
 
-    _file_bytes(file, digest)  # checks the content is still what was validated
-    try:
-        part = import_step(str(file.absolute))
-    except Exception as error:  # OCP reports a malformed file in several ways
-        raise ShapeError(f"cannot read the STEP file {file}: {error}") from None
+    # OCCT reads a path, not bytes: the bytes that were hashed are copied to a private file and
+    # that copy is imported, so the solids always belong to ``digest`` whatever happens on disk.
+    data = _file_bytes(file, digest)
+    with tempfile.TemporaryDirectory(prefix="graylitho-step-") as folder:
+        copy = Path(folder) / "part.step"
+        copy.write_bytes(data)
+        try:
+            part = import_step(str(copy))
+        except Exception as error:  # OCP reports a malformed file in several ways
+            raise ShapeError(f"cannot read the STEP file {file}: {error}") from None
     solids = part.solids()
     if not solids:
         raise ShapeError(f"the STEP file {file} holds no solid")
@@ -267,17 +325,24 @@ def _read_image(file: File, digest: str) -> np.ndarray:
         if suffix in (".tif", ".tiff"):
             import tifffile
 
-            values = tifffile.imread(io.BytesIO(data))
+            with tifffile.TiffFile(io.BytesIO(data)) as tif:
+                check_pixels(tif.pages[0].shape, what="the height map", path=file,
+                             limit=HEIGHTMAP_PIXELS, hint=_HEIGHTMAP_HINT)
+                values = tif.pages[0].asarray()
         else:
             from PIL import Image
 
             with Image.open(io.BytesIO(data)) as image:
+                check_pixels(image.size[::-1], what="the height map", path=file,
+                             limit=HEIGHTMAP_PIXELS, hint=_HEIGHTMAP_HINT)
                 if image.mode not in ("1", "L", "I", "F") and not image.mode.startswith("I;16"):
                     raise ShapeError(f"the height map {file} is a {image.mode} image; use a "
                                      f"single-channel (grayscale) image")
                 values = np.array(image)
     except ShapeError:
         raise
+    except InputFileError as error:
+        raise ShapeError(str(error)) from None
     except Exception as error:  # Pillow and tifffile raise many kinds for a malformed file
         raise ShapeError(f"cannot read the height map {file}: {error}") from None
     values = np.asarray(values)
