@@ -332,8 +332,8 @@ def test_round_trip_identity_on_valid_range(acceptance_fit):
 def test_depth_zero_threshold_and_reach(acceptance_fit):
     cal = FittedCalibration(acceptance_fit)
     first = cal.gray_to_depth(np.array([cal.threshold_gray]))[0]
-    gray = cal.depth_to_gray(np.array([0.0, 1e-6, first / 3, first]))
-    assert gray.tolist() == [0] + [cal.threshold_gray] * 3
+    gray = cal.depth_to_gray(np.array([0.0, 1e-6, first / 3, first * 0.51, first]))
+    assert gray.tolist() == [0, 0, 0] + [cal.threshold_gray] * 2
     assert cal.gray_to_depth(np.arange(cal.threshold_gray)).max() == 0.0
     with pytest.raises(DepthError, match=rf"depth 30 µm is beyond what calibration 'known' "
                                          rf"reaches \(deepest reachable depth "
@@ -358,8 +358,35 @@ def test_nearest_level_is_exact(acceptance_fit):
     grays, depths = cal.level_table()
     d = np.random.default_rng(0).uniform(1e-3, cal.max_reach, 5000)
     chosen = cal.depth_to_gray(d).astype(int)
-    brute = grays[1:][np.argmin(np.abs(d[:, None] - depths[1:][None, :]), axis=1)]
+    brute = grays[np.argmin(np.abs(d[:, None] - depths[None, :]), axis=1)]
     assert np.array_equal(chosen, brute)
+
+
+def sharp_curve(g):
+    """A high-contrast resist: nothing below gray 30, then a fast rise that saturates near
+    8 µm (gray 36 already develops about 5.4 µm)."""
+    g = np.asarray(g, dtype=np.float64)
+    return np.where(g > 30, 8.0 * (1 - np.exp(-(g - 30) / 5.5)), 0.0)
+
+
+@pytest.mark.parametrize("levels", [4, 8])
+def test_rounding_takes_the_nearest_developed_depth_gray_zero_included(levels):
+    # The judge: the hidden curve itself and a brute-force search over the machine's levels.
+    grays = np.arange(1, 256)
+    fit = fit_curve(ContrastCurve.from_points(grays, sharp_curve(grays)), model="pchip")
+    cal = FittedCalibration(fit, levels=levels)
+    allowed = allowed_levels(255, levels)
+    developed = sharp_curve(allowed)
+    # A lens array's depths: every depth from 0 to the full sag, most of them shallow.
+    r = np.linspace(0, 1, 4001)
+    depth = 7.5 * (1 - np.sqrt(1 - r**2 * 0.99))
+    chosen = cal.depth_to_gray(depth).astype(int)
+    best = allowed[np.argmin(np.abs(depth[:, None] - developed[None, :]), axis=1)]
+    rms = float(np.sqrt(np.mean((sharp_curve(chosen) - depth) ** 2)))
+    optimum = float(np.sqrt(np.mean((sharp_curve(best) - depth) ** 2)))
+    assert rms <= optimum + 0.02, (rms, optimum)
+    shallow = depth < developed[1] / 2 - 0.05
+    assert shallow.any() and np.all(chosen[shallow] == 0)
 
 
 def test_levels_for_fitted(acceptance_fit):

@@ -223,10 +223,9 @@ class FittedCalibration(Calibration):
     extrapolated). ``depth_to_gray`` is the exact nearest-depth inverse over those levels:
 
     - depth 0 -> gray 0;
-    - a depth between 0 and the shallowest depth any level removes -> that smallest level that
-      removes material (never gray 0, which would leave the resist untouched);
-    - otherwise the level of nearest developed depth, halves to the deeper level; of levels that
-      develop the same depth the lowest is used;
+    - otherwise the level of nearest developed depth, level 0 (depth 0) included, halves to the
+      deeper level: a depth shallower than half of what the first level that removes material
+      develops stays at gray 0; of levels that develop the same depth the lowest is used;
     - a depth beyond the deepest reachable one -> :class:`DepthError` naming it (or clipped).
     """
 

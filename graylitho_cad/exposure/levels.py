@@ -69,14 +69,17 @@ def distinct_levels(gray: np.ndarray, depth: np.ndarray, *,
 def nearest_level(depth: np.ndarray, gray: np.ndarray, level_depth: np.ndarray) -> np.ndarray:
     """Quantize depths (µm, >= 0) through a level table from :meth:`Calibration.level_table`.
 
-    Depth 0 gives gray 0. Any positive depth gives the level of nearest depth among the levels
-    that remove material (halves go to the deeper level), so a depth between 0 and the shallowest
-    level's depth gives the smallest level that removes material, never gray 0.
+    Each depth takes the level of nearest developed depth, level 0 (depth 0) included; halves go
+    to the deeper level. A depth shallower than half of what the first level that removes
+    material develops is closer to the untouched surface and stays at gray 0.
+
+    >>> nearest_level(np.array([0.0, 3.2, 3.3, 7.0]), np.array([0, 36, 73]),
+    ...               np.array([0.0, 6.6, 9.0]))
+    array([ 0,  0, 36, 36])
     """
     depth = np.asarray(depth, dtype=np.float64)
-    positive_gray, positive_depth = gray[1:], level_depth[1:]
-    if positive_gray.size == 0:
+    if gray.size < 2:
         return np.zeros(depth.shape, dtype=np.int64)
-    mids = (positive_depth[:-1] + positive_depth[1:]) / 2
+    mids = (level_depth[:-1] + level_depth[1:]) / 2
     index = np.searchsorted(mids, depth, side="right")
-    return np.where(depth > 0, positive_gray[index], 0)
+    return np.where(depth > 0, gray[index], 0)
