@@ -15,7 +15,12 @@ import pytest
 
 from graylitho_cad.cli import main
 from graylitho_cad.errors import MeasurementError, ScanError
-from graylitho_cad.measure.compare import auto_segments, compare_profile, parse_segments
+from graylitho_cad.measure.compare import (
+    auto_segments,
+    compare_profile,
+    parse_reference,
+    parse_segments,
+)
 from graylitho_cad.measure.profile import parse_line, sample_bilinear, tip_dilate
 from graylitho_cad.measure.scan import read_profile, read_scan
 
@@ -436,7 +441,13 @@ def test_each_lens_is_a_segment(tmp_path):
     depth = render(load_recipe(recipe), keep=("depth",)).depth
     line = parse_line("2,20,138,20")
     x, z = synthetic_scan(depth, line, shift=1.0, tilt=0.0, offset=0.0, noise=0.02)
-    report = compare_profile(x, z, line, design=depth, pixel=PIXEL)
+    with pytest.raises(MeasurementError, match=r"unexposed top .* give --reference START:STOP"):
+        compare_profile(x, z, line, design=depth, pixel=PIXEL)
+    # No resist is left untouched along this line: level on the exposed floor at both ends.
+    report = compare_profile(x, z, line, design=depth, pixel=PIXEL,
+                             reference=parse_reference("0:4,132:136"))
+    assert report["levelling"]["on"] == "reference"
+    assert report["levelling"]["design_depth"] == pytest.approx(8.0)
     names = [s["name"] for s in report["segments"]]
     assert names == ["level 1", "shape 1", "level 2", "shape 2", "level 3", "shape 3",
                      "level 4", "shape 4", "level 5"]
@@ -447,3 +458,115 @@ def test_each_lens_is_a_segment(tmp_path):
     # The apex of each lens is 1 µm deep (8 µm of resist, sag 7).
     assert [s["design_depth_mid"] for s in lenses] == pytest.approx([1.0] * 4, abs=0.05)
     assert abs(report["shift"] - 1.0) < 0.05
+
+
+# ------------------------------------------------------------------ levelling on the top only
+
+
+def stairs_truth(u, *, scale=1.0, extra=0.0):
+    """The STAIRS recipe along LINE in closed form, as the resist came out: mold polarity, five
+    30 µm steps from x = 25 µm, step k at depth 2 (k + 1) µm, times ``scale`` plus ``extra``;
+    the unexposed top (depth 0) outside."""
+    x = np.asarray(u) + 10.0
+    inside = (x >= 25) & (x < 175)
+    k = np.floor((x - 25) / 30)
+    return np.where(inside, scale * 2 * (k + 1) + extra, 0.0)
+
+
+def stylus(x_fine, z_fine, x, radius):
+    """A spherical stylus of ``radius`` riding over the surface (brute force, the test's own)."""
+    out = np.empty(x.size)
+    for i, xi in enumerate(x):
+        near = np.abs(x_fine - xi) < radius
+        dx = x_fine[near] - xi
+        out[i] = np.max(z_fine[near] + np.sqrt(radius**2 - dx**2)) - radius
+    return out
+
+
+def truth_scan(*, scale=1.0, extra=0.0, shift=2.3, tilt=1e-3, offset=0.4, noise=0.02):
+    fine = np.arange(0.0, 180.0, 0.02)
+    x = np.arange(0.0, 180.0 + shift, 0.25)
+    x = x[(x - shift >= 0) & (x - shift <= 180.0)]
+    z = stylus(fine, -stairs_truth(fine, scale=scale, extra=extra), x - shift, 2.0)
+    z += offset + tilt * (x - shift) + np.random.default_rng(11).normal(0, noise, x.size)
+    return x, z
+
+
+@pytest.mark.parametrize("scale, extra", [(1.0, 1.0), (1.07, 0.0), (0.95, 0.0)])
+def test_a_depth_error_is_reported_not_absorbed(stairs, scale, extra):
+    # Before, a free offset and tilt over the whole line took up most of it: a uniform 1 µm
+    # read as 0.2 µm per level, 7 % of depth as 0.04..0.24 µm instead of 0.14..0.70.
+    _, depth = stairs
+    line = parse_line(LINE)
+    x, z = truth_scan(scale=scale, extra=extra)
+    report = compare_profile(x, z, line, design=depth, pixel=PIXEL, tip_radius=2.0,
+                             skip_edge=3.0)
+    assert report["levelling"]["on"] == "top" and report["levelling"]["tilt_fitted"]
+    assert report["tilt"] == pytest.approx(1e-3, abs=5e-5)
+    assert report["offset"] == pytest.approx(0.4, abs=0.02)
+    levels = [s for s in report["segments"] if s["name"].startswith("level")]
+    true_error = [abs((scale - 1) * 2 * (k + 1) + extra) for k in range(5)]
+    assert [s["rms"] for s in levels] == pytest.approx(true_error, abs=0.03)
+    signed = -np.mean([(scale - 1) * 2 * (k + 1) + extra for k in range(5)])
+    assert report["mean_error"] == pytest.approx(signed, abs=0.05)
+
+
+def test_reference_option_and_refusal(tmp_path, capsys):
+    recipe = tmp_path / "lenses.yaml"
+    recipe.write_text(LENSES)
+    # The lens array along y = 20: 30 µm lenses, the floor at 8 µm between them; no top.
+    u = np.arange(0.0, 136.0, 0.25)
+    x = u + 2.0
+    centres = 7.0 + 15.0 + 32.0 * np.arange(4)
+    rad = (15.0**2 + 7.0**2) / 14.0
+    height = np.zeros_like(x)
+    for c in centres:
+        r2 = (x - c) ** 2
+        height = np.maximum(height, np.where(r2 < 225, np.sqrt(np.maximum(rad**2 - r2, 0))
+                                             - (rad - 7.0), 0.0))
+    z = -(8.0 - height) + 0.5  # the floor 8 µm down, the scan 0.5 µm high
+    (tmp_path / "s.txt").write_text("x (um) z (um)\n"
+                                    + "".join(f"{a:.4f} {b:.5f}\n" for a, b in zip(u, z)))
+    base = ["compare", tmp_path / "s.txt", "--design", recipe, "--line", "2,20,138,20"]
+    code, _, err = run([*base, "-o", tmp_path / "a.json"], capsys)
+    assert code == 2 and err.count("\n") == 1 and "give --reference START:STOP" in err
+    assert not (tmp_path / "a.json").exists()
+    code, out, err = run([*base, "--reference", "0:4,132:136", "-o", tmp_path / "b.json"],
+                         capsys)
+    assert code == 0, err
+    assert "levelled on stretches of design depth 8 µm" in err
+    report = json.loads((tmp_path / "b.json").read_text())
+    assert report["levelling"]["stretches"] == [[0.0, 4.0], [132.0, 136.0]]
+    assert report["offset"] == pytest.approx(0.5, abs=0.01)
+    code, _, err = run([*base, "--reference", "5:2", "-o", tmp_path / "c.json"], capsys)
+    assert code == 2 and "--reference" in err and "stop must be greater" in err
+
+
+def test_height_map_depth_error_is_reported(tmp_path, capsys):
+    """BLOCKS in closed form, both blocks 0.8 µm too deep, on a tilted, raised map."""
+    from graylitho_cad.io.tiff import write_tiff
+
+    recipe = tmp_path / "blocks.yaml"
+    recipe.write_text(BLOCKS)
+    rows, cols = 80, 200
+    y, x = np.mgrid[0:rows, 0:cols]
+    xs, ys = (x + 0.5) * PIXEL, (rows - y - 0.5) * PIXEL
+    depth = np.where((np.abs(xs - 30) < 15) & (np.abs(ys - 20) < 8), 4.8, 0.0)
+    depth = np.where((np.abs(xs - 70) < 8) & (np.abs(ys - 15) < 5), 6.8, depth)
+    surface = -depth + 0.3 + 2e-3 * xs - 1e-3 * ys
+    write_tiff(tmp_path / "map.tif", surface.astype(np.float32), pixel=PIXEL)
+    out = tmp_path / "area.json"
+    code, _, err = run(["compare", tmp_path / "map.tif", "--design", recipe, "-o", out], capsys)
+    assert code == 0, err
+    report = json.loads(out.read_text())
+    assert report["levelling"]["tilt_fitted"]
+    assert report["offset"] == pytest.approx(0.3, abs=0.01)
+    assert report["mean_error"] == pytest.approx(-0.8, abs=0.02)
+    blocks = [s for s in report["segments"] if s["depth"] > 0]
+    assert [s["rms"] for s in blocks] == pytest.approx([0.8, 0.8], abs=0.02)
+    code, _, err = run(["compare", tmp_path / "map.tif", "--design", recipe, "-o", out,
+                        "--force", "--line", "5,20,95,20", "--reference", "0:3"], capsys)
+    assert code == 0, err
+    code, _, err = run(["compare", tmp_path / "map.tif", "--design", recipe, "-o", out,
+                        "--force", "--reference", "0:3"], capsys)
+    assert code == 2 and "--reference gives stretches along a --line" in err

@@ -43,6 +43,9 @@ def register(subparsers) -> argparse.ArgumentParser:
                    help="stylus tip radius, µm (the expected surface is dilated by the tip)")
     p.add_argument("--skip-edge", type=_length, default=0.0, metavar="S",
                    help="µm left out of the statistics either side of the outer transitions")
+    p.add_argument("--reference", metavar="START:STOP,...",
+                   help="stretches (µm along the line) of untouched resist to level the scan "
+                        "on (default: the design's unexposed top beside the structures)")
     p.add_argument("--segments", metavar="NAME:START:STOP,...",
                    help="segments (µm along the line) instead of the automatic ones")
     p.add_argument("--calibration", metavar="C",
@@ -106,7 +109,7 @@ def compare_command(args: argparse.Namespace) -> int:
         return _manifest(args)
     if not args.scan or not args.design:
         raise UsageError("compare needs SCAN, --design and --line (or --manifest)")
-    from ..measure.compare import parse_segments
+    from ..measure.compare import parse_reference, parse_segments
     from ..measure.expected import load_expected
     from ..measure.profile import parse_line
     from ..measure.report import compare_scan, map_profile, write_report
@@ -116,6 +119,7 @@ def compare_command(args: argparse.Namespace) -> int:
     if line is None and (args.fit_psf or args.plot):
         raise UsageError("--fit-psf and --plot work along a --line")
     segments = parse_segments(args.segments) if args.segments else None
+    reference = parse_reference(args.reference) if args.reference else None
     scan = read_scan(args.scan, x_unit=args.x_unit, z_unit=args.z_unit, pixel=args.pixel,
                      z_column=args.z_column)
     if line is None and scan.kind != "map":
@@ -125,7 +129,7 @@ def compare_command(args: argparse.Namespace) -> int:
                              mask=args.mask)
     report = compare_scan(scan, expected, line, tip_radius=args.tip_radius,
                           skip_edge=args.skip_edge, segments=segments, max_shift=args.max_shift,
-                          shift=args.shift)
+                          shift=args.shift, reference=reference)
     if args.fit_psf:
         from ..measure.psf_fit import fit_gaussian_psf
 
@@ -135,6 +139,13 @@ def compare_command(args: argparse.Namespace) -> int:
         fitted["machine_profile"]["source"] += f", scan {Path(args.scan).name} sha256 " \
             f"{scan.sha256[:12]}"
         report["psf_fit"] = fitted
+    lv = report.get("levelling") or {}
+    if lv.get("design_depth"):
+        import sys
+
+        print(f"warning: the scan is levelled on stretches of design depth "
+              f"{lv['design_depth']:.4g} µm, not on the unexposed top: a depth error there is "
+              f"absorbed", file=sys.stderr)
     write_report(report, args.output, force=args.force)
     if args.plot:
         import numpy as np
@@ -158,9 +169,13 @@ def compare_command(args: argparse.Namespace) -> int:
         print(f"wrote {args.output}")
     elif not args.quiet:
         rms = "n/a" if report["rms"] is None else f"{report['rms']:.4g} µm"
+        lv = report["levelling"]
+        mean = "" if report["mean_error"] is None else \
+            f", mean error off the top {report['mean_error']:+.4g} µm"
         print(f"compare: shift {report['shift']:.4g} µm, offset {report['offset']:.4g} µm, "
-              f"tilt {report['tilt']:.3g}, RMS {rms} over {report['n_points']} points, "
-              f"{len(report['segments'])} segments")
+              f"tilt {report['tilt']:.3g}" + ("" if lv["tilt_fitted"] else " (not fitted)")
+              + f" levelled on the {lv['on']} ({lv['n_points']} points), RMS {rms} over "
+              f"{report['n_points']} points{mean}, {len(report['segments'])} segments")
         if args.fit_psf:
             f = report["psf_fit"]
             print(f"compare: PSF fit: {f['psf']} (RMS {f['rms']:.4g} µm; without blur "

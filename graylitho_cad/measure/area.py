@@ -7,8 +7,12 @@ lies on the design). The model is::
 
 with ``expected`` minus the design (or predicted) depth, sampled bilinearly. The shift (sx, sy)
 is found by cross-correlating the gradients of the map and of the expected surface (whole map
-pixels), then refined by a Nelder–Mead minimisation of the residual after the linear fit of
-offset and tilts. Residuals are reported overall and per flat level of the design.
+pixels), then refined by a Nelder–Mead minimisation of the residual after a provisional linear
+fit of offset and tilts. The levelling (offset and tilts) is then fitted on the unexposed top
+alone (design depth 0, more than two design pixels from any other depth), so that a depth error
+of the structures is reported, not absorbed; the tilts only when the top spans a third of the map
+both ways. A map that shows no top surface is refused. Residuals are reported overall and per
+flat level of the design, with ``mean_error`` off the top.
 """
 
 from __future__ import annotations
@@ -27,6 +31,29 @@ def _plane_fit(x, y, r):
     coef, *_ = np.linalg.lstsq(a, r, rcond=None)
     res = r - a @ coef
     return coef, res
+
+
+def _level_on_top(x, y, r, ok, design_z, *, pixels: float, where: str):
+    """Offset and tilts of the residual ``r`` on the map pixels of the unexposed top, farther
+    than ``pixels`` map pixels from any other design depth."""
+    from scipy.ndimage import binary_erosion
+
+    top = ok & np.isfinite(design_z) & (np.abs(np.nan_to_num(design_z, nan=1.0)) <= 1e-9)
+    k = max(int(np.ceil(pixels)), 1)
+    top = binary_erosion(top, structure=np.ones((2 * k + 1, 2 * k + 1), dtype=bool),
+                         border_value=1) & top
+    if top.sum() < 10:
+        raise MeasurementError(f"{where}: the height map shows fewer than 10 pixels of unexposed "
+                               f"top (design depth 0) away from the structures, so it cannot be "
+                               f"levelled without absorbing a depth error; measure some "
+                               f"untouched resist beside the structures")
+    xt, yt = x[top], y[top]
+    tilt_fitted = bool(np.ptp(xt) >= np.ptp(x[ok]) / 3 and np.ptp(yt) >= np.ptp(y[ok]) / 3)
+    if tilt_fitted:
+        (offset, tx, ty), _ = _plane_fit(xt, yt, r[top])
+    else:
+        offset, tx, ty = float(np.mean(r[top])), 0.0, 0.0
+    return float(offset), float(tx), float(ty), top, tilt_fitted
 
 
 def compare_area(height_map, expected) -> dict:
@@ -91,7 +118,11 @@ def compare_area(height_map, expected) -> dict:
     result = fit(sx, sy)
     if result is None:
         raise MeasurementError(f"{height_map.source}: the height map does not overlap the design")
-    (offset, tx, ty), res, ok, _ = result
+    _, _, ok, e = result
+    offset, tx, ty, top, tilt_fitted = _level_on_top(
+        X - sx, Y - sy, zm - e, ok, sample(design, sx, sy), pixels=2 * p / pm,
+        where=height_map.source)
+    res = (zm - e - offset - tx * (X - sx) - ty * (Y - sy))[ok]
     levels = sample(design, sx, sy)
     gy, gx = np.gradient(np.where(np.isfinite(levels), levels, 0.0))
     flat = ok & (np.hypot(gx, gy) <= 1e-9)
@@ -106,8 +137,13 @@ def compare_area(height_map, expected) -> dict:
         segments.append({"name": "top" if depth == 0 else f"level {k}", "start": None,
                          "stop": None, "depth": _r(depth),
                          "rms": _r(np.sqrt(np.mean(part**2))), "n_points": int(part.size)})
+    off_top = residual[ok & ~(np.abs(levels) <= 1e-9)]
     return {"shift": [_r(sx), _r(sy)], "offset": _r(offset), "tilt": [_r(tx, 9), _r(ty, 9)],
             "rms": _r(np.sqrt(np.mean(res**2))), "max_abs": _r(np.max(np.abs(res))),
-            "n_points": int(res.size), "segments": segments,
+            "n_points": int(res.size),
+            "mean_error": _r(np.mean(off_top)) if off_top.size else None,
+            "levelling": {"on": "top", "n_points": int(top.sum()), "tilt_fitted": tilt_fitted,
+                          "design_depth": 0.0},
+            "segments": segments,
             "model": "z_map(x, y) = expected(x - sx, y - sy) + offset + tilt_x (x - sx) + "
                      "tilt_y (y - sy); shift = [sx, sy], tilt = [tilt_x, tilt_y]"}

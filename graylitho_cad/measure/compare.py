@@ -6,12 +6,20 @@ the unexposed top at 0, optionally dilated by the stylus tip. The scan is modell
     z_scan(x) = expected(x − shift) + offset + tilt · (x − shift)
 
 ``shift`` is how far the scan is moved along the line (a feature at distance u from the line's
-start in the design appears at u + shift in the scan); ``offset`` is the scan's height of the
-design's top surface at the line's start and ``tilt`` its slope (µm/µm). Shift, offset and tilt
-are fitted by least squares over every scan point that falls on the line: first a coarse search
-over shifts (each with its exact linear fit of offset and tilt), then a bounded 1-D minimisation
-of the residual around the best one. Residuals are reported overall (leaving out ``skip_edge`` µm
-either side of the outer transitions, where the structure meets the top surface) and per segment.
+start in the design appears at u + shift in the scan). The shift is found by least squares over
+every scan point that falls on the line (a coarse search over shifts, each with its exact linear
+fit of a provisional offset and tilt, then a bounded 1-D minimisation around the best one).
+
+``offset`` and ``tilt`` (µm/µm), the levelling, are then fitted on the reference alone: the
+unexposed top (design depth 0) farther than a margin from the structures, or the ``reference``
+stretches given. A depth error of the structures is therefore reported, not absorbed: a relief
+1 µm too deep everywhere reads as 1 µm on every level. The tilt is fitted only when the reference
+spans at least a third of the line (otherwise it is 0 and the report says so); a line that
+crosses no top surface is refused unless a reference is given.
+
+Residuals are reported overall (leaving out ``skip_edge`` µm either side of the outer
+transitions, where the structure meets the top surface) and per segment, with ``mean_error``, the
+mean residual off the top: the part of the error a free offset would have hidden.
 """
 
 from __future__ import annotations
@@ -33,6 +41,10 @@ MAX_CANDIDATES = 4000
 COARSE_POINTS = 2000
 #: A shift must overlap at least this fraction of the best overlap any shift gives.
 MIN_OVERLAP = 0.5
+#: The tilt is fitted when the reference spans at least this fraction of the line.
+TILT_SPAN = 1 / 3
+#: Fewest scan points on the reference.
+MIN_REFERENCE = 3
 
 
 @dataclass(frozen=True)
@@ -165,6 +177,23 @@ def parse_segments(text: str) -> list[Segment]:
     return out
 
 
+def parse_reference(text: str) -> list[Segment]:
+    """``"start:stop,..."`` (µm along the line) -> the stretches a scan is levelled on.
+
+    >>> parse_reference("0:15, 175:190")[1]
+    Segment(name='reference 2', start=175.0, stop=190.0)
+    """
+    items = [t.strip() for t in text.split(",") if t.strip()]
+    if not items:
+        raise MeasurementError("--reference: give at least one START:STOP (µm along the line)")
+    named = ",".join(f"reference {k + 1}:{t}" for k, t in enumerate(items))
+    try:
+        return parse_segments(named)
+    except MeasurementError as error:
+        raise MeasurementError(str(error).replace("--segments", "--reference")
+                               .replace("name:start:stop", "START:STOP")) from None
+
+
 def _runs(flags: np.ndarray) -> list[tuple[int, int, bool]]:
     """(first, last + 1, value) of each run of equal values."""
     change = np.flatnonzero(np.diff(flags.astype(np.int8))) + 1
@@ -251,6 +280,69 @@ def auto_segments(u: np.ndarray, z: np.ndarray, *, pixel: float, skip_edge: floa
     return segments, outer
 
 
+# -------------------------------------------------------------------------------- levelling
+
+
+def top_stretches(u: np.ndarray, design_z: np.ndarray, *, margin: float) -> list[Segment]:
+    """The stretches of an expected design profile (uniform grid ``u``) at the unexposed top
+    (design depth 0) farther than ``margin`` µm from any other depth, as segments ``top k``."""
+    scale = max(float(np.max(np.abs(design_z))), 1e-9)
+    top = np.abs(design_z) <= 1e-9 * scale + 1e-12
+    if not top.any():
+        return []
+    off = u[~top]
+    if off.size == 0:
+        return [Segment("top 1", float(u[0]), float(u[-1]))]
+    out = []
+    for a, b, is_top in _runs(top):
+        if not is_top:
+            continue
+        start, stop = float(u[a]), float(u[b - 1])
+        if a > 0:
+            start += margin
+        if b < u.size:
+            stop -= margin
+        if stop > start:
+            out.append(Segment(f"top {len(out) + 1}", start, stop))
+    return out
+
+
+@dataclass(frozen=True)
+class Levelling:
+    offset: float
+    tilt: float
+    on: str                   # "top" or "reference"
+    stretches: list
+    n_points: int
+    tilt_fitted: bool
+    design_depth: float       # mean design depth under the reference points, µm
+
+
+def level_on(u: np.ndarray, r: np.ndarray, stretches: list[Segment], *, length: float,
+             on: str, design_depth: np.ndarray) -> Levelling:
+    """Offset and tilt of the residual ``r`` (scan minus expected) on the scan points ``u`` that
+    fall in ``stretches``; the tilt only when they span a third of the line."""
+    inside = np.zeros(u.shape, dtype=bool)
+    for seg in stretches:
+        inside |= (u >= seg.start) & (u <= seg.stop)
+    n = int(inside.sum())
+    what = ("the --reference stretches" if on == "reference"
+            else "the unexposed top (design depth 0) beside the structures")
+    if n < MIN_REFERENCE:
+        raise MeasurementError(
+            f"fewer than {MIN_REFERENCE} scan points lie on {what}, so the scan cannot be "
+            f"levelled without absorbing a depth error: give --reference START:STOP (µm along "
+            f"the line) where the resist is untouched")
+    ui, ri = u[inside], r[inside]
+    tilt_fitted = float(np.ptp(ui)) >= TILT_SPAN * length
+    if tilt_fitted:
+        offset, tilt, _ = _linear_fit(ui, ri)
+    else:
+        offset, tilt = float(np.mean(ri)), 0.0
+    return Levelling(offset, tilt, on, [[_r(s.start), _r(s.stop)] for s in stretches], n,
+                     tilt_fitted, float(np.mean(design_depth[inside])))
+
+
 # ----------------------------------------------------------------------------------- report
 
 
@@ -269,7 +361,8 @@ def compare_profile(x: np.ndarray, z: np.ndarray, line: Line, *, design: np.ndar
                     gray: np.ndarray | None = None, tip_radius: float = 0.0,
                     skip_edge: float = 0.0, segments: list[Segment] | None = None,
                     max_shift: float | None = None, shift: float | None = None,
-                    edge_dist: np.ndarray | None = None) -> dict:
+                    edge_dist: np.ndarray | None = None,
+                    reference: list[Segment] | None = None) -> dict:
     """Align a scan with the expected surface along ``line`` and measure the residuals.
 
     Parameters
@@ -294,6 +387,9 @@ def compare_profile(x: np.ndarray, z: np.ndarray, line: Line, *, design: np.ndar
         Largest |shift| searched, µm.
     shift : float, optional
         Keep the shift fixed instead of fitting it.
+    reference : list of Segment, optional
+        Stretches (µm along the line, design coordinates) the scan is levelled on instead of the
+        unexposed top found in the design.
 
     Returns
     -------
@@ -328,8 +424,16 @@ def compare_profile(x: np.ndarray, z: np.ndarray, line: Line, *, design: np.ndar
     fit = aligner.align(step=pixel / 2, max_shift=max_shift, shift=shift)
     u = x - fit.shift
     on = (u >= 0) & (u <= length)
+    if reference is not None:
+        stretches, level_kind = reference, "reference"
+    else:
+        margin = max(skip_edge, tip_radius, pixel)
+        stretches, level_kind = top_stretches(grid, design_z, margin=margin), "top"
+    raw = z[on] - np.interp(u[on], grid, expected_z)
+    level = level_on(u[on], raw, stretches, length=length, on=level_kind,
+                     design_depth=-np.interp(u[on], grid, design_z))
     res = np.full(x.shape, np.nan)
-    res[on] = z[on] - np.interp(u[on], grid, expected_z) - fit.offset - fit.tilt * u[on]
+    res[on] = raw - level.offset - level.tilt * u[on]
     auto, outer = auto_segments(grid, design_z, pixel=pixel, skip_edge=skip_edge)
     keep = on.copy()
     for t in outer:
@@ -344,7 +448,10 @@ def compare_profile(x: np.ndarray, z: np.ndarray, line: Line, *, design: np.ndar
         seg_out.append({"name": seg.name, "start": _r(seg.start), "stop": _r(seg.stop),
                         "rms": _r(s_rms), "max_abs": _r(s_max), "n_points": int(inside.sum()),
                         "design_depth_mid": _r(-mid)})
-    measured_depth = -(z - fit.offset - fit.tilt * u)
+    scale = max(float(np.max(np.abs(design_z))), 1e-9)
+    off_top = keep & (np.abs(np.interp(u, grid, design_z)) > 1e-9 * scale + 1e-12)
+    mean_error = float(np.mean(res[off_top])) if off_top.any() else None
+    measured_depth = -(z - level.offset - level.tilt * u)
     profile = {
         "u": [_r(v) for v in u[on]],
         "z": [_r(v) for v in z[on]],
@@ -358,14 +465,18 @@ def compare_profile(x: np.ndarray, z: np.ndarray, line: Line, *, design: np.ndar
         profile["edge_distance"] = [_r(min(v, 1e9)) for v in
                                     sample_nearest(edge_dist, pixel, line, u[on])]
     return {
-        "shift": _r(fit.shift), "offset": _r(fit.offset), "tilt": _r(fit.tilt, 9),
+        "shift": _r(fit.shift), "offset": _r(level.offset), "tilt": _r(level.tilt, 9),
         "rms": _r(rms), "max_abs": _r(max_abs), "n_points": int(keep.sum()),
+        "mean_error": _r(mean_error),
+        "levelling": {"on": level.on, "stretches": level.stretches,
+                      "n_points": level.n_points, "tilt_fitted": level.tilt_fitted,
+                      "design_depth": _r(level.design_depth)},
         "segments": seg_out,
         "outer_transitions": [_r(t) for t in outer],
         "fit_rms": _r(np.sqrt(fit.sse / max(fit.n_points, 1))), "fit_points": fit.n_points,
         "_curves": {"u": grid, "design": design_z, "predicted": predicted_z,
                     "expected": expected_z, "scan_u": u, "scan_z": z, "residual": res,
-                    "offset": fit.offset, "tilt": fit.tilt},
+                    "offset": level.offset, "tilt": level.tilt},
         "profile": profile,
     }
 

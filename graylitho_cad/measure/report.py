@@ -40,7 +40,7 @@ def map_profile(height_map, line: Line) -> tuple[np.ndarray, np.ndarray]:
 
 def compare_scan(scan, expected, line: Line, *, tip_radius: float = 0.0, skip_edge: float = 0.0,
                  segments=None, max_shift: float | None = None,
-                 shift: float | None = None) -> dict:
+                 shift: float | None = None, reference=None) -> dict:
     """The full report (with private ``_curves`` for plotting) of a scan against a design.
 
     Parameters
@@ -51,10 +51,17 @@ def compare_scan(scan, expected, line: Line, *, tip_radius: float = 0.0, skip_ed
         From :func:`graylitho_cad.measure.expected.load_expected`.
     line : Line or None
         None compares a height map over its area (see :mod:`graylitho_cad.measure.area`).
+    reference : list of Segment, optional
+        Stretches along the line to level the scan on instead of the unexposed top.
     """
     from .profile import edge_distance
 
     if line is None:
+        if reference is not None:
+            from ..errors import UsageError
+
+            raise UsageError("--reference gives stretches along a --line; over its area a "
+                             "height map is levelled on the unexposed top it shows")
         return _compare_area(scan, expected, tip_radius=tip_radius, skip_edge=skip_edge,
                              segments=segments)
     check_inside(line, expected.width, expected.height, where="the design")
@@ -66,7 +73,8 @@ def compare_scan(scan, expected, line: Line, *, tip_radius: float = 0.0, skip_ed
     result = compare_profile(x, z, line, design=expected.depth, pixel=expected.pixel,
                              predicted=expected.predicted, gray=expected.gray,
                              tip_radius=tip_radius, skip_edge=skip_edge, segments=segments,
-                             max_shift=max_shift, shift=shift, edge_dist=edges)
+                             max_shift=max_shift, shift=shift, edge_dist=edges,
+                             reference=reference)
     head = {
         "format": FORMAT, "version": 1,
         "units": {"length": "um", "tilt": "um/um"},
@@ -77,7 +85,8 @@ def compare_scan(scan, expected, line: Line, *, tip_radius: float = 0.0, skip_ed
         "g_max": expected.g_max,
         "line": [float(v) for v in line.as_list()], "length": float(round(line.length, 6)),
         "tip_radius": float(tip_radius), "skip_edge": float(skip_edge),
-        "model": "z_scan(x) = expected(x - shift) + offset + tilt * (x - shift)",
+        "model": "z_scan(x) = expected(x - shift) + offset + tilt * (x - shift); offset and "
+                 "tilt levelled on the reference (levelling) alone",
     }
     return {**head, **result}
 
