@@ -50,10 +50,13 @@ def stairs(tmp_path_factory):
     return recipe, depth
 
 
-def synthetic_scan(depth, line, *, shift, tilt, offset, noise, step=0.2, seed=0, tip=0.0):
-    """Scan positions and heights of the design surface along ``line``, moved by ``shift``."""
+def synthetic_scan(depth, line, *, shift, tilt, offset, noise, step=0.2, seed=0, tip=0.0,
+                   truth=None):
+    """Scan positions and heights of the design surface along ``line``, moved by ``shift``:
+    ``truth(u)`` (depth, µm) if given, else the design raster sampled bilinearly."""
     fine = np.linspace(0.0, line.length, int(line.length / 0.025) + 1)
-    surface = tip_dilate(-sample_bilinear(depth, PIXEL, line, fine), fine[1] - fine[0], tip)
+    exact = truth(fine) if truth is not None else sample_bilinear(depth, PIXEL, line, fine)
+    surface = tip_dilate(-exact, fine[1] - fine[0], tip)
     x = np.arange(0.0, line.length + shift, step)
     u = x - shift
     x, u = x[(u >= 0) & (u <= line.length)], u[(u >= 0) & (u <= line.length)]
@@ -223,7 +226,7 @@ def test_recovers_shift_tilt_offset(stairs, shift, tilt, offset):
 def test_both_file_kinds_give_the_same_report(stairs, tmp_path, capsys):
     recipe, depth = stairs
     x, z = synthetic_scan(depth, parse_line(LINE), shift=5.37, tilt=1e-3, offset=0.6,
-                          noise=0.02, seed=3)
+                          noise=0.02, seed=3, truth=stairs_truth)
     write_dektak(tmp_path / "scan.csv", x, z)
     write_plain(tmp_path / "scan.txt", x, z)
     reports = []
@@ -232,7 +235,7 @@ def test_both_file_kinds_give_the_same_report(stairs, tmp_path, capsys):
         code, stdout, err = run(["compare", tmp_path / name, "--design", recipe, "--line", LINE,
                                  "--skip-edge", 2, "-o", out, *flags], capsys)
         assert code == 0, err
-        assert stdout.startswith("compare: shift 5.37")
+        assert stdout.startswith("compare: shift 5.")
         reports.append(json.loads(out.read_text()))
     a, b = reports
     assert a.pop("scan")["units"] == {"x": "µm", "z": "Å"}
@@ -241,7 +244,8 @@ def test_both_file_kinds_give_the_same_report(stairs, tmp_path, capsys):
     for key in ("shift", "offset", "tilt", "rms", "max_abs", "n_points", "segments"):
         assert key in a
     assert {"name", "start", "stop", "rms"} <= set(a["segments"][0])
-    assert abs(a["shift"] - 5.37) < PIXEL / 2
+    assert abs(a["shift"] - 5.37) < 0.2  # the scan's step: walls are sharp
+    assert a["design_sampling"] == "design"
 
 
 def test_report_is_deterministic_and_never_overwritten(stairs, tmp_path, capsys):
@@ -570,3 +574,71 @@ def test_height_map_depth_error_is_reported(tmp_path, capsys):
     code, _, err = run(["compare", tmp_path / "map.tif", "--design", recipe, "-o", out,
                         "--force", "--reference", "0:3"], capsys)
     assert code == 2 and "--reference gives stretches along a --line" in err
+
+
+# ------------------------------------------------- the design itself, the mask that was exposed
+
+
+def test_expected_profile_is_the_design_not_its_raster(stairs, tmp_path, capsys):
+    """Walls of the closed-form stairs, scanned finely: against the design itself the residual
+    is the noise; the bilinear pixel raster would put a half-pixel ramp at every wall."""
+    recipe, _ = stairs
+    u = np.arange(0.0, 180.0, 0.05)
+    z = -stairs_truth(u) + np.random.default_rng(5).normal(0, 0.01, u.size)
+    (tmp_path / "s.txt").write_text("x (um) z (um)\n"
+                                    + "".join(f"{a:.4f} {b:.5f}\n" for a, b in zip(u, z)))
+    out = tmp_path / "r.json"
+    code, _, err = run(["compare", tmp_path / "s.txt", "--design", recipe, "--line", LINE,
+                        "--shift", 0, "-o", out], capsys)
+    assert code == 0, err
+    report = json.loads(out.read_text())
+    assert report["design_sampling"] == "design"
+    # 8 walls, each 2 µm high: a point or two each may straddle one, nothing more.
+    on_wall = np.abs(np.asarray(report["profile"]["residual"])) > 0.1
+    assert on_wall.sum() <= 8
+    assert max(s["rms"] for s in report["segments"]) < 0.015
+
+
+PSF_STAIRS = """\
+canvas: {size: [120, 16], pixel: 0.5}
+max_depth: 6
+polarity: mold
+calibration: linear
+psf: gaussian 1.5 um
+shapes:
+  - {type: stairs, at: [60, 8], size: [80, 16], steps: 4, height: 6}
+"""
+
+
+def test_compare_predicts_the_mask_given(tmp_path, capsys):
+    """A corrected mask, exposed through the test's own blur and a linear resist: compared with
+    --mask it matches its prediction; the recipe's own uncorrected levels would not."""
+    import tifffile
+    from scipy.ndimage import gaussian_filter
+
+    recipe = tmp_path / "stairs.yaml"
+    recipe.write_text(PSF_STAIRS)
+    mask = tmp_path / "corrected.tif"
+    code, _, err = run(["render", recipe, "-o", mask, "--correct", "-q"], capsys)
+    assert code == 0, err
+    gray = tifffile.imread(mask).astype(np.float64)
+    # The test's exposure: a Gaussian of 3 pixels on the fine grid of 5 samples a pixel.
+    fine = np.kron(gray / 255.0, np.ones((5, 5)))
+    exposure = gaussian_filter(fine, 15.0, mode="constant", cval=0.0)
+    depth = 6.0 * exposure
+    row = depth[depth.shape[0] // 2]
+    x = (np.arange(row.size) + 0.5) * 0.1
+    keep = (x >= 5) & (x <= 115)
+    u, z = x[keep] - 5, -row[keep] + np.random.default_rng(2).normal(0, 0.005, keep.sum())
+    (tmp_path / "s.txt").write_text("x (um) z (um)\n"
+                                    + "".join(f"{a:.4f} {b:.5f}\n" for a, b in zip(u, z)))
+    base = ["compare", tmp_path / "s.txt", "--design", recipe, "--line", "5,8,115,8",
+            "--shift", 0]
+    code, _, err = run([*base, "--mask", mask, "-o", tmp_path / "m.json"], capsys)
+    assert code == 0, err
+    with_mask = json.loads((tmp_path / "m.json").read_text())
+    assert with_mask["expected"] == "predicted" and with_mask["mask"]["file"] == "corrected.tif"
+    code, _, err = run([*base, "--psf", "gaussian 1.5 um", "-o", tmp_path / "p.json"], capsys)
+    assert code == 0, err
+    own = json.loads((tmp_path / "p.json").read_text())
+    assert with_mask["rms"] < 0.03 < own["rms"], (with_mask["rms"], own["rms"])

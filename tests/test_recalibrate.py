@@ -183,7 +183,9 @@ def test_prediction_from_a_depth_tiff_and_its_mask(setup, tmp_path, capsys):
     a, b = reports
     assert a["expected"] == b["expected"] == "predicted"
     assert a["shift"] == pytest.approx(1.3, abs=0.01) and b["shift"] == a["shift"]
-    assert a["rms"] == pytest.approx(0.01, rel=0.2) and b["rms"] == a["rms"]
+    assert a["rms"] == pytest.approx(0.01, rel=0.2)
+    # The recipe is sampled itself, the depth TIFF through its pixels: the top found differs.
+    assert b["rms"] == pytest.approx(a["rms"], rel=0.01)
     assert a["profile"]["gray"] == b["profile"]["gray"]
     names = ["top 1", "ramp 1 1/3", "ramp 1 2/3", "ramp 1 3/3", "top 2"]
     assert [s["name"] for s in a["segments"]] == names

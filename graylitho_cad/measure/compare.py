@@ -362,7 +362,7 @@ def compare_profile(x: np.ndarray, z: np.ndarray, line: Line, *, design: np.ndar
                     skip_edge: float = 0.0, segments: list[Segment] | None = None,
                     max_shift: float | None = None, shift: float | None = None,
                     edge_dist: np.ndarray | None = None,
-                    reference: list[Segment] | None = None) -> dict:
+                    reference: list[Segment] | None = None, design_along=None) -> dict:
     """Align a scan with the expected surface along ``line`` and measure the residuals.
 
     Parameters
@@ -390,6 +390,10 @@ def compare_profile(x: np.ndarray, z: np.ndarray, line: Line, *, design: np.ndar
     reference : list of Segment, optional
         Stretches (µm along the line, design coordinates) the scan is levelled on instead of the
         unexposed top found in the design.
+    design_along : callable, optional
+        ``design_along(line, u)`` -> the design depth (µm) of the design itself at distances
+        ``u`` along the line (see :meth:`Expected.design_along`), or None; without it (a depth
+        map) the design raster is sampled bilinearly.
 
     Returns
     -------
@@ -416,7 +420,8 @@ def compare_profile(x: np.ndarray, z: np.ndarray, line: Line, *, design: np.ndar
     n = max(int(np.ceil(length / step)), 2) + 1
     grid = np.linspace(0.0, length, n)
     gstep = float(grid[1] - grid[0])
-    design_z = -sample_bilinear(design, pixel, line, grid)
+    exact = design_along(line, grid) if design_along is not None else None
+    design_z = -(sample_bilinear(design, pixel, line, grid) if exact is None else exact)
     predicted_z = None if predicted is None else -sample_bilinear(predicted, pixel, line, grid)
     surface = design_z if predicted_z is None else predicted_z
     expected_z = tip_dilate(surface, gstep, tip_radius)
@@ -474,6 +479,7 @@ def compare_profile(x: np.ndarray, z: np.ndarray, line: Line, *, design: np.ndar
         "segments": seg_out,
         "outer_transitions": [_r(t) for t in outer],
         "fit_rms": _r(np.sqrt(fit.sse / max(fit.n_points, 1))), "fit_points": fit.n_points,
+        "design_sampling": "raster (bilinear)" if exact is None else "design",
         "_curves": {"u": grid, "design": design_z, "predicted": predicted_z,
                     "expected": expected_z, "scan_u": u, "scan_z": z, "residual": res,
                     "offset": level.offset, "tilt": level.tilt},

@@ -16,6 +16,9 @@ import numpy as np
 
 from ..errors import MeasurementError, ScanError
 
+#: Most samples of the fine raster a recipe's design is sampled on along a line.
+MAX_LINE_SAMPLES = 4_000_000
+
 
 @dataclass
 class Expected:
@@ -42,6 +45,43 @@ class Expected:
     info: dict = field(default_factory=dict)
     model: object = None  # the ForwardModel that gave ``predicted`` (or could), if any
     g_max: int = 255
+    #: The recipe's scene, max_depth and polarity: the design itself, sampled anywhere.
+    scene: object = None
+    max_depth: float = 0.0
+    polarity: str = "resist"
+
+    def design_along(self, line, u: np.ndarray) -> np.ndarray | None:
+        """Design depth, µm, of the recipe itself at distances ``u`` (uniform, µm) along
+        ``line``; None for a depth map (only its pixels are known).
+
+        The scene is rasterized on a fine grid over the line's bounding box, the grid's step
+        that of ``u`` (coarser only where a slanted line's box would need more than
+        :data:`MAX_LINE_SAMPLES` samples): a horizontal or vertical line is sampled exactly at
+        its points, so a wall stays a wall instead of the half-pixel ramp of the pixel raster.
+        """
+        if self.scene is None:
+            return None
+        from scipy.ndimage import map_coordinates
+
+        from ..design.canvas import Grid
+        from ..exposure.mask import depth_from_heights
+        from ..raster.zbuffer import Plan
+
+        u = np.asarray(u, dtype=np.float64)
+        step = float(u[1] - u[0]) if u.size > 1 else self.pixel / 4
+        xmin, xmax = sorted((line.x0, line.x1))
+        ymin, ymax = sorted((line.y0, line.y1))
+        w, h = xmax - xmin, ymax - ymin
+        if (w / step + 1) * (h / step + 1) > MAX_LINE_SAMPLES:
+            step = max(step, float(np.sqrt(w * h / MAX_LINE_SAMPLES)) * 1.01)
+        cols = int(np.ceil(w / step - 1e-9)) + 1
+        rows = int(np.ceil(h / step - 1e-9)) + 1
+        grid = Grid(x0=xmin - step / 2, y_top=ymax + step / 2, step=step, rows=rows, cols=cols)
+        heights = Plan(self.scene.placements, grid).heights()
+        depth = depth_from_heights(heights, max_depth=self.max_depth, polarity=self.polarity)
+        x, y = line.points(u)
+        return map_coordinates(depth, [(ymax - y) / step, (x - xmin) / step], order=1,
+                               mode="nearest")
 
     @property
     def height(self) -> float:
@@ -91,10 +131,13 @@ def load_expected(design: str | os.PathLike, *, calibration: str | None = None,
     psf : str, optional
         Point spread for the prediction (``"gaussian 1.5 um"``).
     mask : path, optional
-        The mask of a depth TIFF (same grid, as rendered: before ``mirror``), for recalibration
-        and PSF fits.
+        The mask that was exposed: for a recipe, the file written (e.g. a corrected mask; the
+        recipe's ``mirror`` is undone), which replaces the recipe's own levels in the prediction;
+        for a depth TIFF, its mask on the same grid before ``mirror``. Used for recalibration and
+        PSF fits too.
     predict : bool, optional
-        Predict the developed depth; by default when a calibration or PSF is given.
+        Predict the developed depth; by default when a calibration or PSF is given (or, with a
+        recipe, a mask). A recipe's prediction blurs with ``psf`` or else the recipe's own.
     """
     from ..exposure.calibration import load_calibration
     from ..exposure.forward import ForwardModel
@@ -103,7 +146,6 @@ def load_expected(design: str | os.PathLike, *, calibration: str | None = None,
     path = Path(design)
     if not path.is_file():
         raise ScanError(f"design {path} does not exist")
-    predict = (calibration is not None or psf is not None) if predict is None else predict
     the_psf = parse_psf(psf, where="--psf") if psf is not None else None
     info: dict = {"design": {"file": path.name, "sha256": _sha256(path)}}
     if path.suffix.lower() in (".yaml", ".yml"):
@@ -113,11 +155,22 @@ def load_expected(design: str | os.PathLike, *, calibration: str | None = None,
         recipe = load_recipe(path)
         rendering = render(recipe, keep=("depth",))
         depth, gray = rendering.depth, rendering.gray
+        scene = dict(scene=rendering.scene, max_depth=recipe.max_depth,
+                     polarity=recipe.polarity)
         pixel = recipe.canvas.pixel
+        if mask is not None:
+            gray = _unmirrored(_read_mask(Path(mask), depth.shape), recipe.mirror)
+            info["mask"] = {"file": Path(mask).name, "sha256": _sha256(Path(mask))}
         cal = rendering.calibration
         if calibration is not None:
             cal = load_calibration(calibration, max_depth=recipe.max_depth, g_max=recipe.g_max,
                                    base_dir=path.parent)
+        if mask is not None and predict is None:
+            predict = True  # the mask exposed, not the recipe's own levels
+        from ..pipeline.render_recipe import forward_model_for
+
+        recipe_model = forward_model_for(recipe, cal, psf=psf)
+        the_psf = recipe_model.psf
         tone = recipe.tone
         info["design"].update(kind="recipe", max_depth=recipe.max_depth)
     else:
@@ -125,6 +178,7 @@ def load_expected(design: str | os.PathLike, *, calibration: str | None = None,
 
         depth_map = read_height_map(path)
         depth, pixel = depth_map.z, depth_map.pixel
+        scene = {}
         if np.any(np.isnan(depth)):
             raise MeasurementError(f"design {path}: the depth map has NaN pixels")
         info["design"].update(kind="depth map")
@@ -138,9 +192,13 @@ def load_expected(design: str | os.PathLike, *, calibration: str | None = None,
             g_max = 65535 if gray is not None and gray.dtype == np.uint16 else 255
             cal = load_calibration(calibration, max_depth=float(np.max(depth)) or 1.0,
                                    g_max=g_max)
+    predict = (calibration is not None or psf is not None) if predict is None else predict
     info["design"]["pixel"] = pixel
     model = None
-    if cal is not None:
+    if scene:
+        model = recipe_model
+        info["calibration"] = cal.describe()
+    elif cal is not None:
         model = ForwardModel(cal, pixel, psf=the_psf, tone=tone)
         info["calibration"] = cal.describe()
     if the_psf is not None:
@@ -156,4 +214,13 @@ def load_expected(design: str | os.PathLike, *, calibration: str | None = None,
         predicted = model.predict(gray)
     return Expected(depth=np.asarray(depth, dtype=np.float64), pixel=float(pixel), gray=gray,
                     predicted=predicted, info=info, model=model,
-                    g_max=cal.g_max if cal is not None else 255)
+                    g_max=cal.g_max if cal is not None else 255, **scene)
+
+
+def _unmirrored(gray: np.ndarray, mirror: str) -> np.ndarray:
+    """A written mask back in design orientation (undoing the recipe's ``mirror``)."""
+    if mirror == "x":
+        return gray[:, ::-1]
+    if mirror == "y":
+        return gray[::-1]
+    return gray

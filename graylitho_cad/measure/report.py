@@ -74,7 +74,7 @@ def compare_scan(scan, expected, line: Line, *, tip_radius: float = 0.0, skip_ed
                              predicted=expected.predicted, gray=expected.gray,
                              tip_radius=tip_radius, skip_edge=skip_edge, segments=segments,
                              max_shift=max_shift, shift=shift, edge_dist=edges,
-                             reference=reference)
+                             reference=reference, design_along=expected.design_along)
     head = {
         "format": FORMAT, "version": 1,
         "units": {"length": "um", "tilt": "um/um"},
