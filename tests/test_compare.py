@@ -306,7 +306,7 @@ def test_depth_tiff_and_height_maps(stairs, tmp_path, capsys):
             for c in range(cols):
                 f.write(f"{(c + 0.5) * PIXEL:g} {(rows - r - 0.5) * PIXEL:g} "
                         f"{surface[r, c] * 1e3:.3f}\n")
-    shifts = []
+    shifts, origins = [], []
     for scan in ("map.tif", "map.xyz"):
         out = tmp_path / f"{scan}.json"
         code, _, err = run(["compare", tmp_path / scan, "--design", tmp_path / "depth.tif",
@@ -317,8 +317,11 @@ def test_depth_tiff_and_height_maps(stairs, tmp_path, capsys):
         assert report["design"]["kind"] == "depth map"
         assert report["offset"] == pytest.approx(0.2, abs=1e-6)
         assert report["rms"] == pytest.approx(0.0, abs=1e-6)
-        shifts.append(report["shift"])
+        # Where the design appears in the map's own coordinates: shift less origin.
+        shifts.append(report["shift"] - report["origin"]["value"][0])
+        origins.append(report["origin"]["from"])
     assert shifts == [pytest.approx(1.5, abs=1e-3)] * 2
+    assert origins == ["alignment", "file"]  # a TIFF says nothing of where it lies
 
 
 def test_usage_errors(stairs, tmp_path, capsys):
@@ -416,7 +419,10 @@ def test_height_map_over_its_area(tmp_path, capsys):
     assert stdout.startswith("compare: over the area: shift")
     report = json.loads(out.read_text())
     assert report["area"] is True and report["line"] is None
-    assert report["shift"] == [pytest.approx(1.5, abs=0.05), pytest.approx(-1.0, abs=0.05)]
+    # A TIFF says nothing of where it lies: found by alignment, over the whole design.
+    assert report["origin"]["from"] == "alignment" and not report["warnings"]
+    placed = np.subtract(report["shift"], report["origin"]["value"])
+    assert placed.tolist() == [pytest.approx(1.5, abs=0.05), pytest.approx(-1.0, abs=0.05)]
     assert report["tilt"] == [pytest.approx(2e-3, abs=1e-4), pytest.approx(-1e-3, abs=1e-4)]
     assert report["offset"] == pytest.approx(0.3, abs=0.02)
     levels = [s["depth"] for s in report["segments"]]
@@ -642,3 +648,64 @@ def test_compare_predicts_the_mask_given(tmp_path, capsys):
     assert code == 0, err
     own = json.loads((tmp_path / "p.json").read_text())
     assert with_mask["rms"] < 0.03 < own["rms"], (with_mask["rms"], own["rms"])
+
+
+def blocks_truth(xs, ys):
+    """BLOCKS in closed form: depth of the two cubes (mold), 0 elsewhere."""
+    depth = np.where((np.abs(xs - 30) < 15) & (np.abs(ys - 20) < 8), 4.0, 0.0)
+    return np.where((np.abs(xs - 70) < 8) & (np.abs(ys - 15) < 5), 6.0, depth)
+
+
+def test_a_cropped_height_map_is_found_where_it_lies(tmp_path, capsys):
+    """A TIFF of part of the design, 40..95 x 3..37 µm, with noise: found over the whole design;
+    a wrong --origin is warned about, and a line through it is compared where it lies."""
+    from graylitho_cad.io.tiff import write_tiff
+
+    recipe = tmp_path / "blocks.yaml"
+    recipe.write_text(BLOCKS)
+    rows, cols = 68, 110
+    y, x = np.mgrid[0:rows, 0:cols]
+    xs, ys = 40 + (x + 0.5) * PIXEL, 3 + (rows - y - 0.5) * PIXEL
+    surface = -blocks_truth(xs, ys) + 0.1 + np.random.default_rng(8).normal(0, 0.01, xs.shape)
+    write_tiff(tmp_path / "crop.tif", surface.astype(np.float32), pixel=PIXEL)
+    out = tmp_path / "r.json"
+    code, _, err = run(["compare", tmp_path / "crop.tif", "--design", recipe, "-o", out],
+                       capsys)
+    assert code == 0 and "warning" not in err, err
+    report = json.loads(out.read_text())
+    placed = np.subtract(report["origin"]["value"], report["shift"])
+    assert placed.tolist() == [pytest.approx(40, abs=0.05), pytest.approx(3, abs=0.05)]
+    assert report["rms"] < 0.05
+    code, _, err = run(["compare", tmp_path / "crop.tif", "--design", recipe, "-o", out,
+                        "--force", "--origin", "0,0"], capsys)
+    wrong = json.loads(out.read_text())
+    assert code == 0 and wrong["origin"] == {"value": [0.0, 0.0], "from": "option"}
+    code, _, err = run(["compare", tmp_path / "crop.tif", "--design", recipe, "-o", out,
+                        "--force", "--origin", "40,3"], capsys)
+    assert code == 0 and "warning" not in err, err
+    # Along a line, the map is placed first, then the profile compared.
+    code, _, err = run(["compare", tmp_path / "crop.tif", "--design", recipe, "-o", out,
+                        "--force", "--line", "41,16,94,16", "--skip-edge", 1], capsys)
+    assert code == 0 and "warning" not in err, err
+    line = json.loads(out.read_text())
+    assert line["origin"]["from"] == "alignment"
+    assert line["origin"]["value"] == [pytest.approx(40, abs=0.05), pytest.approx(3, abs=0.05)]
+    assert abs(line["shift"]) < 0.1
+    assert all(s["rms"] < 0.05 for s in line["segments"])  # the map's walls are pixels wide
+
+
+def test_a_poor_alignment_is_a_warning(tmp_path, capsys):
+    """A map of another design altogether: the best fit is poor, and said so."""
+    from graylitho_cad.io.tiff import write_tiff
+
+    recipe = tmp_path / "blocks.yaml"
+    recipe.write_text(BLOCKS)
+    rows, cols = 60, 60
+    y, x = np.mgrid[0:rows, 0:cols]
+    surface = -3.0 * (np.hypot(x - 30, y - 30) < 12) + 0.01 * np.sin(x)
+    write_tiff(tmp_path / "other.tif", surface.astype(np.float32), pixel=PIXEL)
+    code, _, err = run(["compare", tmp_path / "other.tif", "--design", recipe, "-o",
+                        tmp_path / "r.json"], capsys)
+    assert "warning: " in err and "--origin X,Y" in err, err
+    if code == 0:
+        assert json.loads((tmp_path / "r.json").read_text())["alignment"]["poor"]

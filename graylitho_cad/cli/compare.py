@@ -39,6 +39,9 @@ def register(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--z-column", type=int, metavar="N",
                    help="1-based column of the heights in a profile export (default 2)")
     p.add_argument("--pixel", type=_length, help="pixel size of a height map without tags, µm")
+    p.add_argument("--origin", metavar="X,Y",
+                   help="where a height map's lower-left corner lies on the design, µm "
+                        "(default: the file's coordinates, or a 2-D alignment for a TIFF)")
     p.add_argument("--tip-radius", type=_length, default=0.0, metavar="R",
                    help="stylus tip radius, µm (the expected surface is dilated by the tip)")
     p.add_argument("--skip-edge", type=_length, default=0.0, metavar="S",
@@ -120,6 +123,7 @@ def compare_command(args: argparse.Namespace) -> int:
         raise UsageError("--fit-psf and --plot work along a --line")
     segments = parse_segments(args.segments) if args.segments else None
     reference = parse_reference(args.reference) if args.reference else None
+    origin = _origin(args.origin) if args.origin else None
     scan = read_scan(args.scan, x_unit=args.x_unit, z_unit=args.z_unit, pixel=args.pixel,
                      z_column=args.z_column)
     if line is None and scan.kind != "map":
@@ -129,20 +133,28 @@ def compare_command(args: argparse.Namespace) -> int:
                              mask=args.mask)
     report = compare_scan(scan, expected, line, tip_radius=args.tip_radius,
                           skip_edge=args.skip_edge, segments=segments, max_shift=args.max_shift,
-                          shift=args.shift, reference=reference)
+                          shift=args.shift, reference=reference, origin=origin)
     if args.fit_psf:
         from ..measure.psf_fit import fit_gaussian_psf
 
-        x, z = (map_profile(scan, line) if scan.kind == "map" else (scan.x, scan.z))
+        if scan.kind == "map":
+            import dataclasses
+
+            placed = dataclasses.replace(scan, origin=tuple(report["origin"]["value"]))
+            x, z = map_profile(placed, line)
+        else:
+            x, z = scan.x, scan.z
         fitted = fit_gaussian_psf(x, z, line, expected, tip_radius=args.tip_radius,
                                   shift=report["shift"])
         fitted["machine_profile"]["source"] += f", scan {Path(args.scan).name} sha256 " \
             f"{scan.sha256[:12]}"
         report["psf_fit"] = fitted
+    import sys
+
+    for warning in report.get("warnings") or []:
+        print(f"warning: {warning}", file=sys.stderr)
     lv = report.get("levelling") or {}
     if lv.get("design_depth"):
-        import sys
-
         print(f"warning: the scan is levelled on stretches of design depth "
               f"{lv['design_depth']:.4g} µm, not on the unexposed top: a depth error there is "
               f"absorbed", file=sys.stderr)
@@ -183,6 +195,19 @@ def compare_command(args: argparse.Namespace) -> int:
                   + (" at the limit of the search" if f["at_search_limit"] else ""))
         print(f"wrote {args.output}" + (f" and {args.plot}" if args.plot else ""))
     return 0
+
+
+def _origin(text: str) -> tuple[float, float]:
+    from ..errors import UsageError
+    from ..units import parse_length
+
+    parts = text.split(",")
+    try:
+        if len(parts) != 2:
+            raise ValueError("give two lengths")
+        return parse_length(parts[0].strip()), parse_length(parts[1].strip())
+    except ValueError as error:
+        raise UsageError(f"--origin {text!r} must be X,Y (µm): {error}") from None
 
 
 def _manifest(args) -> int:

@@ -17,9 +17,16 @@ flat level of the design, with ``mean_error`` off the top.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from ..errors import MeasurementError
+
+#: A best fit whose RMS exceeds this fraction of the relief's spread is poor: a warning.
+POOR_FIT = 0.25
+#: ... and so is one with less than this fraction of the map on the design.
+MIN_OVERLAP = 0.5
 
 
 def _r(value, digits: int = 6):
@@ -56,31 +63,98 @@ def _level_on_top(x, y, r, ok, design_z, *, pixels: float, where: str):
     return float(offset), float(tx), float(ty), top, tilt_fitted
 
 
-def compare_area(height_map, expected) -> dict:
-    """Align a :class:`~graylitho_cad.measure.scan.HeightMap` with the expected surface.
+@dataclass(frozen=True)
+class MapAlignment:
+    """Where a height map lies on the design: its origin (lower-left corner, µm) as used, how
+    it was known (``file``, ``option`` or ``alignment``), the fitted shift from it, and how well
+    the best fit matches (RMS after a free plane, and the relief's spread under the map)."""
 
-    Returns the report's measurement keys: ``shift`` and ``tilt`` as [x, y] pairs (µm, µm/µm),
-    ``offset``, ``rms``, ``max_abs``, ``n_points`` and ``segments`` (one per flat design level:
-    ``name``, ``depth``, ``rms``, ``n_points``; ``start`` and ``stop`` are None in 2-D).
-    """
+    origin: tuple[float, float]
+    origin_from: str
+    shift: tuple[float, float]
+    fit_rms: float
+    spread: float
+    overlap: float
+
+    @property
+    def poor(self) -> bool:
+        return self.fit_rms > POOR_FIT * max(self.spread, 1e-12) or self.overlap < MIN_OVERLAP
+
+    def warning(self, where: str) -> str | None:
+        if not self.poor:
+            return None
+        return (f"{where}: the best alignment of the height map with the design leaves RMS "
+                f"{self.fit_rms:.3g} µm ({100 * self.fit_rms / max(self.spread, 1e-12):.0f} % of "
+                f"the relief's spread {self.spread:.3g} µm, {100 * self.overlap:.0f} % of the map "
+                f"on the design): its origin or pixel size may be wrong; give --origin X,Y "
+                f"(µm, where its lower-left corner lies on the design)")
+
+
+def _sampler(height_map, expected, origin):
     from scipy.ndimage import map_coordinates
-    from scipy.optimize import minimize
 
-    surface = -(expected.predicted if expected.predicted is not None else expected.depth)
-    design = -expected.depth
     p, rows = expected.pixel, expected.depth.shape[0]
-    zm = height_map.z
-    mr, mc = zm.shape
+    mr, mc = height_map.z.shape
     pm = height_map.pixel
-    x = height_map.origin[0] + (np.arange(mc) + 0.5) * pm
-    y = height_map.origin[1] + (mr - np.arange(mr) - 0.5) * pm
+    x = origin[0] + (np.arange(mc) + 0.5) * pm
+    y = origin[1] + (mr - np.arange(mr) - 0.5) * pm
     X, Y = np.meshgrid(x, y)
-    valid = np.isfinite(zm)
 
     def sample(image, sx, sy):
         r = rows - (Y - sy) / p - 0.5
         c = (X - sx) / p - 0.5
         return map_coordinates(image, [r, c], order=1, mode="constant", cval=np.nan)
+
+    return X, Y, sample
+
+
+def _gradient(image: np.ndarray) -> np.ndarray:
+    g = np.hypot(*np.gradient(image))
+    return g - g.mean()
+
+
+def _locate(height_map, expected, surface) -> tuple[float, float]:
+    """The map's origin on the design (µm) from the peak of the cross-correlation of gradients,
+    the map brought to the design's pixel, searched over the whole design."""
+    from scipy.ndimage import zoom
+
+    zm = height_map.z
+    a = np.where(np.isfinite(zm), zm, np.nanmean(zm))
+    ratio = height_map.pixel / expected.pixel
+    if abs(ratio - 1) > 1e-6:
+        a = zoom(a, ratio, order=1)
+    ga, gb = _gradient(a), _gradient(surface)
+    shape = (gb.shape[0] + ga.shape[0], gb.shape[1] + ga.shape[1])
+    corr = np.fft.irfft2(np.fft.rfft2(gb, shape) * np.conj(np.fft.rfft2(ga, shape)), shape)
+    dr, dc = np.unravel_index(int(np.argmax(corr)), shape)
+    dr = dr - shape[0] if dr > gb.shape[0] else dr
+    dc = dc - shape[1] if dc > gb.shape[1] else dc
+    p, rows = expected.pixel, expected.depth.shape[0]
+    return float(dc * p), float((rows - dr) * p - zm.shape[0] * height_map.pixel)
+
+
+def align_map(height_map, expected, *, origin=None):
+    """Where ``height_map`` lies on the design, fitted with a free plane.
+
+    ``origin`` (µm, the map's lower-left corner on the design) wins; else the file's (x y z
+    text); else the whole design is searched. Returns (MapAlignment, fit) with ``fit`` the
+    sampled expected surface, the valid mask and the sampling function at the best shift.
+    """
+    from scipy.optimize import minimize
+
+    surface = -(expected.predicted if expected.predicted is not None else expected.depth)
+    p = expected.pixel
+    zm = height_map.z
+    mr, mc = zm.shape
+    pm = height_map.pixel
+    if origin is not None:
+        origin_from, where = "option", tuple(float(v) for v in origin)
+    elif getattr(height_map, "origin_known", True):
+        origin_from, where = "file", tuple(float(v) for v in height_map.origin)
+    else:
+        origin_from, where = "alignment", _locate(height_map, expected, surface)
+    X, Y, sample = _sampler(height_map, expected, where)
+    valid = np.isfinite(zm)
 
     def fit(sx, sy, image=surface):
         e = sample(image, sx, sy)
@@ -94,10 +168,7 @@ def compare_area(height_map, expected) -> dict:
     e0 = sample(surface, 0.0, 0.0)
     a = np.where(valid, zm, np.nanmean(zm))
     b = np.where(np.isfinite(e0), e0, 0.0)
-    ga = np.hypot(*np.gradient(a))
-    gb = np.hypot(*np.gradient(b))
-    ga -= ga.mean()
-    gb -= gb.mean()
+    ga, gb = _gradient(a), _gradient(b)
     if not np.any(gb):
         raise MeasurementError("the design is flat where the height map lies: nothing to align")
     shape = (2 * mr, 2 * mc)
@@ -111,6 +182,8 @@ def compare_area(height_map, expected) -> dict:
         f = fit(*s)
         return np.inf if f is None else float(np.mean(f[1] ** 2))
 
+    if not np.isfinite(cost(start)):
+        start = np.zeros(2)
     found = minimize(cost, start, method="Nelder-Mead",
                      options={"xatol": 1e-3 * min(p, pm), "fatol": 1e-12,
                               "initial_simplex": [start, start + [pm, 0], start + [0, pm]]})
@@ -118,6 +191,28 @@ def compare_area(height_map, expected) -> dict:
     result = fit(sx, sy)
     if result is None:
         raise MeasurementError(f"{height_map.source}: the height map does not overlap the design")
+    _, res, ok, e = result
+    alignment = MapAlignment(origin=where, origin_from=origin_from,
+                             shift=(float(sx), float(sy)),
+                             fit_rms=float(np.sqrt(np.mean(res**2))),
+                             spread=float(np.std(e[ok])), overlap=float(ok.sum() / valid.sum()))
+    return alignment, (X, Y, sample, result)
+
+
+def compare_area(height_map, expected, *, origin=None) -> dict:
+    """Align a :class:`~graylitho_cad.measure.scan.HeightMap` with the expected surface.
+
+    Returns the report's measurement keys: ``shift`` and ``tilt`` as [x, y] pairs (µm, µm/µm),
+    ``offset``, ``rms``, ``max_abs``, ``n_points`` and ``segments`` (one per flat design level:
+    ``name``, ``depth``, ``rms``, ``n_points``; ``start`` and ``stop`` are None in 2-D), and
+    ``origin`` (``value``, µm, and ``from``) with ``warnings`` when the best fit is poor.
+    """
+    design = -expected.depth
+    p = expected.pixel
+    zm = height_map.z
+    pm = height_map.pixel
+    alignment, (X, Y, sample, result) = align_map(height_map, expected, origin=origin)
+    sx, sy = alignment.shift
     _, _, ok, e = result
     offset, tx, ty, top, tilt_fitted = _level_on_top(
         X - sx, Y - sy, zm - e, ok, sample(design, sx, sy), pixels=2 * p / pm,
@@ -145,5 +240,10 @@ def compare_area(height_map, expected) -> dict:
             "levelling": {"on": "top", "n_points": int(top.sum()), "tilt_fitted": tilt_fitted,
                           "design_depth": 0.0},
             "segments": segments,
+            "origin": {"value": [_r(v) for v in alignment.origin],
+                       "from": alignment.origin_from},
+            "alignment": {"fit_rms": _r(alignment.fit_rms), "spread": _r(alignment.spread),
+                          "overlap": _r(alignment.overlap), "poor": alignment.poor},
+            "warnings": [w for w in [alignment.warning(str(height_map.source))] if w],
             "model": "z_map(x, y) = expected(x - sx, y - sy) + offset + tilt_x (x - sx) + "
                      "tilt_y (y - sy); shift = [sx, sy], tilt = [tilt_x, tilt_y]"}

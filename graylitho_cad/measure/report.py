@@ -40,7 +40,7 @@ def map_profile(height_map, line: Line) -> tuple[np.ndarray, np.ndarray]:
 
 def compare_scan(scan, expected, line: Line, *, tip_radius: float = 0.0, skip_edge: float = 0.0,
                  segments=None, max_shift: float | None = None,
-                 shift: float | None = None, reference=None) -> dict:
+                 shift: float | None = None, reference=None, origin=None) -> dict:
     """The full report (with private ``_curves`` for plotting) of a scan against a design.
 
     Parameters
@@ -53,6 +53,9 @@ def compare_scan(scan, expected, line: Line, *, tip_radius: float = 0.0, skip_ed
         None compares a height map over its area (see :mod:`graylitho_cad.measure.area`).
     reference : list of Segment, optional
         Stretches along the line to level the scan on instead of the unexposed top.
+    origin : (x, y), optional
+        Where a height map's lower-left corner lies on the design, µm; by default the file's,
+        or (a TIFF) found by a 2-D alignment with the design, with a warning when it is poor.
     """
     from .profile import edge_distance
 
@@ -63,11 +66,17 @@ def compare_scan(scan, expected, line: Line, *, tip_radius: float = 0.0, skip_ed
             raise UsageError("--reference gives stretches along a --line; over its area a "
                              "height map is levelled on the unexposed top it shows")
         return _compare_area(scan, expected, tip_radius=tip_radius, skip_edge=skip_edge,
-                             segments=segments)
+                             segments=segments, origin=origin)
     check_inside(line, expected.width, expected.height, where="the design")
+    placed = None
     if scan.kind == "map":
+        scan, placed = place_map(scan, expected, origin=origin)
         x, z = map_profile(scan, line)
     else:
+        if origin is not None:
+            from ..errors import UsageError
+
+            raise UsageError("--origin places a height map; a profile scan has none")
         x, z = scan.x, scan.z
     edges = edge_distance(expected.gray, expected.pixel) if expected.gray is not None else None
     result = compare_profile(x, z, line, design=expected.depth, pixel=expected.pixel,
@@ -88,10 +97,36 @@ def compare_scan(scan, expected, line: Line, *, tip_radius: float = 0.0, skip_ed
         "model": "z_scan(x) = expected(x - shift) + offset + tilt * (x - shift); offset and "
                  "tilt levelled on the reference (levelling) alone",
     }
+    if placed is not None:
+        head["origin"] = placed["origin"]
+        result["warnings"] = placed["warnings"]
     return {**head, **result}
 
 
-def _compare_area(scan, expected, *, tip_radius, skip_edge, segments) -> dict:
+def place_map(height_map, expected, *, origin=None):
+    """The height map with its origin on the design: ``origin`` given, the file's, or found by
+    a 2-D alignment (see :func:`graylitho_cad.measure.area.align_map`); and what the report says
+    of it (``origin``: ``value``, ``from``; ``warnings`` when the alignment is poor)."""
+    import dataclasses
+
+    if origin is not None:
+        placed = dataclasses.replace(height_map, origin=tuple(float(v) for v in origin))
+        return placed, {"origin": {"value": [float(v) for v in origin], "from": "option"},
+                        "warnings": []}
+    if height_map.origin_known:
+        return height_map, {"origin": {"value": [float(v) for v in height_map.origin],
+                                       "from": "file"}, "warnings": []}
+    from .area import align_map
+
+    alignment, _ = align_map(height_map, expected)
+    found = (alignment.origin[0] - alignment.shift[0], alignment.origin[1] - alignment.shift[1])
+    warning = alignment.warning(str(height_map.source))
+    return (dataclasses.replace(height_map, origin=found),
+            {"origin": {"value": [float(round(v, 6)) for v in found], "from": "alignment"},
+             "warnings": [warning] if warning else []})
+
+
+def _compare_area(scan, expected, *, tip_radius, skip_edge, segments, origin=None) -> dict:
     from ..errors import UsageError
     from .area import compare_area
 
@@ -101,7 +136,7 @@ def _compare_area(scan, expected, *, tip_radius, skip_edge, segments) -> dict:
     if tip_radius or skip_edge or segments:
         raise UsageError("--tip-radius, --skip-edge and --segments apply along a --line; a "
                          "height map over its area takes none of them")
-    result = compare_area(scan, expected)
+    result = compare_area(scan, expected, origin=origin)
     head = {
         "format": FORMAT, "version": 1,
         "units": {"length": "um", "tilt": "um/um"},

@@ -12,7 +12,9 @@ A **profile** is lateral position x and height z along one scan. Read from
 
 A **height map** is z on a regular grid, row 0 at the top (largest y) like a mask: a float TIFF
 whose X resolution tag gives the pixel size (pixels per cm or per inch; else ``pixel``), or x y z
-text (three columns that fill a regular grid). NaN pixels of a map are missing data.
+text (three columns that fill a regular grid). NaN pixels of a map are missing data. x y z text
+states where the map lies (its coordinates are taken as the design's); a TIFF does not
+(``origin_known`` is False: compare finds it by a 2-D alignment, or takes ``--origin``).
 
 Every malformed scan is one :class:`~graylitho_cad.errors.ScanError` naming the file and line:
 no numbers, one column, an unknown unit, a non-finite value, positions that do not increase (a
@@ -67,6 +69,8 @@ class HeightMap:
     sha256: str = ""
     origin: tuple[float, float] = (0.0, 0.0)
     units: dict = field(default_factory=dict)
+    #: Whether the file states where the map lies (x y z coordinates do; a TIFF does not).
+    origin_known: bool = True
 
     kind = "map"
 
@@ -316,7 +320,7 @@ def _read_tiff_map(path: Path, *, z_unit: str | None, pixel: float | None) -> He
     if np.any(np.isinf(z)) or np.all(np.isnan(z)):
         raise ScanError(f"{path}: the height map holds infinite values or nothing finite")
     return HeightMap(z=z, pixel=float(pixel), source=str(path), sha256=_sha256(data),
-                     units={"x": "um", "z": z_unit or "um"})
+                     units={"x": "um", "z": z_unit or "um"}, origin_known=False)
 
 
 def read_scan(path: str | os.PathLike, *, x_unit: str | None = None, z_unit: str | None = None,
