@@ -39,12 +39,22 @@ def curve():
                                        cv=False))
 
 
+def integrated_gaussian(sigma, pixel, r):
+    """The test's own pixel-integrated Gaussian: quadrature of the density over each pixel."""
+    from scipy.integrate import quad
+
+    density = lambda t: np.exp(-t * t / (2 * sigma**2))  # noqa: E731
+    k = np.array([quad(density, (i - 0.5) * pixel, (i + 0.5) * pixel)[0]
+                  for i in range(-r, r + 1)])
+    return k / k.sum()
+
+
 def independent_prediction(gray, calibration, sigma=SIGMA, pixel=PIXEL):
-    """f(K * e): K a Gaussian sampled on the same grid and applied by FFT with zero padding."""
+    """f(K * e): K a Gaussian integrated over each pixel of the same grid, applied by FFT with
+    zero padding."""
     r = int(np.ceil(4 * sigma / pixel))
-    x = np.arange(-r, r + 1) * pixel
-    k = np.exp(-(x[:, None] ** 2 + x[None, :] ** 2) / (2 * sigma**2))
-    k /= k.sum()
+    k1 = integrated_gaussian(sigma, pixel, r)
+    k = np.outer(k1, k1)
     e = np.asarray(gray, dtype=np.float64) / calibration.g_max
     rows, cols = e.shape
     shape = (rows + 2 * r, cols + 2 * r)
@@ -80,9 +90,8 @@ def test_gaussian_kernel_matches_its_formula_and_blur_matches_convolution():
     k = psf.kernel(PIXEL)
     r = k.shape[0] // 2
     assert r == 12  # 4 sigma = 6 µm = 12 pixels
-    x = np.arange(-r, r + 1) * PIXEL
-    truth = np.exp(-(x[:, None] ** 2 + x[None, :] ** 2) / (2 * 1.5**2))
-    assert np.allclose(k, truth / truth.sum(), rtol=0, atol=1e-15)
+    k1 = integrated_gaussian(1.5, PIXEL, r)
+    assert np.allclose(k, np.outer(k1, k1), rtol=0, atol=1e-13)
     e = np.zeros((41, 41))
     e[20, 20] = 1.0
     assert np.allclose(psf.blur(e, PIXEL)[20 - r:21 + r, 20 - r:21 + r], k, atol=1e-15)
@@ -93,10 +102,47 @@ def test_measured_kernel_image(tmp_path):
     image = np.exp(-(x[:, None] ** 2 + x[None, :] ** 2) / (2 * 0.75**2)).astype(np.float32)
     tifffile.imwrite(tmp_path / "psf.tif", image)
     psf = parse_psf({"kind": "image", "file": "psf.tif", "pixel": 0.25}, base_dir=tmp_path)
-    k = psf.kernel(0.5)  # every second sample of the image
-    assert k.shape == (9, 9)
-    truth = image[::2, ::2].astype(np.float64)
+    k = psf.kernel(0.5)  # each pixel holds 2 x 2 cells of the image
+    assert k.shape == (11, 11)
+    # The test's own area binning: the image as cells 0.025 µm apart, summed over each pixel.
+    fine = np.kron(image.astype(np.float64), np.ones((10, 10)))  # 170 x 170 cells
+    padded = np.pad(fine, 25)  # 220 = 11 pixels of 20 cells, the image's centre at the middle
+    truth = padded.reshape(11, 20, 11, 20).sum(axis=(1, 3))
     assert np.allclose(k, truth / truth.sum(), atol=1e-7)
+
+
+def integrated_blur(exposure, density, pixel, reach, n=41):
+    """The test's own blur: every pixel a uniform square emitter, the density integrated over it
+    by an n x n midpoint rule, summed over the emitters (the exposure 0 outside)."""
+    r = int(np.ceil(reach / pixel))
+    sub = (np.arange(n) - (n - 1) / 2) * (pixel / n)
+    offsets = (np.arange(-r, r + 1)[:, None] * pixel + sub[None, :]).reshape(-1)
+    weights = density(offsets[:, None], offsets[None, :])
+    side = 2 * r + 1
+    k = weights.reshape(side, n, side, n).sum(axis=(1, 3))
+    k /= k.sum()
+    rows, cols = exposure.shape
+    out = np.zeros((rows + 2 * r, cols + 2 * r))
+    for i in range(rows):
+        for j in range(cols):
+            out[i:i + side, j:j + side] += exposure[i, j] * k
+    return out[r:r + rows, r:r + cols]
+
+
+@pytest.mark.parametrize("spec, density, reach", [
+    ("gaussian 0.25 um", lambda x, y: np.exp(-(x**2 + y**2) / (2 * 0.25**2)), 1.0),
+    ("gaussian 0.5 um", lambda x, y: np.exp(-(x**2 + y**2) / (2 * 0.5**2)), 2.0),
+    ({"kind": "lorentzian", "gamma": 0.3, "radius": 2},
+     lambda x, y: np.where(x**2 + y**2 <= 4, 1 / (1 + (x**2 + y**2) / 0.09), 0.0), 2.0),
+])
+def test_psf_is_integrated_over_the_pixel(spec, density, reach):
+    """A PSF narrower than a pixel: sampled at pixel centres it was a delta (σ 0.25 µm) or a
+    spike; integrated over each pixel it blurs as a uniform pixel through that PSF does."""
+    exposure = np.random.default_rng(1).integers(0, 2, (14, 14)).astype(np.float64)
+    truth = integrated_blur(exposure, density, PIXEL, reach)
+    blurred = parse_psf(spec).blur(exposure, PIXEL)
+    # In depth through a linear 15 µm resist: within 0.01 µm.
+    assert 15 * np.max(np.abs(blurred - truth)) < 0.01
 
 
 @pytest.mark.parametrize("spec, message", [

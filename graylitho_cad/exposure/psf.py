@@ -9,11 +9,19 @@
                         {weight: 0.2, kind: gaussian, sigma: 4}]}
     {kind: image, file: psf.tif, pixel: 0.25}           # a measured kernel, centred
 
-The kernel is sampled at pixel-centre offsets (i·p, j·p) and normalised to sum 1. A Gaussian is
-sampled on the square |i|, |j| <= ceil(4 σ / p) (it is separable, and blurred by two 1-D passes);
-a Lorentzian ``1 / (1 + r²/γ²)`` on the disc r <= radius; a measured image is interpolated
-bilinearly at the offsets, its centre pixel at offset 0. Outside the canvas the exposure is 0 (the
-projector is dark there).
+Each pixel is a uniform square emitter: kernel entry (i, j) is the PSF integrated over the pixel
+at offset (i·p, j·p), ``∫∫ PSF`` over [(i − ½) p, (i + ½) p] x [(j − ½) p, (j + ½) p], the whole
+normalised to sum 1. So a PSF narrower than a pixel is what it is (a blur of about one pixel),
+not a delta or a spike that sampling at pixel centres would make of it.
+
+- A Gaussian is integrated exactly (differences of erf) on the square |i|, |j| <= ceil(4 σ / p);
+  it is separable, and blurred by two 1-D passes.
+- A Lorentzian ``1 / (1 + r²/γ²)``, truncated to the disc r <= radius, is averaged over a fine
+  grid of sub-samples in each pixel (:data:`SUBSAMPLE_STEP` γ apart, at least 3 x 3).
+- A measured image is a grid of cells of its own pixel, its centre cell at offset 0: each
+  kernel entry is the image's area-weighted sum over the pixel (area binning).
+
+Outside the canvas the exposure is 0 (the projector is dark there).
 """
 
 from __future__ import annotations
@@ -33,6 +41,29 @@ GAUSSIAN_TRUNCATE = 4.0
 #: Largest kernel half-width, pixels (a wider PSF than this is almost certainly a unit mistake).
 MAX_RADIUS_PX = 2048
 KINDS = ("gaussian", "lorentzian", "sum", "image")
+#: Sub-samples of a Lorentzian are at most this many gammas apart.
+SUBSAMPLE_STEP = 0.1
+#: ... and at most this many a pixel side.
+MAX_SUBSAMPLES = 63
+
+
+def _gaussian_1d(sigma: float, pixel: float, r: int) -> np.ndarray:
+    """The Gaussian of ``sigma`` integrated over each pixel -r..r (µm), normalised."""
+    from scipy.special import erf
+
+    edges = (np.arange(-r, r + 2) - 0.5) * pixel / (sigma * math.sqrt(2.0))
+    k = np.diff(erf(edges)) / 2
+    return k / k.sum()
+
+
+def _overlap(n_out: int, pixel: float, n_in: int, cell: float) -> np.ndarray:
+    """(n_out, n_in) lengths, µm, shared by output pixels (centred, ``pixel`` wide) and input
+    cells (centred, ``cell`` wide)."""
+    out_lo = (np.arange(n_out) - (n_out - 1) / 2 - 0.5) * pixel
+    in_lo = (np.arange(n_in) - (n_in - 1) / 2 - 0.5) * cell
+    lo = np.maximum(out_lo[:, None], in_lo[None, :])
+    hi = np.minimum(out_lo[:, None] + pixel, in_lo[None, :] + cell)
+    return np.maximum(hi - lo, 0.0)
 
 
 @dataclass(frozen=True)
@@ -53,7 +84,7 @@ class PSF:
     # ------------------------------------------------------------------------------ geometry
 
     def reach(self) -> float:
-        """Half-width, µm, of the sampled kernel (before rounding to pixels)."""
+        """Half-width, µm, of the kernel (before rounding to pixels)."""
         if self.kind == "gaussian":
             return GAUSSIAN_TRUNCATE * self.sigma
         if self.kind == "lorentzian":
@@ -61,7 +92,7 @@ class PSF:
         if self.kind == "sum":
             return max(term.reach() for _, term in self.terms)
         image = _read_kernel_image(self.file)
-        return (max(image.shape) - 1) / 2 * self.pixel
+        return max(image.shape) / 2 * self.pixel
 
     def radius_px(self, pixel: float) -> int:
         """Half-width of the kernel in pixels: the halo a tile needs."""
@@ -75,23 +106,16 @@ class PSF:
         """``[(weight, 1-D kernel), ...]`` when the kernel is a weighted sum of outer products
         ``k ⊗ k`` (Gaussians and sums of them), each ``k`` summing to 1; else None."""
         if self.kind == "gaussian":
-            r = self.radius_px(pixel)
-            x = np.arange(-r, r + 1) * pixel
-            k = np.exp(-0.5 * (x / self.sigma) ** 2)
-            return [(1.0, k / k.sum())]
+            return [(1.0, _gaussian_1d(self.sigma, pixel, self.radius_px(pixel)))]
         if self.kind == "sum" and all(t.kind == "gaussian" for _, t in self.terms):
             r = self.radius_px(pixel)
             total = sum(w for w, _ in self.terms)
-            out = []
-            for w, term in self.terms:
-                x = np.arange(-r, r + 1) * pixel
-                k = np.exp(-0.5 * (x / term.sigma) ** 2)
-                out.append((w / total, k / k.sum()))
-            return out
+            return [(w / total, _gaussian_1d(term.sigma, pixel, r)) for w, term in self.terms]
         return None
 
     def kernel(self, pixel: float) -> np.ndarray:
-        """The 2-D kernel at pixel-centre offsets, (2R+1) x (2R+1), summing to 1.
+        """The 2-D kernel: the PSF integrated over the pixel at each offset, (2R+1) x (2R+1),
+        summing to 1.
 
         >>> k = parse_psf("gaussian 1 um").kernel(0.5)
         >>> k.shape, round(float(k.sum()), 12), bool(k[8, 8] == k.max())
@@ -115,20 +139,20 @@ class PSF:
         return k / k.sum()
 
     def _lorentzian(self, pixel: float, r: int) -> np.ndarray:
-        x = np.arange(-r, r + 1) * pixel
+        n = int(min(MAX_SUBSAMPLES, max(3, math.ceil(pixel / (SUBSAMPLE_STEP * self.gamma)))))
+        n += 1 - n % 2  # odd: the centre sub-sample at the pixel centre
+        sub = (np.arange(n) - (n - 1) / 2) * (pixel / n)
+        x = (np.arange(-r, r + 1)[:, None] * pixel + sub[None, :]).reshape(-1)
         rr = x[:, None] ** 2 + x[None, :] ** 2
-        k = 1.0 / (1.0 + rr / self.gamma**2)
-        return np.where(rr <= self.radius**2 * (1 + 1e-12), k, 0.0)
+        k = np.where(rr <= self.radius**2 * (1 + 1e-12), 1.0 / (1.0 + rr / self.gamma**2), 0.0)
+        side = 2 * r + 1
+        return k.reshape(side, n, side, n).mean(axis=(1, 3))
 
     def _image(self, pixel: float, r: int) -> np.ndarray:
-        from scipy.ndimage import map_coordinates
-
         image = _read_kernel_image(self.file)
-        centre = (np.asarray(image.shape, dtype=np.float64) - 1) / 2
-        offsets = np.arange(-r, r + 1) * (pixel / self.pixel)
-        rows = centre[0] + offsets[:, None] * np.ones((1, offsets.size))
-        cols = centre[1] + np.ones((offsets.size, 1)) * offsets[None, :]
-        k = map_coordinates(image, [rows, cols], order=1, mode="constant", cval=0.0)
+        rows = _overlap(2 * r + 1, pixel, image.shape[0], self.pixel)
+        cols = _overlap(2 * r + 1, pixel, image.shape[1], self.pixel)
+        k = rows @ image @ cols.T
         if not k.sum() > 0:
             raise CalibrationError(f"psf image {self.file}: sampled at {pixel:g} µm pixels the "
                                    f"kernel is empty")
