@@ -555,3 +555,25 @@ def test_calibrate_command_bad_input(tmp_path):
     with pytest.raises(CalibrationError, match=r"unknown model 'hdd'"):
         run_calibrate([str(csv), "-o", str(tmp_path / "o.yaml"), "--model", "hdd"])
     assert not (tmp_path / "o.yaml").exists()
+
+
+@pytest.mark.parametrize("threshold, rise", [(12, 72.0), (31, 6.0)])
+def test_pchip_threshold_is_where_removal_starts(threshold, rise):
+    """A hidden curve with nothing removed up to ``threshold``: the fitted curve removes nothing
+    up to the last gray measured at depth 0 (before, removal began at the zero block's mean
+    gray, 5-6 for a threshold at 12)."""
+    def truth(g):
+        g = np.asarray(g, dtype=np.float64)
+        return np.where(g > threshold, 20.0 * (1 - np.exp(-(g - threshold) / rise)), 0.0)
+
+    grays = np.arange(1, 151, 3)
+    rng = np.random.default_rng(4)
+    depth = np.maximum(truth(grays) + rng.normal(0, 0.02, grays.size), 0.0)
+    depth[grays <= threshold] = 0.0  # no resist removed: the profilometer reads 0
+    fit = fit_curve(ContrastCurve.from_points(grays, depth), model="pchip")
+    cal = FittedCalibration(fit)
+    last_zero = int(grays[grays <= threshold].max())
+    first_removed = int(grays[grays > threshold].min())
+    assert last_zero < cal.threshold_gray <= first_removed
+    g = np.arange(0, 151)
+    assert np.all(cal.gray_to_depth(g[g <= last_zero]) == 0.0)

@@ -390,7 +390,12 @@ class PchipModel(Model):
         for i in range(1, len(fitted) + 1):
             if i == len(fitted) or fitted[i] != fitted[start]:
                 w = weight[start:i]
-                knots_g.append(float(np.sum(w * gray[start:i]) / np.sum(w)))
+                if fitted[start] <= 0:
+                    # Nothing is removed up to the block's last gray: the threshold lies past
+                    # it, not at the block's mean (which would start removal far too early).
+                    knots_g.append(float(gray[i - 1]))
+                else:
+                    knots_g.append(float(np.sum(w * gray[start:i]) / np.sum(w)))
                 knots_d.append(float(fitted[start]))
                 start = i
         if knots_g[0] > 0:
