@@ -464,6 +464,31 @@ def test_a_curve_measured_against_dose_converts_through_the_machine(tmp_path):
         read_curve(beyond, dose=scale)
 
 
+def test_a_dose_curve_of_another_exposure_time_is_refused(tmp_path):
+    """The chip was exposed 5 s; a machine profile that says 10 s would halve every gray level
+    through reciprocity. The metadata's exposure_time, or gray and dose columns together, show
+    it."""
+    from graylitho_cad.exposure.contrast import read_curve
+
+    g = np.floor(np.linspace(1, 150, 20) + 0.5)
+    depth = np.where(g > 12, 30.0 * (1 - np.exp(-(g - 12) / 80.0)), 0.0)
+    chip = DoseScale(irradiance=1920.0, time=5.0)
+    profile = DoseScale(irradiance=1920.0, time=10.0)
+    path = dose_csv(tmp_path / "dose.csv", g / 255 * chip.full_dose, depth)
+    (tmp_path / "dose.meta.yaml").write_text("exposure_time: 5 s\n")
+    assert read_curve(path, dose=chip).gray == pytest.approx(g, abs=1e-6)
+    with pytest.raises(CalibrationError, match=r"measured with exposure_time 5 s, but the "
+                                               r"machine exposes 10 s: .* by 0\.5"):
+        read_curve(path, dose=profile)
+    both = tmp_path / "both.csv"
+    both.write_text("gray,dose_mJ_cm2,depth_um\n" + "".join(
+        f"{int(a)},{a / 255 * chip.full_dose:.6f},{b:.6f}\n" for a, b in zip(g, depth)))
+    assert read_curve(both, dose=chip).gray.tolist() == g.astype(int).tolist()
+    with pytest.raises(CalibrationError, match=r"doses are 0\.5 times what the machine's 1920 "
+                                               r"mW/cm² x 10 s gives"):
+        read_curve(both, dose=profile)
+
+
 def test_calibrate_command_takes_irradiance_and_time(tmp_path, capsys):
     g = np.floor(np.linspace(1, 150, 30) + 0.5)
     depth = np.where(g > 12, 30.0 * (1 - np.exp(-(g - 12) / 80.0)), 0.0)

@@ -214,6 +214,7 @@ def _parse_csv(data: bytes, *, source: str, g_max: int, metadata: dict,
         from .response import GrayResponse
 
         response = response or GrayResponse(g_max)
+        _check_exposure_time(metadata, dose, where=f"{source} {label} {header_line}")
         header = ["gray" if h == "dose_mj_cm2" else h for h in header]
         metadata = {**metadata, "measured_against": "dose_mJ_cm2",
                     "full_dose_mJ_cm2": dose.full_dose, "gray_response": response.describe()}
@@ -277,6 +278,8 @@ def _parse_csv(data: bytes, *, source: str, g_max: int, metadata: dict,
         stds.append(std)
     if not grays:
         raise CalibrationError(f"{source} has a header but no data rows")
+    if not by_dose and "dose_mj_cm2" in col and dose is not None:
+        _check_doses_against_gray(lines[1:], col, grays, dose, response, g_max, source=source)
     order = np.argsort(grays, kind="stable")
     gray_arr = np.asarray(grays, dtype=np.float64 if by_dose else np.int64)[order]
     depth_arr = np.asarray(depths, dtype=np.float64)[order]
@@ -286,6 +289,71 @@ def _parse_csv(data: bytes, *, source: str, g_max: int, metadata: dict,
     return ContrastCurve(gray=gray_arr, depth=depth_arr, std=std_arr, g_max=int(g_max),
                          source=source, sha256=hashlib.sha256(data).hexdigest(),
                          metadata=dict(metadata))
+
+
+#: A stated exposure time or an implied full dose further than this from the machine's is refused.
+RECIPROCITY_TOLERANCE = 0.05
+_TIME_UNITS = {"s": 1.0, "sec": 1.0, "ms": 1e-3, "min": 60.0}
+
+
+def _seconds(value) -> float | None:
+    """A metadata exposure time in seconds (a number is seconds; '500 ms', '5 s', '2 min'), or
+    None when it is not a time (e.g. 'illustrative')."""
+    import re
+
+    if isinstance(value, bool):
+        return None
+    if isinstance(value, (int, float)):
+        return float(value)
+    found = re.fullmatch(r"\s*([0-9.eE+-]+)\s*(s|sec|ms|min)?\s*", str(value))
+    if not found:
+        return None
+    try:
+        return float(found.group(1)) * _TIME_UNITS[found.group(2) or "s"]
+    except ValueError:
+        return None
+
+
+def _check_exposure_time(metadata: dict, dose, *, where: str) -> None:
+    """Doses become gray levels through the machine's P · t, assuming reciprocity: a curve
+    measured with another exposure time than the machine states would shift every level."""
+    stated = _seconds(metadata.get("exposure_time"))
+    if stated is None or not stated > 0:
+        return
+    if abs(stated / dose.time - 1) > RECIPROCITY_TOLERANCE:
+        raise CalibrationError(
+            f"{where}: the curve was measured with exposure_time {stated:g} s, but the machine "
+            f"exposes {dose.time:g} s: turning its doses into gray levels through "
+            f"{dose.irradiance:g} mW/cm² x {dose.time:g} s would scale every level by "
+            f"{stated / dose.time:.3g}; give the machine's time of the chip (or fix the "
+            f"metadata)")
+
+
+def _check_doses_against_gray(rows, col, grays, dose, response, g_max, *, source) -> None:
+    """A CSV with both gray and dose columns: the doses must be what the machine's P · t and
+    gray response give those levels (within :data:`RECIPROCITY_TOLERANCE`)."""
+    from .response import GrayResponse
+
+    response = response or GrayResponse(g_max)
+    ratios = []
+    for (number, line), gray in zip(rows, grays):
+        cells = [c.strip() for c in _csv_cells(line, f"{source} line {number}")]
+        text = cells[col["dose_mj_cm2"]]
+        if text == "" or gray <= 0:
+            continue
+        value = _number(text, where=f"{source} line {number}", column="dose_mJ_cm2")
+        e = float(response.exposure(np.array([gray]))[0])
+        if e > 0:
+            ratios.append(value / (e * dose.full_dose))
+    if not ratios:
+        return
+    ratio = float(np.median(ratios))
+    if abs(ratio - 1) > RECIPROCITY_TOLERANCE:
+        raise CalibrationError(
+            f"{source}: its doses are {ratio:.3g} times what the machine's {dose.irradiance:g} "
+            f"mW/cm² x {dose.time:g} s gives their gray levels (full dose {dose.full_dose:g} "
+            f"mJ/cm²; the chip's would be {ratio * dose.full_dose:.4g}): the exposure time or "
+            f"irradiance of the profile is not the chip's")
 
 
 def read_metadata(path: str | os.PathLike) -> dict:
