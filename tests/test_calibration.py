@@ -10,6 +10,7 @@ import pytest
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
+from graylitho_cad.cli import main
 from graylitho_cad.cli.calibrate import register as register_calibrate
 from graylitho_cad.errors import CalibrationError, DepthError, InputFileError, OutputExistsError
 from graylitho_cad.exposure import contrast
@@ -125,7 +126,7 @@ def test_reads_points_sorted_with_hash(tmp_path):
     ("gray,depth_um\n300,1\n", r"line 2: gray=300 is outside the machine's range 0\.\.255"),
     ("gray,depth_um\n-1,1\n", r"line 2: gray=-1 is outside the machine's range 0\.\.255"),
     ("gray,depth_um\n2.5,1\n", r"line 2: gray=2\.5 is not an integer level"),
-    ("gray,depth\n1,1\n", r"curve\.csv line 1: unknown column 'depth'; the header must be "),
+    ("gray,width\n1,1\n", r"curve\.csv line 1: unknown column 'width'; the header must be "),
     ("gray,std_um\n1,1\n", r"line 1: missing column 'depth_um'"),
     ("depth_um\n1\n", r"line 1: missing column 'gray'"),
     ("gray,depth_um,gray\n1,1,1\n", r"line 1: unknown column|repeated column"),
@@ -134,7 +135,7 @@ def test_reads_points_sorted_with_hash(tmp_path):
     ("gray,depth_um\n", r"curve\.csv has a header but no data rows"),
     ("id,gray,x_um,y_um,size_um,depth_um\n1,10,5,5,1,\n",
      r"line 2: depth_um is empty \(fill in the measured depth or delete the line\)"),
-    ("gray,depth_um\n1,-3\n", r"line 2: depth_um=-3 is negative beyond measurement noise"),
+    ("gray,depth_um\n1,-3\n", r"line 2: depth -3 µm is negative beyond measurement noise"),
     ("gray,depth_um,std_um\n1,1,0\n", r"line 2: std_um=0 must be > 0"),
     ("gray,depth_um,std_um\n1,1,-0.2\n", r"line 2: std_um=-0\.2 must be > 0"),
     ("gray,depth_um\n1,1,3\n", r"line 2: 3 values where the header has 2 columns"),
@@ -577,3 +578,65 @@ def test_pchip_threshold_is_where_removal_starts(threshold, rise):
     assert last_zero < cal.threshold_gray <= first_removed
     g = np.arange(0, 151)
     assert np.all(cal.gray_to_depth(g[g <= last_zero]) == 0.0)
+
+
+# --- lab files as labs write them ----------------------------------------------------------------
+
+
+def lab_truth(g):
+    """The hidden curve of the lab files: threshold at gray 20, saturating near 9 µm."""
+    g = np.asarray(g, dtype=np.float64)
+    return np.where(g > 20, 9.0 * (1 - np.exp(-(g - 20) / 60.0)), 0.0)
+
+
+def test_a_lab_file_with_a_commented_header_and_dark_loss(tmp_path, capsys):
+    """128 rows '#greylevel,thickness', the thickness change in µm, negative where resist was
+    removed, 0.15 µm lost already at gray 0."""
+    g = np.arange(0, 256, 2)
+    rng = np.random.default_rng(9)
+    change = -(0.15 + lab_truth(g)) + rng.normal(0, 0.01, g.size)
+    path = tmp_path / "lab.csv"
+    path.write_text("#greylevel,thickness\n" + "".join(f"{a},{b:.4f}\n" for a, b in zip(g, change)))
+    curve = read_curve(path)
+    assert curve.metadata["dark_loss_um"] == pytest.approx(0.15, abs=0.02)
+    assert "commented header" in curve.read_as and "negative where resist was removed" \
+        in curve.read_as and "dark loss" in curve.read_as
+    cal = FittedCalibration(fit_curve(curve, model="pchip"))
+    levels = np.arange(0, 255)
+    assert np.max(np.abs(cal.gray_to_depth(levels) - lab_truth(levels))) < 0.08
+    assert cal.describe()["dark_loss_um"] == pytest.approx(0.15, abs=0.02)
+    out = tmp_path / "lab.yaml"
+    assert main(["calibrate", str(path), "-o", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert printed.startswith("calibrate: read lab.csv: commented header greylevel,thickness")
+    assert read_fit(out).metadata["dark_loss_um"] == pytest.approx(0.15, abs=0.02)
+
+
+@pytest.mark.parametrize("text, unit", [
+    ("{g}\t{d}\n", 1.0),                                  # headerless, tab separated
+    ("# exported 2024-05-01\n{g} {d}\n", 1.0),            # a comment, then bare numbers
+    ("Grey level;Height (nm)\n{g};{r}\n", 1e-3),          # thickness left, nm, semicolons
+    ("level,depth [nm]\n{g},{n}\n", 1e-3),                # depth in nm
+    ("Gray, Thickness change (um)\n{g}, {c}\n", 1.0),    # a change, negative
+])
+def test_lab_files_of_every_usual_form(tmp_path, text, unit):
+    g = np.arange(0, 200, 5)
+    d = lab_truth(g)
+    head, row = text.rsplit("\n", 2)[0], text.rsplit("\n", 2)[1]
+    if "{g}" in head:
+        head, row = "", head
+    body = "".join(row.format(g=a, d=f"{b:.5f}", r=f"{(12.0 - b) / unit:.3f}",
+                              n=f"{b / unit:.3f}", c=f"{-b:.5f}") + "\n"
+                   for a, b in zip(g, d))
+    path = tmp_path / "lab.csv"
+    path.write_text((head + "\n" if head else "") + body)
+    curve = read_curve(path)
+    assert curve.gray.tolist() == g.tolist()
+    assert curve.depth == pytest.approx(d, abs=2e-3)
+    assert curve.read_as
+
+
+def test_unknown_lab_columns_are_named():
+    with pytest.raises(CalibrationError, match=r"unknown column 'width \(um\)'"):
+        contrast._parse_csv(b"gray,width (um)\n1,2\n", source="x.csv", g_max=255, metadata={},
+                            label="line")

@@ -70,6 +70,7 @@ def calibrate_command(args: argparse.Namespace) -> int:
         dose = DoseScale(irradiance=args.irradiance, time=args.exposure_time)
     curve = read_curve(args.measured, g_max=args.g_max, meta=args.meta, dose=dose,
                        response=response)
+    print(f"calibrate: read {Path(args.measured).name}: {curve.read_as}")
     name = args.name or str(curve.metadata.get("name", "")) or Path(args.output).stem
     fit = fit_curve(curve, model=args.model, name=name)
     cal = FittedCalibration(fit)

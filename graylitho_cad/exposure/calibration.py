@@ -321,7 +321,9 @@ class FittedCalibration(Calibration):
                    "measured_gray": list(self.fit.measured_gray), "g_max": self.g_max,
                    "levels": self.levels, "clip": self.clip,
                    "source_sha256": self.fit.source.get("sha256", ""),
-                   "illustrative": bool(self.fit.metadata.get("illustrative", False))}
+                   "illustrative": bool(self.fit.metadata.get("illustrative", False)),
+                   **({"dark_loss_um": self.fit.metadata["dark_loss_um"]}
+                      if self.fit.metadata.get("dark_loss_um") else {})}
         return {**payload, "max_reach": self.max_reach, "sha256": _sha256_of(payload)}
 
 

@@ -80,7 +80,10 @@ class ContrastCurve:
     sha256 : str
         sha256 of the source file's bytes.
     metadata : dict
-        Sidecar metadata (resist, machine, ...).
+        Sidecar metadata (resist, machine, ...); for a lab's own file also ``read_as`` and,
+        when resist was removed at gray 0, ``dark_loss_um``.
+    read_as : str
+        One line saying how the file was read (header, columns, units, signs, dark loss).
     """
 
     gray: np.ndarray
@@ -90,6 +93,7 @@ class ContrastCurve:
     source: str = "<points>"
     sha256: str = ""
     metadata: dict = field(default_factory=dict)
+    read_as: str = ""
 
     @classmethod
     def from_points(cls, gray, depth, std=None, *, g_max: int = 255, source: str = "<points>",
@@ -182,10 +186,97 @@ MAX_POLY_DEGREE = 32
 
 
 def _csv_cells(line: str, where: str) -> list[str]:
+    """The cells of a line: CSV with commas; without a comma, split on semicolons, tabs or
+    spaces (a lab's two-column text)."""
+    if "," not in line and line.strip():
+        import re
+
+        pattern = r"\s*[;\t]\s*" if (";" in line or "\t" in line) else r"\s+"
+        return [c for c in re.split(pattern, line.strip()) if c != ""]
     try:
         return next(csv.reader([line]))
     except csv.Error as error:
         raise CalibrationError(f"{where}: malformed CSV ({error})") from None
+
+
+#: Column names as labs write them -> the column they are.
+COLUMN_ALIASES = {
+    **{name: "gray" for name in ("gray", "grey", "greylevel", "graylevel", "grey_level",
+                                 "gray_level", "level", "gray_value", "grey_value",
+                                 "grayvalue", "greyvalue")},
+    "dose": "dose_mj_cm2", "dose_mj_cm2": "dose_mj_cm2",
+    **{name: "depth_um" for name in ("depth", "depth_um", "removed", "removed_depth")},
+    **{name: "thickness" for name in ("thickness", "height", "thickness_change",
+                                      "height_change", "delta_thickness", "delta_height",
+                                      "thickness_um", "height_um")},
+    **{name: "std_um" for name in ("std", "std_um", "stdev", "sd", "sigma", "std_dev")},
+}
+#: Length units a depth column may name, in µm.
+_LENGTH_UNITS = {"um": 1.0, "µm": 1.0, "μm": 1.0, "micron": 1.0, "microns": 1.0, "nm": 1e-3,
+                 "mm": 1e3, "a": 1e-4, "å": 1e-4, "angstrom": 1e-4}
+
+
+def _column_name(cell: str) -> tuple[str | None, float, str]:
+    """(canonical column or None, µm per unit, the name as written) of a header cell:
+    ``Thickness (nm)``, ``depth_um``, ``greylevel``, ``dose [mJ/cm2]``..."""
+    import re
+
+    written = cell.strip()
+    text = written.lower()
+    scale = 1.0
+    unit = re.search(r"[(\[]\s*([^()\[\]]*?)\s*[)\]]", text)
+    if unit:
+        text = (text[:unit.start()] + text[unit.end():]).strip()
+        token = unit.group(1).strip()
+        if token in _LENGTH_UNITS:
+            scale = _LENGTH_UNITS[token]
+        elif token.replace(" ", "") not in ("mj/cm2", "mj/cm²", "mjcm-2"):
+            return None, 1.0, written
+    text = re.sub(r"[\s\-]+", "_", text).strip("_")
+    if text not in COLUMN_ALIASES:
+        for suffix, factor in (("_nm", 1e-3), ("_mm", 1e3)):
+            if text.endswith(suffix) and text[:-len(suffix)] in COLUMN_ALIASES:
+                text, scale = text[:-len(suffix)], factor
+                break
+    return COLUMN_ALIASES.get(text), scale, written
+
+
+def _is_numeric_row(cells: list[str]) -> bool:
+    try:
+        [float(c) for c in cells if c.strip() != ""]
+    except ValueError:
+        return False
+    return bool(cells)
+
+
+def _find_header(text: str, *, source: str):
+    """The header (line number, cells, how it was found) and the data lines of a curve file.
+
+    The header is the first line that is not a comment; if that line is already numbers, the
+    last comment line before it that names a gray and a depth column (``#greylevel,thickness``);
+    else there is none and the columns are gray, depth[, std].
+    """
+    numbered = [(n, line) for n, line in enumerate(text.splitlines(), start=1) if line.strip()]
+    data = [(n, line) for n, line in numbered if not line.lstrip().startswith("#")]
+    if not data:
+        raise CalibrationError(f"{source} is empty: expected a header gray,depth_um[,std_um]")
+    first_n, first = data[0]
+    cells = _csv_cells(first, f"{source} line {first_n}")
+    if not _is_numeric_row(cells):
+        return first_n, cells, "header", data[1:]
+    for n, line in reversed([(n, ln) for n, ln in numbered if n < first_n]):
+        named = _csv_cells(line.lstrip()[1:], f"{source} line {n}")
+        kinds = [_column_name(c)[0] for c in named]
+        if len(named) >= 2 and ("gray" in kinds or "dose_mj_cm2" in kinds) \
+                and any(k in ("depth_um", "thickness") for k in kinds):
+            return n, named, "commented header", data
+    count = len(cells)
+    if count not in (2, 3):
+        raise CalibrationError(f"{source} line {first_n}: no header, and {count} columns: a "
+                               f"file without a header has two columns gray, depth (µm) or "
+                               f"three gray, depth, std")
+    names = ["gray", "depth_um", "std_um"][:count]
+    return first_n, names, "no header", data
 
 
 def _parse_csv(data: bytes, *, source: str, g_max: int, metadata: dict,
@@ -196,13 +287,23 @@ def _parse_csv(data: bytes, *, source: str, g_max: int, metadata: dict,
         text = data.decode("utf-8-sig")
     except UnicodeDecodeError:
         raise CalibrationError(f"{source} is not a UTF-8 text file") from None
-    lines = [(n, line) for n, line in enumerate(text.splitlines(), start=1)
-             if line.strip() and not line.lstrip().startswith("#")]
-    if not lines:
-        raise CalibrationError(f"{source} is empty: expected a header gray,depth_um[,std_um]")
-    header_line, header_text = lines[0]
-    header = [h.strip().lower() for h in
-              _csv_cells(header_text, f"{source} {label} {header_line}")]
+    header_line, written, found, rows = _find_header(text, source=f"{source}")
+    lines = [(header_line, "")] + rows
+    header, scales = [], {}
+    for cell in written:
+        name, scale, _ = _column_name(cell)
+        low = cell.strip().lower()
+        canonical = name if name is not None else low
+        if name is None and low in CSV_COLUMNS:
+            canonical = low
+        header.append(canonical)
+        scales[canonical] = scale
+    depth_kind = "thickness" if "thickness" in header and "depth_um" not in header \
+        else "depth_um"
+    if depth_kind == "thickness":
+        header = ["depth_um" if h == "thickness" else h for h in header]
+        scales["depth_um"] = scales.pop("thickness")
+    named = {h: w.strip() for h, w in zip(header, written)}
     unknown = [h for h in header if h not in CSV_COLUMNS]
     by_dose = "dose_mj_cm2" in header and "gray" not in header
     if by_dose and not unknown and "depth_um" in header:
@@ -219,16 +320,20 @@ def _parse_csv(data: bytes, *, source: str, g_max: int, metadata: dict,
         metadata = {**metadata, "measured_against": "dose_mJ_cm2",
                     "full_dose_mJ_cm2": dose.full_dose, "gray_response": response.describe()}
     if unknown or "gray" not in header or "depth_um" not in header:
-        what = (f"unknown column {unknown[0]!r}" if unknown
+        what = (f"unknown column {dict(zip(header, written)).get(unknown[0], unknown[0]).strip()!r}"
+                if unknown
                 else f"missing column {'gray' if 'gray' not in header else 'depth_um'!r}")
         raise CalibrationError(f"{source} {label} {header_line}: {what}; the header must be "
-                               f"gray,depth_um[,std_um] (or a filled chip manifest)")
+                               f"gray,depth_um[,std_um] (or a filled chip manifest; gray may "
+                               f"be grey, greylevel, level or dose, depth may be thickness or "
+                               f"height, with a unit such as (nm))")
     if len(set(header)) != len(header):
         raise CalibrationError(f"{source} {label} {header_line}: repeated column in header")
     col = {h: i for i, h in enumerate(header)}
     grays: list[int] = []
     depths: list[float] = []
     stds: list[float] = []
+    numbers: list[int] = []
     seen: dict[int, int] = {}
     for number, line in lines[1:]:
         where = f"{source} {label} {number}"
@@ -257,17 +362,16 @@ def _parse_csv(data: bytes, *, source: str, g_max: int, metadata: dict,
             raise CalibrationError(f"{where}: gray={gray} repeats {label} {seen[gray]} "
                                    f"(average repeated measurements into one row with std_um)")
         seen[gray] = number
-        depth = _number(depth_text, where=where, column="depth_um")
-        if depth > MAX_CURVE_DEPTH:
+        depth = _number(depth_text, where=where, column="depth_um") \
+            * scales.get("depth_um", 1.0)
+        if abs(depth) > MAX_CURVE_DEPTH:
             raise CalibrationError(f"{where}: depth_um={shorten(depth_text)} is beyond "
                                    f"{MAX_CURVE_DEPTH:g} µm")
-        if depth < -NEGATIVE_DEPTH_TOLERANCE:
-            raise CalibrationError(f"{where}: depth_um={depth_text} is negative beyond "
-                                   f"measurement noise; depths are measured down from the "
-                                   f"unexposed resist surface")
+        numbers.append(number)
         std = math.nan
         if "std_um" in col and cells[col["std_um"]] != "":
-            std = _number(cells[col["std_um"]], where=where, column="std_um")
+            std = _number(cells[col["std_um"]], where=where, column="std_um") \
+                * scales.get("std_um", scales.get("depth_um", 1.0))
             if not std > 0:
                 raise CalibrationError(f"{where}: std_um={cells[col['std_um']]} must be > 0")
             if not MIN_STD <= std <= MAX_CURVE_DEPTH:
@@ -284,11 +388,38 @@ def _parse_csv(data: bytes, *, source: str, g_max: int, metadata: dict,
     gray_arr = np.asarray(grays, dtype=np.float64 if by_dose else np.int64)[order]
     depth_arr = np.asarray(depths, dtype=np.float64)[order]
     std_arr = np.asarray(stds, dtype=np.float64)[order] if "std_um" in col else None
+    row_of = np.asarray(numbers)[order]
+    depth_arr, how = _as_depth(gray_arr, depth_arr, kind=depth_kind,
+                               name=named.get("depth_um", "depth_um"))
+    loss = 0.0
+    if gray_arr[0] == 0 and abs(depth_arr[0]) > DARK_LOSS_RESOLUTION \
+            and depth_arr[0] < 0.5 * np.max(depth_arr):
+        loss = float(depth_arr[0])
+        depth_arr = depth_arr - loss
+        how.append(f"{loss:.4g} µm {'removed' if loss > 0 else 'gained'} at gray 0 (dark "
+                   f"loss): depths taken from the gray-0 surface")
+    for d, number in zip(depth_arr, row_of):
+        if d < -NEGATIVE_DEPTH_TOLERANCE:
+            raise CalibrationError(f"{source} {label} {number}: depth {d:.4g} µm is negative "
+                                   f"beyond measurement noise; depths are measured down from the "
+                                   f"unexposed resist surface")
+    gray_name = named.get("gray") or named.get("dose_mj_cm2") or "gray"
+    read_as = (f"{found}" + ("" if found == "no header" else f" {','.join(written)!s}")
+               + f" (line {header_line}): gray from {gray_name!r}, depth from "
+               f"{named.get('depth_um', 'column 2')!r}"
+               + (f" in units of {scales['depth_um']:g} µm" if scales.get("depth_um", 1) != 1
+                  else " in µm") + "".join(f"; {h}" for h in how))
+    plain = found == "header" and not how and all(
+        w.strip().lower() in (h, "dose_mj_cm2") for w, h in zip(written, header))
+    if not plain:  # a lab's own file: say in the calibration how it was read
+        metadata = {**metadata, "read_as": read_as}
+    if loss:
+        metadata["dark_loss_um"] = round(loss, 6)
     if not np.max(depth_arr) > 0:
         raise CalibrationError(f"{source}: no gray level developed any depth (all depth_um <= 0)")
     return ContrastCurve(gray=gray_arr, depth=depth_arr, std=std_arr, g_max=int(g_max),
                          source=source, sha256=hashlib.sha256(data).hexdigest(),
-                         metadata=dict(metadata))
+                         metadata=dict(metadata), read_as=read_as)
 
 
 #: A stated exposure time or an implied full dose further than this from the machine's is refused.
@@ -354,6 +485,30 @@ def _check_doses_against_gray(rows, col, grays, dose, response, g_max, *, source
             f"mW/cm² x {dose.time:g} s gives their gray levels (full dose {dose.full_dose:g} "
             f"mJ/cm²; the chip's would be {ratio * dose.full_dose:.4g}): the exposure time or "
             f"irradiance of the profile is not the chip's")
+
+
+#: A depth at gray 0 beyond this, µm, is a dark loss (resist removed without light).
+DARK_LOSS_RESOLUTION = 1e-6
+
+
+def _as_depth(gray: np.ndarray, value: np.ndarray, *, kind: str, name: str):
+    """Measured values (µm) as depths removed, and what was done, in words.
+
+    A ``depth`` column is the depth removed. A ``thickness``/``height`` column is a thickness
+    change, negative where resist was removed (most values <= 0: depth = −value), or, all
+    positive and falling with gray, the thickness left (depth = the value at the lowest gray −
+    value); positive and rising, it is taken as the thickness removed.
+    """
+    if kind != "thickness":
+        return value, []
+    if np.median(value) < 0 or (np.max(value) <= DARK_LOSS_RESOLUTION):
+        return -value, [f"{name!r} is a thickness change, negative where resist was removed: "
+                        f"depth = −{name}"]
+    slope = np.polyfit(gray.astype(np.float64), value, 1)[0] if gray.size > 1 else 0.0
+    if slope < 0 and np.min(value) > 0:
+        return value[0] - value, [f"{name!r} is the thickness left, falling with gray: depth = "
+                                  f"{value[0]:.4g} µm (at gray {gray[0]:g}) − {name}"]
+    return value, [f"{name!r} rises with gray and is positive: taken as the thickness removed"]
 
 
 def read_metadata(path: str | os.PathLike) -> dict:
