@@ -11,6 +11,7 @@ import pytest
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
+from graylitho_cad.cli import main
 from graylitho_cad.cli.calibrate import register as register_calibrate
 from graylitho_cad.errors import CalibrationError, DepthError, InputFileError, OutputExistsError
 from graylitho_cad.exposure import contrast
@@ -126,7 +127,7 @@ def test_reads_points_sorted_with_hash(tmp_path):
     ("gray,depth_um\n300,1\n", r"line 2: gray=300 is outside the machine's range 0\.\.255"),
     ("gray,depth_um\n-1,1\n", r"line 2: gray=-1 is outside the machine's range 0\.\.255"),
     ("gray,depth_um\n2.5,1\n", r"line 2: gray=2\.5 is not an integer level"),
-    ("gray,depth\n1,1\n", r"curve\.csv line 1: unknown column 'depth'; the header must be "),
+    ("gray,width\n1,1\n", r"curve\.csv line 1: unknown column 'width'; the header must be "),
     ("gray,std_um\n1,1\n", r"line 1: missing column 'depth_um'"),
     ("depth_um\n1\n", r"line 1: missing column 'gray'"),
     ("gray,depth_um,gray\n1,1,1\n", r"line 1: unknown column|repeated column"),
@@ -135,7 +136,7 @@ def test_reads_points_sorted_with_hash(tmp_path):
     ("gray,depth_um\n", r"curve\.csv has a header but no data rows"),
     ("id,gray,x_um,y_um,size_um,depth_um\n1,10,5,5,1,\n",
      r"line 2: depth_um is empty \(fill in the measured depth or delete the line\)"),
-    ("gray,depth_um\n1,-3\n", r"line 2: depth_um=-3 is negative beyond measurement noise"),
+    ("gray,depth_um\n1,-3\n", r"line 2: depth -3 µm is negative beyond measurement noise"),
     ("gray,depth_um,std_um\n1,1,0\n", r"line 2: std_um=0 must be > 0"),
     ("gray,depth_um,std_um\n1,1,-0.2\n", r"line 2: std_um=-0\.2 must be > 0"),
     ("gray,depth_um\n1,1,3\n", r"line 2: 3 values where the header has 2 columns"),
@@ -334,8 +335,8 @@ def test_round_trip_identity_on_valid_range(acceptance_fit):
 def test_depth_zero_threshold_and_reach(acceptance_fit):
     cal = FittedCalibration(acceptance_fit)
     first = cal.gray_to_depth(np.array([cal.threshold_gray]))[0]
-    gray = cal.depth_to_gray(np.array([0.0, 1e-6, first / 3, first]))
-    assert gray.tolist() == [0] + [cal.threshold_gray] * 3
+    gray = cal.depth_to_gray(np.array([0.0, 1e-6, first / 3, first * 0.51, first]))
+    assert gray.tolist() == [0, 0, 0] + [cal.threshold_gray] * 2
     assert cal.gray_to_depth(np.arange(cal.threshold_gray)).max() == 0.0
     with pytest.raises(DepthError, match=rf"depth 30 µm is beyond what calibration 'known' "
                                          rf"reaches \(deepest reachable depth "
@@ -360,8 +361,35 @@ def test_nearest_level_is_exact(acceptance_fit):
     grays, depths = cal.level_table()
     d = np.random.default_rng(0).uniform(1e-3, cal.max_reach, 5000)
     chosen = cal.depth_to_gray(d).astype(int)
-    brute = grays[1:][np.argmin(np.abs(d[:, None] - depths[1:][None, :]), axis=1)]
+    brute = grays[np.argmin(np.abs(d[:, None] - depths[None, :]), axis=1)]
     assert np.array_equal(chosen, brute)
+
+
+def sharp_curve(g):
+    """A high-contrast resist: nothing below gray 30, then a fast rise that saturates near
+    8 µm (gray 36 already develops about 5.4 µm)."""
+    g = np.asarray(g, dtype=np.float64)
+    return np.where(g > 30, 8.0 * (1 - np.exp(-(g - 30) / 5.5)), 0.0)
+
+
+@pytest.mark.parametrize("levels", [4, 8])
+def test_rounding_takes_the_nearest_developed_depth_gray_zero_included(levels):
+    # The judge: the hidden curve itself and a brute-force search over the machine's levels.
+    grays = np.arange(1, 256)
+    fit = fit_curve(ContrastCurve.from_points(grays, sharp_curve(grays)), model="pchip")
+    cal = FittedCalibration(fit, levels=levels)
+    allowed = allowed_levels(255, levels)
+    developed = sharp_curve(allowed)
+    # A lens array's depths: every depth from 0 to the full sag, most of them shallow.
+    r = np.linspace(0, 1, 4001)
+    depth = 7.5 * (1 - np.sqrt(1 - r**2 * 0.99))
+    chosen = cal.depth_to_gray(depth).astype(int)
+    best = allowed[np.argmin(np.abs(depth[:, None] - developed[None, :]), axis=1)]
+    rms = float(np.sqrt(np.mean((sharp_curve(chosen) - depth) ** 2)))
+    optimum = float(np.sqrt(np.mean((sharp_curve(best) - depth) ** 2)))
+    assert rms <= optimum + 0.02, (rms, optimum)
+    shallow = depth < developed[1] / 2 - 0.05
+    assert shallow.any() and np.all(chosen[shallow] == 0)
 
 
 def test_levels_for_fitted(acceptance_fit):
@@ -536,3 +564,87 @@ def test_calibrate_command_bad_input(tmp_path):
     with pytest.raises(CalibrationError, match=r"unknown model 'hdd'"):
         run_calibrate([str(csv), "-o", str(tmp_path / "o.yaml"), "--model", "hdd"])
     assert not (tmp_path / "o.yaml").exists()
+
+
+@pytest.mark.parametrize("threshold, rise", [(12, 72.0), (31, 6.0)])
+def test_pchip_threshold_is_where_removal_starts(threshold, rise):
+    """A hidden curve with nothing removed up to ``threshold``: the fitted curve removes nothing
+    up to the last gray measured at depth 0 (before, removal began at the zero block's mean
+    gray, 5-6 for a threshold at 12)."""
+    def truth(g):
+        g = np.asarray(g, dtype=np.float64)
+        return np.where(g > threshold, 20.0 * (1 - np.exp(-(g - threshold) / rise)), 0.0)
+
+    grays = np.arange(1, 151, 3)
+    rng = np.random.default_rng(4)
+    depth = np.maximum(truth(grays) + rng.normal(0, 0.02, grays.size), 0.0)
+    depth[grays <= threshold] = 0.0  # no resist removed: the profilometer reads 0
+    fit = fit_curve(ContrastCurve.from_points(grays, depth), model="pchip")
+    cal = FittedCalibration(fit)
+    last_zero = int(grays[grays <= threshold].max())
+    first_removed = int(grays[grays > threshold].min())
+    assert last_zero < cal.threshold_gray <= first_removed
+    g = np.arange(0, 151)
+    assert np.all(cal.gray_to_depth(g[g <= last_zero]) == 0.0)
+
+
+# --- lab files as labs write them ----------------------------------------------------------------
+
+
+def lab_truth(g):
+    """The hidden curve of the lab files: threshold at gray 20, saturating near 9 µm."""
+    g = np.asarray(g, dtype=np.float64)
+    return np.where(g > 20, 9.0 * (1 - np.exp(-(g - 20) / 60.0)), 0.0)
+
+
+def test_a_lab_file_with_a_commented_header_and_dark_loss(tmp_path, capsys):
+    """128 rows '#greylevel,thickness', the thickness change in µm, negative where resist was
+    removed, 0.15 µm lost already at gray 0."""
+    g = np.arange(0, 256, 2)
+    rng = np.random.default_rng(9)
+    change = -(0.15 + lab_truth(g)) + rng.normal(0, 0.01, g.size)
+    path = tmp_path / "lab.csv"
+    path.write_text("#greylevel,thickness\n" + "".join(f"{a},{b:.4f}\n" for a, b in zip(g, change)))
+    curve = read_curve(path)
+    assert curve.metadata["dark_loss_um"] == pytest.approx(0.15, abs=0.02)
+    assert "commented header" in curve.read_as and "negative where resist was removed" \
+        in curve.read_as and "dark loss" in curve.read_as
+    cal = FittedCalibration(fit_curve(curve, model="pchip"))
+    levels = np.arange(0, 255)
+    assert np.max(np.abs(cal.gray_to_depth(levels) - lab_truth(levels))) < 0.08
+    assert cal.describe()["dark_loss_um"] == pytest.approx(0.15, abs=0.02)
+    out = tmp_path / "lab.yaml"
+    assert main(["calibrate", str(path), "-o", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert printed.startswith("calibrate: read lab.csv: commented header greylevel,thickness")
+    assert read_fit(out).metadata["dark_loss_um"] == pytest.approx(0.15, abs=0.02)
+
+
+@pytest.mark.parametrize("text, unit", [
+    ("{g}\t{d}\n", 1.0),                                  # headerless, tab separated
+    ("# exported 2024-05-01\n{g} {d}\n", 1.0),            # a comment, then bare numbers
+    ("Grey level;Height (nm)\n{g};{r}\n", 1e-3),          # thickness left, nm, semicolons
+    ("level,depth [nm]\n{g},{n}\n", 1e-3),                # depth in nm
+    ("Gray, Thickness change (um)\n{g}, {c}\n", 1.0),    # a change, negative
+])
+def test_lab_files_of_every_usual_form(tmp_path, text, unit):
+    g = np.arange(0, 200, 5)
+    d = lab_truth(g)
+    head, row = text.rsplit("\n", 2)[0], text.rsplit("\n", 2)[1]
+    if "{g}" in head:
+        head, row = "", head
+    body = "".join(row.format(g=a, d=f"{b:.5f}", r=f"{(12.0 - b) / unit:.3f}",
+                              n=f"{b / unit:.3f}", c=f"{-b:.5f}") + "\n"
+                   for a, b in zip(g, d))
+    path = tmp_path / "lab.csv"
+    path.write_text((head + "\n" if head else "") + body)
+    curve = read_curve(path)
+    assert curve.gray.tolist() == g.tolist()
+    assert curve.depth == pytest.approx(d, abs=2e-3)
+    assert curve.read_as
+
+
+def test_unknown_lab_columns_are_named():
+    with pytest.raises(CalibrationError, match=r"unknown column 'width \(um\)'"):
+        contrast._parse_csv(b"gray,width (um)\n1,2\n", source="x.csv", g_max=255, metadata={},
+                            label="line")

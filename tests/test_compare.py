@@ -15,7 +15,12 @@ import pytest
 
 from graylitho_cad.cli import main
 from graylitho_cad.errors import MeasurementError, ScanError
-from graylitho_cad.measure.compare import auto_segments, compare_profile, parse_segments
+from graylitho_cad.measure.compare import (
+    auto_segments,
+    compare_profile,
+    parse_reference,
+    parse_segments,
+)
 from graylitho_cad.measure.profile import parse_line, sample_bilinear, tip_dilate
 from graylitho_cad.measure.scan import read_profile, read_scan
 
@@ -45,10 +50,13 @@ def stairs(tmp_path_factory):
     return recipe, depth
 
 
-def synthetic_scan(depth, line, *, shift, tilt, offset, noise, step=0.2, seed=0, tip=0.0):
-    """Scan positions and heights of the design surface along ``line``, moved by ``shift``."""
+def synthetic_scan(depth, line, *, shift, tilt, offset, noise, step=0.2, seed=0, tip=0.0,
+                   truth=None):
+    """Scan positions and heights of the design surface along ``line``, moved by ``shift``:
+    ``truth(u)`` (depth, µm) if given, else the design raster sampled bilinearly."""
     fine = np.linspace(0.0, line.length, int(line.length / 0.025) + 1)
-    surface = tip_dilate(-sample_bilinear(depth, PIXEL, line, fine), fine[1] - fine[0], tip)
+    exact = truth(fine) if truth is not None else sample_bilinear(depth, PIXEL, line, fine)
+    surface = tip_dilate(-exact, fine[1] - fine[0], tip)
     x = np.arange(0.0, line.length + shift, step)
     u = x - shift
     x, u = x[(u >= 0) & (u <= line.length)], u[(u >= 0) & (u <= line.length)]
@@ -218,7 +226,7 @@ def test_recovers_shift_tilt_offset(stairs, shift, tilt, offset):
 def test_both_file_kinds_give_the_same_report(stairs, tmp_path, capsys):
     recipe, depth = stairs
     x, z = synthetic_scan(depth, parse_line(LINE), shift=5.37, tilt=1e-3, offset=0.6,
-                          noise=0.02, seed=3)
+                          noise=0.02, seed=3, truth=stairs_truth)
     write_dektak(tmp_path / "scan.csv", x, z)
     write_plain(tmp_path / "scan.txt", x, z)
     reports = []
@@ -227,7 +235,7 @@ def test_both_file_kinds_give_the_same_report(stairs, tmp_path, capsys):
         code, stdout, err = run(["compare", tmp_path / name, "--design", recipe, "--line", LINE,
                                  "--skip-edge", 2, "-o", out, *flags], capsys)
         assert code == 0, err
-        assert stdout.startswith("compare: shift 5.37")
+        assert stdout.startswith("compare: shift 5.")
         reports.append(json.loads(out.read_text()))
     a, b = reports
     assert a.pop("scan")["units"] == {"x": "µm", "z": "Å"}
@@ -236,7 +244,8 @@ def test_both_file_kinds_give_the_same_report(stairs, tmp_path, capsys):
     for key in ("shift", "offset", "tilt", "rms", "max_abs", "n_points", "segments"):
         assert key in a
     assert {"name", "start", "stop", "rms"} <= set(a["segments"][0])
-    assert abs(a["shift"] - 5.37) < PIXEL / 2
+    assert abs(a["shift"] - 5.37) < 0.2  # the scan's step: walls are sharp
+    assert a["design_sampling"] == "design"
 
 
 def test_report_is_deterministic_and_never_overwritten(stairs, tmp_path, capsys):
@@ -297,7 +306,7 @@ def test_depth_tiff_and_height_maps(stairs, tmp_path, capsys):
             for c in range(cols):
                 f.write(f"{(c + 0.5) * PIXEL:g} {(rows - r - 0.5) * PIXEL:g} "
                         f"{surface[r, c] * 1e3:.3f}\n")
-    shifts = []
+    shifts, origins = [], []
     for scan in ("map.tif", "map.xyz"):
         out = tmp_path / f"{scan}.json"
         code, _, err = run(["compare", tmp_path / scan, "--design", tmp_path / "depth.tif",
@@ -308,8 +317,11 @@ def test_depth_tiff_and_height_maps(stairs, tmp_path, capsys):
         assert report["design"]["kind"] == "depth map"
         assert report["offset"] == pytest.approx(0.2, abs=1e-6)
         assert report["rms"] == pytest.approx(0.0, abs=1e-6)
-        shifts.append(report["shift"])
+        # Where the design appears in the map's own coordinates: shift less origin.
+        shifts.append(report["shift"] - report["origin"]["value"][0])
+        origins.append(report["origin"]["from"])
     assert shifts == [pytest.approx(1.5, abs=1e-3)] * 2
+    assert origins == ["alignment", "file"]  # a TIFF says nothing of where it lies
 
 
 def test_usage_errors(stairs, tmp_path, capsys):
@@ -407,7 +419,10 @@ def test_height_map_over_its_area(tmp_path, capsys):
     assert stdout.startswith("compare: over the area: shift")
     report = json.loads(out.read_text())
     assert report["area"] is True and report["line"] is None
-    assert report["shift"] == [pytest.approx(1.5, abs=0.05), pytest.approx(-1.0, abs=0.05)]
+    # A TIFF says nothing of where it lies: found by alignment, over the whole design.
+    assert report["origin"]["from"] == "alignment" and not report["warnings"]
+    placed = np.subtract(report["shift"], report["origin"]["value"])
+    assert placed.tolist() == [pytest.approx(1.5, abs=0.05), pytest.approx(-1.0, abs=0.05)]
     assert report["tilt"] == [pytest.approx(2e-3, abs=1e-4), pytest.approx(-1e-3, abs=1e-4)]
     assert report["offset"] == pytest.approx(0.3, abs=0.02)
     levels = [s["depth"] for s in report["segments"]]
@@ -436,7 +451,13 @@ def test_each_lens_is_a_segment(tmp_path):
     depth = render(load_recipe(recipe), keep=("depth",)).depth
     line = parse_line("2,20,138,20")
     x, z = synthetic_scan(depth, line, shift=1.0, tilt=0.0, offset=0.0, noise=0.02)
-    report = compare_profile(x, z, line, design=depth, pixel=PIXEL)
+    with pytest.raises(MeasurementError, match=r"unexposed top .* give --reference START:STOP"):
+        compare_profile(x, z, line, design=depth, pixel=PIXEL)
+    # No resist is left untouched along this line: level on the exposed floor at both ends.
+    report = compare_profile(x, z, line, design=depth, pixel=PIXEL,
+                             reference=parse_reference("0:4,132:136"))
+    assert report["levelling"]["on"] == "reference"
+    assert report["levelling"]["design_depth"] == pytest.approx(8.0)
     names = [s["name"] for s in report["segments"]]
     assert names == ["level 1", "shape 1", "level 2", "shape 2", "level 3", "shape 3",
                      "level 4", "shape 4", "level 5"]
@@ -447,3 +468,244 @@ def test_each_lens_is_a_segment(tmp_path):
     # The apex of each lens is 1 µm deep (8 µm of resist, sag 7).
     assert [s["design_depth_mid"] for s in lenses] == pytest.approx([1.0] * 4, abs=0.05)
     assert abs(report["shift"] - 1.0) < 0.05
+
+
+# ------------------------------------------------------------------ levelling on the top only
+
+
+def stairs_truth(u, *, scale=1.0, extra=0.0):
+    """The STAIRS recipe along LINE in closed form, as the resist came out: mold polarity, five
+    30 µm steps from x = 25 µm, step k at depth 2 (k + 1) µm, times ``scale`` plus ``extra``;
+    the unexposed top (depth 0) outside."""
+    x = np.asarray(u) + 10.0
+    inside = (x >= 25) & (x < 175)
+    k = np.floor((x - 25) / 30)
+    return np.where(inside, scale * 2 * (k + 1) + extra, 0.0)
+
+
+def stylus(x_fine, z_fine, x, radius):
+    """A spherical stylus of ``radius`` riding over the surface (brute force, the test's own)."""
+    out = np.empty(x.size)
+    for i, xi in enumerate(x):
+        near = np.abs(x_fine - xi) < radius
+        dx = x_fine[near] - xi
+        out[i] = np.max(z_fine[near] + np.sqrt(radius**2 - dx**2)) - radius
+    return out
+
+
+def truth_scan(*, scale=1.0, extra=0.0, shift=2.3, tilt=1e-3, offset=0.4, noise=0.02):
+    fine = np.arange(0.0, 180.0, 0.02)
+    x = np.arange(0.0, 180.0 + shift, 0.25)
+    x = x[(x - shift >= 0) & (x - shift <= 180.0)]
+    z = stylus(fine, -stairs_truth(fine, scale=scale, extra=extra), x - shift, 2.0)
+    z += offset + tilt * (x - shift) + np.random.default_rng(11).normal(0, noise, x.size)
+    return x, z
+
+
+@pytest.mark.parametrize("scale, extra", [(1.0, 1.0), (1.07, 0.0), (0.95, 0.0)])
+def test_a_depth_error_is_reported_not_absorbed(stairs, scale, extra):
+    # Before, a free offset and tilt over the whole line took up most of it: a uniform 1 µm
+    # read as 0.2 µm per level, 7 % of depth as 0.04..0.24 µm instead of 0.14..0.70.
+    _, depth = stairs
+    line = parse_line(LINE)
+    x, z = truth_scan(scale=scale, extra=extra)
+    report = compare_profile(x, z, line, design=depth, pixel=PIXEL, tip_radius=2.0,
+                             skip_edge=3.0)
+    assert report["levelling"]["on"] == "top" and report["levelling"]["tilt_fitted"]
+    assert report["tilt"] == pytest.approx(1e-3, abs=5e-5)
+    assert report["offset"] == pytest.approx(0.4, abs=0.02)
+    levels = [s for s in report["segments"] if s["name"].startswith("level")]
+    true_error = [abs((scale - 1) * 2 * (k + 1) + extra) for k in range(5)]
+    assert [s["rms"] for s in levels] == pytest.approx(true_error, abs=0.03)
+    signed = -np.mean([(scale - 1) * 2 * (k + 1) + extra for k in range(5)])
+    assert report["mean_error"] == pytest.approx(signed, abs=0.05)
+
+
+def test_reference_option_and_refusal(tmp_path, capsys):
+    recipe = tmp_path / "lenses.yaml"
+    recipe.write_text(LENSES)
+    # The lens array along y = 20: 30 µm lenses, the floor at 8 µm between them; no top.
+    u = np.arange(0.0, 136.0, 0.25)
+    x = u + 2.0
+    centres = 7.0 + 15.0 + 32.0 * np.arange(4)
+    rad = (15.0**2 + 7.0**2) / 14.0
+    height = np.zeros_like(x)
+    for c in centres:
+        r2 = (x - c) ** 2
+        height = np.maximum(height, np.where(r2 < 225, np.sqrt(np.maximum(rad**2 - r2, 0))
+                                             - (rad - 7.0), 0.0))
+    z = -(8.0 - height) + 0.5  # the floor 8 µm down, the scan 0.5 µm high
+    (tmp_path / "s.txt").write_text("x (um) z (um)\n"
+                                    + "".join(f"{a:.4f} {b:.5f}\n" for a, b in zip(u, z)))
+    base = ["compare", tmp_path / "s.txt", "--design", recipe, "--line", "2,20,138,20"]
+    code, _, err = run([*base, "-o", tmp_path / "a.json"], capsys)
+    assert code == 2 and err.count("\n") == 1 and "give --reference START:STOP" in err
+    assert not (tmp_path / "a.json").exists()
+    code, out, err = run([*base, "--reference", "0:4,132:136", "-o", tmp_path / "b.json"],
+                         capsys)
+    assert code == 0, err
+    assert "levelled on stretches of design depth 8 µm" in err
+    report = json.loads((tmp_path / "b.json").read_text())
+    assert report["levelling"]["stretches"] == [[0.0, 4.0], [132.0, 136.0]]
+    assert report["offset"] == pytest.approx(0.5, abs=0.01)
+    code, _, err = run([*base, "--reference", "5:2", "-o", tmp_path / "c.json"], capsys)
+    assert code == 2 and "--reference" in err and "stop must be greater" in err
+
+
+def test_height_map_depth_error_is_reported(tmp_path, capsys):
+    """BLOCKS in closed form, both blocks 0.8 µm too deep, on a tilted, raised map."""
+    from graylitho_cad.io.tiff import write_tiff
+
+    recipe = tmp_path / "blocks.yaml"
+    recipe.write_text(BLOCKS)
+    rows, cols = 80, 200
+    y, x = np.mgrid[0:rows, 0:cols]
+    xs, ys = (x + 0.5) * PIXEL, (rows - y - 0.5) * PIXEL
+    depth = np.where((np.abs(xs - 30) < 15) & (np.abs(ys - 20) < 8), 4.8, 0.0)
+    depth = np.where((np.abs(xs - 70) < 8) & (np.abs(ys - 15) < 5), 6.8, depth)
+    surface = -depth + 0.3 + 2e-3 * xs - 1e-3 * ys
+    write_tiff(tmp_path / "map.tif", surface.astype(np.float32), pixel=PIXEL)
+    out = tmp_path / "area.json"
+    code, _, err = run(["compare", tmp_path / "map.tif", "--design", recipe, "-o", out], capsys)
+    assert code == 0, err
+    report = json.loads(out.read_text())
+    assert report["levelling"]["tilt_fitted"]
+    assert report["offset"] == pytest.approx(0.3, abs=0.01)
+    assert report["mean_error"] == pytest.approx(-0.8, abs=0.02)
+    blocks = [s for s in report["segments"] if s["depth"] > 0]
+    assert [s["rms"] for s in blocks] == pytest.approx([0.8, 0.8], abs=0.02)
+    code, _, err = run(["compare", tmp_path / "map.tif", "--design", recipe, "-o", out,
+                        "--force", "--line", "5,20,95,20", "--reference", "0:3"], capsys)
+    assert code == 0, err
+    code, _, err = run(["compare", tmp_path / "map.tif", "--design", recipe, "-o", out,
+                        "--force", "--reference", "0:3"], capsys)
+    assert code == 2 and "--reference gives stretches along a --line" in err
+
+
+# ------------------------------------------------- the design itself, the mask that was exposed
+
+
+def test_expected_profile_is_the_design_not_its_raster(stairs, tmp_path, capsys):
+    """Walls of the closed-form stairs, scanned finely: against the design itself the residual
+    is the noise; the bilinear pixel raster would put a half-pixel ramp at every wall."""
+    recipe, _ = stairs
+    u = np.arange(0.0, 180.0, 0.05)
+    z = -stairs_truth(u) + np.random.default_rng(5).normal(0, 0.01, u.size)
+    (tmp_path / "s.txt").write_text("x (um) z (um)\n"
+                                    + "".join(f"{a:.4f} {b:.5f}\n" for a, b in zip(u, z)))
+    out = tmp_path / "r.json"
+    code, _, err = run(["compare", tmp_path / "s.txt", "--design", recipe, "--line", LINE,
+                        "--shift", 0, "-o", out], capsys)
+    assert code == 0, err
+    report = json.loads(out.read_text())
+    assert report["design_sampling"] == "design"
+    # 8 walls, each 2 µm high: a point or two each may straddle one, nothing more.
+    on_wall = np.abs(np.asarray(report["profile"]["residual"])) > 0.1
+    assert on_wall.sum() <= 8
+    assert max(s["rms"] for s in report["segments"]) < 0.015
+
+
+PSF_STAIRS = """\
+canvas: {size: [120, 16], pixel: 0.5}
+max_depth: 6
+polarity: mold
+calibration: linear
+psf: gaussian 1.5 um
+shapes:
+  - {type: stairs, at: [60, 8], size: [80, 16], steps: 4, height: 6}
+"""
+
+
+def test_compare_predicts_the_mask_given(tmp_path, capsys):
+    """A corrected mask, exposed through the test's own blur and a linear resist: compared with
+    --mask it matches its prediction; the recipe's own uncorrected levels would not."""
+    import tifffile
+    from scipy.ndimage import gaussian_filter
+
+    recipe = tmp_path / "stairs.yaml"
+    recipe.write_text(PSF_STAIRS)
+    mask = tmp_path / "corrected.tif"
+    code, _, err = run(["render", recipe, "-o", mask, "--correct", "-q"], capsys)
+    assert code == 0, err
+    gray = tifffile.imread(mask).astype(np.float64)
+    # The test's exposure: a Gaussian of 3 pixels on the fine grid of 5 samples a pixel.
+    fine = np.kron(gray / 255.0, np.ones((5, 5)))
+    exposure = gaussian_filter(fine, 15.0, mode="constant", cval=0.0)
+    depth = 6.0 * exposure
+    row = depth[depth.shape[0] // 2]
+    x = (np.arange(row.size) + 0.5) * 0.1
+    keep = (x >= 5) & (x <= 115)
+    u, z = x[keep] - 5, -row[keep] + np.random.default_rng(2).normal(0, 0.005, keep.sum())
+    (tmp_path / "s.txt").write_text("x (um) z (um)\n"
+                                    + "".join(f"{a:.4f} {b:.5f}\n" for a, b in zip(u, z)))
+    base = ["compare", tmp_path / "s.txt", "--design", recipe, "--line", "5,8,115,8",
+            "--shift", 0]
+    code, _, err = run([*base, "--mask", mask, "-o", tmp_path / "m.json"], capsys)
+    assert code == 0, err
+    with_mask = json.loads((tmp_path / "m.json").read_text())
+    assert with_mask["expected"] == "predicted" and with_mask["mask"]["file"] == "corrected.tif"
+    code, _, err = run([*base, "--psf", "gaussian 1.5 um", "-o", tmp_path / "p.json"], capsys)
+    assert code == 0, err
+    own = json.loads((tmp_path / "p.json").read_text())
+    assert with_mask["rms"] < 0.03 < own["rms"], (with_mask["rms"], own["rms"])
+
+
+def blocks_truth(xs, ys):
+    """BLOCKS in closed form: depth of the two cubes (mold), 0 elsewhere."""
+    depth = np.where((np.abs(xs - 30) < 15) & (np.abs(ys - 20) < 8), 4.0, 0.0)
+    return np.where((np.abs(xs - 70) < 8) & (np.abs(ys - 15) < 5), 6.0, depth)
+
+
+def test_a_cropped_height_map_is_found_where_it_lies(tmp_path, capsys):
+    """A TIFF of part of the design, 40..95 x 3..37 µm, with noise: found over the whole design;
+    a wrong --origin is warned about, and a line through it is compared where it lies."""
+    from graylitho_cad.io.tiff import write_tiff
+
+    recipe = tmp_path / "blocks.yaml"
+    recipe.write_text(BLOCKS)
+    rows, cols = 68, 110
+    y, x = np.mgrid[0:rows, 0:cols]
+    xs, ys = 40 + (x + 0.5) * PIXEL, 3 + (rows - y - 0.5) * PIXEL
+    surface = -blocks_truth(xs, ys) + 0.1 + np.random.default_rng(8).normal(0, 0.01, xs.shape)
+    write_tiff(tmp_path / "crop.tif", surface.astype(np.float32), pixel=PIXEL)
+    out = tmp_path / "r.json"
+    code, _, err = run(["compare", tmp_path / "crop.tif", "--design", recipe, "-o", out],
+                       capsys)
+    assert code == 0 and "warning" not in err, err
+    report = json.loads(out.read_text())
+    placed = np.subtract(report["origin"]["value"], report["shift"])
+    assert placed.tolist() == [pytest.approx(40, abs=0.05), pytest.approx(3, abs=0.05)]
+    assert report["rms"] < 0.05
+    code, _, err = run(["compare", tmp_path / "crop.tif", "--design", recipe, "-o", out,
+                        "--force", "--origin", "0,0"], capsys)
+    wrong = json.loads(out.read_text())
+    assert code == 0 and wrong["origin"] == {"value": [0.0, 0.0], "from": "option"}
+    code, _, err = run(["compare", tmp_path / "crop.tif", "--design", recipe, "-o", out,
+                        "--force", "--origin", "40,3"], capsys)
+    assert code == 0 and "warning" not in err, err
+    # Along a line, the map is placed first, then the profile compared.
+    code, _, err = run(["compare", tmp_path / "crop.tif", "--design", recipe, "-o", out,
+                        "--force", "--line", "41,16,94,16", "--skip-edge", 1], capsys)
+    assert code == 0 and "warning" not in err, err
+    line = json.loads(out.read_text())
+    assert line["origin"]["from"] == "alignment"
+    assert line["origin"]["value"] == [pytest.approx(40, abs=0.05), pytest.approx(3, abs=0.05)]
+    assert abs(line["shift"]) < 0.1
+    assert all(s["rms"] < 0.05 for s in line["segments"])  # the map's walls are pixels wide
+
+
+def test_a_poor_alignment_is_a_warning(tmp_path, capsys):
+    """A map of another design altogether: the best fit is poor, and said so."""
+    from graylitho_cad.io.tiff import write_tiff
+
+    recipe = tmp_path / "blocks.yaml"
+    recipe.write_text(BLOCKS)
+    rows, cols = 60, 60
+    y, x = np.mgrid[0:rows, 0:cols]
+    surface = -3.0 * (np.hypot(x - 30, y - 30) < 12) + 0.01 * np.sin(x)
+    write_tiff(tmp_path / "other.tif", surface.astype(np.float32), pixel=PIXEL)
+    code, _, err = run(["compare", tmp_path / "other.tif", "--design", recipe, "-o",
+                        tmp_path / "r.json"], capsys)
+    assert "warning: " in err and "--origin X,Y" in err, err
+    if code == 0:
+        assert json.loads((tmp_path / "r.json").read_text())["alignment"]["poor"]

@@ -39,10 +39,16 @@ def register(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--z-column", type=int, metavar="N",
                    help="1-based column of the heights in a profile export (default 2)")
     p.add_argument("--pixel", type=_length, help="pixel size of a height map without tags, µm")
+    p.add_argument("--origin", metavar="X,Y",
+                   help="where a height map's lower-left corner lies on the design, µm "
+                        "(default: the file's coordinates, or a 2-D alignment for a TIFF)")
     p.add_argument("--tip-radius", type=_length, default=0.0, metavar="R",
                    help="stylus tip radius, µm (the expected surface is dilated by the tip)")
     p.add_argument("--skip-edge", type=_length, default=0.0, metavar="S",
                    help="µm left out of the statistics either side of the outer transitions")
+    p.add_argument("--reference", metavar="START:STOP,...",
+                   help="stretches (µm along the line) of untouched resist to level the scan "
+                        "on (default: the design's unexposed top beside the structures)")
     p.add_argument("--segments", metavar="NAME:START:STOP,...",
                    help="segments (µm along the line) instead of the automatic ones")
     p.add_argument("--calibration", metavar="C",
@@ -106,7 +112,7 @@ def compare_command(args: argparse.Namespace) -> int:
         return _manifest(args)
     if not args.scan or not args.design:
         raise UsageError("compare needs SCAN, --design and --line (or --manifest)")
-    from ..measure.compare import parse_segments
+    from ..measure.compare import parse_reference, parse_segments
     from ..measure.expected import load_expected
     from ..measure.profile import parse_line
     from ..measure.report import compare_scan, map_profile, write_report
@@ -116,6 +122,8 @@ def compare_command(args: argparse.Namespace) -> int:
     if line is None and (args.fit_psf or args.plot):
         raise UsageError("--fit-psf and --plot work along a --line")
     segments = parse_segments(args.segments) if args.segments else None
+    reference = parse_reference(args.reference) if args.reference else None
+    origin = _origin(args.origin) if args.origin else None
     scan = read_scan(args.scan, x_unit=args.x_unit, z_unit=args.z_unit, pixel=args.pixel,
                      z_column=args.z_column)
     if line is None and scan.kind != "map":
@@ -125,16 +133,31 @@ def compare_command(args: argparse.Namespace) -> int:
                              mask=args.mask)
     report = compare_scan(scan, expected, line, tip_radius=args.tip_radius,
                           skip_edge=args.skip_edge, segments=segments, max_shift=args.max_shift,
-                          shift=args.shift)
+                          shift=args.shift, reference=reference, origin=origin)
     if args.fit_psf:
         from ..measure.psf_fit import fit_gaussian_psf
 
-        x, z = (map_profile(scan, line) if scan.kind == "map" else (scan.x, scan.z))
+        if scan.kind == "map":
+            import dataclasses
+
+            placed = dataclasses.replace(scan, origin=tuple(report["origin"]["value"]))
+            x, z = map_profile(placed, line)
+        else:
+            x, z = scan.x, scan.z
         fitted = fit_gaussian_psf(x, z, line, expected, tip_radius=args.tip_radius,
                                   shift=report["shift"])
         fitted["machine_profile"]["source"] += f", scan {Path(args.scan).name} sha256 " \
             f"{scan.sha256[:12]}"
         report["psf_fit"] = fitted
+    import sys
+
+    for warning in report.get("warnings") or []:
+        print(f"warning: {warning}", file=sys.stderr)
+    lv = report.get("levelling") or {}
+    if lv.get("design_depth"):
+        print(f"warning: the scan is levelled on stretches of design depth "
+              f"{lv['design_depth']:.4g} µm, not on the unexposed top: a depth error there is "
+              f"absorbed", file=sys.stderr)
     write_report(report, args.output, force=args.force)
     if args.plot:
         import numpy as np
@@ -158,9 +181,13 @@ def compare_command(args: argparse.Namespace) -> int:
         print(f"wrote {args.output}")
     elif not args.quiet:
         rms = "n/a" if report["rms"] is None else f"{report['rms']:.4g} µm"
+        lv = report["levelling"]
+        mean = "" if report["mean_error"] is None else \
+            f", mean error off the top {report['mean_error']:+.4g} µm"
         print(f"compare: shift {report['shift']:.4g} µm, offset {report['offset']:.4g} µm, "
-              f"tilt {report['tilt']:.3g}, RMS {rms} over {report['n_points']} points, "
-              f"{len(report['segments'])} segments")
+              f"tilt {report['tilt']:.3g}" + ("" if lv["tilt_fitted"] else " (not fitted)")
+              + f" levelled on the {lv['on']} ({lv['n_points']} points), RMS {rms} over "
+              f"{report['n_points']} points{mean}, {len(report['segments'])} segments")
         if args.fit_psf:
             f = report["psf_fit"]
             print(f"compare: PSF fit: {f['psf']} (RMS {f['rms']:.4g} µm; without blur "
@@ -168,6 +195,19 @@ def compare_command(args: argparse.Namespace) -> int:
                   + (" at the limit of the search" if f["at_search_limit"] else ""))
         print(f"wrote {args.output}" + (f" and {args.plot}" if args.plot else ""))
     return 0
+
+
+def _origin(text: str) -> tuple[float, float]:
+    from ..errors import UsageError
+    from ..units import parse_length
+
+    parts = text.split(",")
+    try:
+        if len(parts) != 2:
+            raise ValueError("give two lengths")
+        return parse_length(parts[0].strip()), parse_length(parts[1].strip())
+    except ValueError as error:
+        raise UsageError(f"--origin {text!r} must be X,Y (µm): {error}") from None
 
 
 def _manifest(args) -> int:

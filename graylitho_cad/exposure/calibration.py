@@ -223,10 +223,9 @@ class FittedCalibration(Calibration):
     extrapolated). ``depth_to_gray`` is the exact nearest-depth inverse over those levels:
 
     - depth 0 -> gray 0;
-    - a depth between 0 and the shallowest depth any level removes -> that smallest level that
-      removes material (never gray 0, which would leave the resist untouched);
-    - otherwise the level of nearest developed depth, halves to the deeper level; of levels that
-      develop the same depth the lowest is used;
+    - otherwise the level of nearest developed depth, level 0 (depth 0) included, halves to the
+      deeper level: a depth shallower than half of what the first level that removes material
+      develops stays at gray 0; of levels that develop the same depth the lowest is used;
     - a depth beyond the deepest reachable one -> :class:`DepthError` naming it (or clipped).
     """
 
@@ -322,7 +321,9 @@ class FittedCalibration(Calibration):
                    "measured_gray": list(self.fit.measured_gray), "g_max": self.g_max,
                    "levels": self.levels, "clip": self.clip,
                    "source_sha256": self.fit.source.get("sha256", ""),
-                   "illustrative": bool(self.fit.metadata.get("illustrative", False))}
+                   "illustrative": bool(self.fit.metadata.get("illustrative", False)),
+                   **({"dark_loss_um": self.fit.metadata["dark_loss_um"]}
+                      if self.fit.metadata.get("dark_loss_um") else {})}
         return {**payload, "max_reach": self.max_reach, "sha256": _sha256_of(payload)}
 
 
