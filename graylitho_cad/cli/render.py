@@ -13,11 +13,12 @@ import sys
 def register(commands) -> argparse.ArgumentParser:
     render = commands.add_parser("render", help="render a YAML recipe to a mask",
                                  description="Render a YAML recipe to a mask (TIFF by default; "
-                                             ".png, .bmp or .gds by suffix) and a sidecar JSON.")
+                                             ".png, .bmp, .gds or .dxf by suffix) and a sidecar "
+                                             "JSON.")
     render.add_argument("recipe", nargs="+",
                         help="recipe YAML file; several render in one process into the folder -o")
     render.add_argument("-o", "--output", required=True,
-                        help="mask file (.tif, .png, .bmp, .gds), or with several recipes a "
+                        help="mask file (.tif, .png, .bmp, .gds, .dxf), or with several recipes a "
                              "folder (FOLDER/STEM.tif each)")
     render.add_argument("--depth", metavar="DEPTH.tif",
                         help="also write the depth map, float32 µm")
@@ -143,7 +144,22 @@ def _render(args: argparse.Namespace, recipe, reliefs: list) -> int:
               + (" (ILLUSTRATIVE, not measured)" if sidecar["calibration"].get("illustrative")
                  else ""))
         print(prediction_line(sidecar.get("prediction")))
+        split = split_line(sidecar)
+        if split:
+            print(split)
     return 0
+
+
+def split_line(sidecar: dict) -> str | None:
+    """One line on the polygons a GDSII or DXF writer fractured (None if it split none)."""
+    for fmt in ("gds", "dxf"):
+        split = (sidecar.get(fmt) or {}).get("split")
+        if split and split["polygons"]:
+            return (f"split {split['polygons']} polygon{'s' * (split['polygons'] > 1)} into "
+                    f"{split['pieces']} pieces along pixel grid lines (at most "
+                    f"{sidecar[fmt]['max_vertices'] or 'any number of'} vertices each"
+                    f"{', no holes' if fmt == 'dxf' else ''}; listed in the sidecar)")
+    return None
 
 
 def prediction_line(prediction: dict | None) -> str:
@@ -210,7 +226,8 @@ def _machine_render(args: argparse.Namespace, recipe=None) -> int:
                                preview=args.preview, force=args.force)
     else:
         sidecar = write_outputs(rendering, args.output, depth=args.depth, preview=args.preview,
-                                predicted=args.predicted, force=args.force)
+                                predicted=args.predicted, force=args.force,
+                                rules=profile.writer_rules() if profile is not None else None)
         if profile is not None:  # the sidecar also names the machine checked against
             from ..io.sidecar import write_sidecar
             from ..pipeline.render_recipe import sidecar_path
@@ -237,6 +254,9 @@ def _machine_render(args: argparse.Namespace, recipe=None) -> int:
                   f"{image['pixel_um']:g} µm, {image['bits']}-bit, gray {image['gray_min']}.."
                   f"{image['gray_max']}")
         print(prediction_line(rendering.prediction))
+        split = split_line(sidecar)
+        if split:
+            print(split)
         if plot:
             print(f"wrote {plot}")
     return 0

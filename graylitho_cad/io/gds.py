@@ -5,8 +5,11 @@ the square x in [c p, (c + 1) p], y in [H − (r + 1) p, H − r p] of design µ
 lower-left corner. Database unit 1 nm, user unit 1 µm. Each level's pixels are cut into row
 runs, runs with the same columns in consecutive rows are joined into rectangles, and the
 rectangles are united exactly (integer pixel coordinates) by gdstk's boolean, which links holes
-to their outer boundary as GDSII has no holes; polygons of more than :data:`MAX_POINTS` vertices
-are fractured. The file carries a fixed timestamp, so the same mask gives the same bytes.
+to their outer boundary as GDSII has no holes. A polygon of more vertices than the writer takes
+(:class:`WriterRules`: GDSII's own limit :data:`GDS_MAX_VERTICES` unless a machine profile states
+a lower one) is fractured along pixel grid lines (:func:`fracture`), still exactly on the pixel
+grid, and the sidecar lists what was split. The polygons are those of a union, so none crosses
+itself. The file carries a fixed timestamp, so the same mask gives the same bytes.
 """
 
 from __future__ import annotations
@@ -14,6 +17,7 @@ from __future__ import annotations
 import datetime
 import os
 import re
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -21,9 +25,11 @@ import numpy as np
 from ..errors import RecipeError
 from .atomic import atomic_path
 
-#: Vertices per polygon at most: with the closing point, 4095 points fill a GDSII record whose
-#: length must stay below 0x8000 bytes (readers such as KLayout warn beyond it).
-MAX_POINTS = 4094
+#: Vertices per polygon at most in GDSII: an XY record holds 8191 points, the closing one
+#: included (KLayout reads them all, warning that a record beyond 0x8000 bytes is read unsigned).
+GDS_MAX_VERTICES = 8190
+#: The fewest vertices a polygon limit may allow (a rectangle has 4).
+MIN_VERTICES = 4
 #: GDSII layer numbers are 16-bit signed.
 MAX_LAYER = 32767
 #: The timestamp written into every file (GDSII requires one; a fixed one keeps files identical).
@@ -90,9 +96,89 @@ def level_rectangles(gray: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return levels[order], rects[order]
 
 
-def level_polygons(rects: np.ndarray, *, rows: int, pixel: float, layer: int = 0) -> list:
+@dataclass(frozen=True)
+class WriterRules:
+    """What a vector mask writer (or the machine reading its file) takes.
+
+    Attributes
+    ----------
+    max_vertices : int, >= 4, optional
+        Vertices per polygon at most (None: the format's own limit, GDSII
+        :data:`GDS_MAX_VERTICES`; DXF none). GDSII never takes more than its own limit.
+    simple : bool
+        Cut every polygon with a hole (GDSII links a hole to its boundary by a keyhole, a
+        polygon touching itself) or a self-touching vertex into simple pieces.
+    layer_names : str
+        DXF layer name of each level, a pattern with ``{level}`` (the gray level) and
+        ``{layer}`` (its GDSII layer number).
+    """
+
+    max_vertices: int | None = None
+    simple: bool = False
+    layer_names: str = "{level}"
+
+    def __post_init__(self):
+        if self.max_vertices is not None and (isinstance(self.max_vertices, bool) or int(
+                self.max_vertices) != self.max_vertices or self.max_vertices < MIN_VERTICES):
+            raise RecipeError(f"max_vertices={self.max_vertices!r} must be a whole number >= "
+                              f"{MIN_VERTICES}")
+
+    def limit(self, fmt: str) -> int | None:
+        """Vertices per polygon at most in format ``fmt`` (``gds`` or ``dxf``)."""
+        if fmt == "gds":
+            return min(self.max_vertices or GDS_MAX_VERTICES, GDS_MAX_VERTICES)
+        return self.max_vertices
+
+
+def touches_itself(points: np.ndarray) -> bool:
+    """Whether a polygon's vertex list passes through one point twice (a keyhole linking a
+    hole, or two parts touching at a corner)."""
+    points = np.asarray(points).tolist()
+    return len(set(map(tuple, points))) < len(points)
+
+
+def fracture(polygon, *, max_vertices: int | None, simple: bool = False) -> list:
+    """Pieces of a gdstk polygon on the integer pixel grid, each of at most ``max_vertices``
+    vertices (and, with ``simple``, none touching itself), cut along grid lines.
+
+    A polygon that needs cutting is split across its longer side at the grid line nearest the
+    middle of its bounding box, and each half again until it fits; the pieces tile the polygon
+    exactly (the cuts are on integer coordinates, intersected exactly), without overlap.
+
+    >>> import gdstk
+    >>> ring = gdstk.boolean(gdstk.rectangle((0, 0), (4, 4)), gdstk.rectangle((1, 1), (3, 3)),
+    ...                      "not", precision=1e-3)[0]
+    >>> [len(p.points) for p in fracture(ring, max_vertices=None, simple=True)]
+    [8, 8]
+    """
+    import gdstk
+
+    points = polygon.points
+    if (max_vertices is None or len(points) <= max_vertices) and not (
+            simple and touches_itself(points)):
+        return [polygon]
+    (x0, y0), (x1, y1) = np.rint(polygon.bounding_box()).astype(np.int64).tolist()
+    if x1 - x0 >= y1 - y0:
+        cut = (x0 + x1) // 2
+        boxes = [gdstk.rectangle((x0, y0), (cut, y1)), gdstk.rectangle((cut, y0), (x1, y1))]
+    else:
+        cut = (y0 + y1) // 2
+        boxes = [gdstk.rectangle((x0, y0), (x1, cut)), gdstk.rectangle((x0, cut), (x1, y1))]
+    pieces = []
+    for box in boxes:
+        for part in gdstk.boolean(polygon, box, "and", precision=1e-3, layer=polygon.layer,
+                                  datatype=polygon.datatype):
+            pieces += fracture(part, max_vertices=max_vertices, simple=simple)
+    return pieces
+
+
+def level_polygons(rects: np.ndarray, *, rows: int, pixel: float, layer: int = 0,
+                   max_vertices: int | None = None, simple: bool = False,
+                   splits: list | None = None) -> list:
     """The gdstk polygons of the union of pixel rectangles [c0, r0, c1, r1] (design µm) of an
-    image of ``rows`` rows."""
+    image of ``rows`` rows, each polygon of more than ``max_vertices`` vertices (or, with
+    ``simple``, touching itself) fractured along pixel grid lines. Each polygon split is
+    appended to ``splits`` as ``{vertices, pieces, bbox_um}``."""
     import gdstk
 
     if not len(rects):
@@ -101,9 +187,17 @@ def level_polygons(rects: np.ndarray, *, rows: int, pixel: float, layer: int = 0
     boxes = [gdstk.rectangle((c0, rows - r1), (c1, rows - r0)) for c0, r0, c1, r1 in
              rects.tolist()]
     merged = gdstk.boolean(boxes, [], "or", precision=1e-3, layer=layer, datatype=0)
+    out = []
     for polygon in merged:
+        pieces = fracture(polygon, max_vertices=max_vertices, simple=simple)
+        if len(pieces) > 1 and splits is not None:
+            (x0, y0), (x1, y1) = polygon.bounding_box()
+            splits.append({"vertices": len(polygon.points), "pieces": len(pieces),
+                           "bbox_um": [x0 * pixel, y0 * pixel, x1 * pixel, y1 * pixel]})
+        out += pieces
+    for polygon in out:
         polygon.scale(pixel)
-    return merged
+    return out
 
 
 def _cell_name(path: Path) -> str:
@@ -113,7 +207,8 @@ def _cell_name(path: Path) -> str:
 
 def write_gds(path: str | os.PathLike, gray: np.ndarray, *, pixel: float,
               layers: dict[int, int] | None = None, include_zero: bool = False,
-              force: bool = False, name: str | None = None) -> dict:
+              force: bool = False, name: str | None = None,
+              rules: WriterRules | None = None) -> dict:
     """Write gray levels as a GDSII file, one layer per level, atomically.
 
     Parameters
@@ -132,12 +227,16 @@ def write_gds(path: str | os.PathLike, gray: np.ndarray, *, pixel: float,
         Overwrite an existing file.
     name : str, optional
         Name of the top cell (from ``path`` by default; give it when ``path`` is a temporary).
+    rules : WriterRules, optional
+        Vertices per polygon at most (GDSII's :data:`GDS_MAX_VERTICES` by default) and whether
+        polygons with holes are cut into simple ones.
 
     Returns
     -------
     dict
         ``cell``, ``layers`` (level -> layer), ``polygons`` (level -> count), ``datatype``,
-        ``database_unit_m`` and ``user_unit_m``.
+        ``database_unit_m``, ``user_unit_m``, ``max_vertices`` and ``split`` (each polygon
+        fractured: ``level``, ``vertices``, ``pieces``, ``bbox_um``).
     """
     import gdstk
 
@@ -149,15 +248,31 @@ def write_gds(path: str | os.PathLike, gray: np.ndarray, *, pixel: float,
     path = Path(path)
     library = gdstk.Library("graylitho-cad", unit=USER_UNIT, precision=DATABASE_UNIT)
     cell = library.new_cell(_cell_name(Path(name) if name else path))
-    counts = {}
+    rules = rules or WriterRules()
+    limit = rules.limit("gds")
+    counts, split = {}, []
     levels, rects = level_rectangles(gray)
     for level, layer in table.items():
         start, stop = np.searchsorted(levels, [level, level + 1])
+        splits: list = []
         polygons = level_polygons(rects[start:stop], rows=gray.shape[0], pixel=pixel,
-                                  layer=layer)
+                                  layer=layer, max_vertices=limit, simple=rules.simple,
+                                  splits=splits)
         cell.add(*polygons)
         counts[level] = len(polygons)
+        split += [{"level": level, **s} for s in splits]
     with atomic_path(path, force=force) as tmp:
-        library.write_gds(tmp, max_points=MAX_POINTS, timestamp=TIMESTAMP)
+        library.write_gds(tmp, max_points=GDS_MAX_VERTICES, timestamp=TIMESTAMP)
     return {"cell": cell.name, "layers": table, "polygons": counts, "datatype": 0,
-            "database_unit_m": DATABASE_UNIT, "user_unit_m": USER_UNIT}
+            "database_unit_m": DATABASE_UNIT, "user_unit_m": USER_UNIT,
+            "max_vertices": limit, "split": split}
+
+
+def describe_split(info: dict) -> dict:
+    """What a sidecar records of the fracturing a vector writer did (``info`` from
+    :func:`write_gds` or :func:`~graylitho_cad.io.dxf.write_dxf`)."""
+    split = info.get("split", [])
+    return {"max_vertices": info.get("max_vertices"),
+            "polygons": {str(k): v for k, v in info["polygons"].items()},
+            "split": {"polygons": len(split), "pieces": sum(s["pieces"] for s in split),
+                      "along": "pixel grid lines", "each": split}}

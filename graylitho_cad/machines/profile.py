@@ -22,7 +22,9 @@ Fields (all optional): ``frame`` [columns, rows] in pixels; ``objectives`` {name
 level; ``response`` [[gray, relative exposure], ...] (see
 :class:`~graylitho_cad.exposure.response.GrayResponse`); ``formats`` (tiff, png, bmp, gds);
 ``mirror`` (none, x, y: how the optics flip the image); ``irradiance`` (mW/cm² at full gray) and
-``time`` (s); ``psf`` (see :func:`~graylitho_cad.exposure.psf.parse_psf`).
+``time`` (s); ``psf`` (see :func:`~graylitho_cad.exposure.psf.parse_psf`); the rules of the
+vector files the machine reads (:meth:`MachineProfile.writer_rules`): ``max_vertices`` per
+polygon, ``layer_names`` (the DXF layer of each level, a pattern with ``{level}``).
 """
 
 from __future__ import annotations
@@ -42,7 +44,7 @@ BUNDLED_DIR = Path(__file__).resolve().parent / "profiles"
 TEXT_KEYS = ("name", "description", "kind", "objective", "notes", "template")
 #: Keys whose value is ``{value, source}``.
 VALUE_KEYS = ("frame", "bits", "gray_range", "response", "formats", "mirror", "irradiance",
-              "time", "psf")
+              "time", "psf", "max_vertices", "layer_names")
 #: Keys whose value maps names to ``{value, source}`` entries.
 MAPPING_KEYS = ("objectives",)
 #: The keys of a ``{value, source}`` entry.
@@ -50,7 +52,9 @@ ENTRY_KEYS = ("value", "source")
 KINDS = ("dmd", "laser-writer")
 #: Largest side of a frame, pixels (each exposure field is written at the full frame).
 MAX_FRAME_SIDE = 1_000_000
-FORMATS = ("tiff", "png", "bmp", "gds")
+FORMATS = ("tiff", "png", "bmp", "gds", "dxf")
+#: Fewest vertices a polygon limit may allow (a rectangle has 4).
+MIN_VERTICES = 4
 MIRRORS = ("none", "x", "y")
 #: Fewest and most bits per gray level.
 BITS = (1, 16)
@@ -152,6 +156,15 @@ class MachineProfile:
             return parse_psf(spec, where=self.label("psf"), base_dir=base)
         except GrayLithoError as error:
             raise MachineError(str(error)) from None
+
+    def writer_rules(self):
+        """The :class:`~graylitho_cad.io.gds.WriterRules` of the GDSII and DXF files the machine
+        reads: its ``max_vertices`` and ``layer_names`` where the profile states them, the
+        formats' defaults elsewhere."""
+        from ..io.gds import WriterRules
+
+        return WriterRules(max_vertices=self.values.get("max_vertices"),
+                           layer_names=self.values.get("layer_names", "{level}"))
 
     # ------------------------------------------------------------------------- use
     def label(self, key: str | None = None) -> str:
@@ -279,6 +292,20 @@ def _positive(value, where: str) -> float:
     return number
 
 
+def _layer_pattern(value, where: str) -> str:
+    """A DXF layer name pattern, checked on a sample level."""
+    from ..io.dxf import layer_names
+
+    if not isinstance(value, str) or not value.strip():
+        raise MachineError(f"{where}: {value!r} must be a layer name pattern such as "
+                           f"\"{{level}}\" or \"GRAY_{{level:03d}}\"")
+    try:
+        layer_names({1: 1, 255: 255}, value)
+    except GrayLithoError as error:
+        raise MachineError(f"{where}: {error}") from None
+    return value
+
+
 def profile_from_dict(data: dict, *, source: str = "machine profile") -> MachineProfile:
     """Validate a loaded profile mapping (see the module doc)."""
     for key in data:
@@ -328,6 +355,12 @@ def profile_from_dict(data: dict, *, source: str = "machine profile") -> Machine
                                    f"{MIRRORS[-1]}")
         elif key in ("irradiance", "time"):
             value = _positive(value, where)
+        elif key == "max_vertices":
+            if not isinstance(value, int) or isinstance(value, bool) or value < MIN_VERTICES:
+                raise MachineError(f"{where}: {value!r} must be a whole number of vertices "
+                                   f">= {MIN_VERTICES}")
+        elif key == "layer_names":
+            value = _layer_pattern(value, where)
         values[key] = value
     if "bits" in values and "gray_range" in values and values["gray_range"][1] > \
             2 ** values["bits"] - 1:

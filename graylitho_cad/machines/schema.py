@@ -43,6 +43,12 @@ DESCRIPTIONS = {
     "time": "Exposure time of one mask.",
     "psf": "Point spread of the exposure: 'gaussian SIGMA' or a mapping {kind: "
            "gaussian|lorentzian|sum|image, ...}, as a recipe's psf.",
+    "max_vertices": "Vertices per polygon the machine's software reads in GDSII and DXF files "
+                    "(default: GDSII's 8190, never more in GDSII; DXF unbounded); longer "
+                    "polygons are fractured along pixel grid lines and listed in the sidecar.",
+    "layer_names": "DXF layer name of each gray level, a pattern with {level} (the gray value) "
+                   "and {layer} (its GDSII layer), e.g. \"GRAY_{level:03d}\" (default "
+                   "\"{level}\").",
 }
 #: What each key of a ``{value, source}`` entry means.
 ENTRY_DESCRIPTIONS = {
@@ -61,7 +67,7 @@ def _value_types() -> dict[str, tuple[str, str, str, dict]]:
     """key -> (type, unit, bounds, JSON Schema of the value) of each ``{value, source}`` key
     and of an objective's pixel, from the loader's constants."""
     from ..exposure.psf import KINDS as PSF_KINDS
-    from .profile import BITS, FORMATS, MIRRORS
+    from .profile import BITS, FORMATS, MIN_VERTICES, MIRRORS
 
     low, high = BITS
     pair = {"type": "array", "items": {"type": "integer", "minimum": 0}, "minItems": 2,
@@ -86,6 +92,10 @@ def _value_types() -> dict[str, tuple[str, str, str, dict]]:
         "mirror": (" | ".join(MIRRORS), "", "", {"enum": list(MIRRORS)}),
         "irradiance": ("number", "mW/cm²", "> 0", _POSITIVE),
         "time": ("number", "s", "> 0", _POSITIVE),
+        "max_vertices": ("integer", "", f">= {MIN_VERTICES}",
+                         {"type": "integer", "minimum": MIN_VERTICES}),
+        "layer_names": ("text", "", "uses only {level} and {layer}",
+                        {"type": "string", "minLength": 1}),
         "psf": ("text or mapping", "µm", "", {"anyOf": [
             {"type": "string", "pattern": r"^\s*gaussian\s+\S"},
             {"type": "object", "properties": {"kind": {"enum": list(PSF_KINDS)}},

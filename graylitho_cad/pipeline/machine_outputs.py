@@ -121,7 +121,8 @@ def write_fields(rendering, mask, profile: MachineProfile, grid: FieldGrid, *, d
         if f.black:
             continue
         path = mask.with_name(f.name(mask.stem, mask.suffix))
-        write_mask(path, mirrored(f.gray, recipe.mirror), pixel=pixel, force=force)
+        write_mask(path, mirrored(f.gray, recipe.mirror), pixel=pixel, force=force,
+                   rules=profile.writer_rules())
         written.append((f, path))
     write_bytes(manifest, manifest_text(fields, stem=mask.stem, suffix=mask.suffix).encode(),
                 force=force)

@@ -410,12 +410,13 @@ def check_outputs(mask: str | Path, *, depth=None, preview=None, predicted=None,
 
 
 def write_outputs(rendering: Rendering, mask: str | Path, *, depth=None, preview=None,
-                  predicted=None, force: bool = False) -> dict:
+                  predicted=None, force: bool = False, rules=None) -> dict:
     """Write the mask (mirrored as the recipe asks), its sidecar JSON and, if asked, the depth
     map and the predicted depth (float32 µm, before mirroring) and a PNG preview. Return the
-    sidecar's content."""
+    sidecar's content. ``rules`` (:class:`~graylitho_cad.io.gds.WriterRules`, e.g. a machine
+    profile's) bound the polygons of a GDSII or DXF mask."""
     from ..io.commit import OutputSet
-    from ..io.mask_file import write_mask
+    from ..io.mask_file import describe_vector, write_mask
     from ..io.preview import write_preview
     from ..io.sidecar import write_sidecar
     from ..io.tiff import write_tiff
@@ -431,7 +432,8 @@ def write_outputs(rendering: Rendering, mask: str | Path, *, depth=None, preview
                          "keep=('depth',)")
     with OutputSet(mask, sidecar=sidecar_path(mask), others=(depth, preview, predicted),
                    force=force) as out:
-        write_mask(out.part(mask), written, pixel=pixel, force=True, name=Path(mask).stem)
+        vector = write_mask(out.part(mask), written, pixel=pixel, force=True,
+                            name=Path(mask).stem, rules=rules)
         if depth:
             write_tiff(out.part(depth), rendering.depth.astype(np.float32), pixel=pixel,
                        force=True)
@@ -450,10 +452,7 @@ def write_outputs(rendering: Rendering, mask: str | Path, *, depth=None, preview
                                   depth=depth, preview=preview,
                                   warnings=rendering.warnings, hashed=out.part(mask),
                                   prediction=rendering.prediction, predicted=predicted)
-        if Path(mask).suffix.lower() == ".gds":
-            from ..io.gds import describe_layers
-
-            payload["gds"] = describe_layers(written)
+        payload.update(describe_vector(vector, written))
         write_sidecar(out.part(sidecar_path(mask)), payload, force=True)
     return payload
 

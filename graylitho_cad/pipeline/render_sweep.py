@@ -174,7 +174,7 @@ def _write_sweep_parts(rendering, out, mask, sidecar, manifest, depth, preview, 
 
     sweep, the_plan = rendering.sweep, rendering.plan
     p, force = sweep.canvas.pixel, True
-    write_mask(out.part(mask), written, pixel=p, force=force, name=Path(mask).stem)
+    vector = write_mask(out.part(mask), written, pixel=p, force=force, name=Path(mask).stem)
     write_bytes(out.part(manifest), manifest_text(rendering).encode("utf-8"), force=force)
     if depth:
         write_tiff(out.part(depth), rendering.depth.astype(np.float32), pixel=p, force=force)
@@ -211,9 +211,8 @@ def _write_sweep_parts(rendering, out, mask, sidecar, manifest, depth, preview, 
                    "index": cell.index, "window_um": list(cell.window),
                    "placed_shape": cell.shape.to_dict()} for cell in the_plan.cells],
     }
-    if Path(mask).suffix.lower() == ".gds":
-        from ..io.gds import describe_layers
+    from ..io.mask_file import describe_vector
 
-        payload["gds"] = describe_layers(written)
+    payload.update(describe_vector(vector, written))
     write_sidecar(out.part(sidecar), payload, force=force)
     out.payload = payload

@@ -12,8 +12,10 @@ objectives:
 bits: {value: null, source: ""}              # bits per gray level of the input files
 gray_range: {value: null, source: ""}        # [lowest, highest] gray level the writer uses
 response: {value: null, source: ""}          # [[gray, relative exposure], ...] from 0 to 1
-formats: {value: null, source: ""}           # accepted input formats: tiff, png, bmp, gds
+formats: {value: null, source: ""}           # accepted input formats: tiff, png, bmp, gds, dxf
 mirror: {value: null, source: ""}            # none, x or y: how the writer flips the image
 irradiance: {value: null, source: ""}        # mW/cm² at full gray
 time: {value: null, source: ""}              # exposure time, s
 psf: {value: null, source: ""}               # e.g. "gaussian 0.4 um"
+max_vertices: {value: null, source: ""}      # vertices per polygon its conversion software reads
+layer_names: {value: null, source: ""}       # DXF layer of each gray level, e.g. "{level}"

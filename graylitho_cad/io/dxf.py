@@ -1,0 +1,157 @@
+"""DXF masks for laser writers: one layer per gray level, each a set of closed polylines (ezdxf).
+
+The polygons are those of the GDSII writer (:mod:`graylitho_cad.io.gds`): each level's pixels
+united exactly on the pixel grid, in design µm from the lower-left corner of the image as written
+(row 0 at the top, after any ``mirror``). DXF has no holes in a polyline, and a GDSII-style
+keyhole (a boundary running out to a hole and back along itself) touches itself, which DXF
+readers fill wrongly or refuse; so every polygon with a hole, or touching itself at a corner, is
+cut along pixel grid lines into simple pieces, each a closed ``LWPOLYLINE`` on its level's layer,
+none overlapping another. A machine profile's ``max_vertices`` bounds the vertices of each piece
+the same way. The header states micrometres (``$INSUNITS`` 13, ``$MEASUREMENT`` metric); the file
+is written with ezdxf's fixed metadata, so the same mask gives the same bytes.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import RecipeError
+from .atomic import atomic_path
+from .gds import WriterRules, layer_map, level_polygons, level_rectangles
+
+#: ``$INSUNITS`` of micrometres.
+INSUNITS_MICRONS = 13
+#: The DXF version written (AutoCAD 2010: LWPOLYLINE, read by every current reader).
+DXF_VERSION = "R2010"
+#: Where the polylines go in the text of the document.
+ENTITIES = "  2\nENTITIES\n"
+
+
+def layer_names(table: dict[int, int], pattern: str) -> dict[int, str]:
+    """The DXF layer name of each level (``pattern`` with ``{level}`` and ``{layer}``)."""
+    from ezdxf.lldxf.validator import is_valid_layer_name
+
+    names = {}
+    for level, layer in table.items():
+        try:
+            name = pattern.format(level=level, layer=layer)
+        except (KeyError, IndexError, ValueError):
+            raise RecipeError(f"layer_names {pattern!r}: a DXF layer name pattern may use "
+                              f"{{level}} and {{layer}} only") from None
+        if not is_valid_layer_name(name):
+            raise RecipeError(f"layer_names {pattern!r} gives {name!r} for gray level {level}, "
+                              f"not a valid DXF layer name (no <>/\\\":;?*|=` characters)")
+        names[level] = name
+    if len(set(names.values())) < len(names):
+        raise RecipeError(f"layer_names {pattern!r} gives two gray levels the same DXF layer; "
+                          f"use {{level}} in it")
+    return names
+
+
+def write_dxf(path: str | os.PathLike, gray: np.ndarray, *, pixel: float,
+              layers: dict[int, int] | None = None, include_zero: bool = False,
+              force: bool = False, rules: WriterRules | None = None) -> dict:
+    """Write gray levels as a DXF file, one layer per level, atomically.
+
+    Parameters
+    ----------
+    path : path
+        Output ``.dxf``.
+    gray : (rows, cols) ndarray of unsigned integers
+        The mask as written (row 0 at the top).
+    pixel : float, > 0
+        Pixel size, µm.
+    layers : dict, optional
+        Gray level -> layer number (``{layer}`` in the layer names).
+    include_zero : bool
+        Also write level 0 (no light).
+    force : bool
+        Overwrite an existing file.
+    rules : WriterRules, optional
+        ``layer_names`` (default the gray level) and ``max_vertices`` (default none).
+
+    Returns
+    -------
+    dict
+        ``layers`` (level -> DXF layer name), ``polygons`` (level -> closed polylines),
+        ``units``, ``max_vertices`` and ``split`` (each polygon cut: ``level``, ``vertices``,
+        ``pieces``, ``bbox_um``).
+    """
+    import ezdxf
+
+    gray = np.asarray(gray)
+    if gray.ndim != 2 or gray.dtype.kind != "u":
+        raise TypeError(f"write_dxf takes a 2-D unsigned integer array, not {gray.ndim}-D "
+                        f"{gray.dtype}")
+    rules = rules or WriterRules()
+    table = layer_map(gray, layers=layers, include_zero=include_zero)
+    names = layer_names(table, rules.layer_names)
+    saved = ezdxf.options.write_fixed_meta_data_for_testing
+    try:
+        ezdxf.options.write_fixed_meta_data_for_testing = True  # no dates, no random GUIDs
+        return _write(ezdxf, Path(path), gray, pixel=pixel, table=table, names=names,
+                      limit=rules.limit("dxf"), force=force)
+    finally:
+        ezdxf.options.write_fixed_meta_data_for_testing = saved
+
+
+def _lwpolyline(points: list, *, handle: str, owner: str, layer: str) -> str:
+    """The DXF text of a closed LWPOLYLINE (group codes as ezdxf writes them)."""
+    vertices = "".join(f" 10\n{x!r}\n 20\n{y!r}\n" for x, y in points)
+    return (f"  0\nLWPOLYLINE\n  5\n{handle}\n330\n{owner}\n100\nAcDbEntity\n  8\n{layer}\n"
+            f"100\nAcDbPolyline\n 90\n{len(points)}\n 70\n1\n{vertices}")
+
+
+def _write(ezdxf, path: Path, gray: np.ndarray, *, pixel: float, table: dict, names: dict,
+           limit: int | None, force: bool) -> dict:
+    rows, cols = gray.shape
+    doc = ezdxf.new(DXF_VERSION, units=INSUNITS_MICRONS)
+    doc.header["$MEASUREMENT"] = 1  # metric
+    width, height = cols * pixel, rows * pixel
+    for key, corner in (("$EXTMIN", (0.0, 0.0, 0.0)), ("$EXTMAX", (width, height, 0.0)),
+                        ("$LIMMIN", (0.0, 0.0)), ("$LIMMAX", (width, height))):
+        doc.header[key] = corner
+    owner = doc.modelspace().layout_key
+    counts, split, entities = {}, [], []
+    levels, rects = level_rectangles(gray)
+    for level in table:
+        doc.layers.add(names[level])
+        start, stop = np.searchsorted(levels, [level, level + 1])
+        splits: list = []
+        polygons = level_polygons(rects[start:stop], rows=rows, pixel=pixel,
+                                  max_vertices=limit, simple=True, splits=splits)
+        for polygon in polygons:
+            entities.append(_lwpolyline(polygon.points.tolist(), handle=doc.entitydb.next_handle(),
+                                        owner=owner, layer=names[level]))
+        counts[level] = len(polygons)
+        split += [{"level": level, **s} for s in splits]
+    stream = io.StringIO()
+    doc.write(stream)  # the document (header, tables, layers, objects) as ezdxf writes it
+    text = stream.getvalue()
+    # The polylines go into the (empty) ENTITIES section, their handles reserved above.
+    head, marker, tail = text.partition(ENTITIES)
+    if not marker:
+        raise RuntimeError("ezdxf wrote no ENTITIES section")
+    with atomic_path(path, force=force) as tmp, \
+            open(tmp, "w", encoding=doc.output_encoding, newline="\n") as out:
+        out.write(head + marker)
+        out.writelines(entities)
+        out.write(tail)
+    return {"layers": names, "polygons": counts, "units": "µm ($INSUNITS 13)",
+            "max_vertices": limit, "split": split}
+
+
+def describe_dxf(info: dict) -> dict:
+    """What a sidecar records of a DXF mask (``info`` from :func:`write_dxf`)."""
+    from .gds import describe_split
+
+    return {"layers": {str(k): v for k, v in info["layers"].items()}, "units": info["units"],
+            "entities": "closed LWPOLYLINE, simple (holes cut away along pixel grid lines), "
+                        "none overlapping",
+            "level_0": "not written (no light)",
+            "origin": "lower-left corner of the image, x right, y up, µm",
+            **describe_split(info)}
