@@ -23,7 +23,8 @@ shapes:
 
 def test_bundled_profiles():
     assert known_machines() == ["generic-dmd-1080p", "smartprint-uv-x10",
-                                "template-direct-laser-writer", "template-maskless-aligner"]
+                                "template-contact-aligner", "template-direct-laser-writer",
+                                "template-maskless-aligner", "template-projection-stepper-5x"]
     seed = load_machine("smartprint-uv-x10")
     assert seed.frame == (1920, 1080) and seed.pixel == 0.5 and seed.objective == "x10"
     assert seed.bits == 8 and seed.gray_range == (0, 255) and seed.formats == ("tiff",)

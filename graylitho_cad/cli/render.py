@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 
 def register(commands) -> argparse.ArgumentParser:
@@ -42,6 +43,18 @@ def register(commands) -> argparse.ArgumentParser:
                         help="check the mask against a machine profile before writing (and "
                              "split it into exposure fields if larger than the frame); "
                              "overrides the recipe's machine:")
+    render.add_argument("--halftone", choices=("dots", "diffusion"),
+                        help="write a binary photomask for a mask aligner: each level's exposure "
+                             "becomes the open fraction of its cell (dots) or an error-diffused "
+                             "grid (diffusion); -o .tif (1-bit), .gds or .dxf")
+    render.add_argument("--cell", metavar="LENGTH",
+                        help="halftone dots: side of each cell, on the mask (e.g. 2um)")
+    render.add_argument("--min-feature", metavar="LENGTH",
+                        help="halftone: smallest opening and chrome line the mask shop writes, "
+                             "on the mask (e.g. 0.8um; else the machine profile's)")
+    render.add_argument("--address", metavar="LENGTH",
+                        help="halftone: the mask's writing grid, on the mask (default a quarter "
+                             "of the design pixel times the reduction; else the profile's)")
     render.add_argument("--profile", nargs=2, metavar=("X0,Y0,X1,Y1", "PLOT.png"),
                         help="also plot a cross-section of the design depth (and the predicted "
                              "depth) along the line from (X0, Y0) to (X1, Y1), µm")
@@ -78,6 +91,11 @@ def render_command(args: argparse.Namespace) -> int:
         if is_batch(args.recipe, args.output):
             return render_batch(args, render_command)
         args = argparse.Namespace(**{**vars(args), "recipe": args.recipe[0]})
+    if args.halftone is None and (args.cell or args.min_feature or args.address):
+        raise UsageError("--cell, --min-feature and --address describe a halftone mask; give "
+                         "--halftone dots or --halftone diffusion")
+    if args.halftone is not None:
+        return _halftone_render(args)
     if args.machine or args.profile:
         return _machine_render(args)
     check_outputs(args.output, depth=args.depth, preview=args.preview, predicted=args.predicted,
@@ -259,6 +277,83 @@ def _machine_render(args: argparse.Namespace, recipe=None) -> int:
             print(split)
         if plot:
             print(f"wrote {plot}")
+    return 0
+
+
+def _halftone_render(args: argparse.Namespace) -> int:
+    """A binary halftone photomask for a mask aligner, and its predicted relief."""
+    from ..design.recipe import load_recipe
+    from ..errors import GrayLithoError, UsageError
+    from ..pipeline.halftone_outputs import check_halftone_output, halftone_spec, write_halftone
+    from ..pipeline.located import calibration_located
+    from ..pipeline.machine_outputs import machine_for
+    from ..pipeline.render_recipe import check_outputs, forward_model_for, render
+    from ..units import parse_length
+
+    for flag, given in (("--correct", args.correct), ("--tile", args.tile is not None),
+                        ("--profile", args.profile), ("--predicted", args.predicted),
+                        ("--relief", args.relief or args.predicted_relief),
+                        ("--depth", args.depth), ("--preview", args.preview)):
+        if given:
+            raise UsageError(f"{flag} does not apply to a halftone mask (--halftone): leave it "
+                             f"out, or render the gray mask separately")
+    check_halftone_output(args.output)
+    check_outputs(args.output, force=args.force)
+    lengths = {}
+    for name in ("cell", "min_feature", "address"):
+        value = getattr(args, name)
+        if value is not None:
+            try:
+                lengths[name] = parse_length(value)
+            except GrayLithoError as error:
+                raise UsageError(f"--{name.replace('_', '-')} {value}: {error}") from None
+            if not lengths[name] > 0:
+                raise UsageError(f"--{name.replace('_', '-')} {value} must be > 0")
+    recipe = load_recipe(args.recipe)
+    with calibration_located(recipe):
+        profile = machine_for(recipe, args.machine)
+        if profile is not None:
+            from ..io.mask_file import mask_format
+            from ..machines.preflight import check_limits
+
+            profile.require_complete()
+            check_limits(profile, what=Path(args.output).name, rows=1, cols=1,
+                         pixel=profile.pixel or 1.0, bits=1,
+                         file_format=mask_format(args.output))
+        if recipe.fields:
+            raise UsageError("fields: splits a gray mask into exposure frames; a halftone "
+                             "photomask is one file (leave fields: out)")
+        spec, reduction = halftone_spec(args.halftone, profile=profile, **lengths)
+        rendering = render(recipe, keep=("depth",), workers=args.workers,
+                           scheduler=args.scheduler, cache=not args.no_cache, psf=args.psf,
+                           machine=profile)
+        model = forward_model_for(recipe, rendering.calibration, psf=args.psf, machine=profile)
+        sidecar = write_halftone(rendering, args.output, spec, model=model, reduction=reduction,
+                                 rules=profile.writer_rules() if profile is not None else None,
+                                 machine=profile, force=args.force)
+    for warning in rendering.warnings:
+        print(f"graylitho: warning: {warning}", file=sys.stderr)
+    if model.psf is None:
+        print("graylitho: warning: no point spread known (--psf, psf: in the recipe or the "
+              "machine profile): the halftone mask's relief is predicted without the aligner's "
+              "blur, which is what averages its openings", file=sys.stderr)
+    if not args.quiet:
+        image, ht, pred = sidecar["image"], sidecar["halftone"], sidecar["prediction"]
+        size = f"cell {ht['cell_um']:g} µm" if "cell_um" in ht else \
+            f"element {ht['element_um']:g} µm"
+        print(f"wrote {args.output}: binary {args.halftone} halftone, {image['cols']} x "
+              f"{image['rows']} px at {image['pixel_um']:g} µm on the mask ({size}, min "
+              f"feature {ht['min_feature_um']:g} µm, reduction {ht['reduction']:g}), open "
+              f"{100 * ht['open_fraction']:.3g} %, {ht['clipped_cells']} cells clipped to the "
+              f"min feature")
+        a, b = pred["halftone_vs_design"], pred["gray_mask_vs_design"]
+        c = pred["halftone_vs_gray_mask"]
+        print(f"predicted depth error: halftone RMS {a['rms_um']:.3g} µm (max "
+              f"{a['max_abs_um']:.3g}), 8-bit mask RMS {b['rms_um']:.3g} µm, halftone vs 8-bit "
+              f"RMS {c['rms_um']:.3g} µm (one level {pred['one_level_um']:.3g} µm)")
+        split = split_line(sidecar)
+        if split:
+            print(split)
     return 0
 
 

@@ -55,6 +55,22 @@ def write_tiff(path: str | os.PathLike, image: np.ndarray, *, pixel: float,
     return Path(path)
 
 
+def write_bilevel_tiff(path: str | os.PathLike, binary: np.ndarray, *, pixel: float,
+                      force: bool = False) -> Path:
+    """Write a binary mask as a 1-bit TIFF (BitsPerSample 1, min-is-black: 1 is white, open),
+    uncompressed, with the pixel size in its resolution tags, atomically."""
+    import tifffile
+
+    binary = np.ascontiguousarray(binary)
+    if binary.ndim != 2 or binary.dtype != bool:
+        raise TypeError(f"write_bilevel_tiff takes a 2-D bool array, not {binary.ndim}-D "
+                        f"{binary.dtype}")
+    with atomic_path(path, force=force) as tmp:
+        tifffile.imwrite(tmp, binary, photometric="minisblack", compression=None,
+                         metadata=None, **_resolution(pixel))
+    return Path(path)
+
+
 def write_tiled_tiff(path: str | os.PathLike, tiles, *, shape: tuple[int, int], dtype,
                      tile: int, pixel: float, force: bool = False) -> Path:
     """Write a tiled BigTIFF from an iterable of tiles in row-major order, atomically.

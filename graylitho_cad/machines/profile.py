@@ -24,7 +24,9 @@ level; ``response`` [[gray, relative exposure], ...] (see
 ``mirror`` (none, x, y: how the optics flip the image); ``irradiance`` (mW/cm² at full gray) and
 ``time`` (s); ``psf`` (see :func:`~graylitho_cad.exposure.psf.parse_psf`); the rules of the
 vector files the machine reads (:meth:`MachineProfile.writer_rules`): ``max_vertices`` per
-polygon, ``layer_names`` (the DXF layer of each level, a pattern with ``{level}``).
+polygon, ``layer_names`` (the DXF layer of each level, a pattern with ``{level}``); for a mask
+aligner, ``reduction`` (1 for contact and proximity printing, 5 for a 5x stepper) and the mask
+shop's ``min_feature`` and ``address`` (µm on the mask) that a halftone mask respects.
 """
 
 from __future__ import annotations
@@ -44,12 +46,13 @@ BUNDLED_DIR = Path(__file__).resolve().parent / "profiles"
 TEXT_KEYS = ("name", "description", "kind", "objective", "notes", "template")
 #: Keys whose value is ``{value, source}``.
 VALUE_KEYS = ("frame", "bits", "gray_range", "response", "formats", "mirror", "irradiance",
-              "time", "psf", "max_vertices", "layer_names")
+              "time", "psf", "max_vertices", "layer_names", "reduction", "min_feature",
+              "address")
 #: Keys whose value maps names to ``{value, source}`` entries.
 MAPPING_KEYS = ("objectives",)
 #: The keys of a ``{value, source}`` entry.
 ENTRY_KEYS = ("value", "source")
-KINDS = ("dmd", "laser-writer")
+KINDS = ("dmd", "laser-writer", "mask-aligner")
 #: Largest side of a frame, pixels (each exposure field is written at the full frame).
 MAX_FRAME_SIDE = 1_000_000
 FORMATS = ("tiff", "png", "bmp", "gds", "dxf")
@@ -165,6 +168,11 @@ class MachineProfile:
 
         return WriterRules(max_vertices=self.values.get("max_vertices"),
                            layer_names=self.values.get("layer_names", "{level}"))
+
+    @property
+    def reduction(self) -> float:
+        """How many times larger the mask is than its image on the wafer (1 unless stated)."""
+        return float(self.values.get("reduction", 1.0))
 
     # ------------------------------------------------------------------------- use
     def label(self, key: str | None = None) -> str:
@@ -353,8 +361,13 @@ def profile_from_dict(data: dict, *, source: str = "machine profile") -> Machine
             if value not in MIRRORS:
                 raise MachineError(f"{where}: {value!r} must be {', '.join(MIRRORS[:-1])} or "
                                    f"{MIRRORS[-1]}")
-        elif key in ("irradiance", "time"):
+        elif key in ("irradiance", "time", "min_feature", "address"):
             value = _positive(value, where)
+        elif key == "reduction":
+            value = _positive(value, where)
+            if value < 1:
+                raise MachineError(f"{where}: {value!r} must be >= 1 (the mask is that many "
+                                   f"times the image on the wafer)")
         elif key == "max_vertices":
             if not isinstance(value, int) or isinstance(value, bool) or value < MIN_VERTICES:
                 raise MachineError(f"{where}: {value!r} must be a whole number of vertices "

@@ -23,7 +23,8 @@ DESCRIPTIONS = {
     "name": "Name of the machine (default: the file's stem).",
     "description": "One line on the machine, shown by graylitho machines.",
     "kind": "dmd: a micromirror array projects whole frames; laser-writer: a focused spot or "
-            "image frames written over the stage.",
+            "image frames written over the stage; mask-aligner: a chrome photomask printed by "
+            "contact, proximity or projection (binary: gray levels become halftone openings).",
     "objective": "The objective in use, one of objectives (default: the only one, when there "
                  "is one); it sets the pixel size.",
     "notes": "Free text kept with the profile.",
@@ -46,6 +47,14 @@ DESCRIPTIONS = {
     "max_vertices": "Vertices per polygon the machine's software reads in GDSII and DXF files "
                     "(default: GDSII's 8190, never more in GDSII; DXF unbounded); longer "
                     "polygons are fractured along pixel grid lines and listed in the sidecar.",
+    "reduction": "How many times the photomask is larger than its image on the wafer: 1 for "
+                 "contact and proximity aligners, 5 for a 5x projection stepper (default 1); a "
+                 "halftone mask is written at that scale.",
+    "min_feature": "Smallest opening and smallest chrome line the mask shop writes, on the "
+                   "mask; a halftone mask respects it (what cannot be written is clipped and "
+                   "counted). --min-feature overrides it.",
+    "address": "The mask shop's address unit (writing grid), on the mask; the halftone mask's "
+               "grid (default a quarter of the design pixel). --address overrides it.",
     "layer_names": "DXF layer name of each gray level, a pattern with {level} (the gray value) "
                    "and {layer} (its GDSII layer), e.g. \"GRAY_{level:03d}\" (default "
                    "\"{level}\").",
@@ -92,6 +101,9 @@ def _value_types() -> dict[str, tuple[str, str, str, dict]]:
         "mirror": (" | ".join(MIRRORS), "", "", {"enum": list(MIRRORS)}),
         "irradiance": ("number", "mW/cm²", "> 0", _POSITIVE),
         "time": ("number", "s", "> 0", _POSITIVE),
+        "reduction": ("number", "", ">= 1", {"type": "number", "minimum": 1}),
+        "min_feature": ("length", "µm", "> 0", _PIXEL),
+        "address": ("length", "µm", "> 0", _PIXEL),
         "max_vertices": ("integer", "", f">= {MIN_VERTICES}",
                          {"type": "integer", "minimum": MIN_VERTICES}),
         "layer_names": ("text", "", "uses only {level} and {layer}",
