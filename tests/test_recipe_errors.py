@@ -110,7 +110,7 @@ def test_unknown_output_format(tmp_path, capsys):
     recipe = tmp_path / "r.yaml"
     recipe.write_text(HEAD + "  - {type: cube, at: [50, 25], size: 5}\n")
     assert main(["render", str(recipe), "-o", str(tmp_path / "m.jpg")]) == 2
-    assert "unknown mask format '.jpg' (use .tif, .png, .bmp, .gds or .dxf)" in \
+    assert "unknown mask format '.jpg' (use .tif, .png, .bmp, .gds, .oas or .dxf)" in \
         capsys.readouterr().err
 
 

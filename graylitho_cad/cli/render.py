@@ -14,13 +14,13 @@ from pathlib import Path
 def register(commands) -> argparse.ArgumentParser:
     render = commands.add_parser("render", help="render a YAML recipe to a mask",
                                  description="Render a YAML recipe to a mask (TIFF by default; "
-                                             ".png, .bmp, .gds or .dxf by suffix) and a sidecar "
-                                             "JSON.")
+                                             ".png, .bmp, .gds, .oas or .dxf by suffix) and a "
+                                             "sidecar JSON.")
     render.add_argument("recipe", nargs="+",
                         help="recipe YAML file; several render in one process into the folder -o")
     render.add_argument("-o", "--output", required=True,
-                        help="mask file (.tif, .png, .bmp, .gds, .dxf), or with several recipes a "
-                             "folder (FOLDER/STEM.tif each)")
+                        help="mask file (.tif, .png, .bmp, .gds, .oas, .dxf), or with several "
+                             "recipes a folder (FOLDER/STEM.tif each)")
     render.add_argument("--depth", metavar="DEPTH.tif",
                         help="also write the depth map, float32 µm")
     render.add_argument("--preview", metavar="PREVIEW.png",
@@ -43,6 +43,10 @@ def register(commands) -> argparse.ArgumentParser:
                         help="check the mask against a machine profile before writing (and "
                              "split it into exposure fields if larger than the frame); "
                              "overrides the recipe's machine:")
+    render.add_argument("--hierarchy", action="store_true",
+                        help="GDSII/OASIS: one cell per distinct unit of arrays, placed by "
+                             "AREF/SREF, without rasterizing the canvas (automatic for "
+                             "canvases too large to render in memory)")
     render.add_argument("--halftone", choices=("dots", "diffusion"),
                         help="write a binary photomask for a mask aligner: each level's exposure "
                              "becomes the open fraction of its cell (dots) or an error-diffused "
@@ -96,6 +100,15 @@ def render_command(args: argparse.Namespace) -> int:
                          "--halftone dots or --halftone diffusion")
     if args.halftone is not None:
         return _halftone_render(args)
+    if Path(args.output).suffix.lower() in (".gds", ".oas") and not args.profile:
+        from ..pipeline.render_recipe import streams
+
+        recipe = load_recipe(args.recipe)
+        if args.hierarchy or streams(recipe, args.tile):
+            with calibration_located(recipe):
+                return _hierarchical_render(args, recipe)
+    elif args.hierarchy:
+        raise UsageError("--hierarchy writes GDSII or OASIS: give -o MASK.gds or MASK.oas")
     if args.machine or args.profile:
         return _machine_render(args)
     check_outputs(args.output, depth=args.depth, preview=args.preview, predicted=args.predicted,
@@ -170,7 +183,7 @@ def _render(args: argparse.Namespace, recipe, reliefs: list) -> int:
 
 def split_line(sidecar: dict) -> str | None:
     """One line on the polygons a GDSII or DXF writer fractured (None if it split none)."""
-    for fmt in ("gds", "dxf"):
+    for fmt in ("gds", "oasis", "dxf"):
         split = (sidecar.get(fmt) or {}).get("split")
         if split and split["polygons"]:
             return (f"split {split['polygons']} polygon{'s' * (split['polygons'] > 1)} into "
@@ -277,6 +290,51 @@ def _machine_render(args: argparse.Namespace, recipe=None) -> int:
             print(split)
         if plot:
             print(f"wrote {plot}")
+    return 0
+
+
+def _hierarchical_render(args: argparse.Namespace, recipe) -> int:
+    """A GDSII or OASIS mask of cells placed by AREF/SREF, without rasterizing the canvas."""
+    from ..errors import UsageError
+    from ..pipeline.hierarchy import why_flat, write_cells
+    from ..pipeline.machine_outputs import machine_for
+    from ..pipeline.render_recipe import check_outputs, prepare, streams
+
+    for flag, given in (("--correct", args.correct), ("--tile", args.tile is not None),
+                        ("--predicted", args.predicted),
+                        ("--relief", args.relief or args.predicted_relief),
+                        ("--depth", args.depth), ("--preview", args.preview)):
+        if given:
+            raise UsageError(f"{flag} needs the whole raster; a hierarchical GDSII/OASIS mask is "
+                             f"written cell by cell (leave {flag} out)")
+    check_outputs(args.output, force=args.force)
+    profile = machine_for(recipe, args.machine)
+    if profile is not None:
+        profile.require_complete()
+    prepared = prepare(recipe, cache=not args.no_cache, psf=args.psf, machine=profile)
+    reason = why_flat(prepared)
+    if reason is not None:
+        big = streams(recipe, None)
+        raise UsageError(f"{Path(args.output).name}: cannot be written as cells: {reason}"
+                         + ("; and the canvas is too large to render flat in memory (use a .tif "
+                            "mask)" if big else "; leave --hierarchy out to write it flat"))
+    sidecar = write_cells(prepared, args.output,
+                          rules=profile.writer_rules() if profile is not None else None,
+                          force=args.force)
+    for warning in sidecar["warnings"]:
+        print(f"graylitho: warning: {warning}", file=sys.stderr)
+    if not args.quiet:
+        key = "oasis" if "oasis" in sidecar else "gds"
+        info = sidecar[key]
+        hierarchy = info["hierarchy"]
+        size = Path(args.output).stat().st_size
+        print(f"wrote {args.output}: {len(hierarchy['cells'])} cells for "
+              f"{hierarchy['instances']} instances ({info['polygons']} polygons, "
+              f"{size / 1e3:.1f} kB) in {info['write_seconds']:.2f} s")
+        print(prediction_line(sidecar.get("prediction")))
+        split = split_line(sidecar)
+        if split:
+            print(split)
     return 0
 
 

@@ -214,7 +214,7 @@ def write_gds(path: str | os.PathLike, gray: np.ndarray, *, pixel: float,
     Parameters
     ----------
     path : path
-        Output ``.gds``.
+        Output ``.gds`` (or ``.oas``: OASIS, the same cell and polygons).
     gray : (rows, cols) ndarray of unsigned integers
         The mask as written (row 0 at the top).
     pixel : float, > 0
@@ -262,7 +262,10 @@ def write_gds(path: str | os.PathLike, gray: np.ndarray, *, pixel: float,
         counts[level] = len(polygons)
         split += [{"level": level, **s} for s in splits]
     with atomic_path(path, force=force) as tmp:
-        library.write_gds(tmp, max_points=GDS_MAX_VERTICES, timestamp=TIMESTAMP)
+        if path.suffix.lower() == ".oas":  # OASIS: the same cells and polygons
+            library.write_oas(tmp)
+        else:
+            library.write_gds(tmp, max_points=GDS_MAX_VERTICES, timestamp=TIMESTAMP)
     return {"cell": cell.name, "layers": table, "polygons": counts, "datatype": 0,
             "database_unit_m": DATABASE_UNIT, "user_unit_m": USER_UNIT,
             "max_vertices": limit, "split": split}

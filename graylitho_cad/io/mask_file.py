@@ -12,18 +12,18 @@ from .atomic import atomic_path
 from .tiff import write_tiff
 
 SUFFIXES = {".tif": "tiff", ".tiff": "tiff", ".png": "png", ".bmp": "bmp", ".gds": "gds",
-            ".dxf": "dxf"}
+            ".oas": "oas", ".dxf": "dxf"}
 #: The formats written as polygons, one layer per gray level.
-VECTOR_FORMATS = ("gds", "dxf")
+VECTOR_FORMATS = ("gds", "oas", "dxf")
 
 
 def mask_format(path: str | os.PathLike) -> str:
-    """``tiff``, ``png``, ``bmp``, ``gds`` or ``dxf`` from the file name; anything else is an
-    error."""
+    """``tiff``, ``png``, ``bmp``, ``gds``, ``oas`` or ``dxf`` from the file name; anything else
+    is an error."""
     suffix = Path(path).suffix.lower()
     if suffix not in SUFFIXES:
         raise RecipeError(f"{path}: unknown mask format {suffix or '(no suffix)'!r} "
-                          f"(use .tif, .png, .bmp, .gds or .dxf)")
+                          f"(use .tif, .png, .bmp, .gds, .oas or .dxf)")
     return SUFFIXES[suffix]
 
 
@@ -41,7 +41,7 @@ def write_mask(path: str | os.PathLike, gray: np.ndarray, *, pixel: float,
     if kind == "tiff":
         write_tiff(path, gray, pixel=pixel, force=force)
         return out
-    if kind == "gds":
+    if kind in ("gds", "oas"):
         from .gds import write_gds
 
         out["vector"] = write_gds(path, gray, pixel=pixel, force=force, name=name, rules=rules)
@@ -69,10 +69,11 @@ def describe_vector(written: dict, gray: np.ndarray) -> dict:
     info = written.get("vector")
     if info is None:
         return {}
-    if written["format"] == "gds":
+    if written["format"] in ("gds", "oas"):
         from .gds import describe_layers, describe_split
 
-        return {"gds": {**describe_layers(gray), **describe_split(info)}}
+        key = "gds" if written["format"] == "gds" else "oasis"
+        return {key: {**describe_layers(gray), **describe_split(info)}}
     from .dxf import describe_dxf
 
     return {"dxf": describe_dxf(info)}

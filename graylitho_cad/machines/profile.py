@@ -55,7 +55,7 @@ ENTRY_KEYS = ("value", "source")
 KINDS = ("dmd", "laser-writer", "mask-aligner")
 #: Largest side of a frame, pixels (each exposure field is written at the full frame).
 MAX_FRAME_SIDE = 1_000_000
-FORMATS = ("tiff", "png", "bmp", "gds", "dxf")
+FORMATS = ("tiff", "png", "bmp", "gds", "oas", "dxf")
 #: Fewest vertices a polygon limit may allow (a rectangle has 4).
 MIN_VERTICES = 4
 MIRRORS = ("none", "x", "y")
