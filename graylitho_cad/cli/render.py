@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 from pathlib import Path
 
 
@@ -98,6 +99,8 @@ def render_command(args: argparse.Namespace) -> int:
     if args.halftone is None and (args.cell or args.min_feature or args.address):
         raise UsageError("--cell, --min-feature and --address describe a halftone mask; give "
                          "--halftone dots or --halftone diffusion")
+    if _is_wafer(args.recipe):
+        return _wafer_render(args)
     if args.halftone is not None:
         return _halftone_render(args)
     if Path(args.output).suffix.lower() in (".gds", ".oas") and not args.profile:
@@ -293,6 +296,61 @@ def _machine_render(args: argparse.Namespace, recipe=None) -> int:
     return 0
 
 
+def _is_wafer(path) -> bool:
+    """Whether ``path`` is a wafer file (a YAML mapping with a ``wafer`` key)."""
+    from ..design.recipe import parse_yaml_mapping, read_text
+    from ..design.wafer import is_wafer_file
+
+    text = read_text(path)
+    if "wafer" not in text:
+        return False
+    return is_wafer_file(parse_yaml_mapping(text, source=str(path), what="a recipe is a "
+                                                                        "mapping"))
+
+
+def _wafer_render(args: argparse.Namespace) -> int:
+    """A wafer: the die recipe placed on every site, as GDSII or OASIS and a wafer map."""
+    from ..design.recipe import parse_yaml_mapping, read_text
+    from ..design.wafer import parse_wafer
+    from ..errors import UsageError
+    from ..pipeline.machine_outputs import machine_for
+    from ..pipeline.render_recipe import check_outputs
+    from ..pipeline.wafer import write_wafer
+
+    if Path(args.output).suffix.lower() not in (".gds", ".oas"):
+        raise UsageError(f"{args.recipe}: a wafer is written as GDSII or OASIS (-o WAFER.gds or "
+                         f"WAFER.oas), not {Path(args.output).suffix or '(no suffix)'}")
+    for flag, given in (("--correct", args.correct), ("--tile", args.tile is not None),
+                        ("--predicted", args.predicted), ("--depth", args.depth),
+                        ("--halftone", args.halftone), ("--profile", args.profile),
+                        ("--relief", args.relief or args.predicted_relief)):
+        if given:
+            raise UsageError(f"{flag} does not apply to a wafer; render the die's recipe "
+                             f"for it")
+    wafer = parse_wafer(parse_yaml_mapping(read_text(args.recipe), source=str(args.recipe),
+                                           what="a wafer file is a mapping"),
+                        source=args.recipe)
+    check_outputs(args.output, preview=args.preview, force=args.force)
+    profile = machine_for(argparse.Namespace(machine=None), args.machine)
+    if profile is not None:
+        profile.require_complete()
+    start = time.perf_counter()
+    sidecar = write_wafer(wafer, args.output, preview=args.preview,
+                          rules=profile.writer_rules() if profile is not None else None,
+                          force=args.force, cache=not args.no_cache)
+    seconds = time.perf_counter() - start
+    for warning in sidecar["warnings"]:
+        print(f"graylitho: warning: {warning}", file=sys.stderr)
+    if not args.quiet:
+        size = Path(args.output).stat().st_size
+        print(f"wrote {args.output}: {sidecar['sites']['count']} dies of "
+              f"{wafer.die.name} on a {wafer.diameter / 1000:g} mm wafer "
+              f"({sidecar['die']['written']}; {size / 1e3:.1f} kB) in {seconds:.2f} s")
+        if args.preview:
+            print(f"wrote {args.preview} (wafer map)")
+    return 0
+
+
 def _hierarchical_render(args: argparse.Namespace, recipe) -> int:
     """A GDSII or OASIS mask of cells placed by AREF/SREF, without rasterizing the canvas."""
     from ..errors import UsageError
@@ -318,9 +376,11 @@ def _hierarchical_render(args: argparse.Namespace, recipe) -> int:
         raise UsageError(f"{Path(args.output).name}: cannot be written as cells: {reason}"
                          + ("; and the canvas is too large to render flat in memory (use a .tif "
                             "mask)" if big else "; leave --hierarchy out to write it flat"))
+    start = time.perf_counter()
     sidecar = write_cells(prepared, args.output,
                           rules=profile.writer_rules() if profile is not None else None,
                           force=args.force)
+    seconds = time.perf_counter() - start
     for warning in sidecar["warnings"]:
         print(f"graylitho: warning: {warning}", file=sys.stderr)
     if not args.quiet:
@@ -330,7 +390,7 @@ def _hierarchical_render(args: argparse.Namespace, recipe) -> int:
         size = Path(args.output).stat().st_size
         print(f"wrote {args.output}: {len(hierarchy['cells'])} cells for "
               f"{hierarchy['instances']} instances ({info['polygons']} polygons, "
-              f"{size / 1e3:.1f} kB) in {info['write_seconds']:.2f} s")
+              f"{size / 1e3:.1f} kB) in {seconds:.2f} s")
         print(prediction_line(sidecar.get("prediction")))
         split = split_line(sidecar)
         if split:

@@ -156,7 +156,21 @@ def reference_page() -> str:
               table(calibration.chip_keys()),
               "\nThe manifest CSV, one row per square:\n\n",
               table(calibration.manifest_keys(), columns=("key", "unit", "meaning"))]
-    return "".join(parts) + machine_section()
+    return "".join(parts) + machine_section() + wafer_section()
+
+
+def wafer_section() -> str:
+    """The wafer-file part of the reference page."""
+    from ..design.wafer import wafer_keys
+
+    return "".join([
+        "\n## Wafer files (`graylitho render WAFER.yaml -o WAFER.gds|.oas`)\n\n"
+        "A YAML mapping with `wafer:` (and an optional `version: 1`): the die's recipe placed "
+        "on every site whose die lies wholly within `diameter / 2 - exclusion` of the wafer's "
+        "centre (the origin, µm), one AREF per row of sites; the sidecar lists each site "
+        "(`row` from the top, `col` from the left, `x`, `y` of the die's centre) and "
+        "`--preview` writes a wafer map.\n\n",
+        table(wafer_keys())])
 
 
 def machine_section() -> str:

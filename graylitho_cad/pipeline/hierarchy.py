@@ -163,26 +163,14 @@ def pad_to_lattice(cells: list[Unit], background: int, rows: int, cols: int) -> 
             unit.gray = old
 
 
-def write_hierarchical(path: str | os.PathLike, prepared, *, rules=None, force: bool = False,
-                       name: str | None = None) -> dict:
-    """Write ``prepared`` (a recipe that :func:`why_flat` accepts) as a hierarchical GDSII
-    (``.gds``) or OASIS (``.oas``) file, atomically; returns what was written (cells, their
-    instances and placements, polygons, split polygons, the levels, timings)."""
+def build_cells(library, prepared, *, name: str, rules=None) -> tuple:
+    """Add ``prepared`` (a recipe that :func:`why_flat` accepts) to a gdstk ``library`` as a cell
+    ``name`` of cells placed by AREF/SREF; returns the cell and what was written (cells, their
+    instances and placements, polygons, split polygons, the layers, warnings)."""
     import gdstk
 
-    from ..io.atomic import atomic_path
-    from ..io.gds import (
-        DATABASE_UNIT,
-        GDS_MAX_VERTICES,
-        TIMESTAMP,
-        USER_UNIT,
-        WriterRules,
-        layer_map,
-        level_polygons,
-        level_rectangles,
-    )
+    from ..io.gds import WriterRules, fracture, layer_map, level_polygons, level_rectangles
 
-    start = time.perf_counter()
     recipe = prepared.recipe
     pixel = recipe.canvas.pixel
     rows, cols = recipe.canvas.shape
@@ -193,14 +181,12 @@ def write_hierarchical(path: str | os.PathLike, prepared, *, rules=None, force: 
     pad_to_lattice(cells, background, rows, cols)
     levels_present = sorted({int(v) for u in cells for v in np.unique(u.gray)} | {background})
     table = layer_map(np.array([levels_present], dtype=np.uint16))
-    stem = Path(name or path).stem
-    library = gdstk.Library("graylitho-cad", unit=USER_UNIT, precision=DATABASE_UNIT)
-    top = library.new_cell(_safe(stem) or "MASK")
+    top = library.new_cell(name)
     split: list = []
     described = []
     polygons_total = 0
     for index, unit in enumerate(cells):
-        cell = library.new_cell(f"{_safe(stem)[:24] or 'MASK'}_U{index}")
+        cell = library.new_cell(f"{name[:24]}_U{index}")
         lv, rects = level_rectangles(unit.gray)
         for level, layer in table.items():
             a, b = np.searchsorted(lv, [level, level + 1])
@@ -230,8 +216,6 @@ def write_hierarchical(path: str | os.PathLike, prepared, *, rules=None, force: 
         holes = [gdstk.rectangle((x, y), (x + u.gray.shape[1], y + u.gray.shape[0]))
                  for u in cells for x, y in u.corners.tolist()]
         around = gdstk.boolean(canvas, holes, "not", precision=1e-3, layer=table[background])
-        from ..io.gds import fracture
-
         for polygon in around:
             pieces = fracture(polygon, max_vertices=limit, simple=rules.simple)
             if len(pieces) > 1:
@@ -243,15 +227,45 @@ def write_hierarchical(path: str | os.PathLike, prepared, *, rules=None, force: 
                 piece.scale(pixel)
                 top.add(piece)
                 polygons_total += 1
+    return top, {"cell": top.name, "layers": table, "background_level": background,
+                 "units": described, "instances": int(sum(len(u.corners) for u in cells)),
+                 "polygons": polygons_total, "max_vertices": limit, "split": split,
+                 "warnings": warnings}
+
+
+def save_library(library, path: Path, tmp) -> None:
+    """Write a gdstk library as OASIS (``path`` ending in ``.oas``) or GDSII into ``tmp``."""
+    from ..io.gds import GDS_MAX_VERTICES, TIMESTAMP
+
+    if Path(path).suffix.lower() == ".oas":
+        library.write_oas(tmp)
+    else:
+        library.write_gds(tmp, max_points=GDS_MAX_VERTICES, timestamp=TIMESTAMP)
+
+
+def new_library():
+    import gdstk
+
+    from ..io.gds import DATABASE_UNIT, USER_UNIT
+
+    return gdstk.Library("graylitho-cad", unit=USER_UNIT, precision=DATABASE_UNIT)
+
+
+def write_hierarchical(path: str | os.PathLike, prepared, *, rules=None, force: bool = False,
+                       name: str | None = None) -> dict:
+    """Write ``prepared`` (a recipe that :func:`why_flat` accepts) as a hierarchical GDSII
+    (``.gds``) or OASIS (``.oas``) file, atomically; returns what :func:`build_cells` did, and
+    the seconds it took."""
+    from ..io.atomic import atomic_path
+    from ..io.gds import DATABASE_UNIT, USER_UNIT
+
+    start = time.perf_counter()
+    library = new_library()
+    _, info = build_cells(library, prepared, name=_safe(Path(name or path).stem) or "MASK",
+                          rules=rules)
     with atomic_path(Path(path), force=force) as tmp:
-        if Path(path).suffix.lower() == ".oas":
-            library.write_oas(tmp)
-        else:
-            library.write_gds(tmp, max_points=GDS_MAX_VERTICES, timestamp=TIMESTAMP)
-    return {"cell": top.name, "layers": table, "background_level": background,
-            "units": described, "instances": int(sum(len(u.corners) for u in cells)),
-            "polygons": polygons_total, "max_vertices": limit, "split": split,
-            "warnings": warnings, "seconds": round(time.perf_counter() - start, 3),
+        save_library(library, Path(path), tmp)
+    return {**info, "seconds": round(time.perf_counter() - start, 3),
             "database_unit_m": DATABASE_UNIT, "user_unit_m": USER_UNIT}
 
 
@@ -330,7 +344,6 @@ def write_cells(prepared, mask, *, rules=None, force: bool = False) -> dict:
             "polygons": info["polygons"], "max_vertices": info["max_vertices"],
             "split": {"polygons": len(split), "pieces": sum(s["pieces"] for s in split),
                       "along": "pixel grid lines", "each": split},
-            "write_seconds": info["seconds"],
             "origin": "lower-left corner of the image, x right, y up, µm"}
         write_sidecar(out.part(sidecar_path(mask)), payload, force=True)
     return payload
