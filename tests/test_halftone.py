@@ -181,17 +181,17 @@ def test_a_5x_stepper_reticle_is_the_wafer_pattern_five_times_larger(tmp_path):
 @pytest.mark.parametrize("options, message", [
     (["-o", "m.tif", "--cell", "2um"], "--cell, --min-feature and --address describe a halftone "
                                        "mask; give --halftone dots"),
-    (["-o", "m.tif", "--halftone", "dots", "--min-feature", "1um"], "--halftone dots needs "
-                                                                    "--cell"),
-    (["-o", "m.tif", "--halftone", "dots", "--cell", "2um"], "--halftone needs --min-feature"),
+    (["-o", "m.tif", "--halftone", "dots", "--min-feature", "1um"], "halftone dots need "
+                                                                    "cell="),
+    (["-o", "m.tif", "--halftone", "dots", "--cell", "2um"], "a halftone needs min_feature"),
     (["-o", "m.png", "--halftone", "diffusion", "--min-feature", "1um"],
      "a halftone mask is written as .tif (1-bit), .gds or .dxf, not .png"),
     (["-o", "m.tif", "--halftone", "dots", "--cell", "0.7um", "--min-feature", "0.2um"],
-     "--cell 0.7 µm must be a whole number of design pixels (0.5 µm)"),
+     "cell=0.7 µm must be a whole number of design pixels (0.5 µm)"),
     (["-o", "m.tif", "--halftone", "dots", "--cell", "2um", "--min-feature", "0.2um",
-      "--address", "0.3um"], "--address 0.3 µm must divide the design pixel 0.5 µm"),
+      "--address", "0.3um"], "address=0.3 µm must divide the design pixel 0.5 µm"),
     (["-o", "m.tif", "--halftone", "dots", "--cell", "2um", "--min-feature", "0.2um",
-      "--correct"], "--correct does not apply to a halftone mask"),
+      "--depth", "d.tif"], "--depth does not apply to a halftone mask"),
     (["-o", "m.tif", "--halftone", "dots", "--cell", "2um", "--min-feature", "fast"],
      "--min-feature fast: "),
     (["-o", "m.tif", "--halftone", "dots", "--cell", "2um", "--machine",
@@ -205,3 +205,22 @@ def test_bad_halftone_requests_are_one_sentence(tmp_path, capsys, options, messa
     err = capsys.readouterr().err
     assert message in err and "Traceback" not in err
     assert not list(tmp_path.glob("m.*"))
+
+
+def test_correct_chooses_the_fill_factors_for_the_blurred_relief(tmp_path):
+    options = ["--halftone", "diffusion", "--min-feature", "0.5um", "--psf", PSF]
+    assert run(tmp_path, "plain.tif", *options) == 0
+    assert run(tmp_path, "corrected.tif", *options, "--correct") == 0
+    design = None
+    errors = {}
+    for name in ("plain", "corrected"):
+        binary = tifffile.imread(tmp_path / f"{name}.tif")
+        fill = binary.reshape(80, 4, 120, 4).mean(axis=(1, 3))
+        if design is None:
+            assert run(tmp_path, "d.tif", "--depth", str(tmp_path / "depth.tif")) == 0
+            design = tifffile.imread(tmp_path / "depth.tif")
+        errors[name] = float(np.sqrt(np.mean((relief(fill) - design) ** 2)))
+    print(f"\nhalftone relief RMS against the design: {errors}")
+    assert errors["corrected"] < 0.98 * errors["plain"]  # light cannot go below 0 at steps
+    side = json.loads((tmp_path / "corrected.json").read_text())
+    assert "proximity-corrected" in side["halftone"]["source_levels"]

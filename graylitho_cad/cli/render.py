@@ -408,7 +408,7 @@ def _halftone_render(args: argparse.Namespace) -> int:
     from ..pipeline.render_recipe import check_outputs, forward_model_for, render
     from ..units import parse_length
 
-    for flag, given in (("--correct", args.correct), ("--tile", args.tile is not None),
+    for flag, given in (("--tile", args.tile is not None),
                         ("--profile", args.profile), ("--predicted", args.predicted),
                         ("--relief", args.relief or args.predicted_relief),
                         ("--depth", args.depth), ("--preview", args.preview)):
@@ -442,9 +442,10 @@ def _halftone_render(args: argparse.Namespace) -> int:
             raise UsageError("fields: splits a gray mask into exposure frames; a halftone "
                              "photomask is one file (leave fields: out)")
         spec, reduction = halftone_spec(args.halftone, profile=profile, **lengths)
+        # --correct: the levels are chosen for the blurred relief, then become fill factors.
         rendering = render(recipe, keep=("depth",), workers=args.workers,
                            scheduler=args.scheduler, cache=not args.no_cache, psf=args.psf,
-                           machine=profile)
+                           machine=profile, correct=True if args.correct else None)
         model = forward_model_for(recipe, rendering.calibration, psf=args.psf, machine=profile)
         sidecar = write_halftone(rendering, args.output, spec, model=model, reduction=reduction,
                                  rules=profile.writer_rules() if profile is not None else None,

@@ -59,24 +59,24 @@ class HalftoneSpec:
 
     def __post_init__(self):
         if self.method not in METHODS:
-            raise RecipeError(f"--halftone {self.method!r} must be {' or '.join(METHODS)}")
+            raise RecipeError(f"halftone method={self.method!r} must be {' or '.join(METHODS)}")
         if not self.min_feature > 0:
-            raise RecipeError(f"--min-feature {self.min_feature:g} µm must be > 0")
+            raise RecipeError(f"min_feature={self.min_feature:g} µm must be > 0")
         if self.method == "dots" and self.cell is None:
-            raise RecipeError("--halftone dots needs --cell (the side of each dot's cell, e.g. "
+            raise RecipeError("halftone dots need cell= (the side of each dot's cell, e.g. "
                               "2um)")
         if self.cell is not None and not self.cell > 0:
-            raise RecipeError(f"--cell {self.cell:g} µm must be > 0")
+            raise RecipeError(f"cell={self.cell:g} µm must be > 0")
 
     def grid(self, pixel: float) -> tuple[float, int, int, int]:
         """(address µm, address units per design pixel, per cell or element, per minimum
         feature) on a design grid of ``pixel`` µm, each checked."""
         address = self.address or pixel / 4
-        per_pixel = _whole(pixel, address, f"--address {address:g} µm must divide the design "
+        per_pixel = _whole(pixel, address, f"address={address:g} µm must divide the design "
                                            f"pixel {pixel:g} µm a whole number of times")
         feature = max(1, math.ceil(self.min_feature / address - TOLERANCE))
         if self.method == "dots":
-            pixels = _whole(self.cell, pixel, f"--cell {self.cell:g} µm must be a whole number "
+            pixels = _whole(self.cell, pixel, f"cell={self.cell:g} µm must be a whole number "
                                               f"of design pixels ({pixel:g} µm)")
             per_cell = pixels * per_pixel  # below 2 features a cell is closed or open
         else:
@@ -176,7 +176,7 @@ def halftone(exposure: np.ndarray, *, pixel: float, spec: HalftoneSpec) -> Halft
     shape = (rows * per_pixel, cols * per_pixel)
     if shape[0] * shape[1] > MAX_PIXELS:
         raise RecipeError(f"the halftone mask would be {shape[1]} x {shape[0]} address units of "
-                          f"{address:g} µm, more than {MAX_PIXELS:,}; give a coarser --address")
+                          f"{address:g} µm, more than {MAX_PIXELS:,}; give a coarser address")
     stats: dict = {}
     if spec.method == "dots":
         cell_px = per_cell // per_pixel

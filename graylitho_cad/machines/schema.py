@@ -52,9 +52,9 @@ DESCRIPTIONS = {
                  "halftone mask is written at that scale.",
     "min_feature": "Smallest opening and smallest chrome line the mask shop writes, on the "
                    "mask; a halftone mask respects it (what cannot be written is clipped and "
-                   "counted). --min-feature overrides it.",
+                   "counted). The render option overrides it.",
     "address": "The mask shop's address unit (writing grid), on the mask; the halftone mask's "
-               "grid (default a quarter of the design pixel). --address overrides it.",
+               "grid (default a quarter of the design pixel). The render option overrides it.",
     "layer_names": "DXF layer name of each gray level, a pattern with {level} (the gray value) "
                    "and {layer} (its GDSII layer), e.g. \"GRAY_{level:03d}\" (default "
                    "\"{level}\").",

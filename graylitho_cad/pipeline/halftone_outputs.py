@@ -37,9 +37,8 @@ def halftone_spec(method: str, *, cell=None, min_feature=None, address=None,
     min_feature = min_feature if min_feature is not None else values.get("min_feature")
     address = address if address is not None else values.get("address")
     if min_feature is None:
-        raise UsageError("--halftone needs --min-feature (the smallest opening and chrome line "
-                         "the mask shop writes, e.g. 0.8um) or a machine profile stating "
-                         "min_feature")
+        raise UsageError("a halftone needs min_feature (the smallest opening and chrome line "
+                         "the mask shop writes, e.g. 0.8um) or a machine profile stating it")
     scale = 1.0 / reduction
     return HalftoneSpec(method, min_feature * scale,
                         cell=None if cell is None else cell * scale,
@@ -110,8 +109,9 @@ def write_halftone(rendering, mask, spec: HalftoneSpec, *, model, reduction: flo
             **{k: (v * reduction if k.endswith("_um") else v) for k, v in spec_info.items()},
             "reduction": reduction,
             "on_wafer": {k: v for k, v in spec_info.items() if k.endswith("_um")},
-            "source_levels": "the rendered mask's gray levels, exposure e(g) through the "
-                             "machine's gray response",
+            "source_levels": "the rendered mask's gray levels" + (
+                " (proximity-corrected for the point spread)" if rendering.correction else "")
+                + ", exposure e(g) through the machine's gray response",
             **ht.stats}
         payload["prediction"] = prediction
         payload.update(describe_vector(vector, ht.binary.astype(np.uint8)) if vector else {})
