@@ -8,7 +8,8 @@ which no flat writer holds in memory), and times ``graylitho render`` (a whole p
 start-up included) to GDSII and OASIS: the median seconds, the file sizes and their ratio to the
 single lens's flat GDSII, and the cells and instances written. A second array at a pitch of
 260.3 µm (not a whole number of pixels: several sub-pixel phases, one cell each) shows the cost
-of phases.
+of phases. Last, a 100 mm wafer (3 mm exclusion) of the lens-array figure as die: its cells
+(the die and the die's own) and sites.
 """
 
 from __future__ import annotations
@@ -80,6 +81,17 @@ def main() -> int:
                 print(f"{label:28s} {suffix[1:]:6s} {seconds:6.2f} {size:10d} "
                       f"{size / base:6.2f} {len(info['cells']):5d} {info['instances']:9d}",
                       flush=True)
+        wafer = folder / "wafer.yaml"
+        wafer.write_text(f"wafer: {{diameter: 100 mm, exclusion: 3 mm, die: "
+                         f"{ROOT / 'shapes' / 'fig5-lens-array.yaml'}}}\n")
+        for suffix in (".gds", ".oas"):
+            out = folder / f"wafer{suffix}"
+            seconds = timed([str(wafer), "-o", str(out)], args.repeat)
+            side = json.loads((folder / f"wafer{suffix}.json").read_text())
+            size = out.stat().st_size
+            print(f"{'100 mm wafer of fig5 dies':28s} {suffix[1:]:6s} {seconds:6.2f} "
+                  f"{size:10d} {size / base:6.2f} {len(side['die']['units']) + 1:5d} "
+                  f"{side['sites']['count']:9d}", flush=True)
     return 0
 
 
