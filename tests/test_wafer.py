@@ -102,7 +102,7 @@ def test_the_die_is_on_every_usable_site(tmp_path, suffix):
                                               "'pitch'?"),
     (WAFER.replace("die.yaml", "nope.yaml"), "w.gds", "the die recipe"),
     (WAFER.replace("0.2 mm", "1 mm"), "w.gds", "leaves nothing of a 2000 µm wafer"),
-    (WAFER, "w.tif", "a wafer is written as GDSII or OASIS"),
+    (WAFER, "w.dxf", "a wafer is written as GDSII or OASIS"),
     (WAFER + "shapes: []\n", "w.gds", "unknown key 'shapes' in a wafer file"),
 ])
 def test_bad_wafer_files_are_one_sentence(tmp_path, capsys, text, out, message):
@@ -112,3 +112,22 @@ def test_bad_wafer_files_are_one_sentence(tmp_path, capsys, text, out, message):
     err = capsys.readouterr().err
     assert message in err and "Traceback" not in err
     assert not (tmp_path / out).exists()
+
+
+def test_a_raster_machine_gets_the_die_once_and_the_site_list(tmp_path):
+    import csv
+
+    (tmp_path / "die.yaml").write_text(DIE)
+    (tmp_path / "w.yaml").write_text(WAFER)
+    assert main(["render", str(tmp_path / "die.yaml"), "-o", str(tmp_path / "die.tif"),
+                 "-q"]) == 0
+    assert main(["render", str(tmp_path / "w.yaml"), "-o", str(tmp_path / "w.tif"), "-q"]) == 0
+    assert np.array_equal(tifffile.imread(tmp_path / "w.tif"),
+                          tifffile.imread(tmp_path / "die.tif"))
+    with open(tmp_path / "w.sites.csv", newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    assert {(round(float(r["x"]), 6), round(float(r["y"]), 6)) for r in rows} == \
+        expected_sites()
+    assert {r["file"] for r in rows} == {"w.tif"}
+    side = json.loads((tmp_path / "w.json").read_text())
+    assert side["wafer"]["sites"] == len(rows) and side["wafer"]["sites_file"] == "w.sites.csv"

@@ -313,13 +313,15 @@ def _wafer_render(args: argparse.Namespace) -> int:
     from ..design.recipe import parse_yaml_mapping, read_text
     from ..design.wafer import parse_wafer
     from ..errors import UsageError
+    from ..io.mask_file import mask_format
     from ..pipeline.machine_outputs import machine_for
     from ..pipeline.render_recipe import check_outputs
     from ..pipeline.wafer import write_wafer
 
-    if Path(args.output).suffix.lower() not in (".gds", ".oas"):
+    if mask_format(args.output) == "dxf":
         raise UsageError(f"{args.recipe}: a wafer is written as GDSII or OASIS (-o WAFER.gds or "
-                         f"WAFER.oas), not {Path(args.output).suffix or '(no suffix)'}")
+                         f"WAFER.oas), or for a raster machine as the die's image and its site "
+                         f"list (-o DIE.tif), not .dxf")
     for flag, given in (("--correct", args.correct), ("--tile", args.tile is not None),
                         ("--predicted", args.predicted), ("--depth", args.depth),
                         ("--halftone", args.halftone), ("--profile", args.profile),
@@ -334,6 +336,20 @@ def _wafer_render(args: argparse.Namespace) -> int:
     profile = machine_for(argparse.Namespace(machine=None), args.machine)
     if profile is not None:
         profile.require_complete()
+    if mask_format(args.output) not in ("gds", "oas"):
+        from ..pipeline.wafer import write_wafer_raster
+
+        sidecar = write_wafer_raster(wafer, args.output, preview=args.preview,
+                                     force=args.force, cache=not args.no_cache)
+        for warning in sidecar["warnings"]:
+            print(f"graylitho: warning: {warning}", file=sys.stderr)
+        if not args.quiet:
+            print(f"wrote {args.output} (the die, {wafer.die.name}) and "
+                  f"{sidecar['wafer']['sites_file']}: {sidecar['wafer']['sites']} sites on a "
+                  f"{wafer.diameter / 1000:g} mm wafer")
+            if args.preview:
+                print(f"wrote {args.preview} (wafer map)")
+        return 0
     start = time.perf_counter()
     sidecar = write_wafer(wafer, args.output, preview=args.preview,
                           rules=profile.writer_rules() if profile is not None else None,

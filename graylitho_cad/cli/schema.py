@@ -164,12 +164,13 @@ def wafer_section() -> str:
     from ..design.wafer import wafer_keys
 
     return "".join([
-        "\n## Wafer files (`graylitho render WAFER.yaml -o WAFER.gds|.oas`)\n\n"
+        "\n## Wafer files (`graylitho render WAFER.yaml -o WAFER.gds|.oas|.tif`)\n\n"
         "A YAML mapping with `wafer:` (and an optional `version: 1`): the die's recipe placed "
         "on every site whose die lies wholly within `diameter / 2 - exclusion` of the wafer's "
         "centre (the origin, µm), one AREF per row of sites; the sidecar lists each site "
         "(`row` from the top, `col` from the left, `x`, `y` of the die's centre) and "
-        "`--preview` writes a wafer map.\n\n",
+        "`--preview` writes a wafer map. An image output is the die's mask once, with "
+        "`WAFER.sites.csv` (`field,row,col,file,x,y`) for a machine that steps it.\n\n",
         table(wafer_keys())])
 
 

@@ -1,4 +1,5 @@
-"""A wafer written as GDSII or OASIS: the die once, as a cell, placed on every site.
+"""A wafer written as GDSII or OASIS: the die once, as a cell, placed on every site (or, for a
+raster machine, the die's mask once and the list of sites it is stepped to).
 
 The die recipe becomes one cell: hierarchical (its arrays as cells, see
 :mod:`graylitho_cad.pipeline.hierarchy`) when it can be, else its flat mask's polygons. The top
@@ -139,4 +140,50 @@ def write_wafer(wafer: Wafer, mask, *, preview=None, rules=None, force: bool = F
         }
         payload["warnings"] = list(info.get("warnings", []))
         write_sidecar(out.part(sidecar_path(mask)), payload, force=True)
+    return payload
+
+
+def sites_text(sites: np.ndarray, *, file: str) -> str:
+    """``STEM.sites.csv``: one row a site, in the columns of an exposure-field manifest
+    (``field,row,col,file,x,y``; x, y the die's centre on the wafer, µm)."""
+    lines = ["field,row,col,file,x,y"]
+    for number, (row, col, x, y) in enumerate(sites.tolist(), start=1):
+        lines.append(f"{number},{int(row)},{int(col)},{file},{x:.6g},{y:.6g}")
+    return "\n".join(lines) + "\n"
+
+
+def write_wafer_raster(wafer: Wafer, mask, *, preview=None, force: bool = False,
+                       cache: bool = True) -> dict:
+    """A wafer for a raster machine: the die's mask once (``mask``, any image format) and
+    ``STEM.sites.csv``, where the machine steps it (one row a site), with the wafer map and a
+    sidecar listing the sites; returns the sidecar's content."""
+    from ..design.recipe import load_recipe
+    from ..io.atomic import check_outputs_writable, write_bytes
+    from ..io.sidecar import file_sha256, write_sidecar
+    from .render_recipe import check_outputs, render, sidecar_path, write_outputs
+
+    mask = Path(mask)
+    manifest = mask.with_name(f"{mask.stem}.sites.csv")
+    check_outputs(mask, force=force)
+    check_outputs_writable([mask, manifest, *([preview] if preview else [])], force=force,
+                           names="the die's mask, the site list and the wafer map")
+    die = load_recipe(wafer.die)
+    size = (die.canvas.width, die.canvas.height)
+    sites = wafer.sites(size)
+    rendering = render(die, keep=(), cache=cache)
+    write_bytes(manifest, sites_text(sites, file=mask.name).encode(), force=force)
+    if preview:
+        write_bytes(preview, wafer_map(wafer, sites, size), force=force)
+    payload = write_outputs(rendering, mask, force=force)
+    payload["wafer"] = {"file": wafer.source.name if wafer.source else None,
+                        "diameter_um": wafer.diameter, "exclusion_um": wafer.exclusion,
+                        "usable_radius_um": wafer.usable_radius,
+                        "pitch_um": list(wafer.pitch or size), "offset_um": list(wafer.offset),
+                        "die_file": wafer.die.name, "die_sha256": file_sha256(wafer.die),
+                        "origin": "the wafer's centre, x right, y up, µm",
+                        "sites_file": manifest.name, "sites_sha256": file_sha256(manifest),
+                        "sites": len(sites)}
+    payload["preview_file"] = Path(preview).name if preview else None
+    payload["warnings"] = list(rendering.warnings)
+    write_sidecar(sidecar_path(mask), payload, force=True)
     return payload
