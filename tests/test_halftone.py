@@ -224,3 +224,22 @@ def test_correct_chooses_the_fill_factors_for_the_blurred_relief(tmp_path):
     assert errors["corrected"] < 0.98 * errors["plain"]  # light cannot go below 0 at steps
     side = json.loads((tmp_path / "corrected.json").read_text())
     assert "proximity-corrected" in side["halftone"]["source_levels"]
+
+
+def test_simulate_predicts_a_1_bit_mask_on_its_own_grid(tmp_path):
+    options = ["--halftone", "dots", "--cell", "2um", "--min-feature", "0.25um"]
+    assert run(tmp_path, "chrome.tif", *options) == 0
+    assert main(["simulate", str(tmp_path / "chrome.tif"), "--calibration", "linear",
+                 "--max-depth", "10", "--psf", PSF, "-o", str(tmp_path / "pred.tif"),
+                 "-q"]) == 0
+    predicted = tifffile.imread(tmp_path / "pred.tif")
+    binary = tifffile.imread(tmp_path / "chrome.tif")
+    assert predicted.shape == binary.shape  # on the mask's 0.125 µm address grid
+    coarse = predicted.reshape(80, 4, 120, 4).mean(axis=(1, 3))
+    fill = binary.reshape(80, 4, 120, 4).mean(axis=(1, 3))
+    # Blurring the openings on their own grid and averaging is averaging, then blurring, to
+    # within half a gray level (10 µm / 255 / 2; the kernels are sampled on different grids).
+    assert float(np.sqrt(np.mean((coarse - relief(fill)) ** 2))) < 0.5 * 10 / 255
+    # The recipe's grid is not the mask's: compared with the design in render's sidecar.
+    assert main(["simulate", str(tmp_path / "chrome.tif"), "--recipe", str(tmp_path / "r.yaml"),
+                 "-o", str(tmp_path / "p2.tif")]) == 2

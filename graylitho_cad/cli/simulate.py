@@ -82,6 +82,13 @@ def simulate_command(args: argparse.Namespace) -> int:
         pixel = parse_length(args.pixel)
     if pixel is None:
         raise UsageError(f"{args.mask} carries no pixel size in its tags; give --pixel")
+    binary = gray.dtype == bool
+    if binary:  # a 1-bit halftone photomask: open passes the full exposure, chrome none
+        if recipe is not None:
+            raise UsageError(f"{args.mask} is a 1-bit halftone mask on the mask's address grid, "
+                             f"not the recipe's pixels: its relief against the design is in "
+                             f"the sidecar of render --halftone (leave --recipe out)")
+        gray = gray.astype(np.uint8) * 255
     if gray.dtype.kind not in "ui":
         raise UsageError(f"{args.mask}: a mask holds integer gray levels, not {gray.dtype}")
     g_max = 65535 if gray.dtype.itemsize > 1 else 255
@@ -124,7 +131,9 @@ def simulate_command(args: argparse.Namespace) -> int:
               "pixel_um": pixel, "mirror": mirror, "tone": tone,
               "calibration": calibration.describe(),
               "psf": None if psf is None else psf.describe(),
-              "model": "d = f(K * e(g)), f interpolated between levels in exposure",
+              "model": "d = f(K * e(g)), f interpolated between levels in exposure"
+                       + ("; a 1-bit mask: open is the full exposure (level 255)" if binary
+                          else ""),
               "layout": f"tiled BigTIFF, {tile} x {tile} px tiles" if tile else "strips"}
     if tile and recipe is None:
         tiles = (part.astype(np.float32) for _, part in predict_tiles(design_gray, model,
