@@ -243,3 +243,24 @@ def test_simulate_predicts_a_1_bit_mask_on_its_own_grid(tmp_path):
     # The recipe's grid is not the mask's: compared with the design in render's sidecar.
     assert main(["simulate", str(tmp_path / "chrome.tif"), "--recipe", str(tmp_path / "r.yaml"),
                  "-o", str(tmp_path / "p2.tif")]) == 2
+
+
+def test_halftone_dxf_read_by_ezdxf_is_the_bitmap(tmp_path):
+    ezdxf = pytest.importorskip("ezdxf")
+    options = ["--halftone", "dots", "--cell", "2um", "--min-feature", "0.5um"]
+    assert run(tmp_path, "m.tif", *options) == 0
+    assert run(tmp_path, "m.dxf", *options) == 0
+    binary = tifffile.imread(tmp_path / "m.tif")
+    rows, cols = binary.shape
+    count = np.zeros(binary.shape, np.int64)
+    doc = ezdxf.readfile(str(tmp_path / "m.dxf"))
+    assert {e.dxf.layer for e in doc.modelspace()} == {"1"}
+    for entity in doc.modelspace():
+        points = np.rint(np.array([(x, y) for x, y in entity.get_points("xy")]) / 0.125)
+        toggle = np.zeros((rows, cols + 1), np.int64)  # even-odd over vertical edges
+        for (x0, y0), (x1, y1) in zip(points, np.roll(points, -1, axis=0)):
+            if x0 == x1 and y0 != y1:
+                lo, hi = sorted((int(y0), int(y1)))
+                toggle[rows - hi:rows - lo, int(x0)] ^= 1
+        count += np.cumsum(toggle, axis=1)[:, :cols] % 2
+    assert np.array_equal(count, binary.astype(np.int64))

@@ -88,7 +88,10 @@ class HalftoneSpec:
         out = {"method": self.method, "min_feature_um": self.min_feature,
                "address_um": address, "min_feature_on_grid_um": feature * address}
         if self.method == "dots":
-            out.update(cell_um=per_cell * address, shape="one centred square opening per cell",
+            out.update(cell_um=per_cell * address,
+                       shape="one centred square per cell: an opening in chrome where the "
+                             "cell's exposure is at most 1/2, a chrome island in an open cell "
+                             "above",
                        cells="from the image's top-left corner")
         else:
             out.update(element_um=per_cell * address,
