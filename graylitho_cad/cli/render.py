@@ -8,17 +8,20 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
+from pathlib import Path
 
 
 def register(commands) -> argparse.ArgumentParser:
     render = commands.add_parser("render", help="render a YAML recipe to a mask",
                                  description="Render a YAML recipe to a mask (TIFF by default; "
-                                             ".png, .bmp or .gds by suffix) and a sidecar JSON.")
+                                             ".png, .bmp, .gds, .oas or .dxf by suffix) and a "
+                                             "sidecar JSON.")
     render.add_argument("recipe", nargs="+",
                         help="recipe YAML file; several render in one process into the folder -o")
     render.add_argument("-o", "--output", required=True,
-                        help="mask file (.tif, .png, .bmp, .gds), or with several recipes a "
-                             "folder (FOLDER/STEM.tif each)")
+                        help="mask file (.tif, .png, .bmp, .gds, .oas, .dxf), or with several "
+                             "recipes a folder (FOLDER/STEM.tif each)")
     render.add_argument("--depth", metavar="DEPTH.tif",
                         help="also write the depth map, float32 µm")
     render.add_argument("--preview", metavar="PREVIEW.png",
@@ -41,6 +44,22 @@ def register(commands) -> argparse.ArgumentParser:
                         help="check the mask against a machine profile before writing (and "
                              "split it into exposure fields if larger than the frame); "
                              "overrides the recipe's machine:")
+    render.add_argument("--hierarchy", action="store_true",
+                        help="GDSII/OASIS: one cell per distinct unit of arrays, placed by "
+                             "AREF/SREF, without rasterizing the canvas (automatic for "
+                             "canvases too large to render in memory)")
+    render.add_argument("--halftone", choices=("dots", "diffusion"),
+                        help="write a binary photomask for a mask aligner: each level's exposure "
+                             "becomes the open fraction of its cell (dots) or an error-diffused "
+                             "grid (diffusion); -o .tif (1-bit), .gds or .dxf")
+    render.add_argument("--cell", metavar="LENGTH",
+                        help="halftone dots: side of each cell, on the mask (e.g. 2um)")
+    render.add_argument("--min-feature", metavar="LENGTH",
+                        help="halftone: smallest opening and chrome line the mask shop writes, "
+                             "on the mask (e.g. 0.8um; else the machine profile's)")
+    render.add_argument("--address", metavar="LENGTH",
+                        help="halftone: the mask's writing grid, on the mask (default a quarter "
+                             "of the design pixel times the reduction; else the profile's)")
     render.add_argument("--profile", nargs=2, metavar=("X0,Y0,X1,Y1", "PLOT.png"),
                         help="also plot a cross-section of the design depth (and the predicted "
                              "depth) along the line from (X0, Y0) to (X1, Y1), µm")
@@ -76,6 +95,22 @@ def render_command(args: argparse.Namespace) -> int:
         if is_batch(args.recipe, args.output):
             return render_batch(args, render_command)
         args = argparse.Namespace(**{**vars(args), "recipe": args.recipe[0]})
+    if args.halftone is None and (args.cell or args.min_feature or args.address):
+        raise UsageError("--cell, --min-feature and --address describe a halftone mask; give "
+                         "--halftone dots or --halftone diffusion")
+    if _is_wafer(args.recipe):
+        return _wafer_render(args)
+    if args.halftone is not None:
+        return _halftone_render(args)
+    if Path(args.output).suffix.lower() in (".gds", ".oas") and not args.profile:
+        from ..pipeline.render_recipe import streams
+
+        recipe = _load(args)
+        if args.hierarchy or streams(recipe, args.tile):
+            with calibration_located(recipe):
+                return _hierarchical_render(args, recipe)
+    elif args.hierarchy:
+        raise UsageError("--hierarchy writes GDSII or OASIS: give -o MASK.gds or MASK.oas")
     if args.machine or args.profile:
         return _machine_render(args)
     check_outputs(args.output, depth=args.depth, preview=args.preview, predicted=args.predicted,
@@ -154,7 +189,22 @@ def _render(args: argparse.Namespace, recipe, reliefs: list) -> int:
               + (" (ILLUSTRATIVE, not measured)" if sidecar["calibration"].get("illustrative")
                  else ""))
         print(prediction_line(sidecar.get("prediction")))
+        split = split_line(sidecar)
+        if split:
+            print(split)
     return 0
+
+
+def split_line(sidecar: dict) -> str | None:
+    """One line on the polygons a GDSII or DXF writer fractured (None if it split none)."""
+    for fmt in ("gds", "oasis", "dxf"):
+        split = (sidecar.get(fmt) or {}).get("split")
+        if split and split["polygons"]:
+            return (f"split {split['polygons']} polygon{'s' * (split['polygons'] > 1)} into "
+                    f"{split['pieces']} pieces along pixel grid lines (at most "
+                    f"{sidecar[fmt]['max_vertices'] or 'any number of'} vertices each"
+                    f"{', no holes' if fmt == 'dxf' else ''}; listed in the sidecar)")
+    return None
 
 
 def prediction_line(prediction: dict | None) -> str:
@@ -226,7 +276,8 @@ def _machine_render(args: argparse.Namespace, recipe=None) -> int:
                                preview=args.preview, force=args.force)
     else:
         sidecar = write_outputs(rendering, args.output, depth=args.depth, preview=args.preview,
-                                predicted=args.predicted, force=args.force)
+                                predicted=args.predicted, force=args.force,
+                                rules=profile.writer_rules() if profile is not None else None)
         if profile is not None:  # the sidecar also names the machine checked against
             from ..io.sidecar import write_sidecar
             from ..pipeline.render_recipe import sidecar_path
@@ -253,8 +304,206 @@ def _machine_render(args: argparse.Namespace, recipe=None) -> int:
                   f"{image['pixel_um']:g} µm, {image['bits']}-bit, gray {image['gray_min']}.."
                   f"{image['gray_max']}")
         print(prediction_line(rendering.prediction))
+        split = split_line(sidecar)
+        if split:
+            print(split)
         if plot:
             print(f"wrote {plot}")
+    return 0
+
+
+def _is_wafer(path) -> bool:
+    """Whether ``path`` is a wafer file (a YAML mapping with a ``wafer`` key)."""
+    from ..design.recipe import parse_yaml_mapping, read_text
+    from ..design.wafer import is_wafer_file
+
+    text = read_text(path)
+    if "wafer" not in text:
+        return False
+    return is_wafer_file(parse_yaml_mapping(text, source=str(path), what="a recipe is a "
+                                                                        "mapping"))
+
+
+def _wafer_render(args: argparse.Namespace) -> int:
+    """A wafer: the die recipe placed on every site, as GDSII or OASIS and a wafer map."""
+    from ..design.recipe import parse_yaml_mapping, read_text
+    from ..design.wafer import parse_wafer
+    from ..errors import UsageError
+    from ..io.mask_file import mask_format
+    from ..pipeline.machine_outputs import machine_for
+    from ..pipeline.render_recipe import check_outputs
+    from ..pipeline.wafer import write_wafer
+
+    if mask_format(args.output) == "dxf":
+        raise UsageError(f"{args.recipe}: a wafer is written as GDSII or OASIS (-o WAFER.gds or "
+                         f"WAFER.oas), or for a raster machine as the die's image and its site "
+                         f"list (-o DIE.tif), not .dxf")
+    for flag, given in (("--correct", args.correct), ("--tile", args.tile is not None),
+                        ("--predicted", args.predicted), ("--depth", args.depth),
+                        ("--halftone", args.halftone), ("--profile", args.profile),
+                        ("--relief", args.relief or args.predicted_relief)):
+        if given:
+            raise UsageError(f"{flag} does not apply to a wafer; render the die's recipe "
+                             f"for it")
+    wafer = parse_wafer(parse_yaml_mapping(read_text(args.recipe), source=str(args.recipe),
+                                           what="a wafer file is a mapping"),
+                        source=args.recipe)
+    check_outputs(args.output, preview=args.preview, force=args.force)
+    profile = machine_for(argparse.Namespace(machine=None), args.machine)
+    if profile is not None:
+        profile.require_complete()
+    if mask_format(args.output) not in ("gds", "oas"):
+        from ..pipeline.wafer import write_wafer_raster
+
+        sidecar = write_wafer_raster(wafer, args.output, preview=args.preview,
+                                     force=args.force, cache=not args.no_cache)
+        for warning in sidecar["warnings"]:
+            print(f"graylitho: warning: {warning}", file=sys.stderr)
+        if not args.quiet:
+            print(f"wrote {args.output} (the die, {wafer.die.name}) and "
+                  f"{sidecar['wafer']['sites_file']}: {sidecar['wafer']['sites']} sites on a "
+                  f"{wafer.diameter / 1000:g} mm wafer")
+            if args.preview:
+                print(f"wrote {args.preview} (wafer map)")
+        return 0
+    start = time.perf_counter()
+    sidecar = write_wafer(wafer, args.output, preview=args.preview,
+                          rules=profile.writer_rules() if profile is not None else None,
+                          force=args.force, cache=not args.no_cache)
+    seconds = time.perf_counter() - start
+    for warning in sidecar["warnings"]:
+        print(f"graylitho: warning: {warning}", file=sys.stderr)
+    if not args.quiet:
+        size = Path(args.output).stat().st_size
+        print(f"wrote {args.output}: {sidecar['sites']['count']} dies of "
+              f"{wafer.die.name} on a {wafer.diameter / 1000:g} mm wafer "
+              f"({sidecar['die']['written']}; {size / 1e3:.1f} kB) in {seconds:.2f} s")
+        if args.preview:
+            print(f"wrote {args.preview} (wafer map)")
+    return 0
+
+
+def _hierarchical_render(args: argparse.Namespace, recipe) -> int:
+    """A GDSII or OASIS mask of cells placed by AREF/SREF, without rasterizing the canvas."""
+    from ..errors import UsageError
+    from ..pipeline.hierarchy import why_flat, write_cells
+    from ..pipeline.machine_outputs import machine_for
+    from ..pipeline.render_recipe import check_outputs, prepare, streams
+
+    for flag, given in (("--correct", args.correct), ("--tile", args.tile is not None),
+                        ("--predicted", args.predicted),
+                        ("--relief", args.relief or args.predicted_relief),
+                        ("--depth", args.depth), ("--preview", args.preview)):
+        if given:
+            raise UsageError(f"{flag} needs the whole raster; a hierarchical GDSII/OASIS mask is "
+                             f"written cell by cell (leave {flag} out)")
+    check_outputs(args.output, force=args.force)
+    profile = machine_for(recipe, args.machine)
+    if profile is not None:
+        profile.require_complete()
+    prepared = prepare(recipe, cache=not args.no_cache, psf=args.psf, machine=profile)
+    reason = why_flat(prepared)
+    if reason is not None:
+        big = streams(recipe, None)
+        raise UsageError(f"{Path(args.output).name}: cannot be written as cells: {reason}"
+                         + ("; and the canvas is too large to render flat in memory (use a .tif "
+                            "mask)" if big else "; leave --hierarchy out to write it flat"))
+    start = time.perf_counter()
+    sidecar = write_cells(prepared, args.output,
+                          rules=profile.writer_rules() if profile is not None else None,
+                          force=args.force)
+    seconds = time.perf_counter() - start
+    for warning in sidecar["warnings"]:
+        print(f"graylitho: warning: {warning}", file=sys.stderr)
+    if not args.quiet:
+        key = "oasis" if "oasis" in sidecar else "gds"
+        info = sidecar[key]
+        hierarchy = info["hierarchy"]
+        size = Path(args.output).stat().st_size
+        print(f"wrote {args.output}: {len(hierarchy['cells'])} cells for "
+              f"{hierarchy['instances']} instances ({info['polygons']} polygons, "
+              f"{size / 1e3:.1f} kB) in {seconds:.2f} s")
+        print(prediction_line(sidecar.get("prediction")))
+        split = split_line(sidecar)
+        if split:
+            print(split)
+    return 0
+
+
+def _halftone_render(args: argparse.Namespace) -> int:
+    """A binary halftone photomask for a mask aligner, and its predicted relief."""
+    from ..errors import GrayLithoError, UsageError
+    from ..pipeline.halftone_outputs import check_halftone_output, halftone_spec, write_halftone
+    from ..pipeline.located import calibration_located
+    from ..pipeline.machine_outputs import machine_for
+    from ..pipeline.render_recipe import check_outputs, forward_model_for, render
+    from ..units import parse_length
+
+    for flag, given in (("--tile", args.tile is not None),
+                        ("--profile", args.profile), ("--predicted", args.predicted),
+                        ("--relief", args.relief or args.predicted_relief),
+                        ("--depth", args.depth), ("--preview", args.preview)):
+        if given:
+            raise UsageError(f"{flag} does not apply to a halftone mask (--halftone): leave it "
+                             f"out, or render the gray mask separately")
+    check_halftone_output(args.output)
+    check_outputs(args.output, force=args.force)
+    lengths = {}
+    for name in ("cell", "min_feature", "address"):
+        value = getattr(args, name)
+        if value is not None:
+            try:
+                lengths[name] = parse_length(value)
+            except GrayLithoError as error:
+                raise UsageError(f"--{name.replace('_', '-')} {value}: {error}") from None
+            if not lengths[name] > 0:
+                raise UsageError(f"--{name.replace('_', '-')} {value} must be > 0")
+    recipe = _load(args)
+    with calibration_located(recipe):
+        profile = machine_for(recipe, args.machine)
+        if profile is not None:
+            from ..io.mask_file import mask_format
+            from ..machines.preflight import check_limits
+
+            profile.require_complete()
+            check_limits(profile, what=Path(args.output).name, rows=1, cols=1,
+                         pixel=profile.pixel or 1.0, bits=1,
+                         file_format=mask_format(args.output))
+        if recipe.fields:
+            raise UsageError("fields: splits a gray mask into exposure frames; a halftone "
+                             "photomask is one file (leave fields: out)")
+        spec, reduction = halftone_spec(args.halftone, profile=profile, **lengths)
+        # --correct: the levels are chosen for the blurred relief, then become fill factors.
+        rendering = render(recipe, keep=("depth",), workers=args.workers,
+                           scheduler=args.scheduler, cache=not args.no_cache, psf=args.psf,
+                           machine=profile, correct=True if args.correct else None)
+        model = forward_model_for(recipe, rendering.calibration, psf=args.psf, machine=profile)
+        sidecar = write_halftone(rendering, args.output, spec, model=model, reduction=reduction,
+                                 rules=profile.writer_rules() if profile is not None else None,
+                                 machine=profile, force=args.force)
+    for warning in rendering.warnings:
+        print(f"graylitho: warning: {warning}", file=sys.stderr)
+    if model.psf is None:
+        print("graylitho: warning: no point spread known (--psf, psf: in the recipe or the "
+              "machine profile): the halftone mask's relief is predicted without the aligner's "
+              "blur, which is what averages its openings", file=sys.stderr)
+    if not args.quiet:
+        image, ht, pred = sidecar["image"], sidecar["halftone"], sidecar["prediction"]
+        size = f"cell {ht['cell_um']:g} µm" if "cell_um" in ht else \
+            f"element {ht['element_um']:g} µm"
+        print(f"wrote {args.output}: binary {args.halftone} halftone, {image['cols']} x "
+              f"{image['rows']} px at {image['pixel_um']:g} µm on the mask ({size}, min "
+              f"feature {ht['min_feature_um']:g} µm, reduction {ht['reduction']:g}), open "
+              f"{100 * ht['open_fraction']:.3g} %, {ht['clipped_cells']} cells clipped to the "
+              f"min feature")
+        a, b = pred["halftone_vs_design"], pred["gray_mask_vs_design"]
+        c = pred["halftone_vs_gray_mask"]
+        print(f"predicted depth error: halftone RMS {a['rms_um']:.3g} µm (max "
+              f"{a['max_abs_um']:.3g}), 8-bit mask RMS {b['rms_um']:.3g} µm, halftone vs 8-bit "
+              f"RMS {c['rms_um']:.3g} µm (one level {pred['one_level_um']:.3g} µm)")
+        split = split_line(sidecar)
+        if split:
+            print(split)
     return 0
 
 

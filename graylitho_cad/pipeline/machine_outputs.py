@@ -127,7 +127,7 @@ def write_fields(rendering, mask, profile: MachineProfile, grid: FieldGrid, *, d
                    removed=stale, force=force) as out:
         for f, path in written:
             write_mask(out.part(path), mirrored(f.gray, recipe.mirror), pixel=pixel, force=True,
-                       name=path.stem)
+                       name=path.stem, rules=profile.writer_rules())
         out.part(manifest).write_bytes(
             manifest_text(fields, stem=mask.stem, suffix=mask.suffix).encode())
         if depth:
