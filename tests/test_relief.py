@@ -38,9 +38,13 @@ def test_round_trip_is_watertight_with_the_canvas_bounds(tmp_path, suffix, strid
     path = write_relief(tmp_path / f"r{suffix}", heights, pixel=0.5, stride=stride)
     mesh = trimesh.load(path, force="mesh")
     assert mesh.is_watertight and mesh.is_winding_consistent and mesh.volume > 0
-    np.testing.assert_allclose(mesh.bounds, [[0, 0, 0], [47 * 0.5, 31 * 0.5,
-                                                         heights[::stride, ::stride].max()]],
-                               atol=1e-5)
+    top = heights[::stride, ::stride].max()
+    if suffix == ".glb":  # metres, +Y up: (x, height, -y)
+        np.testing.assert_allclose(mesh.bounds, [[0, 0, -31 * 0.5e-6],
+                                                 [47 * 0.5e-6, top * 1e-6, 0]], atol=1e-11)
+    else:
+        np.testing.assert_allclose(mesh.bounds, [[0, 0, 0], [47 * 0.5, 31 * 0.5, top]],
+                                   atol=1e-5)
     write_relief(tmp_path / f"again{suffix}", heights, pixel=0.5, stride=stride)
     assert digest(path) == digest(tmp_path / f"again{suffix}")
 
@@ -96,3 +100,26 @@ def test_cli_relief_refuses_before_any_work(tmp_path, capsys):
     assert main(["render", str(recipe), "-o", str(tmp_path / "m.tif"), "--relief",
                  str(tmp_path / "r.ply")]) == 2
     assert "unknown relief format '.ply'" in capsys.readouterr().err
+
+
+def test_glb_is_in_metres_and_stl_in_micrometres_as_the_sidecar_says(tmp_path):
+    """glTF's unit is the metre: a 960 x 540 µm canvas is 0.00096 m wide, not 960 m."""
+    import json
+
+    recipe = tmp_path / "r.yaml"
+    recipe.write_text("canvas: {size: [960, 540], pixel: 4}\nmax_depth: 15\npolarity: mold\n"
+                      "shapes:\n  - {type: cube, at: [480, 270], size: [100, 100, 12]}\n")
+    assert main(["render", str(recipe), "-o", str(tmp_path / "m.tif"), "--relief",
+                 str(tmp_path / "r.glb"), "--predicted-relief", str(tmp_path / "p.stl"),
+                 "-q"]) == 0
+    glb = trimesh.load(tmp_path / "r.glb", force="mesh")
+    extent = glb.bounds[1] - glb.bounds[0]
+    np.testing.assert_allclose(extent, [960e-6, 12e-6, 540e-6], rtol=1e-6)
+    assert glb.is_watertight and glb.volume == pytest.approx(100 * 100 * 12 * 1e-18, rel=0.02)
+    stl = trimesh.load(tmp_path / "p.stl", force="mesh")
+    np.testing.assert_allclose(stl.bounds[1, :2], [960, 540], rtol=1e-6)
+    sidecar = json.loads((tmp_path / "m.json").read_text())
+    assert sidecar["reliefs"] == [
+        {"file": "r.glb", "of": "designed", "format": "glb", "unit": "m",
+         "axes": "glTF: x = design x, y = height (up), z = -design y"},
+        {"file": "p.stl", "of": "predicted", "format": "stl", "unit": "um"}]

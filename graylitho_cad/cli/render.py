@@ -123,15 +123,8 @@ def _render(args: argparse.Namespace, recipe, reliefs: list) -> int:
         warnings = rendering.warnings
         sidecar = write_outputs(rendering, args.output, depth=args.depth,
                                 preview=args.preview, predicted=args.predicted,
+                                relief=args.relief, predicted_relief=args.predicted_relief,
                                 force=args.force)
-        for path, depth in ((args.relief, rendering.depth),
-                            (args.predicted_relief, rendering.predicted)):
-            if path:
-                from ..io.relief import write_relief
-
-                relief = recipe.max_depth - depth if recipe.polarity == "resist" else depth
-                write_relief(path, relief.clip(min=0.0, max=recipe.max_depth),
-                             pixel=recipe.canvas.pixel, force=args.force)
     for warning in warnings:
         print(f"graylitho: warning: {warning}", file=sys.stderr)
     if not args.quiet:

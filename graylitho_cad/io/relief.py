@@ -5,6 +5,11 @@ The solid stands between z = 0 and the heights over the whole canvas: x in [0, W
 x = (c + 0.5) p, y = H − (r + 0.5) p (row 0 at the top), held constant across the half-pixel
 border, and linear on the two triangles of each grid cell between samples. Large maps are
 decimated: every ``stride``-th pixel centre (and the last row and column) is kept.
+
+Units: an STL has none, and its numbers are µm. glTF's unit is the metre and its up axis +Y, so
+a GLB holds the same solid at true scale in metres, turned so that the relief stands up: glTF
+(x, y, z) = (x, height, −y) · 10⁻⁶ (a 960 µm canvas is 0.00096 m wide in any glTF viewer).
+:data:`UNITS` says which, and the sidecar records it.
 """
 
 from __future__ import annotations
@@ -21,6 +26,8 @@ from .atomic import atomic_path
 
 #: Suffix -> trimesh file type.
 FORMATS = {".stl": "stl", ".glb": "glb"}
+#: The unit of each format's numbers.
+UNITS = {"stl": "um", "glb": "m"}
 #: Automatic strides keep at most this many top-surface nodes.
 MAX_NODES = 2_000_000
 
@@ -90,9 +97,31 @@ def relief_mesh(heights: np.ndarray, *, pixel: float, stride: int = 1):
     return vertices[used], faces.reshape(-1, 3)
 
 
+def gltf_vertices(vertices: np.ndarray) -> np.ndarray:
+    """Design coordinates (x, y, z up, µm) as glTF's (x, y up, z toward the viewer, metres).
+
+    The turn about x keeps the winding (it is a rotation), so normals still point out.
+
+    >>> gltf_vertices(np.array([[960.0, 540.0, 15.0]])).tolist()
+    [[0.00096, 1.5e-05, -0.00054]]
+    """
+    vertices = np.asarray(vertices, np.float64)
+    return np.column_stack([vertices[:, 0], vertices[:, 2], -vertices[:, 1]]) / 1e6
+
+
+def describe_relief(path: str | os.PathLike, *, of: str) -> dict:
+    """What a sidecar records of a relief file: its name, what it shows and its unit."""
+    kind = relief_format(path)
+    entry = {"file": Path(path).name, "of": of, "format": kind, "unit": UNITS[kind]}
+    if kind == "glb":
+        entry["axes"] = "glTF: x = design x, y = height (up), z = -design y"
+    return entry
+
+
 def write_relief(path: str | os.PathLike, heights: np.ndarray, *, pixel: float,
                  stride: int | None = None, force: bool = False) -> Path:
-    """Write the solid under ``heights`` as STL (binary) or GLB, by suffix, atomically.
+    """Write the solid under ``heights`` as STL (binary, µm) or GLB (metres, +Y up), by
+    suffix, atomically.
 
     Parameters
     ----------
@@ -116,6 +145,8 @@ def write_relief(path: str | os.PathLike, heights: np.ndarray, *, pixel: float,
     if stride < 1:
         raise UsageError(f"relief stride {stride} must be >= 1")
     vertices, triangles = relief_mesh(heights, pixel=pixel, stride=stride)
+    if kind == "glb":
+        vertices = gltf_vertices(vertices)
     mesh = trimesh.Trimesh(vertices, triangles, process=False)
     buffer = io.BytesIO()
     mesh.export(buffer, file_type=kind)

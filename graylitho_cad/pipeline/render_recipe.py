@@ -410,10 +410,12 @@ def check_outputs(mask: str | Path, *, depth=None, preview=None, predicted=None,
 
 
 def write_outputs(rendering: Rendering, mask: str | Path, *, depth=None, preview=None,
-                  predicted=None, force: bool = False) -> dict:
+                  predicted=None, relief=None, predicted_relief=None,
+                  force: bool = False) -> dict:
     """Write the mask (mirrored as the recipe asks), its sidecar JSON and, if asked, the depth
-    map and the predicted depth (float32 µm, before mirroring) and a PNG preview. Return the
-    sidecar's content."""
+    map and the predicted depth (float32 µm, before mirroring), a PNG preview and the designed
+    or predicted relief as a 3D mesh (``.stl`` in µm, ``.glb`` in metres; the sidecar's
+    ``reliefs`` records each file's unit). Return the sidecar's content."""
     from ..io.commit import OutputSet
     from ..io.mask_file import write_mask
     from ..io.preview import write_preview
@@ -429,7 +431,14 @@ def write_outputs(rendering: Rendering, mask: str | Path, *, depth=None, preview
     if depth and rendering.depth is None:
         raise ValueError("write_outputs: this rendering kept no depth map; render with "
                          "keep=('depth',)")
-    with OutputSet(mask, sidecar=sidecar_path(mask), others=(depth, preview, predicted),
+    if predicted_relief and rendering.predicted is None:
+        raise UsageError("write_outputs: this rendering kept no predicted depth; render with "
+                         "keep=('predicted',)")
+    if relief and rendering.depth is None:
+        raise ValueError("write_outputs: this rendering kept no depth map; render with "
+                         "keep=('depth',)")
+    with OutputSet(mask, sidecar=sidecar_path(mask),
+                   others=(depth, preview, predicted, relief, predicted_relief),
                    force=force) as out:
         write_mask(out.part(mask), written, pixel=pixel, force=True, name=Path(mask).stem)
         if depth:
@@ -450,6 +459,17 @@ def write_outputs(rendering: Rendering, mask: str | Path, *, depth=None, preview
                                   depth=depth, preview=preview,
                                   warnings=rendering.warnings, hashed=out.part(mask),
                                   prediction=rendering.prediction, predicted=predicted)
+        reliefs = [(p, of, d) for p, of, d in ((relief, "designed", rendering.depth),
+                                               (predicted_relief, "predicted",
+                                                rendering.predicted)) if p]
+        if reliefs:
+            from ..io.relief import describe_relief, write_relief
+
+            for path, _, shown in reliefs:
+                heights = recipe.max_depth - shown if recipe.polarity == "resist" else shown
+                write_relief(out.part(path), heights.clip(min=0.0, max=recipe.max_depth),
+                             pixel=pixel, force=True)
+            payload["reliefs"] = [describe_relief(p, of=of) for p, of, _ in reliefs]
         if Path(mask).suffix.lower() == ".gds":
             from ..io.gds import describe_layers
 
