@@ -1,0 +1,200 @@
+"""The ``graylitho view`` command: a recipe or a mask to one self-contained HTML page with 2-D
+maps, a 3-D relief, a profile tool and the render's facts (see :mod:`graylitho_cad.io.view`).
+
+``register`` adds the subcommand to an argparse ``subparsers`` object; its handler returns the exit
+status and raises a :class:`~graylitho_cad.errors.GrayLithoError` for bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+RECIPE_SUFFIXES = (".yaml", ".yml")
+
+
+def register(commands) -> argparse.ArgumentParser:
+    p = commands.add_parser(
+        "view", help="write an interactive HTML view of a recipe or a mask",
+        description="Write one self-contained HTML page (it opens from a file: no server, no "
+                    "network) with the design depth, the mask and the predicted depth as 2-D "
+                    "maps (pan, zoom, µm axes, cursor readout), a 3-D relief (orbit, zoom, "
+                    "vertical exaggeration), a profile tool and the render's facts.")
+    p.add_argument("input", metavar="RECIPE.yaml|MASK.tif",
+                   help="a recipe (rendered in memory) or a mask image as written")
+    p.add_argument("-o", "--output", required=True, metavar="VIEW.html", help="the page")
+    p.add_argument("--calibration", help="linear, a calibration name, a fitted YAML or a CSV "
+                                         "(default: the recipe's; needed for a mask)")
+    p.add_argument("--psf", help="point spread of the prediction, e.g. 'gaussian 1.5 um' "
+                                 "(default: the recipe's; none: no blur)")
+    p.add_argument("--correct", action="store_true",
+                   help="show the proximity-corrected mask and its predicted depth")
+    p.add_argument("--pixel", help="pixel size of a mask without resolution tags")
+    p.add_argument("--max-depth", help="max_depth of a linear calibration for a mask, µm")
+    p.add_argument("--mirror", choices=("none", "x", "y"), default="none",
+                   help="how a mask was mirrored for the machine (default none)")
+    p.add_argument("--no-cache", action="store_true",
+                   help="neither read nor write the tessellation cache")
+    p.add_argument("--force", action="store_true", help="overwrite an existing page")
+    p.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
+    p.set_defaults(func=view_command)
+    return p
+
+
+def view_command(args: argparse.Namespace) -> int:
+    from ..io.atomic import check_outputs_writable
+    from ..io.view import write_view
+
+    check_outputs_writable([args.output], force=args.force, names="the page")
+    if Path(args.input).suffix.lower() in RECIPE_SUFFIXES:
+        data = recipe_view(args)
+    else:
+        data = mask_view(args)
+    write_view(args.output, data, force=args.force)
+    if not args.quiet:
+        size = Path(args.output).stat().st_size
+        print(f"wrote {args.output}: {data['cols']} x {data['rows']} px at {data['pixel']:g} µm "
+              f"({size / 1e6:.2g} MB)")
+    return 0
+
+
+def calibration_fact(describe: dict) -> str:
+    """The calibration's name and whether it is measured."""
+    name = describe.get("name", describe.get("kind", "?"))
+    if describe.get("kind") == "linear":
+        return f"{name} (not measured)"
+    state = "ILLUSTRATIVE, not measured" if describe.get("illustrative") else "measured"
+    return f"{name} ({state})"
+
+
+def error_facts(prediction: dict | None) -> list[tuple[str, str]]:
+    """The predicted depth error, as written and with the psf."""
+    out = []
+    for key, what in (("without_blur", "predicted error as written"),
+                      ("with_blur", "predicted error with psf")):
+        stats = (prediction or {}).get(key)
+        if stats:
+            out.append((what, f"RMS {stats['rms_um']:.3g} µm, max {stats['max_abs_um']:.3g} µm, "
+                              f"{100 * stats['fraction_off']:.2g} % of pixels off by > 5 %"))
+    return out
+
+
+def psf_fact(describe: dict | None) -> str:
+    """A psf's description in one line: ``gaussian, sigma 1.5``."""
+    if not describe:
+        return "none"
+    rest = ", ".join(f"{k} {v}" for k, v in describe.items() if k != "kind")
+    return f"{describe.get('kind', '?')}" + (f", {rest} (µm)" if rest else "")
+
+
+def field_rects(grid) -> list[tuple[float, float, float, float]]:
+    """The exposure fields of a grid as (x0, y0, x1, y1), µm."""
+    p, height = grid.pixel, grid.design[0] * grid.pixel
+    rects = []
+    for row in range(grid.counts[0]):
+        for col in range(grid.counts[1]):
+            r0, c0 = grid.top_left(row, col)
+            rects.append((c0 * p, height - (r0 + grid.frame[0]) * p,
+                          (c0 + grid.frame[1]) * p, height - r0 * p))
+    return rects
+
+
+def recipe_view(args: argparse.Namespace, recipe=None, rendering=None) -> dict:
+    """The page's data for a recipe: render it (or take ``rendering``) with the prediction."""
+    import numpy as np
+
+    from ..design.recipe import load_recipe
+    from ..io.view import view_data
+    from ..pipeline.located import calibration_located
+    from ..pipeline.machine_outputs import field_grid_for, machine_for
+    from ..pipeline.render_recipe import render
+
+    recipe = recipe or load_recipe(args.input)
+    with calibration_located(recipe):
+        profile = machine_for(recipe)
+        grid = field_grid_for(recipe, profile)
+        if rendering is None:
+            rendering = render(recipe, keep=("depth", "predicted"), psf=args.psf,
+                               cache=not args.no_cache,
+                               correct=True if getattr(args, "correct", False) else None)
+    calibration = rendering.calibration
+    used = np.unique(rendering.gray)
+    psf = (rendering.prediction or {}).get("psf")
+    facts = [("recipe", recipe.source.name if recipe.source else "recipe"),
+             ("canvas", f"{recipe.canvas.width:g} x {recipe.canvas.height:g} µm, "
+                        f"{rendering.gray.shape[1]} x {rendering.gray.shape[0]} px at "
+                        f"{recipe.canvas.pixel:g} µm"),
+             ("polarity", recipe.polarity), ("max_depth", f"{recipe.max_depth:g} µm"),
+             ("calibration", calibration_fact(calibration.describe())),
+             ("calibration reach", f"{calibration.max_reach:.4g} µm"),
+             ("machine", profile.name if profile is not None else "none"),
+             ("psf", psf_fact(psf)),
+             ("levels used", f"{len(used)} (gray {int(used.min())}..{int(used.max())} of "
+                             f"0..{calibration.g_max})"),
+             *error_facts(rendering.prediction)]
+    if rendering.correction:
+        before, after = rendering.correction["before"], rendering.correction["after"]
+        facts.append(("proximity correction", f"RMS {before['rms_um']:.3g} -> "
+                                              f"{after['rms_um']:.3g} µm"))
+    if grid is not None:
+        facts.append(("exposure fields", f"{grid.counts[0]} x {grid.counts[1]}"))
+    for warning in rendering.warnings:
+        facts.append(("warning", warning))
+    name = recipe.source.name if recipe.source else "recipe"
+    return view_data(pixel=recipe.canvas.pixel, max_depth=recipe.max_depth,
+                     polarity=recipe.polarity, g_max=calibration.g_max,
+                     design=rendering.depth, gray=rendering.gray, predicted=rendering.predicted,
+                     reach=calibration.max_reach,
+                     fields=field_rects(grid) if grid is not None else (), facts=facts,
+                     title=f"{name}: {recipe.polarity}, max_depth {recipe.max_depth:g} µm")
+
+
+def mask_view(args: argparse.Namespace) -> dict:
+    """The page's data for a mask as written: its levels and the depth they are predicted to
+    develop (no design)."""
+    import numpy as np
+
+    from ..errors import UsageError
+    from ..exposure.calibration import load_calibration
+    from ..exposure.forward import ForwardModel
+    from ..exposure.mask import mirrored
+    from ..exposure.psf import parse_psf
+    from ..io.mask_read import read_image
+    from ..io.view import view_data
+    from ..units import parse_length
+
+    if getattr(args, "correct", False):
+        raise UsageError("--correct chooses the levels of a recipe; a mask is shown as written")
+    gray, pixel = read_image(args.input)
+    if args.pixel is not None:
+        pixel = parse_length(args.pixel)
+    if pixel is None:
+        raise UsageError(f"{args.input} carries no pixel size in its tags; give --pixel")
+    if gray.dtype.kind not in "ui":
+        raise UsageError(f"{args.input}: a mask holds integer gray levels, not {gray.dtype}")
+    if args.calibration is None:
+        raise UsageError(f"{args.input} is a mask: give --calibration (or view its recipe)")
+    if args.calibration == "linear" and args.max_depth is None:
+        raise UsageError("the linear calibration needs --max-depth")
+    g_max = 65535 if gray.dtype.itemsize > 1 else 255
+    max_depth = parse_length(args.max_depth) if args.max_depth is not None else None
+    calibration = load_calibration(args.calibration, max_depth=max_depth or 1.0, g_max=g_max)
+    max_depth = max_depth or calibration.max_reach
+    psf = None if args.psf in (None, "none") else parse_psf(args.psf, where="--psf")
+    model = ForwardModel(calibration, pixel, psf=psf)
+    shown = np.ascontiguousarray(mirrored(gray, args.mirror))
+    predicted = model.predict(shown)
+    used = np.unique(shown)
+    rows, cols = shown.shape
+    facts = [("mask", Path(args.input).name),
+             ("canvas", f"{cols * pixel:g} x {rows * pixel:g} µm, {cols} x {rows} px at "
+                        f"{pixel:g} µm"),
+             ("mirror", args.mirror),
+             ("calibration", calibration_fact(calibration.describe())),
+             ("calibration reach", f"{calibration.max_reach:.4g} µm"),
+             ("psf", psf.label() if psf is not None else "none"),
+             ("levels used", f"{len(used)} (gray {int(used.min())}..{int(used.max())} of "
+                             f"0..{g_max})")]
+    return view_data(pixel=pixel, max_depth=max_depth, polarity="resist", g_max=g_max,
+                     gray=shown, predicted=predicted, reach=calibration.max_reach, facts=facts,
+                     title=f"{Path(args.input).name}: predicted depth")
