@@ -1,0 +1,170 @@
+"""The HTML view in a real browser: Debian's headless chromium, driven by Playwright, opens the
+page from a file with no console error; the readout under the cursor reads the depth of the
+closed-form design at that pixel; a profile drawn with the mouse follows the design; the 3-D
+canvas is drawn. Skipped (with the reason) where chromium is missing, except under CI=true.
+
+``CHROMIUM=/path/to/chromium`` picks another binary; .ci/install-chromium installs Debian's.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+import os
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from graylitho_cad.cli import main
+
+CHROMIUM = os.environ.get("CHROMIUM", "/usr/bin/chromium")
+#: Software WebGL (SwiftShader) and nothing that reaches the network.
+ARGS = ["--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--no-sandbox",
+        "--disable-gpu", "--disable-background-networking", "--disable-component-update",
+        "--disable-sync", "--no-first-run"]
+SHAPES = Path(__file__).resolve().parents[1] / "shapes"
+
+#: A sinusoid, 4 ± 4 µm over 40 x 30 µm, periods 20 and 15 µm, on a 60 x 40 µm mold canvas.
+RECIPE = """\
+canvas: {size: [60, 40], pixel: 0.5}
+max_depth: 10
+polarity: mold
+calibration: linear
+shapes:
+  - {type: sinusoid, at: [30, 20], size: [40, 30], period: [20, 15], amplitude: 4}
+"""
+
+
+def design(x, y):
+    """The recipe's depth at (x, y), µm (closed form)."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    u, v = x - 10, y - 5
+    inside = (u > 0) & (u < 40) & (v > 0) & (v < 30)
+    return np.where(inside, 4 + 4 * np.sin(2 * np.pi * u / 20) * np.sin(2 * np.pi * v / 15), 0.0)
+
+
+def pixel_centre(x, y, pixel=0.5, height=40):
+    """The centre of the pixel under (x, y)."""
+    c, r = np.floor(np.asarray(x) / pixel), np.floor((height - np.asarray(y)) / pixel)
+    return (c + 0.5) * pixel, height - (r + 0.5) * pixel
+
+
+@pytest.fixture(scope="module")
+def browser():
+    missing = None
+    if not (os.path.isfile(CHROMIUM) or shutil.which(CHROMIUM)):
+        missing = f"{CHROMIUM} is missing (run .ci/install-chromium)"
+    else:
+        try:
+            from playwright.sync_api import sync_playwright
+        except ImportError:
+            missing = "playwright is not installed (pip install '.[test]')"
+    if missing:
+        if os.environ.get("CI") == "true":
+            pytest.fail(f"browser tests must run under CI: {missing}")
+        pytest.skip(missing)
+    with sync_playwright() as playwright:
+        chromium = playwright.chromium.launch(executable_path=CHROMIUM, args=ARGS)
+        yield chromium
+        chromium.close()
+
+
+def open_page(browser, path: Path):
+    """The page loaded and ready, and the console errors seen so far (a live list)."""
+    page = browser.new_page(viewport={"width": 1400, "height": 1100})
+    errors = []
+    page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    page.on("request", lambda r: errors.append(f"request {r.url}")
+            if not r.url.startswith(("file:", "data:", "blob:")) else None)
+    page.goto(path.as_uri())
+    page.wait_for_function("() => window.graylitho && window.graylitho.ready", timeout=60_000)
+    return page, errors
+
+
+@pytest.fixture(scope="module")
+def sinusoid_page(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("view")
+    (folder / "r.yaml").write_text(RECIPE)
+    assert main(["view", str(folder / "r.yaml"), "-o", str(folder / "v.html"), "-q"]) == 0
+    return folder / "v.html"
+
+
+def test_readout_under_the_cursor_is_the_design_depth(browser, sinusoid_page):
+    page, errors = open_page(browser, sinusoid_page)
+    for x, y in [(17.25, 11.75), (22.75, 8.25), (30.25, 20.25), (5.25, 5.25), (44.75, 27.25)]:
+        # Centred on the point, 20 screen pixels a µm: a design pixel is 10 x 10 of them.
+        page.evaluate(f"() => graylitho.setView({x + 3}, {y - 2}, 20)")
+        sx, sy = page.evaluate(f"() => graylitho.screenOf({x}, {y})")
+        page.mouse.move(sx, sy)
+        text = {k: page.inner_text(f"#ro-{k}") for k in ("x", "y", "design", "gray",
+                                                          "predicted", "error")}
+        assert (float(text["x"]), float(text["y"])) == (x, y)
+        depth = float(design(x, y))
+        assert float(text["design"]) == pytest.approx(depth, abs=0.01)
+        # Linear calibration, no psf: the level is round(255 d / 10) and develops its depth.
+        gray = int(text["gray"])
+        assert abs(gray - 255 * depth / 10) <= 0.5 + 0.01 * 25.5
+        assert float(text["predicted"]) == pytest.approx(gray * 10 / 255, abs=2e-4)
+        assert float(text["error"]) == pytest.approx(float(text["predicted"]) - depth,
+                                                     abs=0.011)
+    assert errors == []
+
+
+def test_a_profile_drawn_with_the_mouse_follows_the_design(browser, sinusoid_page):
+    page, errors = open_page(browser, sinusoid_page)
+    page.check("#tool-profile")
+    start, end = (12.0, 8.0), (47.0, 31.0)
+    points = [page.evaluate(f"() => graylitho.screenOf({x}, {y})") for x, y in (start, end)]
+    page.mouse.move(*points[0])
+    page.mouse.down()
+    page.mouse.move(*points[1], steps=8)
+    page.mouse.up()
+    profile = page.evaluate("() => graylitho.profile")
+    x0, y0, x1, y1 = profile["line"]
+    screen_um = 1 / page.evaluate("() => graylitho.screenOf(1, 0)[0] - graylitho.screenOf(0, 0)[0]")
+    assert math.dist((x0, y0), start) < 1.5 * screen_um
+    assert math.dist((x1, y1), end) < 1.5 * screen_um
+    x, y = np.array(profile["x"]), np.array(profile["y"])
+    assert len(x) > 2 * math.dist(start, end) / 0.5  # every half pixel
+    cx, cy = pixel_centre(x, y)
+    np.testing.assert_allclose(profile["design"], design(cx, cy), atol=0.01)
+    np.testing.assert_allclose(profile["u"], np.hypot(x - x0, y - y0), atol=1e-9)
+    assert errors == []
+
+
+def canvas_png(page, selector: str):
+    from PIL import Image
+
+    return np.asarray(Image.open(io.BytesIO(page.locator(selector).screenshot())).convert("RGB"))
+
+
+def test_the_3d_relief_is_drawn_and_follows_the_exaggeration(browser, sinusoid_page):
+    page, errors = open_page(browser, sinusoid_page)
+    image = canvas_png(page, "#relief")
+    background = np.all(image == (32, 32, 32), axis=2)
+    assert background.mean() < 0.8  # the slab and the surface cover a good part of the view
+    colours = {tuple(c) for c in image[~background][::7]}
+    assert len(colours) > 50  # shaded and coloured by height, not one flat fill
+    assert "vertical exaggeration 1×" in page.inner_text("#relief-note")
+    page.fill("#exaggeration", "5")
+    page.dispatch_event("#exaggeration", "input")
+    steep = canvas_png(page, "#relief")
+    assert np.abs(steep.astype(int) - image).mean() > 1  # the surface moved
+    note = page.inner_text("#relief-note")
+    assert "60 × 40 µm" in note and "vertical exaggeration 5×" in note
+    assert errors == []
+
+
+@pytest.mark.parametrize("name", sorted(p.name for p in SHAPES.glob("fig*.yaml")))
+def test_every_figure_opens_without_console_errors(browser, tmp_path, name):
+    out = tmp_path / "v.html"
+    assert main(["view", str(SHAPES / name), "-o", str(out), "-q"]) == 0
+    page, errors = open_page(browser, out)
+    for which in ("gray", "predicted", "error", "design"):
+        page.evaluate(f"() => graylitho.show('{which}')")
+    page.evaluate("() => graylitho.drawLine(100, 270, 860, 270)")
+    assert errors == []
+    page.close()
