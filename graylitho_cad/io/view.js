@@ -437,12 +437,14 @@
     }
     if (decoded.design && decoded.predicted) {
       const a = decoded.design, b = decoded.predicted, e = new Float32Array(a.values.length);
-      let span = 0;
-      for (let i = 0; i < e.length; i++) { e[i] = b.values[i] - a.values[i]; span = Math.max(span, Math.abs(e[i])); }
+      for (let i = 0; i < e.length; i++) e[i] = b.values[i] - a.values[i];
       decoded.error = { values: e, rows: a.rows, cols: a.cols, stride: a.stride };
-      D.error_span = span || 1;
+      // The colours span the 99th percentile of |error| (edges would wash out the rest).
+      const abs = Float32Array.from(e, Math.abs).sort();
+      D.error_span = Math.max(abs[Math.floor(0.99 * (abs.length - 1))], 0.01 * D.max_depth);
     }
     maps = decoded;
+    api.data = D;
     if (!maps[current]) current = maps.design ? "design" : "gray";
     $("title").textContent = D.title;
     facts();
