@@ -11,12 +11,14 @@ from PIL import Image
 from graylitho_cad.cli import main
 from graylitho_cad.io.preview import (
     COLOURS,
+    IMAGE_ORIGIN,
     false_colour,
     font_path,
     line_samples,
     micro,
     render_preview,
     render_profile_plot,
+    zoom_factor,
 )
 
 RECIPE = """\
@@ -43,13 +45,15 @@ def test_preview_shows_depth_not_gray_and_is_deterministic():
                    title="demo")
     first = render_preview(gray, **options)
     assert render_preview(gray, **options) == first
-    image = np.asarray(Image.open(io.BytesIO(first)).convert("RGB"))
+    left, top = IMAGE_ORIGIN
+    z = zoom_factor((100, 40))  # a small map is magnified by whole pixels
+    image = np.asarray(Image.open(io.BytesIO(first)).convert("RGB"))[top::z, left::z]
     assert image[20, 0].tolist() == COLOURS[0].tolist()  # depth 0: the map's first colour
     assert image[5, 99].tolist() == COLOURS[-1].tolist()  # depth 10 µm: its last
     # Without the depth map, the preview shows the depth each level develops: within half a
     # level (0.02 µm) of it here.
     from_levels = np.asarray(Image.open(io.BytesIO(render_preview(
-        gray, **{**options, "depth": None}))).convert("RGB"))
+        gray, **{**options, "depth": None}))).convert("RGB"))[top::z, left::z]
     assert np.abs(from_levels[:40, :100].astype(int) - image[:40, :100]).max() <= 4
 
 
@@ -90,3 +94,110 @@ def test_profile_plot_of_a_line_off_the_canvas():
     depth = np.ones((20, 40))
     png = render_profile_plot(depth, line=(-10.0, -10.0, -5.0, -5.0), pixel=0.5, max_depth=2.0)
     assert Image.open(io.BytesIO(png)).size == (900, 420)
+
+
+def map_of(png: bytes, shape) -> np.ndarray:
+    """The map of ``shape`` pixels in a preview, one sample per pixel of it."""
+    left, top = IMAGE_ORIGIN
+    z = zoom_factor(shape[::-1])
+    image = np.asarray(Image.open(io.BytesIO(png)).convert("RGB"))
+    return image[top:top + shape[0] * z:z, left:left + shape[1] * z:z]
+
+
+def test_colours_span_max_depth_not_the_calibration_reach():
+    """A 10 µm design through a curve reaching 25 µm uses the whole colour map."""
+    depth = np.tile(np.linspace(0, 10, 100), (40, 1))
+    gray = np.rint(depth / 25 * 255).astype(np.uint8)
+    table = (np.arange(256), np.arange(256) * 25 / 255)
+    png = render_preview(gray, pixel=0.5, g_max=255, level_table=table, depth=depth,
+                         max_depth=10, reach=25)
+    shown = map_of(png, depth.shape)
+    assert shown[5, -1].tolist() == COLOURS[-1].tolist()
+    np.testing.assert_array_equal(shown, false_colour(depth, 10.0))
+    # Without max_depth the colours run to the calibration's deepest level (25 µm).
+    old = map_of(render_preview(gray, pixel=0.5, g_max=255, level_table=table, depth=depth),
+                 depth.shape)
+    np.testing.assert_array_equal(old, false_colour(depth, 25.0))
+
+
+def test_preview_region_is_native_resolution():
+    # depth = x / 10 µm at pixel centres of a 100 x 40 µm canvas at 0.5 µm.
+    c = np.arange(200)
+    depth = np.tile((c + 0.5) * 0.5 / 10, (80, 1))
+    gray = np.zeros(depth.shape, np.uint8)
+    table = (np.arange(256), np.arange(256) * 10 / 255)
+    png = render_preview(gray, pixel=0.5, g_max=255, level_table=table, depth=depth,
+                         max_depth=10, region=(20, 10, 30, 15))
+    # Pixel centres in x 20..30 (columns 40..59), y 10..15 (rows 50..59), each drawn as an
+    # 8 x 8 square (a small region is magnified by whole pixels).
+    left, top = IMAGE_ORIGIN
+    shown = np.asarray(Image.open(io.BytesIO(png)).convert("RGB"))[top:top + 80, left:left + 160]
+    expected = false_colour(depth[50:60, 40:60], 10.0)
+    np.testing.assert_array_equal(shown, np.repeat(np.repeat(expected, 8, 0), 8, 1))
+    below = np.asarray(Image.open(io.BytesIO(png)).convert("RGB"))[top + 80, left:left + 160]
+    assert not np.array_equal(below, shown[-1])  # the map ends after 10 rows
+    with pytest.raises(ValueError, match="holds no pixel centre"):
+        render_preview(gray, pixel=0.5, g_max=255, level_table=table, depth=depth,
+                       region=(200, 10, 300, 15))
+
+
+@pytest.mark.parametrize("with_prediction", [False, True])
+def test_compare_plot_legend_names_only_the_curves_drawn(with_prediction):
+    from graylitho_cad.io.profile_plot import PREDICTED
+    from graylitho_cad.io.profile_plot import render_profile_plot as compare_plot
+
+    u = np.linspace(0, 100, 201)
+    design = np.where((u > 30) & (u < 70), -5.0, 0.0)
+    predicted = design * 0.9 if with_prediction else None
+    image = np.asarray(compare_plot(u, design, u, design + 0.1, np.full_like(u, 0.1),
+                                    predicted=predicted, title="RMS 0.121 um"))
+    green = np.all(image == PREDICTED, axis=2)
+    legend_box = green[30:100, -340:]  # the legend, top right
+    assert legend_box.any() == with_prediction
+    assert green.any() == with_prediction  # nowhere else either
+
+
+def test_colour_top_and_labels_read_on_any_square():
+    """The chip's preview: colours up to its deepest square's level, each square labelled."""
+    image = np.zeros((200, 400), np.uint8)
+    image[50:150, 20:120], image[50:150, 150:250], image[50:150, 280:380] = 1, 40, 74
+    image[0:10, 0:10] = 255  # the orientation mark, above the squares' range
+    g = np.arange(256)
+    options = dict(pixel=0.5, g_max=255, level_table=(g, g), quantity="gray level", unit="")
+    plain = map_of(render_preview(image, colour_top=74, **options), image.shape)
+    assert plain[100, 330].tolist() == COLOURS[-1].tolist()  # 74: the last colour
+    assert plain[5, 5].tolist() == COLOURS[-1].tolist()  # above it: the last colour too
+    squares = [(35.0, 50.0, "gray 1"), (100.0, 50.0, "gray 40"), (165.0, 50.0, "gray 74")]
+    labelled = map_of(render_preview(image, colour_top=74, labels=squares, **options),
+                      image.shape)
+    for x, _, _ in squares:  # white text and its black outline in the middle of each square
+        c = int(x / 0.5)
+        middle = labelled[90:110, c - 30:c + 30].reshape(-1, 3)
+        assert (middle == 255).all(axis=1).sum() > 10 and (middle == 0).all(axis=1).sum() > 10
+
+
+def test_cli_preview_region_and_the_corrected_preview(tmp_path, capsys):
+    recipe = tmp_path / "r.yaml"
+    recipe.write_text(RECIPE)
+    out = [str(recipe), "-o", str(tmp_path / "m.tif"), "--force", "-q"]
+    assert main(["render", *out, "--preview-region", "0,0,10,10"]) == 2
+    assert "give --preview" in capsys.readouterr().err
+    assert main(["render", *out, "--preview", str(tmp_path / "p.png"), "--preview-region",
+                 "100,0,110,10"]) == 2
+    assert "holds no pixel centre" in capsys.readouterr().err
+    assert not (tmp_path / "m.tif").exists() and not (tmp_path / "p.png").exists()
+    # The ramp rises 10 µm over x 10..50 (depth 10 - h, resist): x 20..30 is 20 px wide.
+    assert main(["render", *out, "--preview", str(tmp_path / "p.png"), "--depth",
+                 str(tmp_path / "d.tif"), "--preview-region", "20,15,30,25"]) == 0
+    import tifffile
+
+    depth = tifffile.imread(tmp_path / "d.tif").astype(float)
+    shown = map_of((tmp_path / "p.png").read_bytes(), (20, 20))
+    np.testing.assert_array_equal(shown, false_colour(depth[30:50, 40:60], 10.0))
+    # After --correct the preview shows the predicted depth of what is written.
+    assert main(["render", *out, "--preview", str(tmp_path / "c.png"), "--predicted",
+                 str(tmp_path / "pr.tif"), "--correct", "--psf", "gaussian 1 um"]) == 0
+    predicted = tifffile.imread(tmp_path / "pr.tif").astype(float)
+    top = max(10.0, predicted.max())
+    shown = map_of((tmp_path / "c.png").read_bytes(), predicted.shape)
+    assert np.abs(shown.astype(int) - false_colour(predicted, top)).max() <= 1

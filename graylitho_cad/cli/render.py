@@ -24,6 +24,9 @@ def register(commands) -> argparse.ArgumentParser:
     render.add_argument("--preview", metavar="PREVIEW.png",
                         help="also write a PNG preview: depth in false colour, depth and "
                              "scale bars")
+    render.add_argument("--preview-region", metavar="X0,Y0,X1,Y1",
+                        help="show only this rectangle of the design in the preview, µm, at "
+                             "native resolution")
     render.add_argument("--predicted", metavar="PREDICTED.tif",
                         help="also write the predicted depth, float32 µm (with the psf's blur "
                              "when one is known)")
@@ -77,6 +80,7 @@ def render_command(args: argparse.Namespace) -> int:
         if is_batch(args.recipe, args.output):
             return render_batch(args, render_command)
         args = argparse.Namespace(**{**vars(args), "recipe": args.recipe[0]})
+    args.preview_region = _preview_region(args)
     if args.machine or args.profile:
         return _machine_render(args)
     check_outputs(args.output, depth=args.depth, preview=args.preview, predicted=args.predicted,
@@ -97,13 +101,43 @@ def render_command(args: argparse.Namespace) -> int:
         return _render(args, recipe, reliefs)
 
 
+def _preview_region(args: argparse.Namespace):
+    """``--preview-region`` as (x0, y0, x1, y1), µm; it needs ``--preview``."""
+    text = getattr(args, "preview_region", None)
+    if text is None or isinstance(text, tuple):
+        return text
+    from ..errors import UsageError
+    from ..measure.profile import parse_line
+
+    if not args.preview:
+        raise UsageError("--preview-region frames the preview: give --preview PREVIEW.png")
+    return tuple(parse_line(text, option="--preview-region").as_list())
+
+
+def _check_region(recipe, region) -> None:
+    """Refuse a preview region that holds no pixel of the canvas, before any work."""
+    if region is None:
+        return
+    from ..errors import UsageError
+    from ..io.preview import region_window
+
+    try:
+        region_window(region, pixel=recipe.canvas.pixel, shape=recipe.canvas.shape)
+    except ValueError as error:
+        raise UsageError(f"--preview-region: {error}") from None
+
+
 def _render(args: argparse.Namespace, recipe, reliefs: list) -> int:
     from ..errors import UsageError
     from ..pipeline.render_recipe import render, render_tiled, streams, write_outputs
 
     options = {"workers": args.workers, "scheduler": args.scheduler, "cache": not args.no_cache,
                "psf": args.psf}
+    _check_region(recipe, args.preview_region)
     if streams(recipe, args.tile):
+        if args.preview_region:
+            raise UsageError("--preview-region frames a preview rendered in memory; a tiled "
+                             "render's preview samples the whole canvas")
         if args.correct or args.predicted:
             raise UsageError(f"{'--correct' if args.correct else '--predicted'} works on masks "
                              f"rendered in one piece; for a tiled mask run graylitho simulate "
@@ -118,13 +152,15 @@ def _render(args: argparse.Namespace, recipe, reliefs: list) -> int:
     else:
         keep = tuple(k for k, v in (("depth", args.depth or args.preview or args.relief
                                      or args.predicted_relief),
-                                    ("predicted", args.predicted or args.predicted_relief)) if v)
+                                    ("predicted", args.predicted or args.predicted_relief
+                                     or ((args.correct or recipe.correction)
+                                         and args.preview))) if v)
         rendering = render(recipe, keep=keep, correct=True if args.correct else None, **options)
         warnings = rendering.warnings
         sidecar = write_outputs(rendering, args.output, depth=args.depth,
                                 preview=args.preview, predicted=args.predicted,
                                 relief=args.relief, predicted_relief=args.predicted_relief,
-                                force=args.force)
+                                preview_region=args.preview_region, force=args.force)
     for warning in warnings:
         print(f"graylitho: warning: {warning}", file=sys.stderr)
     if not args.quiet:
@@ -174,6 +210,7 @@ def _machine_render(args: argparse.Namespace, recipe=None) -> int:
         if args.profile else None
     plot = args.profile[1] if args.profile else None
     recipe = recipe or load_recipe(args.recipe)
+    _check_region(recipe, args.preview_region)
     profile = machine_for(recipe, args.machine)
     if profile is not None:
         profile.require_complete()
@@ -191,7 +228,9 @@ def _machine_render(args: argparse.Namespace, recipe=None) -> int:
 
         check_outputs(args.output, predicted=args.predicted, force=args.force)
     keep = tuple(k for k, v in (("depth", args.depth or args.preview or plot),
-                                ("predicted", args.predicted or plot)) if v)
+                                ("predicted", args.predicted or plot
+                                 or ((args.correct or recipe.correction) and args.preview
+                                     and grid is None))) if v)
     rendering = render(recipe, keep=keep, workers=args.workers, scheduler=args.scheduler,
                        cache=not args.no_cache, psf=args.psf, machine=profile,
                        correct=True if args.correct else None)
@@ -203,7 +242,8 @@ def _machine_render(args: argparse.Namespace, recipe=None) -> int:
                                preview=args.preview, force=args.force)
     else:
         sidecar = write_outputs(rendering, args.output, depth=args.depth, preview=args.preview,
-                                predicted=args.predicted, force=args.force)
+                                predicted=args.predicted, preview_region=args.preview_region,
+                                force=args.force)
         if profile is not None:  # the sidecar also names the machine checked against
             from ..io.sidecar import write_sidecar
             from ..pipeline.render_recipe import sidecar_path

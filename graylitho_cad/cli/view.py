@@ -87,18 +87,6 @@ def psf_fact(describe: dict | None) -> str:
     return f"{describe.get('kind', '?')}" + (f", {rest} (µm)" if rest else "")
 
 
-def field_rects(grid) -> list[tuple[float, float, float, float]]:
-    """The exposure fields of a grid as (x0, y0, x1, y1), µm."""
-    p, height = grid.pixel, grid.design[0] * grid.pixel
-    rects = []
-    for row in range(grid.counts[0]):
-        for col in range(grid.counts[1]):
-            r0, c0 = grid.top_left(row, col)
-            rects.append((c0 * p, height - (r0 + grid.frame[0]) * p,
-                          (c0 + grid.frame[1]) * p, height - r0 * p))
-    return rects
-
-
 def recipe_view(args: argparse.Namespace, recipe=None, rendering=None) -> dict:
     """The page's data for a recipe: render it (or take ``rendering``) with the prediction."""
     import numpy as np
@@ -145,7 +133,7 @@ def recipe_view(args: argparse.Namespace, recipe=None, rendering=None) -> dict:
                      polarity=recipe.polarity, g_max=calibration.g_max,
                      design=rendering.depth, gray=rendering.gray, predicted=rendering.predicted,
                      reach=calibration.max_reach,
-                     fields=field_rects(grid) if grid is not None else (), facts=facts,
+                     fields=grid.rects() if grid is not None else (), facts=facts,
                      title=f"{name}: {recipe.polarity}, max_depth {recipe.max_depth:g} µm")
 
 

@@ -1,9 +1,9 @@
 """A PNG of a fitted contrast curve, drawn with Pillow.
 
 Three panels: the measured points (with ±std error bars when given) and the fitted curve; the
-residuals; and the inverse curve (gray level against depth) that masks are made with. Labels say
-"um" because Pillow's default font has no µ. The drawing is deterministic: the same fit gives the
-same bytes.
+residuals; and the inverse curve (gray level against depth) that masks are made with. Text is in
+the previews' TrueType font (µm when it has µ, else "um"). The drawing is deterministic: the same
+fit gives the same bytes.
 """
 
 from __future__ import annotations
@@ -80,14 +80,32 @@ class _Axes:
             self.draw.line([(cx - 3, bottom), (cx + 3, bottom)], fill=color)
 
 
+def plot_font(size: int = 12):
+    """The plots' font (the previews' TrueType one, whose spaces Pillow keeps) and its µm."""
+    from .preview import _font, micro
+
+    return _font(size), micro()
+
+
+def legend(draw, at: tuple[int, int], entries, font) -> None:
+    """A legend at ``at`` (top-left): a short line of each drawn colour and its name."""
+    x, y = at
+    if entries:
+        draw.rectangle([x - 6, y - 4, x + 150, y + 16 * len(entries)], fill="white",
+                       outline=(200, 200, 200))
+    for k, (name, colour) in enumerate(entries):
+        draw.line([(x, y + 16 * k + 7), (x + 24, y + 16 * k + 7)], fill=colour, width=3)
+        draw.text((x + 30, y + 16 * k), name, fill=INK, font=font)
+
+
 def render_plot(fit, calibration, *, size: tuple[int, int] = (1100, 760)):
     """The plot of a :class:`~graylitho_cad.exposure.contrast.CurveFit` and its inverse (the
     :class:`~graylitho_cad.exposure.calibration.FittedCalibration` of it) as a Pillow RGB image."""
-    from PIL import Image, ImageDraw, ImageFont
+    from PIL import Image, ImageDraw
 
     image = Image.new("RGB", size, "white")
     draw = ImageDraw.Draw(image)
-    font = ImageFont.load_default()
+    font, um = plot_font()
     pts = fit.points
     gray = np.asarray(pts["gray"], dtype=np.float64)
     depth = np.asarray(pts["depth_um"], dtype=np.float64)
@@ -104,13 +122,13 @@ def render_plot(fit, calibration, *, size: tuple[int, int] = (1100, 760)):
     title = (f"{fit.name or 'contrast curve'}: model {fit.model}, reach {fit.reach:.4g} um at "
              f"gray {hi_gray}, residual RMS {fit.residual_rms:.3g} um"
              + (f", CV RMS {cv['rms_um']:.3g} um" if cv else ""))
-    draw.text((20, 10), title, fill=INK, font=font)
+    draw.text((20, 10), title.replace(" um", f" {um}"), fill=INK, font=font)
     if fit.metadata.get("illustrative"):
         draw.text((20, 26), "ILLUSTRATIVE, NOT MEASURED", fill=WARN, font=font)
 
     xlim = (0.0, float(hi_gray) * 1.02)
     ax = _Axes(draw, (70, 70, 680, 480), xlim, (bottom, top), xlabel="gray level",
-               ylabel="depth, um", title="measured points and fit", font=font)
+               ylabel=f"depth, {um}", title="measured points and fit", font=font)
     if std:
         ax.errorbars(gray.tolist(), depth.tolist(), std, POINT)
     ax.points(gray, depth, POINT)
@@ -118,7 +136,7 @@ def render_plot(fit, calibration, *, size: tuple[int, int] = (1100, 760)):
 
     r = max(float(np.max(np.abs(resid))), 1e-6) * 1.2
     ax_r = _Axes(draw, (70, 560, 680, 700), xlim, (-r, r), xlabel="gray level",
-                 ylabel="um", title="residuals (measured - fit)", font=font)
+                 ylabel=um, title="residuals (measured - fit)", font=font)
     ax_r.line([0, xlim[1]], [0, 0], INK, width=1)
     ax_r.points(gray, resid, POINT)
 
@@ -126,13 +144,13 @@ def render_plot(fit, calibration, *, size: tuple[int, int] = (1100, 760)):
     d = np.linspace(0.0, cal.max_reach, 600)
     g = cal.depth_to_gray(d).astype(np.float64)
     ax_i = _Axes(draw, (770, 70, 1070, 480), (0.0, cal.max_reach * 1.02), (0.0, xlim[1]),
-                 xlabel="depth, um", ylabel="gray", title="inverse: gray for a depth", font=font)
+                 xlabel=f"depth, {um}", ylabel="gray", title="inverse: gray for a depth", font=font)
     ax_i.line(d, g, INVERSE)
     text = [f"valid gray {cal.threshold_gray}..{cal.reach_gray}",
-            f"depth 0..{cal.max_reach:.4g} um"]
+            f"depth 0..{cal.max_reach:.4g} {um}"]
     for name, score in sorted(fit.cv.get("models", {}).items()):
         text.append(f"CV {name}: " + ("n/a" if not score else
-                                      f"RMS {score['rms_um']:.3g}, max {score['max_um']:.3g} um"))
+                                      f"RMS {score['rms_um']:.3g}, max {score['max_um']:.3g} {um}"))
     for i, line in enumerate(text):
         draw.text((770, 540 + 16 * i), line, fill=INK, font=font)
     return image

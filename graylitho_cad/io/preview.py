@@ -1,5 +1,6 @@
-"""PNG pictures of a mask for people: the developed depth in false colour with a depth colour bar,
-a scale bar and an orientation mark (preview), and a cross-section along a line (profile plot).
+"""PNG pictures of a mask for people: the developed depth in false colour with µm coordinates on
+both axes, a depth colour bar and a scale bar (preview), and a cross-section along a line
+(profile plot).
 
 Both take plain arrays and are deterministic: the same arrays give the same bytes. Text is drawn
 with a font that has µ (DejaVu Sans, found with ``fc-match``); without one, lengths read "um".
@@ -80,13 +81,52 @@ def depth_of_levels(gray: np.ndarray, level_table) -> np.ndarray:
     return np.interp(gray.astype(np.float64), levels, depths)
 
 
+#: Where the map's top-left pixel sits in a preview: room for the y axis and a margin above.
+IMAGE_ORIGIN = (64, 8)
+
+
+def zoom_factor(size: tuple[int, int], *, width: int = 640, most: int = 8) -> int:
+    """The integer magnification that brings a small map to about ``width`` pixels.
+
+    >>> zoom_factor((120, 120)), zoom_factor((1920, 1080)), zoom_factor((20, 10))
+    (5, 1, 8)
+    """
+    return max(1, min(most, width // max(1, size[0]), 2 * width // max(1, size[1])))
+
+
+def region_window(region: tuple[float, float, float, float], *, pixel: float,
+                  shape: tuple[int, int]) -> tuple[int, int, int, int]:
+    """(r0, r1, c0, c1) of the pixels whose centres lie in ``region`` (x0, y0, x1, y1; µm).
+
+    >>> region_window((10, 0, 20, 5), pixel=1.0, shape=(10, 40))
+    (5, 10, 10, 20)
+    """
+    rows, cols = shape
+    x0, y0, x1, y1 = region
+    x0, x1 = sorted((x0, x1))
+    y0, y1 = sorted((y0, y1))
+    height = rows * pixel
+    c0, c1 = max(0, math.ceil(x0 / pixel - 0.5)), min(cols, math.floor(x1 / pixel - 0.5) + 1)
+    r0 = max(0, math.ceil((height - y1) / pixel - 0.5))
+    r1 = min(rows, math.floor((height - y0) / pixel - 0.5) + 1)
+    if c1 <= c0 or r1 <= r0:
+        raise ValueError(f"the preview region {x0:g},{y0:g},{x1:g},{y1:g} µm holds no pixel "
+                         f"centre of the {cols * pixel:g} x {height:g} µm canvas")
+    return r0, r1, c0, c1
+
+
 def render_preview(gray: np.ndarray, *, pixel: float, g_max: int,
                    level_table: tuple[np.ndarray, np.ndarray], title: str = "",
                    depth: np.ndarray | None = None, calibration: dict | None = None,
-                   quantity: str = "developed depth", unit: str | None = None) -> bytes:
-    """PNG bytes: the developed depth in false colour, an orientation mark (x right, y up, at
-    the design's lower-left corner), and below it a scale bar, a depth colour bar and the
-    calibration's name (and whether it is illustrative).
+                   quantity: str = "developed depth", unit: str | None = None,
+                   max_depth: float | None = None, reach: float | None = None,
+                   region: tuple[float, float, float, float] | None = None,
+                   fields: list[tuple[float, float, float, float]] = (),
+                   colour_top: float | None = None,
+                   labels: list[tuple[float, float, str]] = ()) -> bytes:
+    """PNG bytes: the developed depth in false colour with µm coordinates along x (below) and y
+    (left, growing upwards), and below it a scale bar, a depth colour bar and the calibration's
+    name (and whether it is illustrative).
 
     Parameters
     ----------
@@ -105,12 +145,37 @@ def render_preview(gray: np.ndarray, *, pixel: float, g_max: int,
         The calibration's ``describe()``: its ``name`` and ``illustrative`` flag are printed.
     quantity, unit : str
         What the colours show and its unit (µm by default), for the colour bar.
+    max_depth : float, optional
+        The design's deepest depth, µm: the colours run from 0 to it (or to the deepest depth
+        shown, if deeper); by default to the calibration's deepest level.
+    reach : float, optional
+        The calibration's deepest depth, µm, marked on the colour bar (or stated beyond it).
+    region : (x0, y0, x1, y1), optional
+        Show only the pixels whose centres lie in this rectangle, µm, at native resolution.
+    fields : list of (x0, y0, x1, y1)
+        Exposure fields, µm, drawn as a grid over the map.
+    colour_top : float, optional
+        The value of the last colour, whatever else is shown (larger values take it too).
+    labels : list of (x, y, text)
+        Text centred at (x, y), µm, white on a dark outline so that it reads on any colour.
     """
     from PIL import Image, ImageDraw
 
     shown = depth_of_levels(gray, level_table) if depth is None else np.asarray(depth, float)
     levels, depths = (np.asarray(a) for a in level_table)
-    top = float(max(depths.max() if depths.size else 0.0, shown.max() if shown.size else 0.0))
+    deepest = float(shown.max()) if shown.size else 0.0
+    if max_depth is not None:
+        top = max(float(max_depth), deepest)
+    else:
+        top = float(max(depths.max() if depths.size else 0.0, deepest))
+    if colour_top is not None:
+        top = float(colour_top)
+    full_height = shown.shape[0] * pixel
+    x_left = y_top = 0.0
+    if region is not None:
+        r0, r1, c0, c1 = region_window(region, pixel=pixel, shape=shown.shape)
+        shown = shown[r0:r1, c0:c1]
+        x_left, y_top = c0 * pixel, r0 * pixel
     image = Image.fromarray(np.ascontiguousarray(shown, dtype=np.float32), mode="F")
     scale = 1.0
     if image.width > MAX_WIDTH:
@@ -118,21 +183,38 @@ def render_preview(gray: np.ndarray, *, pixel: float, g_max: int,
         image = image.resize((MAX_WIDTH, max(1, round(image.height * scale))),
                              Image.Resampling.BOX)
     picture = Image.fromarray(false_colour(np.asarray(image, dtype=np.float64), top), "RGB")
+    zoom = zoom_factor(picture.size)
+    if zoom > 1:  # a small region: each pixel an integer square, so pixels stay pixels
+        scale = float(zoom)
+        picture = picture.resize((picture.width * zoom, picture.height * zoom),
+                                 Image.Resampling.NEAREST)
     font, um = _font(13), micro()
     shown_unit = um if unit is None else unit
-    band = 92
-    width = max(picture.width, 640)
-    canvas = Image.new("RGB", (width, picture.height + band), (40, 40, 40))
-    canvas.paste(picture, (0, 0))
+    left, above = IMAGE_ORIGIN
+    band, axis = 108, 40
+    width = max(left + picture.width + 16, 720)
+    canvas = Image.new("RGB", (width, above + picture.height + axis + band), (40, 40, 40))
+    canvas.paste(picture, (left, above))
     draw = ImageDraw.Draw(canvas)
-    _orientation_mark(draw, picture.height, font, size=max(36, picture.width // 30))
-    y = picture.height + 10
-    # Scale bar: about a fifth of the image width, rounded to 1-2-5 µm.
     um_per_px = pixel / scale
+    _axes(draw, font, um, box=(left, above, picture.width, picture.height),
+          x_left=x_left, y_top=full_height - y_top, um_per_px=um_per_px)
+    for x0, y0, x1, y1 in fields:  # exposure fields, dashed-looking red outlines
+        a = (left + (x0 - x_left) / um_per_px, above + (full_height - y_top - y1) / um_per_px)
+        b = (left + (x1 - x_left) / um_per_px, above + (full_height - y_top - y0) / um_per_px)
+        draw.rectangle([a, b], outline=(255, 70, 70), width=2)
+    label_font = _font(max(12, min(22, round(picture.width / 60))))
+    for x, y_label, text in labels:
+        at = (left + (x - x_left) / um_per_px, above + (full_height - y_top - y_label) / um_per_px)
+        if 0 <= at[0] - left <= picture.width and 0 <= at[1] - above <= picture.height:
+            draw.text(at, text, fill=(255, 255, 255), font=label_font, anchor="mm",
+                      stroke_width=2, stroke_fill=(0, 0, 0))
+    y = above + picture.height + axis
+    # Scale bar: about a fifth of the image width, rounded to 1-2-5 µm.
     bar_um = nice_length(picture.width * um_per_px / 5)
     bar_px = max(1, round(bar_um / um_per_px))
-    draw.rectangle([10, y, 10 + bar_px, y + 6], fill=(255, 255, 255))
-    draw.text((10, y + 10), f"{bar_um:g} {um}", fill=(255, 255, 255), font=font)
+    draw.rectangle([left, y, left + bar_px, y + 6], fill=(255, 255, 255))
+    draw.text((left, y + 10), f"{bar_um:g} {um}", fill=(255, 255, 255), font=font)
     # Depth colour bar, 0 to the deepest depth shown.
     x0, bar_w = width - 276, 256
     ramp = false_colour(np.tile(np.linspace(0.0, top, bar_w), (12, 1)), top)
@@ -144,7 +226,15 @@ def render_preview(gray: np.ndarray, *, pixel: float, g_max: int,
         draw.text((max(0, min(x - 15, width - 70)), y + 18), label, fill=(255, 255, 255),
                   font=font)
     draw.text((x0 - 10, y), f"{quantity}:", fill=(255, 255, 255), font=font, anchor="ra")
-    line = y + 38
+    if reach is not None and top > 0:
+        if reach <= top:
+            x = x0 + round(reach / top * (bar_w - 1))
+            draw.line([x, y - 3, x, y + 14], fill=(255, 80, 80), width=2)
+            draw.text((x, y - 4), "reach", fill=(255, 120, 120), font=font, anchor="md")
+        else:
+            draw.text((x0 + bar_w, y + 36), f"calibration reach {reach:.3g} {um} (beyond the "
+                      f"bar)", fill=(255, 120, 120), font=font, anchor="ra")
+    line = y + 56
     if calibration:
         name = calibration.get("name", calibration.get("kind", "?"))
         if calibration.get("kind") == "linear":
@@ -162,18 +252,27 @@ def render_preview(gray: np.ndarray, *, pixel: float, g_max: int,
     return buffer.getvalue()
 
 
-def _orientation_mark(draw, height: int, font, *, size: int) -> None:
-    """Arrows x (right) and y (up) from the image's lower-left corner: the design's axes."""
-    ox, oy, n = 12, height - 12, size
-    for dx, dy, label in ((1, 0, "x"), (0, -1, "y")):
-        tip = (ox + dx * n, oy + dy * n)
-        for colour, w in (((0, 0, 0), 4), ((255, 255, 255), 2)):
-            draw.line([ox, oy, *tip], fill=colour, width=w)
-            head = [tip, (tip[0] - dx * 7 - dy * 4, tip[1] - dy * 7 - dx * 4),
-                    (tip[0] - dx * 7 + dy * 4, tip[1] - dy * 7 + dx * 4)]
-            draw.polygon(head, fill=colour)
-        draw.text((tip[0] + dx * 4 - 4 * (dy != 0), tip[1] - 8 + dy * 10), label,
-                  fill=(255, 255, 255), font=font, stroke_width=1, stroke_fill=(0, 0, 0))
+def _axes(draw, font, um: str, *, box, x_left: float, y_top: float,
+          um_per_px: float) -> None:
+    """Ticks and µm coordinates along the bottom (x) and the left (y) of the map in ``box``
+    (left, top, width, height in preview pixels); ``x_left`` and ``y_top`` are the design
+    coordinates of the map's left and top edges."""
+    left, top, width, height = box
+    white = (230, 230, 230)
+    span_x, span_y = width * um_per_px, height * um_per_px
+    step = nice_length(max(span_x, span_y) / 5)
+    while step / um_per_px < 56:  # room for the labels: the next 1-2-5 step
+        step = nice_length(step * 2.6)
+    for value in _ticks(x_left, x_left + span_x, step):
+        x = left + (value - x_left) / um_per_px
+        draw.line([x, top + height + 1, x, top + height + 5], fill=white)
+        draw.text((x, top + height + 7), f"{value:g}", fill=white, font=font, anchor="ma")
+    for value in _ticks(y_top - span_y, y_top, step):
+        y = top + (y_top - value) / um_per_px
+        draw.line([left - 6, y, left - 2, y], fill=white)
+        draw.text((left - 8, y), f"{value:g}", fill=white, font=font, anchor="rm")
+    draw.text((left + width, top + height + 24), f"x, y ({um})", fill=white, font=font,
+              anchor="ra")
 
 
 def write_preview(path: str | os.PathLike, gray: np.ndarray, *, force: bool = False,
@@ -255,9 +354,10 @@ def render_profile_plot(depth: np.ndarray, *, line: tuple[float, float, float, f
     return buffer.getvalue()
 
 
-def _ticks(low: float, high: float) -> list[float]:
-    """About five round tick values between ``low`` and ``high``."""
-    step = nice_length((high - low) / 4) if high > low else 1.0
+def _ticks(low: float, high: float, step: float | None = None) -> list[float]:
+    """About five round tick values between ``low`` and ``high`` (or every ``step``)."""
+    if step is None:
+        step = nice_length((high - low) / 4) if high > low else 1.0
     first = math.ceil(low / step) * step
     return [round(first + k * step, 10) for k in range(int((high - first) / step + 1e-9) + 1)]
 

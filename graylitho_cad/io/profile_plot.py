@@ -1,6 +1,7 @@
 """PNGs of measurements, drawn with Pillow from plain arrays: a scan against its design (profiles
 and residuals), and a sweep's or chip's response (measured against designed). Deterministic: the
-same arrays give the same bytes. Labels say "um" (Pillow's default font has no µ).
+same arrays give the same bytes. Text is drawn in the previews' TrueType font (DejaVu Sans),
+whose spaces Pillow keeps; legends name only the curves drawn.
 """
 
 from __future__ import annotations
@@ -10,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .calibration_plot import INK, _Axes
+from .calibration_plot import INK, _Axes, legend, plot_font
 
 DESIGN = (120, 120, 120)
 PREDICTED = (44, 160, 44)
@@ -43,24 +44,28 @@ def render_profile_plot(u, design, measured_u, measured, residual, *, predicted=
                         title: str = "", size: tuple[int, int] = (1100, 700)):
     """Design (and predicted) surface, the levelled measured profile and its residuals against
     distance along the line (all µm) as a Pillow RGB image."""
-    from PIL import Image, ImageDraw, ImageFont
+    from PIL import Image, ImageDraw
 
     image = Image.new("RGB", size, "white")
     draw = ImageDraw.Draw(image)
-    font = ImageFont.load_default()
-    draw.text((20, 10), title, fill=INK, font=font)
+    font, um = plot_font()
+    draw.text((20, 10), title.replace(" um", f" {um}"), fill=INK, font=font)
     xlim = _limits(u, measured_u, pad=0.0)
     ax = _Axes(draw, (80, 60, size[0] - 30, 420), xlim, _limits(design, predicted, measured),
-               xlabel="distance along the line, um", ylabel="height, um",
-               title="design (gray), predicted (green), measured (blue)", font=font)
+               xlabel=f"distance along the line, {um}", ylabel=f"height, {um}",
+               title="profiles", font=font)
     ax.line(*_thin(u, design), DESIGN)
+    drawn = [("design", DESIGN)]
     if predicted is not None:
         ax.line(*_thin(u, predicted), PREDICTED)
+        drawn.append(("predicted", PREDICTED))
     ax.line(*_thin(measured_u, measured), MEASURED, width=1)
+    drawn.append(("measured", MEASURED))
+    legend(draw, (size[0] - 190, 68), drawn, font)
     r = max(float(np.nanmax(np.abs(residual))) if np.any(np.isfinite(residual)) else 0.0,
             1e-6) * 1.1
     ax_r = _Axes(draw, (80, 500, size[0] - 30, size[1] - 50), xlim, (-r, r),
-                 xlabel="distance along the line, um", ylabel="um",
+                 xlabel=f"distance along the line, {um}", ylabel=um,
                  title="residual (measured - expected)", font=font)
     ax_r.line([xlim[0], xlim[1]], [0, 0], INK, width=1)
     ax_r.line(*_thin(measured_u, residual), RESIDUAL, width=1)
@@ -71,27 +76,33 @@ def render_response_plot(designed, measured, *, xlabel: str, ylabel: str, title:
                          identity: bool = True, curve=None, size: tuple[int, int] = (800, 640)):
     """Measured values against designed ones (points), the line y = x and an optional curve
     ``(x, y)`` as a Pillow RGB image."""
-    from PIL import Image, ImageDraw, ImageFont
+    from PIL import Image, ImageDraw
 
     image = Image.new("RGB", size, "white")
     draw = ImageDraw.Draw(image)
-    font = ImageFont.load_default()
-    draw.text((20, 10), title, fill=INK, font=font)
+    font, um = plot_font()
+    draw.text((20, 10), title.replace(" um", f" {um}"), fill=INK, font=font)
+    xlabel, ylabel = (label.replace("um", um) for label in (xlabel, ylabel))
     d = np.asarray(designed, dtype=np.float64)
     m = np.asarray(measured, dtype=np.float64)
     xlim = _limits(d, [0.0])
     ylim = _limits(m, d if identity else None, curve[1] if curve is not None else None, [0.0])
     ax = _Axes(draw, (80, 60, size[0] - 30, size[1] - 60), xlim, ylim, xlabel=xlabel,
-               ylabel=ylabel, title="measured (points)" + (", designed = measured (gray)"
-                                                           if identity else ""), font=font)
+               ylabel=ylabel, title="", font=font)
+    drawn = []
     if identity:
         lo, hi = max(xlim[0], ylim[0]), min(xlim[1], ylim[1])
         if hi > lo:
             ax.line([lo, hi], [lo, hi], DESIGN, width=1)
+            drawn.append(("designed = measured", DESIGN))
     if curve is not None:
         ax.line(*_thin(*curve), PREDICTED)
+        drawn.append(("fit", PREDICTED))
     ok = np.isfinite(d) & np.isfinite(m)
     ax.points(d[ok], m[ok], MEASURED)
+    if ok.any():
+        drawn.append(("measured", MEASURED))
+    legend(draw, (size[0] - 190, 68), drawn, font)
     return image
 
 

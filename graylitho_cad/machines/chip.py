@@ -122,6 +122,8 @@ def write_machine_chips(chips: list[Chip], profile: MachineProfile, out, *, mani
             g = np.arange(chip.g_max + 1)
             write_preview(files["preview"], chip.image, pixel=chip.pixel, force=force,
                           g_max=chip.g_max, level_table=(g, g), quantity="gray level", unit="",
+                          colour_top=max(s.gray for s in chip.squares),
+                          labels=[(s.x, s.y, f"gray {s.gray}") for s in chip.squares],
                           title=f"calibration chip {k} of {len(chips)} for {profile.name}: "
                                 f"colour = gray level (no calibration yet); each square's "
                                 f"level printed in it at gray 0")

@@ -67,6 +67,17 @@ class FieldGrid:
         step_r, step_c = self.frame[0] - self.overlap, self.frame[1] - self.overlap
         return self.origin[0] + row * step_r, self.origin[1] + col * step_c
 
+    def rects(self) -> list[tuple[float, float, float, float]]:
+        """Every field as (x0, y0, x1, y1), design coordinates, µm."""
+        p, height = self.pixel, self.design[0] * self.pixel
+        out = []
+        for row in range(self.counts[0]):
+            for col in range(self.counts[1]):
+                r0, c0 = self.top_left(row, col)
+                out.append((c0 * p, height - (r0 + self.frame[0]) * p,
+                            (c0 + self.frame[1]) * p, height - r0 * p))
+        return out
+
     def centre(self, row: int, col: int) -> tuple[float, float]:
         """Design position (x, y), µm, of the centre of field (row, col)."""
         r0, c0 = self.top_left(row, col)

@@ -128,7 +128,7 @@ def write_fields(rendering, mask, profile: MachineProfile, grid: FieldGrid, *, d
     if depth:
         write_tiff(depth, rendering.depth.astype(np.float32), pixel=pixel, force=force)
     if preview:
-        _preview(rendering, preview, force=force)
+        _preview(rendering, preview, force=force, fields=grid.rects())
     payload = sidecar_payload(recipe, rendering.scene, calibration, manifest,
                               gray_range=(int(rendering.gray.min()), int(rendering.gray.max())),
                               depth=depth, preview=preview, warnings=rendering.warnings)
@@ -151,7 +151,7 @@ def write_fields(rendering, mask, profile: MachineProfile, grid: FieldGrid, *, d
     return payload
 
 
-def _preview(rendering, preview, *, force: bool) -> None:
+def _preview(rendering, preview, *, force: bool, fields=()) -> None:
     from ..io.preview import write_preview
 
     recipe, calibration = rendering.recipe, rendering.calibration
@@ -159,5 +159,6 @@ def _preview(rendering, preview, *, force: bool) -> None:
     write_preview(preview, rendering.gray, pixel=recipe.canvas.pixel, force=force,
                   g_max=calibration.g_max, level_table=calibration.level_table(),
                   depth=rendering.depth, calibration=calibration.describe(),
+                  max_depth=recipe.max_depth, reach=calibration.max_reach, fields=fields,
                   title=f"{name}: {recipe.polarity}, max_depth {recipe.max_depth:g} µm, "
                         f"mirror {recipe.mirror} (preview shows the unmirrored design)")

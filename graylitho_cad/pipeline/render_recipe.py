@@ -411,11 +411,14 @@ def check_outputs(mask: str | Path, *, depth=None, preview=None, predicted=None,
 
 def write_outputs(rendering: Rendering, mask: str | Path, *, depth=None, preview=None,
                   predicted=None, relief=None, predicted_relief=None,
-                  force: bool = False) -> dict:
+                  preview_region=None, force: bool = False) -> dict:
     """Write the mask (mirrored as the recipe asks), its sidecar JSON and, if asked, the depth
     map and the predicted depth (float32 µm, before mirroring), a PNG preview and the designed
     or predicted relief as a 3D mesh (``.stl`` in µm, ``.glb`` in metres; the sidecar's
-    ``reliefs`` records each file's unit). Return the sidecar's content."""
+    ``reliefs`` records each file's unit). The preview shows the design depth, or after a
+    proximity correction (when the predicted depth is kept) the depth the corrected mask is
+    predicted to develop; ``preview_region`` (x0, y0, x1, y1; µm) shows only that rectangle,
+    at native resolution. Return the sidecar's content."""
     from ..io.commit import OutputSet
     from ..io.mask_file import write_mask
     from ..io.preview import write_preview
@@ -449,11 +452,21 @@ def write_outputs(rendering: Rendering, mask: str | Path, *, depth=None, preview
                        force=True)
         if preview:
             name = recipe.source.name if recipe.source else "recipe"
-            write_preview(out.part(preview), rendering.gray, pixel=pixel, force=True,
-                          g_max=calibration.g_max, level_table=calibration.level_table(),
-                          depth=rendering.depth, calibration=calibration.describe(),
-                          title=f"{name}: {recipe.polarity}, max_depth {recipe.max_depth:g} um, "
-                                f"mirror {recipe.mirror} (preview shows the unmirrored design)")
+            corrected = rendering.correction is not None and rendering.predicted is not None
+            shown = rendering.predicted if corrected else rendering.depth
+            what = "predicted depth of the corrected mask" if corrected else "developed depth"
+            try:
+                write_preview(out.part(preview), rendering.gray, pixel=pixel, force=True,
+                              g_max=calibration.g_max, level_table=calibration.level_table(),
+                              depth=shown, calibration=calibration.describe(),
+                              max_depth=recipe.max_depth, reach=calibration.max_reach,
+                              region=preview_region, quantity=what,
+                              title=f"{name}: {recipe.polarity}, max_depth "
+                                    f"{recipe.max_depth:g} um, mirror {recipe.mirror} (preview "
+                                    f"shows the unmirrored "
+                                    f"{'prediction' if corrected else 'design'})")
+            except ValueError as error:
+                raise UsageError(f"--preview-region: {error}") from None
         payload = sidecar_payload(rendering.recipe, rendering.scene, calibration, mask,
                                   gray_range=(int(written.min()), int(written.max())),
                                   depth=depth, preview=preview,
@@ -642,7 +655,8 @@ def render_tiled(recipe: Recipe, mask: str | Path, *, tile: int | None = None, d
             name = recipe.source.name if recipe.source else "recipe"
             write_preview(out.part(preview), sampled, pixel=pixel * stride, force=True,
                           g_max=calibration.g_max, level_table=calibration.level_table(),
-                          calibration=calibration.describe(),
+                          calibration=calibration.describe(), max_depth=recipe.max_depth,
+                          reach=calibration.max_reach,
                           title=f"{name}: {recipe.polarity}, every {stride}th pixel, mirror "
                                 f"{recipe.mirror} (preview shows the unmirrored design)")
         payload = sidecar_payload(recipe, prepared.scene, calibration, mask,

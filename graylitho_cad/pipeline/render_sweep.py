@@ -184,6 +184,7 @@ def _write_sweep_parts(rendering, out, mask, sidecar, manifest, depth, preview, 
         write_preview(out.part(preview), rendering.gray, pixel=p, force=force,
                       g_max=default.g_max, level_table=default.level_table(),
                       depth=rendering.depth, calibration=default.describe(),
+                      max_depth=sweep.max_depth, reach=default.max_reach,
                       title=f"{name}: {len(the_plan.cells)} cells, max_depth "
                             f"{sweep.max_depth:g} um, gray bar: {sweep.calibration}")
     payload = {
