@@ -16,7 +16,13 @@ from __future__ import annotations
 
 from ._version import __version__
 
-__all__ = ["Recipe", "Shape", "load_recipe", "render", "__version__"]
+__all__ = ["Recipe", "Rendering", "Shape", "load_recipe", "render", "write_outputs",
+           "__version__"]
+
+
+def __dir__() -> list[str]:
+    # The public names, for dir(), completion and notebooks (they load lazily).
+    return sorted(set(__all__) | {"__doc__", "__file__", "__name__", "__path__"})
 
 
 def __getattr__(name: str):
@@ -29,8 +35,8 @@ def __getattr__(name: str):
         from .library import Shape
 
         return Shape
-    if name == "render":
-        from .pipeline.render_recipe import render
+    if name in ("render", "Rendering", "write_outputs"):
+        from .pipeline import render_recipe
 
-        return render
+        return getattr(render_recipe, name)
     raise AttributeError(f"module 'graylitho_cad' has no attribute {name!r}")

@@ -50,6 +50,7 @@ def main(argv: list[str] | None = None) -> int:
     import warnings
 
     from ..errors import GrayLithoError, GrayLithoWarning, one_line
+    from ..progress import reporting
 
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -67,7 +68,9 @@ def main(argv: list[str] | None = None) -> int:
             # Python warning (a discarded cache entry, ...) is one line too.
             warnings.simplefilter("ignore", GrayLithoWarning)
             warnings.showwarning = _show_warning
-            return args.func(args)
+            # --quiet silences the progress bars too (they appear only on a terminal anyway).
+            with reporting(not getattr(args, "quiet", False)):
+                return args.func(args)
     except GrayLithoError as error:
         print(f"graylitho: error: {one_line(error.for_command_line())}", file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import CalibrationError
+from ..progress import meter
 from .forward import OFF_FRACTION, ForwardModel, depth_error
 
 #: Iterations of the projected gradient (each costs about two blurs of the canvas).
@@ -68,7 +69,7 @@ def nearest_levels(exposure: np.ndarray, gray: np.ndarray, light: np.ndarray) ->
 
 
 def _optimise(design: np.ndarray, start: np.ndarray, free: np.ndarray, model: ForwardModel,
-              bounds, *, max_iterations: int) -> tuple[np.ndarray, int]:
+              bounds, *, max_iterations: int, steps=None) -> tuple[np.ndarray, int]:
     """Minimise the squared depth error over the ``free`` pixels, the others held at ``start``.
 
     Spectral projected gradient (Barzilai-Borwein steps, projection on the bounds, a
@@ -94,6 +95,8 @@ def _optimise(design: np.ndarray, start: np.ndarray, free: np.ndarray, model: Fo
     step = 1.0 / max(float(np.max(np.abs(np.clip(x - grad, lo, hi) - x))), 1e-12)
     iterations = 0
     for iterations in range(1, max_iterations + 1):  # noqa: B007 (the count is reported after)
+        if steps is not None:
+            steps.step()
         direction = np.clip(x - step * grad, lo, hi) - x
         if not np.max(np.abs(direction)) > 1e-9:
             break
@@ -167,11 +170,13 @@ def correct(design: np.ndarray, model: ForwardModel, *, max_depth: float,
     active = _dilate(wrong, halo)
     exposure = x0.copy()
     iterations = 0
-    for r0 in range(0, rows, window):
-        for c0 in range(0, cols, window):
+    corners = [(r0, c0) for r0 in range(0, rows, window) for c0 in range(0, cols, window)
+               if active[r0:r0 + window, c0:c0 + window].any()]
+    # One window: its iterations are the progress; several: the windows.
+    with meter("correcting windows" if len(corners) > 1 else "correcting (iterations)",
+               len(corners) if len(corners) > 1 else max_iterations) as progress:
+        for r0, c0 in corners:
             r1, c1 = min(rows, r0 + window), min(cols, c0 + window)
-            if not active[r0:r1, c0:c1].any():
-                continue
             a0, b0 = max(0, r0 - halo), max(0, c0 - halo)
             a1, b1 = min(rows, r1 + halo), min(cols, c1 + halo)
             # Shrink the window to the active pixels' bounding box (plus the halo).
@@ -184,9 +189,12 @@ def correct(design: np.ndarray, model: ForwardModel, *, max_depth: float,
             free[r0b - a0:r1b - a0, c0b - b0:c1b - b0] = active[r0b:r1b, c0b:c1b]
             # Windows already corrected lend their new exposure to this one's halo.
             part, nit = _optimise(design[a0:a1, b0:b1], exposure[a0:a1, b0:b1], free, model,
-                                  bounds, max_iterations=max_iterations)
+                                  bounds, max_iterations=max_iterations,
+                                  steps=progress if len(corners) == 1 else None)
             exposure[r0b:r1b, c0b:c1b] = part[r0b - a0:r1b - a0, c0b - b0:c1b - b0]
             iterations = max(iterations, nit)
+            if len(corners) > 1:
+                progress.step()
     corrected = nearest_levels(exposure, gray, light).astype(start.dtype)
     before = depth_error(model.predict(start), design, max_depth=max_depth)
     unrounded = depth_error(model.develop(model.blur(exposure)), design, max_depth=max_depth)

@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import RecipeError
+from ..progress import meter
 from .atomic import atomic_path
 
 #: Vertices per polygon at most: with the closing point, 4095 points fill a GDSII record whose
@@ -151,12 +152,14 @@ def write_gds(path: str | os.PathLike, gray: np.ndarray, *, pixel: float,
     cell = library.new_cell(_cell_name(Path(name) if name else path))
     counts = {}
     levels, rects = level_rectangles(gray)
-    for level, layer in table.items():
-        start, stop = np.searchsorted(levels, [level, level + 1])
-        polygons = level_polygons(rects[start:stop], rows=gray.shape[0], pixel=pixel,
-                                  layer=layer)
-        cell.add(*polygons)
-        counts[level] = len(polygons)
+    with meter("GDSII levels", len(table), unit="level") as progress:
+        for level, layer in table.items():
+            start, stop = np.searchsorted(levels, [level, level + 1])
+            polygons = level_polygons(rects[start:stop], rows=gray.shape[0], pixel=pixel,
+                                      layer=layer)
+            cell.add(*polygons)
+            counts[level] = len(polygons)
+            progress.step()
     with atomic_path(path, force=force) as tmp:
         library.write_gds(tmp, max_points=MAX_POINTS, timestamp=TIMESTAMP)
     return {"cell": cell.name, "layers": table, "polygons": counts, "datatype": 0,

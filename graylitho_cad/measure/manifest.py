@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputFileError, MeasurementError
+from ..progress import counted
 
 CHIP_COLUMNS = ("id", "gray", "x_um", "y_um", "size_um", "depth_um")
 SWEEP_TAIL = ("polarity", "calibration", "x_um", "y_um", "xmin_um", "ymin_um", "xmax_um",
@@ -107,7 +108,7 @@ def _chip(path: Path, rows, calibration: str | None) -> dict:
 
         cal = load_calibration(calibration, max_depth=1.0, base_dir=path.parent)
     cells = []
-    for number, row in rows:
+    for number, row in counted(rows, "comparing chip squares", unit="square"):
         where = f"{path} line {number}"
         gray = _number(row["gray"], where=where, column="gray")
         depth = _number(row["depth_um"], where=where, column="depth_um")
@@ -140,7 +141,7 @@ def _chip(path: Path, rows, calibration: str | None) -> dict:
 def _sweep(path: Path, header: list[str], rows) -> dict:
     params = [c for c in header[4:] if c not in SWEEP_TAIL]
     cells = []
-    for number, row in rows:
+    for number, row in counted(rows, "comparing sweep cells", unit="cell"):
         where = f"{path} line {number}"
         height = _number(row["measured_height_um"], where=where, column="measured_height_um")
         if height is None:

@@ -17,6 +17,7 @@ from ..errors import MachineError
 from ..machines.fields import FieldGrid, manifest_text, plan_fields, split_fields
 from ..machines.preflight import check_limits
 from ..machines.profile import MachineProfile, load_machine
+from ..progress import meter
 
 
 def machine_for(settings, override: str | None = None) -> MachineProfile | None:
@@ -117,12 +118,14 @@ def write_fields(rendering, mask, profile: MachineProfile, grid: FieldGrid, *, d
                      gray_low=min(lows))
     _, manifest = field_paths(mask, grid)
     written = []
-    for f in fields:
-        if f.black:
-            continue
-        path = mask.with_name(f.name(mask.stem, mask.suffix))
-        write_mask(path, mirrored(f.gray, recipe.mirror), pixel=pixel, force=force)
-        written.append((f, path))
+    with meter("writing exposure fields", len(fields), unit="field") as progress:
+        for f in fields:
+            progress.step()
+            if f.black:
+                continue
+            path = mask.with_name(f.name(mask.stem, mask.suffix))
+            write_mask(path, mirrored(f.gray, recipe.mirror), pixel=pixel, force=force)
+            written.append((f, path))
     write_bytes(manifest, manifest_text(fields, stem=mask.stem, suffix=mask.suffix).encode(),
                 force=force)
     if depth:

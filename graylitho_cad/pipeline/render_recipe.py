@@ -20,7 +20,8 @@ from ..exposure.forward import ErrorSums, ForwardModel, depth_error
 from ..exposure.mask import check_heights, depth_from_heights, gray_from_depth, mirrored
 from ..exposure.psf import parse_psf
 from ..geometry.scene import Scene
-from ..raster.tiles import Progress, map_windows, tile_windows
+from ..progress import Meter, reporting
+from ..raster.tiles import map_windows, tile_windows
 from ..raster.zbuffer import Plan, Window, block_mean
 
 
@@ -42,6 +43,67 @@ class Rendering:
     predicted: np.ndarray | None = None
     #: How proximity correction changed the mask, when asked for.
     correction: dict | None = None
+
+    def preview_png(self) -> bytes:
+        """The PNG preview of the written mask: the design depth (or, after a correction, its
+        predicted depth) from 0 to ``max_depth``, µm axes, the calibration's name."""
+        from ..io.preview import render_preview
+
+        recipe, calibration = self.recipe, self.calibration
+        corrected = self.correction is not None and self.predicted is not None
+        return render_preview(
+            self.gray, pixel=recipe.canvas.pixel, g_max=calibration.g_max,
+            level_table=calibration.level_table(),
+            depth=self.predicted if corrected else self.depth,
+            calibration=calibration.describe(), max_depth=recipe.max_depth,
+            reach=calibration.max_reach,
+            quantity="predicted depth of the corrected mask" if corrected else "developed depth")
+
+    def facts(self) -> list[tuple[str, str]]:
+        """What a person wants to know of this rendering, as (name, value) lines."""
+        recipe, calibration = self.recipe, self.calibration
+        describe = calibration.describe()
+        kind = "not measured" if describe.get("kind") == "linear" else (
+            "ILLUSTRATIVE, not measured" if describe.get("illustrative") else "measured")
+        rows, cols = self.gray.shape
+        out = [("recipe", recipe.source.name if recipe.source else "(in memory)"),
+               ("canvas", f"{recipe.canvas.width:g} x {recipe.canvas.height:g} µm, {cols} x "
+                          f"{rows} px at {recipe.canvas.pixel:g} µm"),
+               ("polarity", recipe.polarity), ("max_depth", f"{recipe.max_depth:g} µm"),
+               ("calibration", f"{describe.get('name', describe.get('kind'))} ({kind})"),
+               ("levels used", f"{len(np.unique(self.gray))} (gray {int(self.gray.min())}.."
+                               f"{int(self.gray.max())})")]
+        for key, what in (("without_blur", "predicted error as written"),
+                          ("with_blur", "predicted error with psf")):
+            stats = (self.prediction or {}).get(key)
+            if stats:
+                out.append((what, f"RMS {stats['rms_um']:.3g} µm, max "
+                                  f"{stats['max_abs_um']:.3g} µm"))
+        if self.correction:
+            out.append(("correction", f"RMS {self.correction['before']['rms_um']:.3g} -> "
+                                      f"{self.correction['after']['rms_um']:.3g} µm"))
+        out += [("warning", w) for w in self.warnings]
+        return out
+
+    def _repr_png_(self) -> bytes:
+        return self.preview_png()
+
+    def _repr_html_(self) -> str:
+        import base64
+        import html
+
+        rows = "".join(f"<tr><th style='text-align:left'>{html.escape(k)}</th>"
+                       f"<td style='text-align:left'>{html.escape(v)}</td></tr>"
+                       for k, v in self.facts())
+        image = base64.b64encode(self.preview_png()).decode("ascii")
+        return (f"<div><table>{rows}</table><img style='max-width:100%' "
+                f"src='data:image/png;base64,{image}' alt='preview'></div>")
+
+    def __repr__(self) -> str:
+        rows, cols = self.gray.shape
+        name = self.recipe.source.name if self.recipe.source else "recipe"
+        return (f"<Rendering of {name}: {cols} x {rows} px at {self.recipe.canvas.pixel:g} µm, "
+                f"{self.recipe.polarity}, gray {int(self.gray.min())}..{int(self.gray.max())}>")
 
 
 def check_canvas(scene: Scene, canvas: Canvas) -> list[str]:
@@ -220,7 +282,8 @@ BAND_PIXELS = 1 << 20
 
 def render(recipe: Recipe, *, calibration: Calibration | None = None, workers: int = 1,
            scheduler=None, cache: bool = True, psf=None, correct: bool | None = None,
-           machine=None, keep: tuple[str, ...] = ("heights", "depth")) -> Rendering:
+           machine=None, keep: tuple[str, ...] = ("heights", "depth"),
+           progress=None) -> Rendering:
     """Render a recipe in memory to heights, depth and gray levels, and predict what they develop.
 
     Parameters
@@ -242,10 +305,18 @@ def render(recipe: Recipe, *, calibration: Calibration | None = None, workers: i
         Overrides the recipe's ``machine``.
     keep : tuple of "heights", "depth", "predicted"
         The maps to keep besides the gray levels; leaving them out saves 8 bytes a pixel each.
+    progress : None, bool or callable, optional
+        Progress of long work (the correction's windows or iterations): True for a bar on
+        stderr when it is a terminal and the work lasts over a second; False for none; a
+        callable is called ``(what, done, total)`` at each step instead; None (the default)
+        keeps the choice of an enclosing :func:`graylitho_cad.progress.reporting`, which is
+        the bar unless told otherwise.
     """
-    prepared = prepare(recipe, calibration=calibration, cache=cache, psf=psf, machine=machine)
-    rendering = render_prepared(prepared, workers=workers, scheduler=scheduler, keep=keep,
-                                correct=correct)
+    with reporting(progress):
+        prepared = prepare(recipe, calibration=calibration, cache=cache, psf=psf,
+                           machine=machine)
+        rendering = render_prepared(prepared, workers=workers, scheduler=scheduler, keep=keep,
+                                    correct=correct)
     _warn(rendering.warnings)
     return rendering
 
@@ -466,7 +537,7 @@ def write_outputs(rendering: Rendering, mask: str | Path, *, depth=None, preview
                                     f"shows the unmirrored "
                                     f"{'prediction' if corrected else 'design'})")
             except ValueError as error:
-                raise UsageError(f"--preview-region: {error}") from None
+                raise UsageError(f"preview_region: {error}") from None
         payload = sidecar_payload(rendering.recipe, rendering.scene, calibration, mask,
                                   gray_range=(int(written.min()), int(written.max())),
                                   depth=depth, preview=preview,
@@ -602,7 +673,8 @@ def render_tiled(recipe: Recipe, mask: str | Path, *, tile: int | None = None, d
     score = ErrorSums(recipe.max_depth)
     pixel = recipe.canvas.pixel
     job = _job(prepared, mode="tile", with_depth=bool(depth) and recipe.mirror == "none")
-    meter = Progress(len(windows), enabled=progress)
+    with reporting(None if progress else False):
+        meter = Meter("rendering tiles", len(windows), unit="tile")
 
     def gray_tiles():
         for window, (gray, depth_tile, clipped, part) in zip(
@@ -631,6 +703,7 @@ def render_tiled(recipe: Recipe, mask: str | Path, *, tile: int | None = None, d
                              dtype=gray_dtype(calibration.g_max), tile=tile,
                              pixel=pixel, force=True)
         finally:
+            meter.close()
             if writer is not None:
                 depth_queue.put(None)
                 writer.join()

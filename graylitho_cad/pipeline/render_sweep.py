@@ -16,6 +16,7 @@ import numpy as np
 from ..design.sweep import MANIFEST_HEAD, MANIFEST_TAIL, Cell, Sweep
 from ..exposure.levels import gray_dtype
 from ..exposure.mask import depth_from_heights, gray_from_depth, mirrored
+from ..progress import meter
 from ..raster.zbuffer import Window, block_mean, rasterize
 from .plan_sweep import Plan, plan
 from .render_recipe import provenance
@@ -65,7 +66,9 @@ def render_sweep(sweep: Sweep | Plan) -> SweepRendering:
             depth = np.zeros((rows_px, cols_px))
         gray = gray_from_depth(depth, default, tone=sweep.tone).astype(gray_dtype(sweep.g_max))
         grid = canvas.grid(subsamples=n)
+        cells = meter("rendering sweep cells", len(the_plan.cells), unit="cell")
         for cell, item in zip(the_plan.cells, the_plan.scene.items):
+            cells.step()
             r0, c0, rows, cols = cell.pixels
             window = Window(r0 * n, c0 * n, rows * n, cols * n)
             heights = block_mean(rasterize(item.placements, grid, window), n)
@@ -75,6 +78,7 @@ def render_sweep(sweep: Sweep | Plan) -> SweepRendering:
             gray[r0:r0 + rows, c0:c0 + cols] = gray_from_depth(
                 cell_depth, the_plan.calibrations[cell.calibration], tone=sweep.tone,
                 dither=dither)
+        cells.close()
     warnings += sorted({str(w.message) for w in caught})
     timings["render"] = time.perf_counter() - start
     return SweepRendering(sweep=sweep, plan=the_plan, gray=gray, depth=depth, warnings=warnings,

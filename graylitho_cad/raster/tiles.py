@@ -9,7 +9,6 @@ bounded by a few tiles.
 from __future__ import annotations
 
 import collections
-import sys
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any
 
@@ -113,19 +112,3 @@ def _map_dask(job, windows: list[Window], scheduler) -> Iterator[Any]:
 
 def _call(job, window):
     return job(window)
-
-
-class Progress:
-    """A one-line progress count on stderr, shown only on a terminal and for several tiles."""
-
-    def __init__(self, total: int, *, enabled: bool = True, label: str = "tiles") -> None:
-        self.total, self.done, self.label = total, 0, label
-        self.enabled = enabled and total > 4 and sys.stderr.isatty()
-
-    def step(self) -> None:
-        self.done += 1
-        if self.enabled:
-            sys.stderr.write(f"\rrendering {self.label}: {self.done}/{self.total}")
-            if self.done == self.total:
-                sys.stderr.write("\n")
-            sys.stderr.flush()
