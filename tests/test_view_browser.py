@@ -168,3 +168,63 @@ def test_every_figure_opens_without_console_errors(browser, tmp_path, name):
     page.evaluate("() => graylitho.drawLine(100, 270, 860, 270)")
     assert errors == []
     page.close()
+
+
+def test_watch_view_follows_an_edit_in_place(browser, tmp_path):
+    import subprocess
+    import sys
+    import time
+
+    recipe = tmp_path / "r.yaml"
+    recipe.write_text(RECIPE)
+    root = Path(__file__).resolve().parents[1]
+    watch = subprocess.Popen(
+        [sys.executable, "-m", "graylitho_cad.cli", "watch", str(recipe), "-o",
+         str(tmp_path / "m.tif"), "--view", "--interval", "0.02"],
+        cwd=root, env={**os.environ, "PYTHONPATH": str(root)}, stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE, text=True)
+    try:
+        first = watch.stdout.readline()
+        assert first.startswith("view at http://127.0.0.1:"), first
+        url = first.split()[2]
+        assert "wrote" in watch.stdout.readline()  # the first render is published
+        page, errors = open_page_url(browser, url)
+        x, y = 17.25, 11.75
+        page.evaluate(f"() => graylitho.setView({x + 2}, {y + 1}, 20)")
+        relief = page.locator("#relief").bounding_box()  # orbit the camera a little
+        page.mouse.move(relief["x"] + 200, relief["y"] + 200)
+        page.mouse.down()
+        page.mouse.move(relief["x"] + 260, relief["y"] + 230, steps=4)
+        page.mouse.up()
+        state = page.evaluate("() => graylitho.viewState()")
+
+        def readout() -> float:
+            sx, sy = page.evaluate(f"() => graylitho.screenOf({x}, {y})")
+            page.mouse.move(sx, sy)
+            return float(page.inner_text("#ro-design"))
+
+        assert readout() == pytest.approx(float(design(x, y)), abs=0.01)
+        recipe.write_text(RECIPE.replace("amplitude: 4", "amplitude: 3"))
+        saved = time.perf_counter()
+        page.wait_for_function("() => graylitho.version >= 2", timeout=30_000)
+        print(f"watch --view: new relief in the page {time.perf_counter() - saved:.2f} s "
+              f"after the save")
+        # 3 + 3 sin sin now: the closed form at 3/4 of the old amplitude and offset.
+        assert readout() == pytest.approx(0.75 * float(design(x, y)), abs=0.01)
+        assert page.evaluate("() => graylitho.viewState()") == state
+        assert errors == []
+        page.close()
+    finally:
+        watch.terminate()
+        watch.wait(timeout=30)
+
+
+def open_page_url(browser, url: str):
+    """A served page loaded and ready, and its console errors (a live list)."""
+    page = browser.new_page(viewport={"width": 1400, "height": 1100})
+    errors = []
+    page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    page.goto(url)
+    page.wait_for_function("() => window.graylitho && window.graylitho.ready", timeout=60_000)
+    return page, errors

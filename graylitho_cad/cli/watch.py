@@ -1,6 +1,6 @@
 """The ``graylitho watch`` command: re-render a recipe on every save, in one warm process.
 
-    graylitho watch RECIPE.yaml -o MASK.tif [--preview P.png] [--depth D.tif]
+    graylitho watch RECIPE.yaml -o MASK.tif [--preview P.png] [--depth D.tif] [--view]
 
 Renders once, then polls the modification times of the recipe and of the files it names (a
 calibration file, imported meshes or images) every ``--interval`` seconds and renders again when
@@ -9,7 +9,8 @@ stay loaded (:mod:`graylitho_cad.geometry.warm`), so a one-number edit costs onl
 changes. Each render prints one line: the predicted depth error when the sidecar has one, else
 the usual summary; a bad edit prints its one-line error and the watch waits for the next save.
 Outputs that exist before the watch starts are refused without ``--force``; after that the watch
-rewrites its own outputs. Ctrl-C ends it.
+rewrites its own outputs. With ``--view`` the HTML view (:mod:`graylitho_cad.io.view`) is served
+on 127.0.0.1 and follows every render in place (:mod:`graylitho_cad.cli.live`). Ctrl-C ends it.
 """
 
 from __future__ import annotations
@@ -39,6 +40,13 @@ def register(commands) -> argparse.ArgumentParser:
                        help="stop after N renders, failed ones included (default: never)")
     watch.add_argument("--no-cache", action="store_true",
                        help="neither read nor write the tessellation cache")
+    watch.add_argument("--view", action="store_true",
+                       help="serve the interactive view on 127.0.0.1 (the port is printed); "
+                            "it follows every render, keeping the camera where it is")
+    watch.add_argument("--port", type=int, default=0, metavar="N",
+                       help="port of --view (default: a free one)")
+    watch.add_argument("--psf", help="point spread of the view's prediction, e.g. "
+                                     "'gaussian 1.5 um' (default: the recipe's)")
     watch.set_defaults(func=watch_command)
     return watch
 
@@ -61,8 +69,25 @@ def watch_command(args: argparse.Namespace) -> int:
     if args.max_renders is not None and args.max_renders < 1:
         raise UsageError(f"--max-renders {args.max_renders} must be >= 1")
     check_outputs(args.output, depth=args.depth, preview=args.preview, force=args.force)
+    if not 0 <= args.port <= 65535:
+        raise UsageError(f"--port {args.port} must be in 0..65535")
+    live = None
+    if args.view:
+        from .live import LiveView
+
+        try:
+            live = LiveView(args.port)
+        except OSError as error:
+            raise UsageError(f"--view: cannot listen on 127.0.0.1 port {args.port} "
+                             f"({error.strerror or error})") from None
+        print(f"view at {live.url} (127.0.0.1 only)", flush=True)
 
     def report(outcome: Outcome) -> None:
+        if live is not None:
+            if outcome.ok:
+                outcome = _publish(live, args, outcome)
+            else:
+                live.fail(outcome.message)
         stream = sys.stdout if outcome.ok else sys.stderr
         print(outcome.message, file=stream, flush=True)
 
@@ -72,7 +97,25 @@ def watch_command(args: argparse.Namespace) -> int:
                      max_renders=args.max_renders, report=report)
     except KeyboardInterrupt:
         return 0
+    finally:
+        if live is not None:
+            live.close()
     return 0
+
+
+def _publish(live, args: argparse.Namespace, outcome: Outcome) -> Outcome:
+    """Hand the live view the new render (rendered again in memory, meshes warm)."""
+    from ..errors import GrayLithoError
+    from .view import recipe_view
+
+    options = argparse.Namespace(input=args.recipe, psf=args.psf, no_cache=args.no_cache,
+                                 correct=False)
+    try:
+        live.publish(recipe_view(options))
+    except GrayLithoError as error:
+        live.fail(f"graylitho: error: {error.for_command_line()}")
+        return Outcome(False, f"graylitho: error: {error.for_command_line()}", outcome.seconds)
+    return outcome
 
 
 def watch_recipe(recipe: str | Path, output: str | Path, *, depth=None, preview=None,

@@ -445,6 +445,7 @@
     }
     maps = decoded;
     api.data = D;
+    api.version = D.version;
     if (!maps[current]) current = maps.design ? "design" : "gray";
     $("title").textContent = D.title;
     facts();
@@ -463,5 +464,24 @@
   api.setView = (cx, cy, k) => { view = { cx: cx, cy: cy, k: k }; drawMap(); };
   api.drawLine = (x0, y0, x1, y1) => { line = [x0, y0, x1, y1]; drawMap(); drawProfile(); return api.profile; };
   api.show = (name) => { current = name; drawMap(); };
+  api.viewState = () => ({ view: Object.assign({}, view),
+                           camera: gl3 ? { az: gl3.az, el: gl3.el, dist: gl3.dist, ex: gl3.ex } : null });
+  // Served by `graylitho watch --view`: follow each new render in place (view and camera kept).
+  if (location.protocol === "http:") {
+    let busy = false;
+    setInterval(async () => {
+      if (busy || !api.ready) return;
+      busy = true;
+      try {
+        const state = await (await fetch("state", { cache: "no-store" })).json();
+        $("status").textContent = state.error || "";
+        if (state.version !== api.version) {
+          await load(await (await fetch("data.json", { cache: "no-store" })).json());
+        }
+      } catch (e) {
+        $("status").textContent = "the watch has stopped; this is its last render";
+      } finally { busy = false; }
+    }, 200);
+  }
   load(JSON.parse($("graylitho-data").textContent)).catch((e) => { console.error(e); throw e; });
 })();
