@@ -118,3 +118,26 @@ def test_cli_view_of_a_mask_and_its_refusals(tmp_path, capsys):
     data = page_data((tmp_path / "v.html").read_text("utf-8"))
     assert set(data["maps"]) == {"gray", "predicted"}
     assert dict(data["facts"])["psf"] == "gaussian 1 um"
+
+
+def test_a_large_mask_is_predicted_tile_by_tile_and_sampled():
+    from graylitho_cad.cli.view import sampled_prediction
+    from graylitho_cad.exposure.calibration import load_calibration
+    from graylitho_cad.exposure.forward import ForwardModel
+    from graylitho_cad.exposure.psf import parse_psf
+
+    rng = np.random.default_rng(5)
+    gray = rng.integers(0, 256, (70, 53)).astype(np.uint8)
+    calibration = load_calibration("linear", max_depth=10.0)
+    model = ForwardModel(calibration, 0.5, psf=parse_psf("gaussian 1 um", where="psf"))
+    whole = model.predict(gray)
+    for stride in (1, 3, 4):
+        np.testing.assert_allclose(sampled_prediction(gray, model, stride, tile=16),
+                                   whole[::stride, ::stride], atol=1e-9)
+    flat = ForwardModel(calibration, 0.5)
+    np.testing.assert_allclose(sampled_prediction(gray, flat, 4),
+                               gray[::4, ::4].astype(float) * 10 / 255, atol=1e-9)
+    data = view_data(pixel=0.5, max_depth=10, polarity="resist", g_max=255,
+                     gray=gray[::4, ::4], sampled=(4, (70, 53)))
+    assert (data["rows"], data["cols"], data["width"]) == (70, 53, 26.5)
+    assert data["maps"]["gray"]["stride"] == 4 and data["maps"]["gray"]["rows"] == 18

@@ -92,12 +92,18 @@ def recipe_view(args: argparse.Namespace, recipe=None, rendering=None) -> dict:
     import numpy as np
 
     from ..design.recipe import load_recipe
+    from ..errors import UsageError
     from ..io.view import view_data
     from ..pipeline.located import calibration_located
     from ..pipeline.machine_outputs import field_grid_for, machine_for
-    from ..pipeline.render_recipe import render
+    from ..pipeline.render_recipe import STREAM_PIXELS, render
 
     recipe = recipe or load_recipe(args.input)
+    rows, cols = recipe.canvas.shape
+    if rendering is None and rows * cols > STREAM_PIXELS:
+        raise UsageError(f"{args.input} is {cols} x {rows} px, too large to view from its "
+                         f"recipe in memory: render it (graylitho render {args.input} -o "
+                         f"MASK.tif) and view the mask with --calibration")
     with calibration_located(recipe):
         profile = machine_for(recipe)
         grid = field_grid_for(recipe, profile)
@@ -148,7 +154,7 @@ def mask_view(args: argparse.Namespace) -> dict:
     from ..exposure.mask import mirrored
     from ..exposure.psf import parse_psf
     from ..io.mask_read import read_image
-    from ..io.view import view_data
+    from ..io.view import map_stride, view_data
     from ..units import parse_length
 
     if getattr(args, "correct", False):
@@ -171,9 +177,12 @@ def mask_view(args: argparse.Namespace) -> dict:
     psf = None if args.psf in (None, "none") else parse_psf(args.psf, where="--psf")
     model = ForwardModel(calibration, pixel, psf=psf)
     shown = np.ascontiguousarray(mirrored(gray, args.mirror))
-    predicted = model.predict(shown)
-    used = np.unique(shown)
+    del gray
     rows, cols = shown.shape
+    stride = map_stride((rows, cols))
+    predicted = sampled_prediction(shown, model, stride)
+    used = np.unique(shown)
+    shown = shown[::stride, ::stride]
     facts = [("mask", Path(args.input).name),
              ("canvas", f"{cols * pixel:g} x {rows * pixel:g} µm, {cols} x {rows} px at "
                         f"{pixel:g} µm"),
@@ -183,6 +192,32 @@ def mask_view(args: argparse.Namespace) -> dict:
              ("psf", psf.label() if psf is not None else "none"),
              ("levels used", f"{len(used)} (gray {int(used.min())}..{int(used.max())} of "
                              f"0..{g_max})")]
+    if stride > 1:
+        facts.append(("shown", f"every {stride}th pixel (the prediction computed at full "
+                               f"resolution, tile by tile)"))
     return view_data(pixel=pixel, max_depth=max_depth, polarity="resist", g_max=g_max,
                      gray=shown, predicted=predicted, reach=calibration.max_reach, facts=facts,
-                     title=f"{Path(args.input).name}: predicted depth")
+                     title=f"{Path(args.input).name}: predicted depth",
+                     sampled=(stride, (rows, cols)))
+
+
+def sampled_prediction(gray, model, stride: int, *, tile: int = 2048):
+    """The predicted depth at every ``stride``-th pixel of ``gray``, predicted tile by tile at
+    full resolution (halos as wide as the kernel), so a large mask never holds its whole
+    prediction."""
+    import numpy as np
+
+    from ..exposure.simulate import predict_tiles
+
+    if stride == 1:
+        return model.predict(gray)
+    if model.psf is None:  # no blur: each pixel develops on its own
+        return model.predict(np.ascontiguousarray(gray[::stride, ::stride]))
+    rows, cols = gray.shape
+    out = np.empty((-(-rows // stride), -(-cols // stride)))
+    for (r0, c0), part in predict_tiles(gray, model, tile=tile):
+        a, b = -r0 % stride, -c0 % stride
+        kept = part[a::stride, b::stride]
+        i, j = (r0 + a) // stride, (c0 + b) // stride
+        out[i:i + kept.shape[0], j:j + kept.shape[1]] = kept
+    return out

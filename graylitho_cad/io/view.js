@@ -178,8 +178,9 @@
     design: { label: "design depth", unit: "µm" }, gray: { label: "mask gray", unit: "level" },
     predicted: { label: "predicted depth", unit: "µm" }, error: { label: "error (predicted − design)", unit: "µm" },
   };
-  function readout(x, y) {
-    const c = Math.floor(x / D.pixel), r = Math.floor((D.height - y) / D.pixel);
+  function readout(x, y) {  // the pixel whose sample is under (x, y)
+    const s = Object.values(maps)[0].stride;
+    const c = s * Math.floor(x / (D.pixel * s)), r = s * Math.floor((D.height - y) / (D.pixel * s));
     const out = { x: (c + 0.5) * D.pixel, y: D.height - (r + 0.5) * D.pixel, row: r, col: c };
     for (const name of ["design", "gray", "predicted", "error"]) out[name] = sample(name, x, y);
     return out;
@@ -385,7 +386,7 @@
   }
   function upload() {
     if (!gl3) return;
-    const { gl, prog } = gl3, g = mesh(maps[surface] ? surface : (maps.design ? "design" : "predicted"));
+    const { gl, prog } = gl3, g = mesh(surface);
     if (!gl3.vao) gl3.vao = gl.createVertexArray();
     gl.bindVertexArray(gl3.vao);
     for (const [name, data, k] of [["p", g.pos, 3], ["g", g.grad, 2]]) {
@@ -446,7 +447,8 @@
     maps = decoded;
     api.data = D;
     api.version = D.version;
-    if (!maps[current]) current = maps.design ? "design" : "gray";
+    if (!maps[current]) current = maps.design ? "design" : maps.predicted ? "predicted" : "gray";
+    if (!maps[surface]) surface = maps.design ? "design" : "predicted";
     $("title").textContent = D.title;
     facts();
     if (first) { fitView(); setupMap(); setup3d(); }

@@ -70,7 +70,8 @@ def view_data(*, pixel: float, max_depth: float, polarity: str, g_max: int,
               design: np.ndarray | None = None, gray: np.ndarray | None = None,
               predicted: np.ndarray | None = None, reach: float | None = None,
               fields: list[tuple[float, float, float, float]] = (),
-              facts: list[tuple[str, str]] = (), title: str = "") -> dict:
+              facts: list[tuple[str, str]] = (), title: str = "",
+              sampled: tuple[int, tuple[int, int]] | None = None) -> dict:
     """The page's data: the maps (each optional, all on one grid, row 0 at the top) and what
     the page prints about them.
 
@@ -95,19 +96,28 @@ def view_data(*, pixel: float, max_depth: float, polarity: str, g_max: int,
         Exposure fields, µm, drawn as a grid.
     facts : list of (str, str)
         Name and value of each fact, shown in a table.
+    sampled : (stride, (rows, cols)), optional
+        The maps are already every ``stride``-th pixel of a canvas of (rows, cols) pixels
+        (a mask too large to hold its prediction whole); by default they are the whole canvas,
+        decimated here when larger than :data:`MAX_MAP_PIXELS`.
     """
     shown = [a for a in (design, gray, predicted) if a is not None]
     if not shown:
         raise ValueError("view_data needs at least one map")
-    rows, cols = np.shape(shown[0])
-    stride = map_stride((rows, cols))
+    shape = np.shape(shown[0])
+    if sampled is None:
+        (rows, cols), stride, step = shape, map_stride(shape), map_stride(shape)
+    else:
+        stride, (rows, cols) = sampled
+        step = 1
     maps = {}
     for name, values in (("design", design), ("gray", gray), ("predicted", predicted)):
         if values is not None:
-            if np.shape(values) != (rows, cols):
+            if np.shape(values) != shape:
                 raise ValueError(f"view_data: the {name} map is {np.shape(values)}, not "
-                                 f"{(rows, cols)}")
-            maps[name] = encode_map(values, stride=stride, levels=name == "gray")
+                                 f"{shape}")
+            maps[name] = encode_map(values, stride=step, levels=name == "gray")
+            maps[name]["stride"] = int(stride)
     deepest = max(float(np.max(a)) for a in (design, predicted) if a is not None) \
         if design is not None or predicted is not None else 0.0
     return {"pixel": pixel, "rows": rows, "cols": cols, "width": cols * pixel,
