@@ -201,3 +201,20 @@ def test_cli_preview_region_and_the_corrected_preview(tmp_path, capsys):
     top = max(10.0, predicted.max())
     shown = map_of((tmp_path / "c.png").read_bytes(), predicted.shape)
     assert np.abs(shown.astype(int) - false_colour(predicted, top)).max() <= 1
+
+
+def test_field_outlines_are_drawn_on_the_map():
+    depth = np.zeros((40, 80))
+    g = np.arange(256)
+    png = render_preview(np.zeros((40, 80), np.uint8), pixel=0.5, g_max=255,
+                         level_table=(g, g * 10 / 255), depth=depth, max_depth=10,
+                         fields=[(0.0, 0.0, 20.0, 20.0), (18.0, 0.0, 38.0, 20.0)])
+    left, top = IMAGE_ORIGIN
+    z = zoom_factor((80, 40))
+    image = np.asarray(Image.open(io.BytesIO(png)).convert("RGB"))
+    red = np.all(image == (255, 70, 70), axis=2)
+    # The shared edges at x = 18 and 20 µm (preview columns left + 36 z and left + 40 z).
+    for x_um in (18.0, 20.0):
+        column = left + round(x_um / 0.5 * z)
+        assert red[top + 5 * z:top + 35 * z, column - 1:column + 2].any(axis=1).all()
+    assert not red[top + 5 * z:top + 35 * z, left + 10 * z:left + 30 * z].any()

@@ -199,10 +199,13 @@ def render_preview(gray: np.ndarray, *, pixel: float, g_max: int,
     um_per_px = pixel / scale
     _axes(draw, font, um, box=(left, above, picture.width, picture.height),
           x_left=x_left, y_top=full_height - y_top, um_per_px=um_per_px)
-    for x0, y0, x1, y1 in fields:  # exposure fields, dashed-looking red outlines
-        a = (left + (x0 - x_left) / um_per_px, above + (full_height - y_top - y1) / um_per_px)
-        b = (left + (x1 - x_left) / um_per_px, above + (full_height - y_top - y0) / um_per_px)
-        draw.rectangle([a, b], outline=(255, 70, 70), width=2)
+    for x0, y0, x1, y1 in fields:  # exposure fields, red outlines clipped to the map
+        ax, ay = left + (x0 - x_left) / um_per_px, above + (full_height - y_top - y1) / um_per_px
+        bx, by = left + (x1 - x_left) / um_per_px, above + (full_height - y_top - y0) / um_per_px
+        ax, bx = (min(max(v, left), left + picture.width - 1) for v in (ax, bx))
+        ay, by = (min(max(v, above), above + picture.height - 1) for v in (ay, by))
+        if bx > ax and by > ay:
+            draw.rectangle([ax, ay, bx, by], outline=(255, 70, 70), width=2)
     label_font = _font(max(12, min(22, round(picture.width / 60))))
     for x, y_label, text in labels:
         at = (left + (x - x_left) / um_per_px, above + (full_height - y_top - y_label) / um_per_px)

@@ -230,6 +230,7 @@
     }
     $("grid").onchange = drawMap;
     $("grid").disabled = D.fields.length === 0;
+    $("grid").checked = D.fields.length > 0;
     $("tool-pan").onchange = () => { tool = "pan"; };
     $("tool-profile").onchange = () => { tool = "profile"; };
     $("fit").onclick = () => { fitView(); drawMap(); };
