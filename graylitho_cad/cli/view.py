@@ -29,6 +29,16 @@ def register(commands) -> argparse.ArgumentParser:
                                  "(default: the recipe's; none: no blur)")
     p.add_argument("--correct", action="store_true",
                    help="show the proximity-corrected mask and its predicted depth")
+    p.add_argument("--scan", metavar="SCAN",
+                   help="a profilometer line scan (as graylitho compare reads it) to draw, "
+                        "aligned, in the profile along --line")
+    p.add_argument("--line", metavar="X0,Y0,X1,Y1",
+                   help="the line the scan was taken along, design µm (with --scan)")
+    p.add_argument("--max-shift", metavar="D",
+                   help="largest |shift| of the scan along the line searched, µm (for periodic "
+                        "designs, less than a period)")
+    p.add_argument("--x-unit", help="unit of the scan's positions if its header has none")
+    p.add_argument("--z-unit", help="unit of the scan's heights if its header has none")
     p.add_argument("--pixel", help="pixel size of a mask without resolution tags")
     p.add_argument("--max-depth", help="max_depth of a linear calibration for a mask, µm")
     p.add_argument("--mirror", choices=("none", "x", "y"), default="none",
@@ -46,6 +56,14 @@ def view_command(args: argparse.Namespace) -> int:
     from ..io.view import write_view
 
     check_outputs_writable([args.output], force=args.force, names="the page")
+    if (args.scan is None) != (args.line is None):
+        from ..errors import UsageError
+
+        raise UsageError("--scan and --line go together: the scan is drawn along the line")
+    if args.scan is not None and Path(args.input).suffix.lower() not in RECIPE_SUFFIXES:
+        from ..errors import UsageError
+
+        raise UsageError("--scan is compared with a design: view the recipe")
     if Path(args.input).suffix.lower() in RECIPE_SUFFIXES:
         data = recipe_view(args)
     else:
@@ -134,13 +152,43 @@ def recipe_view(args: argparse.Namespace, recipe=None, rendering=None) -> dict:
         facts.append(("exposure fields", f"{grid.counts[0]} x {grid.counts[1]}"))
     for warning in rendering.warnings:
         facts.append(("warning", warning))
+    scan = None
+    if getattr(args, "scan", None):
+        scan = scan_along(args, rendering)
+        facts.append(("scan", f"{Path(args.scan).name} along {args.line} µm: shift "
+                              f"{scan['shift']:.3g} µm, RMS {scan['rms']:.3g} µm against the "
+                              f"{'predicted' if rendering.predicted is not None else 'design'}"
+                              f" depth"))
     name = recipe.source.name if recipe.source else "recipe"
-    return view_data(pixel=recipe.canvas.pixel, max_depth=recipe.max_depth,
+    return view_data(scan=scan,pixel=recipe.canvas.pixel, max_depth=recipe.max_depth,
                      polarity=recipe.polarity, g_max=calibration.g_max,
                      design=rendering.depth, gray=rendering.gray, predicted=rendering.predicted,
                      reach=calibration.max_reach,
                      fields=grid.rects() if grid is not None else (), facts=facts,
                      title=f"{name}: {recipe.polarity}, max_depth {recipe.max_depth:g} µm")
+
+
+def scan_along(args: argparse.Namespace, rendering) -> dict:
+    """The scan aligned with the expected depth along ``--line`` (as ``graylitho compare``
+    aligns it): distances along the line and measured depths, µm."""
+    from ..errors import UsageError
+    from ..measure.compare import compare_profile
+    from ..measure.profile import parse_line
+    from ..measure.scan import read_scan
+    from ..units import parse_length
+
+    line = parse_line(args.line, option="--line")
+    scan = read_scan(args.scan, x_unit=args.x_unit, z_unit=args.z_unit)
+    if scan.kind == "map":
+        raise UsageError(f"{args.scan} is a height map; the view draws a line scan")
+    max_shift = None if args.max_shift is None else parse_length(args.max_shift)
+    report = compare_profile(scan.x, scan.z, line, design=rendering.depth,
+                             pixel=rendering.recipe.canvas.pixel,
+                             predicted=rendering.predicted, max_shift=max_shift)
+    profile = report["profile"]
+    return {"line": line.as_list(), "u": profile["u"], "depth": profile["depth"],
+            "shift": report["shift"], "rms": report["rms"] or 0.0,
+            "name": Path(args.scan).name}
 
 
 def mask_view(args: argparse.Namespace) -> dict:

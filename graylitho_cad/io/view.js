@@ -246,6 +246,8 @@
       p.u.push(t * length); p.x.push(x); p.y.push(y);
       p.design.push(sample("design", x, y)); p.predicted.push(sample("predicted", x, y));
     }
+    const scan = D.scan, on = scan && scan.line.every((v, i) => Math.abs(v - line[i]) < 1e-6);
+    if (on) { p.scan_u = scan.u; p.measured = scan.depth; }
     api.profile = p;
     const canvas = $("profile"), ctx = canvas.getContext("2d");
     const L = 64, R = 12, T = 24, B = 36, w = canvas.width - L - R, h = canvas.height - T - B;
@@ -264,10 +266,16 @@
     ctx.fillText("depth (µm)", 0, 0); ctx.restore();
     const curves = [["design", "#2060d0", 3], ["predicted", "#e07020", 1.5]]
       .filter(([k]) => p[k].some((v) => !isNaN(v)));
+    if (on) curves.push(["measured (" + scan.name + ")", "#20a040", 2]);
     let lx = L + 8;
     ctx.textAlign = "left"; ctx.textBaseline = "middle";
     for (const [k, c, lw] of curves) {
       ctx.strokeStyle = c; ctx.lineWidth = lw; ctx.beginPath();
+      if (!p[k]) {  // drawn as points above: only its legend here
+        ctx.beginPath(); ctx.moveTo(lx, 12); ctx.lineTo(lx + 24, 12); ctx.stroke();
+        ctx.fillStyle = "#000"; ctx.fillText(k, lx + 28, 12); lx += 28 + ctx.measureText(k).width + 16;
+        continue;
+      }
       let on = false;
       for (let i = 0; i < n; i++) {
         if (isNaN(p[k][i])) { on = false; continue; }
@@ -276,7 +284,12 @@
       }
       ctx.stroke();
       ctx.beginPath(); ctx.moveTo(lx, 12); ctx.lineTo(lx + 24, 12); ctx.stroke();
-      ctx.fillText(k, lx + 28, 12); lx += 110;
+      ctx.fillStyle = "#000"; ctx.fillText(k, lx + 28, 12); lx += 28 + ctx.measureText(k).width + 16;
+    }
+    if (on) {  // the measured profile, at its own points, over the curves
+      ctx.fillStyle = "#20a040";
+      for (let i = 0; i < scan.u.length; i++) ctx.fillRect(X(scan.u[i]) - 1, Y(scan.depth[i]) - 1, 3, 3);
+      ctx.fillStyle = "#000";
     }
     ctx.lineWidth = 1;
     ctx.fillText(`from (${x0.toFixed(1)}, ${y0.toFixed(1)}) to (${x1.toFixed(1)}, ${y1.toFixed(1)}) µm`, lx, 12);
@@ -455,7 +468,8 @@
     if (first) { fitView(); setupMap(); setup3d(); }
     else if (old.width !== D.width || old.height !== D.height) fitView();
     upload(); drawMap(); draw3d();
-    if (line) drawProfile();
+    if (!line && D.scan) line = D.scan.line.slice();
+    if (line) { drawMap(); drawProfile(); }
     api.ready = true;
   }
   api.load = load;

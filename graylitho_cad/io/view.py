@@ -71,7 +71,8 @@ def view_data(*, pixel: float, max_depth: float, polarity: str, g_max: int,
               predicted: np.ndarray | None = None, reach: float | None = None,
               fields: list[tuple[float, float, float, float]] = (),
               facts: list[tuple[str, str]] = (), title: str = "",
-              sampled: tuple[int, tuple[int, int]] | None = None) -> dict:
+              sampled: tuple[int, tuple[int, int]] | None = None,
+              scan: dict | None = None) -> dict:
     """The page's data: the maps (each optional, all on one grid, row 0 at the top) and what
     the page prints about them.
 
@@ -100,6 +101,9 @@ def view_data(*, pixel: float, max_depth: float, polarity: str, g_max: int,
         The maps are already every ``stride``-th pixel of a canvas of (rows, cols) pixels
         (a mask too large to hold its prediction whole); by default they are the whole canvas,
         decimated here when larger than :data:`MAX_MAP_PIXELS`.
+    scan : dict, optional
+        A measured profile: its ``line`` (x0, y0, x1, y1; µm) and, along it, distances ``u``
+        and measured ``depth`` (µm), drawn in the profile when that line is shown.
     """
     shown = [a for a in (design, gray, predicted) if a is not None]
     if not shown:
@@ -124,7 +128,8 @@ def view_data(*, pixel: float, max_depth: float, polarity: str, g_max: int,
             "height": rows * pixel, "max_depth": max_depth, "polarity": polarity,
             "g_max": g_max, "reach": reach, "depth_top": max(max_depth, deepest),
             "fields": [list(map(float, f)) for f in fields], "mesh_side": MESH_SIDE,
-            "facts": [[str(k), str(v)] for k, v in facts], "title": title, "maps": maps}
+            "facts": [[str(k), str(v)] for k, v in facts], "title": title, "maps": maps,
+            "scan": scan}
 
 
 
