@@ -4,7 +4,8 @@
 
 For each recipe (default shapes/fig3-sinusoid.yaml): writes FOLDER/STEM.html, opens it from the
 file --repeat times in Debian's chromium (Playwright, software WebGL) and prints the page size
-and the median seconds from navigation to the page being drawn; then writes a screenshot of each
+and the median seconds from navigation to the page being drawn (and its stages: decoding the
+maps, setting up, drawing the 2-D map and the 3-D relief); then writes a screenshot of each
 view: STEM-design.png, -mask.png, -predicted.png, -error.png (the 2-D maps), -relief.png (3-D),
 -profile.png (a line across the middle) and -page.png (the whole page).
 """
@@ -46,7 +47,7 @@ def main() -> int:
             subprocess.run([sys.executable, "-m", "graylitho_cad.cli", "view", recipe, "-o",
                             str(page_path), "--psf", args.psf, "--force", "-q"], check=True)
             written = time.perf_counter() - start
-            loads = []
+            loads, stages = [], []
             for _ in range(args.repeat):
                 page = browser.new_page(viewport={"width": 1400, "height": 1200})
                 start = time.perf_counter()
@@ -54,10 +55,13 @@ def main() -> int:
                 page.wait_for_function("() => window.graylitho && window.graylitho.ready",
                                        timeout=120_000)
                 loads.append(time.perf_counter() - start)
+                stages.append(page.evaluate("() => graylitho.timings"))
                 page.close()
             size = page_path.stat().st_size / 1e6
+            parts = "  ".join(f"{k[:-3]} {statistics.median(s[k] for s in stages) / 1e3:.2f}"
+                              for k in stages[0])
             print(f"{page_path.name:32s} {size:6.2f} {written:8.2f} "
-                  f"{statistics.median(loads):7.2f}")
+                  f"{statistics.median(loads):7.2f}   ({parts} s)")
             page = browser.new_page(viewport={"width": 1400, "height": 1200})
             page.goto(page_path.as_uri())
             page.wait_for_function("() => window.graylitho && window.graylitho.ready")

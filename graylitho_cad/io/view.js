@@ -443,8 +443,21 @@
     return String(s).replace(/[&<>"]/g, (c) => ({ "&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;" })[c]);
   }
 
+  function percentile(values, q) {  // of |values|, through a 4096-bin histogram (one pass)
+    let top = 0;
+    for (let i = 0; i < values.length; i++) top = Math.max(top, Math.abs(values[i]));
+    if (!(top > 0)) return 0;
+    const bins = new Uint32Array(4096), k = 4095 / top;
+    for (let i = 0; i < values.length; i++) bins[Math.floor(Math.abs(values[i]) * k)]++;
+    let seen = 0;
+    for (let b = 0; b < 4096; b++) {
+      seen += bins[b];
+      if (seen >= q * values.length) return (b + 1) / k;
+    }
+    return top;
+  }
   async function load(data) {
-    const first = D === null, old = D;
+    const first = D === null, old = D, t0 = performance.now();
     D = data;
     const decoded = {};
     for (const [name, a] of Object.entries(D.maps)) {
@@ -454,10 +467,9 @@
       const a = decoded.design, b = decoded.predicted, e = new Float32Array(a.values.length);
       for (let i = 0; i < e.length; i++) e[i] = b.values[i] - a.values[i];
       decoded.error = { values: e, rows: a.rows, cols: a.cols, stride: a.stride };
-      // The colours span the 99th percentile of |error| (edges would wash out the rest).
-      const abs = Float32Array.from(e, Math.abs).sort();
-      D.error_span = Math.max(abs[Math.floor(0.99 * (abs.length - 1))], 0.01 * D.max_depth);
+      D.error_span = Math.max(percentile(e, 0.99), 0.01 * D.max_depth);
     }
+    const t1 = performance.now();
     maps = decoded;
     api.data = D;
     api.version = D.version;
@@ -467,7 +479,12 @@
     facts();
     if (first) { fitView(); setupMap(); setup3d(); }
     else if (old.width !== D.width || old.height !== D.height) fitView();
-    upload(); drawMap(); draw3d();
+    const t2 = performance.now();
+    drawMap();
+    const t3 = performance.now();
+    upload(); draw3d();
+    api.timings = { decode_ms: t1 - t0, setup_ms: t2 - t1, map_ms: t3 - t2,
+                    relief_ms: performance.now() - t3 };
     if (!line && D.scan) line = D.scan.line.slice();
     if (line) { drawMap(); drawProfile(); }
     api.ready = true;
