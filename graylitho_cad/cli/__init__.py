@@ -25,10 +25,22 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="store_true", help="print the version and exit")
     commands = parser.add_subparsers(dest="command", metavar="COMMAND")
 
-    from . import calibrate, chip, compare, machines, render, schema, shapes, simulate, sweep, watch
+    from . import (
+        calibrate,
+        chip,
+        compare,
+        machines,
+        render,
+        schema,
+        shapes,
+        simulate,
+        sweep,
+        view,
+        watch,
+    )
 
     for command in (render, shapes, sweep, chip, calibrate, simulate, compare, machines, watch,
-                    schema):
+                    view, schema):
         command.register(commands)
     return parser
 
@@ -38,6 +50,7 @@ def main(argv: list[str] | None = None) -> int:
     import warnings
 
     from ..errors import GrayLithoError, GrayLithoWarning, one_line, os_error_text
+    from ..progress import reporting
 
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -55,7 +68,9 @@ def main(argv: list[str] | None = None) -> int:
             # Python warning (a discarded cache entry, ...) is one line too.
             warnings.simplefilter("ignore", GrayLithoWarning)
             warnings.showwarning = _show_warning
-            return args.func(args)
+            # --quiet silences the progress bars too (they appear only on a terminal anyway).
+            with reporting(not getattr(args, "quiet", False)):
+                return args.func(args)
     except GrayLithoError as error:
         print(f"graylitho: error: {one_line(error.for_command_line())}", file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import RecipeError
+from ..progress import meter
 from .atomic import atomic_path
 
 #: Vertices per polygon at most in GDSII: an XY record holds 8191 points, the closing one
@@ -252,15 +253,17 @@ def write_gds(path: str | os.PathLike, gray: np.ndarray, *, pixel: float,
     limit = rules.limit("gds")
     counts, split = {}, []
     levels, rects = level_rectangles(gray)
-    for level, layer in table.items():
-        start, stop = np.searchsorted(levels, [level, level + 1])
-        splits: list = []
-        polygons = level_polygons(rects[start:stop], rows=gray.shape[0], pixel=pixel,
-                                  layer=layer, max_vertices=limit, simple=rules.simple,
-                                  splits=splits)
-        cell.add(*polygons)
-        counts[level] = len(polygons)
-        split += [{"level": level, **s} for s in splits]
+    with meter("GDSII levels", len(table), unit="level") as progress:
+        for level, layer in table.items():
+            start, stop = np.searchsorted(levels, [level, level + 1])
+            splits: list = []
+            polygons = level_polygons(rects[start:stop], rows=gray.shape[0], pixel=pixel,
+                                      layer=layer, max_vertices=limit, simple=rules.simple,
+                                      splits=splits)
+            cell.add(*polygons)
+            counts[level] = len(polygons)
+            split += [{"level": level, **s} for s in splits]
+            progress.step()
     with atomic_path(path, force=force) as tmp:
         if path.suffix.lower() == ".oas":  # OASIS: the same cells and polygons
             library.write_oas(tmp)

@@ -17,6 +17,7 @@ from ..errors import MachineError
 from ..machines.fields import FieldGrid, manifest_text, plan_fields, split_fields
 from ..machines.preflight import check_limits
 from ..machines.profile import MachineProfile, load_machine
+from ..progress import meter
 
 
 def machine_for(settings, override: str | None = None) -> MachineProfile | None:
@@ -125,16 +126,18 @@ def write_fields(rendering, mask, profile: MachineProfile, grid: FieldGrid, *, d
     stale = [p for p in _field_files_on_disk(mask) if p not in kept]
     with OutputSet(manifest, sidecar=sidecar_path(mask), others=[*kept, depth, preview],
                    removed=stale, force=force) as out:
-        for f, path in written:
-            write_mask(out.part(path), mirrored(f.gray, recipe.mirror), pixel=pixel, force=True,
-                       name=path.stem, rules=profile.writer_rules())
+        with meter("writing exposure fields", len(written), unit="field") as progress:
+            for f, path in written:
+                write_mask(out.part(path), mirrored(f.gray, recipe.mirror), pixel=pixel,
+                           force=True, name=path.stem, rules=profile.writer_rules())
+                progress.step()
         out.part(manifest).write_bytes(
             manifest_text(fields, stem=mask.stem, suffix=mask.suffix).encode())
         if depth:
             write_tiff(out.part(depth), rendering.depth.astype(np.float32), pixel=pixel,
                        force=True)
         if preview:
-            _preview(rendering, out.part(preview), force=True)
+            _preview(rendering, out.part(preview), force=True, fields=grid.rects())
         payload = sidecar_payload(recipe, rendering.scene, calibration, manifest,
                                   gray_range=(int(rendering.gray.min()),
                                               int(rendering.gray.max())),
@@ -171,7 +174,7 @@ def _field_files_on_disk(mask: Path) -> list[Path]:
     return [mask.with_name(n) for n in names if pattern.fullmatch(n)]
 
 
-def _preview(rendering, preview, *, force: bool) -> None:
+def _preview(rendering, preview, *, force: bool, fields=()) -> None:
     from ..io.preview import write_preview
 
     recipe, calibration = rendering.recipe, rendering.calibration
@@ -179,5 +182,6 @@ def _preview(rendering, preview, *, force: bool) -> None:
     write_preview(preview, rendering.gray, pixel=recipe.canvas.pixel, force=force,
                   g_max=calibration.g_max, level_table=calibration.level_table(),
                   depth=rendering.depth, calibration=calibration.describe(),
+                  max_depth=recipe.max_depth, reach=calibration.max_reach, fields=fields,
                   title=f"{name}: {recipe.polarity}, max_depth {recipe.max_depth:g} µm, "
                         f"mirror {recipe.mirror} (preview shows the unmirrored design)")

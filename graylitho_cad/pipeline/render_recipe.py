@@ -20,7 +20,8 @@ from ..exposure.forward import ErrorSums, ForwardModel, depth_error
 from ..exposure.mask import check_heights, depth_from_heights, gray_from_depth, mirrored
 from ..exposure.psf import parse_psf
 from ..geometry.scene import Scene
-from ..raster.tiles import Progress, map_windows, tile_windows
+from ..progress import Meter, reporting
+from ..raster.tiles import map_windows, tile_windows
 from ..raster.zbuffer import Plan, Window, block_mean
 
 
@@ -42,6 +43,67 @@ class Rendering:
     predicted: np.ndarray | None = None
     #: How proximity correction changed the mask, when asked for.
     correction: dict | None = None
+
+    def preview_png(self) -> bytes:
+        """The PNG preview of the written mask: the design depth (or, after a correction, its
+        predicted depth) from 0 to ``max_depth``, µm axes, the calibration's name."""
+        from ..io.preview import render_preview
+
+        recipe, calibration = self.recipe, self.calibration
+        corrected = self.correction is not None and self.predicted is not None
+        return render_preview(
+            self.gray, pixel=recipe.canvas.pixel, g_max=calibration.g_max,
+            level_table=calibration.level_table(),
+            depth=self.predicted if corrected else self.depth,
+            calibration=calibration.describe(), max_depth=recipe.max_depth,
+            reach=calibration.max_reach,
+            quantity="predicted depth of the corrected mask" if corrected else "developed depth")
+
+    def facts(self) -> list[tuple[str, str]]:
+        """What a person wants to know of this rendering, as (name, value) lines."""
+        recipe, calibration = self.recipe, self.calibration
+        describe = calibration.describe()
+        kind = "not measured" if describe.get("kind") == "linear" else (
+            "ILLUSTRATIVE, not measured" if describe.get("illustrative") else "measured")
+        rows, cols = self.gray.shape
+        out = [("recipe", recipe.source.name if recipe.source else "(in memory)"),
+               ("canvas", f"{recipe.canvas.width:g} x {recipe.canvas.height:g} µm, {cols} x "
+                          f"{rows} px at {recipe.canvas.pixel:g} µm"),
+               ("polarity", recipe.polarity), ("max_depth", f"{recipe.max_depth:g} µm"),
+               ("calibration", f"{describe.get('name', describe.get('kind'))} ({kind})"),
+               ("levels used", f"{len(np.unique(self.gray))} (gray {int(self.gray.min())}.."
+                               f"{int(self.gray.max())})")]
+        for key, what in (("without_blur", "predicted error as written"),
+                          ("with_blur", "predicted error with psf")):
+            stats = (self.prediction or {}).get(key)
+            if stats:
+                out.append((what, f"RMS {stats['rms_um']:.3g} µm, max "
+                                  f"{stats['max_abs_um']:.3g} µm"))
+        if self.correction:
+            out.append(("correction", f"RMS {self.correction['before']['rms_um']:.3g} -> "
+                                      f"{self.correction['after']['rms_um']:.3g} µm"))
+        out += [("warning", w) for w in self.warnings]
+        return out
+
+    def _repr_png_(self) -> bytes:
+        return self.preview_png()
+
+    def _repr_html_(self) -> str:
+        import base64
+        import html
+
+        rows = "".join(f"<tr><th style='text-align:left'>{html.escape(k)}</th>"
+                       f"<td style='text-align:left'>{html.escape(v)}</td></tr>"
+                       for k, v in self.facts())
+        image = base64.b64encode(self.preview_png()).decode("ascii")
+        return (f"<div><table>{rows}</table><img style='max-width:100%' "
+                f"src='data:image/png;base64,{image}' alt='preview'></div>")
+
+    def __repr__(self) -> str:
+        rows, cols = self.gray.shape
+        name = self.recipe.source.name if self.recipe.source else "recipe"
+        return (f"<Rendering of {name}: {cols} x {rows} px at {self.recipe.canvas.pixel:g} µm, "
+                f"{self.recipe.polarity}, gray {int(self.gray.min())}..{int(self.gray.max())}>")
 
 
 def check_canvas(scene: Scene, canvas: Canvas) -> list[str]:
@@ -220,7 +282,8 @@ BAND_PIXELS = 1 << 20
 
 def render(recipe: Recipe, *, calibration: Calibration | None = None, workers: int = 1,
            scheduler=None, cache: bool = True, psf=None, correct: bool | None = None,
-           machine=None, keep: tuple[str, ...] = ("heights", "depth")) -> Rendering:
+           machine=None, keep: tuple[str, ...] = ("heights", "depth"),
+           progress=None) -> Rendering:
     """Render a recipe in memory to heights, depth and gray levels, and predict what they develop.
 
     Parameters
@@ -242,10 +305,18 @@ def render(recipe: Recipe, *, calibration: Calibration | None = None, workers: i
         Overrides the recipe's ``machine``.
     keep : tuple of "heights", "depth", "predicted"
         The maps to keep besides the gray levels; leaving them out saves 8 bytes a pixel each.
+    progress : None, bool or callable, optional
+        Progress of long work (the correction's windows or iterations): True for a bar on
+        stderr when it is a terminal and the work lasts over a second; False for none; a
+        callable is called ``(what, done, total)`` at each step instead; None (the default)
+        keeps the choice of an enclosing :func:`graylitho_cad.progress.reporting`, which is
+        the bar unless told otherwise.
     """
-    prepared = prepare(recipe, calibration=calibration, cache=cache, psf=psf, machine=machine)
-    rendering = render_prepared(prepared, workers=workers, scheduler=scheduler, keep=keep,
-                                correct=correct)
+    with reporting(progress):
+        prepared = prepare(recipe, calibration=calibration, cache=cache, psf=psf,
+                           machine=machine)
+        rendering = render_prepared(prepared, workers=workers, scheduler=scheduler, keep=keep,
+                                    correct=correct)
     _warn(rendering.warnings)
     return rendering
 
@@ -410,11 +481,16 @@ def check_outputs(mask: str | Path, *, depth=None, preview=None, predicted=None,
 
 
 def write_outputs(rendering: Rendering, mask: str | Path, *, depth=None, preview=None,
-                  predicted=None, force: bool = False, rules=None) -> dict:
+                  predicted=None, relief=None, predicted_relief=None,
+                  preview_region=None, force: bool = False, rules=None) -> dict:
     """Write the mask (mirrored as the recipe asks), its sidecar JSON and, if asked, the depth
-    map and the predicted depth (float32 µm, before mirroring) and a PNG preview. Return the
-    sidecar's content. ``rules`` (:class:`~graylitho_cad.io.gds.WriterRules`, e.g. a machine
-    profile's) bound the polygons of a GDSII or DXF mask."""
+    map and the predicted depth (float32 µm, before mirroring), a PNG preview and the designed
+    or predicted relief as a 3D mesh (``.stl`` in µm, ``.glb`` in metres; the sidecar's
+    ``reliefs`` records each file's unit). The preview shows the design depth, or after a
+    proximity correction (when the predicted depth is kept) the depth the corrected mask is
+    predicted to develop; ``preview_region`` (x0, y0, x1, y1; µm) shows only that rectangle,
+    at native resolution. ``rules`` (:class:`~graylitho_cad.io.gds.WriterRules`, e.g. a machine
+    profile's) bound the polygons of a GDSII or DXF mask. Return the sidecar's content."""
     from ..io.commit import OutputSet
     from ..io.mask_file import describe_vector, write_mask
     from ..io.preview import write_preview
@@ -430,7 +506,14 @@ def write_outputs(rendering: Rendering, mask: str | Path, *, depth=None, preview
     if depth and rendering.depth is None:
         raise ValueError("write_outputs: this rendering kept no depth map; render with "
                          "keep=('depth',)")
-    with OutputSet(mask, sidecar=sidecar_path(mask), others=(depth, preview, predicted),
+    if predicted_relief and rendering.predicted is None:
+        raise UsageError("write_outputs: this rendering kept no predicted depth; render with "
+                         "keep=('predicted',)")
+    if relief and rendering.depth is None:
+        raise ValueError("write_outputs: this rendering kept no depth map; render with "
+                         "keep=('depth',)")
+    with OutputSet(mask, sidecar=sidecar_path(mask),
+                   others=(depth, preview, predicted, relief, predicted_relief),
                    force=force) as out:
         vector = write_mask(out.part(mask), written, pixel=pixel, force=True,
                             name=Path(mask).stem, rules=rules)
@@ -442,17 +525,38 @@ def write_outputs(rendering: Rendering, mask: str | Path, *, depth=None, preview
                        force=True)
         if preview:
             name = recipe.source.name if recipe.source else "recipe"
-            write_preview(out.part(preview), rendering.gray, pixel=pixel, force=True,
-                          g_max=calibration.g_max, level_table=calibration.level_table(),
-                          depth=rendering.depth, calibration=calibration.describe(),
-                          title=f"{name}: {recipe.polarity}, max_depth {recipe.max_depth:g} um, "
-                                f"mirror {recipe.mirror} (preview shows the unmirrored design)")
+            corrected = rendering.correction is not None and rendering.predicted is not None
+            shown = rendering.predicted if corrected else rendering.depth
+            what = "predicted depth of the corrected mask" if corrected else "developed depth"
+            try:
+                write_preview(out.part(preview), rendering.gray, pixel=pixel, force=True,
+                              g_max=calibration.g_max, level_table=calibration.level_table(),
+                              depth=shown, calibration=calibration.describe(),
+                              max_depth=recipe.max_depth, reach=calibration.max_reach,
+                              region=preview_region, quantity=what,
+                              title=f"{name}: {recipe.polarity}, max_depth "
+                                    f"{recipe.max_depth:g} um, mirror {recipe.mirror} (preview "
+                                    f"shows the unmirrored "
+                                    f"{'prediction' if corrected else 'design'})")
+            except ValueError as error:
+                raise UsageError(f"preview_region: {error}") from None
         payload = sidecar_payload(rendering.recipe, rendering.scene, calibration, mask,
                                   gray_range=(int(written.min()), int(written.max())),
                                   depth=depth, preview=preview,
                                   warnings=rendering.warnings, hashed=out.part(mask),
                                   prediction=rendering.prediction, predicted=predicted)
         payload.update(describe_vector(vector, written))
+        reliefs = [(p, of, d) for p, of, d in ((relief, "designed", rendering.depth),
+                                               (predicted_relief, "predicted",
+                                                rendering.predicted)) if p]
+        if reliefs:
+            from ..io.relief import describe_relief, write_relief
+
+            for path, _, shown in reliefs:
+                heights = recipe.max_depth - shown if recipe.polarity == "resist" else shown
+                write_relief(out.part(path), heights.clip(min=0.0, max=recipe.max_depth),
+                             pixel=pixel, force=True)
+            payload["reliefs"] = [describe_relief(p, of=of) for p, of, _ in reliefs]
         write_sidecar(out.part(sidecar_path(mask)), payload, force=True)
     return payload
 
@@ -568,7 +672,8 @@ def render_tiled(recipe: Recipe, mask: str | Path, *, tile: int | None = None, d
     score = ErrorSums(recipe.max_depth)
     pixel = recipe.canvas.pixel
     job = _job(prepared, mode="tile", with_depth=bool(depth) and recipe.mirror == "none")
-    meter = Progress(len(windows), enabled=progress)
+    with reporting(None if progress else False):
+        meter = Meter("rendering tiles", len(windows), unit="tile")
 
     def gray_tiles():
         for window, (gray, depth_tile, clipped, part) in zip(
@@ -597,6 +702,7 @@ def render_tiled(recipe: Recipe, mask: str | Path, *, tile: int | None = None, d
                              dtype=gray_dtype(calibration.g_max), tile=tile,
                              pixel=pixel, force=True)
         finally:
+            meter.close()
             if writer is not None:
                 depth_queue.put(None)
                 writer.join()
@@ -621,7 +727,8 @@ def render_tiled(recipe: Recipe, mask: str | Path, *, tile: int | None = None, d
             name = recipe.source.name if recipe.source else "recipe"
             write_preview(out.part(preview), sampled, pixel=pixel * stride, force=True,
                           g_max=calibration.g_max, level_table=calibration.level_table(),
-                          calibration=calibration.describe(),
+                          calibration=calibration.describe(), max_depth=recipe.max_depth,
+                          reach=calibration.max_reach,
                           title=f"{name}: {recipe.polarity}, every {stride}th pixel, mirror "
                                 f"{recipe.mirror} (preview shows the unmirrored design)")
         payload = sidecar_payload(recipe, prepared.scene, calibration, mask,
