@@ -116,6 +116,22 @@ def shorten(text: str, limit: int = SHOWN_CHARS) -> str:
     return text[:max(1, limit - len(mark))] + mark
 
 
+#: Longest excerpt of an input file's content that a message quotes, in characters.
+EXCERPT_CHARS = 24
+
+
+def excerpt(text: str, limit: int = EXCERPT_CHARS) -> str:
+    """A short, escaped quotation of a file's content for a message: ``repr`` of at most
+    ``limit`` characters, an ellipsis marking a cut (a message never echoes a whole line of a
+    file someone else chose).
+
+    >>> excerpt("root:x:0:0:root:/root:/bin/bash")
+    "'root:x:0:0:root:/root:/b…'"
+    """
+    text = str(text)
+    return repr(text[:limit] + ("…" if len(text) > limit else ""))
+
+
 def one_line(message: str, *, limit: int = 600) -> str:
     """A message as one printable line: control characters escaped, each word of more than
     :data:`SHOWN_CHARS` characters shortened, the whole cut to ``limit`` characters."""

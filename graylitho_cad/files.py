@@ -11,15 +11,43 @@ their own way.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import stat
+from collections.abc import Iterator
 from pathlib import Path
 
 from .errors import InputFileError
 
 #: Largest input file read, bytes (1 GiB: a 20-million-triangle binary STL is 1 GB).
 MAX_INPUT_BYTES = 1 << 30
+#: The package's own folder: its bundled calibrations and machine profiles are always readable.
+PACKAGE_DIR = Path(__file__).resolve().parent
+
+_confined: Path | None = None
+
+
+@contextlib.contextmanager
+def confined(folder: str | os.PathLike) -> Iterator[Path]:
+    """Inside the block, read only files that resolve (symbolic links followed) inside
+    ``folder`` (and the package's bundled data): a recipe from someone else cannot make
+    graylitho-cad read ``/etc/passwd`` or ``../../secrets`` (``--confine DIR``)."""
+    global _confined
+    from .errors import UsageError
+
+    root = Path(os.path.realpath(os.fspath(folder)))
+    if not root.is_dir():
+        raise UsageError(f"confine={folder} is not a folder")
+    outer, _confined = _confined, root
+    try:
+        yield root
+    finally:
+        _confined = outer
+
+
+def _inside(real: Path, root: Path) -> bool:
+    return real == root or root in real.parents
 
 _KINDS = ((stat.S_ISDIR, "a folder"), (stat.S_ISFIFO, "a named pipe (FIFO)"),
           (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
@@ -59,6 +87,12 @@ def check_input(path: str | os.PathLike, *, what: str = "", limit: int = MAX_INP
     """``path`` if it is a regular file of at most ``limit`` bytes (for readers that open the
     file themselves, such as a memory-mapped TIFF); else an :class:`InputFileError`."""
     path = Path(path)
+    if _confined is not None:
+        real = Path(os.path.realpath(path))
+        if not (_inside(real, _confined) or _inside(real, PACKAGE_DIR)):
+            where = f"resolves to {real}, " if real != Path(os.path.abspath(path)) else "is "
+            raise _refuse(what, path, f"{where}outside the folder {_confined} that --confine "
+                                      f"allows")
     try:
         info = os.stat(path)
     except (OSError, ValueError) as error:

@@ -1028,3 +1028,62 @@ def test_a_short_write_says_the_disk_is_full(tmp_path, capsys, monkeypatch):
         "beside it: the disk is full or a file size limit was reached (a write stopped short: "
         "4096 requested and 1308 written)\n")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["recipe.yaml"]
+
+
+def test_a_rotation_of_400_digits_is_one_line(tmp_path, capsys):
+    """Found by fuzzing: an integer too large for a float was an OverflowError traceback."""
+    recipe = write(tmp_path, CONE.replace("radius: 4}", "radius: 4, rotate: " + "9" * 400 + "}"))
+    assert render(recipe, tmp_path / "m.tif") == 2
+    err = capsys.readouterr().err
+    assert "shapes[0] (hemisphere): rotate=999" in err and "must be a number (degrees)" in err
+
+
+# ------------------------------------------------------------------------------- --confine
+
+
+def _confined_folder(tmp_path):
+    """tmp/box holds the recipe and its files; tmp/secret.csv lies outside it."""
+    box = tmp_path / "box"
+    box.mkdir()
+    (tmp_path / "secret.csv").write_text("password=hunter2-and-the-rest-of-the-line,x\n1,2\n")
+    return box
+
+
+@pytest.mark.parametrize("named", ["../secret.csv", "{tmp}/secret.csv", "link.csv"])
+def test_confine_refuses_every_file_outside_the_folder(tmp_path, capsys, named):
+    box = _confined_folder(tmp_path)
+    (box / "link.csv").symlink_to(tmp_path / "secret.csv")
+    named = named.format(tmp=tmp_path)
+    recipe = write(box, CONE.replace("max_depth: 15\n", f"max_depth: 15\ncalibration: {named}\n"))
+    assert main(["render", str(recipe), "-o", str(tmp_path / "m.tif"), "--confine",
+                 str(box)]) == 2
+    err = capsys.readouterr().err
+    assert f"outside the folder {box} that --confine allows" in err, err
+    assert "hunter2" not in err and err.count("\n") == 1
+    assert not (tmp_path / "m.tif").exists()
+
+
+def test_confine_refuses_imports_outside_and_allows_inside_and_bundled(tmp_path, capsys):
+    import trimesh
+
+    box = _confined_folder(tmp_path)
+    trimesh.creation.box(extents=(4, 4, 2)).export(tmp_path / "outside.stl")
+    trimesh.creation.box(extents=(4, 4, 2)).export(box / "inside.stl")
+    shape = "  - {type: mesh, file: NAME, at: [10, 5]}\n"
+    text = SMALL + "calibration: illustrative-thick-positive\nshapes:\n" + shape
+    outside = write(box, text.replace("NAME", "../outside.stl"), "a.yaml")
+    assert main(["render", str(outside), "-o", str(box / "a.tif"), "--confine", str(box)]) == 2
+    assert "../outside.stl is outside the folder" in capsys.readouterr().err
+    inside = write(box, text.replace("NAME", "inside.stl"), "b.yaml")
+    assert main(["render", str(inside), "-o", str(box / "b.tif"), "-q", "--confine",
+                 str(box)]) == 0
+    assert main(["render", str(outside), "-o", str(box / "a.tif"), "-q"]) == 0  # not confined
+
+
+def test_a_file_that_is_not_a_calibration_is_quoted_by_a_short_excerpt(tmp_path, capsys):
+    box = _confined_folder(tmp_path)
+    recipe = write(box, CONE.replace("max_depth: 15\n", "max_depth: 15\ncalibration: "
+                                                        "../secret.csv\n"))
+    assert render(recipe, tmp_path / "m.tif") == 2
+    err = capsys.readouterr().err
+    assert "unknown column 'password=hunter2-and-the…'" in err and "rest-of-the-line" not in err

@@ -30,6 +30,10 @@ def build_parser() -> argparse.ArgumentParser:
     for command in (render, shapes, sweep, chip, calibrate, simulate, compare, machines, watch,
                     schema):
         command.register(commands)
+    for sub in commands.choices.values():
+        sub.add_argument("--confine", metavar="DIR",
+                         help="read only files inside DIR (symbolic links resolved; bundled "
+                              "calibrations and machines too): for recipes from others")
     return parser
 
 
@@ -55,6 +59,11 @@ def main(argv: list[str] | None = None) -> int:
             # Python warning (a discarded cache entry, ...) is one line too.
             warnings.simplefilter("ignore", GrayLithoWarning)
             warnings.showwarning = _show_warning
+            if getattr(args, "confine", None):
+                from ..files import confined
+
+                with confined(args.confine):
+                    return args.func(args)
             return args.func(args)
     except GrayLithoError as error:
         print(f"graylitho: error: {one_line(error.for_command_line())}", file=sys.stderr)

@@ -42,7 +42,7 @@ from typing import Any
 import numpy as np
 
 from ..design.yaml_numbers import load_yaml12
-from ..errors import CalibrationError, shorten
+from ..errors import CalibrationError, excerpt, shorten
 from ..files import read_input, read_input_text
 from ..units import parse_length
 from .levels import allowed_levels, distinct_levels
@@ -166,10 +166,9 @@ def _number(text: str, *, where: str, column: str) -> float:
     try:
         value = float(text)
     except ValueError:
-        raise CalibrationError(f"{where}: {column}={shorten(repr(text))} is not a number") \
-            from None
+        raise CalibrationError(f"{where}: {column}={excerpt(text)} is not a number") from None
     if not math.isfinite(value):
-        raise CalibrationError(f"{where}: {column}={shorten(repr(text))} is not a finite number")
+        raise CalibrationError(f"{where}: {column}={excerpt(text)} is not a finite number")
     return value
 
 
@@ -216,7 +215,7 @@ def _parse_csv(data: bytes, *, source: str, g_max: int, metadata: dict,
         metadata = {**metadata, "measured_against": "dose_mJ_cm2",
                     "full_dose_mJ_cm2": dose.full_dose, "gray_response": response.describe()}
     if unknown or "gray" not in header or "depth_um" not in header:
-        what = (f"unknown column {unknown[0]!r}" if unknown
+        what = (f"unknown column {excerpt(unknown[0])}" if unknown
                 else f"missing column {'gray' if 'gray' not in header else 'depth_um'!r}")
         raise CalibrationError(f"{source} {label} {header_line}: {what}; the header must be "
                                f"gray,depth_um[,std_um] (or a filled chip manifest)")

@@ -214,7 +214,12 @@ def _pair(value: Any, name: str) -> tuple[float, float]:
 
 
 def _number(value: Any, name: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+    try:  # an integer of 400 digits is no float at all
+        ok = not isinstance(value, bool) and isinstance(value, (int, float)) and \
+            math.isfinite(float(value))
+    except OverflowError:
+        ok = False
+    if not ok:
         raise ShapeError(f"{name}={_show(value)} must be a number (degrees)")
     return float(value)
 

@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import GrayLithoError, InputFileError, ScanError
+from ..errors import GrayLithoError, InputFileError, ScanError, excerpt
 from ..units import unit_scale
 
 #: Largest scan file read, bytes, and most rows of a text scan (a profilometer writes 10⁵).
@@ -180,7 +180,7 @@ def read_table(path: str | os.PathLike, *, columns: tuple[int, ...] = (2,)) -> t
         where = f"{path} line {number}"
         bad = next((c for c in cells if not _is_number(c)), None)
         if bad is not None:
-            raise ScanError(f"{where}: {bad!r} is not a number")
+            raise ScanError(f"{where}: {excerpt(bad)} is not a number")
         values = [float(c) for c in cells]
         if not rows:
             first, width = number, len(values)
@@ -192,12 +192,12 @@ def read_table(path: str | os.PathLike, *, columns: tuple[int, ...] = (2,)) -> t
         elif len(rows) >= MAX_SCAN_ROWS * width:
             raise ScanError(f"{where}: a scan may have at most {MAX_SCAN_ROWS:,} rows")
         if not all(np.isfinite(values)):
-            raise ScanError(f"{where}: {cells[int(np.argmin(np.isfinite(values)))]!r} is not a "
-                            f"finite number")
+            bad = cells[int(np.argmin(np.isfinite(values)))]
+            raise ScanError(f"{where}: {excerpt(bad)} is not a finite number")
         if max(map(abs, values)) > MAX_VALUE:
             big = cells[int(np.argmax(np.abs(values)))]
-            raise ScanError(f"{where}: {big!r} is too large for a scan (more than {MAX_VALUE:g} "
-                            f"in its unit)")
+            raise ScanError(f"{where}: {excerpt(big)} is too large for a scan (more than "
+                            f"{MAX_VALUE:g} in its unit)")
         rows.extend(values)
     if not rows:
         raise ScanError(f"{path}: no numeric rows (expected columns of position and height, "
