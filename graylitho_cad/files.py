@@ -163,3 +163,19 @@ def check_pixels(shape, *, what: str, path: str | os.PathLike, limit: int = MAX_
         size = " x ".join(str(d) for d in reversed(dims))
         raise _refuse(what, Path(path), f"is {size} px ({count:,} values), more than the "
                                         f"{limit:,} it may have" + (f"; {hint}" if hint else ""))
+
+
+def check_image_header(head: bytes, *, what: str, path: str | os.PathLike,
+                       limit: int = MAX_IMAGE_PIXELS, hint: str = "") -> None:
+    """:func:`check_pixels` from the first bytes of a PNG or BMP file (``head``, 32 bytes are
+    enough), before Pillow opens it (Pillow's own bound is a decompression-bomb error)."""
+    import struct
+
+    if head[:8] == b"\x89PNG\r\n\x1a\n" and len(head) >= 24 and head[12:16] == b"IHDR":
+        cols, rows = struct.unpack(">II", head[16:24])
+    elif head[:2] == b"BM" and len(head) >= 26:
+        cols, rows = struct.unpack("<ii", head[18:26])
+        cols, rows = abs(cols), abs(rows)
+    else:
+        return
+    check_pixels((rows, cols), what=what, path=path, limit=limit, hint=hint)

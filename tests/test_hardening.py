@@ -1087,3 +1087,47 @@ def test_a_file_that_is_not_a_calibration_is_quoted_by_a_short_excerpt(tmp_path,
     assert render(recipe, tmp_path / "m.tif") == 2
     err = capsys.readouterr().err
     assert "unknown column 'password=hunter2-and-the…'" in err and "rest-of-the-line" not in err
+
+
+# --------------------------------------------------------- image pixel counts, from the header
+
+
+def png_header(width: int, height: int) -> bytes:
+    """A PNG whose header states ``width`` x ``height`` 8-bit gray pixels, with almost no data
+    (a decompression bomb's shape: 100 bytes that would decode to gigabytes)."""
+    import struct
+    import zlib
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return (struct.pack(">I", len(data)) + kind + data
+                + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF))
+
+    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, 8, 0,
+                                                              0, 0, 0))
+            + chunk(b"IDAT", zlib.compress(b"\x00" * 64)) + chunk(b"IEND", b""))
+
+
+@pytest.mark.parametrize("kind, size, message", [
+    ("heightmap", 9000, r"the height map .*big.png is 9000 x 9000 px \(81,000,000 values\), "
+                        r"more than the 10,000,000 it may have; resample it"),
+    ("psf", 100000, r"line 3: psf: file 'big.png' is 100000 x 100000 px \(10,000,000,000 "
+                    r"values\), more than the 16,777,216 it may have"),
+    ("simulate", 100000, r"image .*big.png is 100000 x 100000 px \(10,000,000,000 values\), "
+                         r"more than the 150,000,000 it may have"),
+])
+def test_image_pixel_counts_are_checked_from_the_header(tmp_path, capsys, kind, size, message):
+    (tmp_path / "big.png").write_bytes(png_header(size, size))
+    start = time.perf_counter()
+    if kind == "simulate":
+        argv = ["simulate", str(tmp_path / "big.png"), "--pixel", "1", "-o",
+                str(tmp_path / "p.tif")]
+    else:
+        extra = {"heightmap": "", "psf": "psf: {kind: image, file: big.png, pixel: 1}\n"}[kind]
+        shape = ("{type: heightmap, file: big.png, pixel: 1, height: 2, at: [10, 5]}"
+                 if kind == "heightmap" else "{type: cone, at: [10, 5], radius: 3, height: 2}")
+        recipe = write(tmp_path, SMALL + extra + f"shapes:\n  - {shape}\n")
+        argv = ["render", str(recipe), "-o", str(tmp_path / "m.tif")]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert re.search(message, err) and err.count("\n") == 1, err
+    assert time.perf_counter() - start < 10

@@ -202,7 +202,7 @@ PSF_IMAGE_PIXELS = 1 << 24
 def _read_kernel_image(file) -> np.ndarray:
     import io
 
-    from ..files import check_pixels, read_input
+    from ..files import check_image_header, check_pixels, read_input
 
     path = Path(file)
     data = read_input(path, what="psf image")
@@ -217,6 +217,7 @@ def _read_kernel_image(file) -> np.ndarray:
         else:
             from PIL import Image
 
+            check_image_header(data[:32], what="psf image", path=path, limit=PSF_IMAGE_PIXELS)
             with Image.open(io.BytesIO(data)) as im:
                 check_pixels(im.size[::-1], what="psf image", path=path, limit=PSF_IMAGE_PIXELS)
                 image = np.asarray(im.convert("F"))

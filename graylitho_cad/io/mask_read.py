@@ -19,7 +19,7 @@ def read_image(path: str | os.PathLike) -> tuple[np.ndarray, float | None]:
     TIFF (striped or tiled, 8/16-bit or float32) through tifffile, its X resolution and unit;
     PNG and BMP through Pillow, their pHYs / dpi.
     """
-    from ..files import check_input, check_pixels
+    from ..files import check_image_header, check_input, check_pixels
 
     path = check_input(Path(path), what="image", limit=1 << 40)
     hint = "give a smaller mask (or its fields)"
@@ -43,6 +43,8 @@ def read_image(path: str | os.PathLike) -> tuple[np.ndarray, float | None]:
         else:
             from PIL import Image
 
+            with open(path, "rb") as handle:
+                check_image_header(handle.read(32), what="image", path=path, hint=hint)
             with Image.open(path) as im:
                 check_pixels(im.size[::-1], what="image", path=path, hint=hint)
                 dpi = im.info.get("dpi")

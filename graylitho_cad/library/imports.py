@@ -22,7 +22,7 @@ import numpy as np
 from pydantic import BeforeValidator, Field, ValidationInfo
 
 from ..errors import InputFileError, ShapeError
-from ..files import check_pixels, read_input
+from ..files import check_image_header, check_pixels, read_input
 from .mesh import DEFAULT_TOLERANCE, TriMesh, heightfield
 from .registry import Length, Params, shape
 
@@ -332,6 +332,8 @@ def _read_image(file: File, digest: str) -> np.ndarray:
         else:
             from PIL import Image
 
+            check_image_header(data[:32], what="the height map", path=file,
+                               limit=HEIGHTMAP_PIXELS, hint=_HEIGHTMAP_HINT)
             with Image.open(io.BytesIO(data)) as image:
                 check_pixels(image.size[::-1], what="the height map", path=file,
                              limit=HEIGHTMAP_PIXELS, hint=_HEIGHTMAP_HINT)
