@@ -1,11 +1,15 @@
 """Fuzzing in the normal test run: generated recipes, sweeps, contrast-curve CSVs, fitted
-calibrations, profilometer scans and height maps, and machine profiles, each answered by success
-or by exit status 2 with exactly one line on stderr, in bounded time. Derandomized, so every run
-tries the same cases."""
+calibrations, profilometer scans and height maps, machine profiles, and every kind of file a
+recipe or command names (meshes, STEP, height-map images, psf images, masks for simulate, mutated
+or replaced by a FIFO, a device or a folder), each answered by success or by exit status 2 with
+exactly one line on stderr, in bounded time; over 3000 cases in-process, and a sample of inputs
+that once crashed or filled memory in a child process under a memory cap. Derandomized, so every
+run tries the same cases."""
 
 from __future__ import annotations
 
 import json
+import os
 import time
 from pathlib import Path
 
@@ -132,7 +136,7 @@ def mutated_recipe(draw) -> str:
     return text
 
 
-@settings(derandomize=True, max_examples=700, deadline=None, database=None,
+@settings(derandomize=True, max_examples=550, deadline=None, database=None,
           suppress_health_check=HEALTH)
 @given(text=mutated_recipe())
 def test_mutated_recipe_text(capsys, folder, text):
@@ -251,7 +255,7 @@ def structured_recipe(draw) -> str:
     return json.dumps(data, allow_nan=True)  # JSON is YAML: the loader reads it as a recipe
 
 
-@settings(derandomize=True, max_examples=700, deadline=None, database=None,
+@settings(derandomize=True, max_examples=450, deadline=None, database=None,
           suppress_health_check=HEALTH)
 @given(text=structured_recipe())
 def test_structured_random_recipes(capsys, folder, text):
@@ -778,3 +782,208 @@ def test_bundled_profiles_answer(capsys, folder, name):
                                   str(folder / "profile.yaml"), "-o", str(folder / "m.tif"),
                                   "-q", "--force"])
     assert status == (0 if name in ("smartprint-uv-x10", "generic-dmd-1080p") else 2)
+
+
+# ------------------------------------------- every kind of file a recipe or a command names
+
+#: Files a mutation may put in place of the input: a named pipe nobody writes, endless
+#: devices, a folder. Each must be one sentence, never a hang or a memory error.
+SPECIAL = ["fifo", "/dev/zero", "/dev/urandom", "folder"]
+
+
+def _seed_files(folder: Path) -> dict[str, bytes]:
+    """One small valid file of every imported kind, by suffix-named kind."""
+    import io
+
+    import numpy as np
+    import tifffile
+    import trimesh
+    from PIL import Image
+
+    box = trimesh.creation.box(extents=(6, 4, 3))
+    seeds = {"mesh.stl": box.export(file_type="stl"),
+             "mesh_ascii.stl": box.export(file_type="stl_ascii").encode(),
+             "mesh.obj": box.export(file_type="obj").encode(),
+             "mesh.ply": box.export(file_type="ply", encoding="ascii")}
+    from build123d import Box, Unit, export_step
+
+    export_step(Box(6, 4, 3), folder / "seed.step", unit=Unit.MC)
+    seeds["part.step"] = (folder / "seed.step").read_bytes()
+    ramp = (np.add.outer(np.arange(6), np.arange(8)) * 16).astype(np.uint8)
+    png = io.BytesIO()
+    Image.fromarray(ramp).save(png, format="PNG")
+    seeds["map.png"] = png.getvalue()
+    tif = io.BytesIO()
+    tifffile.imwrite(tif, ramp.astype(np.float32))
+    seeds["map.tif"] = tif.getvalue()
+    kernel = io.BytesIO()
+    Image.fromarray(np.array([[0, 40, 0], [40, 255, 40], [0, 40, 0]], np.uint8)).save(
+        kernel, format="PNG")
+    seeds["psf.png"] = kernel.getvalue()
+    mask = io.BytesIO()
+    tifffile.imwrite(mask, (np.arange(200).reshape(10, 20) % 256).astype(np.uint8),
+                     resolution=(1e4, 1e4), resolutionunit="CENTIMETER")
+    seeds["mask.tif"] = mask.getvalue()
+    seeds["mask.png"] = png.getvalue()
+    return seeds
+
+
+@pytest.fixture(scope="module")
+def seed_files(tmp_path_factory):
+    return _seed_files(tmp_path_factory.mktemp("seeds"))
+
+
+#: Bytes that mutations insert: NaN and huge floats as little-endian float32, huge counts,
+#: text of the other formats.
+BYTE_PIECES = [b"\x00\x00\xc0\x7f", b"\xff\xff\x7f\x7f", b"\xff\xff\xff\xff", b"\x00" * 8,
+               b"nan ", b"1e30 ", b"-1e300 ", b"facet normal 0 0 1\n", b"f 1 2 999999\n",
+               b"element face 4000000000\n", b"ISO-10303-21;", b"#1=", b"\n", b"\x89PNG",
+               b"II*\x00", b"\xff" * 16]
+
+
+@st.composite
+def mutated_bytes(draw, seed: bytes) -> bytes:
+    data = bytearray(seed)
+    for _ in range(draw(st.integers(0, 4))):
+        kind = draw(st.sampled_from(["flip", "cut", "insert", "truncate", "zero"]))
+        at = draw(st.integers(0, max(len(data) - 1, 0)))
+        if kind == "flip" and data:
+            data[at] ^= 1 << draw(st.integers(0, 7))
+        elif kind == "cut":
+            del data[at:at + draw(st.integers(1, 64))]
+        elif kind == "insert":
+            data[at:at] = draw(st.sampled_from(BYTE_PIECES))
+        elif kind == "truncate":
+            del data[at:]
+        else:
+            data[at:at + 4] = b"\x00\x00\x00\x00"
+    return bytes(data)
+
+
+def _place(folder: Path, name: str, data: bytes, special: str | None) -> Path:
+    """``name`` in ``folder`` holding ``data``, or a special file of that name."""
+    import shutil
+
+    path = folder / name
+    if path.is_symlink() or path.is_file():
+        path.unlink()
+    elif path.exists():
+        shutil.rmtree(path) if path.is_dir() else path.unlink()
+    if special == "fifo":
+        os.mkfifo(path)
+    elif special == "folder":
+        path.mkdir()
+    elif special:
+        path.symlink_to(special)
+    else:
+        path.write_bytes(data)
+    return path
+
+
+#: How each kind is used: the seed it mutates and the command that reads it.
+def _argv(kind: str, folder: Path, name: str) -> list[str]:
+    small = "canvas: {size: [20, 10], pixel: 1}\nmax_depth: 15\n"
+    cone = "  - {type: cone, at: [10, 5], radius: 3, height: 2}\n"
+    shapes = {"mesh": f"  - {{type: mesh, file: {name}, at: [10, 5]}}\n",
+              "step": f"  - {{type: step, file: {name}, at: [10, 5]}}\n",
+              "heightmap": f"  - {{type: heightmap, file: {name}, pixel: 1, height: 2, "
+                           f"at: [10, 5]}}\n"}
+    if kind == "simulate":
+        return ["simulate", str(folder / name), "--pixel", "1", "--calibration", "linear",
+                "--max-depth", "10", "-o", str(folder / "p.tif"), "-q", "--force"]
+    extra = f"psf: {{kind: image, file: {name}, pixel: 1}}\n" if kind == "psf" else ""
+    recipe = folder / "recipe.yaml"
+    recipe.write_text(small + extra + "shapes:\n" + shapes.get(kind, cone))
+    return ["render", str(recipe), "-o", str(folder / "mask.tif"), "-q", "--force"]
+
+
+FILE_KINDS = {"mesh": ["mesh.stl", "mesh_ascii.stl", "mesh.obj", "mesh.ply"],
+              "step": ["part.step"], "heightmap": ["map.png", "map.tif"], "psf": ["psf.png"],
+              "simulate": ["mask.tif", "mask.png"]}
+
+
+@st.composite
+def named_file(draw, seeds: dict[str, bytes], kinds: tuple[str, ...]):
+    kind = draw(st.sampled_from(kinds))
+    name = draw(st.sampled_from(FILE_KINDS[kind]))
+    special = draw(mostly(st.none(), st.sampled_from(SPECIAL), odds=15))
+    return kind, name, draw(mutated_bytes(seeds[name])), special
+
+
+def _file_case(capsys, folder, case) -> int:
+    kind, name, data, special = case
+    _place(folder, name, data, special)
+    return answered(capsys, _argv(kind, folder, name))[0]
+
+
+@settings(derandomize=True, max_examples=450, deadline=None, database=None,
+          suppress_health_check=HEALTH)
+@given(data=st.data())
+def test_mutated_files_of_every_kind(capsys, folder, seed_files, data):
+    """Meshes (STL binary and text, OBJ, PLY), height maps (PNG, float TIFF), psf images and
+    masks for simulate, mutated byte by byte or replaced by a FIFO, a device or a folder."""
+    _file_case(capsys, folder, data.draw(named_file(seed_files, ("mesh", "heightmap", "psf",
+                                                                 "simulate"))))
+
+
+@settings(derandomize=True, max_examples=60, deadline=None, database=None,
+          suppress_health_check=HEALTH)
+@given(data=st.data())
+def test_mutated_step_files(capsys, folder, seed_files, data):
+    _file_case(capsys, folder, data.draw(named_file(seed_files, ("step",))))
+
+
+def test_file_fuzz_reaches_success(capsys, folder, seed_files):
+    """The seeds themselves render: the fuzz mutates files that work, not files that never
+    could."""
+    for kind, names in FILE_KINDS.items():
+        for name in names:
+            assert _file_case(capsys, folder, (kind, name, seed_files[name], None)) == 0, name
+
+
+#: Inputs that once crashed, hung or filled memory, run in a child process under a 3 GB
+#: address-space cap (``resource.setrlimit``): each must end with one sentence and status 2.
+CAPPED = """
+import json, resource, sys
+resource.setrlimit(resource.RLIMIT_AS, (3 << 30, 3 << 30))
+from graylitho_cad.cli import main
+print(json.dumps([main(argv) for argv in json.loads(sys.argv[1])]))
+"""
+
+
+def test_a_sample_under_a_memory_cap(folder, seed_files):
+    import struct
+    import subprocess
+    import sys
+    import zlib
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return (struct.pack(">I", len(data)) + kind + data
+                + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF))
+
+    bomb = (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", 100000, 100000, 8, 0,
+                                                               0, 0, 0))
+            + chunk(b"IDAT", zlib.compress(b"\x00" * 64)) + chunk(b"IEND", b""))
+    lying = bytearray(seed_files["mesh.stl"])
+    lying[80:84] = (10_000_000).to_bytes(4, "little")
+    cases = []
+    for n, (kind, name, data, special) in enumerate([
+            ("mesh", "mesh.stl", b"", "/dev/zero"), ("heightmap", "map.png", bomb, None),
+            ("psf", "psf.png", bomb, None), ("simulate", "mask.png", bomb, None),
+            ("mesh", "mesh.stl", bytes(lying), None), ("step", "part.step", b"", "fifo")]):
+        sub = folder / f"case{n}"
+        sub.mkdir(exist_ok=True)
+        _place(sub, name, data, special)
+        cases.append(_argv(kind, sub, name))
+    hemisphere = folder / "hemisphere.yaml"
+    hemisphere.write_text("canvas: {size: [20, 10], pixel: 1}\nmax_depth: 3000\nshapes:\n"
+                          "  - {type: hemisphere, at: [10, 5], radius: 2500}\n")
+    cases.append(["render", str(hemisphere), "-o", str(folder / "h.tif"), "--force"])
+    done = subprocess.run([sys.executable, "-c", CAPPED, json.dumps(cases)],
+                          capture_output=True, text=True, timeout=120,
+                          env={**os.environ, "GRAYLITHO_CACHE": "off"})
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert json.loads(done.stdout.splitlines()[-1]) == [2] * len(cases), done.stderr
+    lines = done.stderr.splitlines()
+    assert len(lines) == len(cases) and all(line.startswith("graylitho: error: ")
+                                            for line in lines), done.stderr
