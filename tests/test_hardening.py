@@ -1131,3 +1131,19 @@ def test_image_pixel_counts_are_checked_from_the_header(tmp_path, capsys, kind, 
     err = capsys.readouterr().err
     assert re.search(message, err) and err.count("\n") == 1, err
     assert time.perf_counter() - start < 10
+
+
+def test_correction_without_a_psf_is_refused_before_the_scene_is_built(tmp_path, capsys,
+                                                                       monkeypatch):
+    from graylitho_cad.geometry.scene import Scene
+
+    def never(*args, **kwargs):
+        raise AssertionError("the scene was built before the missing psf was seen")
+
+    monkeypatch.setattr(Scene, "build", never)
+    recipe = write(tmp_path, CONE)
+    assert render(recipe, tmp_path / "m.tif", "--correct") == 2
+    assert "correction needs a psf" in capsys.readouterr().err
+    recipe = write(tmp_path, CONE.replace("max_depth: 15\n", "max_depth: 15\ncorrection: true\n"))
+    assert render(recipe, tmp_path / "m.tif") == 2
+    assert "correction needs a psf" in capsys.readouterr().err

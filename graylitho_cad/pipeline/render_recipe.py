@@ -112,8 +112,12 @@ class Prepared:
     model: ForwardModel | None = None
 
 
+CORRECTION_NEEDS_PSF = ("correction needs a psf: give psf: in the recipe (e.g. psf: gaussian "
+                        "1.5 um) or psf=")
+
+
 def prepare(recipe: Recipe, *, calibration: Calibration | None = None,
-            cache: bool = True, psf=None, machine=None) -> Prepared:
+            cache: bool = True, psf=None, machine=None, correct: bool | None = None) -> Prepared:
     """Build and check the scene of ``recipe`` and plan its rasterization.
 
     Parameters
@@ -128,6 +132,9 @@ def prepare(recipe: Recipe, *, calibration: Calibration | None = None,
     machine : MachineProfile, optional
         Overrides the recipe's ``machine`` (its gray response and point spread feed the
         prediction).
+    correct : bool, optional
+        The render will be corrected (the recipe's ``correction`` by default): a missing psf is
+        refused here, before the scene is built.
     """
     timings: dict[str, float] = {}
     start = time.perf_counter()
@@ -140,6 +147,8 @@ def prepare(recipe: Recipe, *, calibration: Calibration | None = None,
                                base_dir=recipe.source.parent if recipe.source else None)
     calibration = calibration or calibration_for(recipe, machine)
     model = forward_model_for(recipe, calibration, psf=psf, machine=machine)
+    if (recipe.correction if correct is None else correct) and model.psf is None:
+        raise UsageError(CORRECTION_NEEDS_PSF)
     scene = Scene.build(recipe.shapes, tolerance=recipe.tolerance, cache=cache)
     timings.update(scene.timings)
     timings["scene"] = time.perf_counter() - start
@@ -243,7 +252,8 @@ def render(recipe: Recipe, *, calibration: Calibration | None = None, workers: i
     keep : tuple of "heights", "depth", "predicted"
         The maps to keep besides the gray levels; leaving them out saves 8 bytes a pixel each.
     """
-    prepared = prepare(recipe, calibration=calibration, cache=cache, psf=psf, machine=machine)
+    prepared = prepare(recipe, calibration=calibration, cache=cache, psf=psf, machine=machine,
+                       correct=correct)
     rendering = render_prepared(prepared, workers=workers, scheduler=scheduler, keep=keep,
                                 correct=correct)
     _warn(rendering.warnings)
@@ -266,8 +276,7 @@ def render_prepared(prepared: Prepared, *, workers: int = 1, scheduler=None,
     recipe, calibration, model = prepared.recipe, prepared.calibration, prepared.model
     correct = recipe.correction if correct is None else correct
     if correct and (model is None or model.psf is None):
-        raise UsageError("correction needs a psf: give psf: in the recipe (e.g. "
-                         "psf: gaussian 1.5 um) or psf=")
+        raise UsageError(CORRECTION_NEEDS_PSF)
     if correct and recipe.dither != "none":
         raise UsageError("correction chooses every level itself; drop dither or correction")
     timings, warnings = dict(prepared.timings), list(prepared.warnings)
