@@ -385,3 +385,22 @@ def test_the_mesh_scale_is_a_factor_not_a_length(tmp_path, capsys):
     assert main(["render", str(recipe), "-o", str(tmp_path / "m.tif")]) == 2
     assert "with scale=1e+08 the mesh box.stl reaches 5e+08 µm from its origin, beyond ±1e+08 " \
            "µm" in capsys.readouterr().err
+
+
+def test_a_garbage_step_file_is_one_line_naming_the_recipe_line(tmp_path, capfd, monkeypatch):
+    """OCCT prints its parse errors, in colour, on the process's own stdout: they are gathered
+    into the one sentence, which names the recipe line."""
+    monkeypatch.setenv("GRAYLITHO_CACHE", "off")
+    (tmp_path / "g.step").write_text("ISO-10303-21;\nHEADER;\nENDSEC;\nDATA;\n"
+                                     "#1=CARTESIAN_POINT(garbage;\n#2=((((;\nENDSEC;\n"
+                                     "END-ISO-10303-21;\n")
+    recipe = tmp_path / "r.yaml"
+    recipe.write_text("canvas: {size: [60, 40], pixel: 0.5}\nmax_depth: 12\nshapes:\n"
+                      "  - {type: step, file: g.step, at: [30, 20]}\n")
+    capfd.readouterr()
+    assert main(["render", str(recipe), "-o", str(tmp_path / "m.tif")]) == 2
+    out, err = capfd.readouterr()
+    assert out == "" and "\x1b[" not in err and err.count("\n") == 1, (out, err)
+    assert err.startswith(f"graylitho: error: {recipe}, line 4: shapes[0] (step): the STEP "
+                          f"file g.step holds no solid (the CAD kernel says: "), err
+    assert "Incorrect syntax" in err

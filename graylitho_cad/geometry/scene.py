@@ -188,7 +188,13 @@ class Scene:
                 mesh = spec.mesher(**dict(node.params), tolerance=self.tolerance)
                 self.timings["tessellate"] += time.perf_counter() - start
                 return mesh
-            part = spec.build(**dict(node.params))
+            try:
+                part = spec.build(**dict(node.params))
+            except ShapeError as error:  # found while building (a STEP file's content)
+                label = node.where or node.type
+                if str(error).startswith(label):
+                    raise
+                raise ShapeError(f"{label}: {error}") from None
         built = time.perf_counter()
         self.timings["build"] += built - start
         mesh = tessellate(part, tolerance=self.tolerance, label=node.where or node.type,

@@ -10,6 +10,7 @@ error naming the recipe line. Parsed files are kept in memory by path and conten
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import io
 import math
@@ -21,7 +22,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 import numpy as np
 from pydantic import BeforeValidator, Field, ValidationInfo
 
-from ..errors import InputFileError, ShapeError
+from ..errors import InputFileError, ShapeError, excerpt
 from ..files import check_image_header, check_pixels, read_input
 from .mesh import DEFAULT_TOLERANCE, TriMesh, heightfield
 from .registry import Length, Params, shape
@@ -268,14 +269,50 @@ def _read_step(file: File, digest: str):
     with tempfile.TemporaryDirectory(prefix="graylitho-step-") as folder:
         copy = Path(folder) / "part.step"
         copy.write_bytes(data)
-        try:
-            part = import_step(str(copy))
-        except Exception as error:  # OCP reports a malformed file in several ways
-            raise ShapeError(f"cannot read the STEP file {file}: {error}") from None
+        with _kernel_output(Path(folder) / "kernel.log") as said:
+            try:
+                part = import_step(str(copy))
+            except Exception as error:  # OCP reports a malformed file in several ways
+                part, failure = None, str(error) or type(error).__name__
+    why = f" (the CAD kernel says: {excerpt(said[0], 120)})" if said else ""
+    if part is None:
+        raise ShapeError(f"cannot read the STEP file {file}: {failure}{why}")
     solids = part.solids()
     if not solids:
-        raise ShapeError(f"the STEP file {file} holds no solid")
+        raise ShapeError(f"the STEP file {file} holds no solid{why}")
     return part.scale(1000.0)  # mm -> µm
+
+
+@contextlib.contextmanager
+def _kernel_output(log: Path):
+    """Collect what the CAD kernel prints on the process's stdout and stderr (OCCT writes its
+    parse errors there, in colour) instead of letting it reach the terminal; yields a list that
+    holds, after the block, its first error line without the colour codes."""
+    import re
+    import sys
+
+    said: list[str] = []
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(Exception):
+            stream.flush()
+    try:
+        saved = [os.dup(1), os.dup(2)]
+    except OSError:  # no descriptors to redirect (an embedded interpreter): let it print
+        yield said
+        return
+    target = os.open(log, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+    try:
+        os.dup2(target, 1)
+        os.dup2(target, 2)
+        yield said
+    finally:
+        os.dup2(saved[0], 1)
+        os.dup2(saved[1], 2)
+        for fd in (*saved, target):
+            os.close(fd)
+        text = re.sub(r"\x1b\[[0-9;]*m", "", log.read_text(errors="replace"))
+        lines = [" ".join(line.replace("*", " ").split()) for line in text.splitlines()]
+        said += [line for line in lines if "ERR" in line or "rror" in line][:1]
 
 
 def _check_step(p: Params) -> str | None:
