@@ -46,6 +46,11 @@ MAX_TRIANGLES = 20_000_000
 #: triangles, 5 GB and 5 minutes; far beyond, it crashes). Shapes with their own mesher (sinusoid,
 #: height map, mesh files) are bounded by :data:`MAX_TRIANGLES`.
 MAX_KERNEL_TRIANGLES = 250_000
+#: Most triangles rasterized for the arrays of a recipe: an array is drawn once per distinct
+#: sub-sample phase of its instances, so its work is phases x triangles of one instance.
+MAX_RASTER_TRIANGLES = 200_000_000
+#: Sub-sample phases closer than this fraction of a sample are one (the rasterizer's quantum).
+PHASE_QUANTUM = 1 << 24
 #: Most steps of a staircase (its kernel build grows with the square of the steps: 2000 take
 #: about 10 s).
 MAX_STEPS = 2000
@@ -148,6 +153,57 @@ def check_shapes_budget(shapes, *, max_depth: float, tolerance: float, where: st
         if instances > MAX_INSTANCES:
             raise ShapeError(f"{_label(shape)}: the recipe places over {MAX_INSTANCES:,} "
                              f"instances; use fewer or coarser arrays")
+
+
+def check_raster_budget(shapes, *, step: float, tolerance: float) -> None:
+    """Refuse arrays whose instances fall on so many distinct sub-sample phases (of the grid of
+    samples ``step`` µm apart) that rasterizing each phase's mesh once is too much work."""
+    for shape in shapes:
+        for array in _arrays(shape):
+            work = _phases(array, step) * _instance_triangles(array, tolerance)
+            if work > MAX_RASTER_TRIANGLES:
+                raise ShapeError(f"{_label(array)}: its instances fall on so many sub-pixel "
+                                 f"positions that rasterizing them means about {work:.3g} "
+                                 f"triangles, more than {MAX_RASTER_TRIANGLES:.3g}; use a pitch "
+                                 f"that is a multiple of the pixel, fewer instances or a "
+                                 f"coarser tolerance")
+
+
+def _arrays(shape):
+    """The arrays and lens arrays of a shape tree."""
+    if shape.type in ("array", "lens_array"):
+        yield shape
+    if shape.type == "part":
+        return
+    for _, value in shape.params:
+        for child in value if isinstance(value, (list, tuple)) else [value]:
+            if hasattr(child, "params") and hasattr(child, "at"):
+                yield from _arrays(child)
+
+
+def _phases(array, step: float) -> float:
+    """How many distinct sub-sample phases the instances of ``array`` take (at most)."""
+    p = array.params
+    count = p.count[0] * p.count[1]
+    if array.rotate % 90:
+        return float(count)
+    per_axis = []
+    for pitch, n in zip(p.pitch, p.count):
+        ratio = round((pitch / step) % 1 * PHASE_QUANTUM) % PHASE_QUANTUM
+        period = PHASE_QUANTUM // math.gcd(ratio, PHASE_QUANTUM) if ratio else 1
+        per_axis.append(min(n, period))
+    if p.packing == "hex":
+        per_axis[0] = min(p.count[0] * p.count[1], 2 * per_axis[0])
+    return float(min(count, per_axis[0] * per_axis[1]))
+
+
+def _instance_triangles(array, tolerance: float) -> float:
+    p = array.params
+    if array.type == "lens_array":
+        from ..library.solids import lens_radius
+
+        return _segments(lens_radius(p.lens.diameter, p.lens.sag), tolerance) ** 2
+    return max(estimated_triangles(p.of, tolerance), 12.0)
 
 
 def shape_top(shape) -> float | None:

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..design.budget import check_shapes_budget, check_tile
+from ..design.budget import check_raster_budget, check_shapes_budget, check_tile
 from ..design.canvas import Canvas
 from ..design.recipe import Recipe
 from ..errors import CalibrationError, CanvasError, UsageError
@@ -140,6 +140,8 @@ def prepare(recipe: Recipe, *, calibration: Calibration | None = None,
     start = time.perf_counter()
     check_shapes_budget(recipe.shapes, max_depth=recipe.max_depth, tolerance=recipe.tolerance,
                         where=str(recipe.source or "recipe"))
+    check_raster_budget(recipe.shapes, step=recipe.canvas.pixel / recipe.antialias,
+                        tolerance=recipe.tolerance)
     if machine is None and recipe.machine:  # a bad profile fails here, naming its line
         from ..machines.profile import load_machine
 
