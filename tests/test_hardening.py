@@ -1153,3 +1153,24 @@ def test_correction_without_a_psf_is_refused_before_the_scene_is_built(tmp_path,
     recipe = write(tmp_path, CONE.replace("max_depth: 15\n", "max_depth: 15\ncorrection: true\n"))
     assert render(recipe, tmp_path / "m.tif") == 2
     assert "correction needs a psf" in capsys.readouterr().err
+
+
+def test_a_scan_is_hashed_from_the_bytes_that_were_parsed(tmp_path, monkeypatch):
+    """A scan rewritten while it is parsed: the sha256 in the report is of what was parsed."""
+    import hashlib
+
+    import graylitho_cad.measure.scan as scan
+
+    path = tmp_path / "scan.csv"
+    original = b"x,z\n0,0\n1,-1\n2,-2\n"
+    path.write_bytes(original)
+    real = scan._decode
+
+    def decode_then_rewrite(data):
+        path.write_bytes(b"x,z\n0,5\n1,5\n2,5\n")
+        return real(data)
+
+    monkeypatch.setattr(scan, "_decode", decode_then_rewrite)
+    profile = scan.read_profile(path, x_unit="um", z_unit="um")
+    assert profile.z.tolist() == [0.0, -1.0, -2.0]
+    assert profile.sha256 == hashlib.sha256(original).hexdigest()

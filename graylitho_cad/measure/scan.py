@@ -153,17 +153,20 @@ def _scale(unit: str | None, *, where: str, axis: str, flag: str) -> float:
         raise ScanError(f"{where}: {axis}: {error}") from None
 
 
-def read_table(path: str | os.PathLike, *, columns: tuple[int, ...] = (2,)) -> tuple:
+def read_table(path: str | os.PathLike, *, columns: tuple[int, ...] = (2,),
+               data: bytes | None = None) -> tuple:
     """The first block of numeric rows of a text export.
 
     Returns ``(rows, first_line, header_line, header_text)``: a float64 array with one row per
     line, the 1-based line of its first row and the column-name line before it (0 and "" when
-    there is none). ``columns`` are the column counts accepted.
+    there is none). ``columns`` are the column counts accepted; ``data`` is the file's bytes
+    when the caller has read them (and hashes them: one read, so the hash is of what was
+    parsed).
     """
     from array import array
 
     path = Path(path)
-    text = _decode(_read_bytes(path))
+    text = _decode(_read_bytes(path) if data is None else data)
     rows = array("d")  # the values row after row: 8 bytes each, not a Python list of lists
     first = header_line = 0
     header_text = ""
@@ -226,7 +229,8 @@ def read_profile(path: str | os.PathLike, *, x_unit: str | None = None,
         For a malformed scan, naming the file and line.
     """
     path = Path(path)
-    rows, first, header_line, header = read_table(path)
+    data = _read_bytes(path)
+    rows, first, header_line, header = read_table(path, data=data)
     where = f"{path} line {header_line or first}"
     if not 2 <= z_column <= rows.shape[1]:
         raise ScanError(f"{path} line {first}: --z-column {z_column} must be 2.."
@@ -249,7 +253,7 @@ def read_profile(path: str | os.PathLike, *, x_unit: str | None = None,
                         f"{'increase' if step[0] > 0 else 'decrease'} from {rows[k, 0]:g} on "
                         f"the line before (a scan's positions must be monotone)")
     return Profile(x=np.ascontiguousarray(x), z=np.ascontiguousarray(z), source=str(path),
-                   sha256=_sha256(_read_bytes(path)), units={"x": x_name, "z": z_name})
+                   sha256=_sha256(data), units={"x": x_name, "z": z_name})
 
 
 def read_height_map(path: str | os.PathLike, *, x_unit: str | None = None,
@@ -261,7 +265,8 @@ def read_height_map(path: str | os.PathLike, *, x_unit: str | None = None,
     path = Path(path)
     if path.suffix.lower() in IMAGE_SUFFIXES:
         return _read_tiff_map(path, z_unit=z_unit, pixel=pixel)
-    rows, first, header_line, header = read_table(path, columns=(3,))
+    data = _read_bytes(path)
+    rows, first, header_line, header = read_table(path, columns=(3,), data=data)
     where = f"{path} line {header_line or first}"
     if rows.shape[1] < 3:
         raise ScanError(f"{path} line {first}: a height map needs three columns x y z")
@@ -283,7 +288,7 @@ def read_height_map(path: str | os.PathLike, *, x_unit: str | None = None,
     z[r, c] = rows[:, 2] * sz
     p = float(dx[0]) * sx
     origin = (float(xs[0]) * sx - p / 2, float(ys[0]) * sx - p / 2)
-    return HeightMap(z=z, pixel=p, source=str(path), sha256=_sha256(_read_bytes(path)),
+    return HeightMap(z=z, pixel=p, source=str(path), sha256=_sha256(data),
                      origin=origin, units={"x": x_name, "z": z_name})
 
 
