@@ -112,8 +112,12 @@ def read_input(path: str | os.PathLike, *, what: str = "", limit: int = MAX_INPU
     """
     path = check_input(path, what=what, limit=limit)
     flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0)
+    target = path
+    if _confined is not None:  # open what was checked, and no link swapped in since
+        target = Path(os.path.realpath(path))
+        flags |= getattr(os, "O_NOFOLLOW", 0)
     try:
-        fd = os.open(path, flags)
+        fd = os.open(target, flags)
     except OSError as error:
         raise _refuse(what, path, _os_reason(error), error) from None
     try:
