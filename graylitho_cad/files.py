@@ -32,7 +32,8 @@ _confined: Path | None = None
 def confined(folder: str | os.PathLike) -> Iterator[Path]:
     """Inside the block, read only files that resolve (symbolic links followed) inside
     ``folder`` (and the package's bundled data): a recipe from someone else cannot make
-    graylitho-cad read ``/etc/passwd`` or ``../../secrets`` (``--confine DIR``)."""
+    graylitho-cad read ``/etc/passwd`` or ``../../secrets`` (the command line's ``confine``
+    option)."""
     global _confined
     from .errors import UsageError
 
@@ -91,8 +92,8 @@ def check_input(path: str | os.PathLike, *, what: str = "", limit: int = MAX_INP
         real = Path(os.path.realpath(path))
         if not (_inside(real, _confined) or _inside(real, PACKAGE_DIR)):
             where = f"resolves to {real}, " if real != Path(os.path.abspath(path)) else "is "
-            raise _refuse(what, path, f"{where}outside the folder {_confined} that --confine "
-                                      f"allows")
+            raise _refuse(what, path, f"{where}outside the folder {_confined} that reading is "
+                                      f"confined to")
     try:
         info = os.stat(path)
     except (OSError, ValueError) as error:

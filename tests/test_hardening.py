@@ -1064,7 +1064,7 @@ def test_confine_refuses_every_file_outside_the_folder(tmp_path, capsys, named):
     assert main(["render", str(recipe), "-o", str(tmp_path / "m.tif"), "--confine",
                  str(box)]) == 2
     err = capsys.readouterr().err
-    assert f"outside the folder {box} that --confine allows" in err, err
+    assert f"outside the folder {box} that reading is confined to" in err, err
     assert "hunter2" not in err and err.count("\n") == 1
     assert not (tmp_path / "m.tif").exists()
 
