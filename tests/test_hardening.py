@@ -473,6 +473,14 @@ def test_a_garbage_scheduler_fails_at_once(tmp_path, capsys):
                    "tcp://host:port (e.g. tcp://127.0.0.1:8786)\n")
 
 
+def test_an_unreachable_scheduler_is_not_reported_as_a_write_error(tmp_path, capsys):
+    pytest.importorskip("distributed")
+    err = _fails(tmp_path, capsys, CONE, "--tile", "16", "--scheduler", "tcp://127.0.0.1:9")
+    assert err.startswith("graylitho: error: --scheduler tcp://127.0.0.1:9: no scheduler "
+                          "answers there within 10 s ("), err
+    assert "cannot write" not in err
+
+
 # ----------------------------------------------------------------------- one error path
 
 

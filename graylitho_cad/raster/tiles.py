@@ -91,6 +91,10 @@ def _map_processes(job, windows: list[Window], workers: int) -> Iterator[Any]:
         _JOB = None  # do not keep the plan alive after the pool
 
 
+#: Seconds a Dask scheduler has to answer before the render is refused.
+CONNECT_SECONDS = 10
+
+
 def _map_dask(job, windows: list[Window], scheduler) -> Iterator[Any]:
     try:
         from distributed import Client
@@ -100,7 +104,15 @@ def _map_dask(job, windows: list[Window], scheduler) -> Iterator[Any]:
         raise UsageError("a Dask scheduler needs Dask distributed: pip install "
                          "'graylitho-cad[cluster]'") from None
     own = not hasattr(scheduler, "submit")
-    client = Client(scheduler, set_as_default=False) if own else scheduler
+    try:
+        client = Client(scheduler, set_as_default=False, timeout=CONNECT_SECONDS) if own \
+            else scheduler
+    except (OSError, TimeoutError) as error:  # before any output: not "cannot write MASK"
+        from ..errors import UsageError
+
+        raise UsageError(f"scheduler={scheduler}: no scheduler answers there within "
+                         f"{CONNECT_SECONDS} s ({str(error) or type(error).__name__}); start "
+                         f"one (dask scheduler) or leave scheduler= out") from None
     try:
         remote_job = client.scatter(job, broadcast=True)
         workers = max(1, len(client.scheduler_info().get("workers", {})))
