@@ -11,15 +11,44 @@ their own way.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import stat
+from collections.abc import Iterator
 from pathlib import Path
 
 from .errors import InputFileError
 
 #: Largest input file read, bytes (1 GiB: a 20-million-triangle binary STL is 1 GB).
 MAX_INPUT_BYTES = 1 << 30
+#: The package's own folder: its bundled calibrations and machine profiles are always readable.
+PACKAGE_DIR = Path(__file__).resolve().parent
+
+_confined: Path | None = None
+
+
+@contextlib.contextmanager
+def confined(folder: str | os.PathLike) -> Iterator[Path]:
+    """Inside the block, read only files that resolve (symbolic links followed) inside
+    ``folder`` (and the package's bundled data): a recipe from someone else cannot make
+    graylitho-cad read ``/etc/passwd`` or ``../../secrets`` (the command line's ``confine``
+    option)."""
+    global _confined
+    from .errors import UsageError
+
+    root = Path(os.path.realpath(os.fspath(folder)))
+    if not root.is_dir():
+        raise UsageError(f"confine={folder} is not a folder")
+    outer, _confined = _confined, root
+    try:
+        yield root
+    finally:
+        _confined = outer
+
+
+def _inside(real: Path, root: Path) -> bool:
+    return real == root or root in real.parents
 
 _KINDS = ((stat.S_ISDIR, "a folder"), (stat.S_ISFIFO, "a named pipe (FIFO)"),
           (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
@@ -59,6 +88,12 @@ def check_input(path: str | os.PathLike, *, what: str = "", limit: int = MAX_INP
     """``path`` if it is a regular file of at most ``limit`` bytes (for readers that open the
     file themselves, such as a memory-mapped TIFF); else an :class:`InputFileError`."""
     path = Path(path)
+    if _confined is not None:
+        real = Path(os.path.realpath(path))
+        if not (_inside(real, _confined) or _inside(real, PACKAGE_DIR)):
+            where = f"resolves to {real}, " if real != Path(os.path.abspath(path)) else "is "
+            raise _refuse(what, path, f"{where}outside the folder {_confined} that reading is "
+                                      f"confined to")
     try:
         info = os.stat(path)
     except (OSError, ValueError) as error:
@@ -78,8 +113,12 @@ def read_input(path: str | os.PathLike, *, what: str = "", limit: int = MAX_INPU
     """
     path = check_input(path, what=what, limit=limit)
     flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0)
+    target = path
+    if _confined is not None:  # open what was checked, and no link swapped in since
+        target = Path(os.path.realpath(path))
+        flags |= getattr(os, "O_NOFOLLOW", 0)
     try:
-        fd = os.open(path, flags)
+        fd = os.open(target, flags)
     except OSError as error:
         raise _refuse(what, path, _os_reason(error), error) from None
     try:
@@ -129,3 +168,19 @@ def check_pixels(shape, *, what: str, path: str | os.PathLike, limit: int = MAX_
         size = " x ".join(str(d) for d in reversed(dims))
         raise _refuse(what, Path(path), f"is {size} px ({count:,} values), more than the "
                                         f"{limit:,} it may have" + (f"; {hint}" if hint else ""))
+
+
+def check_image_header(head: bytes, *, what: str, path: str | os.PathLike,
+                       limit: int = MAX_IMAGE_PIXELS, hint: str = "") -> None:
+    """:func:`check_pixels` from the first bytes of a PNG or BMP file (``head``, 32 bytes are
+    enough), before Pillow opens it (Pillow's own bound is a decompression-bomb error)."""
+    import struct
+
+    if head[:8] == b"\x89PNG\r\n\x1a\n" and len(head) >= 24 and head[12:16] == b"IHDR":
+        cols, rows = struct.unpack(">II", head[16:24])
+    elif head[:2] == b"BM" and len(head) >= 26:
+        cols, rows = struct.unpack("<ii", head[18:26])
+        cols, rows = abs(cols), abs(rows)
+    else:
+        return
+    check_pixels((rows, cols), what=what, path=path, limit=limit, hint=hint)

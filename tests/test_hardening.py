@@ -417,6 +417,12 @@ def _fails(tmp_path, capsys, text: str, *extra: str) -> str:
     (SMALL + "shapes:\n  - {type: stairs, at: [10, 5], size: [10, 5], steps: 1000000, "
              "height: 5}\n",
      r"shapes\[0\] \(stairs\): 1,000,000 steps are more than the 2,000 a staircase may have"),
+    (SMALL + "shapes:\n  - {type: array, at: [10, 5], of: {type: sinusoid, size: [2, 2], "
+             "period: [1, 1], amplitude: 1}, pitch: [0.37, 0.37], count: [3000, 3000]}\n",
+     r"shapes\[0\] \(array\): its instances fall on so many sub-pixel positions that "
+     r"rasterizing them means about [0-9.]+e\+1\d triangles, more than 2e\+08; use a pitch "
+     r"that is "
+     r"a multiple of the pixel"),
     (SMALL + "shapes:\n  - {type: pyramid, at: [5, 5], base: 4, height: 3}\n"
              "  - {type: stairs, at: [10, 5], size: [10, 5], steps: 1000000, height: 5}\n",
      r"shapes\[1\] \(stairs\): 1,000,000 steps"),
@@ -465,6 +471,14 @@ def test_a_garbage_scheduler_fails_at_once(tmp_path, capsys):
     assert time.perf_counter() - start < 5
     assert err == ("graylitho: error: --scheduler 'garbage' is not a scheduler address; write "
                    "tcp://host:port (e.g. tcp://127.0.0.1:8786)\n")
+
+
+def test_an_unreachable_scheduler_is_not_reported_as_a_write_error(tmp_path, capsys):
+    pytest.importorskip("distributed")
+    err = _fails(tmp_path, capsys, CONE, "--tile", "16", "--scheduler", "tcp://127.0.0.1:9")
+    assert err.startswith("graylitho: error: --scheduler tcp://127.0.0.1:9: no scheduler "
+                          "answers there within 10 s ("), err
+    assert "cannot write" not in err
 
 
 # ----------------------------------------------------------------------- one error path
@@ -1028,3 +1042,143 @@ def test_a_short_write_says_the_disk_is_full(tmp_path, capsys, monkeypatch):
         "beside it: the disk is full or a file size limit was reached (a write stopped short: "
         "4096 requested and 1308 written)\n")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["recipe.yaml"]
+
+
+def test_a_rotation_of_400_digits_is_one_line(tmp_path, capsys):
+    """Found by fuzzing: an integer too large for a float was an OverflowError traceback."""
+    recipe = write(tmp_path, CONE.replace("radius: 4}", "radius: 4, rotate: " + "9" * 400 + "}"))
+    assert render(recipe, tmp_path / "m.tif") == 2
+    err = capsys.readouterr().err
+    assert "shapes[0] (hemisphere): rotate=999" in err and "must be a number (degrees)" in err
+
+
+# ------------------------------------------------------------------------------- --confine
+
+
+def _confined_folder(tmp_path):
+    """tmp/box holds the recipe and its files; tmp/secret.csv lies outside it."""
+    box = tmp_path / "box"
+    box.mkdir()
+    (tmp_path / "secret.csv").write_text("password=hunter2-and-the-rest-of-the-line,x\n1,2\n")
+    return box
+
+
+@pytest.mark.parametrize("named", ["../secret.csv", "{tmp}/secret.csv", "link.csv"])
+def test_confine_refuses_every_file_outside_the_folder(tmp_path, capsys, named):
+    box = _confined_folder(tmp_path)
+    (box / "link.csv").symlink_to(tmp_path / "secret.csv")
+    named = named.format(tmp=tmp_path)
+    recipe = write(box, CONE.replace("max_depth: 15\n", f"max_depth: 15\ncalibration: {named}\n"))
+    assert main(["render", str(recipe), "-o", str(tmp_path / "m.tif"), "--confine",
+                 str(box)]) == 2
+    err = capsys.readouterr().err
+    assert f"outside the folder {box} that reading is confined to" in err, err
+    assert "hunter2" not in err and err.count("\n") == 1
+    assert not (tmp_path / "m.tif").exists()
+
+
+def test_confine_refuses_imports_outside_and_allows_inside_and_bundled(tmp_path, capsys):
+    import trimesh
+
+    box = _confined_folder(tmp_path)
+    trimesh.creation.box(extents=(4, 4, 2)).export(tmp_path / "outside.stl")
+    trimesh.creation.box(extents=(4, 4, 2)).export(box / "inside.stl")
+    shape = "  - {type: mesh, file: NAME, at: [10, 5]}\n"
+    text = SMALL + "calibration: illustrative-thick-positive\nshapes:\n" + shape
+    outside = write(box, text.replace("NAME", "../outside.stl"), "a.yaml")
+    assert main(["render", str(outside), "-o", str(box / "a.tif"), "--confine", str(box)]) == 2
+    assert "../outside.stl is outside the folder" in capsys.readouterr().err
+    inside = write(box, text.replace("NAME", "inside.stl"), "b.yaml")
+    assert main(["render", str(inside), "-o", str(box / "b.tif"), "-q", "--confine",
+                 str(box)]) == 0
+    assert main(["render", str(outside), "-o", str(box / "a.tif"), "-q"]) == 0  # not confined
+
+
+def test_a_file_that_is_not_a_calibration_is_quoted_by_a_short_excerpt(tmp_path, capsys):
+    box = _confined_folder(tmp_path)
+    recipe = write(box, CONE.replace("max_depth: 15\n", "max_depth: 15\ncalibration: "
+                                                        "../secret.csv\n"))
+    assert render(recipe, tmp_path / "m.tif") == 2
+    err = capsys.readouterr().err
+    assert "unknown column 'password=hunter2-and-the…'" in err and "rest-of-the-line" not in err
+
+
+# --------------------------------------------------------- image pixel counts, from the header
+
+
+def png_header(width: int, height: int) -> bytes:
+    """A PNG whose header states ``width`` x ``height`` 8-bit gray pixels, with almost no data
+    (a decompression bomb's shape: 100 bytes that would decode to gigabytes)."""
+    import struct
+    import zlib
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return (struct.pack(">I", len(data)) + kind + data
+                + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF))
+
+    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, 8, 0,
+                                                              0, 0, 0))
+            + chunk(b"IDAT", zlib.compress(b"\x00" * 64)) + chunk(b"IEND", b""))
+
+
+@pytest.mark.parametrize("kind, size, message", [
+    ("heightmap", 9000, r"the height map .*big.png is 9000 x 9000 px \(81,000,000 values\), "
+                        r"more than the 10,000,000 it may have; resample it"),
+    ("psf", 100000, r"line 3: psf: file 'big.png' is 100000 x 100000 px \(10,000,000,000 "
+                    r"values\), more than the 16,777,216 it may have"),
+    ("simulate", 100000, r"image .*big.png is 100000 x 100000 px \(10,000,000,000 values\), "
+                         r"more than the 150,000,000 it may have"),
+])
+def test_image_pixel_counts_are_checked_from_the_header(tmp_path, capsys, kind, size, message):
+    (tmp_path / "big.png").write_bytes(png_header(size, size))
+    start = time.perf_counter()
+    if kind == "simulate":
+        argv = ["simulate", str(tmp_path / "big.png"), "--pixel", "1", "-o",
+                str(tmp_path / "p.tif")]
+    else:
+        extra = {"heightmap": "", "psf": "psf: {kind: image, file: big.png, pixel: 1}\n"}[kind]
+        shape = ("{type: heightmap, file: big.png, pixel: 1, height: 2, at: [10, 5]}"
+                 if kind == "heightmap" else "{type: cone, at: [10, 5], radius: 3, height: 2}")
+        recipe = write(tmp_path, SMALL + extra + f"shapes:\n  - {shape}\n")
+        argv = ["render", str(recipe), "-o", str(tmp_path / "m.tif")]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert re.search(message, err) and err.count("\n") == 1, err
+    assert time.perf_counter() - start < 10
+
+
+def test_correction_without_a_psf_is_refused_before_the_scene_is_built(tmp_path, capsys,
+                                                                       monkeypatch):
+    from graylitho_cad.geometry.scene import Scene
+
+    def never(*args, **kwargs):
+        raise AssertionError("the scene was built before the missing psf was seen")
+
+    monkeypatch.setattr(Scene, "build", never)
+    recipe = write(tmp_path, CONE)
+    assert render(recipe, tmp_path / "m.tif", "--correct") == 2
+    assert "correction needs a psf" in capsys.readouterr().err
+    recipe = write(tmp_path, CONE.replace("max_depth: 15\n", "max_depth: 15\ncorrection: true\n"))
+    assert render(recipe, tmp_path / "m.tif") == 2
+    assert "correction needs a psf" in capsys.readouterr().err
+
+
+def test_a_scan_is_hashed_from_the_bytes_that_were_parsed(tmp_path, monkeypatch):
+    """A scan rewritten while it is parsed: the sha256 in the report is of what was parsed."""
+    import hashlib
+
+    import graylitho_cad.measure.scan as scan
+
+    path = tmp_path / "scan.csv"
+    original = b"x,z\n0,0\n1,-1\n2,-2\n"
+    path.write_bytes(original)
+    real = scan._decode
+
+    def decode_then_rewrite(data):
+        path.write_bytes(b"x,z\n0,5\n1,5\n2,5\n")
+        return real(data)
+
+    monkeypatch.setattr(scan, "_decode", decode_then_rewrite)
+    profile = scan.read_profile(path, x_unit="um", z_unit="um")
+    assert profile.z.tolist() == [0.0, -1.0, -2.0]
+    assert profile.sha256 == hashlib.sha256(original).hexdigest()

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..design.budget import check_shapes_budget, check_tile
+from ..design.budget import check_raster_budget, check_shapes_budget, check_tile
 from ..design.canvas import Canvas
 from ..design.recipe import Recipe
 from ..errors import CalibrationError, CanvasError, UsageError
@@ -174,8 +174,12 @@ class Prepared:
     model: ForwardModel | None = None
 
 
+CORRECTION_NEEDS_PSF = ("correction needs a psf: give psf: in the recipe (e.g. psf: gaussian "
+                        "1.5 um) or psf=")
+
+
 def prepare(recipe: Recipe, *, calibration: Calibration | None = None,
-            cache: bool = True, psf=None, machine=None) -> Prepared:
+            cache: bool = True, psf=None, machine=None, correct: bool | None = None) -> Prepared:
     """Build and check the scene of ``recipe`` and plan its rasterization.
 
     Parameters
@@ -190,11 +194,16 @@ def prepare(recipe: Recipe, *, calibration: Calibration | None = None,
     machine : MachineProfile, optional
         Overrides the recipe's ``machine`` (its gray response and point spread feed the
         prediction).
+    correct : bool, optional
+        The render will be corrected (the recipe's ``correction`` by default): a missing psf is
+        refused here, before the scene is built.
     """
     timings: dict[str, float] = {}
     start = time.perf_counter()
     check_shapes_budget(recipe.shapes, max_depth=recipe.max_depth, tolerance=recipe.tolerance,
                         where=str(recipe.source or "recipe"))
+    check_raster_budget(recipe.shapes, step=recipe.canvas.pixel / recipe.antialias,
+                        tolerance=recipe.tolerance)
     if machine is None and recipe.machine:  # a bad profile fails here, naming its line
         from ..machines.profile import load_machine
 
@@ -202,6 +211,8 @@ def prepare(recipe: Recipe, *, calibration: Calibration | None = None,
                                base_dir=recipe.source.parent if recipe.source else None)
     calibration = calibration or calibration_for(recipe, machine)
     model = forward_model_for(recipe, calibration, psf=psf, machine=machine)
+    if (recipe.correction if correct is None else correct) and model.psf is None:
+        raise UsageError(CORRECTION_NEEDS_PSF)
     scene = Scene.build(recipe.shapes, tolerance=recipe.tolerance, cache=cache)
     timings.update(scene.timings)
     timings["scene"] = time.perf_counter() - start
@@ -314,7 +325,7 @@ def render(recipe: Recipe, *, calibration: Calibration | None = None, workers: i
     """
     with reporting(progress):
         prepared = prepare(recipe, calibration=calibration, cache=cache, psf=psf,
-                           machine=machine)
+                           machine=machine, correct=correct)
         rendering = render_prepared(prepared, workers=workers, scheduler=scheduler, keep=keep,
                                     correct=correct)
     _warn(rendering.warnings)
@@ -337,8 +348,7 @@ def render_prepared(prepared: Prepared, *, workers: int = 1, scheduler=None,
     recipe, calibration, model = prepared.recipe, prepared.calibration, prepared.model
     correct = recipe.correction if correct is None else correct
     if correct and (model is None or model.psf is None):
-        raise UsageError("correction needs a psf: give psf: in the recipe (e.g. "
-                         "psf: gaussian 1.5 um) or psf=")
+        raise UsageError(CORRECTION_NEEDS_PSF)
     if correct and recipe.dither != "none":
         raise UsageError("correction chooses every level itself; drop dither or correction")
     timings, warnings = dict(prepared.timings), list(prepared.warnings)
