@@ -709,3 +709,39 @@ def test_a_poor_alignment_is_a_warning(tmp_path, capsys):
     assert "warning: " in err and "--origin X,Y" in err, err
     if code == 0:
         assert json.loads((tmp_path / "r.json").read_text())["alignment"]["poor"]
+
+
+def write_gsf(path, z_m, pixel_m, *, extra=""):
+    """A Gwyddion Simple Field as the format's description gives it, written here byte by byte:
+    the magic line, Key = Value lines, NUL padding to a multiple of 4, little-endian float32."""
+    rows, cols = z_m.shape
+    head = (f"Gwyddion Simple Field 1.0\nXRes = {cols}\nYRes = {rows}\n"
+            f"XReal = {cols * pixel_m!r}\nYReal = {rows * pixel_m!r}\nXYUnits = m\nZUnits = m\n"
+            f"Title = test{extra}\n").encode()
+    head += b"\0" * (4 - len(head) % 4)
+    path.write_bytes(head + np.asarray(z_m, dtype="<f4").tobytes())
+
+
+def test_gwyddion_simple_field_height_map(tmp_path, capsys):
+    """The cropped BLOCKS map as a .gsf (metres): read, placed by alignment and compared."""
+    recipe = tmp_path / "blocks.yaml"
+    recipe.write_text(BLOCKS)
+    rows, cols = 68, 110
+    y, x = np.mgrid[0:rows, 0:cols]
+    xs, ys = 40 + (x + 0.5) * PIXEL, 3 + (rows - y - 0.5) * PIXEL
+    surface = -blocks_truth(xs, ys) + 0.1
+    write_gsf(tmp_path / "crop.gsf", surface * 1e-6, PIXEL * 1e-6)
+    scan = read_scan(tmp_path / "crop.gsf")
+    assert scan.kind == "map" and scan.pixel == pytest.approx(PIXEL)
+    assert scan.z == pytest.approx(surface, abs=1e-6)
+    out = tmp_path / "r.json"
+    code, _, err = run(["compare", tmp_path / "crop.gsf", "--design", recipe, "-o", out],
+                       capsys)
+    assert code == 0 and "warning" not in err, err
+    report = json.loads(out.read_text())
+    placed = np.subtract(report["origin"]["value"], report["shift"])
+    assert placed.tolist() == [pytest.approx(40, abs=0.05), pytest.approx(3, abs=0.05)]
+    (tmp_path / "bad.gsf").write_bytes(b"Gwyddion Simple Field 1.0\nXRes = 4\n\0\0")
+    code, _, err = run(["compare", tmp_path / "bad.gsf", "--design", recipe, "-o",
+                        tmp_path / "b.json"], capsys)
+    assert code == 2 and "bad.gsf: the header lacks YRes" in err

@@ -12,9 +12,11 @@ A **profile** is lateral position x and height z along one scan. Read from
 
 A **height map** is z on a regular grid, row 0 at the top (largest y) like a mask: a float TIFF
 whose X resolution tag gives the pixel size (pixels per cm or per inch; else ``pixel``), or x y z
-text (three columns that fill a regular grid). NaN pixels of a map are missing data. x y z text
-states where the map lies (its coordinates are taken as the design's); a TIFF does not
-(``origin_known`` is False: compare finds it by a 2-D alignment, or takes ``--origin``).
+text (three columns that fill a regular grid), or a Gwyddion Simple Field (``.gsf``, the
+format Gwyddion exports from any instrument's file). NaN pixels of a map are missing data.
+x y z text states where the map lies (its coordinates are taken as the design's); a TIFF or a
+GSF does not (``origin_known`` is False: compare finds it by a 2-D alignment, or takes
+``--origin``).
 
 Every malformed scan is one :class:`~graylitho_cad.errors.ScanError` naming the file and line:
 no numbers, one column, an unknown unit, a non-finite value, positions that do not increase (a
@@ -259,6 +261,8 @@ def read_height_map(path: str | os.PathLike, *, x_unit: str | None = None,
     path = Path(path)
     if path.suffix.lower() in IMAGE_SUFFIXES:
         return _read_tiff_map(path, z_unit=z_unit, pixel=pixel)
+    if path.suffix.lower() == ".gsf":
+        return _read_gsf(path, z_unit=z_unit)
     rows, first, header_line, header = read_table(path, columns=(3,))
     where = f"{path} line {header_line or first}"
     if rows.shape[1] < 3:
@@ -323,12 +327,85 @@ def _read_tiff_map(path: Path, *, z_unit: str | None, pixel: float | None) -> He
                      units={"x": "um", "z": z_unit or "um"}, origin_known=False)
 
 
+#: Lengths of the units a Gwyddion Simple Field may state, in µm.
+_GSF_UNITS = {"m": 1e6, "mm": 1e3, "um": 1.0, "µm": 1.0, "nm": 1e-3, "A": 1e-4, "Å": 1e-4}
+
+
+def _read_gsf(path: Path, *, z_unit: str | None) -> HeightMap:
+    """A Gwyddion Simple Field (``.gsf``): the magic line ``Gwyddion Simple Field 1.0``, then
+    ``Key = Value`` lines (``XRes``, ``YRes`` required; ``XReal``, ``YReal`` the size and
+    ``XYUnits``, ``ZUnits`` the units, metres by default), NUL padding to a multiple of 4 bytes,
+    and XRes x YRes little-endian float32, row by row from the top. Like a TIFF, the map's place
+    on the design is found by alignment (or ``--origin``)."""
+    data = _read_bytes(path)
+    magic = b"Gwyddion Simple Field 1.0\n"
+    if not data.startswith(magic):
+        raise ScanError(f"{path}: not a Gwyddion Simple Field (no 'Gwyddion Simple Field 1.0' "
+                        f"line)")
+    end = data.find(b"\x00")
+    if end < 0:
+        raise ScanError(f"{path}: the header has no NUL padding before the data")
+    try:
+        text = data[len(magic):end].decode("utf-8")
+    except UnicodeDecodeError:
+        raise ScanError(f"{path}: the header is not UTF-8 text") from None
+    header = {}
+    for number, line in enumerate(text.splitlines(), start=2):
+        if not line.strip():
+            continue
+        key, sep, value = line.partition("=")
+        if not sep:
+            raise ScanError(f"{path} line {number}: {line.strip()!r} is not 'Key = Value'")
+        header[key.strip()] = value.strip()
+    try:
+        cols, rows = int(header["XRes"]), int(header["YRes"])
+    except KeyError as missing:
+        raise ScanError(f"{path}: the header lacks {missing.args[0]}") from None
+    except ValueError:
+        raise ScanError(f"{path}: XRes and YRes must be whole numbers") from None
+    if cols < 2 or rows < 2:
+        raise ScanError(f"{path}: a height map needs at least 2 x 2 pixels, this one is "
+                        f"{cols} x {rows}")
+    start = end + (4 - end % 4)
+    count = cols * rows
+    if len(data) < start + 4 * count:
+        raise ScanError(f"{path}: {count} float32 values announced, {max(len(data) - start, 0)} "
+                        f"bytes found")
+
+    def unit(key: str) -> float:
+        name = header.get(key, "m")
+        if name not in _GSF_UNITS:
+            raise ScanError(f"{path}: {key}={name!r} is not a length unit this reader knows "
+                            f"({', '.join(_GSF_UNITS)})")
+        return _GSF_UNITS[name]
+
+    try:
+        x_real = float(header.get("XReal", cols))
+        y_real = float(header.get("YReal", rows))
+    except ValueError:
+        raise ScanError(f"{path}: XReal and YReal must be numbers") from None
+    xy = unit("XYUnits")
+    px, py = x_real * xy / cols, y_real * xy / rows
+    if not (px > 0 and py > 0) or abs(px / py - 1) > 1e-6:
+        raise ScanError(f"{path}: pixels must be square ({px:g} x {py:g} µm)")
+    sz = _scale(z_unit, where=str(path), axis="z", flag="--z-unit") if z_unit is not None \
+        else unit("ZUnits")
+    z = np.frombuffer(data, dtype="<f4", count=count, offset=start).reshape(rows, cols)
+    z = z.astype(np.float64) * sz
+    if np.any(np.isinf(z)) or np.all(np.isnan(z)):
+        raise ScanError(f"{path}: the height map holds infinite values or nothing finite")
+    return HeightMap(z=z, pixel=float(px), source=str(path), sha256=_sha256(data),
+                     units={"x": header.get("XYUnits", "m"), "z": z_unit or header.get("ZUnits",
+                                                                                          "m")},
+                     origin_known=False)
+
+
 def read_scan(path: str | os.PathLike, *, x_unit: str | None = None, z_unit: str | None = None,
               pixel: float | None = None, z_column: int | None = None) -> Profile | HeightMap:
     """A profile or a height map, by the file: a TIFF, or three-column text whose first two
     columns repeat (a grid of x y z), is a map; ``z_column`` makes it a profile."""
     path = Path(path)
-    if path.suffix.lower() in IMAGE_SUFFIXES:
+    if path.suffix.lower() in IMAGE_SUFFIXES or path.suffix.lower() == ".gsf":
         return read_height_map(path, z_unit=z_unit, pixel=pixel)
     rows = read_table(path)[0]
     if z_column is None and rows.shape[1] == 3 and len(np.unique(rows[:, 1])) > 1 \
