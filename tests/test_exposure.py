@@ -303,7 +303,9 @@ def corrected_gain(shape, curve, polarity="mold"):
                            shapes=[shape])
     rendering = render(recipe, calibration=curve)
     model = ForwardModel(curve, PIXEL, psf=parse_psf("gaussian 1.5 um"))
-    result = correct(rendering.depth, model, max_depth=15, start=rendering.gray)
+    # A cut at 150 iterations keeps it quick; the gain is there long before convergence.
+    result = correct(rendering.depth, model, max_depth=15, start=rendering.gray,
+                     max_iterations=150)
     before = rms(independent_prediction(rendering.gray, curve), rendering.depth)
     after = rms(independent_prediction(result.gray, curve), rendering.depth)
     assert result.before["rms_um"] == pytest.approx(before, abs=1e-6)
@@ -324,6 +326,28 @@ def test_correction_of_a_lens_array(curve):
     gain = corrected_gain(Shape.of("lens_array", lens={"diameter": 10, "sag": 4}, pitch=12,
                                    count=[5, 3], at=(50, 30)), curve)
     assert gain >= 3.0, gain
+
+
+def test_correction_stops_on_its_tolerance_not_a_fixed_count(curve):
+    """Judged by the test's own blur and curve: the default run goes on past 150 iterations
+    while it still gains, and ends better than a cut at 150; a time budget of 0 stops it at
+    once, and says so."""
+    recipe = Recipe.create(size=(40, 30), pixel=PIXEL, max_depth=15, polarity="mold",
+                           shapes=[Shape.of("lens_array", lens={"diameter": 10, "sag": 4},
+                                            pitch=12, count=[3, 2], at=(20, 15))])
+    rendering = render(recipe, calibration=curve)
+    model = ForwardModel(curve, PIXEL, psf=parse_psf("gaussian 1.5 um"))
+    cut = correct(rendering.depth, model, max_depth=15, start=rendering.gray,
+                  max_iterations=150, tolerance=0.0)
+    done = correct(rendering.depth, model, max_depth=15, start=rendering.gray)
+    assert cut.stopped == "iterations" and done.stopped in ("tolerance", "converged")
+    assert done.iterations > 150 and done.describe()["stopped"] == done.stopped
+    judged = [rms(independent_prediction(c.gray, curve), rendering.depth) for c in (cut, done)]
+    assert judged[1] < 0.98 * judged[0], judged
+    hurried = correct(rendering.depth, model, max_depth=15, start=rendering.gray,
+                      time_budget=0.0)
+    assert hurried.stopped == "time budget"
+    assert any("time budget of 0 s" in note for note in hurried.notes)
 
 
 def test_render_correct_needs_a_psf_and_reports_the_gain(tmp_path, capsys):
@@ -507,8 +531,10 @@ def test_correction_in_windows_with_halos_still_corrects(curve):
                                             pitch=12, count=[7, 4], at=(50, 30))])
     rendering = render(recipe, calibration=curve)
     model = ForwardModel(curve, PIXEL, psf=parse_psf("gaussian 1.5 um"))
-    whole = correct(rendering.depth, model, max_depth=15, start=rendering.gray)
-    windows = correct(rendering.depth, model, max_depth=15, start=rendering.gray, window=64)
+    whole = correct(rendering.depth, model, max_depth=15, start=rendering.gray,
+                    max_iterations=150)
+    windows = correct(rendering.depth, model, max_depth=15, start=rendering.gray, window=64,
+                      max_iterations=150)
     before = rms(independent_prediction(rendering.gray, curve), rendering.depth)
     after = rms(independent_prediction(windows.gray, curve), rendering.depth)
     assert before / after >= 3.0, before / after  # 64 px windows: 6 of them, with halos

@@ -8,8 +8,9 @@ every pixel to minimise the summed squared error of the predicted depth against 
 
 with the exact gradient ``K^T ⊛ (2 (f(K ⊛ x) − d) · f'(K ⊛ x))`` (the blur by separable or FFT
 convolution, f piecewise linear between levels) by a spectral projected gradient with bounds,
-started from the uncorrected mask's exposure; then each pixel is rounded to the machine level of
-nearest exposure.
+started from the uncorrected mask's exposure, until the RMS error gains less than a tolerance
+(by 0.1 % of itself over 50 iterations by default) or a time budget runs out; then each pixel is
+rounded to the machine level of nearest exposure.
 Where the design asks for more than light can give (a sharp step beside unexposed resist: the
 exposure cannot go below 0 around it), the optimum still errs; those pixels are counted.
 
@@ -28,8 +29,14 @@ import numpy as np
 from ..errors import CalibrationError
 from .forward import OFF_FRACTION, ForwardModel, depth_error
 
-#: Iterations of the projected gradient (each costs about two blurs of the canvas).
-MAX_ITERATIONS = 150
+#: The projected gradient stops when the RMS depth error improved by less than this fraction
+#: of itself over the last :data:`PATIENCE` iterations ...
+TOLERANCE = 1e-3
+PATIENCE = 50
+#: ... or when the whole correction has run this many seconds (a note says so) ...
+TIME_BUDGET = 600.0
+#: ... or, as a guard only, after this many iterations of a window (each costs about two blurs).
+MAX_ITERATIONS = 20000
 #: Windows are at most this many pixels a side (plus halos) when correcting in pieces.
 WINDOW = 2048
 
@@ -49,13 +56,18 @@ class Correction:
     iterations: int
     out_of_reach: int
     notes: list[str] = field(default_factory=list)
+    #: Why the optimiser stopped: converged, tolerance, time budget or iterations.
+    stopped: str = "converged"
+    tolerance: float = 0.0
 
     def describe(self) -> dict:
         gain = (self.before["rms_um"] / self.after["rms_um"]) if self.after["rms_um"] > 0 \
             else None
         return {"method": "spectral projected gradient on f(K * e), exact gradient, then nearest "
                           "level",
-                "iterations": self.iterations, "before": self.before, "after": self.after,
+                "iterations": self.iterations, "stopped": self.stopped,
+                "tolerance": self.tolerance,
+                "before": self.before, "after": self.after,
                 "unrounded": self.unrounded,
                 "gain": None if gain is None else round(gain, 4),
                 "out_of_reach_pixels": self.out_of_reach, "notes": list(self.notes)}
@@ -68,13 +80,20 @@ def nearest_levels(exposure: np.ndarray, gray: np.ndarray, light: np.ndarray) ->
 
 
 def _optimise(design: np.ndarray, start: np.ndarray, free: np.ndarray, model: ForwardModel,
-              bounds, *, max_iterations: int) -> tuple[np.ndarray, int]:
+              bounds, *, max_iterations: int, tolerance: float, deadline: float
+              ) -> tuple[np.ndarray, int, str]:
     """Minimise the squared depth error over the ``free`` pixels, the others held at ``start``.
 
     Spectral projected gradient (Barzilai-Borwein steps, projection on the bounds, a
     non-monotone Armijo line search over the last few values): each iteration costs about one
     evaluation, two blurs, and a few vector operations, whatever the number of pixels at a bound.
+    Stops when the projected step vanishes, when the RMS error gained less than ``tolerance``
+    of itself over the last :data:`PATIENCE` iterations, at ``deadline``
+    (``time.perf_counter``) or after ``max_iterations``; returns why (``converged``,
+    ``tolerance``, ``time budget``, ``iterations``).
     """
+    import time
+
     n = design.size
     index = np.flatnonzero(free.ravel())
     exposure = start.astype(np.float64).ravel()
@@ -93,9 +112,19 @@ def _optimise(design: np.ndarray, start: np.ndarray, free: np.ndarray, model: Fo
     history = [value]
     step = 1.0 / max(float(np.max(np.abs(np.clip(x - grad, lo, hi) - x))), 1e-12)
     iterations = 0
+    best = [value]
+    reason = "iterations"
     for iterations in range(1, max_iterations + 1):  # noqa: B007 (the count is reported after)
         direction = np.clip(x - step * grad, lo, hi) - x
         if not np.max(np.abs(direction)) > 1e-9:
+            reason = "converged"
+            break
+        if len(best) > PATIENCE and \
+                np.sqrt(best[-PATIENCE - 1]) - np.sqrt(best[-1]) < tolerance * np.sqrt(best[-1]):
+            reason = "tolerance"
+            break
+        if time.perf_counter() > deadline:
+            reason = "time budget"
             break
         slope_along = float(np.dot(grad, direction))
         reference = max(history[-8:])
@@ -112,8 +141,9 @@ def _optimise(design: np.ndarray, start: np.ndarray, free: np.ndarray, model: Fo
         step = min(max(step, 1e-12), 1e12)
         x, value, grad = trial, trial_value, trial_grad
         history.append(value)
+        best.append(min(best[-1], value))
     exposure[index] = x
-    return exposure.reshape(design.shape), iterations
+    return exposure.reshape(design.shape), iterations, reason
 
 
 def _dilate(mask: np.ndarray, radius: int) -> np.ndarray:
@@ -126,7 +156,8 @@ def _dilate(mask: np.ndarray, radius: int) -> np.ndarray:
 
 def correct(design: np.ndarray, model: ForwardModel, *, max_depth: float,
             start: np.ndarray | None = None, max_iterations: int = MAX_ITERATIONS,
-            window: int = WINDOW) -> Correction:
+            window: int = WINDOW, tolerance: float | None = None,
+            time_budget: float = TIME_BUDGET) -> Correction:
     """Proximity-corrected gray levels for a design depth map.
 
     Parameters
@@ -140,7 +171,14 @@ def correct(design: np.ndarray, model: ForwardModel, *, max_depth: float,
     start : (rows, cols) ndarray of levels, optional
         The uncorrected mask (its nearest levels by default).
     max_iterations : int
-        Projected-gradient iterations per window.
+        Most projected-gradient iterations per window (a guard; the optimiser stops on the
+        tolerance first).
+    tolerance : float, optional
+        Stop when the RMS depth error gained less than this fraction of itself over the last
+        :data:`PATIENCE` iterations (:data:`TOLERANCE` by default).
+    time_budget : float, s
+        Stop the whole correction after this many seconds (noted in the result: the mask then
+        depends on the machine's speed).
     window : int
         Largest window side, pixels; larger canvases are corrected in windows with halos.
 
@@ -167,6 +205,11 @@ def correct(design: np.ndarray, model: ForwardModel, *, max_depth: float,
     active = _dilate(wrong, halo)
     exposure = x0.copy()
     iterations = 0
+    import time
+
+    deadline = time.perf_counter() + time_budget
+    tol = TOLERANCE if tolerance is None else float(tolerance)
+    reasons = set()
     for r0 in range(0, rows, window):
         for c0 in range(0, cols, window):
             r1, c1 = min(rows, r0 + window), min(cols, c0 + window)
@@ -183,10 +226,12 @@ def correct(design: np.ndarray, model: ForwardModel, *, max_depth: float,
             free = np.zeros((a1 - a0, b1 - b0), dtype=bool)
             free[r0b - a0:r1b - a0, c0b - b0:c1b - b0] = active[r0b:r1b, c0b:c1b]
             # Windows already corrected lend their new exposure to this one's halo.
-            part, nit = _optimise(design[a0:a1, b0:b1], exposure[a0:a1, b0:b1], free, model,
-                                  bounds, max_iterations=max_iterations)
+            part, nit, why = _optimise(design[a0:a1, b0:b1], exposure[a0:a1, b0:b1], free,
+                                       model, bounds, max_iterations=max_iterations,
+                                       tolerance=tol, deadline=deadline)
             exposure[r0b:r1b, c0b:c1b] = part[r0b - a0:r1b - a0, c0b - b0:c1b - b0]
             iterations = max(iterations, nit)
+            reasons.add(why)
     corrected = nearest_levels(exposure, gray, light).astype(start.dtype)
     before = depth_error(model.predict(start), design, max_depth=max_depth)
     unrounded = depth_error(model.develop(model.blur(exposure)), design, max_depth=max_depth)
@@ -194,10 +239,18 @@ def correct(design: np.ndarray, model: ForwardModel, *, max_depth: float,
     after = depth_error(predicted, design, max_depth=max_depth)
     off = int(np.count_nonzero(np.abs(predicted - design) > OFF_FRACTION * max_depth))
     notes = []
+    if "time budget" in reasons:
+        notes.append(f"stopped by the time budget of {time_budget:g} s before converging: the "
+                     f"levels depend on the machine's speed")
+    if "iterations" in reasons:
+        notes.append(f"stopped after {max_iterations} iterations before converging")
     if after["rms_um"] > before["rms_um"]:
         # Rounding can undo a tiny gain; never hand back a worse mask.
         corrected, after = start.copy(), before
         notes.append("the corrected levels predicted no better than the uncorrected mask, "
                      "which is kept")
+    stop = ("time budget" if "time budget" in reasons else "iterations" if "iterations" in
+            reasons else "tolerance" if "tolerance" in reasons else "converged")
     return Correction(gray=corrected, before=before, after=after, unrounded=unrounded,
-                      iterations=iterations, out_of_reach=off, notes=notes)
+                      iterations=iterations, out_of_reach=off, notes=notes, stopped=stop,
+                      tolerance=tol)
