@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import csv
 import hashlib
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -236,3 +237,57 @@ def test_chip_command_bad_input(tmp_path, argv, error, message):
 
 def test_parse_levels_list():
     assert parse_levels("3, 9,27", count=None) == [3, 9, 27]
+
+
+def test_plain_chip_fits_the_default_machine_and_has_a_preview(tmp_path, capsys):
+    """Without --machine or --canvas the chip is sized to the bundled machine's frame (read here
+    from its profile file), one frame a chip, and --preview works."""
+    import yaml
+
+    from graylitho_cad.cli import main
+
+    profile = yaml.safe_load((Path(__file__).resolve().parents[1] / "graylitho_cad" / "machines"
+                              / "profiles" / "smartprint-uv-x10.yaml").read_text())
+    cols, rows = profile["frame"]["value"]
+    out = tmp_path / "chip.tif"
+    assert main(["chip", "-o", str(out), "--preview", str(tmp_path / "chip.png")]) == 0
+    printed = capsys.readouterr()
+    assert "one frame of smartprint-uv-x10" in printed.out and "warning" not in printed.err
+    masks = sorted(tmp_path.glob("chip*.tif"))
+    assert masks and all(tifffile.imread(m).shape == (rows, cols) for m in masks)
+    assert sorted(tmp_path.glob("chip*.png")) and sorted(tmp_path.glob("chip*.csv"))
+    grays = sorted(int(r["gray"]) for m in masks
+                   for r in csv.DictReader(m.with_suffix(".csv").open(encoding="utf-8")))
+    assert grays == default_levels(50, 1, 150)
+    # A free layout larger than that frame is said to be.
+    big = tmp_path / "big.tif"
+    assert main(["chip", "-o", str(big), "--canvas", "1200", "800", "--preview",
+                 str(tmp_path / "big.png")]) == 0
+    err = capsys.readouterr().err
+    assert f"larger than the {cols} x {rows} px frame of smartprint-uv-x10" in err
+    assert (tmp_path / "big.png").stat().st_size > 0
+
+
+def test_the_manifests_of_several_chips_calibrate_together(tmp_path, capsys):
+    from graylitho_cad.cli import main
+    from graylitho_cad.exposure.contrast import read_fit
+
+    assert main(["chip", "-o", str(tmp_path / "chip.tif")]) == 0
+    filled = []
+    for path in sorted(tmp_path.glob("chip_*.csv")):
+        rows = list(csv.DictReader(path.open(encoding="utf-8")))
+        for row in rows:  # a hidden curve: nothing below gray 12, then a saturating rise
+            g = int(row["gray"])
+            row["depth_um"] = f"{max(0.0, 20 * (1 - np.exp(-(g - 12) / 70))):.4f}"
+        with path.open("w", encoding="utf-8", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+            writer.writeheader()
+            writer.writerows(rows)
+        filled.append(str(path))
+    assert len(filled) == 2
+    out = tmp_path / "fit.yaml"
+    assert main(["calibrate", *filled, "-o", str(out), "--model", "pchip"]) == 0
+    fit = read_fit(out)
+    assert fit.measured_gray == (1, 150) and len(fit.points["gray"]) == 50
+    code = main(["calibrate", filled[0], filled[0], "-o", str(tmp_path / "b.yaml")])
+    assert code == 2 and "is measured in more than one of" in capsys.readouterr().err

@@ -219,7 +219,10 @@ def test_unreadable_contrast_curve(tmp_path, capsys):
      "the mask, its sidecar (.json), the depth map and the preview"),
     (["render", "{r}", "-o", "{t}/m.tif", "--preview", "{t}/m.json"],
      "the mask, its sidecar (.json), the depth map and the preview"),
-    (["chip", "-o", "{t}/c.tif", "--manifest", "{t}/c.tif"], "the chip mask and its manifest"),
+    (["chip", "-o", "{t}/c.tif", "--manifest", "{t}/c.tif", "--canvas", "1200", "800"],
+     "the chip mask and its manifest"),
+    (["chip", "-o", "{t}/c.tif", "--manifest", "{t}/c.tif"],
+     "the chip masks, manifests, sidecars and previews"),
 ])
 def test_outputs_that_clash_are_refused_before_any_work(tmp_path, capsys, argv, names):
     recipe = tmp_path / "r.yaml"

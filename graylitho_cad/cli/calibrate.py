@@ -18,7 +18,9 @@ def register(subparsers) -> argparse.ArgumentParser:
         description="Fit a monotone contrast curve to measured points (CSV gray,depth_um"
                     "[,std_um] or a filled chip manifest), choose the model by cross-validated "
                     "error, and store the fitted calibration as YAML.")
-    p.add_argument("measured", metavar="MEASURED.csv")
+    p.add_argument("measured", metavar="MEASURED.csv", nargs="+",
+                   help="measured points; several files (the manifests of chip_1, chip_2, "
+                        "...) are pooled, each gray level once")
     p.add_argument("-o", "--output", required=True, metavar="NAME.yaml",
                    help="fitted calibration YAML (e.g. calibrations/NAME.yaml)")
     p.add_argument("--model", default="auto",
@@ -47,7 +49,7 @@ def calibrate_command(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from ..exposure.calibration import FittedCalibration
-    from ..exposure.contrast import fit_curve, get_model, read_curve, write_fit
+    from ..exposure.contrast import fit_curve, get_model, pool_curves, read_curve, write_fit
     from ..io.atomic import check_outputs_writable
 
     if args.model != "auto":
@@ -68,9 +70,11 @@ def calibrate_command(args: argparse.Namespace) -> int:
         from ..exposure.response import DoseScale
 
         dose = DoseScale(irradiance=args.irradiance, time=args.exposure_time)
-    curve = read_curve(args.measured, g_max=args.g_max, meta=args.meta, dose=dose,
-                       response=response)
-    print(f"calibrate: read {Path(args.measured).name}: {curve.read_as}")
+    curves = [read_curve(path, g_max=args.g_max, meta=args.meta, dose=dose,
+                         response=response) for path in args.measured]
+    for path, part in zip(args.measured, curves):
+        print(f"calibrate: read {Path(path).name}: {part.read_as}")
+    curve = curves[0] if len(curves) == 1 else pool_curves(curves)
     name = args.name or str(curve.metadata.get("name", "")) or Path(args.output).stem
     fit = fit_curve(curve, model=args.model, name=name)
     cal = FittedCalibration(fit)

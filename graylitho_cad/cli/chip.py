@@ -9,8 +9,12 @@ Heavy imports happen inside the handlers.
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from ..errors import CalibrationError
+
+#: The machine a chip is sized for when neither --machine nor --canvas is given.
+DEFAULT_MACHINE = "smartprint-uv-x10"
 
 
 def parse_levels(text: str, *, count: int | None) -> list[int]:
@@ -58,7 +62,8 @@ def register(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--gap", default="20", help="space between squares (default 20 µm)")
     p.add_argument("--pixel", help="pixel size (default 0.5 µm, or the machine's)")
     p.add_argument("--canvas", nargs=2, metavar=("W", "H"),
-                   help="canvas size (default 960 540 µm, grown if the squares do not fit)")
+                   help="a free layout on this canvas (grown if the squares do not fit); "
+                        f"without it and --machine the chips are sized to {DEFAULT_MACHINE}")
     p.add_argument("--order", default="ascending",
                    help="ascending, descending or shuffled (default ascending)")
     p.add_argument("--seed", type=int, default=0, help="seed of --order shuffled (default 0)")
@@ -68,7 +73,7 @@ def register(subparsers) -> argparse.ArgumentParser:
                    help="chips for a machine: its pixel, frame and gray range; each chip fits "
                         "one frame (CHIP_1.tif, CHIP_2.tif, ... when the levels need several), "
                         "each square's level printed in it, with a sidecar JSON")
-    p.add_argument("--preview", metavar="P.png", help="also write a PNG preview (--machine)")
+    p.add_argument("--preview", metavar="P.png", help="also write a PNG preview")
     p.add_argument("--force", action="store_true", help="overwrite existing outputs")
     p.set_defaults(func=chip_command)
     return p
@@ -82,25 +87,56 @@ def chip_command(args: argparse.Namespace) -> int:
     levels = parse_levels(args.levels, count=args.count) if args.levels else None
     if args.machine:
         return _machine_chip(args, levels)
-    if args.preview:
-        from ..errors import UsageError
-
-        raise UsageError("--preview goes with --machine (a plain chip writes its mask and "
-                         "manifest)")
+    if not args.canvas and args.g_max is None:
+        # A plain chip is for the machine a lab most likely has: one frame of the default.
+        args.machine = DEFAULT_MACHINE
+        print(f"chip: no --machine or --canvas: chips of one frame of {DEFAULT_MACHINE}")
+        return _machine_chip(args, levels)
     canvas = tuple(parse_length(v) for v in args.canvas) if args.canvas else None
     chip = make_chip(count=args.count, levels=levels, size=parse_length(args.size),
                      gap=parse_length(args.gap), pixel=parse_length(args.pixel or "0.5"),
                      canvas=canvas, order=args.order, seed=args.seed,
                      g_max=255 if args.g_max is None else args.g_max)
+    if args.preview:
+        from ..io.atomic import check_outputs_writable
+
+        check_outputs_writable([args.output, args.manifest or str(Path(args.output).with_suffix(
+            ".csv")), args.preview], force=args.force,
+            names="the chip mask, its manifest and the preview")
     tif, manifest = write_chip(chip, args.output, manifest=args.manifest, force=args.force)
     grays = [s.gray for s in chip.squares]
     rows, cols = chip.image.shape
+    _warn_beyond_default_frame(rows, cols, chip.pixel)
+    if args.preview:
+        import numpy as np
+
+        from ..io.preview import write_preview
+
+        g = np.arange(chip.g_max + 1)
+        write_preview(args.preview, chip.image, pixel=chip.pixel, force=args.force,
+                      g_max=chip.g_max, level_table=(g, g), quantity="gray level", unit="",
+                      title="calibration chip: colour = gray level (no calibration yet)")
+        manifest = f"{manifest} and {args.preview}"
     print(f"chip: {len(grays)} squares of {chip.squares[0].size:g} µm, gray {min(grays)}.."
           f"{max(grays)} ({args.order}), grid {chip.grid[0]} x {chip.grid[1]}, canvas "
           f"{chip.canvas[0]:g} x {chip.canvas[1]:g} µm at {chip.pixel:g} µm ({cols} x {rows} px);"
           f" orientation mark: L at gray {chip.g_max}, top-left")
     print(f"wrote {tif} and {manifest}")
     return 0
+
+
+def _warn_beyond_default_frame(rows: int, cols: int, pixel: float) -> None:
+    """A free-layout chip larger than the default machine's frame is a warning: that machine
+    would have to split it into fields."""
+    import sys
+
+    from ..machines.profile import load_machine
+
+    frame = load_machine(DEFAULT_MACHINE).frame
+    if frame is not None and (cols > frame[0] or rows > frame[1]):
+        print(f"warning: the {cols} x {rows} px chip is larger than the {frame[0]} x {frame[1]} "
+              f"px frame of {DEFAULT_MACHINE}: give --machine to lay it out one frame a chip",
+              file=sys.stderr)
 
 
 def _machine_chip(args: argparse.Namespace, levels) -> int:

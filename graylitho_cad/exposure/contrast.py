@@ -162,6 +162,25 @@ def read_curve(path: str | os.PathLike, *, g_max: int = 255,
                       dose=dose, response=response)
 
 
+def pool_curves(curves: list[ContrastCurve]) -> ContrastCurve:
+    """One curve of the points of several files (e.g. the manifests of chips 1, 2, ...), each
+    gray level in one file only; the first file's metadata, every file named in ``source``."""
+    gray = np.concatenate([c.gray for c in curves])
+    if len(np.unique(gray)) != gray.size:
+        repeated = next(int(g) for g in gray if np.count_nonzero(gray == g) > 1)
+        raise CalibrationError(f"gray={repeated} is measured in more than one of "
+                               f"{', '.join(Path(c.source).name for c in curves)}")
+    order = np.argsort(gray, kind="stable")
+    stds = [c.std if c.std is not None else np.full(c.gray.shape, np.nan) for c in curves]
+    std = np.concatenate(stds)[order] if any(c.std is not None for c in curves) else None
+    digest = hashlib.sha256("".join(c.sha256 for c in curves).encode()).hexdigest()
+    return ContrastCurve(gray=gray[order], depth=np.concatenate([c.depth for c in curves])[order],
+                         std=std, g_max=curves[0].g_max,
+                         source=" + ".join(c.source for c in curves), sha256=digest,
+                         metadata=dict(curves[0].metadata),
+                         read_as="; ".join(c.read_as for c in curves))
+
+
 def sidecar_path(csv_path: str | os.PathLike) -> Path:
     """The metadata sidecar of a CSV: ``NAME.meta.yaml`` beside ``NAME.csv``."""
     csv_path = Path(csv_path)
