@@ -96,6 +96,8 @@ def test_recalibration_recovers_the_curve(setup, capsys):
                              "--plot", folder / "new.png"], capsys)
     assert code == 0, err
     assert "margin 4.5 µm from edges" in stdout
+    # Without --base, what the scans could not measure is said to be lost.
+    assert "warning: the scans measured gray 17..238 only: without --base" in err
 
     from graylitho_cad.exposure.calibration import FittedCalibration
     from graylitho_cad.exposure.contrast import read_fit
@@ -135,6 +137,7 @@ def test_recalibration_keeps_an_old_curve_beyond_the_scanned_levels(setup, capsy
 
     fit = read_fit(new)
     assert fit.metadata["base"]["kept_gray"] == [5, 10, 15, 240, 245, 250, 255]
+    assert fit.metadata["refitted"]["gray"] == [17, 238] and "warning" not in err
     assert fit.points["gray"] == [5, 10, 15, *range(17, 255, 17), 240, 245, 250, 255]
     assert fit.measured_gray == (5, 255)
     # The margin came from the report's PSF (3 x 1.5 µm).

@@ -252,6 +252,14 @@ def recalibrate_command(args: argparse.Namespace) -> int:
           f"report(s) (margin {points['margin']:.3g} µm from edges), model {fit.model}, "
           f"residual RMS {fit.residual_rms:.3g} µm, valid gray {cal.threshold_gray}.."
           f"{cal.reach_gray}")
+    if "base" not in fit.metadata:
+        import sys
+
+        lo, hi = fit.metadata["refitted"]["gray"]
+        print(f"warning: the scans measured gray {lo}..{hi} only: without --base the new curve "
+              f"knows nothing below {lo} (it is anchored at gray 0, depth 0, so the old threshold "
+              f"is lost) nor above {hi} (its reach); give --base OLD to keep the earlier "
+              f"calibration's points there", file=sys.stderr)
     if "base" in fit.metadata:
         kept = fit.metadata["base"]["kept_gray"]
         print(f"recalibrate: kept {len(kept)} levels of {fit.metadata['base']['file']} outside "

@@ -180,8 +180,12 @@ def recalibrate(paths: list[str], *, psf: str | None = None, margin: float | Non
                           f"than {points['margin']:g} um from any edge of the mask",
                 "points_per_level": points["count"]}
     gray, depth, std = list(points["gray"]), list(points["depth"]), list(points["std"])
+    lo, hi = min(gray), max(gray)
+    metadata["refitted"] = {"gray": [int(lo), int(hi)],
+                            "outside": "the base's points" if base is not None else
+                            "nothing known: the curve is anchored at (0, 0) below and ends above"}
     if base is not None:
-        g, d, e, info = base_points(base, lo=min(gray), hi=max(gray))
+        g, d, e, info = base_points(base, lo=lo, hi=hi)
         gray, depth, std = gray + g, depth + d, std + e
         metadata["base"] = info
     order = sorted(range(len(gray)), key=gray.__getitem__)
