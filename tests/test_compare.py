@@ -745,3 +745,46 @@ def test_gwyddion_simple_field_height_map(tmp_path, capsys):
     code, _, err = run(["compare", tmp_path / "bad.gsf", "--design", recipe, "-o",
                         tmp_path / "b.json"], capsys)
     assert code == 2 and "bad.gsf: the header lacks YRes" in err
+
+
+def test_a_dose_drift_is_fitted_over_every_scan_point(tmp_path, capsys):
+    """The mask exposed 5 % over the dose the calibration expects, through the test's own blur
+    and linear resist: --fit-dose finds k = 1.05 from the whole scan, walls included."""
+    import tifffile
+    from scipy.ndimage import gaussian_filter
+
+    recipe = tmp_path / "stairs.yaml"
+    recipe.write_text(PSF_STAIRS.replace("height: 6", "height: 5"))
+    mask = tmp_path / "mask.tif"
+    code, _, err = run(["render", recipe, "-o", mask, "-q"], capsys)
+    assert code == 0, err
+    gray = tifffile.imread(mask).astype(np.float64)
+    exposure = gaussian_filter(np.kron(gray / 255.0, np.ones((5, 5))), 15.0, mode="constant")
+    depth = 6.0 * np.minimum(1.05 * exposure, 1.0)
+    row = depth[depth.shape[0] // 2]
+    x = (np.arange(row.size) + 0.5) * 0.1
+    keep = (x >= 5) & (x <= 115)
+    u, z = x[keep] - 5, -row[keep] + np.random.default_rng(3).normal(0, 0.005, keep.sum())
+    (tmp_path / "s.txt").write_text("x (um) z (um)\n"
+                                    + "".join(f"{a:.4f} {b:.5f}\n" for a, b in zip(u, z)))
+    out = tmp_path / "d.json"
+    code, stdout, err = run(["compare", tmp_path / "s.txt", "--design", recipe, "--line",
+                             "5,8,115,8", "--shift", 0, "--fit-dose", "-o", out], capsys)
+    assert code == 0, err
+    fit = json.loads(out.read_text())["dose_fit"]
+    assert fit["scale"] == pytest.approx(1.05, abs=0.005)
+    assert fit["rms"] < 0.02 < fit["rms_at_1"]
+    assert "dose fit: k = 1.05" in stdout or "dose fit: k = 1.04" in stdout
+    # Recalibrated by that scale: the old (linear) curve's levels now develop 5 % more.
+    from graylitho_cad.exposure.contrast import read_fit
+
+    (tmp_path / "lin.csv").write_text("gray,depth_um\n" + "".join(
+        f"{g},{6.0 * g / 255:.6f}\n" for g in range(0, 256, 5)))
+    code, stdout, err = run(["recalibrate", out, "-o", tmp_path / "new.yaml", "--base",
+                             tmp_path / "lin.csv"], capsys)
+    assert code == 0, err
+    assert "by the dose scale k = 1.05" in stdout and "warning" not in err
+    new = read_fit(tmp_path / "new.yaml")
+    g = np.arange(1, 240)
+    assert new.evaluate(g) == pytest.approx(6.0 * 1.05 * g / 255, abs=0.03)
+    assert new.metadata["refitted"]["dose_scale"] == pytest.approx(1.05, abs=0.005)

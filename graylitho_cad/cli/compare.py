@@ -62,6 +62,9 @@ def register(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--shift", type=_length, metavar="D", help="keep the shift fixed, µm")
     p.add_argument("--fit-psf", choices=("gaussian",),
                    help="also fit the PSF width that makes the prediction match the scan")
+    p.add_argument("--fit-dose", action="store_true",
+                   help="also fit the dose scale k (a drift of the machine's dose) whose "
+                        "prediction f(k K * e) matches the scan over all its points")
     p.add_argument("--manifest", metavar="CELLS.csv",
                    help="a filled chip or sweep manifest: report each cell, designed against "
                         "measured (no SCAN)")
@@ -119,8 +122,8 @@ def compare_command(args: argparse.Namespace) -> int:
     from ..measure.scan import read_scan
 
     line = parse_line(args.line) if args.line else None
-    if line is None and (args.fit_psf or args.plot):
-        raise UsageError("--fit-psf and --plot work along a --line")
+    if line is None and (args.fit_psf or args.plot or args.fit_dose):
+        raise UsageError("--fit-psf, --fit-dose and --plot work along a --line")
     segments = parse_segments(args.segments) if args.segments else None
     reference = parse_reference(args.reference) if args.reference else None
     origin = _origin(args.origin) if args.origin else None
@@ -153,6 +156,18 @@ def compare_command(args: argparse.Namespace) -> int:
 
     for warning in report.get("warnings") or []:
         print(f"warning: {warning}", file=sys.stderr)
+    if args.fit_dose:
+        import dataclasses
+
+        from ..measure.psf_fit import fit_dose_scale
+
+        if scan.kind == "map":
+            placed = dataclasses.replace(scan, origin=tuple(report["origin"]["value"]))
+            x, z = map_profile(placed, line)
+        else:
+            x, z = scan.x, scan.z
+        report["dose_fit"] = fit_dose_scale(x, z, line, expected, tip_radius=args.tip_radius,
+                                            shift=report["shift"], reference=reference)
     lv = report.get("levelling") or {}
     if lv.get("design_depth"):
         print(f"warning: the scan is levelled on stretches of design depth "
@@ -188,6 +203,11 @@ def compare_command(args: argparse.Namespace) -> int:
               f"tilt {report['tilt']:.3g}" + ("" if lv["tilt_fitted"] else " (not fitted)")
               + f" levelled on the {lv['on']} ({lv['n_points']} points), RMS {rms} over "
               f"{report['n_points']} points{mean}, {len(report['segments'])} segments")
+        if args.fit_dose:
+            f = report["dose_fit"]
+            print(f"compare: dose fit: k = {f['scale']:.4g} (RMS {f['rms']:.4g} µm; at k = 1 "
+                  f"{f['rms_at_1']:.4g} µm)" + (" at the limit of the search"
+                                                 if f["at_search_limit"] else ""))
         if args.fit_psf:
             f = report["psf_fit"]
             print(f"compare: PSF fit: {f['psf']} (RMS {f['rms']:.4g} µm; without blur "
@@ -260,7 +280,11 @@ def recalibrate_command(args: argparse.Namespace) -> int:
               f"knows nothing below {lo} (it is anchored at gray 0, depth 0, so the old threshold "
               f"is lost) nor above {hi} (its reach); give --base OLD to keep the earlier "
               f"calibration's points there", file=sys.stderr)
-    if "base" in fit.metadata:
+    if "dose_scale" in fit.metadata.get("refitted", {}):
+        print(f"recalibrate: refitted {fit.metadata['base']['file']} by the dose scale k = "
+              f"{fit.metadata['refitted']['dose_scale']:.5g} of the reports' --fit-dose: "
+              f"f_new(g) = f_old(k g)")
+    elif "base" in fit.metadata:
         kept = fit.metadata["base"]["kept_gray"]
         print(f"recalibrate: kept {len(kept)} levels of {fit.metadata['base']['file']} outside "
               f"the measured range {min(points['gray'])}..{max(points['gray'])}")

@@ -110,3 +110,54 @@ def fit_gaussian_psf(x: np.ndarray, z: np.ndarray, line: Line, expected, *,
             "at_search_limit": bool(at_edge),
             "search": [float(round(lo, 6)), float(round(hi, 6))],
             "trials": [[float(round(s, 6)), float(round(t, 6))] for s, t in zip(sigmas, trials)]}
+
+
+def fit_dose_scale(x: np.ndarray, z: np.ndarray, line: Line, expected, *,
+                   tip_radius: float = 0.0, shift: float, reference=None,
+                   scale_range=(0.5, 2.0)) -> dict:
+    """The dose scale k whose prediction f(k · K ⊛ e) best matches the scan along ``line``.
+
+    A drift of the machine's dose (lamp ageing, another exposure time) scales every exposure
+    alike, ramps and lenses as much as flat levels, so k is fitted over every scan point at
+    once: for each k the scan is compared, levelled on the unexposed top as ``compare`` does,
+    with the shift held, and the k of least RMS residual is found (a grid, then a bounded 1-D
+    search).
+
+    Returns
+    -------
+    dict
+        ``scale`` (k), ``rms`` at k, ``rms_at_1`` (no drift), ``search``, ``trials``.
+    """
+    from scipy.optimize import minimize_scalar
+
+    from .compare import compare_profile
+
+    if expected.gray is None or expected.model is None:
+        raise MeasurementError("--fit-dose needs the mask's gray levels and its calibration: "
+                               "compare against a recipe (or a depth map with --mask and "
+                               "--calibration)")
+    model = expected.model
+    received = model.blur(model.exposure(expected.gray))
+    along = getattr(expected, "design_along", None)
+
+    def rms(k: float) -> float:
+        predicted = model.develop(k * received)
+        result = compare_profile(x, z, line, design=expected.depth, pixel=expected.pixel,
+                                 predicted=predicted, tip_radius=tip_radius, shift=shift,
+                                 reference=reference, design_along=along)
+        return float(result["fit_rms"] if result["rms"] is None else result["rms"])
+
+    lo, hi = scale_range
+    scales = np.linspace(lo, hi, 31)
+    trials = [rms(k) for k in scales]
+    best = int(np.argmin(trials))
+    a, b = scales[max(best - 1, 0)], scales[min(best + 1, len(scales) - 1)]
+    found = minimize_scalar(rms, bounds=(a, b), method="bounded", options={"xatol": 1e-4})
+    k = float(found.x) if found.fun <= trials[best] else float(scales[best])
+    return {"scale": float(round(k, 5)), "rms": float(round(rms(k), 6)),
+            "rms_at_1": float(round(rms(1.0), 6)),
+            "meaning": "the resist received k times the exposure the calibration expects: "
+                       "f(k K * e)",
+            "at_search_limit": bool(best in (0, len(scales) - 1)),
+            "search": [float(lo), float(hi)],
+            "trials": [[float(round(s, 4)), float(round(t, 6))] for s, t in zip(scales, trials)]}

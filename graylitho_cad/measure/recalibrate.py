@@ -172,6 +172,8 @@ def recalibrate(paths: list[str], *, psf: str | None = None, margin: float | Non
     from .report import read_report
 
     reports = [(str(p), read_report(p)) for p in paths]
+    if base is not None and all("dose_fit" in r for _, r in reports):
+        return _rescaled(base, reports, name=name, paths=paths)
     psf_dict = parse_psf(psf, where="--psf").describe() if psf else None
     points = recalibration_points(reports, psf=psf_dict, margin=margin, min_points=min_points)
     g_max = g_max or int(reports[0][1].get("g_max") or 255)
@@ -194,3 +196,45 @@ def recalibrate(paths: list[str], *, psf: str | None = None, margin: float | Non
                                       g_max=g_max, source=", ".join(Path(p).name for p in paths),
                                       metadata=metadata)
     return fit_curve(curve, model=model, name=name), points
+
+
+def _rescaled(base: str, reports: list, *, name: str, paths) -> tuple:
+    """The base calibration refitted by the reports' dose scale: f_new(g) = f_old(k g), k the
+    mean of their ``dose_fit.scale`` (see ``compare --fit-dose``), at every level whose k g the
+    old curve measured; monotone PCHIP through them."""
+    import hashlib
+
+    from ..exposure.calibration import resolve_calibration
+    from ..exposure.contrast import ContrastCurve, fit_curve, read_curve, read_fit
+
+    scales = [float(r["dose_fit"]["scale"]) for _, r in reports]
+    k = float(np.mean(scales))
+    path = resolve_calibration(base)
+    old = fit_curve(read_curve(path), model="auto") if path.suffix == ".csv" else read_fit(path)
+    top = old.measured_gray[1]
+    gray = np.arange(1, int(np.floor(top / k + 1e-9)) + 1)
+    if gray.size < 4:
+        raise MeasurementError(f"a dose scale of {k:.4g} leaves fewer than 4 levels of "
+                               f"{path.name} within its measured range")
+    depth = old.evaluate(k * gray)
+    metadata = {"name": name,
+                "recalibrated_from": [{"report": Path(w).name,
+                                       "scan": (r.get("scan") or {}).get("file"),
+                                       "dose_scale": float(r["dose_fit"]["scale"])}
+                                      for w, r in reports],
+                "method": f"the dose scale k = {k:.5g} fitted over every scan point "
+                          f"(compare --fit-dose), applied to {path.name}: f_new(g) = "
+                          f"f_old(k g)",
+                "refitted": {"dose_scale": round(k, 6), "base": path.name,
+                             "gray": [1, int(gray[-1])],
+                             "outside": f"above gray {int(gray[-1])} k g leaves what "
+                                        f"{path.name} measured"},
+                "base": {"file": path.name,
+                         "sha256": hashlib.sha256(path.read_bytes()).hexdigest(),
+                         "kept_gray": []}}
+    curve = ContrastCurve.from_points(gray, depth, g_max=old.g_max,
+                                      source=", ".join(Path(p).name for p in paths),
+                                      metadata=metadata)
+    points = {"gray": gray.tolist(), "depth": depth.tolist(), "std": [float("nan")] * gray.size,
+              "count": [0] * gray.size, "margin": 0.0, "sources": metadata["recalibrated_from"]}
+    return fit_curve(curve, model="pchip", name=name, cv=False), points
