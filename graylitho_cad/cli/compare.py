@@ -24,9 +24,11 @@ def register(subparsers) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
         "compare", help="compare a measured profile or height map with the design",
         description="Align a profilometer scan (Dektak-style CSV/text, plain columns) or a height "
-                    "map (float TIFF, x y z text) with the design depth along a line (fitting "
-                    "shift, offset and tilt), and report residuals overall and per segment as "
-                    "JSON. With --manifest, report a filled chip or sweep manifest instead.")
+                    "map (float TIFF, x y z text, Gwyddion .gsf) with the design depth along a "
+                    "line (fitting the shift, and levelling offset and tilt on the unexposed "
+                    "top or --reference only, so that a depth error is reported), and report "
+                    "residuals overall and per segment as JSON. With --manifest, report a "
+                    "filled chip or sweep manifest instead.")
     p.add_argument("scan", nargs="?", metavar="SCAN", help="scan or height map file")
     p.add_argument("--design", metavar="RECIPE.yaml|DEPTH.tif",
                    help="the recipe, or a float32 depth TIFF (design or predicted depth, µm)")
