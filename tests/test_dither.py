@@ -97,3 +97,29 @@ def test_reach_and_sign_are_checked(fitted):
     with pytest.warns(UserWarning, match=r"^16 depths beyond"):
         gray = floyd_steinberg(np.full((4, 4), fitted.max_reach + 1), clipped)
     assert np.all(gray == fitted.reach_gray)
+
+
+def test_an_unmeasured_gray_response_is_a_warning_for_diffusion(tmp_path):
+    """Error diffusion adds the exposures of different levels: through a response nobody
+    measured (linear assumed) that is said; a profile with a measured table is not warned."""
+    from graylitho_cad.design.recipe import load_recipe
+    from graylitho_cad.pipeline.render_recipe import render
+
+    body = ("canvas: {size: [40, 20], pixel: 0.5}\nmax_depth: 5\npolarity: mold\n"
+            "calibration: linear\ndither: floyd-steinberg\nMACHINEshapes:\n"
+            "  - {type: ramp, at: [20, 10], size: [30, 16], height: 5}\n")
+    (tmp_path / "m.yaml").write_text(
+        "name: m\nframe: {value: [1920, 1080], source: s}\n"
+        "objectives: {a: {value: 0.5, source: s}}\ngray_range: {value: [0, 255], source: s}\n"
+        "response: {value: [[0, 0], [128, 0.4], [255, 1]], source: measured with cells}\n")
+    plain, measured = tmp_path / "plain.yaml", tmp_path / "measured.yaml"
+    plain.write_text(body.replace("MACHINE", ""))
+    measured.write_text(body.replace("MACHINE", "machine: m.yaml\n"))
+    with pytest.warns(UserWarning, match=r"gray response is not measured .* error diffusion"):
+        render(load_recipe(plain))
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        done = render(load_recipe(measured))
+    assert not any("gray response" in w for w in done.warnings)

@@ -271,6 +271,13 @@ def render_prepared(prepared: Prepared, *, workers: int = 1, scheduler=None,
     if correct and recipe.dither != "none":
         raise UsageError("correction chooses every level itself; drop dither or correction")
     timings, warnings = dict(prepared.timings), list(prepared.warnings)
+    if (correct or recipe.dither != "none") and model is not None \
+            and model.response.table is None:
+        what = "correction" if correct else "error diffusion"
+        warnings.append(f"the machine's gray response is not measured (exposure taken as "
+                        f"linear in gray, e = g / {calibration.g_max}), yet {what} adds the "
+                        f"exposures of different levels through it; give a machine profile "
+                        f"whose response: table was measured")
     start = time.perf_counter()
     rows, cols = recipe.canvas.shape
     # Bands of rows keep the working set in cache and give the same numbers as the whole.
