@@ -709,3 +709,82 @@ def test_a_poor_alignment_is_a_warning(tmp_path, capsys):
     assert "warning: " in err and "--origin X,Y" in err, err
     if code == 0:
         assert json.loads((tmp_path / "r.json").read_text())["alignment"]["poor"]
+
+
+def write_gsf(path, z_m, pixel_m, *, extra=""):
+    """A Gwyddion Simple Field as the format's description gives it, written here byte by byte:
+    the magic line, Key = Value lines, NUL padding to a multiple of 4, little-endian float32."""
+    rows, cols = z_m.shape
+    head = (f"Gwyddion Simple Field 1.0\nXRes = {cols}\nYRes = {rows}\n"
+            f"XReal = {cols * pixel_m!r}\nYReal = {rows * pixel_m!r}\nXYUnits = m\nZUnits = m\n"
+            f"Title = test{extra}\n").encode()
+    head += b"\0" * (4 - len(head) % 4)
+    path.write_bytes(head + np.asarray(z_m, dtype="<f4").tobytes())
+
+
+def test_gwyddion_simple_field_height_map(tmp_path, capsys):
+    """The cropped BLOCKS map as a .gsf (metres): read, placed by alignment and compared."""
+    recipe = tmp_path / "blocks.yaml"
+    recipe.write_text(BLOCKS)
+    rows, cols = 68, 110
+    y, x = np.mgrid[0:rows, 0:cols]
+    xs, ys = 40 + (x + 0.5) * PIXEL, 3 + (rows - y - 0.5) * PIXEL
+    surface = -blocks_truth(xs, ys) + 0.1
+    write_gsf(tmp_path / "crop.gsf", surface * 1e-6, PIXEL * 1e-6)
+    scan = read_scan(tmp_path / "crop.gsf")
+    assert scan.kind == "map" and scan.pixel == pytest.approx(PIXEL)
+    assert scan.z == pytest.approx(surface, abs=1e-6)
+    out = tmp_path / "r.json"
+    code, _, err = run(["compare", tmp_path / "crop.gsf", "--design", recipe, "-o", out],
+                       capsys)
+    assert code == 0 and "warning" not in err, err
+    report = json.loads(out.read_text())
+    placed = np.subtract(report["origin"]["value"], report["shift"])
+    assert placed.tolist() == [pytest.approx(40, abs=0.05), pytest.approx(3, abs=0.05)]
+    (tmp_path / "bad.gsf").write_bytes(b"Gwyddion Simple Field 1.0\nXRes = 4\n\0\0")
+    code, _, err = run(["compare", tmp_path / "bad.gsf", "--design", recipe, "-o",
+                        tmp_path / "b.json"], capsys)
+    assert code == 2 and "bad.gsf: the header lacks YRes" in err
+
+
+def test_a_dose_drift_is_fitted_over_every_scan_point(tmp_path, capsys):
+    """The mask exposed 5 % over the dose the calibration expects, through the test's own blur
+    and linear resist: --fit-dose finds k = 1.05 from the whole scan, walls included."""
+    import tifffile
+    from scipy.ndimage import gaussian_filter
+
+    recipe = tmp_path / "stairs.yaml"
+    recipe.write_text(PSF_STAIRS.replace("height: 6", "height: 5"))
+    mask = tmp_path / "mask.tif"
+    code, _, err = run(["render", recipe, "-o", mask, "-q"], capsys)
+    assert code == 0, err
+    gray = tifffile.imread(mask).astype(np.float64)
+    exposure = gaussian_filter(np.kron(gray / 255.0, np.ones((5, 5))), 15.0, mode="constant")
+    depth = 6.0 * np.minimum(1.05 * exposure, 1.0)
+    row = depth[depth.shape[0] // 2]
+    x = (np.arange(row.size) + 0.5) * 0.1
+    keep = (x >= 5) & (x <= 115)
+    u, z = x[keep] - 5, -row[keep] + np.random.default_rng(3).normal(0, 0.005, keep.sum())
+    (tmp_path / "s.txt").write_text("x (um) z (um)\n"
+                                    + "".join(f"{a:.4f} {b:.5f}\n" for a, b in zip(u, z)))
+    out = tmp_path / "d.json"
+    code, stdout, err = run(["compare", tmp_path / "s.txt", "--design", recipe, "--line",
+                             "5,8,115,8", "--shift", 0, "--fit-dose", "-o", out], capsys)
+    assert code == 0, err
+    fit = json.loads(out.read_text())["dose_fit"]
+    assert fit["scale"] == pytest.approx(1.05, abs=0.005)
+    assert fit["rms"] < 0.02 < fit["rms_at_1"]
+    assert "dose fit: k = 1.05" in stdout or "dose fit: k = 1.04" in stdout
+    # Recalibrated by that scale: the old (linear) curve's levels now develop 5 % more.
+    from graylitho_cad.exposure.contrast import read_fit
+
+    (tmp_path / "lin.csv").write_text("gray,depth_um\n" + "".join(
+        f"{g},{6.0 * g / 255:.6f}\n" for g in range(0, 256, 5)))
+    code, stdout, err = run(["recalibrate", out, "-o", tmp_path / "new.yaml", "--base",
+                             tmp_path / "lin.csv"], capsys)
+    assert code == 0, err
+    assert "by the dose scale k = 1.05" in stdout and "warning" not in err
+    new = read_fit(tmp_path / "new.yaml")
+    g = np.arange(1, 240)
+    assert new.evaluate(g) == pytest.approx(6.0 * 1.05 * g / 255, abs=0.03)
+    assert new.metadata["refitted"]["dose_scale"] == pytest.approx(1.05, abs=0.005)
