@@ -353,7 +353,9 @@
     };
     for (let i = 0; i < nr; i++) for (let j = 0; j < nc; j++) {
       const k = i * nc + j;
-      pos[3 * k] = (cc[j] + 0.5) * s; pos[3 * k + 1] = D.height - (rr[i] + 0.5) * s;
+      // The centre of the design pixel each sample was taken at.
+      pos[3 * k] = (cc[j] * m.stride + 0.5) * D.pixel;
+      pos[3 * k + 1] = D.height - (rr[i] * m.stride + 0.5) * D.pixel;
       pos[3 * k + 2] = Math.max(0, z(i, j));
       const jl = Math.max(0, j - 1), jr = Math.min(nc - 1, j + 1);
       const iu = Math.max(0, i - 1), id = Math.min(nr - 1, i + 1);
