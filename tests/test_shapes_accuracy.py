@@ -123,6 +123,35 @@ def sinusoid_h(sx, sy, period, amplitude, offset, at, rotate=0.0) -> HeightFn:
     return h
 
 
+def conic_sag(r, c, k=0.0, coefficients=()):
+    """Even asphere sag from the vertex: c r² / (1 + sqrt(1 − (1 + k) c² r²)) + Σ a_i r^(2i)."""
+    out = c * r ** 2 / (1 + np.sqrt(np.clip(1 - (1 + k) * c * c * r ** 2, 0.0, None)))
+    for i, a in enumerate(coefficients, start=2):
+        out = out + a * r ** (2 * i)
+    return out
+
+
+def asphere_h(diameter, c, at, k=0.0, coefficients=()) -> HeightFn:
+    a = diameter / 2
+    rim = conic_sag(a, c, k, coefficients)
+
+    def h(x, y):
+        r = np.hypot(x - at[0], y - at[1])
+        return np.where(r <= a, rim - conic_sag(np.minimum(r, a), c, k, coefficients), 0.0)
+    return h
+
+
+def cylindrical_h(width, length, c, at, rotate=0.0, k=0.0, coefficients=()) -> HeightFn:
+    rim = conic_sag(width / 2, c, k, coefficients)
+
+    def h(x, y):
+        dx, dy = local(x, y, at, rotate)
+        u = np.minimum(np.abs(dx), width / 2)
+        return np.where(inside_rect(dx, dy, width, length),
+                        rim - conic_sag(u, c, k, coefficients), 0.0)
+    return h
+
+
 def grid_centres(at, pitch, count, packing, rotate=0.0):
     """Absolute centres of an array: row j from -y, hex shifts odd rows by +px/2, bbox centred."""
     (px, py), (nx, ny) = pitch, count
@@ -262,6 +291,48 @@ def _cases() -> list[Case]:
              {"type": "lens_array", "at": at, "rotate": 20, "packing": "hex",
               "lens": {"diameter": 12, "sag": 4}, "pitch": [13, 12], "count": [3, 3]},
              maximum(*(lens_h(12, 4, c) for c in centres)), polarity="mold"))
+    at = (40.6, 29.8)
+    add(Case("asphere-parabolic", "asphere",
+             {"type": "asphere", "at": at, "diameter": 36, "radius_of_curvature": 20,
+              "conic": -1},
+             asphere_h(36, 1 / 20, at, k=-1)))
+    at = (39.7, 30.3)
+    add(Case("asphere-hyperbolic-coefficients-rotated", "asphere",
+             {"type": "asphere", "at": at, "rotate": 33, "diameter": 30, "curvature": 0.06,
+              "conic": -2.5, "coefficients": [-2e-5, 1e-8]},
+             asphere_h(30, 0.06, at, k=-2.5, coefficients=(-2e-5, 1e-8)), polarity="mold"))
+    at = (40.2, 30.1)
+    add(Case("asphere-oblate", "asphere",
+             {"type": "asphere", "at": at, "diameter": 24, "radius_of_curvature": 16,
+              "conic": 0.5},
+             asphere_h(24, 1 / 16, at, k=0.5)))
+    at = (39.8, 29.6)
+    radius = (12 ** 2 + 5 ** 2) / (2 * 5)
+    add(Case("cylindrical_lens-circular-rotated", "cylindrical_lens",
+             {"type": "cylindrical_lens", "at": at, "rotate": 30, "size": [24, 40], "sag": 5},
+             cylindrical_h(24, 40, 1 / radius, at, rotate=30)))
+    at = (40.4, 30.2)
+    add(Case("cylindrical_lens-aspheric", "cylindrical_lens",
+             {"type": "cylindrical_lens", "at": at, "size": [30, 36],
+              "radius_of_curvature": 18, "conic": -1, "coefficients": [1e-5]},
+             cylindrical_h(30, 36, 1 / 18, at, k=-1, coefficients=(1e-5,)), polarity="mold"))
+    at = (40.3, 30.4)
+    centres = grid_centres(at, (14, 12), (4, 3), "hex", rotate=15)
+    # Lenses wider than the pitch: each is clipped to its (hexagonal) cell, 100 % fill.
+    add(Case("lens_array-asphere-hex-full-fill-rotated", "lens_array",
+             {"type": "lens_array", "at": at, "rotate": 15, "packing": "hex",
+              "lens": {"type": "asphere", "diameter": 16, "radius_of_curvature": 10,
+                       "conic": -1},
+              "pitch": [14, 12], "count": [4, 3]},
+             maximum(*(asphere_h(16, 1 / 10, c, k=-1) for c in centres))))
+    at = (40.1, 29.7)
+    centres = grid_centres(at, (12, 1), (5, 1), "square", rotate=-10)
+    add(Case("lens_array-cylindrical", "lens_array",
+             {"type": "lens_array", "at": at, "rotate": -10,
+              "lens": {"type": "cylindrical_lens", "size": [12, 40], "sag": 2.5},
+              "pitch": [12, 1], "count": [5, 1]},
+             maximum(*(cylindrical_h(12, 40, 2 * 2.5 / (36 + 2.5 ** 2), c, rotate=-10)
+                       for c in centres)), polarity="mold"))
     at = (40.3, 29.6)
     centres = grid_centres(at, (16, 15), (3, 3), "square", rotate=10)
     add(Case("array-pyramid", "array",

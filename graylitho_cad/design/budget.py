@@ -47,6 +47,9 @@ MIN_TOLERANCE, MAX_TOLERANCE = 1e-4, 100.0
 MIN_LENGTH = 1e-3
 #: Largest length or coordinate, µm (100 m).
 MAX_LENGTH = 1e8
+#: Shape parameters that are not lengths (curvatures, factors, angles, counts, seeds).
+DIMENSIONLESS = frozenset({"curvature", "conic", "coefficients", "refractive_index", "order",
+                           "charge", "seed", "angle", "deflection", "steps"})
 #: Most cells of a sweep.
 MAX_CELLS = 10_000
 #: Largest ``--tile`` side, pixels.
@@ -160,12 +163,18 @@ def _own_top(shape) -> float | None:
     if kind == "sinusoid":
         return (p.amplitude if p.offset is None else p.offset) + p.amplitude
     if kind == "lens_array":
-        return p.lens.sag
+        return shape_top(p.lens) if hasattr(p.lens, "at") else p.lens.sag
     if kind == "array":
         return shape_top(p.of)
     if kind == "union":
         tops = [shape_top(s) for s in p.shapes]
         return None if None in tops else max(tops)
+    if kind != "part":
+        from ..library import lookup
+
+        spec = lookup(kind)
+        if spec.top is not None:
+            return spec.top(p)
     return None
 
 
@@ -176,14 +185,15 @@ def _walk(shape, tolerance: float) -> int:
     if shape.type == "part":
         return 1
     for key, value in shape.params:
-        if hasattr(value, "params") and hasattr(value, "at"):
+        if key in DIMENSIONLESS or (hasattr(value, "params") and hasattr(value, "at")):
             continue
         for number in _numbers(value):
             _check_length(number, shape, key, positive=True)
     _check_triangles(shape, tolerance)
     p = shape.params
     if shape.type in ("array", "lens_array"):
-        inner = _walk(p.of, tolerance) if shape.type == "array" else 1
+        member = p.of if shape.type == "array" else p.lens
+        inner = _walk(member, tolerance) if hasattr(member, "at") else 1
         return p.count[0] * p.count[1] * inner
     children = {"union": "shapes", "intersection": "shapes"}.get(shape.type)
     if children:

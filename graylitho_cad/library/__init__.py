@@ -1,10 +1,10 @@
 """The shape library: every registered shape, importable without build123d.
 
 >>> sorted(REGISTRY)[:4]
-['array', 'cone', 'cube', 'cylinder']
+['array', 'asphere', 'cone', 'cube']
 """
 
-from . import arrays, booleans, imports, solids, surfaces  # noqa: F401  (registers the shapes)
+from . import arrays, booleans, imports, optics, solids, surfaces  # noqa: F401  (registers the shapes)
 from .build import build_part
 from .node import Shape
 from .registry import REGISTRY, Length, Length0, ShapeType, lookup, shape

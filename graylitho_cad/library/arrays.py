@@ -52,17 +52,31 @@ def grid_positions(*, pitch: tuple[float, float], count: tuple[int, int],
     return points - (points.min(axis=0) + points.max(axis=0)) / 2
 
 
+#: The shapes a lens array takes as its lens.
+LENS_TYPES = ("lens", "asphere", "cylindrical_lens", "fresnel", "axicon")
+
+
 def _check_lens_array(p: Params) -> str | None:
+    if isinstance(p.lens, Shape):
+        if p.lens.type not in LENS_TYPES:
+            return (f"lens: a lens array takes a lens ({', '.join(LENS_TYPES)}), not a "
+                    f"{p.lens.type}; use array for other shapes")
+        return None
     problem = _check_lens(p.lens)
     return f"lens.{problem}" if problem else None
 
 
 @shape(kind="array", check=_check_lens_array)
-def lens_array(*, lens: LensSpec, pitch: Pitch, count: Count, packing: Packing = "square") -> Part:
+def lens_array(*, lens: LensSpec | Shape, pitch: Pitch, count: Count,
+               packing: Packing = "square") -> Part:
     """Microlens array: lenses on a grid whose bounding box of centres is centred on `at`.
 
-    lens : {diameter, sag}
-        The lens, µm (0 < sag <= diameter/2).
+    lens : {diameter, sag} or shape
+        A spherical lens, µm (0 < sag <= diameter/2), or any lens shape with its type (lens,
+        asphere, cylindrical_lens, fresnel, axicon); its own `at` offsets it from each grid
+        point. Lenses wider than the pitch are clipped to their cell: the relief is the highest
+        lens at each point, which for equal lenses is the one whose centre is nearest (100 %
+        fill factor, square or hexagonal cells).
     pitch : [px, py] or float, > 0
         Centre-to-centre spacing, µm.
     count : [nx, ny] or int, >= 1
@@ -70,9 +84,12 @@ def lens_array(*, lens: LensSpec, pitch: Pitch, count: Count, packing: Packing =
     packing : square or hex
         hex shifts odd rows (counted from −y) by +px/2.
     """
+    from .build import build_part
     from .solids import lens as make_lens
 
-    return _placed_copies(make_lens(diameter=lens.diameter, sag=lens.sag),
+    member = build_part(lens) if isinstance(lens, Shape) else \
+        make_lens(diameter=lens.diameter, sag=lens.sag)
+    return _placed_copies(member,
                           grid_positions(pitch=pitch, count=count, packing=packing))
 
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 import difflib
 import math
 import os
+import types
 import typing
 from dataclasses import dataclass, field
 from typing import Any
@@ -92,7 +93,8 @@ class Shape:
                 raise ShapeError(f"{_at_line(label, data, key)}: unknown key {key!r}{hint} "
                                  f"(known: {', '.join(known)})")
             nested = _nested_kind(spec.params.model_fields[key].annotation)
-            if nested == "one":
+            if nested == "one" or (nested == "either" and isinstance(value, dict)
+                                   and "type" in value):
                 value = cls.from_dict(value, where=f"{where}.{key}" if where else key)
             elif nested == "list":
                 if not isinstance(value, (list, tuple)) or not value:
@@ -203,6 +205,8 @@ def _nested_kind(annotation: Any) -> str | None:
     origin = typing.get_origin(annotation)
     if origin in (tuple, list) and typing.get_args(annotation)[:1] == (Shape,):
         return "list"
+    if origin in (typing.Union, types.UnionType) and Shape in typing.get_args(annotation):
+        return "either"  # a shape when given with a type, else the other member
     return None
 
 

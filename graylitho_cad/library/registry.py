@@ -60,6 +60,7 @@ class ShapeType:
     params: type[Params]
     check: Callable[[Params], str | None] | None = None
     mesher: Callable[..., Any] | None = None
+    top: Callable[[Params], float] | None = None
     summary: str = ""
     units: dict[str, str] = field(default_factory=dict)
 
@@ -90,8 +91,13 @@ REGISTRY: dict[str, ShapeType] = {}
 
 
 def shape(*, kind: Kind = "solid", check: Callable[[Params], str | None] | None = None,
-          mesher: Callable[..., Any] | None = None) -> Callable[[Callable], Callable]:
-    """Register a shape function under its own name; duplicates are refused."""
+          mesher: Callable[..., Any] | None = None,
+          top: Callable[[Params], float] | None = None) -> Callable[[Callable], Callable]:
+    """Register a shape function under its own name; duplicates are refused.
+
+    ``top`` gives the highest z of the solid from its parameters (µm), so that a shape taller
+    than ``max_depth`` is refused before it is meshed.
+    """
 
     def register(func: Callable) -> Callable:
         name = func.__name__
@@ -107,7 +113,7 @@ def shape(*, kind: Kind = "solid", check: Callable[[Params], str | None] | None 
         model = create_model(f"{name}_params", __base__=Params, **fields)
         summary = (inspect.getdoc(func) or "").split("\n\n")[0].replace("\n", " ")
         REGISTRY[name] = ShapeType(name=name, kind=kind, build=func, params=model, check=check,
-                                   mesher=mesher, summary=summary)
+                                   mesher=mesher, top=top, summary=summary)
         return func
 
     return register

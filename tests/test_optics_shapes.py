@@ -1,0 +1,130 @@
+"""Micro-optical shapes: bad parameters are one sentence naming the rule, the build123d solids
+hold the closed-form volume, and lens arrays of the classic form keep their meshes."""
+
+from __future__ import annotations
+
+import math
+import re
+import textwrap
+
+import numpy as np
+import pytest
+
+from graylitho_cad.cli import main
+from graylitho_cad.errors import ShapeError
+from graylitho_cad.library import Shape, lookup
+
+HEAD = """\
+canvas: {size: [100, 50], pixel: 0.5}
+max_depth: 15
+shapes:
+"""
+
+BAD = [
+    pytest.param({"type": "asphere", "diameter": 20},
+                 r"give exactly one of radius_of_curvature or curvature", id="asphere-no-radius"),
+    pytest.param({"type": "asphere", "diameter": 20, "radius_of_curvature": 20,
+                  "curvature": 0.05},
+                 r"give exactly one of radius_of_curvature or curvature \(got "
+                 r"radius_of_curvature, curvature\)", id="asphere-both"),
+    pytest.param({"type": "asphere", "diameter": 20, "radius_of_curvature": 8},
+                 r"the conic sag is undefined beyond r=8 µm, inside diameter/2=10 µm",
+                 id="asphere-beyond-sphere"),
+    pytest.param({"type": "asphere", "diameter": 20, "curvature": -0.05},
+                 r"vertex is not above its rim .* a convex element needs a positive curvature",
+                 id="asphere-concave"),
+    pytest.param({"type": "asphere", "diameter": 20, "radius_of_curvature": 30,
+                  "coefficients": [-1e-4]},
+                 r"the surface dips .* µm below its rim at r=", id="asphere-dips"),
+    pytest.param({"type": "asphere", "diameter": 20, "radius_of_curvature": -3},
+                 r"radius_of_curvature=-3 must be > 0", id="asphere-negative-radius"),
+    pytest.param({"type": "cylindrical_lens", "size": [20, 30], "sag": 12},
+                 r"sag=12 must be <= width/2=10", id="cylindrical-sag-too-big"),
+    pytest.param({"type": "cylindrical_lens", "size": [20, 30], "sag": 3, "conic": -1},
+                 r"sag gives a circular profile", id="cylindrical-sag-with-conic"),
+    pytest.param({"type": "cylindrical_lens", "size": [20, 30]},
+                 r"give exactly one of sag or radius_of_curvature or curvature",
+                 id="cylindrical-no-profile"),
+    pytest.param({"type": "lens_array", "pitch": 10, "count": 2,
+                  "lens": {"type": "cube", "size": 3}},
+                 r"a lens array takes a lens \(lens, asphere, .*\), not a cube; use array",
+                 id="lens-array-of-cube"),
+]
+
+
+@pytest.mark.parametrize("entry, message", BAD)
+def test_bad_parameters_are_one_sentence(entry, message):
+    with pytest.raises(ShapeError, match=message):
+        Shape.from_dict(entry)
+
+
+def test_bad_optics_recipe_on_the_command_line(tmp_path, capsys):
+    recipe = tmp_path / "r.yaml"
+    recipe.write_text(HEAD + textwrap.dedent("""\
+          - {type: asphere, at: [50, 25], diameter: 20, curvature: 0.05, radius_of_curvature: 20}
+        """), encoding="utf-8")
+    status = main(["render", str(recipe), "-o", str(tmp_path / "m.tif"), "--quiet"])
+    err = capsys.readouterr().err
+    assert status == 2 and err.count("\n") == 1 and "Traceback" not in err
+    assert re.search(r"line 4: shapes\[0\] \(asphere\): give exactly one of", err), err
+    assert not (tmp_path / "m.tif").exists()
+
+
+def test_a_shape_taller_than_max_depth_is_refused_before_meshing(tmp_path, capsys):
+    recipe = tmp_path / "r.yaml"
+    # A paraboloid of R = 5 over 40 µm: sag 400 / 10 = 40 µm.
+    recipe.write_text(HEAD + "  - {type: asphere, at: [50, 25], diameter: 40, "
+                      "radius_of_curvature: 5, conic: -1}\n", encoding="utf-8")
+    status = main(["render", str(recipe), "-o", str(tmp_path / "m.tif"), "--quiet"])
+    err = capsys.readouterr().err
+    assert status == 2 and "its top at 40 µm is above max_depth=15 µm" in err, err
+
+
+def _revolved_volume(height, radius, n=200001):
+    r = np.linspace(0.0, radius, n)
+    return float(np.trapezoid(2 * np.pi * r * height(r), r))
+
+
+def test_the_build123d_solids_hold_the_closed_form_volume():
+    c, k, a4 = 1 / 14, -1.0, 2e-5
+    radius = 12.0
+
+    def sag(r):
+        return c * r * r / (1 + np.sqrt(1 - (1 + k) * c * c * r * r)) + a4 * r ** 4
+
+    params = dict(diameter=2 * radius, radius_of_curvature=14, conic=k, coefficients=(a4,))
+    solid = lookup("asphere").build(**params)
+    expected = _revolved_volume(lambda r: sag(radius) - sag(r), radius)
+    assert solid.is_valid
+    assert solid.volume == pytest.approx(expected, rel=1e-4)
+    rim, s = 10.0, 3.0  # circular segment of chord 20 and sag 3, extruded 30
+    R = (rim ** 2 + s ** 2) / (2 * s)
+    segment = R * R * math.acos((R - s) / R) - (R - s) * math.sqrt(2 * R * s - s * s)
+    solid = lookup("cylindrical_lens").build(size=(20, 30), sag=3)
+    assert solid.volume == pytest.approx(segment * 30, rel=1e-4)
+
+
+def test_the_meshes_hold_the_closed_form_volume_within_the_tolerance():
+    c = 1 / 20
+
+    def sag(r):
+        return c * r * r / (1 + np.sqrt(1 - c * c * r * r))
+
+    spec = lookup("asphere")
+    mesh = spec.mesher(**dict(spec.validate({"diameter": 30, "curvature": c})),
+                       tolerance=0.005)
+    expected = _revolved_volume(lambda r: sag(15) - sag(r), 15)
+    # Inscribed within 0.005 µm over a footprint of π 15² µm²: at most 3.5 µm³ less.
+    assert expected - 3.6 <= mesh.volume() <= expected
+
+
+def test_a_classic_lens_array_meshes_the_lens_as_before():
+    from graylitho_cad.geometry.scene import Scene
+
+    classic = Shape.of("lens_array", lens={"diameter": 12, "sag": 3}, pitch=14, count=2)
+    typed = Shape.of("lens_array", lens={"type": "lens", "diameter": 12, "sag": 3}, pitch=14,
+                     count=2)
+    a, b = (Scene.build([s], cache=False).placements for s in (classic, typed))
+    assert len(a) == len(b) == 1
+    assert np.array_equal(a[0].mesh.vertices, b[0].mesh.vertices)
+    assert np.array_equal(a[0].transforms, b[0].transforms)
