@@ -49,7 +49,35 @@ SOLIDS = {
     "stairs": ({"size": [20, 10], "steps": 4, "height": 8}, 5 * 10 * (2 + 4 + 6 + 8)),
     "sinusoid": ({"size": [40, 20], "period": [20, 10], "amplitude": 2, "offset": 3},
                  40 * 20 * 3),
+    # A paraboloid r² / 10 over r <= 10: ∫ 2πr (100 − r²) / 10 dr = π 10⁴ / 20.
+    "asphere": ({"diameter": 20, "radius_of_curvature": 5, "conic": -1}, math.pi * 1e4 / 20),
+    "cylindrical_lens": ({"size": [20, 30], "sag": 4},
+                         30 * (LENS_R ** 2 * math.acos((LENS_R - 4) / LENS_R)
+                               - (LENS_R - 4) * math.sqrt(2 * LENS_R * 4 - 16))),
+    "blazed_grating": ({"size": [40, 30], "period": 8, "depth": 1.2, "direction": "-x"}, 720.0),
+    "axicon": ({"radius": 5, "angle": 30}, math.pi * 25 * 5 * math.tan(math.radians(30)) / 3),
+    # Zones of 4 µm of the paraboloid s = r² / 10 (u = s, r dr = 5 du):
+    # 10π ∫₀^10 (4 − mod(u, 4)) du = 10π (8 + 8 + 6) = 220π.
+    "fresnel": ({"lens": {"type": "asphere", "diameter": 20, "radius_of_curvature": 5,
+                          "conic": -1}, "zone_height": 4}, 220 * math.pi),
+    "spiral_phase_plate": ({"radius": 5, "charge": 2, "height": 1.5}, math.pi * 25 * 1.5 / 2),
+    "diffuser": ({"size": [20, 16], "rms": 0.3, "correlation_length": 3, "seed": 2},
+                 None),  # computed from its cosines below
 }
+
+
+def _diffuser_volume(size, rms, correlation_length, seed, offset=None):
+    """offset · area + rms √(2/M) Σ cos φ · 2 sin(kx sx/2)/kx · 2 sin(ky sy/2)/ky."""
+    from graylitho_cad.library.optics import diffuser_modes
+
+    kx, ky, phase = diffuser_modes(seed=seed, correlation_length=correlation_length)
+    sx, sy = size
+    terms = np.cos(phase) * (2 * np.sin(kx * sx / 2) / kx) * (2 * np.sin(ky * sy / 2) / ky)
+    return (4 * rms if offset is None else offset) * sx * sy + \
+        rms * math.sqrt(2 / len(kx)) * terms.sum()
+
+
+SOLIDS["diffuser"] = (SOLIDS["diffuser"][0], _diffuser_volume((20, 16), 0.3, 3, 2))
 
 
 def test_every_solid_shape_has_a_case():
@@ -66,8 +94,10 @@ def test_tessellation_is_a_closed_manifold_of_the_analytic_volume(name):
     manifold = to_manifold(mesh, label=name)  # raises unless manifold3d accepts it
     assert manifold.volume() == pytest.approx(volume, rel=2e-3)
     assert mesh.volume() == pytest.approx(volume, rel=2e-3)
-    # Inscribed tessellations lose a little volume, never gain it beyond rounding.
-    assert mesh.volume() <= volume * (1 + 1e-9)
+    # Inscribed tessellations lose a little volume, never gain it beyond rounding (a random
+    # surface, concave and convex in turn, is off both ways).
+    if name != "diffuser":
+        assert mesh.volume() <= volume * (1 + 1e-9)
     low, high = mesh.bounds
     assert low[2] == pytest.approx(0, abs=1e-9)  # the base stands on z = 0
     # The footprint is centred, to within the chord tolerance of an inscribed rim polygon.

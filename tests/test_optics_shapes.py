@@ -45,6 +45,41 @@ BAD = [
     pytest.param({"type": "cylindrical_lens", "size": [20, 30]},
                  r"give exactly one of sag or radius_of_curvature or curvature",
                  id="cylindrical-no-profile"),
+    pytest.param({"type": "fresnel", "lens": {"type": "lens", "diameter": 20, "sag": 3},
+                  "zone_height": 1, "wavelength": 0.6, "refractive_index": 1.5},
+                 r"give zone_height or wavelength and refractive_index, not both",
+                 id="fresnel-both"),
+    pytest.param({"type": "fresnel", "lens": {"type": "lens", "diameter": 20, "sag": 3},
+                  "wavelength": 0.6},
+                 r"give zone_height, or wavelength and refractive_index", id="fresnel-no-index"),
+    pytest.param({"type": "fresnel", "lens": {"type": "cube", "size": 3}, "zone_height": 1},
+                 r"lens: a Fresnel lens folds a lens, asphere, axicon, not a cube",
+                 id="fresnel-of-cube"),
+    pytest.param({"type": "fresnel", "lens": {"type": "lens", "diameter": 20, "sag": 3},
+                  "wavelength": 0.6, "refractive_index": 0.9},
+                 r"refractive_index=0.9 must be > 1", id="fresnel-index-below-one"),
+    pytest.param({"type": "blazed_grating", "size": [20, 20], "period": 4},
+                 r"give depth, or wavelength and refractive_index \(order · λ / \(n − 1\)",
+                 id="grating-no-depth"),
+    pytest.param({"type": "blazed_grating", "size": [20, 20], "period": 4, "depth": 1,
+                  "order": 2},
+                 r"order goes with wavelength and refractive_index", id="grating-depth-order"),
+    pytest.param({"type": "blazed_grating", "size": [20, 20], "period": 4, "depth": 1,
+                  "steps": 1}, r"steps=1 must be >= 2", id="grating-one-step"),
+    pytest.param({"type": "blazed_grating", "size": [20, 20], "period": 4, "depth": 1,
+                  "direction": "x"}, r"direction='x' must be one of", id="grating-direction"),
+    pytest.param({"type": "axicon", "radius": 10, "angle": 5, "deflection": 3},
+                 r"give exactly one of angle or deflection", id="axicon-both"),
+    pytest.param({"type": "axicon", "radius": 10, "deflection": 3},
+                 r"deflection needs refractive_index", id="axicon-no-index"),
+    pytest.param({"type": "axicon", "radius": 10, "angle": 90},
+                 r"angle=90 must be < 90", id="axicon-flat"),
+    pytest.param({"type": "spiral_phase_plate", "radius": 10, "charge": 0, "height": 1},
+                 r"charge must not be 0", id="spiral-charge-0"),
+    pytest.param({"type": "diffuser", "size": [20, 20], "rms": 1, "correlation_length": 3,
+                  "offset": 0.5},
+                 r"the surface dips .* µm below z = 0 with offset=0.5 µm; raise offset",
+                 id="diffuser-below-zero"),
     pytest.param({"type": "lens_array", "pitch": 10, "count": 2,
                   "lens": {"type": "cube", "size": 3}},
                  r"a lens array takes a lens \(lens, asphere, .*\), not a cube; use array",
@@ -128,3 +163,49 @@ def test_a_classic_lens_array_meshes_the_lens_as_before():
     assert len(a) == len(b) == 1
     assert np.array_equal(a[0].mesh.vertices, b[0].mesh.vertices)
     assert np.array_equal(a[0].transforms, b[0].transforms)
+
+
+def test_the_diffuser_stream_is_pinned():
+    """PCG64's raw stream is stable across numpy versions and machines; so are these."""
+    from graylitho_cad.library.optics import diffuser_modes
+
+    kx, ky, phase = diffuser_modes(seed=0, correlation_length=1.0, count=3)
+    assert kx.tolist() == [2.0023578504213644, 0.43417368354084146, 0.34914076357907825]
+    assert ky.tolist() == [0.20868795299882278, -1.0340056435394092, -0.21318328536911146]
+    assert phase.tolist() == [3.811604993109835, 4.583562073612696, 3.415696558991173]
+
+
+def test_the_rendered_diffuser_has_its_rms_and_correlation_length():
+    from graylitho_cad import Recipe, render
+
+    rms, ell = 0.5, 3.0
+    shape = {"type": "diffuser", "at": [50, 50], "size": [100, 100], "rms": rms,
+             "correlation_length": ell, "seed": 5, "offset": 3, "modes": 128}
+    recipe = Recipe.create(size=(100, 100), pixel=0.5, max_depth=6, shapes=[shape],
+                           polarity="mold", tolerance=0.05)
+    h = render(recipe).depth.astype(np.float64)[2:-2, 2:-2]
+    h -= h.mean()
+    assert np.sqrt(np.mean(h ** 2)) == pytest.approx(rms, rel=0.15)
+    lag = round(ell / 0.5)  # the autocorrelation at ℓ, along rows and columns, is 1/e
+    c = (np.mean(h[:, lag:] * h[:, :-lag]) + np.mean(h[lag:] * h[:-lag])) / 2 / np.mean(h ** 2)
+    assert c == pytest.approx(math.exp(-1), abs=0.1)
+
+
+def test_the_new_solids_hold_their_closed_form_volumes():
+    grating = lookup("blazed_grating").build(size=(40, 30), period=8, depth=1.2)
+    assert grating.volume == pytest.approx(5 * 8 * 1.2 / 2 * 30, rel=1e-9)
+    staircase = lookup("blazed_grating").build(size=(30, 32), period=8, depth=1.2, steps=4,
+                                               direction="-y")
+    assert staircase.volume == pytest.approx(32 * 30 * 1.2 * (0 + 1 + 2 + 3) / 16, rel=1e-9)
+    plate = lookup("spiral_phase_plate").build(radius=12, charge=2, height=1.5)
+    assert plate.volume == pytest.approx(math.pi * 144 * 1.5 / 2, rel=1e-3)
+    axicon = lookup("axicon").build(radius=10, angle=20)
+    assert axicon.volume == pytest.approx(math.pi * 100 * 10 * math.tan(math.radians(20)) / 3,
+                                          rel=1e-3)
+    zone, a = 1.0, 10.0
+    lens = Shape.of("lens", diameter=2 * a, sag=3)
+    fresnel = lookup("fresnel").build(lens=lens, zone_height=zone)
+    R = (a * a + 9) / 6
+    expected = _revolved_volume(lambda r: zone - np.mod(R - np.sqrt(R * R - r * r), zone), a,
+                                n=2_000_001)
+    assert fresnel.volume == pytest.approx(expected, rel=2e-3)

@@ -152,6 +152,54 @@ def cylindrical_h(width, length, c, at, rotate=0.0, k=0.0, coefficients=()) -> H
     return h
 
 
+def blazed_h(sx, sy, period, depth, at, rotate=0.0, steps=None, direction="+x") -> HeightFn:
+    def h(x, y):
+        dx, dy = local(x, y, at, rotate)
+        u = {"+x": dx + sx / 2, "-x": sx / 2 - dx, "+y": dy + sy / 2, "-y": sy / 2 - dy}[direction]
+        f = np.mod(u / period, 1.0)
+        if steps:
+            f = np.floor(steps * f) / steps
+        return np.where(inside_rect(dx, dy, sx, sy), depth * f, 0.0)
+    return h
+
+
+def sphere_sag(r, diameter, sag):
+    radius = ((diameter / 2) ** 2 + sag ** 2) / (2 * sag)
+    return radius - np.sqrt(np.clip(radius ** 2 - r ** 2, 0.0, None))
+
+
+def fresnel_h(sag_of_r, aperture, zone, at, rotate=0.0) -> HeightFn:
+    """zone − mod(s(r), zone) inside the aperture radius."""
+    def h(x, y):
+        r = np.hypot(x - at[0], y - at[1])
+        return np.where(r <= aperture, zone - np.mod(sag_of_r(np.minimum(r, aperture)), zone),
+                        0.0)
+    return h
+
+
+def spiral_h(radius, charge, height, at, rotate=0.0) -> HeightFn:
+    def h(x, y):
+        dx, dy = local(x, y, at, rotate)
+        theta = np.mod(np.arctan2(dy, dx), 2 * np.pi)
+        return np.where(np.hypot(dx, dy) <= radius,
+                        height * np.mod(charge * theta / (2 * np.pi), 1.0), 0.0)
+    return h
+
+
+def diffuser_h(sx, sy, rms, modes, offset, at, rotate=0.0) -> HeightFn:
+    """offset + rms sqrt(2/M) sum cos(k . (dx, dy) + phase) over the footprint."""
+    kx, ky, phase = modes
+
+    def h(x, y):
+        dx, dy = local(x, y, at, rotate)
+        inside = inside_rect(dx, dy, sx, sy)
+        arg = dx[inside][:, None] * kx + dy[inside][:, None] * ky + phase
+        out = np.zeros(np.shape(dx))
+        out[inside] = offset + rms * np.sqrt(2 / len(kx)) * np.cos(arg).sum(axis=-1)
+        return out
+    return h
+
+
 def grid_centres(at, pitch, count, packing, rotate=0.0):
     """Absolute centres of an array: row j from -y, hex shifts odd rows by +px/2, bbox centred."""
     (px, py), (nx, ny) = pitch, count
@@ -333,6 +381,78 @@ def _cases() -> list[Case]:
               "pitch": [12, 1], "count": [5, 1]},
              maximum(*(cylindrical_h(12, 40, 2 * 2.5 / (36 + 2.5 ** 2), c, rotate=-10)
                        for c in centres)), polarity="mold"))
+    at = (40.2, 29.8)
+    add(Case("blazed_grating-rotated", "blazed_grating",
+             {"type": "blazed_grating", "at": at, "rotate": 20, "size": [44, 34], "period": 7,
+              "depth": 2.5},
+             blazed_h(44, 34, 7, 2.5, at, rotate=20)))
+    at = (39.6, 30.4)
+    depth = 2 * 0.633 / (1.5 - 1)  # order 2 at 633 nm, n = 1.5
+    add(Case("blazed_grating-8-level-minus-y", "blazed_grating",
+             {"type": "blazed_grating", "at": at, "size": [40, 36], "period": 16,
+              "wavelength": "633 nm", "refractive_index": 1.5, "order": 2, "steps": 8,
+              "direction": "-y"},
+             blazed_h(40, 36, 16, depth, at, steps=8, direction="-y"), polarity="mold",
+             min_cover=0.6))  # a wall every 2 µm: 1.5 px either side is left out
+    at = (40.1, 30.3)
+    centres = grid_centres(at, (20, 18), (3, 2), "hex", rotate=-15)
+    # sin(8°) = (n − 1) tan(α): the cone's height is radius tan(α).
+    cone_height = 8 * math.sin(math.radians(8)) / (1.45 - 1)
+    add(Case("axicon-deflection-in-array", "axicon",
+             {"type": "array", "at": at, "rotate": -15, "packing": "hex", "pitch": [20, 18],
+              "count": [3, 2],
+              "of": {"type": "axicon", "radius": 8, "deflection": 8, "refractive_index": 1.45}},
+             maximum(*(cone_h(8, cone_height, c) for c in centres))))
+    at = (40.4, 29.6)
+    add(Case("axicon-angle", "axicon",
+             {"type": "axicon", "at": at, "radius": 20, "angle": 25},
+             cone_h(20, 20 * math.tan(math.radians(25)), at), polarity="mold"))
+    at = (39.9, 30.1)
+    add(Case("fresnel-of-lens-rotated", "fresnel",
+             {"type": "fresnel", "at": at, "rotate": 40, "zone_height": 1.1,
+              "lens": {"type": "lens", "diameter": 40, "sag": 6}},
+             fresnel_h(lambda r: sphere_sag(r, 40, 6), 20, 1.1, at), min_cover=0.6))
+    at = (40.2, 30.3)
+    zone = 0.55 / (1.6 - 1)
+    centres = grid_centres(at, (19, 17), (3, 3), "hex", rotate=10)
+    add(Case("fresnel-of-asphere-in-lens-array", "fresnel",
+             {"type": "lens_array", "at": at, "rotate": 10, "packing": "hex", "pitch": [19, 17],
+              "count": [3, 3],
+              "lens": {"type": "fresnel", "wavelength": "550 nm", "refractive_index": 1.6,
+                       "lens": {"type": "asphere", "diameter": 18, "radius_of_curvature": 12,
+                                "conic": -1}}},
+             maximum(*(fresnel_h(lambda r: r * r / 24, 9, zone, c) for c in centres)),
+             polarity="mold", min_cover=0.55))
+    at = (40.3, 29.8)
+    add(Case("spiral_phase_plate-rotated", "spiral_phase_plate",
+             {"type": "spiral_phase_plate", "at": at, "rotate": 30, "radius": 22,
+              "charge": 3, "height": 2.4},
+             spiral_h(22, 3, 2.4, at, rotate=30)))
+    at = (39.7, 30.2)
+    one_wave = 0.633 / (1.46 - 1)
+    centres = grid_centres(at, (26, 24), (3, 2), "square")
+    add(Case("spiral_phase_plate-negative-in-array", "spiral_phase_plate",
+             {"type": "array", "at": at, "pitch": [26, 24], "count": [3, 2],
+              "of": {"type": "spiral_phase_plate", "radius": 11, "charge": -1,
+                     "wavelength": 0.633, "refractive_index": 1.46}},
+             maximum(*(spiral_h(11, -1, one_wave, c) for c in centres)), polarity="mold"))
+    from graylitho_cad.library.optics import diffuser_modes
+
+    at = (40.1, 29.9)
+    modes = diffuser_modes(seed=7, correlation_length=5, count=24)
+    add(Case("diffuser-rotated", "diffuser",
+             {"type": "diffuser", "at": at, "rotate": 12, "size": [46, 36], "rms": 0.4,
+              "correlation_length": 5, "seed": 7, "modes": 24},
+             diffuser_h(46, 36, 0.4, modes, 1.6, at, rotate=12)))
+    at = (40.2, 30.1)
+    modes = diffuser_modes(seed=11, correlation_length=3, count=16)
+    centres = grid_centres(at, (24, 24), (3, 2), "square", rotate=5)
+    add(Case("diffuser-in-array", "diffuser",
+             {"type": "array", "at": at, "rotate": 5, "pitch": [24, 24], "count": [3, 2],
+              "of": {"type": "diffuser", "size": [22, 22], "rms": 0.25, "offset": 1.5,
+                     "correlation_length": 3, "seed": 11, "modes": 16}},
+             maximum(*(diffuser_h(22, 22, 0.25, modes, 1.5, c, rotate=5) for c in centres)),
+             polarity="mold"))
     at = (40.3, 29.6)
     centres = grid_centres(at, (16, 15), (3, 3), "square", rotate=10)
     add(Case("array-pyramid", "array",

@@ -49,7 +49,7 @@ MIN_LENGTH = 1e-3
 MAX_LENGTH = 1e8
 #: Shape parameters that are not lengths (curvatures, factors, angles, counts, seeds).
 DIMENSIONLESS = frozenset({"curvature", "conic", "coefficients", "refractive_index", "order",
-                           "charge", "seed", "angle", "deflection", "steps"})
+                           "charge", "seed", "modes", "angle", "deflection", "steps"})
 #: Most cells of a sweep.
 MAX_CELLS = 10_000
 #: Largest ``--tile`` side, pixels.

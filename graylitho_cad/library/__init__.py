@@ -1,7 +1,7 @@
 """The shape library: every registered shape, importable without build123d.
 
 >>> sorted(REGISTRY)[:4]
-['array', 'asphere', 'cone', 'cube']
+['array', 'asphere', 'axicon', 'blazed_grating']
 """
 
 from . import arrays, booleans, imports, optics, solids, surfaces  # noqa: F401  (registers the shapes)

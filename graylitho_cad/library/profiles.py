@@ -161,3 +161,33 @@ def extruded_mesh(xs: np.ndarray, heights: np.ndarray, width: float) -> TriMesh:
     ys = np.array([-width / 2, width / 2])
     return heightfield(np.asarray(xs, np.float64), ys,
                        np.repeat(np.asarray(heights, np.float64)[:, None], 2, axis=1))
+
+
+def polar_mesh(radii: np.ndarray, angles: np.ndarray, heights: np.ndarray) -> TriMesh:
+    """Closed mesh of a relief over a disk whose height depends on the angle: ``heights[j]`` on
+    the ray at ``angles[j]`` (increasing over one turn, a repeated angle being a radial wall),
+    constant along each ray, on rings at ``radii`` (from 0, increasing); outer wall down to
+    z = 0, flat bottom. The axis carries one vertex per angle (a vertical edge where the
+    heights meet)."""
+    radii, angles = np.asarray(radii, np.float64), np.asarray(angles, np.float64)
+    heights = np.asarray(heights, np.float64)
+    if radii[0] != 0.0:
+        raise ValueError("a polar mesh starts on the axis")
+    n, rings = len(angles), len(radii)
+    cos, sin = np.cos(angles), np.sin(angles)
+    ring_r = np.concatenate([radii, [radii[-1]]])
+    z = np.concatenate([np.repeat(heights[None, :], rings, axis=0), np.zeros((1, n))])
+    xyz = np.stack([ring_r[:, None] * cos, ring_r[:, None] * sin, z], axis=-1).reshape(-1, 3)
+    vertices = np.concatenate([xyz, [[0.0, 0.0, 0.0]]])
+    bottom = len(vertices) - 1
+    j = np.arange(n)
+    k = (j + 1) % n
+    fan = np.arange(1, n - 1)
+    faces = [np.column_stack([np.zeros(n - 2, np.int64), fan, fan + 1])]  # closes the axis
+    for i in range(rings):  # ring i to ring i + 1 (the last step is the rim down to z = 0)
+        a, b = i * n, (i + 1) * n
+        faces.append(np.column_stack([a + j, b + j, b + k]))
+        faces.append(np.column_stack([a + j, b + k, a + k]))
+    last = rings * n
+    faces.append(np.column_stack([np.full(n, bottom), last + k, last + j]))
+    return TriMesh(vertices, np.concatenate(faces))
