@@ -15,7 +15,8 @@ PACKAGE = Path(__file__).resolve().parent.parent / "graylitho_cad"
 
 #: Foundation first, then the stages in data order; io/ and cli/ stand at the edges.
 FOUNDATION = ("units", "errors", "_version")
-STAGES = ("library", "design", "geometry", "raster", "exposure", "machines", "pipeline", "measure")
+STAGES = ("library", "design", "geometry", "raster", "exposure", "optics", "machines", "pipeline",
+          "measure")
 
 
 def modules() -> dict[str, Path]:

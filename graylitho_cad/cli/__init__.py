@@ -25,10 +25,22 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="store_true", help="print the version and exit")
     commands = parser.add_subparsers(dest="command", metavar="COMMAND")
 
-    from . import calibrate, chip, compare, machines, render, schema, shapes, simulate, sweep, watch
+    from . import (
+        calibrate,
+        chip,
+        compare,
+        machines,
+        optics,
+        render,
+        schema,
+        shapes,
+        simulate,
+        sweep,
+        watch,
+    )
 
-    for command in (render, shapes, sweep, chip, calibrate, simulate, compare, machines, watch,
-                    schema):
+    for command in (render, shapes, sweep, chip, calibrate, simulate, compare, optics, machines,
+                    watch, schema):
         command.register(commands)
     return parser
 

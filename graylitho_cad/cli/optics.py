@@ -1,0 +1,162 @@
+"""The ``graylitho optics`` command: what the relief of a recipe (or a height map) does to light,
+in thin-element scalar theory; with a calibration and a PSF, also what the predicted relief
+does.
+
+``register`` adds the subcommand to an argparse ``subparsers`` object; its handler returns the exit
+status and raises a :class:`~graylitho_cad.errors.GrayLithoError` for bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+
+def register(commands) -> argparse.ArgumentParser:
+    p = commands.add_parser(
+        "optics", help="focus, spot, Strehl ratio and diffraction orders of the relief",
+        description="Propagate a unit plane wave through the relief as a thin element (phase "
+                    "2π (n − n_medium) h / λ) by the angular spectrum, and report the focal "
+                    "length (axial intensity maximum), spot FWHM and Strehl ratio, and for "
+                    "periodic elements the power in orders −2..2. With --calibration or --psf, "
+                    "also of the relief the mask is predicted to develop.")
+    p.add_argument("input", metavar="RECIPE.yaml|HEIGHT.tif",
+                   help="a recipe (its modelled part: the resist, or the cast of a mold), or a "
+                        "float TIFF of heights in µm with resolution tags")
+    p.add_argument("-o", "--output", required=True, metavar="REPORT.json")
+    p.add_argument("--wavelength", required=True, help="vacuum wavelength, e.g. 633nm")
+    p.add_argument("--index", required=True, type=float, help="refractive index of the element")
+    p.add_argument("--medium", type=float, default=1.0, help="index of the medium after it "
+                                                             "(default 1)")
+    p.add_argument("--calibration", help="also the predicted relief, through this calibration "
+                                         "(default: the recipe's, when --psf is given)")
+    p.add_argument("--psf", help="point spread of the prediction, e.g. 'gaussian 1.5 um'")
+    p.add_argument("--z-range", metavar="Z0,Z1", help="distances scanned for the focus, µm "
+                                                      "(default λ to 4 canvas sides)")
+    p.add_argument("--padding", type=int, metavar="PX",
+                   help="zero padding on each side, pixels (default half the larger side)")
+    p.add_argument("--depth-of", choices=("resist", "mold"),
+                   help="the TIFF holds a depth map of this polarity, not heights")
+    p.add_argument("--plot", metavar="PLOT.png", help="focal planes, axial profiles and orders")
+    p.add_argument("--force", action="store_true", help="overwrite existing outputs")
+    p.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
+    p.set_defaults(func=optics_command)
+    return p
+
+
+def optics_command(args: argparse.Namespace) -> int:
+    import json
+    from pathlib import Path
+
+    from ..errors import UsageError
+    from ..io.atomic import check_outputs_writable, write_bytes
+    from ..optics import analyse
+    from ..units import parse_length
+
+    outputs = [args.output, *([args.plot] if args.plot else [])]
+    check_outputs_writable(outputs, force=args.force, names="the report and its plot")
+    wavelength = parse_length(args.wavelength)
+    if wavelength <= 0:
+        raise UsageError(f"--wavelength {args.wavelength} must be > 0")
+    z_range = None
+    if args.z_range:
+        try:
+            z_range = tuple(parse_length(v) for v in args.z_range.split(","))
+        except Exception:
+            z_range = ()
+        if len(z_range) != 2:
+            raise UsageError(f"--z-range {args.z_range!r} must be Z0,Z1 in µm")
+    source = Path(args.input)
+    heights, predicted, pixel = _reliefs(source, args)
+    common = dict(pixel=pixel, wavelength=wavelength, index=args.index, medium=args.medium,
+                  z_range=z_range, padding=args.padding)
+    aperture = heights > 0
+    results = {"design": analyse(heights, **common)}
+    if predicted is not None:
+        results["predicted"] = analyse(predicted, aperture=aperture, **common)
+    report = {"input": str(source), "wavelength_um": wavelength, "refractive_index": args.index,
+              "medium_index": args.medium,
+              "model": results["design"].report.pop("model")}
+    for name, result in results.items():
+        result.report.pop("model", None)
+        report["sampling"] = result.report.pop("sampling")
+        report[name] = result.report
+    write_bytes(args.output, (json.dumps(_plain(report), indent=2) + "\n").encode(),
+                force=args.force)
+    if args.plot:
+        from ..io.optics_plot import render_optics_plot
+        from ..io.profile_plot import write_png
+
+        write_png(render_optics_plot(results, title=f"{source.name}: λ {wavelength:g} um, "
+                                                    f"n {args.index:g}"),
+                  args.plot, force=args.force)
+    if not args.quiet:
+        for name, result in results.items():
+            r = result.report
+            focus = "no focus" if r["focal_length_um"] is None else \
+                f"focus at {r['focal_length_um']:.4g} µm, spot {_g(r['spot_fwhm_um'])} µm, " \
+                f"Strehl {_g(r['strehl'])}"
+            orders = "" if not r["orders"] else ", orders " + " ".join(
+                f"{k}: {_g(v)}" for k, v in r["orders"].items())
+            print(f"optics: {name}: {focus}{orders}")
+        print(f"wrote {args.output}" + (f" and {args.plot}" if args.plot else ""))
+    return 0
+
+
+def _reliefs(source, args):
+    """(design heights, predicted heights or None, pixel µm) of a recipe or a TIFF."""
+    import numpy as np
+
+    from ..errors import UsageError
+
+    if source.suffix.lower() in (".yaml", ".yml"):
+        from ..design.recipe import load_recipe
+        from ..pipeline.render_recipe import render
+
+        recipe = load_recipe(source)
+        predict = args.calibration is not None or args.psf is not None
+        calibration = None
+        if args.calibration:
+            from ..exposure.calibration import load_calibration
+
+            calibration = load_calibration(args.calibration, max_depth=recipe.max_depth,
+                                           g_max=recipe.g_max, levels=recipe.levels,
+                                           clip=recipe.clip)
+        rendering = render(recipe, calibration=calibration, psf=args.psf,
+                           keep=("heights", "depth", "predicted") if predict else ("heights",))
+        heights = rendering.heights.astype(np.float64)
+        predicted = None
+        if predict:
+            depth = rendering.predicted.astype(np.float64)
+            predicted = recipe.max_depth - depth if recipe.polarity == "resist" else depth
+        return heights, predicted, recipe.canvas.pixel
+    if source.suffix.lower() not in (".tif", ".tiff"):
+        raise UsageError(f"{source}: give a recipe (.yaml) or a float TIFF height map")
+    if args.calibration or args.psf:
+        raise UsageError("--calibration and --psf predict the relief of a recipe; a TIFF is "
+                         "used as it is")
+    from ..io.mask_read import read_image
+
+    image, pixel = read_image(source)
+    if pixel is None:
+        raise UsageError(f"{source}: the TIFF has no resolution tags, so its pixel size is "
+                         f"unknown")
+    image = np.asarray(image, np.float64)
+    if args.depth_of == "resist":
+        image = image.max() - image
+    return image, None, pixel
+
+
+def _g(value) -> str:
+    return "n/a" if value is None else f"{value:.4g}"
+
+
+def _plain(value):
+    import numpy as np
+
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    return value

@@ -1,0 +1,138 @@
+"""Thin-element optics against textbook closed forms: a plano-convex lens focuses at
+f = R / (n − 1); a parabolic asphere has no spherical aberration where a sphere of the same sag
+has; a blazed grating puts its power in order 1, an N-level staircase sinc²(1/N) of it; a Fresnel
+lens focuses where its refractive lens does. The reliefs are rendered from recipes by the real
+pipeline, on small canvases."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from graylitho_cad import Recipe, render
+from graylitho_cad.cli import main
+from graylitho_cad.optics import analyse
+
+LAMBDA, N = 0.633, 1.5
+
+
+def heights_of(shape: dict, size: float, pixel: float = 0.5, depth: float = 12.0) -> np.ndarray:
+    recipe = Recipe.create(size=(size, size) if np.isscalar(size) else size, pixel=pixel,
+                           max_depth=depth, polarity="mold", shapes=[shape])
+    return render(recipe).heights
+
+
+def test_a_spherical_microlens_focuses_at_r_over_n_minus_1():
+    radius = (40 ** 2 + 5.46 ** 2) / (2 * 5.46)  # diameter 80, sag 5.46: R = 149.3 µm
+    h = heights_of({"type": "lens", "at": [42, 42], "diameter": 80, "sag": 5.46}, 84)
+    report = analyse(h, pixel=0.5, wavelength=LAMBDA, index=N, z_range=(100, 500)).report
+    f = radius / (N - 1)
+    na = 40 / f
+    depth_of_focus = LAMBDA / na ** 2  # ±λ / (2 NA²) about the focus
+    assert abs(report["focal_length_um"] - f) <= depth_of_focus / 2, (report, f)
+    assert report["focus_xy_um"] == pytest.approx([42, 42], abs=0.5)
+    # The diffraction-limited spot of a uniformly lit aperture: FWHM 0.514 λ / NA.
+    assert report["spot_fwhm_um"] == pytest.approx(0.514 * LAMBDA / na, rel=0.1)
+    assert report["strehl"] == pytest.approx(1.0, abs=0.03)
+    assert report["orders"] is None
+
+
+def test_a_parabolic_asphere_has_no_spherical_aberration_where_a_sphere_has():
+    f = 100.0
+    a = f * 0.3 / math.sqrt(1 - 0.09)  # NA 0.3
+    rp = f * (N - 1)
+    sag = a * a / (2 * rp)
+    size = 2 * math.ceil(a) + 4
+    centre = [size / 2, size / 2]
+    parabolic = heights_of({"type": "asphere", "at": centre, "diameter": 2 * a,
+                            "radius_of_curvature": rp, "conic": -1}, size)
+    sphere = heights_of({"type": "lens", "at": centre, "diameter": 2 * a, "sag": sag}, size)
+    kw = dict(pixel=0.5, wavelength=LAMBDA, index=N, z_range=(40, 200))
+    p, s = analyse(parabolic, **kw).report, analyse(sphere, **kw).report
+    print(f"\nStrehl: parabolic {p['strehl']:.3f}, sphere of the same sag {s['strehl']:.3f}")
+    assert p["strehl"] >= 0.95
+    assert s["strehl"] <= p["strehl"] - 0.05
+    assert abs(p["focal_length_um"] - f) <= LAMBDA / 0.3 ** 2  # the depth of focus
+
+
+@pytest.mark.parametrize("steps, expected", [(None, 1.0), (4, 0.8106), (8, 0.9496)])
+def test_blazed_grating_orders_are_sinc_squared(steps, expected):
+    shape = {"type": "blazed_grating", "at": [32, 8], "size": [64, 16], "period": 8,
+             "wavelength": "633 nm", "refractive_index": N}
+    if steps:
+        shape["steps"] = steps
+    h = heights_of(shape, (64, 16), pixel=0.25, depth=2)
+    report = analyse(h, pixel=0.25, wavelength=LAMBDA, index=N).report
+    orders = report["orders"]
+    assert set(orders) == {"-2", "-1", "0", "1", "2"}
+    assert report["grating_period_um"] == pytest.approx(8)
+    if steps:
+        assert expected == pytest.approx(math.sin(math.pi / steps) ** 2
+                                         / (math.pi / steps) ** 2, abs=1e-4)
+    # Sampled at 32 px a period, the staircase's efficiency is sinc²(1/N) / sinc²(1/32).
+    assert orders["1"] == pytest.approx(expected, abs=0.005)
+    assert sum(orders.values()) <= 1 + 1e-9
+    assert report["focal_length_um"] is None
+
+
+def test_the_grating_vector_follows_the_direction():
+    shape = {"type": "blazed_grating", "at": [8, 32], "size": [16, 64], "period": 8,
+             "depth": LAMBDA / (N - 1), "direction": "+y"}
+    report = analyse(heights_of(shape, (16, 64), pixel=0.25, depth=2), pixel=0.25,
+                     wavelength=LAMBDA, index=N).report
+    assert report["orders"]["1"] == pytest.approx(1.0, abs=1e-6)
+
+
+def test_a_fresnel_lens_focuses_where_its_refractive_lens_does():
+    lens = {"type": "asphere", "diameter": 60, "radius_of_curvature": 50, "conic": -1}
+    kw = dict(pixel=0.5, wavelength=LAMBDA, index=N, z_range=(40, 200))
+    refractive = analyse(heights_of({**lens, "at": [32, 32]}, 64), **kw).report
+    fresnel = analyse(heights_of({"type": "fresnel", "at": [32, 32], "lens": lens,
+                                  "wavelength": "633 nm", "refractive_index": N}, 64),
+                      **kw).report
+    depth_of_focus = LAMBDA / (30 / 100) ** 2
+    assert abs(refractive["focal_length_um"] - 100) <= depth_of_focus
+    assert abs(fresnel["focal_length_um"] - refractive["focal_length_um"]) <= depth_of_focus / 2
+    assert fresnel["strehl"] >= 0.8
+
+
+def test_the_command_writes_the_report_and_refuses_to_overwrite(tmp_path, capsys):
+    recipe = tmp_path / "g.yaml"
+    recipe.write_text("canvas: {size: [32, 8], pixel: 0.25}\nmax_depth: 2\npolarity: mold\n"
+                      "shapes:\n  - {type: blazed_grating, at: [16, 4], size: [32, 8], "
+                      "period: 8, wavelength: 633 nm, refractive_index: 1.5, steps: 4}\n",
+                      encoding="utf-8")
+    out, plot = tmp_path / "r.json", tmp_path / "r.png"
+    args = ["optics", str(recipe), "--wavelength", "633nm", "--index", "1.5", "-o", str(out),
+            "--plot", str(plot), "-q"]
+    assert main(args) == 0
+    report = json.loads(out.read_text())
+    assert report["wavelength_um"] == pytest.approx(0.633)
+    assert "thin element, scalar" in report["model"]
+    assert report["sampling"]["padding_px"] == 64 and report["sampling"]["pixel_um"] == 0.25
+    assert report["design"]["orders"]["1"] == pytest.approx(0.8132, abs=0.005)
+    assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    before = out.read_bytes()
+    assert main(args) == 2
+    assert "exists" in capsys.readouterr().err
+    assert out.read_bytes() == before
+
+
+@pytest.mark.parametrize("extra, message", [
+    (["--wavelength", "633 furlongs", "--index", "1.5"], r"furlongs"),
+    (["--wavelength", "633nm", "--index", "0.9"], r"index 0.9 must exceed the medium's 1"),
+    (["--wavelength", "633nm", "--index", "1.5", "--z-range", "5"], r"--z-range '5' must be"),
+])
+def test_bad_optics_options_are_one_sentence(tmp_path, capsys, extra, message):
+    import re
+
+    recipe = tmp_path / "g.yaml"
+    recipe.write_text("canvas: {size: [16, 8], pixel: 0.25}\nmax_depth: 2\nshapes:\n"
+                      "  - {type: cube, at: [8, 4], size: [4, 4, 1]}\n", encoding="utf-8")
+    status = main(["optics", str(recipe), "-o", str(tmp_path / "r.json"), *extra])
+    err = capsys.readouterr().err
+    assert status == 2 and err.count("\n") == 1 and re.search(message, err), err
+    assert not (tmp_path / "r.json").exists()
