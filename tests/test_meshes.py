@@ -61,6 +61,8 @@ SOLIDS = {
     "fresnel": ({"lens": {"type": "asphere", "diameter": 20, "radius_of_curvature": 5,
                           "conic": -1}, "zone_height": 4}, 220 * math.pi),
     "spiral_phase_plate": ({"radius": 5, "charge": 2, "height": 1.5}, math.pi * 25 * 1.5 / 2),
+    # 1 + x² / 100 over 20 x 10: 200 + ∫x² dx · 10 / 100 = 200 + (2 · 10³ / 3) / 10.
+    "surface": ({"size": [20, 10], "height": "1 + x ** 2 / 100"}, 200 + 2000 / 30),
     "diffuser": ({"size": [20, 16], "rms": 0.3, "correlation_length": 3, "seed": 2},
                  None),  # computed from its cosines below
 }
@@ -95,8 +97,9 @@ def test_tessellation_is_a_closed_manifold_of_the_analytic_volume(name):
     assert manifold.volume() == pytest.approx(volume, rel=2e-3)
     assert mesh.volume() == pytest.approx(volume, rel=2e-3)
     # Inscribed tessellations lose a little volume, never gain it beyond rounding (a random
-    # surface, concave and convex in turn, is off both ways).
-    if name != "diffuser":
+    # surface, concave and convex in turn, is off both ways; one that curves up lies under
+    # its chords).
+    if name not in ("diffuser", "surface"):
         assert mesh.volume() <= volume * (1 + 1e-9)
     low, high = mesh.bounds
     assert low[2] == pytest.approx(0, abs=1e-9)  # the base stands on z = 0

@@ -80,6 +80,27 @@ BAD = [
                   "offset": 0.5},
                  r"the surface dips .* µm below z = 0 with offset=0.5 µm; raise offset",
                  id="diffuser-below-zero"),
+    pytest.param({"type": "surface", "size": [10, 10], "height": "1 + foo * x"},
+                 r"height: unknown name 'foo' at column 5 of '1 \+ foo \* x'",
+                 id="surface-unknown-name"),
+    pytest.param({"type": "surface", "size": [10, 10], "height": "__import__('os')"},
+                 r"height: unexpected \"'\" at column 12", id="surface-no-python"),
+    pytest.param({"type": "surface", "size": [10, 10], "height": "1 + 2 @ x"},
+                 r"unexpected '@' at column 7", id="surface-bad-operator"),
+    pytest.param({"type": "surface", "size": [10, 10], "height": "max(x, 1, 2)"},
+                 r"max takes 2 arguments, not 3", id="surface-arity"),
+    pytest.param({"type": "surface", "size": [10, 10], "height": "(1 + x"},
+                 r"expected '\)' but found the end", id="surface-unclosed"),
+    pytest.param({"type": "surface", "size": [10, 10], "height": "x"},
+                 r"the surface dips to -5 µm at x=-5, y=-5 µm, below z = 0; add a constant",
+                 id="surface-below-zero"),
+    pytest.param({"type": "surface", "size": [10, 10], "height": "sqrt(x)"},
+                 r"not a finite number at x=-5", id="surface-nan"),
+    pytest.param({"type": "surface", "size": [10, 10], "phase": "1"},
+                 r"phase \(in waves\) needs wavelength and refractive_index",
+                 id="surface-phase-without-wavelength"),
+    pytest.param({"type": "surface", "size": [10, 10]},
+                 r"give exactly one of height or phase", id="surface-nothing"),
     pytest.param({"type": "lens_array", "pitch": 10, "count": 2,
                   "lens": {"type": "cube", "size": 3}},
                  r"a lens array takes a lens \(lens, asphere, .*\), not a cube; use array",
@@ -209,3 +230,12 @@ def test_the_new_solids_hold_their_closed_form_volumes():
     expected = _revolved_volume(lambda r: zone - np.mod(R - np.sqrt(R * R - r * r), zone), a,
                                 n=2_000_001)
     assert fresnel.volume == pytest.approx(expected, rel=2e-3)
+
+
+def test_the_evaluator_follows_arithmetic_precedence():
+    from graylitho_cad.library.expression import parse
+
+    f = parse("-2 ** 2 + 3 * 4 / 2 - where(x > 1, 10, 20) + min(1, 2) * pi", variables=("x",))
+    assert float(f(x=np.array(2.0))) == pytest.approx(-4 + 6 - 10 + math.pi)
+    assert float(f(x=np.array(0.0))) == pytest.approx(-4 + 6 - 20 + math.pi)
+    assert float(parse("2 ** 3 ** 2", variables=())()) == 2 ** 9

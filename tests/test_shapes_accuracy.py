@@ -200,6 +200,13 @@ def diffuser_h(sx, sy, rms, modes, offset, at, rotate=0.0) -> HeightFn:
     return h
 
 
+def surface_h(sx, sy, fn, at, rotate=0.0) -> HeightFn:
+    def h(x, y):
+        dx, dy = local(x, y, at, rotate)
+        return np.where(inside_rect(dx, dy, sx, sy), fn(dx, dy), 0.0)
+    return h
+
+
 def grid_centres(at, pitch, count, packing, rotate=0.0):
     """Absolute centres of an array: row j from -y, hex shifts odd rows by +px/2, bbox centred."""
     (px, py), (nx, ny) = pitch, count
@@ -453,6 +460,23 @@ def _cases() -> list[Case]:
                      "correlation_length": 3, "seed": 11, "modes": 16}},
              maximum(*(diffuser_h(22, 22, 0.25, modes, 1.5, c, rotate=5) for c in centres)),
              polarity="mold"))
+    at = (40.4, 30.1)
+    add(Case("surface-expression-rotated", "surface",
+             {"type": "surface", "at": at, "rotate": 25, "size": [44, 32],
+              "height": "2 + 1.5 * sin(2 * pi * x / 15) * cos(2 * pi * y / 11) + r ** 2 / 400"},
+             surface_h(44, 32, lambda u, v: 2 + 1.5 * np.sin(2 * np.pi * u / 15)
+                       * np.cos(2 * np.pi * v / 11) + (u * u + v * v) / 400, at, rotate=25)))
+    at = (39.8, 29.7)
+    centres = grid_centres(at, (22, 22), (3, 2), "square", rotate=-8)
+    per_wave = 0.633 / (1.5 - 1)
+    add(Case("surface-phase-in-array", "surface",
+             {"type": "array", "at": at, "rotate": -8, "pitch": [22, 22], "count": [3, 2],
+              "of": {"type": "surface", "size": [20, 20], "wavelength": 0.633,
+                     "refractive_index": 1.5,
+                     "phase": "where(r < 8, 2 - r ** 2 / 64, 1) + 0.25 * abs(x) / 10"}},
+             maximum(*(surface_h(20, 20, lambda u, v: per_wave * (
+                 np.where(np.hypot(u, v) < 8, 2 - (u * u + v * v) / 64, 1)
+                 + 0.25 * np.abs(u) / 10), c, rotate=-8) for c in centres)), polarity="mold"))
     at = (40.3, 29.6)
     centres = grid_centres(at, (16, 15), (3, 3), "square", rotate=10)
     add(Case("array-pyramid", "array",

@@ -796,3 +796,110 @@ def spline_block(xs: np.ndarray, ys: np.ndarray, heights: np.ndarray) -> Part:
 
 __all__ = ["asphere", "axicon", "blazed_grating", "cylindrical_lens", "diffuser", "fresnel",
            "spiral_phase_plate"]
+
+
+# --- free-form surface ---------------------------------------------------------------------------
+
+#: Variables of a surface expression: x, y from the footprint's centre (µm), r = √(x² + y²) and
+#: θ = atan2(y, x) (radians).
+SURFACE_VARIABLES = ("x", "y", "r", "theta")
+#: Grid nodes of the sampling that estimates a surface's curvature.
+_SURFACE_PROBE = 401
+
+
+def _surface_fn(p):
+    from .expression import parse
+
+    text = p.height if p.height is not None else p.phase
+    f = parse(text, variables=SURFACE_VARIABLES)
+    scale = 1.0 if p.height is not None else p.wavelength / (p.refractive_index - 1)
+
+    def height(x, y):
+        x, y = np.broadcast_arrays(np.asarray(x, np.float64), np.asarray(y, np.float64))
+        return scale * np.broadcast_to(f(x=x, y=y, r=np.hypot(x, y), theta=np.arctan2(y, x)),
+                                       x.shape)
+    return height
+
+
+def _surface_grid(size, n: int):
+    sx, sy = size
+    return np.linspace(-sx / 2, sx / 2, n), np.linspace(-sy / 2, sy / 2, n)
+
+
+def _check_surface(p: Params) -> str | None:
+    if (p.height is None) == (p.phase is None):
+        return "give exactly one of height or phase"
+    if p.phase is not None and (p.wavelength is None or p.refractive_index is None):
+        return "phase (in waves) needs wavelength and refractive_index"
+    if p.height is not None and (p.wavelength is not None or p.refractive_index is not None):
+        return "wavelength and refractive_index go with phase, not with height"
+    name = "height" if p.height is not None else "phase"
+    try:
+        fn = _surface_fn(p)
+    except ShapeError as error:
+        return f"{name}: {error}"
+    xs, ys = _surface_grid(p.size, _SURFACE_PROBE)
+    h = fn(xs[:, None], ys[None, :])
+    bad = ~np.isfinite(h)
+    if bad.any():
+        i, j = np.argwhere(bad)[0]
+        return (f"{name}: the expression is not a finite number at x={xs[i]:.4g}, "
+                f"y={ys[j]:.4g} µm")
+    if h.min() < 0:
+        i, j = np.unravel_index(int(np.argmin(h)), h.shape)
+        return (f"{name}: the surface dips to {h[i, j]:.4g} µm at x={xs[i]:.4g}, y={ys[j]:.4g} "
+                f"µm, below z = 0; add a constant")
+    return None
+
+
+def _surface_top(p) -> float:
+    xs, ys = _surface_grid(p.size, _SURFACE_PROBE)
+    return float(_surface_fn(p)(xs[:, None], ys[None, :]).max())
+
+
+def surface_mesh(*, size, height: str | None = None, phase: str | None = None,
+                 wavelength: float | None = None, refractive_index: float | None = None,
+                 tolerance: float) -> TriMesh:
+    """Closed mesh of the surface on a square grid: the step keeps κ h² / 4 within the
+    tolerance, κ the largest second difference on a probe grid (times 1.5)."""
+    fn = _surface_fn(_Values(height=height, phase=phase, wavelength=wavelength,
+                             refractive_index=refractive_index))
+    xs, ys = _surface_grid(size, _SURFACE_PROBE)
+    h = fn(xs[:, None], ys[None, :])
+    dx, dy = xs[1] - xs[0], ys[1] - ys[0]
+    curvature = max(float(np.abs(np.diff(h, 2, axis=0)).max(initial=0.0)) / dx ** 2,
+                    float(np.abs(np.diff(h, 2, axis=1)).max(initial=0.0)) / dy ** 2, 1e-12)
+    step = math.sqrt(4 * tolerance / (1.5 * curvature))
+    n = [max(2, math.ceil(s / step) + 1) for s in size]
+    if n[0] * n[1] > 10_000_000:
+        raise ShapeError(f"the surface needs {n[0] * n[1]:.3g} grid nodes within tolerance="
+                         f"{tolerance:g} µm; use a coarser tolerance or a smoother surface")
+    gx = np.linspace(-size[0] / 2, size[0] / 2, n[0])
+    gy = np.linspace(-size[1] / 2, size[1] / 2, n[1])
+    return heightfield(gx, gy, fn(gx[:, None], gy[None, :]))
+
+
+@shape(check=_check_surface, mesher=surface_mesh, top=_surface_top)
+def surface(*, size: Size2, height: str | None = None, phase: str | None = None,
+            wavelength: Length | None = None, refractive_index: Index | None = None) -> Part:
+    """Free-form surface over a rectangle: the height (µm), or a phase in waves turned into
+    height λ / (n − 1) per wave, given as an expression in x, y (µm from the footprint's centre),
+    r and theta (radians counter-clockwise from +x).
+
+    size : [sx, sy], > 0
+        Footprint, µm.
+    height : text
+        Expression of the height, µm: numbers, + - * / **, parentheses, comparisons, sin cos
+        tan exp log sqrt abs min max where(c, a, b), pi, x y r theta; >= 0 over the footprint.
+    phase : text
+        Expression of the phase in waves instead of height, with wavelength and
+        refractive_index.
+    wavelength : float, > 0
+        Design wavelength λ, µm, of a phase.
+    refractive_index : float, > 1
+        Refractive index n of the element at the wavelength, of a phase.
+    """
+    fn = _surface_fn(_Values(height=height, phase=phase, wavelength=wavelength,
+                             refractive_index=refractive_index))
+    xs, ys = _surface_grid(size, 65)
+    return spline_block(xs, ys, fn(xs[:, None], ys[None, :]))
