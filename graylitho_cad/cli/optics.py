@@ -34,6 +34,9 @@ def register(commands) -> argparse.ArgumentParser:
                                                       "(default λ to 4 canvas sides)")
     p.add_argument("--padding", type=int, metavar="PX",
                    help="zero padding on each side, pixels (default half the larger side)")
+    p.add_argument("--window", metavar="X0,Y0,X1,Y1",
+                   help="analyse only this part of the canvas, µm (the light outside it is "
+                        "blocked), e.g. the footprint of a grating")
     p.add_argument("--depth-of", choices=("resist", "mold"),
                    help="the TIFF holds a depth map of this polarity, not heights")
     p.add_argument("--plot", metavar="PLOT.png", help="focal planes, axial profiles and orders")
@@ -67,6 +70,9 @@ def optics_command(args: argparse.Namespace) -> int:
             raise UsageError(f"--z-range {args.z_range!r} must be Z0,Z1 in µm")
     source = Path(args.input)
     heights, predicted, pixel = _reliefs(source, args)
+    window = None
+    if args.window:
+        heights, predicted, window = _window(args.window, heights, predicted, pixel)
     common = dict(pixel=pixel, wavelength=wavelength, index=args.index, medium=args.medium,
                   z_range=z_range, padding=args.padding)
     aperture = heights > 0
@@ -74,10 +80,16 @@ def optics_command(args: argparse.Namespace) -> int:
     if predicted is not None:
         results["predicted"] = analyse(predicted, aperture=aperture, **common)
     report = {"input": str(source), "wavelength_um": wavelength, "refractive_index": args.index,
-              "medium_index": args.medium,
+              "medium_index": args.medium, "window_um": window,
               "model": results["design"].report.pop("model")}
     for name, result in results.items():
         result.report.pop("model", None)
+        if window and result.report.get("focus_xy_um"):  # canvas coordinates, not the window's
+            fx, fy = result.report["focus_xy_um"]
+            result.report["focus_xy_um"] = [fx + window[0], fy + window[1]]
+            x0, x1, y0, y1 = result.focal_extent
+            result.focal_extent = (x0 + window[0], x1 + window[0], y0 + window[1],
+                                   y1 + window[1])
         report["sampling"] = result.report.pop("sampling")
         report[name] = result.report
     write_bytes(args.output, (json.dumps(_plain(report), indent=2) + "\n").encode(),
@@ -86,8 +98,8 @@ def optics_command(args: argparse.Namespace) -> int:
         from ..io.optics_plot import render_optics_plot
         from ..io.profile_plot import write_png
 
-        write_png(render_optics_plot(results, title=f"{source.name}: λ {wavelength:g} um, "
-                                                    f"n {args.index:g}"),
+        write_png(render_optics_plot(results, title=f"{source.name}: wavelength {wavelength:g} "
+                                                    f"um, n {args.index:g}"),
                   args.plot, force=args.force)
     if not args.quiet:
         for name, result in results.items():
@@ -144,6 +156,26 @@ def _reliefs(source, args):
     if args.depth_of == "resist":
         image = image.max() - image
     return image, None, pixel
+
+
+def _window(text, heights, predicted, pixel):
+    """The relief (and prediction) inside X0,Y0,X1,Y1 µm, snapped to whole pixels."""
+    from ..errors import UsageError
+    from ..units import parse_length
+
+    try:
+        x0, y0, x1, y1 = (parse_length(v) for v in text.split(","))
+    except Exception:
+        raise UsageError(f"--window {text!r} must be X0,Y0,X1,Y1 in µm") from None
+    rows, cols = heights.shape
+    c0, c1 = round(x0 / pixel), round(x1 / pixel)
+    r0, r1 = round(rows - y1 / pixel), round(rows - y0 / pixel)
+    if not (0 <= c0 < c1 <= cols and 0 <= r0 < r1 <= rows):
+        raise UsageError(f"--window {text} must lie inside the {cols * pixel:g} x "
+                         f"{rows * pixel:g} µm canvas with x0 < x1 and y0 < y1")
+    crop = (slice(r0, r1), slice(c0, c1))
+    return (heights[crop], None if predicted is None else predicted[crop],
+            [c0 * pixel, (rows - r1) * pixel, c1 * pixel, (rows - r0) * pixel])
 
 
 def _g(value) -> str:
