@@ -136,3 +136,24 @@ def test_bad_optics_options_are_one_sentence(tmp_path, capsys, extra, message):
     err = capsys.readouterr().err
     assert status == 2 and err.count("\n") == 1 and re.search(message, err), err
     assert not (tmp_path / "r.json").exists()
+
+
+def test_the_predicted_relief_of_a_blurred_staircase_diffracts_less_into_order_1(tmp_path):
+    """With a calibration and a PSF the report has a predicted relief: a 1.5 µm Gaussian blur
+    rounds 2.5 µm steps, so less light than designed goes to order 1, and the design's numbers
+    stay those of the design."""
+    recipe = tmp_path / "g.yaml"
+    recipe.write_text("canvas: {size: [80, 10], pixel: 0.5}\nmax_depth: 2\npolarity: mold\n"
+                      "shapes:\n  - {type: blazed_grating, at: [40, 5], size: [80, 10], "
+                      "period: 20, wavelength: 633 nm, refractive_index: 1.5, steps: 8}\n",
+                      encoding="utf-8")
+    out = tmp_path / "r.json"
+    assert main(["optics", str(recipe), "--wavelength", "633nm", "--index", "1.5", "-o",
+                 str(out), "--psf", "gaussian 1.5 um", "--window", "0,0,80,10", "-q"]) == 0
+    report = json.loads(out.read_text())
+    assert report["window_um"] == [0, 0, 80, 10]
+    design, predicted = report["design"]["orders"], report["predicted"]["orders"]
+    sampled = (math.sin(math.pi / 8) / (math.pi / 8)) ** 2 / \
+        (math.sin(math.pi / 40) / (math.pi / 40)) ** 2  # 40 px a period
+    assert design["1"] == pytest.approx(sampled, abs=1e-3)
+    assert predicted["1"] < design["1"] - 0.05
