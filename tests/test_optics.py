@@ -157,3 +157,23 @@ def test_the_predicted_relief_of_a_blurred_staircase_diffracts_less_into_order_1
         (math.sin(math.pi / 40) / (math.pi / 40)) ** 2  # 40 px a period
     assert design["1"] == pytest.approx(sampled, abs=1e-3)
     assert predicted["1"] < design["1"] - 0.05
+
+
+@pytest.mark.parametrize("kind", ["height", "resist"])
+def test_a_tiff_relief_gives_the_orders_of_the_grating_it_holds(tmp_path, kind):
+    """A float TIFF of heights (or, with --depth-of resist, of the depth D − h) in µm with its
+    resolution tags is analysed as it is."""
+    from graylitho_cad.io.tiff import write_tiff
+
+    x = (np.arange(128) + 0.5) * 0.25  # 32 µm: 4 periods of 8 µm, 4 levels
+    h = np.tile(np.floor(4 * np.mod(x / 8, 1.0)) / 4 * LAMBDA / (N - 1), (16, 1))
+    image = h if kind == "height" else 2.0 - h
+    path = tmp_path / "relief.tif"
+    write_tiff(path, image.astype(np.float32), pixel=0.25)
+    out = tmp_path / "r.json"
+    extra = [] if kind == "height" else ["--depth-of", "resist"]
+    assert main(["optics", str(path), "--wavelength", "0.633 um", "--index", "1.5", "-o",
+                 str(out), "-q", *extra]) == 0
+    report = json.loads(out.read_text())
+    assert report["sampling"]["pixel_um"] == pytest.approx(0.25)
+    assert report["design"]["orders"]["1"] == pytest.approx(0.8132, abs=0.005)

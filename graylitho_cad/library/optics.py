@@ -240,8 +240,7 @@ class _Values:
 # --- one wave of height --------------------------------------------------------------------------
 
 def wave_height(*, height: float | None, wavelength: float | None,
-                refractive_index: float | None, name: str = "zone_height",
-                order: int = 1) -> float:
+                refractive_index: float | None, order: int = 1) -> float:
     """The height given, or ``order`` waves: order · λ / (n − 1), µm."""
     if height is not None:
         return height
@@ -794,8 +793,6 @@ def spline_block(xs: np.ndarray, ys: np.ndarray, heights: np.ndarray) -> Part:
     return Solid(Shell([top, *sides, bottom]))
 
 
-__all__ = ["asphere", "axicon", "blazed_grating", "cylindrical_lens", "diffuser", "fresnel",
-           "spiral_phase_plate"]
 
 
 # --- free-form surface ---------------------------------------------------------------------------
@@ -903,3 +900,7 @@ def surface(*, size: Size2, height: str | None = None, phase: str | None = None,
                              refractive_index=refractive_index))
     xs, ys = _surface_grid(size, 65)
     return spline_block(xs, ys, fn(xs[:, None], ys[None, :]))
+
+
+__all__ = ["asphere", "axicon", "blazed_grating", "cylindrical_lens", "diffuser", "fresnel",
+           "spiral_phase_plate", "surface"]
