@@ -138,7 +138,8 @@ def test_a_shape_taller_than_max_depth_is_refused_before_meshing(tmp_path, capsy
 
 def _revolved_volume(height, radius, n=200001):
     r = np.linspace(0.0, radius, n)
-    return float(np.trapezoid(2 * np.pi * r * height(r), r))
+    f = 2 * np.pi * r * height(r)
+    return float(np.sum((f[1:] + f[:-1]) * np.diff(r)) / 2)  # the trapezoid rule
 
 
 def test_the_build123d_solids_hold_the_closed_form_volume():
