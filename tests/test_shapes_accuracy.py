@@ -380,6 +380,19 @@ def _cases() -> list[Case]:
                        "conic": -1},
               "pitch": [14, 12], "count": [4, 3]},
              maximum(*(asphere_h(16, 1 / 10, c, k=-1) for c in centres))))
+    from graylitho_cad.library.arrays import jitter_offsets
+
+    at = (40.2, 29.9)
+    offsets = jitter_offsets(12, jitter=1.5, seed=4)  # the seed's displacements, µm
+    c, s_ = math.cos(math.radians(12)), math.sin(math.radians(12))
+    centres = [(x + c * dx - s_ * dy, y + s_ * dx + c * dy) for (x, y), (dx, dy)
+               in zip(grid_centres(at, (15, 14), (4, 3), "square", rotate=12), offsets)]
+    add(Case("lens_array-jittered-rotated", "lens_array",
+             {"type": "lens_array", "at": at, "rotate": 12, "jitter": 1.5, "seed": 4,
+              "lens": {"type": "asphere", "diameter": 13, "radius_of_curvature": 9,
+                       "conic": -1},
+              "pitch": [15, 14], "count": [4, 3]},
+             maximum(*(asphere_h(13, 1 / 9, c, k=-1) for c in centres))))
     at = (40.1, 29.7)
     centres = grid_centres(at, (12, 1), (5, 1), "square", rotate=-10)
     add(Case("lens_array-cylindrical", "lens_array",

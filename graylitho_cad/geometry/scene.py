@@ -19,7 +19,7 @@ import numpy as np
 
 from ..errors import ShapeError
 from ..library import Shape, lookup
-from ..library.arrays import grid_positions
+from ..library.arrays import grid_positions, lens_positions
 from ..library.mesh import TriMesh, from_manifold, to_manifold
 from .tessellate import DEFAULT_TOLERANCE, tessellate
 
@@ -209,8 +209,8 @@ class Scene:
         if spec.kind == "solid":
             return [Placement(self._mesh(node), here)]
         if spec.kind == "array":
-            positions = grid_positions(pitch=params.pitch, count=params.count,
-                                       packing=params.packing)
+            positions = lens_positions(params) if node.type == "lens_array" else \
+                grid_positions(pitch=params.pitch, count=params.count, packing=params.packing)
             grid = np.column_stack([np.ones(len(positions)), np.zeros(len(positions)),
                                     positions, np.zeros(len(positions))])
             if node.type == "lens_array" and isinstance(params.lens, Shape):

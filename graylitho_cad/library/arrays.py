@@ -9,7 +9,7 @@ import numpy as np
 from pydantic import BeforeValidator, Field
 
 from .node import Shape
-from .registry import Length, Params, shape
+from .registry import Length, Length0, Params, shape
 from .solids import _check_lens
 
 if TYPE_CHECKING:
@@ -66,9 +66,32 @@ def _check_lens_array(p: Params) -> str | None:
     return f"lens.{problem}" if problem else None
 
 
+def jitter_offsets(n: int, *, jitter: float, seed: int) -> np.ndarray:
+    """(n, 2) displacements of the members of a jittered array, µm: uniform over a disk of
+    radius ``jitter``, from PCG64's raw 64-bit stream of ``seed`` (the same on every machine and
+    numpy version).
+
+    >>> bool(np.all(np.hypot(*jitter_offsets(100, jitter=2.0, seed=1).T) <= 2.0))
+    True
+    """
+    raw = np.random.PCG64(seed).random_raw(2 * n)
+    u = (raw >> np.uint64(11)).astype(np.float64) * 2.0 ** -53
+    radius, angle = jitter * np.sqrt(u[:n]), 2 * np.pi * u[n:]
+    return np.column_stack([radius * np.cos(angle), radius * np.sin(angle)])
+
+
+def lens_positions(p: Params) -> np.ndarray:
+    """Centres of a lens array's lenses, jittered when asked, µm."""
+    positions = grid_positions(pitch=p.pitch, count=p.count, packing=p.packing)
+    if p.jitter:
+        positions = positions + jitter_offsets(len(positions), jitter=p.jitter, seed=p.seed)
+    return positions
+
+
 @shape(kind="array", check=_check_lens_array)
 def lens_array(*, lens: LensSpec | Shape, pitch: Pitch, count: Count,
-               packing: Packing = "square") -> Part:
+               packing: Packing = "square", jitter: Length0 = 0.0,
+               seed: Annotated[int, Field(ge=0)] = 0) -> Part:
     """Microlens array: lenses on a grid whose bounding box of centres is centred on `at`.
 
     lens : {diameter, sag} or shape
@@ -77,6 +100,11 @@ def lens_array(*, lens: LensSpec | Shape, pitch: Pitch, count: Count,
         point. Lenses wider than the pitch are clipped to their cell: the relief is the highest
         lens at each point, which for equal lenses is the one whose centre is nearest (100 %
         fill factor, square or hexagonal cells).
+    jitter : float, >= 0
+        Each lens moved from its grid point by up to this distance, uniformly over a disk, µm;
+        0 keeps the grid.
+    seed : int, >= 0
+        Seed of the jitter: the same seed moves the lenses the same way on every machine.
     pitch : [px, py] or float, > 0
         Centre-to-centre spacing, µm.
     count : [nx, ny] or int, >= 1
@@ -89,8 +117,7 @@ def lens_array(*, lens: LensSpec | Shape, pitch: Pitch, count: Count,
 
     member = build_part(lens) if isinstance(lens, Shape) else \
         make_lens(diameter=lens.diameter, sag=lens.sag)
-    return _placed_copies(member,
-                          grid_positions(pitch=pitch, count=count, packing=packing))
+    return _placed_copies(member, lens_positions(_Jittered(pitch, count, packing, jitter, seed)))
 
 
 @shape(kind="array")
@@ -110,6 +137,12 @@ def array(*, of: Shape, pitch: Pitch, count: Count, packing: Packing = "square")
 
     return _placed_copies(build_part(of), grid_positions(pitch=pitch, count=count,
                                                          packing=packing))
+
+
+class _Jittered:
+    def __init__(self, pitch, count, packing, jitter, seed) -> None:
+        self.pitch, self.count, self.packing, self.jitter, self.seed = \
+            pitch, count, packing, jitter, seed
 
 
 def _placed_copies(part, positions: np.ndarray):
