@@ -479,6 +479,14 @@ def _cases() -> list[Case]:
               "height": "2 + 1.5 * sin(2 * pi * x / 15) * cos(2 * pi * y / 11) + r ** 2 / 400"},
              surface_h(44, 32, lambda u, v: 2 + 1.5 * np.sin(2 * np.pi * u / 15)
                        * np.cos(2 * np.pi * v / 11) + (u * u + v * v) / 400, at, rotate=25)))
+    from graylitho_cad.library import Shape
+
+    at = (40.1, 30.2)
+    add(Case("surface-python-function-rotated", "surface",
+             Shape.of("surface", at=at, rotate=-35, size=[40, 30],
+                      height=lambda x, y: 3 + np.cos(x / 5) * np.sin(y / 4)),
+             surface_h(40, 30, lambda u, v: 3 + np.cos(u / 5) * np.sin(v / 4), at, rotate=-35),
+             polarity="mold"))
     at = (39.8, 29.7)
     centres = grid_centres(at, (22, 22), (3, 2), "square", rotate=-8)
     per_wave = 0.633 / (1.5 - 1)

@@ -369,10 +369,13 @@ class RegionalPlacement:
 
 
 def _has_part(node: Shape) -> bool:
-    """Whether a custom build123d part is in ``node``'s tree (it has no stable cache key)."""
+    """Whether a custom build123d part or a Python function is in ``node``'s tree (neither
+    has a stable cache key)."""
     if node.type == "part":
         return True
     for _, value in node.params:
+        if callable(value) and not isinstance(value, (Shape, type)):
+            return True  # a Python function: no stable cache key either
         members = value if isinstance(value, tuple) else (value,)
         if any(isinstance(m, Shape) and _has_part(m) for m in members):
             return True

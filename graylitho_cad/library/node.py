@@ -256,6 +256,8 @@ def _describe(value: Any) -> str:
 def _plain(value: Any) -> Any:
     if isinstance(value, Shape):
         return value.to_dict()
+    if callable(value) and not isinstance(value, type):  # a Python function given to the API
+        return f"<python function {getattr(value, '__qualname__', repr(value))}>"
     if isinstance(value, Params):
         return {k: _plain(v) for k, v in value}
     if isinstance(value, (tuple, list)):

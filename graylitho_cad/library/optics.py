@@ -12,7 +12,8 @@ height is h(r) = s(a) − s(r), s the sag from the vertex and a the half-apertur
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Annotated, Literal
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 import numpy as np
 from pydantic import Field
@@ -807,15 +808,32 @@ _SURFACE_PROBE = 401
 def _surface_fn(p):
     from .expression import parse
 
-    text = p.height if p.height is not None else p.phase
-    f = parse(text, variables=SURFACE_VARIABLES)
+    given = p.height if p.height is not None else p.phase
     scale = 1.0 if p.height is not None else p.wavelength / (p.refractive_index - 1)
+    if callable(given):  # a Python function of x and y (µm, numpy arrays), from the API
+        def height(x, y):
+            x, y = np.broadcast_arrays(np.asarray(x, np.float64), np.asarray(y, np.float64))
+            try:
+                values = given(x, y)
+            except Exception as error:  # the caller's function: any failure is its own
+                raise ShapeError(f"the function {_name(given)} failed: {error}") from None
+            return scale * np.broadcast_to(np.asarray(values, np.float64), x.shape)
+        return height
+    f = parse(given, variables=SURFACE_VARIABLES)
 
     def height(x, y):
         x, y = np.broadcast_arrays(np.asarray(x, np.float64), np.asarray(y, np.float64))
         return scale * np.broadcast_to(f(x=x, y=y, r=np.hypot(x, y), theta=np.arctan2(y, x)),
                                        x.shape)
     return height
+
+
+def _name(function) -> str:
+    return getattr(function, "__qualname__", None) or repr(function)
+
+
+#: A surface expression (text), or in Python a function of x and y (µm arrays) to heights.
+Expression = str | Callable[..., Any]
 
 
 def _surface_grid(size, n: int):
@@ -877,7 +895,7 @@ def surface_mesh(*, size, height: str | None = None, phase: str | None = None,
 
 
 @shape(check=_check_surface, mesher=surface_mesh, top=_surface_top)
-def surface(*, size: Size2, height: str | None = None, phase: str | None = None,
+def surface(*, size: Size2, height: Expression | None = None, phase: Expression | None = None,
             wavelength: Length | None = None, refractive_index: Index | None = None) -> Part:
     """Free-form surface over a rectangle: the height (µm), or a phase in waves turned into
     height λ / (n − 1) per wave, given as an expression in x, y (µm from the footprint's centre),
@@ -888,6 +906,7 @@ def surface(*, size: Size2, height: str | None = None, phase: str | None = None,
     height : text
         Expression of the height, µm: numbers, + - * / **, parentheses, comparisons, sin cos
         tan exp log sqrt abs min max where(c, a, b), pi, x y r theta; >= 0 over the footprint.
+        In Python also a function of x and y (numpy arrays, µm) returning heights.
     phase : text
         Expression of the phase in waves instead of height, with wavelength and
         refractive_index.
