@@ -123,6 +123,90 @@ def sinusoid_h(sx, sy, period, amplitude, offset, at, rotate=0.0) -> HeightFn:
     return h
 
 
+def conic_sag(r, c, k=0.0, coefficients=()):
+    """Even asphere sag from the vertex: c r² / (1 + sqrt(1 − (1 + k) c² r²)) + Σ a_i r^(2i)."""
+    out = c * r ** 2 / (1 + np.sqrt(np.clip(1 - (1 + k) * c * c * r ** 2, 0.0, None)))
+    for i, a in enumerate(coefficients, start=2):
+        out = out + a * r ** (2 * i)
+    return out
+
+
+def asphere_h(diameter, c, at, k=0.0, coefficients=()) -> HeightFn:
+    a = diameter / 2
+    rim = conic_sag(a, c, k, coefficients)
+
+    def h(x, y):
+        r = np.hypot(x - at[0], y - at[1])
+        return np.where(r <= a, rim - conic_sag(np.minimum(r, a), c, k, coefficients), 0.0)
+    return h
+
+
+def cylindrical_h(width, length, c, at, rotate=0.0, k=0.0, coefficients=()) -> HeightFn:
+    rim = conic_sag(width / 2, c, k, coefficients)
+
+    def h(x, y):
+        dx, dy = local(x, y, at, rotate)
+        u = np.minimum(np.abs(dx), width / 2)
+        return np.where(inside_rect(dx, dy, width, length),
+                        rim - conic_sag(u, c, k, coefficients), 0.0)
+    return h
+
+
+def blazed_h(sx, sy, period, depth, at, rotate=0.0, steps=None, direction="+x") -> HeightFn:
+    def h(x, y):
+        dx, dy = local(x, y, at, rotate)
+        u = {"+x": dx + sx / 2, "-x": sx / 2 - dx, "+y": dy + sy / 2, "-y": sy / 2 - dy}[direction]
+        f = np.mod(u / period, 1.0)
+        if steps:
+            f = np.floor(steps * f) / steps
+        return np.where(inside_rect(dx, dy, sx, sy), depth * f, 0.0)
+    return h
+
+
+def sphere_sag(r, diameter, sag):
+    radius = ((diameter / 2) ** 2 + sag ** 2) / (2 * sag)
+    return radius - np.sqrt(np.clip(radius ** 2 - r ** 2, 0.0, None))
+
+
+def fresnel_h(sag_of_r, aperture, zone, at, rotate=0.0) -> HeightFn:
+    """zone − mod(s(r), zone) inside the aperture radius."""
+    def h(x, y):
+        r = np.hypot(x - at[0], y - at[1])
+        return np.where(r <= aperture, zone - np.mod(sag_of_r(np.minimum(r, aperture)), zone),
+                        0.0)
+    return h
+
+
+def spiral_h(radius, charge, height, at, rotate=0.0) -> HeightFn:
+    def h(x, y):
+        dx, dy = local(x, y, at, rotate)
+        theta = np.mod(np.arctan2(dy, dx), 2 * np.pi)
+        return np.where(np.hypot(dx, dy) <= radius,
+                        height * np.mod(charge * theta / (2 * np.pi), 1.0), 0.0)
+    return h
+
+
+def diffuser_h(sx, sy, rms, modes, offset, at, rotate=0.0) -> HeightFn:
+    """offset + rms sqrt(2/M) sum cos(k . (dx, dy) + phase) over the footprint."""
+    kx, ky, phase = modes
+
+    def h(x, y):
+        dx, dy = local(x, y, at, rotate)
+        inside = inside_rect(dx, dy, sx, sy)
+        arg = dx[inside][:, None] * kx + dy[inside][:, None] * ky + phase
+        out = np.zeros(np.shape(dx))
+        out[inside] = offset + rms * np.sqrt(2 / len(kx)) * np.cos(arg).sum(axis=-1)
+        return out
+    return h
+
+
+def surface_h(sx, sy, fn, at, rotate=0.0) -> HeightFn:
+    def h(x, y):
+        dx, dy = local(x, y, at, rotate)
+        return np.where(inside_rect(dx, dy, sx, sy), fn(dx, dy), 0.0)
+    return h
+
+
 def grid_centres(at, pitch, count, packing, rotate=0.0):
     """Absolute centres of an array: row j from -y, hex shifts odd rows by +px/2, bbox centred."""
     (px, py), (nx, ny) = pitch, count
@@ -262,6 +346,158 @@ def _cases() -> list[Case]:
              {"type": "lens_array", "at": at, "rotate": 20, "packing": "hex",
               "lens": {"diameter": 12, "sag": 4}, "pitch": [13, 12], "count": [3, 3]},
              maximum(*(lens_h(12, 4, c) for c in centres)), polarity="mold"))
+    at = (40.6, 29.8)
+    add(Case("asphere-parabolic", "asphere",
+             {"type": "asphere", "at": at, "diameter": 36, "radius_of_curvature": 20,
+              "conic": -1},
+             asphere_h(36, 1 / 20, at, k=-1)))
+    at = (39.7, 30.3)
+    add(Case("asphere-hyperbolic-coefficients-rotated", "asphere",
+             {"type": "asphere", "at": at, "rotate": 33, "diameter": 30, "curvature": 0.06,
+              "conic": -2.5, "coefficients": [-2e-5, 1e-8]},
+             asphere_h(30, 0.06, at, k=-2.5, coefficients=(-2e-5, 1e-8)), polarity="mold"))
+    at = (40.2, 30.1)
+    add(Case("asphere-oblate", "asphere",
+             {"type": "asphere", "at": at, "diameter": 24, "radius_of_curvature": 16,
+              "conic": 0.5},
+             asphere_h(24, 1 / 16, at, k=0.5)))
+    at = (39.8, 29.6)
+    radius = (12 ** 2 + 5 ** 2) / (2 * 5)
+    add(Case("cylindrical_lens-circular-rotated", "cylindrical_lens",
+             {"type": "cylindrical_lens", "at": at, "rotate": 30, "size": [24, 40], "sag": 5},
+             cylindrical_h(24, 40, 1 / radius, at, rotate=30)))
+    at = (40.4, 30.2)
+    add(Case("cylindrical_lens-aspheric", "cylindrical_lens",
+             {"type": "cylindrical_lens", "at": at, "size": [30, 36],
+              "radius_of_curvature": 18, "conic": -1, "coefficients": [1e-5]},
+             cylindrical_h(30, 36, 1 / 18, at, k=-1, coefficients=(1e-5,)), polarity="mold"))
+    at = (40.3, 30.4)
+    centres = grid_centres(at, (14, 12), (4, 3), "hex", rotate=15)
+    # Lenses wider than the pitch: each is clipped to its (hexagonal) cell, 100 % fill.
+    add(Case("lens_array-asphere-hex-full-fill-rotated", "lens_array",
+             {"type": "lens_array", "at": at, "rotate": 15, "packing": "hex",
+              "lens": {"type": "asphere", "diameter": 16, "radius_of_curvature": 10,
+                       "conic": -1},
+              "pitch": [14, 12], "count": [4, 3]},
+             maximum(*(asphere_h(16, 1 / 10, c, k=-1) for c in centres))))
+    from graylitho_cad.library.arrays import jitter_offsets
+
+    at = (40.2, 29.9)
+    offsets = jitter_offsets(12, jitter=1.5, seed=4)  # the seed's displacements, µm
+    c, s_ = math.cos(math.radians(12)), math.sin(math.radians(12))
+    centres = [(x + c * dx - s_ * dy, y + s_ * dx + c * dy) for (x, y), (dx, dy)
+               in zip(grid_centres(at, (15, 14), (4, 3), "square", rotate=12), offsets)]
+    add(Case("lens_array-jittered-rotated", "lens_array",
+             {"type": "lens_array", "at": at, "rotate": 12, "jitter": 1.5, "seed": 4,
+              "lens": {"type": "asphere", "diameter": 13, "radius_of_curvature": 9,
+                       "conic": -1},
+              "pitch": [15, 14], "count": [4, 3]},
+             maximum(*(asphere_h(13, 1 / 9, c, k=-1) for c in centres))))
+    at = (40.1, 29.7)
+    centres = grid_centres(at, (12, 1), (5, 1), "square", rotate=-10)
+    add(Case("lens_array-cylindrical", "lens_array",
+             {"type": "lens_array", "at": at, "rotate": -10,
+              "lens": {"type": "cylindrical_lens", "size": [12, 40], "sag": 2.5},
+              "pitch": [12, 1], "count": [5, 1]},
+             maximum(*(cylindrical_h(12, 40, 2 * 2.5 / (36 + 2.5 ** 2), c, rotate=-10)
+                       for c in centres)), polarity="mold"))
+    at = (40.2, 29.8)
+    add(Case("blazed_grating-rotated", "blazed_grating",
+             {"type": "blazed_grating", "at": at, "rotate": 20, "size": [44, 34], "period": 7,
+              "depth": 2.5},
+             blazed_h(44, 34, 7, 2.5, at, rotate=20)))
+    at = (39.6, 30.4)
+    depth = 2 * 0.633 / (1.5 - 1)  # order 2 at 633 nm, n = 1.5
+    add(Case("blazed_grating-8-level-minus-y", "blazed_grating",
+             {"type": "blazed_grating", "at": at, "size": [40, 36], "period": 16,
+              "wavelength": "633 nm", "refractive_index": 1.5, "order": 2, "steps": 8,
+              "direction": "-y"},
+             blazed_h(40, 36, 16, depth, at, steps=8, direction="-y"), polarity="mold",
+             min_cover=0.6))  # a wall every 2 µm: 1.5 px either side is left out
+    at = (40.1, 30.3)
+    centres = grid_centres(at, (20, 18), (3, 2), "hex", rotate=-15)
+    # sin(8°) = (n − 1) tan(α): the cone's height is radius tan(α).
+    cone_height = 8 * math.sin(math.radians(8)) / (1.45 - 1)
+    add(Case("axicon-deflection-in-array", "axicon",
+             {"type": "array", "at": at, "rotate": -15, "packing": "hex", "pitch": [20, 18],
+              "count": [3, 2],
+              "of": {"type": "axicon", "radius": 8, "deflection": 8, "refractive_index": 1.45}},
+             maximum(*(cone_h(8, cone_height, c) for c in centres))))
+    at = (40.4, 29.6)
+    add(Case("axicon-angle", "axicon",
+             {"type": "axicon", "at": at, "radius": 20, "angle": 25},
+             cone_h(20, 20 * math.tan(math.radians(25)), at), polarity="mold"))
+    at = (39.9, 30.1)
+    add(Case("fresnel-of-lens-rotated", "fresnel",
+             {"type": "fresnel", "at": at, "rotate": 40, "zone_height": 1.1,
+              "lens": {"type": "lens", "diameter": 40, "sag": 6}},
+             fresnel_h(lambda r: sphere_sag(r, 40, 6), 20, 1.1, at), min_cover=0.6))
+    at = (40.2, 30.3)
+    zone = 0.55 / (1.6 - 1)
+    centres = grid_centres(at, (19, 17), (3, 3), "hex", rotate=10)
+    add(Case("fresnel-of-asphere-in-lens-array", "fresnel",
+             {"type": "lens_array", "at": at, "rotate": 10, "packing": "hex", "pitch": [19, 17],
+              "count": [3, 3],
+              "lens": {"type": "fresnel", "wavelength": "550 nm", "refractive_index": 1.6,
+                       "lens": {"type": "asphere", "diameter": 18, "radius_of_curvature": 12,
+                                "conic": -1}}},
+             maximum(*(fresnel_h(lambda r: r * r / 24, 9, zone, c) for c in centres)),
+             polarity="mold", min_cover=0.55))
+    at = (40.3, 29.8)
+    add(Case("spiral_phase_plate-rotated", "spiral_phase_plate",
+             {"type": "spiral_phase_plate", "at": at, "rotate": 30, "radius": 22,
+              "charge": 3, "height": 2.4},
+             spiral_h(22, 3, 2.4, at, rotate=30)))
+    at = (39.7, 30.2)
+    one_wave = 0.633 / (1.46 - 1)
+    centres = grid_centres(at, (26, 24), (3, 2), "square")
+    add(Case("spiral_phase_plate-negative-in-array", "spiral_phase_plate",
+             {"type": "array", "at": at, "pitch": [26, 24], "count": [3, 2],
+              "of": {"type": "spiral_phase_plate", "radius": 11, "charge": -1,
+                     "wavelength": 0.633, "refractive_index": 1.46}},
+             maximum(*(spiral_h(11, -1, one_wave, c) for c in centres)), polarity="mold"))
+    from graylitho_cad.library.optics import diffuser_modes
+
+    at = (40.1, 29.9)
+    modes = diffuser_modes(seed=7, correlation_length=5, count=24)
+    add(Case("diffuser-rotated", "diffuser",
+             {"type": "diffuser", "at": at, "rotate": 12, "size": [46, 36], "rms": 0.4,
+              "correlation_length": 5, "seed": 7, "modes": 24},
+             diffuser_h(46, 36, 0.4, modes, 1.6, at, rotate=12)))
+    at = (40.2, 30.1)
+    modes = diffuser_modes(seed=11, correlation_length=3, count=16)
+    centres = grid_centres(at, (24, 24), (3, 2), "square", rotate=5)
+    add(Case("diffuser-in-array", "diffuser",
+             {"type": "array", "at": at, "rotate": 5, "pitch": [24, 24], "count": [3, 2],
+              "of": {"type": "diffuser", "size": [22, 22], "rms": 0.25, "offset": 1.5,
+                     "correlation_length": 3, "seed": 11, "modes": 16}},
+             maximum(*(diffuser_h(22, 22, 0.25, modes, 1.5, c, rotate=5) for c in centres)),
+             polarity="mold"))
+    at = (40.4, 30.1)
+    add(Case("surface-expression-rotated", "surface",
+             {"type": "surface", "at": at, "rotate": 25, "size": [44, 32],
+              "height": "2 + 1.5 * sin(2 * pi * x / 15) * cos(2 * pi * y / 11) + r ** 2 / 400"},
+             surface_h(44, 32, lambda u, v: 2 + 1.5 * np.sin(2 * np.pi * u / 15)
+                       * np.cos(2 * np.pi * v / 11) + (u * u + v * v) / 400, at, rotate=25)))
+    from graylitho_cad.library import Shape
+
+    at = (40.1, 30.2)
+    add(Case("surface-python-function-rotated", "surface",
+             Shape.of("surface", at=at, rotate=-35, size=[40, 30],
+                      height=lambda x, y: 3 + np.cos(x / 5) * np.sin(y / 4)),
+             surface_h(40, 30, lambda u, v: 3 + np.cos(u / 5) * np.sin(v / 4), at, rotate=-35),
+             polarity="mold"))
+    at = (39.8, 29.7)
+    centres = grid_centres(at, (22, 22), (3, 2), "square", rotate=-8)
+    per_wave = 0.633 / (1.5 - 1)
+    add(Case("surface-phase-in-array", "surface",
+             {"type": "array", "at": at, "rotate": -8, "pitch": [22, 22], "count": [3, 2],
+              "of": {"type": "surface", "size": [20, 20], "wavelength": 0.633,
+                     "refractive_index": 1.5,
+                     "phase": "where(r < 8, 2 - r ** 2 / 64, 1) + 0.25 * abs(x) / 10"}},
+             maximum(*(surface_h(20, 20, lambda u, v: per_wave * (
+                 np.where(np.hypot(u, v) < 8, 2 - (u * u + v * v) / 64, 1)
+                 + 0.25 * np.abs(u) / 10), c, rotate=-8) for c in centres)), polarity="mold"))
     at = (40.3, 29.6)
     centres = grid_centres(at, (16, 15), (3, 3), "square", rotate=10)
     add(Case("array-pyramid", "array",

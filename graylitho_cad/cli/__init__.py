@@ -30,6 +30,7 @@ def build_parser() -> argparse.ArgumentParser:
         chip,
         compare,
         machines,
+        optics,
         render,
         schema,
         shapes,
@@ -39,8 +40,8 @@ def build_parser() -> argparse.ArgumentParser:
         watch,
     )
 
-    for command in (render, shapes, sweep, chip, calibrate, simulate, compare, machines, watch,
-                    view, schema):
+    for command in (render, shapes, sweep, chip, calibrate, simulate, compare, optics, machines,
+                    watch, view, schema):
         command.register(commands)
     for sub in commands.choices.values():
         sub.add_argument("--confine", metavar="DIR",

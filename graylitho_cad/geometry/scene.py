@@ -19,7 +19,7 @@ import numpy as np
 
 from ..errors import ShapeError
 from ..library import Shape, lookup
-from ..library.arrays import grid_positions
+from ..library.arrays import grid_positions, lens_positions
 from ..library.mesh import TriMesh, from_manifold, to_manifold
 from .tessellate import DEFAULT_TOLERANCE, tessellate
 
@@ -216,11 +216,13 @@ class Scene:
         if spec.kind == "solid":
             return [Placement(self._mesh(node), here)]
         if spec.kind == "array":
-            positions = grid_positions(pitch=params.pitch, count=params.count,
-                                       packing=params.packing)
+            positions = lens_positions(params) if node.type == "lens_array" else \
+                grid_positions(pitch=params.pitch, count=params.count, packing=params.packing)
             grid = np.column_stack([np.ones(len(positions)), np.zeros(len(positions)),
                                     positions, np.zeros(len(positions))])
-            if node.type == "lens_array":
+            if node.type == "lens_array" and isinstance(params.lens, Shape):
+                inner = self._expand(params.lens)
+            elif node.type == "lens_array":
                 lens = Shape.of("lens", diameter=params.lens.diameter, sag=params.lens.sag)
                 inner = [Placement(self._mesh(lens), IDENTITY)]
             else:
@@ -374,10 +376,13 @@ class RegionalPlacement:
 
 
 def _has_part(node: Shape) -> bool:
-    """Whether a custom build123d part is in ``node``'s tree (it has no stable cache key)."""
+    """Whether a custom build123d part or a Python function is in ``node``'s tree (neither
+    has a stable cache key)."""
     if node.type == "part":
         return True
     for _, value in node.params:
+        if callable(value) and not isinstance(value, (Shape, type)):
+            return True  # a Python function: no stable cache key either
         members = value if isinstance(value, tuple) else (value,)
         if any(isinstance(m, Shape) and _has_part(m) for m in members):
             return True
