@@ -55,7 +55,7 @@ def test_any_split_into_windows_gives_the_whole(recipe, whole, rows, cols):
 
 
 def test_instances_share_one_patch_per_phase(recipe):
-    prepared = prepare(recipe)
+    prepared = prepare(recipe, exact=False)
     by_mesh: dict[int, int] = {}
     for group in prepared.plan.groups:
         by_mesh[id(group.mesh)] = by_mesh.get(id(group.mesh), 0) + group.count
@@ -63,20 +63,21 @@ def test_instances_share_one_patch_per_phase(recipe):
     square = Recipe.create(size=(200, 90), pixel=0.5, max_depth=10, shapes=[
         Shape.of("lens_array", lens={"diameter": 14, "sag": 5}, pitch=16, count=[10, 4],
                  at=(100, 45))])
-    groups = prepare(square).plan.groups
+    groups = prepare(square, exact=False).plan.groups
     assert [g.count for g in groups] == [40]  # a 32-pixel pitch: one phase, one patch
 
 
 def test_grouped_rasterization_matches_one_mesh_per_instance(recipe, whole):
     """Stamping patches gives the z-buffer of each instance rasterized on its own."""
-    scene = prepare(recipe).scene
+    prepared = prepare(recipe, exact=False)
+    scene = prepared.scene
     grid = recipe.canvas.grid()
     one_by_one = np.zeros(recipe.canvas.shape)
     for placement in scene.placements:
         for t in placement.transforms:
             single = type(placement)(placement.mesh, t[None, :])
             one_by_one = np.maximum(one_by_one, rasterize([single], grid))
-    assert np.array_equal(one_by_one, whole.heights)
+    assert np.array_equal(one_by_one, render_prepared(prepared).heights)
 
 
 def test_workers_give_the_same_rendering(recipe, whole):
@@ -173,21 +174,25 @@ def test_no_progress_when_not_a_terminal(tmp_path):
 
 
 def test_second_render_loads_meshes_without_build123d(tmp_path):
+    """The triangle path (every shape tessellated) reads its meshes back from the cache."""
     recipe = write_recipe(tmp_path)
     env_cache = {"GRAYLITHO_CACHE": str(tmp_path / "cache")}
-    probe = ("import sys; from graylitho_cad.cli import main; "
-             "status = main(sys.argv[1:]); print('build123d' in sys.modules); sys.exit(status)")
+    probe = ("import sys, numpy; from graylitho_cad.design.recipe import load_recipe; "
+             "from graylitho_cad.pipeline import prepare, render_prepared; "
+             "r = render_prepared(prepare(load_recipe(sys.argv[1]), exact=False)); "
+             "numpy.save(sys.argv[2], r.gray); print('build123d' in sys.modules)")
     runs = []
     for name in ("a", "b"):
-        done = subprocess.run([sys.executable, "-c", probe, "render", recipe, "-o",
-                               str(tmp_path / f"{name}.tif"), "-q"], capture_output=True,
-                              text=True, env={**__import__("os").environ, **env_cache})
+        done = subprocess.run([sys.executable, "-c", probe, recipe, str(tmp_path / name)],
+                              capture_output=True, text=True,
+                              env={**__import__("os").environ, **env_cache})
         assert done.returncode == 0, done.stderr
         runs.append(done.stdout.strip())
     assert runs == ["True", "False"]
-    assert sha(tmp_path / "a.tif") == sha(tmp_path / "b.tif")
-    assert main(["render", recipe, "-o", str(tmp_path / "c.tif"), "--no-cache", "-q"]) == 0
-    assert sha(tmp_path / "c.tif") == sha(tmp_path / "a.tif")
+    a, b = np.load(tmp_path / "a.npy"), np.load(tmp_path / "b.npy")
+    assert np.array_equal(a, b)
+    fresh = render_prepared(prepare(load_recipe(recipe), exact=False, cache=False))
+    assert np.array_equal(fresh.gray, a)
 
 
 def test_cli_help_imports_nothing_heavy():
@@ -207,11 +212,11 @@ def test_large_boolean_is_evaluated_cell_by_cell_and_exactly(monkeypatch):
                              "packing": "hex",
                              "of": {"type": "cylinder", "radius": 4, "height": 6, "z": 3}}])
     recipe = Recipe.create(size=(200, 120), pixel=0.5, max_depth=10, shapes=[plate])
-    direct = render(recipe)
+    direct = render_prepared(prepare(recipe, exact=False))
     assert type(direct.scene.items[0].placements[0]).__name__ == "Placement"
     monkeypatch.setattr(scene_module, "REGIONAL_TRIANGLES", 1000)
     monkeypatch.setattr(scene_module, "BOOLEAN_CELL", 40.0)
-    prepared = prepare(recipe)
+    prepared = prepare(recipe, exact=False)
     (placement,) = prepared.scene.items[0].placements
     assert type(placement).__name__ == "RegionalPlacement"
     corner = prepared.plan.heights(Window(0, 0, 60, 60))  # 30 x 30 µm at the top-left
@@ -233,9 +238,9 @@ def test_patches_beyond_the_cache_budget_give_the_same_heights(monkeypatch):
                  at=(100, 45)),
         Shape.of("array", of={"type": "cone", "radius": 3, "height": 4}, pitch=[9.25, 30],
                  count=[20, 3], at=(100, 45))])
-    whole = render(recipe)
+    whole = render_prepared(prepare(recipe, exact=False))
     monkeypatch.setattr(raster_module, "PATCH_CACHE_BYTES", 0)
-    plan = prepare(recipe).plan
+    plan = prepare(recipe, exact=False).plan
     assert max(g.count for g in plan.groups) > 1 and not plan._cached.any()
     height, width = whole.heights.shape
     out = np.zeros_like(whole.heights)

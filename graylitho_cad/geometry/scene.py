@@ -6,6 +6,11 @@ view of a union is the maximum of the instances' heights, so no boolean is neede
 intersection are evaluated exactly with manifold3d and become one new mesh; when their operands
 are large (a plate minus a million holes) they are evaluated cell by cell, only in the cells a
 render needs, over the instances that touch each cell (:class:`RegionalBoolean`).
+
+A shape whose whole tree has closed-form column intervals (:mod:`graylitho_cad.library.columns`:
+every library solid, and arrays and booleans of them) is not tessellated at all: it becomes a
+:class:`ColumnPlacement`, whose heights the rasterizer evaluates exactly at each sample. Imports,
+custom build123d parts and booleans involving them keep the triangles.
 """
 
 from __future__ import annotations
@@ -18,7 +23,7 @@ from functools import cached_property
 import numpy as np
 
 from ..errors import ShapeError
-from ..library import Shape, lookup
+from ..library import Shape, columns, lookup
 from ..library.arrays import grid_positions
 from ..library.mesh import TriMesh, from_manifold, to_manifold
 from .tessellate import DEFAULT_TOLERANCE, tessellate
@@ -122,6 +127,8 @@ class Scene:
     items: list[Item] = field(default_factory=list)
     tolerance: float = DEFAULT_TOLERANCE
     cache: bool = True
+    #: Evaluate shapes with closed-form column intervals exactly, without triangles.
+    exact: bool = True
     #: Seconds spent building solids, tessellating them and evaluating booleans.
     timings: dict = field(default_factory=lambda: {"build": 0.0, "tessellate": 0.0,
                                                    "boolean": 0.0})
@@ -129,7 +136,7 @@ class Scene:
 
     @classmethod
     def build(cls, shapes: list[Shape], *, tolerance: float = DEFAULT_TOLERANCE,
-              cache: bool = True) -> Scene:
+              cache: bool = True, exact: bool = True) -> Scene:
         """Expand and tessellate ``shapes`` (top-level shapes are united).
 
         Parameters
@@ -139,10 +146,14 @@ class Scene:
             Largest distance between a curved surface and its triangles, µm.
         cache : bool
             Load and store tessellations in the on-disk cache (:mod:`graylitho_cad.geometry.cache`).
+        exact : bool
+            Evaluate shapes that have closed-form column intervals exactly (the default); False
+            tessellates every shape, as imports always are.
         """
-        scene = cls(tolerance=tolerance, cache=cache)
+        scene = cls(tolerance=tolerance, cache=cache, exact=exact)
         for node in shapes:
-            placements = tuple(p for p in scene._expand(node) if p.triangle_count())
+            placements = tuple(p for p in scene._expand(node, exact)
+                               if p.triangle_count() or isinstance(p, ColumnPlacement))
             if not placements:
                 raise ShapeError(f"{node.where or node.type}: the shape is empty")
             scene.items.append(Item(shape=node, placements=placements))
@@ -199,8 +210,11 @@ class Scene:
         self.timings["tessellate"] += time.perf_counter() - built
         return mesh
 
-    def _expand(self, node: Shape) -> list[Placement]:
-        """Placements of ``node`` in its parent's frame."""
+    def _expand(self, node: Shape, exact: bool = True) -> list[Placement]:
+        """Placements of ``node`` in its parent's frame (``exact``: as column intervals where
+        the whole tree has them; members of a triangle boolean or array never are)."""
+        if exact and node.type != "union" and columns.supported(node):
+            return [ColumnPlacement(node, IDENTITY)]
         here = transform(at=node.at, rotate=node.rotate, z=node.z)
         if node.type == "part":
             return [Placement(self._mesh(node), here)]
@@ -217,18 +231,19 @@ class Scene:
                 lens = Shape.of("lens", diameter=params.lens.diameter, sag=params.lens.sag)
                 inner = [Placement(self._mesh(lens), IDENTITY)]
             else:
-                inner = self._expand(params.of)
+                inner = self._expand(params.of, exact=False)
             outer = compose(here, grid)
             return [Placement(p.mesh, compose(outer, p.transforms)) for p in inner]
         if node.type == "union":
-            return [Placement(p.mesh, compose(here, p.transforms))
-                    for child in params.shapes for p in self._expand(child)]
+            return [p.moved(here) if isinstance(p, ColumnPlacement) else
+                    Placement(p.mesh, compose(here, p.transforms))
+                    for child in params.shapes for p in self._expand(child, exact)]
         key = (node.type, node.params)
         if key in self._meshes:
             return [Placement(self._meshes[key], here)]
         children = [params.base, *params.minus] if node.type == "difference" else \
             list(params.shapes)
-        operands = [self._expand(child) for child in children]
+        operands = [self._expand(child, exact=False) for child in children]
         if node.type == "difference":
             operands = [operands[0], [p for group in operands[1:] for p in group]]
         size = sum(p.triangle_count() for group in operands for p in group)
@@ -364,6 +379,40 @@ class RegionalPlacement:
                                  -s * corners[:, 0] + c * corners[:, 1]])
         cells = self.regional.cells(np.array([local.min(axis=0), local.max(axis=0)]))
         return [m for m in (self.regional.cell(i) for i in cells) if m is not None]
+
+
+@dataclass(frozen=True, eq=False)
+class ColumnPlacement:
+    """A shape evaluated exactly as column intervals, placed by one transform (a union's)."""
+
+    node: Shape
+    transforms: np.ndarray
+
+    @property
+    def count(self) -> int:
+        return 1
+
+    def moved(self, outer: np.ndarray) -> ColumnPlacement:
+        return ColumnPlacement(self.node, compose(outer, self.transforms))
+
+    def footprint(self) -> np.ndarray:
+        x0, y0, x1, y1 = columns.box(self.node)
+        corners = apply(self.transforms, np.array([[x0, y0, 0], [x1, y0, 0], [x1, y1, 0],
+                                                   [x0, y1, 0.0]]))[0, :, :2]
+        return np.array([corners.min(axis=0), corners.max(axis=0)])
+
+    def top(self) -> float:
+        return columns.height(self.node) + float(self.transforms[0, 4])
+
+    def triangle_count(self) -> int:
+        return 0
+
+    def heights_at(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Exact heights, µm, at canvas points (x, y)."""
+        c, s, tx, ty, tz = self.transforms[0]
+        dx, dy = x - tx, y - ty
+        lifted = columns.top_heights(self.node, c * dx + s * dy, -s * dx + c * dy)
+        return np.where(lifted > 0, lifted + tz, 0.0) if tz else lifted
 
 
 def _has_part(node: Shape) -> bool:

@@ -113,7 +113,7 @@ class Prepared:
 
 
 def prepare(recipe: Recipe, *, calibration: Calibration | None = None,
-            cache: bool = True, psf=None, machine=None) -> Prepared:
+            cache: bool = True, psf=None, machine=None, exact: bool = True) -> Prepared:
     """Build and check the scene of ``recipe`` and plan its rasterization.
 
     Parameters
@@ -128,6 +128,9 @@ def prepare(recipe: Recipe, *, calibration: Calibration | None = None,
     machine : MachineProfile, optional
         Overrides the recipe's ``machine`` (its gray response and point spread feed the
         prediction).
+    exact : bool
+        Evaluate library shapes exactly from their closed forms (the default); False renders
+        every shape from triangles.
     """
     timings: dict[str, float] = {}
     start = time.perf_counter()
@@ -140,7 +143,7 @@ def prepare(recipe: Recipe, *, calibration: Calibration | None = None,
                                base_dir=recipe.source.parent if recipe.source else None)
     calibration = calibration or calibration_for(recipe, machine)
     model = forward_model_for(recipe, calibration, psf=psf, machine=machine)
-    scene = Scene.build(recipe.shapes, tolerance=recipe.tolerance, cache=cache)
+    scene = Scene.build(recipe.shapes, tolerance=recipe.tolerance, cache=cache, exact=exact)
     timings.update(scene.timings)
     timings["scene"] = time.perf_counter() - start
     check_heights(scene.items, max_depth=recipe.max_depth)

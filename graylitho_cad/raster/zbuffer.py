@@ -1,15 +1,17 @@
 """Top-view rasterization: the height map is the highest triangle above each sample point.
 
-A z-buffer compiled with numba: every upward-facing triangle of every instance is interpolated
-barycentrically at the sample points it covers, keeping the maximum. Downward-facing and vertical
-triangles never hold the top of a closed solid and are skipped.
+A z-buffer compiled with numba (:mod:`graylitho_cad.raster.kernels`, imported only when a scene
+has triangles): every upward-facing triangle of every instance is interpolated barycentrically at
+the sample points it covers, keeping the maximum. Downward-facing and vertical triangles never
+hold the top of a closed solid and are skipped. Shapes with exact column intervals
+(:class:`graylitho_cad.geometry.scene.ColumnPlacement`) are evaluated at the samples instead.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 
 from ..design.canvas import Grid
@@ -28,78 +30,6 @@ class Window:
     c0: int
     rows: int
     cols: int
-
-
-@numba.njit(cache=True, nogil=True, error_model="numpy")
-def _patch(vertices, triangles, c, s, tz, f, g, step, i0, j0, rows, cols, out, r0,
-           c0):  # pragma: no cover (jit)
-    """Z-buffer of one mesh, turned by (c, s) and lifted by tz, into local samples.
-
-    Local sample (i, j) lies at x = (j + 0.5 − f)·step, y = −(i + 0.5 − g)·step; samples
-    i0..i0+rows-1, j0..j0+cols-1 are raised in ``out[r0 + i − i0, c0 + j − j0]``. Vertices are
-    mapped into sample space, where sample (i, j) is the lattice point (j, i), so each value
-    depends only on (i, j), never on the window: any split of the canvas gives the same numbers.
-    """
-    n = vertices.shape[0]
-    pts = np.empty((n, 3))  # (j, i, z) side by side: one cache line per vertex
-    inv = 1.0 / step
-    for k in range(n):
-        pts[k, 0] = (c * vertices[k, 0] - s * vertices[k, 1]) * inv - 0.5 + f
-        pts[k, 1] = g - 0.5 - (s * vertices[k, 0] + c * vertices[k, 1]) * inv
-        pts[k, 2] = vertices[k, 2] + tz
-    eps = 1e-9
-    j_last = j0 + cols - 1
-    i_last = i0 + rows - 1
-    for t in range(triangles.shape[0]):
-        a = triangles[t, 0]
-        b = triangles[t, 1]
-        d = triangles[t, 2]
-        # Reject by the column range first: most small triangles cover no sample at all.
-        ax, bx, dx = pts[a, 0], pts[b, 0], pts[d, 0]
-        j_lo = max(j0, int(np.ceil(min(ax, bx, dx) - eps)))
-        j_hi = min(j_last, int(np.floor(max(ax, bx, dx) + eps)))
-        if j_lo > j_hi:
-            continue
-        ay, by, dy = pts[a, 1], pts[b, 1], pts[d, 1]
-        i_lo = max(i0, int(np.ceil(min(ay, by, dy) - eps)))
-        i_hi = min(i_last, int(np.floor(max(ay, by, dy) + eps)))
-        if i_lo > i_hi:
-            continue
-        # Counter-clockwise seen from above is clockwise in (j, i), whose i axis points down.
-        area = (dx - ax) * (by - ay) - (bx - ax) * (dy - ay)
-        if area <= 0.0:
-            continue  # facing down or seen edge-on: never the top of a closed solid
-        if area <= 1e-12 * ((bx - ax) ** 2 + (by - ay) ** 2 + (dx - ax) ** 2 + (dy - ay) ** 2):
-            continue
-        za, zb, zd = pts[a, 2], pts[b, 2], pts[d, 2]
-        inv_area = 1.0 / area
-        for i in range(i_lo, i_hi + 1):
-            for j in range(j_lo, j_hi + 1):
-                wa = ((dx - j) * (by - i) - (bx - j) * (dy - i)) * inv_area
-                wb = ((ax - j) * (dy - i) - (dx - j) * (ay - i)) * inv_area
-                wd = 1.0 - wa - wb
-                if wa >= -eps and wb >= -eps and wd >= -eps:
-                    # Relative to za, so a flat triangle gives its height exactly.
-                    z = za + wb * (zb - za) + wd * (zd - za)
-                    if z > out[r0 + i - i0, c0 + j - j0]:
-                        out[r0 + i - i0, c0 + j - j0] = z
-
-
-@numba.njit(cache=True, nogil=True)
-def _stamp(patch, i0, j0, anchors, r0, c0, out):  # pragma: no cover (jit)
-    """Raise ``out`` (window at r0, c0) to ``patch`` (local samples i0.., j0..) at every anchor."""
-    rows, cols = out.shape
-    p_rows, p_cols = patch.shape
-    for k in range(anchors.shape[0]):
-        top = anchors[k, 0] + i0 - r0
-        left = anchors[k, 1] + j0 - c0
-        if top >= rows or left >= cols or top + p_rows <= 0 or left + p_cols <= 0:
-            continue
-        for r in range(max(0, top), min(rows, top + p_rows)):
-            for col in range(max(0, left), min(cols, left + p_cols)):
-                v = patch[r - top, col - left]
-                if v > out[r, col]:
-                    out[r, col] = v
 
 
 class Group:
@@ -134,6 +64,8 @@ class Group:
     def patch(self, i0: int, i1: int, j0: int, j1: int) -> np.ndarray:
         """Local samples i0..i1, j0..j1 (inclusive) of the mesh's heights."""
         rows, cols = i1 - i0 + 1, j1 - j0 + 1
+        from .kernels import _patch
+
         out = np.zeros((rows, cols))
         _patch(self.mesh.vertices, self.mesh.upward_triangles, self.c, self.s, self.tz, self.f,
                self.g, self.step, i0, j0, rows, cols, out, 0, 0)
@@ -151,6 +83,8 @@ class Group:
         the window gets just the part of the patch inside it, so memory stays bounded by the
         window whatever the size of the mesh.
         """
+        from .kernels import _patch, _stamp
+
         if cache:
             _stamp(self.full_patch(), self.i_lo, self.j_lo, self.anchors, window.r0, window.c0,
                    out)
@@ -183,8 +117,12 @@ class Plan:
         self.groups: list[Group] = []
         #: Placements evaluated per window (regional booleans), with ``meshes_for(box)``.
         self.regional = []
+        #: Placements with exact heights at any points, ``heights_at(x, y)``.
+        self.exact = []
         for placement in placements:
-            if hasattr(placement, "meshes_for"):
+            if hasattr(placement, "heights_at"):
+                self.exact.append((placement, sample_box(placement.footprint(), grid)))
+            elif hasattr(placement, "meshes_for"):
                 self.regional.append(placement)
             elif len(placement.mesh.triangles):
                 self.groups += groups_of(placement.mesh, placement.transforms, grid)
@@ -210,6 +148,19 @@ class Plan:
                               & (b[:, 2] <= window.c0 + window.cols - 1) & (b[:, 3] >= window.c0))
         for index in hits:
             self.groups[index].raise_window(window, out, bool(self._cached[index]))
+        for placement, (i0, i1, j0, j1) in self.exact:
+            i0, i1 = max(i0, window.r0), min(i1, window.r0 + window.rows - 1)
+            j0, j1 = max(j0, window.c0), min(j1, window.c0 + window.cols - 1)
+            if i0 > i1 or j0 > j1:
+                continue
+            g = self.grid
+            # Sample coordinates from the grid's own indices: the same numbers in any window.
+            x = g.x0 + (np.arange(j0, j1 + 1) + 0.5) * g.step
+            y = g.y_top - (np.arange(i0, i1 + 1) + 0.5) * g.step
+            xs, ys = np.broadcast_arrays(x[None, :], y[:, None])
+            block = placement.heights_at(xs.ravel(), ys.ravel()).reshape(xs.shape)
+            view = out[i0 - window.r0:i1 - window.r0 + 1, j0 - window.c0:j1 - window.c0 + 1]
+            np.maximum(view, block, out=view)
         if self.regional:
             g = self.grid
             box = np.array(
@@ -220,6 +171,17 @@ class Plan:
                     for group in groups_of(mesh, placement.transforms, g):
                         group.raise_window(window, out, False)
         return out
+
+
+def sample_box(footprint: np.ndarray, grid: Grid) -> tuple[int, int, int, int]:
+    """Rows i0..i1 and columns j0..j1 of ``grid`` whose samples may lie in ``footprint``
+    [[xmin, ymin], [xmax, ymax]] (µm), one sample of margin each side."""
+    (x_min, y_min), (x_max, y_max) = footprint
+    j0 = math.floor((x_min - grid.x0) / grid.step - 0.5) - 1
+    j1 = math.ceil((x_max - grid.x0) / grid.step - 0.5) + 1
+    i0 = math.floor((grid.y_top - y_max) / grid.step - 0.5) - 1
+    i1 = math.ceil((grid.y_top - y_min) / grid.step - 0.5) + 1
+    return max(i0, 0), min(i1, grid.rows - 1), max(j0, 0), min(j1, grid.cols - 1)
 
 
 def groups_of(mesh, transforms: np.ndarray, grid: Grid) -> list[Group]:

@@ -1,0 +1,380 @@
+"""Exact column intervals of library shapes: the top view without triangles.
+
+Every library solid is z-simple: a vertical line through (x, y) meets it in one interval
+[z0(x, y), z1(x, y)]. :data:`FORMS` maps a shape type to its closed form in its own frame
+(footprint centred on the origin, base on z = 0): the local half-extent of its footprint, its
+highest point and a vectorised top ``top(params, u, v)`` that is NaN outside the footprint.
+
+:func:`intervals` evaluates a whole shape tree at points of its parent's frame, with placement
+(``at``, ``rotate``, ``z``), arrays, unions, differences and intersections. A column is a set of
+intervals held as layers ``lo, hi`` of shape (K, N); an empty layer is (+inf, −inf). Unions add
+intervals, differences and intersections are exact on the intervals (a column may hold several
+after a difference): the height is the top of the top interval. This is exact to floating point.
+
+A shape type without an entry here (imports, custom build123d parts, shapes added without a
+closed form) is not :func:`supported`: the scene tessellates it and the z-buffer rasterizes it,
+and so is any boolean or array that involves it.
+
+>>> import numpy as np
+>>> from graylitho_cad.library import Shape
+>>> cone = Shape.of("cone", radius=2, height=4, at=(10, 0))
+>>> float(top_heights(cone, np.array([10.0, 11.0, 13.0]), np.zeros(3))[1])
+2.0
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from .node import Shape
+from .solids import lens_radius, stair_levels
+from .surfaces import sinusoid_height
+
+#: Slack, relative to the footprint's size, of the footprint boxes that select the points a
+#: shape is evaluated at (so a point on the edge of a turned footprint is never dropped).
+BOX_SLACK = 1e-9
+
+
+@dataclass(frozen=True)
+class ColumnForm:
+    """The closed form of one shape type, in its own frame (µm)."""
+
+    #: (params) -> (ax, ay): the footprint lies within |u| <= ax, |v| <= ay.
+    extent: Callable
+    #: (params) -> highest z of the shape.
+    height: Callable
+    #: (params, u, v) -> top z at each point, NaN outside the footprint.
+    top: Callable
+
+
+def _rect(u, v, ax, ay):
+    return (np.abs(u) <= ax) & (np.abs(v) <= ay)
+
+
+def _cube_top(p, u, v):
+    sx, sy, sz = p.size
+    return np.where(_rect(u, v, sx / 2, sy / 2), sz, np.nan)
+
+
+def _cylinder_top(p, u, v):
+    return np.where(np.hypot(u, v) <= p.radius, p.height, np.nan)
+
+
+def _cone_top(p, u, v):
+    r = np.hypot(u, v)
+    slope = p.height * (p.radius - r) / (p.radius - p.top_radius)
+    return np.where(r <= p.radius, np.where(r <= p.top_radius, p.height, slope), np.nan)
+
+
+def _pyramid_top(p, u, v):
+    m = np.maximum(np.abs(u), np.abs(v))
+    a, t = p.base / 2, p.top / 2
+    slope = p.height * (a - m) / (a - t)
+    return np.where(m <= a, np.where(m <= t, p.height, slope), np.nan)
+
+
+def _hemisphere_top(p, u, v):
+    r2 = u * u + v * v
+    return np.where(r2 <= p.radius * p.radius,
+                    np.sqrt(np.maximum(p.radius * p.radius - r2, 0.0)), np.nan)
+
+
+def _lens_top(p, u, v):
+    radius = lens_radius(p.diameter, p.sag)
+    a = p.diameter / 2
+    r2 = u * u + v * v
+    cap = np.sqrt(np.maximum(radius * radius - r2, 0.0)) - (radius - p.sag)
+    return np.where(r2 <= a * a, np.maximum(cap, 0.0), np.nan)
+
+
+def _ramp_top(p, u, v):
+    length, width = p.size
+    return np.where(_rect(u, v, length / 2, width / 2), p.height * (u + length / 2) / length,
+                    np.nan)
+
+
+def _stairs_top(p, u, v):
+    length, width = p.size
+    tops = np.array(stair_levels(steps=p.steps, height=p.height, levels=p.levels))
+    tread = length / len(tops)
+    k = np.clip(np.floor((u + length / 2) / tread), 0, len(tops) - 1).astype(np.int64)
+    return np.where(_rect(u, v, length / 2, width / 2), tops[k], np.nan)
+
+
+def _sinusoid_top(p, u, v):
+    sx, sy = p.size
+    offset = p.amplitude if p.offset is None else p.offset
+    z = sinusoid_height(u + sx / 2, v + sy / 2, period=p.period, amplitude=p.amplitude,
+                        offset=offset)
+    return np.where(_rect(u, v, sx / 2, sy / 2), z, np.nan)
+
+
+def _half(size):
+    return lambda p: (getattr(p, size)[0] / 2, getattr(p, size)[1] / 2)
+
+
+def _round(name):
+    return lambda p: (getattr(p, name), getattr(p, name))
+
+
+#: Shape type -> closed form. Shapes missing here take the triangle path.
+FORMS: dict[str, ColumnForm] = {
+    "cube": ColumnForm(_half("size"), lambda p: p.size[2], _cube_top),
+    "cylinder": ColumnForm(_round("radius"), lambda p: p.height, _cylinder_top),
+    "cone": ColumnForm(_round("radius"), lambda p: p.height, _cone_top),
+    "pyramid": ColumnForm(lambda p: (p.base / 2, p.base / 2), lambda p: p.height, _pyramid_top),
+    "hemisphere": ColumnForm(_round("radius"), lambda p: p.radius, _hemisphere_top),
+    "lens": ColumnForm(lambda p: (p.diameter / 2, p.diameter / 2), lambda p: p.sag, _lens_top),
+    "ramp": ColumnForm(_half("size"), lambda p: p.height, _ramp_top),
+    "stairs": ColumnForm(_half("size"), lambda p: max(stair_levels(
+        steps=p.steps, height=p.height, levels=p.levels)), _stairs_top),
+    "sinusoid": ColumnForm(_half("size"), lambda p: (p.amplitude if p.offset is None
+                                                     else p.offset) + p.amplitude,
+                           _sinusoid_top),
+}
+
+COMPOSITES = ("union", "difference", "intersection", "array", "lens_array")
+
+
+def supported(node: Shape) -> bool:
+    """Whether ``node`` and everything in it has exact column intervals."""
+    if node.type in FORMS:
+        return True
+    if node.type not in COMPOSITES:
+        return False
+    return all(supported(child) for child in children(node))
+
+
+def children(node: Shape) -> list[Shape]:
+    """The member shapes of a composite node (a lens array's lens as a shape)."""
+    p = node.params
+    if node.type == "lens_array":
+        return [_lens_of(node)]
+    if node.type == "array":
+        return [p.of]
+    if node.type == "difference":
+        return [p.base, *p.minus]
+    if node.type in ("union", "intersection"):
+        return list(p.shapes)
+    return []
+
+
+def _lens_of(node: Shape) -> Shape:
+    return Shape.of("lens", diameter=node.params.lens.diameter, sag=node.params.lens.sag)
+
+
+def _turn(node: Shape):
+    angle = math.radians(node.rotate)
+    return math.cos(angle), math.sin(angle)
+
+
+def to_local(node: Shape, x, y):
+    """Points of the parent frame in ``node``'s own frame."""
+    c, s = _turn(node)
+    dx, dy = x - node.at[0], y - node.at[1]
+    return c * dx + s * dy, -s * dx + c * dy
+
+
+def _own_box(node: Shape) -> tuple[float, float, float, float]:
+    """[x0, y0, x1, y1] of the footprint in the node's own frame, µm."""
+    if node.type in FORMS:
+        ax, ay = FORMS[node.type].extent(node.params)
+        return (-ax, -ay, ax, ay)
+    if node.type in ("array", "lens_array"):
+        ux0, uy0, ux1, uy1 = box(children(node)[0])
+        (offx, offy), (xmax, ymax) = _lattice(node)[:2]
+        return (ux0 - offx, uy0 - offy, ux1 + xmax - offx, uy1 + ymax - offy)
+    boxes = np.array([box(child) for child in children(node)])
+    if node.type == "difference":
+        return tuple(boxes[0])
+    if node.type == "intersection":
+        return (*boxes[:, :2].max(axis=0), *boxes[:, 2:].min(axis=0))
+    return (*boxes[:, :2].min(axis=0), *boxes[:, 2:].max(axis=0))
+
+
+def box(node: Shape) -> tuple[float, float, float, float]:
+    """[x0, y0, x1, y1] bounding the footprint of ``node`` in its parent's frame, µm."""
+    x0, y0, x1, y1 = _own_box(node)
+    c, s = _turn(node)
+    corners = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]])
+    px = c * corners[:, 0] - s * corners[:, 1] + node.at[0]
+    py = s * corners[:, 0] + c * corners[:, 1] + node.at[1]
+    return (float(px.min()), float(py.min()), float(px.max()), float(py.max()))
+
+
+def height(node: Shape) -> float:
+    """Highest z of ``node`` in its parent's frame (of a difference: of its base), µm."""
+    if node.type in FORMS:
+        own = float(FORMS[node.type].height(node.params))
+    elif node.type == "intersection":
+        own = min(height(child) for child in children(node))
+    elif node.type == "difference":
+        own = height(node.params.base)
+    else:
+        own = max(height(child) for child in children(node))
+    return node.z + own
+
+
+def _lattice(node: Shape):
+    """((offx, offy), (xmax, ymax), pitch, count, hex) of an array's grid (see grid_positions:
+    centre (i·px + (j mod 2)·px/2 − offx, j·py − offy))."""
+    p = node.params
+    (px, py), (nx, ny) = p.pitch, p.count
+    hexed = p.packing == "hex"
+    xmax = (nx - 1) * px + (px / 2 if hexed and ny > 1 else 0.0)
+    ymax = (ny - 1) * py
+    return (xmax / 2, ymax / 2), (xmax, ymax), (px, py), (nx, ny), hexed
+
+
+# --- interval sets ---------------------------------------------------------------------------
+
+def empty(n: int, layers: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    return np.full((layers, n), np.inf), np.full((layers, n), -np.inf)
+
+
+def _canonical(lo, hi):
+    """Empty intervals as (+inf, −inf), then non-empty layers first, all-empty layers dropped."""
+    void = ~(hi > lo)
+    lo, hi = np.where(void, np.inf, lo), np.where(void, -np.inf, hi)
+    if lo.shape[0] > 1:
+        order = np.argsort(void, axis=0, kind="stable")
+        lo, hi = np.take_along_axis(lo, order, 0), np.take_along_axis(hi, order, 0)
+        keep = max(1, int((~void).sum(axis=0).max(initial=0)))
+        lo, hi = lo[:keep], hi[:keep]
+    return lo, hi
+
+
+def _add(lo, hi, idx, mlo, mhi):
+    """Union of the set (lo, hi) with intervals (mlo, mhi) at points ``idx``; returns the set.
+
+    Each interval joins the first layer that is empty there or that it overlaps (merging them),
+    else a new layer: layers may overlap one another, which neither height nor the booleans mind.
+    """
+    for a, b in zip(mlo, mhi):
+        pending = b > a
+        k = 0
+        while pending.any():
+            if k == lo.shape[0]:
+                more_lo, more_hi = empty(lo.shape[1])
+                lo, hi = np.vstack([lo, more_lo]), np.vstack([hi, more_hi])
+            sl, sh = lo[k, idx], hi[k, idx]
+            take = pending & (~(sh > sl) | ((a <= sh) & (b >= sl)))
+            lo[k, idx] = np.where(take, np.minimum(sl, a), sl)
+            hi[k, idx] = np.where(take, np.maximum(sh, b), sh)
+            pending &= ~take
+            k += 1
+    return lo, hi
+
+
+def _minus(lo, hi, blo, bhi):
+    """(lo, hi) with every interval of (blo, bhi) cut away, exactly."""
+    for cut_lo, cut_hi in zip(blo, bhi):
+        cut = cut_hi > cut_lo
+        below = (lo, np.minimum(hi, cut_lo))
+        above = (np.where(cut, np.maximum(lo, cut_hi), np.inf), np.where(cut, hi, -np.inf))
+        lo, hi = _canonical(np.vstack([below[0], above[0]]), np.vstack([below[1], above[1]]))
+    return lo, hi
+
+
+def _meet(lo, hi, blo, bhi):
+    """Intersection of two interval sets, exactly."""
+    out_lo = np.maximum(lo[:, None], blo[None, :]).reshape(-1, lo.shape[1])
+    out_hi = np.minimum(hi[:, None], bhi[None, :]).reshape(-1, lo.shape[1])
+    return _canonical(out_lo, out_hi)
+
+
+def _select(node: Shape, x, y):
+    """Indices of the points inside ``node``'s footprint box."""
+    x0, y0, x1, y1 = box(node)
+    slack = BOX_SLACK * max(x1 - x0, y1 - y0, 1.0)
+    return np.flatnonzero((x >= x0 - slack) & (x <= x1 + slack) & (y >= y0 - slack) &
+                          (y <= y1 + slack))
+
+
+def intervals(node: Shape, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Column intervals (lo, hi), each (K, N), of ``node`` at points (x, y) of its parent frame.
+
+    Parameters
+    ----------
+    node : Shape
+        A :func:`supported` shape tree.
+    x, y : (N,) ndarray
+        Points, µm.
+    """
+    x, y = np.asarray(x, np.float64).ravel(), np.asarray(y, np.float64).ravel()
+    u, v = to_local(node, x, y)
+    if node.type in FORMS:
+        top = FORMS[node.type].top(node.params, u, v)
+        inside = top >= 0
+        lo = np.where(inside, node.z, np.inf)[None]
+        hi = np.where(inside, node.z + np.where(inside, top, 0.0), -np.inf)[None]
+        return _canonical(lo, hi)
+    if node.type in ("array", "lens_array"):
+        lo, hi = _array(node, u, v)
+    elif node.type == "union":
+        lo, hi = empty(len(u))
+        for child in children(node):
+            idx = _select(child, u, v)
+            if len(idx):
+                lo, hi = _add(lo, hi, idx, *intervals(child, u[idx], v[idx]))
+    else:
+        members = children(node)
+        lo, hi = _restricted(members[0], u, v)
+        for child in members[1:]:
+            clo, chi = _restricted(child, u, v)
+            lo, hi = _minus(lo, hi, clo, chi) if node.type == "difference" else \
+                _meet(lo, hi, clo, chi)
+    return _canonical(lo + node.z, hi + node.z)
+
+
+def _restricted(node: Shape, u, v):
+    """Intervals of ``node`` at all points, evaluated only inside its footprint box."""
+    lo, hi = empty(len(u))
+    idx = _select(node, u, v)
+    if len(idx):
+        lo, hi = _add(lo, hi, idx, *intervals(node, u[idx], v[idx]))
+    return lo, hi
+
+
+def _array(node: Shape, u, v):
+    """Union of an array's members at points (u, v) of its own frame.
+
+    Each point is evaluated only against the grid members whose footprint box can hold it: a
+    few candidate rows and columns of the lattice, found by division, not a loop over members.
+    """
+    unit = children(node)[0]
+    bx0, by0, bx1, by1 = box(unit)
+    (offx, offy), _, (px, py), (nx, ny), hexed = _lattice(node)
+    slack = BOX_SLACK * max(bx1 - bx0, by1 - by0, 1.0)
+    lo, hi = empty(len(u))
+    # Row j holds v - (j·py - offy) in [by0, by1].
+    j_first = np.ceil((v + offy - by1 - slack) / py)
+    rows = int(math.floor((by1 - by0 + 2 * slack) / py)) + 1
+    cols = int(math.floor((bx1 - bx0 + 2 * slack) / px)) + 1
+    for dj in range(rows):
+        j = j_first + dj
+        in_row = (j >= 0) & (j <= ny - 1) & (v - (j * py - offy) <= by1 + slack)
+        shift = (np.mod(j, 2) * (px / 2)) if hexed else 0.0
+        i_first = np.ceil((u + offx - shift - bx1 - slack) / px)
+        for di in range(cols):
+            i = i_first + di
+            ok = in_row & (i >= 0) & (i <= nx - 1)
+            cx = i * px + shift - offx
+            ok &= (u - cx <= bx1 + slack) & (u - cx >= bx0 - slack)
+            idx = np.flatnonzero(ok)
+            if not len(idx):
+                continue
+            cy = j[idx] * py - offy
+            lo, hi = _add(lo, hi, idx, *intervals(unit, u[idx] - cx[idx], v[idx] - cy))
+    return lo, hi
+
+
+def top_heights(node: Shape, x, y) -> np.ndarray:
+    """Height of the top of ``node`` at points (x, y) of its parent frame, 0 where it is empty."""
+    lo, hi = intervals(node, x, y)
+    top = hi.max(axis=0)
+    return np.where(top > -np.inf, top, 0.0)

@@ -1,0 +1,239 @@
+"""Exact column heights (library/columns.py) against the triangle path and against closed forms.
+
+The two paths must agree within the tessellation tolerance on every shape with a column form,
+every boolean kind and rotated arrays. Near a wall or a footprint edge the triangle path moves the
+edge by up to the tolerance, so each sample of one path is compared with the range of the other
+over its 3 x 3 neighbourhood (a test of Hausdorff distance on the grid, which a wrong height, a
+misplaced or a missing shape fails).
+"""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+from scipy import ndimage
+
+from graylitho_cad import Recipe, Shape
+from graylitho_cad.geometry.scene import ColumnPlacement, Placement, Scene
+from graylitho_cad.library import REGISTRY, columns
+from graylitho_cad.library.registry import Length, shape
+from graylitho_cad.pipeline import prepare, render, render_prepared
+
+W, H, PIXEL, D = 60.0, 40.0, 0.25, 12.0
+TOL = 0.005  # the recipes' tessellation tolerance, µm
+
+SOLIDS = {
+    "cube": dict(size=[20, 12, 5]),
+    "cylinder": dict(radius=9, height=6),
+    "cone": dict(radius=12, height=8, top_radius=3),
+    "pyramid": dict(base=22, height=7, top=6),
+    "hemisphere": dict(radius=10),
+    "lens": dict(diameter=24, sag=6),
+    "ramp": dict(size=[30, 14], height=6),
+    "stairs": dict(size=[30, 14], steps=4, height=8),
+    "sinusoid": dict(size=[36, 26], period=[12, 17], amplitude=2, offset=3),
+}
+
+CUBE = {"type": "cube", "size": [30, 20, 8]}
+BOOLEANS = {
+    "union": Shape.of("union", at=(31, 19), rotate=20, z=0.5, shapes=[
+        CUBE, {"type": "hemisphere", "radius": 9, "at": [8, 0], "z": 2}]),
+    "difference": Shape.of("difference", at=(30, 20), rotate=-15, base=CUBE, minus=[
+        {"type": "cylinder", "radius": 6, "height": 4, "z": 2, "at": [-6, 0]},
+        {"type": "cone", "radius": 7, "height": 5, "z": 5, "at": [7, 2]}]),
+    "intersection": Shape.of("intersection", at=(30, 20), shapes=[
+        {"type": "cube", "size": [24, 24, 8], "rotate": 30},
+        {"type": "hemisphere", "radius": 14, "at": [3, 0]}]),
+    "array": Shape.of("array", at=(30, 20), rotate=25, pitch=[9.3, 8.1], count=[5, 4],
+                      packing="hex", of={"type": "cone", "radius": 4, "height": 6, "rotate": 7,
+                                         "at": [0.4, -0.2]}),
+    "lens_array": Shape.of("lens_array", at=(30.1, 19.9), rotate=-35,
+                           lens={"diameter": 8, "sag": 2.5}, pitch=8, count=[6, 5]),
+    "plate_minus_array": Shape.of("difference", at=(30, 20), rotate=4, base=CUBE, minus=[
+        {"type": "array", "pitch": 7, "count": [4, 3], "packing": "hex",
+         "of": {"type": "cylinder", "radius": 2.5, "height": 6, "z": 3}}]),
+}
+
+
+def both_paths(shapes, antialias=1):
+    recipe = Recipe.create(size=(W, H), pixel=PIXEL, max_depth=D, antialias=antialias,
+                           shapes=shapes)
+    exact, triangles = prepare(recipe), prepare(recipe, exact=False)
+    assert any(isinstance(p, ColumnPlacement) for p in exact.scene.placements)
+    assert not any(isinstance(p, ColumnPlacement) for p in triangles.scene.placements)
+    return exact.plan.heights(), triangles.plan.heights()
+
+
+def assert_agree(a, b, tol=TOL):
+    """``tol`` is a distance to the surface: on a slope g it allows tol·sqrt(1 + g²) in z."""
+    slope = np.hypot(*np.gradient(a, PIXEL))
+    allowed = tol * np.sqrt(1 + np.minimum(ndimage.maximum_filter(slope, size=3), 10) ** 2)
+    for one, other in ((a, b), (b, a)):
+        low = ndimage.minimum_filter(other, size=3, mode="nearest") - allowed
+        high = ndimage.maximum_filter(other, size=3, mode="nearest") + allowed
+        bad = (one < low) | (one > high)
+        assert not bad.any(), f"{bad.sum()} samples differ by more than {tol} µm"
+
+
+def test_every_closed_form_has_a_case():
+    assert sorted(SOLIDS) == sorted(columns.FORMS)
+
+
+@pytest.mark.parametrize("name", sorted(SOLIDS))
+@pytest.mark.parametrize("rotate", [0.0, 33.0])
+def test_solid_paths_agree(name, rotate):
+    node = Shape.of(name, at=(30.13, 19.91), rotate=rotate, z=1.5, **SOLIDS[name])
+    exact, triangles = both_paths([node])
+    assert exact.max() > 1.5
+    assert_agree(exact, triangles)
+
+
+@pytest.mark.parametrize("name", sorted(BOOLEANS))
+def test_boolean_and_array_paths_agree(name):
+    exact, triangles = both_paths([BOOLEANS[name]])
+    assert exact.max() > 0
+    assert_agree(exact, triangles)
+
+
+def test_antialias_samples_agree_and_are_exact():
+    node = Shape.of("cone", radius=12, height=8, at=(30.1, 20.05))
+    exact, triangles = both_paths([node], antialias=3)
+    assert exact.shape == (3 * 160, 3 * 240)
+    assert_agree(exact, triangles)
+    # The sub-samples lie at their own centres: a cone written here, not by the library.
+    x = (np.arange(3 * 240) + 0.5) * PIXEL / 3
+    y = H - (np.arange(3 * 160) + 0.5) * PIXEL / 3
+    r = np.hypot(x[None, :] - 30.1, y[:, None] - 20.05)
+    np.testing.assert_allclose(exact, np.where(r <= 12, 8 * (12 - r) / 12, 0.0), atol=1e-12)
+
+
+def heights_of(node):
+    recipe = Recipe.create(size=(W, H), pixel=PIXEL, max_depth=D, shapes=[node])
+    return render(recipe).heights
+
+
+def grid_xy():
+    x = (np.arange(240) + 0.5) * PIXEL
+    y = H - (np.arange(160) + 0.5) * PIXEL
+    return np.broadcast_arrays(x[None, :], y[:, None])
+
+
+def test_difference_is_exact_on_several_intervals():
+    """A cube [0, 8] minus [2, 5] keeps [0, 2] and [5, 8]; minus [6, 9] too leaves [5, 6]."""
+    node = Shape.of("difference", at=(30, 20), base={"type": "cube", "size": [40, 30, 8]},
+                    minus=[{"type": "cylinder", "radius": 10, "height": 3, "z": 2},
+                           {"type": "cube", "size": [10, 40, 3], "z": 6, "at": [8, 0]}])
+    x, y = grid_xy()
+    in_box = (np.abs(x - 30) <= 20) & (np.abs(y - 20) <= 15)
+    in_bar = (np.abs(x - 38) <= 5) & in_box
+    # The cylinder leaves the top at 8; where the bar cuts [6, 9] the top falls to 6, and to 6
+    # also inside the cylinder (the upper interval [5, 8] becomes [5, 6]).
+    expected = np.where(in_bar, 6.0, np.where(in_box, 8.0, 0.0))
+    np.testing.assert_array_equal(heights_of(node), expected)
+    lone = Shape.of("difference", at=(30, 20), base={"type": "cube", "size": [40, 30, 8]},
+                    minus=[{"type": "cylinder", "radius": 10, "height": 9, "z": 4}])
+    r = np.hypot(x - 30, y - 20)
+    np.testing.assert_array_equal(heights_of(lone),
+                                  np.where(r <= 10, 4.0, np.where(in_box, 8.0, 0.0)))
+
+
+def test_intersection_and_union_are_exact():
+    x, y = grid_xy()
+    r2 = (x - 30) ** 2 + (y - 20) ** 2
+    dome = np.sqrt(np.maximum(144 - r2, 0))
+    meet = Shape.of("intersection", at=(30, 20), shapes=[
+        {"type": "hemisphere", "radius": 12}, {"type": "cube", "size": [60, 60, 5]}])
+    np.testing.assert_allclose(heights_of(meet), np.where(r2 <= 144, np.minimum(dome, 5), 0),
+                               atol=1e-12)
+    joined = Shape.of("union", at=(30, 20), shapes=[
+        {"type": "hemisphere", "radius": 12}, {"type": "cube", "size": [4, 40, 11], "z": 0.5}])
+    bar = (np.abs(x - 30) <= 2) & (np.abs(y - 20) <= 20)
+    np.testing.assert_allclose(heights_of(joined), np.where(bar, np.maximum(dome, 11.5), np.where(
+        r2 <= 144, dome, 0)), atol=1e-12)
+
+
+def test_imports_and_unknown_shapes_take_the_triangle_path(tmp_path):
+    @shape()
+    def test_only_block(*, side: Length):
+        """A block with no column form (stands for a shape added later)."""
+        from build123d import Align, Box
+
+        return Box(side, side, side, align=(Align.CENTER, Align.CENTER, Align.MIN))
+
+    try:
+        block = Shape.of("test_only_block", side=6, at=(52, 33))
+        cone = Shape.of("cone", radius=5, height=4, at=(40, 20))
+        assert not columns.supported(block)
+        cut = Shape.of("difference", base={"type": "cube", "size": [20, 20, 8], "at": [20, 20]},
+                       minus=[{**block.to_dict(), "at": [20, 20], "z": 5}])
+        scene = Scene.build([block, cone, cut], cache=False)
+        kinds = [type(p) for item in scene.items for p in item.placements]
+        assert kinds == [Placement, ColumnPlacement, Placement]
+        x, y = grid_xy()
+        expected = np.where((np.abs(x - 40) ** 2 + (y - 20) ** 2) <= 25,
+                            4 * (5 - np.hypot(x - 40, y - 20)) / 5, 0.0)
+        inner = (np.abs(x - 20) <= 3) & (np.abs(y - 20) <= 3)
+        plate = (np.abs(x - 20) <= 10) & (np.abs(y - 20) <= 10)
+        alone = (np.abs(x - 52) <= 3) & (np.abs(y - 33) <= 3)
+        expected = np.maximum(expected, np.where(inner, 5.0, np.where(plate, 8.0, 0.0)))
+        expected = np.maximum(expected, np.where(alone, 6.0, 0.0))
+        got = render(Recipe.create(size=(W, H), pixel=PIXEL, max_depth=D,
+                                   shapes=[block, cone, cut])).heights
+        # Flat tops: equal away from the block's walls (the triangle path ties edges its own way).
+        walls = ndimage.binary_dilation(np.abs(np.diff(expected, axis=0, prepend=0)) +
+                                        np.abs(np.diff(expected, axis=1, prepend=0)) > 0.5)
+        np.testing.assert_allclose(got[~walls], expected[~walls], atol=TOL)
+    finally:
+        del REGISTRY["test_only_block"]
+
+
+def test_windows_workers_and_reruns_give_the_same_numbers():
+    recipe = Recipe.create(size=(W, H), pixel=PIXEL, max_depth=D, antialias=2,
+                           shapes=list(BOOLEANS.values())[:3])
+    whole = render(recipe)
+    plan = prepare(recipe).plan
+    out = np.zeros((2 * 160, 2 * 240))
+    for r in range(0, 320, 37):
+        for c in range(0, 480, 53):
+            from graylitho_cad.raster.zbuffer import Window
+
+            window = Window(r, c, min(37, 320 - r), min(53, 480 - c))
+            out[r:r + window.rows, c:c + window.cols] = plan.heights(window)
+    assert np.array_equal(out.reshape(160, 2, 240, 2).mean(axis=(1, 3)), whole.heights)
+    assert np.array_equal(render_prepared(prepare(recipe), workers=2).gray, whole.gray)
+    assert np.array_equal(render(recipe).gray, whole.gray)
+
+
+def test_analytic_render_imports_neither_build123d_nor_numba(tmp_path):
+    recipe = tmp_path / "r.yaml"
+    recipe.write_text(textwrap.dedent("""\
+        canvas: {size: [60, 40], pixel: 0.5}
+        max_depth: 10
+        shapes:
+          - {type: lens_array, at: [30, 20], lens: {diameter: 8, sag: 2}, pitch: 9, count: 5}
+          - {type: difference, base: {type: cube, at: [10, 10], size: 8},
+             minus: [{type: cylinder, at: [10, 10], radius: 2, height: 9, z: 2}]}
+        """))
+    probe = ("import sys; from graylitho_cad.cli import main; "
+             "status = main(sys.argv[1:]); "
+             "print(sorted(m for m in ('build123d', 'numba', 'OCP', 'manifold3d') "
+             "if m in sys.modules)); sys.exit(status)")
+    done = subprocess.run([sys.executable, "-c", probe, "render", str(recipe), "-o",
+                           str(tmp_path / "m.tif"), "-q"], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "[]"
+    assert (tmp_path / "m.tif").stat().st_size > 0
+
+
+def test_rotated_box_holds_the_footprint():
+    node = Shape.of("cube", size=[10, 4, 1], at=(5, 5), rotate=30)
+    x0, y0, x1, y1 = columns.box(node)
+    c, s = math.cos(math.radians(30)), math.sin(math.radians(30))
+    corners = [(5 + c * u - s * v, 5 + s * u + c * v) for u in (-5, 5) for v in (-2, 2)]
+    assert math.isclose(x0, min(p[0] for p in corners))
+    assert math.isclose(y1, max(p[1] for p in corners))
