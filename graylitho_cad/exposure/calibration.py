@@ -29,7 +29,6 @@ from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from pathlib import Path
 
-import numba
 import numpy as np
 
 from ..errors import CalibrationError, DepthError
@@ -120,12 +119,15 @@ class Calibration(ABC):
         return depth
 
 
-@numba.njit(cache=True, nogil=True)
-def _linear_levels(depth, scale, g_max, out):  # pragma: no cover (jit)
-    """out = clip(floor(depth · scale + 0.5), 0, g_max), in one pass."""
-    for k in range(depth.shape[0]):
-        level = np.floor(depth[k] * scale + 0.5)
-        out[k] = 0 if level < 0 else (g_max if level > g_max else int(level))
+def _linear_levels(depth, scale, g_max, out):
+    """out = clip(floor(depth · scale + 0.5), 0, g_max), in bands that stay in cache."""
+    band = 1 << 16
+    for k in range(0, depth.shape[0], band):
+        level = depth[k:k + band] * scale
+        level += 0.5
+        np.floor(level, out=level)
+        np.clip(level, 0, g_max, out=level)
+        out[k:k + band] = level
 
 
 def _sha256_of(payload: dict) -> str:
