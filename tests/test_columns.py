@@ -23,6 +23,7 @@ from graylitho_cad.geometry.scene import ColumnPlacement, Placement, Scene
 from graylitho_cad.library import REGISTRY, columns
 from graylitho_cad.library.registry import Length, shape
 from graylitho_cad.pipeline import prepare, render, render_prepared
+from graylitho_cad.raster.zbuffer import Window
 
 W, H, PIXEL, D = 60.0, 40.0, 0.25, 12.0
 TOL = 0.005  # the recipes' tessellation tolerance, µm
@@ -194,19 +195,38 @@ def test_imports_and_unknown_shapes_take_the_triangle_path(tmp_path):
 
 def test_windows_workers_and_reruns_give_the_same_numbers():
     recipe = Recipe.create(size=(W, H), pixel=PIXEL, max_depth=D, antialias=2,
-                           shapes=list(BOOLEANS.values())[:3])
+                           shapes=list(BOOLEANS.values()))
     whole = render(recipe)
     plan = prepare(recipe).plan
     out = np.zeros((2 * 160, 2 * 240))
     for r in range(0, 320, 37):
         for c in range(0, 480, 53):
-            from graylitho_cad.raster.zbuffer import Window
-
             window = Window(r, c, min(37, 320 - r), min(53, 480 - c))
             out[r:r + window.rows, c:c + window.cols] = plan.heights(window)
     assert np.array_equal(out.reshape(160, 2, 240, 2).mean(axis=(1, 3)), whole.heights)
     assert np.array_equal(render_prepared(prepare(recipe), workers=2).gray, whole.gray)
     assert np.array_equal(render(recipe).gray, whole.gray)
+
+
+@pytest.mark.parametrize("name", ["array", "lens_array"])
+def test_arrays_are_stamped_per_phase_at_exact_heights(monkeypatch, name):
+    import graylitho_cad.raster.zbuffer as zbuffer
+
+    recipe = Recipe.create(size=(W, H), pixel=PIXEL, max_depth=D, shapes=[BOOLEANS[name]])
+    plan = prepare(recipe).plan
+    assert plan.groups and all(isinstance(g, zbuffer.ExactGroup) for g in plan.groups)
+    stamped = plan.heights()
+    x, y = grid_xy()
+    direct = columns.top_heights(BOOLEANS[name], x.ravel(), y.ravel()).reshape(x.shape)
+    # Phases are quantized to 2^-24 of a sample: exact to far below the tolerance.
+    np.testing.assert_allclose(stamped, direct, atol=1e-6, rtol=0)
+    monkeypatch.setattr(zbuffer, "STAMP_MEMBERS", 1)  # the compiled stamp, same numbers
+    assert np.array_equal(prepare(recipe).plan.heights(), stamped)
+    monkeypatch.setattr(zbuffer, "PATCH_CACHE_BYTES", 0)  # member by member into windows
+    plan = prepare(recipe).plan
+    out = np.vstack([np.hstack([plan.heights(Window(r, c, 40, 60)) for c in range(0, 240, 60)])
+                     for r in range(0, 160, 40)])
+    assert np.array_equal(out, stamped)
 
 
 def test_analytic_render_imports_neither_build123d_nor_numba(tmp_path):

@@ -407,11 +407,30 @@ class ColumnPlacement:
     def triangle_count(self) -> int:
         return 0
 
+    def members(self) -> tuple[Shape, np.ndarray] | None:
+        """An array of one closed-form solid as (that solid, (n, 5) transforms of its members
+        in the canvas frame), for the rasterizer to evaluate once per sub-sample phase; None for
+        any other shape."""
+        node = self.node
+        if node.type not in ("array", "lens_array"):
+            return None
+        unit = columns.children(node)[0]
+        if unit.type not in columns.FORMS:
+            return None
+        p = node.params
+        positions = grid_positions(pitch=p.pitch, count=p.count, packing=p.packing)
+        grid = np.column_stack([np.ones(len(positions)), np.zeros(len(positions)),
+                                positions, np.zeros(len(positions))])
+        outer = compose(compose(self.transforms, transform(at=node.at, rotate=node.rotate,
+                                                           z=node.z)), grid)
+        return unit, compose(outer, transform(at=unit.at, rotate=unit.rotate, z=unit.z))
+
     def heights_at(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Exact heights, µm, at canvas points (x, y)."""
         c, s, tx, ty, tz = self.transforms[0]
-        dx, dy = x - tx, y - ty
-        lifted = columns.top_heights(self.node, c * dx + s * dy, -s * dx + c * dy)
+        if (c, s, tx, ty) != (1.0, 0.0, 0.0, 0.0):
+            x, y = c * (x - tx) + s * (y - ty), -s * (x - tx) + c * (y - ty)
+        lifted = columns.top_heights(self.node, x, y)
         return np.where(lifted > 0, lifted + tz, 0.0) if tz else lifted
 
 

@@ -174,8 +174,11 @@ def _turn(node: Shape):
 
 def to_local(node: Shape, x, y):
     """Points of the parent frame in ``node``'s own frame."""
+    dx = x - node.at[0] if node.at[0] else x
+    dy = y - node.at[1] if node.at[1] else y
+    if not node.rotate:
+        return dx, dy
     c, s = _turn(node)
-    dx, dy = x - node.at[0], y - node.at[1]
     return c * dx + s * dy, -s * dx + c * dy
 
 
@@ -347,34 +350,74 @@ def _array(node: Shape, u, v):
     few candidate rows and columns of the lattice, found by division, not a loop over members.
     """
     unit = children(node)[0]
-    bx0, by0, bx1, by1 = box(unit)
-    (offx, offy), _, (px, py), (nx, ny), hexed = _lattice(node)
-    slack = BOX_SLACK * max(bx1 - bx0, by1 - by0, 1.0)
     lo, hi = empty(len(u))
-    # Row j holds v - (j·py - offy) in [by0, by1].
-    j_first = np.ceil((v + offy - by1 - slack) / py)
-    rows = int(math.floor((by1 - by0 + 2 * slack) / py)) + 1
-    cols = int(math.floor((bx1 - bx0 + 2 * slack) / px)) + 1
-    for dj in range(rows):
-        j = j_first + dj
-        in_row = (j >= 0) & (j <= ny - 1) & (v - (j * py - offy) <= by1 + slack)
-        shift = (np.mod(j, 2) * (px / 2)) if hexed else 0.0
-        i_first = np.ceil((u + offx - shift - bx1 - slack) / px)
-        for di in range(cols):
-            i = i_first + di
-            ok = in_row & (i >= 0) & (i <= nx - 1)
-            cx = i * px + shift - offx
-            ok &= (u - cx <= bx1 + slack) & (u - cx >= bx0 - slack)
-            idx = np.flatnonzero(ok)
-            if not len(idx):
-                continue
-            cy = j[idx] * py - offy
-            lo, hi = _add(lo, hi, idx, *intervals(unit, u[idx] - cx[idx], v[idx] - cy))
+    for ok, du, dv in _members(node, u, v):
+        idx = np.arange(len(u)) if ok is None else ok
+        lo, hi = _add(lo, hi, idx, *intervals(unit, du, dv))
     return lo, hi
 
 
 def top_heights(node: Shape, x, y) -> np.ndarray:
     """Height of the top of ``node`` at points (x, y) of its parent frame, 0 where it is empty."""
-    lo, hi = intervals(node, x, y)
-    top = hi.max(axis=0)
+    top = _tops(node, np.asarray(x, np.float64).ravel(), np.asarray(y, np.float64).ravel())
     return np.where(top > -np.inf, top, 0.0)
+
+
+def _tops(node: Shape, x, y) -> np.ndarray:
+    """Top of the top interval at each point (−inf where the column is empty).
+
+    The same numbers as the top of :func:`intervals`, found without interval layers where none
+    are needed: a union's top is the maximum of its members' tops.
+    """
+    if node.type in ("difference", "intersection"):
+        lo, hi = intervals(node, x, y)
+        return hi.max(axis=0)
+    u, v = to_local(node, x, y)
+    if node.type in FORMS:
+        top = FORMS[node.type].top(node.params, u, v)
+        return np.where(top >= 0, node.z + np.where(top >= 0, top, 0.0), -np.inf)
+    out = np.full(len(u), -np.inf)
+    if node.type == "union":
+        for child in children(node):
+            idx = _select(child, u, v)
+            if len(idx) == len(u):
+                np.maximum(out, _tops(child, u, v), out=out)
+            elif len(idx):
+                out[idx] = np.maximum(out[idx], _tops(child, u[idx], v[idx]))
+    else:
+        for ok, du, dv in _members(node, u, v):
+            unit = children(node)[0]
+            if ok is None:
+                np.maximum(out, _tops(unit, du, dv), out=out)
+            else:
+                out[ok] = np.maximum(out[ok], _tops(unit, du, dv))
+    return out + node.z
+
+
+def _members(node: Shape, u, v):
+    """(which, du, dv) per candidate lattice member: the points that member's footprint box may
+    hold (None: all of them) and those points in the member's frame."""
+    unit = children(node)[0]
+    bx0, by0, bx1, by1 = box(unit)
+    (offx, offy), _, (px, py), (nx, ny), hexed = _lattice(node)
+    slack = BOX_SLACK * max(bx1 - bx0, by1 - by0, 1.0)
+    j_first = np.ceil((v + offy - by1 - slack) / py)
+    rows = int(math.floor((by1 - by0 + 2 * slack) / py)) + 1
+    cols = int(math.floor((bx1 - bx0 + 2 * slack) / px)) + 1
+    for dj in range(rows):
+        j = j_first + dj
+        cy = j * py - offy
+        in_row = (j >= 0) & (j <= ny - 1) & (v - cy <= by1 + slack)
+        shift = (np.mod(j, 2) * (px / 2)) if hexed else 0.0
+        i_first = np.ceil((u + offx - shift - bx1 - slack) / px)
+        for di in range(cols):
+            i = i_first + di
+            cx = i * px + shift - offx
+            ok = in_row & (i >= 0) & (i <= nx - 1) & (u - cx <= bx1 + slack) & \
+                (u - cx >= bx0 - slack)
+            count = int(np.count_nonzero(ok))
+            if count == len(u):
+                yield None, u - cx, v - cy
+            elif count:
+                idx = np.flatnonzero(ok)
+                yield idx, u[idx] - cx[idx], v[idx] - cy[idx]

@@ -18,6 +18,11 @@ from ..design.canvas import Grid
 
 #: Sub-pixel phases closer than 1/PHASE_QUANTUM of a sample are one phase.
 PHASE_QUANTUM = 1 << 24
+#: Groups of at least this many members of an array of one closed-form solid are stamped by the
+#: compiled kernel; smaller ones by numpy, member by member (so a small scene never needs numba).
+STAMP_MEMBERS = 2000
+#: Samples evaluated at once by a shape with exact column heights.
+EXACT_BAND = 1 << 15
 #: Patches of instanced meshes are kept for reuse across windows up to this many bytes.
 PATCH_CACHE_BYTES = 256 << 20
 
@@ -102,6 +107,59 @@ class Group:
                    int(n[k] + j0[k] - window.c0))
 
 
+class ExactUnit:
+    """A closed-form solid standing in for a mesh in a :class:`Group` (see ExactGroup)."""
+
+    def __init__(self, node) -> None:
+        from ..library import columns
+
+        self.node, self.columns = node, columns
+        self.ax, self.ay = columns.FORMS[node.type].extent(node.params)
+
+    def turned_extent(self, c: float, s: float) -> np.ndarray:
+        slack = 1e-9 * max(self.ax, self.ay)
+        hx = abs(c) * self.ax + abs(s) * self.ay + slack
+        hy = abs(s) * self.ax + abs(c) * self.ay + slack
+        return np.array([-hx, -hy, hx, hy])
+
+    def heights(self, x: np.ndarray, y: np.ndarray, c: float, s: float, tz: float):
+        """Heights at points (x, y) relative to a member turned by (c, s) and lifted by tz."""
+        u, v = c * x + s * y, -s * x + c * y
+        top = self.columns.FORMS[self.node.type].top(self.node.params, u, v)
+        return np.where(top >= 0, np.where(top >= 0, top, 0.0) + tz, 0.0)
+
+
+class ExactGroup(Group):
+    """Members of an array of one closed-form solid that share rotation, lift and phase: the
+    solid's exact heights at the local samples, evaluated once and stamped at each member."""
+
+    def patch(self, i0: int, i1: int, j0: int, j1: int) -> np.ndarray:
+        x = (np.arange(j0, j1 + 1) + 0.5 - self.f) * self.step
+        y = -(np.arange(i0, i1 + 1) + 0.5 - self.g) * self.step
+        xs, ys = np.broadcast_arrays(x[None, :], y[:, None])
+        return self.mesh.heights(xs, ys, self.c, self.s, self.tz)
+
+    def raise_window(self, window: Window, out: np.ndarray, cache: bool) -> None:
+        if cache and self.count >= STAMP_MEMBERS:
+            super().raise_window(window, out, cache)
+            return
+        m, n = self.anchors[:, 0], self.anchors[:, 1]
+        i0 = np.maximum(self.i_lo, window.r0 - m)
+        i1 = np.minimum(self.i_hi, window.r0 + window.rows - 1 - m)
+        j0 = np.maximum(self.j_lo, window.c0 - n)
+        j1 = np.minimum(self.j_hi, window.c0 + window.cols - 1 - n)
+        whole = self.full_patch() if cache else None
+        for k in np.flatnonzero((i0 <= i1) & (j0 <= j1)):
+            if whole is None:
+                part = self.patch(int(i0[k]), int(i1[k]), int(j0[k]), int(j1[k]))
+            else:
+                part = whole[i0[k] - self.i_lo:i1[k] - self.i_lo + 1,
+                             j0[k] - self.j_lo:j1[k] - self.j_lo + 1]
+            r, c = int(m[k] + i0[k] - window.r0), int(n[k] + j0[k] - window.c0)
+            view = out[r:r + part.shape[0], c:c + part.shape[1]]
+            np.maximum(view, part, out=view)
+
+
 class Plan:
     """Placed meshes grouped for rasterization on one grid; render any window of it.
 
@@ -121,7 +179,12 @@ class Plan:
         self.exact = []
         for placement in placements:
             if hasattr(placement, "heights_at"):
-                self.exact.append((placement, sample_box(placement.footprint(), grid)))
+                members = placement.members()
+                if members is not None:
+                    self.groups += groups_of(ExactUnit(members[0]), members[1], grid,
+                                             kind=ExactGroup)
+                else:
+                    self.exact.append((placement, sample_box(placement.footprint(), grid)))
             elif hasattr(placement, "meshes_for"):
                 self.regional.append(placement)
             elif len(placement.mesh.triangles):
@@ -154,13 +217,17 @@ class Plan:
             if i0 > i1 or j0 > j1:
                 continue
             g = self.grid
-            # Sample coordinates from the grid's own indices: the same numbers in any window.
+            # Sample coordinates from the grid's own indices: the same numbers in any window,
+            # in bands of rows small enough to stay in cache.
             x = g.x0 + (np.arange(j0, j1 + 1) + 0.5) * g.step
-            y = g.y_top - (np.arange(i0, i1 + 1) + 0.5) * g.step
-            xs, ys = np.broadcast_arrays(x[None, :], y[:, None])
-            block = placement.heights_at(xs.ravel(), ys.ravel()).reshape(xs.shape)
-            view = out[i0 - window.r0:i1 - window.r0 + 1, j0 - window.c0:j1 - window.c0 + 1]
-            np.maximum(view, block, out=view)
+            band = max(1, EXACT_BAND // len(x))
+            for r in range(i0, i1 + 1, band):
+                y = g.y_top - (np.arange(r, min(r + band, i1 + 1)) + 0.5) * g.step
+                xs, ys = np.broadcast_arrays(x[None, :], y[:, None])
+                block = placement.heights_at(xs.ravel(), ys.ravel()).reshape(xs.shape)
+                view = out[r - window.r0:r - window.r0 + len(y),
+                           j0 - window.c0:j1 - window.c0 + 1]
+                np.maximum(view, block, out=view)
         if self.regional:
             g = self.grid
             box = np.array(
@@ -184,7 +251,7 @@ def sample_box(footprint: np.ndarray, grid: Grid) -> tuple[int, int, int, int]:
     return max(i0, 0), min(i1, grid.rows - 1), max(j0, 0), min(j1, grid.cols - 1)
 
 
-def groups_of(mesh, transforms: np.ndarray, grid: Grid) -> list[Group]:
+def groups_of(mesh, transforms: np.ndarray, grid: Grid, kind: type = Group) -> list[Group]:
     """The instances of one mesh, grouped by rotation, lift and sub-sample phase on ``grid``."""
     step = grid.step
     u = (transforms[:, 2] - grid.x0) / step
@@ -199,8 +266,8 @@ def groups_of(mesh, transforms: np.ndarray, grid: Grid) -> list[Group]:
     for start, members in zip(starts, np.split(order, starts[1:])):
         c, s, tz, fk, gk = ordered[start]
         anchors = np.column_stack([m[members], n[members]])
-        groups.append(Group(mesh, c, s, tz, fk / PHASE_QUANTUM, gk / PHASE_QUANTUM, anchors,
-                            step))
+        groups.append(kind(mesh, c, s, tz, fk / PHASE_QUANTUM, gk / PHASE_QUANTUM, anchors,
+                           step))
     return groups
 
 
