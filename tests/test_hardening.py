@@ -72,6 +72,19 @@ def _resave(entry: Path, **arrays) -> None:
         np.savez(handle, **stored)
 
 
+def meshed(tmp_path: Path, height: float = 4) -> str:
+    """A recipe whose shape is tessellated (a height map import: library solids have exact
+    column heights and never reach the tessellation cache)."""
+    import tifffile
+
+    path = tmp_path / "bump.tif"
+    if not path.exists():
+        y, x = np.mgrid[-4:5, -4:5]
+        tifffile.imwrite(path, np.clip(1 - (x * x + y * y) / 20, 0, 1).astype(np.float32))
+    return SMALL + (f"shapes:\n  - {{type: heightmap, at: [10, 5], file: '{path}', pixel: 1, "
+                    f"height: {height}}}\n")
+
+
 POISONS = {
     "z scaled by 0.6": lambda v, t: {"vertices": v * np.array([1, 1, 0.6])},
     "x moved 5 um": lambda v, t: {"vertices": v + np.array([5.0, 0, 0])},
@@ -82,7 +95,7 @@ POISONS = {
 @pytest.mark.parametrize("poison", list(POISONS))
 def test_a_poisoned_cache_entry_is_discarded_and_the_mask_unchanged(tmp_path, own_cache, poison,
                                                                     capsys):
-    recipe = write(tmp_path, CONE)
+    recipe = write(tmp_path, meshed(tmp_path))
     assert render(recipe, tmp_path / "clean.tif", "--no-cache") == 0
     assert render(recipe, tmp_path / "first.tif") == 0
     entry = _entry(own_cache)
@@ -112,7 +125,7 @@ def test_a_poisoned_cache_entry_is_discarded_and_the_mask_unchanged(tmp_path, ow
 ])
 def test_a_truncated_or_malformed_entry_is_rebuilt_with_a_warning(tmp_path, own_cache, damage,
                                                                  why):
-    recipe = parse_recipe(CONE)
+    recipe = parse_recipe(meshed(tmp_path))
     from graylitho_cad.pipeline.render_recipe import render as render_recipe
 
     clean = render_recipe(recipe, cache=False).gray
@@ -129,8 +142,8 @@ def test_a_truncated_or_malformed_entry_is_rebuilt_with_a_warning(tmp_path, own_
 def test_an_entry_copied_under_another_key_is_refused(tmp_path, own_cache):
     from graylitho_cad.pipeline.render_recipe import render as render_recipe
 
-    small = parse_recipe(CONE)
-    big = parse_recipe(CONE.replace("radius: 4", "radius: 5"))
+    small = parse_recipe(meshed(tmp_path))
+    big = parse_recipe(meshed(tmp_path, height=5))
     clean = render_recipe(big, cache=False).gray
     render_recipe(small)
     small_entry = _entry(own_cache)
@@ -144,7 +157,7 @@ def test_an_entry_copied_under_another_key_is_refused(tmp_path, own_cache):
 def test_a_fifo_in_the_cache_does_not_hang(tmp_path, own_cache):
     from graylitho_cad.pipeline.render_recipe import render as render_recipe
 
-    recipe = parse_recipe(CONE)
+    recipe = parse_recipe(meshed(tmp_path))
     render_recipe(recipe)
     entry = _entry(own_cache)
     entry.unlink()
@@ -160,7 +173,7 @@ def test_failed_cache_writes_leave_no_partial_file(tmp_path, own_cache):
     key = cache.mesh_key({"type": "probe"}, 0.005)
     own_cache.mkdir()
     (own_cache / f"{key}.npz").mkdir()  # the rename onto it fails
-    mesh = parse_recipe(CONE).shapes[0]
+    mesh = parse_recipe(meshed(tmp_path)).shapes[0]
     from graylitho_cad.geometry.scene import Scene
 
     built = Scene.build([mesh], cache=False)._meshes
@@ -177,7 +190,7 @@ def test_stale_cache_parts_of_dead_processes_are_removed(tmp_path, own_cache):
     cache._cleaned.clear()
     from graylitho_cad.pipeline.render_recipe import render as render_recipe
 
-    render_recipe(parse_recipe(CONE))
+    render_recipe(parse_recipe(meshed(tmp_path)))
     assert not dead.exists() and alive.exists()
 
 
