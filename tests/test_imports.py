@@ -22,6 +22,7 @@ from graylitho_cad.design.recipe import load_recipe, parse_recipe
 from graylitho_cad.errors import ShapeError
 from graylitho_cad.library import Shape, lookup
 from graylitho_cad.library.imports import _LOADED
+from graylitho_cad.pipeline import prepare, render_prepared
 
 W, H, PIXEL, D = 60.0, 40.0, 0.5, 12.0
 
@@ -170,8 +171,16 @@ def test_step_export_of_a_library_shape_renders_like_the_shape(tmp_path):
     imported = render_shapes({"type": "step", "at": at, "file": str(tmp_path / "cone.step")},
                              polarity="resist")
     assert np.array_equal(native.depth > 0, imported.depth > 0)
-    assert np.abs(native.depth - imported.depth).max() <= 1e-6
-    assert np.array_equal(native.gray, imported.gray)
+    # The library cone is exact; the STEP file's triangles are within the tolerance of it.
+    assert np.abs(native.depth - imported.depth).max() <= 0.005
+    assert np.abs(native.gray.astype(int) - imported.gray.astype(int)).max() <= 1
+    # Tessellated the same way, the two give the same numbers.
+    recipe = Recipe.create(size=(W, H), pixel=PIXEL, max_depth=D, polarity="resist",
+                           shapes=[{"type": "cone", "at": at, "radius": 12, "height": 9,
+                                    "top_radius": 3}])
+    triangles = render_prepared(prepare(recipe, exact=False))
+    assert np.abs(triangles.depth - imported.depth).max() <= 1e-6
+    assert np.array_equal(triangles.gray, imported.gray)
 
 
 def test_malformed_step_files(tmp_path):

@@ -60,7 +60,7 @@ def test_every_solid_shape_has_a_case():
 @pytest.mark.parametrize("name", sorted(SOLIDS))
 def test_tessellation_is_a_closed_manifold_of_the_analytic_volume(name):
     params, volume = SOLIDS[name]
-    scene = Scene.build([Shape.of(name, **params)], cache=False)
+    scene = Scene.build([Shape.of(name, **params)], cache=False, exact=False)
     (placement,) = scene.placements
     mesh = placement.mesh
     manifold = to_manifold(mesh, label=name)  # raises unless manifold3d accepts it

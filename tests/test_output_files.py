@@ -136,7 +136,9 @@ def test_sixteen_bit_mask(tmp_path):
         gray = page.asarray()
     d = tifffile.imread(depth).astype(np.float64)
     assert np.array_equal(gray.astype(np.int64), np.floor(65535 * d / D + 0.5))
-    assert gray.max() == 65535 and len(np.unique(gray)) > 256
+    # Levels an 8-bit mask scaled to 16 bits could not hold.
+    assert gray.max() == 65535 and len(np.unique(gray)) > 150
+    assert np.any(np.floor(gray / 257 + 0.5) * 257 != gray)
     with Image.open(mask) as image:
         assert image.mode.startswith("I;16") and image.size == (COLS, ROWS)
     assert json.loads(mask.with_suffix(".json").read_text())["image"]["sha256"] == sha256(mask)
