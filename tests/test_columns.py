@@ -229,6 +229,19 @@ def test_arrays_are_stamped_per_phase_at_exact_heights(monkeypatch, name):
     assert np.array_equal(out, stamped)
 
 
+@pytest.mark.parametrize("name", sorted(SOLIDS))
+def test_unturned_solids_on_rows_and_columns_equal_point_by_point(name):
+    node = Shape.of(name, at=(30.13, 19.91), z=0.5, **SOLIDS[name])
+    (placement,) = Scene.build([Shape.of("union", at=(0.25, -0.5), z=1, shapes=[node])],
+                               cache=False).placements
+    x, y = grid_xy()
+    grid = placement.grid_heights(x[0], y[:, 0])
+    assert grid is not None and grid.max() > 1.5
+    assert np.array_equal(grid, placement.heights_at(x.ravel(), y.ravel()).reshape(x.shape))
+    turned = Scene.build([Shape.of(name, rotate=5, at=(30, 20), **SOLIDS[name])]).placements[0]
+    assert turned.grid_heights(x[0], y[:, 0]) is None
+
+
 def test_analytic_render_imports_neither_build123d_nor_numba(tmp_path):
     recipe = tmp_path / "r.yaml"
     recipe.write_text(textwrap.dedent("""\

@@ -425,6 +425,24 @@ class ColumnPlacement:
                                                            z=node.z)), grid)
         return unit, compose(outer, transform(at=unit.at, rotate=unit.rotate, z=unit.z))
 
+    def grid_heights(self, x: np.ndarray, y: np.ndarray) -> np.ndarray | None:
+        """Exact heights, µm, on the grid of columns ``x`` and rows ``y`` (canvas µm), as
+        (len(y), len(x)), for a closed-form solid not turned in the canvas (its top is evaluated
+        on broadcast rows and columns, the same numbers as :meth:`heights_at`); else None."""
+        node = self.node
+        c, s, tx, ty, tz = self.transforms[0]
+        if node.type not in columns.FORMS or node.rotate or (c, s) != (1.0, 0.0):
+            return None
+        if tx:
+            x = 1.0 * (x - tx) + 0.0
+        if ty:
+            y = 1.0 * (y - ty) + 0.0
+        u, v = columns.to_local(node, x[None, :], y[:, None])
+        top = columns.FORMS[node.type].top(node.params, u, v)
+        top = np.broadcast_to(top, (len(y), len(x)))
+        lifted = np.where(top >= 0, node.z + np.where(top >= 0, top, 0.0), 0.0)
+        return np.where(lifted > 0, lifted + tz, 0.0) if tz else lifted
+
     def heights_at(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Exact heights, µm, at canvas points (x, y)."""
         c, s, tx, ty, tz = self.transforms[0]

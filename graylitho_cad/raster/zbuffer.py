@@ -220,6 +220,12 @@ class Plan:
             # Sample coordinates from the grid's own indices: the same numbers in any window,
             # in bands of rows small enough to stay in cache.
             x = g.x0 + (np.arange(j0, j1 + 1) + 0.5) * g.step
+            y = g.y_top - (np.arange(i0, i1 + 1) + 0.5) * g.step
+            block = placement.grid_heights(x, y)
+            if block is not None:
+                view = out[i0 - window.r0:i1 - window.r0 + 1, j0 - window.c0:j1 - window.c0 + 1]
+                np.maximum(view, block, out=view)
+                continue
             band = max(1, EXACT_BAND // len(x))
             for r in range(i0, i1 + 1, band):
                 y = g.y_top - (np.arange(r, min(r + band, i1 + 1)) + 0.5) * g.step
