@@ -246,8 +246,14 @@ def _own_top(shape) -> float | None:
     return None
 
 
-def _walk(shape, tolerance: float) -> int:
-    """Check a shape tree's lengths and meshes; return how many instances it places."""
+def _walk(shape, tolerance: float, exact: bool = True) -> int:
+    """Check a shape tree's lengths and meshes; return how many instances it places.
+
+    ``exact``: the scene may evaluate this shape from its closed-form columns (false inside a
+    boolean or array that is meshed); a shape evaluated so is never meshed by the CAD kernel.
+    """
+    from ..library import columns
+
     for key, value in (("at", shape.at[0]), ("at", shape.at[1]), ("z", shape.z)):
         _check_length(value, shape, key, positive=False)
     if shape.type == "part":
@@ -263,17 +269,21 @@ def _walk(shape, tolerance: float) -> int:
             continue
         for number in _numbers(value):
             _check_length(number, shape, key, positive=True)
-    _check_triangles(shape, tolerance)
+    analytic = exact and columns.supported(shape)
+    _check_triangles(shape, tolerance, meshed=not analytic)
+    # Members of an exact shape, and of a union, are exact as far as they go (see Scene).
+    inner_exact = analytic or (exact and shape.type == "union")
     p = shape.params
     if shape.type in ("array", "lens_array"):
         member = p.of if shape.type == "array" else p.lens
-        inner = _walk(member, tolerance) if hasattr(member, "at") else 1
+        inner = _walk(member, tolerance, inner_exact) if hasattr(member, "at") else 1
         return p.count[0] * p.count[1] * inner
     children = {"union": "shapes", "intersection": "shapes"}.get(shape.type)
     if children:
-        return sum(_walk(s, tolerance) for s in getattr(p, children))
+        return sum(_walk(s, tolerance, inner_exact) for s in getattr(p, children))
     if shape.type == "difference":
-        return _walk(p.base, tolerance) + sum(_walk(s, tolerance) for s in p.minus)
+        return _walk(p.base, tolerance, inner_exact) + sum(_walk(s, tolerance, inner_exact)
+                                                           for s in p.minus)
     return 1
 
 
@@ -327,7 +337,9 @@ def estimated_triangles(shape, tolerance: float) -> float:
     return 0.0
 
 
-def _check_triangles(shape, tolerance: float) -> None:
+def _check_triangles(shape, tolerance: float, *, meshed: bool = True) -> None:
+    """Refuse a solid whose mesh would be too large (``meshed``: it will be meshed at all; a
+    shape evaluated from its closed form has no mesh to bound)."""
     from ..library import lookup
 
     if shape.type == "stairs":
@@ -335,6 +347,8 @@ def _check_triangles(shape, tolerance: float) -> None:
         if steps > MAX_STEPS:
             raise ShapeError(f"{_label(shape)}: {steps:,} steps are more than the {MAX_STEPS:,} "
                              f"a staircase may have; use fewer steps (or a ramp)")
+    if not meshed:
+        return
     count = estimated_triangles(shape, tolerance)
     kernel = shape.type != "part" and lookup(shape.type).mesher is None
     limit = MAX_KERNEL_TRIANGLES if kernel else MAX_TRIANGLES

@@ -179,7 +179,8 @@ CORRECTION_NEEDS_PSF = ("correction needs a psf: give psf: in the recipe (e.g. p
 
 
 def prepare(recipe: Recipe, *, calibration: Calibration | None = None,
-            cache: bool = True, psf=None, machine=None, correct: bool | None = None) -> Prepared:
+            cache: bool = True, psf=None, machine=None, correct: bool | None = None,
+            exact: bool = True) -> Prepared:
     """Build and check the scene of ``recipe`` and plan its rasterization.
 
     Parameters
@@ -197,6 +198,9 @@ def prepare(recipe: Recipe, *, calibration: Calibration | None = None,
     correct : bool, optional
         The render will be corrected (the recipe's ``correction`` by default): a missing psf is
         refused here, before the scene is built.
+    exact : bool
+        Evaluate library shapes exactly from their closed forms (the default); False renders
+        every shape from triangles.
     """
     timings: dict[str, float] = {}
     start = time.perf_counter()
@@ -213,7 +217,7 @@ def prepare(recipe: Recipe, *, calibration: Calibration | None = None,
     model = forward_model_for(recipe, calibration, psf=psf, machine=machine)
     if (recipe.correction if correct is None else correct) and model.psf is None:
         raise UsageError(CORRECTION_NEEDS_PSF)
-    scene = Scene.build(recipe.shapes, tolerance=recipe.tolerance, cache=cache)
+    scene = Scene.build(recipe.shapes, tolerance=recipe.tolerance, cache=cache, exact=exact)
     timings.update(scene.timings)
     timings["scene"] = time.perf_counter() - start
     check_heights(scene.items, max_depth=recipe.max_depth)
