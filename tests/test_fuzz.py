@@ -976,8 +976,12 @@ def test_a_sample_under_a_memory_cap(folder, seed_files):
         _place(sub, name, data, special)
         cases.append(_argv(kind, sub, name))
     hemisphere = folder / "hemisphere.yaml"
+    # Meshed (minus an asphere, which has no closed-form columns), it is the CAD kernel's work.
     hemisphere.write_text("canvas: {size: [20, 10], pixel: 1}\nmax_depth: 3000\nshapes:\n"
-                          "  - {type: hemisphere, at: [10, 5], radius: 2500}\n")
+                          "  - type: difference\n"
+                          "    base: {type: hemisphere, at: [10, 5], radius: 2500}\n"
+                          "    minus: [{type: asphere, at: [3, 3], diameter: 2, "
+                          "radius_of_curvature: 4}]\n")
     cases.append(["render", str(hemisphere), "-o", str(folder / "h.tif"), "--force"])
     done = subprocess.run([sys.executable, "-c", CAPPED, json.dumps(cases)],
                           capture_output=True, text=True, timeout=120,

@@ -397,6 +397,14 @@ def _fails(tmp_path, capsys, text: str, *extra: str) -> str:
     return err
 
 
+def minus_asphere(shape: str) -> str:
+    """A recipe's shapes: ``shape`` minus a small asphere, which has no closed-form columns, so
+    the difference and both its operands are meshed."""
+    return ("shapes:\n  - type: difference\n"
+            f"    base: {shape}\n"
+            "    minus: [{type: asphere, at: [3, 3], diameter: 2, radius_of_curvature: 4}]\n")
+
+
 @pytest.mark.parametrize("text, message", [
     ("canvas: {size: [1e6, 1e6], pixel: 0.01}\nmax_depth: 15\nshapes:\n"
      "  - {type: cone, at: [5, 5], radius: 3, height: 5}\n",
@@ -417,16 +425,19 @@ def _fails(tmp_path, capsys, text: str, *extra: str) -> str:
      r"shapes\[0\] \(union\): its top at 16 µm is above max_depth=15 µm"),
     (SMALL + "tolerance: 1e-7\nshapes:\n  - {type: hemisphere, at: [10, 5], radius: 3}\n",
      r"line 3: tolerance=1e-07 µm must lie in 0.0001..100 µm"),
-    (SMALL + "shapes:\n  - {type: lens, at: [10, 5], diameter: 10000, sag: 10}\n",
+    # Meshed (a boolean with a shape that has no closed-form columns), a library solid is
+    # bounded by what the CAD kernel can mesh.
+    (SMALL + minus_asphere("{type: lens, at: [10, 5], diameter: 10000, sag: 10}"),
      r"meshing it within tolerance=0.005 µm takes about 1.2\de\+09 triangles, more than "
      r"2.5e\+05 the CAD kernel meshes \(OCP\); use a coarser tolerance"),
     # Within the old bound of 2e7 triangles, but OCP ran out of memory or crashed (SIGSEGV).
-    ("canvas: {size: [20, 10], pixel: 1}\nmax_depth: 20000\nshapes:\n"
-     "  - {type: hemisphere, at: [10, 5], radius: 20000}\n",
-     r"line 4: shapes\[0\] \(hemisphere\): meshing it within tolerance=0.005 µm takes about "
-     r"1.97e\+07 triangles, more than 2.5e\+05 the CAD kernel meshes \(OCP\)"),
-    ("canvas: {size: [20, 10], pixel: 1}\nmax_depth: 3000\nshapes:\n"
-     "  - {type: hemisphere, at: [10, 5], radius: 2500}\n", r"about 2.47e\+06 triangles"),
+    ("canvas: {size: [20, 10], pixel: 1}\nmax_depth: 20000\n"
+     + minus_asphere("{type: hemisphere, at: [10, 5], radius: 20000}"),
+     r"line 5: shapes\[0\]\.base \(hemisphere\): meshing it within tolerance=0.005 µm takes "
+     r"about 1.97e\+07 triangles, more than 2.5e\+05 the CAD kernel meshes \(OCP\)"),
+    ("canvas: {size: [20, 10], pixel: 1}\nmax_depth: 3000\n"
+     + minus_asphere("{type: hemisphere, at: [10, 5], radius: 2500}"),
+     r"about 2.47e\+06 triangles"),
     (SMALL + "shapes:\n  - {type: stairs, at: [10, 5], size: [10, 5], steps: 1000000, "
              "height: 5}\n",
      r"shapes\[0\] \(stairs\): 1,000,000 steps are more than the 2,000 a staircase may have"),
@@ -446,13 +457,28 @@ def _fails(tmp_path, capsys, text: str, *extra: str) -> str:
      r"size=1e-08 µm is smaller than 0.001 µm, the smallest length meshed"),
     (SMALL + "shapes:\n  - {type: sinusoid, at: [10, 5], size: [10, 5], period: [1e-300, null], "
              "amplitude: 1}\n", r"period=1e-300 µm is smaller than 0.001 µm"),
-    (SMALL + "shapes:\n  - {type: sinusoid, at: [10, 5], size: [10, 5], period: [0.01, 0.01], "
-             "amplitude: 1}\n", r"about 1.97e\+09 triangles"),
+    (SMALL + minus_asphere("{type: sinusoid, at: [10, 5], size: [10, 5], "
+                           "period: [0.01, 0.01], amplitude: 1}"), r"about 1.97e\+09 triangles"),
 ])
 def test_budgets_are_checked_before_any_work(tmp_path, capsys, text, message):
     start = time.perf_counter()
     assert re.search(message, _fails(tmp_path, capsys, text))
     assert time.perf_counter() - start < 20
+
+
+def test_library_shapes_of_any_size_render_from_their_closed_forms(tmp_path):
+    """What the CAD kernel could not mesh (a 20 mm hemisphere, a 10 mm lens) has exact columns:
+    nothing is meshed, and the heights are the closed form's."""
+    recipe = write(tmp_path, "canvas: {size: [20, 10], pixel: 1}\nmax_depth: 20000\n"
+                   "polarity: mold\nshapes:\n  - {type: hemisphere, at: [10, 5], radius: 20000}\n")
+    start = time.perf_counter()
+    assert render(recipe, tmp_path / "m.tif", "--depth", str(tmp_path / "d.tif")) == 0
+    assert time.perf_counter() - start < 20
+    import tifffile
+
+    depth = tifffile.imread(tmp_path / "d.tif").astype(np.float64)
+    x, y = np.meshgrid(np.arange(20) + 0.5 - 10, 10 - (np.arange(10) + 0.5) - 5)
+    assert np.allclose(depth, np.sqrt(20000.0 ** 2 - x ** 2 - y ** 2), atol=1e-2)
 
 
 def test_a_huge_tile_is_refused(tmp_path, capsys):

@@ -181,7 +181,7 @@ def test_a_classic_lens_array_meshes_the_lens_as_before():
     classic = Shape.of("lens_array", lens={"diameter": 12, "sag": 3}, pitch=14, count=2)
     typed = Shape.of("lens_array", lens={"type": "lens", "diameter": 12, "sag": 3}, pitch=14,
                      count=2)
-    a, b = (Scene.build([s], cache=False).placements for s in (classic, typed))
+    a, b = (Scene.build([s], cache=False, exact=False).placements for s in (classic, typed))
     assert len(a) == len(b) == 1
     assert np.array_equal(a[0].mesh.vertices, b[0].mesh.vertices)
     assert np.array_equal(a[0].transforms, b[0].transforms)

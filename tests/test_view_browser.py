@@ -233,24 +233,25 @@ def open_page_url(browser, url: str):
 def test_a_scan_is_drawn_aligned_along_its_line(browser, tmp_path):
     recipe = tmp_path / "r.yaml"
     recipe.write_text(RECIPE)
-    # A profilometer's heights along y = 21 µm from x = 12 to 48: the design's surface (top at
-    # 0, down by the depth), 0.8 µm higher overall and sampled every 0.1 µm.
-    u = np.arange(0, 36.0001, 0.1)
-    z = -design(12 + u, 21.0) + 0.8
+    # A profilometer's heights along y = 21 µm from x = 2 to 58 (untouched resist at both ends,
+    # where compare levels the scan): the design's surface (top at 0, down by the depth), 0.8 µm
+    # higher overall and sampled every 0.1 µm.
+    u = np.arange(0, 56.0001, 0.1)
+    z = -design(2 + u, 21.0) + 0.8
     scan = tmp_path / "scan.txt"
     scan.write_text("".join(f"{a:.4f} {b:.6f}\n" for a, b in zip(u, z)))
     out = tmp_path / "v.html"
     assert main(["view", str(recipe), "-o", str(out), "--scan", str(scan), "--line",
-                 "12,21,48,21", "--x-unit", "um", "--z-unit", "um", "-q"]) == 0
+                 "2,21,58,21", "--x-unit", "um", "--z-unit", "um", "-q"]) == 0
     page, errors = open_page(browser, out)
     profile = page.evaluate("() => graylitho.profile")
-    assert profile["line"] == [12, 21, 48, 21]
+    assert profile["line"] == [2, 21, 58, 21]
     measured, at = np.array(profile["measured"]), np.array(profile["scan_u"])
     assert len(measured) > 300
     # Aligned (the offset taken out), the measured depth is the design's at each point.
-    np.testing.assert_allclose(measured, design(12 + at, 21.0), atol=0.05)
+    np.testing.assert_allclose(measured, design(2 + at, 21.0), atol=0.05)
     facts = dict(page.evaluate("() => graylitho.data.facts"))
-    assert facts["scan"].startswith("scan.txt along 12,21,48,21 µm")
+    assert facts["scan"].startswith("scan.txt along 2,21,58,21 µm")
     assert errors == []
     assert main(["view", str(recipe), "-o", str(tmp_path / "w.html"), "--scan",
                  str(scan)]) == 2

@@ -202,6 +202,8 @@ def _phases(array, step: float) -> float:
 
 def _instance_triangles(array, tolerance: float) -> float:
     p = array.params
+    if array.type == "lens_array" and hasattr(p.lens, "at"):  # any lens shape
+        return max(estimated_triangles(p.lens, tolerance), 12.0)
     if array.type == "lens_array":
         from ..library.solids import lens_radius
 

@@ -235,7 +235,7 @@ class Scene:
             grid = np.column_stack([np.ones(len(positions)), np.zeros(len(positions)),
                                     positions, np.zeros(len(positions))])
             if node.type == "lens_array" and isinstance(params.lens, Shape):
-                inner = self._expand(params.lens)
+                inner = self._expand(params.lens, exact=False)
             elif node.type == "lens_array":
                 lens = Shape.of("lens", diameter=params.lens.diameter, sag=params.lens.sag)
                 inner = [Placement(self._mesh(lens), IDENTITY)]

@@ -16,6 +16,7 @@ A design that does not meet these conditions is written flat, with the reason in
 
 from __future__ import annotations
 
+import math
 import os
 import time
 from dataclasses import dataclass
@@ -24,6 +25,37 @@ from pathlib import Path
 import numpy as np
 
 from ..exposure.mask import depth_from_heights, gray_from_depth
+
+
+class _ExactPatch:
+    """A shape evaluated exactly in one piece (a closed-form solid or a boolean of them) as a
+    group of one instance: its patch is the plan's own heights over its footprint, the same
+    numbers a flat render writes there."""
+
+    count = 1
+
+    def __init__(self, placement, grid) -> None:
+        (x_min, y_min), (x_max, y_max) = placement.footprint()
+        eps = 1e-9
+        j_lo = math.ceil((x_min - grid.x0) / grid.step - 0.5 - eps)
+        j_hi = math.floor((x_max - grid.x0) / grid.step - 0.5 + eps)
+        i_lo = math.ceil((grid.y_top - y_max) / grid.step - 0.5 - eps)
+        i_hi = math.floor((grid.y_top - y_min) / grid.step - 0.5 + eps)
+        self.placement, self.grid = placement, grid
+        self.anchors = np.array([[i_lo, j_lo]], dtype=np.int64)
+        self.i_lo, self.i_hi, self.j_lo, self.j_hi = 0, i_hi - i_lo, 0, j_hi - j_lo
+
+    def full_patch(self) -> np.ndarray:
+        from ..raster.zbuffer import Plan, Window
+
+        (i0, j0), = self.anchors
+        return Plan([self.placement], self.grid).heights(
+            Window(int(i0), int(j0), self.i_hi + 1, self.j_hi + 1))
+
+
+def _groups(plan) -> list:
+    """The plan's groups, and each exactly evaluated shape as a group of one."""
+    return [*plan.groups, *(_ExactPatch(p, plan.grid) for p, _ in plan.exact)]
 
 
 @dataclass
@@ -47,11 +79,12 @@ def why_flat(prepared) -> str | None:
         return "correction makes each pixel's level depend on its neighbours"
     if plan.regional:
         return "a boolean is evaluated over the canvas, not per instance"
-    if not plan.groups:
+    groups = _groups(plan)
+    if not groups:
         return "nothing is placed"
     rects = []
     rows, cols = recipe.canvas.shape
-    for group in plan.groups:
+    for group in groups:
         m, n = group.anchors[:, 0], group.anchors[:, 1]
         r0, r1 = m + group.i_lo, m + group.i_hi
         c0, c1 = n + group.j_lo, n + group.j_hi
@@ -87,7 +120,7 @@ def units(prepared, *, mirror: str) -> tuple[list[Unit], list[str]]:
     recipe, calibration, model = prepared.recipe, prepared.calibration, prepared.model
     rows, cols = recipe.canvas.shape
     out, caught_all = [], []
-    for group in prepared.plan.groups:
+    for group in _groups(prepared.plan):
         heights = group.full_patch()
         depth = depth_from_heights(heights, max_depth=recipe.max_depth, polarity=recipe.polarity)
         with warnings_module.catch_warnings(record=True) as caught:
