@@ -15,6 +15,7 @@ import hashlib
 import io
 import math
 import os
+import warnings
 from collections import OrderedDict
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
@@ -155,8 +156,13 @@ def _read_mesh(file: File, digest: str) -> TriMesh:
         raise ShapeError(f"the mesh {file} holds {count:,} triangles, more than the "
                          f"{MESH_TRIANGLES:,} an imported mesh may have; decimate it first")
     try:
-        loaded = trimesh.load(io.BytesIO(data), file_type=suffix[1:], force="mesh",
-                              process=False)
+        with warnings.catch_warnings():
+            # Notes of numpy or trimesh to their developers (e.g. numpy 2.0's "could not be read
+            # to its end" on a malformed OBJ) are not about the file: its errors still raise.
+            warnings.simplefilter("ignore", DeprecationWarning)
+            warnings.simplefilter("ignore", FutureWarning)
+            loaded = trimesh.load(io.BytesIO(data), file_type=suffix[1:], force="mesh",
+                                  process=False)
     except ModuleNotFoundError as error:
         raise ShapeError(f"reading {file} needs the Python package {error.name} "
                          f"(pip install 'graylitho-cad[3mf]')") from None
