@@ -410,6 +410,10 @@ def minus_asphere(shape: str) -> str:
      "  - {type: cone, at: [5, 5], radius: 3, height: 5}\n",
      r"line 1: 100000000 x 100000000 = 1e\+16 px is more than the 4e\+09 px a mask may have; "
      r"use a coarser pixel or a smaller canvas"),
+    # A count beyond a float's range (found by fuzzing: OverflowError while formatting it).
+    ("canvas: {size: [1e6, 1e6], pixel: 1e-300}\nmax_depth: 15\nshapes:\n"
+     "  - {type: cone, at: [5, 5], radius: 3, height: 5}\n",
+     r"line 1: 1e\+306 x 1e\+306 = 1e\+61\d px is more than the 4e\+09 px a mask may have"),
     ("canvas: {size: [8000, 8000], pixel: 1}\nmax_depth: 15\nantialias: 16\nshapes:\n"
      "  - {type: cone, at: [5, 5], radius: 3, height: 5}\n",
      r"antialias 16 on 6.4e\+07 px is 1.64e\+10 samples, more than 4e\+09; use a smaller "

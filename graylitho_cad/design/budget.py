@@ -105,19 +105,32 @@ def check_structure(data: Any, source: str) -> None:
         stack.extend((child, depth + 1, False) for child in children)
 
 
+def _g(count: int) -> str:
+    """A count of any size as ``%.3g`` (a count beyond a float's range by its power of ten)."""
+    try:
+        return f"{float(count):.3g}"
+    except OverflowError:
+        return f"1e+{int(math.log10(count))}"
+
+
+def _n(count: int) -> str:
+    """A count as its digits, or beyond 15 digits as :func:`_g` does."""
+    return str(count) if abs(count) < 10 ** 15 else _g(count)
+
+
 def check_canvas_budget(rows: int, cols: int, antialias: int, where: str) -> None:
     """Refuse a canvas of more than :data:`MAX_PIXELS` pixels or :data:`MAX_SAMPLES` samples."""
     pixels = rows * cols
     if rows < 1 or cols < 1:
-        raise CanvasError(f"{where}: the canvas is {cols} x {rows} px; it needs at least one "
-                          f"pixel (use a smaller pixel)")
+        raise CanvasError(f"{where}: the canvas is {_n(cols)} x {_n(rows)} px; it needs at least "
+                          f"one pixel (use a smaller pixel)")
     if pixels > MAX_PIXELS:
-        raise CanvasError(f"{where}: {cols} x {rows} = {pixels:.3g} px is more than the "
+        raise CanvasError(f"{where}: {_n(cols)} x {_n(rows)} = {_g(pixels)} px is more than the "
                           f"{MAX_PIXELS:.3g} px a mask may have; use a coarser pixel or a "
                           f"smaller canvas")
     if pixels * antialias ** 2 > MAX_SAMPLES:
-        raise CanvasError(f"{where}: antialias {antialias} on {pixels:.3g} px is "
-                          f"{pixels * antialias ** 2:.3g} samples, more than {MAX_SAMPLES:.3g}; "
+        raise CanvasError(f"{where}: antialias {antialias} on {_g(pixels)} px is "
+                          f"{_g(pixels * antialias ** 2)} samples, more than {MAX_SAMPLES:.3g}; "
                           f"use a smaller antialias, a coarser pixel or a smaller canvas")
 
 
