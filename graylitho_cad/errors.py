@@ -7,6 +7,8 @@ on stderr and exits with status 2.
 
 from __future__ import annotations
 
+from typing import Any
+
 
 class GrayLithoError(Exception):
     """Base of every error graylitho-cad raises for bad input."""
@@ -158,3 +160,43 @@ def os_error_text(error: BaseException) -> str:
     if number is None and re.search(r"\d+ requested and \d+ written", text):
         return f"the disk is full or a file size limit was reached (a write stopped short: {text})"
     return text
+
+
+def locate(data: Any, loc: Any = ()) -> tuple[str | None, int | None]:
+    """The file and line of ``loc`` (a pydantic error location such as ``("canvas", "size",
+    0)``, or one key) inside ``data`` as the YAML loader read it.
+
+    The path is followed down through mappings (the line of each key) and lists (the line of
+    an item that is a mapping) as far as the loader recorded lines; a key that is not there
+    (a missing field) gives the line of the mapping that lacks it. Data not read from a file
+    gives ``(None, None)``.
+    """
+    parts = loc if isinstance(loc, tuple) else (() if loc is None else (loc,))
+    holder = data
+    source = getattr(data, "source", None)
+    line = getattr(data, "line", None)
+    for part in parts:
+        if isinstance(holder, dict):
+            if getattr(holder, "line", None) is not None:
+                source, line = getattr(holder, "source", None), holder.line
+            if part not in holder:
+                break
+            line = (getattr(holder, "key_lines", None) or {}).get(part, line)
+            holder = holder[part]
+        elif isinstance(holder, (list, tuple)) and isinstance(part, int) and \
+                not isinstance(part, bool) and -len(holder) <= part < len(holder):
+            holder = holder[part]
+            if getattr(holder, "line", None) is not None:
+                source, line = getattr(holder, "source", None), holder.line
+        else:
+            break
+    return source, line
+
+
+def at_line(label: str, data: Any, loc: Any = ()) -> str:
+    """``label`` prefixed with the file and line of ``loc`` in ``data`` (see :func:`locate`);
+    ``label`` alone (or "recipe") when ``data`` was not read from a file."""
+    source, line = locate(data, loc)
+    if source is None or line is None:
+        return label or "recipe"
+    return f"{source}, line {line}: {label}" if label else f"{source}, line {line}"

@@ -18,10 +18,10 @@ from typing import Annotated, Any, Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from ..errors import RecipeError
+from ..errors import RecipeError, at_line
 from ..library import Shape
 from ..library.mesh import DEFAULT_TOLERANCE
-from ..library.node import _at_line, pydantic_message
+from ..library.node import pydantic_message
 from ..library.registry import Length, Length0
 from .budget import check_canvas_budget, check_structure, check_tolerance
 from .canvas import Canvas
@@ -162,12 +162,12 @@ class Settings:
                 "tone": model.tone, "mirror": model.mirror, "antialias": model.antialias,
                 "calibration": model.calibration, "levels": model.levels, "clip": model.clip,
                 "dither": model.dither, "bits": model.bits, "tolerance": model.tolerance,
-                "psf": _plain(model.psf), "psf_where": _at_line("psf", data, "psf"),
+                "psf": _plain(model.psf), "psf_where": at_line("psf", data, "psf"),
                 "correction": model.correction,
                 "description": model.description, "version": model.version,
                 "source": Path(source) if source else None, "raw": _plain(data),
                 "machine": model.machine,
-                "machine_where": _at_line("machine", data, "machine") if source else "machine",
+                "machine_where": at_line("machine", data, "machine") if source else "machine",
                 "fields": model.fields.model_dump() if model.fields else None,
                 "lines": dict(getattr(data, "key_lines", {}))}
 
@@ -265,24 +265,20 @@ def validate_settings(model_class: type[RenderOptions], data: dict, label: str,
     if data.get("polarity") in TONES:
         hint = POLARITY_IS_NOT_TONE if isinstance(data, LineDict) else \
             "for a positive/negative resist pass tone='positive' or tone='negative'"
-        raise error(f"{_at_line(label, data, 'polarity')}: polarity={data['polarity']!r} must "
+        raise error(f"{at_line(label, data, 'polarity')}: polarity={data['polarity']!r} must "
                     f"be one of 'resist' or 'mold'; {hint}")
     try:
         model = model_class.model_validate(data)
     except ValidationError as problem:
         first = problem.errors()[0]
-        loc = first["loc"]
-        holder = data.get(loc[0]) if loc and loc[0] == "canvas" and len(loc) > 1 else data
-        key = loc[1] if holder is not data else (loc[0] if loc else None)
-        if not isinstance(holder, dict):
-            holder, key = data, loc[0]
-        raise error(f"{_at_line(label, holder, key)}: {pydantic_message(first)}") from None
+        raise error(f"{at_line(label, data, tuple(first['loc']))}: "
+                    f"{pydantic_message(first)}") from None
     try:
         canvas = Canvas(model.canvas.size[0], model.canvas.size[1], model.canvas.pixel)
     except ValueError as problem:
-        raise error(f"{_at_line(label, data, 'canvas')}: {problem}") from None
-    check_canvas_budget(*canvas.shape, model.antialias, _at_line(label, data, "canvas"))
-    check_tolerance(model.tolerance, _at_line(label, data, "tolerance"))
+        raise error(f"{at_line(label, data, 'canvas')}: {problem}") from None
+    check_canvas_budget(*canvas.shape, model.antialias, at_line(label, data, "canvas"))
+    check_tolerance(model.tolerance, at_line(label, data, "tolerance"))
     return model, canvas
 
 
@@ -293,7 +289,7 @@ def recipe_from_dict(data: dict, *, source: str | None) -> Recipe:
         if key not in TOP_LEVEL_KEYS:
             hint = key_hint(key, TOP_LEVEL_KEYS, {"canvas": tuple(_CanvasModel.model_fields),
                                                   "shapes[i]": shape_keys()})
-            raise RecipeError(f"{_at_line(label, data, key)}: unknown key {key!r}{hint} "
+            raise RecipeError(f"{at_line(label, data, key)}: unknown key {key!r}{hint} "
                               f"(known: {', '.join(TOP_LEVEL_KEYS)})")
     model, canvas = validate_settings(_RecipeModel, data, label)
     shapes = [_named(Shape.from_dict(entry, where=f"shapes[{i}]"), i) for i, entry in

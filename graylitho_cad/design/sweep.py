@@ -92,9 +92,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-from ..errors import GrayLithoError, ShapeError, SweepError
+from ..errors import GrayLithoError, ShapeError, SweepError, at_line
 from ..library import Shape
-from ..library.node import _at_line
 from ..units import parse_length
 from .hints import key_hint
 from .recipe import (
@@ -296,7 +295,7 @@ def parse_sweep(text: str, *, source: str = "sweep") -> Sweep:
 
 
 def _where(data: Any, key: Any, label: str) -> str:
-    return _at_line(label, data, key)
+    return at_line(label, data, key)
 
 
 def _fail(data: Any, key: Any, label: str, message: str) -> SweepError:
@@ -388,7 +387,7 @@ def sweep_from_dict(data: dict, *, source: str | None = None) -> Sweep:
                                                         f"length, but {shown} values")
     layout = _parse_layout(data.get("layout"), data, canvas.pixel)
     return Sweep(base=base, axes=axes, combine=combine, layout=layout, base_given=base_given,
-                 layout_where=_at_line("layout", data, "layout"),
+                 layout_where=at_line("layout", data, "layout"),
                  **Settings.from_model(model, canvas, data, source))
 
 
@@ -654,7 +653,7 @@ def _cell_shapes(sweep: Sweep, combos: list[dict], ids: list[str]) -> list[tuple
             axis = next((a for a in sweep.axes if a.kind == "param" and
                          f"{a.name.split('.')[-1]}" in text), None)
             holder, key = (axis.holder, axis.key) if axis else (sweep.raw, "base")
-            prefix = _at_line("", holder, key) if isinstance(holder, LineDict) else ""
+            prefix = at_line("", holder, key) if isinstance(holder, LineDict) else ""
             swept = _describe_values(values, sweep.axes, sweep.base)
             raise ShapeError(f"{prefix + ': ' if prefix else ''}{text} (swept: {swept})") \
                 from None

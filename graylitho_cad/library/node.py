@@ -20,12 +20,13 @@ from typing import Any
 
 from pydantic import ValidationError
 
-from ..errors import GrayLithoError, ShapeError, shorten
+from ..errors import GrayLithoError, ShapeError, at_line, shorten
 from ..units import parse_length
 from .registry import Params, lookup
 
 #: Keys every shape takes besides its own parameters.
 PLACEMENT_KEYS = ("type", "at", "rotate", "z")
+PLACEMENT_DEFAULTS = {"at": (0.0, 0.0), "rotate": 0.0, "z": 0.0}
 
 
 @dataclass(frozen=True)
@@ -73,14 +74,14 @@ class Shape:
         if isinstance(data, Shape):
             return data
         if not isinstance(data, dict):
-            raise ShapeError(f"{_at_line(where, data)}: a shape must be a mapping with a 'type', "
+            raise ShapeError(f"{at_line(where, data)}: a shape must be a mapping with a 'type', "
                              f"not {_describe(data)}")
         if "type" not in data:
-            raise ShapeError(f"{_at_line(where, data)}: shape has no 'type'")
+            raise ShapeError(f"{at_line(where, data)}: shape has no 'type'")
         try:
             spec = lookup(data["type"])
         except ShapeError as error:
-            raise ShapeError(f"{_at_line(where, data, 'type')}: {error}") from None
+            raise ShapeError(f"{at_line(where, data, 'type')}: {error}") from None
         label = f"{where} ({spec.name})" if where else spec.name
         values = {}
         for key, value in data.items():
@@ -90,7 +91,7 @@ class Shape:
                 known = [*spec.params.model_fields, *PLACEMENT_KEYS[1:]]
                 close = difflib.get_close_matches(str(key), known, n=1)
                 hint = f"; did you mean {close[0]!r}?" if close else ""
-                raise ShapeError(f"{_at_line(label, data, key)}: unknown key {key!r}{hint} "
+                raise ShapeError(f"{at_line(label, data, key)}: unknown key {key!r}{hint} "
                                  f"(known: {', '.join(known)})")
             nested = _nested_kind(spec.params.model_fields[key].annotation)
             if nested == "one" or (nested == "either" and isinstance(value, dict)
@@ -98,31 +99,32 @@ class Shape:
                 value = cls.from_dict(value, where=f"{where}.{key}" if where else key)
             elif nested == "list":
                 if not isinstance(value, (list, tuple)) or not value:
-                    raise ShapeError(f"{_at_line(label, data, key)}: {key} must be a non-empty "
+                    raise ShapeError(f"{at_line(label, data, key)}: {key} must be a non-empty "
                                      f"list of shapes")
                 value = tuple(cls.from_dict(item, where=f"{where}.{key}[{i}]" if where else
                                             f"{key}[{i}]")
                               for i, item in enumerate(value))
             values[key] = value
-        try:
-            at = _pair(data.get("at", (0.0, 0.0)), "at")
-            rotate = _number(data.get("rotate", 0.0), "rotate")
-            z = parse_length(data.get("z", 0.0))
-            if z < 0:
-                raise ShapeError(f"z={z:g} must be >= 0")
-        except GrayLithoError as error:
-            bad = next((k for k in ("at", "rotate", "z") if k in str(error)), None)
-            raise ShapeError(f"{_at_line(label, data, bad)}: {_strip(error, spec.name)}") from None
+        placement = {}
+        readers = (("at", lambda v: _pair(v, "at")), ("rotate", lambda v: _number(v, "rotate")),
+                   ("z", _height))
+        for key, read in readers:
+            try:  # each key checked alone, so the error names its own line
+                placement[key] = read(data.get(key, PLACEMENT_DEFAULTS[key]))
+            except GrayLithoError as error:
+                raise ShapeError(f"{at_line(label, data, key)}: {_strip(error, spec.name)}") \
+                    from None
+        at, rotate, z = placement["at"], placement["rotate"], placement["z"]
         try:
             params = spec.validate(values, base=_base_folder(data))
         except ValidationError as error:
             first = error.errors()[0]
-            key = first["loc"][0] if first["loc"] else None
-            raise ShapeError(f"{_at_line(label, data, key)}: {pydantic_message(first)}") from None
+            raise ShapeError(f"{at_line(label, data, tuple(first['loc']))}: "
+                             f"{pydantic_message(first)}") from None
         except ShapeError as error:
-            raise ShapeError(f"{_at_line(label, data)}: {_strip(error, spec.name)}") from None
+            raise ShapeError(f"{at_line(label, data)}: {_strip(error, spec.name)}") from None
         return cls(type=spec.name, params=params, at=at, rotate=rotate, z=z,
-                   where=_at_line(label, data))
+                   where=at_line(label, data))
 
     @classmethod
     def from_part(cls, part: Any, *, name: str = "part", at=(0.0, 0.0), rotate: float = 0.0,
@@ -228,14 +230,11 @@ def _number(value: Any, name: str) -> float:
     return float(value)
 
 
-def _at_line(label: str, data: Any, key: Any = None) -> str:
-    """``label`` prefixed with the recipe file and line where the YAML loader recorded them."""
-    source = getattr(data, "source", None)
-    lines = getattr(data, "key_lines", {})
-    line = lines.get(key, getattr(data, "line", None))
-    if source is None or line is None:
-        return label or "recipe"
-    return f"{source}, line {line}: {label}" if label else f"{source}, line {line}"
+def _height(value: Any) -> float:
+    z = parse_length(value)
+    if z < 0:
+        raise ShapeError(f"z={z:g} must be >= 0")
+    return z
 
 
 def _base_folder(data: Any) -> str | None:

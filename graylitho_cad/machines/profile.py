@@ -37,7 +37,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..errors import GrayLithoError, MachineError
+from ..errors import GrayLithoError, MachineError, locate
 
 #: The bundled profiles (graylitho_cad/machines/profiles).
 BUNDLED_DIR = Path(__file__).resolve().parent / "profiles"
@@ -252,8 +252,7 @@ def load_machine(spec: str | MachineProfile, *, base_dir: str | os.PathLike | No
 
 
 def _at(data: Any, key: Any, source: str) -> str:
-    lines = getattr(data, "key_lines", {}) or {}
-    line = lines.get(key, getattr(data, "line", None))
+    line = locate(data, (key,))[1]
     return f"{source}, line {line}: {key}" if line else f"{source}: {key}"
 
 

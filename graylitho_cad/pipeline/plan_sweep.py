@@ -26,12 +26,11 @@ from ..design.sweep import (
     auto_columns,
     combinations,
 )
-from ..errors import CanvasError, GrayLithoError, SweepError
+from ..errors import CanvasError, GrayLithoError, SweepError, at_line
 from ..exposure.calibration import Calibration, load_calibration
 from ..exposure.mask import check_heights
 from ..geometry.scene import Scene
 from ..library import Shape, lookup
-from ..library.node import _at_line
 
 
 @dataclass
@@ -86,7 +85,7 @@ def plan(sweep: Sweep) -> Plan:
                             tolerance=sweep.tolerance, where=str(sweep.source or "sweep"))
     except GrayLithoError as error:
         axis = next((a for a in sweep.axes if isinstance(a.holder, LineDict)), None)
-        prefix = _at_line("", axis.holder, axis.key) if axis else ""
+        prefix = at_line("", axis.holder, axis.key) if axis else ""
         raise type(error)(f"{prefix + ': ' if prefix else ''}{error}") from None
 
     base_dir = sweep.source.parent if sweep.source else None
@@ -101,7 +100,7 @@ def plan(sweep: Sweep) -> Plan:
                 axis = next((a for a in sweep.axes if a.kind == "calibration"), None)
                 holder, key = (axis.holder, axis.key) if axis and name != sweep.calibration \
                     else (sweep.raw, "calibration")
-                prefix = _at_line("", holder, key) if isinstance(holder, LineDict) else ""
+                prefix = at_line("", holder, key) if isinstance(holder, LineDict) else ""
                 raise type(error)(f"{prefix + ': ' if prefix else ''}{error}") from None
 
     # Footprints: build at the origin when the cell size depends on them, else in place.
