@@ -17,6 +17,7 @@ import json
 import os
 import stat
 import warnings
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -51,19 +52,25 @@ def _inputs_key(inputs: dict) -> str:
     return hashlib.sha256(json.dumps(inputs, sort_keys=True).encode()).hexdigest()
 
 
-def mesh_key(description: dict, tolerance: float) -> str:
+@dataclass(frozen=True)
+class MeshKey:
+    """The cache key of a mesh and the inputs it is the sha256 of (recorded in the entry by
+    :func:`store_mesh`, checked on load). Compared and hashed by ``digest``; ``str`` gives it."""
+
+    digest: str
+    inputs: dict = field(compare=False, hash=False, repr=False)
+
+    def __str__(self) -> str:
+        return self.digest
+
+
+def mesh_key(description: dict, tolerance: float) -> MeshKey:
     """The cache key of a mesh: sha256 over its description, tolerance and package version."""
     inputs = mesh_inputs(description, tolerance)
-    key = _inputs_key(inputs)
-    _INPUTS[key] = inputs  # recorded in the entry by store_mesh, checked on load
-    return key
+    return MeshKey(_inputs_key(inputs), inputs)
 
 
-#: The inputs of every key made in this process.
-_INPUTS: dict[str, dict] = {}
-
-
-def load_mesh(key: str) -> TriMesh | None:
+def load_mesh(key: MeshKey) -> TriMesh | None:
     """The cached mesh of ``key``, or None (missing, unreadable or caching off).
 
     An entry that is not a regular file, cannot be parsed, was stored under another key or whose
@@ -73,9 +80,9 @@ def load_mesh(key: str) -> TriMesh | None:
     folder = cache_dir()
     if folder is None:
         return None
-    path = folder / f"{key}.npz"
+    path = folder / f"{key.digest}.npz"
     try:
-        mesh = read_entry(path, key)
+        mesh = read_entry(path, key.digest)
     except FileNotFoundError:
         return None
     except (OSError, RecursionError):  # an unusable folder: as if caching were off
@@ -143,7 +150,7 @@ def _discard(path: Path, why: str) -> None:
         pass
 
 
-def store_mesh(key: str, mesh: TriMesh) -> None:
+def store_mesh(key: MeshKey, mesh: TriMesh) -> None:
     """Keep ``mesh`` under ``key``; a cache that cannot be written is silently skipped (and leaves
     no partial file behind)."""
     folder = cache_dir()
@@ -153,15 +160,13 @@ def store_mesh(key: str, mesh: TriMesh) -> None:
     try:
         folder.mkdir(parents=True, exist_ok=True)
         remove_stale_parts(folder)
-        tmp = folder / f".{key}.{os.getpid()}.part.npz"
+        tmp = folder / f".{key.digest}.{os.getpid()}.part.npz"
         vertices, triangles = mesh.vertices, mesh.triangles
-        meta = {"key": key, "sha256": content_hash(vertices, triangles),
-                "inputs": _INPUTS.get(key)}
-        if meta["inputs"] is None:
-            return
+        meta = {"key": key.digest, "sha256": content_hash(vertices, triangles),
+                "inputs": key.inputs}
         blob = np.frombuffer(json.dumps(meta, sort_keys=True).encode("utf-8"), np.uint8)
         np.savez(tmp, vertices=vertices, triangles=triangles, meta=blob)
-        os.replace(tmp, folder / f"{key}.npz")
+        os.replace(tmp, folder / f"{key.digest}.npz")
         tmp = None
     except (OSError, RecursionError, ValueError):
         pass

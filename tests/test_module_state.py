@@ -1,0 +1,70 @@
+"""A process that renders many recipes (``graylitho watch``, a notebook) keeps no growing state in
+module globals: each render's cache keys, meshes and worker jobs go away with the render."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from graylitho_cad.design.recipe import parse_recipe
+from graylitho_cad.geometry import cache
+from graylitho_cad.pipeline.render_recipe import render
+
+
+def recipe_text(folder: Path, height: float) -> str:
+    """A tessellated shape (a height map import), so every render goes through the mesh cache."""
+    import tifffile
+
+    path = folder / "bump.tif"
+    if not path.exists():
+        y, x = np.mgrid[-4:5, -4:5]
+        tifffile.imwrite(path, np.clip(1 - (x * x + y * y) / 20, 0, 1).astype(np.float32))
+    return ("canvas: {size: [20, 10], pixel: 1}\nmax_depth: 10\n"
+            f"shapes:\n  - {{type: heightmap, at: [10, 5], file: '{path}', pixel: 1, "
+            f"height: {height}}}\n")
+
+
+def container_sizes() -> dict[tuple[str, str], int]:
+    """The length of every dict, list, set and tuple held in a global of the package's modules."""
+    sizes = {}
+    for name, module in list(sys.modules.items()):
+        if name != "graylitho_cad" and not name.startswith("graylitho_cad."):
+            continue
+        for attr, value in vars(module).items():
+            if not attr.startswith("__") and isinstance(value, (dict, list, set, tuple)):
+                sizes[(name, attr)] = len(value)
+    return sizes
+
+
+def test_many_renders_leave_module_globals_as_they_were(tmp_path):
+    """Bounded stores (a few parsed files) may fill during the first renders; after that, twelve
+    more renders of new shapes must not add one entry anywhere."""
+    def render_twelve(start: int) -> None:
+        for k in range(start, start + 12):  # every one a new mesh and cache key
+            rendering = render(parse_recipe(recipe_text(tmp_path, 1 + 0.25 * k),
+                                            source="r.yaml"), workers=2)
+            assert rendering.depth.max() > 0
+
+    render_twelve(0)
+    before = container_sizes()
+    render_twelve(12)
+    after = container_sizes()
+    grown = {key: (before.get(key, 0), size) for key, size in after.items()
+             if size > before.get(key, 0)}
+    assert grown == {}
+
+
+def test_a_cache_key_carries_its_inputs():
+    key = cache.mesh_key({"type": "probe", "radius": 2.0}, 0.005)
+    assert key.inputs["shape"] == {"type": "probe", "radius": 2.0}
+    assert key.inputs["tolerance"] == 0.005
+    import hashlib
+    import json
+
+    assert key.digest == hashlib.sha256(json.dumps(key.inputs, sort_keys=True)
+                                        .encode()).hexdigest()
+    assert str(key) == key.digest
+    assert key == cache.mesh_key({"radius": 2.0, "type": "probe"}, 0.005)
+    assert key != cache.mesh_key({"type": "probe", "radius": 2.0}, 0.01)
