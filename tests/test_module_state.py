@@ -68,3 +68,31 @@ def test_a_cache_key_carries_its_inputs():
     assert str(key) == key.digest
     assert key == cache.mesh_key({"radius": 2.0, "type": "probe"}, 0.005)
     assert key != cache.mesh_key({"type": "probe", "radius": 2.0}, 0.01)
+
+
+def test_worker_processes_get_their_job_as_an_argument():
+    """The job (here a closure, which cannot be pickled) reaches forked workers without being
+    left in a global of this process, during the run or after it."""
+    import os
+    import pickle
+
+    from graylitho_cad.raster import tiles
+
+    offset = 1000
+
+    def job(window):
+        return (window.r0 * 10 + window.c0 + offset, os.getpid())
+
+    try:
+        pickle.dumps(job)
+        raise AssertionError("the job should not be picklable")
+    except (AttributeError, pickle.PicklingError):
+        pass
+    windows = tiles.tile_windows(4, 4, 2)
+    results = []
+    for result in tiles.map_windows(job, windows, workers=2):
+        results.append(result)
+        assert not any(value is job for value in vars(tiles).values())
+    assert [r[0] for r in results] == [w.r0 * 10 + w.c0 + offset for w in windows]
+    assert os.getpid() not in {r[1] for r in results}  # run in the worker processes
+    assert not any(value is job for value in vars(tiles).values())

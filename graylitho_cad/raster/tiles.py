@@ -17,7 +17,7 @@ from .zbuffer import Window
 #: Tiles in flight per worker: enough to keep workers busy, few enough to bound memory.
 IN_FLIGHT_PER_WORKER = 2
 
-_JOB: Any = None  # the job a forked worker process runs, set before the pool starts
+_WORKER_JOB: Any = None  # in a worker process only: the job it was started with
 
 
 def tile_windows(rows: int, cols: int, tile: int) -> list[Window]:
@@ -30,8 +30,15 @@ def tile_windows(rows: int, cols: int, tile: int) -> list[Window]:
             for r in range(0, rows, tile) for c in range(0, cols, tile)]
 
 
+def _start_worker(job: Callable[[Window], Any]) -> None:
+    """Runs first in each forked worker: the job comes as an argument, inherited by the fork
+    (not pickled), and stays in that worker process alone."""
+    global _WORKER_JOB
+    _WORKER_JOB = job
+
+
 def _run_forked(window: Window):
-    return _JOB(window)
+    return _WORKER_JOB(window)
 
 
 def map_windows(job: Callable[[Window], Any], windows: Iterable[Window], *, workers: int = 1,
@@ -78,16 +85,12 @@ def _map_processes(job, windows: list[Window], workers: int) -> Iterator[Any]:
     import concurrent.futures
     import multiprocessing
 
-    global _JOB
-    _JOB = job
     context = multiprocessing.get_context("fork")
-    try:
-        with concurrent.futures.ProcessPoolExecutor(max_workers=workers,
-                                                    mp_context=context) as pool:
-            yield from _bounded(lambda w: pool.submit(_run_forked, w), lambda f: f.result(),
-                                windows, workers * IN_FLIGHT_PER_WORKER)
-    finally:
-        _JOB = None  # do not keep the plan alive after the pool
+    with concurrent.futures.ProcessPoolExecutor(max_workers=workers, mp_context=context,
+                                                initializer=_start_worker,
+                                                initargs=(job,)) as pool:
+        yield from _bounded(lambda w: pool.submit(_run_forked, w), lambda f: f.result(),
+                            windows, workers * IN_FLIGHT_PER_WORKER)
 
 
 #: Seconds a Dask scheduler has to answer before the render is refused.
