@@ -96,3 +96,23 @@ def test_worker_processes_get_their_job_as_an_argument():
     assert [r[0] for r in results] == [w.r0 * 10 + w.c0 + offset for w in windows]
     assert os.getpid() not in {r[1] for r in results}  # run in the worker processes
     assert not any(value is job for value in vars(tiles).values())
+
+
+def test_a_mesh_store_passed_in_holds_the_meshes_and_the_module_none(tmp_path):
+    from graylitho_cad.geometry import warm
+    from graylitho_cad.geometry.scene import Scene
+
+    shapes = parse_recipe(recipe_text(tmp_path, 3.0), source="r.yaml").shapes
+    store = warm.WarmMeshes()
+    first = Scene.build(shapes, warm=store)
+    assert len(store) == 1 and warm.current() is None
+    again = Scene.build(shapes, warm=store)
+    # the very mesh the first scene made, not one rebuilt or read back from disk
+    assert next(iter(again._meshes.values())) is next(iter(first._meshes.values()))
+    with warm.keep_meshes(store) as opened:
+        assert opened is store and warm.current() is store
+        inside = Scene.build(shapes)
+        assert next(iter(inside._meshes.values())) is next(iter(first._meshes.values()))
+    assert warm.current() is None
+    elsewhere = Scene.build(shapes)  # no store: built or read from disk, never the kept one
+    assert next(iter(elsewhere._meshes.values())) is not next(iter(first._meshes.values()))

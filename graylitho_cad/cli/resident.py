@@ -36,7 +36,7 @@ def render_batch(args: argparse.Namespace, render_one) -> int:
     ``render_one`` (the single-recipe handler), in this process."""
     from ..design.recipe import load_recipe
     from ..errors import OutputFolderError, UsageError
-    from ..geometry.warm import keep_meshes
+    from ..geometry.warm import WarmMeshes, keep_meshes
     from ..pipeline.render_recipe import check_outputs
 
     single = [flag for flag, value in (
@@ -58,7 +58,7 @@ def render_batch(args: argparse.Namespace, render_one) -> int:
         check_outputs(mask, force=args.force)
     for recipe in args.recipe:
         load_recipe(recipe)
-    with keep_meshes():
+    with keep_meshes(WarmMeshes()):  # this command owns the store
         for recipe, mask in zip(args.recipe, masks):
             status = render_one(argparse.Namespace(**{**vars(args), "recipe": recipe,
                                                       "output": str(mask)}))

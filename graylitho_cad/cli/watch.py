@@ -152,12 +152,12 @@ def watch_recipe(recipe: str | Path, output: str | Path, *, depth=None, preview=
     int
         The number of renders.
     """
-    from ..geometry.warm import keep_meshes
+    from ..geometry.warm import WarmMeshes, keep_meshes
 
     recipe = Path(recipe)
     watched: tuple[Path, ...] = (recipe,)
     renders = 0
-    with keep_meshes():
+    with keep_meshes(WarmMeshes()):  # this command owns the store
         while True:
             named = _named_files(recipe)
             if named is not None:  # else keep following what the last readable recipe named

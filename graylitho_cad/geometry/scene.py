@@ -27,6 +27,7 @@ from ..library import Shape, columns, lookup
 from ..library.arrays import grid_positions, lens_positions
 from ..library.mesh import TriMesh, from_manifold, to_manifold
 from .tessellate import DEFAULT_TOLERANCE, tessellate
+from .warm import WarmMeshes
 
 IDENTITY = np.array([[1.0, 0.0, 0.0, 0.0, 0.0]])
 #: Booleans whose operands hold more triangles than this are evaluated cell by cell.
@@ -133,10 +134,13 @@ class Scene:
     timings: dict = field(default_factory=lambda: {"build": 0.0, "tessellate": 0.0,
                                                    "boolean": 0.0})
     _meshes: dict = field(default_factory=dict, repr=False)
+    #: Meshes kept between renders (:class:`~graylitho_cad.geometry.warm.WarmMeshes`); None: the
+    #: store of the open :func:`~graylitho_cad.geometry.warm.keep_meshes` block, if any.
+    warm: WarmMeshes | None = field(default=None, repr=False)
 
     @classmethod
     def build(cls, shapes: list[Shape], *, tolerance: float = DEFAULT_TOLERANCE,
-              cache: bool = True, exact: bool = True) -> Scene:
+              cache: bool = True, exact: bool = True, warm: WarmMeshes | None = None) -> Scene:
         """Expand and tessellate ``shapes`` (top-level shapes are united).
 
         Parameters
@@ -149,8 +153,11 @@ class Scene:
         exact : bool
             Evaluate shapes that have closed-form column intervals exactly (the default); False
             tessellates every shape, as imports always are.
+        warm : WarmMeshes, optional
+            Recall and keep meshes in this store (default: that of the open ``keep_meshes``
+            block, if any).
         """
-        scene = cls(tolerance=tolerance, cache=cache, exact=exact)
+        scene = cls(tolerance=tolerance, cache=cache, exact=exact, warm=warm)
         for node in shapes:
             placements = tuple(p for p in scene._expand(node, exact)
                                if p.triangle_count() or isinstance(p, ColumnPlacement))
@@ -180,13 +187,15 @@ class Scene:
 
         description = {k: v for k, v in node.to_dict().items() if k not in ("at", "rotate", "z")}
         key = cache.mesh_key(description, self.tolerance)
-        mesh = warm.recall(key)
+        store = self.warm if self.warm is not None else warm.current()
+        mesh = store.recall(key) if store is not None else None
         if mesh is None:
             mesh = cache.load_mesh(key)
         if mesh is None:
             mesh = make(node)
             cache.store_mesh(key, mesh)
-        warm.remember(key, mesh)
+        if store is not None:
+            store.remember(key, mesh)
         return mesh
 
     def _solid_mesh(self, node: Shape) -> TriMesh:
