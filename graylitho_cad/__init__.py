@@ -14,7 +14,15 @@ The pipeline, one subpackage a stage::
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any
+
 from ._version import __version__
+
+if TYPE_CHECKING:
+    # What type checkers and editors see; at run time the names load lazily (``__getattr__``).
+    from .design.recipe import Recipe, load_recipe
+    from .library import Shape
+    from .pipeline.render_recipe import Rendering, render, write_outputs
 
 __all__ = ["Recipe", "Rendering", "Shape", "load_recipe", "render", "write_outputs",
            "__version__"]
@@ -25,7 +33,7 @@ def __dir__() -> list[str]:
     return sorted(set(__all__) | {"__doc__", "__file__", "__name__", "__path__"})
 
 
-def __getattr__(name: str):
+def __getattr__(name: str) -> Any:
     # Lazy, so that ``graylitho --help`` does not import numba or pydantic.
     if name in ("Recipe", "load_recipe"):
         from .design import recipe
