@@ -57,6 +57,11 @@ class OutputFolderError(GrayLithoError, FileNotFoundError):
 class InputFileError(GrayLithoError, OSError):
     """An input file that cannot be read."""
 
+    #: Why, in a few words ("does not exist", "is a folder"; set by ``files.read_input``).
+    reason: str
+    #: Whether the file is missing (rather than unreadable).
+    missing: bool
+
 
 class OutputError(GrayLithoError, OSError):
     """Outputs that could not be written (a full disk, a read-only folder); none was changed."""

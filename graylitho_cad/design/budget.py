@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 import re
-from typing import Any
+from typing import Any, cast
 
 from ..errors import (
     CanvasError,
@@ -238,7 +238,7 @@ def _own_top(shape) -> float | None:
         return shape_top(p.of)
     if kind == "union":
         tops = [shape_top(s) for s in p.shapes]
-        return None if None in tops else max(tops)
+        return None if None in tops else max(cast("list[float]", tops))
     if kind != "part":
         from ..library import lookup
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, TypeVar, cast
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
@@ -105,6 +105,10 @@ class RenderOptions(BaseModel):
 
 class _RecipeModel(RenderOptions):
     shapes: list[Any] = Field(min_length=1)
+
+
+#: A model of the top-level keys: a recipe's or a sweep's.
+Options = TypeVar("Options", bound=RenderOptions)
 
 
 TOP_LEVEL_KEYS = tuple(_RecipeModel.model_fields)
@@ -258,8 +262,8 @@ def parse_recipe(text: str, *, source: str = "recipe") -> Recipe:
     return recipe_from_dict(data, source=source)
 
 
-def validate_settings(model_class: type[RenderOptions], data: dict, label: str,
-                      error: type[RecipeError] = RecipeError) -> tuple[RenderOptions, Canvas]:
+def validate_settings(model_class: type[Options], data: dict, label: str,
+                      error: type[RecipeError] = RecipeError) -> tuple[Options, Canvas]:
     """Validate ``data`` with ``model_class``; the first problem is raised as ``error`` naming
     the file, line and field. Returns the model and its canvas."""
     if data.get("polarity") in TONES:
@@ -276,7 +280,8 @@ def validate_settings(model_class: type[RenderOptions], data: dict, label: str,
         key = loc[1] if holder is not data else (loc[0] if loc else None)
         if not isinstance(holder, dict):
             holder, key = data, loc[0]
-        raise error(f"{_at_line(label, holder, key)}: {pydantic_message(first)}") from None
+        message = pydantic_message(cast(dict, first))
+        raise error(f"{_at_line(label, holder, key)}: {message}") from None
     try:
         canvas = Canvas(model.canvas.size[0], model.canvas.size[1], model.canvas.pixel)
     except ValueError as problem:

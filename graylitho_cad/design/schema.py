@@ -109,7 +109,7 @@ DESCRIPTIONS = {
 #: (the loader parses them by hand, not with a model). JSON Schema, default, unit, bounds.
 LENGTH = {"anyOf": [{"type": "number"}, {"$ref": "#/$defs/length_string"}]}
 _PAIR = {"anyOf": [LENGTH, {"type": "array", "items": LENGTH, "minItems": 2, "maxItems": 2}]}
-SWEEP_KEY_TYPES = {
+SWEEP_KEY_TYPES: dict[str, tuple[dict[str, Any], Any, str, str]] = {
     "sweep.combine": ({"enum": ["product", "zip"]}, "product", "", ""),
     "sweep.params": ({"type": "object", "additionalProperties": {"anyOf": [
         {"type": "array", "minItems": 1}, {"$ref": "#/$defs/range"}]}}, None, "", "non-empty"),
@@ -263,7 +263,7 @@ def json_of(annotation: Any, metadata=()) -> dict:
         lengths = {k: getattr(m, k) for m in metadata for k in ("min_length", "max_length")
                    if getattr(m, k, None) is not None}
         if origin is list or (len(args) == 2 and args[1] is Ellipsis):
-            out = {"type": "array", "items": json_of(args[0])}
+            out: dict[str, Any] = {"type": "array", "items": json_of(args[0])}
             if "min_length" in lengths:
                 out["minItems"] = lengths["min_length"]
             return out
@@ -415,7 +415,7 @@ def _type_text(schema: dict) -> str:
         return " | ".join(str(v) for v in schema["enum"])
     if "const" in schema:
         return str(schema["const"])
-    kind = schema.get("type")
+    kind: Any = schema.get("type")
     if kind == "array":
         items = schema.get("items")
         return f"list of {_type_text(items)}" if items else "list"

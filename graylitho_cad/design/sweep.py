@@ -88,6 +88,7 @@ from __future__ import annotations
 import difflib
 import itertools
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -594,6 +595,7 @@ def _parse_labels(value: Any, lay: dict, pixel: float) -> Labels:
 def combinations(sweep: Sweep) -> list[dict[str, Any]]:
     """The value of every axis in each cell, in cell order (see the module docstring)."""
     names = [a.name for a in sweep.axes]
+    rows: Iterable[tuple[Any, ...]]
     if sweep.combine == "zip":
         rows = zip(*(a.values for a in sweep.axes))
     else:
@@ -651,9 +653,9 @@ def _cell_shapes(sweep: Sweep, combos: list[dict], ids: list[str]) -> list[tuple
             shape = Shape.from_dict(tree, where=f"cell {cell_id}")
         except ShapeError as error:
             text = str(error)
-            axis = next((a for a in sweep.axes if a.kind == "param" and
+            hit = next((a for a in sweep.axes if a.kind == "param" and
                          f"{a.name.split('.')[-1]}" in text), None)
-            holder, key = (axis.holder, axis.key) if axis else (sweep.raw, "base")
+            holder, key = (hit.holder, hit.key) if hit else (sweep.raw, "base")
             prefix = _at_line("", holder, key) if isinstance(holder, LineDict) else ""
             swept = _describe_values(values, sweep.axes, sweep.base)
             raise ShapeError(f"{prefix + ': ' if prefix else ''}{text} (swept: {swept})") \

@@ -80,7 +80,7 @@ def jitter_offsets(n: int, *, jitter: float, seed: int) -> np.ndarray:
     return np.column_stack([radius * np.cos(angle), radius * np.sin(angle)])
 
 
-def lens_positions(p: Params) -> np.ndarray:
+def lens_positions(p: Params | _Jittered) -> np.ndarray:
     """Centres of a lens array's lenses, jittered when asked, µm."""
     positions = grid_positions(pitch=p.pitch, count=p.count, packing=p.packing)
     if p.jitter:

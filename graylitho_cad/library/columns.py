@@ -146,7 +146,7 @@ def supported(node: Shape) -> bool:
         return True
     if node.type not in COMPOSITES:
         return False
-    if node.type == "lens_array" and getattr(node.params, "jitter", 0):
+    if node.type == "lens_array" and getattr(node.params, "jitter", None):
         return False  # jittered members are off the lattice the array evaluation walks
     return all(supported(child) for child in children(node))
 

@@ -11,6 +11,7 @@ parsed here, and evaluated on numpy arrays.
 from __future__ import annotations
 
 import re
+import typing
 from collections.abc import Callable
 
 import numpy as np
@@ -62,7 +63,7 @@ def _tokens(text: str) -> list[tuple[str, str, int]]:
                              f"numbers, + - * / **, parentheses, comparisons, "
                              f"{', '.join(FUNCTIONS)}, pi and the variables are allowed")
         number, name, op = match.groups()
-        column = match.start(match.lastindex) + 1
+        column = match.start(typing.cast(int, match.lastindex)) + 1
         out.append(("number", number, column) if number else ("name", name, column) if name
                    else ("op", op, column))
         i = match.end()

@@ -52,7 +52,7 @@ _CHECK = 2001
 
 # --- sag profiles --------------------------------------------------------------------------------
 
-def curvature_of(p: Params) -> float:
+def curvature_of(p: Params | _Values) -> float:
     """1/R of a profile given by ``radius_of_curvature`` or ``curvature`` (or a circular ``sag``
     over the aperture ``width``)."""
     if getattr(p, "sag", None) is not None:
@@ -60,7 +60,7 @@ def curvature_of(p: Params) -> float:
     return 1.0 / p.radius_of_curvature if p.radius_of_curvature is not None else p.curvature
 
 
-def _sag_fn(p: Params):
+def _sag_fn(p: Params | _Values):
     c, k, coefficients = curvature_of(p), p.conic, tuple(p.coefficients)
     return lambda r: conic_sag(r, curvature=c, conic=k, coefficients=coefficients)
 
@@ -97,7 +97,7 @@ def _profile_problem(p: Params, half: float, what: str) -> str | None:
     return None
 
 
-def profile_height(p: Params, half: float):
+def profile_height(p: Params | _Values, half: float):
     """h(r) = s(half) − s(r), µm: the relief of a sag profile whose rim stands on z = 0."""
     sag = _sag_fn(p)
     rim = float(sag(np.array(half)))
@@ -234,8 +234,11 @@ def cylindrical_lens(*, size: Size2, sag: Length | None = None,
 class _Values:
     """Parameters as attributes, for the helpers shared by builders, meshers and checks."""
 
-    def __init__(self, **values) -> None:
+    def __init__(self, **values: Any) -> None:
         self.__dict__.update(values)
+
+    if TYPE_CHECKING:
+        def __getattr__(self, name: str) -> Any: ...
 
 
 # --- one wave of height --------------------------------------------------------------------------
@@ -245,6 +248,7 @@ def wave_height(*, height: float | None, wavelength: float | None,
     """The height given, or ``order`` waves: order · λ / (n − 1), µm."""
     if height is not None:
         return height
+    assert wavelength is not None and refractive_index is not None, "the check asks for both"
     return order * wavelength / (refractive_index - 1)
 
 
@@ -560,12 +564,13 @@ def spiral_phase_plate_mesh(*, radius: float, charge: int, height: float | None 
     b = h * sectors / (2 * np.pi)
     step = min(2 * tolerance / b, math.sqrt(4 * tolerance / radius), 2 * np.pi / 16)
     per = max(2, math.ceil(2 * np.pi / sectors / step))
-    angles, heights = [], []
+    angle_parts: list[np.ndarray] = []
+    height_parts: list[np.ndarray] = []
     for s in range(sectors):
         t = np.linspace(0.0, 1.0, per + 1)
-        angles.append(2 * np.pi * (s + t) / sectors)
-        heights.append(h * (t if charge > 0 else 1.0 - t))
-    angles, heights = np.concatenate(angles), np.concatenate(heights)
+        angle_parts.append(2 * np.pi * (s + t) / sectors)
+        height_parts.append(h * (t if charge > 0 else 1.0 - t))
+    angles, heights = np.concatenate(angle_parts), np.concatenate(height_parts)
     if len(angles) > 2_000_000:
         raise ShapeError(f"the plate needs over 2,000,000 rays within tolerance={tolerance:g} "
                          f"µm; use a coarser tolerance")

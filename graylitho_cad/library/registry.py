@@ -22,7 +22,7 @@ import types
 import typing
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, create_model
 
@@ -48,6 +48,11 @@ class Params(BaseModel):
     """Base of every shape's parameter model: unknown keys are errors, values are immutable."""
 
     model_config = ConfigDict(extra="forbid", frozen=True, arbitrary_types_allowed=True)
+
+    if TYPE_CHECKING:
+        # The fields are made at registration from each builder's signature (``shape``), so a
+        # type checker cannot list them: a parameter read from a Params is typed as Any.
+        def __getattr__(self, name: str) -> Any: ...
 
 
 @dataclass(frozen=True)
@@ -104,7 +109,7 @@ def shape(*, kind: Kind = "solid", check: Callable[[Params], str | None] | None 
         if name in REGISTRY:
             raise ValueError(f"shape {name!r} is registered twice")
         hints = typing.get_type_hints(func, localns={"Part": Any}, include_extras=True)
-        fields = {}
+        fields: dict[str, Any] = {}
         for pname, parameter in inspect.signature(func).parameters.items():
             if parameter.kind is not inspect.Parameter.KEYWORD_ONLY:
                 raise TypeError(f"shape {name}: parameter {pname} must be keyword-only")

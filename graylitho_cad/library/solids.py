@@ -190,6 +190,7 @@ def stair_levels(*, steps: int | None, height: float | None,
     """Height of each step from −x, µm: height·(k+1)/steps, or the given levels."""
     if levels is not None:
         return tuple(levels)
+    assert steps is not None and height is not None, "the check asks for steps and height"
     return tuple(height * (k + 1) / steps for k in range(steps))
 
 
