@@ -69,8 +69,10 @@ class Calibration(ABC):
     def describe(self) -> dict:
         """JSON-ready description for the sidecar: kind, name, parameters and ``sha256``."""
 
-    #: ``rising`` (positive resist: more light, deeper) or ``falling`` (negative resist).
-    direction: str = "rising"
+    @property
+    def direction(self) -> str:
+        """``rising`` (positive resist: more light, deeper) or ``falling`` (negative resist)."""
+        return "rising"
 
     def developed_table(self) -> tuple[np.ndarray, np.ndarray]:
         """(gray, depth) of every level 0..the highest usable one, whatever ``levels`` allows:

@@ -203,12 +203,13 @@ def make_chip(*, count: int | None = None, levels: list[int] | None = None, size
             w_px, h_px = base_w, base_h
             cols = cols_fit
         else:
-            best = None
+            best: tuple[int, int, int] | None = None
             for c in range(1, cells + 1):
                 r = math.ceil(cells / c)
                 w, h = max(base_w, extent(c)), max(base_h, extent(r))
                 if best is None or (w * h, w) < (best[0] * best[1], best[0]):
                     best = (w, h, c)
+            assert best is not None  # cells >= 1: the mark's cell
             w_px, h_px, cols = best
     else:
         w_px = _whole_pixels("canvas width", float(canvas[0]), pixel)

@@ -37,7 +37,7 @@ import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -346,11 +346,11 @@ def _parse_csv(data: bytes, *, source: str, g_max: int, metadata: dict,
     if len(set(header)) != len(header):
         raise CalibrationError(f"{source} {label} {header_line}: repeated column in header")
     col = {h: i for i, h in enumerate(header)}
-    grays: list[int] = []
+    grays: list[float] = []
     depths: list[float] = []
     stds: list[float] = []
     numbers: list[int] = []
-    seen: dict[int, int] = {}
+    seen: dict[float, int] = {}
     for number, line in lines[1:]:
         where = f"{source} {label} {number}"
         cells = [c.strip() for c in _csv_cells(line, where)]
@@ -927,7 +927,7 @@ def cross_validate(model: Model, curve: ContrastCurve) -> dict | None:
     if n - 1 < model.min_points or n < 3:
         return None
     weight = curve.weights
-    errors = []
+    misses: list[float] = []
     for i in range(1, n - 1):
         keep = np.arange(n) != i
         try:
@@ -936,8 +936,8 @@ def cross_validate(model: Model, curve: ContrastCurve) -> dict | None:
                 pred = float(np.maximum(model.evaluate(params, curve.gray[i:i + 1]), 0.0)[0])
         except (ValueError, RuntimeError, np.linalg.LinAlgError):
             return None
-        errors.append(pred - curve.depth[i])
-    errors = np.asarray(errors)
+        misses.append(pred - curve.depth[i])
+    errors = np.asarray(misses)
     if not np.all(np.isfinite(errors)):
         return None
     return {"rms_um": _round(float(np.sqrt(np.mean(errors**2)))),
@@ -1031,7 +1031,7 @@ def fit_curve(curve: ContrastCurve, *, model: str = "auto", name: str = "",
         scored = [m for m in candidates if scores.get(m.name) is not None]
         if not scored:
             raise CalibrationError(f"{curve.source}: no model could be cross-validated")
-        chosen = min(scored, key=lambda m: scores[m.name]["rms_um"])
+        chosen = min(scored, key=lambda m: cast(dict, scores[m.name])["rms_um"])
     weight = curve.weights
     params = _fit_model(chosen, curve.gray, curve.depth, weight, source=curve.source)
     fitted_name = name or str(curve.metadata.get("name", "")) or Path(curve.source).stem

@@ -15,6 +15,7 @@ keeps the resist). A fitted curve carries its own direction.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
@@ -49,6 +50,16 @@ class ForwardModel:
     psf: PSF | None = None
     response: GrayResponse | None = None
     tone: str = "positive"
+
+    if TYPE_CHECKING:
+        # Set by __post_init__, not fields: the knots of the curve in exposure, their depths
+        # and their gray levels.
+        @property
+        def _e(self) -> np.ndarray: ...
+        @property
+        def _d(self) -> np.ndarray: ...
+        @property
+        def _gray(self) -> np.ndarray: ...
 
     def __post_init__(self) -> None:
         response = self.response or GrayResponse(self.calibration.g_max)
@@ -89,7 +100,7 @@ class ForwardModel:
 
     def exposure(self, gray: np.ndarray) -> np.ndarray:
         """Relative exposure of each pixel's level, 0..1 (float64)."""
-        return self.response.exposure(gray)
+        return cast(GrayResponse, self.response).exposure(gray)
 
     def blur(self, exposure: np.ndarray, *, transpose: bool = False) -> np.ndarray:
         if self.psf is None:
@@ -144,7 +155,7 @@ class ForwardModel:
         Without blur (or without a PSF) each pixel develops exactly its level's depth.
         """
         gray = np.asarray(gray)
-        if (self.psf is None or not blur) and self.response.is_linear:
+        if (self.psf is None or not blur) and cast(GrayResponse, self.response).is_linear:
             g = gray.astype(np.int64)
             if self.tone == "negative":
                 g = self.calibration.g_max - g

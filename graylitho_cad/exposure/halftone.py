@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
@@ -76,8 +77,9 @@ class HalftoneSpec:
                                            f"pixel {pixel:g} µm a whole number of times")
         feature = max(1, math.ceil(self.min_feature / address - TOLERANCE))
         if self.method == "dots":
-            pixels = _whole(self.cell, pixel, f"cell={self.cell:g} µm must be a whole number "
-                                              f"of design pixels ({pixel:g} µm)")
+            cell = cast(float, self.cell)  # the dots method requires a cell
+            pixels = _whole(cell, pixel, f"cell={cell:g} µm must be a whole number "
+                                         f"of design pixels ({pixel:g} µm)")
             per_cell = pixels * per_pixel  # below 2 features a cell is closed or open
         else:
             per_cell = feature

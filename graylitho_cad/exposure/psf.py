@@ -30,6 +30,7 @@ import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, TypeVar, cast
 
 import numpy as np
 
@@ -45,6 +46,15 @@ KINDS = ("gaussian", "lorentzian", "sum", "image")
 SUBSAMPLE_STEP = 0.1
 #: ... and at most this many a pixel side.
 MAX_SUBSAMPLES = 63
+
+
+T = TypeVar("T")
+
+
+def _given(value: T | None) -> T:
+    """A field the PSF's kind requires, which ``parse_psf`` always sets."""
+    assert value is not None, "parse_psf sets every field of the kind"
+    return value
 
 
 def _gaussian_1d(sigma: float, pixel: float, r: int) -> np.ndarray:
@@ -86,9 +96,9 @@ class PSF:
     def reach(self) -> float:
         """Half-width, µm, of the kernel (before rounding to pixels)."""
         if self.kind == "gaussian":
-            return GAUSSIAN_TRUNCATE * self.sigma
+            return GAUSSIAN_TRUNCATE * _given(self.sigma)
         if self.kind == "lorentzian":
-            return self.radius
+            return _given(self.radius)
         if self.kind == "sum":
             return max(term.reach() for _, term in self.terms)
         image = _read_kernel_image(self.file)
@@ -106,7 +116,7 @@ class PSF:
         """``[(weight, 1-D kernel), ...]`` when the kernel is a weighted sum of outer products
         ``k ⊗ k`` (Gaussians and sums of them), each ``k`` summing to 1; else None."""
         if self.kind == "gaussian":
-            return [(1.0, _gaussian_1d(self.sigma, pixel, self.radius_px(pixel)))]
+            return [(1.0, _gaussian_1d(_given(self.sigma), pixel, self.radius_px(pixel)))]
         if self.kind == "sum" and all(t.kind == "gaussian" for _, t in self.terms):
             r = self.radius_px(pixel)
             total = sum(w for w, _ in self.terms)
@@ -131,7 +141,7 @@ class PSF:
     def _kernel(self, pixel: float) -> np.ndarray:
         sep = self.separable(pixel)
         if sep is not None:
-            return sum(w * np.outer(k, k) for w, k in sep)
+            return cast(np.ndarray, sum(w * np.outer(k, k) for w, k in sep))
         r = self.radius_px(pixel)
         if self.kind == "lorentzian":
             k = self._lorentzian(pixel, r)
@@ -147,19 +157,20 @@ class PSF:
         return k / k.sum()
 
     def _lorentzian(self, pixel: float, r: int) -> np.ndarray:
-        n = int(min(MAX_SUBSAMPLES, max(3, math.ceil(pixel / (SUBSAMPLE_STEP * self.gamma)))))
+        gamma, radius = _given(self.gamma), _given(self.radius)
+        n = int(min(MAX_SUBSAMPLES, max(3, math.ceil(pixel / (SUBSAMPLE_STEP * gamma)))))
         n += 1 - n % 2  # odd: the centre sub-sample at the pixel centre
         sub = (np.arange(n) - (n - 1) / 2) * (pixel / n)
         x = (np.arange(-r, r + 1)[:, None] * pixel + sub[None, :]).reshape(-1)
         rr = x[:, None] ** 2 + x[None, :] ** 2
-        k = np.where(rr <= self.radius**2 * (1 + 1e-12), 1.0 / (1.0 + rr / self.gamma**2), 0.0)
+        k = np.where(rr <= radius**2 * (1 + 1e-12), 1.0 / (1.0 + rr / gamma**2), 0.0)
         side = 2 * r + 1
         return k.reshape(side, n, side, n).mean(axis=(1, 3))
 
     def _image(self, pixel: float, r: int) -> np.ndarray:
         image = _read_kernel_image(self.file)
-        rows = _overlap(2 * r + 1, pixel, image.shape[0], self.pixel)
-        cols = _overlap(2 * r + 1, pixel, image.shape[1], self.pixel)
+        rows = _overlap(2 * r + 1, pixel, image.shape[0], _given(self.pixel))
+        cols = _overlap(2 * r + 1, pixel, image.shape[1], _given(self.pixel))
         k = rows @ image @ cols.T
         if not k.sum() > 0:
             raise CalibrationError(f"psf image {self.file}: sampled at {pixel:g} µm pixels the "
@@ -175,12 +186,12 @@ class PSF:
         e = np.asarray(exposure, dtype=np.float64)
         sep = self.separable(pixel)
         if sep is not None:  # symmetric: the adjoint is the same operation
-            out = None
+            out: np.ndarray | None = None
             for w, k in sep:
                 part = ndimage.correlate1d(e, k, axis=0, mode="constant", cval=0.0)
                 part = ndimage.correlate1d(part, k, axis=1, mode="constant", cval=0.0)
                 out = w * part if out is None else out + w * part
-            return out
+            return cast(np.ndarray, out)
         from scipy.signal import fftconvolve
 
         k = self.kernel(pixel)
@@ -197,7 +208,7 @@ class PSF:
             return f"lorentzian gamma {self.gamma:g} um, radius {self.radius:g} um"
         if self.kind == "sum":
             return " + ".join(f"{w:g} x ({t.label()})" for w, t in self.terms)
-        return f"image {Path(self.file).name} at {self.pixel:g} um"
+        return f"image {Path(_given(self.file)).name} at {self.pixel:g} um"
 
     def describe(self) -> dict:
         """JSON-ready description (for sidecars and machine profiles)."""
@@ -214,7 +225,7 @@ class PSF:
             from ..files import read_input
 
             out.update(file=str(self.file), pixel=self.pixel,
-                       sha256=hashlib.sha256(read_input(self.file, what="psf image"))
+                       sha256=hashlib.sha256(read_input(_given(self.file), what="psf image"))
                        .hexdigest())
         return out
 
@@ -277,6 +288,7 @@ def parse_psf(spec, *, where: str = "psf", base_dir: str | os.PathLike | None = 
     """
     if isinstance(spec, PSF):
         return spec
+    kind: Any  # the text's first word, or the mapping's kind
     if isinstance(spec, str):
         kind, _, width = spec.strip().partition(" ")
         if kind != "gaussian" or not width.strip():

@@ -16,6 +16,7 @@ keys the code takes that still lack one.
 from __future__ import annotations
 
 import inspect
+from typing import Any
 
 from ..design.schema import (
     LENGTH,
@@ -28,7 +29,7 @@ from ..design.schema import (
     parameter_docs,
 )
 
-DESCRIPTIONS = {
+DESCRIPTIONS: dict[str, dict[str, Any]] = {
     "csv": {
         "gray": ("integer", "", "gray or dose_mj_cm2", "0..g_max, each once",
                  "Gray level of the square."),
@@ -90,7 +91,7 @@ DESCRIPTIONS = {
 }
 
 #: JSON types of the fitted calibration's keys.
-FITTED_JSON = {
+FITTED_JSON: dict[str, dict[str, Any]] = {
     "format": {"const": "graylitho-calibration"}, "version": {"const": 1},
     "name": {"type": "string"}, "illustrative": {"type": "boolean"},
     "model": {"enum": ["pchip", "hd", "sigmoid", "poly"]}, "model_summary": {"type": "string"},
@@ -123,8 +124,9 @@ def metadata_keys() -> list[Key]:
     """The keys of a contrast curve's metadata YAML."""
     from .contrast import META_KEYS
 
-    kinds = {"illustrative": ("boolean", {"type": "boolean"}, ""),
-             "thickness": ("length", LENGTH, "µm")}
+    kinds: dict[str, tuple[str, dict[str, Any], str]] = {
+        "illustrative": ("boolean", {"type": "boolean"}, ""),
+        "thickness": ("length", LENGTH, "µm")}
     out = []
     for name in META_KEYS:
         kind, schema, unit = kinds.get(name, ("text or number",
