@@ -79,6 +79,14 @@ class _FieldsModel(BaseModel):
     blend: Literal["linear"] = "linear"
 
 
+#: Which side the design's heights are (SPEC "Polarity"), the resist's tone, the mask's mirror
+#: and its dithering: the values the top-level keys take.
+Polarity = Literal["resist", "mold"]
+Tone = Literal["positive", "negative"]
+Mirror = Literal["none", "x", "y"]
+Dither = Literal["none", "floyd-steinberg"]
+
+
 class RenderOptions(BaseModel):
     """The top-level keys every recipe takes (renders and sweeps alike)."""
 
@@ -87,14 +95,14 @@ class RenderOptions(BaseModel):
     description: str = ""
     canvas: _CanvasModel
     max_depth: Length
-    polarity: Literal["resist", "mold"] = "resist"
-    tone: Literal["positive", "negative"] = "positive"
-    mirror: Literal["none", "x", "y"] = "none"
+    polarity: Polarity = "resist"
+    tone: Tone = "positive"
+    mirror: Mirror = "none"
     antialias: int = Field(default=1, ge=1, le=16, strict=True)  # true is not 1
     calibration: str = "linear"
     levels: int | None = Field(default=None, ge=2, strict=True)
     clip: bool = False
-    dither: Literal["none", "floyd-steinberg"] = "none"
+    dither: Dither = "none"
     bits: Literal[8, 16] = 8
     tolerance: Length = DEFAULT_TOLERANCE
     psf: str | dict | None = None
@@ -133,15 +141,15 @@ class Settings:
 
     canvas: Canvas
     max_depth: float
-    polarity: str = "resist"
-    tone: str = "positive"
-    mirror: str = "none"
+    polarity: Polarity = "resist"
+    tone: Tone = "positive"
+    mirror: Mirror = "none"
     antialias: int = 1
     calibration: str = "linear"
     levels: int | None = None
     clip: bool = False
-    dither: str = "none"
-    bits: int = 8
+    dither: Dither = "none"
+    bits: Literal[8, 16] = 8
     tolerance: float = DEFAULT_TOLERANCE
     #: The point spread as given (``"gaussian 1.5 um"`` or a mapping), parsed by the exposure
     #: stage; ``psf_where`` names its recipe line for messages.

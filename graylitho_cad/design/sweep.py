@@ -102,6 +102,7 @@ from .recipe import (
     POLARITY_IS_NOT_TONE,
     TONES,
     LineDict,
+    Polarity,
     RenderOptions,
     Settings,
     _CanvasModel,
@@ -257,7 +258,7 @@ class Cell:
     column: int
     values: dict
     shape: Shape
-    polarity: str
+    polarity: Polarity
     calibration: str
     centre: tuple[float, float]
     bbox: tuple[float, float, float, float]

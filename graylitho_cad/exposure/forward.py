@@ -15,7 +15,7 @@ keeps the resist). A fitted curve carries its own direction.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, cast
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -78,6 +78,11 @@ class ForwardModel:
     # ------------------------------------------------------------------------------- pieces
 
     @property
+    def gray_response(self) -> GrayResponse:
+        """The gray response in use: the one given, or the linear one ``__post_init__`` sets."""
+        return self.response or GrayResponse(self.calibration.g_max)
+
+    @property
     def halo(self) -> int:
         """Pixels of context a window needs on each side for exact blurred values."""
         return 0 if self.psf is None else self.psf.radius_px(self.pixel)
@@ -100,7 +105,7 @@ class ForwardModel:
 
     def exposure(self, gray: np.ndarray) -> np.ndarray:
         """Relative exposure of each pixel's level, 0..1 (float64)."""
-        return cast(GrayResponse, self.response).exposure(gray)
+        return self.gray_response.exposure(gray)
 
     def blur(self, exposure: np.ndarray, *, transpose: bool = False) -> np.ndarray:
         if self.psf is None:
@@ -155,7 +160,7 @@ class ForwardModel:
         Without blur (or without a PSF) each pixel develops exactly its level's depth.
         """
         gray = np.asarray(gray)
-        if (self.psf is None or not blur) and cast(GrayResponse, self.response).is_linear:
+        if (self.psf is None or not blur) and self.gray_response.is_linear:
             g = gray.astype(np.int64)
             if self.tone == "negative":
                 g = self.calibration.g_max - g

@@ -52,6 +52,9 @@ class OutputSet:
         Overwrite existing files.
     """
 
+    #: What a writer of the set recorded in its sidecar, for its caller (set by that writer).
+    payload: dict
+
     def __init__(self, mask, *, sidecar, others=(), removed=(), force: bool = False):
         self.mask = Path(mask)
         self.sidecar = Path(sidecar)

@@ -51,7 +51,7 @@ def check_halftone_output(mask) -> None:
                           f"not {Path(mask).suffix or '(no suffix)'}")
 
 
-def predict_halftone(rendering, model, ht) -> dict:
+def predict_halftone(rendering, model, ht) -> tuple[dict, np.ndarray]:
     """The halftone mask's predicted relief against the design and against the 8-bit mask's
     prediction, µm (with the model's blur; without one, the open fraction of each pixel)."""
     recipe = rendering.recipe

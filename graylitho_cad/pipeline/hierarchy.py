@@ -21,6 +21,7 @@ import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -82,7 +83,7 @@ def why_flat(prepared) -> str | None:
     groups = _groups(plan)
     if not groups:
         return "nothing is placed"
-    rects = []
+    patches: list[np.ndarray] = []
     rows, cols = recipe.canvas.shape
     for group in groups:
         m, n = group.anchors[:, 0], group.anchors[:, 1]
@@ -90,8 +91,8 @@ def why_flat(prepared) -> str | None:
         c0, c1 = n + group.j_lo, n + group.j_hi
         if r0.min() < 0 or c0.min() < 0 or r1.max() >= rows or c1.max() >= cols:
             return "a shape crosses the canvas edge"
-        rects.append(np.column_stack([r0, c0, r1, c1]))
-    rects = np.concatenate(rects)
+        patches.append(np.column_stack([r0, c0, r1, c1]))
+    rects = np.concatenate(patches)
     if _overlapping(rects):
         return "two shapes' pixel patches overlap"
     return None
@@ -235,7 +236,7 @@ def build_cells(library, prepared, *, name: str, rules=None) -> tuple:
             (x, y), ncol, nrow, dx, dy = lattice
             top.add(gdstk.Reference(cell, (x * pixel, y * pixel), columns=ncol, rows=nrow,
                                     spacing=(dx * pixel, dy * pixel)))
-            placed = {"aref": [ncol, nrow], "spacing_um": [dx * pixel, dy * pixel]}
+            placed: dict[str, Any] = {"aref": [ncol, nrow], "spacing_um": [dx * pixel, dy * pixel]}
         else:
             for x, y in unit.corners.tolist():
                 top.add(gdstk.Reference(cell, (x * pixel, y * pixel)))

@@ -119,7 +119,7 @@ def plan(sweep: Sweep) -> Plan:
 
     lab = lay.labels
     m = k = 0
-    label_depth = None
+    label_depth: float | None = None
     if lab.enabled:
         m = _px(lab.stroke, p) if lab.stroke else max(1, math.ceil(DEFAULT_STROKE / p - 1e-9))
         k = _px(lab.clearance, p) if lab.clearance else max(g, 2 * m)
@@ -215,6 +215,7 @@ def plan(sweep: Sweep) -> Plan:
     texts: list[tuple[str, Box]] = []
     label_scene = None
     if lab.enabled:
+        assert label_depth is not None  # set above when the labels are enabled
         to_um = p
 
         def text(name: str, x_px: int, ytop_px: int) -> None:

@@ -6,8 +6,10 @@ import dataclasses
 import queue
 import time
 import warnings as warnings_module
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -17,7 +19,15 @@ from ..design.recipe import Recipe
 from ..errors import CalibrationError, CanvasError, UsageError
 from ..exposure.calibration import Calibration, gray_dtype, load_calibration
 from ..exposure.forward import ErrorSums, ForwardModel, depth_error
-from ..exposure.mask import check_heights, depth_from_heights, gray_from_depth, mirrored
+from ..exposure.mask import (
+    Mirror,
+    Polarity,
+    Tone,
+    check_heights,
+    depth_from_heights,
+    gray_from_depth,
+    mirrored,
+)
 from ..exposure.psf import parse_psf
 from ..geometry.scene import Scene
 from ..progress import Meter, reporting
@@ -171,7 +181,7 @@ class Prepared:
     plan: Plan
     warnings: list[str]
     timings: dict[str, float]
-    model: ForwardModel | None = None
+    model: ForwardModel
 
 
 CORRECTION_NEEDS_PSF = ("correction needs a psf: give psf: in the recipe (e.g. psf: gaussian "
@@ -240,10 +250,10 @@ class WindowJob:
     plan: Plan
     subsamples: int
     max_depth: float
-    polarity: str
-    tone: str
+    polarity: Polarity
+    tone: Tone
     calibration: Calibration
-    mirror: str
+    mirror: Mirror
     rows: int
     cols: int
     mode: str = "heights"
@@ -357,7 +367,7 @@ def render_prepared(prepared: Prepared, *, workers: int = 1, scheduler=None,
         raise UsageError("correction chooses every level itself; drop dither or correction")
     timings, warnings = dict(prepared.timings), list(prepared.warnings)
     if (correct or recipe.dither != "none") and model is not None \
-            and model.response.table is None:
+            and model.gray_response.table is None:
         what = "correction" if correct else "error diffusion"
         warnings.append(f"the machine's gray response is not measured (exposure taken as "
                         f"linear in gray, e = g / {calibration.g_max}), yet {what} adds the "
@@ -410,6 +420,7 @@ def render_prepared(prepared: Prepared, *, workers: int = 1, scheduler=None,
         from ..exposure.correct import correct as correct_levels
 
         start = time.perf_counter()
+        assert depth is not None  # a correction needs the depth (need_depth)
         result = correct_levels(depth, model, max_depth=recipe.max_depth, start=gray)
         gray = result.gray
         correction = result.describe()
@@ -451,7 +462,7 @@ def prediction_block(model: ForwardModel, *, unblurred: dict, with_blur: dict | 
     return {"model": "d = f(K * e(g)): e the relative exposure of each level, K the psf, f the "
                      "calibration interpolated between levels in exposure",
             "psf": None if model.psf is None else model.psf.describe(),
-            "response": model.response.describe(),
+            "response": model.gray_response.describe(),
             "without_blur": unblurred, "with_blur": with_blur}
 
 
@@ -539,9 +550,11 @@ def write_outputs(rendering: Rendering, mask: str | Path, *, depth=None, preview
         vector = write_mask(out.part(mask), written, pixel=pixel, force=True,
                             name=Path(mask).stem, rules=rules)
         if depth:
+            assert rendering.depth is not None  # checked above
             write_tiff(out.part(depth), rendering.depth.astype(np.float32), pixel=pixel,
                        force=True)
         if predicted:
+            assert rendering.predicted is not None  # checked above
             write_tiff(out.part(predicted), rendering.predicted.astype(np.float32), pixel=pixel,
                        force=True)
         if preview:
@@ -574,6 +587,7 @@ def write_outputs(rendering: Rendering, mask: str | Path, *, depth=None, preview
             from ..io.relief import describe_relief, write_relief
 
             for path, _, shown in reliefs:
+                assert shown is not None  # checked above
                 heights = recipe.max_depth - shown if recipe.polarity == "resist" else shown
                 write_relief(out.part(path), heights.clip(min=0.0, max=recipe.max_depth),
                              pixel=pixel, force=True)
@@ -613,7 +627,7 @@ def provenance(settings, mask, *, gray_range: tuple[int, int], depth=None, previ
 
 def sidecar_payload(recipe: Recipe, scene: Scene, calibration: Calibration, mask, *,
                     gray_range: tuple[int, int], depth=None, preview=None,
-                    warnings: list[str] = (), tile: int | None = None, hashed=None,
+                    warnings: Sequence[str] = (), tile: int | None = None, hashed=None,
                     prediction: dict | None = None, predicted=None) -> dict:
     """The sidecar of a rendered recipe: its :func:`provenance`, calibration, scene and
     predicted error."""
@@ -689,7 +703,7 @@ def render_tiled(recipe: Recipe, mask: str | Path, *, tile: int | None = None, d
     stride = max(1, -(-max(rows, cols) // PREVIEW_SIDE))
     sampled = np.zeros((-(-rows // stride), -(-cols // stride)),
                        dtype=gray_dtype(calibration.g_max)) if preview else None
-    stats = {"min": None, "max": None, "clipped": 0}
+    stats: dict[str, Any] = {"min": None, "max": None, "clipped": 0}
     score = ErrorSums(recipe.max_depth)
     pixel = recipe.canvas.pixel
     job = _job(prepared, mode="tile", with_depth=bool(depth) and recipe.mirror == "none")
@@ -745,6 +759,7 @@ def render_tiled(recipe: Recipe, mask: str | Path, *, tile: int | None = None, d
                                             "simulate predicts the written mask tile by tile")
         warnings += prediction_warnings(prediction, recipe.max_depth)
         if preview:
+            assert sampled is not None  # made when a preview is asked
             name = recipe.source.name if recipe.source else "recipe"
             write_preview(out.part(preview), sampled, pixel=pixel * stride, force=True,
                           g_max=calibration.g_max, level_table=calibration.level_table(),

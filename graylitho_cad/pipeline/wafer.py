@@ -11,6 +11,7 @@ the wafer, the usable circle and the sites.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -121,7 +122,7 @@ def write_wafer(wafer: Wafer, mask, *, preview=None, rules=None, force: bool = F
             save_library(library, Path(mask), tmp)
         if preview:
             write_bytes(out.part(preview), wafer_map(wafer, sites, size), force=True)
-        payload = {
+        payload: dict[str, Any] = {
             "graylitho_cad": __version__,
             "recipe_file": wafer.source.name if wafer.source else None,
             "wafer": {"diameter_um": wafer.diameter, "exclusion_um": wafer.exclusion,
