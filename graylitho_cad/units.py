@@ -62,7 +62,7 @@ def parse_length(value: object) -> float:
             known = ", ".join(sorted(set(UNITS) - {"μm"}))
             raise UnitError(f"{shorten(repr(value))} has unknown unit {shorten(repr(unit))} "
                             f"(known: {known})")
-        number = float(digits) * UNITS.get(unit or "um")
+        number = float(digits) * UNITS[unit or "um"]
     else:
         raise UnitError(f"{shorten(repr(value))} is not a length")
     if not math.isfinite(number):

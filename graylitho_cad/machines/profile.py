@@ -189,8 +189,9 @@ class MachineProfile:
 
     def describe(self) -> dict:
         """The profile as plain data: each value with its source (for sidecars and listings)."""
-        out = {"name": self.name, "description": self.description, "kind": self.kind,
-               "file": Path(self.file).name if self.file else None}
+        out: dict[str, Any] = {"name": self.name, "description": self.description,
+                               "kind": self.kind,
+                               "file": Path(self.file).name if self.file else None}
         if self.objectives:
             out["objective"] = self.objective
             out["objectives"] = {k: {"pixel_um": v, "source": self.sources[f"objectives.{k}"]}

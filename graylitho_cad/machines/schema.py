@@ -192,7 +192,7 @@ def machine_schema() -> dict:
                                               for k in entries},
              "required": [k.path for k in entries if k.required],
              "additionalProperties": False}
-    blank = {"properties": {"value": {"enum": [None, "", []]}}}
+    blank: dict[str, Any] = {"properties": {"value": {"enum": [None, "", []]}}}
     props = {}
     for key in machine_keys():
         schema = {"description": key.description, **key.json} if key.description else key.json

@@ -293,7 +293,7 @@ def top_stretches(u: np.ndarray, design_z: np.ndarray, *, margin: float) -> list
     off = u[~top]
     if off.size == 0:
         return [Segment("top 1", float(u[0]), float(u[-1]))]
-    out = []
+    out: list[Segment] = []
     for a, b, is_top in _runs(top):
         if not is_top:
             continue

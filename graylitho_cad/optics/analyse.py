@@ -221,7 +221,7 @@ def _orders(field0: np.ndarray, pixel: float):
 
     if window(fr, fc) < PERIODIC_FRACTION * np.where(reach >= 2, power, 0.0).sum():
         return None, None
-    out = {}
+    out: dict[str, float | None] = {}
     for m in ORDERS:
         ir, ic = m * fr, m * fc
         if abs(ir) > rows // 2 or abs(ic) > cols // 2:
