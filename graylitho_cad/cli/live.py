@@ -21,7 +21,9 @@ class LiveView:
 
     def __init__(self, port: int = 0) -> None:
         self.lock = threading.Lock()
-        self.version, self.data, self.error = 0, None, None
+        self.version = 0
+        self.data: dict | None = None
+        self.error: str | None = None
         live = self
 
         class Handler(BaseHTTPRequestHandler):

@@ -286,7 +286,7 @@ def _file_values(data) -> Iterable[str]:
 
 
 def _stamps(paths: Iterable[Path]) -> dict[Path, tuple[int, int] | None]:
-    out = {}
+    out: dict[Path, tuple[int, int] | None] = {}
     for path in paths:
         try:
             stat = path.stat()

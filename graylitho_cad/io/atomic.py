@@ -83,7 +83,7 @@ def remove_stale_parts(folder: str | os.PathLike, *, names=(), suffix: str = "")
     Only files named like this package's temporaries (:data:`PART_NAME`) are touched; with
     ``names``, only those of these output names (or their stems). Returns what was removed.
     """
-    removed = []
+    removed: list[Path] = []
     stems = {n for name in names for n in (Path(name).name, Path(name).stem)}
     try:
         entries = list(os.scandir(folder))

@@ -13,6 +13,7 @@ import io as _io
 import math
 import os
 import subprocess
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -121,9 +122,9 @@ def render_preview(gray: np.ndarray, *, pixel: float, g_max: int,
                    quantity: str = "developed depth", unit: str | None = None,
                    max_depth: float | None = None, reach: float | None = None,
                    region: tuple[float, float, float, float] | None = None,
-                   fields: list[tuple[float, float, float, float]] = (),
+                   fields: Sequence[tuple[float, float, float, float]] = (),
                    colour_top: float | None = None,
-                   labels: list[tuple[float, float, str]] = ()) -> bytes:
+                   labels: Sequence[tuple[float, float, str]] = ()) -> bytes:
     """PNG bytes: the developed depth in false colour with µm coordinates along x (below) and y
     (left, growing upwards), and below it a scale bar, a depth colour bar and the calibration's
     name (and whether it is illustrative).

@@ -76,7 +76,7 @@ def relief_mesh(heights: np.ndarray, *, pixel: float, stride: int = 1):
     index = np.arange(nx * ny).reshape(nx, ny)
     a, b = index[:-1, :-1].ravel(), index[1:, :-1].ravel()
     c, d = index[1:, 1:].ravel(), index[:-1, 1:].ravel()
-    faces = [np.column_stack([a, b, c]), np.column_stack([a, c, d])]
+    parts = [np.column_stack([a, b, c]), np.column_stack([a, c, d])]
     ring = np.concatenate([index[:, 0], index[-1, 1:], index[-2::-1, -1], index[0, -2:0:-1]])
     n_ring = len(ring)
     bottom = points[ring].copy()
@@ -86,11 +86,11 @@ def relief_mesh(heights: np.ndarray, *, pixel: float, stride: int = 1):
     # Where the rim lies on z = 0 the top node is its own bottom node (no doubled points).
     below = np.where(points[ring, 2] > 0, base + np.arange(n_ring), ring)
     nxt = np.roll(np.arange(n_ring), -1)
-    faces.append(np.column_stack([ring, below, below[nxt]]))
-    faces.append(np.column_stack([ring, below[nxt], ring[nxt]]))
-    faces.append(np.column_stack([np.full(n_ring, centre), below[nxt], below]))
+    parts.append(np.column_stack([ring, below, below[nxt]]))
+    parts.append(np.column_stack([ring, below[nxt], ring[nxt]]))
+    parts.append(np.column_stack([np.full(n_ring, centre), below[nxt], below]))
     vertices = np.concatenate([points, bottom, [[width / 2, height / 2, 0.0]]])
-    faces = np.concatenate(faces)
+    faces = np.concatenate(parts)
     faces = faces[(faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) &
                   (faces[:, 0] != faces[:, 2])]
     used, faces = np.unique(faces, return_inverse=True)

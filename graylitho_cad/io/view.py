@@ -19,6 +19,7 @@ import math
 import os
 import re
 import zlib
+from collections.abc import Sequence
 from importlib import resources
 from pathlib import Path
 
@@ -69,8 +70,8 @@ def encode_map(values: np.ndarray, *, stride: int = 1, levels: bool = False) -> 
 def view_data(*, pixel: float, max_depth: float, polarity: str, g_max: int,
               design: np.ndarray | None = None, gray: np.ndarray | None = None,
               predicted: np.ndarray | None = None, reach: float | None = None,
-              fields: list[tuple[float, float, float, float]] = (),
-              facts: list[tuple[str, str]] = (), title: str = "",
+              fields: Sequence[tuple[float, float, float, float]] = (),
+              facts: Sequence[tuple[str, str]] = (), title: str = "",
               sampled: tuple[int, tuple[int, int]] | None = None,
               scan: dict | None = None) -> dict:
     """The page's data: the maps (each optional, all on one grid, row 0 at the top) and what
