@@ -59,6 +59,11 @@ class OutputFolderError(GrayLithoError, FileNotFoundError):
 class InputFileError(GrayLithoError, OSError):
     """An input file that cannot be read."""
 
+    #: Why, in a few words ("does not exist", "is a folder"; set by ``files.read_input``).
+    reason: str
+    #: Whether the file is missing (rather than unreadable).
+    missing: bool
+
 
 class OutputError(GrayLithoError, OSError):
     """Outputs that could not be written (a full disk, a read-only folder); none was changed."""
@@ -178,7 +183,7 @@ def locate(data: Any, loc: Any = ()) -> tuple[str | None, int | None]:
     for part in parts:
         if isinstance(holder, dict):
             if getattr(holder, "line", None) is not None:
-                source, line = getattr(holder, "source", None), holder.line
+                source, line = getattr(holder, "source", None), getattr(holder, "line", None)
             if part not in holder:
                 break
             line = (getattr(holder, "key_lines", None) or {}).get(part, line)

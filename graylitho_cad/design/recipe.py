@@ -13,7 +13,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, TypeVar, cast
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
@@ -79,6 +79,14 @@ class _FieldsModel(BaseModel):
     blend: Literal["linear"] = "linear"
 
 
+#: Which side the design's heights are (SPEC "Polarity"), the resist's tone, the mask's mirror
+#: and its dithering: the values the top-level keys take.
+Polarity = Literal["resist", "mold"]
+Tone = Literal["positive", "negative"]
+Mirror = Literal["none", "x", "y"]
+Dither = Literal["none", "floyd-steinberg"]
+
+
 class RenderOptions(BaseModel):
     """The top-level keys every recipe takes (renders and sweeps alike)."""
 
@@ -87,14 +95,14 @@ class RenderOptions(BaseModel):
     description: str = ""
     canvas: _CanvasModel
     max_depth: Length
-    polarity: Literal["resist", "mold"] = "resist"
-    tone: Literal["positive", "negative"] = "positive"
-    mirror: Literal["none", "x", "y"] = "none"
+    polarity: Polarity = "resist"
+    tone: Tone = "positive"
+    mirror: Mirror = "none"
     antialias: int = Field(default=1, ge=1, le=16, strict=True)  # true is not 1
     calibration: str = "linear"
     levels: int | None = Field(default=None, ge=2, strict=True)
     clip: bool = False
-    dither: Literal["none", "floyd-steinberg"] = "none"
+    dither: Dither = "none"
     bits: Literal[8, 16] = 8
     tolerance: Length = DEFAULT_TOLERANCE
     psf: str | dict | None = None
@@ -105,6 +113,10 @@ class RenderOptions(BaseModel):
 
 class _RecipeModel(RenderOptions):
     shapes: list[Any] = Field(min_length=1)
+
+
+#: A model of the top-level keys: a recipe's or a sweep's.
+Options = TypeVar("Options", bound=RenderOptions)
 
 
 TOP_LEVEL_KEYS = tuple(_RecipeModel.model_fields)
@@ -129,15 +141,15 @@ class Settings:
 
     canvas: Canvas
     max_depth: float
-    polarity: str = "resist"
-    tone: str = "positive"
-    mirror: str = "none"
+    polarity: Polarity = "resist"
+    tone: Tone = "positive"
+    mirror: Mirror = "none"
     antialias: int = 1
     calibration: str = "linear"
     levels: int | None = None
     clip: bool = False
-    dither: str = "none"
-    bits: int = 8
+    dither: Dither = "none"
+    bits: Literal[8, 16] = 8
     tolerance: float = DEFAULT_TOLERANCE
     #: The point spread as given (``"gaussian 1.5 um"`` or a mapping), parsed by the exposure
     #: stage; ``psf_where`` names its recipe line for messages.
@@ -258,8 +270,8 @@ def parse_recipe(text: str, *, source: str = "recipe") -> Recipe:
     return recipe_from_dict(data, source=source)
 
 
-def validate_settings(model_class: type[RenderOptions], data: dict, label: str,
-                      error: type[RecipeError] = RecipeError) -> tuple[RenderOptions, Canvas]:
+def validate_settings(model_class: type[Options], data: dict, label: str,
+                      error: type[RecipeError] = RecipeError) -> tuple[Options, Canvas]:
     """Validate ``data`` with ``model_class``; the first problem is raised as ``error`` naming
     the file, line and field. Returns the model and its canvas."""
     if data.get("polarity") in TONES:
@@ -272,7 +284,7 @@ def validate_settings(model_class: type[RenderOptions], data: dict, label: str,
     except ValidationError as problem:
         first = problem.errors()[0]
         raise error(f"{at_line(label, data, tuple(first['loc']))}: "
-                    f"{pydantic_message(first)}") from None
+                    f"{pydantic_message(cast(dict, first))}") from None
     try:
         canvas = Canvas(model.canvas.size[0], model.canvas.size[1], model.canvas.pixel)
     except ValueError as problem:

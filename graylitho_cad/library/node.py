@@ -15,6 +15,7 @@ import math
 import os
 import types
 import typing
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -105,7 +106,7 @@ class Shape:
                                             f"{key}[{i}]")
                               for i, item in enumerate(value))
             values[key] = value
-        placement = {}
+        placement: dict[str, Any] = {}
         readers = (("at", lambda v: _pair(v, "at")), ("rotate", lambda v: _number(v, "rotate")),
                    ("z", _height))
         for key, read in readers:
@@ -175,7 +176,7 @@ class PartParams(Params):
         return isinstance(other, PartParams) and other.part is self.part
 
 
-def pydantic_message(error: dict) -> str:
+def pydantic_message(error: Mapping[str, Any]) -> str:
     """One sentence for a pydantic error: ``radius=-3 must be > 0``."""
     loc = ".".join(str(part) for part in error["loc"])
     kind, given, ctx = error["type"], error.get("input"), error.get("ctx", {})
