@@ -32,6 +32,7 @@ from .profiles import (
 )
 from .registry import Length, Length0, Params, shape
 from .solids import Size2, _prism_xz, lens_radius
+from .surfaces import spline_block
 
 if TYPE_CHECKING:
     from build123d import Part
@@ -769,34 +770,6 @@ def diffuser(*, size: Size2, rms: Length, correlation_length: Length,
                               correlation_length=correlation_length, seed=seed, offset=offset,
                               modes=modes)
     return spline_block(xs, ys, heights)
-
-
-def spline_block(xs: np.ndarray, ys: np.ndarray, heights: np.ndarray) -> Part:
-    """build123d solid between z = 0 and the B-spline surface through ``heights`` on the grid
-    ``xs`` x ``ys`` (evenly spaced, µm)."""
-    from build123d import Edge, Face, Shell, Solid, Vector, Wire
-    from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeFace
-    from OCP.GeomAPI import GeomAPI_PointsToBSplineSurface
-    from OCP.OCP.collections import Array2_double
-
-    grid = Array2_double(1, len(xs), 1, len(ys))
-    for i in range(len(xs)):
-        for j in range(len(ys)):
-            grid.SetValue(i + 1, j + 1, float(heights[i, j]))
-    spline = GeomAPI_PointsToBSplineSurface()
-    spline.Interpolate(grid, float(xs[0]), float(xs[1] - xs[0]), float(ys[0]),
-                       float(ys[1] - ys[0]))
-    top = Face(BRepBuilderAPI_MakeFace(spline.Surface(), 1e-7).Face())
-    sides = []
-    for edge in top.edges():
-        a, b = edge.start_point(), edge.end_point()
-        a0, b0 = Vector(a.X, a.Y, 0), Vector(b.X, b.Y, 0)
-        sides.append(Face(Wire([edge, Edge.make_line(b, b0), Edge.make_line(b0, a0),
-                                Edge.make_line(a0, a)])))
-    x0, x1, y0, y1 = float(xs[0]), float(xs[-1]), float(ys[0]), float(ys[-1])
-    bottom = Face(Wire.make_polygon([(x0, y0, 0), (x1, y0, 0), (x1, y1, 0), (x0, y1, 0)],
-                                    close=True))
-    return Solid(Shell([top, *sides, bottom]))
 
 
 

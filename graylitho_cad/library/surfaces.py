@@ -82,23 +82,30 @@ def sinusoid(*, size: Size2, period: Period, amplitude: Length,
     offset : float, >= amplitude
         Mean height, µm; defaults to the amplitude, so the surface just touches z = 0.
     """
-    from build123d import Edge, Face, Shell, Solid, Vector, Wire
-    from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeFace
-    from OCP.GeomAPI import GeomAPI_PointsToBSplineSurface
-    from OCP.OCP.collections import Array2_double
-
     offset = amplitude if offset is None else offset
     sx, sy = size
     us, vs = _grid(sx, period[0], 2 * np.pi / 32), _grid(sy, period[1], 2 * np.pi / 32)
     us, vs = np.linspace(0, sx, max(len(us), 4)), np.linspace(0, sy, max(len(vs), 4))
     heights = sinusoid_height(us[:, None], vs[None, :], period=period, amplitude=amplitude,
                               offset=offset)
-    grid = Array2_double(1, len(us), 1, len(vs))
-    for i in range(len(us)):
-        for j in range(len(vs)):
+    return spline_block(us - sx / 2, vs - sy / 2, heights)
+
+
+def spline_block(xs: np.ndarray, ys: np.ndarray, heights: np.ndarray) -> Part:
+    """build123d solid between z = 0 and the B-spline surface through ``heights`` on the grid
+    ``xs`` x ``ys`` (evenly spaced, µm)."""
+    from build123d import Edge, Face, Shell, Solid, Vector, Wire
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeFace
+    from OCP.GeomAPI import GeomAPI_PointsToBSplineSurface
+    from OCP.OCP.collections import Array2_double
+
+    grid = Array2_double(1, len(xs), 1, len(ys))
+    for i in range(len(xs)):
+        for j in range(len(ys)):
             grid.SetValue(i + 1, j + 1, float(heights[i, j]))
     spline = GeomAPI_PointsToBSplineSurface()
-    spline.Interpolate(grid, -sx / 2, float(us[1] - us[0]), -sy / 2, float(vs[1] - vs[0]))
+    spline.Interpolate(grid, float(xs[0]), float(xs[1] - xs[0]), float(ys[0]),
+                       float(ys[1] - ys[0]))
     top = Face(BRepBuilderAPI_MakeFace(spline.Surface(), 1e-7).Face())
     sides = []
     for edge in top.edges():
@@ -106,6 +113,7 @@ def sinusoid(*, size: Size2, period: Period, amplitude: Length,
         a0, b0 = Vector(a.X, a.Y, 0), Vector(b.X, b.Y, 0)
         sides.append(Face(Wire([edge, Edge.make_line(b, b0), Edge.make_line(b0, a0),
                                 Edge.make_line(a0, a)])))
-    bottom = Face(Wire.make_polygon([(-sx / 2, -sy / 2, 0), (sx / 2, -sy / 2, 0),
-                                     (sx / 2, sy / 2, 0), (-sx / 2, sy / 2, 0)], close=True))
+    x0, x1, y0, y1 = float(xs[0]), float(xs[-1]), float(ys[0]), float(ys[-1])
+    bottom = Face(Wire.make_polygon([(x0, y0, 0), (x1, y0, 0), (x1, y1, 0), (x0, y1, 0)],
+                                    close=True))
     return Solid(Shell([top, *sides, bottom]))
