@@ -44,6 +44,21 @@ def render(recipe: Path, out: Path, *extra: str) -> int:
     return main(["render", str(recipe), "-o", str(out), "-q", "--force", *extra])
 
 
+def failing_replace(folder: Path, fail_at: int, real):
+    """``os.replace`` that fails as a full disk would from the ``fail_at``-th commit of a final
+    name in ``folder`` on (temporaries are renamed as usual)."""
+    calls = []
+
+    def flaky(src, dst):
+        if Path(dst).parent == folder and ".part" not in Path(dst).name:
+            calls.append(dst)
+            if len(calls) > fail_at:
+                raise OSError(28, "No space left on device", str(dst))
+        return real(src, dst)
+
+    return flaky
+
+
 def parts(folder: Path) -> list[str]:
     return sorted(p.name for p in folder.iterdir() if ".part" in p.name)
 
@@ -249,15 +264,7 @@ def test_every_interruption_of_a_commit_leaves_a_consistent_set(tmp_path, monkey
     real = os.replace
     seen_states = set()
     for fail_at in range(4):
-        calls = []
-
-        def flaky(src, dst, _calls=calls, _fail_at=fail_at):
-            if Path(dst).parent == tmp_path and ".part" not in Path(dst).name:
-                _calls.append(dst)
-                if len(_calls) > _fail_at:
-                    raise OSError(28, "No space left on device", str(dst))
-            return real(src, dst)
-
+        flaky = failing_replace(tmp_path, fail_at, real)
         for path, data in old.items():
             path.write_bytes(data)
         monkeypatch.setattr("graylitho_cad.io.commit.os.replace", flaky)
@@ -725,15 +732,7 @@ def test_every_interruption_of_a_fields_commit_leaves_a_consistent_set(tmp_path,
     old = {p: p.read_bytes() for p in tmp_path.iterdir() if p.name.startswith("die")}
     real = os.replace
     for fail_at in range(12):
-        calls = []
-
-        def flaky(src, dst, _calls=calls, _fail_at=fail_at):
-            if Path(dst).parent == tmp_path and ".part" not in Path(dst).name:
-                _calls.append(dst)
-                if len(_calls) > _fail_at:
-                    raise OSError(28, "No space left on device", str(dst))
-            return real(src, dst)
-
+        flaky = failing_replace(tmp_path, fail_at, real)
         for path in tmp_path.iterdir():
             if path.name.startswith("die"):
                 path.unlink()

@@ -81,6 +81,16 @@ class Group:
             self._patch = self.patch(self.i_lo, self.i_hi, self.j_lo, self.j_hi)
         return self._patch
 
+    def clipped(self, window: Window):
+        """Each instance's anchor (m, n), its local rows i0..i1 and columns j0..j1 inside
+        ``window``, and the indices of the instances that meet it."""
+        m, n = self.anchors[:, 0], self.anchors[:, 1]
+        i0 = np.maximum(self.i_lo, window.r0 - m)
+        i1 = np.minimum(self.i_hi, window.r0 + window.rows - 1 - m)
+        j0 = np.maximum(self.j_lo, window.c0 - n)
+        j1 = np.minimum(self.j_hi, window.c0 + window.cols - 1 - n)
+        return m, n, i0, i1, j0, j1, np.flatnonzero((i0 <= i1) & (j0 <= j1))
+
     def raise_window(self, window: Window, out: np.ndarray, cache: bool) -> None:
         """Raise ``out`` (the samples of ``window``) to this group's heights.
 
@@ -94,12 +104,8 @@ class Group:
             _stamp(self.full_patch(), self.i_lo, self.j_lo, self.anchors, window.r0, window.c0,
                    out)
             return
-        m, n = self.anchors[:, 0], self.anchors[:, 1]
-        i0 = np.maximum(self.i_lo, window.r0 - m)
-        i1 = np.minimum(self.i_hi, window.r0 + window.rows - 1 - m)
-        j0 = np.maximum(self.j_lo, window.c0 - n)
-        j1 = np.minimum(self.j_hi, window.c0 + window.cols - 1 - n)
-        for k in np.flatnonzero((i0 <= i1) & (j0 <= j1)):
+        m, n, i0, i1, j0, j1, hits = self.clipped(window)
+        for k in hits:
             # Rasterize straight into the window: the maximum with what is there is the union.
             _patch(self.mesh.vertices, self.mesh.upward_triangles, self.c, self.s, self.tz, self.f,
                    self.g, self.step, int(i0[k]), int(j0[k]), int(i1[k] - i0[k] + 1),
@@ -143,13 +149,9 @@ class ExactGroup(Group):
         if cache and self.count >= STAMP_MEMBERS:
             super().raise_window(window, out, cache)
             return
-        m, n = self.anchors[:, 0], self.anchors[:, 1]
-        i0 = np.maximum(self.i_lo, window.r0 - m)
-        i1 = np.minimum(self.i_hi, window.r0 + window.rows - 1 - m)
-        j0 = np.maximum(self.j_lo, window.c0 - n)
-        j1 = np.minimum(self.j_hi, window.c0 + window.cols - 1 - n)
+        m, n, i0, i1, j0, j1, hits = self.clipped(window)
         whole = self.full_patch() if cache else None
-        for k in np.flatnonzero((i0 <= i1) & (j0 <= j1)):
+        for k in hits:
             if whole is None:
                 part = self.patch(int(i0[k]), int(i1[k]), int(j0[k]), int(j1[k]))
             else:
