@@ -18,8 +18,9 @@ of a busy machine are slower and noisier; compare ratios taken in the same run):
 4. ``wafer``: a 20000 x 20000 px canvas (0.5 µm pixel) of 625 x 625 = 390625 lenses (14 µm,
    5 µm sag, 16 µm pitch) in bands of 512 rows, each in its own process (numba loaded before
    it is timed, scene and plan included): its heights by the exact and triangle paths, and
-   its ``mask``: the tile jobs of a render (heights, depth, gray levels and the predicted depth
-   error; nothing written). With ``--against`` the other tree alternates. Target: mask <= 2.5 s.
+   its ``mask``: the tile jobs of a render, run as a render runs them (in threads where the
+   job is compiled: heights, depth, gray levels and the predicted depth error; nothing
+   written). With ``--against`` the other tree alternates. Target: mask <= 2.5 s.
 """
 
 from __future__ import annotations
@@ -121,17 +122,21 @@ import sys, time
 import numpy as np
 from graylitho_cad import Recipe, Shape
 from graylitho_cad.raster.zbuffer import STAMP_MEMBERS, Window
-try:  # one window job returning a WindowResult
+try:  # one window job returning a WindowResult, run as a render runs it
     from graylitho_cad.pipeline.prepare import prepare
-    from graylitho_cad.pipeline.windows import window_job
+    from graylitho_cad.pipeline.windows import stream, window_job
     def job_of(prepared):
         job = window_job(prepared)
         return lambda window: job(window).gray
+    def grays(prepared, windows):
+        return (result.gray for _, result in stream(window_job(prepared), windows))
 except ImportError:  # a tree from before: the job's result depends on its mode
     from graylitho_cad.pipeline.render_recipe import _job, prepare
     def job_of(prepared):
         job = _job(prepared, mode="tile")
         return lambda window: job(window)[0]
+    def grays(prepared, windows):
+        return map(job_of(prepared), windows)
 
 mode, repeat = sys.argv[1], int(sys.argv[2])
 n, side = 625, 10000.0
@@ -150,9 +155,9 @@ for _ in range(repeat):
     start = time.perf_counter()
     prepared = prepare(recipe, exact=mode != "triangles")
     if mode == "mask":
-        job, peak = job_of(prepared), 0
-        for r in range(0, rows, 512):
-            gray = job(Window(r, 0, min(512, rows - r), cols))
+        peak = 0
+        bands = [Window(r, 0, min(512, rows - r), cols) for r in range(0, rows, 512)]
+        for gray in grays(prepared, bands):
             peak = max(peak, int(gray.max()))
         assert peak == 255, peak
     else:

@@ -8,6 +8,7 @@ exactly the numbers of the same pixels of the whole, so the bytes never depend o
 
 from __future__ import annotations
 
+import os
 import warnings as warnings_module
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -16,6 +17,7 @@ import numpy as np
 
 from ..exposure.calibration import Calibration, gray_dtype
 from ..exposure.forward import ErrorSums, ForwardModel
+from ..exposure.fused import applies as fused_applies
 from ..exposure.fused import calibrate_window
 from ..exposure.mask import Mirror, Polarity, Tone, depth_from_heights, gray_from_depth, mirrored
 from ..raster.tiles import map_windows
@@ -65,6 +67,14 @@ class WindowJob:
     keep_heights: bool = False
     #: Score each window's levels against its design depth without blur (partial sums).
     model: ForwardModel | None = None
+
+    @property
+    def compiled(self) -> bool:
+        """Whether a window runs in compiled kernels that release the GIL (the heights stamped
+        or rasterized, the levels and their error in one pass), so threads can run windows side
+        by side."""
+        return self.levels and not self.plan.regional and self.polarity in ("resist", "mold") \
+            and fused_applies(self.calibration, self.model, canvas_pixels=self.rows * self.cols)
 
     def design_window(self, window: Window) -> Window:
         """The design pixels shown by a window of the written image."""
@@ -126,11 +136,25 @@ def band_windows(rows: int, cols: int, workers: int = 1) -> list[Window]:
     return [Window(r, 0, min(band, rows - r), cols) for r in range(0, rows, band)]
 
 
+#: Most threads of one process running a compiled job's windows.
+MAX_THREADS = 4
+
+
+def threads() -> int:
+    """Threads for a compiled job in one process: the processors this process may use, at most
+    :data:`MAX_THREADS`."""
+    usable = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    return max(1, min(MAX_THREADS, usable or 1))
+
+
 def stream(job: WindowJob, windows: list[Window], *, workers: int = 1,
            scheduler=None) -> Iterator[tuple[Window, WindowResult]]:
     """Each window with its result, in order (see :func:`~graylitho_cad.raster.tiles.
-    map_windows`)."""
-    return zip(windows, map_windows(job, windows, workers=workers, scheduler=scheduler))
+    map_windows`); with one worker, a compiled job's windows run in :func:`threads` threads.
+    The results and their order are the same either way."""
+    count = threads() if workers <= 1 and scheduler is None and job.compiled else 1
+    return zip(windows, map_windows(job, windows, workers=workers, scheduler=scheduler,
+                                    threads=count))
 
 
 class Tally:

@@ -30,7 +30,7 @@ def tile_windows(rows: int, cols: int, tile: int) -> list[Window]:
 
 
 def map_windows(job: Callable[[Window], Any], windows: Iterable[Window], *, workers: int = 1,
-                scheduler: str | None = None) -> Iterator[Any]:
+                scheduler: str | None = None, threads: int = 1) -> Iterator[Any]:
     """``job(window)`` for each window, in order.
 
     Parameters
@@ -42,10 +42,17 @@ def map_windows(job: Callable[[Window], Any], windows: Iterable[Window], *, work
     scheduler : str, optional
         Address of a Dask distributed scheduler (``tcp://host:8786``), or a
         ``distributed.Client``; the job is sent to the cluster once.
+    threads : int, >= 1
+        With one worker: threads of this process running windows side by side, for a job that
+        spends its time in code that releases the GIL (compiled kernels). The first window runs
+        alone, so whatever the job builds on first use is built once.
     """
     windows = list(windows)
     if scheduler is not None:
         yield from _map_dask(job, windows, scheduler)
+    elif workers <= 1 and threads > 1 and len(windows) > 2:
+        yield job(windows[0])
+        yield from _map_threads(job, windows[1:], threads)
     elif workers <= 1 or len(windows) <= 1:
         for window in windows:
             yield job(window)
@@ -97,6 +104,17 @@ def _stop(pool: list, tasks, results, finished: bool) -> None:
         process.join(timeout=None if finished else 5)
     tasks.close()
     results.close()
+
+
+def _map_threads(job, windows: list[Window], threads: int) -> Iterator[Any]:
+    from concurrent.futures import ThreadPoolExecutor
+
+    pool = ThreadPoolExecutor(max_workers=threads)
+    try:
+        yield from _bounded(lambda w: pool.submit(job, w), lambda f: f.result(), windows,
+                            threads * IN_FLIGHT_PER_WORKER)
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
 
 
 #: Seconds between checks that the workers are still alive while waiting for a result.

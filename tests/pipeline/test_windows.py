@@ -62,3 +62,43 @@ def test_levels_checks_say_why_once():
     warned = check_levels(recipe(dither="floyd-steinberg"), correct=False, tiled=False,
                           model=prepare(recipe()).model)
     assert len(warned) == 1 and "error diffusion adds the exposures" in warned[0]
+
+
+def test_threads_run_a_compiled_job_to_the_same_results_in_order():
+    import threading
+
+    import graylitho_cad.exposure.kernels  # noqa: F401 (the compiled pass, loaded)
+    from graylitho_cad.raster.tiles import map_windows
+    from graylitho_cad.raster.zbuffer import STAMP_MEMBERS, Window
+
+    side = int(np.ceil(np.sqrt(STAMP_MEMBERS)))  # enough lenses to be stamped, compiled
+    lenses = Recipe.create(size=(8 * side, 8 * side), pixel=0.5, max_depth=10, shapes=[
+        Shape.of("lens_array", lens={"diameter": 7, "sag": 3}, pitch=8, count=side,
+                 at=(4 * side, 4 * side))])
+    job = window_job(prepare(lenses))
+    assert job.compiled and not window_job(prepare(lenses), levels=False).compiled
+    rows, cols = lenses.canvas.shape
+    bands = [Window(r, 0, min(24, rows - r), cols) for r in range(0, rows, 24)]
+    ran_in: list[int] = []
+
+    def recorded(window):
+        ran_in.append(threading.get_ident())
+        return job(window)
+
+    alone = list(map_windows(job, bands))
+    threaded = list(map_windows(recorded, bands, threads=2))
+    assert len(set(ran_in)) >= 2  # the windows after the first ran in the pool's threads
+    streamed = [result for _, result in stream(job, bands)]
+    for results in (threaded, streamed):
+        assert len(results) == len(alone)
+        for one, other in zip(alone, results):
+            assert np.array_equal(one.gray, other.gray)
+            assert vars(one.score) == vars(other.score)
+    tally = Tally(10)
+    for result in streamed:
+        tally.add(result)
+    # The highest pixel centres are 0.25 µm from a lens's axis in x and y: on a sphere of
+    # radius (3.5² + 3²) / (2 · 3), 3 µm of sag less the fall there, under 10 µm of resist.
+    radius = (3.5**2 + 3**2) / 6
+    top = 3 - (radius - np.sqrt(radius**2 - 2 * 0.25**2))
+    assert tally.gray_range == (int(np.floor(255 * (10 - top) / 10 + 0.5)), 255)
