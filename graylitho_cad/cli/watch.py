@@ -181,6 +181,11 @@ def watch_recipe(recipe: str | Path, output: str | Path, *, depth=None, preview=
                 _settle(watched, interval, sleep)
                 continue  # read while being saved: render what the save ends with
             renders += 1
+            if renders == 1 and outcome.ok:
+                # Between renders, load the compiled heights-to-levels pass for the next ones.
+                from ..exposure.fused import load_in_background
+
+                load_in_background()
             report(outcome)
             if max_renders is not None and renders >= max_renders:
                 return renders

@@ -92,3 +92,27 @@ def calibrate_window(heights: np.ndarray, *, max_depth: float, polarity: Polarit
     score = ErrorSums(max_depth)
     score.add_sums(heights.size, sq=sq, largest=largest, off=off)
     return gray, depth if with_depth else None, 0, score
+
+
+def load_in_background():
+    """Start loading the compiled pass in a thread of its own (numba, and the kernel from its
+    cache), for a process that renders again and again (``graylitho watch``): once it is
+    loaded, the next renders take it (the same numbers, in one pass instead of a dozen).
+    Returns the thread."""
+    import threading
+
+    def load() -> None:
+        try:
+            from .kernels import calibrate
+        except Exception:  # numba missing or broken: the numpy path stays
+            return
+        one, none = np.zeros(1), np.zeros(0)
+        for dtype in (np.uint8, np.uint16):  # 8-bit and deeper masks
+            calibrate(one, 1.0, True, True, 1.0, 255, np.zeros(1, dtype=np.intp),
+                      np.zeros(1, dtype=bool), one, one, np.zeros(1, dtype=np.int64), False,
+                      False, np.zeros(256), 1.0, np.zeros(1, dtype=dtype), none,
+                      forward.SUM_BLOCK)
+
+    thread = threading.Thread(target=load, name="graylitho-load-compiled", daemon=True)
+    thread.start()
+    return thread

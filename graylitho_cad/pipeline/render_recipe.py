@@ -43,7 +43,16 @@ from .prepare import (
     prepare,
 )
 from .rendering import Rendering
-from .windows import BAND_PIXELS, Tally, WindowJob, WindowResult, band_windows, gather, window_job
+from .windows import (
+    BAND_PIXELS,
+    Tally,
+    WindowJob,
+    WindowResult,
+    band_windows,
+    gather,
+    threads_for,
+    window_job,
+)
 
 __all__ = ["BAND_PIXELS", "CORRECTION_NEEDS_PSF", "DEFAULT_TILE", "STREAM_PIXELS", "Prepared",
            "Rendering", "WindowJob", "WindowResult", "calibration_for", "check_canvas",
@@ -132,7 +141,9 @@ def render_prepared(prepared: Prepared, *, workers: int = 1, scheduler=None,
     job = window_job(prepared, mirror="none", levels=not whole, keep_heights=whole,
                      keep_depth=bool(need_depth))
     tally = Tally(recipe.max_depth)
-    arrays = gather(job, band_windows(rows, cols, workers), tally, workers=workers,
+    bands = band_windows(rows, cols, workers, threads_for(job, workers=workers,
+                                                          scheduler=scheduler))
+    arrays = gather(job, bands, tally, workers=workers,
                     scheduler=scheduler)
     heights, depth, gray = arrays.heights, arrays.depth, arrays.gray
     if whole:

@@ -129,10 +129,12 @@ def window_job(prepared: Prepared, *, mirror: Mirror | None = None, levels: bool
                      model=prepared.model if levels else None)
 
 
-def band_windows(rows: int, cols: int, workers: int = 1) -> list[Window]:
+def band_windows(rows: int, cols: int, workers: int = 1, threads: int = 1) -> list[Window]:
     """Bands of whole rows for an in-memory render: small enough to stay in cache, at least
-    two per worker."""
-    band = max(16, min(BAND_PIXELS // cols, -(-rows // max(1, 2 * workers))))
+    two per worker, and with ``threads`` (see :func:`stream`) two per thread after the first
+    (which runs alone)."""
+    count = max(2 * workers, 2 * threads + 1 if threads > 1 else 1)
+    band = max(16, min(BAND_PIXELS // cols, -(-rows // count)))
     return [Window(r, 0, min(band, rows - r), cols) for r in range(0, rows, band)]
 
 
@@ -152,9 +154,14 @@ def stream(job: WindowJob, windows: list[Window], *, workers: int = 1,
     """Each window with its result, in order (see :func:`~graylitho_cad.raster.tiles.
     map_windows`); with one worker, a compiled job's windows run in :func:`threads` threads.
     The results and their order are the same either way."""
-    count = threads() if workers <= 1 and scheduler is None and job.compiled else 1
     return zip(windows, map_windows(job, windows, workers=workers, scheduler=scheduler,
-                                    threads=count))
+                                    threads=threads_for(job, workers=workers,
+                                                        scheduler=scheduler)))
+
+
+def threads_for(job: WindowJob, *, workers: int = 1, scheduler=None) -> int:
+    """The threads :func:`stream` runs ``job``'s windows in."""
+    return threads() if workers <= 1 and scheduler is None and job.compiled else 1
 
 
 class Tally:

@@ -265,3 +265,56 @@ def test_watch_renders_a_save_made_during_a_render_again_and_reports_only_that(t
     fresh = tmp_path / "fresh.tif"
     assert main(["render", str(recipe), "-o", str(fresh), "-q"]) == 0
     assert sha(fresh) == sha(mask)
+
+
+WATCH_LOADS_COMPILED = """
+import hashlib, json, os, sys, threading, time
+from pathlib import Path
+import graylitho_cad.pipeline.windows as windows
+from graylitho_cad.cli.watch import watch_recipe
+
+took = []  # per window: whether the compiled pass rendered it
+plain = windows.calibrate_window
+def recorded(*args, **kwargs):
+    out = plain(*args, **kwargs)
+    took.append(out is not None)
+    return out
+windows.calibrate_window = recorded
+recipe, mask = Path(sys.argv[1]), Path(sys.argv[2])
+texts = [recipe.read_text(), recipe.read_text().replace("amplitude: 4", "amplitude: 3")]
+outputs, per_render, stamp = [], [], [time.time_ns()]
+def report(outcome):
+    assert outcome.ok, outcome.message
+    side = json.loads(mask.with_suffix(".json").read_text())
+    outputs.append((hashlib.sha256(mask.read_bytes()).hexdigest(), side["prediction"]))
+    per_render.append(sorted(set(took)))
+    took.clear()
+    if len(outputs) == 1:  # let the compiled pass finish loading before the next save
+        for thread in threading.enumerate():
+            if thread.name == "graylitho-load-compiled":
+                thread.join()
+    if len(outputs) < 3:
+        stamp[0] += 1_000_000_000
+        tmp = recipe.with_suffix(".part")
+        tmp.write_text(texts[len(outputs) % 2])
+        os.utime(tmp, ns=(stamp[0], stamp[0]))
+        os.replace(tmp, recipe)
+watch_recipe(recipe, mask, interval=0.01, max_renders=3, report=report)
+print(json.dumps({"took": per_render, "same": outputs[0] == outputs[2],
+                  "moved": outputs[0][0] != outputs[1][0]}))
+"""
+
+
+def test_watch_loads_the_compiled_pass_after_its_first_render(tmp_path):
+    import subprocess
+    import sys
+
+    recipe = write(tmp_path / "r.yaml")
+    done = subprocess.run([sys.executable, "-c", WATCH_LOADS_COMPILED, str(recipe),
+                           str(tmp_path / "m.tif")], capture_output=True, text=True,
+                          timeout=300)
+    assert done.returncode == 0, done.stderr
+    result = json.loads(done.stdout)
+    # The first render in numpy, the next two compiled; the third is the first recipe again,
+    # with the same mask and predicted error to the last digit.
+    assert result == {"took": [[False], [True], [True]], "same": True, "moved": True}
