@@ -4,7 +4,9 @@
                                        [--sections cold,imports,batch,wafer]
 
 Four sections, medians over ``--repeat`` runs, with the load average printed first (the numbers
-of a busy machine are slower and noisier; compare ratios taken in the same run):
+of a busy machine are slower and noisier; compare ratios taken in the same run). The trees are
+compiled to bytecode first, as ``pip install`` leaves an installed package (see
+``source_trees.py``):
 
 1. ``cold``: the whole ``graylitho render shapes/figN.yaml -o m.tif -q`` process of each figure
    recipe (start-up included; tessellation and numba caches as they are). With ``--against SRC``
@@ -34,6 +36,8 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+from source_trees import compiled
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -248,6 +252,8 @@ def main() -> None:
     parser.add_argument("--sections", default="cold,imports,batch,wafer")
     args = parser.parse_args()
     sys.path.insert(0, str(ROOT))  # this tree, as the subprocesses run it
+    for tree in (ROOT, *([args.against] if args.against else [])):
+        compiled(tree)  # bytecode, as an installed package has it
     sections = args.sections.split(",")
     if "cold" in sections:
         cold(args.repeat, args.against)

@@ -34,6 +34,8 @@ import threading
 import time
 from pathlib import Path
 
+from source_trees import compiled
+
 ROOT = Path(__file__).resolve().parent.parent
 GRAYLITHO = [sys.executable, "-m", "graylitho_cad.cli"]
 SINUSOID = ROOT / "shapes" / "fig3-sinusoid.yaml"
@@ -180,6 +182,8 @@ def main() -> int:
     parser.add_argument("--against", type=Path, help="another source tree of the package: its "
                                                      "watch edited alternately, for the ratio")
     args = parser.parse_args()
+    for tree in (ROOT, *([args.against] if args.against else [])):
+        compiled(tree)  # bytecode, as an installed package has it
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     scratch = Path(tempfile.mkdtemp(prefix="bench-watch-recipes-"))
     full = scratch / "full-frame-sinusoid.yaml"
