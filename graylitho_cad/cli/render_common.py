@@ -17,10 +17,12 @@ def disk_cache(args: argparse.Namespace):
 def load_for(args: argparse.Namespace):
     """The recipe of ``args``, handed to ``args.after_parse`` (when set: ``watch`` refuses a
     recipe saved while it was read) before anything is rendered; its files are read into
-    ``args.loaded_files`` when set (the store of a command that renders many recipes)."""
+    ``args.loaded_files`` when set (the store of a command that renders many recipes), and
+    ``args.loaded_recipe`` is the recipe itself when that command has read it already."""
     from ..design.recipe import load_recipe
 
-    recipe = load_recipe(args.recipe, files=getattr(args, "loaded_files", None))
+    recipe = getattr(args, "loaded_recipe", None) or \
+        load_recipe(args.recipe, files=getattr(args, "loaded_files", None))
     check = getattr(args, "after_parse", None)
     if check is not None:
         check(recipe)

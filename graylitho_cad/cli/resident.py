@@ -58,13 +58,14 @@ def render_batch(args: argparse.Namespace, render_one) -> int:
     for mask in masks:
         check_outputs(mask, force=args.force)
     files = LoadedFiles()  # the files named, read and parsed once for the whole batch
-    for recipe in args.recipe:
-        load_recipe(recipe, files=files)
+    # Each recipe is read once: checked here, rendered below as it was checked.
+    parsed = [load_recipe(recipe, files=files) for recipe in args.recipe]
     with keep_meshes(WarmMeshes()):  # this command owns the stores
-        for recipe, mask in zip(args.recipe, masks):
+        for recipe, loaded, mask in zip(args.recipe, parsed, masks):
             status = render_one(argparse.Namespace(**{**vars(args), "recipe": recipe,
                                                       "output": str(mask),
-                                                      "loaded_files": files}))
+                                                      "loaded_files": files,
+                                                      "loaded_recipe": loaded}))
             if status:
                 return status
     return 0
