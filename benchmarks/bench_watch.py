@@ -10,8 +10,9 @@ temporary file and renamed), and to the watch's printed line (mask, sidecar and 
 Recipes and edits: ``shapes/fig3-sinusoid.yaml``, the position (``at: [480, 270]`` ->
 ``[480.5, 270]``, the mesh is reused) and the amplitude (7.5 -> 7.25 µm, a new surface); a
 full-frame sinusoid (960 x 540 µm, period 100 µm), the amplitude; ``shapes/fig5-lens-array.yaml``,
-the sag and the pitch. Target: save to mask <= 0.1 s. ``--against SRC`` runs a second watch on
-another source tree, edited alternately with this one, and prints the ratio.
+the sag and the pitch; a full-frame lens array (30 x 17 lenses of 30 µm), the sag. Target: save
+to mask <= 0.1 s. ``--against SRC`` runs a second watch on another source tree, edited
+alternately with this one, and prints the ratio.
 
 Batch: ``graylitho render shapes/fig*.yaml -o DIR/`` as a whole process (start-up included), and
 the same seven recipes as seven ``graylitho render`` processes, for the ratio. Target: the batch
@@ -171,6 +172,16 @@ calibration: illustrative-thick-positive
 shapes:
   - {type: sinusoid, at: [480, 270], size: [960, 540], period: [100, 100], amplitude: 7.5}
 """
+FULL_LENSES = """\
+# The whole 960 x 540 µm frame: 30 x 17 lenses of 30 µm at 31.25 µm pitch.
+canvas: {size: [960, 540], pixel: 0.5}
+max_depth: 15
+polarity: resist
+calibration: illustrative-thick-positive
+shapes:
+  - {type: lens_array, at: [480, 270], lens: {diameter: 30, sag: 15}, pitch: [31.25, 31.25],
+     count: [30, 17]}
+"""
 LENS_EDITS = {"sag (new lens)": ("sag: 15}", "sag: 14.5}"),
               "pitch (new array)": ("pitch: [31.25, 31.25]", "pitch: [31.5, 31.25]")}
 
@@ -188,8 +199,11 @@ def main() -> int:
     scratch = Path(tempfile.mkdtemp(prefix="bench-watch-recipes-"))
     full = scratch / "full-frame-sinusoid.yaml"
     full.write_text(FULL_FRAME)
+    lenses = scratch / "full-frame-lens-array.yaml"
+    lenses.write_text(FULL_LENSES)
     cases = [(SINUSOID, EDITS), (full, {"amplitude (new surface)": EDITS["amplitude (new mesh)"]}),
-             (ROOT / "shapes" / "fig5-lens-array.yaml", LENS_EDITS)]
+             (ROOT / "shapes" / "fig5-lens-array.yaml", LENS_EDITS),
+             (lenses, {"sag (new lens)": LENS_EDITS["sag (new lens)"]})]
     try:
         for source, edits in cases:
             print(f"\nwatch, {source.name}, {args.repeat} edits of each kind (median, max; s)"
