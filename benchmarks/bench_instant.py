@@ -125,7 +125,9 @@ WAFER_CHILD = """
 import sys, time
 import numpy as np
 from graylitho_cad import Recipe, Shape
-from graylitho_cad.raster.zbuffer import STAMP_MEMBERS, Window
+import numba  # loaded before the timing, as the wafer needs it
+from graylitho_cad.raster import zbuffer
+from graylitho_cad.raster.zbuffer import Window
 try:  # one window job returning a WindowResult, run as a render runs it
     from graylitho_cad.pipeline.prepare import prepare
     from graylitho_cad.pipeline.windows import stream, window_job
@@ -150,7 +152,7 @@ def lenses(count, at, size):
 recipe = lenses(n, (side / 2, side / 2), (side, side))
 rows, cols = recipe.canvas.shape
 # Once on a small array first: numba's kernels are compiled or loaded then.
-small = STAMP_MEMBERS + 25
+small = getattr(zbuffer, "STAMP_MEMBERS_LOADED", zbuffer.STAMP_MEMBERS) + 25
 warm = lenses([small, 1], (8 * small, 8), (16 * small, 16))
 for exact in (True, False):
     job_of(prepare(warm, exact=exact))(Window(0, 0, 32, 16 * 32))

@@ -10,6 +10,7 @@ hold the top of a closed solid and are skipped. Shapes with exact column interva
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass
 
 import numpy as np
@@ -19,8 +20,17 @@ from ..design.canvas import Grid
 #: Sub-pixel phases closer than 1/PHASE_QUANTUM of a sample are one phase.
 PHASE_QUANTUM = 1 << 24
 #: Groups of at least this many members of an array of one closed-form solid are stamped by the
-#: compiled kernel; smaller ones by numpy, member by member (so a small scene never needs numba).
-STAMP_MEMBERS = 2000
+#: compiled kernel, which loads numba (about 0.6 s in a new process); smaller ones by numpy,
+#: member by member (about 3 µs each), so a scene of fewer members never waits for numba ...
+STAMP_MEMBERS = 100_000
+#: ... unless numba is loaded already (a watch, a batch, triangles): then from this many on.
+STAMP_MEMBERS_LOADED = 2000
+
+
+def stamped(count: int) -> bool:
+    """Whether a group of ``count`` members is stamped by the compiled kernel (the same heights
+    as numpy's member by member)."""
+    return count >= STAMP_MEMBERS or (count >= STAMP_MEMBERS_LOADED and "numba" in sys.modules)
 #: Samples evaluated at once by a shape with exact column heights.
 EXACT_BAND = 1 << 15
 #: Patches of instanced meshes are kept for reuse across windows up to this many bytes.
@@ -146,7 +156,7 @@ class ExactGroup(Group):
         return self.mesh.heights(xs, ys, self.c, self.s, self.tz)
 
     def raise_window(self, window: Window, out: np.ndarray, cache: bool) -> None:
-        if cache and self.count >= STAMP_MEMBERS:
+        if cache and stamped(self.count):
             super().raise_window(window, out, cache)
             return
         m, n, i0, i1, j0, j1, hits = self.clipped(window)

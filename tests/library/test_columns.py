@@ -221,6 +221,7 @@ def test_arrays_are_stamped_per_phase_at_exact_heights(monkeypatch, name):
     # Phases are quantized to 2^-24 of a sample: exact to far below the tolerance.
     np.testing.assert_allclose(stamped, direct, atol=1e-6, rtol=0)
     monkeypatch.setattr(zbuffer, "STAMP_MEMBERS", 1)  # the compiled stamp, same numbers
+    assert zbuffer.stamped(1)
     assert np.array_equal(prepare(recipe).plan.heights(), stamped)
     monkeypatch.setattr(zbuffer, "PATCH_CACHE_BYTES", 0)  # member by member into windows
     plan = prepare(recipe).plan

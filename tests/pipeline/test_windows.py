@@ -69,9 +69,9 @@ def test_threads_run_a_compiled_job_to_the_same_results_in_order():
 
     import graylitho_cad.exposure.kernels  # noqa: F401 (the compiled pass, loaded)
     from graylitho_cad.raster.tiles import map_windows
-    from graylitho_cad.raster.zbuffer import STAMP_MEMBERS, Window
+    from graylitho_cad.raster.zbuffer import STAMP_MEMBERS_LOADED, Window
 
-    side = int(np.ceil(np.sqrt(STAMP_MEMBERS)))  # enough lenses to be stamped, compiled
+    side = int(np.ceil(np.sqrt(STAMP_MEMBERS_LOADED)))  # enough to be stamped, compiled
     lenses = Recipe.create(size=(8 * side, 8 * side), pixel=0.5, max_depth=10, shapes=[
         Shape.of("lens_array", lens={"diameter": 7, "sag": 3}, pitch=8, count=side,
                  at=(4 * side, 4 * side))])
