@@ -2,7 +2,8 @@
 
     python benchmarks/bench_blender.py --blender-python VENV/bin/python [--repeat 3]
                                        [--cases sinusoid,h220,h5600] [--tree SRC]
-                                       [--empty-caches] [--keep DIR]
+                                       [--empty-caches] [--instancing nodes|objects]
+                                       [--emission-sampling none|auto] [--keep DIR]
 
 The Blender workflow is the one of the Blender paper (Figure 3g): a 3D model of the part, shaded
 by its Z coordinate through the calibration curve, seen from straight above by an orthographic
@@ -32,19 +33,22 @@ The scene, 1 Blender unit = 1 µm:
   world;
 - orthographic camera at the canvas centre looking down -z, ``ortho_scale`` = the canvas width;
 - the sinusoid (``shapes/fig3-sinusoid.yaml``, read for its footprint, period, amplitude and
-  offset): a grid subdivided at the mask's pixel (0.5 µm: 501 x 501 vertices, 0.5 M
-  triangles), each vertex displaced by the closed form;
-- hemispheres: one UV sphere (64 segments, 32 rings) cut at z = 0, placed by linked duplicates
-  (one object each, all sharing the mesh: instanced by Cycles, not joined) at the array's
-  centres.
+  offset): a grid subdivided at the mask's pixel (0.5 µm: 501 x 501 vertices, 250 000 quads),
+  each vertex displaced by the closed form (the mesh filled from numpy arrays, the fastest way
+  bpy offers);
+- hemispheres: one UV sphere (64 segments, 32 rings) cut at z = 0, instanced at the array's
+  centres, not joined: by default with geometry nodes (Grid -> Instance on Points of the
+  hemisphere, not realized), or with ``--instancing objects`` as linked duplicates (one object
+  each, all sharing the mesh), which Cycles syncs object by object: about 4x slower for 5600.
 
 Renderer: Cycles on the CPU, 1 sample a pixel, no denoising, no adaptive sampling, no bounces, a
 box pixel filter 0.01 px wide (the one sample falls at the pixel centre, as graylitho samples),
-and the material's emission sampling off (it is seen by the camera and lights nothing: without
-this Cycles builds a light tree over every emissive triangle, which took the sinusoid from
-about 3 s to 7 s). That gives a clean, noise-free emission image. Eevee is not used: it needs an
-OpenGL context, and headless it fails (``EGL_BAD_MATCH``). Workbench is not used: it does not
-evaluate shader nodes, so it cannot show the emission colour the ramp gives.
+and the material's emission sampling off (it is seen by the camera and lights nothing: with
+Blender's default, ``--emission-sampling auto``, Cycles makes every emissive triangle a light
+and builds a light tree over them, which took the sinusoid from about 3 s to 7 s on a busy
+machine). That gives a clean, noise-free emission image. Eevee is not used: it needs an OpenGL
+context, and headless it fails (``EGL_BAD_MATCH``). Workbench is not used: it does not evaluate
+shader nodes, so it cannot show the emission colour the ramp gives.
 
 Cases, each over a 1920 x 1080 px frame (960 x 540 µm at 0.5 µm), mold polarity (depth =
 height, 0 to 15 µm), calibration ``illustrative-thick-positive``:
@@ -179,7 +183,7 @@ scene.camera = camera
 # Height to gray: Position -> Separate XYZ -> Map Range 0..D -> ColorRamp -> Emission.
 mat = bpy.data.materials.new("height")
 mat.use_nodes = True
-mat.cycles.emission_sampling = "NONE"  # seen by the camera only, lights nothing
+mat.cycles.emission_sampling = job["emission_sampling"]  # NONE: seen, lights nothing
 nodes, links = mat.node_tree.nodes, mat.node_tree.links
 nodes.clear()
 geometry = nodes.new("ShaderNodeNewGeometry")
@@ -231,25 +235,27 @@ bm.faces.new([bm.verts.new(v) for v in ((0, 0, 0), (W, 0, 0), (W, H, 0), (0, H, 
 add("working area", finish(bm, "working area"))
 
 if job["case"] == "sinusoid":
+    # A grid of quads with a vertex at every pixel pitch, displaced by the closed form.
     s = job["sinusoid"]
     (cx, cy), (sx, sy), (px, py) = s["at"], s["size"], s["period"]
-    bm = bmesh.new()
-    bmesh.ops.create_grid(bm, x_segments=round(sx / PIXEL), y_segments=round(sy / PIXEL),
-                          size=1.0)
-    mesh = finish(bm, "sinusoid")
-    co = np.empty(len(mesh.vertices) * 3)
-    mesh.vertices.foreach_get("co", co)
-    co = co.reshape(-1, 3)
-    lo, hi = co.min(axis=0), co.max(axis=0)
-    u = (co[:, 0] - lo[0]) / (hi[0] - lo[0]) * sx  # from the footprint's -x, -y corner
-    v = (co[:, 1] - lo[1]) / (hi[1] - lo[1]) * sy
-    co[:, 0] = cx - sx / 2 + u
-    co[:, 1] = cy - sy / 2 + v
+    nx, ny = round(sx / PIXEL), round(sy / PIXEL)
+    u, v = np.meshgrid(np.linspace(0, sx, nx + 1), np.linspace(0, sy, ny + 1))
+    u, v = u.ravel(), v.ravel()  # from the footprint's -x, -y corner
     wave_u = np.sin(2 * math.pi * u / px) if px else 1.0
     wave_v = np.sin(2 * math.pi * v / py) if py else 1.0
-    co[:, 2] = s["offset"] + s["amplitude"] * wave_u * wave_v
+    co = np.stack([cx - sx / 2 + u, cy - sy / 2 + v,
+                   s["offset"] + s["amplitude"] * wave_u * wave_v], axis=1)
+    corner = (np.arange(nx)[None, :] + (nx + 1) * np.arange(ny)[:, None]).ravel()
+    quads = np.stack([corner, corner + 1, corner + nx + 2, corner + nx + 1], axis=1)
+    mesh = bpy.data.meshes.new("sinusoid")
+    mesh.vertices.add(len(co))
     mesh.vertices.foreach_set("co", co.ravel())
+    mesh.loops.add(quads.size)
+    mesh.loops.foreach_set("vertex_index", quads.ravel().astype(np.int32))
+    mesh.polygons.add(len(quads))
+    mesh.polygons.foreach_set("loop_start", np.arange(0, quads.size, 4, dtype=np.int32))
     mesh.update()
+    mesh.materials.append(mat)
     add("sinusoid", mesh)
 else:
     h = job["hemispheres"]
@@ -260,9 +266,29 @@ else:
     mesh = finish(bm, "hemisphere")
     (cx, cy), (px, py), (nx, ny) = h["at"], h["pitch"], h["count"]
     x0, y0 = cx - (nx - 1) * px / 2, cy - (ny - 1) * py / 2
-    for j in range(ny):
-        for i in range(nx):
-            add(f"hemisphere {i} {j}", mesh, (x0 + i * px, y0 + j * py, 0.0))
+    if job["instancing"] == "objects":  # linked duplicates: one object each, one mesh
+        for j in range(ny):
+            for i in range(nx):
+                add(f"hemisphere {i} {j}", mesh, (x0 + i * px, y0 + j * py, 0.0))
+    else:  # geometry nodes: Grid -> Instance on Points of the hemisphere, not realized
+        unit = bpy.data.objects.new("hemisphere", mesh)
+        tree = bpy.data.node_groups.new("array", "GeometryNodeTree")
+        tree.interface.new_socket(name="Geometry", in_out="OUTPUT",
+                                  socket_type="NodeSocketGeometry")
+        grid = tree.nodes.new("GeometryNodeMeshGrid")
+        grid.inputs["Size X"].default_value = (nx - 1) * px
+        grid.inputs["Size Y"].default_value = (ny - 1) * py
+        grid.inputs["Vertices X"].default_value = nx
+        grid.inputs["Vertices Y"].default_value = ny
+        info = tree.nodes.new("GeometryNodeObjectInfo")
+        info.inputs["Object"].default_value = unit
+        place = tree.nodes.new("GeometryNodeInstanceOnPoints")
+        result = tree.nodes.new("NodeGroupOutput")
+        tree.links.new(grid.outputs["Mesh"], place.inputs["Points"])
+        tree.links.new(info.outputs["Geometry"], place.inputs["Instance"])
+        tree.links.new(place.outputs["Instances"], result.inputs["Geometry"])
+        carrier = add("array", bpy.data.meshes.new("array"), (cx, cy, 0.0))
+        carrier.modifiers.new("array", "NODES").node_group = tree
 
 T1 = time.perf_counter()
 bpy.ops.render.render(write_still=True)
@@ -318,14 +344,16 @@ def cases(folder: Path) -> dict[str, Path]:
             "h5600": folder / "h5600.yaml"}
 
 
-def blender_job(recipe_path: Path, output: Path) -> dict:
+def blender_job(recipe_path: Path, output: Path, instancing: str = "nodes",
+                emission_sampling: str = "none") -> dict:
     """The Blender scene of a recipe (a sinusoid, or an array of hemispheres)."""
     recipe = yaml.safe_load(recipe_path.read_text())
     (width, height), pixel = recipe["canvas"]["size"], recipe["canvas"]["pixel"]
     if recipe.get("polarity") != "mold":
         raise SystemExit(f"{recipe_path.name}: the Blender scene models mold polarity only")
     job = {"width": width, "height": height, "pixel": pixel, "max_depth": recipe["max_depth"],
-           "output": str(output), "ramp": ramp_stops(recipe, recipe_path.parent)}
+           "output": str(output), "ramp": ramp_stops(recipe, recipe_path.parent),
+           "instancing": instancing, "emission_sampling": emission_sampling.upper()}
     (shape,) = recipe["shapes"]
     if shape["type"] == "sinusoid":
         job["case"] = "sinusoid"
@@ -416,12 +444,19 @@ def main() -> None:
                         help="source tree of graylitho-cad to time (default: this one)")
     parser.add_argument("--empty-caches", action="store_true",
                         help="every graylitho run with empty tessellation and numba caches")
+    parser.add_argument("--instancing", choices=("nodes", "objects"), default="nodes",
+                        help="hemispheres as geometry-node instances (default) or as linked "
+                             "duplicates")
+    parser.add_argument("--emission-sampling", choices=("none", "auto"), default="none",
+                        help="Cycles' emission sampling of the material: none (default; it "
+                             "lights nothing) or Blender's default, auto")
     parser.add_argument("--keep", type=Path, help="folder to keep both TIFFs of each case in")
     args = parser.parse_args()
     version = blender_python(args.blender_python)
     tree = compiled(args.tree.resolve())  # bytecode, as an installed package has it
     sys.path.insert(0, str(tree))  # its calibration gives the ramp
-    print(f"Blender {version} ({args.blender_python}) against graylitho of {tree}; "
+    print(f"Blender {version} ({args.blender_python}; instancing {args.instancing}, emission "
+          f"sampling {args.emission_sampling}) against graylitho of {tree}; "
           f"{'empty caches' if args.empty_caches else 'caches as after one render'}")
     summary = []
     with tempfile.TemporaryDirectory() as tmp:
@@ -431,7 +466,8 @@ def main() -> None:
         recipes = cases(folder)
         for name in args.cases.split(","):
             recipe = recipes[name]
-            job = blender_job(recipe, folder / f"{name}-blender.tif")
+            job = blender_job(recipe, folder / f"{name}-blender.tif", args.instancing,
+                              args.emission_sampling)
             mask = folder / f"{name}-graylitho.tif"
             print(f"\n## {name}: {yaml.safe_load(recipe.read_text())['description']}")
             print(f"  whole processes, median of {args.repeat}, alternating; {load()}")
