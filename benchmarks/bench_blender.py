@@ -57,13 +57,15 @@ height, 0 to 15 µm), calibration ``illustrative-thick-positive``:
 - ``h220``: 20 x 11 hemispheres of 15 µm radius at 48 µm pitch;
 - ``h5600``: 80 x 70 hemispheres of 3.5 µm radius at 12 x 7.5 µm pitch.
 
-Runs alternate (Blender, graylitho) so that both see the same load; the load average is printed
-before and after each case. Printed per case: every run (Blender's split into start-up and scene
-build, and render and write, as its script measured them), the medians and the ratio
-Blender / graylitho with PASS when >= 5 (the target); then the check of the TIFFs: the Blender
-file must be 1920 x 1080, 8-bit, one sample a pixel, uncompressed; its mean gray beside
-graylitho's mask's, and the share of pixels at the same level and within one level (a sanity
-check that both show the same part; they need not be equal).
+First the start-up alone is timed (median): a process that imports bpy and resets it to the
+factory settings, and ``python -c pass``. Then the runs alternate (Blender, graylitho) so that
+both see the same load; the load average is printed before and after each case. Printed per
+case: every run (Blender's split into start-up and scene build, and render and write, as its
+script measured them), the medians and the ratio Blender / graylitho with PASS when >= 5 (the
+target); then the check of the TIFFs: the Blender file must be 1920 x 1080, 8-bit, one sample a
+pixel, uncompressed; its mean gray beside graylitho's mask's, and the share of pixels at the
+same level and within one level (a sanity check that both show the same part; they need not be
+equal).
 """
 
 from __future__ import annotations
@@ -399,6 +401,20 @@ def run_graylitho(tree: Path, recipe: Path, output: Path, empty: bool) -> float:
     return elapsed
 
 
+def start_up(python: str, repeat: int) -> str:
+    """Median seconds of the two empty processes: bpy imported and reset, and plain python."""
+    commands = {"Blender (import bpy, factory settings)":
+                [python, "-c", "import bpy; bpy.ops.wm.read_factory_settings(use_empty=True)"],
+                "python -c pass": [sys.executable, "-c", "pass"]}
+    times: dict[str, list[float]] = {name: [] for name in commands}
+    for _ in range(repeat):
+        for name, command in commands.items():
+            start = time.perf_counter()
+            subprocess.run(command, capture_output=True, check=True)
+            times[name].append(time.perf_counter() - start)
+    return ", ".join(f"{name} {statistics.median(t):.2f} s" for name, t in times.items())
+
+
 def check(blender: Path, mask: Path) -> str:
     with tifffile.TiffFile(blender) as tif:
         page = tif.pages[0]
@@ -458,6 +474,7 @@ def main() -> None:
     print(f"Blender {version} ({args.blender_python}; instancing {args.instancing}, emission "
           f"sampling {args.emission_sampling}) against graylitho of {tree}; "
           f"{'empty caches' if args.empty_caches else 'caches as after one render'}")
+    print(f"start-up alone, median of {args.repeat}: {start_up(args.blender_python, args.repeat)}")
     summary = []
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
