@@ -31,6 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .node import Shape
+from .optics_columns import OPTICS_FORMS
 from .solids import lens_radius, stair_levels
 from .surfaces import sinusoid_height
 
@@ -135,6 +136,7 @@ FORMS: dict[str, ColumnForm] = {
     "sinusoid": ColumnForm(_half("size"), lambda p: (p.amplitude if p.offset is None
                                                      else p.offset) + p.amplitude,
                            _sinusoid_top),
+    **{name: ColumnForm(*form) for name, form in OPTICS_FORMS.items()},
 }
 
 COMPOSITES = ("union", "difference", "intersection", "array", "lens_array")

@@ -38,7 +38,49 @@ SOLIDS = {
     "ramp": dict(size=[30, 14], height=6),
     "stairs": dict(size=[30, 14], steps=4, height=8),
     "sinusoid": dict(size=[36, 26], period=[12, 17], amplitude=2, offset=3),
+    "asphere": dict(diameter=24, radius_of_curvature=16, conic=-1.5, coefficients=[1e-5]),
+    "cylindrical_lens": dict(size=[20, 30], radius_of_curvature=12, conic=-1),
+    "fresnel": dict(lens={"type": "lens", "diameter": 30, "sag": 6}, zone_height=1.5),
+    "axicon": dict(radius=12, angle=25),
+    "blazed_grating": dict(size=[36, 26], period=7, depth=2.5),
+    "spiral_phase_plate": dict(radius=14, charge=3, height=2),
+    "diffuser": dict(size=[30, 24], rms=0.4, correlation_length=4, seed=3, modes=64),
+    "surface": dict(size=[30, 24], height="2 + sin(x / 3) * cos(y / 4)"),
 }
+
+
+def _bump(x, y):
+    """A surface given as a Python function of x and y (µm)."""
+    return 1.5 + np.cos(np.hypot(x, y) / 3)
+
+
+#: More cases of the closed forms whose parameters take other branches.
+VARIANTS = {
+    "asphere-oblate": ("asphere", dict(diameter=20, curvature=1 / 14, conic=0.5)),
+    "cylindrical_lens-sag": ("cylindrical_lens", dict(size=[16, 28], sag=4)),
+    "fresnel-asphere": ("fresnel", dict(lens={"type": "asphere", "diameter": 26,
+                                              "radius_of_curvature": 9, "conic": -1},
+                                        wavelength=0.633, refractive_index=1.5)),
+    "fresnel-axicon": ("fresnel", dict(lens={"type": "axicon", "radius": 13, "angle": 20},
+                                       zone_height=1.2)),
+    "axicon-deflection": ("axicon", dict(radius=11, deflection=10, refractive_index=1.45)),
+    "blazed_grating-steps": ("blazed_grating", dict(size=[36, 26], period=7, depth=2.5,
+                                                    steps=4)),
+    "blazed_grating-minus-x": ("blazed_grating", dict(size=[30, 26], period=6, depth=2,
+                                                      direction="-x")),
+    "blazed_grating-plus-y-steps": ("blazed_grating", dict(size=[30, 26], period=8, depth=3,
+                                                           steps=3, direction="+y")),
+    "blazed_grating-minus-y-order-2": ("blazed_grating", dict(
+        size=[28, 30], period=9, wavelength=0.633, refractive_index=1.5, order=2,
+        direction="-y")),
+    "spiral_phase_plate-negative": ("spiral_phase_plate", dict(
+        radius=13, charge=-2, wavelength=0.633, refractive_index=1.5)),
+    "surface-phase": ("surface", dict(size=[26, 22], phase="2 + cos(r / 2) + x / 20",
+                                      wavelength=0.633, refractive_index=1.5)),
+    "surface-callable": ("surface", dict(size=[26, 22], height=_bump)),
+}
+#: Every case of a closed form: name -> (shape type, parameters).
+CASES = {**{name: (name, params) for name, params in SOLIDS.items()}, **VARIANTS}
 
 CUBE = {"type": "cube", "size": [30, 20, 8]}
 BOOLEANS = {
@@ -70,14 +112,41 @@ def both_paths(shapes, antialias=1):
     return exact.plan.heights(), triangles.plan.heights()
 
 
-def assert_agree(a, b, tol=TOL):
-    """``tol`` is a distance to the surface: on a slope g it allows tol·sqrt(1 + g²) in z."""
-    slope = np.hypot(*np.gradient(a, PIXEL))
+def near_walls(node, reach=2 * TOL):
+    """(near, slope) at the pixel centres, from the exact top of ``node`` a distance ``reach``
+    away in 8 directions: ``near`` the centres within reach · cos 22.5° of a vertical wall (the
+    top moves by more than a slope of 10 allows), ``slope`` the steepest slope seen there.
+
+    Near a wall the triangle path may stand on its other side, and a ramp running into the wall
+    (a Fresnel zone, a grating tooth, a spiral's step, a cut) leaves no neighbour of the same
+    height to compare with; the slope, taken on the surface itself rather than across the
+    pixels, gives the allowance in z of a tolerance that is a distance."""
+    x, y = (a.ravel() for a in grid_xy())
+    here = columns.top_heights(node, x, y)
+    near = np.zeros(here.shape, bool)
+    slope = np.zeros(here.shape)
+    for angle in np.arange(8) * np.pi / 4:
+        moved = columns.top_heights(node, x + reach * np.cos(angle), y + reach * np.sin(angle))
+        rise = np.abs(moved - here) / reach
+        near |= rise > 10
+        slope = np.maximum(slope, np.where(rise > 10, 0.0, rise))
+    return near.reshape(160, 240), slope.reshape(160, 240)
+
+
+def assert_agree(a, b, tol=TOL, walls=None):
+    """``tol`` is a distance to the surface: on a slope g it allows tol·sqrt(1 + g²) in z.
+    ``walls``: (samples left out, slope there), from near_walls."""
+    if walls is None:
+        slope, skip = np.hypot(*np.gradient(a, PIXEL)), np.zeros(a.shape, bool)
+    else:
+        skip, slope = walls
+        assert skip.mean() < 0.1, "the walls leave too little to compare"
+        tol *= 1.05  # the profile meshers bound the distance at dense samples of the profile
     allowed = tol * np.sqrt(1 + np.minimum(ndimage.maximum_filter(slope, size=3), 10) ** 2)
     for one, other in ((a, b), (b, a)):
         low = ndimage.minimum_filter(other, size=3, mode="nearest") - allowed
         high = ndimage.maximum_filter(other, size=3, mode="nearest") + allowed
-        bad = (one < low) | (one > high)
+        bad = ((one < low) | (one > high)) & ~skip
         assert not bad.any(), f"{bad.sum()} samples differ by more than {tol} µm"
 
 
@@ -85,13 +154,14 @@ def test_every_closed_form_has_a_case():
     assert sorted(SOLIDS) == sorted(columns.FORMS)
 
 
-@pytest.mark.parametrize("name", sorted(SOLIDS))
+@pytest.mark.parametrize("name", sorted(CASES))
 @pytest.mark.parametrize("rotate", [0.0, 33.0])
 def test_solid_paths_agree(name, rotate):
-    node = Shape.of(name, at=(30.13, 19.91), rotate=rotate, z=1.5, **SOLIDS[name])
+    kind, params = CASES[name]
+    node = Shape.of(kind, at=(30.13, 19.91), rotate=rotate, z=1.5, **params)
     exact, triangles = both_paths([node])
     assert exact.max() > 1.5
-    assert_agree(exact, triangles)
+    assert_agree(exact, triangles, walls=near_walls(node))
 
 
 @pytest.mark.parametrize("name", sorted(BOOLEANS))
@@ -99,6 +169,61 @@ def test_boolean_and_array_paths_agree(name):
     exact, triangles = both_paths([BOOLEANS[name]])
     assert exact.max() > 0
     assert_agree(exact, triangles)
+
+
+#: The optics shapes at a size that tiles on the canvas: name -> parameters.
+SMALL = {
+    "asphere": dict(diameter=12, radius_of_curvature=8, conic=-1),
+    "cylindrical_lens": dict(size=[10, 14], sag=2.5),
+    "fresnel": dict(lens={"type": "lens", "diameter": 12, "sag": 4}, zone_height=1.1),
+    "axicon": dict(radius=6, angle=30),
+    "blazed_grating": dict(size=[12, 10], period=3, depth=1.5, steps=4, direction="-y"),
+    "spiral_phase_plate": dict(radius=6, charge=2, height=2.5),
+    "diffuser": dict(size=[12, 10], rms=0.3, correlation_length=3, seed=1, modes=32),
+    "surface": dict(size=[12, 10], height="1 + 0.5 * sin(x) * cos(y / 2)"),
+}
+
+
+def in_boolean(kind, name):
+    """``name`` (at its SOLIDS parameters) inside a ``kind`` of the library's other shapes."""
+    own = {"type": name, **SOLIDS[name]}
+    if kind == "union":
+        return Shape.of("union", at=(31, 19), rotate=20, z=0.5, shapes=[
+            own, {"type": "cube", "size": [6, 30, 2.5], "at": [9, 1]}])
+    if kind == "difference":
+        return Shape.of("difference", at=(30, 20), rotate=-15, base=own, minus=[
+            {"type": "cylinder", "radius": 6, "height": 20, "z": 1, "at": [-3, 2]},
+            {"type": "cube", "size": [4, 40, 20], "z": 1.8, "at": [8, 0]}])
+    if kind == "intersection":
+        return Shape.of("intersection", at=(30, 20), shapes=[
+            own, {"type": "cube", "size": [20, 18, 2.2], "rotate": 30, "at": [2, 1]}])
+    return Shape.of("array", at=(30.2, 19.8), rotate=25, pitch=[13, 14], count=[3, 2],
+                    packing="hex", of={"type": name, "rotate": 10, "at": [0.3, -0.2],
+                                       **SMALL[name]})
+
+
+def test_every_optics_shape_has_a_small_case():
+    assert sorted(SMALL) == sorted(columns.OPTICS_FORMS)
+
+
+@pytest.mark.parametrize("name", sorted(SMALL))
+@pytest.mark.parametrize("kind", ["union", "difference", "intersection", "array"])
+def test_optics_shapes_in_booleans_and_arrays_agree(name, kind):
+    node = in_boolean(kind, name)
+    exact, triangles = both_paths([node])
+    assert exact.max() > 0.5
+    assert_agree(exact, triangles, walls=near_walls(node))
+
+
+@pytest.mark.parametrize("name", ["asphere", "cylindrical_lens", "fresnel", "axicon", "lens"])
+def test_lens_arrays_of_every_lens_type_agree(name):
+    lens = {"type": name, **(SMALL.get(name) or {"diameter": 12, "sag": 3})}
+    node = Shape.of("lens_array", at=(29.9, 20.2), rotate=-35, lens=lens, pitch=[12.5, 13],
+                    count=[3, 2], packing="hex")
+    assert columns.supported(node)
+    exact, triangles = both_paths([node])
+    assert exact.max() > 1.0
+    assert_agree(exact, triangles, walls=near_walls(node))
 
 
 def test_antialias_samples_agree_and_are_exact():

@@ -1,0 +1,143 @@
+"""Closed-form columns of the micro-optical shapes, for :mod:`~graylitho_cad.library.columns`.
+
+Each top is the very closed form its mesh is built from (the sag profiles of
+:mod:`~graylitho_cad.library.lenses`, the folded, sawtooth and spiral reliefs of
+:mod:`~graylitho_cad.library.diffractive`, the cosines and expressions of
+:mod:`~graylitho_cad.library.freeform`), evaluated at the points asked for, in the shape's own
+frame (footprint centred on the origin, base on z = 0), NaN outside the footprint. Their highest
+point is the one the shape declares (``top`` of its registration), which the depth check uses.
+
+On a vertical wall (a Fresnel zone's edge, a grating's tooth, a spiral plate's radial step) a
+column meets the wall face up to its upper edge: the top there is that of the higher side, as
+for every closed solid.
+
+:data:`OPTICS_FORMS` maps each shape type to ``(extent, height, top)``, the three fields of a
+:class:`~graylitho_cad.library.columns.ColumnForm`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .diffractive import axicon_angle, fresnel_height, lens_sag, spiral_height
+from .freeform import _surface_fn, diffuser_height
+from .lenses import profile_height
+from .registry import lookup
+
+
+def _rect(u, v, ax, ay):
+    return (np.abs(u) <= ax) & (np.abs(v) <= ay)
+
+
+def _inside_only(inside, u, v, fn):
+    """``fn(u, v)`` where ``inside`` holds, NaN elsewhere (``fn`` sees only those points)."""
+    inside, u, v = np.broadcast_arrays(inside, u, v)
+    out = np.full(inside.shape, np.nan)
+    if inside.any():
+        out[inside] = fn(u[inside], v[inside])
+    return out
+
+
+# --- lenses ----------------------------------------------------------------------------------
+
+def _asphere_top(p, u, v):
+    half = p.diameter / 2
+    r = np.hypot(u, v)
+    return np.where(r <= half, profile_height(p, half)(np.minimum(r, half)), np.nan)
+
+
+def _cylindrical_top(p, u, v):
+    width, length = p.size
+    half = width / 2
+    height = profile_height(p, half)(np.minimum(np.abs(u), half))
+    return np.where(_rect(u, v, half, length / 2), height, np.nan)
+
+
+def _fresnel_extent(p):
+    half = lens_sag(p.lens)[0]
+    return half, half
+
+
+def _fresnel_top(p, u, v):
+    half, sag = lens_sag(p.lens)
+    zone = lookup("fresnel").top(p)
+    r = np.hypot(u, v)
+    return np.where(r <= half, fresnel_height(sag, zone)(np.minimum(r, half)), np.nan)
+
+
+def _axicon_top(p, u, v):
+    r = np.hypot(u, v)
+    slope = math.tan(math.radians(axicon_angle(p)))
+    return np.where(r <= p.radius, slope * (p.radius - r), np.nan)
+
+
+# --- diffractive -----------------------------------------------------------------------------
+
+def _grating_top(p, u, v):
+    """depth · frac(t / period) (or its staircase), t from the edge opposite ``direction``."""
+    sx, sy = p.size
+    t = {"+x": u + sx / 2, "-x": sx / 2 - u, "+y": v + sy / 2, "-y": sy / 2 - v}[p.direction]
+    depth = _grating_depth(p)
+    rest = np.mod(t, p.period)
+    level = rest / p.period
+    if p.steps is not None:
+        level = np.floor(p.steps * level) / p.steps
+    # On a tooth's back wall the column holds the wall up to the previous tooth's top.
+    wall = (rest == 0) & (t > 0)
+    level = np.where(wall, 1.0 if p.steps is None else (p.steps - 1) / p.steps, level)
+    return np.where(_rect(u, v, sx / 2, sy / 2), depth * level, np.nan)
+
+
+def _grating_depth(p) -> float:
+    from .lenses import wave_height
+
+    return wave_height(height=p.depth, wavelength=p.wavelength,
+                       refractive_index=p.refractive_index, order=p.order)
+
+
+def _spiral_top(p, u, v):
+    height = lookup("spiral_phase_plate").top(p)
+    ramp = spiral_height(np.arctan2(v, u), charge=p.charge, height=height)
+    # On a radial wall (and on the axis, where the ramps meet) the column holds the wall.
+    ramp = np.where(ramp == 0, height, ramp)
+    return np.where(u * u + v * v <= p.radius * p.radius, ramp, np.nan)
+
+
+# --- free-form -------------------------------------------------------------------------------
+
+def _diffuser_top(p, u, v):
+    sx, sy = p.size
+    return _inside_only(_rect(u, v, sx / 2, sy / 2), u, v, lambda a, b: diffuser_height(
+        a, b, rms=p.rms, correlation_length=p.correlation_length, seed=p.seed, offset=p.offset,
+        modes=p.modes))
+
+
+def _surface_top(p, u, v):
+    sx, sy = p.size
+    return _inside_only(_rect(u, v, sx / 2, sy / 2), u, v, _surface_fn(p))
+
+
+def _half_size(p):
+    return p.size[0] / 2, p.size[1] / 2
+
+
+def _declared(name):
+    """The highest point a shape declares (its registration's ``top``), µm."""
+    return lambda p: lookup(name).top(p)
+
+
+#: Shape type -> (extent, height, top) of its column form (see columns.ColumnForm).
+OPTICS_FORMS = {
+    "asphere": ((lambda p: (p.diameter / 2, p.diameter / 2)), _declared("asphere"),
+                _asphere_top),
+    "cylindrical_lens": (_half_size, _declared("cylindrical_lens"), _cylindrical_top),
+    "fresnel": (_fresnel_extent, _declared("fresnel"), _fresnel_top),
+    "axicon": ((lambda p: (p.radius, p.radius)), _declared("axicon"), _axicon_top),
+    "blazed_grating": (_half_size, _declared("blazed_grating"), _grating_top),
+    "spiral_phase_plate": ((lambda p: (p.radius, p.radius)), _declared("spiral_phase_plate"),
+                           _spiral_top),
+    "diffuser": (_half_size, _declared("diffuser"), _diffuser_top),
+    "surface": (_half_size, _declared("surface"), _surface_top),
+}
