@@ -367,7 +367,28 @@ def test_unturned_solids_on_rows_and_columns_equal_point_by_point(name):
     assert turned.grid_heights(x[0], y[:, 0]) is None
 
 
-def test_analytic_render_imports_neither_build123d_nor_numba(tmp_path):
+OPTICS_RECIPE = """\
+    canvas: {size: [120, 80], pixel: 0.5}
+    max_depth: 10
+    shapes:
+      - {type: lens_array, at: [30, 20], lens: {type: asphere, diameter: 8,
+         radius_of_curvature: 6, conic: -1}, pitch: 9, count: 3, rotate: 10}
+      - {type: cylindrical_lens, at: [70, 20], size: [10, 20], sag: 2}
+      - {type: fresnel, at: [95, 20], lens: {type: lens, diameter: 16, sag: 4}, zone_height: 1}
+      - {type: axicon, at: [15, 60], radius: 8, angle: 20}
+      - {type: blazed_grating, at: [40, 60], size: [20, 16], period: 4, depth: 1, steps: 4,
+         direction: -y, rotate: 15}
+      - {type: spiral_phase_plate, at: [65, 60], radius: 8, charge: 2, height: 1.5}
+      - {type: diffuser, at: [90, 60], size: [14, 14], rms: 0.3, correlation_length: 2}
+      - {type: difference, base: {type: surface, at: [110, 60], size: [14, 30],
+                                  phase: "2 + cos(r)", wavelength: 633 nm,
+                                  refractive_index: 1.5},
+         minus: [{type: cylinder, at: [110, 60], radius: 3, height: 9, z: 1}]}
+    """
+
+
+@pytest.mark.parametrize("shapes", ["classic", "optics"])
+def test_analytic_render_imports_neither_build123d_nor_numba(tmp_path, shapes):
     recipe = tmp_path / "r.yaml"
     recipe.write_text(textwrap.dedent("""\
         canvas: {size: [60, 40], pixel: 0.5}
@@ -376,7 +397,7 @@ def test_analytic_render_imports_neither_build123d_nor_numba(tmp_path):
           - {type: lens_array, at: [30, 20], lens: {diameter: 8, sag: 2}, pitch: 9, count: 5}
           - {type: difference, base: {type: cube, at: [10, 10], size: 8},
              minus: [{type: cylinder, at: [10, 10], radius: 2, height: 9, z: 2}]}
-        """))
+        """) if shapes == "classic" else textwrap.dedent(OPTICS_RECIPE))
     probe = ("import sys; from graylitho_cad.cli import main; "
              "status = main(sys.argv[1:]); "
              "print(sorted(m for m in ('build123d', 'numba', 'OCP', 'manifold3d') "
