@@ -442,7 +442,8 @@ class ColumnPlacement:
         if unit.type not in columns.FORMS:
             return None
         p = node.params
-        positions = grid_positions(pitch=p.pitch, count=p.count, packing=p.packing)
+        positions = lens_positions(p) if node.type == "lens_array" else \
+            grid_positions(pitch=p.pitch, count=p.count, packing=p.packing)
         grid = np.column_stack([np.ones(len(positions)), np.zeros(len(positions)),
                                 positions, np.zeros(len(positions))])
         outer = compose(compose(self.transforms, transform(at=node.at, rotate=node.rotate,

@@ -30,8 +30,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .arrays import grid_positions, lens_positions
 from .node import Shape
-from .optics_columns import OPTICS_FORMS
+from .optics_columns import OPTICS_FORMS, OPTICS_ROUND, jittered_members
 from .solids import lens_radius, stair_levels
 from .surfaces import sinusoid_height
 
@@ -140,6 +141,8 @@ FORMS: dict[str, ColumnForm] = {
 }
 
 COMPOSITES = ("union", "difference", "intersection", "array", "lens_array")
+#: Shape types whose footprint is a disk of radius extent[0] about the origin.
+ROUND = ("cylinder", "cone", "hemisphere", "lens", *OPTICS_ROUND)
 
 
 def supported(node: Shape) -> bool:
@@ -148,8 +151,6 @@ def supported(node: Shape) -> bool:
         return True
     if node.type not in COMPOSITES:
         return False
-    if node.type == "lens_array" and getattr(node.params, "jitter", None):
-        return False  # jittered members are off the lattice the array evaluation walks
     return all(supported(child) for child in children(node))
 
 
@@ -192,14 +193,11 @@ def to_local(node: Shape, x, y):
 
 
 def _own_box(node: Shape) -> tuple[float, float, float, float]:
-    """[x0, y0, x1, y1] of the footprint in the node's own frame, µm."""
+    """[x0, y0, x1, y1] of the footprint in the node's own frame, µm (of a solid or a boolean;
+    an array's members are bounded one by one, see :func:`box`)."""
     if node.type in FORMS:
         ax, ay = FORMS[node.type].extent(node.params)
         return (-ax, -ay, ax, ay)
-    if node.type in ("array", "lens_array"):
-        ux0, uy0, ux1, uy1 = box(children(node)[0])
-        (offx, offy), (xmax, ymax) = _lattice(node)[:2]
-        return (ux0 - offx, uy0 - offy, ux1 + xmax - offx, uy1 + ymax - offy)
     boxes = np.array([box(child) for child in children(node)])
     if node.type == "difference":
         return tuple(boxes[0])
@@ -209,13 +207,39 @@ def _own_box(node: Shape) -> tuple[float, float, float, float]:
 
 
 def box(node: Shape) -> tuple[float, float, float, float]:
-    """[x0, y0, x1, y1] bounding the footprint of ``node`` in its parent's frame, µm."""
-    x0, y0, x1, y1 = _own_box(node)
+    """[x0, y0, x1, y1] bounding the footprint of ``node`` in its parent's frame, µm.
+
+    A round shape's box does not grow when it turns; an array's bounds its members' boxes
+    (or disks), each where the array puts it, rather than the box of their lattice.
+    """
+    grow = 0.0
+    if node.type in ROUND:
+        grow = FORMS[node.type].extent(node.params)[0]
+        points = np.zeros((1, 2))
+    elif node.type in ("array", "lens_array"):
+        points, grow = _member_outline(node)
+    else:
+        x0, y0, x1, y1 = _own_box(node)
+        points = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]])
     c, s = _turn(node)
+    px = c * points[:, 0] - s * points[:, 1] + node.at[0]
+    py = s * points[:, 0] + c * points[:, 1] + node.at[1]
+    return (float(px.min() - grow), float(py.min() - grow), float(px.max() + grow),
+            float(py.max() + grow))
+
+
+def _member_outline(node: Shape) -> tuple[np.ndarray, float]:
+    """(points, radius) in an array's own frame: its members' footprints lie within ``radius``
+    of the points' bounding box (disk centres of round members, else their boxes' corners)."""
+    p = node.params
+    centres = lens_positions(p) if node.type == "lens_array" else \
+        grid_positions(pitch=p.pitch, count=p.count, packing=p.packing)
+    unit = children(node)[0]
+    if unit.type in ROUND:
+        return centres + np.array(unit.at), float(FORMS[unit.type].extent(unit.params)[0])
+    x0, y0, x1, y1 = box(unit)
     corners = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]])
-    px = c * corners[:, 0] - s * corners[:, 1] + node.at[0]
-    py = s * corners[:, 0] + c * corners[:, 1] + node.at[1]
-    return (float(px.min()), float(py.min()), float(px.max()), float(py.max()))
+    return (centres[:, None, :] + corners[None]).reshape(-1, 2), 0.0
 
 
 def height(node: Shape) -> float:
@@ -406,6 +430,9 @@ def _tops(node: Shape, x, y) -> np.ndarray:
 def _members(node: Shape, u, v):
     """(which, du, dv) per candidate lattice member: the points that member's footprint box may
     hold (None: all of them) and those points in the member's frame."""
+    if getattr(node.params, "jitter", None):  # members off the lattice, each at its own place
+        yield from jittered_members(node, u, v)
+        return
     unit = children(node)[0]
     bx0, by0, bx1, by1 = box(unit)
     (offx, offy), _, (px, py), (nx, ny), hexed = _lattice(node)

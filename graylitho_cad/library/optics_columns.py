@@ -141,3 +141,49 @@ OPTICS_FORMS = {
     "diffuser": (_half_size, _declared("diffuser"), _diffuser_top),
     "surface": (_half_size, _declared("surface"), _surface_top),
 }
+
+#: Those of them whose footprint is a disk of radius extent[0].
+OPTICS_ROUND = ("asphere", "fresnel", "axicon", "spiral_phase_plate")
+
+
+# --- jittered lens arrays --------------------------------------------------------------------
+
+def jittered_members(node, u, v):
+    """(which, du, dv) per candidate member of a jittered lens array, as
+    :func:`~graylitho_cad.library.columns._members` gives them for a lattice: the indices of
+    the points that member's footprint box may hold and those points in the member's frame.
+
+    The members are where the mesh path puts them (:func:`~graylitho_cad.library.arrays.
+    lens_positions`, the seed's PCG64 stream); each lies within ``jitter`` of its lattice point,
+    so the candidates are found on the lattice with the box grown by the jitter, then each point
+    is checked against its candidate's own box.
+    """
+    from .arrays import lens_positions
+    from .columns import BOX_SLACK, _lattice, box, children
+
+    unit = children(node)[0]
+    bx0, by0, bx1, by1 = box(unit)
+    (offx, offy), _, (px, py), (nx, ny), hexed = _lattice(node)
+    jitter = node.params.jitter
+    centres = lens_positions(node.params)
+    slack = BOX_SLACK * max(bx1 - bx0, by1 - by0, 1.0)
+    reach = jitter + slack
+    j_first = np.ceil((v + offy - by1 - reach) / py)
+    rows = int(math.floor((by1 - by0 + 2 * reach) / py)) + 1
+    cols = int(math.floor((bx1 - bx0 + 2 * reach) / px)) + 1
+    for dj in range(rows):
+        j = j_first + dj
+        in_row = (j >= 0) & (j <= ny - 1)
+        shift = (np.mod(j, 2) * (px / 2)) if hexed else 0.0
+        i_first = np.ceil((u + offx - shift - bx1 - reach) / px)
+        for di in range(cols):
+            i = i_first + di
+            idx = np.flatnonzero(in_row & (i >= 0) & (i <= nx - 1))
+            if not len(idx):
+                continue
+            k = (j[idx] * nx + i[idx]).astype(np.int64)
+            du, dv = u[idx] - centres[k, 0], v[idx] - centres[k, 1]
+            hit = (du >= bx0 - slack) & (du <= bx1 + slack) & (dv >= by0 - slack) & \
+                (dv <= by1 + slack)
+            if hit.any():
+                yield idx[hit], du[hit], dv[hit]

@@ -226,6 +226,48 @@ def test_lens_arrays_of_every_lens_type_agree(name):
     assert_agree(exact, triangles, walls=near_walls(node))
 
 
+JITTERED = {
+    "classic-hex": Shape.of("lens_array", at=(30.1, 19.8), rotate=-20, packing="hex",
+                            lens={"diameter": 8, "sag": 2.5}, pitch=[8.5, 8], count=[6, 4],
+                            jitter=2.5, seed=11),
+    "asphere-overlapping": Shape.of("lens_array", at=(29.8, 20.3), rotate=30, lens={
+        "type": "asphere", "diameter": 11, "radius_of_curvature": 7, "conic": -1,
+        "at": [0.4, -0.3]}, pitch=[9, 9.5], count=[5, 3], jitter=1.7, seed=3),
+    "in-a-difference": Shape.of("difference", at=(30, 20), rotate=8, base={
+        "type": "lens_array", "lens": {"type": "axicon", "radius": 4.5, "angle": 35},
+        "pitch": 9, "count": [5, 4], "jitter": 3, "seed": 5},
+        minus=[{"type": "cube", "size": [12, 44, 9], "z": 1.5, "at": [6, 0]}]),
+}
+
+
+@pytest.mark.parametrize("name", sorted(JITTERED))
+def test_jittered_lens_arrays_agree(name):
+    node = JITTERED[name]
+    assert columns.supported(node)
+    exact, triangles = both_paths([node])
+    assert exact.max() > 1.0
+    assert_agree(exact, triangles, walls=near_walls(node))
+    # The stamped members (the whole array) and the point-by-point evaluation (in a boolean)
+    # are one and the same set of members.
+    x, y = grid_xy()
+    direct = columns.top_heights(node, x.ravel(), y.ravel()).reshape(x.shape)
+    np.testing.assert_allclose(exact, direct, atol=1e-6, rtol=0)
+
+
+def test_a_jittered_array_box_holds_its_members():
+    node = JITTERED["classic-hex"]
+    plain = Shape.of("lens_array", at=(30.1, 19.8), rotate=-20, packing="hex",
+                     lens={"diameter": 8, "sag": 2.5}, pitch=[8.5, 8], count=[6, 4])
+    x, y = (a.ravel() for a in np.meshgrid(np.linspace(0, 60, 1201), np.linspace(0, 40, 801)))
+    x0, y0, x1, y1 = columns.box(node)
+    covered = columns.top_heights(node, x, y) > 0
+    assert x[covered].min() >= x0 and x[covered].max() <= x1
+    assert y[covered].min() >= y0 and y[covered].max() <= y1
+    # The jitter moves the lenses: not the lattice's heights.
+    assert not np.allclose(columns.top_heights(plain, x, y)[covered],
+                           columns.top_heights(node, x, y)[covered], atol=0.1)
+
+
 def test_antialias_samples_agree_and_are_exact():
     node = Shape.of("cone", radius=12, height=8, at=(30.1, 20.05))
     exact, triangles = both_paths([node], antialias=3)

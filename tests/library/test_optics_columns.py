@@ -229,6 +229,8 @@ def test_boxes_hold_the_footprints_and_heights_are_the_tops(name):
     else:  # the box of the turned rectangle
         hx, hy = abs(c) * ax + abs(s) * ay, abs(s) * ax + abs(c) * ay
     x0, y0, x1, y1 = columns.box(turned)
+    if kind == "disk":  # and its box as tight
+        assert np.allclose((x0, y0, x1, y1), (3 - ax, -2 - ay, 3 + ax, -2 + ay))
     assert x0 <= 3 - hx + 1e-9 and x1 >= 3 + hx - 1e-9
     assert y0 <= -2 - hy + 1e-9 and y1 >= -2 + hy - 1e-9
     # Every point the turned shape covers lies in its box.
@@ -256,3 +258,22 @@ def test_boxes_hold_the_footprints_and_heights_are_the_tops(name):
 def test_heights_of_the_analytic_shapes(spec, top):
     node = Shape.of(spec.pop("type"), z=0.3, **spec)
     assert columns.height(node) == pytest.approx(0.3 + top, abs=1e-9)
+
+
+@pytest.mark.parametrize("lens, radius", [
+    ({"type": "axicon", "radius": 4, "angle": 30, "at": [0.5, -1]}, 4.0),
+    ({"diameter": 7, "sag": 2}, 3.5),
+])
+def test_a_turned_array_box_bounds_its_members_not_its_lattice(lens, radius):
+    """Hex lattice 9 x 8 µm, 4 x 3, turned 25°: the box of the members' disks, each where the
+    lattice puts it (centres' bounding box centred on ``at``, odd rows shifted +px/2)."""
+    node = Shape.of("lens_array", at=(10, 5), rotate=25, packing="hex", lens=lens, pitch=[9, 8],
+                    count=[4, 3])
+    offset = lens.get("at", [0, 0])
+    local = np.array([(i * 9 + 4.5 * (j % 2) - 15.75 + offset[0], j * 8 - 8 + offset[1])
+                      for j in range(3) for i in range(4)])
+    c, s = math.cos(math.radians(25)), math.sin(math.radians(25))
+    x = 10 + c * local[:, 0] - s * local[:, 1]
+    y = 5 + s * local[:, 0] + c * local[:, 1]
+    expected = (x.min() - radius, y.min() - radius, x.max() + radius, y.max() + radius)
+    assert np.allclose(columns.box(node), expected, atol=1e-12)
