@@ -60,6 +60,38 @@ def diffuser_height(x: np.ndarray, y: np.ndarray, *, rms: float, correlation_len
     return _diffuser_offset(rms, offset) + rms * math.sqrt(2 / len(kx)) * out
 
 
+def diffuser_grid_height(xs: np.ndarray, ys: np.ndarray, *, rms: float,
+                         correlation_length: float, seed: int, offset: float | None = None,
+                         modes: int = DIFFUSER_MODES) -> np.ndarray:
+    """:func:`diffuser_height` on the grid of columns ``xs`` and rows ``ys`` (µm from the
+    footprint's centre), shape (len(ys), len(xs)), to rounding: cos(kx x + ky y + φ) =
+    cos(kx x) cos(ky y + φ) − sin(kx x) sin(ky y + φ), so a grid point costs products, not
+    cosines. The modes are summed one after the other, so each value is the same whatever
+    grid holds its row and column."""
+    kx, ky, phase = diffuser_modes(seed=seed, correlation_length=correlation_length,
+                                   count=modes)
+    col = np.multiply.outer(np.asarray(xs, np.float64).ravel(), kx)
+    row = np.multiply.outer(np.asarray(ys, np.float64).ravel(), ky) + phase
+    cos_c, sin_c = np.cos(col).T.copy(), np.sin(col).T.copy()
+    cos_r, sin_r = np.cos(row).T.copy(), np.sin(row).T.copy()
+    out = np.zeros((row.shape[0], col.shape[0]))
+    term = np.empty_like(out)
+    for m in range(len(kx)):
+        np.multiply(cos_r[m][:, None], cos_c[m], out=term)
+        out += term
+        np.multiply(sin_r[m][:, None], sin_c[m], out=term)
+        out -= term
+    return _diffuser_offset(rms, offset) + rms * math.sqrt(2 / len(kx)) * out
+
+
+def _diffuser_extreme(p, step: float, pick) -> float:
+    """``pick`` (np.min or np.max) of the surface on the grid of ``step``, in blocks of rows."""
+    xs, ys = _diffuser_grid(p.size, p.correlation_length, step)
+    return float(pick([pick(diffuser_grid_height(
+        xs, ys[k:k + 256], rms=p.rms, correlation_length=p.correlation_length, seed=p.seed,
+        offset=p.offset, modes=p.modes)) for k in range(0, len(ys), 256)]))
+
+
 def _diffuser_offset(rms: float, offset: float | None) -> float:
     return 4 * rms if offset is None else offset
 
@@ -92,22 +124,15 @@ def _check_diffuser(p: Params) -> str | None:
         return (f"a {p.size[0]:g} x {p.size[1]:g} µm diffuser of correlation_length="
                 f"{p.correlation_length:g} µm holds over 4·10⁶ correlation cells; use a larger "
                 f"correlation_length or tile a smaller one with array")
-    xs, ys = _diffuser_grid(p.size, p.correlation_length, p.correlation_length / 8)
-    h = diffuser_height(xs[:, None], ys[None, :], rms=p.rms,
-                        correlation_length=p.correlation_length, seed=p.seed, offset=p.offset,
-                        modes=p.modes)
-    if h.min() < 0:
-        return (f"the surface dips {-h.min():.3g} µm below z = 0 with offset="
+    low = _diffuser_extreme(p, p.correlation_length / 8, np.min)
+    if low < 0:
+        return (f"the surface dips {-low:.3g} µm below z = 0 with offset="
                 f"{_diffuser_offset(p.rms, p.offset):g} µm; raise offset")
     return None
 
 
 def _diffuser_top(p) -> float:
-    xs, ys = _diffuser_grid(p.size, p.correlation_length, p.correlation_length / 16)
-    h = diffuser_height(xs[:, None], ys[None, :], rms=p.rms,
-                        correlation_length=p.correlation_length, seed=p.seed, offset=p.offset,
-                        modes=p.modes)
-    return float(h.max())
+    return _diffuser_extreme(p, p.correlation_length / 16, np.max)
 
 
 def diffuser_mesh(*, size, rms: float, correlation_length: float, seed: int = 0,

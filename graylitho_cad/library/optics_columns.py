@@ -22,7 +22,7 @@ import math
 import numpy as np
 
 from .diffractive import axicon_angle, fresnel_height, lens_sag, spiral_height
-from .freeform import _surface_fn, diffuser_height
+from .freeform import _surface_fn, diffuser_grid_height, diffuser_height
 from .lenses import profile_height
 from .registry import lookup
 
@@ -108,10 +108,37 @@ def _spiral_top(p, u, v):
 # --- free-form -------------------------------------------------------------------------------
 
 def _diffuser_top(p, u, v):
+    """The diffuser's cosines inside its footprint: on rows and columns (an unturned diffuser)
+    as products of row and column factors, else point by point."""
     sx, sy = p.size
-    return _inside_only(_rect(u, v, sx / 2, sy / 2), u, v, lambda a, b: diffuser_height(
-        a, b, rms=p.rms, correlation_length=p.correlation_length, seed=p.seed, offset=p.offset,
-        modes=p.modes))
+    axes = _grid_axes(u, v)
+    if axes is None:
+        return _inside_only(_rect(u, v, sx / 2, sy / 2), u, v, lambda a, b: diffuser_height(
+            a, b, rms=p.rms, correlation_length=p.correlation_length, seed=p.seed,
+            offset=p.offset, modes=p.modes))
+    cols, rows = axes
+    out = np.full((len(rows), len(cols)), np.nan)
+    j = np.flatnonzero(np.abs(cols) <= sx / 2)
+    i = np.flatnonzero(np.abs(rows) <= sy / 2)
+    if len(i) and len(j):
+        out[i[0]:i[-1] + 1, j[0]:j[-1] + 1] = diffuser_grid_height(
+            cols[j[0]:j[-1] + 1], rows[i[0]:i[-1] + 1], rms=p.rms,
+            correlation_length=p.correlation_length, seed=p.seed, offset=p.offset,
+            modes=p.modes)
+    out = np.where((np.abs(rows) <= sy / 2)[:, None] & (np.abs(cols) <= sx / 2), out, np.nan)
+    return np.broadcast_to(out, np.broadcast_shapes(np.shape(u), np.shape(v)))
+
+
+def _grid_axes(u, v):
+    """(columns, rows) when the points are the rows and columns of a grid (u along the last
+    axis only, v along the first only), else None."""
+    if np.ndim(u) != 2 or np.ndim(v) != 2:
+        return None
+    u, v = np.asarray(u), np.asarray(v)
+    if (u.shape[0] > 1 and not np.array_equal(u, np.broadcast_to(u[:1], u.shape))) or \
+            (v.shape[1] > 1 and not np.array_equal(v, np.broadcast_to(v[:, :1], v.shape))):
+        return None
+    return u[0], v[:, 0]
 
 
 def _surface_top(p, u, v):

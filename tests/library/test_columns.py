@@ -404,9 +404,31 @@ def test_unturned_solids_on_rows_and_columns_equal_point_by_point(name):
     x, y = grid_xy()
     grid = placement.grid_heights(x[0], y[:, 0])
     assert grid is not None and grid.max() > 1.5
-    assert np.array_equal(grid, placement.heights_at(x.ravel(), y.ravel()).reshape(x.shape))
+    points = placement.heights_at(x.ravel(), y.ravel()).reshape(x.shape)
+    if name == "diffuser":  # on a grid, cos(a + b) = cos a cos b − sin a sin b: to rounding
+        assert np.array_equal(grid > 0, points > 0)
+        np.testing.assert_allclose(grid, points, rtol=0, atol=1e-13)
+    else:
+        assert np.array_equal(grid, points)
     turned = Scene.build([Shape.of(name, rotate=5, at=(30, 20), **SOLIDS[name])]).placements[0]
     assert turned.grid_heights(x[0], y[:, 0]) is None
+
+
+def test_an_unturned_diffuser_gives_the_same_numbers_in_any_window():
+    """Its row and column factors are summed mode by mode: each value is the same whatever
+    the rows and columns evaluated with it."""
+    recipe = Recipe.create(size=(W, H), pixel=PIXEL, max_depth=D, antialias=2, shapes=[
+        Shape.of("diffuser", at=(30.13, 19.91), **SOLIDS["diffuser"]),
+        Shape.of("array", at=(30, 20), pitch=14, count=[3, 2], z=3, of={
+            "type": "diffuser", **SMALL["diffuser"]})])
+    plan = prepare(recipe).plan
+    whole = plan.heights()
+    out = np.zeros_like(whole)
+    for r in range(0, 320, 37):
+        for c in range(0, 480, 53):
+            window = Window(r, c, min(37, 320 - r), min(53, 480 - c))
+            out[r:r + window.rows, c:c + window.cols] = plan.heights(window)
+    assert whole.max() > 3 and np.array_equal(out, whole)
 
 
 OPTICS_RECIPE = """\
