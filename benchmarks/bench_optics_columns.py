@@ -17,6 +17,10 @@ ratios taken in the same run):
 3. ``accuracy``: tests/library/test_shapes_accuracy.py's cases of the optics shapes in each
    tree: RMS and largest error of the rendered depth against the closed form written there,
    over the pixels it compares (off walls and slopes steeper than 60°).
+4. ``same``: this tree alone, in one process: ``prepare(recipe, exact=...)`` and
+   ``render_prepared`` of the recipes above by the exact and the triangle path (tessellation
+   cache as a user has it, numba loaded by a first run), so that what both paths share (the
+   shapes' checks, the calibration, the mask) is the same code.
 """
 
 from __future__ import annotations
@@ -130,12 +134,47 @@ def accuracy_section(against: Path) -> None:
         print(f"{case:44s} {a[0]:12.2e} {b[0]:14.2e} {a[1]:12.2e} {b[1]:14.2e}")
 
 
+SAME = """\
+import statistics, sys, time
+from graylitho_cad.design.recipe import load_recipe
+from graylitho_cad.pipeline import prepare, render_prepared
+recipe = load_recipe(sys.argv[1])
+for exact in (False, True):
+    render_prepared(prepare(recipe, exact=exact))  # caches and compiled kernels as a user's
+times = {False: [], True: []}
+for _ in range(int(sys.argv[2])):
+    for exact in (False, True):
+        start = time.perf_counter()
+        render_prepared(prepare(recipe, exact=exact))
+        times[exact].append(time.perf_counter() - start)
+print(statistics.median(times[True]), statistics.median(times[False]))
+"""
+
+
+def same_section(repeat: int) -> None:
+    print(f"\n## same: this tree, prepare + render_prepared in one process, median of {repeat}")
+    print(load())
+    print(f"{'recipe':40s} {'columns s':>10s} {'triangles s':>12s} {'ratio':>6s}")
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "PYTHONDONTWRITEBYTECODE": "1"}
+    with tempfile.TemporaryDirectory() as tmp:
+        recipes = [(r, ROOT / "shapes" / r) for r in RECIPES]
+        for rotate in (0, 30):
+            path = Path(tmp) / f"diffuser-{rotate}.yaml"
+            path.write_text(DIFFUSER.format(rotate=rotate))
+            recipes.append((f"diffuser rotate {rotate}", path))
+        for name, recipe in recipes:
+            done = subprocess.run([sys.executable, "-c", SAME, str(recipe), str(repeat)],
+                                  env=env, capture_output=True, text=True, check=True)
+            a, b = (float(t) for t in done.stdout.split())
+            print(f"{name:40s} {a:10.3f} {b:12.3f} {b / a:6.2f}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--against", type=Path, required=True,
                         help="a source tree that renders the optics shapes from triangles")
     parser.add_argument("--repeat", type=int, default=5)
-    parser.add_argument("--sections", default="render,diffuser,accuracy")
+    parser.add_argument("--sections", default="render,diffuser,accuracy,same")
     args = parser.parse_args()
     sections = args.sections.split(",")
     if "render" in sections:
@@ -144,6 +183,8 @@ def main() -> None:
         diffuser_section(args.repeat, args.against.resolve())
     if "accuracy" in sections:
         accuracy_section(args.against.resolve())
+    if "same" in sections:
+        same_section(args.repeat)
 
 
 if __name__ == "__main__":

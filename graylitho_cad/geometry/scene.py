@@ -453,17 +453,23 @@ class ColumnPlacement:
     def grid_heights(self, x: np.ndarray, y: np.ndarray) -> np.ndarray | None:
         """Exact heights, µm, on the grid of columns ``x`` and rows ``y`` (canvas µm), as
         (len(y), len(x)), for a closed-form solid not turned in the canvas (its top is evaluated
-        on broadcast rows and columns, the same numbers as :meth:`heights_at`); else None."""
+        on broadcast rows and columns, the same numbers as :meth:`heights_at`), or turned by
+        its own ``rotate`` when its form has a ``turned_grid`` (to rounding); else None."""
         node = self.node
         c, s, tx, ty, tz = self.transforms[0]
-        if node.type not in columns.FORMS or node.rotate or (c, s) != (1.0, 0.0):
+        form = columns.FORMS.get(node.type)
+        if form is None or (node.rotate and form.turned_grid is None) or (c, s) != (1.0, 0.0):
             return None
         if tx:
             x = 1.0 * (x - tx) + 0.0
         if ty:
             y = 1.0 * (y - ty) + 0.0
-        u, v = columns.to_local(node, x[None, :], y[:, None])
-        top = columns.FORMS[node.type].top(node.params, u, v)
+        if node.rotate:  # a turned shape whose form evaluates it on rows and columns
+            top = form.turned_grid(node.params, x - node.at[0], y - node.at[1],
+                                   *columns._turn(node))
+        else:
+            u, v = columns.to_local(node, x[None, :], y[:, None])
+            top = form.top(node.params, u, v)
         top = np.broadcast_to(top, (len(y), len(x)))
         lifted = np.where(top >= 0, node.z + np.where(top >= 0, top, 0.0), 0.0)
         return np.where(lifted > 0, lifted + tz, 0.0) if tz else lifted

@@ -51,6 +51,10 @@ class ColumnForm:
     height: Callable
     #: (params, u, v) -> top z at each point, NaN outside the footprint.
     top: Callable
+    #: Optional (params, dx, dy, cos, sin) -> the top of the shape turned by (cos, sin) on the
+    #: grid of columns dx and rows dy (1-D, µm from its centre, unturned frame), NaN outside:
+    #: for a shape whose turned top is cheaper on rows and columns than point by point.
+    turned_grid: Callable | None = None
 
 
 def _rect(u, v, ax, ay):

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Annotated, Any
@@ -62,14 +63,22 @@ def diffuser_height(x: np.ndarray, y: np.ndarray, *, rms: float, correlation_len
 
 def diffuser_grid_height(xs: np.ndarray, ys: np.ndarray, *, rms: float,
                          correlation_length: float, seed: int, offset: float | None = None,
-                         modes: int = DIFFUSER_MODES) -> np.ndarray:
+                         modes: int = DIFFUSER_MODES,
+                         turn: tuple[float, float] | None = None) -> np.ndarray:
     """:func:`diffuser_height` on the grid of columns ``xs`` and rows ``ys`` (µm from the
     footprint's centre), shape (len(ys), len(xs)), to rounding: cos(kx x + ky y + φ) =
     cos(kx x) cos(ky y + φ) − sin(kx x) sin(ky y + φ), so a grid point costs products, not
     cosines. The modes are summed one after the other, so each value is the same whatever
-    grid holds its row and column."""
+    grid holds its row and column.
+
+    ``turn``: (cos, sin) of the diffuser's rotation, the grid being in the unturned frame
+    (each wave vector turns with it).
+    """
     kx, ky, phase = diffuser_modes(seed=seed, correlation_length=correlation_length,
                                    count=modes)
+    if turn is not None:
+        c, s = turn
+        kx, ky = c * kx - s * ky, s * kx + c * ky
     col = np.multiply.outer(np.asarray(xs, np.float64).ravel(), kx)
     row = np.multiply.outer(np.asarray(ys, np.float64).ravel(), ky) + phase
     cos_c, sin_c = np.cos(col).T.copy(), np.sin(col).T.copy()
@@ -132,7 +141,16 @@ def _check_diffuser(p: Params) -> str | None:
 
 
 def _diffuser_top(p) -> float:
-    return _diffuser_extreme(p, p.correlation_length / 16, np.max)
+    return _diffuser_top_of(tuple(p.size), p.rms, p.correlation_length, p.seed, p.offset,
+                            p.modes)
+
+
+@functools.lru_cache(maxsize=64)
+def _diffuser_top_of(size, rms, correlation_length, seed, offset, modes) -> float:
+    """The top, once per diffuser (the budget and the scene both ask)."""
+    return _diffuser_extreme(_Values(size=size, rms=rms, correlation_length=correlation_length,
+                                     seed=seed, offset=offset, modes=modes),
+                             correlation_length / 16, np.max)
 
 
 def diffuser_mesh(*, size, rms: float, correlation_length: float, seed: int = 0,

@@ -11,8 +11,8 @@ On a vertical wall (a Fresnel zone's edge, a grating's tooth, a spiral plate's r
 column meets the wall face up to its upper edge: the top there is that of the higher side, as
 for every closed solid.
 
-:data:`OPTICS_FORMS` maps each shape type to ``(extent, height, top)``, the three fields of a
-:class:`~graylitho_cad.library.columns.ColumnForm`.
+:data:`OPTICS_FORMS` maps each shape type to ``(extent, height, top)`` (and for the diffuser
+``turned_grid``), the fields of a :class:`~graylitho_cad.library.columns.ColumnForm`.
 """
 
 from __future__ import annotations
@@ -129,6 +129,24 @@ def _diffuser_top(p, u, v):
     return np.broadcast_to(out, np.broadcast_shapes(np.shape(u), np.shape(v)))
 
 
+def _diffuser_turned_grid(p, dx, dy, c, s):
+    """The top of the diffuser turned by (c, s) on the grid of columns ``dx`` and rows ``dy``
+    (µm from its centre, in the unturned frame): the same cosines, with turned wave vectors,
+    as row and column factors; NaN outside the turned footprint."""
+    sx, sy = p.size
+    ddx, ddy = np.broadcast_arrays(dx[None, :], dy[:, None])
+    u, v = c * ddx + s * ddy, -s * ddx + c * ddy
+    inside = _rect(u, v, sx / 2, sy / 2)
+    out = np.full(inside.shape, np.nan)
+    i, j = np.flatnonzero(inside.any(axis=1)), np.flatnonzero(inside.any(axis=0))
+    if len(i):
+        rows, cols = slice(i[0], i[-1] + 1), slice(j[0], j[-1] + 1)
+        out[rows, cols] = diffuser_grid_height(
+            dx[cols], dy[rows], rms=p.rms, correlation_length=p.correlation_length,
+            seed=p.seed, offset=p.offset, modes=p.modes, turn=(c, s))
+    return np.where(inside, out, np.nan)
+
+
 def _grid_axes(u, v):
     """(columns, rows) when the points are the rows and columns of a grid (u along the last
     axis only, v along the first only), else None."""
@@ -155,7 +173,8 @@ def _declared(name):
     return lambda p: lookup(name).top(p)
 
 
-#: Shape type -> (extent, height, top) of its column form (see columns.ColumnForm).
+#: Shape type -> (extent, height, top[, turned_grid]) of its column form (see
+#: columns.ColumnForm).
 OPTICS_FORMS = {
     "asphere": ((lambda p: (p.diameter / 2, p.diameter / 2)), _declared("asphere"),
                 _asphere_top),
@@ -165,7 +184,7 @@ OPTICS_FORMS = {
     "blazed_grating": (_half_size, _declared("blazed_grating"), _grating_top),
     "spiral_phase_plate": ((lambda p: (p.radius, p.radius)), _declared("spiral_phase_plate"),
                            _spiral_top),
-    "diffuser": (_half_size, _declared("diffuser"), _diffuser_top),
+    "diffuser": (_half_size, _declared("diffuser"), _diffuser_top, _diffuser_turned_grid),
     "surface": (_half_size, _declared("surface"), _surface_top),
 }
 

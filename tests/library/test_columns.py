@@ -411,14 +411,21 @@ def test_unturned_solids_on_rows_and_columns_equal_point_by_point(name):
     else:
         assert np.array_equal(grid, points)
     turned = Scene.build([Shape.of(name, rotate=5, at=(30, 20), **SOLIDS[name])]).placements[0]
-    assert turned.grid_heights(x[0], y[:, 0]) is None
+    grid = turned.grid_heights(x[0], y[:, 0])
+    if name == "diffuser":  # its turned wave vectors on rows and columns
+        points = turned.heights_at(x.ravel(), y.ravel()).reshape(x.shape)
+        assert np.array_equal(grid > 0, points > 0) and grid.max() > 1.5
+        np.testing.assert_allclose(grid, points, rtol=0, atol=1e-13)
+    else:
+        assert grid is None
 
 
-def test_an_unturned_diffuser_gives_the_same_numbers_in_any_window():
+def test_a_diffuser_on_rows_and_columns_gives_the_same_numbers_in_any_window():
     """Its row and column factors are summed mode by mode: each value is the same whatever
     the rows and columns evaluated with it."""
     recipe = Recipe.create(size=(W, H), pixel=PIXEL, max_depth=D, antialias=2, shapes=[
         Shape.of("diffuser", at=(30.13, 19.91), **SOLIDS["diffuser"]),
+        Shape.of("diffuser", at=(20.3, 10.1), rotate=40, z=4, **SMALL["diffuser"]),
         Shape.of("array", at=(30, 20), pitch=14, count=[3, 2], z=3, of={
             "type": "diffuser", **SMALL["diffuser"]})])
     plan = prepare(recipe).plan
