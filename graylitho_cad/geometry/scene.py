@@ -458,15 +458,15 @@ class ColumnPlacement:
         node = self.node
         c, s, tx, ty, tz = self.transforms[0]
         form = columns.FORMS.get(node.type)
-        if form is None or (node.rotate and form.turned_grid is None) or (c, s) != (1.0, 0.0):
+        turned = form.turned_grid if form is not None and node.rotate else None
+        if form is None or (node.rotate and turned is None) or (c, s) != (1.0, 0.0):
             return None
         if tx:
             x = 1.0 * (x - tx) + 0.0
         if ty:
             y = 1.0 * (y - ty) + 0.0
-        if node.rotate:  # a turned shape whose form evaluates it on rows and columns
-            top = form.turned_grid(node.params, x - node.at[0], y - node.at[1],
-                                   *columns._turn(node))
+        if turned is not None:  # a turned shape whose form evaluates it on rows and columns
+            top = turned(node.params, x - node.at[0], y - node.at[1], *columns._turn(node))
         else:
             u, v = columns.to_local(node, x[None, :], y[:, None])
             top = form.top(node.params, u, v)

@@ -435,7 +435,8 @@ def _members(node: Shape, u, v):
     """(which, du, dv) per candidate lattice member: the points that member's footprint box may
     hold (None: all of them) and those points in the member's frame."""
     if getattr(node.params, "jitter", None):  # members off the lattice, each at its own place
-        yield from jittered_members(node, u, v)
+        yield from jittered_members(node, u, v, box(children(node)[0]), _lattice(node),
+                                    BOX_SLACK)
         return
     unit = children(node)[0]
     bx0, by0, bx1, by1 = box(unit)

@@ -21,9 +21,10 @@ import math
 
 import numpy as np
 
+from .arrays import lens_positions
 from .diffractive import axicon_angle, fresnel_height, lens_sag, spiral_height
 from .freeform import _surface_fn, diffuser_grid_height, diffuser_height
-from .lenses import profile_height
+from .lenses import profile_height, wave_height
 from .registry import lookup
 
 
@@ -91,8 +92,6 @@ def _grating_top(p, u, v):
 
 
 def _grating_depth(p) -> float:
-    from .lenses import wave_height
-
     return wave_height(height=p.depth, wavelength=p.wavelength,
                        refractive_index=p.refractive_index, order=p.order)
 
@@ -194,7 +193,7 @@ OPTICS_ROUND = ("asphere", "fresnel", "axicon", "spiral_phase_plate")
 
 # --- jittered lens arrays --------------------------------------------------------------------
 
-def jittered_members(node, u, v):
+def jittered_members(node, u, v, unit_box, lattice, box_slack):
     """(which, du, dv) per candidate member of a jittered lens array, as
     :func:`~graylitho_cad.library.columns._members` gives them for a lattice: the indices of
     the points that member's footprint box may hold and those points in the member's frame.
@@ -203,16 +202,15 @@ def jittered_members(node, u, v):
     lens_positions`, the seed's PCG64 stream); each lies within ``jitter`` of its lattice point,
     so the candidates are found on the lattice with the box grown by the jitter, then each point
     is checked against its candidate's own box.
-    """
-    from .arrays import lens_positions
-    from .columns import BOX_SLACK, _lattice, box, children
 
-    unit = children(node)[0]
-    bx0, by0, bx1, by1 = box(unit)
-    (offx, offy), _, (px, py), (nx, ny), hexed = _lattice(node)
+    ``unit_box``: the member's footprint box in its frame; ``lattice``: the array's
+    (see ``columns._lattice``); ``box_slack``: the boxes' slack relative to their size.
+    """
+    bx0, by0, bx1, by1 = unit_box
+    (offx, offy), _, (px, py), (nx, ny), hexed = lattice
     jitter = node.params.jitter
     centres = lens_positions(node.params)
-    slack = BOX_SLACK * max(bx1 - bx0, by1 - by0, 1.0)
+    slack = box_slack * max(bx1 - bx0, by1 - by0, 1.0)
     reach = jitter + slack
     j_first = np.ceil((v + offy - by1 - reach) / py)
     rows = int(math.floor((by1 - by0 + 2 * reach) / py)) + 1
