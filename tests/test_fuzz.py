@@ -978,12 +978,17 @@ def test_a_sample_under_a_memory_cap(folder, seed_files):
         _place(sub, name, data, special)
         cases.append(_argv(kind, sub, name))
     hemisphere = folder / "hemisphere.yaml"
-    # Meshed (minus an asphere, which has no closed-form columns), it is the CAD kernel's work.
+    # Meshed (minus an imported height map, which has no closed-form columns), it is the CAD
+    # kernel's work.
+    import numpy as np
+    import tifffile
+
+    tifffile.imwrite(folder / "bump.tif", np.array([[0, 1], [1, 2]], np.float32))
     hemisphere.write_text("canvas: {size: [20, 10], pixel: 1}\nmax_depth: 3000\nshapes:\n"
                           "  - type: difference\n"
                           "    base: {type: hemisphere, at: [10, 5], radius: 2500}\n"
-                          "    minus: [{type: asphere, at: [3, 3], diameter: 2, "
-                          "radius_of_curvature: 4}]\n")
+                          "    minus: [{type: heightmap, at: [3, 3], file: bump.tif, "
+                          "pixel: 0.5, height: 1}]\n")
     cases.append(["render", str(hemisphere), "-o", str(folder / "h.tif"), "--force"])
     done = subprocess.run([sys.executable, "-c", CAPPED, json.dumps(cases)],
                           capture_output=True, text=True, timeout=120,

@@ -406,11 +406,18 @@ def _fails(tmp_path, capsys, text: str, *extra: str) -> str:
 
 
 def minus_asphere(shape: str) -> str:
-    """A recipe's shapes: ``shape`` minus a small asphere, which has no closed-form columns, so
-    the difference and both its operands are meshed."""
+    """A recipe's shapes: ``shape`` minus a small imported height map (bump.tif, written by
+    the test), which has no closed-form columns, so the difference and both its operands are
+    meshed."""
     return ("shapes:\n  - type: difference\n"
             f"    base: {shape}\n"
-            "    minus: [{type: asphere, at: [3, 3], diameter: 2, radius_of_curvature: 4}]\n")
+            "    minus: [{type: heightmap, at: [3, 3], file: bump.tif, pixel: 0.5, height: 1}]\n")
+
+
+def write_bump(folder: Path) -> None:
+    import tifffile
+
+    tifffile.imwrite(folder / "bump.tif", np.array([[0, 1], [1, 2]], np.float32))
 
 
 @pytest.mark.parametrize("text, message", [
@@ -474,6 +481,7 @@ def minus_asphere(shape: str) -> str:
 ])
 @pytest.mark.slow
 def test_budgets_are_checked_before_any_work(tmp_path, capsys, text, message):
+    write_bump(tmp_path)
     start = time.perf_counter()
     assert re.search(message, _fails(tmp_path, capsys, text))
     assert time.perf_counter() - start < 20
