@@ -21,6 +21,14 @@ ratios taken in the same run):
    ``render_prepared`` of the recipes above by the exact and the triangle path (tessellation
    cache as a user has it, numba loaded by a first run), so that what both paths share (the
    shapes' checks, the calibration, the mask) is the same code.
+
+Measured (2 cores, load average 2.3, against the tree before the column forms; s, medians):
+whole render of optics-aspheric-mla.yaml 0.53 vs 1.19 (warm cache), 0.51 vs 1.13 (cold);
+optics-blazed-grating-8-level.yaml 0.49 vs 1.10, 0.48 vs 1.07; the diffuser 0.94 vs 3.78
+(warm), 0.91 vs 6.78 (cold), turned 30° 0.96 vs 3.80. In one process of this tree, prepare +
+render, exact vs triangles: MLA 0.052 vs 0.053, grating 0.049 vs 0.049, diffuser 0.125 vs
+0.170, turned 0.141 vs 0.163. Accuracy cases of the optics shapes: RMS against the closed form
+below the 5e-6 µm the test prints, in every case (triangles: up to 3.7e-3 µm RMS, 9.3e-3 max).
 """
 
 from __future__ import annotations
