@@ -30,7 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .arrays import grid_positions, lens_positions
+from .arrays import lens_positions
 from .node import Shape
 from .optics_columns import OPTICS_FORMS, OPTICS_ROUND, jittered_members
 from .solids import lens_radius, stair_levels
@@ -236,8 +236,14 @@ def _member_outline(node: Shape) -> tuple[np.ndarray, float]:
     """(points, radius) in an array's own frame: its members' footprints lie within ``radius``
     of the points' bounding box (disk centres of round members, else their boxes' corners)."""
     p = node.params
-    centres = lens_positions(p) if node.type == "lens_array" else \
-        grid_positions(pitch=p.pitch, count=p.count, packing=p.packing)
+    if getattr(p, "jitter", None):
+        centres = lens_positions(p)
+    else:  # a row's members lie on a line: its two ends bound it in every direction
+        (offx, offy), _, (px, py), (nx, ny), hexed = _lattice(node)
+        j = np.repeat(np.arange(ny), 2)
+        i = np.tile([0, nx - 1], ny)
+        centres = np.column_stack([i * px + (j % 2) * (px / 2 if hexed else 0.0) - offx,
+                                   j * py - offy]).astype(np.float64)
     unit = children(node)[0]
     if unit.type in ROUND:
         return centres + np.array(unit.at), float(FORMS[unit.type].extent(unit.params)[0])

@@ -277,3 +277,20 @@ def test_a_turned_array_box_bounds_its_members_not_its_lattice(lens, radius):
     y = 5 + s * local[:, 0] + c * local[:, 1]
     expected = (x.min() - radius, y.min() - radius, x.max() + radius, y.max() + radius)
     assert np.allclose(columns.box(node), expected, atol=1e-12)
+
+
+def test_a_turned_array_of_boxes_bounds_its_members_boxes():
+    """Square lattice 7 x 6 µm, 5 x 4, turned 20°, of 4 x 2 µm cubes turned 30° at [1, 0]: the
+    box of every member's box (that of its turned corners in the array's frame), turned."""
+    node = Shape.of("array", at=(-3, 8), rotate=20, pitch=[7, 6], count=[5, 4],
+                    of={"type": "cube", "size": [4, 2, 1], "rotate": 30, "at": [1, 0]})
+    c1, s1 = math.cos(math.radians(30)), math.sin(math.radians(30))
+    c2, s2 = math.cos(math.radians(20)), math.sin(math.radians(20))
+    turned = [(1 + c1 * a - s1 * b, c1 * b + s1 * a) for a in (-2, 2) for b in (-1, 1)]
+    ux, uy = [p[0] for p in turned], [p[1] for p in turned]
+    corners = [(a, b) for a in (min(ux), max(ux)) for b in (min(uy), max(uy))]
+    points = [(i * 7 - 14 + cx, j * 6 - 9 + cy) for i in range(5) for j in range(4)
+              for cx, cy in corners]
+    x = [-3 + c2 * px - s2 * py for px, py in points]
+    y = [8 + s2 * px + c2 * py for px, py in points]
+    assert np.allclose(columns.box(node), (min(x), min(y), max(x), max(y)), atol=1e-12)
