@@ -294,3 +294,24 @@ def test_a_turned_array_of_boxes_bounds_its_members_boxes():
     x = [-3 + c2 * px - s2 * py for px, py in points]
     y = [8 + s2 * px + c2 * py for px, py in points]
     assert np.allclose(columns.box(node), (min(x), min(y), max(x), max(y)), atol=1e-12)
+
+
+def test_on_a_wall_the_top_is_the_higher_side():
+    """A column through a vertical wall holds the wall face up to its top edge."""
+    def top(spec, x, y):
+        return columns.top_heights(Shape.of(spec.pop("type"), **spec), np.array(x, float),
+                                   np.array(y, float))
+
+    # Teeth from u = −6: walls at u = −3, 0, 3; a tooth's foot at the first edge is 0.
+    ramp = dict(type="blazed_grating", size=[12, 4], period=3, depth=1.5)
+    np.testing.assert_array_equal(top(dict(ramp), [-3, 0, 3, -6, -1.5], [0] * 5),
+                                  [1.5, 1.5, 1.5, 0, 0.75])
+    stairs = dict(ramp, steps=3)  # levels 0, 0.5, 1 a tooth; the step walls at u = −5, −4
+    np.testing.assert_array_equal(top(stairs, [-5, -4, -3, 0], [0] * 4), [0.5, 1, 1, 1])
+    # Ramps rise counter-clockwise from +x; on the walls (θ = 0, π) and the axis: the height.
+    plate = dict(type="spiral_phase_plate", radius=5, charge=2, height=0.8)
+    np.testing.assert_array_equal(top(plate, [2, -2, 0, 0], [0, 0, 0, 2]), [0.8, 0.8, 0.8, 0.4])
+    # A cap of R = 5 (diameter 8, sag 2) folded every 1 µm: s(3) = 5 − 4 = 1, a zone's wall.
+    folded = dict(type="fresnel", lens={"type": "lens", "diameter": 8, "sag": 2},
+                  zone_height=1)
+    np.testing.assert_array_equal(top(folded, [3, 0], [0, 3]), [1.0, 1.0])
