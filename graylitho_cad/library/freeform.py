@@ -79,18 +79,25 @@ def diffuser_grid_height(xs: np.ndarray, ys: np.ndarray, *, rms: float,
     if turn is not None:
         c, s = turn
         kx, ky = c * kx - s * ky, s * kx + c * ky
-    col = np.multiply.outer(np.asarray(xs, np.float64).ravel(), kx)
-    row = np.multiply.outer(np.asarray(ys, np.float64).ravel(), ky) + phase
-    cos_c, sin_c = np.cos(col).T.copy(), np.sin(col).T.copy()
+    xs, ys = np.asarray(xs, np.float64).ravel(), np.asarray(ys, np.float64).ravel()
+    row = np.multiply.outer(ys, ky) + phase
     cos_r, sin_r = np.cos(row).T.copy(), np.sin(row).T.copy()
-    out = np.zeros((row.shape[0], col.shape[0]))
-    term = np.empty_like(out)
-    for m in range(len(kx)):
-        np.multiply(cos_r[m][:, None], cos_c[m], out=term)
-        out += term
-        np.multiply(sin_r[m][:, None], sin_c[m], out=term)
-        out -= term
+    out = np.zeros((len(ys), len(xs)))
+    for j in range(0, len(xs), _GRID_COLUMNS):  # blocks of columns bound the factors' memory
+        col = np.multiply.outer(xs[j:j + _GRID_COLUMNS], kx)
+        cos_c, sin_c = np.cos(col).T.copy(), np.sin(col).T.copy()
+        block = out[:, j:j + _GRID_COLUMNS]
+        term = np.empty_like(block)
+        for m in range(len(kx)):
+            np.multiply(cos_r[m][:, None], cos_c[m], out=term)
+            block += term
+            np.multiply(sin_r[m][:, None], sin_c[m], out=term)
+            block -= term
     return _diffuser_offset(rms, offset) + rms * math.sqrt(2 / len(kx)) * out
+
+
+#: Columns of the grid whose cosine factors :func:`diffuser_grid_height` holds at once.
+_GRID_COLUMNS = 512
 
 
 def _diffuser_extreme(p, step: float, pick) -> float:

@@ -315,3 +315,25 @@ def test_on_a_wall_the_top_is_the_higher_side():
     folded = dict(type="fresnel", lens={"type": "lens", "diameter": 8, "sag": 2},
                   zone_height=1)
     np.testing.assert_array_equal(top(folded, [3, 0], [0, 3]), [1.0, 1.0])
+
+
+def test_the_diffuser_on_a_grid_is_its_sum_of_cosines():
+    """Row and column factors over more columns than one block: the cosines summed point by
+    point (written here) to rounding, and each value the same in any sub-grid."""
+    from graylitho_cad.library.freeform import diffuser_grid_height
+    from graylitho_cad.library.optics import diffuser_modes
+
+    kw = dict(rms=0.3, correlation_length=2.0, seed=9, offset=1.0, modes=40)
+    xs, ys = np.linspace(-60, 60, 1100), np.linspace(-5, 5, 7)
+    kx, ky, phase = diffuser_modes(seed=9, correlation_length=2.0, count=40)
+    arg = xs[None, :, None] * kx + ys[:, None, None] * ky + phase
+    expected = 1.0 + 0.3 * math.sqrt(2 / 40) * np.cos(arg).sum(axis=-1)
+    grid = diffuser_grid_height(xs, ys, **kw)
+    np.testing.assert_allclose(grid, expected, rtol=0, atol=1e-12)
+    assert np.array_equal(diffuser_grid_height(xs[700:], ys[2:5], **kw), grid[2:5, 700:])
+    c, s = math.cos(0.4), math.sin(0.4)
+    turned = diffuser_grid_height(xs, ys, turn=(c, s), **kw)
+    u, v = c * xs[None, :] + s * ys[:, None], -s * xs[None, :] + c * ys[:, None]
+    arg = u[..., None] * kx + v[..., None] * ky + phase
+    np.testing.assert_allclose(turned, 1.0 + 0.3 * math.sqrt(2 / 40) * np.cos(arg).sum(-1),
+                               rtol=0, atol=1e-12)
