@@ -4,7 +4,8 @@ The two paths must agree within the tessellation tolerance on every shape with a
 every boolean kind and rotated arrays. Near a wall or a footprint edge the triangle path moves the
 edge by up to the tolerance, so each sample of one path is compared with the range of the other
 over its 3 x 3 neighbourhood (a test of Hausdorff distance on the grid, which a wrong height, a
-misplaced or a missing shape fails).
+misplaced or a missing shape fails). Where a ramp runs into a vertical wall (the optics shapes,
+cuts), the centres within the tolerance of the wall are left out (see near_walls).
 """
 
 from __future__ import annotations
