@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Annotated, Any
@@ -60,6 +61,53 @@ def diffuser_height(x: np.ndarray, y: np.ndarray, *, rms: float, correlation_len
     return _diffuser_offset(rms, offset) + rms * math.sqrt(2 / len(kx)) * out
 
 
+def diffuser_grid_height(xs: np.ndarray, ys: np.ndarray, *, rms: float,
+                         correlation_length: float, seed: int, offset: float | None = None,
+                         modes: int = DIFFUSER_MODES,
+                         turn: tuple[float, float] | None = None) -> np.ndarray:
+    """:func:`diffuser_height` on the grid of columns ``xs`` and rows ``ys`` (µm from the
+    footprint's centre), shape (len(ys), len(xs)), to rounding: cos(kx x + ky y + φ) =
+    cos(kx x) cos(ky y + φ) − sin(kx x) sin(ky y + φ), so a grid point costs products, not
+    cosines. The modes are summed one after the other, so each value is the same whatever
+    grid holds its row and column.
+
+    ``turn``: (cos, sin) of the diffuser's rotation, the grid being in the unturned frame
+    (each wave vector turns with it).
+    """
+    kx, ky, phase = diffuser_modes(seed=seed, correlation_length=correlation_length,
+                                   count=modes)
+    if turn is not None:
+        c, s = turn
+        kx, ky = c * kx - s * ky, s * kx + c * ky
+    xs, ys = np.asarray(xs, np.float64).ravel(), np.asarray(ys, np.float64).ravel()
+    row = np.multiply.outer(ys, ky) + phase
+    cos_r, sin_r = np.cos(row).T.copy(), np.sin(row).T.copy()
+    out = np.zeros((len(ys), len(xs)))
+    for j in range(0, len(xs), _GRID_COLUMNS):  # blocks of columns bound the factors' memory
+        col = np.multiply.outer(xs[j:j + _GRID_COLUMNS], kx)
+        cos_c, sin_c = np.cos(col).T.copy(), np.sin(col).T.copy()
+        block = out[:, j:j + _GRID_COLUMNS]
+        term = np.empty_like(block)
+        for m in range(len(kx)):
+            np.multiply(cos_r[m][:, None], cos_c[m], out=term)
+            block += term
+            np.multiply(sin_r[m][:, None], sin_c[m], out=term)
+            block -= term
+    return _diffuser_offset(rms, offset) + rms * math.sqrt(2 / len(kx)) * out
+
+
+#: Columns of the grid whose cosine factors :func:`diffuser_grid_height` holds at once.
+_GRID_COLUMNS = 512
+
+
+def _diffuser_extreme(p, step: float, pick) -> float:
+    """``pick`` (np.min or np.max) of the surface on the grid of ``step``, in blocks of rows."""
+    xs, ys = _diffuser_grid(p.size, p.correlation_length, step)
+    return float(pick([pick(diffuser_grid_height(
+        xs, ys[k:k + 256], rms=p.rms, correlation_length=p.correlation_length, seed=p.seed,
+        offset=p.offset, modes=p.modes)) for k in range(0, len(ys), 256)]))
+
+
 def _diffuser_offset(rms: float, offset: float | None) -> float:
     return 4 * rms if offset is None else offset
 
@@ -92,22 +140,24 @@ def _check_diffuser(p: Params) -> str | None:
         return (f"a {p.size[0]:g} x {p.size[1]:g} µm diffuser of correlation_length="
                 f"{p.correlation_length:g} µm holds over 4·10⁶ correlation cells; use a larger "
                 f"correlation_length or tile a smaller one with array")
-    xs, ys = _diffuser_grid(p.size, p.correlation_length, p.correlation_length / 8)
-    h = diffuser_height(xs[:, None], ys[None, :], rms=p.rms,
-                        correlation_length=p.correlation_length, seed=p.seed, offset=p.offset,
-                        modes=p.modes)
-    if h.min() < 0:
-        return (f"the surface dips {-h.min():.3g} µm below z = 0 with offset="
+    low = _diffuser_extreme(p, p.correlation_length / 8, np.min)
+    if low < 0:
+        return (f"the surface dips {-low:.3g} µm below z = 0 with offset="
                 f"{_diffuser_offset(p.rms, p.offset):g} µm; raise offset")
     return None
 
 
 def _diffuser_top(p) -> float:
-    xs, ys = _diffuser_grid(p.size, p.correlation_length, p.correlation_length / 16)
-    h = diffuser_height(xs[:, None], ys[None, :], rms=p.rms,
-                        correlation_length=p.correlation_length, seed=p.seed, offset=p.offset,
-                        modes=p.modes)
-    return float(h.max())
+    return _diffuser_top_of(tuple(p.size), p.rms, p.correlation_length, p.seed, p.offset,
+                            p.modes)
+
+
+@functools.lru_cache(maxsize=64)
+def _diffuser_top_of(size, rms, correlation_length, seed, offset, modes) -> float:
+    """The top, once per diffuser (the budget and the scene both ask)."""
+    return _diffuser_extreme(_Values(size=size, rms=rms, correlation_length=correlation_length,
+                                     seed=seed, offset=offset, modes=modes),
+                             correlation_length / 16, np.max)
 
 
 def diffuser_mesh(*, size, rms: float, correlation_length: float, seed: int = 0,
