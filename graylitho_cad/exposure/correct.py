@@ -119,6 +119,54 @@ def _dot(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.einsum("i,i->", a, b))
 
 
+def _symmetric_terms(model: ForwardModel) -> tuple[np.ndarray, np.ndarray] | None:
+    """``(kernels, weights)`` of a PSF that is a weighted sum of symmetric separable terms
+    (Gaussians and sums of them): the compiled objective's blur; else None."""
+    assert model.psf is not None
+    sep = model.psf.separable(model.pixel)
+    if sep is None or len({k.size for _, k in sep}) != 1 or \
+            not all(np.array_equal(k, k[::-1]) for _, k in sep):
+        return None
+    return (np.ascontiguousarray([k for _, k in sep], dtype=np.float64),
+            np.array([w for w, _ in sep], dtype=np.float64))
+
+
+def _objective(design: np.ndarray, exposure: np.ndarray, index: np.ndarray,
+               model: ForwardModel):
+    """``objective(x, grad) -> value``: the mean squared depth error of the window with its
+    free pixels (``index``, flat) at ``x``, their gradient written to ``grad``; ``exposure``
+    (the window's, float64) holds the others and is updated in place."""
+    curve = _Curve(model)
+    n = design.size
+    terms = _symmetric_terms(model)
+    if terms is not None:
+        from . import correct_kernels as compiled
+
+        kernels, weights = terms
+        knots, depths = np.ascontiguousarray(curve.e), np.ascontiguousarray(curve.d)
+        slopes = np.ascontiguousarray(curve.slopes)
+        scratch = [np.empty(design.shape) for _ in range(4)]
+        sums = np.empty(design.shape[0])
+
+        def fused(x: np.ndarray, grad: np.ndarray) -> float:
+            return float(compiled.evaluate(x, index, exposure, design, kernels, weights, knots,
+                                           depths, slopes, curve.even, curve.inverse_step,
+                                           curve.negative, *scratch, sums, grad))
+        return fused
+    flat = exposure.reshape(-1)
+
+    def general(x: np.ndarray, grad: np.ndarray) -> float:
+        flat[index] = x
+        depth, slope = curve.develop_with_slope(model.blur(exposure))
+        residual = depth - design
+        value = _dot(residual.ravel(), residual.ravel()) / n
+        residual *= slope
+        residual *= 2.0 / n
+        grad[:] = model.blur(residual, transpose=True).ravel()[index]
+        return value
+    return general
+
+
 def _optimise(design: np.ndarray, start: np.ndarray, free: np.ndarray, model: ForwardModel,
               bounds, *, max_iterations: int, tolerance: float, deadline: float,
               steps=None) -> tuple[np.ndarray, int, str]:
@@ -127,40 +175,41 @@ def _optimise(design: np.ndarray, start: np.ndarray, free: np.ndarray, model: Fo
     A projected quasi-Newton method (L-BFGS directions on the pixels not held at a bound by
     their gradient, projection on the bounds, an Armijo search along the projected path):
     each iteration costs one evaluation (two blurs) unless the step is shortened, and a few
-    vector operations per remembered pair. Stops when the projected step vanishes, when the
-    RMS error gained less than ``tolerance`` of itself over the last :data:`PATIENCE`
-    iterations, at ``deadline`` (``time.perf_counter``) or after ``max_iterations``; returns
-    why (``converged``, ``tolerance``, ``time budget``, ``iterations``).
+    vector operations per remembered pair (compiled, :mod:`.correct_kernels`). Stops when the
+    projected step vanishes, when the RMS error gained less than ``tolerance`` of itself over
+    the last :data:`PATIENCE` iterations, at ``deadline`` (``time.perf_counter``) or after
+    ``max_iterations``; returns why (``converged``, ``tolerance``, ``time budget``,
+    ``iterations``).
     """
     import time
 
-    n = design.size
+    from . import correct_kernels as compiled
+
+    design = np.ascontiguousarray(design, dtype=np.float64)
     index = np.flatnonzero(free.ravel())
-    exposure = start.astype(np.float64).ravel()
+    exposure = np.array(start, dtype=np.float64, order="C")
     lo, hi = bounds
-    curve = _Curve(model)
-
-    def objective(x: np.ndarray) -> tuple[float, np.ndarray]:
-        exposure[index] = x
-        depth, slope = curve.develop_with_slope(model.blur(exposure.reshape(design.shape)))
-        residual = depth - design
-        value = _dot(residual.ravel(), residual.ravel()) / n
-        residual *= slope
-        residual *= 2.0 / n
-        grad = model.blur(residual, transpose=True)
-        return value, grad.ravel()[index]
-
-    x = np.clip(exposure[index], lo, hi)
-    value, grad = objective(x)
+    objective = _objective(design, exposure, index, model)
+    size = index.size
+    # MEMORY pairs of steps and gradient changes, and a slot for the candidate pair.
+    steps_s = np.empty((MEMORY + 1, size))
+    changes = np.empty((MEMORY + 1, size))
+    rho = np.zeros(MEMORY + 1)
+    pairs: list[int] = []  # slots in use, oldest first
+    x = np.clip(exposure.reshape(-1)[index], lo, hi)
+    grad, trial, trial_grad = np.empty(size), np.empty(size), np.empty(size)
+    direction, held = np.empty(size), np.empty(size, dtype=bool)
+    alphas = np.empty(MEMORY)
+    value = objective(x, grad)
     best = [value]
-    pairs: list[tuple[np.ndarray, np.ndarray, float]] = []
     iterations = 0
     reason = "iterations"
     for iterations in range(1, max_iterations + 1):  # noqa: B007 (the count is reported after)
         if steps is not None:
             steps.step()
-        projected = np.clip(x - grad, lo, hi) - x
-        if not np.max(np.abs(projected)) > 1e-9:
+        # Pixels at a bound that the gradient pushes against it stay there this step.
+        top = compiled.held_gradient(x, grad, lo, hi, direction, held)
+        if not top > 1e-9:
             reason = "converged"
             break
         if len(best) > PATIENCE and \
@@ -170,34 +219,20 @@ def _optimise(design: np.ndarray, start: np.ndarray, free: np.ndarray, model: Fo
         if time.perf_counter() > deadline:
             reason = "time budget"
             break
-        # Pixels at a bound that the gradient pushes against it stay there this step.
-        held = ((x <= lo) & (grad > 0)) | ((x >= hi) & (grad < 0))
-        direction = np.where(held, 0.0, grad)
-        if pairs:
-            alphas = []
-            for s_vec, y_vec, rho in reversed(pairs):
-                a = rho * _dot(s_vec, direction)
-                direction -= a * y_vec
-                alphas.append(a)
-            s_vec, y_vec, rho = pairs[-1]
-            direction *= 1.0 / (rho * _dot(y_vec, y_vec))
-            for (s_vec, y_vec, rho), a in zip(pairs, reversed(alphas)):
-                b = rho * _dot(y_vec, direction)
-                direction += (a - b) * s_vec
-        else:
-            # The first step moves the farthest pixel by at most the whole exposure range.
-            direction *= 1.0 / max(float(np.max(np.abs(projected))), 1e-12)
-        direction[held] = 0.0
-        np.negative(direction, out=direction)
-        if not _dot(direction, grad) < 0:  # not a descent: start the memory afresh
+        descent = compiled.direction_from(direction, held, grad, steps_s, changes, rho,
+                                          np.array(pairs, dtype=np.intp),
+                                          1.0 / max(top, 1e-12), alphas)
+        if not descent < 0:  # not a descent: start the memory afresh
             pairs.clear()
-            direction = np.where(held, 0.0, -grad) / max(float(np.max(np.abs(projected))),
-                                                          1e-12)
+            compiled.held_gradient(x, grad, lo, hi, direction, held)
+            compiled.direction_from(direction, held, grad, steps_s, changes, rho,
+                                    np.zeros(0, dtype=np.intp), 1.0 / max(top, 1e-12), alphas)
+        slot = min(set(range(MEMORY + 1)) - set(pairs))
         lam = 1.0
         for _ in range(20):
-            trial = np.clip(x + lam * direction, lo, hi)
-            trial_value, trial_grad = objective(trial)
-            if trial_value <= value + 1e-4 * _dot(grad, trial - x):
+            compiled.trial_point(x, lam, direction, lo, hi, trial)
+            trial_value = objective(trial, trial_grad)
+            if trial_value <= value + 1e-4 * compiled.step_dot(grad, trial, x, steps_s[slot]):
                 break
             lam *= 0.5
         else:  # no step along it lowers the error: steepest descent, else done
@@ -206,16 +241,18 @@ def _optimise(design: np.ndarray, start: np.ndarray, free: np.ndarray, model: Fo
                 continue
             reason = "converged"
             break
-        s_vec, y_vec = trial - x, trial_grad - grad
-        sy = _dot(s_vec, y_vec)
-        if sy > 1e-12 * _dot(y_vec, y_vec) and sy > 0:
-            pairs.append((s_vec, y_vec, 1.0 / sy))
+        sy, yy = compiled.change(trial_grad, grad, changes[slot], steps_s[slot])
+        if sy > 1e-12 * yy and sy > 0:
+            rho[slot] = 1.0 / sy
+            pairs.append(slot)
             if len(pairs) > MEMORY:
                 pairs.pop(0)
-        x, value, grad = trial, trial_value, trial_grad
+        x, trial = trial, x
+        grad, trial_grad = trial_grad, grad
+        value = trial_value
         best.append(min(best[-1], value))
-    exposure[index] = x
-    return exposure.reshape(design.shape), iterations, reason
+    exposure.reshape(-1)[index] = x
+    return exposure, iterations, reason
 
 
 def _dilate(mask: np.ndarray, radius: int) -> np.ndarray:
