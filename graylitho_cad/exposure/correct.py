@@ -83,7 +83,7 @@ def nearest_levels(exposure: np.ndarray, gray: np.ndarray, light: np.ndarray) ->
 
 
 #: Pairs of steps and gradient changes the quasi-Newton direction remembers.
-MEMORY = 8
+MEMORY = 4
 
 
 class _Curve:
@@ -292,6 +292,70 @@ def _pieces(active: np.ndarray, reach: int, window: int) -> list[tuple]:
     return pieces
 
 
+class _Job:
+    """One window to optimise: ``window`` (rows a0:a1, columns b0:b1) read with its halo,
+    ``own`` (r0:r1, c0:c1) written, ``free`` its free pixels within the window."""
+
+    def __init__(self, design: np.ndarray, halo: int, piece: tuple) -> None:
+        r0, r1, c0, c1, mine = piece
+        rows, cols = design.shape
+        # Shrink the window to its active pixels' bounding box (plus the halo).
+        rr = np.flatnonzero(mine.any(axis=1)) + r0
+        cc = np.flatnonzero(mine.any(axis=0)) + c0
+        r0b, r1b, c0b, c1b = int(rr[0]), int(rr[-1]) + 1, int(cc[0]), int(cc[-1]) + 1
+        a0, b0 = max(0, r0 - halo, r0b - halo), max(0, c0 - halo, c0b - halo)
+        a1, b1 = min(rows, r1 + halo, r1b + halo), min(cols, c1 + halo, c1b + halo)
+        free = np.zeros((a1 - a0, b1 - b0), dtype=bool)
+        free[r0b - a0:r1b - a0, c0b - b0:c1b - b0] = mine[r0b - r0:r1b - r0, c0b - c0:c1b - c0]
+        self.window, self.own, self.free = (a0, a1, b0, b1), (r0b, r1b, c0b, c1b), free
+
+    def touches(self, other: _Job) -> bool:
+        """Whether either window reads what the other writes."""
+        def overlap(a: tuple, b: tuple) -> bool:
+            return a[0] < b[1] and b[0] < a[1] and a[2] < b[3] and b[2] < a[3]
+        return overlap(self.window, other.own) or overlap(other.window, self.own)
+
+
+#: Windows optimised at once, in threads of their own (at most the machine's processors).
+THREADS = 2
+
+
+def _run_in_order(jobs: list[_Job], run, progress) -> list:
+    """``run(job)`` for every job, as if one after the other in their order: a job starts only
+    when every earlier job whose window it touches (:meth:`_Job.touches`) is done, so it reads
+    exactly what it would read in order, and jobs that touch no unfinished earlier one run in
+    threads meanwhile (the largest first). The results come back in the jobs' order; none of
+    them depends on the threads' timing or number."""
+    import os
+    from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
+
+    workers = max(1, min(THREADS, os.cpu_count() or 1, len(jobs)))
+    if workers == 1:
+        out = []
+        for job in jobs:
+            out.append(run(job))
+            if progress is not None:
+                progress.step()
+        return out
+    after = [[i for i in range(j) if jobs[i].touches(jobs[j])] for j in range(len(jobs))]
+    results: dict[int, object] = {}
+    waiting = list(range(len(jobs)))
+    running: dict = {}
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        while waiting or running:
+            ready = [j for j in waiting if all(i in results for i in after[j])]
+            ready.sort(key=lambda j: (-int(jobs[j].free.sum()), j))
+            for j in ready[:workers - len(running)]:
+                waiting.remove(j)
+                running[pool.submit(run, jobs[j])] = j
+            done, _ = wait(running, return_when=FIRST_COMPLETED)
+            for future in done:
+                results[running.pop(future)] = future.result()
+                if progress is not None:
+                    progress.step()
+    return [results[j] for j in range(len(jobs))]
+
+
 def correct(design: np.ndarray, model: ForwardModel, *, max_depth: float,
             start: np.ndarray | None = None, max_iterations: int = MAX_ITERATIONS,
             window: int = WINDOW, tolerance: float | None = None,
@@ -349,31 +413,24 @@ def correct(design: np.ndarray, model: ForwardModel, *, max_depth: float,
     deadline = time.perf_counter() + time_budget
     tol = TOLERANCE if tolerance is None else float(tolerance)
     reasons = set()
-    corners = _pieces(active, model.halo, window)
+    jobs = [_Job(design, halo, piece) for piece in _pieces(active, model.halo, window)]
     # One window: its iterations are the progress; several: the windows.
-    with meter("correcting windows" if len(corners) > 1 else "correcting (iterations)",
-               len(corners) if len(corners) > 1 else max_iterations) as progress:
-        for r0, r1, c0, c1, mine in corners:
-            a0, b0 = max(0, r0 - halo), max(0, c0 - halo)
-            a1, b1 = min(rows, r1 + halo), min(cols, c1 + halo)
-            # Shrink the window to its active pixels' bounding box (plus the halo).
-            rr = np.flatnonzero(mine.any(axis=1)) + r0
-            cc = np.flatnonzero(mine.any(axis=0)) + c0
-            r0b, r1b, c0b, c1b = rr[0], rr[-1] + 1, cc[0], cc[-1] + 1
-            a0, b0 = max(a0, r0b - halo), max(b0, c0b - halo)
-            a1, b1 = min(a1, r1b + halo), min(b1, c1b + halo)
-            free = np.zeros((a1 - a0, b1 - b0), dtype=bool)
-            free[r0b - a0:r1b - a0, c0b - b0:c1b - b0] = mine[r0b - r0:r1b - r0, c0b - c0:c1b - c0]
+    with meter("correcting windows" if len(jobs) > 1 else "correcting (iterations)",
+               len(jobs) if len(jobs) > 1 else max_iterations) as progress:
+        def run(job: _Job) -> tuple[int, str]:
             # Windows already corrected lend their new exposure to this one's halo.
-            part, nit, why = _optimise(design[a0:a1, b0:b1], exposure[a0:a1, b0:b1], free,
+            a0, a1, b0, b1 = job.window
+            part, nit, why = _optimise(design[a0:a1, b0:b1], exposure[a0:a1, b0:b1], job.free,
                                        model, bounds, max_iterations=max_iterations,
                                        tolerance=tol, deadline=deadline,
-                                       steps=progress if len(corners) == 1 else None)
-            exposure[r0b:r1b, c0b:c1b] = part[r0b - a0:r1b - a0, c0b - b0:c1b - b0]
+                                       steps=progress if len(jobs) == 1 else None)
+            r0, r1, c0, c1 = job.own
+            exposure[r0:r1, c0:c1] = part[r0 - a0:r1 - a0, c0 - b0:c1 - b0]
+            return nit, why
+
+        for nit, why in _run_in_order(jobs, run, progress if len(jobs) > 1 else None):
             iterations = max(iterations, nit)
             reasons.add(why)
-            if len(corners) > 1:
-                progress.step()
     corrected = nearest_levels(exposure, gray, light).astype(start.dtype)
     before = depth_error(model.predict(start), design, max_depth=max_depth)
     unrounded = depth_error(model.develop(model.blur(exposure)), design, max_depth=max_depth)

@@ -91,3 +91,63 @@ def test_correction_in_pieces_gains_what_a_long_run_of_the_whole_canvas_gains(cu
     assert gains[1] > 2.0, gains
     assert gains[0] >= 0.95 * gains[1], gains
     assert quick.after["rms_um"] == pytest.approx(before / gains[0], abs=1e-6)
+
+
+def test_windows_in_threads_read_exactly_what_they_would_read_one_after_the_other(monkeypatch):
+    """Each job sums what its window holds and writes it, plus one, over its own pixels; jobs
+    sleep so that a later one would overtake an earlier one if it were let. The result must be
+    that of a plain loop in order."""
+    import time
+
+    def job(r0, r1, c0, c1, halo=3):
+        mine = np.ones((r1 - r0, c1 - c0), dtype=bool)
+        return correction._Job(np.zeros((40, 60)), halo, (r0, r1, c0, c1, mine))
+
+    jobs = [job(0, 10, 0, 10), job(0, 10, 12, 22), job(30, 40, 40, 60), job(0, 10, 24, 34),
+            job(14, 20, 0, 10), job(30, 40, 0, 20)]
+
+    def sweep(grid, order_log, delay):
+        def run(j):
+            a0, a1, b0, b1 = j.window
+            seen = float(grid[a0:a1, b0:b1].sum())
+            time.sleep(delay(j))
+            r0, r1, c0, c1 = j.own
+            grid[r0:r1, c0:c1] = seen + 1
+            order_log.append(j.own)
+            return seen
+        return run
+
+    expected_grid = np.zeros((40, 60))
+    expected = [sweep(expected_grid, [], lambda j: 0.0)(j) for j in jobs]
+    monkeypatch.setattr(correction, "THREADS", 2)
+    monkeypatch.setattr("os.cpu_count", lambda: 2)
+    grid, log = np.zeros((40, 60)), []
+    seen = correction._run_in_order(jobs, sweep(grid, log, lambda j: 0.05 if j is jobs[0]
+                                                else 0.0), None)
+    assert seen == expected
+    assert np.array_equal(grid, expected_grid)
+    assert log != [j.own for j in jobs]  # the threads did run out of order
+
+
+def test_the_corrected_mask_does_not_depend_on_the_threads(curve, monkeypatch):
+    """An array and the frame's border in windows: in two threads as in one."""
+    recipe = Recipe.create(size=(120, 70), pixel=PIXEL, max_depth=15, polarity="resist",
+                           shapes=[Shape.of("lens_array", lens={"diameter": 10, "sag": 4},
+                                            pitch=12, count=[3, 2], at=(60, 35))])
+    rendering = render(recipe, calibration=curve)
+    model = ForwardModel(curve, PIXEL, psf=parse_psf(f"gaussian {SIGMA} um"))
+    monkeypatch.setattr("os.cpu_count", lambda: 2)
+    counts = []
+    in_order = correction._run_in_order
+    monkeypatch.setattr(correction, "_run_in_order",
+                        lambda jobs, run, progress: counts.append(len(jobs))
+                        or in_order(jobs, run, progress))
+    results = []
+    for threads in (2, 1):
+        monkeypatch.setattr(correction, "THREADS", threads)
+        results.append(correction.correct(rendering.depth, model, max_depth=15,
+                                          start=rendering.gray, window=64))
+    assert np.array_equal(results[0].gray, results[1].gray)
+    assert results[0].describe() == results[1].describe()
+    assert results[0].after["rms_um"] < 0.8 * results[0].before["rms_um"]
+    assert counts[0] > 4  # windows of the border and the array's
