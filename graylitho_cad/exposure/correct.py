@@ -145,13 +145,25 @@ def _objective(design: np.ndarray, exposure: np.ndarray, index: np.ndarray,
         kernels, weights = terms
         knots, depths = np.ascontiguousarray(curve.e), np.ascontiguousarray(curve.d)
         slopes = np.ascontiguousarray(curve.slopes)
-        scratch = [np.empty(design.shape) for _ in range(4)]
-        sums = np.empty(design.shape[0])
+        scratch = [np.zeros(design.shape) for _ in range(4)]
+        sums = np.zeros(design.shape[0])
+        # The free pixels' bounding box, and the pixels within reach of it: the others keep
+        # their error whatever the free pixels do.
+        rows, cols = design.shape
+        reach = (kernels.shape[1] - 1) // 2
+        r_free, c_free = np.divmod(index, cols)
+        free_box = np.array([r_free.min(), r_free.max() + 1, c_free.min(), c_free.max() + 1])
+        box = np.array([max(0, free_box[0] - reach), min(rows, free_box[1] + reach),
+                        max(0, free_box[2] - reach), min(cols, free_box[3] + reach)])
+        curve_args = (knots, depths, slopes, curve.even, curve.inverse_step, curve.negative)
+        outside = compiled.squared_error_outside(exposure, design, kernels, weights,
+                                                 *curve_args, scratch[0], scratch[1],
+                                                 scratch[2], sums, box)
 
         def fused(x: np.ndarray, grad: np.ndarray) -> float:
-            return float(compiled.evaluate(x, index, exposure, design, kernels, weights, knots,
-                                           depths, slopes, curve.even, curve.inverse_step,
-                                           curve.negative, *scratch, sums, grad))
+            return float(compiled.evaluate(x, index, exposure, design, kernels, weights,
+                                           *curve_args, *scratch, sums, grad, box, free_box,
+                                           outside))
         return fused
     flat = exposure.reshape(-1)
 

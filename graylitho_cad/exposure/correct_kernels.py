@@ -52,81 +52,98 @@ def dot(a, b):  # pragma: no cover (jit)
     return total
 
 
+#: Rows blurred at once along the columns (side by side in a buffer, so that the taps run
+#: over contiguous values).
+ROWS_AT_ONCE = 8
+
+
 @numba.njit(cache=True, nogil=True)
-def _blur_rows(src, taps, out, row):  # pragma: no cover (jit)
-    """One row of the 1-D blur along the columns, 0 outside (``row`` a buffer of
-    cols + 2 r)."""
-    cols = src.shape[0]
+def _blur_along_rows(src, taps, tmp, i0, i1, j0, j1):  # pragma: no cover (jit)
+    """tmp[i, j] = Σ_t taps[t] src[i, j + t − r] for i0 <= i < i1, j0 <= j < j1, src 0 outside
+    its columns; ``taps`` symmetric (the pairs j ± t are added first)."""
+    cols = src.shape[1]
     r = (taps.size - 1) // 2
-    row[:r] = 0.0
-    row[r:r + cols] = src
-    row[r + cols:] = 0.0
-    c0 = taps[r]
-    for c in range(cols):
-        out[c] = c0 * row[c + r]
-    for j in range(r):
-        k = taps[j]
-        for c in range(cols):
-            out[c] += k * (row[c + j] + row[c + 2 * r - j])
+    width = j1 - j0
+    blocks = ROWS_AT_ONCE
+    buf = np.zeros((width + 2 * r, blocks))
+    acc = np.empty((width, blocks))
+    lo, hi = max(0, j0 - r), min(cols, j1 + r)
+    centre = taps[r]
+    for first in range(i0, i1, blocks):
+        count = min(blocks, i1 - first)
+        for b in range(count):
+            line = src[first + b]
+            for j in range(lo, hi):
+                buf[j - j0 + r, b] = line[j]
+        for c in range(width):
+            for b in range(blocks):
+                acc[c, b] = centre * buf[c + r, b]
+            for t in range(r):
+                k = taps[t]
+                for b in range(blocks):
+                    acc[c, b] += k * (buf[c + t, b] + buf[c + 2 * r - t, b])
+        for b in range(count):
+            line = tmp[first + b]
+            for c in range(width):
+                line[j0 + c] = acc[c, b]
 
 
 @numba.njit(cache=True, nogil=True)
-def blur(src, kernels, weights, tmp, out):  # pragma: no cover (jit)
-    """out = Σ_t w_t (k_t ⊗ k_t) ⊛ src, exposure 0 outside, each ``k_t`` (a row of
-    ``kernels``) symmetric; ``tmp`` a scratch array of src's shape (and ``out`` with more
-    than one term)."""
-    rows, cols = src.shape
+def blur(src, kernels, weights, tmp, out, i0, i1, j0, j1):  # pragma: no cover (jit)
+    """out = Σ_t w_t (k_t ⊗ k_t) ⊛ src over rows i0:i1 and columns j0:j1 (the exposure 0
+    outside src), each ``k_t`` (a row of ``kernels``) symmetric; ``tmp`` a scratch array of
+    src's shape. Each value is that of the blur of the whole array."""
+    rows = src.shape[0]
     terms, side = kernels.shape
     r = (side - 1) // 2
+    width = j1 - j0
     for t in range(terms):
         taps = kernels[t]
         w = weights[t]
-        for i in range(rows):
-            row = np.empty(cols + 2 * r)
-            _blur_rows(src[i], taps, tmp[i], row)
-        for i in range(rows):
-            acc = np.empty(cols)
-            c0 = taps[r]
-            line = tmp[i]
-            for c in range(cols):
-                acc[c] = c0 * line[c]
+        _blur_along_rows(src, taps, tmp, max(0, i0 - r), min(rows, i1 + r), j0, j1)
+        centre = taps[r]
+        for i in range(i0, i1):
+            acc = np.empty(width)
+            line = tmp[i, j0:j1]
+            for c in range(width):
+                acc[c] = centre * line[c]
             for j in range(r):
                 a, b = i - r + j, i + r - j
                 k = taps[j]
                 if a >= 0 and b < rows:
-                    la, lb = tmp[a], tmp[b]
-                    for c in range(cols):
+                    la, lb = tmp[a, j0:j1], tmp[b, j0:j1]
+                    for c in range(width):
                         acc[c] += k * (la[c] + lb[c])
                 elif a >= 0:
-                    la = tmp[a]
-                    for c in range(cols):
+                    la = tmp[a, j0:j1]
+                    for c in range(width):
                         acc[c] += k * la[c]
                 elif b < rows:
-                    lb = tmp[b]
-                    for c in range(cols):
+                    lb = tmp[b, j0:j1]
+                    for c in range(width):
                         acc[c] += k * lb[c]
-            target = out[i]
+            target = out[i, j0:j1]
             if terms == 1:
-                for c in range(cols):
+                for c in range(width):
                     target[c] = acc[c]
             elif t == 0:
-                for c in range(cols):
+                for c in range(width):
                     target[c] = w * acc[c]
             else:
-                for c in range(cols):
+                for c in range(width):
                     target[c] += w * acc[c]
 
 
 @numba.njit(cache=True, nogil=True)
 def _residual(blurred, design, knots, depths, slopes, even, inverse_step, negative, scale,
-              out, sums):  # pragma: no cover (jit)
-    """out = 2/n (f(b) − d) f'(b) for each pixel and sums[i] the squared error of row i."""
-    rows, cols = blurred.shape
+              out, sums, i0, i1, j0, j1):  # pragma: no cover (jit)
+    """out = scale (f(b) − d) f'(b) for each pixel of rows i0:i1, columns j0:j1, and sums[i]
+    the squared error (f(b) − d)² of row i there."""
     last = slopes.size - 1
     e0, e1 = knots[0], knots[-1]
-    for i in range(rows):
+    for i in range(i0, i1):
         s0 = s1 = s2 = s3 = 0.0
-        for c in range(cols):
+        for c in range(j0, j1):
             b = blurred[i, c]
             x = 1.0 - b if negative else b
             if even:
@@ -158,24 +175,51 @@ def _residual(blurred, design, knots, depths, slopes, even, inverse_step, negati
 
 
 @numba.njit(cache=True, nogil=True)
+def squared_error_outside(exposure, design, kernels, weights, knots, depths, slopes, even,
+                          inverse_step, negative, blurred, tmp, residual, sums,
+                          box):  # pragma: no cover (jit)
+    """Σ (f(K ⊛ e) − d)² over the window's pixels outside ``box`` (rows box[0]:box[1],
+    columns box[2]:box[3]): the part of the error that the pixels within reach of the free
+    ones leave unchanged."""
+    rows, cols = design.shape
+    f0, f1, g0, g1 = box[0], box[1], box[2], box[3]
+    blur(exposure, kernels, weights, tmp, blurred, 0, rows, 0, cols)
+    total = 0.0
+    for i0, i1, j0, j1 in ((0, f0, 0, cols), (f0, f1, 0, g0), (f0, f1, g1, cols),
+                           (f1, rows, 0, cols)):
+        _residual(blurred, design, knots, depths, slopes, even, inverse_step, negative, 0.0,
+                  residual, sums, i0, i1, j0, j1)
+        for i in range(i0, i1):
+            total += sums[i]
+    return total
+
+
+@numba.njit(cache=True, nogil=True)
 def evaluate(x, index, exposure, design, kernels, weights, knots, depths, slopes, even,
-             inverse_step, negative, blurred, tmp, residual, back, sums,
-             grad):  # pragma: no cover (jit)
+             inverse_step, negative, blurred, tmp, residual, back, sums, grad, box, free_box,
+             outside):  # pragma: no cover (jit)
     """The mean squared depth error of the window with its free pixels (``index``, flat) at
     ``x``; their gradient is written to ``grad``. ``exposure`` (the window's, held pixels
     included) is updated in place; the others are scratch arrays of the window's shape
-    (``sums`` one value a row)."""
+    (``sums`` one value a row).
+
+    Only the pixels within reach of the free ones (``box``, rows box[0]:box[1], columns
+    box[2]:box[3]) are blurred, developed and compared, their error added to ``outside``
+    (:func:`squared_error_outside`); the adjoint blur only over ``free_box``, the free
+    pixels' bounding box."""
     flat = exposure.reshape(-1)
     for k in range(index.size):
         flat[index[k]] = x[k]
-    blur(exposure, kernels, weights, tmp, blurred)
+    f0, f1, g0, g1 = box[0], box[1], box[2], box[3]
+    blur(exposure, kernels, weights, tmp, blurred, f0, f1, g0, g1)
     n = design.size
     _residual(blurred, design, knots, depths, slopes, even, inverse_step, negative, 2.0 / n,
-              residual, sums)
-    total = 0.0
-    for i in range(sums.size):
+              residual, sums, f0, f1, g0, g1)
+    total = outside
+    for i in range(f0, f1):
         total += sums[i]
-    blur(residual, kernels, weights, tmp, back)
+    blur(residual, kernels, weights, tmp, back, free_box[0], free_box[1], free_box[2],
+         free_box[3])
     flat_back = back.reshape(-1)
     for k in range(index.size):
         grad[k] = flat_back[index[k]]
