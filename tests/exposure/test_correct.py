@@ -151,3 +151,51 @@ def test_the_corrected_mask_does_not_depend_on_the_threads(curve, monkeypatch):
     assert results[0].describe() == results[1].describe()
     assert results[0].after["rms_um"] < 0.8 * results[0].before["rms_um"]
     assert counts[0] > 4  # windows of the border and the array's
+
+
+@pytest.mark.parametrize("psf", ["gaussian 1.5 um",
+                                 {"kind": "sum", "terms": [{"weight": 3, "kind": "gaussian",
+                                                            "sigma": 1.0},
+                                                           {"weight": 1, "kind": "gaussian",
+                                                            "sigma": 2.0}]}])
+def test_the_compiled_objective_is_the_squared_error_of_a_model_written_here(curve, psf):
+    """Mean squared error and its gradient on a window whose free pixels fill only part of
+    it, with errors outside their reach too: judged by an FFT convolution of the kernel from
+    the formula, np.interp of the level table and central differences."""
+    sigmas, weights = ((SIGMA,), (1.0,)) if isinstance(psf, str) else ((1.0, 2.0), (0.75, 0.25))
+    r = math.ceil(4 * max(sigmas) / PIXEL)
+    kernel = 0
+    for sigma, w in zip(sigmas, weights):
+        k1 = np.diff(erf((np.arange(-r, r + 2) - 0.5) * PIXEL / (sigma * math.sqrt(2))))
+        kernel = kernel + w * np.outer(k1 / k1.sum(), k1 / k1.sum())
+    levels, depth = curve.developed_table()
+
+    def squared_error(e, design):
+        shape = (e.shape[0] + 2 * r, e.shape[1] + 2 * r)
+        blurred = np.fft.irfft2(np.fft.rfft2(e, shape) * np.fft.rfft2(kernel, shape),
+                                shape)[r:r + e.shape[0], r:r + e.shape[1]]
+        return float(np.mean((np.interp(blurred, levels / curve.g_max, depth) - design) ** 2))
+
+    rng = np.random.default_rng(7)
+    design = rng.uniform(0, 20, (70, 90))
+    exposure = rng.uniform(0.1, 0.5, (70, 90))
+    free = np.zeros((70, 90), dtype=bool)
+    free[30:45, 20:50] = rng.random((15, 30)) < 0.7
+    index = np.flatnonzero(free.ravel())
+    x = rng.uniform(0.1, 0.5, index.size)
+    model = ForwardModel(curve, PIXEL, psf=parse_psf(psf))
+    assert correction._symmetric_terms(model) is not None  # the compiled path
+    objective = correction._objective(design, exposure.copy(), index, model)
+    grad = np.empty(index.size)
+    value = objective(x, grad)
+    e = exposure.copy()
+    e.ravel()[index] = x
+    assert value == pytest.approx(squared_error(e, design), rel=1e-9)
+    h = 1e-6
+    for k in rng.choice(index.size, 8, replace=False):
+        up, down = e.copy(), e.copy()
+        up.ravel()[index[k]] += h
+        down.ravel()[index[k]] -= h
+        numeric = (squared_error(up, design) - squared_error(down, design)) / (2 * h)
+        assert grad[k] == pytest.approx(numeric, rel=1e-4, abs=1e-9)
+    assert np.abs(grad).max() > 1e-6
