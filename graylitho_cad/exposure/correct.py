@@ -82,6 +82,10 @@ def nearest_levels(exposure: np.ndarray, gray: np.ndarray, light: np.ndarray) ->
     return gray[np.searchsorted(mids, exposure, side="right")]
 
 
+#: A window of at least this many pixels within reach of its free ones is blurred in two
+#: bands of rows at once.
+BAND_PIXELS = 1 << 17
+
 #: Pairs of steps and gradient changes the quasi-Newton direction remembers.
 MEMORY = 4
 
@@ -132,10 +136,11 @@ def _symmetric_terms(model: ForwardModel) -> tuple[np.ndarray, np.ndarray] | Non
 
 
 def _objective(design: np.ndarray, exposure: np.ndarray, index: np.ndarray,
-               model: ForwardModel):
+               model: ForwardModel, pool=None):
     """``objective(x, grad) -> value``: the mean squared depth error of the window with its
     free pixels (``index``, flat) at ``x``, their gradient written to ``grad``; ``exposure``
-    (the window's, float64) holds the others and is updated in place."""
+    (the window's, float64) holds the others and is updated in place. With a ``pool``
+    (an executor of one thread), a large window is blurred in two bands of rows at once."""
     curve = _Curve(model)
     n = design.size
     terms = _symmetric_terms(model)
@@ -160,11 +165,35 @@ def _objective(design: np.ndarray, exposure: np.ndarray, index: np.ndarray,
                                                  *curve_args, scratch[0], scratch[1],
                                                  scratch[2], sums, box)
 
-        def fused(x: np.ndarray, grad: np.ndarray) -> float:
-            return float(compiled.evaluate(x, index, exposure, design, kernels, weights,
-                                           *curve_args, *scratch, sums, grad, box, free_box,
-                                           outside))
-        return fused
+        if pool is None or box[1] - box[0] < 64 or \
+                (box[1] - box[0]) * (box[3] - box[2]) < BAND_PIXELS:
+            def fused(x: np.ndarray, grad: np.ndarray) -> float:
+                return float(compiled.evaluate(x, index, exposure, design, kernels, weights,
+                                               *curve_args, *scratch, sums, grad, box,
+                                               free_box, outside))
+            return fused
+        # Two bands of rows, the second in the pool's thread: each value is computed as in
+        # one piece, so the result is the same.
+        blurred, tmp, residual, back = scratch
+        tmp2 = np.zeros(design.shape)
+        mid = (box[0] + box[1]) // 2
+        free_mid = min(max(mid, free_box[0]), free_box[1])
+        k_mid = int(np.searchsorted(index, free_mid * cols))
+        args = (design, kernels, weights, *curve_args, blurred)
+
+        def banded(x: np.ndarray, grad: np.ndarray) -> float:
+            compiled.scatter(x, index, exposure)
+            other = pool.submit(compiled.forward, exposure, *args, tmp2, residual, sums, box,
+                                mid, box[1])
+            compiled.forward(exposure, *args, tmp, residual, sums, box, box[0], mid)
+            other.result()
+            other = pool.submit(compiled.adjoint, residual, kernels, weights, tmp2, back,
+                                free_box, free_mid, free_box[1], index, k_mid, index.size, grad)
+            compiled.adjoint(residual, kernels, weights, tmp, back, free_box, free_box[0],
+                             free_mid, index, 0, k_mid, grad)
+            other.result()
+            return float(compiled.mean_error(sums, box[0], box[1], outside, design.size))
+        return banded
     flat = exposure.reshape(-1)
 
     def general(x: np.ndarray, grad: np.ndarray) -> float:
@@ -193,15 +222,33 @@ def _optimise(design: np.ndarray, start: np.ndarray, free: np.ndarray, model: Fo
     ``max_iterations``; returns why (``converged``, ``tolerance``, ``time budget``,
     ``iterations``).
     """
-    import time
-
-    from . import correct_kernels as compiled
+    import os
+    from concurrent.futures import ThreadPoolExecutor
 
     design = np.ascontiguousarray(design, dtype=np.float64)
     index = np.flatnonzero(free.ravel())
     exposure = np.array(start, dtype=np.float64, order="C")
+
+    pool = ThreadPoolExecutor(max_workers=1) if THREADS > 1 and (os.cpu_count() or 1) > 1 \
+        else None
+    try:
+        objective = _objective(design, exposure, index, model, pool)
+        return _iterate(objective, exposure, index, bounds, max_iterations=max_iterations,
+                        tolerance=tolerance, deadline=deadline, steps=steps)
+    finally:
+        if pool is not None:
+            pool.shutdown()
+
+
+def _iterate(objective, exposure: np.ndarray, index: np.ndarray, bounds, *,
+             max_iterations: int, tolerance: float, deadline: float,
+             steps=None) -> tuple[np.ndarray, int, str]:
+    """The iterations of :func:`_optimise` on ``objective``."""
+    import time
+
+    from . import correct_kernels as compiled
+
     lo, hi = bounds
-    objective = _objective(design, exposure, index, model)
     size = index.size
     # MEMORY pairs of steps and gradient changes, and a slot for the candidate pair.
     steps_s = np.empty((MEMORY + 1, size))
@@ -328,20 +375,33 @@ class _Job:
         return overlap(self.window, other.own) or overlap(other.window, self.own)
 
 
-#: Windows optimised at once, in threads of their own (at most the machine's processors).
+#: Windows optimised at once, in threads of their own (at most the machine's processors, and
+#: only those the load average leaves idle: on a busy machine threads only share one).
 THREADS = 2
+
+
+def _idle_processors() -> int:
+    """Processors the machine leaves idle, by its load average over the last minute."""
+    import os
+
+    count = os.cpu_count() or 1
+    try:
+        load = os.getloadavg()[0]
+    except (AttributeError, OSError):  # not known here: take them as idle
+        load = 0.0
+    return max(1, count - int(load + 0.5))
 
 
 def _run_in_order(jobs: list[_Job], run, progress) -> list:
     """``run(job)`` for every job, as if one after the other in their order: a job starts only
     when every earlier job whose window it touches (:meth:`_Job.touches`) is done, so it reads
     exactly what it would read in order, and jobs that touch no unfinished earlier one run in
-    threads meanwhile (the largest first). The results come back in the jobs' order; none of
-    them depends on the threads' timing or number."""
-    import os
+    threads meanwhile (the largest first; as many as :data:`THREADS` and the idle processors
+    allow). The results come back in the jobs' order; none of them depends on the threads'
+    timing or number."""
     from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 
-    workers = max(1, min(THREADS, os.cpu_count() or 1, len(jobs)))
+    workers = max(1, min(THREADS, _idle_processors(), len(jobs)))
     if workers == 1:
         out = []
         for job in jobs:

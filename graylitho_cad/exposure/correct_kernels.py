@@ -195,6 +195,44 @@ def squared_error_outside(exposure, design, kernels, weights, knots, depths, slo
 
 
 @numba.njit(cache=True, nogil=True)
+def scatter(x, index, exposure):  # pragma: no cover (jit)
+    """The free pixels (``index``, flat) of the window's exposure set to ``x``."""
+    flat = exposure.reshape(-1)
+    for k in range(index.size):
+        flat[index[k]] = x[k]
+
+
+@numba.njit(cache=True, nogil=True)
+def forward(exposure, design, kernels, weights, knots, depths, slopes, even, inverse_step,
+            negative, blurred, tmp, residual, sums, box, i0, i1):  # pragma: no cover (jit)
+    """Rows i0:i1 (within ``box``) of the blurred exposure, then of the residual
+    2/n (f(b) − d) f'(b) and the squared error of each row (``sums``)."""
+    blur(exposure, kernels, weights, tmp, blurred, i0, i1, box[2], box[3])
+    _residual(blurred, design, knots, depths, slopes, even, inverse_step, negative,
+              2.0 / design.size, residual, sums, i0, i1, box[2], box[3])
+
+
+@numba.njit(cache=True, nogil=True)
+def adjoint(residual, kernels, weights, tmp, back, free_box, i0, i1, index, k0, k1,
+            grad):  # pragma: no cover (jit)
+    """Rows i0:i1 (within ``free_box``) of the adjoint blur of the residual, and the gradient
+    of the free pixels k0:k1 (those of these rows)."""
+    blur(residual, kernels, weights, tmp, back, i0, i1, free_box[2], free_box[3])
+    flat = back.reshape(-1)
+    for k in range(k0, k1):
+        grad[k] = flat[index[k]]
+
+
+@numba.njit(cache=True, nogil=True)
+def mean_error(sums, i0, i1, outside, n):  # pragma: no cover (jit)
+    """(outside + Σ sums[i0:i1]) / n, added in order."""
+    total = outside
+    for i in range(i0, i1):
+        total += sums[i]
+    return total / n
+
+
+@numba.njit(cache=True, nogil=True)
 def evaluate(x, index, exposure, design, kernels, weights, knots, depths, slopes, even,
              inverse_step, negative, blurred, tmp, residual, back, sums, grad, box, free_box,
              outside):  # pragma: no cover (jit)
@@ -206,24 +244,14 @@ def evaluate(x, index, exposure, design, kernels, weights, knots, depths, slopes
     Only the pixels within reach of the free ones (``box``, rows box[0]:box[1], columns
     box[2]:box[3]) are blurred, developed and compared, their error added to ``outside``
     (:func:`squared_error_outside`); the adjoint blur only over ``free_box``, the free
-    pixels' bounding box."""
-    flat = exposure.reshape(-1)
-    for k in range(index.size):
-        flat[index[k]] = x[k]
-    f0, f1, g0, g1 = box[0], box[1], box[2], box[3]
-    blur(exposure, kernels, weights, tmp, blurred, f0, f1, g0, g1)
-    n = design.size
-    _residual(blurred, design, knots, depths, slopes, even, inverse_step, negative, 2.0 / n,
-              residual, sums, f0, f1, g0, g1)
-    total = outside
-    for i in range(f0, f1):
-        total += sums[i]
-    blur(residual, kernels, weights, tmp, back, free_box[0], free_box[1], free_box[2],
-         free_box[3])
-    flat_back = back.reshape(-1)
-    for k in range(index.size):
-        grad[k] = flat_back[index[k]]
-    return total / n
+    pixels' bounding box. (The same as :func:`forward` and :func:`adjoint` over bands of
+    rows.)"""
+    scatter(x, index, exposure)
+    forward(exposure, design, kernels, weights, knots, depths, slopes, even, inverse_step,
+            negative, blurred, tmp, residual, sums, box, box[0], box[1])
+    adjoint(residual, kernels, weights, tmp, back, free_box, free_box[0], free_box[1], index,
+            0, index.size, grad)
+    return mean_error(sums, box[0], box[1], outside, design.size)
 
 
 #: Values updated at once before their products are summed (in the first level cache).

@@ -120,7 +120,7 @@ def test_windows_in_threads_read_exactly_what_they_would_read_one_after_the_othe
     expected_grid = np.zeros((40, 60))
     expected = [sweep(expected_grid, [], lambda j: 0.0)(j) for j in jobs]
     monkeypatch.setattr(correction, "THREADS", 2)
-    monkeypatch.setattr("os.cpu_count", lambda: 2)
+    monkeypatch.setattr(correction, "_idle_processors", lambda: 2)
     grid, log = np.zeros((40, 60)), []
     seen = correction._run_in_order(jobs, sweep(grid, log, lambda j: 0.05 if j is jobs[0]
                                                 else 0.0), None)
@@ -137,6 +137,7 @@ def test_the_corrected_mask_does_not_depend_on_the_threads(curve, monkeypatch):
     rendering = render(recipe, calibration=curve)
     model = ForwardModel(curve, PIXEL, psf=parse_psf(f"gaussian {SIGMA} um"))
     monkeypatch.setattr("os.cpu_count", lambda: 2)
+    monkeypatch.setattr(correction, "_idle_processors", lambda: 2)
     counts = []
     in_order = correction._run_in_order
     monkeypatch.setattr(correction, "_run_in_order",
@@ -199,3 +200,27 @@ def test_the_compiled_objective_is_the_squared_error_of_a_model_written_here(cur
         numeric = (squared_error(up, design) - squared_error(down, design)) / (2 * h)
         assert grad[k] == pytest.approx(numeric, rel=1e-4, abs=1e-9)
     assert np.abs(grad).max() > 1e-6
+
+
+def test_a_large_window_blurred_in_two_bands_of_rows_gives_the_same_bits(curve):
+    from concurrent.futures import ThreadPoolExecutor
+
+    rng = np.random.default_rng(3)
+    side = 420
+    assert (side - 80) * side >= correction.BAND_PIXELS
+    design = rng.uniform(0, 20, (side, side))
+    exposure = rng.uniform(0.1, 0.5, (side, side))
+    free = rng.random((side, side)) < 0.5
+    free[:40], free[-40:] = False, False
+    index = np.flatnonzero(free.ravel())
+    x = rng.uniform(0.1, 0.5, index.size)
+    model = ForwardModel(curve, PIXEL, psf=parse_psf(f"gaussian {SIGMA} um"))
+    grads = [np.empty(index.size), np.empty(index.size)]
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        banded = correction._objective(design, exposure.copy(), index, model, pool)
+        values = [banded(x, grads[0])]
+    values.append(correction._objective(design, exposure.copy(), index, model)(x, grads[1]))
+    assert banded.__name__ == "banded"
+    assert values[0] == values[1]
+    assert np.array_equal(grads[0], grads[1])
+    assert np.abs(grads[0]).max() > 1e-6
