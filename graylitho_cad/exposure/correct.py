@@ -23,6 +23,7 @@ present (those of windows already corrected with their new exposure).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -167,10 +168,11 @@ def _objective(design: np.ndarray, exposure: np.ndarray, index: np.ndarray,
 
         if pool is None or box[1] - box[0] < 64 or \
                 (box[1] - box[0]) * (box[3] - box[2]) < BAND_PIXELS:
+            evaluate: Any = compiled.evaluate  # a numba dispatcher
+
             def fused(x: np.ndarray, grad: np.ndarray) -> float:
-                return float(compiled.evaluate(x, index, exposure, design, kernels, weights,
-                                               *curve_args, *scratch, sums, grad, box,
-                                               free_box, outside))
+                return float(evaluate(x, index, exposure, design, kernels, weights, *curve_args,
+                                      *scratch, sums, grad, box, free_box, outside))
             return fused
         # Two bands of rows, the second in the pool's thread: each value is computed as in
         # one piece, so the result is the same.
@@ -381,15 +383,16 @@ THREADS = 2
 
 
 def _idle_processors() -> int:
-    """Processors the machine leaves idle, by its load average over the last minute."""
+    """Processors the machine leaves to this process, by the load average over the last
+    minute (of which this process, running since the render began, may be one)."""
     import os
 
     count = os.cpu_count() or 1
     try:
-        load = os.getloadavg()[0]
+        others = max(0.0, os.getloadavg()[0] - 1.0)
     except (AttributeError, OSError):  # not known here: take them as idle
-        load = 0.0
-    return max(1, count - int(load + 0.5))
+        others = 0.0
+    return max(1, min(count, round(count - others)))
 
 
 def _run_in_order(jobs: list[_Job], run, progress) -> list:
