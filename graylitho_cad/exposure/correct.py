@@ -18,6 +18,12 @@ Only pixels within reach of a predicted error of the exact exposure are free (a 
 blurred is itself); large canvases are corrected window by window with a halo of twice the
 kernel's reach plus a margin, so that every pixel is optimised with the light of its neighbours
 present (those of windows already corrected with their new exposure).
+
+Under a Gaussian PSF (or a sum of them) the objective and the vector work of each iteration are
+compiled (:mod:`.correct_kernels`, numba, loaded only here): one call blurs the pixels within
+reach of the free ones, develops, compares and blurs back. Windows that touch no unfinished
+earlier window run in two threads when a processor is idle, and a large window is blurred in
+two bands of rows at once; neither changes a bit of the result.
 """
 
 from __future__ import annotations

@@ -224,3 +224,38 @@ def test_a_large_window_blurred_in_two_bands_of_rows_gives_the_same_bits(curve):
     assert values[0] == values[1]
     assert np.array_equal(grads[0], grads[1])
     assert np.abs(grads[0]).max() > 1e-6
+
+
+def test_the_objective_under_a_psf_that_is_not_separable(curve):
+    """A Lorentzian takes the FFT path of the forward model: the objective is the squared
+    error of an FFT convolution here with its kernel, the gradient its central differences."""
+    model = ForwardModel(curve, PIXEL, psf=parse_psf({"kind": "lorentzian", "gamma": 0.8,
+                                                       "radius": 3}))
+    assert correction._symmetric_terms(model) is None
+    kernel = model.psf.kernel(PIXEL)
+    r = (kernel.shape[0] - 1) // 2
+    levels, depth = curve.developed_table()
+
+    def squared_error(e, design):
+        shape = (e.shape[0] + 2 * r, e.shape[1] + 2 * r)
+        blurred = np.fft.irfft2(np.fft.rfft2(e, shape) * np.fft.rfft2(kernel, shape),
+                                shape)[r:r + e.shape[0], r:r + e.shape[1]]
+        return float(np.mean((np.interp(blurred, levels / curve.g_max, depth) - design) ** 2))
+
+    rng = np.random.default_rng(11)
+    design = rng.uniform(0, 20, (40, 50))
+    exposure = rng.uniform(0.1, 0.5, (40, 50))
+    index = np.flatnonzero((rng.random((40, 50)) < 0.3).ravel())
+    x = rng.uniform(0.1, 0.5, index.size)
+    grad = np.empty(index.size)
+    value = correction._objective(design, exposure.copy(), index, model)(x, grad)
+    e = exposure.copy()
+    e.ravel()[index] = x
+    assert value == pytest.approx(squared_error(e, design), rel=1e-9)
+    h = 1e-6
+    for k in rng.choice(index.size, 6, replace=False):
+        up, down = e.copy(), e.copy()
+        up.ravel()[index[k]] += h
+        down.ravel()[index[k]] -= h
+        numeric = (squared_error(up, design) - squared_error(down, design)) / (2 * h)
+        assert grad[k] == pytest.approx(numeric, rel=1e-4, abs=1e-9)
