@@ -21,6 +21,11 @@ no time budget) whose continuous RMS is the optimum the quick runs are judged ag
 printed ``of optimum`` is (RMS before − RMS after) / (RMS before − RMS of the optimum).
 
 Target: <= 10 s a frame (idle machine), at the same or better gain than before.
+
+The first run after a change of ``graylitho_cad/exposure/correct_kernels.py`` compiles it
+(numba caches it beside the module): run once before measuring. The correction uses a second
+thread only when the load average leaves a processor idle, so timings under load are those of
+one thread.
 """
 
 from __future__ import annotations
