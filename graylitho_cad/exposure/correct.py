@@ -142,6 +142,20 @@ def _symmetric_terms(model: ForwardModel) -> tuple[np.ndarray, np.ndarray] | Non
             np.array([w for w, _ in sep], dtype=np.float64))
 
 
+def _blur(model: ForwardModel, exposure: np.ndarray) -> np.ndarray:
+    """K ⊛ e of the whole canvas, by the compiled blur where the objective uses it (the
+    model's values within rounding: the taps are added in another order)."""
+    terms = _symmetric_terms(model)
+    if terms is None:
+        return model.blur(exposure)
+    from . import correct_kernels as compiled
+
+    e = np.ascontiguousarray(exposure, dtype=np.float64)
+    out, tmp = np.empty_like(e), np.empty_like(e)
+    compiled.blur(e, *terms, tmp, out, 0, e.shape[0], 0, e.shape[1])
+    return out
+
+
 def _objective(design: np.ndarray, exposure: np.ndarray, index: np.ndarray,
                model: ForwardModel, pool=None):
     """``objective(x, grad) -> value``: the mean squared depth error of the window with its
@@ -485,7 +499,7 @@ def correct(design: np.ndarray, model: ForwardModel, *, max_depth: float,
     # of it, is there work to do: a flat stretch blurred is itself, and there the nearest level
     # of the optimum is the uncorrected one.
     exact = model.target_exposure(design)
-    wrong = np.abs(model.develop(model.blur(exact)) - design) > 1e-9 * max_depth
+    wrong = np.abs(model.develop(_blur(model, exact)) - design) > 1e-9 * max_depth
     active = _dilate(wrong, halo)
     exposure = x0.copy()
     iterations = 0
@@ -514,7 +528,7 @@ def correct(design: np.ndarray, model: ForwardModel, *, max_depth: float,
             reasons.add(why)
     corrected = nearest_levels(exposure, gray, light).astype(start.dtype)
     before = depth_error(model.predict(start), design, max_depth=max_depth)
-    unrounded = depth_error(model.develop(model.blur(exposure)), design, max_depth=max_depth)
+    unrounded = depth_error(model.develop(_blur(model, exposure)), design, max_depth=max_depth)
     predicted = model.predict(corrected)
     after = depth_error(predicted, design, max_depth=max_depth)
     off = int(np.count_nonzero(np.abs(predicted - design) > OFF_FRACTION * max_depth))
