@@ -18,11 +18,18 @@ Only pixels within reach of a predicted error of the exact exposure are free (a 
 blurred is itself); large canvases are corrected window by window with a halo of twice the
 kernel's reach plus a margin, so that every pixel is optimised with the light of its neighbours
 present (those of windows already corrected with their new exposure).
+
+Under a Gaussian PSF (or a sum of them) the objective and the vector work of each iteration are
+compiled (:mod:`.correct_kernels`, numba, loaded only here): one call blurs the pixels within
+reach of the free ones, develops, compares and blurs back. Windows that touch no unfinished
+earlier window run in two threads when a processor is idle, and a large window is blurred in
+two bands of rows at once; neither changes a bit of the result.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -82,8 +89,12 @@ def nearest_levels(exposure: np.ndarray, gray: np.ndarray, light: np.ndarray) ->
     return gray[np.searchsorted(mids, exposure, side="right")]
 
 
+#: A window of at least this many pixels within reach of its free ones is blurred in two
+#: bands of rows at once.
+BAND_PIXELS = 1 << 17
+
 #: Pairs of steps and gradient changes the quasi-Newton direction remembers.
-MEMORY = 8
+MEMORY = 4
 
 
 class _Curve:
@@ -119,6 +130,106 @@ def _dot(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.einsum("i,i->", a, b))
 
 
+def _symmetric_terms(model: ForwardModel) -> tuple[np.ndarray, np.ndarray] | None:
+    """``(kernels, weights)`` of a PSF that is a weighted sum of symmetric separable terms
+    (Gaussians and sums of them): the compiled objective's blur; else None."""
+    assert model.psf is not None
+    sep = model.psf.separable(model.pixel)
+    if sep is None or len({k.size for _, k in sep}) != 1 or \
+            not all(np.array_equal(k, k[::-1]) for _, k in sep):
+        return None
+    return (np.ascontiguousarray([k for _, k in sep], dtype=np.float64),
+            np.array([w for w, _ in sep], dtype=np.float64))
+
+
+def _blur(model: ForwardModel, exposure: np.ndarray) -> np.ndarray:
+    """K ⊛ e of the whole canvas, by the compiled blur where the objective uses it (the
+    model's values within rounding: the taps are added in another order)."""
+    terms = _symmetric_terms(model)
+    if terms is None:
+        return model.blur(exposure)
+    from . import correct_kernels as compiled
+
+    e = np.ascontiguousarray(exposure, dtype=np.float64)
+    out, tmp = np.empty_like(e), np.empty_like(e)
+    compiled.blur(e, *terms, tmp, out, 0, e.shape[0], 0, e.shape[1])
+    return out
+
+
+def _objective(design: np.ndarray, exposure: np.ndarray, index: np.ndarray,
+               model: ForwardModel, pool=None):
+    """``objective(x, grad) -> value``: the mean squared depth error of the window with its
+    free pixels (``index``, flat) at ``x``, their gradient written to ``grad``; ``exposure``
+    (the window's, float64) holds the others and is updated in place. With a ``pool``
+    (an executor of one thread), a large window is blurred in two bands of rows at once."""
+    curve = _Curve(model)
+    n = design.size
+    terms = _symmetric_terms(model)
+    if terms is not None:
+        from . import correct_kernels as compiled
+
+        kernels, weights = terms
+        knots, depths = np.ascontiguousarray(curve.e), np.ascontiguousarray(curve.d)
+        slopes = np.ascontiguousarray(curve.slopes)
+        scratch = [np.zeros(design.shape) for _ in range(4)]
+        sums = np.zeros(design.shape[0])
+        # The free pixels' bounding box, and the pixels within reach of it: the others keep
+        # their error whatever the free pixels do.
+        rows, cols = design.shape
+        reach = (kernels.shape[1] - 1) // 2
+        r_free, c_free = np.divmod(index, cols)
+        free_box = np.array([r_free.min(), r_free.max() + 1, c_free.min(), c_free.max() + 1])
+        box = np.array([max(0, free_box[0] - reach), min(rows, free_box[1] + reach),
+                        max(0, free_box[2] - reach), min(cols, free_box[3] + reach)])
+        curve_args = (knots, depths, slopes, curve.even, curve.inverse_step, curve.negative)
+        outside = compiled.squared_error_outside(exposure, design, kernels, weights,
+                                                 *curve_args, scratch[0], scratch[1],
+                                                 scratch[2], sums, box)
+
+        if pool is None or box[1] - box[0] < 64 or \
+                (box[1] - box[0]) * (box[3] - box[2]) < BAND_PIXELS:
+            evaluate: Any = compiled.evaluate  # a numba dispatcher
+
+            def fused(x: np.ndarray, grad: np.ndarray) -> float:
+                return float(evaluate(x, index, exposure, design, kernels, weights, *curve_args,
+                                      *scratch, sums, grad, box, free_box, outside))
+            return fused
+        # Two bands of rows, the second in the pool's thread: each value is computed as in
+        # one piece, so the result is the same.
+        blurred, tmp, residual, back = scratch
+        tmp2 = np.zeros(design.shape)
+        mid = (box[0] + box[1]) // 2
+        free_mid = min(max(mid, free_box[0]), free_box[1])
+        k_mid = int(np.searchsorted(index, free_mid * cols))
+        args = (design, kernels, weights, *curve_args, blurred)
+
+        def banded(x: np.ndarray, grad: np.ndarray) -> float:
+            compiled.scatter(x, index, exposure)
+            other = pool.submit(compiled.forward, exposure, *args, tmp2, residual, sums, box,
+                                mid, box[1])
+            compiled.forward(exposure, *args, tmp, residual, sums, box, box[0], mid)
+            other.result()
+            other = pool.submit(compiled.adjoint, residual, kernels, weights, tmp2, back,
+                                free_box, free_mid, free_box[1], index, k_mid, index.size, grad)
+            compiled.adjoint(residual, kernels, weights, tmp, back, free_box, free_box[0],
+                             free_mid, index, 0, k_mid, grad)
+            other.result()
+            return float(compiled.mean_error(sums, box[0], box[1], outside, design.size))
+        return banded
+    flat = exposure.reshape(-1)
+
+    def general(x: np.ndarray, grad: np.ndarray) -> float:
+        flat[index] = x
+        depth, slope = curve.develop_with_slope(model.blur(exposure))
+        residual = depth - design
+        value = _dot(residual.ravel(), residual.ravel()) / n
+        residual *= slope
+        residual *= 2.0 / n
+        grad[:] = model.blur(residual, transpose=True).ravel()[index]
+        return value
+    return general
+
+
 def _optimise(design: np.ndarray, start: np.ndarray, free: np.ndarray, model: ForwardModel,
               bounds, *, max_iterations: int, tolerance: float, deadline: float,
               steps=None) -> tuple[np.ndarray, int, str]:
@@ -127,40 +238,59 @@ def _optimise(design: np.ndarray, start: np.ndarray, free: np.ndarray, model: Fo
     A projected quasi-Newton method (L-BFGS directions on the pixels not held at a bound by
     their gradient, projection on the bounds, an Armijo search along the projected path):
     each iteration costs one evaluation (two blurs) unless the step is shortened, and a few
-    vector operations per remembered pair. Stops when the projected step vanishes, when the
-    RMS error gained less than ``tolerance`` of itself over the last :data:`PATIENCE`
-    iterations, at ``deadline`` (``time.perf_counter``) or after ``max_iterations``; returns
-    why (``converged``, ``tolerance``, ``time budget``, ``iterations``).
+    vector operations per remembered pair (compiled, :mod:`.correct_kernels`). Stops when the
+    projected step vanishes, when the RMS error gained less than ``tolerance`` of itself over
+    the last :data:`PATIENCE` iterations, at ``deadline`` (``time.perf_counter``) or after
+    ``max_iterations``; returns why (``converged``, ``tolerance``, ``time budget``,
+    ``iterations``).
     """
+    import os
+    from concurrent.futures import ThreadPoolExecutor
+
+    design = np.ascontiguousarray(design, dtype=np.float64)
+    index = np.flatnonzero(free.ravel())
+    exposure = np.array(start, dtype=np.float64, order="C")
+
+    pool = ThreadPoolExecutor(max_workers=1) if THREADS > 1 and (os.cpu_count() or 1) > 1 \
+        else None
+    try:
+        objective = _objective(design, exposure, index, model, pool)
+        return _iterate(objective, exposure, index, bounds, max_iterations=max_iterations,
+                        tolerance=tolerance, deadline=deadline, steps=steps)
+    finally:
+        if pool is not None:
+            pool.shutdown()
+
+
+def _iterate(objective, exposure: np.ndarray, index: np.ndarray, bounds, *,
+             max_iterations: int, tolerance: float, deadline: float,
+             steps=None) -> tuple[np.ndarray, int, str]:
+    """The iterations of :func:`_optimise` on ``objective``."""
     import time
 
-    n = design.size
-    index = np.flatnonzero(free.ravel())
-    exposure = start.astype(np.float64).ravel()
+    from . import correct_kernels as compiled
+
     lo, hi = bounds
-    curve = _Curve(model)
-
-    def objective(x: np.ndarray) -> tuple[float, np.ndarray]:
-        exposure[index] = x
-        depth, slope = curve.develop_with_slope(model.blur(exposure.reshape(design.shape)))
-        residual = depth - design
-        value = _dot(residual.ravel(), residual.ravel()) / n
-        residual *= slope
-        residual *= 2.0 / n
-        grad = model.blur(residual, transpose=True)
-        return value, grad.ravel()[index]
-
-    x = np.clip(exposure[index], lo, hi)
-    value, grad = objective(x)
+    size = index.size
+    # MEMORY pairs of steps and gradient changes, and a slot for the candidate pair.
+    steps_s = np.empty((MEMORY + 1, size))
+    changes = np.empty((MEMORY + 1, size))
+    rho = np.zeros(MEMORY + 1)
+    pairs: list[int] = []  # slots in use, oldest first
+    x = np.clip(exposure.reshape(-1)[index], lo, hi)
+    grad, trial, trial_grad = np.empty(size), np.empty(size), np.empty(size)
+    direction, held = np.empty(size), np.empty(size, dtype=bool)
+    alphas = np.empty(MEMORY)
+    value = objective(x, grad)
     best = [value]
-    pairs: list[tuple[np.ndarray, np.ndarray, float]] = []
     iterations = 0
     reason = "iterations"
     for iterations in range(1, max_iterations + 1):  # noqa: B007 (the count is reported after)
         if steps is not None:
             steps.step()
-        projected = np.clip(x - grad, lo, hi) - x
-        if not np.max(np.abs(projected)) > 1e-9:
+        # Pixels at a bound that the gradient pushes against it stay there this step.
+        top = compiled.held_gradient(x, grad, lo, hi, direction, held)
+        if not top > 1e-9:
             reason = "converged"
             break
         if len(best) > PATIENCE and \
@@ -170,34 +300,20 @@ def _optimise(design: np.ndarray, start: np.ndarray, free: np.ndarray, model: Fo
         if time.perf_counter() > deadline:
             reason = "time budget"
             break
-        # Pixels at a bound that the gradient pushes against it stay there this step.
-        held = ((x <= lo) & (grad > 0)) | ((x >= hi) & (grad < 0))
-        direction = np.where(held, 0.0, grad)
-        if pairs:
-            alphas = []
-            for s_vec, y_vec, rho in reversed(pairs):
-                a = rho * _dot(s_vec, direction)
-                direction -= a * y_vec
-                alphas.append(a)
-            s_vec, y_vec, rho = pairs[-1]
-            direction *= 1.0 / (rho * _dot(y_vec, y_vec))
-            for (s_vec, y_vec, rho), a in zip(pairs, reversed(alphas)):
-                b = rho * _dot(y_vec, direction)
-                direction += (a - b) * s_vec
-        else:
-            # The first step moves the farthest pixel by at most the whole exposure range.
-            direction *= 1.0 / max(float(np.max(np.abs(projected))), 1e-12)
-        direction[held] = 0.0
-        np.negative(direction, out=direction)
-        if not _dot(direction, grad) < 0:  # not a descent: start the memory afresh
+        descent = compiled.direction_from(direction, held, grad, steps_s, changes, rho,
+                                          np.array(pairs, dtype=np.intp),
+                                          1.0 / max(top, 1e-12), alphas)
+        if not descent < 0:  # not a descent: start the memory afresh
             pairs.clear()
-            direction = np.where(held, 0.0, -grad) / max(float(np.max(np.abs(projected))),
-                                                          1e-12)
+            compiled.held_gradient(x, grad, lo, hi, direction, held)
+            compiled.direction_from(direction, held, grad, steps_s, changes, rho,
+                                    np.zeros(0, dtype=np.intp), 1.0 / max(top, 1e-12), alphas)
+        slot = min(set(range(MEMORY + 1)) - set(pairs))
         lam = 1.0
         for _ in range(20):
-            trial = np.clip(x + lam * direction, lo, hi)
-            trial_value, trial_grad = objective(trial)
-            if trial_value <= value + 1e-4 * _dot(grad, trial - x):
+            compiled.trial_point(x, lam, direction, lo, hi, trial)
+            trial_value = objective(trial, trial_grad)
+            if trial_value <= value + 1e-4 * compiled.step_dot(grad, trial, x, steps_s[slot]):
                 break
             lam *= 0.5
         else:  # no step along it lowers the error: steepest descent, else done
@@ -206,16 +322,18 @@ def _optimise(design: np.ndarray, start: np.ndarray, free: np.ndarray, model: Fo
                 continue
             reason = "converged"
             break
-        s_vec, y_vec = trial - x, trial_grad - grad
-        sy = _dot(s_vec, y_vec)
-        if sy > 1e-12 * _dot(y_vec, y_vec) and sy > 0:
-            pairs.append((s_vec, y_vec, 1.0 / sy))
+        sy, yy = compiled.change(trial_grad, grad, changes[slot], steps_s[slot])
+        if sy > 1e-12 * yy and sy > 0:
+            rho[slot] = 1.0 / sy
+            pairs.append(slot)
             if len(pairs) > MEMORY:
                 pairs.pop(0)
-        x, value, grad = trial, trial_value, trial_grad
+        x, trial = trial, x
+        grad, trial_grad = trial_grad, grad
+        value = trial_value
         best.append(min(best[-1], value))
-    exposure[index] = x
-    return exposure.reshape(design.shape), iterations, reason
+    exposure.reshape(-1)[index] = x
+    return exposure, iterations, reason
 
 
 def _dilate(mask: np.ndarray, radius: int) -> np.ndarray:
@@ -253,6 +371,84 @@ def _pieces(active: np.ndarray, reach: int, window: int) -> list[tuple]:
                 if mine.any():
                     pieces.append((r0, r1, c0, c1, mine))
     return pieces
+
+
+class _Job:
+    """One window to optimise: ``window`` (rows a0:a1, columns b0:b1) read with its halo,
+    ``own`` (r0:r1, c0:c1) written, ``free`` its free pixels within the window."""
+
+    def __init__(self, design: np.ndarray, halo: int, piece: tuple) -> None:
+        r0, r1, c0, c1, mine = piece
+        rows, cols = design.shape
+        # Shrink the window to its active pixels' bounding box (plus the halo).
+        rr = np.flatnonzero(mine.any(axis=1)) + r0
+        cc = np.flatnonzero(mine.any(axis=0)) + c0
+        r0b, r1b, c0b, c1b = int(rr[0]), int(rr[-1]) + 1, int(cc[0]), int(cc[-1]) + 1
+        a0, b0 = max(0, r0 - halo, r0b - halo), max(0, c0 - halo, c0b - halo)
+        a1, b1 = min(rows, r1 + halo, r1b + halo), min(cols, c1 + halo, c1b + halo)
+        free = np.zeros((a1 - a0, b1 - b0), dtype=bool)
+        free[r0b - a0:r1b - a0, c0b - b0:c1b - b0] = mine[r0b - r0:r1b - r0, c0b - c0:c1b - c0]
+        self.window, self.own, self.free = (a0, a1, b0, b1), (r0b, r1b, c0b, c1b), free
+
+    def touches(self, other: _Job) -> bool:
+        """Whether either window reads what the other writes."""
+        def overlap(a: tuple, b: tuple) -> bool:
+            return a[0] < b[1] and b[0] < a[1] and a[2] < b[3] and b[2] < a[3]
+        return overlap(self.window, other.own) or overlap(other.window, self.own)
+
+
+#: Windows optimised at once, in threads of their own (at most the machine's processors, and
+#: only those the load average leaves idle: on a busy machine threads only share one).
+THREADS = 2
+
+
+def _idle_processors() -> int:
+    """Processors the machine leaves to this process, by the load average over the last
+    minute (of which this process, running since the render began, may be one)."""
+    import os
+
+    count = os.cpu_count() or 1
+    try:
+        others = max(0.0, os.getloadavg()[0] - 1.0)
+    except (AttributeError, OSError):  # not known here: take them as idle
+        others = 0.0
+    return max(1, min(count, round(count - others)))
+
+
+def _run_in_order(jobs: list[_Job], run, progress) -> list:
+    """``run(job)`` for every job, as if one after the other in their order: a job starts only
+    when every earlier job whose window it touches (:meth:`_Job.touches`) is done, so it reads
+    exactly what it would read in order, and jobs that touch no unfinished earlier one run in
+    threads meanwhile (the largest first; as many as :data:`THREADS` and the idle processors
+    allow). The results come back in the jobs' order; none of them depends on the threads'
+    timing or number."""
+    from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
+
+    workers = max(1, min(THREADS, _idle_processors(), len(jobs)))
+    if workers == 1:
+        out = []
+        for job in jobs:
+            out.append(run(job))
+            if progress is not None:
+                progress.step()
+        return out
+    after = [[i for i in range(j) if jobs[i].touches(jobs[j])] for j in range(len(jobs))]
+    results: dict[int, object] = {}
+    waiting = list(range(len(jobs)))
+    running: dict = {}
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        while waiting or running:
+            ready = [j for j in waiting if all(i in results for i in after[j])]
+            ready.sort(key=lambda j: (-int(jobs[j].free.sum()), j))
+            for j in ready[:workers - len(running)]:
+                waiting.remove(j)
+                running[pool.submit(run, jobs[j])] = j
+            done, _ = wait(running, return_when=FIRST_COMPLETED)
+            for future in done:
+                results[running.pop(future)] = future.result()
+                if progress is not None:
+                    progress.step()
+    return [results[j] for j in range(len(jobs))]
 
 
 def correct(design: np.ndarray, model: ForwardModel, *, max_depth: float,
@@ -303,7 +499,7 @@ def correct(design: np.ndarray, model: ForwardModel, *, max_depth: float,
     # of it, is there work to do: a flat stretch blurred is itself, and there the nearest level
     # of the optimum is the uncorrected one.
     exact = model.target_exposure(design)
-    wrong = np.abs(model.develop(model.blur(exact)) - design) > 1e-9 * max_depth
+    wrong = np.abs(model.develop(_blur(model, exact)) - design) > 1e-9 * max_depth
     active = _dilate(wrong, halo)
     exposure = x0.copy()
     iterations = 0
@@ -312,34 +508,27 @@ def correct(design: np.ndarray, model: ForwardModel, *, max_depth: float,
     deadline = time.perf_counter() + time_budget
     tol = TOLERANCE if tolerance is None else float(tolerance)
     reasons = set()
-    corners = _pieces(active, model.halo, window)
+    jobs = [_Job(design, halo, piece) for piece in _pieces(active, model.halo, window)]
     # One window: its iterations are the progress; several: the windows.
-    with meter("correcting windows" if len(corners) > 1 else "correcting (iterations)",
-               len(corners) if len(corners) > 1 else max_iterations) as progress:
-        for r0, r1, c0, c1, mine in corners:
-            a0, b0 = max(0, r0 - halo), max(0, c0 - halo)
-            a1, b1 = min(rows, r1 + halo), min(cols, c1 + halo)
-            # Shrink the window to its active pixels' bounding box (plus the halo).
-            rr = np.flatnonzero(mine.any(axis=1)) + r0
-            cc = np.flatnonzero(mine.any(axis=0)) + c0
-            r0b, r1b, c0b, c1b = rr[0], rr[-1] + 1, cc[0], cc[-1] + 1
-            a0, b0 = max(a0, r0b - halo), max(b0, c0b - halo)
-            a1, b1 = min(a1, r1b + halo), min(b1, c1b + halo)
-            free = np.zeros((a1 - a0, b1 - b0), dtype=bool)
-            free[r0b - a0:r1b - a0, c0b - b0:c1b - b0] = mine[r0b - r0:r1b - r0, c0b - c0:c1b - c0]
+    with meter("correcting windows" if len(jobs) > 1 else "correcting (iterations)",
+               len(jobs) if len(jobs) > 1 else max_iterations) as progress:
+        def run(job: _Job) -> tuple[int, str]:
             # Windows already corrected lend their new exposure to this one's halo.
-            part, nit, why = _optimise(design[a0:a1, b0:b1], exposure[a0:a1, b0:b1], free,
+            a0, a1, b0, b1 = job.window
+            part, nit, why = _optimise(design[a0:a1, b0:b1], exposure[a0:a1, b0:b1], job.free,
                                        model, bounds, max_iterations=max_iterations,
                                        tolerance=tol, deadline=deadline,
-                                       steps=progress if len(corners) == 1 else None)
-            exposure[r0b:r1b, c0b:c1b] = part[r0b - a0:r1b - a0, c0b - b0:c1b - b0]
+                                       steps=progress if len(jobs) == 1 else None)
+            r0, r1, c0, c1 = job.own
+            exposure[r0:r1, c0:c1] = part[r0 - a0:r1 - a0, c0 - b0:c1 - b0]
+            return nit, why
+
+        for nit, why in _run_in_order(jobs, run, progress if len(jobs) > 1 else None):
             iterations = max(iterations, nit)
             reasons.add(why)
-            if len(corners) > 1:
-                progress.step()
     corrected = nearest_levels(exposure, gray, light).astype(start.dtype)
     before = depth_error(model.predict(start), design, max_depth=max_depth)
-    unrounded = depth_error(model.develop(model.blur(exposure)), design, max_depth=max_depth)
+    unrounded = depth_error(model.develop(_blur(model, exposure)), design, max_depth=max_depth)
     predicted = model.predict(corrected)
     after = depth_error(predicted, design, max_depth=max_depth)
     off = int(np.count_nonzero(np.abs(predicted - design) > OFF_FRACTION * max_depth))

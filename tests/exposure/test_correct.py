@@ -91,3 +91,171 @@ def test_correction_in_pieces_gains_what_a_long_run_of_the_whole_canvas_gains(cu
     assert gains[1] > 2.0, gains
     assert gains[0] >= 0.95 * gains[1], gains
     assert quick.after["rms_um"] == pytest.approx(before / gains[0], abs=1e-6)
+
+
+def test_windows_in_threads_read_exactly_what_they_would_read_one_after_the_other(monkeypatch):
+    """Each job sums what its window holds and writes it, plus one, over its own pixels; jobs
+    sleep so that a later one would overtake an earlier one if it were let. The result must be
+    that of a plain loop in order."""
+    import time
+
+    def job(r0, r1, c0, c1, halo=3):
+        mine = np.ones((r1 - r0, c1 - c0), dtype=bool)
+        return correction._Job(np.zeros((40, 60)), halo, (r0, r1, c0, c1, mine))
+
+    jobs = [job(0, 10, 0, 10), job(0, 10, 12, 22), job(30, 40, 40, 60), job(0, 10, 24, 34),
+            job(14, 20, 0, 10), job(30, 40, 0, 20)]
+
+    def sweep(grid, order_log, delay):
+        def run(j):
+            a0, a1, b0, b1 = j.window
+            seen = float(grid[a0:a1, b0:b1].sum())
+            time.sleep(delay(j))
+            r0, r1, c0, c1 = j.own
+            grid[r0:r1, c0:c1] = seen + 1
+            order_log.append(j.own)
+            return seen
+        return run
+
+    expected_grid = np.zeros((40, 60))
+    expected = [sweep(expected_grid, [], lambda j: 0.0)(j) for j in jobs]
+    monkeypatch.setattr(correction, "THREADS", 2)
+    monkeypatch.setattr(correction, "_idle_processors", lambda: 2)
+    grid, log = np.zeros((40, 60)), []
+    seen = correction._run_in_order(jobs, sweep(grid, log, lambda j: 0.05 if j is jobs[0]
+                                                else 0.0), None)
+    assert seen == expected
+    assert np.array_equal(grid, expected_grid)
+    assert log != [j.own for j in jobs]  # the threads did run out of order
+
+
+def test_the_corrected_mask_does_not_depend_on_the_threads(curve, monkeypatch):
+    """An array and the frame's border in windows: in two threads as in one."""
+    recipe = Recipe.create(size=(120, 70), pixel=PIXEL, max_depth=15, polarity="resist",
+                           shapes=[Shape.of("lens_array", lens={"diameter": 10, "sag": 4},
+                                            pitch=12, count=[3, 2], at=(60, 35))])
+    rendering = render(recipe, calibration=curve)
+    model = ForwardModel(curve, PIXEL, psf=parse_psf(f"gaussian {SIGMA} um"))
+    monkeypatch.setattr("os.cpu_count", lambda: 2)
+    monkeypatch.setattr(correction, "_idle_processors", lambda: 2)
+    counts = []
+    in_order = correction._run_in_order
+    monkeypatch.setattr(correction, "_run_in_order",
+                        lambda jobs, run, progress: counts.append(len(jobs))
+                        or in_order(jobs, run, progress))
+    results = []
+    for threads in (2, 1):
+        monkeypatch.setattr(correction, "THREADS", threads)
+        results.append(correction.correct(rendering.depth, model, max_depth=15,
+                                          start=rendering.gray, window=64))
+    assert np.array_equal(results[0].gray, results[1].gray)
+    assert results[0].describe() == results[1].describe()
+    assert results[0].after["rms_um"] < 0.8 * results[0].before["rms_um"]
+    assert counts[0] > 4  # windows of the border and the array's
+
+
+@pytest.mark.parametrize("psf", ["gaussian 1.5 um",
+                                 {"kind": "sum", "terms": [{"weight": 3, "kind": "gaussian",
+                                                            "sigma": 1.0},
+                                                           {"weight": 1, "kind": "gaussian",
+                                                            "sigma": 2.0}]}])
+def test_the_compiled_objective_is_the_squared_error_of_a_model_written_here(curve, psf):
+    """Mean squared error and its gradient on a window whose free pixels fill only part of
+    it, with errors outside their reach too: judged by an FFT convolution of the kernel from
+    the formula, np.interp of the level table and central differences."""
+    sigmas, weights = ((SIGMA,), (1.0,)) if isinstance(psf, str) else ((1.0, 2.0), (0.75, 0.25))
+    r = math.ceil(4 * max(sigmas) / PIXEL)
+    kernel = 0
+    for sigma, w in zip(sigmas, weights):
+        k1 = np.diff(erf((np.arange(-r, r + 2) - 0.5) * PIXEL / (sigma * math.sqrt(2))))
+        kernel = kernel + w * np.outer(k1 / k1.sum(), k1 / k1.sum())
+    levels, depth = curve.developed_table()
+
+    def squared_error(e, design):
+        shape = (e.shape[0] + 2 * r, e.shape[1] + 2 * r)
+        blurred = np.fft.irfft2(np.fft.rfft2(e, shape) * np.fft.rfft2(kernel, shape),
+                                shape)[r:r + e.shape[0], r:r + e.shape[1]]
+        return float(np.mean((np.interp(blurred, levels / curve.g_max, depth) - design) ** 2))
+
+    rng = np.random.default_rng(7)
+    design = rng.uniform(0, 20, (70, 90))
+    exposure = rng.uniform(0.1, 0.5, (70, 90))
+    free = np.zeros((70, 90), dtype=bool)
+    free[30:45, 20:50] = rng.random((15, 30)) < 0.7
+    index = np.flatnonzero(free.ravel())
+    x = rng.uniform(0.1, 0.5, index.size)
+    model = ForwardModel(curve, PIXEL, psf=parse_psf(psf))
+    assert correction._symmetric_terms(model) is not None  # the compiled path
+    objective = correction._objective(design, exposure.copy(), index, model)
+    grad = np.empty(index.size)
+    value = objective(x, grad)
+    e = exposure.copy()
+    e.ravel()[index] = x
+    assert value == pytest.approx(squared_error(e, design), rel=1e-9)
+    h = 1e-6
+    for k in rng.choice(index.size, 8, replace=False):
+        up, down = e.copy(), e.copy()
+        up.ravel()[index[k]] += h
+        down.ravel()[index[k]] -= h
+        numeric = (squared_error(up, design) - squared_error(down, design)) / (2 * h)
+        assert grad[k] == pytest.approx(numeric, rel=1e-4, abs=1e-9)
+    assert np.abs(grad).max() > 1e-6
+
+
+def test_a_large_window_blurred_in_two_bands_of_rows_gives_the_same_bits(curve):
+    from concurrent.futures import ThreadPoolExecutor
+
+    rng = np.random.default_rng(3)
+    side = 420
+    assert (side - 80) * side >= correction.BAND_PIXELS
+    design = rng.uniform(0, 20, (side, side))
+    exposure = rng.uniform(0.1, 0.5, (side, side))
+    free = rng.random((side, side)) < 0.5
+    free[:40], free[-40:] = False, False
+    index = np.flatnonzero(free.ravel())
+    x = rng.uniform(0.1, 0.5, index.size)
+    model = ForwardModel(curve, PIXEL, psf=parse_psf(f"gaussian {SIGMA} um"))
+    grads = [np.empty(index.size), np.empty(index.size)]
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        banded = correction._objective(design, exposure.copy(), index, model, pool)
+        values = [banded(x, grads[0])]
+    values.append(correction._objective(design, exposure.copy(), index, model)(x, grads[1]))
+    assert banded.__name__ == "banded"
+    assert values[0] == values[1]
+    assert np.array_equal(grads[0], grads[1])
+    assert np.abs(grads[0]).max() > 1e-6
+
+
+def test_the_objective_under_a_psf_that_is_not_separable(curve):
+    """A Lorentzian takes the FFT path of the forward model: the objective is the squared
+    error of an FFT convolution here with its kernel, the gradient its central differences."""
+    model = ForwardModel(curve, PIXEL, psf=parse_psf({"kind": "lorentzian", "gamma": 0.8,
+                                                       "radius": 3}))
+    assert correction._symmetric_terms(model) is None
+    kernel = model.psf.kernel(PIXEL)
+    r = (kernel.shape[0] - 1) // 2
+    levels, depth = curve.developed_table()
+
+    def squared_error(e, design):
+        shape = (e.shape[0] + 2 * r, e.shape[1] + 2 * r)
+        blurred = np.fft.irfft2(np.fft.rfft2(e, shape) * np.fft.rfft2(kernel, shape),
+                                shape)[r:r + e.shape[0], r:r + e.shape[1]]
+        return float(np.mean((np.interp(blurred, levels / curve.g_max, depth) - design) ** 2))
+
+    rng = np.random.default_rng(11)
+    design = rng.uniform(0, 20, (40, 50))
+    exposure = rng.uniform(0.1, 0.5, (40, 50))
+    index = np.flatnonzero((rng.random((40, 50)) < 0.3).ravel())
+    x = rng.uniform(0.1, 0.5, index.size)
+    grad = np.empty(index.size)
+    value = correction._objective(design, exposure.copy(), index, model)(x, grad)
+    e = exposure.copy()
+    e.ravel()[index] = x
+    assert value == pytest.approx(squared_error(e, design), rel=1e-9)
+    h = 1e-6
+    for k in rng.choice(index.size, 6, replace=False):
+        up, down = e.copy(), e.copy()
+        up.ravel()[index[k]] += h
+        down.ravel()[index[k]] -= h
+        numeric = (squared_error(up, design) - squared_error(down, design)) / (2 * h)
+        assert grad[k] == pytest.approx(numeric, rel=1e-4, abs=1e-9)
