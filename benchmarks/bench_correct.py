@@ -40,6 +40,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from source_trees import compiled
+
 ROOT = Path(__file__).resolve().parent.parent
 PSF = "gaussian 1.5 um"
 
@@ -113,6 +115,8 @@ def main() -> None:
     parser.add_argument("--reference", action="store_true",
                         help="also a long run of each case, the optimum to judge against")
     args = parser.parse_args()
+    for tree in (ROOT, *([args.against] if args.against else [])):
+        compiled(tree)  # bytecode, as an installed package has it
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         cases = recipes(folder)
