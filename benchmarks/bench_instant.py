@@ -37,7 +37,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from source_trees import compiled
+from source_trees import compiled, render_seconds
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -45,18 +45,6 @@ ROOT = Path(__file__).resolve().parent.parent
 def load() -> str:
     one, five, _ = os.getloadavg()
     return f"load average {one:.2f} (1 min), {five:.2f} (5 min) on {os.cpu_count()} cores"
-
-
-def run_render(src: Path, recipe: Path, out: Path) -> float:
-    env = {**os.environ, "PYTHONPATH": str(src), "PYTHONDONTWRITEBYTECODE": "1"}
-    start = time.perf_counter()
-    done = subprocess.run([sys.executable, "-m", "graylitho_cad.cli", "render", str(recipe),
-                           "-o", str(out), "-q", "--force"], env=env, capture_output=True,
-                          text=True, cwd=out.parent)
-    elapsed = time.perf_counter() - start
-    if done.returncode != 0:
-        raise SystemExit(f"render of {recipe.name} failed: {done.stderr.strip()}")
-    return elapsed
 
 
 def cold(repeat: int, against: Path | None) -> None:
@@ -70,13 +58,13 @@ def cold(repeat: int, against: Path | None) -> None:
         out = Path(tmp) / "m.tif"
         for recipe in sorted((ROOT / "shapes").glob("fig*.yaml")):
             ours, theirs = [], []
-            run_render(ROOT, recipe, out)  # caches as a user has them
+            render_seconds(ROOT, recipe, out)  # caches as a user has them
             if against:
-                run_render(against, recipe, out)
+                render_seconds(against, recipe, out)
             for _ in range(repeat):
-                ours.append(run_render(ROOT, recipe, out))
+                ours.append(render_seconds(ROOT, recipe, out))
                 if against:
-                    theirs.append(run_render(against, recipe, out))
+                    theirs.append(render_seconds(against, recipe, out))
             line = f"{recipe.stem:28s} {statistics.median(ours):12.3f}"
             if against:
                 line += (f" {statistics.median(theirs):10.3f}"

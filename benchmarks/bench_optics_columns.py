@@ -40,8 +40,9 @@ import statistics
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
+
+from source_trees import compiled, render_seconds
 
 ROOT = Path(__file__).resolve().parent.parent
 RECIPES = ("optics-aspheric-mla.yaml", "optics-blazed-grating-8-level.yaml")
@@ -62,20 +63,6 @@ def load() -> str:
     return f"load average {one:.2f} (1 min), {five:.2f} (5 min) on {os.cpu_count()} cores"
 
 
-def run_render(src: Path, recipe: Path, out: Path, cache: Path | None = None) -> float:
-    env = {**os.environ, "PYTHONPATH": str(src), "PYTHONDONTWRITEBYTECODE": "1"}
-    if cache is not None:
-        env["GRAYLITHO_CACHE"] = str(cache)
-    start = time.perf_counter()
-    done = subprocess.run([sys.executable, "-m", "graylitho_cad.cli", "render", str(recipe),
-                           "-o", str(out), "-q", "--force"], env=env, capture_output=True,
-                          text=True, cwd=out.parent)
-    elapsed = time.perf_counter() - start
-    if done.returncode != 0:
-        raise SystemExit(f"render of {recipe.name} failed: {done.stderr.strip()}")
-    return elapsed
-
-
 def compare(recipes: list[tuple[str, Path]], repeat: int, against: Path, tmp: Path) -> None:
     print(f"{'recipe':40s} {'cache':>5s} {'columns s':>10s} {'triangles s':>12s} {'ratio':>6s}")
     out = tmp / "m.tif"
@@ -83,13 +70,13 @@ def compare(recipes: list[tuple[str, Path]], repeat: int, against: Path, tmp: Pa
         for mode in ("warm", "cold"):
             ours, theirs = [], []
             if mode == "warm":
-                run_render(ROOT, recipe, out)
-                run_render(against, recipe, out)
+                render_seconds(ROOT, recipe, out)
+                render_seconds(against, recipe, out)
             for k in range(repeat):
                 fresh = (tmp / f"cache-{mode}-{k}-a", tmp / f"cache-{mode}-{k}-b") \
                     if mode == "cold" else (None, None)
-                ours.append(run_render(ROOT, recipe, out, fresh[0]))
-                theirs.append(run_render(against, recipe, out, fresh[1]))
+                ours.append(render_seconds(ROOT, recipe, out, fresh[0]))
+                theirs.append(render_seconds(against, recipe, out, fresh[1]))
             a, b = statistics.median(ours), statistics.median(theirs)
             print(f"{name:40s} {mode:>5s} {a:10.3f} {b:12.3f} {b / a:6.2f}")
 
@@ -184,6 +171,8 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--sections", default="render,diffuser,accuracy,same")
     args = parser.parse_args()
+    for tree in (ROOT, args.against):
+        compiled(tree)  # bytecode, as an installed package has it
     sections = args.sections.split(",")
     if "render" in sections:
         render_section(args.repeat, args.against.resolve())

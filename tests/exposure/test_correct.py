@@ -154,6 +154,21 @@ def test_the_corrected_mask_does_not_depend_on_the_threads(curve, monkeypatch):
     assert counts[0] > 4  # windows of the border and the array's
 
 
+def fft_squared_error(kernel: np.ndarray, curve):
+    """The mean squared depth error of exposure e against a design: e blurred by ``kernel``
+    (odd square, by FFT, 0 outside), developed through ``curve``'s level table by np.interp."""
+    r = (kernel.shape[0] - 1) // 2
+    levels, depth = curve.developed_table()
+
+    def squared_error(e, design):
+        shape = (e.shape[0] + 2 * r, e.shape[1] + 2 * r)
+        blurred = np.fft.irfft2(np.fft.rfft2(e, shape) * np.fft.rfft2(kernel, shape),
+                                shape)[r:r + e.shape[0], r:r + e.shape[1]]
+        return float(np.mean((np.interp(blurred, levels / curve.g_max, depth) - design) ** 2))
+
+    return squared_error
+
+
 @pytest.mark.parametrize("psf", ["gaussian 1.5 um",
                                  {"kind": "sum", "terms": [{"weight": 3, "kind": "gaussian",
                                                             "sigma": 1.0},
@@ -169,13 +184,7 @@ def test_the_compiled_objective_is_the_squared_error_of_a_model_written_here(cur
     for sigma, w in zip(sigmas, weights):
         k1 = np.diff(erf((np.arange(-r, r + 2) - 0.5) * PIXEL / (sigma * math.sqrt(2))))
         kernel = kernel + w * np.outer(k1 / k1.sum(), k1 / k1.sum())
-    levels, depth = curve.developed_table()
-
-    def squared_error(e, design):
-        shape = (e.shape[0] + 2 * r, e.shape[1] + 2 * r)
-        blurred = np.fft.irfft2(np.fft.rfft2(e, shape) * np.fft.rfft2(kernel, shape),
-                                shape)[r:r + e.shape[0], r:r + e.shape[1]]
-        return float(np.mean((np.interp(blurred, levels / curve.g_max, depth) - design) ** 2))
+    squared_error = fft_squared_error(kernel, curve)
 
     rng = np.random.default_rng(7)
     design = rng.uniform(0, 20, (70, 90))
@@ -233,14 +242,7 @@ def test_the_objective_under_a_psf_that_is_not_separable(curve):
                                                        "radius": 3}))
     assert correction._symmetric_terms(model) is None
     kernel = model.psf.kernel(PIXEL)
-    r = (kernel.shape[0] - 1) // 2
-    levels, depth = curve.developed_table()
-
-    def squared_error(e, design):
-        shape = (e.shape[0] + 2 * r, e.shape[1] + 2 * r)
-        blurred = np.fft.irfft2(np.fft.rfft2(e, shape) * np.fft.rfft2(kernel, shape),
-                                shape)[r:r + e.shape[0], r:r + e.shape[1]]
-        return float(np.mean((np.interp(blurred, levels / curve.g_max, depth) - design) ** 2))
+    squared_error = fft_squared_error(kernel, curve)
 
     rng = np.random.default_rng(11)
     design = rng.uniform(0, 20, (40, 50))
