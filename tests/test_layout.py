@@ -14,7 +14,7 @@ import pytest
 PACKAGE = Path(__file__).resolve().parent.parent / "graylitho_cad"
 
 #: Foundation first, then the stages in data order; io/ and cli/ stand at the edges.
-FOUNDATION = ("units", "errors", "hints", "files", "progress", "_version")
+FOUNDATION = ("units", "errors", "hints", "files", "progress", "processors", "_version")
 STAGES = ("library", "design", "geometry", "raster", "exposure", "optics", "machines", "pipeline",
           "measure")
 

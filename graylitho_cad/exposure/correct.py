@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import processors
 from ..errors import CalibrationError
 from ..progress import meter
 from .forward import OFF_FRACTION, ForwardModel, depth_error
@@ -232,8 +233,10 @@ def _objective(design: np.ndarray, exposure: np.ndarray, index: np.ndarray,
 
 def _optimise(design: np.ndarray, start: np.ndarray, free: np.ndarray, model: ForwardModel,
               bounds, *, max_iterations: int, tolerance: float, deadline: float,
-              steps=None) -> tuple[np.ndarray, int, str]:
-    """Minimise the squared depth error over the ``free`` pixels, the others held at ``start``.
+              steps=None, bands: bool = False) -> tuple[np.ndarray, int, str]:
+    """Minimise the squared depth error over the ``free`` pixels, the others held at ``start``
+    (with ``bands``, a large window's blur in two bands of rows at once, the second in a
+    thread of its own: the same bits).
 
     A projected quasi-Newton method (L-BFGS directions on the pixels not held at a bound by
     their gradient, projection on the bounds, an Armijo search along the projected path):
@@ -244,15 +247,13 @@ def _optimise(design: np.ndarray, start: np.ndarray, free: np.ndarray, model: Fo
     ``max_iterations``; returns why (``converged``, ``tolerance``, ``time budget``,
     ``iterations``).
     """
-    import os
     from concurrent.futures import ThreadPoolExecutor
 
     design = np.ascontiguousarray(design, dtype=np.float64)
     index = np.flatnonzero(free.ravel())
     exposure = np.array(start, dtype=np.float64, order="C")
 
-    pool = ThreadPoolExecutor(max_workers=1) if THREADS > 1 and (os.cpu_count() or 1) > 1 \
-        else None
+    pool = ThreadPoolExecutor(max_workers=1) if bands else None
     try:
         objective = _objective(design, exposure, index, model, pool)
         return _iterate(objective, exposure, index, bounds, max_iterations=max_iterations,
@@ -402,29 +403,15 @@ class _Job:
 THREADS = 2
 
 
-def _idle_processors() -> int:
-    """Processors the machine leaves to this process, by the load average over the last
-    minute (of which this process, running since the render began, may be one)."""
-    import os
-
-    count = os.cpu_count() or 1
-    try:
-        others = max(0.0, os.getloadavg()[0] - 1.0)
-    except (AttributeError, OSError):  # not known here: take them as idle
-        others = 0.0
-    return max(1, min(count, round(count - others)))
-
-
-def _run_in_order(jobs: list[_Job], run, progress) -> list:
+def _run_in_order(jobs: list[_Job], run, progress, workers: int) -> list:
     """``run(job)`` for every job, as if one after the other in their order: a job starts only
     when every earlier job whose window it touches (:meth:`_Job.touches`) is done, so it reads
     exactly what it would read in order, and jobs that touch no unfinished earlier one run in
-    threads meanwhile (the largest first; as many as :data:`THREADS` and the idle processors
-    allow). The results come back in the jobs' order; none of them depends on the threads'
-    timing or number."""
+    ``workers`` threads meanwhile (the largest first). The results come back in the jobs'
+    order; none of them depends on the threads' timing or number."""
     from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 
-    workers = max(1, min(THREADS, _idle_processors(), len(jobs)))
+    workers = max(1, min(workers, len(jobs)))
     if workers == 1:
         out = []
         for job in jobs:
@@ -509,6 +496,10 @@ def correct(design: np.ndarray, model: ForwardModel, *, max_depth: float,
     tol = TOLERANCE if tolerance is None else float(tolerance)
     reasons = set()
     jobs = [_Job(design, halo, piece) for piece in _pieces(active, model.halo, window)]
+    # Windows in threads where processors are idle; a window alone blurs in two bands instead.
+    idle = processors.idle()
+    workers = max(1, min(THREADS, idle, len(jobs)))
+    bands = workers == 1 and min(THREADS, idle) > 1
     # One window: its iterations are the progress; several: the windows.
     with meter("correcting windows" if len(jobs) > 1 else "correcting (iterations)",
                len(jobs) if len(jobs) > 1 else max_iterations) as progress:
@@ -518,12 +509,14 @@ def correct(design: np.ndarray, model: ForwardModel, *, max_depth: float,
             part, nit, why = _optimise(design[a0:a1, b0:b1], exposure[a0:a1, b0:b1], job.free,
                                        model, bounds, max_iterations=max_iterations,
                                        tolerance=tol, deadline=deadline,
-                                       steps=progress if len(jobs) == 1 else None)
+                                       steps=progress if len(jobs) == 1 else None,
+                                       bands=bands)
             r0, r1, c0, c1 = job.own
             exposure[r0:r1, c0:c1] = part[r0 - a0:r1 - a0, c0 - b0:c1 - b0]
             return nit, why
 
-        for nit, why in _run_in_order(jobs, run, progress if len(jobs) > 1 else None):
+        for nit, why in _run_in_order(jobs, run, progress if len(jobs) > 1 else None,
+                                      workers):
             iterations = max(iterations, nit)
             reasons.add(why)
     corrected = nearest_levels(exposure, gray, light).astype(start.dtype)

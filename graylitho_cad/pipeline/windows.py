@@ -8,13 +8,13 @@ exactly the numbers of the same pixels of the whole, so the bytes never depend o
 
 from __future__ import annotations
 
-import os
 import warnings as warnings_module
 from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
 
+from .. import processors
 from ..exposure.calibration import Calibration, gray_dtype
 from ..exposure.forward import ErrorSums, ForwardModel
 from ..exposure.fused import applies as fused_applies
@@ -144,9 +144,8 @@ MAX_THREADS = 4
 
 def threads() -> int:
     """Threads for a compiled job in one process: the processors this process may use, at most
-    :data:`MAX_THREADS`."""
-    usable = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-    return max(1, min(MAX_THREADS, usable or 1))
+    :data:`MAX_THREADS` (their results do not depend on the number)."""
+    return min(MAX_THREADS, processors.usable())
 
 
 def stream(job: WindowJob, windows: list[Window], *, workers: int = 1,

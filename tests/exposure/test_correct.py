@@ -119,11 +119,9 @@ def test_windows_in_threads_read_exactly_what_they_would_read_one_after_the_othe
 
     expected_grid = np.zeros((40, 60))
     expected = [sweep(expected_grid, [], lambda j: 0.0)(j) for j in jobs]
-    monkeypatch.setattr(correction, "THREADS", 2)
-    monkeypatch.setattr(correction, "_idle_processors", lambda: 2)
     grid, log = np.zeros((40, 60)), []
     seen = correction._run_in_order(jobs, sweep(grid, log, lambda j: 0.05 if j is jobs[0]
-                                                else 0.0), None)
+                                                else 0.0), None, 2)
     assert seen == expected
     assert np.array_equal(grid, expected_grid)
     assert log != [j.own for j in jobs]  # the threads did run out of order
@@ -136,13 +134,12 @@ def test_the_corrected_mask_does_not_depend_on_the_threads(curve, monkeypatch):
                                             pitch=12, count=[3, 2], at=(60, 35))])
     rendering = render(recipe, calibration=curve)
     model = ForwardModel(curve, PIXEL, psf=parse_psf(f"gaussian {SIGMA} um"))
-    monkeypatch.setattr("os.cpu_count", lambda: 2)
-    monkeypatch.setattr(correction, "_idle_processors", lambda: 2)
+    monkeypatch.setattr(correction.processors, "idle", lambda: 2)
     counts = []
     in_order = correction._run_in_order
     monkeypatch.setattr(correction, "_run_in_order",
-                        lambda jobs, run, progress: counts.append(len(jobs))
-                        or in_order(jobs, run, progress))
+                        lambda jobs, run, progress, workers: counts.append((len(jobs), workers))
+                        or in_order(jobs, run, progress, workers))
     results = []
     for threads in (2, 1):
         monkeypatch.setattr(correction, "THREADS", threads)
@@ -151,7 +148,8 @@ def test_the_corrected_mask_does_not_depend_on_the_threads(curve, monkeypatch):
     assert np.array_equal(results[0].gray, results[1].gray)
     assert results[0].describe() == results[1].describe()
     assert results[0].after["rms_um"] < 0.8 * results[0].before["rms_um"]
-    assert counts[0] > 4  # windows of the border and the array's
+    assert counts[0][0] > 4  # windows of the border and the array's
+    assert [workers for _, workers in counts] == [2, 1]
 
 
 def fft_squared_error(kernel: np.ndarray, curve):
