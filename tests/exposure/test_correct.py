@@ -167,6 +167,25 @@ def fft_squared_error(kernel: np.ndarray, curve):
     return squared_error
 
 
+def assert_objective_is(squared_error, model, design, exposure, index, x, samples):
+    """The correction's objective at free pixels ``index`` set to ``x``: its value is
+    ``squared_error`` there, its gradient at the ``samples`` that error's central differences.
+    Returns the gradient."""
+    grad = np.empty(index.size)
+    value = correction._objective(design, exposure.copy(), index, model)(x, grad)
+    e = exposure.copy()
+    e.ravel()[index] = x
+    assert value == pytest.approx(squared_error(e, design), rel=1e-9)
+    h = 1e-6
+    for k in samples:
+        up, down = e.copy(), e.copy()
+        up.ravel()[index[k]] += h
+        down.ravel()[index[k]] -= h
+        numeric = (squared_error(up, design) - squared_error(down, design)) / (2 * h)
+        assert grad[k] == pytest.approx(numeric, rel=1e-4, abs=1e-9)
+    return grad
+
+
 @pytest.mark.parametrize("psf", ["gaussian 1.5 um",
                                  {"kind": "sum", "terms": [{"weight": 3, "kind": "gaussian",
                                                             "sigma": 1.0},
@@ -193,19 +212,8 @@ def test_the_compiled_objective_is_the_squared_error_of_a_model_written_here(cur
     x = rng.uniform(0.1, 0.5, index.size)
     model = ForwardModel(curve, PIXEL, psf=parse_psf(psf))
     assert correction._symmetric_terms(model) is not None  # the compiled path
-    objective = correction._objective(design, exposure.copy(), index, model)
-    grad = np.empty(index.size)
-    value = objective(x, grad)
-    e = exposure.copy()
-    e.ravel()[index] = x
-    assert value == pytest.approx(squared_error(e, design), rel=1e-9)
-    h = 1e-6
-    for k in rng.choice(index.size, 8, replace=False):
-        up, down = e.copy(), e.copy()
-        up.ravel()[index[k]] += h
-        down.ravel()[index[k]] -= h
-        numeric = (squared_error(up, design) - squared_error(down, design)) / (2 * h)
-        assert grad[k] == pytest.approx(numeric, rel=1e-4, abs=1e-9)
+    grad = assert_objective_is(squared_error, model, design, exposure, index, x,
+                               rng.choice(index.size, 8, replace=False))
     assert np.abs(grad).max() > 1e-6
 
 
@@ -247,15 +255,5 @@ def test_the_objective_under_a_psf_that_is_not_separable(curve):
     exposure = rng.uniform(0.1, 0.5, (40, 50))
     index = np.flatnonzero((rng.random((40, 50)) < 0.3).ravel())
     x = rng.uniform(0.1, 0.5, index.size)
-    grad = np.empty(index.size)
-    value = correction._objective(design, exposure.copy(), index, model)(x, grad)
-    e = exposure.copy()
-    e.ravel()[index] = x
-    assert value == pytest.approx(squared_error(e, design), rel=1e-9)
-    h = 1e-6
-    for k in rng.choice(index.size, 6, replace=False):
-        up, down = e.copy(), e.copy()
-        up.ravel()[index[k]] += h
-        down.ravel()[index[k]] -= h
-        numeric = (squared_error(up, design) - squared_error(down, design)) / (2 * h)
-        assert grad[k] == pytest.approx(numeric, rel=1e-4, abs=1e-9)
+    assert_objective_is(squared_error, model, design, exposure, index, x,
+                        rng.choice(index.size, 6, replace=False))
