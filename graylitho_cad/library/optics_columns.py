@@ -79,7 +79,8 @@ def _axicon_top(p, u, v):
 def _grating_top(p, u, v):
     """depth · frac(t / period) (or its staircase), t from the edge opposite ``direction``."""
     sx, sy = p.size
-    t = {"+x": u + sx / 2, "-x": sx / 2 - u, "+y": v + sy / 2, "-y": sy / 2 - v}[p.direction]
+    along, half = (u, sx / 2) if p.direction[1] == "x" else (v, sy / 2)
+    t = along + half if p.direction[0] == "+" else half - along
     depth = _grating_depth(p)
     rest = np.mod(t, p.period)
     level = rest / p.period
