@@ -22,8 +22,8 @@ present (those of windows already corrected with their new exposure).
 Under a Gaussian PSF (or a sum of them) the objective and the vector work of each iteration are
 compiled (:mod:`.correct_kernels`, numba, loaded only here): one call blurs the pixels within
 reach of the free ones, develops, compares and blurs back. Windows that touch no unfinished
-earlier window run in two threads when a processor is idle, and a large window is blurred in
-two bands of rows at once; neither changes a bit of the result.
+earlier window run in two threads when a processor is idle, and a large window that runs alone
+there is blurred in two bands of rows at once; neither changes a bit of the result.
 """
 
 from __future__ import annotations
