@@ -4,6 +4,7 @@
                                        [--cases sinusoid,h220,h5600] [--tree SRC]
                                        [--empty-caches] [--instancing nodes|objects]
                                        [--emission-sampling none|auto] [--keep DIR]
+                                       [--settings tuned|paper]
 
 The Blender workflow is the one of the Blender paper (Figure 3g): a 3D model of the part, shaded
 by its Z coordinate through the calibration curve, seen from straight above by an orthographic
@@ -48,7 +49,11 @@ Blender's default, ``--emission-sampling auto``, Cycles makes every emissive tri
 and builds a light tree over them, which took the sinusoid from about 3 s to 7 s on a busy
 machine). That gives a clean, noise-free emission image. Eevee is not used: it needs an OpenGL
 context, and headless it fails (``EGL_BAD_MATCH``). Workbench is not used: it does not evaluate
-shader nodes, so it cannot show the emission colour the ramp gives.
+shader nodes, so it cannot show the emission colour the ramp gives. With ``--settings paper``
+only what the paper sets is set (colour management, size, format, camera, the ramp) and Cycles
+keeps Blender's own defaults: up to 4096 adaptive samples, denoising, a 1.5 px Blackman-Harris
+filter, 12 bounces and emission sampling auto (unless ``--emission-sampling none``). That is the
+workflow as published, run with Cycles since Eevee cannot run here.
 
 Cases, each over a 1920 x 1080 px frame (960 x 540 µm at 0.5 µm), mold polarity (depth =
 height, 0 to 15 µm), calibration ``illustrative-thick-positive``:
@@ -58,14 +63,16 @@ height, 0 to 15 µm), calibration ``illustrative-thick-positive``:
 - ``h5600``: 80 x 70 hemispheres of 3.5 µm radius at 12 x 7.5 µm pitch.
 
 First the start-up alone is timed (median): a process that imports bpy and resets it to the
-factory settings, and ``python -c pass``. Then the runs alternate (Blender, graylitho) so that
-both see the same load; the load average is printed before and after each case. Printed per
-case: every run (Blender's split into start-up and scene build, and render and write, as its
-script measured them), the medians and the ratio Blender / graylitho with PASS when >= 5 (the
-target); then the check of the TIFFs: the Blender file must be 1920 x 1080, 8-bit, one sample a
-pixel, uncompressed; its mean gray beside graylitho's mask's, and the share of pixels at the
-same level and within one level (a sanity check that both show the same part; they need not be
-equal).
+factory settings, ``python -c pass``, and the floor of any render process: one that imports
+numpy, pydantic, PyYAML and tifffile and validates one pydantic model (:data:`FLOOR`). The
+summary sets that floor beside the budget the target leaves (Blender's time / 5). Then the runs
+alternate (Blender, graylitho) so that both see the same load; the load average is printed
+before and after each case. Printed per case: every run (Blender's split into start-up and scene
+build, and render and write, as its script measured them), the medians and the ratio Blender /
+graylitho with PASS when >= 5 (the target); then the check of the TIFFs: the Blender file must
+be 1920 x 1080, 8-bit, one sample a pixel, uncompressed; its mean gray beside graylitho's
+mask's, and the share of pixels at the same level and within one level (a sanity check that both
+show the same part; they need not be equal).
 """
 
 from __future__ import annotations
@@ -143,15 +150,15 @@ scene.view_settings.exposure = 0.0
 scene.view_settings.gamma = 1.0
 scene.render.dither_intensity = 0.0
 
-# Cycles on the CPU: one sample at the pixel centre, emission only.
 scene.render.engine = "CYCLES"
 scene.cycles.device = "CPU"
-scene.cycles.samples = 1
-scene.cycles.use_adaptive_sampling = False
-scene.cycles.use_denoising = False
-scene.cycles.max_bounces = 0
-scene.cycles.pixel_filter_type = "BOX"
-scene.cycles.filter_width = 0.01
+if job["settings"] == "tuned":  # one sample at the pixel centre, emission only
+    scene.cycles.samples = 1
+    scene.cycles.use_adaptive_sampling = False
+    scene.cycles.use_denoising = False
+    scene.cycles.max_bounces = 0
+    scene.cycles.pixel_filter_type = "BOX"
+    scene.cycles.filter_width = 0.01
 scene.render.film_transparent = False
 world = bpy.data.worlds.new("black")
 world.color = (0.0, 0.0, 0.0)
@@ -347,7 +354,7 @@ def cases(folder: Path) -> dict[str, Path]:
 
 
 def blender_job(recipe_path: Path, output: Path, instancing: str = "nodes",
-                emission_sampling: str = "none") -> dict:
+                emission_sampling: str = "none", settings: str = "tuned") -> dict:
     """The Blender scene of a recipe (a sinusoid, or an array of hemispheres)."""
     recipe = yaml.safe_load(recipe_path.read_text())
     (width, height), pixel = recipe["canvas"]["size"], recipe["canvas"]["pixel"]
@@ -355,7 +362,8 @@ def blender_job(recipe_path: Path, output: Path, instancing: str = "nodes",
         raise SystemExit(f"{recipe_path.name}: the Blender scene models mold polarity only")
     job = {"width": width, "height": height, "pixel": pixel, "max_depth": recipe["max_depth"],
            "output": str(output), "ramp": ramp_stops(recipe, recipe_path.parent),
-           "instancing": instancing, "emission_sampling": emission_sampling.upper()}
+           "instancing": instancing, "emission_sampling": emission_sampling.upper(),
+           "settings": settings}
     (shape,) = recipe["shapes"]
     if shape["type"] == "sinusoid":
         job["case"] = "sinusoid"
@@ -401,18 +409,34 @@ def run_graylitho(tree: Path, recipe: Path, output: Path, empty: bool) -> float:
     return elapsed
 
 
-def start_up(python: str, repeat: int) -> str:
-    """Median seconds of the two empty processes: bpy imported and reset, and plain python."""
+#: The least a render process does before its own work: import the libraries every render needs
+#: (numpy, pydantic, PyYAML, tifffile) and validate a first pydantic model.
+FLOOR = """\
+import numpy, pydantic, tifffile, yaml
+class Canvas(pydantic.BaseModel):
+    size: tuple[float, float]
+    pixel: float
+Canvas.model_validate(yaml.safe_load("{size: [960, 540], pixel: 0.5}"))
+"""
+
+
+def start_up(python: str, repeat: int) -> tuple[str, float]:
+    """Median seconds of the empty processes: bpy imported and reset, plain python, and the
+    floor of a render process (:data:`FLOOR`); and that floor."""
     commands = {"Blender (import bpy, factory settings)":
                 [python, "-c", "import bpy; bpy.ops.wm.read_factory_settings(use_empty=True)"],
-                "python -c pass": [sys.executable, "-c", "pass"]}
+                "python -c pass": [sys.executable, "-c", "pass"],
+                "python importing numpy, pydantic, PyYAML, tifffile and validating one model":
+                [sys.executable, "-c", FLOOR]}
     times: dict[str, list[float]] = {name: [] for name in commands}
     for _ in range(repeat):
         for name, command in commands.items():
             start = time.perf_counter()
             subprocess.run(command, capture_output=True, check=True)
             times[name].append(time.perf_counter() - start)
-    return ", ".join(f"{name} {statistics.median(t):.2f} s" for name, t in times.items())
+    medians = {name: statistics.median(t) for name, t in times.items()}
+    return (", ".join(f"{name} {m:.2f} s" for name, m in medians.items()),
+            medians[list(commands)[-1]])
 
 
 def check(blender: Path, mask: Path) -> str:
@@ -463,18 +487,28 @@ def main() -> None:
     parser.add_argument("--instancing", choices=("nodes", "objects"), default="nodes",
                         help="hemispheres as geometry-node instances (default) or as linked "
                              "duplicates")
-    parser.add_argument("--emission-sampling", choices=("none", "auto"), default="none",
-                        help="Cycles' emission sampling of the material: none (default; it "
-                             "lights nothing) or Blender's default, auto")
+    parser.add_argument("--emission-sampling", choices=("none", "auto"),
+                        help="Cycles' emission sampling of the material: none (default of "
+                             "--settings tuned; it lights nothing) or Blender's default, auto "
+                             "(default of --settings paper)")
+    parser.add_argument("--settings", choices=("tuned", "paper"), default="tuned",
+                        help="Cycles' sampling: tuned (default; 1 sample at the pixel centre, "
+                             "no denoising, no bounces) or paper (Blender's defaults: only what "
+                             "the paper sets is set, and emission sampling is auto unless "
+                             "--emission-sampling none)")
     parser.add_argument("--keep", type=Path, help="folder to keep both TIFFs of each case in")
     args = parser.parse_args()
+    if args.emission_sampling is None:
+        args.emission_sampling = "none" if args.settings == "tuned" else "auto"
     version = blender_python(args.blender_python)
     tree = compiled(args.tree.resolve())  # bytecode, as an installed package has it
     sys.path.insert(0, str(tree))  # its calibration gives the ramp
-    print(f"Blender {version} ({args.blender_python}; instancing {args.instancing}, emission "
-          f"sampling {args.emission_sampling}) against graylitho of {tree}; "
+    print(f"Blender {version} ({args.blender_python}; {args.settings} Cycles settings, "
+          f"instancing {args.instancing}, emission sampling {args.emission_sampling}) against "
+          f"graylitho of {tree}; "
           f"{'empty caches' if args.empty_caches else 'caches as after one render'}")
-    print(f"start-up alone, median of {args.repeat}: {start_up(args.blender_python, args.repeat)}")
+    alone, floor = start_up(args.blender_python, args.repeat)
+    print(f"start-up alone, median of {args.repeat}: {alone}")
     summary = []
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
@@ -484,7 +518,7 @@ def main() -> None:
         for name in args.cases.split(","):
             recipe = recipes[name]
             job = blender_job(recipe, folder / f"{name}-blender.tif", args.instancing,
-                              args.emission_sampling)
+                              args.emission_sampling, args.settings)
             mask = folder / f"{name}-graylitho.tif"
             print(f"\n## {name}: {yaml.safe_load(recipe.read_text())['description']}")
             print(f"  whole processes, median of {args.repeat}, alternating; {load()}")
@@ -510,9 +544,14 @@ def main() -> None:
                 args.keep.mkdir(parents=True, exist_ok=True)
                 for path in (Path(job["output"]), mask):
                     (args.keep / path.name).write_bytes(path.read_bytes())
-    print(f"\n{'case':10s} {'Blender s':>10s} {'graylitho s':>12s} {'ratio':>7s}")
+    print(f"\n{'case':10s} {'Blender s':>10s} {'graylitho s':>12s} {'ratio':>7s} "
+          f"{'budget s':>9s}")
     for name, theirs, mine, ratio, verdict in summary:
-        print(f"{name:10s} {theirs:10.2f} {mine:12.2f} {ratio:6.2f}x {verdict}")
+        print(f"{name:10s} {theirs:10.2f} {mine:12.2f} {ratio:6.2f}x {theirs / TARGET:9.3f} "
+              f"{verdict}")
+    print(f"budget: the whole graylitho process {TARGET:g}x faster than Blender would take; "
+          f"the floor of any render process (the libraries imported, one model validated) is "
+          f"{floor:.3f} s")
 
 
 if __name__ == "__main__":
