@@ -418,6 +418,7 @@ class Canvas(pydantic.BaseModel):
     pixel: float
 Canvas.model_validate(yaml.safe_load("{size: [960, 540], pixel: 0.5}"))
 """
+FLOOR_NAME = "python importing numpy, pydantic, PyYAML, tifffile and validating one model"
 
 
 def start_up(python: str, repeat: int) -> tuple[str, float]:
@@ -426,8 +427,7 @@ def start_up(python: str, repeat: int) -> tuple[str, float]:
     commands = {"Blender (import bpy, factory settings)":
                 [python, "-c", "import bpy; bpy.ops.wm.read_factory_settings(use_empty=True)"],
                 "python -c pass": [sys.executable, "-c", "pass"],
-                "python importing numpy, pydantic, PyYAML, tifffile and validating one model":
-                [sys.executable, "-c", FLOOR]}
+                FLOOR_NAME: [sys.executable, "-c", FLOOR]}
     times: dict[str, list[float]] = {name: [] for name in commands}
     for _ in range(repeat):
         for name, command in commands.items():
@@ -435,8 +435,7 @@ def start_up(python: str, repeat: int) -> tuple[str, float]:
             subprocess.run(command, capture_output=True, check=True)
             times[name].append(time.perf_counter() - start)
     medians = {name: statistics.median(t) for name, t in times.items()}
-    return (", ".join(f"{name} {m:.2f} s" for name, m in medians.items()),
-            medians[list(commands)[-1]])
+    return ", ".join(f"{name} {m:.2f} s" for name, m in medians.items()), medians[FLOOR_NAME]
 
 
 def check(blender: Path, mask: Path) -> str:
