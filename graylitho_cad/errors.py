@@ -26,6 +26,10 @@ class ShapeError(GrayLithoError, ValueError):
     """Shape parameters that cannot describe a solid (``cone: radius=-3 must be > 0``)."""
 
 
+class PartError(ShapeError):
+    """A part given in Python that holds no solid: an empty cadquery Workplane, a 2-D result."""
+
+
 class RecipeError(GrayLithoError, ValueError):
     """A recipe that is malformed or violates the schema; the message names file, line and field."""
 

@@ -132,17 +132,26 @@ class Shape:
     @classmethod
     def from_part(cls, part: Any, *, name: str = "part", at=(0.0, 0.0), rotate: float = 0.0,
                   z: float = 0.0) -> Shape:
-        """Place a custom build123d solid: its footprint is centred on ``at``, its base on ``z``.
+        """Place a custom build123d or cadquery solid: its footprint is centred on ``at``, its
+        base on ``z``.
 
         Parameters
         ----------
-        part : build123d Part or Solid
-            Any closed solid, lengths in µm.
+        part : build123d Part or Solid, or cadquery Workplane, Shape, Solid, Compound or Assembly
+            Any closed solid, lengths in µm. A cadquery object needs the ``cadquery`` extra
+            (cadquery and build123d on one OCP); its solids are taken as they are placed (a
+            Workplane's are those on its stack), and one that holds none (an empty Workplane, a
+            2-D result) is a :class:`~graylitho_cad.errors.PartError`.
         name : str
             How errors and the sidecar call it.
         """
-        if not hasattr(part, "wrapped"):
-            raise ShapeError(f"{name}: from_part takes a build123d solid, not {_describe(part)}")
+        from .cadquery_parts import build123d_part, is_cadquery
+
+        if is_cadquery(part):
+            part = build123d_part(part, name=name)
+        elif not hasattr(part, "wrapped"):
+            raise ShapeError(f"{name}: from_part takes a build123d solid or a cadquery "
+                             f"Workplane or shape, not {_describe(part)}")
         at = _pair(at, "at")
         z = parse_length(z)
         if z < 0:
