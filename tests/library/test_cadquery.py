@@ -10,8 +10,10 @@ from __future__ import annotations
 
 import math
 import os
+import runpy
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -157,3 +159,13 @@ def test_a_build123d_part_does_not_import_cadquery():
                           timeout=120)
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() == "False"
+
+
+def test_the_cadquery_script_renders_both_parts_at_their_heights(tmp_path, capsys):
+    root = Path(__file__).resolve().parents[2]
+    script = runpy.run_path(str(root / "shapes" / "cadquery_script.py"), run_name="example")
+    assert script["main"]([str(tmp_path)]) == 0
+    # The plate's top is 4 µm, its hole 0, the box's top 6 µm (the script's comments).
+    assert capsys.readouterr().out.splitlines() == ["plate: 4 µm", "hole: 0 µm", "box: 6 µm"]
+    assert {p.name for p in tmp_path.iterdir()} == {"cadquery.tif", "cadquery.json",
+                                                    "cadquery-preview.png"}
