@@ -88,7 +88,8 @@ def test_the_command_line_prints_each_warning_once(tmp_path, capfd):
 def readme_example() -> str:
     text = (ROOT / "README.md").read_text(encoding="utf-8")
     blocks = re.findall(r"```python\n(.*?)```", text, flags=re.S)
-    assert len(blocks) == 1
+    # The second, of cadquery, runs in tests/library/test_cadquery.py (it needs the extra).
+    assert len(blocks) == 2 and "import cadquery" in blocks[1]
     return blocks[0]
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import runpy
 import subprocess
 import sys
@@ -169,3 +170,22 @@ def test_the_cadquery_script_renders_both_parts_at_their_heights(tmp_path, capsy
     assert capsys.readouterr().out.splitlines() == ["plate: 4 µm", "hole: 0 µm", "box: 6 µm"]
     assert {p.name for p in tmp_path.iterdir()} == {"cadquery.tif", "cadquery.json",
                                                     "cadquery-preview.png"}
+
+
+def test_the_readme_example_renders_both_parts_at_their_heights():
+    root = Path(__file__).resolve().parents[2]
+    text = (root / "README.md").read_text(encoding="utf-8")
+    (code,) = [b for b in re.findall(r"```python\n(.*?)```", text, flags=re.S)
+               if "import cadquery" in b]
+    names: dict = {}
+    exec(compile(code, "README.md", "exec"), names)
+    h, pixel = names["heights"], 0.5
+    x, y = centres(160, 100, pixel)
+    r = np.hypot(x - 65, y - 50)  # the hole: 15 µm right of the plate's centre, radius 5
+    plate = (np.abs(x - 50) < 30 - pixel) & (np.abs(y - 50) < 20 - pixel) & (r > 5 + pixel)
+    box = (np.abs(x - 120) < 10 - pixel) & (np.abs(y - 50) < 10 - pixel)
+    near = ((np.abs(x - 50) < 30 + pixel) & (np.abs(y - 50) < 20 + pixel)) | \
+        ((np.abs(x - 120) < 10 + pixel) & (np.abs(y - 50) < 10 + pixel))
+    assert plate.sum() > 8000 and (r < 5 - pixel).sum() > 250 and box.sum() > 1400
+    assert np.allclose(h[plate], 4, rtol=0, atol=1e-9) and np.all(h[r < 5 - pixel] == 0)
+    assert np.allclose(h[box], 6, rtol=0, atol=1e-9) and np.all(h[~near] == 0)
