@@ -66,7 +66,7 @@ def render_profile_plot(u, design, measured_u, measured, residual, *, predicted=
             1e-6) * 1.1
     ax_r = _Axes(draw, (80, 500, size[0] - 30, size[1] - 50), xlim, (-r, r),
                  xlabel=f"distance along the line, {um}", ylabel=um,
-                 title="residual (measured - expected)", font=font)
+                 title="depth error (measured - expected; too deep is +)", font=font)
     ax_r.line([xlim[0], xlim[1]], [0, 0], INK, width=1)
     ax_r.line(*_thin(measured_u, residual), RESIDUAL, width=1)
     return image

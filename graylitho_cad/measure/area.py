@@ -217,7 +217,8 @@ def compare_area(height_map, expected, *, origin=None) -> dict:
     offset, tx, ty, top, tilt_fitted = _level_on_top(
         X - sx, Y - sy, zm - e, ok, sample(design, sx, sy), pixels=2 * p / pm,
         where=height_map.source)
-    res = (zm - e - offset - tx * (X - sx) - ty * (Y - sy))[ok]
+    # A depth error: measured depth - expected depth (too deep is positive).
+    res = -(zm - e - offset - tx * (X - sx) - ty * (Y - sy))[ok]
     levels = sample(design, sx, sy)
     gy, gx = np.gradient(np.where(np.isfinite(levels), levels, 0.0))
     flat = ok & (np.hypot(gx, gy) <= 1e-9)

@@ -19,7 +19,15 @@ crosses no top surface is refused unless a reference is given.
 
 Residuals are reported overall (leaving out ``skip_edge`` µm either side of the outer
 transitions, where the structure meets the top surface) and per segment, with ``mean_error``, the
-mean residual off the top: the part of the error a free offset would have hidden.
+mean residual off the top: the part of the error a free offset would have hidden. A residual is a
+depth error, as everywhere in graylitho: measured depth − expected depth, so too deep is
+positive (:data:`SIGN`).
+
+With a stylus tip, ``profile.tip_gap`` holds, at each scan point, how far the tip's lowest point
+rides above the expected surface there (the dilated minus the undilated surface, µm): 0 where
+the tip follows the surface, larger near walls and in valleys narrower than the tip. A reading
+that enters a curve is taken only where the tip follows the surface (see
+:mod:`graylitho_cad.measure.recalibrate`).
 """
 
 from __future__ import annotations
@@ -55,6 +63,8 @@ MIN_OVERLAP = 0.5
 TILT_SPAN = 1 / 3
 #: Fewest scan points on the reference.
 MIN_REFERENCE = 3
+#: The sign of every error and residual graylitho reports.
+SIGN = "error = measured depth - designed (or expected) depth: too deep is positive"
 
 
 @dataclass(frozen=True)
@@ -285,7 +295,7 @@ def compare_profile(x: np.ndarray, z: np.ndarray, line: Line, *, design: np.ndar
     level = level_on(u[on], raw, stretches, length=length, on=level_kind,
                      design_depth=-np.interp(u[on], grid, design_z))
     res = np.full(x.shape, np.nan)
-    res[on] = raw - level.offset - level.tilt * u[on]
+    res[on] = -(raw - level.offset - level.tilt * u[on])  # depth: measured - expected
     auto, outer = auto_segments(grid, design_z, pixel=pixel, skip_edge=skip_edge)
     keep = on.copy()
     for t in outer:
@@ -311,6 +321,9 @@ def compare_profile(x: np.ndarray, z: np.ndarray, line: Line, *, design: np.ndar
         "expected_depth": [_r(v) for v in -np.interp(u[on], grid, expected_z)],
         "residual": [_r(v) for v in res[on]],
     }
+    if tip_radius > 0:
+        gap = np.interp(u[on], grid, expected_z - surface)
+        profile["tip_gap"] = [_r(max(v, 0.0)) for v in gap]
     if gray is not None:
         profile["gray"] = [int(g) for g in sample_nearest(gray, pixel, line, u[on])]
     if edge_dist is not None:

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import MeasurementError
-from .compare import compare_profile
+from .compare import SIGN, compare_profile
 from .profile import Line, check_inside
 
 FORMAT = "graylitho-compare"
@@ -91,6 +91,7 @@ def compare_scan(scan, expected, line: Line, *, tip_radius: float = 0.0, skip_ed
                  "units": dict(scan.units), "read_as": scan.read_as},
         **expected.info,
         "expected": "predicted" if expected.predicted is not None else "design",
+        "sign": SIGN,
         "g_max": expected.g_max,
         "line": [float(v) for v in line.as_list()], "length": float(round(line.length, 6)),
         "tip_radius": float(tip_radius), "skip_edge": float(skip_edge),
@@ -118,7 +119,7 @@ def _add_exposure(result: dict, expected, line: Line, head: dict) -> None:
     u = np.asarray(profile["u"], dtype=np.float64)
     profile["exposure"] = [float(round(float(v), 7)) for v in
                            sample_bilinear(light, expected.pixel, line, u)]
-    head["response"] = model.gray_response.describe()
+    head["response"] = model.gray_response.describe()  # the one the exposures went through
 
 
 def place_map(height_map, expected, *, origin=None):
@@ -163,7 +164,7 @@ def _compare_area(scan, expected, *, tip_radius, skip_edge, segments, origin=Non
                  "origin": [float(v) for v in scan.origin]},
         **expected.info,
         "expected": "predicted" if expected.predicted is not None else "design",
-        "g_max": expected.g_max, "line": None, "area": True,
+        "sign": SIGN, "g_max": expected.g_max, "line": None, "area": True,
     }
     return {**head, **result}
 

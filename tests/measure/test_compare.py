@@ -550,7 +550,8 @@ def test_a_depth_error_is_reported_not_absorbed(stairs, scale, extra):
     levels = [s for s in report["segments"] if s["name"].startswith("level")]
     true_error = [abs((scale - 1) * 2 * (k + 1) + extra) for k in range(5)]
     assert [s["rms"] for s in levels] == pytest.approx(true_error, abs=0.03)
-    signed = -np.mean([(scale - 1) * 2 * (k + 1) + extra for k in range(5)])
+    # Too deep is positive: measured depth - designed depth.
+    signed = np.mean([(scale - 1) * 2 * (k + 1) + extra for k in range(5)])
     assert report["mean_error"] == pytest.approx(signed, abs=0.05)
 
 
@@ -604,7 +605,7 @@ def test_height_map_depth_error_is_reported(tmp_path, capsys):
     report = json.loads(out.read_text())
     assert report["levelling"]["tilt_fitted"]
     assert report["offset"] == pytest.approx(0.3, abs=0.01)
-    assert report["mean_error"] == pytest.approx(-0.8, abs=0.02)
+    assert report["mean_error"] == pytest.approx(0.8, abs=0.02)  # 0.8 µm too deep
     blocks = [s for s in report["segments"] if s["depth"] > 0]
     assert [s["rms"] for s in blocks] == pytest.approx([0.8, 0.8], abs=0.02)
     code, _, err = run(["compare", tmp_path / "map.tif", "--design", recipe, "-o", out,
