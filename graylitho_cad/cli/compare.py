@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import argparse
 
+from .render_common import psf_argument
+
 
 def _length(text: str) -> float:
     from ..units import parse_length
@@ -56,8 +58,13 @@ def register(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--calibration", metavar="C",
                    help="compare with the depth predicted through this calibration (the "
                         "recipe's own if only --psf is given)")
-    p.add_argument("--psf", metavar="P", help="point spread for the prediction "
-                                               "('gaussian 1.5 um')")
+    p.add_argument("--psf", metavar="P", type=psf_argument,
+                   help="point spread for the prediction: 'gaussian 1.5 um', a mapping as in a "
+                        "recipe ('{kind: sum, terms: [...]}') or a YAML file of one "
+                        "(default: the recipe's, else the machine's)")
+    p.add_argument("--machine", metavar="NAME|PROFILE.yaml",
+                   help="the machine the mask was exposed on: its gray response and point "
+                        "spread (default: the recipe's machine:)")
     p.add_argument("--mask", metavar="MASK.tif",
                    help="the mask of a depth TIFF (as rendered, before mirror)")
     p.add_argument("--max-shift", type=_length, metavar="D", help="largest |shift| searched, µm")
@@ -82,7 +89,8 @@ def register(subparsers) -> argparse.ArgumentParser:
                     "new calibration YAML whose metadata names the scans.")
     r.add_argument("reports", nargs="+", metavar="REPORT.json")
     r.add_argument("-o", "--output", required=True, metavar="NEW.yaml")
-    r.add_argument("--psf", metavar="P", help="PSF for the 3-sigma margin (default: the reports')")
+    r.add_argument("--psf", metavar="P", type=psf_argument,
+                   help="PSF for the 3-sigma margin (default: the reports')")
     r.add_argument("--margin", type=_length, metavar="M",
                    help="distance from edges, µm, instead of 3 sigma")
     r.add_argument("--base", metavar="OLD",
@@ -134,7 +142,7 @@ def compare_command(args: argparse.Namespace) -> int:
         raise UsageError(f"{args.scan}: a profile scan needs --line (only a height map is "
                          f"compared over its area)")
     expected = load_expected(args.design, calibration=args.calibration, psf=args.psf,
-                             mask=args.mask)
+                             mask=args.mask, machine=args.machine)
     report = compare_scan(scan, expected, line, tip_radius=args.tip_radius,
                           skip_edge=args.skip_edge, segments=segments, max_shift=args.max_shift,
                           shift=args.shift, reference=reference, origin=origin)
@@ -150,6 +158,12 @@ def compare_command(args: argparse.Namespace) -> int:
         x, z = _along_line(scan, report, line)
         report["dose_fit"] = fit_dose_scale(x, z, line, expected, tip_radius=args.tip_radius,
                                             shift=report["shift"], reference=reference)
+        if not report["dose_fit"]["separable"]:
+            print(f"warning: {args.scan}: the dose scale k = {report['dose_fit']['scale']:.4g} "
+                  f"cannot be told from an error of the curve along this line (a scale and "
+                  f"offset of the predicted depth explain "
+                  f"{100 * report['dose_fit']['explained']:.1f} % of what k changes): it may "
+                  f"absorb a calibration error", file=sys.stderr)
     lv = report.get("levelling") or {}
     if lv.get("design_depth"):
         print(f"warning: the scan is levelled on stretches of design depth "
@@ -230,9 +244,9 @@ def _print_summary(args: argparse.Namespace, report: dict, *, over_area: bool) -
           f"{report['n_points']} points{mean}, {len(report['segments'])} segments")
     if args.fit_dose:
         f = report["dose_fit"]
-        print(f"compare: dose fit: k = {f['scale']:.4g} (RMS {f['rms']:.4g} µm; at k = 1 "
-              f"{f['rms_at_1']:.4g} µm)" + (" at the limit of the search"
-                                             if f["at_search_limit"] else ""))
+        print(f"compare: dose fit: k = {f['scale']:.4g} on exposure (RMS {f['rms']:.4g} µm; at "
+              f"k = 1 {f['rms_at_1']:.4g} µm)" + (" at the limit of the search"
+                                                    if f["at_search_limit"] else ""))
     if args.fit_psf:
         f = report["psf_fit"]
         print(f"compare: PSF fit: {f['psf']} (RMS {f['rms']:.4g} µm; without blur "
@@ -305,9 +319,20 @@ def recalibrate_command(args: argparse.Namespace) -> int:
               f"is lost) nor above {hi} (its reach); give --base OLD to keep the earlier "
               f"calibration's points there", file=sys.stderr)
     if "dose_scale" in fit.metadata.get("refitted", {}):
+        import sys
+
+        refitted = fit.metadata["refitted"]
         print(f"recalibrate: refitted {fit.metadata['base']['file']} by the dose scale k = "
-              f"{fit.metadata['refitted']['dose_scale']:.5g} of the reports' --fit-dose: "
-              f"f_new(g) = f_old(k g)")
+              f"{refitted['dose_scale']:.5g} of the reports' --fit-dose, on exposure through "
+              f"the gray response ({refitted['response']['kind']}): f_new(e) = f_old(k e)")
+        if refitted["gray"][1] < fit.g_max:
+            print(f"warning: {refitted['outside']}", file=sys.stderr)
+        if refitted["confounded"]:
+            print(f"warning: {', '.join(refitted['confounded'])}: the scan cannot tell the dose "
+                  f"scale k from an error of the curve (a scale and offset of the predicted "
+                  f"depth explain what k changes): k may absorb a calibration error; scan "
+                  f"structures that use more of the curve (a ramp, lenses, several levels)",
+                  file=sys.stderr)
     elif "base" in fit.metadata:
         kept = fit.metadata["base"]["kept_gray"]
         print(f"recalibrate: kept {len(kept)} levels of {fit.metadata['base']['file']} outside "

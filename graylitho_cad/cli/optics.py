@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import argparse
 
+from .render_common import psf_argument
+
 
 def register(commands) -> argparse.ArgumentParser:
     p = commands.add_parser(
@@ -29,7 +31,12 @@ def register(commands) -> argparse.ArgumentParser:
                                                              "(default 1)")
     p.add_argument("--calibration", help="also the predicted relief, through this calibration "
                                          "(default: the recipe's, when --psf is given)")
-    p.add_argument("--psf", help="point spread of the prediction, e.g. 'gaussian 1.5 um'")
+    p.add_argument("--psf", type=psf_argument,
+                   help="point spread of the prediction: 'gaussian 1.5 um', a mapping as in a "
+                        "recipe or a YAML file of one")
+    p.add_argument("--machine", metavar="NAME|PROFILE.yaml",
+                   help="the machine of the prediction: its gray response and point spread "
+                        "(default: the recipe's machine:)")
     p.add_argument("--z-range", metavar="Z0,Z1", help="distances scanned for the focus, µm "
                                                       "(default λ to 4 canvas sides)")
     p.add_argument("--padding", type=int, metavar="PX",
@@ -69,7 +76,7 @@ def optics_command(args: argparse.Namespace) -> int:
         if len(z_range) != 2:
             raise UsageError(f"--z-range {args.z_range!r} must be Z0,Z1 in µm")
     source = Path(args.input)
-    heights, predicted, pixel = _reliefs(source, args)
+    heights, predicted, pixel, exposure = _reliefs(source, args)
     window = None
     if args.window:
         heights, predicted, window = _window(args.window, heights, predicted, pixel)
@@ -82,6 +89,8 @@ def optics_command(args: argparse.Namespace) -> int:
     report = {"input": str(source), "wavelength_um": wavelength, "refractive_index": args.index,
               "medium_index": args.medium, "window_um": window,
               "model": results["design"].report.pop("model")}
+    if exposure is not None:  # the machine model the predicted relief went through
+        report["exposure"] = exposure
     for name, result in results.items():
         result.report.pop("model", None)
         if window and result.report.get("focus_xy_um"):  # canvas coordinates, not the window's
@@ -115,17 +124,21 @@ def optics_command(args: argparse.Namespace) -> int:
 
 
 def _reliefs(source, args):
-    """(design heights, predicted heights or None, pixel µm) of a recipe or a TIFF."""
+    """(design heights, predicted heights or None, pixel µm, the exposure model of the
+    prediction or None) of a recipe or a TIFF."""
     import numpy as np
 
     from ..errors import UsageError
 
     if source.suffix.lower() in (".yaml", ".yml"):
         from ..design.recipe import load_recipe
+        from ..pipeline.machine_outputs import machine_for
         from ..pipeline.render_recipe import render
 
         recipe = load_recipe(source)
-        predict = args.calibration is not None or args.psf is not None
+        machine = machine_for(recipe, args.machine)
+        predict = args.calibration is not None or args.psf is not None \
+            or args.machine is not None
         calibration = None
         if args.calibration:
             from ..exposure.calibration import load_calibration
@@ -133,19 +146,27 @@ def _reliefs(source, args):
             calibration = load_calibration(args.calibration, max_depth=recipe.max_depth,
                                            g_max=recipe.g_max, levels=recipe.levels,
                                            clip=recipe.clip)
-        rendering = render(recipe, calibration=calibration, psf=args.psf,
+        rendering = render(recipe, calibration=calibration, psf=args.psf, machine=machine,
                            keep=("heights", "depth", "predicted") if predict else ("heights",))
         heights = rendering.heights.astype(np.float64)
-        predicted = None
+        predicted = exposure = None
         if predict:
             depth = rendering.predicted.astype(np.float64)
             predicted = recipe.max_depth - depth if recipe.polarity == "resist" else depth
-        return heights, predicted, recipe.canvas.pixel
+            from ..pipeline.render_recipe import forward_model_for
+
+            model = forward_model_for(recipe, rendering.calibration, psf=args.psf,
+                                      machine=machine)
+            exposure = {"machine": machine.name if machine is not None else None,
+                        "response": model.gray_response.describe(),
+                        "psf": None if model.psf is None else model.psf.describe(),
+                        "calibration": rendering.calibration.describe()}
+        return heights, predicted, recipe.canvas.pixel, exposure
     if source.suffix.lower() not in (".tif", ".tiff"):
         raise UsageError(f"{source}: give a recipe (.yaml) or a float TIFF height map")
-    if args.calibration or args.psf:
-        raise UsageError("--calibration and --psf predict the relief of a recipe; a TIFF is "
-                         "used as it is")
+    if args.calibration or args.psf or args.machine:
+        raise UsageError("--calibration, --psf and --machine predict the relief of a recipe; a "
+                         "TIFF is used as it is")
     from ..io.mask_read import read_image
 
     image, pixel = read_image(source)
@@ -155,7 +176,7 @@ def _reliefs(source, args):
     image = np.asarray(image, np.float64)
     if args.depth_of == "resist":
         image = image.max() - image
-    return image, None, pixel
+    return image, None, pixel, None
 
 
 def _window(text, heights, predicted, pixel):

@@ -10,7 +10,13 @@ import argparse
 import sys
 from pathlib import Path
 
-from .render_common import disk_cache, load_for, prediction_line, split_line
+from .render_common import (
+    disk_cache,
+    load_for,
+    prediction_line,
+    psf_argument,
+    split_line,
+)
 
 
 def register(commands) -> argparse.ArgumentParser:
@@ -34,9 +40,10 @@ def register(commands) -> argparse.ArgumentParser:
     render.add_argument("--predicted", metavar="PREDICTED.tif",
                         help="also write the predicted depth, float32 µm (with the psf's blur "
                              "when one is known)")
-    render.add_argument("--psf", metavar="PSF",
-                        help="point spread for the prediction and correction, e.g. "
-                             "'gaussian 1.5 um' (overrides the recipe's psf)")
+    render.add_argument("--psf", metavar="PSF", type=psf_argument,
+                        help="point spread for the prediction and correction: 'gaussian 1.5 "
+                             "um', a mapping as in a recipe ('{kind: sum, terms: [...]}') or a "
+                             "YAML file of one (overrides the recipe's psf)")
     render.add_argument("--correct", action="store_true",
                         help="proximity-correct the levels for the psf (as correction: true)")
     render.add_argument("--relief", metavar="RELIEF.stl|.glb",

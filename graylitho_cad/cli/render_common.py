@@ -1,9 +1,11 @@
 """What every kind of ``graylitho render`` shares: the recipe read, the cache passed in, the lines
-printed on success."""
+printed on success; and ``--psf``, which every command that predicts exposure reads alike."""
 
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
+from typing import Any
 
 
 def disk_cache(args: argparse.Namespace):
@@ -56,3 +58,54 @@ def prediction_line(prediction: dict | None) -> str:
         parts.append(f"corrected: RMS {correction['before']['rms_um']:.3g} -> "
                      f"{correction['after']['rms_um']:.3g} µm")
     return "predicted depth error: " + "; ".join(parts)
+
+
+def psf_argument(text: str) -> Any:
+    """The ``psf:`` value the text of ``--psf`` stands for: every PSF a recipe's ``psf:``
+    takes.
+
+    The shorthand (``'gaussian 1.5 um'``, and ``none``) is returned as it is; a mapping written
+    as in YAML (``'{kind: sum, terms: [{weight: 0.85, kind: gaussian, sigma: 1.3}, ...]}'``,
+    lorentzian, image) as the mapping; a ``.yaml`` file as the mapping it holds (alone or under
+    ``psf:``), its image paths relative to the file. It is validated where it is used, by the
+    recipe's own models (:mod:`graylitho_cad.exposure.psf_spec`), so a bad one is refused in
+    the same words as in a recipe.
+
+    >>> psf_argument("gaussian 1.5 um")
+    'gaussian 1.5 um'
+    >>> psf_argument("{kind: lorentzian, gamma: 0.8, radius: 6}")
+    {'kind': 'lorentzian', 'gamma': 0.8, 'radius': 6}
+    """
+    import yaml
+
+    stripped = text.strip()
+    if stripped.startswith("{"):
+        try:
+            value = yaml.safe_load(stripped)
+        except yaml.YAMLError as error:
+            mark = getattr(error, "problem_mark", None)
+            at = f" at column {mark.column + 1}" if mark is not None else ""
+            raise argparse.ArgumentTypeError(
+                f"{text!r} is not a YAML mapping{at} (write it as in a recipe: "
+                f"'{{kind: gaussian, sigma: 1.5}}')") from None
+        return value
+    path = Path(stripped)
+    if stripped.endswith((".yaml", ".yml")):
+        if not path.is_file():
+            raise argparse.ArgumentTypeError(f"psf file {stripped} does not exist")
+        try:
+            value = yaml.safe_load(path.read_text(encoding="utf-8"))
+        except (yaml.YAMLError, UnicodeDecodeError, OSError):
+            raise argparse.ArgumentTypeError(f"psf file {stripped} is not readable YAML") \
+                from None
+        if isinstance(value, dict) and set(value) == {"psf"}:
+            value = value["psf"]
+        if isinstance(value, dict) and isinstance(value.get("file"), str):
+            value = {**value, "file": str(path.parent / value["file"])}
+        if isinstance(value, dict) and isinstance(value.get("terms"), list):
+            value = {**value, "terms": [
+                {**t, "file": str(path.parent / t["file"])}
+                if isinstance(t, dict) and isinstance(t.get("file"), str) else t
+                for t in value["terms"]]}
+        return value
+    return text

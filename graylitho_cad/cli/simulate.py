@@ -11,6 +11,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from .render_common import psf_argument
+
 #: Masks larger than this are predicted and written tile by tile.
 STREAM_PIXELS = 64_000_000
 
@@ -27,8 +29,13 @@ def register(commands) -> argparse.ArgumentParser:
                    help="predicted depth, float32 µm, design orientation (before mirror)")
     p.add_argument("--calibration", help="linear, a calibration name, a fitted YAML or a CSV "
                                          "(default: the recipe's)")
-    p.add_argument("--psf", help="point spread, e.g. 'gaussian 1.5 um' (default: the recipe's; "
-                                 "none: no blur)")
+    p.add_argument("--psf", type=psf_argument,
+                   help="point spread: 'gaussian 1.5 um', a mapping as in a recipe ('{kind: "
+                        "sum, terms: [...]}') or a YAML file of one (default: the recipe's, "
+                        "else the machine's; none: no blur)")
+    p.add_argument("--machine", metavar="NAME|PROFILE.yaml",
+                   help="the machine that exposes the mask: its gray response and point spread "
+                        "(default: the recipe's machine:)")
     p.add_argument("--recipe", metavar="RECIPE.yaml",
                    help="the recipe the mask was rendered from: its calibration, psf, tone, "
                         "mirror and max_depth, and its design depth to compare with")
@@ -67,9 +74,11 @@ def simulate_command(args: argparse.Namespace) -> int:
         raise UsageError(f"--tile {args.tile} must be a positive multiple of 16 pixels")
     recipe = load_recipe(args.recipe) if args.recipe else None
     gray, pixel, binary, g_max = _read_mask(args, recipe)
-    model, max_depth, mirror = _model(args, recipe, pixel=pixel, g_max=g_max)
+    model, max_depth, mirror, machine = _model(args, recipe, pixel=pixel, g_max=g_max)
     report, predicted, shape = _predict(args, output, gray, model, mirror=mirror, pixel=pixel,
                                         binary=binary, keep=recipe is not None)
+    report["machine"] = None if machine is None else {
+        "name": machine.name, "file": Path(machine.file).name if machine.file else None}
     if recipe is not None:
         assert predicted is not None  # kept for the comparison
         _against_design(args, report, recipe, predicted, pixel=pixel, max_depth=max_depth)
@@ -113,8 +122,9 @@ def _read_mask(args: argparse.Namespace, recipe):
 
 
 def _model(args: argparse.Namespace, recipe, *, pixel: float, g_max: int):
-    """The forward model of the options (the recipe's where not given), the depth that bounds
-    the error (µm) and the mirror to undo."""
+    """The forward model of the options (the recipe's where not given; the machine's gray
+    response and point spread), the depth that bounds the error (µm), the mirror to undo and the
+    machine profile (or None)."""
     from ..errors import UsageError
     from ..exposure.calibration import load_calibration
     from ..exposure.forward import ForwardModel
@@ -138,16 +148,34 @@ def _model(args: argparse.Namespace, recipe, *, pixel: float, g_max: int):
                                    levels=recipe.levels if recipe else None, base_dir=base)
     if max_depth is None:
         max_depth = calibration.max_reach
+    machine = _machine(args, recipe)
     psf_spec = args.psf if args.psf is not None else (recipe.psf if recipe else None)
     psf = None if psf_spec in (None, "none") else parse_psf(
         psf_spec, where="--psf" if args.psf or recipe is None else recipe.psf_where,
         base_dir=base)
+    if psf_spec is None and machine is not None:
+        psf = machine.psf()
+    response = machine.response(calibration.g_max) if machine is not None else None
     tone = args.tone or (recipe.tone if recipe else "positive")
     if calibration.direction == "falling":
         tone = "positive"
     unmirrored: Mirror = "none"
     mirror = args.mirror or (recipe.mirror if recipe else unmirrored)
-    return ForwardModel(calibration, pixel, psf=psf, tone=tone), max_depth, mirror
+    model = ForwardModel(calibration, pixel, psf=psf, response=response, tone=tone)
+    return model, max_depth, mirror, machine
+
+
+def _machine(args: argparse.Namespace, recipe):
+    """The machine profile of ``--machine``, else the recipe's ``machine:``, else None."""
+    from ..pipeline.machine_outputs import machine_for
+
+    if recipe is not None:
+        return machine_for(recipe, args.machine)
+    if args.machine:
+        from ..machines.profile import load_machine
+
+        return load_machine(args.machine, base_dir=Path.cwd(), where="--machine")
+    return None
 
 
 def _predict(args: argparse.Namespace, output: Path, gray, model, *, mirror, pixel: float,
@@ -168,6 +196,7 @@ def _predict(args: argparse.Namespace, output: Path, gray, model, *, mirror, pix
     report = {"mask_file": Path(args.mask).name, "mask_sha256": file_sha256(args.mask),
               "pixel_um": pixel, "mirror": mirror, "tone": model.tone,
               "calibration": model.calibration.describe(),
+              "response": model.gray_response.describe(),
               "psf": None if psf is None else psf.describe(),
               "model": "d = f(K * e(g)), f interpolated between levels in exposure"
                        + ("; a 1-bit mask: open is the full exposure (level 255)" if binary
@@ -209,6 +238,7 @@ def _against_design(args: argparse.Namespace, report: dict, recipe, predicted, *
     assert design is not None  # kept
     report["recipe_file"] = recipe.source.name if recipe.source else None
     report["error"] = depth_error(predicted, design, max_depth=max_depth)
+    report["sign"] = "error = predicted depth - designed depth: too deep is positive"
     report["shapes"] = shape_errors(predicted, design, rendering.scene.items, pixel=pixel,
                                     height=recipe.canvas.height, max_depth=max_depth)
     if args.error:

@@ -10,6 +10,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from .render_common import psf_argument
+
 RECIPE_SUFFIXES = (".yaml", ".yml")
 
 
@@ -25,8 +27,13 @@ def register(commands) -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", required=True, metavar="VIEW.html", help="the page")
     p.add_argument("--calibration", help="linear, a calibration name, a fitted YAML or a CSV "
                                          "(default: the recipe's; needed for a mask)")
-    p.add_argument("--psf", help="point spread of the prediction, e.g. 'gaussian 1.5 um' "
-                                 "(default: the recipe's; none: no blur)")
+    p.add_argument("--psf", type=psf_argument,
+                   help="point spread of the prediction: 'gaussian 1.5 um', a mapping as in a "
+                        "recipe or a YAML file of one (default: the recipe's, else the "
+                        "machine's; none: no blur)")
+    p.add_argument("--machine", metavar="NAME|PROFILE.yaml",
+                   help="the machine that exposes the mask: its gray response and point spread "
+                        "(default: the recipe's machine:)")
     p.add_argument("--correct", action="store_true",
                    help="show the proximity-corrected mask and its predicted depth")
     p.add_argument("--scan", metavar="SCAN",
@@ -105,6 +112,13 @@ def psf_fact(describe: dict | None) -> str:
     return f"{describe.get('kind', '?')}" + (f", {rest} (µm)" if rest else "")
 
 
+def response_fact(machine, g_max: int) -> str:
+    """The gray response the prediction went through, in one line."""
+    if machine is None or machine.values.get("response") is None:
+        return f"linear, e = g / {g_max} (no measured response)"
+    return f"table of {len(machine.values['response'])} levels ({machine.sources['response']})"
+
+
 def recipe_view(args: argparse.Namespace, recipe=None, rendering=None) -> dict:
     """The page's data for a recipe: render it (or take ``rendering``) with the prediction."""
     import numpy as np
@@ -123,11 +137,11 @@ def recipe_view(args: argparse.Namespace, recipe=None, rendering=None) -> dict:
                          f"recipe in memory: render it (graylitho render {args.input} -o "
                          f"MASK.tif) and view the mask with --calibration")
     with calibration_located(recipe):
-        profile = machine_for(recipe)
+        profile = machine_for(recipe, getattr(args, "machine", None))
         grid = field_grid_for(recipe, profile)
         if rendering is None:
             rendering = render(recipe, keep=("depth", "predicted"), psf=args.psf,
-                               cache=not args.no_cache,
+                               cache=not args.no_cache, machine=profile,
                                correct=True if getattr(args, "correct", False) else None)
     calibration = rendering.calibration
     used = np.unique(rendering.gray)
@@ -140,6 +154,7 @@ def recipe_view(args: argparse.Namespace, recipe=None, rendering=None) -> dict:
              ("calibration", calibration_fact(calibration.describe())),
              ("calibration reach", f"{calibration.max_reach:.4g} µm"),
              ("machine", profile.name if profile is not None else "none"),
+             ("gray response", response_fact(profile, calibration.g_max)),
              ("psf", psf_fact(psf)),
              ("levels used", f"{len(used)} (gray {int(used.min())}..{int(used.max())} of "
                              f"0..{calibration.g_max})"),
@@ -222,8 +237,16 @@ def mask_view(args: argparse.Namespace) -> dict:
     max_depth = parse_length(args.max_depth) if args.max_depth is not None else None
     calibration = load_calibration(args.calibration, max_depth=max_depth or 1.0, g_max=g_max)
     max_depth = max_depth or calibration.max_reach
+    machine = None
+    if getattr(args, "machine", None):
+        from ..machines.profile import load_machine
+
+        machine = load_machine(args.machine, base_dir=Path.cwd(), where="--machine")
     psf = None if args.psf in (None, "none") else parse_psf(args.psf, where="--psf")
-    model = ForwardModel(calibration, pixel, psf=psf)
+    if args.psf is None and machine is not None:
+        psf = machine.psf()
+    model = ForwardModel(calibration, pixel, psf=psf,
+                         response=machine.response(g_max) if machine is not None else None)
     shown = np.ascontiguousarray(mirrored(gray, args.mirror))
     del gray
     rows, cols = shown.shape
@@ -237,6 +260,8 @@ def mask_view(args: argparse.Namespace) -> dict:
              ("mirror", args.mirror),
              ("calibration", calibration_fact(calibration.describe())),
              ("calibration reach", f"{calibration.max_reach:.4g} µm"),
+             ("machine", machine.name if machine is not None else "none"),
+             ("gray response", response_fact(machine, g_max)),
              ("psf", psf.label() if psf is not None else "none"),
              ("levels used", f"{len(used)} (gray {int(used.min())}..{int(used.max())} of "
                              f"0..{g_max})")]

@@ -47,8 +47,12 @@ def register(commands) -> argparse.ArgumentParser:
                             "it follows every render, keeping the camera where it is")
     watch.add_argument("--port", type=int, default=0, metavar="N",
                        help="port of --view (default: a free one)")
-    watch.add_argument("--psf", help="point spread of the view's prediction, e.g. "
-                                     "'gaussian 1.5 um' (default: the recipe's)")
+    from .render_common import psf_argument
+
+    watch.add_argument("--psf", type=psf_argument,
+                       help="point spread of the view's prediction: 'gaussian 1.5 um', a "
+                            "mapping as in a recipe or a YAML file of one (default: the "
+                            "recipe's)")
     watch.set_defaults(func=watch_command)
     return watch
 

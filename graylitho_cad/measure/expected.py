@@ -113,8 +113,8 @@ def _read_mask(path: Path, shape) -> np.ndarray:
 
 
 def load_expected(design: str | os.PathLike, *, calibration: str | None = None,
-                  psf: str | None = None, mask: str | os.PathLike | None = None,
-                  predict: bool | None = None) -> Expected:
+                  psf=None, mask: str | os.PathLike | None = None,
+                  predict: bool | None = None, machine=None) -> Expected:
     """The design depth (and gray levels, prediction) of a recipe YAML or a depth TIFF.
 
     Parameters
@@ -125,8 +125,9 @@ def load_expected(design: str | os.PathLike, *, calibration: str | None = None,
     calibration : str, optional
         The calibration the mask was exposed with (name or path) for the prediction; the recipe's
         own by default.
-    psf : str, optional
-        Point spread for the prediction (``"gaussian 1.5 um"``).
+    psf : str or mapping, optional
+        Point spread for the prediction (``"gaussian 1.5 um"``, or any ``psf:`` a recipe
+        takes); the recipe's, else the machine's, by default.
     mask : path, optional
         The mask that was exposed: for a recipe, the file written (e.g. a corrected mask; the
         recipe's ``mirror`` is undone), which replaces the recipe's own levels in the prediction;
@@ -145,12 +146,17 @@ def load_expected(design: str | os.PathLike, *, calibration: str | None = None,
         raise ScanError(f"design {path} does not exist")
     the_psf = parse_psf(psf, where="--psf") if psf is not None else None
     info: dict = {"design": {"file": path.name, "sha256": _sha256(path)}}
+    profile = _machine(machine)
     if path.suffix.lower() in (".yaml", ".yml"):
         from ..design.recipe import load_recipe
         from ..pipeline.render_recipe import render
 
         recipe = load_recipe(path)
-        rendering = render(recipe, keep=("depth",))
+        if profile is None and recipe.machine:
+            from ..pipeline.machine_outputs import machine_for
+
+            profile = machine_for(recipe)
+        rendering = render(recipe, keep=("depth",), machine=profile)
         depth, gray = rendering.depth, rendering.gray
         scene = dict(scene=rendering.scene, max_depth=recipe.max_depth,
                      polarity=recipe.polarity)
@@ -166,7 +172,7 @@ def load_expected(design: str | os.PathLike, *, calibration: str | None = None,
             predict = True  # the mask exposed, not the recipe's own levels
         from ..pipeline.render_recipe import forward_model_for
 
-        recipe_model = forward_model_for(recipe, cal, psf=psf)
+        recipe_model = forward_model_for(recipe, cal, psf=psf, machine=profile)
         the_psf = recipe_model.psf
         tone = recipe.tone
         info["design"].update(kind="recipe", max_depth=recipe.max_depth)
@@ -189,6 +195,8 @@ def load_expected(design: str | os.PathLike, *, calibration: str | None = None,
             g_max = 65535 if gray is not None and gray.dtype == np.uint16 else 255
             cal = load_calibration(calibration, max_depth=float(np.max(depth)) or 1.0,
                                    g_max=g_max)
+        if the_psf is None and profile is not None:
+            the_psf = profile.psf()
     predict = (calibration is not None or psf is not None) if predict is None else predict
     info["design"]["pixel"] = pixel
     model = None
@@ -196,8 +204,12 @@ def load_expected(design: str | os.PathLike, *, calibration: str | None = None,
         model = recipe_model
         info["calibration"] = cal.describe()
     elif cal is not None:
-        model = ForwardModel(cal, pixel, psf=the_psf, tone=tone)
+        response = profile.response(cal.g_max) if profile is not None else None
+        model = ForwardModel(cal, pixel, psf=the_psf, response=response, tone=tone)
         info["calibration"] = cal.describe()
+    info["machine"] = _machine_info(profile)
+    if model is not None:
+        info["response"] = model.gray_response.describe()
     if the_psf is not None:
         info["psf"] = the_psf.describe()
     predicted = None
@@ -212,6 +224,32 @@ def load_expected(design: str | os.PathLike, *, calibration: str | None = None,
     return Expected(depth=np.asarray(depth, dtype=np.float64), pixel=float(pixel), gray=gray,
                     predicted=predicted, info=info, model=model,
                     g_max=cal.g_max if cal is not None else 255, **scene)
+
+
+def _machine(spec):
+    """The machine profile of ``--machine`` (a name, a path or a profile), or None."""
+    if spec is None:
+        return None
+    from ..machines.profile import MachineProfile, load_machine
+
+    if isinstance(spec, MachineProfile):
+        return spec
+    return load_machine(spec, base_dir=Path.cwd(), where="--machine")
+
+
+def _machine_info(profile) -> dict:
+    """What a report says of the machine: its name and file, or that none was given (the
+    response then linear, e = g / g_max, and the PSF the recipe's or the option's)."""
+    if profile is None:
+        return {"name": None, "note": "no machine profile: the gray response is linear "
+                                      "(e = g / g_max) unless stated otherwise"}
+    out = {"name": profile.name, "file": Path(profile.file).name if profile.file else None}
+    if profile.file and Path(profile.file).is_file():
+        out["sha256"] = hashlib.sha256(Path(profile.file).read_bytes()).hexdigest()
+    for key in ("response", "psf"):
+        if key in profile.sources:
+            out[f"{key}_source"] = profile.sources[key]
+    return out
 
 
 def _unmirrored(gray: np.ndarray, mirror: str) -> np.ndarray:

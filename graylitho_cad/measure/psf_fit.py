@@ -20,6 +20,30 @@ from .profile import Line, sample_bilinear, tip_dilate
 
 #: Trial sigmas on the first, logarithmic pass.
 GRID_POINTS = 16
+#: A dose scale is not told from a curve error when a scale and offset of the predicted
+#: depth explain more than this share of the change k makes along the line.
+CONFOUNDED = 0.98
+
+
+def _explained(model, received: np.ndarray, k: float, line: Line, pixel: float) -> float:
+    """The share (R², 0..1) of the change of predicted depth with k along ``line`` that a
+    scale and an offset of the predicted depth explain, over the lit points (1 when k changes
+    nothing there)."""
+    n = max(int(math.ceil(line.length / (pixel / 2))), 2) + 1
+    u = np.linspace(0.0, line.length, n)
+    light = sample_bilinear(received, pixel, line, u)
+    depth, slope = model.develop_with_slope(k * light)
+    effect = light * slope
+    lit = depth > 1e-9
+    if lit.sum() < 3:
+        return 1.0
+    a = np.column_stack([depth[lit], np.ones(int(lit.sum()))])
+    y = effect[lit]
+    spread = float(np.sum((y - y.mean()) ** 2))
+    if spread <= 1e-18 * max(float(np.sum(y**2)), 1e-300):
+        return 1.0
+    rest = y - a @ np.linalg.lstsq(a, y, rcond=None)[0]
+    return float(np.clip(1.0 - float(np.sum(rest**2)) / spread, 0.0, 1.0))
 
 
 def _window(line: Line, shape, pixel: float, margin: float):
@@ -123,10 +147,18 @@ def fit_dose_scale(x: np.ndarray, z: np.ndarray, line: Line, expected, *,
     with the shift held, and the k of least RMS residual is found (a grid, then a bounded 1-D
     search).
 
+    k acts on exposure, through the machine's gray response: the mask's e(g) is blurred, then
+    scaled. Whether the scan can tell k from an error of the curve is measured too: the change
+    of the predicted depth with k, e · f'(k e), along the line, against what a scale and an
+    offset of the predicted depth (a curve too deep or too shallow in proportion) explain of
+    it. When they explain more than :data:`CONFOUNDED` of it (a single flat level, or a
+    stretch of the curve that is nearly straight through its threshold), k is not separable.
+
     Returns
     -------
     dict
-        ``scale`` (k), ``rms`` at k, ``rms_at_1`` (no drift), ``search``, ``trials``.
+        ``scale`` (k), ``rms`` at k, ``rms_at_1`` (no drift), ``search``, ``trials``,
+        ``separable`` (bool) and ``explained`` (the share of k's effect a curve error explains).
     """
     from scipy.optimize import minimize_scalar
 
@@ -154,7 +186,11 @@ def fit_dose_scale(x: np.ndarray, z: np.ndarray, line: Line, expected, *,
     a, b = scales[max(best - 1, 0)], scales[min(best + 1, len(scales) - 1)]
     found = minimize_scalar(rms, bounds=(a, b), method="bounded", options={"xatol": 1e-4})
     k = float(found.x) if found.fun <= trials[best] else float(scales[best])
+    explained = _explained(model, received, k, line, expected.pixel)
     return {"scale": float(round(k, 5)), "rms": float(round(rms(k), 6)),
+            "explained": float(round(explained, 6)),
+            "separable": bool(explained < CONFOUNDED),
+            "response": model.gray_response.describe(),
             "rms_at_1": float(round(rms(1.0), 6)),
             "meaning": "the resist received k times the exposure the calibration expects: "
                        "f(k K * e)",
