@@ -19,6 +19,14 @@ where no light arrived.
 The depth is measured down from the unexposed top: where a report has enough points of level 0
 away from edges, spread over the line, the scan is levelled again on them alone (offset and tilt
 of the top surface), so that a wrong old curve cannot bias the levelling.
+
+The stylus: a tip of radius R rides on the highest point within R of where it stands, so near a
+wall or in a valley narrower than the tip it reads too shallow. Every reading that enters the
+curve is therefore one where the tip follows the surface: a constant region's points are
+farther than 3σ + R from its edges (the blur's reach, then the tip's), and of the points read at
+their blurred exposure only those whose ``tip_gap`` (how far the tip rides above the expected
+surface, see :mod:`graylitho_cad.measure.compare`) is below :data:`TIP_GAP`, and that lie
+farther than R from any point where it is not.
 """
 
 from __future__ import annotations
@@ -37,6 +45,12 @@ SIGMAS = 3.0
 MIN_LEVELS = 3
 #: ... or a smaller share of its lit points than this.
 CONSTANT_SHARE = 0.25
+#: A level's step from the old curve is at most this fraction of the old depth there ...
+TRUST = 0.1
+#: ... plus this many standard deviations of its points (the trust region of one update).
+TRUST_SPREAD = 2.0
+#: Largest tip gap, µm, of a point whose reading enters a curve (the tip follows the surface).
+TIP_GAP = 0.005
 
 
 def _sigma_of(psf: dict | None) -> float | None:
@@ -100,9 +114,15 @@ def report_points(report: dict, *, margin: float, where: str, min_points: int = 
     of the lit points, every lit point at the whole level nearest its blurred exposure instead
     (``how`` says which).
     """
-    exposure = (report.get("profile") or {}).get("exposure")
+    profile = report.get("profile") or {}
+    exposure = profile.get("exposure")
+    follows = tip_follows(report)
     if exposure is None:
         gray, depth = level_points(report, margin=margin, where=where)
+        if follows is not None:
+            _, dist, _ = _levelled(report, margin=margin, where=where)
+            ok = follows[(dist > margin) & (np.asarray(profile["gray"]) > 0)]
+            gray, depth = gray[ok], depth[ok]
         return gray, depth, "constant levels"
     level = _report_response(report).gray_for(np.asarray(exposure, dtype=np.float64))
     # The top is where no light arrived, not only where the mask is dark.
@@ -111,11 +131,40 @@ def report_points(report: dict, *, margin: float, where: str, min_points: int = 
     keep &= np.abs(level - gray) <= 0.5
     whole = np.rint(level).astype(np.int64)
     lit = whole >= 1
+    if follows is not None:
+        keep &= follows
+        lit &= follows
     counts = np.unique(gray[keep], return_counts=True)[1]
     if np.count_nonzero(counts >= min_points) >= MIN_LEVELS \
             and keep.sum() >= CONSTANT_SHARE * lit.sum():
         return gray[keep], depth[keep], "constant levels"
     return whole[lit], depth[lit], "blurred exposure"
+
+
+def tip_follows(report: dict) -> np.ndarray | None:
+    """Where the report's stylus tip follows the surface: a tip gap (see
+    :mod:`graylitho_cad.measure.compare`) below :data:`TIP_GAP` at the point and at every point
+    within the tip radius of it along the line; None when the report has no tip.
+
+    >>> report = {"tip_radius": 1.0, "profile": {"u": [0, 0.5, 1, 1.5, 2, 2.5, 3, 3.5],
+    ...           "tip_gap": [0, 0, 0, 0.2, 0, 0, 0, 0]}}
+    >>> tip_follows(report).tolist()
+    [True, False, False, False, False, False, True, True]
+    """
+    radius = float(report.get("tip_radius") or 0.0)
+    profile = report.get("profile") or {}
+    if not radius > 0 or "tip_gap" not in profile:
+        return None
+    u = np.asarray(profile["u"], dtype=np.float64)
+    lifted = np.asarray(profile["tip_gap"], dtype=np.float64) > TIP_GAP
+    # Lifted points within R of each point, by prefix sums over the sorted positions.
+    order = np.argsort(u, kind="stable")
+    us, ls = u[order], np.concatenate(([0], np.cumsum(lifted[order])))
+    lo = np.searchsorted(us, us - radius - 1e-9, side="left")
+    hi = np.searchsorted(us, us + radius + 1e-9, side="right")
+    out = np.empty(u.size, dtype=bool)
+    out[order] = (ls[hi] - ls[lo]) == 0
+    return out
 
 
 def recalibration_points(reports: list[tuple[str, dict]], *, psf: dict | None = None,
@@ -133,8 +182,9 @@ def recalibration_points(reports: list[tuple[str, dict]], *, psf: dict | None = 
             if sigma is None:
                 raise MeasurementError(f"{where}: no PSF is known for the margin from edges; "
                                        f"give --psf or --margin")
-            # Nor where the stylus tip cannot follow the surface.
-            m = max(SIGMAS * sigma, float(report.get("tip_radius") or 0.0))
+            # Beyond the blur's reach, then beyond the tip's: a tip of radius R standing
+            # closer than R to a rising wall rests on it.
+            m = SIGMAS * sigma + float(report.get("tip_radius") or 0.0)
         used_margin = m if used_margin is None else max(used_margin, m)
         g, d, read = report_points(report, margin=m, where=where, min_points=min_points)
         grays.append(g)
@@ -253,6 +303,7 @@ def recalibrate(paths: list[str], *, psf: str | None = None, margin: float | Non
                             "outside": "the base's points" if base is not None else
                             "nothing known: the curve is anchored at (0, 0) below and ends above"}
     if base is not None:
+        depth, metadata["update"] = damped_update(base, gray, depth, std, points["count"])
         g, d, e, info = base_points(base, lo=lo, hi=hi)
         gray, depth, std = gray + g, depth + d, std + e
         metadata["base"] = info
@@ -264,10 +315,57 @@ def recalibrate(paths: list[str], *, psf: str | None = None, margin: float | Non
     return fit_curve(curve, model=model, name=name), points
 
 
+def old_curve(base: str):
+    """The fitted curve of an earlier calibration (name, fitted YAML or measured CSV)."""
+    from ..exposure.calibration import resolve_calibration
+    from ..exposure.contrast import fit_curve, read_curve, read_fit
+
+    path = resolve_calibration(base)
+    return fit_curve(read_curve(path), model="auto") if path.suffix == ".csv" else read_fit(path)
+
+
+def damped_update(base: str, gray: list, depth: list, std: list, count: list
+                  ) -> tuple[list, dict]:
+    """The depths of the measured levels, moved from the old curve f_old only as far as the
+    measurement supports.
+
+    At level g the scans read m ± s (mean and standard deviation of n points); the step from
+    the old curve, Δ = m − f_old(g), is shrunk by its own uncertainty, Δ · Δ² / (Δ² + s²/n),
+    and held within a trust region of :data:`TRUST` · f_old(g) + :data:`TRUST_SPREAD` · s. A
+    reading bias that depends on the curve used (a corrected mask is made with it) thus moves
+    the curve a bounded step per round instead of swinging it past the truth; a real change
+    larger than the region is followed over a few rounds. Returns the new depths and what the
+    update did (for the metadata).
+    """
+    old = old_curve(base)
+    g = np.asarray(gray, dtype=np.float64)
+    m = np.asarray(depth, dtype=np.float64)
+    s = np.nan_to_num(np.asarray(std, dtype=np.float64), nan=0.0)
+    n = np.maximum(np.asarray(count, dtype=np.float64), 1.0)
+    before = np.clip(old.evaluate(np.clip(g, 0, old.measured_gray[1])), 0.0, None)
+    delta = m - before
+    se2 = s**2 / n
+    with np.errstate(invalid="ignore", divide="ignore"):
+        shrunk = np.where(delta**2 + se2 > 0, delta * delta**2 / (delta**2 + se2), 0.0)
+    bound = TRUST * before + TRUST_SPREAD * s
+    step = np.clip(shrunk, -bound, bound)
+    limited = [int(v) for v, a, b in zip(g, shrunk, step) if abs(a - b) > 1e-12]
+    new = np.maximum(before + step, 0.0)
+    return new.tolist(), {
+        "rule": f"step = (m - f_old) shrunk by its standard error, within +- ({TRUST:g} f_old "
+                f"+ {TRUST_SPREAD:g} std) of the old curve",
+        "largest_step_um": float(round(float(np.max(np.abs(step))) if step.size else 0.0, 6)),
+        "largest_wanted_um": float(round(float(np.max(np.abs(delta))) if delta.size else 0.0,
+                                         6)),
+        "limited_gray": limited}
+
+
 def _rescaled(base: str, reports: list, *, name: str, paths) -> tuple:
-    """The base calibration refitted by the reports' dose scale: f_new(g) = f_old(k g), k the
-    mean of their ``dose_fit.scale`` (see ``compare --fit-dose``), at every level whose k g the
-    old curve measured; monotone PCHIP through them."""
+    """The base calibration refitted by the reports' dose scale k (the mean of their
+    ``dose_fit.scale``, see ``compare --fit-dose``), acting on exposure through the machine's
+    gray response r: f_new(e) = f_old(k e), so level g now develops f_old(r⁻¹(k r(g))); at
+    every level up to g_max whose k e the old curve measured (a dose rise leaves the top levels
+    beyond it: the new curve ends there, and says so); monotone PCHIP through them."""
     import hashlib
 
     from ..exposure.calibration import resolve_calibration
@@ -277,24 +375,39 @@ def _rescaled(base: str, reports: list, *, name: str, paths) -> tuple:
     k = float(np.mean(scales))
     path = resolve_calibration(base)
     old = fit_curve(read_curve(path), model="auto") if path.suffix == ".csv" else read_fit(path)
-    top = old.measured_gray[1]
-    gray = np.arange(1, int(np.floor(top / k + 1e-9)) + 1)
+    response = _report_response(reports[0][1])
+    if response.g_max != old.g_max:
+        response = type(response)(old.g_max, table=None)
+    top = float(old.measured_gray[1])
+    levels = np.arange(1, old.g_max + 1)
+    reading = response.gray_for(k * response.exposure(levels))  # the old curve's level
+    inside = reading <= top + 1e-9
+    gray = levels[inside]
     if gray.size < 4:
         raise MeasurementError(f"a dose scale of {k:.4g} leaves fewer than 4 levels of "
                                f"{path.name} within its measured range")
-    depth = old.evaluate(k * gray)
+    depth = old.evaluate(reading[inside])
+    ends = int(gray[-1])
+    outside = (f"above gray {ends} k e leaves what {path.name} measured (up to gray "
+               f"{top:g}): the new curve ends at gray {ends}" if ends < old.g_max else
+               f"nothing: every level up to g_max = {old.g_max} reads the old curve at k e")
+    confounded = [Path(w).name for w, r in reports
+                  if r["dose_fit"].get("separable") is False]
     metadata = {"name": name,
                 "recalibrated_from": [{"report": Path(w).name,
                                        "scan": (r.get("scan") or {}).get("file"),
-                                       "dose_scale": float(r["dose_fit"]["scale"])}
+                                       "dose_scale": float(r["dose_fit"]["scale"]),
+                                       "separable": r["dose_fit"].get("separable")}
                                       for w, r in reports],
                 "method": f"the dose scale k = {k:.5g} fitted over every scan point "
-                          f"(compare --fit-dose), applied to {path.name}: f_new(g) = "
-                          f"f_old(k g)",
+                          f"(compare --fit-dose), applied to {path.name} on exposure through "
+                          f"the gray response ({response.describe()['kind']}): f_new(e) = "
+                          f"f_old(k e)",
                 "refitted": {"dose_scale": round(k, 6), "base": path.name,
-                             "gray": [1, int(gray[-1])],
-                             "outside": f"above gray {int(gray[-1])} k g leaves what "
-                                        f"{path.name} measured"},
+                             "gray": [1, ends], "outside": outside,
+                             "response": response.describe(),
+                             "confounded": confounded,
+                             "spread_of_k": float(round(float(np.ptp(scales)), 6))},
                 "base": {"file": path.name,
                          "sha256": hashlib.sha256(path.read_bytes()).hexdigest(),
                          "kept_gray": []}}

@@ -247,7 +247,7 @@ def test_level_points_keep_only_constant_regions():
         level_points({"profile": {"u": []}}, margin=1, where="r.json")
 
 
-def test_margin_is_three_sigma_or_the_tip_radius():
+def test_margin_is_three_sigma_and_the_tip_radius():
     from graylitho_cad.measure.recalibrate import recalibration_points
 
     u = np.arange(0.0, 100.0, 0.5)
@@ -261,9 +261,11 @@ def test_margin_is_three_sigma_or_the_tip_radius():
     assert points["margin"] == 3.0 and points["gray"] == [50, 100]
     assert points["depth"] == pytest.approx([2.5, 5.0])
     assert points["count"] == [np.count_nonzero((u > 23) & (u < 47))] * 2
+    # The blur reaches 3 sigma past an edge; a 6 µm tip standing closer than 6 µm to where
+    # the surface starts to rise rests on it: 3 + 6 µm.
     tipped = recalibration_points([("r.json", {**report, "tip_radius": 6.0})])
-    assert tipped["margin"] == 6.0
-    assert tipped["count"] == [np.count_nonzero((u > 26) & (u < 44))] * 2
+    assert tipped["margin"] == 9.0
+    assert tipped["count"] == [np.count_nonzero((u > 29) & (u < 41))] * 2
 
 
 CORRECTED = """\
