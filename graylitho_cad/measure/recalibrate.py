@@ -380,8 +380,9 @@ def _rescaled(base: str, reports: list, *, name: str, paths) -> tuple:
         response = type(response)(old.g_max, table=None)
     top = float(old.measured_gray[1])
     levels = np.arange(1, old.g_max + 1)
-    reading = response.gray_for(k * response.exposure(levels))  # the old curve's level
-    inside = reading <= top + 1e-9
+    light = k * response.exposure(levels)
+    reading = response.gray_for(light)  # the level that gave that exposure before
+    inside = (light <= 1.0 + 1e-12) & (reading <= top + 1e-9)
     gray = levels[inside]
     if gray.size < 4:
         raise MeasurementError(f"a dose scale of {k:.4g} leaves fewer than 4 levels of "
