@@ -233,3 +233,28 @@ def test_the_damped_update_moves_within_the_trust_region(tmp_path):
     assert new[1] == pytest.approx(4.0 + TRUST * 4.0 + TRUST_SPREAD * 0.02, abs=2e-3)
     assert new[2] == pytest.approx(6.0, abs=2e-3)
     assert info["limited_gray"] == [100]
+
+
+def test_view_and_optics_name_the_machine_of_their_prediction(tmp_path, capsys):
+    import re
+
+    recipe = tmp_path / "g.yaml"
+    recipe.write_text("canvas: {size: [80, 10], pixel: 0.5}\nmax_depth: 2\npolarity: mold\n"
+                      "shapes:\n  - {type: blazed_grating, at: [40, 5], size: [80, 10], "
+                      "period: 20, wavelength: 633 nm, refractive_index: 1.5, steps: 8}\n",
+                      encoding="utf-8")
+    profile = machine(tmp_path)
+    out = tmp_path / "o.json"
+    assert main(["optics", str(recipe), "--wavelength", "633nm", "--index", "1.5", "-o",
+                 str(out), "--machine", str(profile), "--window", "0,0,80,10", "-q"]) == 0
+    report = json.loads(out.read_text())
+    assert report["exposure"]["machine"] == "gamma-dmd"
+    assert report["exposure"]["response"]["kind"] == "table"
+    assert report["exposure"]["psf"] == {"kind": "gaussian", "sigma": 1.5}
+    # The 1.5 µm blur rounds the 2.5 µm wide steps: less light than designed in order 1.
+    assert report["predicted"]["orders"]["1"] < report["design"]["orders"]["1"] - 0.05
+    page = tmp_path / "v.html"
+    assert main(["view", str(recipe), "-o", str(page), "--machine", str(profile), "-q"]) == 0
+    text = page.read_text("utf-8")
+    assert re.search(r"gray response.{0,8}table of 18 levels \(measured\)", text)
+    assert "gamma-dmd" in text
