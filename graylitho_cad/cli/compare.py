@@ -237,7 +237,7 @@ def _print_summary(args: argparse.Namespace, report: dict, *, over_area: bool) -
     rms = "n/a" if report["rms"] is None else f"{report['rms']:.4g} µm"
     lv = report["levelling"]
     mean = "" if report["mean_error"] is None else \
-        f", mean error off the top {report['mean_error']:+.4g} µm"
+        f", mean error off the top {report['mean_error']:+.4g} µm (measured - designed depth)"
     print(f"compare: shift {report['shift']:.4g} µm, offset {report['offset']:.4g} µm, "
           f"tilt {report['tilt']:.3g}" + ("" if lv["tilt_fitted"] else " (not fitted)")
           + f" levelled on the {lv['on']} ({lv['n_points']} points), RMS {rms} over "
@@ -337,6 +337,12 @@ def recalibrate_command(args: argparse.Namespace) -> int:
         kept = fit.metadata["base"]["kept_gray"]
         print(f"recalibrate: kept {len(kept)} levels of {fit.metadata['base']['file']} outside "
               f"the measured range {min(points['gray'])}..{max(points['gray'])}")
+        update = fit.metadata["update"]
+        held = update["limited_gray"]
+        print(f"recalibrate: damped update from {fit.metadata['base']['file']}: largest step "
+              f"{update['largest_step_um']:.3g} µm (the scans asked for up to "
+              f"{update['largest_wanted_um']:.3g} µm)"
+              + (f", {len(held)} levels held at the trust region" if held else ""))
     for source in points["sources"]:
         if source.get("read_from") == "blurred exposure":
             print(f"recalibrate: {source['report']}: too few regions of constant level (a "

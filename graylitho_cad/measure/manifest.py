@@ -91,9 +91,12 @@ def manifest_report(path: str | os.PathLike, *, calibration: str | None = None) 
             "units": {"length": "um"},
             "manifest": {"file": path.name, "sha256": hashlib.sha256(data).hexdigest()}}
     if tuple(header[:len(CHIP_COLUMNS)]) == CHIP_COLUMNS:
-        return {**head, **_chip(path, rows, calibration)}
+        return {**head, "sign": "error = measured depth - expected depth: too deep is positive",
+                **_chip(path, rows, calibration)}
     if "measured_height_um" in header and "top_um" in header:
-        return {**head, **_sweep(path, header, rows)}
+        return {**head, "sign": "error = measured height - designed height of each cell's "
+                                "structure (top_um): too tall is positive",
+                **_sweep(path, header, rows)}
     raise MeasurementError(f"{path} line 1: not a chip manifest ({','.join(CHIP_COLUMNS)}) nor "
                            f"a sweep manifest (with top_um and measured_height_um)")
 

@@ -45,10 +45,9 @@ SIGMAS = 3.0
 MIN_LEVELS = 3
 #: ... or a smaller share of its lit points than this.
 CONSTANT_SHARE = 0.25
-#: A level's step from the old curve is at most this fraction of the old depth there ...
+#: A level's step from the old curve is at most this fraction of the old depth there plus
+#: a tenth of the old curve's reach (the trust region of one update).
 TRUST = 0.1
-#: ... plus this many standard deviations of its points (the trust region of one update).
-TRUST_SPREAD = 2.0
 #: Largest tip gap, µm, of a point whose reading enters a curve (the tip follows the surface).
 TIP_GAP = 0.005
 
@@ -303,7 +302,16 @@ def recalibrate(paths: list[str], *, psf: str | None = None, margin: float | Non
                             "outside": "the base's points" if base is not None else
                             "nothing known: the curve is anchored at (0, 0) below and ends above"}
     if base is not None:
-        depth, metadata["update"] = damped_update(base, gray, depth, std, points["count"])
+        new, metadata["update"] = damped_update(base, gray, depth, std)
+        # The base's own levels between the measured ones move with their neighbours' steps,
+        # so that the curve keeps the base's density of points where the scans read few levels.
+        g, d, e, _ = base_points(base, lo=0, hi=0)
+        measured = set(gray)
+        between = [i for i, v in enumerate(g) if lo < v < hi and v not in measured]
+        moved = np.interp([g[i] for i in between], gray, metadata["update"]["step_um"])
+        depth = new + [max(d[i] + float(m), 0.0) for i, m in zip(between, moved)]
+        gray, std = gray + [g[i] for i in between], std + [e[i] for i in between]
+        metadata["update"]["moved_base_gray"] = [int(g[i]) for i in between]
         g, d, e, info = base_points(base, lo=lo, hi=hi)
         gray, depth, std = gray + g, depth + d, std + e
         metadata["base"] = info
@@ -324,40 +332,43 @@ def old_curve(base: str):
     return fit_curve(read_curve(path), model="auto") if path.suffix == ".csv" else read_fit(path)
 
 
-def damped_update(base: str, gray: list, depth: list, std: list, count: list
-                  ) -> tuple[list, dict]:
+def damped_update(base: str, gray: list, depth: list, std: list) -> tuple[list, dict]:
     """The depths of the measured levels, moved from the old curve f_old only as far as the
     measurement supports.
 
-    At level g the scans read m ± s (mean and standard deviation of n points); the step from
-    the old curve, Δ = m − f_old(g), is shrunk by its own uncertainty, Δ · Δ² / (Δ² + s²/n),
-    and held within a trust region of :data:`TRUST` · f_old(g) + :data:`TRUST_SPREAD` · s. A
-    reading bias that depends on the curve used (a corrected mask is made with it) thus moves
-    the curve a bounded step per round instead of swinging it past the truth; a real change
-    larger than the region is followed over a few rounds. Returns the new depths and what the
-    update did (for the metadata).
+    At level g the scans read m ± s (mean and standard deviation of its n points); the step
+    from the old curve, Δ = m − f_old(g), is shrunk by the spread of the points, Δ · Δ² / (Δ²
+    + s²) (points that disagree among themselves as much as with the old curve support only
+    part of the step; a consistent shift is taken whole), and held within a trust region of
+    :data:`TRUST` · (f_old(g) + reach / 10), reach the old curve's deepest depth. A reading
+    bias that depends on the curve used (a corrected mask is made with it) thus moves the curve
+    a bounded step per round instead of swinging it past the truth; a real change larger than
+    the region is followed over a few rounds. Returns the new depths and what the update did
+    (for the metadata; ``step_um`` the step at each level, which the base's levels between
+    the measured ones follow, interpolated).
     """
     old = old_curve(base)
     g = np.asarray(gray, dtype=np.float64)
     m = np.asarray(depth, dtype=np.float64)
     s = np.nan_to_num(np.asarray(std, dtype=np.float64), nan=0.0)
-    n = np.maximum(np.asarray(count, dtype=np.float64), 1.0)
-    before = np.clip(old.evaluate(np.clip(g, 0, old.measured_gray[1])), 0.0, None)
+    top = old.measured_gray[1]
+    before = np.clip(old.evaluate(np.clip(g, 0, top)), 0.0, None)
+    reach = float(np.max(np.abs(old.evaluate(np.arange(0, top + 1)))))
     delta = m - before
-    se2 = s**2 / n
     with np.errstate(invalid="ignore", divide="ignore"):
-        shrunk = np.where(delta**2 + se2 > 0, delta * delta**2 / (delta**2 + se2), 0.0)
-    bound = TRUST * before + TRUST_SPREAD * s
+        shrunk = np.where(delta**2 + s**2 > 0, delta * delta**2 / (delta**2 + s**2), 0.0)
+    bound = TRUST * (before + 0.1 * reach)
     step = np.clip(shrunk, -bound, bound)
     limited = [int(v) for v, a, b in zip(g, shrunk, step) if abs(a - b) > 1e-12]
     new = np.maximum(before + step, 0.0)
     return new.tolist(), {
-        "rule": f"step = (m - f_old) shrunk by its standard error, within +- ({TRUST:g} f_old "
-                f"+ {TRUST_SPREAD:g} std) of the old curve",
+        "rule": f"step = (m - f_old) d^2 / (d^2 + std^2), within +- {TRUST:g} (f_old + "
+                f"{reach:.4g} um / 10) of the old curve",
         "largest_step_um": float(round(float(np.max(np.abs(step))) if step.size else 0.0, 6)),
         "largest_wanted_um": float(round(float(np.max(np.abs(delta))) if delta.size else 0.0,
                                          6)),
-        "limited_gray": limited}
+        "limited_gray": limited,
+        "step_um": [float(round(float(v), 6)) for v in step]}
 
 
 def _rescaled(base: str, reports: list, *, name: str, paths) -> tuple:

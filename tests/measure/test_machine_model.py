@@ -217,21 +217,23 @@ def test_a_dose_scale_acts_on_exposure(tmp_path, capsys, scale):
 
 
 def test_the_damped_update_moves_within_the_trust_region(tmp_path):
-    from graylitho_cad.measure.recalibrate import TRUST, TRUST_SPREAD, damped_update
+    from graylitho_cad.measure.recalibrate import TRUST, damped_update
 
     gray = np.arange(0, 256, 5)
     base = tmp_path / "base.csv"
     base.write_text("gray,depth_um\n" + "".join(f"{g},{g / 25:.6f}\n" for g in gray))
-    old = np.array([2.0, 4.0, 6.0])
-    wanted = old + np.array([0.05, 3.0, -1e-4])
-    std = np.array([0.02, 0.02, 0.5])
-    new, info = damped_update(str(base), [50, 100, 150], wanted.tolist(), std.tolist(),
-                              [100, 100, 100])
-    # A small, well-measured step is taken whole; a large one stops at the trust region; one
-    # within its own noise is not taken.
-    assert new[0] == pytest.approx(2.05, abs=2e-3)
-    assert new[1] == pytest.approx(4.0 + TRUST * 4.0 + TRUST_SPREAD * 0.02, abs=2e-3)
-    assert new[2] == pytest.approx(6.0, abs=2e-3)
+    old = np.array([2.0, 4.0, 6.0, 8.0])
+    wanted = old + np.array([0.05, 3.0, 0.2, -0.2])
+    std = np.array([0.002, 0.02, 0.2, 0.02])
+    new, info = damped_update(str(base), [50, 100, 150, 200], wanted.tolist(), std.tolist())
+    # A small step its points agree on is taken whole; a large one stops at the trust region
+    # (a tenth of the old depth plus a tenth of the reach, 10.2 µm); one as large as the
+    # spread of its points, half way.
+    reach = 255 / 25
+    assert new[0] == pytest.approx(2.05, abs=1e-3)
+    assert new[1] == pytest.approx(4.0 + TRUST * (4.0 + reach / 10), abs=2e-3)
+    assert new[2] == pytest.approx(6.0 + 0.1, abs=2e-3)
+    assert new[3] == pytest.approx(8.0 - 0.2 * 0.04 / (0.04 + 0.0004), abs=2e-3)
     assert info["limited_gray"] == [100]
 
 

@@ -138,7 +138,12 @@ def test_recalibration_keeps_an_old_curve_beyond_the_scanned_levels(setup, capsy
     fit = read_fit(new)
     assert fit.metadata["base"]["kept_gray"] == [5, 10, 15, 240, 245, 250, 255]
     assert fit.metadata["refitted"]["gray"] == [17, 238] and "warning" not in err
-    assert fit.points["gray"] == [5, 10, 15, *range(17, 255, 17), 240, 245, 250, 255]
+    # The base's levels between the measured ones stay, moved with their neighbours' steps.
+    assert fit.points["gray"] == sorted(set(range(5, 256, 5)) | set(range(17, 255, 17)))
+    update = fit.metadata["update"]
+    assert update["moved_base_gray"] == [g for g in range(20, 238, 5) if g % 17]
+    # Read through the true curve, the steps are within the noise of the scan.
+    assert update["largest_step_um"] < 0.05
     assert fit.measured_gray == (5, 255)
     # The margin came from the report's PSF (3 x 1.5 µm).
     assert fit.metadata["recalibrated_from"][0]["margin_um"] == 4.5
