@@ -45,8 +45,8 @@ SIGMAS = 3.0
 MIN_LEVELS = 3
 #: ... or a smaller share of its lit points than this.
 CONSTANT_SHARE = 0.25
-#: A level's step from the old curve is at most this fraction of the old depth there plus
-#: a tenth of the old curve's reach (the trust region of one update).
+#: A level's step from the old curve is at most this fraction of (the old depth there + a
+#: tenth of the old curve's reach): the trust region of one update.
 TRUST = 0.1
 #: Largest tip gap, µm, of a point whose reading enters a curve (the tip follows the surface).
 TIP_GAP = 0.005

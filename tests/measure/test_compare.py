@@ -810,6 +810,10 @@ def test_a_dose_drift_is_fitted_over_every_scan_point(tmp_path, capsys):
     assert fit["scale"] == pytest.approx(1.05, abs=0.005)
     assert fit["rms"] < 0.02 < fit["rms_at_1"]
     assert "dose fit: k = 1.05" in stdout or "dose fit: k = 1.04" in stdout
+    # A linear resist through 0: k e develops exactly k times the depth, a curve 5 % too
+    # deep would read the same, and that is said.
+    assert fit["separable"] is False and fit["explained"] > 0.999
+    assert "cannot be told from an error of the curve" in err
     # Recalibrated by that scale: the old (linear) curve's levels now develop 5 % more.
     from graylitho_cad.exposure.contrast import read_fit
 
@@ -818,7 +822,10 @@ def test_a_dose_drift_is_fitted_over_every_scan_point(tmp_path, capsys):
     code, stdout, err = run(["recalibrate", out, "-o", tmp_path / "new.yaml", "--base",
                              tmp_path / "lin.csv"], capsys)
     assert code == 0, err
-    assert "by the dose scale k = 1.05" in stdout and "warning" not in err
+    assert "by the dose scale k = 1.05" in stdout
+    # k e passes full exposure above 255 / 1.05: the new curve ends at 242, with a warning.
+    assert "warning: above gray 242 k e leaves what lin.csv measured" in err
+    assert "cannot tell the dose scale k from an error of the curve" in err
     new = read_fit(tmp_path / "new.yaml")
     g = np.arange(1, 240)
     assert new.evaluate(g) == pytest.approx(6.0 * 1.05 * g / 255, abs=0.03)
