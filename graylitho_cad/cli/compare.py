@@ -91,6 +91,9 @@ def register(subparsers) -> argparse.ArgumentParser:
     r.add_argument("-o", "--output", required=True, metavar="NEW.yaml")
     r.add_argument("--psf", metavar="P", type=psf_argument,
                    help="PSF for the 3-sigma margin (default: the reports')")
+    r.add_argument("--machine", metavar="NAME|PROFILE.yaml",
+                   help="the machine the masks were exposed on (its PSF gives the margin; the "
+                        "reports must have been compared through its gray response)")
     r.add_argument("--margin", type=_length, metavar="M",
                    help="distance from edges, µm, instead of 3 sigma")
     r.add_argument("--base", metavar="OLD",
@@ -299,7 +302,8 @@ def recalibrate_command(args: argparse.Namespace) -> int:
                            names="the calibration and its plot")
     name = args.name or Path(args.output).stem
     fit, points = recalibrate(args.reports, psf=args.psf, margin=args.margin, model=args.model,
-                              name=name, min_points=args.min_points, base=args.base)
+                              name=name, min_points=args.min_points, base=args.base,
+                              machine=args.machine)
     cal = FittedCalibration(fit)
     write_fit(fit, args.output, force=args.force)
     if args.plot:
@@ -310,6 +314,10 @@ def recalibrate_command(args: argparse.Namespace) -> int:
           f"report(s) (margin {points['margin']:.3g} µm from edges), model {fit.model}, "
           f"residual RMS {fit.residual_rms:.3g} µm, valid gray {cal.threshold_gray}.."
           f"{cal.reach_gray}")
+    machine = fit.metadata.get("machine")
+    print(f"recalibrate: machine {machine or 'none'}"
+          + (f", gray response {fit.metadata['response']['kind']}"
+             if "response" in fit.metadata else ""))
     if "base" not in fit.metadata:
         import sys
 

@@ -247,9 +247,9 @@ def base_points(spec: str, *, lo: int, hi: int) -> tuple[list, list, list, dict]
              for i in keep], info)
 
 
-def recalibrate(paths: list[str], *, psf: str | None = None, margin: float | None = None,
+def recalibrate(paths: list[str], *, psf=None, margin: float | None = None,
                 model: str = "auto", name: str = "", g_max: int | None = None,
-                min_points: int = MIN_POINTS, base: str | None = None):
+                min_points: int = MIN_POINTS, base: str | None = None, machine=None):
     """A new fitted curve (:class:`~graylitho_cad.exposure.contrast.CurveFit`) from reports.
 
     Parameters
@@ -271,6 +271,10 @@ def recalibrate(paths: list[str], *, psf: str | None = None, margin: float | Non
     base : str, optional
         An earlier calibration whose points outside the gray range the scans measured are kept
         (the scans refresh the levels they cover; the old chip extends the curve beyond them).
+    machine : str or MachineProfile, optional
+        The machine the masks were exposed on: each report must have read its exposures
+        through the machine's gray response (``compare --machine``), and its PSF gives the
+        margin unless ``psf`` does. By default the reports' own.
 
     Returns
     -------
@@ -282,9 +286,14 @@ def recalibrate(paths: list[str], *, psf: str | None = None, margin: float | Non
     from .report import read_report
 
     reports = [(str(p), read_report(p)) for p in paths]
+    profile = _same_machine(machine, reports)
     if base is not None and all("dose_fit" in r for _, r in reports):
-        return _rescaled(base, reports, name=name, paths=paths)
-    psf_dict = parse_psf(psf, where="--psf").describe() if psf else None
+        fit, points = _rescaled(base, reports, name=name, paths=paths)
+        fit.metadata["machine"] = _machine_named(profile, reports)
+        return fit, points
+    if psf is None and profile is not None and profile.psf() is not None:
+        psf = profile.psf()
+    psf_dict = parse_psf(psf, where="--psf").describe() if psf is not None else None
     points = recalibration_points(reports, psf=psf_dict, margin=margin, min_points=min_points)
     g_max = g_max or int(reports[0][1].get("g_max") or 255)
     exposed = [src["report"] for src in points["sources"]
@@ -295,7 +304,9 @@ def recalibrate(paths: list[str], *, psf: str | None = None, margin: float | Non
                           + (f" (of {', '.join(exposed)}, with too few regions of constant "
                              f"level: over every scan point, at the level whose exposure is "
                              f"its blurred exposure K * e(g))" if exposed else ""),
-                "points_per_level": points["count"]}
+                "points_per_level": points["count"],
+                "machine": _machine_named(profile, reports),
+                "response": _report_response(reports[0][1]).describe()}
     gray, depth, std = list(points["gray"]), list(points["depth"]), list(points["std"])
     lo, hi = min(gray), max(gray)
     metadata["refitted"] = {"gray": [int(lo), int(hi)],
@@ -321,6 +332,34 @@ def recalibrate(paths: list[str], *, psf: str | None = None, margin: float | Non
                                       g_max=g_max, source=", ".join(Path(p).name for p in paths),
                                       metadata=metadata)
     return fit_curve(curve, model=model, name=name), points
+
+
+def _same_machine(machine, reports: list):
+    """The profile of ``machine`` (or None), refusing a report whose exposures went through
+    another gray response than the machine's."""
+    if machine is None:
+        return None
+    from ..machines.profile import MachineProfile, load_machine
+
+    profile = machine if isinstance(machine, MachineProfile) else \
+        load_machine(machine, base_dir=Path.cwd(), where="--machine")
+    for where, report in reports:
+        used = _report_response(report)
+        own = profile.response(used.g_max)
+        if not np.allclose(used.levels(), own.levels(), atol=1e-6):
+            raise MeasurementError(
+                f"{where}: its exposures went through a {used.describe()['kind']} gray response, "
+                f"not the {own.describe()['kind']} one of {profile.label()}: compare the scan "
+                f"again with --machine {machine}")
+    return profile
+
+
+def _machine_named(profile, reports: list):
+    """The machine a new calibration names: the one given, else the reports'."""
+    if profile is not None:
+        return profile.name
+    names = {(r.get("machine") or {}).get("name") for _, r in reports}
+    return names.pop() if len(names) == 1 else sorted(n or "none" for n in names)
 
 
 def old_curve(base: str):

@@ -79,6 +79,21 @@ def test_compare_predicts_through_the_machine_and_names_it(tmp_path, capsys):
     assert "cannot be told from an error of the curve" in err
 
 
+def test_recalibrate_refuses_reports_read_through_another_response(tmp_path, capsys):
+    recipe = tmp_path / "cube.yaml"
+    recipe.write_text(CUBE)
+    out = tmp_path / "r.json"
+    code, _, err = run(["compare", flat_scan(tmp_path / "s.csv", depth=5.0), "--design",
+                        recipe, "--line", "0,20,120,20", "--psf", "gaussian 1 um", "-o", out],
+                       capsys)
+    assert code == 0, err
+    code, _, err = run(["recalibrate", out, "-o", tmp_path / "new.yaml", "--machine",
+                        machine(tmp_path)], capsys)
+    assert code == 2 and "went through a linear gray response, not the table one" in err
+    assert "compare the scan again with --machine" in err
+    assert not (tmp_path / "new.yaml").exists()
+
+
 def test_without_a_machine_the_report_says_the_response_is_linear(tmp_path, capsys):
     recipe = tmp_path / "cube.yaml"
     recipe.write_text(CUBE)
