@@ -550,7 +550,8 @@ def test_a_depth_error_is_reported_not_absorbed(stairs, scale, extra):
     levels = [s for s in report["segments"] if s["name"].startswith("level")]
     true_error = [abs((scale - 1) * 2 * (k + 1) + extra) for k in range(5)]
     assert [s["rms"] for s in levels] == pytest.approx(true_error, abs=0.03)
-    signed = -np.mean([(scale - 1) * 2 * (k + 1) + extra for k in range(5)])
+    # Too deep is positive: measured depth - designed depth.
+    signed = np.mean([(scale - 1) * 2 * (k + 1) + extra for k in range(5)])
     assert report["mean_error"] == pytest.approx(signed, abs=0.05)
 
 
@@ -604,7 +605,7 @@ def test_height_map_depth_error_is_reported(tmp_path, capsys):
     report = json.loads(out.read_text())
     assert report["levelling"]["tilt_fitted"]
     assert report["offset"] == pytest.approx(0.3, abs=0.01)
-    assert report["mean_error"] == pytest.approx(-0.8, abs=0.02)
+    assert report["mean_error"] == pytest.approx(0.8, abs=0.02)  # 0.8 µm too deep
     blocks = [s for s in report["segments"] if s["depth"] > 0]
     assert [s["rms"] for s in blocks] == pytest.approx([0.8, 0.8], abs=0.02)
     code, _, err = run(["compare", tmp_path / "map.tif", "--design", recipe, "-o", out,
@@ -809,6 +810,10 @@ def test_a_dose_drift_is_fitted_over_every_scan_point(tmp_path, capsys):
     assert fit["scale"] == pytest.approx(1.05, abs=0.005)
     assert fit["rms"] < 0.02 < fit["rms_at_1"]
     assert "dose fit: k = 1.05" in stdout or "dose fit: k = 1.04" in stdout
+    # A linear resist through 0: k e develops exactly k times the depth, a curve 5 % too
+    # deep would read the same, and that is said.
+    assert fit["separable"] is False and fit["explained"] > 0.999
+    assert "cannot be told from an error of the curve" in err
     # Recalibrated by that scale: the old (linear) curve's levels now develop 5 % more.
     from graylitho_cad.exposure.contrast import read_fit
 
@@ -817,7 +822,10 @@ def test_a_dose_drift_is_fitted_over_every_scan_point(tmp_path, capsys):
     code, stdout, err = run(["recalibrate", out, "-o", tmp_path / "new.yaml", "--base",
                              tmp_path / "lin.csv"], capsys)
     assert code == 0, err
-    assert "by the dose scale k = 1.05" in stdout and "warning" not in err
+    assert "by the dose scale k = 1.05" in stdout
+    # k e passes full exposure above 255 / 1.05: the new curve ends at 242, with a warning.
+    assert "warning: above gray 242 k e leaves what lin.csv measured" in err
+    assert "cannot tell the dose scale k from an error of the curve" in err
     new = read_fit(tmp_path / "new.yaml")
     g = np.arange(1, 240)
     assert new.evaluate(g) == pytest.approx(6.0 * 1.05 * g / 255, abs=0.03)

@@ -138,7 +138,12 @@ def test_recalibration_keeps_an_old_curve_beyond_the_scanned_levels(setup, capsy
     fit = read_fit(new)
     assert fit.metadata["base"]["kept_gray"] == [5, 10, 15, 240, 245, 250, 255]
     assert fit.metadata["refitted"]["gray"] == [17, 238] and "warning" not in err
-    assert fit.points["gray"] == [5, 10, 15, *range(17, 255, 17), 240, 245, 250, 255]
+    # The base's levels between the measured ones stay, moved with their neighbours' steps.
+    assert fit.points["gray"] == sorted(set(range(5, 256, 5)) | set(range(17, 255, 17)))
+    update = fit.metadata["update"]
+    assert update["moved_base_gray"] == [g for g in range(20, 238, 5) if g % 17]
+    # Read through the true curve, the steps are within the noise of the scan.
+    assert update["largest_step_um"] < 0.05
     assert fit.measured_gray == (5, 255)
     # The margin came from the report's PSF (3 x 1.5 µm).
     assert fit.metadata["recalibrated_from"][0]["margin_um"] == 4.5
@@ -247,7 +252,7 @@ def test_level_points_keep_only_constant_regions():
         level_points({"profile": {"u": []}}, margin=1, where="r.json")
 
 
-def test_margin_is_three_sigma_or_the_tip_radius():
+def test_margin_is_three_sigma_and_the_tip_radius():
     from graylitho_cad.measure.recalibrate import recalibration_points
 
     u = np.arange(0.0, 100.0, 0.5)
@@ -261,9 +266,11 @@ def test_margin_is_three_sigma_or_the_tip_radius():
     assert points["margin"] == 3.0 and points["gray"] == [50, 100]
     assert points["depth"] == pytest.approx([2.5, 5.0])
     assert points["count"] == [np.count_nonzero((u > 23) & (u < 47))] * 2
+    # The blur reaches 3 sigma past an edge; a 6 µm tip standing closer than 6 µm to where
+    # the surface starts to rise rests on it: 3 + 6 µm.
     tipped = recalibration_points([("r.json", {**report, "tip_radius": 6.0})])
-    assert tipped["margin"] == 6.0
-    assert tipped["count"] == [np.count_nonzero((u > 26) & (u < 44))] * 2
+    assert tipped["margin"] == 9.0
+    assert tipped["count"] == [np.count_nonzero((u > 29) & (u < 41))] * 2
 
 
 CORRECTED = """\
