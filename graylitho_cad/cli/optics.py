@@ -69,6 +69,7 @@ def optics_command(args: argparse.Namespace) -> int:
         if len(z_range) != 2:
             raise UsageError(f"--z-range {args.z_range!r} must be Z0,Z1 in µm")
     source = Path(args.input)
+    args.wavelength_um = wavelength
     heights, predicted, pixel = _reliefs(source, args)
     window = None
     if args.window:
@@ -76,9 +77,14 @@ def optics_command(args: argparse.Namespace) -> int:
     common = dict(pixel=pixel, wavelength=wavelength, index=args.index, medium=args.medium,
                   z_range=z_range, padding=args.padding)
     aperture = heights > 0
-    results = {"design": analyse(heights, **common)}
-    if predicted is not None:
-        results["predicted"] = analyse(predicted, aperture=aperture, **common)
+    try:
+        results = {"design": analyse(heights, **common)}
+        if predicted is not None:
+            results["predicted"] = analyse(predicted, aperture=aperture, **common)
+    except MemoryError:
+        raise UsageError(f"the optics of the {heights.shape[1]} x {heights.shape[0]} px "
+                         f"relief ran out of memory; give a smaller --padding, a --window or a "
+                         f"coarser pixel") from None
     report = {"input": str(source), "wavelength_um": wavelength, "refractive_index": args.index,
               "medium_index": args.medium, "window_um": window,
               "model": results["design"].report.pop("model")}
@@ -104,7 +110,8 @@ def optics_command(args: argparse.Namespace) -> int:
     if not args.quiet:
         for name, result in results.items():
             r = result.report
-            focus = "no focus" if r["focal_length_um"] is None else \
+            focus = ("no focus" + (f" ({r['note']})" if r.get("note") else "")) \
+                if r["focal_length_um"] is None else \
                 f"focus at {r['focal_length_um']:.4g} µm, spot {_g(r['spot_fwhm_um'])} µm, " \
                 f"Strehl {_g(r['strehl'])}"
             orders = "" if not r["orders"] else ", orders " + " ".join(
@@ -125,6 +132,14 @@ def _reliefs(source, args):
         from ..pipeline.render_recipe import render
 
         recipe = load_recipe(source)
+        if not args.window:  # before the render: what the analysis of its canvas would need
+            from ..optics.analyse import check_budget
+            from ..optics.propagate import default_padding
+
+            shape = recipe.canvas.shape
+            check_budget(shape, padding=default_padding(shape) if args.padding is None
+                         else args.padding, z_max=0.0, wavelength=args.wavelength_um,
+                         medium=args.medium)
         predict = args.calibration is not None or args.psf is not None
         calibration = None
         if args.calibration:

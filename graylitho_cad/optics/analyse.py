@@ -8,15 +8,34 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import UsageError
-from .propagate import AngularSpectrum, default_padding, transmitted_field
+from .propagate import (
+    AXIAL_PHASE,
+    PLANE_BYTES,
+    AngularSpectrum,
+    brightest_of,
+    default_padding,
+    transmitted_field,
+    uphill,
+)
 
 #: What the numbers assume, stated in every report.
 MODEL = ("thin element, scalar: a unit plane wave at normal incidence leaves the element with "
          "phase 2π (n − n_medium) h / λ and is propagated by the angular spectrum (evanescent "
          "waves dropped); it stops holding for features near the wavelength, steep walls and "
          "high numerical apertures")
-#: Planes of the coarse scan along z, and of the refinement around its maximum.
-Z_STEPS, Z_REFINE = 60, 21
+#: Planes of the scan for a bright point when the element has no converging curvature.
+SCAN_PLANES = 8
+#: Axial samples a wavelength (the finest axial structure is about λ / (1 − cos θ) >= λ / 2).
+AXIAL_SAMPLES = 4
+#: The golden-section search for the axial maximum stops at this fraction of the sample spacing.
+GOLDEN_TOLERANCE = 1e-2
+#: The default range reaches this multiple of the paraxial focus.
+PARAXIAL_REACH = 2.5
+#: A paraxial focus beyond this many canvas sides is no converging curvature (a flat phase, to
+#: rounding).
+PARAXIAL_LIMIT = 100
+#: Largest estimated memory of an analysis, bytes.
+MAX_BYTES = 4 * 2 ** 30
 #: An axial maximum this many times the incident intensity is a focus.
 FOCUS_GAIN = 10.0
 #: Orders reported, along the grating vector.
@@ -43,6 +62,14 @@ def analyse(heights: np.ndarray, *, pixel: float, wavelength: float, index: floa
             padding: int | None = None, aperture: np.ndarray | None = None) -> OpticsResult:
     """Propagate the element's field and report its focus and orders.
 
+    The focus is searched on one line parallel to the axis: through the stationary point of the
+    element's converging phase (a lens's vertex), or, without one, through the brightest pixel
+    of a few planes. Its intensity is sampled a quarter wavelength apart (from the angular
+    spectrum binned by k_z, one pass over the spectrum), the largest sample refined by
+    golden-section search; the plane there gives the spot, the focus between pixel centres and
+    the line through it, searched again. A focus brighter elsewhere in that plane moves the line
+    there once.
+
     Parameters
     ----------
     heights : 2-D ndarray
@@ -52,7 +79,9 @@ def analyse(heights: np.ndarray, *, pixel: float, wavelength: float, index: floa
     index, medium : float
         Refractive indices of the element and of the medium after it (n > n_medium >= 1).
     z_range : (z0, z1), optional
-        Distances scanned for the focus, µm; default λ to 4 times the canvas's larger side.
+        Distances searched for the focus, µm; default λ to 2.5 times the paraxial focus of the
+        element's phase curvature (without a converging curvature, 4 times the canvas's larger
+        side).
     padding : int, optional
         Pixels of zeros on each side; default half the canvas's larger side.
     aperture : bool ndarray, optional
@@ -62,8 +91,9 @@ def analyse(heights: np.ndarray, *, pixel: float, wavelength: float, index: floa
     -------
     OpticsResult
         ``report`` has ``focal_length_um`` (None unless the axial maximum is a focus inside
-        the range), ``spot_fwhm_um``, ``strehl``, ``orders`` (None unless periodic) and
-        ``sampling``.
+        the range), ``spot_fwhm_um``, ``strehl``, ``orders`` (None unless periodic),
+        ``paraxial_focus_um``, ``note`` (why there is no focus, when the intensity still rises
+        at an end of the range) and ``sampling``.
     """
     heights = np.asarray(heights, np.float64)
     if not index > medium >= 1.0:
@@ -74,69 +104,214 @@ def analyse(heights: np.ndarray, *, pixel: float, wavelength: float, index: floa
                          f"{' x '.join(map(str, heights.shape))}")
     rows, cols = heights.shape
     padding = default_padding(heights.shape) if padding is None else padding
+    paraxial, axis = _paraxial(heights, pixel=pixel, wavelength=wavelength, index=index,
+                               medium=medium)
     if z_range is None:
-        z_range = (wavelength, 4 * max(rows, cols) * pixel)
+        far = PARAXIAL_REACH * paraxial if paraxial else 4 * max(rows, cols) * pixel
+        z_range = (wavelength, max(far, 2 * wavelength))
     z0, z1 = z_range
     if not 0 < z0 < z1:
         raise UsageError(f"the z range {z0:g}..{z1:g} µm must satisfy 0 < z0 < z1")
+    check_budget(heights.shape, padding=padding, z_max=z1, wavelength=wavelength,
+                 medium=medium)
     field0 = transmitted_field(heights, wavelength=wavelength, index=index, medium=medium)
     phase_step = _phase_step(heights, wavelength, index, medium)
     report: dict = {"model": MODEL}
     orders, period = _orders(field0, pixel)
     propagator = AngularSpectrum(field0, pixel=pixel, wavelength=wavelength, medium=medium,
                                  padding=padding)
-    zs = np.linspace(z0, z1, Z_STEPS)
-    peaks = np.array([propagator.peak(z)[0] for z in zs])
-    best = int(np.argmax(peaks))
-    focal = None
-    fine_step = zs[1] - zs[0]
-    result = OpticsResult(report=report, axial_z=zs, axial_peak=peaks)
-    if 0 < best < len(zs) - 1 and peaks[best] >= FOCUS_GAIN:
-        fine = np.linspace(zs[best - 1], zs[best + 1], Z_REFINE)
-        fine_peaks = np.array([propagator.peak(z)[0] for z in fine])
-        k = int(np.argmax(fine_peaks))
-        focal, fine_step = float(fine[k]), float(fine[1] - fine[0])
-        _, row, col = propagator.peak(focal)
-        intensity, frow, fcol = propagator.subpixel_peak(focal)
-        order = np.argsort(np.concatenate([zs, fine]))
-        result.axial_z = np.concatenate([zs, fine])[order]
-        result.axial_peak = np.concatenate([peaks, fine_peaks])[order]
-        plane = np.abs(propagator.plane(focal, crop=False)) ** 2
-        r, c = row + padding, col + padding
-        fwhm_x = _fwhm(plane[r, :], c) * pixel
-        fwhm_y = _fwhm(plane[:, c], r) * pixel
-        x, y = (fcol + 0.5) * pixel, (rows - frow - 0.5) * pixel
-        apert = (heights > 0) if aperture is None else np.asarray(aperture, bool)
-        strehl = _strehl(field0, apert, frow, fcol, focal, float(zs[1] - zs[0]), pixel=pixel,
-                         wavelength=wavelength, medium=medium, padding=padding)
-        half = max(8, int(round(3 * max(fwhm_x, fwhm_y, pixel) / pixel)))
-        result.focal_plane = plane[max(r - half, 0):r + half + 1, max(c - half, 0):c + half + 1]
-        x0 = (max(c - half, 0) - padding) * pixel
-        y1 = (rows - (max(r - half, 0) - padding)) * pixel
-        result.focal_extent = (x0, x0 + result.focal_plane.shape[1] * pixel,
-                               y1 - result.focal_plane.shape[0] * pixel, y1)
-        report.update({
-            "focal_length_um": focal,
-            "focus_xy_um": [x, y],
-            "peak_intensity": intensity,
-            "spot_fwhm_um": None if fwhm_x is None or fwhm_y is None else (fwhm_x + fwhm_y) / 2,
-            "spot_fwhm_xy_um": [fwhm_x, fwhm_y],
-            "strehl": strehl,
-        })
-    else:
+    step = wavelength / medium / AXIAL_SAMPLES
+    if axis is None:  # no vertex: the brightest pixel of a few planes
+        scans = [propagator.peak(z) for z in np.linspace(z0, z1, SCAN_PLANES + 2)[1:-1]]
+        _, r, c = max(scans, key=lambda s: s[0])
+        axis = (float(r), float(c))
+    search = _Search(propagator, z0, z1, step)
+    z, value, zs, curve = search.along(*axis)
+    result = OpticsResult(report=report, axial_z=zs, axial_peak=curve)
+    focal, note = None, _note(zs, curve, value, z0, z1, paraxial=paraxial)
+    if note is None:
+        plane = propagator.plane(z, crop=False)
+        near = (int(round(axis[0])) + padding, int(round(axis[1])) + padding)
+        near = (min(max(near[0], 0), plane.shape[0] - 1), min(max(near[1], 0),
+                                                            plane.shape[1] - 1))
+        local = uphill(plane, *near)
+        top, flat = brightest_of(plane)
+        if top > MOVE_FACTOR * abs(complex(plane[local])) ** 2:  # brighter elsewhere: go there
+            local = divmod(flat, plane.shape[1])
+        _, frow, fcol = propagator.subpixel_peak(z, plane, near=local, exact=False)
+        moved = (frow, fcol) != axis
+        if moved:
+            z, value, zs, curve = search.along(frow, fcol)
+            result.axial_z, result.axial_peak = zs, curve
+            note = _note(zs, curve, value, z0, z1, paraxial=paraxial)
+        if note is None:
+            focal = z
+            intensity = value
+            r = min(max(int(round(frow)) + padding, 0), plane.shape[0] - 1)
+            c = min(max(int(round(fcol)) + padding, 0), plane.shape[1] - 1)
+            r, c = uphill(plane, r, c, steps=2)
+            fwhm_x, fwhm_y = _spot(plane, r, c, pixel)
+            if fwhm_x and fwhm_y and abs(focal - search.first) > \
+                    REPLANE * ((fwhm_x + fwhm_y) / 2) ** 2 / (0.26 * wavelength / medium):
+                plane = propagator.plane(focal, crop=False)  # the first plane is too far
+                r, c = uphill(plane, r, c, steps=2)
+                fwhm_x, fwhm_y = _spot(plane, r, c, pixel)
+            x, y = (fcol + 0.5) * pixel, (rows - frow - 0.5) * pixel
+            apert = (heights > 0) if aperture is None else np.asarray(aperture, bool)
+            strehl = _strehl(field0, apert, frow, fcol, focal, (z1 - z0) / 6, pixel=pixel,
+                             wavelength=wavelength, medium=medium, padding=padding)
+            half = max(8, int(round(3 * max(fwhm_x or 0, fwhm_y or 0, pixel) / pixel)))
+            top_row, left = max(r - half, 0), max(c - half, 0)
+            crop = plane[top_row:r + half + 1, left:c + half + 1].astype(np.complex128)
+            result.focal_plane = np.abs(crop) ** 2
+            x0 = (left - padding) * pixel
+            y1 = (rows - (top_row - padding)) * pixel
+            result.focal_extent = (x0, x0 + result.focal_plane.shape[1] * pixel,
+                                   y1 - result.focal_plane.shape[0] * pixel, y1)
+            report.update({
+                "focal_length_um": focal,
+                "focus_xy_um": [x, y],
+                "peak_intensity": intensity,
+                "spot_fwhm_um": None if fwhm_x is None or fwhm_y is None
+                else (fwhm_x + fwhm_y) / 2,
+                "spot_fwhm_xy_um": [fwhm_x, fwhm_y],
+                "strehl": strehl,
+            })
+    if focal is None:
         report.update({"focal_length_um": None, "focus_xy_um": None,
-                       "peak_intensity": float(peaks[best]), "spot_fwhm_um": None,
-                       "spot_fwhm_xy_um": None, "strehl": None})
+                       "peak_intensity": float(max(curve.max(initial=0.0), value)),
+                       "spot_fwhm_um": None, "spot_fwhm_xy_um": None, "strehl": None})
+    report["paraxial_focus_um"] = paraxial
+    report["note"] = note
     report["orders"] = orders
     report["grating_period_um"] = period
     report["sampling"] = {
         "pixel_um": pixel, "canvas_px": [rows, cols], "padding_px": padding,
         "padded_px": [rows + 2 * padding, cols + 2 * padding],
-        "z_range_um": [z0, z1], "z_steps": Z_STEPS, "z_step_um": float(zs[1] - zs[0]),
-        "z_refined_step_um": fine_step if focal is not None else None,
+        "z_range_um": [z0, z1], "z_steps": int(len(zs)),
+        "z_step_um": float(np.median(np.diff(zs))) if len(zs) > 1 else None,
+        "z_refined_step_um": step * GOLDEN_TOLERANCE if focal is not None else None,
         "largest_phase_step_rad": phase_step,
     }
+    result.axial_z, result.axial_peak = _decimate(result.axial_z, result.axial_peak)
     return result
+
+
+#: A pixel of the focal plane this many times brighter than the focus found moves the axis there.
+MOVE_FACTOR = 1.1
+#: Axial samples kept for the plot (the largest of each run of samples).
+PLOT_SAMPLES = 2000
+
+
+#: The spot is measured again in the plane of the focus when the first plane lies further from
+#: it than this fraction of the depth of focus λ / NA² (NA from the spot, FWHM 0.51 λ / NA).
+REPLANE = 0.1
+
+
+def _spot(plane, r, c, pixel):
+    """FWHM along x and y, µm, through pixel (r, c) of a plane (None where not found)."""
+    fwhm_x = _fwhm(np.abs(plane[r, :].astype(np.complex128)) ** 2, c)
+    fwhm_y = _fwhm(np.abs(plane[:, c].astype(np.complex128)) ** 2, r)
+    return (None if fwhm_x is None else fwhm_x * pixel,
+            None if fwhm_y is None else fwhm_y * pixel)
+
+
+class _Search:
+    """The axial maximum over [z0, z1] on lines through given points of the canvas."""
+
+    def __init__(self, propagator: AngularSpectrum, z0: float, z1: float, step: float):
+        self.propagator, self.z0, self.z1, self.step = propagator, z0, z1, step
+        self.first: float | None = None
+
+    def along(self, row: float, col: float):
+        """(z of the maximum, its intensity, sampled z, sampled intensity)."""
+        axial = self.propagator.axial(row, col, self.z1)
+        zs, curve = axial.samples(self.z0, self.z1, self.step)
+        best = int(np.argmax(curve))
+        if 0 < best < len(zs) - 1:
+            z, value = axial.maximum(float(zs[best - 1]), float(zs[best + 1]),
+                                     self.step * GOLDEN_TOLERANCE)
+            if value < curve[best]:
+                z, value = float(zs[best]), float(curve[best])
+        else:
+            z, value = float(zs[best]), float(curve[best])
+        if self.first is None:
+            self.first = z
+        return z, value, zs, curve
+
+
+def _note(zs, curve, value, z0, z1, *, paraxial) -> str | None:
+    """Why the axial maximum is no focus (None when it is one): too faint, or at an end of the
+    range, or the intensity still rising towards an end beyond which the paraxial focus lies
+    (the maximum inside is then a side lobe of the focus outside)."""
+    best = int(np.argmax(curve))
+    if value < FOCUS_GAIN:
+        return (f"the axial intensity reaches {value:.3g} times the incident, less than the "
+                f"{FOCUS_GAIN:g} of a focus")
+    rising_end = len(curve) > 1 and curve[-1] > curve[-2]
+    rising_start = len(curve) > 1 and curve[0] > curve[1]
+    if best == len(zs) - 1 or (rising_end and paraxial is not None and paraxial > z1):
+        return (f"the intensity still rises at the end of the range (z = {z1:.4g} µm); give "
+                f"--z-range")
+    if best == 0 or (rising_start and paraxial is not None and paraxial < z0):
+        return (f"the intensity still rises towards the start of the range (z = {z0:.4g} µm); "
+                f"give --z-range")
+    return None
+
+
+def _decimate(zs: np.ndarray, curve: np.ndarray):
+    """At most about :data:`PLOT_SAMPLES` points of the axial curve: the brightest of each run."""
+    run = int(math.ceil(len(zs) / PLOT_SAMPLES))
+    if run <= 1:
+        return zs, curve
+    count = len(zs) // run * run
+    blocks = curve[:count].reshape(-1, run)
+    pick = np.argmax(blocks, axis=1) + np.arange(0, count, run)
+    return zs[pick], curve[pick]
+
+
+def check_budget(shape: tuple[int, int], *, padding: int, z_max: float, wavelength: float,
+                 medium: float) -> None:
+    """Refuse, before any work, an analysis whose estimated memory exceeds :data:`MAX_BYTES`:
+    the padded spectrum and a plane (complex64), the canvas's field, relief and orders, and the
+    binned axial spectrum and its samples up to ``z_max``."""
+    if padding < 0:
+        raise UsageError(f"--padding {padding} must be >= 0 pixels")
+    rows, cols = shape
+    padded = (rows + 2 * padding) * (cols + 2 * padding)
+    k = 2 * math.pi * medium / wavelength
+    bins = k * z_max / AXIAL_PHASE
+    samples = 2 * math.pi * z_max * AXIAL_SAMPLES * medium / (AXIAL_PHASE * wavelength)
+    need = PLANE_BYTES * padded + 8 * padded + 64 * rows * cols + 16 * 10 * bins + 32 * samples
+    if need > MAX_BYTES:
+        raise UsageError(
+            f"the optics of a {cols} x {rows} px canvas padded by {padding} px on each side"
+            f"{f' searched to z = {z_max:.4g} µm' if bins * 160 > MAX_BYTES / 4 else ''} "
+            f"needs about {need / 2 ** 30:.3g} GiB, more than the {MAX_BYTES / 2 ** 30:g} GiB "
+            f"an analysis may use; give a smaller --padding, a --window, a coarser pixel or a "
+            f"shorter --z-range")
+
+
+def _paraxial(heights, *, pixel, wavelength, index, medium):
+    """(paraxial focus, µm, and the (row, col) of the vertex it is taken at), or (None, None)
+    without a converging phase: the vertex is the pixel of least slope among those where the
+    phase curves towards a focus (negative Laplacian of the heights, its neighbours inside the
+    element and no wall of π / 2 or more between them), and f = n_medium / ((n − n_medium)
+    |∇²h| / 2) from the mean Laplacian within 2 px of it (a thin lens's phase −k ρ² / (2 f))."""
+    from .kernels import curvature_near, paraxial
+    from .propagate import _run
+
+    h = np.ascontiguousarray(heights, np.float64)
+    wall = np.pi / 2 / (2 * np.pi * (index - medium) / wavelength)
+    found = _run(paraxial, h.shape[0], h, wall)
+    slope, r, c = min(found, key=lambda f: f[0])  # the first band of equals
+    if not math.isfinite(slope):
+        return None, None
+    curvature = curvature_near(h, wall, r, c, 2) / (pixel * pixel)
+    focus = medium / ((index - medium) * -curvature / 2)
+    if focus > PARAXIAL_LIMIT * max(h.shape) * pixel:  # flat to rounding: no lens
+        return None, None
+    return focus, (float(r), float(c))
 
 
 def _phase_step(heights, wavelength, index, medium) -> float:
@@ -163,37 +338,44 @@ def _fwhm(profile: np.ndarray, at: int) -> float | None:
     return float(b - a)
 
 
-def _strehl(field0, aperture, row, col, focal, step, *, pixel, wavelength, medium,
+def _strehl(field0, aperture, row, col, focal, reach, *, pixel, wavelength, medium,
             padding) -> float | None:
     """Strehl ratio of the part of the aperture under the focus, stopped at its edge: the
     largest intensity on the axis through the focus of that part of the element's field, over
     that of the aberration-free element there, the converging spherical wave
-    exp(−i k (√(ρ² + f²) − f)) centred on the focus. Each maximum is searched 10 coarse steps
-    either side of f, then refined."""
-    from scipy import ndimage
+    exp(−i k (√(ρ² + f²) − f)) centred on the focus. Both are propagated on the part's bounding
+    box padded by its larger side (at most ``padding``), and each maximum is searched within
+    ``reach`` of f."""
+    from .kernels import region
 
     rows, cols = aperture.shape
-    labels, _ = ndimage.label(aperture)
     r, c = min(max(round(row), 0), rows - 1), min(max(round(col), 0), cols - 1)
-    if not labels[r, c]:
+    whole, r0, r1, c0, c1 = region(np.ascontiguousarray(aperture, np.bool_), r, c)
+    if r1 == r0:
         return None
-    part = labels == labels[r, c]
-    yy, xx = np.mgrid[0:rows, 0:cols]
+    found = (slice(r0, r1), slice(c0, c1))
+    part = whole[found]
+    box_r, box_c = found
+    pad = min(padding, max(part.shape))
+    row, col = row - box_r.start, col - box_c.start
+    yy, xx = np.mgrid[0:part.shape[0], 0:part.shape[1]]
     rho2 = ((xx - col) ** 2 + (yy - row) ** 2) * pixel * pixel
     k = 2 * np.pi * medium / wavelength
     ideal = np.where(part, np.exp(-1j * k * (np.sqrt(rho2 + focal * focal) - focal)), 0.0)
+    z0, z1 = max(focal - reach, wavelength / medium), focal + reach
+    step = wavelength / medium / AXIAL_SAMPLES
     peaks = []
-    for stopped in (np.where(part, field0, 0.0), ideal):
+    for stopped in (np.where(part, field0[found], 0.0), ideal):
         prop = AngularSpectrum(stopped, pixel=pixel, wavelength=wavelength, medium=medium,
-                               padding=padding)
-
-        def intensity(z: float, prop=prop) -> float:
-            return abs(prop.value(z, row, col)) ** 2
-
-        coarse = [z for z in focal + step * np.arange(-10, 11) if z > 0]
-        best = max(coarse, key=intensity)
-        peaks.append(max(intensity(z) for z in np.linspace(best - step, best + step, Z_REFINE)
-                         if z > 0))
+                               padding=pad)
+        axial = prop.axial(row, col, z1)
+        zs, curve = axial.samples(z0, z1, step)
+        best = int(np.argmax(curve))
+        value = float(curve[best])
+        if 0 < best < len(zs) - 1:
+            value = max(value, axial.maximum(float(zs[best - 1]), float(zs[best + 1]),
+                                             step * GOLDEN_TOLERANCE)[1])
+        peaks.append(value)
     return peaks[0] / peaks[1]
 
 
@@ -201,7 +383,11 @@ def _orders(field0: np.ndarray, pixel: float):
     """Fraction of the transmitted power in orders −2..2 along the grating vector (the
     strongest non-zero spatial frequency, taken as order +1), and the period, µm; (None, None)
     when the element is not periodic."""
-    power = np.abs(np.fft.fft2(field0)) ** 2
+    import scipy.fft
+
+    from .propagate import _threads
+
+    power = np.abs(scipy.fft.fft2(field0, workers=_threads())) ** 2
     total = power.sum()
     rows, cols = power.shape
     fr_all = np.fft.fftfreq(rows, 1.0 / rows).round().astype(int)[:, None]

@@ -40,6 +40,82 @@ def test_a_spherical_microlens_focuses_at_r_over_n_minus_1():
     assert report["orders"] is None
 
 
+def test_the_search_range_comes_from_the_paraxial_focus_of_the_phase_curvature():
+    """A thin spherical lens of sag s over radius a has R = (a² + s²) / (2 s) and paraxial
+    focus R / (n − 1): the estimate from the phase curvature at its vertex, which sets the
+    default range to 2.5 times it."""
+    a, sag = 40.0, 5.46
+    radius = (a * a + sag * sag) / (2 * sag)
+    h = heights_of({"type": "lens", "at": [42, 42], "diameter": 2 * a, "sag": sag}, 84)
+    report = analyse(h, pixel=0.5, wavelength=LAMBDA, index=N).report
+    assert report["paraxial_focus_um"] == pytest.approx(radius / (N - 1), rel=0.005)
+    z0, z1 = report["sampling"]["z_range_um"]
+    assert z0 == pytest.approx(LAMBDA) and z1 >= 2 * radius / (N - 1)
+    assert report["note"] is None
+
+
+def test_a_slow_lens_focuses_where_the_closed_form_axial_intensity_peaks(tmp_path, capsys):
+    """D 100 µm, sag 5 µm, n 1.5: f = R / (n − 1) = 505 µm lies beyond 4 canvas sides. A
+    uniformly lit aperture of radius a with the phase −k ρ² / (2 f) has on its axis
+    I(z) = (k / z)² (a² / 2)² sinc²(α a² / 2), α = k (1 / z − 1 / f) / 2, whose maximum lies
+    short of f (the focal shift of a low Fresnel number); the reported focus is that axial
+    maximum, and the command says it."""
+    a, sag = 50.0, 5.0
+    f = (a * a + sag * sag) / (2 * sag) / (N - 1)
+    k = 2 * math.pi / LAMBDA
+    z = np.linspace(0.5 * f, 1.5 * f, 200001)
+    alpha = k / 2 * (1 / z - 1 / f)
+    closed = (k / z) ** 2 * (a * a / 2) ** 2 * np.sinc(alpha * a * a / 2 / math.pi) ** 2
+    peak_z = float(z[np.argmax(closed)])
+    assert peak_z < f - 5  # the focal shift is real at this Fresnel number
+    recipe = tmp_path / "slow.yaml"
+    recipe.write_text("canvas: {size: [110, 110], pixel: 0.5}\nmax_depth: 6\npolarity: mold\n"
+                      "shapes:\n  - {type: lens, at: [55, 55], diameter: 100, sag: 5}\n",
+                      encoding="utf-8")
+    out = tmp_path / "r.json"
+    assert main(["optics", str(recipe), "--wavelength", "633nm", "--index", "1.5", "-o",
+                 str(out)]) == 0
+    report = json.loads(out.read_text())["design"]
+    depth_of_focus = LAMBDA / (a / f) ** 2
+    assert abs(report["focal_length_um"] - peak_z) <= depth_of_focus / 10, (report, peak_z)
+    assert report["peak_intensity"] == pytest.approx(closed.max(), rel=0.05)
+    printed = capsys.readouterr().out
+    assert f"focus at {report['focal_length_um']:.4g} µm" in printed and "no focus" not in printed
+    # A range that stops short of it: no focus, and the reason with the way out; also where
+    # the range's brightest point is a side lobe (at 368 µm, the closed form's first one).
+    lobe = z[(z < 400) & (z > 300)][np.argmax(closed[(z < 400) & (z > 300)])]
+    assert closed[np.abs(z - lobe) < 1].max() >= 10  # bright enough to pass for a focus
+    for end in (450, 400):
+        assert main(["optics", str(recipe), "--wavelength", "633nm", "--index", "1.5", "-o",
+                     str(out), "--z-range", f"100,{end}", "--force"]) == 0
+        report = json.loads(out.read_text())["design"]
+        assert report["focal_length_um"] is None
+        message = (f"the intensity still rises at the end of the range (z = {end} µm); give "
+                   f"--z-range")
+        assert report["note"] == message
+        assert message in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("extra, message", [
+    (["--padding", "-5"], r"--padding -5 must be >= 0 pixels"),
+    (["--padding", "20000"], r"padded by 20000 px .* needs about [0-9.]+ GiB, more than the 4 "
+                             r"GiB an analysis may use; give a smaller --padding"),
+])
+def test_an_analysis_too_large_or_a_negative_padding_is_refused_up_front(tmp_path, capsys,
+                                                                          extra, message):
+    import re
+
+    recipe = tmp_path / "l.yaml"
+    recipe.write_text("canvas: {size: [20, 20], pixel: 0.5}\nmax_depth: 2\npolarity: mold\n"
+                      "shapes:\n  - {type: lens, at: [10, 10], diameter: 16, sag: 1}\n",
+                      encoding="utf-8")
+    status = main(["optics", str(recipe), "--wavelength", "633nm", "--index", "1.5", "-o",
+                   str(tmp_path / "r.json"), *extra])
+    err = capsys.readouterr().err
+    assert status == 2 and err.count("\n") == 1 and re.search(message, err), err
+    assert not (tmp_path / "r.json").exists()
+
+
 @pytest.mark.slow
 def test_a_parabolic_asphere_has_no_spherical_aberration_where_a_sphere_has():
     f = 100.0
