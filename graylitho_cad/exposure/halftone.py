@@ -26,7 +26,7 @@ the aligner's point spread.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import cast
 
 import numpy as np
@@ -106,8 +106,13 @@ def block_mean(image: np.ndarray, n: int) -> np.ndarray:
     averaged over their part)."""
     rows, cols = image.shape
     pr, pc = -rows % n, -cols % n
-    padded = np.pad(np.asarray(image, dtype=np.float64), ((0, pr), (0, pc)))
-    sums = padded.reshape((rows + pr) // n, n, (cols + pc) // n, n).sum(axis=(1, 3))
+    if image.dtype == np.bool_:  # counts, exact as integers: summed in bytes, then wider
+        padded = np.pad(image.view(np.uint8), ((0, pr), (0, pc)))
+        sums = padded.reshape(rows + pr, (cols + pc) // n, n).sum(axis=2, dtype=np.int64)
+        sums = sums.reshape((rows + pr) // n, n, (cols + pc) // n).sum(axis=1)
+    else:
+        padded = np.pad(np.asarray(image, dtype=np.float64), ((0, pr), (0, pc)))
+        sums = padded.reshape((rows + pr) // n, n, (cols + pc) // n, n).sum(axis=(1, 3))
     rcount = np.minimum(n, rows - np.arange(0, rows + pr, n))
     ccount = np.minimum(n, cols - np.arange(0, cols + pc, n))
     return sums / np.outer(rcount, ccount)
@@ -126,9 +131,12 @@ class Halftone:
     address: float
     per_pixel: int
     stats: dict
+    known_fill: np.ndarray | None = field(default=None, repr=False, compare=False)
 
     def fill(self) -> np.ndarray:
         """Open fraction of each design pixel (the exposure the mask lets through, before blur)."""
+        if self.known_fill is not None:
+            return self.known_fill
         return block_mean(self.binary, self.per_pixel)
 
 
@@ -214,13 +222,16 @@ def halftone(exposure: np.ndarray, *, pixel: float, spec: HalftoneSpec) -> Halft
                      fill_error_max=round(float(np.abs(got - want).max(initial=0.0)), 6))
     else:
         from .dither import _diffuse
+        from .halftone_kernels import element_means, pixel_fill
 
-        fine = _upsample(exposure.astype(np.float32), per_pixel)
-        want = block_mean(fine, per_cell)
-        del fine
+        want = element_means(np.ascontiguousarray(exposure, np.float32), per_pixel, per_cell,
+                             *shape)
         index = _diffuse(want, want <= 0, np.array([0.0, 1.0]), True)
         binary = _upsample(index.astype(bool), per_cell)[:shape[0], :shape[1]]
+        known = pixel_fill(index, per_cell, per_pixel, *shape)
         stats.update(elements=int(want.size), elements_open=int(index.sum()),
                      clipped_cells=0)
-    stats["open_fraction"] = round(float(binary.mean()), 6)
+        stats["open_fraction"] = round(np.count_nonzero(binary) / binary.size, 6)
+        return Halftone(np.ascontiguousarray(binary), address, per_pixel, stats, known)
+    stats["open_fraction"] = round(np.count_nonzero(binary) / binary.size, 6)
     return Halftone(np.ascontiguousarray(binary), address, per_pixel, stats)

@@ -264,3 +264,31 @@ def test_halftone_dxf_read_by_ezdxf_is_the_bitmap(tmp_path):
                 toggle[rows - hi:rows - lo, int(x0)] ^= 1
         count += np.cumsum(toggle, axis=1)[:, :cols] % 2
     assert np.array_equal(count, binary.astype(np.int64))
+
+
+@pytest.mark.parametrize("per_pixel, per_cell", [(4, 4), (4, 6), (4, 3), (3, 8), (6, 2)])
+def test_diffusion_elements_and_fills_are_the_block_means_of_the_address_grid(per_pixel,
+                                                                               per_cell):
+    """The elements' mean exposure and the pixels' open fraction, read from the coarse grids,
+    are (to the bit) the block means of the address grid filled out in memory, partial blocks
+    at the right and bottom edges averaged over their part."""
+    from graylitho_cad.exposure.halftone_kernels import element_means, pixel_fill
+
+    def block_means(fine, n):
+        rows, cols = fine.shape
+        out = np.empty((-(-rows // n), -(-cols // n)))
+        for i in range(out.shape[0]):
+            for j in range(out.shape[1]):
+                out[i, j] = fine[i * n:(i + 1) * n, j * n:(j + 1) * n].astype(np.float64).mean()
+        return out
+
+    rng = np.random.default_rng(3)
+    exposure = (rng.integers(0, 256, (13, 17)) / 255).astype(np.float32)
+    shape = (13 * per_pixel, 17 * per_pixel)
+    fine = np.repeat(np.repeat(exposure, per_pixel, 0), per_pixel, 1)
+    assert element_means(exposure, per_pixel, per_cell, *shape).tobytes() == \
+        block_means(fine, per_cell).tobytes()
+    index = rng.integers(0, 2, (-(-shape[0] // per_cell), -(-shape[1] // per_cell)))
+    binary = np.repeat(np.repeat(index, per_cell, 0), per_cell, 1)[:shape[0], :shape[1]]
+    assert pixel_fill(index, per_cell, per_pixel, *shape).tobytes() == \
+        block_means(binary, per_pixel).tobytes()
