@@ -102,8 +102,47 @@ def write_dxf(path: str | os.PathLike, gray: np.ndarray, *, pixel: float,
 def _lwpolyline(points: list, *, handle: str, owner: str, layer: str) -> str:
     """The DXF text of a closed LWPOLYLINE (group codes as ezdxf writes them)."""
     vertices = "".join(f" 10\n{x!r}\n 20\n{y!r}\n" for x, y in points)
+    return _polyline_head(handle, owner, layer, len(points)) + vertices
+
+
+def _polyline_head(handle: str, owner: str, layer: str, count: int) -> str:
     return (f"  0\nLWPOLYLINE\n  5\n{handle}\n330\n{owner}\n100\nAcDbEntity\n  8\n{layer}\n"
-            f"100\nAcDbPolyline\n 90\n{len(points)}\n 70\n1\n{vertices}")
+            f"100\nAcDbPolyline\n 90\n{count}\n 70\n1\n")
+
+
+def _lwpolylines(polygons: list, *, handles: list[str], owner: str, layer: str) -> str:
+    """The text of :func:`_lwpolyline` for every polygon, in order, built at once: each distinct
+    coordinate is formatted once (a mask's vertices lie on a few grid lines), the text assembled
+    by index."""
+    if not polygons:
+        return ""
+    points = [p.points for p in polygons]
+    counts = np.array([len(p) for p in points], np.int64)
+    every = np.concatenate(points)
+    text = np.empty(len(polygons) + 2 * len(every), object)
+    heads = np.arange(len(polygons)) + 2 * (np.cumsum(counts) - counts)
+    text[heads] = [_polyline_head(h, owner, layer, n) for h, n in zip(handles, counts.tolist())]
+    slots = np.ones(len(text), bool)
+    slots[heads] = False
+    slots = np.flatnonzero(slots)
+    for axis, code in ((0, " 10"), (1, " 20")):
+        values, where = np.unique(every[:, axis], return_inverse=True)
+        formatted = np.array([f"{code}\n{v!r}\n" for v in values.tolist()], object)
+        text[slots[axis::2]] = formatted[where.ravel()]
+    return "".join(text.tolist())
+
+
+def _reserve_handles(doc, count: int) -> list[str]:
+    """The next ``count`` handles of the document, as ``count`` calls of
+    ``doc.entitydb.next_handle()`` give them (skipping those in use)."""
+    generator = doc.entitydb.handles
+    start = int(str(generator), 16)
+    used = {int(h, 16) for h in doc.entitydb.keys()}  # noqa: SIM118 (a database)
+    taken = sorted(u for u in used if u >= start)
+    if not taken or taken[0] >= start + count:  # the common case: a free run
+        generator.reset(f"{start + count:X}")
+        return [f"{h:X}" for h in range(start, start + count)]
+    return [doc.entitydb.next_handle() for _ in range(count)]
 
 
 def _write(ezdxf, path: Path, gray: np.ndarray, *, pixel: float, table: dict, names: dict,
@@ -124,11 +163,11 @@ def _write(ezdxf, path: Path, gray: np.ndarray, *, pixel: float, table: dict, na
         splits: list = []
         polygons = level_polygons(rects[start:stop], rows=rows, pixel=pixel,
                                   max_vertices=limit, simple=True, splits=splits)
-        for polygon in polygons:
-            entities.append(_lwpolyline(polygon.points.tolist(), handle=doc.entitydb.next_handle(),
-                                        owner=owner, layer=names[level]))
+        entities.append(_lwpolylines(polygons, handles=_reserve_handles(doc, len(polygons)),
+                                     owner=owner, layer=names[level]))
         counts[level] = len(polygons)
         split += [{"level": level, **s} for s in splits]
+    _fix_class_order(doc)
     stream = io.StringIO()
     doc.write(stream)  # the document (header, tables, layers, objects) as ezdxf writes it
     text = stream.getvalue()
@@ -143,6 +182,20 @@ def _write(ezdxf, path: Path, gray: np.ndarray, *, pixel: float, table: dict, na
         out.write(tail)
     return {"layers": names, "polygons": counts, "units": "µm ($INSUNITS 13)",
             "max_vertices": limit, "split": split}
+
+
+def _fix_class_order(doc) -> None:
+    """Register the document's CLASS definitions in a fixed order before it is written: ezdxf
+    adds those of the object types in use in the order of a set of strings, which changes with
+    the interpreter's string hashing (the same mask gave two files, LAYOUT and ACDBPLACEHOLDER
+    swapped in the CLASSES section); classes already registered keep their place."""
+    from ezdxf.sections.classes import REQ_R2004, REQUIRED_CLASSES
+
+    doc.commit_pending_changes()
+    for name in REQUIRED_CLASSES.get(doc.dxfversion, REQ_R2004):
+        doc.classes.add_class(name)
+    for name in sorted(doc.entitydb.dxf_types_in_use()):
+        doc.classes.add_class(name)
 
 
 def describe_dxf(info: dict) -> dict:

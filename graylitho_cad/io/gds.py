@@ -138,6 +138,23 @@ def touches_itself(points: np.ndarray) -> bool:
     return len(set(map(tuple, points))) < len(points)
 
 
+def _touching(polygons: list) -> np.ndarray:
+    """:func:`touches_itself` of every polygon, at once: a vertex that repeats within its
+    polygon, found by sorting all vertices by (polygon, x, y)."""
+    if not polygons:
+        return np.zeros(0, bool)
+    points = [p.points for p in polygons]
+    owner = np.repeat(np.arange(len(points)), [len(p) for p in points])
+    every = np.concatenate(points)
+    order = np.lexsort((every[:, 1], every[:, 0], owner))
+    owner, every = owner[order], every[order]
+    same = (owner[1:] == owner[:-1]) & (every[1:, 0] == every[:-1, 0]) & \
+        (every[1:, 1] == every[:-1, 1])
+    out = np.zeros(len(points), bool)
+    out[owner[1:][same]] = True
+    return out
+
+
 def fracture(polygon, *, max_vertices: int | None, simple: bool = False) -> list:
     """Pieces of a gdstk polygon on the integer pixel grid, each of at most ``max_vertices``
     vertices (and, with ``simple``, none touching itself), cut along grid lines.
@@ -189,7 +206,11 @@ def level_polygons(rects: np.ndarray, *, rows: int, pixel: float, layer: int = 0
              rects.tolist()]
     merged = gdstk.boolean(boxes, [], "or", precision=1e-3, layer=layer, datatype=0)
     out = []
-    for polygon in merged:
+    touching = _touching(merged) if simple else np.zeros(len(merged), bool)
+    for polygon, touches in zip(merged, touching.tolist()):
+        if not touches and (max_vertices is None or len(polygon.points) <= max_vertices):
+            out.append(polygon)  # as fracture() returns it
+            continue
         pieces = fracture(polygon, max_vertices=max_vertices, simple=simple)
         if len(pieces) > 1 and splits is not None:
             (x0, y0), (x1, y1) = polygon.bounding_box()

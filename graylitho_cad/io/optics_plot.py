@@ -1,6 +1,7 @@
 """A PNG of an optics report, drawn with Pillow from plain arrays: the focal-plane intensity,
-the axial profile (peak intensity against z) and the diffraction orders, for the design and, when
-given, the predicted relief. Deterministic; labels say "um" (Pillow's default font has no µ)."""
+the axial profile (intensity on the line through the focus against z) and the diffraction
+orders, for the design and, when given, the predicted relief. Deterministic; labels say "um"
+(Pillow's default font has no µ)."""
 
 from __future__ import annotations
 
@@ -42,7 +43,7 @@ def render_optics_plot(results: dict, *, title: str = ""):
     zs = [results[n].axial_z for n in names]
     ax = _Axes(draw, (x + 40, 60, x + PANEL, PANEL + 40), _limits(*zs, pad=0.0),
                _limits(*[results[n].axial_peak for n in names], 0.0),
-               xlabel="z, um", ylabel="peak intensity", title="axial: design (gray), "
+               xlabel="z, um", ylabel="axial intensity", title="axial: design (gray), "
                "predicted (green)", font=font)
     for n in names:
         ax.line(results[n].axial_z, results[n].axial_peak, colours.get(n, INK))

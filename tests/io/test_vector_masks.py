@@ -271,3 +271,23 @@ def test_bad_writer_rules_in_a_profile_are_refused(tmp_path, line, message):
     path.write_text(f"name: bad\n{line}\n")
     with pytest.raises(MachineError, match=r"bad.yaml, line 2: " + message):
         load_machine(str(path))
+
+
+def test_dxf_bytes_do_not_depend_on_the_string_hash_seed(tmp_path):
+    """ezdxf lists the CLASS definitions of the object types in use in the order of a set of
+    strings; two processes with other hash seeds must still write the same file."""
+    import os
+    import subprocess
+    import sys
+
+    recipe = tmp_path / "r.yaml"
+    recipe.write_text("canvas: {size: [20, 10], pixel: 1}\nmax_depth: 2\nshapes:\n"
+                      "  - {type: cube, at: [10, 5], size: [8, 4, 1]}\n", encoding="utf-8")
+    digests = set()
+    for seed in ("0", "5", "9"):
+        out = tmp_path / f"m{seed}.dxf"
+        env = {**os.environ, "PYTHONHASHSEED": seed}
+        subprocess.run([sys.executable, "-m", "graylitho_cad.cli", "render", str(recipe), "-o",
+                        str(out), "-q"], env=env, check=True, cwd=tmp_path)
+        digests.add(hashlib.sha256(out.read_bytes()).hexdigest())
+    assert len(digests) == 1
