@@ -131,7 +131,7 @@ def analyse(heights: np.ndarray, *, pixel: float, wavelength: float, index: floa
     focal, note = None, _note(zs, curve, value, z0, z1, paraxial=paraxial)
     if note is None:
         plane = propagator.plane(z, crop=False)
-        near = (int(round(axis[0])) + padding, int(round(axis[1])) + padding)
+        near = (int(round(axis[0])) + padding, int(round(axis[1])) + padding)  # padded grid
         near = (min(max(near[0], 0), plane.shape[0] - 1), min(max(near[1], 0),
                                                             plane.shape[1] - 1))
         local = uphill(plane, *near)
@@ -311,7 +311,17 @@ def _paraxial(heights, *, pixel, wavelength, index, medium):
     focus = medium / ((index - medium) * -curvature / 2)
     if focus > PARAXIAL_LIMIT * max(h.shape) * pixel:  # flat to rounding: no lens
         return None, None
-    return focus, (float(r), float(c))
+    return focus, (r + _vertex(h[r - 1, c], h[r, c], h[r + 1, c]),
+                   c + _vertex(h[r, c - 1], h[r, c], h[r, c + 1]))
+
+
+def _vertex(before: float, at: float, after: float) -> float:
+    """Where the parabola through three neighbouring heights peaks, pixels from the middle one
+    (within ±1/2)."""
+    curve = before + after - 2 * at
+    if curve >= 0:
+        return 0.0
+    return float(np.clip((before - after) / (2 * curve), -0.5, 0.5))
 
 
 def _phase_step(heights, wavelength, index, medium) -> float:
