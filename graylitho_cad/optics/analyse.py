@@ -139,7 +139,7 @@ def analyse(heights: np.ndarray, *, pixel: float, wavelength: float, index: floa
         if top > MOVE_FACTOR * abs(complex(plane[local])) ** 2:  # brighter elsewhere: go there
             local = divmod(flat, plane.shape[1])
         _, frow, fcol = propagator.subpixel_peak(z, plane, near=local, exact=False)
-        moved = (frow, fcol) != axis
+        moved = max(abs(frow - axis[0]), abs(fcol - axis[1])) > SAME_LINE
         if moved:
             z, value, zs, curve = search.along(frow, fcol)
             result.axial_z, result.axial_peak = zs, curve
@@ -197,6 +197,8 @@ def analyse(heights: np.ndarray, *, pixel: float, wavelength: float, index: floa
     return result
 
 
+#: A focus within this many pixels of the line searched lies on it (no second search).
+SAME_LINE = 0.1
 #: A pixel of the focal plane this many times brighter than the focus found moves the axis there.
 MOVE_FACTOR = 1.1
 #: Axial samples kept for the plot (the largest of each run of samples).
