@@ -68,6 +68,8 @@ def optics_command(args: argparse.Namespace) -> int:
             z_range = ()
         if len(z_range) != 2:
             raise UsageError(f"--z-range {args.z_range!r} must be Z0,Z1 in µm")
+    if args.padding is not None and args.padding < 0:
+        raise UsageError(f"--padding {args.padding} must be >= 0 pixels")
     source = Path(args.input)
     args.wavelength_um = wavelength
     heights, predicted, pixel = _reliefs(source, args)
@@ -77,6 +79,12 @@ def optics_command(args: argparse.Namespace) -> int:
     common = dict(pixel=pixel, wavelength=wavelength, index=args.index, medium=args.medium,
                   z_range=z_range, padding=args.padding)
     aperture = heights > 0
+    from ..optics.analyse import check_budget
+    from ..optics.propagate import default_padding
+
+    check_budget(heights.shape, padding=default_padding(heights.shape) if args.padding is None
+                 else args.padding, z_max=z_range[1] if z_range else 0.0,
+                 wavelength=wavelength, medium=args.medium, hint=HINT)
     try:
         results = {"design": analyse(heights, **common)}
         if predicted is not None:
@@ -90,6 +98,9 @@ def optics_command(args: argparse.Namespace) -> int:
               "model": results["design"].report.pop("model")}
     for name, result in results.items():
         result.report.pop("model", None)
+        if result.report.get("note"):  # the library's keyword is this command's option
+            result.report["note"] = result.report["note"].replace("give z_range",
+                                                                  "give --z-range")
         if window and result.report.get("focus_xy_um"):  # canvas coordinates, not the window's
             fx, fy = result.report["focus_xy_um"]
             result.report["focus_xy_um"] = [fx + window[0], fy + window[1]]
@@ -121,6 +132,10 @@ def optics_command(args: argparse.Namespace) -> int:
     return 0
 
 
+#: How to ask for less when the analysis would need too much memory.
+HINT = "give a smaller --padding, a --window, a coarser pixel or a shorter --z-range"
+
+
 def _reliefs(source, args):
     """(design heights, predicted heights or None, pixel µm) of a recipe or a TIFF."""
     import numpy as np
@@ -139,7 +154,7 @@ def _reliefs(source, args):
             shape = recipe.canvas.shape
             check_budget(shape, padding=default_padding(shape) if args.padding is None
                          else args.padding, z_max=0.0, wavelength=args.wavelength_um,
-                         medium=args.medium)
+                         medium=args.medium, hint=HINT)
         predict = args.calibration is not None or args.psf is not None
         calibration = None
         if args.calibration:

@@ -34,6 +34,8 @@ PARAXIAL_REACH = 2.5
 #: A paraxial focus beyond this many canvas sides is no converging curvature (a flat phase, to
 #: rounding).
 PARAXIAL_LIMIT = 100
+#: How to ask for less, in a refusal of :func:`check_budget`.
+HINT = "give a smaller padding, a part of the relief, a coarser pixel or a shorter z_range"
 #: Largest estimated memory of an analysis, bytes.
 MAX_BYTES = 4 * 2 ** 30
 #: An axial maximum this many times the incident intensity is a focus.
@@ -254,10 +256,10 @@ def _note(zs, curve, value, z0, z1, *, paraxial) -> str | None:
     rising_start = len(curve) > 1 and curve[0] > curve[1]
     if best == len(zs) - 1 or (rising_end and paraxial is not None and paraxial > z1):
         return (f"the intensity still rises at the end of the range (z = {z1:.4g} µm); give "
-                f"--z-range")
+                f"z_range")
     if best == 0 or (rising_start and paraxial is not None and paraxial < z0):
         return (f"the intensity still rises towards the start of the range (z = {z0:.4g} µm); "
-                f"give --z-range")
+                f"give z_range")
     return None
 
 
@@ -273,12 +275,12 @@ def _decimate(zs: np.ndarray, curve: np.ndarray):
 
 
 def check_budget(shape: tuple[int, int], *, padding: int, z_max: float, wavelength: float,
-                 medium: float) -> None:
+                 medium: float, hint: str = HINT) -> None:
     """Refuse, before any work, an analysis whose estimated memory exceeds :data:`MAX_BYTES`:
     the padded spectrum and a plane (complex64), the canvas's field, relief and orders, and the
     binned axial spectrum and its samples up to ``z_max``."""
     if padding < 0:
-        raise UsageError(f"--padding {padding} must be >= 0 pixels")
+        raise UsageError(f"padding={padding} must be >= 0 pixels")
     rows, cols = shape
     padded = (rows + 2 * padding) * (cols + 2 * padding)
     k = 2 * math.pi * medium / wavelength
@@ -290,8 +292,7 @@ def check_budget(shape: tuple[int, int], *, padding: int, z_max: float, waveleng
             f"the optics of a {cols} x {rows} px canvas padded by {padding} px on each side"
             f"{f' searched to z = {z_max:.4g} µm' if bins * 160 > MAX_BYTES / 4 else ''} "
             f"needs about {need / 2 ** 30:.3g} GiB, more than the {MAX_BYTES / 2 ** 30:g} GiB "
-            f"an analysis may use; give a smaller --padding, a --window, a coarser pixel or a "
-            f"shorter --z-range")
+            f"an analysis may use; {hint}")
 
 
 def _paraxial(heights, *, pixel, wavelength, index, medium):
