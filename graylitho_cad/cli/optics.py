@@ -37,8 +37,9 @@ def register(commands) -> argparse.ArgumentParser:
     p.add_argument("--machine", metavar="NAME|PROFILE.yaml",
                    help="the machine of the prediction: its gray response and point spread "
                         "(default: the recipe's machine:)")
-    p.add_argument("--z-range", metavar="Z0,Z1", help="distances scanned for the focus, µm "
-                                                      "(default λ to 4 canvas sides)")
+    p.add_argument("--z-range", metavar="Z0,Z1",
+                   help="distances scanned for the focus, µm (default λ to 2.5 times the "
+                        "paraxial focus, or 4 canvas sides without one)")
     p.add_argument("--padding", type=int, metavar="PX",
                    help="zero padding on each side, pixels (default half the larger side)")
     p.add_argument("--window", metavar="X0,Y0,X1,Y1",
@@ -75,7 +76,10 @@ def optics_command(args: argparse.Namespace) -> int:
             z_range = ()
         if len(z_range) != 2:
             raise UsageError(f"--z-range {args.z_range!r} must be Z0,Z1 in µm")
+    if args.padding is not None and args.padding < 0:
+        raise UsageError(f"--padding {args.padding} must be >= 0 pixels")
     source = Path(args.input)
+    args.wavelength_um = wavelength
     heights, predicted, pixel, exposure = _reliefs(source, args)
     window = None
     if args.window:
@@ -83,9 +87,20 @@ def optics_command(args: argparse.Namespace) -> int:
     common = dict(pixel=pixel, wavelength=wavelength, index=args.index, medium=args.medium,
                   z_range=z_range, padding=args.padding)
     aperture = heights > 0
-    results = {"design": analyse(heights, **common)}
-    if predicted is not None:
-        results["predicted"] = analyse(predicted, aperture=aperture, **common)
+    from ..optics.analyse import check_budget
+    from ..optics.propagate import default_padding
+
+    check_budget(heights.shape, padding=default_padding(heights.shape) if args.padding is None
+                 else args.padding, z_max=z_range[1] if z_range else 0.0,
+                 wavelength=wavelength, medium=args.medium, hint=HINT)
+    try:
+        results = {"design": analyse(heights, **common)}
+        if predicted is not None:
+            results["predicted"] = analyse(predicted, aperture=aperture, **common)
+    except MemoryError:
+        raise UsageError(f"the optics of the {heights.shape[1]} x {heights.shape[0]} px "
+                         f"relief ran out of memory; give a smaller --padding, a --window or a "
+                         f"coarser pixel") from None
     report = {"input": str(source), "wavelength_um": wavelength, "refractive_index": args.index,
               "medium_index": args.medium, "window_um": window,
               "model": results["design"].report.pop("model")}
@@ -93,6 +108,9 @@ def optics_command(args: argparse.Namespace) -> int:
         report["exposure"] = exposure
     for name, result in results.items():
         result.report.pop("model", None)
+        if result.report.get("note"):  # the library's keyword is this command's option
+            result.report["note"] = result.report["note"].replace("give z_range",
+                                                                  "give --z-range")
         if window and result.report.get("focus_xy_um"):  # canvas coordinates, not the window's
             fx, fy = result.report["focus_xy_um"]
             result.report["focus_xy_um"] = [fx + window[0], fy + window[1]]
@@ -113,7 +131,8 @@ def optics_command(args: argparse.Namespace) -> int:
     if not args.quiet:
         for name, result in results.items():
             r = result.report
-            focus = "no focus" if r["focal_length_um"] is None else \
+            focus = ("no focus" + (f" ({r['note']})" if r.get("note") else "")) \
+                if r["focal_length_um"] is None else \
                 f"focus at {r['focal_length_um']:.4g} µm, spot {_g(r['spot_fwhm_um'])} µm, " \
                 f"Strehl {_g(r['strehl'])}"
             orders = "" if not r["orders"] else ", orders " + " ".join(
@@ -121,6 +140,10 @@ def optics_command(args: argparse.Namespace) -> int:
             print(f"optics: {name}: {focus}{orders}")
         print(f"wrote {args.output}" + (f" and {args.plot}" if args.plot else ""))
     return 0
+
+
+#: How to ask for less when the analysis would need too much memory.
+HINT = "give a smaller --padding, a --window, a coarser pixel or a shorter --z-range"
 
 
 def _reliefs(source, args):
@@ -137,6 +160,14 @@ def _reliefs(source, args):
 
         recipe = load_recipe(source)
         machine = machine_for(recipe, args.machine)
+        if not args.window:  # before the render: what the analysis of its canvas would need
+            from ..optics.analyse import check_budget
+            from ..optics.propagate import default_padding
+
+            shape = recipe.canvas.shape
+            check_budget(shape, padding=default_padding(shape) if args.padding is None
+                         else args.padding, z_max=0.0, wavelength=args.wavelength_um,
+                         medium=args.medium, hint=HINT)
         predict = args.calibration is not None or args.psf is not None \
             or args.machine is not None
         calibration = None
