@@ -281,8 +281,9 @@ def build_curve(rows: Iterable[Row], header: Header, *, source: str, g_max: int,
 
 def curve_of(grays: list[float], depths: list[float], stds: list[float], lines: list[int],
              header: Header, *, source: str, g_max: int, metadata: dict, sha256: str,
-             fractional: bool = False, label: str = "line") -> ContrastCurve:
-    """The curve of checked values (see :func:`check_rows`)."""
+             fractional: bool = False, label: str = "line", layout: str = "") -> ContrastCurve:
+    """The curve of checked values (see :func:`check_rows`); ``layout`` says how the file's
+    cells were written when not plain commas (``semicolon-separated, decimal commas``)."""
     order = np.argsort(grays, kind="stable")
     gray = np.asarray(grays, dtype=np.float64 if fractional else np.int64)[order]
     std = np.asarray(stds, dtype=np.float64)[order] if "std_um" in header.names else None
@@ -296,7 +297,9 @@ def curve_of(grays: list[float], depths: list[float], stds: list[float], lines: 
                                    f"beyond measurement noise; depths are measured down from the "
                                    f"unexposed resist surface")
     read_as = _read_as(header, how)
-    if not (header.plain and not how):  # a lab's own file: say in the calibration how it was read
+    if layout:
+        read_as = f"{layout}; {read_as}"
+    if not (header.plain and not how and not layout):  # a lab's own file: say how it was read
         metadata = {**metadata, "read_as": read_as}
     if loss:
         metadata["dark_loss_um"] = round(loss, 6)

@@ -3,10 +3,12 @@
 The header is ``gray,depth_um`` with an optional ``std_um`` column (a filled calibration-chip
 manifest, ``id,gray,x_um,y_um,size_um,depth_um``, is accepted as is). Lab files are read too:
 a commented or missing header; gray columns named gray, grey, greylevel or level, depth columns
-depth, thickness or height, with a unit such as ``(nm)``; semicolons, tabs or spaces between the
-cells of a file without commas; a ``dose_mJ_cm2`` column instead of ``gray``, turned into levels
-through the machine's irradiance, exposure time and gray response. The metadata sidecar
-``NAME.meta.yaml`` is :mod:`~graylitho_cad.exposure.curve_metadata`.
+depth, thickness or height, with a unit such as ``(nm)``; the file's dialect (commas,
+semicolons with decimal commas, tabs, spaces, quoted cells) sniffed by
+:func:`graylitho_cad.io.table.sniff`, the reader every command shares; a ``dose_mJ_cm2``
+column instead of ``gray``, turned into levels through the machine's irradiance, exposure time
+and gray response. The metadata sidecar ``NAME.meta.yaml`` is
+:mod:`~graylitho_cad.exposure.curve_metadata`.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ import numpy as np
 
 from ..errors import CalibrationError, excerpt
 from ..files import read_input
+from ..io.table import Dialect, sniff
 from .curve_metadata import read_metadata
 from .points import (
     CSV_COLUMNS,
@@ -101,16 +104,20 @@ def read_curve(path: str | os.PathLike, *, g_max: int = 255,
                       dose=dose, response=response)
 
 
-def _csv_cells(line: str, where: str) -> list[str]:
-    """The cells of a line: CSV with commas; without a comma, split on semicolons, tabs or
-    spaces (a lab's two-column text)."""
-    if "," not in line and line.strip():
-        pattern = r"\s*[;\t]\s*" if (";" in line or "\t" in line) else r"\s+"
-        return [c for c in re.split(pattern, line.strip()) if c != ""]
+def _csv_cells(line: str, where: str, dialect: Dialect | None = None) -> list[str]:
+    """The cells of a line in the file's dialect (:mod:`~graylitho_cad.io.table`: commas,
+    semicolons with decimal commas, tabs, quotes); a line that is one cell in it (a commented
+    header written otherwise) is split by its own."""
+    dialect = dialect or sniff([line])
     try:
-        return next(csv.reader([line]))
+        cells = dialect.cells(line)
+        if len(cells) == 1 and line.strip():
+            cells = sniff([line]).cells(line)
     except csv.Error as error:
         raise CalibrationError(f"{where}: malformed CSV ({error})") from None
+    if dialect.delimiter == " " or len(cells) == 1:
+        cells = [c for c in cells if c != ""]
+    return cells
 
 
 def _column_name(cell: str) -> tuple[str | None, float, str]:
@@ -144,11 +151,11 @@ def _is_numeric_row(cells: list[str]) -> bool:
     return bool(cells)
 
 
-def _commented_header(numbered: list[tuple[int, str]], before: int, *, source: str
-                      ) -> tuple[int, list[str]] | None:
+def _commented_header(numbered: list[tuple[int, str]], before: int, *, source: str,
+                      dialect: Dialect) -> tuple[int, list[str]] | None:
     """The last comment line before line ``before`` that names a gray and a depth column."""
     for n, line in reversed([(n, ln) for n, ln in numbered if n < before]):
-        named = _csv_cells(line.lstrip()[1:], f"{source} line {n}")
+        named = _csv_cells(line.lstrip()[1:], f"{source} line {n}", dialect)
         kinds = [_column_name(c)[0] for c in named]
         if len(named) >= 2 and ("gray" in kinds or "dose_mj_cm2" in kinds) \
                 and any(k in ("depth_um", "thickness") for k in kinds):
@@ -156,7 +163,7 @@ def _commented_header(numbered: list[tuple[int, str]], before: int, *, source: s
     return None
 
 
-def _find_header(text: str, *, source: str):
+def _find_header(text: str, *, source: str, dialect: Dialect):
     """The header (line number, cells, how it was found) and the data lines of a curve file.
 
     The header is the first line that is not a comment; if that line is already numbers, the
@@ -168,10 +175,10 @@ def _find_header(text: str, *, source: str):
     if not data:
         raise CalibrationError(f"{source} is empty: expected a header gray,depth_um[,std_um]")
     first_n, first = data[0]
-    cells = _csv_cells(first, f"{source} line {first_n}")
+    cells = _csv_cells(first, f"{source} line {first_n}", dialect)
     if not _is_numeric_row(cells):
         return first_n, cells, "header", data[1:]
-    commented = _commented_header(numbered, first_n, source=source)
+    commented = _commented_header(numbered, first_n, source=source, dialect=dialect)
     if commented is not None:
         return commented[0], commented[1], "commented header", data
     count = len(cells)
@@ -218,13 +225,13 @@ def _check_header(header: Header, *, by_dose: bool, where: str) -> None:
 
 
 def _rows(lines: list[tuple[int, str]], header: Header, *, by_dose: bool, source: str,
-          label: str) -> Iterator[Row]:
+          label: str, dialect: Dialect) -> Iterator[Row]:
     """The data rows, each split and counted when it is reached."""
     col = {h: i for i, h in enumerate(header.names)}
     gray_col = col["dose_mj_cm2" if by_dose else "gray"]
     for n, line in lines:
         where = f"{source} {label} {n}"
-        cells = [c.strip() for c in _csv_cells(line, where)]
+        cells = [c.strip() for c in _csv_cells(line, where, dialect)]
         if len(cells) != len(header.names):
             raise CalibrationError(f"{where}: {len(cells)} values where the header has "
                                    f"{len(header.names)} columns")
@@ -240,7 +247,8 @@ def _parse_csv(data: bytes, *, source: str, g_max: int, metadata: dict,
         text = data.decode("utf-8-sig")
     except UnicodeDecodeError:
         raise CalibrationError(f"{source} is not a UTF-8 text file") from None
-    header_line, written, found, lines = _find_header(text, source=f"{source}")
+    dialect = sniff(text.splitlines())
+    header_line, written, found, lines = _find_header(text, source=f"{source}", dialect=dialect)
     header = _header(written, header_line, found)
     where = f"{source} {label} {header_line}"
     by_dose = "dose_mj_cm2" in header.names and "gray" not in header.names
@@ -251,14 +259,17 @@ def _parse_csv(data: bytes, *, source: str, g_max: int, metadata: dict,
                     "full_dose_mJ_cm2": dose.full_dose, "gray_response": response.describe()}
     _check_header(header, by_dose=gray_of is not integer_gray, where=where)
     grays, depths, stds, numbers = check_rows(
-        _rows(lines, header, by_dose=by_dose, source=source, label=label), header,
+        _rows(lines, header, by_dose=by_dose, source=source, label=label, dialect=dialect),
+        header,
         source=source, g_max=g_max, gray_of=gray_of, label=label)
     if not by_dose and "dose_mj_cm2" in header.names and dose is not None:
         col = {h: i for i, h in enumerate(header.names)}
-        _check_doses_against_gray(lines, col, grays, dose, response, g_max, source=source)
+        _check_doses_against_gray(lines, col, grays, dose, response, g_max, source=source,
+                                  dialect=dialect)
     return curve_of(grays, depths, stds, numbers, header, source=source, g_max=g_max,
                     metadata=metadata, sha256=hashlib.sha256(data).hexdigest(),
-                    fractional=by_dose, label=label)
+                    fractional=by_dose, label=label,
+                    layout="" if dialect == Dialect() else dialect.describe())
 
 
 def _dose_levels(dose, response, g_max: int, metadata: dict, *, where: str):
@@ -314,7 +325,8 @@ def _check_exposure_time(metadata: dict, dose, *, where: str) -> None:
             f"metadata)")
 
 
-def _check_doses_against_gray(rows, col, grays, dose, response, g_max, *, source) -> None:
+def _check_doses_against_gray(rows, col, grays, dose, response, g_max, *, source,
+                              dialect: Dialect) -> None:
     """A CSV with both gray and dose columns: the doses must be what the machine's P · t and
     gray response give those levels (within :data:`RECIPROCITY_TOLERANCE`)."""
     from .response import GrayResponse
@@ -322,7 +334,7 @@ def _check_doses_against_gray(rows, col, grays, dose, response, g_max, *, source
     response = response or GrayResponse(g_max)
     ratios = []
     for (n, line), gray in zip(rows, grays):
-        cells = [c.strip() for c in _csv_cells(line, f"{source} line {n}")]
+        cells = [c.strip() for c in _csv_cells(line, f"{source} line {n}", dialect)]
         text = cells[col["dose_mj_cm2"]]
         if text == "" or gray <= 0:
             continue

@@ -12,8 +12,6 @@ and never closer than ``margin`` to its edges.
 
 from __future__ import annotations
 
-import csv
-import io
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -21,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import MeasurementError
+from ..io.table import read_records
 
 #: Default distance from edges, µm, of the regions read (beyond a point spread's reach).
 MARGIN = 5.0
@@ -44,13 +43,13 @@ def read_manifest(path: str | os.PathLike, columns: tuple[str, ...]) -> list[dic
 
     path = Path(path)
     text = read_input_text(path, what="chip manifest")
-    reader = csv.DictReader(io.StringIO(text))
-    missing = [c for c in columns if c not in (reader.fieldnames or [])]
+    _, header, records = read_records(text)
+    missing = [c for c in columns if c not in header]
     if missing:
         raise MeasurementError(f"{path}: not a chip manifest (no column {missing[0]!r}; "
                                f"expected {','.join(columns)})")
     rows = []
-    for line, row in enumerate(reader, start=2):
+    for line, row in records:
         try:
             rows.append({k: float(row[k]) for k in columns})
         except (TypeError, ValueError):

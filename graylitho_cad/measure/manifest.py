@@ -16,9 +16,7 @@ Rows whose measurement is empty are counted, not reported.
 
 from __future__ import annotations
 
-import csv
 import hashlib
-import io
 import math
 import os
 from pathlib import Path
@@ -26,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import MeasurementError
+from ..io.table import read_rows
 from ..progress import counted
 
 CHIP_COLUMNS = ("id", "gray", "x_um", "y_um", "size_um", "depth_um")
@@ -54,11 +53,11 @@ def _rows(path: Path) -> tuple[list[str], list[tuple[int, dict]], bytes]:
         text = data.decode("utf-8-sig")
     except UnicodeDecodeError:
         raise MeasurementError(f"{path} is not a UTF-8 text file") from None
-    reader = csv.reader(io.StringIO(text))
+    _, table = read_rows(text)
     header = None
     rows = []
-    for number, cells in enumerate(reader, start=1):
-        if not cells or not any(c.strip() for c in cells) or cells[0].lstrip().startswith("#"):
+    for number, cells in table:
+        if not any(c.strip() for c in cells):
             continue
         if header is None:
             header = [c.strip() for c in cells]

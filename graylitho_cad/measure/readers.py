@@ -16,7 +16,6 @@ Units come from the column-name line, as tokens in brackets (``Lateral (µm)``,
 
 from __future__ import annotations
 
-import csv
 import hashlib
 import io
 import re
@@ -26,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import GrayLithoError, InputFileError, ScanError, excerpt
+from ..io.table import sniff
 from ..units import SCAN_UNITS, unit_scale
 from .measured import HeightMap
 
@@ -56,29 +56,15 @@ def read_bytes(path: Path) -> bytes:
 
 
 def _fields(line: str) -> list[str]:
-    """The cells of a line; a comma is a decimal comma with semicolons between the cells, with
-    tabs and no decimal point, and inside quotes."""
-    text = line.strip()
-    if '"' in text:
-        delimiter = ";" if ";" in text else "\t" if "\t" in text else ","
-        cells = next(csv.reader([text], delimiter=delimiter), [])
-        return [c.strip().replace(",", ".") for c in cells if c.strip()]
-    if ";" in text or ("\t" in text and "," in text and "." not in text):
-        return [f.strip().replace(",", ".") for f in re.split(r"[;\t]", text.strip(";"))
-                if f.strip()]
-    return [f for f in _SPLIT.split(text.strip(",;")) if f]
+    """The cells of a line, in the line's own dialect (:func:`graylitho_cad.io.table.sniff`:
+    a comma is a decimal comma with semicolons between the cells, with tabs and no decimal
+    point, and inside quotes); empty cells dropped."""
+    return [c for c in sniff([line]).cells(line) if c]
 
 
 def _layout(line: str) -> str:
     """How the cells of a data line are written, for a reader's description."""
-    if '"' in line:
-        return "quoted cells" + (", decimal commas" if "," in line.replace('","', "") else "")
-    if ";" in line:
-        return "semicolon-separated" + (", decimal commas" if "," in line else "")
-    if "\t" in line:
-        decimal = "," in line and "." not in line
-        return "tab-separated" + (", decimal commas" if decimal else "")
-    return "comma-separated" if "," in line else "space-separated"
+    return sniff([line]).describe()
 
 
 def decode(data: bytes) -> str:
