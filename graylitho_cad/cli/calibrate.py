@@ -90,7 +90,25 @@ def calibrate_command(args: argparse.Namespace) -> int:
           + (f" (CV RMS {chosen['rms_um']:.3g} µm; {others})" if chosen else "")
           + f", residual RMS {fit.residual_rms:.3g} µm, reach {cal.max_reach:.4g} µm at gray "
           f"{cal.reach_gray}, valid gray {cal.threshold_gray}..{cal.reach_gray}")
+    _warn_about_fit(fit, what=", ".join(Path(p).name for p in args.measured))
     if fit.metadata.get("illustrative"):
         print("calibrate: note: the metadata marks this curve as illustrative, not measured")
     print(f"wrote {args.output}" + (f" and {args.plot}" if args.plot else ""))
     return 0
+
+
+def _warn_about_fit(fit, *, what: str) -> None:
+    """Print on stderr what the fit's points and errors say about its quality (see
+    :mod:`~graylitho_cad.exposure.fit_warnings`)."""
+    import sys
+
+    import numpy as np
+
+    from ..exposure.fit_warnings import curve_warnings
+
+    depth = np.asarray(fit.points["depth_um"], dtype=np.float64)
+    for warning in curve_warnings(fit.points["gray"], depth, fit.points["std_um"],
+                                  direction=fit.direction, reach=float(np.ptp(depth)),
+                                  model=fit.model, cv=fit.cv["models"].get(fit.model),
+                                  source=what):
+        print(f"warning: {warning}", file=sys.stderr)

@@ -274,6 +274,7 @@ def recalibrate_command(args: argparse.Namespace) -> int:
     """Handler of ``graylitho recalibrate``."""
     from pathlib import Path
 
+    from ..errors import CalibrationError
     from ..exposure.calibration import FittedCalibration
     from ..exposure.contrast import get_model, write_fit
     from ..io.atomic import check_outputs_writable
@@ -284,8 +285,14 @@ def recalibrate_command(args: argparse.Namespace) -> int:
     check_outputs_writable(_outputs(args), force=args.force,
                            names="the calibration and its plot")
     name = args.name or Path(args.output).stem
-    fit, points = recalibrate(args.reports, psf=args.psf, margin=args.margin, model=args.model,
-                              name=name, min_points=args.min_points, base=args.base)
+    try:
+        fit, points = recalibrate(args.reports, psf=args.psf, margin=args.margin,
+                                  model=args.model, name=name, min_points=args.min_points,
+                                  base=args.base)
+    except CalibrationError as error:
+        if args.base and "monotone in neither direction" in str(error):
+            raise CalibrationError(_base_disagrees(error, args)) from None
+        raise
     cal = FittedCalibration(fit)
     write_fit(fit, args.output, force=args.force)
     if args.plot:
@@ -312,9 +319,22 @@ def recalibrate_command(args: argparse.Namespace) -> int:
         kept = fit.metadata["base"]["kept_gray"]
         print(f"recalibrate: kept {len(kept)} levels of {fit.metadata['base']['file']} outside "
               f"the measured range {min(points['gray'])}..{max(points['gray'])}")
+    from .calibrate import _warn_about_fit
+
+    _warn_about_fit(fit, what=f"recalibrate {name}")
     for source in points["sources"]:
         if source.get("read_from") == "blurred exposure":
             print(f"recalibrate: {source['report']}: too few regions of constant level (a "
                   f"corrected mask?); every scan point read at its blurred exposure K * e(g)")
     print(f"wrote {args.output}" + (f" and {args.plot}" if args.plot else ""))
     return 0
+
+
+def _base_disagrees(error, args) -> str:
+    """The refusal of scans and a base curve that together are monotone in neither direction,
+    pointing to the way that works: the dose changed, fit it (``compare --fit-dose``)."""
+    return (f"{error}; with --base {args.base} the points outside the scanned levels are the "
+            f"old curve's, so the scans disagree with it: if the dose changed since (lamp, "
+            f"exposure time, development), the whole curve moved: run compare --fit-dose on "
+            f"the scans, then recalibrate those reports with --base {args.base}, which refits "
+            f"the old curve by the dose scale k (f_new(g) = f_old(k g))")

@@ -96,6 +96,8 @@ def response_command(args: argparse.Namespace) -> int:
         depths, chip = filled, Path(args.scan)
     else:
         depths, chip = _scan_depths(args), Path(args.chip)
+    if filled is not None:
+        _check_filled(Path(args.scan), depths)
     g_max = profile.gray_range[1] if profile.gray_range else 255
     fit = fit_response(depths.square_gray, depths.square_depth, depths.cell_gray,
                        depths.cell_coverage, depths.cell_depth, g_max=g_max)
@@ -110,7 +112,36 @@ def response_command(args: argparse.Namespace) -> int:
     source = (f"fitted by graylitho response from {what}: {fit.used} response cells read "
               f"against {int(np.isfinite(depths.square_depth).sum())} uniform squares, RMS "
               f"{fit.rms:.2g} in relative exposure")
+    _warn_about_fit(fit, depths)
     return _write(args, base, profile, fit, source)
+
+
+def _check_filled(path, depths) -> None:
+    """A chip manifest whose depths are not filled in yet is refused with what to do."""
+    import numpy as np
+
+    from ..errors import MeasurementError
+    from ..exposure.chip import response_manifest_path
+
+    empty = [name for name, values in ((path.name, depths.square_depth),
+                                       (response_manifest_path(path).name, depths.cell_depth))
+             if not np.isfinite(values).any()]
+    if empty:
+        raise MeasurementError(f"{' and '.join(empty)}: no depth_um is filled in yet; measure "
+                               f"each square and response cell and fill in the depth_um column "
+                               f"of {path.name} and {response_manifest_path(path).name} (or give "
+                               f"a height map of the chip with --chip CHIP.tif)")
+
+
+def _warn_about_fit(fit, depths) -> None:
+    """Print on stderr what the squares and cells say about the fit's quality (see
+    :func:`~graylitho_cad.exposure.fit_warnings.response_warnings`)."""
+    import sys
+
+    from ..exposure.fit_warnings import response_warnings
+
+    for warning in response_warnings(fit, depths.square_gray, depths.square_depth):
+        print(f"warning: response: {warning}", file=sys.stderr)
 
 
 def _scan_depths(args: argparse.Namespace):
@@ -162,8 +193,10 @@ def _filled_manifests(path):
 
     if path.suffix.lower() != ".csv":
         return None
-    head = read_input_text(path, what="chip manifest or scan").split("\n", 1)[0]
-    if head.strip().split(",") != list(MANIFEST_COLUMNS):
+    from ..io.table import read_records
+
+    header = read_records(read_input_text(path, what="chip manifest or scan"))[1]
+    if header != list(MANIFEST_COLUMNS):
         return None
     cells_path = response_manifest_path(path)
     if not cells_path.exists():
@@ -182,15 +215,12 @@ def _filled_manifests(path):
 
 def _depths(path, count: int) -> list[float]:
     """The depth_um column of a manifest, NaN where empty."""
-    import csv
-    import io
-
     from ..errors import MeasurementError
     from ..files import read_input_text
+    from ..io.table import read_records
 
     out = []
-    rows = csv.DictReader(io.StringIO(read_input_text(path, what="chip manifest")))
-    for line, row in enumerate(rows, start=2):
+    for line, row in read_records(read_input_text(path, what="chip manifest"))[2]:
         text = (row.get("depth_um") or "").strip()
         try:
             out.append(float(text) if text else float("nan"))

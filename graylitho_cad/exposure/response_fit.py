@@ -81,10 +81,10 @@ def square_levels(gray, depth, *, g_max: int):
     d = np.asarray(depth, dtype=np.float64)
     ok = np.isfinite(g) & np.isfinite(d)
     order = np.argsort(g[ok])
+    if order.size < 3:
+        raise CalibrationError(f"gray response: {order.size} uniform squares have a depth; the "
+                               f"fit needs at least 3")
     g, d = g[ok][order], _isotonic(d[ok][order])
-    if g.size < 3:
-        raise CalibrationError(f"gray response: {g.size} uniform squares have a depth; the fit "
-                               f"needs at least 3")
     # Below the first square that removes resist, depth 0 says nothing about the level.
     noise = 0.02 * float(d.max()) if d.max() > 0 else 0.0
     start = max(int(np.argmax(d > noise)) - 1, 0)

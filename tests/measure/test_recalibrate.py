@@ -331,3 +331,27 @@ def test_recalibration_from_a_corrected_mask(setup, tmp_path, capsys, margin):
     error = fit.evaluate(g) - true_depth(g)
     assert np.sqrt(np.mean(error ** 2)) < 0.05  # measured: about 0.01 µm
     assert np.abs(error).max() < 0.15
+
+
+def test_a_base_the_scans_disagree_with_points_to_fit_dose(setup, capsys):
+    """The lamp brightened: the scans develop the true curve, the base is 0.6 times as deep
+    (its points above gray 238, about 6.8 µm, lie below the scans' 10.2 µm at 238). Together
+    they are monotone in neither direction: the refusal names --fit-dose, the way that works."""
+    from graylitho_cad.exposure.contrast import ContrastCurve, fit_curve, write_fit
+
+    folder, recipe, _, _ = setup
+    gray = np.arange(0, 256, 5)
+    shallow = fit_curve(ContrastCurve.from_points(gray, 0.6 * true_depth(gray)), model="pchip",
+                        name="shallow")
+    write_fit(shallow, folder / "shallow.yaml")
+    scan = simulate(setup, "ramp-3.csv", sigma=1.5, shift=0.5, tilt=0.0, offset=0.0,
+                    noise=0.02, seed=9)
+    report = folder / "ramp-3.json"
+    assert run(["compare", scan, "--design", recipe, "--line", LINE, "-o", report, "-q",
+                "--psf", "gaussian 1.5 um"], capsys)[0] == 0
+    code, _, err = run(["recalibrate", report, "-o", folder / "m3.yaml", "--base",
+                        folder / "shallow.yaml"], capsys)
+    assert code == 2 and err.count("\n") == 1
+    assert "monotone in neither direction" in err
+    assert "compare --fit-dose" in err and "--base" in err
+    assert not (folder / "m3.yaml").exists()
