@@ -103,7 +103,19 @@ class MeasurementError(GrayLithoError, ValueError):
 
 
 class MachineError(GrayLithoError, ValueError):
-    """A machine profile that cannot be read, or a mask that breaks a machine's limits."""
+    """A machine profile that cannot be read, or a mask that breaks a machine's limits.
+
+    The message names the Python keyword (``give pixel=``); the CLI names its option
+    (``give --pixel``).
+    """
+
+    #: Keywords that are command-line options of the same name.
+    OPTIONS = ("pixel", "size", "gap", "count", "levels")
+
+    def for_command_line(self) -> str:
+        import re
+
+        return re.sub(rf"\b(give|pass) ({'|'.join(self.OPTIONS)})=", r"\1 --\2", str(self))
 
 
 class CacheWarning(UserWarning):

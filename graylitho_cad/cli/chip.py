@@ -58,7 +58,9 @@ def register(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--levels", metavar="LO:HI|A,B,...",
                    help="gray levels: a range spread over --count squares (default 1:150) "
                         "or an explicit list")
-    p.add_argument("--size", default="100", help="square side (default 100 µm)")
+    p.add_argument("--size", help="square side (default 100 µm; with --response on a machine, "
+                                  "the largest multiple of 10 µm up to 100 that fits the "
+                                  "squares and cells in one frame)")
     p.add_argument("--gap", default="20", help="space between squares (default 20 µm)")
     p.add_argument("--pixel", help="pixel size (default 0.5 µm, or the machine's)")
     p.add_argument("--canvas", nargs=2, metavar=("W", "H"),
@@ -102,7 +104,7 @@ def chip_command(args: argparse.Namespace) -> int:
         print(f"chip: no --machine or --canvas: chips of one frame of {DEFAULT_MACHINE}")
         return _machine_chip(args, levels, cells)
     canvas = tuple(parse_length(v) for v in args.canvas) if args.canvas else None
-    chip = make_chip(count=args.count, levels=levels, size=parse_length(args.size),
+    chip = make_chip(count=args.count, levels=levels, size=parse_length(args.size or "100"),
                      gap=parse_length(args.gap), pixel=parse_length(args.pixel or "0.5"),
                      canvas=canvas, order=args.order, seed=args.seed,
                      g_max=255 if args.g_max is None else args.g_max, response=cells)
@@ -157,6 +159,24 @@ def _warn_beyond_default_frame(rows: int, cols: int, pixel: float) -> None:
               file=sys.stderr)
 
 
+def _square_size(profile, levels, cells, count, *, gap: float, pixel: float | None) -> float:
+    """The default square side, µm: 100, or with response cells (which must share the squares'
+    frame) the largest multiple of 10 µm that fits them all, said on stdout."""
+    from ..machines.chip import frame_capacity
+
+    if not cells or profile.frame is None or (pixel or profile.pixel) is None:
+        return 100.0
+    squares, cell_count = (len(levels) if levels else (count or 50)), 3 * len(set(cells))
+    for size in range(100, 9, -10):
+        if frame_capacity(profile, size=size, gap=gap,
+                          pixel=pixel or profile.pixel) >= squares + cell_count:
+            if size < 100:
+                print(f"chip: squares of {size} µm, so that the {squares} squares and "
+                      f"{cell_count} response cells fit in one frame (--size to choose)")
+            return float(size)
+    return 100.0
+
+
 def _machine_chip(args: argparse.Namespace, levels, cells) -> int:
     """``graylitho chip --machine``: chips that each fit one frame of the machine."""
     from ..errors import UsageError
@@ -170,8 +190,11 @@ def _machine_chip(args: argparse.Namespace, levels, cells) -> int:
     pixel = parse_length(args.pixel) if args.pixel else None
     if args.g_max is not None:
         raise UsageError("--g-max and --machine: the machine's gray range gives the levels")
-    chips = machine_chips(profile, count=args.count, levels=levels, size=parse_length(args.size),
-                          gap=parse_length(args.gap), pixel=pixel, order=args.order,
+    gap = parse_length(args.gap)
+    size = (parse_length(args.size) if args.size
+            else _square_size(profile, levels, cells, args.count, gap=gap, pixel=pixel))
+    chips = machine_chips(profile, count=args.count, levels=levels, size=size,
+                          gap=gap, pixel=pixel, order=args.order,
                           seed=args.seed, response=cells)
     paths = write_machine_chips(chips, profile, args.output, manifest=args.manifest,
                                 preview=args.preview, force=args.force)

@@ -270,8 +270,20 @@ def test_machine_chip_with_response_cells(tmp_path, capsys, monkeypatch):
     assert len(sidecar["response_cells"]) == 24
     assert sidecar["response_manifest_file"] == "c.response.csv"
     code, _, err = run(["chip", "--machine", "smartprint-uv-x10", "-o", "d.tif",
-                        "--response", "1:255", "--force"], capsys)
+                        "--response", "1:255", "--size", 100, "--force"], capsys)
     assert code == 2 and "response cells do not fit in one frame" in err
+
+
+def test_chip_with_response_cells_as_the_readme_writes_it(tmp_path, capsys, monkeypatch):
+    """``graylitho chip --response 80:255 -o chip.tif``: without --size the squares shrink to
+    the largest multiple of 10 µm whose grid holds the 50 squares, the 24 cells and the mark in
+    one 960 x 540 µm frame: (960 - 20) // (s + 20) columns by (540 - 20) // (s + 20) rows, 91
+    cells at 50 µm, 66 at 60 µm."""
+    monkeypatch.chdir(tmp_path)
+    code, out, err = run(["chip", "--response", "80:255", "-o", "chip.tif"], capsys)
+    assert code == 0, err
+    assert "squares of 50 µm" in out
+    assert Path("chip.response.csv").exists()
 
 
 def test_response_from_filled_manifests(tmp_path, capsys, monkeypatch):
