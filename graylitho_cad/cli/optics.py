@@ -143,19 +143,64 @@ def _reliefs(source, args):
         return heights, predicted, recipe.canvas.pixel
     if source.suffix.lower() not in (".tif", ".tiff"):
         raise UsageError(f"{source}: give a recipe (.yaml) or a float TIFF height map")
-    if args.calibration or args.psf:
-        raise UsageError("--calibration and --psf predict the relief of a recipe; a TIFF is "
-                         "used as it is")
     from ..io.mask_read import read_image
+    from ..io.tiff_kind import is_mask
 
     image, pixel = read_image(source)
     if pixel is None:
         raise UsageError(f"{source}: the TIFF has no resolution tags, so its pixel size is "
                          f"unknown")
+    if is_mask(image.dtype, source):
+        return _mask_relief(source, image, pixel, args), None, pixel
+    if args.calibration or args.psf:
+        raise UsageError(f"{source.name} is a map of heights in µm, used as it is: --calibration "
+                         f"and --psf predict the relief of a recipe or of a gray mask")
     image = np.asarray(image, np.float64)
     if args.depth_of == "resist":
         image = image.max() - image
     return image, None, pixel
+
+
+def _mask_relief(source, gray, pixel: float, args):
+    """The relief a gray mask develops through ``--calibration`` (and ``--psf``): the cast's
+    heights are the depths, the resist's their complement (``--depth-of``, else the polarity
+    its render sidecar states, else resist); without a calibration, the refusal says how."""
+    import sys
+
+    import numpy as np
+
+    from ..errors import UsageError
+    from ..exposure.calibration import load_calibration
+    from ..exposure.forward import ForwardModel
+    from ..exposure.psf import parse_psf
+    from ..io.tiff_kind import mask_sentence, mask_sidecar
+
+    side = mask_sidecar(source) or {}
+    if not args.calibration:
+        named = (side.get("calibration") or {}).get("name")
+        raise UsageError(mask_sentence(source, how=(
+            f"give --calibration {named or 'NAME'} (and --psf) to take the relief it develops, "
+            f"or give its recipe, or the float TIFF of heights")))
+    recipe = side.get("recipe") if isinstance(side.get("recipe"), dict) else {}
+    max_depth = recipe.get("max_depth")
+    if args.calibration == "linear" and not max_depth:
+        raise UsageError(f"{source.name}: the linear calibration needs the relief's max_depth, "
+                         f"which only the recipe gives: give the recipe instead")
+    if gray.dtype == np.bool_:
+        gray = gray.astype(np.uint8) * 255
+    g_max = 65535 if gray.dtype.itemsize > 1 else 255
+    calibration = load_calibration(args.calibration, max_depth=float(max_depth or 1.0),
+                                   g_max=g_max)
+    psf = parse_psf(args.psf, where="--psf") if args.psf else None
+    depth = ForwardModel(calibration, pixel, psf=psf).predict(gray).astype(np.float64)
+    polarity = args.depth_of or side.get("polarity") or "resist"
+    if not args.quiet:
+        print(f"optics: {source.name} is a gray mask: its relief is the depth it develops "
+              f"through {args.calibration}" + (f" and {args.psf}" if args.psf else "")
+              + f", as {'the cast (mold)' if polarity == 'mold' else 'the resist'}"
+              + ("" if args.depth_of or side.get("polarity") else " (--depth-of mold for a "
+                                                                  "cast)"), file=sys.stdout)
+    return depth if polarity == "mold" else float(depth.max()) - depth
 
 
 def _window(text, heights, predicted, pixel):

@@ -100,7 +100,11 @@ def _read_mask(args: argparse.Namespace, recipe):
                              f"the sidecar of render --halftone (leave --recipe out)")
         gray = gray.astype(np.uint8) * 255
     if gray.dtype.kind not in "ui":
-        raise UsageError(f"{args.mask}: a mask holds integer gray levels, not {gray.dtype}")
+        from ..io.tiff_kind import map_sentence
+
+        raise UsageError(map_sentence(args.mask, gray.dtype, how=(
+            "give the mask written with it (render -o MASK.tif), or predict from its recipe "
+            "with render --predicted P.tif")))
     g_max = 65535 if gray.dtype.itemsize > 1 else 255
     if recipe is not None:
         rows, cols = recipe.canvas.shape

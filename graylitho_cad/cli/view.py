@@ -213,7 +213,10 @@ def mask_view(args: argparse.Namespace) -> dict:
     if pixel is None:
         raise UsageError(f"{args.input} carries no pixel size in its tags; give --pixel")
     if gray.dtype.kind not in "ui":
-        raise UsageError(f"{args.input}: a mask holds integer gray levels, not {gray.dtype}")
+        from ..io.tiff_kind import map_sentence
+
+        raise UsageError(map_sentence(args.input, gray.dtype, how=(
+            "give the mask written with it (render -o MASK.tif), or view its recipe")))
     if args.calibration is None:
         raise UsageError(f"{args.input} is a mask: give --calibration (or view its recipe)")
     if args.calibration == "linear" and args.max_depth is None:

@@ -26,6 +26,7 @@ import numpy as np
 
 from ..errors import GrayLithoError, InputFileError, ScanError, excerpt
 from ..io.table import sniff
+from ..io.tiff_kind import is_mask, mask_sentence
 from ..units import SCAN_UNITS, unit_scale
 from .measured import HeightMap
 
@@ -283,6 +284,10 @@ def read_tiff_map(path: Path, *, z_unit: str | None, pixel: float | None) -> Hei
     except (OSError, ValueError, IndexError, KeyError, TypeError, struct.error,
             tifffile.TiffFileError) as error:  # a truncated header fails in struct.unpack
         raise ScanError(f"{path}: not a readable TIFF ({error})") from None
+    if z.ndim == 2 and is_mask(z.dtype, path):
+        raise ScanError(mask_sentence(path, how=(
+            "a scan is the measured height map (float TIFF, µm); a design is its recipe or its "
+            "depth map (render --depth), and the mask goes with --mask MASK.tif")))
     if z.ndim != 2 or not np.issubdtype(z.dtype, np.floating):
         raise ScanError(f"{path}: a height map is one channel of floats, not a "
                         f"{z.ndim}-D {z.dtype} image")
