@@ -144,6 +144,9 @@ def compare_command(args: argparse.Namespace) -> int:
 
     for warning in report.get("warnings") or []:
         print(f"warning: {warning}", file=sys.stderr)
+    blurred = _shift_against_sharp_walls(args, report, expected, line, scan)
+    if blurred:
+        print(f"warning: {blurred}", file=sys.stderr)
     if args.fit_dose:
         from ..measure.psf_fit import fit_dose_scale
 
@@ -164,6 +167,62 @@ def compare_command(args: argparse.Namespace) -> int:
 
         print(f"compare: read {Path(args.scan).name}: {scan.read_as}")
     return 0
+
+
+#: A step of the design between neighbouring samples of the line beyond this share of its depth
+#: range is a wall; scan points closer than NEAR_WALL (µm) are at it. A scan's walls are blurred
+#: when its residuals there are twice those elsewhere and beyond BLUR_SHARE of the depth range.
+WALL_SHARE, NEAR_WALL, BLUR_SHARE = 0.1, 3.0, 0.02
+
+
+def _shift_against_sharp_walls(args: argparse.Namespace, report: dict, expected, line,
+                               scan) -> str | None:
+    """The warning of a shift fitted against the design's sharp walls (no prediction): a scan's
+    walls are blurred by the exposure's point spread, and through a nonlinear contrast curve not
+    symmetrically, so the best shift against sharp walls is biased; None when the shift was
+    fitted against a prediction, given, or the line crosses no wall."""
+    import numpy as np
+
+    if line is None or expected.predicted is not None or args.shift is not None:
+        return None
+    curves = report.get("_curves") or {}
+    design = np.asarray(curves.get("design", ()), dtype=np.float64)
+    design = design[np.isfinite(design)]
+    if design.size < 2 or not np.ptp(design) > 0:
+        return None
+    grid = np.asarray(curves["u"], dtype=np.float64)
+    full = np.asarray(curves["design"], dtype=np.float64)
+    jumps = np.flatnonzero(np.abs(np.diff(full)) > WALL_SHARE * np.ptp(design))
+    walls = int(jumps.size)
+    if not walls:
+        return None
+    # Only when the scan's walls are blurred: its residuals crowd there.
+    u = np.asarray(curves["scan_u"], dtype=np.float64)
+    res = np.asarray(curves["residual"], dtype=np.float64)
+    at = (grid[jumps] + grid[jumps + 1]) / 2
+    distance = np.min(np.abs(u[:, None] - at[None, :]), axis=1)
+    # A wall is as sharp as the scan samples it (a height map's pixel): only beyond that.
+    step = float(scan.pixel) if getattr(scan, "kind", "") == "map" else \
+        float(np.median(np.diff(np.sort(u)))) if u.size > 1 else 0.0
+    near = (distance > 1.5 * step) & (distance < NEAR_WALL)
+    far = distance >= NEAR_WALL
+    ok = np.isfinite(res)
+    if not (near & ok).any() or not (far & ok).any():
+        return None
+    rms_near = float(np.sqrt(np.mean(res[near & ok] ** 2)))
+    rms_far = float(np.sqrt(np.mean(res[far & ok] ** 2)))
+    if not rms_near > 2 * max(rms_far, BLUR_SHARE * float(np.ptp(design))):
+        return None
+    recipe = str(args.design).lower().endswith((".yaml", ".yml"))
+    how = ("--psf 'gaussian SIGMA um' (the recipe's mask is known; --mask MASK.tif for the one "
+           "exposed)" if recipe else "--mask MASK.tif --psf 'gaussian SIGMA um' --calibration "
+                                      "C")
+    return (f"the shift {report['shift']:.4g} µm was fitted against the design's sharp walls "
+            f"({walls} along the line), but the scan's walls are blurred (RMS {rms_near:.3g} µm "
+            f"within {NEAR_WALL:g} µm of them, {rms_far:.3g} µm elsewhere) by the exposure's "
+            f"point spread, not symmetrically through the contrast curve: the shift is biased "
+            f"and the residuals at the walls are the blur's; compare against the prediction "
+            f"with {how}")
 
 
 def _along_line(scan, report: dict, line):

@@ -822,3 +822,46 @@ def test_a_dose_drift_is_fitted_over_every_scan_point(tmp_path, capsys):
     g = np.arange(1, 240)
     assert new.evaluate(g) == pytest.approx(6.0 * 1.05 * g / 255, abs=0.03)
     assert new.metadata["refitted"]["dose_scale"] == pytest.approx(1.05, abs=0.005)
+
+
+def test_a_shift_fitted_against_sharp_walls_is_warned_and_the_prediction_removes_its_bias(
+        tmp_path, capsys):
+    """A ramp (0 to 10 µm over 120 µm, then a wall) exposed through the illustrative curve and
+    a 3 µm Gaussian, scanned 3.0 µm shifted without noise. Against the sharp design the fitted
+    shift is biased (about 2.3 µm: the blurred wall leans); against the blurred prediction it is
+    the truth, 3.0 µm."""
+    from graylitho_cad.design.recipe import load_recipe
+    from graylitho_cad.exposure.forward import ForwardModel
+    from graylitho_cad.exposure.psf import parse_psf
+    from graylitho_cad.measure.profile import parse_line, sample_bilinear
+    from graylitho_cad.pipeline.render_recipe import render
+
+    recipe = tmp_path / "ramp.yaml"
+    recipe.write_text("canvas: {size: [200, 30], pixel: 1}\nmax_depth: 10\npolarity: mold\n"
+                      "calibration: illustrative-thick-positive\nshapes:\n"
+                      "  - {type: ramp, at: [100, 15], size: [120, 30], height: 10}\n",
+                      encoding="utf-8")
+    rendering = render(load_recipe(recipe), keep=("depth",))
+    predicted = ForwardModel(rendering.calibration, 1.0,
+                             psf=parse_psf("gaussian 3 um")).predict(rendering.gray)
+    line = parse_line("10,15,190,15")
+    fine = np.linspace(0, line.length, int(line.length / 0.02) + 1)
+    surface = -sample_bilinear(predicted, 1.0, line, fine)
+    truth = 3.0
+    x = np.arange(0, line.length + truth, 0.2)
+    on = (x - truth >= 0) & (x - truth <= line.length)
+    z = np.interp(x[on] - truth, fine, surface)
+    scan = tmp_path / "scan.csv"
+    scan.write_text("Lateral (µm),Total Profile (Å)\n" + "".join(
+        f"{a:.4f},{b * 1e4:.2f}\n" for a, b in zip(x[on], z)), encoding="utf-8")
+    base = ["compare", str(scan), "--design", str(recipe), "--line", "10,15,190,15", "-q"]
+    assert main([*base, "-o", str(tmp_path / "sharp.json")]) == 0
+    err = capsys.readouterr().err
+    sharp = json.loads((tmp_path / "sharp.json").read_text())["shift"]
+    assert abs(sharp - truth) > 0.3  # the known bias
+    assert f"the shift {sharp:.4g} µm was fitted against the design's sharp walls" in err
+    assert "--psf" in err
+    assert main([*base, "-o", str(tmp_path / "blurred.json"), "--psf", "gaussian 3 um"]) == 0
+    assert "sharp walls" not in capsys.readouterr().err
+    assert json.loads((tmp_path / "blurred.json").read_text())["shift"] == pytest.approx(
+        truth, abs=0.05)
