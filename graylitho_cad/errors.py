@@ -98,6 +98,11 @@ class ScanError(GrayLithoError, ValueError):
     """A profilometer scan or height map that cannot be read; the message names file and line."""
 
 
+class TableError(GrayLithoError, ValueError):
+    """A text table (CSV, a lab's export) whose cells cannot be split; the message names the
+    file and line."""
+
+
 class MeasurementError(GrayLithoError, ValueError):
     """A comparison, recalibration or fit that the measured data cannot support."""
 

@@ -193,8 +193,7 @@ def _render(args: argparse.Namespace, recipe, reliefs: list) -> int:
                                progress=not args.quiet, **options)
         warnings = sidecar["warnings"]
     else:
-        keep = tuple(k for k, v in (("depth", args.depth or args.preview or args.relief
-                                     or args.predicted_relief),
+        keep = tuple(k for k, v in (("depth", True),  # for the levels' warning too
                                     ("predicted", args.predicted or args.predicted_relief
                                      or ((args.correct or recipe.correction)
                                          and args.preview))) if v)
@@ -204,6 +203,7 @@ def _render(args: argparse.Namespace, recipe, reliefs: list) -> int:
                                 preview=args.preview, predicted=args.predicted,
                                 relief=args.relief, predicted_relief=args.predicted_relief,
                                 preview_region=args.preview_region, force=args.force)
+        warnings = [*warnings, *_levels_warning(rendering)]
     for warning in warnings:
         print(f"graylitho: warning: {warning}", file=sys.stderr)
     if not args.quiet:
@@ -219,6 +219,20 @@ def _render(args: argparse.Namespace, recipe, reliefs: list) -> int:
         if split:
             print(split)
     return 0
+
+
+def _levels_warning(rendering) -> list[str]:
+    """The warning of a structure that needs more levels than its mask uses (see
+    :mod:`~graylitho_cad.exposure.quantisation`), as a list of none or one."""
+    from ..exposure.quantisation import level_depths, optical_shapes, quantisation_warning
+
+    if rendering.depth is None or rendering.gray.dtype == bool:
+        return []
+    cal = rendering.calibration
+    warning = quantisation_warning(rendering.depth, rendering.gray, level_depths(cal),
+                                   optics=optical_shapes(rendering.recipe.shapes),
+                                   calibration=getattr(cal, "name", None) or "the calibration")
+    return [warning] if warning else []
 
 
 def _machine_render(args: argparse.Namespace, recipe=None) -> int:

@@ -195,7 +195,8 @@ def _filled_manifests(path):
         return None
     from ..io.table import read_records
 
-    header = read_records(read_input_text(path, what="chip manifest or scan"))[1]
+    header = read_records(read_input_text(path, what="chip manifest or scan"),
+                          source=str(path))[1]
     if header != list(MANIFEST_COLUMNS):
         return None
     cells_path = response_manifest_path(path)
@@ -220,7 +221,8 @@ def _depths(path, count: int) -> list[float]:
     from ..io.table import read_records
 
     out = []
-    for line, row in read_records(read_input_text(path, what="chip manifest"))[2]:
+    for line, row in read_records(read_input_text(path, what="chip manifest"),
+                                   source=str(path))[2]:
         text = (row.get("depth_um") or "").strip()
         try:
             out.append(float(text) if text else float("nan"))

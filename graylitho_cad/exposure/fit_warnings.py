@@ -12,7 +12,8 @@ so, with the numbers. :func:`curve_warnings` looks at a contrast curve's points 
 - **data that cannot support the model**: a model that could not be cross-validated (its error
   unknown), fewer than :data:`MIN_RISING` points on the rising part of the curve, or a gap
   between neighbouring levels across which the depth changes by more than :data:`GAP_SHARE` of
-  the reach (the fit there is the model's guess).
+  the reach (the fit there is the model's guess), or a curve whose lowest measured level
+  already develops depth (below it the curve is extrapolated to 0 at gray 0).
 
 :func:`response_warnings` does the same for a fitted gray response.
 """
@@ -36,6 +37,8 @@ MIN_RISING = 5
 RESPONSE_RMS = 0.05
 #: Fewest readable response cells for a table that the cells (not the smoothing) shape.
 RESPONSE_CELLS = 6
+#: A response whose cells inform no level below this share of g_max is extrapolated there.
+EXTRAPOLATED_SHARE = 0.25
 
 
 def _levels(gray) -> str:
@@ -111,12 +114,13 @@ def curve_warnings(gray, depth, std, *, direction: str, reach: float, model: str
                    f"{cv['rms_um']:.3g} µm RMS, {cv['rms_um'] / reach:.0%} of the "
                    f"{reach:.3g} µm reach: depths from this curve are uncertain by about that "
                    f"much (measure more levels, or with std_um)")
-    out.extend(_support(gray, depth, reach=reach, model=model, cv=cv, source=source))
+    out.extend(_support(gray, depth, reach=reach, model=model, cv=cv, source=source,
+                        direction=direction))
     return out
 
 
-def _support(gray, depth, *, reach: float, model: str, cv: dict | None, source: str
-             ) -> list[str]:
+def _support(gray, depth, *, reach: float, model: str, cv: dict | None, source: str,
+             direction: str = "rising") -> list[str]:
     """Warnings that the points cannot support the model."""
     out = []
     if cv is None:
@@ -131,6 +135,11 @@ def _support(gray, depth, *, reach: float, model: str, cv: dict | None, source: 
         out.append(f"{source}: only {rising} point(s) lie between the threshold and the reach: "
                    f"the curve's shape there is the {model} model's, not measured (measure at "
                    f"least {MIN_RISING - 2} levels where the depth rises)")
+    first = int(np.argmin(gray))
+    if direction == "rising" and gray[first] > 0 and depth[first] > SPREAD_SHARE * reach:
+        out.append(f"{source}: no level below gray {_levels(gray[first])} is measured, and it "
+                   f"already develops {depth[first]:.3g} µm: below it the curve is extrapolated "
+                   f"to depth 0 at gray 0 (measure the threshold, and gray 0)")
     jumps = np.abs(np.diff(depth))
     if jumps.size:
         i = int(np.argmax(jumps))
@@ -163,6 +172,12 @@ def response_warnings(fit, square_gray, square_depth) -> list[str]:
         out.append(f"the response cells disagree with the fitted e(g) by {fit.rms:.2g} RMS in "
                    f"relative exposure (more than {RESPONSE_RMS:g}): the cells are not read "
                    f"consistently (the scan's origin, or levelling?)")
+    informed = getattr(fit, "informed", None)
+    g_max = getattr(getattr(fit, "response", None), "g_max", None)
+    if informed is not None and g_max and informed[0] > EXTRAPOLATED_SHARE * g_max:
+        out.append(f"the cells inform e(g) from gray {informed[0]:.0f} to {informed[1]:.0f} "
+                   f"only: below gray {informed[0]:.0f} the table is extrapolated to e(0) = 0 "
+                   f"(add response cells at lower levels: chip --response LO:HI)")
     if fit.used < RESPONSE_CELLS:
         out.append(f"only {fit.used} response cells could be read: between their levels the "
                    f"table follows the smoothing, not the measurement (at least "

@@ -54,6 +54,10 @@ class ResponseFit:
     skipped: int
     rms: float
     gamma: float
+    #: The lowest and highest level the cells' equations inform (their levels g and the levels
+    #: h of the squares they match); outside, the table is interpolated from e(0) = 0 or to
+    #: e(g_max) = 1.
+    informed: tuple[float, float] | None = None
 
     def table(self, digits: int = 5) -> list[list[float]]:
         """The table as [[gray, exposure], ...], rounded (gray an integer)."""
@@ -175,5 +179,7 @@ def fit_response(square_gray, square_depth, cell_gray, cell_coverage, cell_depth
     inner = (knots >= g_max / 4) & (knots < g_max) & (e > 0)
     x, y = np.log(knots[inner] / g_max), np.log(e[inner])
     gamma = float(np.sum(x * y) / np.sum(x * x)) if inner.any() else 1.0
+    informed = (float(min(h[ok].min(), g[ok].min())), float(max(h[ok].max(), g[ok].max())))
     return ResponseFit(response=response, used=int(ok.sum()), skipped=int((~ok).sum()),
-                       rms=float(np.sqrt(np.mean(residual ** 2))), gamma=gamma)
+                       rms=float(np.sqrt(np.mean(residual ** 2))), gamma=gamma,
+                       informed=informed)

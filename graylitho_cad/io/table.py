@@ -32,6 +32,8 @@ import re
 from collections.abc import Iterable
 from dataclasses import dataclass
 
+from ..errors import TableError
+
 _NUMBER_WITH_COMMA = re.compile(r"^\s*[-+]?\d*,\d+([eE][-+]?\d+)?\s*$")
 _NAMES = {",": "comma-separated", ";": "semicolon-separated", "\t": "tab-separated",
           " ": "space-separated"}
@@ -66,6 +68,9 @@ class Dialect:
             cells = next(csv.reader([text], delimiter=self.delimiter), [])
         else:
             cells = text.split(self.delimiter)
+        limit = csv.field_size_limit()
+        if any(len(c) > limit for c in cells):
+            raise csv.Error(f"field larger than field limit ({limit})")
         cells = [c.strip() for c in cells]
         if self.decimal == ",":
             cells = [c.replace(",", ".") if _NUMBER_WITH_COMMA.match(c) else c for c in cells]
@@ -109,20 +114,34 @@ def sniff(lines: Iterable[str]) -> Dialect:
     return Dialect(delimiter=delimiter, decimal=decimal, quoted=quoted)
 
 
-def read_rows(text: str) -> tuple[Dialect, list[tuple[int, list[str]]]]:
+def read_rows(text: str, *, source: str = "the table"
+              ) -> tuple[Dialect, list[tuple[int, list[str]]]]:
     """The dialect and the (line number, cells) of every line of a table that is neither blank
-    nor a ``#`` comment, numbered from 1."""
+    nor a ``#`` comment, numbered from 1.
+
+    Raises
+    ------
+    TableError
+        For a line that cannot be split (a cell beyond the CSV field limit, a broken quote);
+        the message names ``source`` and the line.
+    """
     lines = text.splitlines()
     dialect = sniff(lines)
-    rows = [(n, dialect.cells(line)) for n, line in enumerate(lines, start=1)
-            if line.strip() and not line.lstrip().startswith("#")]
+    rows = []
+    for n, line in enumerate(lines, start=1):
+        if line.strip() and not line.lstrip().startswith("#"):
+            try:
+                rows.append((n, dialect.cells(line)))
+            except csv.Error as error:
+                raise TableError(f"{source} line {n}: malformed CSV ({error})") from None
     return dialect, rows
 
 
-def read_records(text: str) -> tuple[Dialect, list[str], list[tuple[int, dict[str, str]]]]:
+def read_records(text: str, *, source: str = "the table"
+                 ) -> tuple[Dialect, list[str], list[tuple[int, dict[str, str]]]]:
     """The dialect, the header (the first row) and each further row as a mapping of header name
     to cell, with its line number; a short row gets ``''`` for its missing cells."""
-    dialect, rows = read_rows(text)
+    dialect, rows = read_rows(text, source=source)
     if not rows:
         return dialect, [], []
     header = rows[0][1]

@@ -43,7 +43,7 @@ def read_manifest(path: str | os.PathLike, columns: tuple[str, ...]) -> list[dic
 
     path = Path(path)
     text = read_input_text(path, what="chip manifest")
-    _, header, records = read_records(text)
+    _, header, records = read_records(text, source=str(path))
     missing = [c for c in columns if c not in header]
     if missing:
         raise MeasurementError(f"{path}: not a chip manifest (no column {missing[0]!r}; "

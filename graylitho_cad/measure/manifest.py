@@ -53,7 +53,7 @@ def _rows(path: Path) -> tuple[list[str], list[tuple[int, dict]], bytes]:
         text = data.decode("utf-8-sig")
     except UnicodeDecodeError:
         raise MeasurementError(f"{path} is not a UTF-8 text file") from None
-    _, table = read_rows(text)
+    _, table = read_rows(text, source=str(path))
     header = None
     rows = []
     for number, cells in table:

@@ -16,6 +16,7 @@ Units come from the column-name line, as tokens in brackets (``Lateral (µm)``,
 
 from __future__ import annotations
 
+import csv
 import hashlib
 import io
 import re
@@ -56,11 +57,14 @@ def read_bytes(path: Path) -> bytes:
     return read_input(path, what="scan", limit=MAX_SCAN_BYTES)
 
 
-def _fields(line: str) -> list[str]:
+def _fields(line: str, where: str = "a line") -> list[str]:
     """The cells of a line, in the line's own dialect (:func:`graylitho_cad.io.table.sniff`:
     a comma is a decimal comma with semicolons between the cells, with tabs and no decimal
     point, and inside quotes); empty cells dropped."""
-    return [c for c in sniff([line]).cells(line) if c]
+    try:
+        return [c for c in sniff([line]).cells(line) if c]
+    except csv.Error as error:
+        raise ScanError(f"{where}: malformed line ({error})") from None
 
 
 def _layout(line: str) -> str:
@@ -227,7 +231,7 @@ def read_text_table(path: Path, data: bytes, *, columns: tuple[int, ...] = (2,),
     layout = ""
     footer = False
     for number, line in enumerate(text.splitlines(), start=1):
-        cells = _fields(line)
+        cells = _fields(line, f"{path} line {number}")
         if not cells:
             continue
         if not _is_number(cells[0]):

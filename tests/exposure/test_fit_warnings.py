@@ -5,6 +5,7 @@ from __future__ import annotations
 import re
 
 import numpy as np
+import pytest
 
 from graylitho_cad.cli import main
 from graylitho_cad.exposure.calibration import BUNDLED_DIR
@@ -99,3 +100,33 @@ def test_response_warns_of_squares_that_contradict_each_other():
     (warning,) = response_warnings(Fit(), gray, depth)
     assert "1 of 6 steps" in warning and "gray 120 -> 160: 6 -> 2 µm" in warning
     assert response_warnings(Fit(), gray, np.maximum.accumulate(depth)) == []
+
+
+def test_a_curve_extrapolated_below_its_lowest_level_says_so(tmp_path, capsys):
+    """The first point, gray 60, already develops 2 µm of a 9 µm reach (22 %): the threshold
+    and everything below gray 60 is the model's extrapolation to (0, 0)."""
+    err = _calibrate(tmp_path, capsys, "gray,depth_um\n60,2\n100,4\n140,5.5\n180,7\n220,8\n"
+                                       "255,9\n")[2]
+    assert "no level below gray 60 is measured, and it already develops 2 µm" in err
+    assert "extrapolated" in err
+
+
+def test_a_response_measured_high_up_says_it_is_extrapolated_below():
+    """Cells at gray 200..255 of a gamma-1.3 machine (depth 10 e(g) µm): the lowest level they
+    inform is the one whose square matches the 1/4 cell at gray 200, h = 200 · 0.25^(1/1.3)
+    = 68.9: below it e(g) is extrapolated to e(0) = 0."""
+    from graylitho_cad.exposure.fit_warnings import response_warnings
+    from graylitho_cad.exposure.response_fit import fit_response
+
+    def e(g):
+        return (np.asarray(g, dtype=np.float64) / 255) ** 1.3
+
+    squares = np.arange(0, 256, 5)
+    cells = np.repeat([200, 230, 255], 3)
+    coverage = np.tile([0.25, 0.5, 0.75], 3)
+    fit = fit_response(squares, 10 * e(squares), cells, coverage, 10 * coverage * e(cells))
+    low = 200 * 0.25 ** (1 / 1.3)
+    assert fit.informed[0] == pytest.approx(low, abs=0.5)
+    warnings = response_warnings(fit, squares, 10 * e(squares))
+    assert any(f"from gray {low:.0f} to 255 only: below gray {low:.0f} the table is "
+               f"extrapolated" in w for w in warnings), warnings
