@@ -53,7 +53,18 @@ class OutputExistsError(GrayLithoError, FileExistsError):
 
 
 class OutputFolderError(GrayLithoError, FileNotFoundError):
-    """The folder an output file is to be written in does not exist."""
+    """The folder an output file is to be written in does not exist.
+
+    The message says so (``folder out does not exist (create it first)``); the CLI adds the
+    shell command that does (``mkdir -p out``).
+    """
+
+    def for_command_line(self) -> str:
+        import re
+
+        text = str(self)
+        found = re.match(r"folder (.+) does not exist \(create it first\)$", text)
+        return f"{text}: mkdir -p {found.group(1)}" if found else text
 
 
 class InputFileError(GrayLithoError, OSError):

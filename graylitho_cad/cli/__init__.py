@@ -91,6 +91,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return EXIT_BAD_INPUT
     try:
+        _refuse_repeats(parser, args, argv)
         with warnings.catch_warnings():
             # Commands print the warnings of a render themselves, one line each; any other
             # Python warning (a discarded cache entry, ...) is one line too.
@@ -120,6 +121,29 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("graylitho: interrupted", file=sys.stderr)
         return 130
+
+
+def _refuse_repeats(parser: argparse.ArgumentParser, args: argparse.Namespace,
+                    argv: list[str]) -> None:
+    """An option that takes one value, given twice (``--relief A.stl --relief B.glb``), is an
+    error: argparse would keep the last silently."""
+    command = getattr(args, "command", None)
+    sub = next((a.choices.get(command) for a in parser._actions
+                if isinstance(a, argparse._SubParsersAction)), None) if command else None
+    if sub is None:
+        return
+    words = argv[:argv.index("--")] if "--" in argv else argv
+    for action in sub._actions:
+        if type(action) is not argparse._StoreAction or not action.option_strings:
+            continue
+        given = [w for w in words for o in action.option_strings
+                 if w == o or (o.startswith("--") and w.startswith(o + "="))]
+        if len(given) > 1:
+            from ..errors import UsageError
+
+            name = max(action.option_strings, key=len)
+            raise UsageError(f"{name} is given {len(given)} times; give it once (only one "
+                             f"value is used)")
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:

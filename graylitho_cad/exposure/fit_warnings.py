@@ -126,7 +126,7 @@ def _support(gray, depth, *, reach: float, model: str, cv: dict | None, source: 
     if cv is None:
         out.append(f"{source}: the {model} fit could not be cross-validated with {gray.size} "
                    f"points: its error between the points is unknown (measure more levels, or "
-                   f"let --model auto choose)")
+                   f"let the auto model choose)")
     if reach <= 0:
         return out
     low, high = np.min(depth), np.max(depth)
@@ -177,7 +177,7 @@ def response_warnings(fit, square_gray, square_depth) -> list[str]:
     if informed is not None and g_max and informed[0] > EXTRAPOLATED_SHARE * g_max:
         out.append(f"the cells inform e(g) from gray {informed[0]:.0f} to {informed[1]:.0f} "
                    f"only: below gray {informed[0]:.0f} the table is extrapolated to e(0) = 0 "
-                   f"(add response cells at lower levels: chip --response LO:HI)")
+                   f"(lay out response cells at lower levels too)")
     if fit.used < RESPONSE_CELLS:
         out.append(f"only {fit.used} response cells could be read: between their levels the "
                    f"table follows the smoothing, not the measurement (at least "

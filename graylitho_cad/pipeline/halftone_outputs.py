@@ -74,9 +74,11 @@ def predict_halftone(rendering, model, ht) -> tuple[dict, np.ndarray]:
 
 
 def write_halftone(rendering, mask, spec: HalftoneSpec, *, model, reduction: float = 1.0,
-                   rules=None, machine=None, force: bool = False) -> dict:
+                   rules=None, machine=None, force: bool = False, preview=None) -> dict:
     """Halftone the rendering, predict its relief and write the binary mask (1-bit TIFF, GDSII
-    or DXF, layer 1 the openings) with its sidecar. Returns the sidecar's content."""
+    or DXF, layer 1 the openings) with its sidecar, and a ``preview`` PNG of the open fraction
+    of each design pixel (its fill factor: the exposure the mask lets through before blur) when
+    given. Returns the sidecar's content."""
     from ..io.commit import OutputSet
     from ..io.mask_file import describe_vector, write_mask
     from ..io.sidecar import write_sidecar
@@ -90,7 +92,10 @@ def write_halftone(rendering, mask, spec: HalftoneSpec, *, model, reduction: flo
     ht = halftone(model.exposure(written), pixel=pixel, spec=spec)
     prediction, _ = predict_halftone(rendering, model, ht)
     mask_pixel = ht.address * reduction
-    with OutputSet(mask, sidecar=sidecar_path(mask), force=force) as out:
+    with OutputSet(mask, sidecar=sidecar_path(mask), others=(preview,), force=force) as out:
+        if preview:
+            _write_fill_preview(out.part(preview), mirrored(ht.fill(), recipe.mirror),
+                                pixel=pixel, name=Path(mask).name)
         if Path(mask).suffix.lower() in (".tif", ".tiff"):
             write_bilevel_tiff(out.part(mask), ht.binary, pixel=mask_pixel, force=True)
             vector = {}
@@ -117,5 +122,19 @@ def write_halftone(rendering, mask, spec: HalftoneSpec, *, model, reduction: flo
         payload.update(describe_vector(vector, ht.binary.astype(np.uint8)) if vector else {})
         if machine is not None:
             payload["machine"] = machine.describe()
+        if preview:
+            payload["preview_file"] = Path(preview).name
         write_sidecar(out.part(sidecar_path(mask)), payload, force=True)
     return payload
+
+
+def _write_fill_preview(path, fill: np.ndarray, *, pixel: float, name: str) -> None:
+    """The preview of a halftone mask: the open fraction of each design pixel (design
+    orientation), 0..1 in 1/255 steps, drawn by the gray masks' preview writer."""
+    from ..io.preview import write_preview
+
+    levels = np.rint(np.clip(fill, 0.0, 1.0) * 255).astype(np.uint8)
+    g = np.arange(256)
+    write_preview(path, levels, pixel=pixel, g_max=255, level_table=(g, g / 255),
+                  quantity="open fraction", unit="", force=True,
+                  title=f"{name}: halftone fill factor (open fraction of each design pixel)")

@@ -80,8 +80,15 @@ def test_a_batch_checks_everything_before_writing(tmp_path, capsys):
     write(other / "a.yaml")
     assert main(["render", str(a), str(other / "a.yaml"), "-o", str(out)]) == 2
     assert "would both write" in capsys.readouterr().err
-    assert main(["render", str(a), str(b), "-o", str(tmp_path / "none")]) == 2
-    assert "none does not exist (create it first)" in capsys.readouterr().err
+    assert main(["render", str(a), str(b), "-o", str(tmp_path / "no" / "none")]) == 2
+    assert "no does not exist: create it first (mkdir -p" in capsys.readouterr().err
+    assert not (tmp_path / "no").exists()
+    # A missing folder inside an existing one is made once every recipe is read.
+    assert main(["render", str(a), str(b), "-o", str(tmp_path / "made"), "-q",
+                 "--preview", f"{tmp_path / 'shown'}/"]) == 0
+    assert sorted(p.name for p in (tmp_path / "made").iterdir()) == ["a.json", "a.tif",
+                                                                     "b.json", "b.tif"]
+    assert sorted(p.name for p in (tmp_path / "shown").iterdir()) == ["a.png", "b.png"]
     assert main(["render", str(a), str(b), "-o", str(out), "--preview", "p.png"]) == 2
     assert "--preview names one file: render one recipe at a time" in capsys.readouterr().err
     assert main(["render", str(a), str(b), "-o", str(out), "--depth", "d.tif", "--predicted",
