@@ -110,5 +110,5 @@ def _warn_about_fit(fit, *, what: str) -> None:
     for warning in curve_warnings(fit.points["gray"], depth, fit.points["std_um"],
                                   direction=fit.direction, reach=float(np.ptp(depth)),
                                   model=fit.model, cv=fit.cv["models"].get(fit.model),
-                                  source=what):
+                                  source=what, scored=bool(fit.cv["models"])):
         print(f"warning: {warning}", file=sys.stderr)

@@ -20,15 +20,17 @@ def register(commands) -> argparse.ArgumentParser:
                     "periodic elements the power in orders −2..2. With --calibration or --psf, "
                     "also of the relief the mask is predicted to develop.")
     p.add_argument("input", metavar="RECIPE.yaml|HEIGHT.tif",
-                   help="a recipe (its modelled part: the resist, or the cast of a mold), or a "
-                        "float TIFF of heights in µm with resolution tags")
+                   help="a recipe (its modelled part: the resist, or the cast of a mold), a "
+                        "float TIFF of heights in µm with resolution tags, or a gray mask "
+                        "(8-bit, or named by its render sidecar) with --calibration")
     p.add_argument("-o", "--output", required=True, metavar="REPORT.json")
     p.add_argument("--wavelength", required=True, help="vacuum wavelength, e.g. 633nm")
     p.add_argument("--index", required=True, type=float, help="refractive index of the element")
     p.add_argument("--medium", type=float, default=1.0, help="index of the medium after it "
                                                              "(default 1)")
     p.add_argument("--calibration", help="also the predicted relief, through this calibration "
-                                         "(default: the recipe's, when --psf is given)")
+                                         "(default: the recipe's, when --psf is given); for a "
+                                         "gray mask, the relief it develops")
     p.add_argument("--psf", help="point spread of the prediction, e.g. 'gaussian 1.5 um'")
     p.add_argument("--z-range", metavar="Z0,Z1", help="distances scanned for the focus, µm "
                                                       "(default λ to 4 canvas sides)")

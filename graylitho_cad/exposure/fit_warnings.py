@@ -66,7 +66,7 @@ def contradictions(gray, depth, std=None, *, direction: str = "rising") -> tuple
 
 
 def curve_warnings(gray, depth, std, *, direction: str, reach: float, model: str,
-                   cv: dict | None, source: str) -> list[str]:
+                   cv: dict | None, source: str, scored: bool = True) -> list[str]:
     """The warnings of a fitted contrast curve (module doc), each one sentence with numbers.
 
     Parameters
@@ -81,6 +81,9 @@ def curve_warnings(gray, depth, std, *, direction: str, reach: float, model: str
         The model fitted.
     cv : dict or None
         Its cross-validated ``{rms_um, max_um}``, None when it could not be cross-validated.
+    scored : bool
+        Whether the models were cross-validated at all (a curve refitted by a dose scale is
+        the old curve's, not scored).
     source : str
         The points' file, for the messages.
 
@@ -115,15 +118,15 @@ def curve_warnings(gray, depth, std, *, direction: str, reach: float, model: str
                    f"{reach:.3g} µm reach: depths from this curve are uncertain by about that "
                    f"much (measure more levels, or with std_um)")
     out.extend(_support(gray, depth, reach=reach, model=model, cv=cv, source=source,
-                        direction=direction))
+                        direction=direction, scored=scored))
     return out
 
 
 def _support(gray, depth, *, reach: float, model: str, cv: dict | None, source: str,
-             direction: str = "rising") -> list[str]:
+             direction: str = "rising", scored: bool = True) -> list[str]:
     """Warnings that the points cannot support the model."""
     out = []
-    if cv is None:
+    if cv is None and scored:
         out.append(f"{source}: the {model} fit could not be cross-validated with {gray.size} "
                    f"points: its error between the points is unknown (measure more levels, or "
                    f"let the auto model choose)")
