@@ -183,8 +183,8 @@ def _mask_relief(source, gray, pixel: float, args):
         raise UsageError(mask_sentence(source, how=(
             f"give --calibration {named or 'NAME'} (and --psf) to take the relief it develops, "
             f"or give its recipe, or the float TIFF of heights")))
-    recipe = side.get("recipe") if isinstance(side.get("recipe"), dict) else {}
-    max_depth = recipe.get("max_depth")
+    recipe = side.get("recipe")
+    max_depth = recipe.get("max_depth") if isinstance(recipe, dict) else None
     if args.calibration == "linear" and not max_depth:
         raise UsageError(f"{source.name}: the linear calibration needs the relief's max_depth, "
                          f"which only the recipe gives: give the recipe instead")

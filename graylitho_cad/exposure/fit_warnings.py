@@ -87,10 +87,11 @@ def curve_warnings(gray, depth, std, *, direction: str, reach: float, model: str
     source : str
         The points' file, for the messages.
 
-    >>> curve_warnings([0, 50, 100, 150, 200, 255], [0, 3, 1, 8, 2, 9], None,
-    ...                direction="rising", reach=9.0, model="pchip",
-    ...                cv={"rms_um": 4.61}, source="up-down.csv")[0][:64]
-    'up-down.csv: 2 of 5 steps go down beyond the points\\' spread (gray'
+    >>> warnings = curve_warnings([0, 50, 100, 150, 200, 255], [0, 3, 1, 8, 2, 9], None,
+    ...                           direction="rising", reach=9.0, model="pchip",
+    ...                           cv={"rms_um": 4.61}, source="up-down.csv")
+    >>> print(warnings[0].split(" (")[0])
+    up-down.csv: 2 of 5 steps go down beyond the points' spread
     """
     gray = np.asarray(gray, dtype=np.float64)
     depth = np.asarray(depth, dtype=np.float64)
