@@ -57,7 +57,18 @@ class OutputExistsError(GrayLithoError, FileExistsError):
 
 
 class OutputFolderError(GrayLithoError, FileNotFoundError):
-    """The folder an output file is to be written in does not exist."""
+    """The folder an output file is to be written in does not exist.
+
+    The message says so (``folder out does not exist (create it first)``); the CLI adds the
+    shell command that does (``mkdir -p out``).
+    """
+
+    def for_command_line(self) -> str:
+        import re
+
+        text = str(self)
+        found = re.match(r"folder (.+) does not exist \(create it first\)$", text)
+        return f"{text}: mkdir -p {found.group(1)}" if found else text
 
 
 class InputFileError(GrayLithoError, OSError):
@@ -102,12 +113,29 @@ class ScanError(GrayLithoError, ValueError):
     """A profilometer scan or height map that cannot be read; the message names file and line."""
 
 
+class TableError(GrayLithoError, ValueError):
+    """A text table (CSV, a lab's export) whose cells cannot be split; the message names the
+    file and line."""
+
+
 class MeasurementError(GrayLithoError, ValueError):
     """A comparison, recalibration or fit that the measured data cannot support."""
 
 
 class MachineError(GrayLithoError, ValueError):
-    """A machine profile that cannot be read, or a mask that breaks a machine's limits."""
+    """A machine profile that cannot be read, or a mask that breaks a machine's limits.
+
+    The message names the Python keyword (``give pixel=``); the CLI names its option
+    (``give --pixel``).
+    """
+
+    #: Keywords that are command-line options of the same name.
+    OPTIONS = ("pixel", "size", "gap", "count", "levels")
+
+    def for_command_line(self) -> str:
+        import re
+
+        return re.sub(rf"\b(give|pass) ({'|'.join(self.OPTIONS)})=", r"\1 --\2", str(self))
 
 
 class CacheWarning(UserWarning):

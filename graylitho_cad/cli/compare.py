@@ -155,6 +155,9 @@ def compare_command(args: argparse.Namespace) -> int:
 
     for warning in report.get("warnings") or []:
         print(f"warning: {warning}", file=sys.stderr)
+    blurred = _shift_against_sharp_walls(args, report, expected, line, scan)
+    if blurred:
+        print(f"warning: {blurred}", file=sys.stderr)
     if args.fit_dose:
         from ..measure.psf_fit import fit_dose_scale
 
@@ -181,6 +184,62 @@ def compare_command(args: argparse.Namespace) -> int:
 
         print(f"compare: read {Path(args.scan).name}: {scan.read_as}")
     return 0
+
+
+#: A step of the design between neighbouring samples of the line beyond this share of its depth
+#: range is a wall; scan points closer than NEAR_WALL (µm) are at it. A scan's walls are blurred
+#: when its residuals there are twice those elsewhere and beyond BLUR_SHARE of the depth range.
+WALL_SHARE, NEAR_WALL, BLUR_SHARE = 0.1, 3.0, 0.02
+
+
+def _shift_against_sharp_walls(args: argparse.Namespace, report: dict, expected, line,
+                               scan) -> str | None:
+    """The warning of a shift fitted against the design's sharp walls (no prediction): a scan's
+    walls are blurred by the exposure's point spread, and through a nonlinear contrast curve not
+    symmetrically, so the best shift against sharp walls is biased; None when the shift was
+    fitted against a prediction, given, or the line crosses no wall."""
+    import numpy as np
+
+    if line is None or expected.predicted is not None or args.shift is not None:
+        return None
+    curves = report.get("_curves") or {}
+    design = np.asarray(curves.get("design", ()), dtype=np.float64)
+    design = design[np.isfinite(design)]
+    if design.size < 2 or not np.ptp(design) > 0:
+        return None
+    grid = np.asarray(curves["u"], dtype=np.float64)
+    full = np.asarray(curves["design"], dtype=np.float64)
+    jumps = np.flatnonzero(np.abs(np.diff(full)) > WALL_SHARE * np.ptp(design))
+    walls = int(jumps.size)
+    if not walls:
+        return None
+    # Only when the scan's walls are blurred: its residuals crowd there.
+    u = np.asarray(curves["scan_u"], dtype=np.float64)
+    res = np.asarray(curves["residual"], dtype=np.float64)
+    at = (grid[jumps] + grid[jumps + 1]) / 2
+    distance = np.min(np.abs(u[:, None] - at[None, :]), axis=1)
+    # A wall is as sharp as the scan samples it (a height map's pixel): only beyond that.
+    step = float(scan.pixel) if getattr(scan, "kind", "") == "map" else \
+        float(np.median(np.diff(np.sort(u)))) if u.size > 1 else 0.0
+    near = (distance > 1.5 * step) & (distance < NEAR_WALL)
+    far = distance >= NEAR_WALL
+    ok = np.isfinite(res)
+    if not (near & ok).any() or not (far & ok).any():
+        return None
+    rms_near = float(np.sqrt(np.mean(res[near & ok] ** 2)))
+    rms_far = float(np.sqrt(np.mean(res[far & ok] ** 2)))
+    if not rms_near > 2 * max(rms_far, BLUR_SHARE * float(np.ptp(design))):
+        return None
+    recipe = str(args.design).lower().endswith((".yaml", ".yml"))
+    how = ("--psf 'gaussian SIGMA um' (the recipe's mask is known; --mask MASK.tif for the one "
+           "exposed)" if recipe else "--mask MASK.tif --psf 'gaussian SIGMA um' --calibration "
+                                      "C")
+    return (f"the shift {report['shift']:.4g} µm was fitted against the design's sharp walls "
+            f"({walls} along the line), but the scan's walls are blurred (RMS {rms_near:.3g} µm "
+            f"within {NEAR_WALL:g} µm of them, {rms_far:.3g} µm elsewhere) by the exposure's "
+            f"point spread, not symmetrically through the contrast curve: the shift is biased "
+            f"and the residuals at the walls are the blur's; compare against the prediction "
+            f"with {how}")
 
 
 def _along_line(scan, report: dict, line):
@@ -291,6 +350,7 @@ def recalibrate_command(args: argparse.Namespace) -> int:
     """Handler of ``graylitho recalibrate``."""
     from pathlib import Path
 
+    from ..errors import CalibrationError
     from ..exposure.calibration import FittedCalibration
     from ..exposure.contrast import get_model, write_fit
     from ..io.atomic import check_outputs_writable
@@ -301,9 +361,15 @@ def recalibrate_command(args: argparse.Namespace) -> int:
     check_outputs_writable(_outputs(args), force=args.force,
                            names="the calibration and its plot")
     name = args.name or Path(args.output).stem
-    fit, points = recalibrate(args.reports, psf=args.psf, margin=args.margin, model=args.model,
-                              name=name, min_points=args.min_points, base=args.base,
-                              machine=args.machine)
+    try:
+        fit, points = recalibrate(args.reports, psf=args.psf, margin=args.margin,
+                                  model=args.model, name=name, min_points=args.min_points,
+                                  base=args.base,
+                                  machine=args.machine)
+    except CalibrationError as error:
+        if args.base and "monotone in neither direction" in str(error):
+            raise CalibrationError(_base_disagrees(error, args)) from None
+        raise
     cal = FittedCalibration(fit)
     write_fit(fit, args.output, force=args.force)
     if args.plot:
@@ -351,9 +417,22 @@ def recalibrate_command(args: argparse.Namespace) -> int:
               f"{update['largest_step_um']:.3g} µm (the scans asked for up to "
               f"{update['largest_wanted_um']:.3g} µm)"
               + (f", {len(held)} levels held at the trust region" if held else ""))
+    from .calibrate import _warn_about_fit
+
+    _warn_about_fit(fit, what=f"recalibrate {name}")
     for source in points["sources"]:
         if source.get("read_from") == "blurred exposure":
             print(f"recalibrate: {source['report']}: too few regions of constant level (a "
                   f"corrected mask?); every scan point read at its blurred exposure K * e(g)")
     print(f"wrote {args.output}" + (f" and {args.plot}" if args.plot else ""))
     return 0
+
+
+def _base_disagrees(error, args) -> str:
+    """The refusal of scans and a base curve that together are monotone in neither direction,
+    pointing to the way that works: the dose changed, fit it (``compare --fit-dose``)."""
+    return (f"{error}; with --base {args.base} the points outside the scanned levels are the "
+            f"old curve's, so the scans disagree with it: if the dose changed since (lamp, "
+            f"exposure time, development), the whole curve moved: run compare --fit-dose on "
+            f"the scans, then recalibrate those reports with --base {args.base}, which refits "
+            f"the old curve by the dose scale k on exposure (f_new(e) = f_old(k e))")

@@ -22,15 +22,17 @@ def register(commands) -> argparse.ArgumentParser:
                     "periodic elements the power in orders −2..2. With --calibration or --psf, "
                     "also of the relief the mask is predicted to develop.")
     p.add_argument("input", metavar="RECIPE.yaml|HEIGHT.tif",
-                   help="a recipe (its modelled part: the resist, or the cast of a mold), or a "
-                        "float TIFF of heights in µm with resolution tags")
+                   help="a recipe (its modelled part: the resist, or the cast of a mold), a "
+                        "float TIFF of heights in µm with resolution tags, or a gray mask "
+                        "(8-bit, or named by its render sidecar) with --calibration")
     p.add_argument("-o", "--output", required=True, metavar="REPORT.json")
     p.add_argument("--wavelength", required=True, help="vacuum wavelength, e.g. 633nm")
     p.add_argument("--index", required=True, type=float, help="refractive index of the element")
     p.add_argument("--medium", type=float, default=1.0, help="index of the medium after it "
                                                              "(default 1)")
     p.add_argument("--calibration", help="also the predicted relief, through this calibration "
-                                         "(default: the recipe's, when --psf is given)")
+                                         "(default: the recipe's, when --psf is given); for a "
+                                         "gray mask, the relief it develops")
     p.add_argument("--psf", type=psf_argument,
                    help="point spread of the prediction: 'gaussian 1.5 um', a mapping as in a "
                         "recipe or a YAML file of one")
@@ -195,19 +197,76 @@ def _reliefs(source, args):
         return heights, predicted, recipe.canvas.pixel, exposure
     if source.suffix.lower() not in (".tif", ".tiff"):
         raise UsageError(f"{source}: give a recipe (.yaml) or a float TIFF height map")
-    if args.calibration or args.psf or args.machine:
-        raise UsageError("--calibration, --psf and --machine predict the relief of a recipe; a "
-                         "TIFF is used as it is")
     from ..io.mask_read import read_image
+    from ..io.tiff_kind import is_mask
 
     image, pixel = read_image(source)
     if pixel is None:
         raise UsageError(f"{source}: the TIFF has no resolution tags, so its pixel size is "
                          f"unknown")
+    if is_mask(image.dtype, source):
+        return _mask_relief(source, image, pixel, args), None, pixel, None
+    if args.calibration or args.psf or args.machine:
+        raise UsageError(f"{source.name} is a map of heights in µm, used as it is: "
+                         f"--calibration, --psf and --machine predict the relief of a recipe or "
+                         f"of a gray mask")
     image = np.asarray(image, np.float64)
     if args.depth_of == "resist":
         image = image.max() - image
     return image, None, pixel, None
+
+
+def _mask_relief(source, gray, pixel: float, args):
+    """The relief a gray mask develops through ``--calibration`` (and ``--psf``, ``--machine``:
+    its gray response, and its PSF unless ``--psf`` is given): the cast's
+    heights are the depths, the resist's their complement (``--depth-of``, else the polarity
+    its render sidecar states, else resist); without a calibration, the refusal says how."""
+    import sys
+
+    import numpy as np
+
+    from ..errors import UsageError
+    from ..exposure.calibration import load_calibration
+    from ..exposure.forward import ForwardModel
+    from ..exposure.psf import parse_psf
+    from ..io.tiff_kind import mask_sentence, mask_sidecar
+
+    side = mask_sidecar(source) or {}
+    if not args.calibration:
+        named = (side.get("calibration") or {}).get("name")
+        raise UsageError(mask_sentence(source, how=(
+            f"give --calibration {named or 'NAME'} (and --psf) to take the relief it develops, "
+            f"or give its recipe, or the float TIFF of heights")))
+    recipe = side.get("recipe")
+    max_depth = recipe.get("max_depth") if isinstance(recipe, dict) else None
+    if args.calibration == "linear" and not max_depth:
+        raise UsageError(f"{source.name}: the linear calibration needs the relief's max_depth, "
+                         f"which only the recipe gives: give the recipe instead")
+    if gray.dtype == np.bool_:
+        gray = gray.astype(np.uint8) * 255
+    g_max = 65535 if gray.dtype.itemsize > 1 else 255
+    calibration = load_calibration(args.calibration, max_depth=float(max_depth or 1.0),
+                                   g_max=g_max)
+    psf = parse_psf(args.psf, where="--psf") if args.psf else None
+    machine = None
+    if args.machine:  # its gray response, and its PSF unless --psf gives one
+        from ..machines.profile import load_machine
+
+        machine = load_machine(args.machine, where="--machine")
+        if psf is None:
+            psf = machine.psf()
+    response = machine.response(calibration.g_max) if machine is not None else None
+    depth = ForwardModel(calibration, pixel, psf=psf,
+                         response=response).predict(gray).astype(np.float64)
+    polarity = args.depth_of or side.get("polarity") or "resist"
+    if not args.quiet:
+        print(f"optics: {source.name} is a gray mask: its relief is the depth it develops "
+              f"through {args.calibration}" + (f" and {args.psf}" if args.psf else "")
+              + (f" on {machine.name}" if machine is not None else "")
+              + f", as {'the cast (mold)' if polarity == 'mold' else 'the resist'}"
+              + ("" if args.depth_of or side.get("polarity") else " (--depth-of mold for a "
+                                                                  "cast)"), file=sys.stdout)
+    return depth if polarity == "mold" else float(depth.max()) - depth
 
 
 def _window(text, heights, predicted, pixel):

@@ -26,6 +26,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import GrayLithoError, InputFileError, ScanError, excerpt
+from ..io.table import sniff
+from ..io.tiff_kind import is_mask, mask_sentence
 from ..units import SCAN_UNITS, unit_scale
 from .measured import HeightMap
 
@@ -55,30 +57,19 @@ def read_bytes(path: Path) -> bytes:
     return read_input(path, what="scan", limit=MAX_SCAN_BYTES)
 
 
-def _fields(line: str) -> list[str]:
-    """The cells of a line; a comma is a decimal comma with semicolons between the cells, with
-    tabs and no decimal point, and inside quotes."""
-    text = line.strip()
-    if '"' in text:
-        delimiter = ";" if ";" in text else "\t" if "\t" in text else ","
-        cells = next(csv.reader([text], delimiter=delimiter), [])
-        return [c.strip().replace(",", ".") for c in cells if c.strip()]
-    if ";" in text or ("\t" in text and "," in text and "." not in text):
-        return [f.strip().replace(",", ".") for f in re.split(r"[;\t]", text.strip(";"))
-                if f.strip()]
-    return [f for f in _SPLIT.split(text.strip(",;")) if f]
+def _fields(line: str, where: str = "a line") -> list[str]:
+    """The cells of a line, in the line's own dialect (:func:`graylitho_cad.io.table.sniff`:
+    a comma is a decimal comma with semicolons between the cells, with tabs and no decimal
+    point, and inside quotes); empty cells dropped."""
+    try:
+        return [c for c in sniff([line]).cells(line) if c]
+    except csv.Error as error:
+        raise ScanError(f"{where}: malformed line ({error})") from None
 
 
 def _layout(line: str) -> str:
     """How the cells of a data line are written, for a reader's description."""
-    if '"' in line:
-        return "quoted cells" + (", decimal commas" if "," in line.replace('","', "") else "")
-    if ";" in line:
-        return "semicolon-separated" + (", decimal commas" if "," in line else "")
-    if "\t" in line:
-        decimal = "," in line and "." not in line
-        return "tab-separated" + (", decimal commas" if decimal else "")
-    return "comma-separated" if "," in line else "space-separated"
+    return sniff([line]).describe()
 
 
 def decode(data: bytes) -> str:
@@ -240,7 +231,7 @@ def read_text_table(path: Path, data: bytes, *, columns: tuple[int, ...] = (2,),
     layout = ""
     footer = False
     for number, line in enumerate(text.splitlines(), start=1):
-        cells = _fields(line)
+        cells = _fields(line, f"{path} line {number}")
         if not cells:
             continue
         if not _is_number(cells[0]):
@@ -297,6 +288,10 @@ def read_tiff_map(path: Path, *, z_unit: str | None, pixel: float | None) -> Hei
     except (OSError, ValueError, IndexError, KeyError, TypeError, struct.error,
             tifffile.TiffFileError) as error:  # a truncated header fails in struct.unpack
         raise ScanError(f"{path}: not a readable TIFF ({error})") from None
+    if z.ndim == 2 and is_mask(z.dtype, path):
+        raise ScanError(mask_sentence(path, how=(
+            "a scan is the measured height map (float TIFF, µm); a design is its recipe or its "
+            "depth map (render --depth), and the mask goes with --mask MASK.tif")))
     if z.ndim != 2 or not np.issubdtype(z.dtype, np.floating):
         raise ScanError(f"{path}: a height map is one channel of floats, not a "
                         f"{z.ndim}-D {z.dtype} image")
