@@ -297,11 +297,18 @@ def check_budget(shape: tuple[int, int], *, padding: int, z_max: float, waveleng
 
 def _paraxial(heights, *, pixel, wavelength, index, medium):
     """(paraxial focus, µm, and the (row, col) of the vertex it is taken at), or (None, None)
-    without a converging phase: the vertex is the pixel of least slope among those where the
-    phase curves towards a focus (negative Laplacian of the heights, its neighbours inside the
-    element and no wall of π / 2 or more between them), and f = n_medium / ((n − n_medium)
-    |∇²h| / 2) from the mean Laplacian within 2 px of it (a thin lens's phase −k ρ² / (2 f))."""
-    from .kernels import curvature_near, paraxial
+    without a converging phase.
+
+    The vertex is first the pixel of least slope among those where the phase curves towards a
+    focus (negative Laplacian of the heights, its neighbours inside the element and no wall of
+    π / 2 or more between them). A paraboloid h = a + b x + c y + d (x² + y²) is then fitted by
+    least squares to the element's pixels within :data:`FIT_REACHES` px of it (those joined to
+    it without such a wall), and the reach whose fit leaves the smallest residual relative to
+    its sag is taken: the smallest reach for a smooth surface, a wider one where the heights
+    are quantised (a gray mask's relief is flat over its top few pixels). Its vertex is the
+    paraboloid's, and f = n_medium / ((n − n_medium) |∇²h| / 2) with ∇²h = 4 d (a thin lens's
+    phase −k ρ² / (2 f))."""
+    from .kernels import paraxial
     from .propagate import _run
 
     h = np.ascontiguousarray(heights, np.float64)
@@ -310,12 +317,66 @@ def _paraxial(heights, *, pixel, wavelength, index, medium):
     slope, r, c = min(found, key=lambda f: f[0])  # the first band of equals
     if not math.isfinite(slope):
         return None, None
-    curvature = curvature_near(h, wall, r, c, 2) / (pixel * pixel)
+    fit = _paraboloid(h, wall, r, c)
+    if fit is None:
+        return None, None
+    laplacian, (vr, vc) = fit
+    curvature = laplacian / (pixel * pixel)
     focus = medium / ((index - medium) * -curvature / 2)
     if focus > PARAXIAL_LIMIT * max(h.shape) * pixel:  # flat to rounding: no lens
         return None, None
-    return focus, (r + _vertex(h[r - 1, c], h[r, c], h[r + 1, c]),
-                   c + _vertex(h[r, c - 1], h[r, c], h[r, c + 1]))
+    return focus, (vr, vc)
+
+
+#: Reaches (px) of the paraboloid fitted about the vertex in :func:`_paraxial`.
+FIT_REACHES = (2, 3, 4, 6, 8, 12, 16, 24, 32)
+
+
+def _paraboloid(h: np.ndarray, wall: float, row: int, col: int):
+    """(Laplacian ∇²h times pixel², (row, col) of the vertex) of the best paraboloid about
+    (row, col), or None when no reach curves down (see :func:`_paraxial`)."""
+    rows, cols = h.shape
+    reach = FIT_REACHES[-1]
+    r0, r1 = max(row - reach, 0), min(row + reach + 1, rows)
+    c0, c1 = max(col - reach, 0), min(col + reach + 1, cols)
+    sub = h[r0:r1, c0:c1]
+    # The element's pixels joined to the vertex without a wall: steps below `wall` only.
+    smooth = sub > 0
+    joined = np.zeros_like(smooth)
+    joined[row - r0, col - c0] = True
+    steps_y = np.abs(np.diff(sub, axis=0)) < wall
+    steps_x = np.abs(np.diff(sub, axis=1)) < wall
+    while True:  # grow through smooth neighbours (small windows: a few dozen passes)
+        grown = joined.copy()
+        grown[1:] |= joined[:-1] & steps_y
+        grown[:-1] |= joined[1:] & steps_y
+        grown[:, 1:] |= joined[:, :-1] & steps_x
+        grown[:, :-1] |= joined[:, 1:] & steps_x
+        grown &= smooth
+        if (grown == joined).all():
+            break
+        joined = grown
+    dy, dx = np.mgrid[r0 - row:r1 - row, c0 - col:c1 - col].astype(np.float64)
+    best = None
+    for reach in FIT_REACHES:
+        use = joined & (dx * dx + dy * dy <= reach * reach)
+        if use.sum() < 9:
+            continue
+        x, y, z = dx[use], dy[use], sub[use]
+        design = np.column_stack([np.ones_like(x), x, y, x * x + y * y])
+        coef, *_ = np.linalg.lstsq(design, z, rcond=None)
+        d = coef[3]
+        if not d < 0:
+            continue
+        sag = -d * reach * reach
+        residual = float(np.sqrt(np.mean((design @ coef - z) ** 2)))
+        relative = residual / sag
+        if best is None or relative < best[0] * (1 - 1e-9):
+            best = (relative, 4 * d, (row - coef[2] / (2 * d), col - coef[1] / (2 * d)))
+    if best is None:
+        return None
+    return best[1], (float(np.clip(best[2][0], 0, rows - 1)),
+                     float(np.clip(best[2][1], 0, cols - 1)))
 
 
 def _vertex(before: float, at: float, after: float) -> float:

@@ -60,28 +60,6 @@ def paraxial(h, wall, r0, r1):  # pragma: no cover (jit)
 
 
 @numba.njit(cache=True, nogil=True)
-def curvature_near(h, wall, row, col, reach):  # pragma: no cover (jit)
-    """Mean Laplacian (times pixel²) of the converging pixels (as :func:`paraxial` takes them)
-    within ``reach`` rows and columns of (row, col)."""
-    rows, cols = h.shape
-    total, count = 0.0, 0
-    for i in range(max(row - reach, 1), min(row + reach + 1, rows - 1)):
-        for j in range(max(col - reach, 1), min(col + reach + 1, cols - 1)):
-            centre = h[i, j]
-            up, down, left, right = h[i - 1, j], h[i + 1, j], h[i, j - 1], h[i, j + 1]
-            if not (centre > 0 and up > 0 and down > 0 and left > 0 and right > 0):
-                continue
-            if (abs(up - centre) >= wall or abs(down - centre) >= wall
-                    or abs(left - centre) >= wall or abs(right - centre) >= wall):
-                continue
-            lap = up + down + left + right - 4 * centre
-            if lap < 0:
-                total += lap
-                count += 1
-    return total / max(count, 1)
-
-
-@numba.njit(cache=True, nogil=True)
 def combine(spectrum, cos, sin, out, r0, r1):  # pragma: no cover (jit)
     """out = spectrum (cos + i sin) over rows [r0, r1)."""
     n1 = spectrum.shape[1]

@@ -54,6 +54,26 @@ def test_the_search_range_comes_from_the_paraxial_focus_of_the_phase_curvature()
     assert report["note"] is None
 
 
+@pytest.mark.parametrize("step", [0.02, 0.05])
+def test_the_paraxial_focus_of_a_quantised_lens_is_its_curvature_not_its_flat_top(step):
+    """A gray mask's relief is quantised: a paraboloid z = s − ρ² / (2 R), written here point
+    by point and rounded to levels of ``step`` µm, is flat over its top few pixels, but its
+    paraxial focus is still R / (n − 1) (the curvature of the whole cap, not of one pixel's
+    neighbours); and the axial maximum lies within the depth of focus of it."""
+    pixel, a, big_r = 0.25, 15.0, 25.0
+    n_px = 160
+    x = (np.arange(n_px) + 0.5) * pixel - n_px * pixel / 2
+    rho2 = x[None, :] ** 2 + x[:, None] ** 2
+    sag = a * a / (2 * big_r)
+    h = np.where(rho2 <= a * a, sag - rho2 / (2 * big_r), 0.0)
+    h = np.round(h / step) * step
+    report = analyse(h, pixel=pixel, wavelength=LAMBDA, index=N).report
+    f = big_r / (N - 1)
+    assert report["paraxial_focus_um"] == pytest.approx(f, rel=0.02)
+    assert report["note"] is None
+    assert abs(report["focal_length_um"] - f) <= LAMBDA / (a / f) ** 2
+
+
 def test_a_slow_lens_focuses_where_the_closed_form_axial_intensity_peaks(tmp_path, capsys):
     """D 100 µm, sag 5 µm, n 1.5: f = R / (n − 1) = 505 µm lies beyond 4 canvas sides. A
     uniformly lit aperture of radius a with the phase −k ρ² / (2 f) has on its axis
