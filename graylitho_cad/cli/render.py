@@ -50,8 +50,11 @@ def register(commands) -> argparse.ArgumentParser:
                              "overrides the recipe's machine:")
     render.add_argument("--hierarchy", action="store_true",
                         help="GDSII/OASIS: one cell per distinct unit of arrays, placed by "
-                             "AREF/SREF, without rasterizing the canvas (automatic for "
-                             "canvases too large to render in memory)")
+                             "AREF/SREF, without rasterizing the canvas, or refuse with the "
+                             "reason (the default whenever the design allows it)")
+    render.add_argument("--flat", action="store_true",
+                        help="GDSII/OASIS: write every polygon in one cell, not arrays as "
+                             "cells placed by AREF/SREF")
     render.add_argument("--halftone", choices=("dots", "diffusion"),
                         help="write a binary photomask for a mask aligner: each level's exposure "
                              "becomes the open fraction of its cell (dots) or an error-diffused "
@@ -103,19 +106,36 @@ def render_command(args: argparse.Namespace) -> int:
     if args.halftone is None and (args.cell or args.min_feature or args.address):
         raise UsageError("--cell, --min-feature and --address describe a halftone mask; give "
                          "--halftone dots or --halftone diffusion")
-    from .render_kinds import halftone_render, hierarchical_render, is_wafer, wafer_render
+    from .render_kinds import (
+        halftone_render,
+        hierarchical_render,
+        is_wafer,
+        needs_raster,
+        wafer_render,
+    )
 
     if is_wafer(args.recipe):
         return wafer_render(args)
     if args.halftone is not None:
         return halftone_render(args)
-    if Path(args.output).suffix.lower() in (".gds", ".oas") and not args.profile:
+    vector = Path(args.output).suffix.lower() in (".gds", ".oas")
+    if args.flat and (args.hierarchy or not vector):
+        raise UsageError("--flat writes a GDSII or OASIS mask in one cell: give -o MASK.gds or "
+                         "MASK.oas, without --hierarchy")
+    prepared = None
+    if vector and not args.profile:
         from ..pipeline.render_recipe import streams
 
         recipe = load_for(args)
         if args.hierarchy or streams(recipe, args.tile):
             with calibration_located(recipe):
                 return hierarchical_render(args, recipe)
+        if not args.flat and not needs_raster(args) and not (
+                args.machine or recipe.machine or recipe.fields):
+            with calibration_located(recipe):
+                done, prepared = hierarchical_render(args, recipe, strict=False)
+            if done is not None:
+                return done
     elif args.hierarchy:
         raise UsageError("--hierarchy writes GDSII or OASIS: give -o MASK.gds or MASK.oas")
     if args.machine or args.profile:
@@ -127,7 +147,7 @@ def render_command(args: argparse.Namespace) -> int:
     with calibration_located(recipe):
         if recipe.machine or recipe.fields:
             return _machine_render(args, recipe)
-        return _render(args, recipe, reliefs)
+        return _render(args, recipe, reliefs, prepared=prepared)
 
 
 def _check_reliefs(args: argparse.Namespace) -> list:
@@ -170,9 +190,17 @@ def _check_region(recipe, region) -> None:
         raise UsageError(f"--preview-region: {error}") from None
 
 
-def _render(args: argparse.Namespace, recipe, reliefs: list) -> int:
+def _render(args: argparse.Namespace, recipe, reliefs: list, *, prepared=None) -> int:
+    """A render in memory (or tile by tile); ``prepared`` is the recipe already prepared when
+    it was found not to be writable as cells."""
     from ..errors import UsageError
-    from ..pipeline.render_recipe import render, render_tiled, streams, write_outputs
+    from ..pipeline.render_recipe import (
+        render,
+        render_prepared,
+        render_tiled,
+        streams,
+        write_outputs,
+    )
 
     options = {"workers": args.workers, "scheduler": args.scheduler, "cache": disk_cache(args),
                "psf": args.psf}
@@ -198,7 +226,12 @@ def _render(args: argparse.Namespace, recipe, reliefs: list) -> int:
                                     ("predicted", args.predicted or args.predicted_relief
                                      or ((args.correct or recipe.correction)
                                          and args.preview))) if v)
-        rendering = render(recipe, keep=keep, correct=True if args.correct else None, **options)
+        if prepared is not None:  # the recipe's own correction, psf and cache, as render()
+            rendering = render_prepared(prepared, workers=args.workers,
+                                        scheduler=args.scheduler, keep=keep)
+        else:
+            rendering = render(recipe, keep=keep, correct=True if args.correct else None,
+                               **options)
         warnings = rendering.warnings
         sidecar = write_outputs(rendering, args.output, depth=args.depth,
                                 preview=args.preview, predicted=args.predicted,

@@ -69,7 +69,7 @@ def wafer_render(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     sidecar = write_wafer(wafer, args.output, preview=args.preview,
                           rules=profile.writer_rules() if profile is not None else None,
-                          force=args.force, cache=not args.no_cache)
+                          force=args.force, cache=not args.no_cache, flat=args.flat)
     seconds = time.perf_counter() - start
     for warning in sidecar["warnings"]:
         print(f"graylitho: warning: {warning}", file=sys.stderr)
@@ -83,26 +83,41 @@ def wafer_render(args: argparse.Namespace) -> int:
     return 0
 
 
-def hierarchical_render(args: argparse.Namespace, recipe) -> int:
-    """A GDSII or OASIS mask of cells placed by AREF/SREF, without rasterizing the canvas."""
-    from ..errors import UsageError
-    from ..pipeline.hierarchy import why_flat, write_cells
-    from ..pipeline.machine_outputs import machine_for
-    from ..pipeline.render_recipe import check_outputs, prepare, streams
-
+def needs_raster(args: argparse.Namespace) -> str | None:
+    """The first option of ``args`` that needs the whole raster (a hierarchical mask is written
+    cell by cell), or None."""
     for flag, given in (("--correct", args.correct), ("--tile", args.tile is not None),
                         ("--predicted", args.predicted),
                         ("--relief", args.relief or args.predicted_relief),
                         ("--depth", args.depth), ("--preview", args.preview)):
         if given:
-            raise UsageError(f"{flag} needs the whole raster; a hierarchical GDSII/OASIS mask is "
-                             f"written cell by cell (leave {flag} out)")
+            return flag
+    return None
+
+
+def hierarchical_render(args: argparse.Namespace, recipe, *, strict: bool = True):
+    """A GDSII or OASIS mask of cells placed by AREF/SREF, without rasterizing the canvas.
+
+    With ``strict`` (``--hierarchy``) a design that cannot be written so is refused with the
+    reason; without, the exit status and None are returned when it was written, else None and
+    the prepared recipe, to be written flat."""
+    from ..errors import UsageError
+    from ..pipeline.hierarchy import why_flat, write_cells
+    from ..pipeline.machine_outputs import machine_for
+    from ..pipeline.render_recipe import check_outputs, prepare, streams
+
+    flag = needs_raster(args)
+    if flag:
+        raise UsageError(f"{flag} needs the whole raster; a hierarchical GDSII/OASIS mask is "
+                         f"written cell by cell (leave {flag} out)")
     check_outputs(args.output, force=args.force)
     profile = machine_for(recipe, args.machine)
     if profile is not None:
         profile.require_complete()
     prepared = prepare(recipe, cache=disk_cache(args), psf=args.psf, machine=profile)
     reason = why_flat(prepared)
+    if reason is not None and not strict:
+        return None, prepared
     if reason is not None:
         big = streams(recipe, None)
         raise UsageError(f"{Path(args.output).name}: cannot be written as cells: {reason}"
@@ -127,7 +142,7 @@ def hierarchical_render(args: argparse.Namespace, recipe) -> int:
         split = split_line(sidecar)
         if split:
             print(split)
-    return 0
+    return 0 if strict else (0, None)
 
 
 def halftone_render(args: argparse.Namespace) -> int:

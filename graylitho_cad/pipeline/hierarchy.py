@@ -185,16 +185,32 @@ def pad_to_lattice(cells: list[Unit], background: int, rows: int, cols: int) -> 
         tw, th = (dx if ncol > 1 else w), (dy if nrow > 1 else h)
         if (tw, th) == (w, h) or tw < w or th < h:
             continue
-        x1 = unit.corners[:, 0].max() + tw
-        y1 = unit.corners[:, 1].max() + th
-        if x1 > cols or y1 > rows:
+        shift = _tile_shift(unit.corners, (w, h), (tw, th), (cols, rows))
+        if shift is None:
             continue
-        old = unit.gray
+        ox, oy = shift
+        old, old_corners = unit.gray, unit.corners
         grown = np.full((th, tw), background, dtype=old.dtype)
-        grown[th - h:, :w] = old  # the patch at the tile's lower-left corner
-        unit.gray = grown
+        grown[th - h - oy:th - oy, ox:ox + w] = old  # the patch ox, oy px into the tile
+        unit.gray, unit.corners = grown, old_corners - np.array([ox, oy])
         if _overlapping(_rects(cells)):
-            unit.gray = old
+            unit.gray, unit.corners = old, old_corners
+
+
+def _tile_shift(corners: np.ndarray, patch: tuple[int, int], tile: tuple[int, int],
+                canvas: tuple[int, int]) -> tuple[int, int] | None:
+    """Where a patch of ``patch`` (w, h) px sits in its grown ``tile``: the (x, y) px from the
+    tile's lower-left corner, the patch centred when the tiles then stay on the canvas, else
+    as near the centre as they do; None if no place keeps them all on it."""
+    shift = []
+    for axis in (0, 1):
+        size, span, bound = patch[axis], tile[axis], canvas[axis]
+        low = int(corners[:, axis].max()) + span - bound  # the least shift on the canvas
+        high = min(span - size, int(corners[:, axis].min()))  # the most
+        if low > high:
+            return None
+        shift.append(min(max((span - size) // 2, max(low, 0)), high))
+    return shift[0], shift[1]
 
 
 def build_cells(library, prepared, *, name: str, rules=None) -> tuple:

@@ -21,15 +21,16 @@ from ..design.wafer import Wafer
 MAP_SIDE = 1000
 
 
-def die_cell(library, die, *, rules=None, cache: bool = True) -> tuple:
-    """The die recipe as a cell ``DIE`` of ``library`` and what it holds."""
+def die_cell(library, die, *, rules=None, cache: bool = True, flat: bool = False) -> tuple:
+    """The die recipe as a cell ``DIE`` of ``library`` and what it holds: its arrays as cells
+    when it allows it and not ``flat``, else its flat mask's polygons."""
     from ..exposure.mask import mirrored
     from ..io.gds import WriterRules, layer_map, level_polygons, level_rectangles
     from .hierarchy import build_cells, why_flat
     from .render_recipe import prepare, render_prepared
 
     prepared = prepare(die, cache=cache)
-    reason = why_flat(prepared)
+    reason = "--flat" if flat else why_flat(prepared)
     if reason is None:
         cell, info = build_cells(library, prepared, name="DIE", rules=rules)
         return cell, {"written": "hierarchical", **_plain(info)}
@@ -89,9 +90,10 @@ def wafer_map(wafer: Wafer, sites: np.ndarray, die_size: tuple[float, float]) ->
 
 
 def write_wafer(wafer: Wafer, mask, *, preview=None, rules=None, force: bool = False,
-                cache: bool = True) -> dict:
+                cache: bool = True, flat: bool = False) -> dict:
     """Write the wafer's GDSII or OASIS file (and its wafer map), with a sidecar listing every
-    site; returns the sidecar's content."""
+    site; returns the sidecar's content. The die is one cell placed on every site; ``flat``
+    writes its polygons in it, not its arrays as cells."""
     import gdstk
 
     from .._version import __version__
@@ -106,7 +108,7 @@ def write_wafer(wafer: Wafer, mask, *, preview=None, rules=None, force: bool = F
     size = (die.canvas.width, die.canvas.height)
     sites = wafer.sites(size)
     library = new_library()
-    cell, info = die_cell(library, die, rules=rules, cache=cache)
+    cell, info = die_cell(library, die, rules=rules, cache=cache, flat=flat)
     top = library.new_cell("WAFER")
     w, h = size
     rows = []

@@ -152,3 +152,69 @@ def test_flat_oasis_reads_back_like_the_gdsii(tmp_path):
     _, levels, _ = flattened(tmp_path / "m.oas", *gray.shape)
     assert np.array_equal(levels, gray)
     assert json.loads((tmp_path / "m.oas.json").read_text())["oasis"]["max_vertices"] == 8190
+
+
+def xor_per_layer(a, b) -> dict:
+    """Layer -> area (dbu²) of the XOR of two files' every-reference-flattened polygons, read
+    with KLayout (the reference: not the writer's own code path)."""
+    regions = []
+    for path in (a, b):
+        layout = db.Layout()
+        layout.read(str(path))
+        top = layout.top_cell()
+        regions.append({layout.get_info(i).layer: db.Region(top.begin_shapes_rec(i)).merged()
+                        for i in layout.layer_indexes()
+                        if not db.Region(top.begin_shapes_rec(i)).is_empty()})
+    first, second = regions
+    assert set(first) == set(second)
+    return {layer: (first[layer] ^ second[layer]).area() for layer in first}
+
+
+@pytest.mark.parametrize("suffix", [".gds", ".oas"])
+def test_arrays_are_cells_by_default_and_flat_on_request(tmp_path, suffix):
+    r = recipe(tmp_path, px="8.3")
+    cells, flat = tmp_path / f"cells{suffix}", tmp_path / f"flat{suffix}"
+    assert main(["render", r, "-o", str(cells), "-q"]) == 0
+    assert main(["render", r, "-o", str(flat), "--flat", "-q"]) == 0
+    key = "oasis" if suffix == ".oas" else "gds"
+    assert "hierarchy" in json.loads((tmp_path / f"cells{suffix}.json").read_text())[key]
+    assert "hierarchy" not in json.loads((tmp_path / f"flat{suffix}.json").read_text())[key]
+    layout = db.Layout()
+    layout.read(str(cells))
+    assert layout.cells() > 1 and layout.top_cell().child_cells() >= 1
+    layout = db.Layout()
+    layout.read(str(flat))
+    assert layout.cells() == 1
+    areas = xor_per_layer(cells, flat)
+    assert len(areas) > 3 and all(area == 0 for area in areas.values())
+
+
+def test_a_design_that_is_not_cells_is_written_flat_by_default(tmp_path):
+    text = RECIPE.replace("POLARITY", "resist").replace("MIRROR", "none").replace(
+        "PX", "8.3").replace("PACKING", "square") + "dither: floyd-steinberg\n"
+    r = recipe(tmp_path, text=text)
+    assert main(["render", r, "-o", str(tmp_path / "m.gds"), "-q"]) == 0
+    layout = db.Layout()
+    layout.read(str(tmp_path / "m.gds"))
+    assert layout.cells() == 1
+
+
+def test_flat_needs_a_vector_mask(tmp_path, capsys):
+    r = recipe(tmp_path)
+    assert main(["render", r, "-o", str(tmp_path / "m.tif"), "--flat"]) == 2
+    assert "--flat writes a GDSII or OASIS mask" in capsys.readouterr().err
+    assert not (tmp_path / "m.tif").exists()
+
+
+def test_a_40_by_40_array_is_at_most_5_times_one_lens(tmp_path):
+    one = tmp_path / "one.yaml"
+    one.write_text("canvas: {size: [10, 10], pixel: 0.5}\nmax_depth: 3\npolarity: resist\n"
+                   "shapes:\n  - type: lens\n    at: [5, 5]\n    diameter: 8\n    sag: 3\n")
+    many = tmp_path / "many.yaml"
+    many.write_text("canvas: {size: [400, 400], pixel: 0.5}\nmax_depth: 3\npolarity: resist\n"
+                    "shapes:\n  - type: lens_array\n    at: [200, 200]\n"
+                    "    lens: {diameter: 8, sag: 3}\n    pitch: [10, 10]\n    count: [40, 40]\n")
+    assert main(["render", str(one), "-o", str(tmp_path / "one.gds"), "-q"]) == 0
+    assert main(["render", str(many), "-o", str(tmp_path / "many.gds"), "-q"]) == 0
+    size_one = (tmp_path / "one.gds").stat().st_size
+    assert (tmp_path / "many.gds").stat().st_size <= 5 * size_one
