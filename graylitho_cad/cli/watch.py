@@ -1,6 +1,7 @@
 """The ``graylitho watch`` command: re-render a recipe on every save, in one warm process.
 
     graylitho watch RECIPE.yaml -o MASK.tif [--preview P.png] [--depth D.tif] [--view]
+    graylitho watch RECIPE.yaml -o MASK.gds --klayout
 
 Renders once, then polls the modification times of the recipe and of the files it names (a
 calibration file, imported meshes or images) every ``--interval`` seconds and renders again as
@@ -11,7 +12,10 @@ changes. Each render prints one line: the predicted depth error when the sidecar
 the usual summary; a bad edit prints its one-line error and the watch waits for the next save.
 Outputs that exist before the watch starts are refused without ``--force``; after that the watch
 rewrites its own outputs. With ``--view`` the HTML view (:mod:`graylitho_cad.io.view`) is served
-on 127.0.0.1 and follows every render in place (:mod:`graylitho_cad.cli.live`). Ctrl-C ends it.
+on 127.0.0.1 and follows every render in place (:mod:`graylitho_cad.cli.live`). With
+``--klayout`` (a GDSII or OASIS mask) a running KLayout reloads the mask after every render
+(klive's protocol, :mod:`graylitho_cad.io.klive`); without one listening, one warning line is
+printed and the watch goes on. Ctrl-C ends it.
 """
 
 from __future__ import annotations
@@ -31,7 +35,8 @@ def register(commands) -> argparse.ArgumentParser:
         description="Render a recipe, then render it again each time it (or a file it names, "
                     "such as a calibration) is saved, keeping everything loaded in between.")
     watch.add_argument("recipe", help="recipe YAML file")
-    watch.add_argument("-o", "--output", required=True, help="mask file (.tif, .png, .bmp)")
+    watch.add_argument("-o", "--output", required=True,
+                       help="mask file (.tif, .png, .bmp, .gds, .oas)")
     watch.add_argument("--depth", metavar="DEPTH.tif", help="also write the depth map")
     watch.add_argument("--preview", metavar="PREVIEW.png", help="also write a PNG preview")
     watch.add_argument("--force", action="store_true",
@@ -47,6 +52,10 @@ def register(commands) -> argparse.ArgumentParser:
                             "it follows every render, keeping the camera where it is")
     watch.add_argument("--port", type=int, default=0, metavar="N",
                        help="port of --view (default: a free one)")
+    watch.add_argument("--klayout", action="store_true",
+                       help="reload the mask (-o .gds or .oas) in a running KLayout after every "
+                            "render (the klive plugin, 127.0.0.1 port 8082 or "
+                            "GRAYLITHO_KLIVE_PORT)")
     watch.add_argument("--psf", help="point spread of the view's prediction, e.g. "
                                      "'gaussian 1.5 um' (default: the recipe's)")
     watch.set_defaults(func=watch_command)
@@ -77,6 +86,9 @@ def watch_command(args: argparse.Namespace) -> int:
     if args.max_renders is not None and args.max_renders < 1:
         raise UsageError(f"--max-renders {args.max_renders} must be >= 1")
     check_outputs(args.output, depth=args.depth, preview=args.preview, force=args.force)
+    if args.klayout and Path(args.output).suffix.lower() not in (".gds", ".oas"):
+        raise UsageError(f"--klayout shows a GDSII or OASIS mask in KLayout: give -o MASK.gds "
+                         f"or MASK.oas, not {Path(args.output).name}")
     if not 0 <= args.port <= 65535:
         raise UsageError(f"--port {args.port} must be in 0..65535")
     live = None
@@ -90,6 +102,8 @@ def watch_command(args: argparse.Namespace) -> int:
                              f"({error.strerror or error})") from None
         print(f"view at {live.url} (127.0.0.1 only)", flush=True)
 
+    klayout = _KLayout(args.output) if args.klayout else None
+
     def report(outcome: Outcome) -> None:
         if live is not None:
             if outcome.ok:
@@ -98,6 +112,8 @@ def watch_command(args: argparse.Namespace) -> int:
                 live.fail(outcome.message)
         stream = sys.stdout if outcome.ok else sys.stderr
         print(outcome.message, file=stream, flush=True)
+        if klayout is not None and outcome.ok:
+            klayout.show()
 
     try:
         watch_recipe(args.recipe, args.output, depth=args.depth, preview=args.preview,
@@ -109,6 +125,24 @@ def watch_command(args: argparse.Namespace) -> int:
         if live is not None:
             live.close()
     return 0
+
+
+class _KLayout:
+    """The mask shown in a running KLayout after each render; the first failure to reach it is
+    one warning line, later ones are silent until it answers again."""
+
+    def __init__(self, mask) -> None:
+        self.mask, self.warned = Path(mask), False
+
+    def show(self) -> None:
+        from ..io.klive import show
+
+        problem = show(self.mask)
+        if problem is None:
+            self.warned = False
+        elif not self.warned:
+            print(f"graylitho: warning: {problem}", file=sys.stderr, flush=True)
+            self.warned = True
 
 
 def _publish(live, args: argparse.Namespace, outcome: Outcome) -> Outcome:

@@ -365,10 +365,12 @@ def write_cells(prepared, mask, *, rules=None, force: bool = False) -> dict:
     :func:`write_hierarchical`); returns the sidecar's content."""
     from ..io.commit import OutputSet
     from ..io.sidecar import write_sidecar
+    from .outputs import layer_properties, write_layer_properties
     from .render_recipe import provenance, sidecar_path
 
     recipe = prepared.recipe
-    with OutputSet(mask, sidecar=sidecar_path(mask), force=force) as out:
+    with OutputSet(mask, sidecar=sidecar_path(mask), others=layer_properties(mask),
+                   force=force) as out:
         info = write_hierarchical(out.part(mask), prepared, rules=rules, force=True,
                                   name=Path(mask).stem)
         levels = sorted(info["layers"])
@@ -395,5 +397,6 @@ def write_cells(prepared, mask, *, rules=None, force: bool = False) -> dict:
             "split": {"polygons": len(split), "pieces": sum(s["pieces"] for s in split),
                       "along": "pixel grid lines", "each": split},
             "origin": "lower-left corner of the image, x right, y up, µm"}
+        write_layer_properties(out, mask, info["layers"], prepared.calibration, payload)
         write_sidecar(out.part(sidecar_path(mask)), payload, force=True)
     return payload

@@ -40,11 +40,34 @@ def check_outputs(mask: str | Path, *, depth=None, preview=None, predicted=None,
     from ..io.mask_file import mask_format
 
     mask_format(mask)
-    check_outputs_writable([mask, sidecar_path(mask),
+    check_outputs_writable([mask, sidecar_path(mask), *layer_properties(mask),
                             *(p for p in (depth, preview, predicted) if p)],
                            force=force, names="the mask, its sidecar (.json), the depth map"
                                                + (", the predicted depth" if predicted else "")
                                                + " and the preview")
+
+
+def layer_properties(mask: str | Path) -> list[Path]:
+    """``[MASK.lyp]`` for a GDSII or OASIS mask (KLayout's layer properties, written beside
+    it), else ``[]``."""
+    if Path(mask).suffix.lower() not in (".gds", ".oas"):
+        return []
+    from ..io.lyp import lyp_path
+
+    return [lyp_path(mask)]
+
+
+def write_layer_properties(out, mask: str | Path, layers: dict, calibration: Calibration,
+                           payload: dict) -> None:
+    """Write ``MASK.lyp`` (the layers of gray level -> layer ``layers`` named by level and
+    depth) into the output set ``out`` and name it in the sidecar's section of the mask."""
+    from ..io.lyp import level_depths, write_lyp
+
+    for path in layer_properties(mask):
+        write_lyp(out.part(path), layers, depths=level_depths(layers, calibration),
+                  g_max=calibration.g_max, force=True)
+        key = "oasis" if Path(mask).suffix.lower() == ".oas" else "gds"
+        payload.setdefault(key, {})["layer_properties"] = path.name
 
 
 def write_outputs(rendering: Rendering, mask: str | Path, *, depth=None, preview=None,
@@ -68,8 +91,8 @@ def write_outputs(rendering: Rendering, mask: str | Path, *, depth=None, preview
     pixel = recipe.canvas.pixel
     written = mirrored(rendering.gray, recipe.mirror)
     with OutputSet(mask, sidecar=sidecar_path(mask),
-                   others=(depth, preview, predicted, relief, predicted_relief),
-                   force=force) as out:
+                   others=(depth, preview, predicted, relief, predicted_relief,
+                           *layer_properties(mask)), force=force) as out:
         vector = write_mask(out.part(mask), written, pixel=pixel, force=True,
                             name=Path(mask).stem, rules=rules)
         for path, values in ((depth, rendering.depth), (predicted, rendering.predicted)):
@@ -93,6 +116,8 @@ def write_outputs(rendering: Rendering, mask: str | Path, *, depth=None, preview
                                   warnings=rendering.warnings, hashed=out.part(mask),
                                   prediction=rendering.prediction, predicted=predicted)
         payload.update(describe_vector(vector, written))
+        if "vector" in vector and vector["format"] in ("gds", "oas"):
+            write_layer_properties(out, mask, vector["vector"]["layers"], calibration, payload)
         reliefs = [(p, of, d) for p, of, d in ((relief, "designed", rendering.depth),
                                                (predicted_relief, "predicted",
                                                 rendering.predicted)) if p]

@@ -22,8 +22,8 @@ MAP_SIDE = 1000
 
 
 def die_cell(library, die, *, rules=None, cache: bool = True, flat: bool = False) -> tuple:
-    """The die recipe as a cell ``DIE`` of ``library`` and what it holds: its arrays as cells
-    when it allows it and not ``flat``, else its flat mask's polygons."""
+    """The die recipe as a cell ``DIE`` of ``library``, what it holds and its calibration: its
+    arrays as cells when it allows it and not ``flat``, else its flat mask's polygons."""
     from ..exposure.mask import mirrored
     from ..io.gds import WriterRules, layer_map, level_polygons, level_rectangles
     from .hierarchy import build_cells, why_flat
@@ -33,7 +33,7 @@ def die_cell(library, die, *, rules=None, cache: bool = True, flat: bool = False
     reason = "--flat" if flat else why_flat(prepared)
     if reason is None:
         cell, info = build_cells(library, prepared, name="DIE", rules=rules)
-        return cell, {"written": "hierarchical", **_plain(info)}
+        return cell, {"written": "hierarchical", **_plain(info)}, prepared.calibration
     rules = rules or WriterRules()
     rendering = render_prepared(prepared, keep=())
     gray = mirrored(rendering.gray, die.mirror)
@@ -51,7 +51,8 @@ def die_cell(library, die, *, rules=None, cache: bool = True, flat: bool = False
         count += len(polygons)
         split += [{"level": level, **s} for s in splits]
     return cell, {"written": f"flat ({reason})", "layers": {str(k): v for k, v in table.items()},
-                  "polygons": count, "split": split, "warnings": rendering.warnings}
+                  "polygons": count, "split": split, "warnings": rendering.warnings}, \
+        prepared.calibration
 
 
 def _plain(info: dict) -> dict:
@@ -102,13 +103,15 @@ def write_wafer(wafer: Wafer, mask, *, preview=None, rules=None, force: bool = F
     from ..io.commit import OutputSet
     from ..io.sidecar import file_sha256, write_sidecar
     from .hierarchy import new_library, save_library
+    from .outputs import layer_properties, write_layer_properties
     from .render_recipe import sidecar_path
 
     die = load_recipe(wafer.die)
     size = (die.canvas.width, die.canvas.height)
     sites = wafer.sites(size)
     library = new_library()
-    cell, info = die_cell(library, die, rules=rules, cache=cache, flat=flat)
+    cell, info, calibration = die_cell(library, die, rules=rules, cache=cache,
+                                       flat=flat)
     top = library.new_cell("WAFER")
     w, h = size
     rows = []
@@ -119,7 +122,8 @@ def write_wafer(wafer: Wafer, mask, *, preview=None, rules=None, force: bool = F
         top.add(gdstk.Reference(cell, (x0, y), columns=len(members), rows=1,
                                 spacing=(step, 0.0)))
         rows.append(len(members))
-    with OutputSet(mask, sidecar=sidecar_path(mask), others=(preview,), force=force) as out:
+    with OutputSet(mask, sidecar=sidecar_path(mask),
+                   others=(preview, *layer_properties(mask)), force=force) as out:
         with atomic_path(out.part(mask), force=True) as tmp:
             save_library(library, Path(mask), tmp)
         if preview:
@@ -142,6 +146,8 @@ def write_wafer(wafer: Wafer, mask, *, preview=None, rules=None, force: bool = F
                                 "y": round(float(y), 6)} for r, c, x, y in sites.tolist()]},
         }
         payload["warnings"] = list(info.get("warnings", []))
+        write_layer_properties(out, mask, {int(k): v for k, v in info["layers"].items()},
+                               calibration, payload)
         write_sidecar(out.part(sidecar_path(mask)), payload, force=True)
     return payload
 
