@@ -137,12 +137,17 @@ def write_machine_chips(chips: list[Chip], profile: MachineProfile, out, *, mani
         if files["preview"]:
             g = np.arange(chip.g_max + 1)
             write_preview(files["preview"], chip.image, pixel=chip.pixel, force=force,
-                          g_max=chip.g_max, level_table=(g, g), quantity="gray level", unit="",
-                          colour_top=max(s.gray for s in chip.squares),
-                          labels=[(s.x, s.y, f"gray {s.gray}") for s in chip.squares],
+                          g_max=chip.g_max, level_table=(g, g),
+                          depth=block_mean(chip.image) if chip.cells else None,
+                          quantity="gray level" + (" (mean of 2 x 2 px)" if chip.cells
+                                                   else ""), unit="",
+                          colour_top=max(c.gray for c in [*chip.squares, *chip.cells]),
+                          labels=chip_labels(chip),
                           title=f"calibration chip {k} of {len(chips)} for {profile.name}: "
                                 f"colour = gray level (no calibration yet); each square's "
-                                f"level printed in it at gray 0")
+                                f"level printed in it at gray 0"
+                                + ("; response cells: level x the fraction of pixels lit, "
+                                   "coloured by their mean level" if chip.cells else ""))
         rows, cols = chip.image.shape
         payload = {
             "graylitho_cad": __version__,
@@ -168,3 +173,25 @@ def write_machine_chips(chips: list[Chip], profile: MachineProfile, out, *, mani
         }
         write_sidecar(files["sidecar"], payload, force=force)
     return paths
+
+
+def chip_labels(chip) -> list[tuple[float, float, str, float]]:
+    """The preview's label of each square ("gray G") and response cell ("G x 1/2": its level
+    and the fraction of its pixels lit), centred in it, with its width (a label wider than its
+    cell is left out of the preview; the sidecar lists every value)."""
+    from fractions import Fraction
+
+    out = [(s.x, s.y, f"gray {s.gray}", s.size) for s in chip.squares]
+    out += [(c.x, c.y, f"{c.gray} x {Fraction(c.coverage).limit_denominator(4)}", c.size)
+            for c in chip.cells]
+    return out
+
+
+def block_mean(image):
+    """The mean of each 2 x 2 block of pixels (the last row and column repeated): a response
+    cell's pattern, whatever its phase, shows as its level times the fraction lit, a colour of
+    the bar, not as stripes that beat with the screen."""
+    import numpy as np
+
+    padded = np.pad(image.astype(np.float64), ((0, 1), (0, 1)), mode="edge")
+    return (padded[:-1, :-1] + padded[1:, :-1] + padded[:-1, 1:] + padded[1:, 1:]) / 4

@@ -104,20 +104,23 @@ def map_of(png: bytes, shape) -> np.ndarray:
     return image[top:top + shape[0] * z:z, left:left + shape[1] * z:z]
 
 
-def test_colours_span_max_depth_not_the_calibration_reach():
-    """A 10 µm design through a curve reaching 25 µm uses the whole colour map."""
+def test_colours_span_what_is_shown_not_max_depth_nor_the_reach():
+    """A 10 µm design in a 15 µm frame, through a curve reaching 25 µm, uses the whole colour
+    map; the reach is stated beyond the bar, not used as its range."""
     depth = np.tile(np.linspace(0, 10, 100), (40, 1))
     gray = np.rint(depth / 25 * 255).astype(np.uint8)
     table = (np.arange(256), np.arange(256) * 25 / 255)
-    png = render_preview(gray, pixel=0.5, g_max=255, level_table=table, depth=depth,
-                         max_depth=10, reach=25)
-    shown = map_of(png, depth.shape)
+    for options in ({"max_depth": 15, "reach": 25}, {}):
+        png = render_preview(gray, pixel=0.5, g_max=255, level_table=table, depth=depth,
+                             **options)
+        shown = map_of(png, depth.shape)
+        assert shown[5, -1].tolist() == COLOURS[-1].tolist()
+        np.testing.assert_array_equal(shown, false_colour(depth, 10.0))
+    # A shallow relief (a 1.1 µm grating in a 15 µm frame) spans the colours too.
+    shallow = depth * 0.11
+    shown = map_of(render_preview(gray, pixel=0.5, g_max=255, level_table=table, depth=shallow,
+                                  max_depth=15), depth.shape)
     assert shown[5, -1].tolist() == COLOURS[-1].tolist()
-    np.testing.assert_array_equal(shown, false_colour(depth, 10.0))
-    # Without max_depth the colours run to the calibration's deepest level (25 µm).
-    old = map_of(render_preview(gray, pixel=0.5, g_max=255, level_table=table, depth=depth),
-                 depth.shape)
-    np.testing.assert_array_equal(old, false_colour(depth, 25.0))
 
 
 def test_preview_region_is_native_resolution():
@@ -132,7 +135,8 @@ def test_preview_region_is_native_resolution():
     # 8 x 8 square (a small region is magnified by whole pixels).
     left, top = IMAGE_ORIGIN
     shown = np.asarray(Image.open(io.BytesIO(png)).convert("RGB"))[top:top + 80, left:left + 160]
-    expected = false_colour(depth[50:60, 40:60], 10.0)
+    # The colours span the region's own depths (1.0125..1.4875 µm).
+    expected = false_colour(depth[50:60, 40:60], depth[50:60, 40:60].max())
     np.testing.assert_array_equal(shown, np.repeat(np.repeat(expected, 8, 0), 8, 1))
     below = np.asarray(Image.open(io.BytesIO(png)).convert("RGB"))[top + 80, left:left + 160]
     assert not np.array_equal(below, shown[-1])  # the map ends after 10 rows
@@ -193,12 +197,13 @@ def test_cli_preview_region_and_the_corrected_preview(tmp_path, capsys):
 
     depth = tifffile.imread(tmp_path / "d.tif").astype(float)
     shown = map_of((tmp_path / "p.png").read_bytes(), (20, 20))
-    np.testing.assert_array_equal(shown, false_colour(depth[30:50, 40:60], 10.0))
+    np.testing.assert_array_equal(shown, false_colour(depth[30:50, 40:60],
+                                                      depth[30:50, 40:60].max()))
     # After --correct the preview shows the predicted depth of what is written.
     assert main(["render", *out, "--preview", str(tmp_path / "c.png"), "--predicted",
                  str(tmp_path / "pr.tif"), "--correct", "--psf", "gaussian 1 um"]) == 0
     predicted = tifffile.imread(tmp_path / "pr.tif").astype(float)
-    top = max(10.0, predicted.max())
+    top = predicted.max()
     shown = map_of((tmp_path / "c.png").read_bytes(), predicted.shape)
     assert np.abs(shown.astype(int) - false_colour(predicted, top)).max() <= 1
 
