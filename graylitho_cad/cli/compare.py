@@ -289,9 +289,10 @@ def recalibrate_command(args: argparse.Namespace) -> int:
     cal = FittedCalibration(fit)
     write_fit(fit, args.output, force=args.force)
     if args.plot:
-        from ..io.calibration_plot import write_plot
+        from ..io.calibration_plot import old_curve, write_plot
 
-        write_plot(fit, cal, args.plot, force=args.force)
+        write_plot(fit, cal, args.plot, force=args.force,
+                   old=old_curve(args.base) if args.base else None)
     print(f"recalibrate: {name}: {len(points['gray'])} levels from {len(args.reports)} "
           f"report(s) (margin {points['margin']:.3g} µm from edges), model {fit.model}, "
           f"residual RMS {fit.residual_rms:.3g} µm, valid gray {cal.threshold_gray}.."

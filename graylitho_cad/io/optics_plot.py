@@ -1,59 +1,68 @@
-"""A PNG of an optics report, drawn with Pillow from plain arrays: the focal-plane intensity,
-the axial profile (peak intensity against z) and the diffraction orders, for the design and, when
-given, the predicted relief. Deterministic; labels say "um" (Pillow's default font has no µ)."""
+"""A PNG of an optics report, in the report plots' style (:mod:`.plotstyle`): the focal-plane
+intensity of each relief that focuses (µm on both axes, a colour bar), the axial profile (peak
+intensity against z) and the diffraction orders when the report has any. Panels with nothing to
+show are left out, not drawn empty; a relief without a focus is said so in the axial panel."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from .calibration_plot import INK, _Axes
-from .profile_plot import DESIGN, PREDICTED, _limits
+from . import plotstyle as style
 
-PANEL = 340
+COLOURS = {"design": style.DESIGN, "predicted": style.PREDICTED}
 
 
 def render_optics_plot(results: dict, *, title: str = ""):
     """``results`` maps "design" (and "predicted") to objects with ``report``, ``axial_z``,
-    ``axial_peak``, ``focal_plane`` and ``focal_extent``; returns a Pillow RGB image."""
-    from PIL import Image, ImageDraw, ImageFont
-
+    ``axial_peak``, ``focal_plane`` and ``focal_extent``; returns a matplotlib Figure."""
     names = list(results)
-    width = 60 + PANEL * (len(names) + 2) + 40 * (len(names) + 2)
-    image = Image.new("RGB", (width, PANEL + 120), "white")
-    draw = ImageDraw.Draw(image)
-    font = ImageFont.load_default()
-    draw.text((20, 10), title, fill=INK, font=font)
-    x = 60
+    focused = [n for n in names if results[n].focal_plane is not None]
+    orders = {n: {int(k): v for k, v in (results[n].report.get("orders") or {}).items()
+                  if v is not None} for n in names}
+    with_orders = any(orders.values())
+    panels = len(focused) + 1 + int(with_orders)
+    fig = style.figure(3.9 * panels + 0.6, 4.2, title=style.um(title))
+    k = 1
+    for name in focused:
+        result = results[name]
+        ax = style.axes(fig, 1, panels, k)
+        k += 1
+        plane = result.focal_plane / max(float(result.focal_plane.max()), 1e-300)
+        x0, x1, y0, y1 = result.focal_extent
+        image = ax.imshow(plane, extent=(x0, x1, y0, y1), origin="upper", cmap="magma",
+                          vmin=0.0, vmax=1.0, interpolation="nearest")
+        ax.set_xlabel("x (µm)")
+        ax.set_ylabel("y (µm)")
+        ax.set_title(f"{name}: focal-plane intensity")
+        ax.grid(False)
+        style.colour_bar(fig, image, ax, "intensity / peak")
+    ax = style.axes(fig, 1, panels, k)
+    k += 1
     for name in names:
         result = results[name]
-        draw.text((x, 40), f"{name}: focal-plane intensity", fill=INK, font=font)
-        if result.focal_plane is not None:
-            plane = result.focal_plane / max(float(result.focal_plane.max()), 1e-300)
-            gray = (255 * np.sqrt(plane)).clip(0, 255).astype(np.uint8)
-            tile = Image.fromarray(gray, "L").resize((PANEL, PANEL), Image.NEAREST)
-            image.paste(tile.convert("RGB"), (x, 60))
-            x0, x1, y0, y1 = result.focal_extent
-            draw.text((x, 65 + PANEL), f"x {x0:.4g}..{x1:.4g} um, y {y0:.4g}..{y1:.4g} um",
-                      fill=INK, font=font)
-        else:
-            draw.text((x, 80), "no focus in the z range", fill=INK, font=font)
-        x += PANEL + 40
-    colours = {"design": DESIGN, "predicted": PREDICTED}
-    zs = [results[n].axial_z for n in names]
-    ax = _Axes(draw, (x + 40, 60, x + PANEL, PANEL + 40), _limits(*zs, pad=0.0),
-               _limits(*[results[n].axial_peak for n in names], 0.0),
-               xlabel="z, um", ylabel="peak intensity", title="axial: design (gray), "
-               "predicted (green)", font=font)
-    for n in names:
-        ax.line(results[n].axial_z, results[n].axial_peak, colours.get(n, INK))
-    x += PANEL + 40
-    ax = _Axes(draw, (x + 40, 60, x + PANEL, PANEL + 40), (-2.6, 2.6), (0.0, 1.05),
-               xlabel="order", ylabel="power fraction", title="diffraction orders", font=font)
-    for k, n in enumerate(names):
-        orders = results[n].report.get("orders") or {}
-        for key, value in orders.items():
-            if value is None:
+        label = name if result.focal_plane is not None else f"{name} (no focus in the z range)"
+        ax.plot(result.axial_z, result.axial_peak, color=COLOURS.get(name, "#333333"), lw=1.4,
+                label=label)
+        focus = result.report.get("focal_length_um")
+        if focus is not None:
+            ax.axvline(focus, color=COLOURS.get(name, "#333333"), lw=0.8, ls=":")
+    ax.set_xlabel("z (µm)")
+    ax.set_ylabel("peak intensity (relative)")
+    ax.set_title("axial profile")
+    ax.legend(loc="best")
+    if with_orders:
+        ax = style.axes(fig, 1, panels, k)
+        width = 0.8 / len(names)
+        for j, name in enumerate(names):
+            keys = sorted(orders[name])
+            if not keys:
                 continue
-            m = int(key) + (k - (len(names) - 1) / 2) * 0.3
-            ax.line([m, m], [0.0, value], colours.get(n, INK), width=6)
-    return image
+            offset = (j - (len(names) - 1) / 2) * width
+            ax.bar(np.array(keys) + offset, [orders[name][m] for m in keys], width=width,
+                   color=COLOURS.get(name, "#333333"), label=name)
+        ax.set_xlabel("diffraction order")
+        ax.set_ylabel("power fraction")
+        ax.set_ylim(0, 1.05)
+        ax.set_title("diffraction orders")
+        ax.legend(loc="upper right")
+    return fig

@@ -68,33 +68,33 @@ def micro() -> str:
     return "µm" if font_path() else "um"
 
 
-def false_colour(values: np.ndarray, top: float) -> np.ndarray:
-    """(rows, cols, 3) uint8: ``values`` from 0 to ``top`` through :data:`COLOURS` (NaN as 0).
+#: Entries of the colour table between 0 and the top value: 256 between each two of
+#: :data:`COLOURS`, so that every colour of it is an entry.
+STEPS = 256 * (len(COLOURS) - 1)
 
-    Each channel is interpolated on its own (the same arithmetic as on all three at once, at a
-    third of the memory traffic).
-    """
+
+@functools.cache
+def colour_table() -> np.ndarray:
+    """(STEPS + 1, 3) uint8: the colour of ``k / STEPS`` of the top value, linear between
+    :data:`COLOURS` and rounded."""
+    x = np.arange(STEPS + 1) / 256
+    i = np.minimum(x.astype(np.int64), len(COLOURS) - 2)
+    f = (x - i)[:, None]
+    table = np.rint(COLOURS[i] * (1 - f) + COLOURS[i + 1] * f).astype(np.uint8)
+    table.flags.writeable = False
+    return table
+
+
+def false_colour(values: np.ndarray, top: float) -> np.ndarray:
+    """(rows, cols, 3) uint8: ``values`` from 0 to ``top`` through :data:`COLOURS` (NaN as 0),
+    each value the nearest of the :func:`colour_table`'s 1025 steps (within 1/2048 of the
+    range: one level of 255 at most)."""
     values = np.asarray(values, dtype=np.float64)
-    t = values / top if top > 0 else values * 0.0
-    np.nan_to_num(t, copy=False)
-    np.clip(t, 0.0, 1.0, out=t)
-    n = len(COLOURS)
-    t *= n - 1
-    i = t.astype(np.intp)
-    np.minimum(i, n - 2, out=i)
-    f = t - i
-    g = 1 - f
-    out = np.empty(values.shape + (3,), np.uint8)
-    for channel in range(3):
-        column = COLOURS[:, channel]
-        mixed = np.take(column, i)
-        mixed *= g
-        upper = np.take(column, i + 1)
-        upper *= f
-        mixed += upper
-        np.rint(mixed, out=mixed)
-        out[..., channel] = mixed
-    return out
+    t = values * (STEPS / top) if top > 0 else values * 0.0
+    np.fmax(t, 0.0, out=t)  # NaN and below 0: 0 (fmax takes the number of a NaN pair)
+    np.fmin(t, STEPS, out=t)
+    t += 0.5
+    return np.take(colour_table(), t.astype(np.uint16), axis=0)
 
 
 def depth_of_levels(gray: np.ndarray, level_table) -> np.ndarray:

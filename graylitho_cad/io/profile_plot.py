@@ -1,7 +1,7 @@
-"""PNGs of measurements, drawn with Pillow from plain arrays: a scan against its design (profiles
-and residuals), and a sweep's or chip's response (measured against designed). Deterministic: the
-same arrays give the same bytes. Text is drawn in the previews' TrueType font (DejaVu Sans),
-whose spaces Pillow keeps; legends name only the curves drawn.
+"""PNGs of measurements, in the report plots' style (:mod:`.plotstyle`): a scan against its
+design (profiles and residuals), and a sweep's or chip's response (measured against designed).
+Legends name only the series drawn; lengths are in µm on both axes. The same arrays give the
+same bytes.
 """
 
 from __future__ import annotations
@@ -11,23 +11,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .calibration_plot import INK, _Axes, legend, plot_font
+from . import plotstyle as style
+from .plotstyle import DESIGN, MEASURED, PREDICTED, RESIDUAL
 
-DESIGN = (120, 120, 120)
-PREDICTED = (44, 160, 44)
-MEASURED = (31, 119, 180)
-RESIDUAL = (214, 39, 40)
-
-
-def _limits(*arrays, pad: float = 0.05) -> tuple[float, float]:
-    values = np.concatenate([np.asarray(a, dtype=np.float64).ravel() for a in arrays
-                             if a is not None and np.size(a)])
-    values = values[np.isfinite(values)]
-    if values.size == 0:
-        return (-1.0, 1.0)
-    lo, hi = float(values.min()), float(values.max())
-    span = hi - lo if hi > lo else max(abs(hi), 1.0)
-    return lo - pad * span, hi + pad * span
+__all__ = ["DESIGN", "MEASURED", "PREDICTED", "RESIDUAL", "render_profile_plot",
+           "render_response_plot", "write_png"]
 
 
 def _thin(x, y, n: int = 4000):
@@ -41,75 +29,67 @@ def _thin(x, y, n: int = 4000):
 
 
 def render_profile_plot(u, design, measured_u, measured, residual, *, predicted=None,
-                        title: str = "", size: tuple[int, int] = (1100, 700)):
+                        title: str = "", size: tuple[float, float] = (10.0, 6.4)):
     """Design (and predicted) surface, the levelled measured profile and its residuals against
-    distance along the line (all µm) as a Pillow RGB image."""
-    from PIL import Image, ImageDraw
-
-    image = Image.new("RGB", size, "white")
-    draw = ImageDraw.Draw(image)
-    font, um = plot_font()
-    draw.text((20, 10), title.replace(" um", f" {um}"), fill=INK, font=font)
-    xlim = _limits(u, measured_u, pad=0.0)
-    ax = _Axes(draw, (80, 60, size[0] - 30, 420), xlim, _limits(design, predicted, measured),
-               xlabel=f"distance along the line, {um}", ylabel=f"height, {um}",
-               title="profiles", font=font)
-    ax.line(*_thin(u, design), DESIGN)
-    drawn = [("design", DESIGN)]
+    distance along the line (all µm) as a matplotlib Figure."""
+    fig = style.figure(*size, title=style.um(title))
+    ax, ax_r = (style.axes(fig, 2, 1, k) for k in (1, 2))
+    ax.plot(*_thin(u, design), color=DESIGN, lw=1.6, label="design")
     if predicted is not None:
-        ax.line(*_thin(u, predicted), PREDICTED)
-        drawn.append(("predicted", PREDICTED))
-    ax.line(*_thin(measured_u, measured), MEASURED, width=1)
-    drawn.append(("measured", MEASURED))
-    legend(draw, (size[0] - 190, 68), drawn, font)
-    r = max(float(np.nanmax(np.abs(residual))) if np.any(np.isfinite(residual)) else 0.0,
-            1e-6) * 1.1
-    ax_r = _Axes(draw, (80, 500, size[0] - 30, size[1] - 50), xlim, (-r, r),
-                 xlabel=f"distance along the line, {um}", ylabel=um,
-                 title="residual (measured - expected)", font=font)
-    ax_r.line([xlim[0], xlim[1]], [0, 0], INK, width=1)
-    ax_r.line(*_thin(measured_u, residual), RESIDUAL, width=1)
-    return image
+        ax.plot(*_thin(u, predicted), color=PREDICTED, lw=1.4, label="predicted")
+    ax.plot(*_thin(measured_u, measured), color=MEASURED, lw=0.9, label="measured (levelled)")
+    ax.set_xlabel("distance along the line (µm)")
+    ax.set_ylabel("height (µm)")
+    ax.set_title("profiles")
+    ax.legend(loc="best")
+    ax_r.axhline(0, color="#333333", lw=0.8)
+    ax_r.plot(*_thin(measured_u, residual), color=RESIDUAL, lw=0.9,
+              label="measured - expected")
+    finite = np.asarray(residual, dtype=np.float64)
+    finite = finite[np.isfinite(finite)]
+    r = max(float(np.max(np.abs(finite))) if finite.size else 0.0, 1e-6) * 1.15
+    ax_r.set_ylim(-r, r)
+    ax_r.set_xlim(ax.get_xlim())
+    ax_r.set_xlabel("distance along the line (µm)")
+    ax_r.set_ylabel("residual (µm)")
+    ax_r.legend(loc="upper right")
+    return fig
 
 
 def render_response_plot(designed, measured, *, xlabel: str, ylabel: str, title: str = "",
-                         identity: bool = True, curve=None, size: tuple[int, int] = (800, 640)):
+                         identity: bool = True, curve=None, curve_label: str = "fit",
+                         size: tuple[float, float] = (7.4, 6.0)):
     """Measured values against designed ones (points), the line y = x and an optional curve
-    ``(x, y)`` as a Pillow RGB image."""
-    from PIL import Image, ImageDraw
-
-    image = Image.new("RGB", size, "white")
-    draw = ImageDraw.Draw(image)
-    font, um = plot_font()
-    draw.text((20, 10), title.replace(" um", f" {um}"), fill=INK, font=font)
-    xlabel, ylabel = (label.replace("um", um) for label in (xlabel, ylabel))
+    ``(x, y)`` as a matplotlib Figure."""
+    fig = style.figure(*size, title=style.um(title))
+    ax = style.axes(fig, 1, 1, 1)
     d = np.asarray(designed, dtype=np.float64)
     m = np.asarray(measured, dtype=np.float64)
-    xlim = _limits(d, [0.0])
-    ylim = _limits(m, d if identity else None, curve[1] if curve is not None else None, [0.0])
-    ax = _Axes(draw, (80, 60, size[0] - 30, size[1] - 60), xlim, ylim, xlabel=xlabel,
-               ylabel=ylabel, title="", font=font)
-    drawn = []
-    if identity:
-        lo, hi = max(xlim[0], ylim[0]), min(xlim[1], ylim[1])
-        if hi > lo:
-            ax.line([lo, hi], [lo, hi], DESIGN, width=1)
-            drawn.append(("designed = measured", DESIGN))
-    if curve is not None:
-        ax.line(*_thin(*curve), PREDICTED)
-        drawn.append(("fit", PREDICTED))
     ok = np.isfinite(d) & np.isfinite(m)
-    ax.points(d[ok], m[ok], MEASURED)
+    if identity and ok.any():
+        lo = min(0.0, float(d[ok].min()), float(m[ok].min()))
+        hi = max(float(d[ok].max()), float(m[ok].max()))
+        ax.plot([lo, hi], [lo, hi], color=DESIGN, lw=1, label="designed = measured")
+    if curve is not None:
+        ax.plot(*_thin(*curve), color=PREDICTED, lw=1.4, label=curve_label)
     if ok.any():
-        drawn.append(("measured", MEASURED))
-    legend(draw, (size[0] - 190, 68), drawn, font)
-    return image
+        ax.plot(d[ok], m[ok], "o", ms=4.5, mfc="none", color=MEASURED, label="measured")
+    else:
+        style.note(ax, "no measured value")
+    ax.set_xlabel(style.um(_unit_in_brackets(xlabel)))
+    ax.set_ylabel(style.um(_unit_in_brackets(ylabel)))
+    ax.legend(loc="upper left")
+    return fig
 
 
-def write_png(image, path: str | os.PathLike, *, force: bool = False) -> Path:
-    """Save a Pillow image as PNG, atomically."""
-    from .atomic import atomic_path
+def _unit_in_brackets(label: str) -> str:
+    """"depth, um" as "depth (um)"."""
+    if ", " in label:
+        name, unit = label.rsplit(", ", 1)
+        return f"{name} ({unit})"
+    return label
 
-    with atomic_path(path, force=force) as tmp:
-        image.save(tmp, format="PNG", optimize=False)
-    return Path(path)
+
+def write_png(fig, path: str | os.PathLike, *, force: bool = False) -> Path:
+    """Save a figure of this module (or of :mod:`.optics_plot`) as a PNG, atomically."""
+    return style.write_figure(fig, path, force=force)

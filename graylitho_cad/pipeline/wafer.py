@@ -61,33 +61,58 @@ def _plain(info: dict) -> dict:
 
 
 def wafer_map(wafer: Wafer, sites: np.ndarray, die_size: tuple[float, float]) -> bytes:
-    """PNG of the wafer (outline), the usable circle (dashed grey) and each site (filled)."""
-    import io
+    """PNG of the wafer in µm (origin at its centre): its outline with the notch at the bottom,
+    the usable circle (dashed), each site's die (filled, labelled "row,col" as the sidecar lists
+    them when the label fits the die), and the site count and die size in the title."""
+    from matplotlib.patches import Circle, Polygon, Rectangle
 
-    from PIL import Image, ImageDraw
+    from ..io import plotstyle as style
 
-    scale = (MAP_SIDE - 20) / wafer.diameter
-    centre = MAP_SIDE / 2
-
-    def px(x, y):
-        return centre + x * scale, centre - y * scale
-
-    image = Image.new("RGB", (MAP_SIDE, MAP_SIDE), "white")
-    draw = ImageDraw.Draw(image)
-    r = wafer.diameter / 2 * scale
-    draw.ellipse([centre - r, centre - r, centre + r, centre + r], outline="black", width=2)
-    u = wafer.usable_radius * scale
-    draw.ellipse([centre - u, centre - u, centre + u, centre + u], outline=(150, 150, 150))
     w, h = die_size
-    for _, _, x, y in sites.tolist():
-        x0, y1 = px(x - w / 2, y - h / 2)
-        x1, y0 = px(x + w / 2, y + h / 2)
-        gap = "white" if w * scale >= 4 and h * scale >= 4 else None  # each die seen apart
-        draw.rectangle([x0, y0, max(x0, x1 - 1), max(y0, y1 - 1)], fill=(70, 110, 190),
-                       outline=gap)
-    out = io.BytesIO()
-    image.save(out, format="PNG")
-    return out.getvalue()
+    radius = wafer.diameter / 2
+    side = MAP_SIDE / style.DPI
+    fig = style.figure(side, side, title=(
+        f"{wafer.source.name if wafer.source else 'wafer'}: {len(sites)} sites of "
+        f"{w:g} x {h:g} µm dies ({wafer.die.name}) on a {wafer.diameter / 1000:g} mm wafer, "
+        f"edge exclusion {wafer.exclusion:g} µm"))
+    ax = style.axes(fig, 1, 1, 1)
+    ax.set_aspect("equal")
+    notch = radius * 0.025
+    ax.add_patch(Circle((0, 0), radius, fill=False, lw=1.4, color="#222222", label="wafer"))
+    ax.add_patch(Polygon([(-notch, -radius), (0, -radius + notch * 1.5), (notch, -radius)],
+                         closed=True, color="white", ec="#222222", lw=1.0,
+                         label="notch (bottom)"))
+    ax.add_patch(Circle((0, 0), wafer.usable_radius, fill=False, ls="--", lw=0.9,
+                        color="#888888", label=f"usable (r = {wafer.usable_radius:g} µm)"))
+    for k, (_, _, x, y) in enumerate(sites.tolist()):
+        ax.add_patch(Rectangle((x - w / 2, y - h / 2), w, h, fc="#4668be", ec="white", lw=0.4,
+                               label="die" if k == 0 else None))
+    margin = radius * 1.06
+    ax.set_xlim(-margin, margin)
+    ax.set_ylim(-margin, margin)
+    ax.set_xlabel("x (µm)")
+    ax.set_ylabel("y (µm)")
+    ax.grid(False)
+    _site_labels(fig, ax, sites, (w, h))
+    ax.legend(loc="upper right", fontsize=8)
+    return style.png_bytes(fig)
+
+
+def _site_labels(fig, ax, sites: np.ndarray, die_size: tuple[float, float]) -> None:
+    """Each site's "row,col" in its die, when the longest label fits the die drawn."""
+    if not len(sites):
+        return
+    w, h = die_size
+    fig.canvas.draw()
+    (x0, y0), (x1, y1) = ax.transData.transform([(0, 0), (w, h)])
+    width_px, height_px = abs(x1 - x0), abs(y1 - y0)
+    longest = max(len(f"{int(r)},{int(c)}") for r, c, _, _ in sites.tolist())
+    size = min(8.0, height_px * 0.5 * 72 / fig.dpi)
+    if size < 4 or longest * 0.62 * size * fig.dpi / 72 > width_px * 0.9:
+        return  # too small to read: the sidecar lists every site
+    for r, c, x, y in sites.tolist():
+        ax.text(x, y, f"{int(r)},{int(c)}", ha="center", va="center", fontsize=size,
+                color="white")
 
 
 def write_wafer(wafer: Wafer, mask, *, preview=None, rules=None, force: bool = False,

@@ -549,8 +549,8 @@ def test_calibrate_command_writes_yaml_and_plot(tmp_path, capsys):
     assert read_fit(out).model == "pchip"
     from PIL import Image
 
-    with Image.open(plot) as im:
-        assert im.size == (1100, 760) and im.mode == "RGB"
+    with Image.open(plot) as im:  # 11 x 7.6 in at 110 dpi
+        assert im.size == (1210, 836) and im.mode in ("RGB", "RGBA")
     first = plot.read_bytes()
     assert run_calibrate([str(csv), "-o", str(out), "--plot", str(plot), "--model", "pchip",
                           "--force"]) == 0

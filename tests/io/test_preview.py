@@ -147,18 +147,21 @@ def test_preview_region_is_native_resolution():
 
 @pytest.mark.parametrize("with_prediction", [False, True])
 def test_compare_plot_legend_names_only_the_curves_drawn(with_prediction):
-    from graylitho_cad.io.profile_plot import PREDICTED
     from graylitho_cad.io.profile_plot import render_profile_plot as compare_plot
 
     u = np.linspace(0, 100, 201)
     design = np.where((u > 30) & (u < 70), -5.0, 0.0)
     predicted = design * 0.9 if with_prediction else None
-    image = np.asarray(compare_plot(u, design, u, design + 0.1, np.full_like(u, 0.1),
-                                    predicted=predicted, title="RMS 0.121 um"))
-    green = np.all(image == PREDICTED, axis=2)
-    legend_box = green[30:100, -340:]  # the legend, top right
-    assert legend_box.any() == with_prediction
-    assert green.any() == with_prediction  # nowhere else either
+    fig = compare_plot(u, design, u, design + 0.1, np.full_like(u, 0.1), predicted=predicted,
+                       title="RMS 0.121 um")
+    profiles, residuals = fig.axes
+    named = [t.get_text() for t in profiles.get_legend().get_texts()]
+    assert named == ["design", *(["predicted"] if with_prediction else []),
+                     "measured (levelled)"]
+    assert len(profiles.get_lines()) == len(named)  # every drawn series is in the legend
+    assert profiles.get_xlabel() == residuals.get_xlabel() == "distance along the line (µm)"
+    assert profiles.get_ylabel() == "height (µm)" and residuals.get_ylabel() == "residual (µm)"
+    assert "0.121 µm" in fig.get_suptitle()
 
 
 def test_colour_top_and_labels_read_on_any_square():
