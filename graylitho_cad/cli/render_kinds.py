@@ -157,12 +157,12 @@ def halftone_render(args: argparse.Namespace) -> int:
     for flag, given in (("--tile", args.tile is not None),
                         ("--profile", args.profile), ("--predicted", args.predicted),
                         ("--relief", args.relief or args.predicted_relief),
-                        ("--depth", args.depth), ("--preview", args.preview)):
+                        ("--depth", args.depth)):
         if given:
             raise UsageError(f"{flag} does not apply to a halftone mask (--halftone): leave it "
                              f"out, or render the gray mask separately")
     check_halftone_output(args.output)
-    check_outputs(args.output, force=args.force)
+    check_outputs(args.output, preview=args.preview, force=args.force)
     lengths = {}
     for name in ("cell", "min_feature", "address"):
         value = getattr(args, name)
@@ -195,7 +195,7 @@ def halftone_render(args: argparse.Namespace) -> int:
         model = forward_model_for(recipe, rendering.calibration, psf=args.psf, machine=profile)
         sidecar = write_halftone(rendering, args.output, spec, model=model, reduction=reduction,
                                  rules=profile.writer_rules() if profile is not None else None,
-                                 machine=profile, force=args.force)
+                                 machine=profile, force=args.force, preview=args.preview)
     for warning in rendering.warnings:
         print(f"graylitho: warning: {warning}", file=sys.stderr)
     if model.psf is None:

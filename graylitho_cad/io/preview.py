@@ -494,56 +494,28 @@ def line_samples(values: np.ndarray, line: tuple[float, float, float, float], *,
 def render_profile_plot(depth: np.ndarray, *, line: tuple[float, float, float, float],
                         pixel: float, max_depth: float, predicted: np.ndarray | None = None,
                         title: str = "") -> bytes:
-    """PNG bytes: the surface along ``line`` (minus the depth, the unexposed top at 0) of the
-    design and, if given, of the predicted depth, against the distance along the line, µm."""
-    from PIL import Image, ImageDraw
+    """PNG bytes, in the report plots' style (:mod:`.plotstyle`): the surface along ``line``
+    (minus the depth, the unexposed top at 0) of the design and, if given, of the predicted
+    depth, against the distance along the line, µm."""
+    from . import plotstyle as style
 
     u, design = line_samples(depth, line, pixel=pixel)
-    curves = [("design", design, (80, 160, 255), 5)]
+    x0, y0, x1, y1 = line
+    heading = f"{title} from ({x0:g}, {y0:g}) to ({x1:g}, {y1:g}) µm" if title else ""
+    fig = style.figure(900 / style.DPI, 420 / style.DPI, title=heading)
+    ax = style.axes(fig, 1, 1, 1)
+    ax.plot(u, -design, color=style.DESIGN, lw=2.4, label="design")
     if predicted is not None:
-        curves.append(("predicted", line_samples(predicted, line, pixel=pixel)[1],
-                       (255, 140, 40), 2))
-    font, um = _font(13), micro()
-    width, height = 900, 420
-    left, right, top, bottom = 80, 20, 56, 60
-    canvas = Image.new("RGB", (width, height), (255, 255, 255))
-    draw = ImageDraw.Draw(canvas)
-    span_u = float(u[-1]) if u[-1] > 0 else 1.0
-    deepest = max([max_depth, *(float(np.nanmax(c)) for _, c, _, _ in curves
-                                if np.isfinite(c).any())])
-    z_low = -deepest * 1.05 if deepest > 0 else -1.0
-    z_high = deepest * 0.05 if deepest > 0 else 0.1
-
-    def px(ui: float, z: float) -> tuple[float, float]:
-        return (left + ui / span_u * (width - left - right),
-                top + (z_high - z) / (z_high - z_low) * (height - top - bottom))
-
-    draw.rectangle([left, top, width - right, height - bottom], outline=(0, 0, 0))
-    for tick in _ticks(0.0, span_u):
-        x, _ = px(tick, 0.0)
-        draw.line([x, height - bottom, x, height - bottom + 5], fill=(0, 0, 0))
-        draw.text((x - 12, height - bottom + 8), f"{tick:g}", fill=(0, 0, 0), font=font)
-    for tick in _ticks(z_low, z_high):
-        _, y = px(0.0, tick)
-        draw.line([left - 5, y, left, y], fill=(0, 0, 0))
-        draw.text((8, y - 8), f"{tick:g}", fill=(0, 0, 0), font=font)
-    draw.text((left + 200, height - 24), f"distance along the line ({um})", fill=(0, 0, 0),
-              font=font)
-    draw.text((8, 30), f"surface ({um}, unexposed top at 0)", fill=(0, 0, 0), font=font)
-    for k, (name, values, colour, line_width) in enumerate(curves):
-        points = [px(float(a), -float(b)) for a, b in zip(u, values) if np.isfinite(b)]
-        if len(points) > 1:
-            draw.line(points, fill=colour, width=line_width)
-        draw.line([width - 200, 14 + 16 * k, width - 170, 14 + 16 * k], fill=colour,
-                  width=line_width)
-        draw.text((width - 164, 6 + 16 * k), name, fill=(0, 0, 0), font=font)
-    if title:
-        x0, y0, x1, y1 = line
-        draw.text((8, 6), f"{title} from ({x0:g}, {y0:g}) to ({x1:g}, {y1:g}) {um}",
-                  fill=(0, 0, 0), font=font)
-    buffer = _io.BytesIO()
-    canvas.save(buffer, format="PNG", optimize=False)
-    return buffer.getvalue()
+        ax.plot(u, -line_samples(predicted, line, pixel=pixel)[1], color=style.PREDICTED,
+                lw=1.3, label="predicted")
+    ax.axhline(-max_depth, color=style.REACH, lw=0.8, ls=":", label=f"max_depth {max_depth:g} µm")
+    if not np.isfinite(design).any():
+        style.note(ax, "the line lies off the canvas")
+    ax.set_xlim(0, max(float(u[-1]), 1e-9))
+    ax.set_xlabel("distance along the line (µm)")
+    ax.set_ylabel("surface (µm, unexposed top at 0)")
+    ax.legend(loc="lower right")
+    return style.png_bytes(fig)
 
 
 def _ticks(low: float, high: float, step: float | None = None) -> list[float]:

@@ -73,10 +73,56 @@ def predict_halftone(rendering, model, ht) -> tuple[dict, np.ndarray]:
     return out, predicted
 
 
+def cell_fill(ht, spec: HalftoneSpec, pixel: float, shape: tuple[int, int]) -> np.ndarray:
+    """The open fraction of the cell (dots) or element (diffusion) each design pixel lies in,
+    as written (its fill factor); each pixel's own when a cell is smaller than a pixel."""
+    from ..exposure.halftone import block_mean
+
+    _, per_pixel, per_cell, _ = spec.grid(pixel)
+    if per_cell % per_pixel or per_cell <= per_pixel:
+        return ht.fill()
+    k = per_cell // per_pixel
+    cells = block_mean(ht.binary, per_cell)
+    return np.repeat(np.repeat(cells, k, axis=0), k, axis=1)[:shape[0], :shape[1]]
+
+
+def halftone_preview(rendering, ht, spec: HalftoneSpec, predicted: np.ndarray) -> bytes:
+    """PNG of a halftone mask in the previews' style, two maps one above the other (design
+    orientation, µm): the fill factor of each cell (the open fraction its openings give it) and
+    the relief the mask is predicted to develop."""
+    import io
+
+    from PIL import Image
+
+    from ..io.preview import PNG_LEVEL, preview_page
+
+    recipe, calibration = rendering.recipe, rendering.calibration
+    name = recipe.source.name if recipe.source else "recipe"
+    fill = mirrored(cell_fill(ht, spec, recipe.canvas.pixel, rendering.gray.shape),
+                    recipe.mirror)
+    common = dict(pixel=recipe.canvas.pixel, g_max=calibration.g_max,
+                  level_table=calibration.level_table())
+    top, _ = preview_page(rendering.gray, **common, depth=fill,
+                          quantity="fill factor (open fraction of each cell)", unit="",
+                          title=f"{name}: binary halftone, fill factor of its openings")
+    bottom, _ = preview_page(rendering.gray, **common, depth=predicted,
+                             calibration=calibration.describe(), reach=calibration.max_reach,
+                             quantity="predicted depth of the halftone mask",
+                             title=f"{name}: relief the halftone mask is predicted to develop")
+    sheet = Image.new("RGB", (max(top.width, bottom.width), top.height + bottom.height),
+                      (40, 40, 40))
+    sheet.paste(top, (0, 0))
+    sheet.paste(bottom, (0, top.height))
+    buffer = io.BytesIO()
+    sheet.save(buffer, format="PNG", compress_level=PNG_LEVEL)
+    return buffer.getvalue()
+
+
 def write_halftone(rendering, mask, spec: HalftoneSpec, *, model, reduction: float = 1.0,
-                   rules=None, machine=None, force: bool = False) -> dict:
+                   rules=None, machine=None, force: bool = False, preview=None) -> dict:
     """Halftone the rendering, predict its relief and write the binary mask (1-bit TIFF, GDSII
-    or DXF, layer 1 the openings) with its sidecar. Returns the sidecar's content."""
+    or DXF, layer 1 the openings) with its sidecar (and the ``preview``: fill factor and
+    predicted relief, see :func:`halftone_preview`). Returns the sidecar's content."""
     from ..io.commit import OutputSet
     from ..io.mask_file import describe_vector, write_mask
     from ..io.sidecar import write_sidecar
@@ -88,9 +134,14 @@ def write_halftone(rendering, mask, spec: HalftoneSpec, *, model, reduction: flo
     pixel = recipe.canvas.pixel
     written = mirrored(rendering.gray, recipe.mirror)
     ht = halftone(model.exposure(written), pixel=pixel, spec=spec)
-    prediction, _ = predict_halftone(rendering, model, ht)
+    prediction, predicted = predict_halftone(rendering, model, ht)
     mask_pixel = ht.address * reduction
-    with OutputSet(mask, sidecar=sidecar_path(mask), force=force) as out:
+    with OutputSet(mask, sidecar=sidecar_path(mask), others=(preview,), force=force) as out:
+        if preview:
+            from ..io.atomic import write_bytes
+
+            write_bytes(out.part(preview), halftone_preview(rendering, ht, spec, predicted),
+                        force=True)
         if Path(mask).suffix.lower() in (".tif", ".tiff"):
             write_bilevel_tiff(out.part(mask), ht.binary, pixel=mask_pixel, force=True)
             vector = {}
@@ -114,6 +165,7 @@ def write_halftone(rendering, mask, spec: HalftoneSpec, *, model, reduction: flo
                 + ", exposure e(g) through the machine's gray response",
             **ht.stats}
         payload["prediction"] = prediction
+        payload["preview_file"] = Path(preview).name if preview else None
         payload.update(describe_vector(vector, ht.binary.astype(np.uint8)) if vector else {})
         if machine is not None:
             payload["machine"] = machine.describe()
