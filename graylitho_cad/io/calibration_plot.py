@@ -82,7 +82,7 @@ def render_plot(fit, calibration, *, old=None, size: tuple[float, float] = (11.0
     ax.set_xlabel("gray level")
     ax.set_ylabel("depth (µm)")
     ax.set_title("points and fit")
-    ax.legend(loc="upper left")
+    ax.legend(loc="lower right")
 
     ax_r = style.axes(fig, grid[1, 0], sharex=ax)
     ax_r.axhline(0, color="#333333", lw=0.8)

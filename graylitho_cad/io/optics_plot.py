@@ -60,6 +60,7 @@ def render_optics_plot(results: dict, *, title: str = ""):
             offset = (j - (len(names) - 1) / 2) * width
             ax.bar(np.array(keys) + offset, [orders[name][m] for m in keys], width=width,
                    color=COLOURS.get(name, "#333333"), label=name)
+        ax.set_xticks(sorted({m for n in names for m in orders[n]}))
         ax.set_xlabel("diffraction order")
         ax.set_ylabel("power fraction")
         ax.set_ylim(0, 1.05)

@@ -491,12 +491,19 @@ def line_samples(values: np.ndarray, line: tuple[float, float, float, float], *,
     return t * length, out
 
 
-def render_profile_plot(depth: np.ndarray, *, line: tuple[float, float, float, float],
-                        pixel: float, max_depth: float, predicted: np.ndarray | None = None,
-                        title: str = "") -> bytes:
-    """PNG bytes, in the report plots' style (:mod:`.plotstyle`): the surface along ``line``
-    (minus the depth, the unexposed top at 0) of the design and, if given, of the predicted
-    depth, against the distance along the line, µm."""
+def render_profile_plot(depth: np.ndarray, **options) -> bytes:
+    """PNG bytes of :func:`profile_figure`."""
+    from . import plotstyle as style
+
+    return style.png_bytes(profile_figure(depth, **options))
+
+
+def profile_figure(depth: np.ndarray, *, line: tuple[float, float, float, float],
+                   pixel: float, max_depth: float, predicted: np.ndarray | None = None,
+                   title: str = ""):
+    """A matplotlib Figure in the report plots' style (:mod:`.plotstyle`): the surface along
+    ``line`` (minus the depth, the unexposed top at 0) of the design and, if given, of the
+    predicted depth, against the distance along the line, µm."""
     from . import plotstyle as style
 
     u, design = line_samples(depth, line, pixel=pixel)
@@ -515,7 +522,7 @@ def render_profile_plot(depth: np.ndarray, *, line: tuple[float, float, float, f
     ax.set_xlabel("distance along the line (µm)")
     ax.set_ylabel("surface (µm, unexposed top at 0)")
     ax.legend(loc="lower right")
-    return style.png_bytes(fig)
+    return fig
 
 
 def _ticks(low: float, high: float, step: float | None = None) -> list[float]:

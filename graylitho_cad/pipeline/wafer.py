@@ -61,9 +61,17 @@ def _plain(info: dict) -> dict:
 
 
 def wafer_map(wafer: Wafer, sites: np.ndarray, die_size: tuple[float, float]) -> bytes:
-    """PNG of the wafer in µm (origin at its centre): its outline with the notch at the bottom,
-    the usable circle (dashed), each site's die (filled, labelled "row,col" as the sidecar lists
-    them when the label fits the die), and the site count and die size in the title."""
+    """PNG bytes of :func:`wafer_figure`."""
+    from ..io import plotstyle as style
+
+    return style.png_bytes(wafer_figure(wafer, sites, die_size))
+
+
+def wafer_figure(wafer: Wafer, sites: np.ndarray, die_size: tuple[float, float]):
+    """A matplotlib Figure of the wafer in µm (origin at its centre): its outline with the
+    notch at the bottom, the usable circle (dashed), each site's die (filled, labelled "row,col"
+    as the sidecar lists them when the label fits the die), and the site count and die size in
+    the title."""
     from matplotlib.patches import Circle, Polygon, Rectangle
 
     from ..io import plotstyle as style
@@ -86,7 +94,7 @@ def wafer_map(wafer: Wafer, sites: np.ndarray, die_size: tuple[float, float]) ->
                         color="#888888", label=f"usable (r = {wafer.usable_radius:g} µm)"))
     for k, (_, _, x, y) in enumerate(sites.tolist()):
         ax.add_patch(Rectangle((x - w / 2, y - h / 2), w, h, fc="#4668be", ec="white", lw=0.4,
-                               label="die" if k == 0 else None))
+                               label="die" if k == 0 else "_die"))
     margin = radius * 1.06
     ax.set_xlim(-margin, margin)
     ax.set_ylim(-margin, margin)
@@ -95,7 +103,7 @@ def wafer_map(wafer: Wafer, sites: np.ndarray, die_size: tuple[float, float]) ->
     ax.grid(False)
     _site_labels(fig, ax, sites, (w, h))
     ax.legend(loc="upper right", fontsize=8)
-    return style.png_bytes(fig)
+    return fig
 
 
 def _site_labels(fig, ax, sites: np.ndarray, die_size: tuple[float, float]) -> None:
