@@ -67,9 +67,9 @@
     return m.values[r * m.cols + c];
   }
   function range(name) {
-    if (name === "gray") return [0, D.g_max];
+    if (name === "gray") return D.gray_range;  // the mask's own levels, not 0..g_max
     if (name === "error") return [-D.error_span, D.error_span];
-    return [0, D.depth_top];
+    return [0, D.shown_top];  // the depths shown, not max_depth: a shallow relief spans the map
   }
   function paint(name) {  // an off-screen canvas of the map at its own resolution
     const m = maps[name];
@@ -379,9 +379,8 @@
     gl.linkProgram(prog);
     if (!gl.getProgramParameter(prog, gl.LINK_STATUS)) throw new Error(gl.getProgramInfoLog(prog));
     const size = Math.max(D.width, D.height);
-    gl3 = { gl, prog, buffers: null, az: -0.6, el: 0.75, dist: 1.9 * size,
-            ex: Math.max(1, Math.round(0.12 * size / (D.max_depth || 1))) };
-    $("exaggeration").value = gl3.ex;
+    gl3 = { gl, prog, buffers: null, az: -0.6, el: 0.75, dist: 1.9 * size, ex: null,
+            chosen: true, slope: 0 };
     let last = null;
     canvas.addEventListener("mousedown", (e) => { last = [e.clientX, e.clientY]; });
     window.addEventListener("mouseup", () => { last = null; });
@@ -394,7 +393,9 @@
     canvas.addEventListener("wheel", (e) => {
       e.preventDefault(); gl3.dist *= Math.exp(e.deltaY * 0.0015); draw3d();
     }, { passive: false });
-    $("exaggeration").oninput = () => { gl3.ex = +$("exaggeration").value; draw3d(); };
+    $("exaggeration").oninput = () => {
+      gl3.ex = +$("exaggeration").value; gl3.chosen = false; draw3d();
+    };
     $("surface-design").disabled = !maps.design;
     $("surface-predicted").disabled = !maps.predicted;
     $("surface-design").onclick = () => { surface = "design"; upload(); draw3d(); };
@@ -414,6 +415,58 @@
     gl.bindBuffer(gl.ELEMENT_ARRAY_BUFFER, e); gl.bufferData(gl.ELEMENT_ARRAY_BUFFER, g.index, gl.STATIC_DRAW);
     gl3.count = g.index.length;
     gl3.grid = [g.nc, g.nr];
+    // The steep part of the surface (the 99th percentile of its slope) at true scale; the first
+    // relief shown is exaggerated so that it reads at about 45° (never below 1×, at most 100×).
+    const slopes = new Float32Array(g.grad.length / 2);
+    for (let i = 0; i < slopes.length; i++) slopes[i] = Math.hypot(g.grad[2 * i], g.grad[2 * i + 1]);
+    gl3.slope = percentile(slopes, 0.99);
+    let high = 0;  // the relief's own height range colours it
+    for (let i = 2; i < g.pos.length; i += 3) if (g.pos[i] > high) high = g.pos[i];
+    gl3.top = high;
+    if (gl3.ex === null) {
+      gl3.ex = gl3.slope > 0 ? Math.min(100, Math.max(1, Math.round(1 / gl3.slope))) : 1;
+      $("exaggeration").value = gl3.ex;
+    }
+  }
+  function project(mvp, x, y, z, W, H) {  // design point (z true µm) -> canvas pixels
+    const v = [x, y, z * gl3.ex, 1], o = [0, 0, 0, 0];
+    for (let j = 0; j < 4; j++) for (let k = 0; k < 4; k++) o[j] += mvp[k * 4 + j] * v[k];
+    return [(o[0] / o[3] + 1) / 2 * W, (1 - o[1] / o[3]) / 2 * H];
+  }
+  function drawAxes3d(mvp) {  // µm ticks on the x, y and height axes and a scale bar, on top
+    const canvas = $("relief-axes"), ctx = canvas.getContext("2d"), W = canvas.width, H = canvas.height;
+    ctx.clearRect(0, 0, W, H);
+    ctx.font = "11px sans-serif"; ctx.fillStyle = "#eee"; ctx.strokeStyle = "#eee";
+    const labels = [], top = gl3.top || D.max_depth || 1;
+    const text = (s, [px, py], align) => {
+      ctx.textAlign = align || "center"; ctx.textBaseline = "middle"; ctx.fillText(s, px, py);
+      labels.push(s);
+    };
+    const line = (a, b, w) => { ctx.lineWidth = w || 1; ctx.beginPath(); ctx.moveTo(a[0], a[1]); ctx.lineTo(b[0], b[1]); ctx.stroke(); };
+    const P = (x, y, z) => project(mvp, x, y, z, W, H);
+    line(P(0, 0, 0), P(D.width, 0, 0)); line(P(0, 0, 0), P(0, D.height, 0)); line(P(0, 0, 0), P(0, 0, top));
+    const sx = niceStep(D.width), sy = niceStep(D.height), sz = niceStep(top);
+    const off = 0.04 * Math.max(D.width, D.height);
+    for (let v = 0; v <= D.width + 1e-9; v += sx) text(fmt(v, sx), P(v, -off, 0));
+    for (let v = sy; v <= D.height + 1e-9; v += sy) text(fmt(v, sy), P(-off, v, 0), "right");
+    const [, z0] = P(0, 0, 0), [, z1] = P(0, 0, top), tall = Math.abs(z1 - z0);
+    if (tall / (top / sz) >= 14) {  // height ticks where they stand apart, else only its top
+      for (let v = sz; v <= top + 1e-9; v += sz) { line(P(0, 0, v), P(-off / 3, 0, v)); text(fmt(v, sz), P(-off / 2, 0, v), "right"); }
+      text("height (µm)", P(0, 0, top * 1.18), "center");
+    } else text(`height 0..${+top.toPrecision(3)} µm`, P(-off / 2, 0, top), "right");
+    text("x (µm)", P(D.width / 2, -3.6 * off, 0));
+    text("y (µm)", P(-2.6 * off, D.height / 2, 0), "right");
+    // The scale bar: a 1-2-5 length up to a quarter of the width, along the front edge.
+    const e10 = Math.pow(10, Math.floor(Math.log10(D.width / 4))), m10 = D.width / 4 / e10;
+    const bar = (m10 >= 5 ? 5 : m10 >= 2 ? 2 : 1) * e10;
+    line(P(0, -2.3 * off, 0), P(bar, -2.3 * off, 0), 4);
+    text(`${bar} µm`, P(bar + 0.8 * off, -2.3 * off, 0), "left");
+    api.reliefAxes = { labels: labels, scale_bar_um: bar, ex: gl3.ex, slope: gl3.slope,
+                       surface: surfaceKind() };
+  }
+  function surfaceKind() {
+    return D.polarity === "mold" ? "cast of the mold (depth shown rising: what is molded in it)"
+                                 : "resist (the surface left standing after development)";
   }
   function draw3d() {
     if (!gl3) return;
@@ -429,11 +482,15 @@
     gl.useProgram(prog);
     gl.uniformMatrix4fv(gl.getUniformLocation(prog, "mvp"), false, mvp);
     gl.uniform1f(gl.getUniformLocation(prog, "ex"), gl3.ex);
-    gl.uniform1f(gl.getUniformLocation(prog, "top"), D.max_depth);
+    gl.uniform1f(gl.getUniformLocation(prog, "top"), gl3.top || D.max_depth);
     gl.bindVertexArray(gl3.vao);
     gl.drawElements(gl.TRIANGLES, gl3.count, gl.UNSIGNED_INT, 0);
-    $("relief-note").textContent = `${surface} relief at true scale: ${D.width} × ${D.height} µm, ` +
-      `height 0..${D.max_depth} µm, vertical exaggeration ${gl3.ex}× (${gl3.grid[0]} × ${gl3.grid[1]} samples)`;
+    drawAxes3d(mvp);
+    const deg = (a) => (Math.atan(a) * 180 / Math.PI).toFixed(0);
+    const why = gl3.chosen ? `chosen so the steepest slopes (${deg(gl3.slope)}° at true scale) read ` +
+      `at ${deg(gl3.slope * gl3.ex)}°` : `set by the slider; the steepest slopes are ${deg(gl3.slope)}° at true scale`;
+    $("relief-note").textContent = `${surface} relief, ${surfaceKind()}: ${D.width} × ${D.height} µm, ` +
+      `height 0..${+(gl3.top || 0).toPrecision(3)} µm, vertical exaggeration ${gl3.ex}× (${why}; ${gl3.grid[0]} × ${gl3.grid[1]} samples)`;
   }
 
   // ---- facts --------------------------------------------------------------------------
@@ -471,6 +528,16 @@
       decoded.error = { values: e, rows: a.rows, cols: a.cols, stride: a.stride };
       D.error_span = Math.max(percentile(e, 0.99), 0.01 * D.max_depth);
     }
+    if (decoded.gray) {  // the mask's own range of levels (a 0..62 mask is not drawn black)
+      let lo = Infinity, hi = -Infinity;
+      for (const v of decoded.gray.values) { if (v < lo) lo = v; if (v > hi) hi = v; }
+      D.gray_range = hi > lo ? [lo, hi] : [Math.max(0, lo - 1), lo + 1];
+    } else D.gray_range = [0, D.g_max];
+    let deepest = 0;
+    for (const name of ["design", "predicted"]) {
+      if (decoded[name]) for (const v of decoded[name].values) if (v > deepest) deepest = v;
+    }
+    D.shown_top = deepest > 0 ? deepest : D.depth_top;
     const t1 = performance.now();
     maps = decoded;
     api.data = D;

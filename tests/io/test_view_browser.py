@@ -257,3 +257,75 @@ def test_a_scan_is_drawn_aligned_along_its_line(browser, tmp_path):
     assert errors == []
     assert main(["view", str(recipe), "-o", str(tmp_path / "w.html"), "--scan",
                  str(scan)]) == 2
+
+
+def slope_percentile(surface, step: float, q: float = 0.99) -> float:
+    """The ``q`` quantile of the slope magnitude of a sampled surface (central differences)."""
+    gy, gx = np.gradient(surface, step)
+    return float(np.quantile(np.hypot(gx, gy), q))
+
+
+def test_the_3d_relief_has_axes_a_scale_bar_and_says_it_is_the_cast_of_a_mold(browser,
+                                                                               sinusoid_page):
+    page, errors = open_page(browser, sinusoid_page)
+    axes = page.evaluate("() => graylitho.reliefAxes")
+    for label in ("x (µm)", "y (µm)", "0", "20", "40", "10 µm"):
+        assert label in axes["labels"], label
+    labels = axes["labels"]
+    assert "height (µm)" in labels or any(t.startswith("height 0..") for t in labels)
+    assert axes["scale_bar_um"] == 10  # the 1-2-5 length at most a quarter of the 60 µm width
+    overlay = canvas_png(page, "#relief-axes")
+    assert (overlay.max(axis=2) > 200).sum() > 200  # the ticks and labels are drawn
+    note = page.inner_text("#relief-note")
+    assert "cast of the mold" in note and "resist" not in note
+    assert errors == []
+
+
+def test_the_exaggeration_makes_the_steepest_slope_read(browser, tmp_path):
+    """A shallow lens (0.3 µm sag over 30 µm) is exaggerated so that its steepest slopes (the
+    closed form's 99th percentile) show near 45°; hemispheres stay at true scale."""
+    (tmp_path / "s.yaml").write_text("canvas: {size: [60, 40], pixel: 0.5}\nmax_depth: 1\n"
+                                     "polarity: resist\ncalibration: linear\nshapes:\n"
+                                     "  - {type: lens, at: [30, 20], diameter: 30, sag: 0.3}\n")
+    assert main(["view", str(tmp_path / "s.yaml"), "-o", str(tmp_path / "s.html"), "-q"]) == 0
+    page, errors = open_page(browser, tmp_path / "s.html")
+    axes = page.evaluate("() => graylitho.reliefAxes")
+    x, y = np.meshgrid(np.arange(0.25, 60, 0.5), np.arange(0.25, 40, 0.5))
+    radius = (15 ** 2 + 0.3 ** 2) / (2 * 0.3)  # of the spherical cap
+    rho2 = (x - 30) ** 2 + (y - 20) ** 2
+    cap = np.where(rho2 < 15 ** 2, np.sqrt(np.maximum(radius ** 2 - rho2, 0)) - (radius - 0.3),
+                   0.0)
+    expected = slope_percentile(cap, 0.5)
+    assert abs(axes["slope"] - expected) < 0.2 * expected
+    assert 35 <= math.degrees(math.atan(axes["slope"] * axes["ex"])) <= 55
+    note = page.inner_text("#relief-note")
+    assert f"vertical exaggeration {axes['ex']}×" in note and "chosen so the steepest" in note
+    assert "resist" in note and "cast" not in note
+    page.close()
+    out = tmp_path / "lens.html"
+    assert main(["view", str(SHAPES / "fig5-lens-array.yaml"), "-o", str(out), "-q"]) == 0
+    page, more = open_page(browser, out)
+    assert page.evaluate("() => graylitho.reliefAxes.ex") == 1  # hemispheres: true scale
+    assert errors == [] and more == []
+
+
+def test_the_mask_map_spans_the_masks_own_levels(browser, tmp_path):
+    recipe = RECIPE.replace("amplitude: 4", "amplitude: 1")  # depth 3..5 µm of 10: gray 0..128
+    (tmp_path / "r.yaml").write_text(recipe)
+    assert main(["render", str(tmp_path / "r.yaml"), "-o", str(tmp_path / "m.tif"), "-q"]) == 0
+    import tifffile
+
+    gray = tifffile.imread(tmp_path / "m.tif")
+    assert main(["view", str(tmp_path / "r.yaml"), "-o", str(tmp_path / "v.html"), "-q"]) == 0
+    page, errors = open_page(browser, tmp_path / "v.html")
+    assert page.evaluate("() => graylitho.data.gray_range") == [int(gray.min()), int(gray.max())]
+    page.evaluate("() => graylitho.show('gray')")
+    r, c = np.unravel_index(np.argmax(gray), gray.shape)
+    x, y = (c + 0.5) * 0.5, 40 - (r + 0.5) * 0.5
+    page.evaluate(f"() => graylitho.setView({x}, {y}, 40)")
+    sx, sy = page.evaluate(f"() => graylitho.screenOf({x}, {y})")
+    shot = np.asarray(__import__("PIL.Image", fromlist=["Image"]).open(
+        io.BytesIO(page.screenshot(clip={"x": sx - 2, "y": sy - 2, "width": 5, "height": 5})))
+        .convert("RGB"))
+    assert shot[2, 2].min() >= 250  # the mask's highest level is white, not a dim gray
+    assert errors == []
