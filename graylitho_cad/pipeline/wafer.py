@@ -30,7 +30,7 @@ def die_cell(library, die, *, rules=None, cache: bool = True, flat: bool = False
     from .render_recipe import prepare, render_prepared
 
     prepared = prepare(die, cache=cache)
-    reason = "--flat" if flat else why_flat(prepared)
+    reason = "asked for flat" if flat else why_flat(prepared)
     if reason is None:
         cell, info = build_cells(library, prepared, name="DIE", rules=rules)
         return cell, {"written": "hierarchical", **_plain(info)}, prepared.calibration
