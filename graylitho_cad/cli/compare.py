@@ -289,10 +289,10 @@ def recalibrate_command(args: argparse.Namespace) -> int:
     cal = FittedCalibration(fit)
     write_fit(fit, args.output, force=args.force)
     if args.plot:
-        from ..io.calibration_plot import old_curve, write_plot
+        from ..io.calibration_plot import write_plot
 
         write_plot(fit, cal, args.plot, force=args.force,
-                   old=old_curve(args.base) if args.base else None)
+                   old=_old_curve(args.base) if args.base else None)
     print(f"recalibrate: {name}: {len(points['gray'])} levels from {len(args.reports)} "
           f"report(s) (margin {points['margin']:.3g} µm from edges), model {fit.model}, "
           f"residual RMS {fit.residual_rms:.3g} µm, valid gray {cal.threshold_gray}.."
@@ -319,3 +319,17 @@ def recalibrate_command(args: argparse.Namespace) -> int:
                   f"corrected mask?); every scan point read at its blurred exposure K * e(g)")
     print(f"wrote {args.output}" + (f" and {args.plot}" if args.plot else ""))
     return 0
+
+
+def _old_curve(spec: str):
+    """The curve of an earlier calibration (a name or a file) over its measured range, for the
+    recalibration's plot: ``(name, gray, depth)``."""
+    import numpy as np
+
+    from ..exposure.calibration import resolve_calibration
+    from ..exposure.contrast import fit_curve, read_curve, read_fit
+
+    path = resolve_calibration(spec)
+    old = fit_curve(read_curve(path), model="auto") if path.suffix == ".csv" else read_fit(path)
+    gray = np.linspace(0, old.measured_gray[1], 400)
+    return path.stem, gray, old.evaluate(gray)

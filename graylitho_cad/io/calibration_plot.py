@@ -117,18 +117,6 @@ def render_plot(fit, calibration, *, old=None, size: tuple[float, float] = (11.0
     return fig
 
 
-def old_curve(spec: str) -> tuple[str, np.ndarray, np.ndarray]:
-    """The curve of an earlier calibration (a name or a file) over its measured range:
-    ``(name, gray, depth)``."""
-    from ..exposure.calibration import resolve_calibration
-    from ..exposure.contrast import fit_curve, read_curve, read_fit
-
-    path = resolve_calibration(spec)
-    old = fit_curve(read_curve(path), model="auto") if path.suffix == ".csv" else read_fit(path)
-    gray = np.linspace(0, old.measured_gray[1], 400)
-    return path.stem, gray, old.evaluate(gray)
-
-
 def write_plot(fit, calibration, path: str | os.PathLike, *, force: bool = False,
                old=None) -> Path:
     """Write the plot of ``fit`` and its ``calibration`` (and the ``old`` curve) as a PNG,

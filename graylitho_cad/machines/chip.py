@@ -141,7 +141,8 @@ def write_machine_chips(chips: list[Chip], profile: MachineProfile, out, *, mani
                           depth=block_mean(chip.image) if chip.cells else None,
                           quantity="gray level" + (" (mean of 2 x 2 px)" if chip.cells
                                                    else ""), unit="",
-                          colour_top=max(c.gray for c in [*chip.squares, *chip.cells]),
+                          colour_top=max([s.gray for s in chip.squares]
+                                         + [c.gray for c in chip.cells]),
                           labels=chip_labels(chip),
                           title=f"calibration chip {k} of {len(chips)} for {profile.name}: "
                                 f"colour = gray level (no calibration yet); each square's "

@@ -195,7 +195,7 @@ def test_no_figure_polygon_exceeds_the_gdsii_limit(tmp_path, figure):
     import tifffile
 
     recipe = str(REPO / "shapes" / f"{figure}.yaml")
-    assert main(["render", recipe, "-o", str(tmp_path / "f.gds"), "-q"]) == 0
+    assert main(["render", recipe, "-o", str(tmp_path / "f.gds"), "--flat", "-q"]) == 0
     assert main(["render", recipe, "-o", str(tmp_path / "f.tif"), "-q"]) == 0
     gray = tifffile.imread(tmp_path / "f.tif")
     counts = gds_boundary_points(tmp_path / "f.gds")
