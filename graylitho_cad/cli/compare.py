@@ -375,7 +375,8 @@ def recalibrate_command(args: argparse.Namespace) -> int:
     if args.plot:
         from ..io.calibration_plot import write_plot
 
-        write_plot(fit, cal, args.plot, force=args.force)
+        write_plot(fit, cal, args.plot, force=args.force,
+                   old=_old_curve(args.base) if args.base else None)
     print(f"recalibrate: {name}: {len(points['gray'])} levels from {len(args.reports)} "
           f"report(s) (margin {points['margin']:.3g} µm from edges), model {fit.model}, "
           f"residual RMS {fit.residual_rms:.3g} µm, valid gray {cal.threshold_gray}.."
@@ -436,3 +437,17 @@ def _base_disagrees(error, args) -> str:
             f"exposure time, development), the whole curve moved: run compare --fit-dose on "
             f"the scans, then recalibrate those reports with --base {args.base}, which refits "
             f"the old curve by the dose scale k on exposure (f_new(e) = f_old(k e))")
+
+
+def _old_curve(spec: str):
+    """The curve of an earlier calibration (a name or a file) over its measured range, for the
+    recalibration's plot: ``(name, gray, depth)``."""
+    import numpy as np
+
+    from ..exposure.calibration import resolve_calibration
+    from ..exposure.contrast import fit_curve, read_curve, read_fit
+
+    path = resolve_calibration(spec)
+    old = fit_curve(read_curve(path), model="auto") if path.suffix == ".csv" else read_fit(path)
+    gray = np.linspace(0, old.measured_gray[1], 400)
+    return path.stem, gray, old.evaluate(gray)
