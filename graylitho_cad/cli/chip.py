@@ -9,7 +9,6 @@ Heavy imports happen inside the handlers.
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 from ..errors import CalibrationError
 
@@ -106,26 +105,24 @@ def chip_command(args: argparse.Namespace) -> int:
                      gap=parse_length(args.gap), pixel=parse_length(args.pixel or "0.5"),
                      canvas=canvas, order=args.order, seed=args.seed,
                      g_max=255 if args.g_max is None else args.g_max, response=cells)
-    if args.preview:
-        from ..io.atomic import check_outputs_writable
-
-        check_outputs_writable([args.output, args.manifest or str(Path(args.output).with_suffix(
-            ".csv")), args.preview], force=args.force,
-            names="the chip mask, its manifest and the preview")
-    tif, manifest = write_chip(chip, args.output, manifest=args.manifest, force=args.force)
-    grays = [s.gray for s in chip.squares]
-    rows, cols = chip.image.shape
-    _warn_beyond_default_frame(rows, cols, chip.pixel)
+    preview = None
     if args.preview:
         import numpy as np
 
         from ..io.preview import write_preview
 
         g = np.arange(chip.g_max + 1)
-        write_preview(args.preview, chip.image, pixel=chip.pixel, force=args.force,
-                      g_max=chip.g_max, level_table=(g, g), quantity="gray level", unit="",
-                      title="calibration chip: colour = gray level (no calibration yet)")
+        preview = (args.preview, lambda path: write_preview(
+            path, chip.image, pixel=chip.pixel, force=True, g_max=chip.g_max,
+            level_table=(g, g), quantity="gray level", unit="",
+            title="calibration chip: colour = gray level (no calibration yet)"))
+    tif, manifest = write_chip(chip, args.output, manifest=args.manifest, preview=preview,
+                               force=args.force)
+    if args.preview:
         manifest = f"{manifest} and {args.preview}"
+    grays = [s.gray for s in chip.squares]
+    rows, cols = chip.image.shape
+    _warn_beyond_default_frame(rows, cols, chip.pixel)
     print(f"chip: {len(grays)} squares of {chip.squares[0].size:g} µm, gray {min(grays)}.."
           f"{max(grays)} ({args.order}), grid {chip.grid[0]} x {chip.grid[1]}, canvas "
           f"{chip.canvas[0]:g} x {chip.canvas[1]:g} µm at {chip.pixel:g} µm ({cols} x {rows} px);"

@@ -401,25 +401,77 @@ def response_manifest_path(manifest: str | os.PathLike) -> Path:
     return manifest.with_name(f"{manifest.stem}.response{manifest.suffix}")
 
 
-def write_chip(chip: Chip, out_tif: str | os.PathLike, *,
-               manifest: str | os.PathLike | None = None,
-               force: bool = False) -> tuple[Path, Path]:
-    """Write the chip mask (TIFF) and its manifest (CSV, by default beside it with ``.csv``),
-    and with response cells their manifest (:func:`response_manifest_path`).
-
-    Every output is checked before any is written, and each is written atomically.
-    Returns the mask's and the manifest's paths.
-    """
-    from ..io.atomic import check_outputs_writable, write_bytes
-    from ..io.tiff import write_tiff
+def chip_family(out_tif: str | os.PathLike, manifest: str | os.PathLike | None = None,
+                preview: str | os.PathLike | None = None) -> list[Path]:
+    """The files an earlier ``chip`` run may have left under these output names: ``CHIP.tif``
+    and ``CHIP_1.tif``, ``CHIP_2.tif``, ... with their manifests, response manifests, sidecars
+    and previews, as they stand now; sidecars first, then companions, then masks (the order in
+    which an :class:`~graylitho_cad.io.commit.OutputSet` removes them)."""
+    import re
 
     out_tif = Path(out_tif)
     manifest = Path(manifest) if manifest is not None else out_tif.with_suffix(".csv")
-    outputs = [out_tif, manifest, *([response_manifest_path(manifest)] if chip.cells else [])]
-    check_outputs_writable(outputs, force=force, names="the chip mask and its manifest"
-                           + ("s" if chip.cells else ""))
-    write_tiff(out_tif, chip.image, pixel=chip.pixel, force=force)
-    write_bytes(manifest, manifest_text(chip).encode("utf-8"), force=force)
+    kinds = [out_tif.with_suffix(".json"), manifest, response_manifest_path(manifest),
+             *([Path(preview)] if preview else []), out_tif]
+    found: list[Path] = []
+    for base in kinds:
+        stem, suffix = (base.name[:-len(".response.csv")], ".response.csv") \
+            if base.name.endswith(".response.csv") else (base.stem, base.suffix)
+        numbered = re.compile(rf"^{re.escape(stem)}(?:_[0-9]+)?{re.escape(suffix)}$")
+        try:
+            names = sorted(os.listdir(base.parent))
+        except OSError:
+            continue
+        for name in names:
+            path = base.parent / name
+            if numbered.match(name) and path not in found and (path.is_file() or
+                                                                path.is_symlink()):
+                found.append(path)
+    return found
+
+
+def write_chip_parts(chip: Chip, out, out_tif: Path, manifest: Path) -> None:
+    """Write the chip's mask and manifests into the parts of the output set ``out``."""
+    from ..io.tiff import write_tiff
+
+    write_tiff(out.part(out_tif), chip.image, pixel=chip.pixel, force=True)
+    out.part(manifest).write_bytes(manifest_text(chip).encode("utf-8"))
     if chip.cells:
-        write_bytes(outputs[2], response_manifest_text(chip).encode("utf-8"), force=force)
+        out.part(response_manifest_path(manifest)).write_bytes(
+            response_manifest_text(chip).encode("utf-8"))
+
+
+def write_chip(chip: Chip, out_tif: str | os.PathLike, *,
+               manifest: str | os.PathLike | None = None, preview=None,
+               force: bool = False) -> tuple[Path, Path]:
+    """Write the chip mask (TIFF) and its manifest (CSV, by default beside it with ``.csv``),
+    with response cells their manifest (:func:`response_manifest_path`), and ``preview(path)``
+    (a function that writes the PNG preview) if given, as one committed set.
+
+    Every output is checked before any is written; the files of an earlier run under the same
+    names that this one does not write (``CHIP_1.tif``, ...) are removed in the same commit.
+    Returns the mask's and the manifest's paths.
+    """
+    from ..io.atomic import check_outputs_writable
+    from ..io.commit import OutputSet
+
+    out_tif = Path(out_tif)
+    manifest = Path(manifest) if manifest is not None else out_tif.with_suffix(".csv")
+    preview_path = Path(preview[0]) if preview else None
+    outputs = [out_tif, manifest, *([response_manifest_path(manifest)] if chip.cells else [])]
+    check_outputs_writable([*outputs, *([preview_path] if preview_path else [])], force=force,
+                           names="the chip mask and its manifest"
+                           + ("s" if chip.cells else "") + (" and the preview" if preview
+                                                           else ""))
+    keep = {*outputs, preview_path}
+
+    def stale() -> list[Path]:
+        return [p for p in chip_family(out_tif, manifest, preview_path) if p not in keep]
+
+    check_outputs_writable(stale(), force=force, names="the files of an earlier chip")
+    with OutputSet(out_tif, sidecar=None, others=[*outputs[1:], preview_path], removed=stale,
+                   force=force) as out:
+        write_chip_parts(chip, out, out_tif, manifest)
+        if preview:
+            preview[1](out.part(preview_path))
     return out_tif, manifest

@@ -4,12 +4,19 @@ to temporaries and committed in an order that keeps them consistent.
 Each file is first written in full to a temporary beside it (``.STEM.PID.XXXXXXXX.part.SUFFIX``).
 Only when all are written are they put in place:
 
-1. the old sidecar is removed (from here on, what stands is described by no sidecar);
-2. the old companions (depth map, preview, manifest) that are replaced are removed, and so are
-   the old files the new set no longer has (``removed``: exposure fields now black);
-3. the mask is renamed over the old one (atomic: a whole mask is always there);
+1. the old sidecars are removed (from here on, what stands is described by no sidecar), then
+   the old files the new set no longer has (``removed``: exposure fields now black, the
+   ``CHIP_1.tif``, ``CHIP_2.tif``, ... of an earlier run that wrote several chips), in the
+   order given (their sidecars first);
+2. the old companions (depth map, preview, manifest) that are replaced are removed;
+3. the masks are renamed over the old ones (atomic: a whole mask is always there);
 4. the new companions are renamed into place;
-5. the new sidecar is renamed into place.
+5. the new sidecars are renamed into place.
+
+A set may hold several masks (``masks``: the chips of one run) and sidecars (``sidecars``): all
+masks and companions are in place before the first sidecar is, so any sidecar that stands
+describes a whole new set. A set may have no sidecar (a fitted calibration and its plot: the
+fit is the mask, the plot a companion).
 
 The commit holds an advisory lock (``fcntl.flock``) on the folder the mask is written in, so two
 processes writing the same outputs at once commit one after the other: the last set wins whole.
@@ -41,13 +48,16 @@ class OutputSet:
     Parameters
     ----------
     mask : path
-    sidecar : path
+    sidecar : path or None
         The provenance JSON, put in place last.
     others : paths
         The companions (depth map, preview, manifest, field files); None entries are skipped.
-    removed : paths
+    removed : paths, or a function that returns them
         Files of an older set that the new one no longer has: removed (if they exist) when the
-        set is committed, after the old sidecar.
+        set is committed, after the old sidecars, in this order. A function is called under the
+        folder lock, so it sees what another writer committed meanwhile.
+    masks, sidecars : paths
+        More masks and sidecars of the same set (several chips of one run).
     force : bool
         Overwrite existing files.
     """
@@ -55,15 +65,18 @@ class OutputSet:
     #: What a writer of the set recorded in its sidecar, for its caller (set by that writer).
     payload: dict
 
-    def __init__(self, mask, *, sidecar, others=(), removed=(), force: bool = False):
+    def __init__(self, mask, *, sidecar, others=(), removed=(), masks=(), sidecars=(),
+                 force: bool = False):
         self.mask = Path(mask)
-        self.sidecar = Path(sidecar)
+        self.masks = [self.mask, *(Path(p) for p in masks if p)]
+        self.sidecars = [Path(p) for p in (sidecar, *sidecars) if p]
+        self.sidecar = self.sidecars[0] if self.sidecars else None
         self.others = [Path(p) for p in others if p]
-        self.removed = [Path(p) for p in removed if p]
+        self._removed = removed if callable(removed) else [Path(p) for p in removed if p]
         self.force = force
         self.parts: dict[Path, Path] = {}
         folders: dict[Path, list[str]] = {}
-        for path in (self.mask, self.sidecar, *self.others):
+        for path in (*self.masks, *self.sidecars, *self.others):
             folders.setdefault(path.parent, []).append(path.name)
         for folder, names in folders.items():
             remove_stale_parts(folder, names=names)
@@ -102,17 +115,23 @@ class OutputSet:
         with folder_lock(self.mask.parent):
             self._commit()
 
+    @property
+    def removed(self) -> list[Path]:
+        """The files of an older set to remove (evaluated now, when given as a function)."""
+        if callable(self._removed):
+            return [Path(p) for p in self._removed() if p]
+        return self._removed
+
     def _commit(self) -> None:
-        for path in [*self.parts, *(p for p in self.removed if p.is_symlink() or p.exists())]:
+        removed = [p for p in self.removed if p not in self.parts]
+        for path in [*self.parts, *(p for p in removed if p.is_symlink() or p.exists())]:
             check_writable(path, force=self.force)
         for part in self.parts.values():
             os.chmod(part, 0o644)
         companions = [p for p in self.others if p in self.parts]
-        if self.sidecar in self.parts:
-            _remove(self.sidecar)
-        for path in [*companions, *(p for p in self.removed if p not in self.parts)]:
+        for path in [*(s for s in self.sidecars if s in self.parts), *removed, *companions]:
             _remove(path)
-        for path in [self.mask, *companions, self.sidecar]:
+        for path in [*self.masks, *companions, *self.sidecars]:
             if path in self.parts:
                 os.replace(self.parts[path], path)
                 del self.parts[path]

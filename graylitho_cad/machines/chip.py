@@ -112,12 +112,15 @@ def chip_paths(out, count: int, *, manifest=None, preview=None) -> list[dict]:
 def write_machine_chips(chips: list[Chip], profile: MachineProfile, out, *, manifest=None,
                         preview=None, force: bool = False) -> list[dict]:
     """Check every chip against the machine and every output, then write each chip's mask,
-    manifest, sidecar JSON and (if asked) preview. Returns the file sets."""
+    manifest, sidecar JSON and (if asked) preview, all chips one committed set (the files of an
+    earlier run under these names that this one does not write are removed in the same commit).
+    Returns the file sets."""
     import numpy as np
 
     from .._version import __version__
-    from ..exposure.chip import response_manifest_path, write_chip
+    from ..exposure.chip import chip_family, response_manifest_path, write_chip_parts
     from ..io.atomic import check_outputs_writable
+    from ..io.commit import OutputSet
     from ..io.mask_file import mask_format
     from ..io.preview import write_preview
     from ..io.sidecar import file_sha256, write_sidecar
@@ -130,41 +133,55 @@ def write_machine_chips(chips: list[Chip], profile: MachineProfile, out, *, mani
         check_limits(profile, what=files["tif"].name, rows=rows, cols=cols, pixel=chip.pixel,
                      bits=8 * chip.image.itemsize, gray_low=int(lit.min()),
                      gray_high=int(chip.image.max()), file_format=mask_format(files["tif"]))
-    check_outputs_writable([p for files in paths for p in files.values() if p], force=force,
-                           names="the chip masks, manifests, sidecars and previews")
-    for k, (chip, files) in enumerate(zip(chips, paths), start=1):
-        write_chip(chip, files["tif"], manifest=files["manifest"], force=force)
-        if files["preview"]:
-            g = np.arange(chip.g_max + 1)
-            write_preview(files["preview"], chip.image, pixel=chip.pixel, force=force,
-                          g_max=chip.g_max, level_table=(g, g), quantity="gray level", unit="",
-                          colour_top=max(s.gray for s in chip.squares),
-                          labels=[(s.x, s.y, f"gray {s.gray}") for s in chip.squares],
-                          title=f"calibration chip {k} of {len(chips)} for {profile.name}: "
-                                f"colour = gray level (no calibration yet); each square's "
-                                f"level printed in it at gray 0")
-        rows, cols = chip.image.shape
-        payload = {
-            "graylitho_cad": __version__,
-            "chip": {"number": k, "of": len(chips), "file": files["tif"].name,
-                     "sha256": file_sha256(files["tif"]), "rows": rows, "cols": cols,
-                     "pixel_um": chip.pixel, "g_max": chip.g_max,
-                     "canvas_um": list(chip.canvas), "grid": list(chip.grid),
-                     "mark_um": list(chip.mark)},
-            "labels": {"font": "5 x 7 dots (graylitho_cad.design.labels)", "gray": 0,
-                       "stroke_px": chip.label_stroke,
-                       "place": "top-left corner of each square, two dots in"},
-            "manifest_file": files["manifest"].name,
-            "preview_file": files["preview"].name if files["preview"] else None,
-            "squares": [{"id": s.id, "gray": s.gray, "x": s.x, "y": s.y, "size": s.size}
-                        for s in chip.squares],
-            **({"response_cells": [{"id": c.id, "gray": c.gray, "coverage": c.coverage,
-                                    "x": c.x, "y": c.y, "size": c.size} for c in chip.cells],
-                "response_manifest_file": response_manifest_path(files["manifest"]).name}
-               if chip.cells else {}),
-            "machine": profile.describe(),
-            "orientation": {"row0": "top (largest y)", "col0": "left (x = 0)",
-                            "mark": "L at gray g_max in the top-left cell"},
-        }
-        write_sidecar(files["sidecar"], payload, force=force)
+    responses = [response_manifest_path(files["manifest"])
+                 for chip, files in zip(chips, paths) if chip.cells]
+    check_outputs_writable([*(p for files in paths for p in files.values() if p), *responses],
+                           force=force, names="the chip masks, manifests, sidecars and previews")
+    keep = {p for files in paths for p in files.values() if p} | set(responses)
+
+    def stale() -> list:
+        return [p for p in chip_family(out, manifest, preview) if p not in keep]
+
+    check_outputs_writable(stale(), force=force, names="the files of an earlier chip")
+    with OutputSet(paths[0]["tif"], masks=[f["tif"] for f in paths[1:]], sidecar=None,
+                   sidecars=[f["sidecar"] for f in paths],
+                   others=[*(f[k] for f in paths for k in ("manifest", "preview")), *responses],
+                   removed=stale, force=force) as out_set:
+        for chip, files in zip(chips, paths):
+            write_chip_parts(chip, out_set, files["tif"], files["manifest"])
+        for k, (chip, files) in enumerate(zip(chips, paths), start=1):
+            if files["preview"]:
+                g = np.arange(chip.g_max + 1)
+                write_preview(out_set.part(files["preview"]), chip.image, pixel=chip.pixel,
+                              force=True, g_max=chip.g_max, level_table=(g, g),
+                              quantity="gray level", unit="",
+                              colour_top=max(s.gray for s in chip.squares),
+                              labels=[(s.x, s.y, f"gray {s.gray}") for s in chip.squares],
+                              title=f"calibration chip {k} of {len(chips)} for {profile.name}: "
+                                    f"colour = gray level (no calibration yet); each square's "
+                                    f"level printed in it at gray 0")
+            rows, cols = chip.image.shape
+            payload = {
+                "graylitho_cad": __version__,
+                "chip": {"number": k, "of": len(chips), "file": files["tif"].name,
+                         "sha256": file_sha256(out_set.part(files["tif"])), "rows": rows,
+                         "cols": cols, "pixel_um": chip.pixel, "g_max": chip.g_max,
+                         "canvas_um": list(chip.canvas), "grid": list(chip.grid),
+                         "mark_um": list(chip.mark)},
+                "labels": {"font": "5 x 7 dots (graylitho_cad.design.labels)", "gray": 0,
+                           "stroke_px": chip.label_stroke,
+                           "place": "top-left corner of each square, two dots in"},
+                "manifest_file": files["manifest"].name,
+                "preview_file": files["preview"].name if files["preview"] else None,
+                "squares": [{"id": s.id, "gray": s.gray, "x": s.x, "y": s.y, "size": s.size}
+                            for s in chip.squares],
+                **({"response_cells": [{"id": c.id, "gray": c.gray, "coverage": c.coverage,
+                                        "x": c.x, "y": c.y, "size": c.size} for c in chip.cells],
+                    "response_manifest_file": response_manifest_path(files["manifest"]).name}
+                   if chip.cells else {}),
+                "machine": profile.describe(),
+                "orientation": {"row0": "top (largest y)", "col0": "left (x = 0)",
+                                "mark": "L at gray g_max in the top-left cell"},
+            }
+            write_sidecar(out_set.part(files["sidecar"]), payload, force=True)
     return paths
