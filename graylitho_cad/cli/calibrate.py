@@ -49,7 +49,7 @@ def calibrate_command(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from ..exposure.calibration import FittedCalibration
-    from ..exposure.contrast import fit_curve, get_model, pool_curves, read_curve, write_fit
+    from ..exposure.contrast import fit_curve, get_model, pool_curves, read_curve
     from ..io.atomic import check_outputs_writable
 
     if args.model != "auto":
@@ -78,11 +78,7 @@ def calibrate_command(args: argparse.Namespace) -> int:
     name = args.name or str(curve.metadata.get("name", "")) or Path(args.output).stem
     fit = fit_curve(curve, model=args.model, name=name)
     cal = FittedCalibration(fit)
-    write_fit(fit, args.output, force=args.force)
-    if args.plot:
-        from ..io.calibration_plot import write_plot
-
-        write_plot(fit, cal, args.plot, force=args.force)
+    write_fit_and_plot(fit, cal, args.output, args.plot, force=args.force)
     scores = fit.cv["models"]
     chosen = scores.get(fit.model)
     others = ", ".join(f"{k} {v['rms_um']:.3g}" if v else f"{k} n/a" for k, v in scores.items())
@@ -94,3 +90,17 @@ def calibrate_command(args: argparse.Namespace) -> int:
         print("calibrate: note: the metadata marks this curve as illustrative, not measured")
     print(f"wrote {args.output}" + (f" and {args.plot}" if args.plot else ""))
     return 0
+
+
+def write_fit_and_plot(fit, calibration, output, plot, *, force: bool) -> None:
+    """The fitted calibration and its plot (if asked), one committed set: a plot never stands
+    beside a fit it does not show."""
+    from ..exposure.contrast import write_fit
+    from ..io.commit import OutputSet
+
+    with OutputSet(output, sidecar=None, others=(plot,), force=force) as out:
+        write_fit(fit, out.part(output), force=True)
+        if plot:
+            from ..io.calibration_plot import write_plot
+
+            write_plot(fit, calibration, out.part(plot), force=True)

@@ -155,9 +155,13 @@ def compare_command(args: argparse.Namespace) -> int:
         print(f"warning: the scan is levelled on stretches of design depth "
               f"{lv['design_depth']:.4g} µm, not on the unexposed top: a depth error there is "
               f"absorbed", file=sys.stderr)
-    write_report(report, args.output, force=args.force)
-    if args.plot:
-        _plot(args, report)
+    from ..io.commit import OutputSet
+
+    # The report and its plot: one committed set.
+    with OutputSet(args.output, sidecar=None, others=(args.plot,), force=args.force) as out:
+        write_report(report, out.part(args.output), force=True)
+        if args.plot:
+            _plot(args, report, out.part(args.plot))
     if not args.quiet:
         _print_summary(args, report, over_area=line is None)
         from pathlib import Path
@@ -192,7 +196,7 @@ def _fit_psf(args: argparse.Namespace, report: dict, scan, line, expected) -> di
     return fitted
 
 
-def _plot(args: argparse.Namespace, report: dict) -> None:
+def _plot(args: argparse.Namespace, report: dict, path) -> None:
     """The design, levelled scan and residual along the line, as a PNG."""
     from pathlib import Path
 
@@ -209,7 +213,7 @@ def _plot(args: argparse.Namespace, report: dict) -> None:
              f"{report['rms'] if report['rms'] is None else round(report['rms'], 4)} um")
     image = render_profile_plot(c["u"], c["design"], u, levelled, c["residual"][ok],
                                 predicted=c["predicted"], title=title)
-    write_png(image, args.plot, force=args.force)
+    write_png(image, path, force=True)
 
 
 def _print_summary(args: argparse.Namespace, report: dict, *, over_area: bool) -> None:
@@ -255,13 +259,15 @@ def _origin(text: str) -> tuple[float, float]:
 
 
 def _manifest(args) -> int:
+    from ..io.commit import OutputSet
     from ..measure.manifest import manifest_report, write_manifest_plot
     from ..measure.report import write_report
 
     report = manifest_report(args.manifest, calibration=args.calibration)
-    write_report(report, args.output, force=args.force)
-    if args.plot:
-        write_manifest_plot(report, args.plot, force=args.force)
+    with OutputSet(args.output, sidecar=None, others=(args.plot,), force=args.force) as out:
+        write_report(report, out.part(args.output), force=True)
+        if args.plot:
+            write_manifest_plot(report, out.part(args.plot), force=True)
     if not args.quiet:
         s = report["summary"]
         print(f"compare: {report['kind']} manifest: {s['cells_measured']} of {s['cells']} cells "
@@ -275,9 +281,10 @@ def recalibrate_command(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from ..exposure.calibration import FittedCalibration
-    from ..exposure.contrast import get_model, write_fit
+    from ..exposure.contrast import get_model
     from ..io.atomic import check_outputs_writable
     from ..measure.recalibrate import recalibrate
+    from .calibrate import write_fit_and_plot
 
     if args.model != "auto":
         get_model(args.model)
@@ -287,11 +294,7 @@ def recalibrate_command(args: argparse.Namespace) -> int:
     fit, points = recalibrate(args.reports, psf=args.psf, margin=args.margin, model=args.model,
                               name=name, min_points=args.min_points, base=args.base)
     cal = FittedCalibration(fit)
-    write_fit(fit, args.output, force=args.force)
-    if args.plot:
-        from ..io.calibration_plot import write_plot
-
-        write_plot(fit, cal, args.plot, force=args.force)
+    write_fit_and_plot(fit, cal, args.output, args.plot, force=args.force)
     print(f"recalibrate: {name}: {len(points['gray'])} levels from {len(args.reports)} "
           f"report(s) (margin {points['margin']:.3g} µm from edges), model {fit.model}, "
           f"residual RMS {fit.residual_rms:.3g} µm, valid gray {cal.threshold_gray}.."

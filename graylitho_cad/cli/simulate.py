@@ -54,7 +54,8 @@ def simulate_command(args: argparse.Namespace) -> int:
     from ..design.recipe import load_recipe
     from ..errors import UsageError
     from ..io.atomic import check_outputs_writable
-    from ..io.sidecar import write_sidecar
+    from ..io.commit import OutputSet
+    from ..io.sidecar import file_sha256, write_sidecar
 
     output = Path(args.output)
     sidecar = output.with_suffix(".json")
@@ -68,12 +69,18 @@ def simulate_command(args: argparse.Namespace) -> int:
     recipe = load_recipe(args.recipe) if args.recipe else None
     gray, pixel, binary, g_max = _read_mask(args, recipe)
     model, max_depth, mirror = _model(args, recipe, pixel=pixel, g_max=g_max)
-    report, predicted, shape = _predict(args, output, gray, model, mirror=mirror, pixel=pixel,
-                                        binary=binary, keep=recipe is not None)
-    if recipe is not None:
-        assert predicted is not None  # kept for the comparison
-        _against_design(args, report, recipe, predicted, pixel=pixel, max_depth=max_depth)
-    write_sidecar(sidecar, report, force=args.force)
+    # The prediction, its error map and the sidecar that names the mask: one committed set.
+    with OutputSet(output, sidecar=sidecar, others=(args.error,), force=args.force) as out:
+        report, predicted, shape = _predict(args, out.part(output), gray, model, mirror=mirror,
+                                            pixel=pixel, binary=binary,
+                                            keep=recipe is not None)
+        report["predicted_file"] = output.name
+        report["predicted_sha256"] = file_sha256(out.part(output))
+        if recipe is not None:
+            assert predicted is not None  # kept for the comparison
+            _against_design(args, report, recipe, predicted, pixel=pixel, max_depth=max_depth,
+                            error=out.part(args.error) if args.error else None)
+        write_sidecar(out.part(sidecar), report, force=True)
     if not args.quiet:
         _print(output, report, shape, pixel=pixel, psf=model.psf)
     return 0
@@ -152,8 +159,9 @@ def _model(args: argparse.Namespace, recipe, *, pixel: float, g_max: int):
 
 def _predict(args: argparse.Namespace, output: Path, gray, model, *, mirror, pixel: float,
              binary: bool, keep: bool):
-    """Write the predicted depth (tile by tile for a large mask unless ``keep``); the report so
-    far, the predicted map when kept, and the mask's shape."""
+    """Write the predicted depth to ``output`` (a part of the output set; tile by tile for a
+    large mask unless ``keep``); the report so far, the predicted map when kept, and the
+    mask's shape."""
     import numpy as np
 
     from ..exposure.mask import mirrored
@@ -178,7 +186,7 @@ def _predict(args: argparse.Namespace, output: Path, gray, model, *, mirror, pix
         tiles = (part.astype(np.float32) for _, part in predict_tiles(design_gray, model,
                                                                       tile=tile))
         write_tiled_tiff(output, tiles, shape=(rows, cols), dtype=np.float32, tile=tile,
-                         pixel=pixel, force=args.force)
+                         pixel=pixel, force=True)
     else:
         predicted = predict(design_gray, model, tile=tile)
         if tile:
@@ -186,15 +194,14 @@ def _predict(args: argparse.Namespace, output: Path, gray, model, *, mirror, pix
                                       for r in range(0, rows, tile)
                                       for c in range(0, cols, tile)),
                              shape=(rows, cols), dtype=np.float32, tile=tile, pixel=pixel,
-                             force=args.force)
+                             force=True)
         else:
-            write_tiff(output, predicted.astype(np.float32), pixel=pixel, force=args.force)
-    report["predicted_file"] = output.name
+            write_tiff(output, predicted.astype(np.float32), pixel=pixel, force=True)
     return report, predicted, (rows, cols)
 
 
 def _against_design(args: argparse.Namespace, report: dict, recipe, predicted, *,
-                    pixel: float, max_depth: float) -> None:
+                    pixel: float, max_depth: float, error=None) -> None:
     """Add the error against the recipe's design (overall and per shape) to ``report`` and write
     the error map when asked."""
     import numpy as np
@@ -211,9 +218,8 @@ def _against_design(args: argparse.Namespace, report: dict, recipe, predicted, *
     report["error"] = depth_error(predicted, design, max_depth=max_depth)
     report["shapes"] = shape_errors(predicted, design, rendering.scene.items, pixel=pixel,
                                     height=recipe.canvas.height, max_depth=max_depth)
-    if args.error:
-        write_tiff(args.error, (predicted - design).astype(np.float32), pixel=pixel,
-                   force=args.force)
+    if error is not None:
+        write_tiff(error, (predicted - design).astype(np.float32), pixel=pixel, force=True)
         report["error_file"] = Path(args.error).name
 
 

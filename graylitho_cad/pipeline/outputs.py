@@ -49,7 +49,8 @@ def check_outputs(mask: str | Path, *, depth=None, preview=None, predicted=None,
 
 def write_outputs(rendering: Rendering, mask: str | Path, *, depth=None, preview=None,
                   predicted=None, relief=None, predicted_relief=None,
-                  preview_region=None, force: bool = False, rules=None) -> dict:
+                  preview_region=None, force: bool = False, rules=None, extra=None,
+                  amend=None) -> dict:
     """Write the mask (mirrored as the recipe asks), its sidecar JSON and, if asked, the depth
     map and the predicted depth (float32 µm, before mirroring), a PNG preview and the designed
     or predicted relief as a 3D mesh (``.stl`` in µm, ``.glb`` in metres; the sidecar's
@@ -57,7 +58,10 @@ def write_outputs(rendering: Rendering, mask: str | Path, *, depth=None, preview
     proximity correction (when the predicted depth is kept) the depth the corrected mask is
     predicted to develop; ``preview_region`` (x0, y0, x1, y1; µm) shows only that rectangle,
     at native resolution. ``rules`` (:class:`~graylitho_cad.io.gds.WriterRules`, e.g. a machine
-    profile's) bound the polygons of a GDSII or DXF mask. Return the sidecar's content."""
+    profile's) bound the polygons of a GDSII or DXF mask. ``extra`` ({path: bytes}) are more
+    companions of the set (a wafer's site list and map), and ``amend(payload, part)`` adds to
+    the sidecar's content before it is written (``part(path)`` is the temporary of an output).
+    Return the sidecar's content."""
     from ..io.commit import OutputSet
     from ..io.mask_file import describe_vector, write_mask
     from ..io.tiff import write_tiff
@@ -67,9 +71,12 @@ def write_outputs(rendering: Rendering, mask: str | Path, *, depth=None, preview
     recipe, calibration = rendering.recipe, rendering.calibration
     pixel = recipe.canvas.pixel
     written = mirrored(rendering.gray, recipe.mirror)
+    extra = {Path(p): data for p, data in (extra or {}).items()}
     with OutputSet(mask, sidecar=sidecar_path(mask),
-                   others=(depth, preview, predicted, relief, predicted_relief),
+                   others=(depth, preview, predicted, relief, predicted_relief, *extra),
                    force=force) as out:
+        for path, data in extra.items():
+            out.part(path).write_bytes(data)
         vector = write_mask(out.part(mask), written, pixel=pixel, force=True,
                             name=Path(mask).stem, rules=rules)
         for path, values in ((depth, rendering.depth), (predicted, rendering.predicted)):
@@ -98,6 +105,8 @@ def write_outputs(rendering: Rendering, mask: str | Path, *, depth=None, preview
                                                 rendering.predicted)) if p]
         if reliefs:
             payload["reliefs"] = _write_reliefs(out, reliefs, recipe)
+        if amend is not None:
+            amend(payload, out.part)
         commit_sidecar(out, mask, payload)
     return payload
 

@@ -159,9 +159,9 @@ def write_wafer_raster(wafer: Wafer, mask, *, preview=None, force: bool = False,
     ``STEM.sites.csv``, where the machine steps it (one row a site), with the wafer map and a
     sidecar listing the sites; returns the sidecar's content."""
     from ..design.recipe import load_recipe
-    from ..io.atomic import check_outputs_writable, write_bytes
-    from ..io.sidecar import file_sha256, write_sidecar
-    from .render_recipe import check_outputs, render, sidecar_path, write_outputs
+    from ..io.atomic import check_outputs_writable
+    from ..io.sidecar import file_sha256
+    from .render_recipe import check_outputs, render, write_outputs
 
     mask = Path(mask)
     manifest = mask.with_name(f"{mask.stem}.sites.csv")
@@ -172,19 +172,22 @@ def write_wafer_raster(wafer: Wafer, mask, *, preview=None, force: bool = False,
     size = (die.canvas.width, die.canvas.height)
     sites = wafer.sites(size)
     rendering = render(die, keep=(), cache=cache)
-    write_bytes(manifest, sites_text(sites, file=mask.name).encode(), force=force)
+    extra = {manifest: sites_text(sites, file=mask.name).encode()}
     if preview:
-        write_bytes(preview, wafer_map(wafer, sites, size), force=force)
-    payload = write_outputs(rendering, mask, force=force)
-    payload["wafer"] = {"file": wafer.source.name if wafer.source else None,
-                        "diameter_um": wafer.diameter, "exclusion_um": wafer.exclusion,
-                        "usable_radius_um": wafer.usable_radius,
-                        "pitch_um": list(wafer.pitch or size), "offset_um": list(wafer.offset),
-                        "die_file": wafer.die.name, "die_sha256": file_sha256(wafer.die),
-                        "origin": "the wafer's centre, x right, y up, µm",
-                        "sites_file": manifest.name, "sites_sha256": file_sha256(manifest),
-                        "sites": len(sites)}
-    payload["preview_file"] = Path(preview).name if preview else None
-    payload["warnings"] = list(rendering.warnings)
-    write_sidecar(sidecar_path(mask), payload, force=True)
-    return payload
+        extra[Path(preview)] = wafer_map(wafer, sites, size)
+
+    def amend(payload: dict, part) -> None:
+        # The mask, site list, map and this sidecar are one committed set.
+        payload["wafer"] = {"file": wafer.source.name if wafer.source else None,
+                            "diameter_um": wafer.diameter, "exclusion_um": wafer.exclusion,
+                            "usable_radius_um": wafer.usable_radius,
+                            "pitch_um": list(wafer.pitch or size),
+                            "offset_um": list(wafer.offset),
+                            "die_file": wafer.die.name, "die_sha256": file_sha256(wafer.die),
+                            "origin": "the wafer's centre, x right, y up, µm",
+                            "sites_file": manifest.name,
+                            "sites_sha256": file_sha256(part(manifest)), "sites": len(sites)}
+        payload["preview_file"] = Path(preview).name if preview else None
+        payload["warnings"] = list(rendering.warnings)
+
+    return write_outputs(rendering, mask, force=force, extra=extra, amend=amend)
