@@ -120,10 +120,27 @@ def _publish(live, args: argparse.Namespace, outcome: Outcome) -> Outcome:
                                  correct=False)
     try:
         live.publish(recipe_view(options))
-    except GrayLithoError as error:
-        live.fail(f"graylitho: error: {error.for_command_line()}")
-        return Outcome(False, f"graylitho: error: {error.for_command_line()}", outcome.seconds)
+    except (GrayLithoError, RecursionError, MemoryError, OSError) as error:
+        message = f"graylitho: error: {failure_text(error, Path(args.recipe))}"
+        live.fail(message)
+        return Outcome(False, message, outcome.seconds)
     return outcome
+
+
+def failure_text(error: BaseException, recipe: Path) -> str:
+    """One line for a render that failed: the error's own sentence (which names the file and
+    line), or for an error of Python's the recipe and what it means."""
+    from ..errors import GrayLithoError, one_line, os_error_text
+
+    if isinstance(error, GrayLithoError):
+        return one_line(error.for_command_line())
+    if isinstance(error, RecursionError):
+        return f"{recipe}: the input is nested too deeply"
+    if isinstance(error, MemoryError):
+        return f"{recipe}: the render needs more memory than there is"
+    assert isinstance(error, OSError)
+    where = f"{error.filename}: " if error.filename else f"{recipe}: "
+    return one_line(where + os_error_text(error))
 
 
 def watch_recipe(recipe: str | Path, output: str | Path, *, depth=None, preview=None,
@@ -236,9 +253,9 @@ def render_once(recipe: Path, output, *, depth=None, preview=None, cache: bool =
         render_command(args)
     except _ChangedWhileRead:
         return Outcome(False, "", time.perf_counter() - start, changed=True)
-    except GrayLithoError as error:
+    except (GrayLithoError, RecursionError, MemoryError, OSError) as error:
         seconds = time.perf_counter() - start
-        return Outcome(False, f"graylitho: error: {error.for_command_line()}", seconds)
+        return Outcome(False, f"graylitho: error: {failure_text(error, recipe)}", seconds)
     seconds = time.perf_counter() - start
     sidecar = json.loads(sidecar_path(output).read_text(encoding="utf-8"))
     return Outcome(True, f"{recipe.name} ({seconds:.2f} s): {summary(output, sidecar)}",

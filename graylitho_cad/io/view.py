@@ -141,8 +141,9 @@ def view_html(data: dict) -> bytes:
     page = here.joinpath("view.html").read_text(encoding="utf-8")
     script = here.joinpath("view.js").read_text(encoding="utf-8")
     text = json.dumps(data, separators=(",", ":"), sort_keys=True, ensure_ascii=True)
-    # Inside <script> only "</" could end the element early.
-    text = text.replace("</", "<\\/")
+    # Inside <script>, "</script" ends the element and "<!--" with "<script" changes how the
+    # rest is read: the JSON carries no "<" (nor ">", "&") at all, only their escapes.
+    text = text.replace("<", "\\u003c").replace(">", "\\u003e").replace("&", "\\u0026")
     title = html.escape(data.get("title") or "graylitho view")
     # One pass, so that nothing substituted is substituted again.
     parts = {"@TITLE@": title, "@DATA@": text, "@SCRIPT@": script}

@@ -16,7 +16,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ..errors import ShapeError
+from ..errors import ShapeError, excerpt
 
 FUNCTIONS: dict[str, tuple[int, Callable]] = {
     "sin": (1, np.sin), "cos": (1, np.cos), "tan": (1, np.tan), "exp": (1, np.exp),
@@ -24,11 +24,22 @@ FUNCTIONS: dict[str, tuple[int, Callable]] = {
     "min": (2, np.minimum), "max": (2, np.maximum), "where": (3, np.where),
 }
 CONSTANTS = {"pi": np.pi}
-_TOKEN = re.compile(r"\s*(?:(\d+\.?\d*(?:[eE][+-]?\d+)?|\.\d+(?:[eE][+-]?\d+)?)|"
-                    r"([A-Za-z_]\w*)|(\*\*|<=|>=|==|!=|[-+*/(),<>]))")
+#: ASCII only: a digit of another script ("٣") or a letter outside A-Z is refused, not read.
+_TOKEN = re.compile(r"[ \t\n\r]*(?:([0-9]+\.?[0-9]*(?:[eE][+-]?[0-9]+)?|"
+                    r"\.[0-9]+(?:[eE][+-]?[0-9]+)?)|"
+                    r"([A-Za-z_][A-Za-z0-9_]*)|(\*\*|<=|>=|==|!=|[-+*/(),<>]))", re.ASCII)
 _COMPARE = {"<": np.less, "<=": np.less_equal, ">": np.greater, ">=": np.greater_equal,
             "==": np.equal, "!=": np.not_equal}
 MAX_LENGTH = 2000
+#: Deepest nesting of parentheses, calls, signs and powers an expression may have.
+MAX_NESTING = 50
+
+
+def _near(text: str, column: int) -> str:
+    """A short, escaped excerpt of ``text`` from near ``column`` (1-based): a message quotes an
+    expression in at most :data:`~graylitho_cad.errors.EXCERPT_CHARS` characters."""
+    start = max(0, column - 9)
+    return ("…" if start else "") + excerpt(text[start:])
 
 
 def parse(text: str, *, variables: tuple[str, ...]) -> Callable[..., np.ndarray]:
@@ -43,7 +54,8 @@ def parse(text: str, *, variables: tuple[str, ...]) -> Callable[..., np.ndarray]
     tree = parser.comparison()
     if parser.i < len(tokens):
         kind, value, column = tokens[parser.i]
-        raise ShapeError(f"unexpected {value!r} at column {column} of {text!r}")
+        raise ShapeError(f"unexpected {excerpt(value)} at column {column} of "
+                         f"{_near(text, column)}")
 
     def evaluate(**values):
         with np.errstate(all="ignore"):
@@ -54,12 +66,13 @@ def parse(text: str, *, variables: tuple[str, ...]) -> Callable[..., np.ndarray]
 def _tokens(text: str) -> list[tuple[str, str, int]]:
     out, i = [], 0
     while i < len(text):
-        if text[i:].strip() == "":
+        if text[i:].strip(" \t\n\r") == "":
             break
         match = _TOKEN.match(text, i)
         if not match:
-            j = i + len(text[i:]) - len(text[i:].lstrip())
-            raise ShapeError(f"unexpected {text[j]!r} at column {j + 1} of {text!r}: only "
+            j = i + len(text[i:]) - len(text[i:].lstrip(" \t\n\r"))
+            raise ShapeError(f"unexpected {text[j]!r} at column {j + 1} of {_near(text, j + 1)}"
+                             f": only "
                              f"numbers, + - * / **, parentheses, comparisons, "
                              f"{', '.join(FUNCTIONS)}, pi and the variables are allowed")
         number, name, op = match.groups()
@@ -75,6 +88,15 @@ class _Parser:
 
     def __init__(self, tokens, text, variables):
         self.tokens, self.text, self.variables, self.i = tokens, text, variables, 0
+        self.depth = 0
+
+    def deeper(self, column: int) -> None:
+        """One more level of nesting (a parenthesis, call, sign or power); refused beyond
+        :data:`MAX_NESTING`, well before Python's own recursion limit."""
+        self.depth += 1
+        if self.depth > MAX_NESTING:
+            raise ShapeError(f"the expression nests more than {MAX_NESTING} levels deep (at "
+                             f"column {column} of {_near(self.text, column)})")
 
     def peek(self):
         return self.tokens[self.i] if self.i < len(self.tokens) else ("end", "", len(self.text))
@@ -83,8 +105,9 @@ class _Parser:
         token = self.peek()
         if value is not None and token[1] != value:
             shown = "the end" if token[0] == "end" else repr(token[1])
+            shown = shown if token[0] == "end" else excerpt(token[1])
             raise ShapeError(f"expected {value!r} but found {shown} at column {token[2]} of "
-                             f"{self.text!r}")
+                             f"{_near(self.text, token[2])}")
         self.i += 1
         return token
 
@@ -111,16 +134,20 @@ class _Parser:
 
     def unary(self):
         if self.peek()[1] in ("+", "-"):
-            op = self.take()[1]
+            op, column = self.take()[1:]
+            self.deeper(column)
             inner = self.unary()
+            self.depth -= 1
             return ("neg", inner) if op == "-" else inner
         return self.power()
 
     def power(self):
         base = self.atom()
         if self.peek()[1] == "**":
-            self.take()
-            return ("bin", "**", base, self.unary())  # right-associative, binds tighter than -
+            self.deeper(self.take()[2])
+            exponent = self.unary()  # right-associative, binds tighter than -
+            self.depth -= 1
+            return ("bin", "**", base, exponent)
         return base
 
     def atom(self):
@@ -133,31 +160,37 @@ class _Parser:
             if value in FUNCTIONS:
                 arity = FUNCTIONS[value][0]
                 self.take("(")
+                self.deeper(column)
                 args = [self.comparison()]
                 while self.peek()[1] == ",":
                     self.take()
                     args.append(self.comparison())
                 self.take(")")
+                self.depth -= 1
                 if len(args) != arity:
                     raise ShapeError(f"{value} takes {arity} argument"
                                      f"{'s' if arity > 1 else ''}, not {len(args)} (column "
-                                     f"{column} of {self.text!r})")
+                                     f"{column} of {_near(self.text, column)})")
                 return ("call", value, args)
             if value in CONSTANTS:
                 return ("num", CONSTANTS[value])
             if value in self.variables:
                 return ("var", value)
             known = ", ".join(sorted(self.variables))
-            raise ShapeError(f"unknown name {value!r} at column {column} of {self.text!r} "
-                             f"(variables: {known}; functions: {', '.join(FUNCTIONS)}; pi)")
+            raise ShapeError(f"unknown name {excerpt(value)} at column {column} of "
+                             f"{_near(self.text, column)} (variables: {known}; functions: "
+                             f"{', '.join(FUNCTIONS)}; pi)")
         if value == "(":
             self.take()
+            self.deeper(column)
             inner = self.comparison()
             self.take(")")
+            self.depth -= 1
             return inner
         if kind == "end":
-            raise ShapeError(f"the expression {self.text!r} ends too early")
-        raise ShapeError(f"unexpected {value!r} at column {column} of {self.text!r}")
+            raise ShapeError(f"the expression {_near(self.text, len(self.text))} ends too early")
+        raise ShapeError(f"unexpected {excerpt(value)} at column {column} of "
+                         f"{_near(self.text, column)}")
 
 
 def _run(node, values):
