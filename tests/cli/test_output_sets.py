@@ -130,7 +130,7 @@ def mismatches(folder: Path, case: Case) -> list[str]:
             ok = ok or (whole and alone)
         if not ok:
             problems.append(f"sidecar {s} stands beside files of another set")
-    for k, (ref, groups) in runs.items():
+    for k, (_, groups) in runs.items():
         for g in groups:
             for c in g.companions:
                 if c not in here or k not in origin[c]:
@@ -158,7 +158,7 @@ def check_chip(folder: Path, groups: list[Group]) -> None:
         image = tifffile.imread(folder / g.mask)
         pixel = json.loads((folder / g.sidecar).read_text())["chip"]["pixel_um"] \
             if g.sidecar else 0.5  # the --pixel of the free layout
-        rows = list(csv.DictReader(open(folder / g.companions[0], newline="")))
+        rows = list(csv.DictReader((folder / g.companions[0]).read_text().splitlines()))
         assert rows
         for row in rows:
             x, y, size = (float(row[k]) for k in ("x_um", "y_um", "size_um"))
