@@ -13,7 +13,6 @@ Python), so a file named by several shapes of a recipe is read and parsed once.
 
 from __future__ import annotations
 
-import contextlib
 import hashlib
 import io
 import math
@@ -316,62 +315,98 @@ def mesh(*, file: FilePath, scale: Factor = 1.0, sha256: Digest = None) -> Part:
 
 # --- STEP ----------------------------------------------------------------------------------------
 
+#: Seconds the CAD kernel may take to read a STEP file.
+STEP_SECONDS = 120
+#: Address space (bytes) of the process that reads a STEP file: this much, plus 64 bytes a byte
+#: of the file (the kernel and its libraries take about 1 GB before they read anything).
+STEP_MEMORY = 4 << 30
+
+#: The process that reads a STEP file: OCCT crashes (SIGSEGV) on some malformed or truncated
+#: files, so it reads them in a child of its own, bounded in time and memory, and hands the
+#: solids back as a BREP file (OCCT's own format, read back exactly). Exit 3: the kernel raised
+#: (its message in OUT.error); 4: out of memory.
+_STEP_CHILD = """
+import resource, sys
+step, out, limit = sys.argv[1], sys.argv[2], int(sys.argv[3])
+resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+try:
+    from build123d import export_brep, import_step
+    part = import_step(step)
+    if part.solids():
+        export_brep(part, out)
+except MemoryError:
+    sys.exit(4)
+except Exception as error:
+    open(out + ".error", "w").write(str(error) or type(error).__name__)
+    sys.exit(3)
+"""
+
+
 def _read_step(file: File, digest: str):
-    """The solids of a STEP file, in µm (OCCT converts the file's length unit to mm)."""
+    """The solids of a STEP file, in µm (OCCT converts the file's length unit to mm), read in a
+    child process bounded by :data:`STEP_SECONDS` and :data:`STEP_MEMORY` (see
+    :data:`_STEP_CHILD`): a file that crashes the kernel or takes it too long is one error."""
+    import signal
+    import subprocess
+    import sys
     import tempfile
 
-    from build123d import import_step
+    from build123d import import_brep
 
     # OCCT reads a path, not bytes: the bytes that were hashed are copied to a private file and
     # that copy is imported, so the solids always belong to ``digest`` whatever happens on disk.
     data = _file_bytes(file, digest)
     with tempfile.TemporaryDirectory(prefix="graylitho-step-") as folder:
-        copy = Path(folder) / "part.step"
+        copy, brep = Path(folder) / "part.step", Path(folder) / "part.brep"
+        log = Path(folder) / "kernel.log"
         copy.write_bytes(data)
-        with _kernel_output(Path(folder) / "kernel.log") as said:
+        limit = STEP_MEMORY + 64 * len(data)
+        failure = None
+        with open(log, "wb") as said_file:
             try:
-                part = import_step(str(copy))
-            except Exception as error:  # OCP reports a malformed file in several ways
-                part, failure = None, str(error) or type(error).__name__
-    why = f" (the CAD kernel says: {excerpt(said[0], 120)})" if said else ""
-    if part is None:
-        raise ShapeError(f"cannot read the STEP file {file}: {failure}{why}")
-    solids = part.solids()
-    if not solids:
+                done = subprocess.run([sys.executable, "-c", _STEP_CHILD, str(copy), str(brep),
+                                       str(limit)], stdin=subprocess.DEVNULL, stdout=said_file,
+                                      stderr=said_file, timeout=STEP_SECONDS, check=False)
+            except subprocess.TimeoutExpired:
+                raise ShapeError(f"the CAD kernel took more than {STEP_SECONDS} s to read the "
+                                 f"STEP file {file}: it is damaged or too large (simplify it, "
+                                 f"or export the part as an STL mesh)") from None
+        said = _kernel_said(log)
+        why = f" (the CAD kernel says: {excerpt(said[0], 120)})" if said else ""
+        code = done.returncode
+        if code < 0:
+            name = signal.Signals(-code).name if -code in signal.valid_signals() else -code
+            raise ShapeError(f"the CAD kernel crashed ({name}) reading the STEP file {file}: "
+                             f"it is malformed or truncated; export it again{why}")
+        if code == 4:
+            raise ShapeError(f"reading the STEP file {file} needs more than {limit / 2**30:.1f} "
+                             f"GiB of memory: simplify it, or export the part as an STL mesh")
+        if code == 3:
+            failure = (Path(str(brep) + ".error").read_text(errors="replace")
+                       or "the kernel gave up")
+            raise ShapeError(f"cannot read the STEP file {file}: {excerpt(failure, 120)}{why}")
+        if code != 0:
+            raise ShapeError(f"cannot read the STEP file {file}: the kernel's process ended "
+                             f"with status {code}{why}")
+        if not brep.exists():
+            raise ShapeError(f"the STEP file {file} holds no solid{why}")
+        part = import_brep(str(brep))
+    if not part.solids():
         raise ShapeError(f"the STEP file {file} holds no solid{why}")
     return part.scale(1000.0)  # mm -> µm
 
 
-@contextlib.contextmanager
-def _kernel_output(log: Path):
-    """Collect what the CAD kernel prints on the process's stdout and stderr (OCCT writes its
-    parse errors there, in colour) instead of letting it reach the terminal; yields a list that
-    holds, after the block, its first error line without the colour codes."""
+def _kernel_said(log: Path) -> list[str]:
+    """The first error line the CAD kernel printed to ``log``, without its colour codes."""
     import re
-    import sys
 
-    said: list[str] = []
-    for stream in (sys.stdout, sys.stderr):
-        with contextlib.suppress(Exception):
-            stream.flush()
     try:
-        saved = [os.dup(1), os.dup(2)]
-    except OSError:  # no descriptors to redirect (an embedded interpreter): let it print
-        yield said
-        return
-    target = os.open(log, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
-    try:
-        os.dup2(target, 1)
-        os.dup2(target, 2)
-        yield said
-    finally:
-        os.dup2(saved[0], 1)
-        os.dup2(saved[1], 2)
-        for fd in (*saved, target):
-            os.close(fd)
-        text = re.sub(r"\x1b\[[0-9;]*m", "", log.read_text(errors="replace"))
-        lines = [" ".join(line.replace("*", " ").split()) for line in text.splitlines()]
-        said += [line for line in lines if "ERR" in line or "rror" in line][:1]
+        text = log.read_text(errors="replace")
+    except OSError:
+        return []
+    text = re.sub(r"\x1b\[[0-9;]*m", "", text)
+    lines = [" ".join(line.replace("*", " ").split()) for line in text.splitlines()]
+    return [line for line in lines if "ERR" in line or "rror" in line][:1]
 
 
 def _check_step(p: Params) -> str | None:

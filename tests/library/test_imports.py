@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -515,3 +516,65 @@ def test_the_cells_of_a_sweep_share_its_store(tmp_path, mesh_parses):
     assert [key[0] for key in files.entries()] == ["mesh"]
     # resist polarity: 10 µm less each box's height, 2, 3 and 4 µm
     assert {6.0, 7.0, 8.0} <= set(np.unique(rendering.depth).tolist())
+
+
+STEP_CRASH = Path(__file__).resolve().parents[1] / "data" / "step" / "segv-corrupted.step"
+
+
+def _kernel_crashes(path) -> bool:
+    """Whether build123d's import_step, run here in a process of its own, dies of a signal."""
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, "-c", "import sys; from build123d import "
+                           "import_step; import_step(sys.argv[1])", str(path)],
+                          capture_output=True, timeout=300)
+    return done.returncode < 0
+
+
+def _render_step(tmp_path, step, capfd):
+    recipe = tmp_path / "r.yaml"
+    recipe.write_text("canvas: {size: [60, 40], pixel: 0.5}\nmax_depth: 12\nshapes:\n"
+                      f"  - {{type: step, file: '{step}', at: [30, 20]}}\n")
+    capfd.readouterr()
+    code = main(["render", str(recipe), "-o", str(tmp_path / "m.tif")])
+    out, err = capfd.readouterr()
+    assert code == 2 and out == "" and err.count("\n") == 1 and "Traceback" not in err, err
+    assert err.startswith(f"graylitho: error: {recipe}, line 4: shapes[0] (step): "), err
+    assert not (tmp_path / "m.tif").exists()
+    return err
+
+
+@pytest.mark.slow
+def test_a_step_file_that_crashes_the_kernel_is_one_sentence(tmp_path, capfd, monkeypatch):
+    """A corrupted STEP file (5 bytes changed in an export of build123d) on which OCCT dies of
+    SIGSEGV: read in a child process, it is one sentence and this process goes on."""
+    monkeypatch.setenv("GRAYLITHO_CACHE", "off")
+    err = _render_step(tmp_path, STEP_CRASH, capfd)
+    if _kernel_crashes(STEP_CRASH):
+        assert "the CAD kernel crashed (SIGSEGV) reading the STEP file" in err, err
+        assert "malformed or truncated" in err
+    else:  # a kernel that no longer crashes on it reads it as a malformed file
+        assert "STEP file" in err
+
+
+@pytest.mark.slow
+def test_truncated_step_files_are_one_sentence_each(tmp_path, capfd, monkeypatch):
+    from build123d import Box, Cylinder, export_step
+
+    monkeypatch.setenv("GRAYLITHO_CACHE", "off")
+    export_step(Box(0.01, 0.02, 0.005) + Cylinder(0.004, 0.008), tmp_path / "whole.step")
+    data = (tmp_path / "whole.step").read_bytes()
+    for k, cut in enumerate((0.3, 0.7, 0.97)):
+        (tmp_path / f"t{k}.step").write_bytes(data[:int(len(data) * cut)])
+        err = _render_step(tmp_path, tmp_path / f"t{k}.step", capfd)
+        assert "STEP file" in err
+
+
+def test_a_step_file_read_too_slowly_is_stopped(tmp_path, capfd, monkeypatch):
+    from graylitho_cad.library import imports
+
+    monkeypatch.setenv("GRAYLITHO_CACHE", "off")
+    monkeypatch.setattr(imports, "STEP_SECONDS", 0.05)
+    err = _render_step(tmp_path, STEP_CRASH, capfd)
+    assert "the CAD kernel took more than 0.05 s to read the STEP file" in err, err
