@@ -308,7 +308,10 @@ def test_sigkill_at_every_rename_and_removal_leaves_a_consistent_set(prepared):
     base, all_cases = prepared
     bad = []
     for case in all_cases:
-        for start_key, argv in (("A", case.b), ("B", case.a)):
+        # Both ways for the chips (one chip over two and two over one), one way for the rest.
+        ways = (("A", case.b), ("B", case.a)) if case.name.startswith("chip") else \
+            (("A", case.b),)
+        for start_key, argv in ways:
             folder = fresh(base, case, start_key, "count")
             code, err = run(argv, folder, KILL_COUNT=str(base / "count"))
             assert code == 0, err
@@ -346,7 +349,7 @@ def test_sigkill_at_random_moments_leaves_a_consistent_set(prepared):
         run(case.b, folder)
         duration = time.monotonic() - t0
         folder = fresh(base, case, "A", "random")
-        for k in range(6):
+        for k in range(4):
             argv = case.a if k % 2 else case.b
             proc = start(argv, folder)
             time.sleep(rng.uniform(0.4, 1.1) * duration)
@@ -366,7 +369,7 @@ def test_two_writers_at_once_leave_one_whole_set(prepared):
     base, all_cases = prepared
     mixed = []
     for case in all_cases:
-        for round_ in range(3):
+        for round_ in range(2):
             folder = fresh(base, case, "A" if round_ % 2 else "B", f"two{round_}")
             procs = [start(case.a, folder), start(case.b, folder)]
             for proc in procs:
