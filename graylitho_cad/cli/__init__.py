@@ -80,6 +80,7 @@ def main(argv: list[str] | None = None) -> int:
 
     if argv is None:
         argv = sys.argv[1:]
+    _quiet_libraries()
     parser = build_parser(argv)
     args = parser.parse_args(argv)
     if args.version:
@@ -120,6 +121,18 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("graylitho: interrupted", file=sys.stderr)
         return 130
+
+
+def _quiet_libraries() -> None:
+    """tifffile logs its doubts about a file and trimesh logs tracebacks of what it tried and
+    recovered from: neither reaches the terminal (a file's fault is our one sentence)."""
+    import logging
+
+    for name in ("tifffile", "trimesh"):
+        logger = logging.getLogger(name)
+        if not any(isinstance(h, logging.NullHandler) for h in logger.handlers):
+            logger.addHandler(logging.NullHandler())
+        logger.propagate = False
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:

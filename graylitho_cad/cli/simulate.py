@@ -99,6 +99,10 @@ def _read_mask(args: argparse.Namespace, recipe):
         pixel = parse_length(args.pixel)
     if pixel is None:
         raise UsageError(f"{args.mask} carries no pixel size in its tags; give --pixel")
+    from ..design.budget import check_pixel
+
+    check_pixel(pixel, "--pixel" if args.pixel is not None else
+                f"{args.mask}'s resolution tags (give --pixel)")
     binary = gray.dtype == bool
     if binary:  # a 1-bit halftone photomask: open passes the full exposure, chrome none
         if recipe is not None:

@@ -212,6 +212,10 @@ def mask_view(args: argparse.Namespace) -> dict:
         pixel = parse_length(args.pixel)
     if pixel is None:
         raise UsageError(f"{args.input} carries no pixel size in its tags; give --pixel")
+    from ..design.budget import check_pixel
+
+    check_pixel(pixel, "--pixel" if args.pixel is not None else
+                f"{args.input}'s resolution tags (give --pixel)")
     if gray.dtype.kind not in "ui":
         raise UsageError(f"{args.input}: a mask holds integer gray levels, not {gray.dtype}")
     if args.calibration is None:

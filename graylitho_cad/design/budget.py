@@ -58,6 +58,8 @@ MAX_STEPS = 2000
 MIN_TOLERANCE, MAX_TOLERANCE = 1e-4, 100.0
 #: Smallest positive length of a shape parameter, µm.
 MIN_LENGTH = 1e-3
+#: Bounds of a pixel given on the command line or read from a file's tags, µm.
+MIN_PIXEL, MAX_PIXEL = 1e-3, 1e4
 #: Largest length or coordinate, µm (100 m).
 MAX_LENGTH = 1e8
 #: Shape parameters that are plain factors, not lengths (``scale`` of an import), and their
@@ -132,6 +134,20 @@ def check_canvas_budget(rows: int, cols: int, antialias: int, where: str) -> Non
         raise CanvasError(f"{where}: antialias {antialias} on {_g(pixels)} px is "
                           f"{_g(pixels * antialias ** 2)} samples, more than {MAX_SAMPLES:.3g}; "
                           f"use a smaller antialias, a coarser pixel or a smaller canvas")
+
+
+def check_pixel(pixel: float, where: str) -> float:
+    """Refuse a pixel size outside [:data:`MIN_PIXEL`, :data:`MAX_PIXEL`] µm (0, negative, not a
+    number, or so small no file can state it); return it.
+
+    >>> check_pixel(0.5, "--pixel")
+    0.5
+    """
+    if not (isinstance(pixel, (int, float)) and MIN_PIXEL <= pixel <= MAX_PIXEL):
+        shown = f"{pixel:g}" if isinstance(pixel, (int, float)) else shorten(repr(pixel))
+        raise UsageError(f"{where}: a pixel of {shown} µm must lie in {MIN_PIXEL:g}.."
+                         f"{MAX_PIXEL:g} µm")
+    return float(pixel)
 
 
 def check_tolerance(tolerance: float, where: str) -> None:

@@ -32,6 +32,7 @@ import yaml
 INT_TAG = "tag:yaml.org,2002:int"
 FLOAT_TAG = "tag:yaml.org,2002:float"
 BOOL_TAG = "tag:yaml.org,2002:bool"
+TIMESTAMP_TAG = "tag:yaml.org,2002:timestamp"
 
 #: Longest integer accepted, in digits (Python refuses to convert more than 4300).
 MAX_DIGITS = 1000
@@ -44,16 +45,18 @@ _FLOAT = re.compile(r"^(?:[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]
 
 def use_yaml12_numbers(loader: type[yaml.SafeLoader] | type[yaml.CSafeLoader]) -> None:
     """Make ``loader`` (a SafeLoader subclass) read ints, floats and booleans by the YAML 1.2
-    core schema."""
+    core schema, which has no timestamps: ``2025-01-30`` is the text it reads as (and an
+    impossible date such as ``2025-02-30`` no error of Python's)."""
     loader.yaml_implicit_resolvers = {
         first: [(tag, regexp) for tag, regexp in resolvers
-                if tag not in (INT_TAG, FLOAT_TAG, BOOL_TAG)]
+                if tag not in (INT_TAG, FLOAT_TAG, BOOL_TAG, TIMESTAMP_TAG)]
         for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()}
     loader.add_implicit_resolver(INT_TAG, _INT, list("-+0123456789"))
     loader.add_implicit_resolver(FLOAT_TAG, _FLOAT, list("-+.0123456789"))
     loader.add_implicit_resolver(BOOL_TAG, _BOOL, list("tTfF"))
     loader.add_constructor(INT_TAG, construct_int)
     loader.add_constructor(FLOAT_TAG, construct_float)
+    loader.add_constructor(TIMESTAMP_TAG, lambda loader, node: str(loader.construct_scalar(node)))
 
 
 def construct_int(loader, node) -> int:

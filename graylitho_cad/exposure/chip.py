@@ -161,6 +161,20 @@ def _whole_pixels(name: str, value: float, pixel: float) -> int:
     return int(round(n))
 
 
+#: Most pixels of a chip's mask (one frame of a machine is a few million).
+MAX_CHIP_PIXELS = 500_000_000
+
+
+def _check_chip_size(cols: int, rows: int, itemsize: int) -> None:
+    """Refuse, before the image is made, a chip of more than :data:`MAX_CHIP_PIXELS`."""
+    if cols * rows > MAX_CHIP_PIXELS:
+        need = cols * rows * itemsize
+        size = f"{need / 2**40:.3g} TiB" if need >= 2**40 else f"{need / 2**30:.3g} GiB"
+        raise CanvasError(f"chip: the {cols:,} x {rows:,} px chip would take {size} of memory, "
+                          f"more than the {MAX_CHIP_PIXELS:,} px a chip may have; give a "
+                          f"smaller --canvas or a coarser --pixel")
+
+
 def make_chip(*, count: int | None = None, levels: list[int] | None = None, size: float = 100.0,
               gap: float = 20.0, pixel: float = 0.5,
               canvas: tuple[float, float] | None = None, order: str = "ascending",
@@ -215,6 +229,7 @@ def make_chip(*, count: int | None = None, levels: list[int] | None = None, size
     cells = len(levels) + len(patterns) + 1  # the first cell holds the mark
     w_px, h_px, cols = _canvas(cells, s_px, g_px, pixel, canvas, size=size, gap=gap,
                                squares=len(levels) + len(patterns))
+    _check_chip_size(w_px, h_px, np.dtype(dtype).itemsize)
     cols = min(cols, cells)
     rows = math.ceil(cells / cols)
     pitch = s_px + g_px

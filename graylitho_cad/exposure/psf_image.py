@@ -25,9 +25,12 @@ def read_kernel_image(file) -> np.ndarray:
         if path.suffix.lower() in (".tif", ".tiff"):
             import tifffile
 
+            from ..io.tiff import check_page_bits
+
             with tifffile.TiffFile(io.BytesIO(data)) as tif:
                 check_pixels(tif.pages[0].shape, what="psf image", path=path,
                              limit=PSF_IMAGE_PIXELS)
+                check_page_bits(tif.pages[0], path=path, what="psf image")
                 image = tif.pages[0].asarray()
         else:
             from PIL import Image

@@ -15,11 +15,12 @@ from __future__ import annotations
 
 import io
 import os
+import re
 from pathlib import Path
 
 import numpy as np
 
-from ..errors import RecipeError
+from ..errors import RecipeError, excerpt
 from .atomic import atomic_path
 from .gds import WriterRules, layer_map, level_polygons, level_rectangles
 
@@ -31,23 +32,46 @@ DXF_VERSION = "R2010"
 ENTITIES = "  2\nENTITIES\n"
 
 
+#: A field's format in a layer name pattern: an optional fill and alignment, a width of at most
+#: two digits and an integer type (``{level:03d}``, ``{layer:>4}``, ``{level:x}``).
+_LAYER_SPEC = re.compile(r"^(?:.?[<>=^])?0?[0-9]?[0-9]?[dxXob]?$")
+
+
+def check_layer_pattern(pattern: str) -> None:
+    """Refuse a layer name pattern with any field but ``{level}`` and ``{layer}``, an attribute,
+    an index or a conversion of them, or a format other than a small width (``{level:>4}``,
+    ``{level:03d}``): a pattern is data, never code or a size to allocate."""
+    import string
+
+    rule = (f"layer_names {excerpt(pattern)}: a DXF layer name pattern may use {{level}} and "
+            f"{{layer}} only, with at most a width of two digits (e.g. L{{level:03d}})")
+    try:
+        fields = list(string.Formatter().parse(pattern))
+    except ValueError:
+        raise RecipeError(rule) from None
+    for _, name, spec, conversion in fields:
+        if name is None:
+            continue
+        if name not in ("level", "layer") or conversion or not _LAYER_SPEC.match(spec or ""):
+            raise RecipeError(rule)
+
+
 def layer_names(table: dict[int, int], pattern: str) -> dict[int, str]:
     """The DXF layer name of each level (``pattern`` with ``{level}`` and ``{layer}``)."""
     from ezdxf.lldxf.validator import is_valid_layer_name
 
+    check_layer_pattern(pattern)
     names = {}
     for level, layer in table.items():
-        try:
-            name = pattern.format(level=level, layer=layer)
-        except (KeyError, IndexError, ValueError):
-            raise RecipeError(f"layer_names {pattern!r}: a DXF layer name pattern may use "
-                              f"{{level}} and {{layer}} only") from None
+        name = pattern.format(level=level, layer=layer)
         if not is_valid_layer_name(name):
-            raise RecipeError(f"layer_names {pattern!r} gives {name!r} for gray level {level}, "
+            raise RecipeError(f"layer_names {excerpt(pattern)} gives {excerpt(name)} for gray "
+                              f"level {level}, "
                               f"not a valid DXF layer name (no <>/\\\":;?*|=` characters)")
         names[level] = name
     if len(set(names.values())) < len(names):
-        raise RecipeError(f"layer_names {pattern!r} gives two gray levels the same DXF layer; "
+        raise RecipeError(f"layer_names {excerpt(pattern)} gives two gray levels the same DXF "
+                          f"layer; "
                           f"use {{level}} in it")
     return names
 

@@ -20,6 +20,7 @@ def read_image(path: str | os.PathLike) -> tuple[np.ndarray, float | None]:
     PNG and BMP through Pillow, their pHYs / dpi.
     """
     from ..files import check_image_header, check_input, check_pixels
+    from .tiff import check_page_bits
 
     path = check_input(Path(path), what="image", limit=1 << 40)
     hint = "give a smaller mask (or its fields)"
@@ -30,6 +31,7 @@ def read_image(path: str | os.PathLike) -> tuple[np.ndarray, float | None]:
             with tifffile.TiffFile(path) as tif:
                 page = tif.pages[0]
                 check_pixels(page.shape, what="image", path=path, hint=hint)
+                check_page_bits(page, path=path, what="image")
                 image = page.asarray()
                 pixel = None
                 tag = page.tags.get("XResolution")

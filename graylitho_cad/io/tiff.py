@@ -94,3 +94,20 @@ def write_tiled_tiff(path: str | os.PathLike, tiles, *, shape: tuple[int, int], 
                          bigtiff=True, photometric="minisblack", compression=None,
                          metadata=None, **_resolution(pixel))
     return Path(path)
+
+
+#: Sample sizes a TIFF page may have to be read (tifffile unpacks others only with imagecodecs,
+#: and then as integers of another range).
+READ_BITS = (1, 8, 16, 32, 64)
+
+
+def check_page_bits(page, *, path, what: str) -> None:
+    """Refuse a TIFF page whose samples are not 1, 8, 16, 32 or 64 bits (a 7- or 12-bit scan):
+    an :class:`~graylitho_cad.errors.InputFileError` naming the file and the way out."""
+    from ..errors import InputFileError
+
+    bits = getattr(page, "bitspersample", None)
+    if bits not in READ_BITS:
+        raise InputFileError(f"{path}: the {what} has {bits}-bit samples; save it with 8 or "
+                             f"16 bits (or as 32-bit floats) and read it again")
+

@@ -227,6 +227,12 @@ def _read_mesh(file: File, digest: str) -> TriMesh:
         raise ShapeError(f"the mesh {file} holds {len(loaded.faces):,} triangles, more than the "
                          f"{MESH_TRIANGLES:,} an imported mesh may have; decimate it first")
     vertices = np.asarray(loaded.vertices)
+    faces = np.asarray(loaded.faces)
+    if faces.size and (faces.min() < 0 or faces.max() >= len(vertices)):
+        bad = int(faces.max()) if faces.max() >= len(vertices) else int(faces.min())
+        raise ShapeError(f"the mesh {file} has a face with vertex index {bad:,}, but only "
+                         f"{len(vertices):,} vertices (indices 0..{len(vertices) - 1:,}): it "
+                         f"is damaged")
     if not np.isfinite(vertices).all():
         raise ShapeError(f"the mesh {file} has vertices that are not finite numbers (NaN or "
                          f"infinite coordinates)")
@@ -456,9 +462,12 @@ def _read_image(file: File, digest: str) -> np.ndarray:
         if suffix in (".tif", ".tiff"):
             import tifffile
 
+            from ..io.tiff import check_page_bits
+
             with tifffile.TiffFile(io.BytesIO(data)) as tif:
                 check_pixels(tif.pages[0].shape, what="the height map", path=file,
                              limit=HEIGHTMAP_PIXELS, hint=_HEIGHTMAP_HINT)
+                check_page_bits(tif.pages[0], path=file, what="height map")
                 values = tif.pages[0].asarray()
         else:
             from PIL import Image

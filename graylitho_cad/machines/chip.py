@@ -48,6 +48,10 @@ def machine_chips(profile: MachineProfile, *, count: int | None = None,
     [25, 25]
     """
     profile.require_complete()
+    if not size > 0:
+        raise MachineError(f"chip: size={size:g} must be > 0")
+    if not gap >= 0:
+        raise MachineError(f"chip: gap={gap:g} must be >= 0")
     if profile.frame is None:
         raise MachineError(f"{profile.label()} states no frame; a chip for it needs one")
     pixel = pixel if pixel is not None else profile.pixel

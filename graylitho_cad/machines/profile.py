@@ -148,10 +148,15 @@ class MachineProfile:
         from ..exposure.response import GrayResponse
 
         table = self.values.get("response")
-        top = g_max or (self.gray_range[1] if self.gray_range else None) \
-            or (int(table[-1][0]) if table else 255)
         try:
-            return GrayResponse(top, table=tuple(map(tuple, table)) if table else None)
+            top = g_max or (self.gray_range[1] if self.gray_range else None) \
+                or (int(table[-1][0]) if table else 255)
+            rows = tuple(map(tuple, table)) if table else None
+        except (TypeError, ValueError, IndexError, KeyError, OverflowError):
+            raise MachineError(f"{self.label('response')}: must be a table [[gray, relative "
+                               f"exposure], ...] of at least two pairs of numbers") from None
+        try:
+            return GrayResponse(top, table=rows)
         except GrayLithoError as error:
             raise MachineError(f"{self.label('response')}: {error}") from None
 

@@ -281,11 +281,13 @@ def read_tiff_map(path: Path, *, z_unit: str | None, pixel: float | None) -> Hei
     import tifffile
 
     from ..files import check_pixels
+    from ..io.tiff import check_page_bits
     data = read_bytes(path)
     try:
         with tifffile.TiffFile(io.BytesIO(data)) as tif:
             page = tif.pages[0]
             check_pixels(page.shape, what="height map", path=path)
+            check_page_bits(page, path=path, what="height map")
             z = page.asarray()
             tags = page.tags
             res = tags.get("XResolution")
