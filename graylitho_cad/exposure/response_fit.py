@@ -80,11 +80,12 @@ def square_levels(gray, depth, *, g_max: int):
     g = np.asarray(gray, dtype=np.float64)
     d = np.asarray(depth, dtype=np.float64)
     ok = np.isfinite(g) & np.isfinite(d)
+    if ok.sum() < 3:
+        raise CalibrationError(f"gray response: {int(ok.sum())} of {g.size} uniform squares "
+                               f"have a depth (a scan that misses them gives none: check its "
+                               f"extent and --origin); the fit needs at least 3")
     order = np.argsort(g[ok])
     g, d = g[ok][order], _isotonic(d[ok][order])
-    if g.size < 3:
-        raise CalibrationError(f"gray response: {g.size} uniform squares have a depth; the fit "
-                               f"needs at least 3")
     # Below the first square that removes resist, depth 0 says nothing about the level.
     noise = 0.02 * float(d.max()) if d.max() > 0 else 0.0
     start = max(int(np.argmax(d > noise)) - 1, 0)

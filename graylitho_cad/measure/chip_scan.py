@@ -14,13 +14,14 @@ from __future__ import annotations
 
 import csv
 import io
+import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from ..errors import MeasurementError
+from ..errors import MeasurementError, excerpt
 
 #: Default distance from edges, µm, of the regions read (beyond a point spread's reach).
 MARGIN = 5.0
@@ -52,10 +53,19 @@ def read_manifest(path: str | os.PathLike, columns: tuple[str, ...]) -> list[dic
     rows = []
     for line, row in enumerate(reader, start=2):
         try:
-            rows.append({k: float(row[k]) for k in columns})
+            values = {k: float(row[k]) for k in columns}
         except (TypeError, ValueError):
             raise MeasurementError(f"{path} line {line}: {','.join(columns)} must be "
                                    f"numbers") from None
+        bad = next((k for k, v in values.items() if not math.isfinite(v)), None)
+        if bad is not None:
+            raise MeasurementError(f"{path} line {line}: {bad} {excerpt(row[bad])} must be a "
+                                   f"finite number")
+        if "gray" in values and not (values["gray"] == int(values["gray"])
+                                     and 0 <= values["gray"] <= 65535):
+            raise MeasurementError(f"{path} line {line}: gray {excerpt(row['gray'])} must be "
+                                   f"a whole gray level in 0..65535")
+        rows.append(values)
     return rows
 
 

@@ -196,4 +196,7 @@ def read_report(path: str | os.PathLike) -> dict:
         raise MeasurementError(f"{path} line {error.lineno}: not valid JSON") from None
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         raise MeasurementError(f"{path}: not a compare report (format: {FORMAT} is missing)")
+    from .report_model import check_report
+
+    check_report(data, where=path)
     return data

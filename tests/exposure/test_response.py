@@ -134,7 +134,8 @@ def test_fit_needs_readable_cells():
                                                "developed a depth within the range of the "
                                                "uniform squares"):
         fit_response(sg, sd, cg[:2], cc[:2], cd[:2])
-    with pytest.raises(CalibrationError, match="gray response: 2 uniform squares have a depth"):
+    with pytest.raises(CalibrationError, match="gray response: 2 of 2 uniform squares have a "
+                                               "depth"):
         fit_response(sg[:2], sd[:2], cg, cc, cd)
 
 
