@@ -26,6 +26,32 @@ MAX_INPUT_BYTES = 1 << 30
 PACKAGE_DIR = Path(__file__).resolve().parent
 
 _confined: Path | None = None
+#: The files read as inputs (device, inode) while :func:`inputs_kept` is active.
+_read: set[tuple[int, int]] | None = None
+
+
+@contextlib.contextmanager
+def inputs_kept() -> Iterator[None]:
+    """Within the block (one command of the CLI), remember every file read as an input, by its
+    device and inode, so that :func:`is_input` knows it whatever name an output gives it (a
+    link, ``./r.yaml``, another spelling): an output never replaces an input."""
+    global _read
+    saved, _read = _read, set()
+    try:
+        yield
+    finally:
+        _read = saved
+
+
+def is_input(path: str | os.PathLike) -> bool:
+    """Whether ``path`` is a file read as an input within :func:`inputs_kept`."""
+    if _read is None:
+        return False
+    try:
+        info = os.stat(path)
+    except (OSError, ValueError):
+        return False
+    return (info.st_dev, info.st_ino) in _read
 
 
 @contextlib.contextmanager
@@ -101,6 +127,8 @@ def check_input(path: str | os.PathLike, *, what: str = "", limit: int = MAX_INP
             raise _refuse(what, path, "is not a valid path") from None
         raise _refuse(what, path, _os_reason(error), error) from None
     _check_mode(info.st_mode, info.st_size, what=what, path=path, limit=limit)
+    if _read is not None:
+        _read.add((info.st_dev, info.st_ino))
     return path
 
 

@@ -98,7 +98,9 @@ def main(argv: list[str] | None = None) -> int:
             warnings.simplefilter("ignore", GrayLithoWarning)
             warnings.showwarning = _show_warning
             # --quiet silences the progress bars too (they appear only on a terminal anyway).
-            with reporting(not getattr(args, "quiet", False)):
+            from ..files import inputs_kept
+
+            with reporting(not getattr(args, "quiet", False)), inputs_kept():
                 if getattr(args, "confine", None):
                     from ..files import confined
 

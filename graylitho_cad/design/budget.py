@@ -140,7 +140,7 @@ def check_pixel(pixel: float, where: str) -> float:
     """Refuse a pixel size outside [:data:`MIN_PIXEL`, :data:`MAX_PIXEL`] µm (0, negative, not a
     number, or so small no file can state it); return it.
 
-    >>> check_pixel(0.5, "--pixel")
+    >>> check_pixel(0.5, "pixel")
     0.5
     """
     if not (isinstance(pixel, (int, float)) and MIN_PIXEL <= pixel <= MAX_PIXEL):

@@ -172,7 +172,7 @@ def _check_chip_size(cols: int, rows: int, itemsize: int) -> None:
         size = f"{need / 2**40:.3g} TiB" if need >= 2**40 else f"{need / 2**30:.3g} GiB"
         raise CanvasError(f"chip: the {cols:,} x {rows:,} px chip would take {size} of memory, "
                           f"more than the {MAX_CHIP_PIXELS:,} px a chip may have; give a "
-                          f"smaller --canvas or a coarser --pixel")
+                          f"smaller canvas or a coarser pixel")
 
 
 def make_chip(*, count: int | None = None, levels: list[int] | None = None, size: float = 100.0,

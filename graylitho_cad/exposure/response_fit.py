@@ -83,7 +83,7 @@ def square_levels(gray, depth, *, g_max: int):
     if ok.sum() < 3:
         raise CalibrationError(f"gray response: {int(ok.sum())} of {g.size} uniform squares "
                                f"have a depth (a scan that misses them gives none: check its "
-                               f"extent and --origin); the fit needs at least 3")
+                               f"extent and origin); the fit needs at least 3")
     order = np.argsort(g[ok])
     g, d = g[ok][order], _isotonic(d[ok][order])
     # Below the first square that removes resist, depth 0 says nothing about the level.

@@ -14,7 +14,12 @@ from ..errors import OutputExistsError, OutputFolderError, UsageError
 
 def check_writable(path: str | os.PathLike, *, force: bool) -> Path:
     """Refuse an existing ``path`` unless ``force``; return it as a Path."""
+    from ..files import is_input
+
     path = Path(path)
+    if is_input(path):
+        raise UsageError(f"{path} is an input of this command; an output never replaces an "
+                         f"input, not even with force=True: give the output another name")
     if path.exists() and not force:
         raise OutputExistsError(f"{path} exists; pass force=True to overwrite it")
     if path.is_dir():
