@@ -142,6 +142,10 @@ def excerpt(text: str, limit: int = EXCERPT_CHARS) -> str:
 def one_line(message: str, *, limit: int = 600) -> str:
     """A message as one printable line: control characters escaped, each word of more than
     :data:`SHOWN_CHARS` characters shortened, the whole cut to ``limit`` characters."""
+    import re
+
+    # A library's words about an in-memory file ("<_io.BytesIO object at 0x7f...>") mean the file.
+    message = re.sub(r"<[\w.]+ object at 0x[0-9a-fA-F]+>", "the file", str(message))
     text = "".join(c if c.isprintable() else " " if c in "\n\r\t" else f"\\x{ord(c):02x}"
                    if ord(c) < 256 else f"\\u{ord(c):04x}" for c in str(message))
     text = " ".join(shorten(word) for word in text.split(" "))

@@ -82,7 +82,9 @@ def calibrate_command(args: argparse.Namespace) -> int:
     scores = fit.cv["models"]
     chosen = scores.get(fit.model)
     others = ", ".join(f"{k} {v['rms_um']:.3g}" if v else f"{k} n/a" for k, v in scores.items())
-    print(f"calibrate: {name}: model {fit.model}"
+    from ..errors import one_line
+
+    print(f"calibrate: {one_line(name)}: model {fit.model}"
           + (f" (CV RMS {chosen['rms_um']:.3g} µm; {others})" if chosen else "")
           + f", residual RMS {fit.residual_rms:.3g} µm, reach {cal.max_reach:.4g} µm at gray "
           f"{cal.reach_gray}, valid gray {cal.threshold_gray}..{cal.reach_gray}")

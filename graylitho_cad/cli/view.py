@@ -182,9 +182,19 @@ def scan_along(args: argparse.Namespace, rendering) -> dict:
     if scan.kind == "map":
         raise UsageError(f"{args.scan} is a height map; the view draws a line scan")
     max_shift = None if args.max_shift is None else parse_length(args.max_shift)
-    report = compare_profile(scan.x, scan.z, line, design=rendering.depth,
-                             pixel=rendering.recipe.canvas.pixel,
-                             predicted=rendering.predicted, max_shift=max_shift)
+    from ..errors import MeasurementError
+
+    try:
+        report = compare_profile(scan.x, scan.z, line, design=rendering.depth,
+                                 pixel=rendering.recipe.canvas.pixel,
+                                 predicted=rendering.predicted, max_shift=max_shift)
+    except MeasurementError as error:
+        text = str(error)
+        if "give --reference" in text:  # an option of compare, which the view does not have
+            text = text.split(": give --reference")[0] + (
+                ": level it with graylitho compare --reference START:STOP (µm along the line, "
+                "where the resist is untouched); the view draws a scan levelled on the top")
+        raise MeasurementError(text) from None
     profile = report["profile"]
     return {"line": line.as_list(), "u": profile["u"], "depth": profile["depth"],
             "shift": report["shift"], "rms": report["rms"] or 0.0,

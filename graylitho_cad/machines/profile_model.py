@@ -89,7 +89,14 @@ class Sourced(_Model, Generic[T]):
 
 
 def _text(value: Any) -> str:
-    return str(value or "")
+    """Text shown on a terminal: no control characters (an escape sequence in a name would
+    reach the terminal raw), except line breaks and tabs in long text."""
+    text = str(value or "")
+    bad = next((c for c in text if not c.isprintable() and c not in "\n\t"), None)
+    if bad is not None:
+        raise _refuse(f"must be printable text; it holds the control character "
+                      f"U+{ord(bad):04X}")
+    return text
 
 
 def _name(value: Any) -> Any:
