@@ -18,7 +18,7 @@ def check_writable(path: str | os.PathLike, *, force: bool) -> Path:
 
     path = Path(path)
     if is_input(path):
-        raise UsageError(f"{path} is an input of this command; an output never replaces an "
+        raise OutputExistsError(f"{path} is an input of this command; an output never replaces an "
                          f"input, not even with force=True: give the output another name")
     if path.exists() and not force:
         raise OutputExistsError(f"{path} exists; pass force=True to overwrite it")

@@ -98,6 +98,8 @@ class OutputSet:
         try:
             if kind is None:
                 self.commit()
+        except GrayLithoError:
+            raise  # a refusal (an output that is an input, or exists), already one sentence
         except OSError as error:
             raise self._failed(error) from None
         finally:

@@ -59,6 +59,9 @@ class Profile(_Part):
 
     @model_validator(mode="after")
     def _same_length(self) -> Profile:
+        for name in ("gray", "edge_distance", "exposure"):
+            if name in self.model_fields_set and getattr(self, name) is None:
+                raise ValueError(f"{name} must be a list of numbers, not null")
         n = len(self.u)
         for name in ("z", "depth", "gray", "edge_distance", "exposure"):
             values = getattr(self, name)
