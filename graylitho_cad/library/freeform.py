@@ -240,6 +240,26 @@ def _surface_fn(p):
     return height
 
 
+def checked_surface(fn):
+    """``fn`` (a surface's heights of x, y) that refuses, at every point it is asked for, a
+    value that is not a finite number or is below z = 0: the points that render are checked,
+    not only the probe grid of the validation (between its points a NaN would be a hole)."""
+    def heights(x, y):
+        h = fn(x, y)
+        bad = ~np.isfinite(h) | (h < 0)
+        if bad.any():
+            k = np.unravel_index(int(np.argmax(bad)), np.shape(h))
+            hx, hy = np.broadcast_arrays(np.asarray(x, np.float64), np.asarray(y, np.float64))
+            where = f"x={hx[k]:.6g}, y={hy[k]:.6g} µm from its centre"
+            if not np.isfinite(h[k]):
+                raise ShapeError(f"the surface's expression is not a finite number at {where}, "
+                                 f"between the points it was checked at")
+            raise ShapeError(f"the surface dips to {h[k]:.4g} µm at {where}, below z = 0, "
+                             f"between the points it was checked at; add a constant")
+        return h
+    return heights
+
+
 def _name(function) -> str:
     return getattr(function, "__qualname__", None) or repr(function)
 
@@ -303,7 +323,7 @@ def surface_mesh(*, size, height: str | None = None, phase: str | None = None,
                          f"{tolerance:g} µm; use a coarser tolerance or a smoother surface")
     gx = np.linspace(-size[0] / 2, size[0] / 2, n[0])
     gy = np.linspace(-size[1] / 2, size[1] / 2, n[1])
-    return heightfield(gx, gy, fn(gx[:, None], gy[None, :]))
+    return heightfield(gx, gy, checked_surface(fn)(gx[:, None], gy[None, :]))
 
 
 @shape(check=_check_surface, mesher=surface_mesh, top=_surface_top)

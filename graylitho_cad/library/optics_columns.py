@@ -23,7 +23,7 @@ import numpy as np
 
 from .arrays import lens_positions
 from .diffractive import axicon_angle, fresnel_height, lens_sag, spiral_height
-from .freeform import _surface_fn, diffuser_grid_height, diffuser_height
+from .freeform import _surface_fn, checked_surface, diffuser_grid_height, diffuser_height
 from .lenses import profile_height, wave_height
 from .registry import lookup
 
@@ -161,7 +161,7 @@ def _grid_axes(u, v):
 
 def _surface_top(p, u, v):
     sx, sy = p.size
-    return _inside_only(_rect(u, v, sx / 2, sy / 2), u, v, _surface_fn(p))
+    return _inside_only(_rect(u, v, sx / 2, sy / 2), u, v, checked_surface(_surface_fn(p)))
 
 
 def _half_size(p):

@@ -376,3 +376,19 @@ def test_response_with_a_gray_of_1e999_is_one_sentence(tmp_path, capfd, response
     err = one_sentence(["response", tmp_path / "scan.tif", "--chip", response_chip, "-o",
                         tmp_path / "p.yaml", "--machine", "generic-dmd-1080p"], capfd)
     assert "rc.csv line 2: gray '1e999' must be a finite number" in err
+
+
+@pytest.mark.parametrize("bad, says", [("0 - 5", "the surface dips to -4 µm at x=0.05"),
+                                       ("log(0 - 1)", "the surface's expression is not a finite "
+                                                      "number at x=0.05")])
+def test_a_surface_is_checked_at_every_pixel_that_renders(tmp_path, capfd, bad, says):
+    """A band 0.01 µm wide at x = 0.05 µm from the centre: the 401-point probe of the
+    validation (every 0.02 µm from -4 µm: ..., 0.04, 0.06, ...) misses it, the pixel centred
+    there (0.1 µm pixels) does not."""
+    (tmp_path / "r.yaml").write_text(
+        "canvas: {size: [30, 20], pixel: 0.1}\nmax_depth: 5\nshapes:\n  - type: surface\n"
+        "    at: [15, 10]\n    size: [8, 6]\n"
+        f"    height: \"1 + where(abs(x - 0.05) < 0.005, {bad}, 0)\"\n")
+    err = one_sentence(["render", tmp_path / "r.yaml", "-o", tmp_path / "m.tif"], capfd)
+    assert says in err and "between the points it was checked at" in err, err
+    assert not (tmp_path / "m.tif").exists()
