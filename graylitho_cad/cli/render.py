@@ -124,10 +124,44 @@ def render_command(args: argparse.Namespace) -> int:
                   force=args.force)
     reliefs = _check_reliefs(args)
     recipe = load_for(args)
+    check_write_size(args, recipe)
     with calibration_located(recipe):
         if recipe.machine or recipe.fields:
             return _machine_render(args, recipe)
         return _render(args, recipe, reliefs)
+
+
+#: Outputs larger than this (bytes) are announced, with their size, before any work.
+ANNOUNCED_BYTES = 1 << 30
+
+
+def check_write_size(args: argparse.Namespace, recipe) -> None:
+    """Say, before a long render starts, how many bytes its mask and maps will take when that
+    is more than :data:`ANNOUNCED_BYTES`, and refuse when the output folder's disk has not that
+    much free (the way around: free space, or write elsewhere)."""
+    import shutil
+    import sys
+
+    from ..errors import UsageError
+
+    rows, cols = recipe.canvas.shape
+    pixels = rows * cols
+    need = pixels * (2 if recipe.g_max > 255 else 1) + 4 * pixels * sum(
+        1 for p in (args.depth, args.predicted) if p)
+    if need <= ANNOUNCED_BYTES:
+        return
+    folder = Path(args.output).resolve().parent
+    try:
+        free = shutil.disk_usage(folder).free
+    except OSError:
+        free = None
+    if free is not None and need > free:
+        raise UsageError(f"the {cols:,} x {rows:,} px outputs take about {need / 1e9:.3g} GB "
+                         f"but the disk of {folder} has {free / 1e9:.3g} GB free: free space, "
+                         f"write them elsewhere, or use a coarser pixel")
+    print(f"render: {cols:,} x {rows:,} px: writing about {need / 1e9:.3g} GB"
+          + (f" ({free / 1e9:.3g} GB free)" if free is not None else ""), file=sys.stderr,
+          flush=True)
 
 
 def _check_reliefs(args: argparse.Namespace) -> list:

@@ -135,11 +135,25 @@ def _diffuser_curvature(rms: float, correlation_length: float, seed: int, size,
     return 1.25 * rms * math.sqrt(2 / len(kx)) * worst
 
 
+#: Most correlation cells times modes of a diffuser: finding its lowest and highest points
+#: samples 320 points a cell, each a sum over the modes (about 2.5 µs a cell and mode on a busy
+#: 2-core machine: the bound is about a minute of validation).
+MAX_DIFFUSER_WORK = 2e7
+
+
 def _check_diffuser(p: Params) -> str | None:
-    if p.size[0] * p.size[1] / p.correlation_length ** 2 > 4e6:
+    cells = p.size[0] * p.size[1] / p.correlation_length ** 2
+    if cells > 4e6:
         return (f"a {p.size[0]:g} x {p.size[1]:g} µm diffuser of correlation_length="
                 f"{p.correlation_length:g} µm holds over 4·10⁶ correlation cells; use a larger "
                 f"correlation_length or tile a smaller one with array")
+    if cells * p.modes > MAX_DIFFUSER_WORK:
+        return (f"a {p.size[0]:g} x {p.size[1]:g} µm diffuser of correlation_length="
+                f"{p.correlation_length:g} µm holds {cells:.3g} correlation cells; with "
+                f"{p.modes} modes that is {cells * p.modes:.3g} cell-modes, more than the "
+                f"{MAX_DIFFUSER_WORK:.3g} checked in reasonable time (about "
+                f"{cells * p.modes * 2.5e-6:.0f} s): use a larger correlation_length, fewer "
+                f"modes, or tile a smaller one with array")
     low = _diffuser_extreme(p, p.correlation_length / 8, np.min)
     if low < 0:
         return (f"the surface dips {-low:.3g} µm below z = 0 with offset="

@@ -392,3 +392,45 @@ def test_a_surface_is_checked_at_every_pixel_that_renders(tmp_path, capfd, bad, 
     err = one_sentence(["render", tmp_path / "r.yaml", "-o", tmp_path / "m.tif"], capfd)
     assert says in err and "between the points it was checked at" in err, err
     assert not (tmp_path / "m.tif").exists()
+
+
+def test_a_diffuser_near_its_cell_bound_refuses_at_once(tmp_path, capfd):
+    """19990² µm at ℓ = 10 µm: 3.996e6 cells, under the 4e6 bound; × 256 modes = 1.02e9
+    cell-modes, beyond the 2e7 validated in about a minute: refused before any sampling."""
+    import time
+
+    (tmp_path / "r.yaml").write_text(
+        "canvas: {size: [20000, 20000], pixel: 10}\nmax_depth: 5\nshapes:\n"
+        "  - {type: diffuser, at: [10000, 10000], size: [19990, 19990], rms: 0.3, "
+        "correlation_length: 10}\n")
+    start = time.perf_counter()
+    err = one_sentence(["render", tmp_path / "r.yaml", "-o", tmp_path / "m.tif"], capfd)
+    assert time.perf_counter() - start < 30
+    assert "holds 4e+06 correlation cells; with 256 modes that is 1.02e+09 cell-modes" in err
+
+
+def test_a_canvas_of_many_gigabytes_states_its_size_before_it_starts(tmp_path):
+    """60000² px at 8 bits and a float32 depth map: 3.6e9 + 14.4e9 bytes, said on stderr
+    before any work (the render is stopped once it is said)."""
+    import os
+    import subprocess
+    import sys
+
+    (tmp_path / "r.yaml").write_text("canvas: {size: [60000, 60000], pixel: 1}\nmax_depth: 5\n"
+                                     "shapes:\n  - {type: cube, at: [15, 10], size: [4, 4, 3]}\n")
+    root = Path(__file__).resolve().parents[2]
+    proc = subprocess.Popen([sys.executable, "-m", "graylitho_cad.cli", "render",
+                             str(tmp_path / "r.yaml"), "-o", str(tmp_path / "m.tif"), "--depth",
+                             str(tmp_path / "d.tif")], cwd=tmp_path, stderr=subprocess.PIPE,
+                            stdout=subprocess.DEVNULL, text=True,
+                            env={**os.environ, "PYTHONPATH": str(root)})
+    try:
+        line = proc.stderr.readline()
+    finally:
+        proc.kill()
+        proc.wait(timeout=60)
+    free = __import__("shutil").disk_usage(tmp_path).free
+    if free > 18e9:
+        assert line.startswith("render: 60,000 x 60,000 px: writing about 18 GB"), line
+    else:
+        assert "take about 18 GB but the disk of" in line, line
