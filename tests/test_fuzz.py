@@ -37,11 +37,26 @@ def folder(tmp_path_factory):
     return tmp_path_factory.mktemp("fuzz")
 
 
+#: Cases run by :func:`answered`, and those that raised out of ``main`` (a traceback).
+TALLY = {"cases": 0, "tracebacks": 0}
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _counts():
+    yield
+    print(f"\nfuzz: {TALLY['cases']} cases, {TALLY['tracebacks']} tracebacks")
+
+
 def answered(capsys, argv: list[str]) -> tuple[int, str]:
     """Run the CLI in-process; check it answered with success or one line and exit 2."""
     capsys.readouterr()
     start = time.perf_counter()
-    status = main(argv)
+    TALLY["cases"] += 1
+    try:
+        status = main(argv)
+    except BaseException:
+        TALLY["tracebacks"] += 1
+        raise
     elapsed = time.perf_counter() - start
     err = capsys.readouterr().err
     assert elapsed < CASE_SECONDS, f"{argv} took {elapsed:.1f} s"
@@ -998,3 +1013,171 @@ def test_a_sample_under_a_memory_cap(folder, seed_files):
     lines = done.stderr.splitlines()
     assert len(lines) == len(cases) and all(line.startswith("graylitho: error: ")
                                             for line in lines), done.stderr
+
+
+# ----------------------------------------------------------- reports, chips, pixels, names
+
+@pytest.fixture(scope="module")
+def compare_report(tmp_path_factory):
+    """A real compare report of a ramp (see tests/cli/test_hardening_cases.py)."""
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent / "measure"))
+    import numpy as np
+    import test_recalibrate as t
+
+    from graylitho_cad.design.recipe import load_recipe
+    from graylitho_cad.exposure.calibration import FittedCalibration
+    from graylitho_cad.exposure.contrast import ContrastCurve, fit_curve
+    from graylitho_cad.pipeline.render_recipe import render as render_recipe
+
+    folder = tmp_path_factory.mktemp("report")
+    recipe = folder / "ramp.yaml"
+    recipe.write_text(t.RAMP)
+    gray = np.arange(0, 256, 5)
+    fit = fit_curve(ContrastCurve.from_points(gray, t.true_depth(gray)), model="pchip",
+                    name="true")
+    setup = (folder, recipe, render_recipe(load_recipe(recipe), keep=("depth",)),
+             FittedCalibration(fit))
+    scan = t.simulate(setup, "s.csv", sigma=1.5, shift=0.3, tilt=0.0, offset=0.0, noise=0.01,
+                      seed=1)
+    assert main(["compare", str(scan), "--design", str(recipe), "--line", t.LINE, "-o",
+                 str(folder / "r.json"), "-q", "--psf", "gaussian 1.5 um"]) == 0
+    report = json.loads((folder / "r.json").read_text())
+    for key in ("u", "z", "depth", "gray", "edge_distance", "exposure", "expected_depth",
+                "residual"):  # a shorter profile: every point still one value of each list
+        report["profile"][key] = report["profile"][key][::6]
+    return report
+
+
+def _paths(value, prefix=()):
+    """Every path into a JSON value (lists: their first three items)."""
+    yield prefix
+    if isinstance(value, dict):
+        for key, item in value.items():
+            yield from _paths(item, (*prefix, key))
+    elif isinstance(value, list):
+        for k, item in enumerate(value[:3]):
+            yield from _paths(item, (*prefix, k))
+
+
+JSON_VALUES = st.one_of(st.sampled_from(["x", "", -1, 0, 1, 255, 65536, 1e999, -1e999, 1e308,
+                                         None, True, False, [], {}, [[0, 0]], [[0, "x"]],
+                                         {"kind": "gaussian"}, {"kind": "sum", "terms": []},
+                                         [None], ["x"] * 3]),
+                        st.integers(-10 ** 20, 10 ** 20), st.floats(allow_nan=False),
+                        st.text(max_size=5))
+
+
+@settings(derandomize=True, max_examples=150, deadline=None, database=None,
+          suppress_health_check=HEALTH)
+@given(data=st.data())
+def test_hand_edited_compare_reports(capsys, folder, compare_report, data):
+    """recalibrate on a real report with one to three values replaced anywhere in it."""
+    import copy
+
+    report = copy.deepcopy(compare_report)
+    paths = [p for p in _paths(report) if p]
+    for _ in range(data.draw(st.integers(1, 3))):
+        path = data.draw(st.sampled_from(paths))
+        where = report
+        try:
+            for key in path[:-1]:
+                where = where[key]
+            where[path[-1]] = data.draw(JSON_VALUES)
+        except (KeyError, IndexError, TypeError):
+            continue  # an earlier replacement removed this path
+    (folder / "h.json").write_text(json.dumps(report).replace("Infinity", "1e999"))
+    flags = data.draw(st.sampled_from([["--margin", "3"], [], ["--psf", "gaussian 1 um"],
+                                       ["--base", str(CALIBRATIONS /
+                                                      "illustrative-thick-positive.yaml")]]))
+    answered(capsys, ["recalibrate", str(folder / "h.json"), "-o", str(folder / "h.yaml"),
+                      "--force", *flags])
+
+
+CHIP_VALUES = ["0", "-1", "1e-9", "1e999", "nan", "x", "8", "2", "0.5", "100", "1e9", "3 um",
+               "250 nm", "1:1", ""]
+
+
+@settings(derandomize=True, max_examples=80, deadline=None, database=None,
+          suppress_health_check=HEALTH)
+@given(size=st.sampled_from(CHIP_VALUES), gap=st.sampled_from(CHIP_VALUES),
+       pixel=st.sampled_from(CHIP_VALUES), canvas=st.sampled_from([None, ("60", "40"),
+                                                                    ("1e9", "540"), ("0", "0"),
+                                                                    ("-5", "40"), ("x", "y")]),
+       levels=st.sampled_from([None, "1:150", "5,5", "300", "0:0", "x", "1e999", "10,20,30"]))
+def test_chip_options(capsys, folder, size, gap, pixel, canvas, levels):
+    argv = ["chip", "-o", str(folder / "c.tif"), "--force", "--size", size, "--gap", gap,
+            "--pixel", pixel, "--count", "4"]
+    if canvas:
+        argv += ["--canvas", *canvas]
+    if levels:
+        argv += ["--levels", levels]
+    answered(capsys, argv)
+
+
+@pytest.fixture(scope="module")
+def small_mask(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("mask")
+    assert main(["chip", "-o", str(folder / "m.tif"), "--canvas", "30", "20", "--size", "4",
+                 "--gap", "1", "--count", "3"]) == 0
+    return folder / "m.tif"
+
+
+@settings(derandomize=True, max_examples=60, deadline=None, database=None,
+          suppress_health_check=HEALTH)
+@given(command=st.sampled_from(["view", "simulate"]),
+       pixel=st.sampled_from(CHIP_VALUES + ["1e4", "1e5", "0.001", "-0"]))
+def test_pixel_options_of_view_and_simulate(capsys, folder, small_mask, command, pixel):
+    out = folder / ("v.html" if command == "view" else "p.tif")
+    answered(capsys, [command, str(small_mask), "-o", str(out), "--force", f"--pixel={pixel}",
+                      "--calibration", "linear", "--max-depth", "5"])
+
+
+EXPRESSION_PIECES = ["x", "y", "r", "theta", "pi", "1", "0", "2.5", "1e999", "٣", "(", ")",
+                     "+", "-", "*", "/", "**", "<", ">=", ",", "sin(", "log(", "sqrt(",
+                     "where(", "max(", "abs(", " ", "0 - 5", "x.y", "__", "é", "\x1b"]
+
+
+@settings(derandomize=True, max_examples=150, deadline=None, database=None,
+          suppress_health_check=HEALTH)
+@given(pieces=st.lists(st.sampled_from(EXPRESSION_PIECES), min_size=1, max_size=40),
+       deep=st.integers(0, 3))
+def test_surface_expressions(capsys, folder, pieces, deep):
+    """Token soup, and every so often nested hundreds deep; the error quotes at most 24
+    characters of it."""
+    expression = "".join(pieces)
+    if deep:
+        expression = "(" * (100 * deep) + expression + ")" * (100 * deep)
+    text = ("canvas: {size: [20, 10], pixel: 0.5}\nmax_depth: 8\nshapes:\n  - type: surface\n"
+            "    at: [10, 5]\n    size: [8, 6]\n    height: " + json.dumps(expression) + "\n")
+    status, err = render(capsys, folder, text)
+    if status == 2 and "height:" in err:
+        import re
+
+        tail = err.split("height:", 1)[1]
+        quoted = [re.sub(r"\\x[0-9a-f]{2}|\\u[0-9a-f]{4}|\\.", "_", q)
+                  for q in re.findall(r"'([^']*)'", tail)]
+        assert all(len(q) <= 26 for q in quoted), err  # 24 characters and an ellipsis
+
+
+@settings(derandomize=True, max_examples=200, deadline=None, database=None,
+          suppress_health_check=HEALTH)
+@given(pattern=st.lists(st.sampled_from(["{", "}", "level", "layer", ":", ">", "<", "^", "0",
+                                         "3", "9", "d", "x", "!r", ".", "[0]", "__class__",
+                                         "L", "_", "4000000000", "{level}", "{layer:03d}"]),
+                        min_size=1, max_size=8))
+def test_layer_name_patterns(pattern):
+    """Any pattern: names from {level} and {layer} only, or a RecipeError; never an attribute
+    lookup, an index, a conversion or a huge width."""
+    from graylitho_cad.errors import RecipeError
+    from graylitho_cad.io.dxf import layer_names
+
+    TALLY["cases"] += 1
+    text = "".join(pattern)
+    try:
+        names = layer_names({1: 1, 255: 255}, text)
+    except RecipeError:
+        return
+    assert all(len(name) < 200 for name in names.values()), text
+

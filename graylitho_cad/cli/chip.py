@@ -9,6 +9,7 @@ Heavy imports happen inside the handlers.
 from __future__ import annotations
 
 import argparse
+import math
 
 from ..errors import CalibrationError
 
@@ -31,7 +32,7 @@ def parse_levels(text: str, *, count: int | None) -> list[int]:
             value = float(part)
         except ValueError:
             raise CalibrationError(f"--levels: {part.strip()!r} is not a gray level") from None
-        if value != int(value):
+        if not math.isfinite(value) or value != int(value):
             raise CalibrationError(f"--levels: {part.strip()} is not an integer gray level")
         return int(value)
 

@@ -303,10 +303,10 @@ def recalibrate_command(args: argparse.Namespace) -> int:
         import sys
 
         lo, hi = fit.metadata["refitted"]["gray"]
-        print(f"warning: the scans measured gray {lo}..{hi} only: without --base the new curve "
-              f"knows nothing below {lo} (it is anchored at gray 0, depth 0, so the old threshold "
-              f"is lost) nor above {hi} (its reach); give --base OLD to keep the earlier "
-              f"calibration's points there", file=sys.stderr)
+        print(f"graylitho: warning: the scans measured gray {lo}..{hi} only: without "
+              f"--base the new curve knows nothing below {lo} (it is anchored at gray 0, depth "
+              f"0, so the old threshold is lost) nor above {hi} (its reach); give --base OLD "
+              f"to keep the earlier calibration's points there", file=sys.stderr)
     if "dose_scale" in fit.metadata.get("refitted", {}):
         print(f"recalibrate: refitted {fit.metadata['base']['file']} by the dose scale k = "
               f"{fit.metadata['refitted']['dose_scale']:.5g} of the reports' --fit-dose: "

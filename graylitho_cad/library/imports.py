@@ -334,7 +334,11 @@ STEP_MEMORY = 4 << 30
 _STEP_CHILD = """
 import resource, sys
 step, out, limit = sys.argv[1], sys.argv[2], int(sys.argv[3])
-resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+hard = resource.getrlimit(resource.RLIMIT_AS)[1]
+if hard != resource.RLIM_INFINITY:
+    limit = min(limit, hard)
+resource.setrlimit(resource.RLIMIT_AS, (limit, hard if hard != resource.RLIM_INFINITY
+                                        else limit))
 try:
     from build123d import export_brep, import_step
     part = import_step(step)
