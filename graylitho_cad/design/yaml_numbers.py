@@ -56,7 +56,12 @@ def use_yaml12_numbers(loader: type[yaml.SafeLoader] | type[yaml.CSafeLoader]) -
     loader.add_implicit_resolver(BOOL_TAG, _BOOL, list("tTfF"))
     loader.add_constructor(INT_TAG, construct_int)
     loader.add_constructor(FLOAT_TAG, construct_float)
-    loader.add_constructor(TIMESTAMP_TAG, lambda loader, node: str(loader.construct_scalar(node)))
+    loader.add_constructor(TIMESTAMP_TAG, _timestamp_text)
+
+
+def _timestamp_text(loader, node):
+    """A date or time is the text it is written as (YAML 1.2 has no timestamps)."""
+    return str(loader.construct_scalar(node))
 
 
 def construct_int(loader, node) -> int:
