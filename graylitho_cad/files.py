@@ -26,6 +26,34 @@ MAX_INPUT_BYTES = 1 << 30
 PACKAGE_DIR = Path(__file__).resolve().parent
 
 _confined: Path | None = None
+#: The files read as inputs while :func:`inputs_kept` is active: (device, inode) -> (size,
+#: modification time in ns) when read, so that an inode freed and given to a new file (an
+#: output written after the input was replaced) is not taken for the input.
+_read: dict[tuple[int, int], tuple[int, int]] | None = None
+
+
+@contextlib.contextmanager
+def inputs_kept() -> Iterator[None]:
+    """Within the block (one command of the CLI), remember every file read as an input, by its
+    device and inode, so that :func:`is_input` knows it whatever name an output gives it (a
+    link, ``./r.yaml``, another spelling): an output never replaces an input."""
+    global _read
+    saved, _read = _read, {}
+    try:
+        yield
+    finally:
+        _read = saved
+
+
+def is_input(path: str | os.PathLike) -> bool:
+    """Whether ``path`` is a file read as an input within :func:`inputs_kept`."""
+    if _read is None:
+        return False
+    try:
+        info = os.stat(path)
+    except (OSError, ValueError):
+        return False
+    return _read.get((info.st_dev, info.st_ino)) == (info.st_size, info.st_mtime_ns)
 
 
 @contextlib.contextmanager
@@ -101,6 +129,8 @@ def check_input(path: str | os.PathLike, *, what: str = "", limit: int = MAX_INP
             raise _refuse(what, path, "is not a valid path") from None
         raise _refuse(what, path, _os_reason(error), error) from None
     _check_mode(info.st_mode, info.st_size, what=what, path=path, limit=limit)
+    if _read is not None:
+        _read[(info.st_dev, info.st_ino)] = (info.st_size, info.st_mtime_ns)
     return path
 
 

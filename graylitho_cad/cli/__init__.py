@@ -80,6 +80,7 @@ def main(argv: list[str] | None = None) -> int:
 
     if argv is None:
         argv = sys.argv[1:]
+    _quiet_libraries()
     parser = build_parser(argv)
     args = parser.parse_args(argv)
     if args.version:
@@ -98,7 +99,9 @@ def main(argv: list[str] | None = None) -> int:
             warnings.simplefilter("ignore", GrayLithoWarning)
             warnings.showwarning = _show_warning
             # --quiet silences the progress bars too (they appear only on a terminal anyway).
-            with reporting(not getattr(args, "quiet", False)):
+            from ..files import inputs_kept
+
+            with reporting(not getattr(args, "quiet", False)), inputs_kept():
                 if getattr(args, "confine", None):
                     from ..files import confined
 
@@ -144,6 +147,18 @@ def _refuse_repeats(parser: argparse.ArgumentParser, args: argparse.Namespace,
             name = max(action.option_strings, key=len)
             raise UsageError(f"{name} is given {len(given)} times; give it once (only one "
                              f"value is used)")
+
+
+def _quiet_libraries() -> None:
+    """tifffile logs its doubts about a file and trimesh logs tracebacks of what it tried and
+    recovered from: neither reaches the terminal (a file's fault is our one sentence)."""
+    import logging
+
+    for name in ("tifffile", "trimesh"):
+        logger = logging.getLogger(name)
+        if not any(isinstance(h, logging.NullHandler) for h in logger.handlers):
+            logger.addHandler(logging.NullHandler())
+        logger.propagate = False
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:

@@ -49,7 +49,7 @@ def calibrate_command(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from ..exposure.calibration import FittedCalibration
-    from ..exposure.contrast import fit_curve, get_model, pool_curves, read_curve, write_fit
+    from ..exposure.contrast import fit_curve, get_model, pool_curves, read_curve
     from ..io.atomic import check_outputs_writable
 
     if args.model != "auto":
@@ -78,15 +78,13 @@ def calibrate_command(args: argparse.Namespace) -> int:
     name = args.name or str(curve.metadata.get("name", "")) or Path(args.output).stem
     fit = fit_curve(curve, model=args.model, name=name)
     cal = FittedCalibration(fit)
-    write_fit(fit, args.output, force=args.force)
-    if args.plot:
-        from ..io.calibration_plot import write_plot
-
-        write_plot(fit, cal, args.plot, force=args.force)
+    write_fit_and_plot(fit, cal, args.output, args.plot, force=args.force)
     scores = fit.cv["models"]
     chosen = scores.get(fit.model)
     others = ", ".join(f"{k} {v['rms_um']:.3g}" if v else f"{k} n/a" for k, v in scores.items())
-    print(f"calibrate: {name}: model {fit.model}"
+    from ..errors import one_line
+
+    print(f"calibrate: {one_line(name)}: model {fit.model}"
           + (f" (CV RMS {chosen['rms_um']:.3g} µm; {others})" if chosen else "")
           + f", residual RMS {fit.residual_rms:.3g} µm, reach {cal.max_reach:.4g} µm at gray "
           f"{cal.reach_gray}, valid gray {cal.threshold_gray}..{cal.reach_gray}")
@@ -112,3 +110,18 @@ def _warn_about_fit(fit, *, what: str) -> None:
                                   model=fit.model, cv=fit.cv["models"].get(fit.model),
                                   source=what, scored=bool(fit.cv["models"])):
         print(f"warning: {warning}", file=sys.stderr)
+
+
+def write_fit_and_plot(fit, calibration, output, plot, *, force: bool, old=None) -> None:
+    """The fitted calibration and its plot (if asked; ``old``: the earlier curve drawn beside
+    it, see :func:`~graylitho_cad.io.calibration_plot.write_plot`), one committed set: a plot
+    never stands beside a fit it does not show."""
+    from ..exposure.contrast import write_fit
+    from ..io.commit import OutputSet
+
+    with OutputSet(output, sidecar=None, others=(plot,), force=force) as out:
+        write_fit(fit, out.part(output), force=True)
+        if plot:
+            from ..io.calibration_plot import write_plot
+
+            write_plot(fit, calibration, out.part(plot), force=True, old=old)

@@ -61,7 +61,8 @@ def simulate_command(args: argparse.Namespace) -> int:
     from ..design.recipe import load_recipe
     from ..errors import UsageError
     from ..io.atomic import check_outputs_writable
-    from ..io.sidecar import write_sidecar
+    from ..io.commit import OutputSet
+    from ..io.sidecar import file_sha256, write_sidecar
 
     output = Path(args.output)
     sidecar = output.with_suffix(".json")
@@ -75,14 +76,20 @@ def simulate_command(args: argparse.Namespace) -> int:
     recipe = load_recipe(args.recipe) if args.recipe else None
     gray, pixel, binary, g_max = _read_mask(args, recipe)
     model, max_depth, mirror, machine = _model(args, recipe, pixel=pixel, g_max=g_max)
-    report, predicted, shape = _predict(args, output, gray, model, mirror=mirror, pixel=pixel,
-                                        binary=binary, keep=recipe is not None)
-    report["machine"] = None if machine is None else {
-        "name": machine.name, "file": Path(machine.file).name if machine.file else None}
-    if recipe is not None:
-        assert predicted is not None  # kept for the comparison
-        _against_design(args, report, recipe, predicted, pixel=pixel, max_depth=max_depth)
-    write_sidecar(sidecar, report, force=args.force)
+    # The prediction, its error map and the sidecar that names the mask: one committed set.
+    with OutputSet(output, sidecar=sidecar, others=(args.error,), force=args.force) as out:
+        report, predicted, shape = _predict(args, out.part(output), gray, model, mirror=mirror,
+                                            pixel=pixel, binary=binary,
+                                            keep=recipe is not None)
+        report["predicted_file"] = output.name
+        report["predicted_sha256"] = file_sha256(out.part(output))
+        report["machine"] = None if machine is None else {
+            "name": machine.name, "file": Path(machine.file).name if machine.file else None}
+        if recipe is not None:
+            assert predicted is not None  # kept for the comparison
+            _against_design(args, report, recipe, predicted, pixel=pixel, max_depth=max_depth,
+                            error=out.part(args.error) if args.error else None)
+        write_sidecar(out.part(sidecar), report, force=True)
     if not args.quiet:
         _print(output, report, shape, pixel=pixel, psf=model.psf)
     return 0
@@ -101,6 +108,10 @@ def _read_mask(args: argparse.Namespace, recipe):
         pixel = parse_length(args.pixel)
     if pixel is None:
         raise UsageError(f"{args.mask} carries no pixel size in its tags; give --pixel")
+    from ..design.budget import check_pixel
+
+    check_pixel(pixel, "--pixel" if args.pixel is not None else
+                f"{args.mask}'s resolution tags (give --pixel)")
     binary = gray.dtype == bool
     if binary:  # a 1-bit halftone photomask: open passes the full exposure, chrome none
         if recipe is not None:
@@ -184,8 +195,9 @@ def _machine(args: argparse.Namespace, recipe):
 
 def _predict(args: argparse.Namespace, output: Path, gray, model, *, mirror, pixel: float,
              binary: bool, keep: bool):
-    """Write the predicted depth (tile by tile for a large mask unless ``keep``); the report so
-    far, the predicted map when kept, and the mask's shape."""
+    """Write the predicted depth to ``output`` (a part of the output set; tile by tile for a
+    large mask unless ``keep``); the report so far, the predicted map when kept, and the
+    mask's shape."""
     import numpy as np
 
     from ..exposure.mask import mirrored
@@ -211,7 +223,7 @@ def _predict(args: argparse.Namespace, output: Path, gray, model, *, mirror, pix
         tiles = (part.astype(np.float32) for _, part in predict_tiles(design_gray, model,
                                                                       tile=tile))
         write_tiled_tiff(output, tiles, shape=(rows, cols), dtype=np.float32, tile=tile,
-                         pixel=pixel, force=args.force)
+                         pixel=pixel, force=True)
     else:
         predicted = predict(design_gray, model, tile=tile)
         if tile:
@@ -219,15 +231,14 @@ def _predict(args: argparse.Namespace, output: Path, gray, model, *, mirror, pix
                                       for r in range(0, rows, tile)
                                       for c in range(0, cols, tile)),
                              shape=(rows, cols), dtype=np.float32, tile=tile, pixel=pixel,
-                             force=args.force)
+                             force=True)
         else:
-            write_tiff(output, predicted.astype(np.float32), pixel=pixel, force=args.force)
-    report["predicted_file"] = output.name
+            write_tiff(output, predicted.astype(np.float32), pixel=pixel, force=True)
     return report, predicted, (rows, cols)
 
 
 def _against_design(args: argparse.Namespace, report: dict, recipe, predicted, *,
-                    pixel: float, max_depth: float) -> None:
+                    pixel: float, max_depth: float, error=None) -> None:
     """Add the error against the recipe's design (overall and per shape) to ``report`` and write
     the error map when asked."""
     import numpy as np
@@ -245,9 +256,8 @@ def _against_design(args: argparse.Namespace, report: dict, recipe, predicted, *
     report["sign"] = "error = predicted depth - designed depth: too deep is positive"
     report["shapes"] = shape_errors(predicted, design, rendering.scene.items, pixel=pixel,
                                     height=recipe.canvas.height, max_depth=max_depth)
-    if args.error:
-        write_tiff(args.error, (predicted - design).astype(np.float32), pixel=pixel,
-                   force=args.force)
+    if error is not None:
+        write_tiff(error, (predicted - design).astype(np.float32), pixel=pixel, force=True)
         report["error_file"] = Path(args.error).name
 
 

@@ -158,10 +158,27 @@ def _publish(live, args: argparse.Namespace, outcome: Outcome) -> Outcome:
                                  correct=False)
     try:
         live.publish(recipe_view(options))
-    except GrayLithoError as error:
-        live.fail(f"graylitho: error: {error.for_command_line()}")
-        return Outcome(False, f"graylitho: error: {error.for_command_line()}", outcome.seconds)
+    except (GrayLithoError, RecursionError, MemoryError, OSError) as error:
+        message = f"graylitho: error: {failure_text(error, Path(args.recipe))}"
+        live.fail(message)
+        return Outcome(False, message, outcome.seconds)
     return outcome
+
+
+def failure_text(error: BaseException, recipe: Path) -> str:
+    """One line for a render that failed: the error's own sentence (which names the file and
+    line), or for an error of Python's the recipe and what it means."""
+    from ..errors import GrayLithoError, one_line, os_error_text
+
+    if isinstance(error, GrayLithoError):
+        return one_line(error.for_command_line())
+    if isinstance(error, RecursionError):
+        return f"{recipe}: the input is nested too deeply"
+    if isinstance(error, MemoryError):
+        return f"{recipe}: the render needs more memory than there is"
+    assert isinstance(error, OSError)
+    where = f"{error.filename}: " if error.filename else f"{recipe}: "
+    return one_line(where + os_error_text(error))
 
 
 def watch_recipe(recipe: str | Path, output: str | Path, *, depth=None, preview=None,
@@ -253,6 +270,7 @@ def render_once(recipe: Path, output, *, depth=None, preview=None, cache: bool =
     import json
 
     from ..errors import GrayLithoError
+    from ..files import inputs_kept
     from ..pipeline.render_recipe import sidecar_path
     from .render import render_command
 
@@ -271,12 +289,13 @@ def render_once(recipe: Path, output, *, depth=None, preview=None, cache: bool =
 
         args.after_parse = after_parse
     try:
-        render_command(args)
+        with inputs_kept():  # each render is a command of its own: its inputs are its own
+            render_command(args)
     except _ChangedWhileRead:
         return Outcome(False, "", time.perf_counter() - start, changed=True)
-    except GrayLithoError as error:
+    except (GrayLithoError, RecursionError, MemoryError, OSError) as error:
         seconds = time.perf_counter() - start
-        return Outcome(False, f"graylitho: error: {error.for_command_line()}", seconds)
+        return Outcome(False, f"graylitho: error: {failure_text(error, recipe)}", seconds)
     seconds = time.perf_counter() - start
     sidecar = json.loads(sidecar_path(output).read_text(encoding="utf-8"))
     return Outcome(True, f"{recipe.name} ({seconds:.2f} s): {summary(output, sidecar)}",

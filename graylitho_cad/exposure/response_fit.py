@@ -84,6 +84,10 @@ def square_levels(gray, depth, *, g_max: int):
     g = np.asarray(gray, dtype=np.float64)
     d = np.asarray(depth, dtype=np.float64)
     ok = np.isfinite(g) & np.isfinite(d)
+    if ok.sum() < 3:
+        raise CalibrationError(f"gray response: {int(ok.sum())} of {g.size} uniform squares "
+                               f"have a depth (a scan that misses them gives none: check its "
+                               f"extent and origin); the fit needs at least 3")
     order = np.argsort(g[ok])
     if order.size < 3:
         raise CalibrationError(f"gray response: {order.size} uniform squares have a depth; the "

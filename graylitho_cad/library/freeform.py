@@ -135,11 +135,25 @@ def _diffuser_curvature(rms: float, correlation_length: float, seed: int, size,
     return 1.25 * rms * math.sqrt(2 / len(kx)) * worst
 
 
+#: Most correlation cells times modes of a diffuser: finding its lowest and highest points
+#: samples 320 points a cell, each a sum over the modes (about 2.5 µs a cell and mode on a busy
+#: 2-core machine: the bound is about a minute of validation).
+MAX_DIFFUSER_WORK = 2e7
+
+
 def _check_diffuser(p: Params) -> str | None:
-    if p.size[0] * p.size[1] / p.correlation_length ** 2 > 4e6:
+    cells = p.size[0] * p.size[1] / p.correlation_length ** 2
+    if cells > 4e6:
         return (f"a {p.size[0]:g} x {p.size[1]:g} µm diffuser of correlation_length="
                 f"{p.correlation_length:g} µm holds over 4·10⁶ correlation cells; use a larger "
                 f"correlation_length or tile a smaller one with array")
+    if cells * p.modes > MAX_DIFFUSER_WORK:
+        return (f"a {p.size[0]:g} x {p.size[1]:g} µm diffuser of correlation_length="
+                f"{p.correlation_length:g} µm holds {cells:.3g} correlation cells; with "
+                f"{p.modes} modes that is {cells * p.modes:.3g} cell-modes, more than the "
+                f"{MAX_DIFFUSER_WORK:.3g} checked in reasonable time (about "
+                f"{cells * p.modes * 2.5e-6:.0f} s): use a larger correlation_length, fewer "
+                f"modes, or tile a smaller one with array")
     low = _diffuser_extreme(p, p.correlation_length / 8, np.min)
     if low < 0:
         return (f"the surface dips {-low:.3g} µm below z = 0 with offset="
@@ -240,6 +254,26 @@ def _surface_fn(p):
     return height
 
 
+def checked_surface(fn):
+    """``fn`` (a surface's heights of x, y) that refuses, at every point it is asked for, a
+    value that is not a finite number or is below z = 0: the points that render are checked,
+    not only the probe grid of the validation (between its points a NaN would be a hole)."""
+    def heights(x, y):
+        h = fn(x, y)
+        bad = ~np.isfinite(h) | (h < 0)
+        if bad.any():
+            k = np.unravel_index(int(np.argmax(bad)), np.shape(h))
+            hx, hy = np.broadcast_arrays(np.asarray(x, np.float64), np.asarray(y, np.float64))
+            where = f"x={hx[k]:.6g}, y={hy[k]:.6g} µm from its centre"
+            if not np.isfinite(h[k]):
+                raise ShapeError(f"the surface's expression is not a finite number at {where}, "
+                                 f"between the points it was checked at")
+            raise ShapeError(f"the surface dips to {h[k]:.4g} µm at {where}, below z = 0, "
+                             f"between the points it was checked at; add a constant")
+        return h
+    return heights
+
+
 def _name(function) -> str:
     return getattr(function, "__qualname__", None) or repr(function)
 
@@ -303,7 +337,7 @@ def surface_mesh(*, size, height: str | None = None, phase: str | None = None,
                          f"{tolerance:g} µm; use a coarser tolerance or a smoother surface")
     gx = np.linspace(-size[0] / 2, size[0] / 2, n[0])
     gy = np.linspace(-size[1] / 2, size[1] / 2, n[1])
-    return heightfield(gx, gy, fn(gx[:, None], gy[None, :]))
+    return heightfield(gx, gy, checked_surface(fn)(gx[:, None], gy[None, :]))
 
 
 @shape(check=_check_surface, mesher=surface_mesh, top=_surface_top)

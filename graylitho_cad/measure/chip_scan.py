@@ -12,13 +12,14 @@ and never closer than ``margin`` to its edges.
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from ..errors import MeasurementError
+from ..errors import MeasurementError, excerpt
 from ..io.table import read_records
 
 #: Default distance from edges, µm, of the regions read (beyond a point spread's reach).
@@ -51,10 +52,19 @@ def read_manifest(path: str | os.PathLike, columns: tuple[str, ...]) -> list[dic
     rows = []
     for line, row in records:
         try:
-            rows.append({k: float(row[k]) for k in columns})
+            values = {k: float(row[k]) for k in columns}
         except (TypeError, ValueError):
             raise MeasurementError(f"{path} line {line}: {','.join(columns)} must be "
                                    f"numbers") from None
+        bad = next((k for k, v in values.items() if not math.isfinite(v)), None)
+        if bad is not None:
+            raise MeasurementError(f"{path} line {line}: {bad} {excerpt(row[bad])} must be a "
+                                   f"finite number")
+        if "gray" in values and not (values["gray"] == int(values["gray"])
+                                     and 0 <= values["gray"] <= 65535):
+            raise MeasurementError(f"{path} line {line}: gray {excerpt(row['gray'])} must be "
+                                   f"a whole gray level in 0..65535")
+        rows.append(values)
     return rows
 
 
