@@ -1,0 +1,108 @@
+"""Pages of the reference generated from the code as the build starts.
+
+- ``reference/cli.md``: every command of ``graylitho``, walked from the argparse parser
+  (:func:`graylitho_cad.cli.build_parser`), with its help as ``graylitho COMMAND --help`` prints it;
+- ``reference/shapes.md``: the constructor of every registered shape (the function whose
+  signature is the shape's schema), documented by autodoc.
+
+A page is rewritten only when its text changes, so a rebuild does not re-read it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+from pathlib import Path
+
+# Docstrings are written as plain text with formulas in it: |dx| is an absolute value, not a
+# reStructuredText substitution, and x ** 2 a power, not the start of strong emphasis.
+_ABSOLUTE = re.compile(r"\|(?=[^\s|])([^|]*?[^\s|\\])\|")
+_POWER = re.compile(r"(?<=\s)\*\*(?=[\s,.;:)]|$)")
+
+
+def _write(path: Path, text: str) -> None:
+    if not path.exists() or path.read_text(encoding="utf-8") != text:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(text, encoding="utf-8")
+
+
+def _subcommands(parser: argparse.ArgumentParser):
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            helps = {a.dest: a.help for a in action._choices_actions}
+            for name, sub in action.choices.items():
+                yield name, helps.get(name) or "", sub
+
+
+def cli_page() -> str:
+    """The CLI reference as MyST Markdown."""
+    from graylitho_cad.cli import build_parser
+
+    previous = os.environ.get("COLUMNS")
+    os.environ["COLUMNS"] = "100"  # argparse wraps its help to the terminal's width
+    try:
+        parser = build_parser()
+        lines = ["# Command line", "",
+                 "Generated from the parser of `graylitho` (`graylitho_cad.cli.build_parser`): "
+                 "each section is what `graylitho COMMAND --help` prints. Every command also "
+                 "takes `--confine DIR` ([](../how-to/confine.md)). Bad input ends with one "
+                 "sentence on stderr and exit status 2.", "",
+                 "```text", parser.format_help().rstrip(), "```", ""]
+        for name, help, sub in _subcommands(parser):
+            lines += [f"## `graylitho {name}`", "", (help[:1].upper() + help[1:] + ".")
+                      if help else "", "", "```text", sub.format_help().rstrip(), "```", ""]
+    finally:
+        if previous is None:
+            os.environ.pop("COLUMNS", None)
+        else:
+            os.environ["COLUMNS"] = previous
+    return "\n".join(lines)
+
+
+def shapes_page() -> str:
+    """Every shape constructor of the library, grouped by kind, for autodoc."""
+    from graylitho_cad.library import REGISTRY
+
+    lines = ["# Shape constructors", "",
+             "Every shape of the library is declared by one function whose keyword-only "
+             "signature is the shape's schema (the keys of `docs/schema.md`); "
+             "`Shape.of(\"NAME\", **params)` and a recipe's `{type: NAME, ...}` validate "
+             "against it. The functions build the shape's solid (µm) with build123d when "
+             "triangles are needed; library shapes are otherwise rendered from their closed "
+             "forms. Generated from `graylitho_cad.library.REGISTRY`.", ""]
+    kinds = {"solid": "Solids and surfaces", "array": "Arrays", "boolean": "Booleans"}
+    for kind, title in kinds.items():
+        lines += [f"## {title}", ""]
+        for name in sorted(REGISTRY):
+            entry = REGISTRY[name]
+            if entry.kind != kind:
+                continue
+            fn = entry.build
+            lines += [f"### `{name}`", "", f"{entry.summary}", "",
+                      "```{eval-rst}", f".. autofunction:: {fn.__module__}.{fn.__qualname__}",
+                      "```", ""]
+    return "\n".join(lines)
+
+
+def _plain_formulas(app, what, name, obj, options, lines) -> None:
+    """Escape the formulas of plain-text docstrings, outside inline literals and doctests."""
+    for i, line in enumerate(lines):
+        if line.lstrip().startswith((">>>", "...")):
+            continue
+        parts = line.split("`")
+        for k in range(0, len(parts), 2):  # the even parts are outside backticks
+            parts[k] = _POWER.sub(r"\\*\\*", _ABSOLUTE.sub(r"\\|\1\\|", parts[k]))
+        lines[i] = "`".join(parts)
+
+
+def _generate(app) -> None:
+    src = Path(app.srcdir)
+    _write(src / "reference" / "cli.md", cli_page())
+    _write(src / "reference" / "shapes.md", shapes_page())
+
+
+def setup(app):
+    app.connect("builder-inited", _generate)
+    app.connect("autodoc-process-docstring", _plain_formulas)
+    return {"parallel_read_safe": True, "parallel_write_safe": True, "version": "1"}
