@@ -8,6 +8,8 @@ to the design. We render a small lens array through the bundled illustrative res
 with and without correction, and compare the predicted reliefs.
 """
 
+import warnings
+
 import matplotlib.pyplot as plt
 import numpy as np
 
@@ -19,7 +21,10 @@ recipe = Recipe.create(size=(80, 80), pixel=0.5, max_depth=15, polarity="mold",
                                         pitch=32, count=2, at=(40, 40))])
 keep = ("heights", "depth", "predicted")
 plain = render(recipe, keep=keep)
-corrected = render(recipe, correct=True, keep=keep)
+with warnings.catch_warnings():
+    warnings.simplefilter("ignore")  # kept in corrected.warnings, printed below
+    corrected = render(recipe, correct=True, keep=keep)
+print(*corrected.warnings, sep="\n")
 design = plain.depth
 for name, rendering in (("uncorrected", plain), ("corrected", corrected)):
     error = rendering.predicted - design
