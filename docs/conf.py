@@ -71,7 +71,7 @@ sphinx_gallery_conf = {
     "ignore_pattern": r"__init__\.py",
     "download_all_examples": False,
     "remove_config_comments": True,
-    "within_subsection_order": "FileNameSortKey",
+    "within_subsection_order": "graylitho_docs.LabOrder",
     "image_scrapers": ("matplotlib",),
     "matplotlib_animations": False,
     "only_warn_on_example_error": False,

@@ -15,10 +15,10 @@ import numpy as np
 
 from graylitho_cad import Recipe, Shape, render
 
-recipe = Recipe.create(size=(80, 80), pixel=0.5, max_depth=15, polarity="mold",
+recipe = Recipe.create(size=(60, 60), pixel=0.5, max_depth=15, polarity="mold",
                        calibration="illustrative-thick-positive", psf="gaussian 1.5 um",
-                       shapes=[Shape.of("lens_array", lens={"diameter": 30, "sag": 7},
-                                        pitch=32, count=2, at=(40, 40))])
+                       shapes=[Shape.of("lens_array", lens={"diameter": 24, "sag": 6},
+                                        pitch=26, count=2, at=(30, 30))])
 keep = ("heights", "depth", "predicted")
 plain = render(recipe, keep=keep)
 with warnings.catch_warnings():
@@ -36,7 +36,7 @@ for name, rendering in (("uncorrected", plain), ("corrected", corrected)):
 # error = predicted depth − designed depth (too deep is positive).
 
 fig, axes = plt.subplots(2, 2, figsize=(8, 7), constrained_layout=True)
-extent = (0, 80, 0, 80)
+extent = (0, 60, 0, 60)
 for col, (name, rendering) in enumerate((("uncorrected", plain), ("corrected", corrected))):
     axes[0, col].imshow(rendering.gray, cmap="gray", extent=extent)
     axes[0, col].set(title=f"{name} mask")
@@ -50,7 +50,7 @@ fig.colorbar(image, ax=axes[1, :], shrink=0.8)
 
 fig, ax = plt.subplots(figsize=(7, 3.5), constrained_layout=True)
 x = (np.arange(design.shape[1]) + 0.5) * 0.5
-row = design.shape[0] // 2 - 16
+row = design.shape[0] // 2 - 26
 ax.plot(x, design[row], "k", label="design")
 ax.plot(x, plain.predicted[row], label="uncorrected, predicted")
 ax.plot(x, corrected.predicted[row], label="corrected, predicted")

@@ -106,3 +106,21 @@ def setup(app):
     app.connect("builder-inited", _generate)
     app.connect("autodoc-process-docstring", _plain_formulas)
     return {"parallel_read_safe": True, "parallel_write_safe": True, "version": "1"}
+
+
+class LabOrder:
+    """The gallery's examples in the order a lab meets the tasks (sphinx-gallery sort key)."""
+
+    ORDER = ["plot_first_mask.py", "plot_calibration_chip.py", "plot_correction.py",
+             "plot_compare_scan.py", "plot_lens_array_focal_length.py", "plot_blazed_grating.py",
+             "plot_sweep.py", "plot_wafer.py", "plot_halftone.py"]
+
+    def __init__(self, src_dir):
+        self.src_dir = src_dir
+
+    def __repr__(self) -> str:
+        return f"<{type(self).__name__}>"
+
+    def __call__(self, filename: str):
+        name = os.path.basename(filename)
+        return (self.ORDER.index(name) if name in self.ORDER else len(self.ORDER), name)
