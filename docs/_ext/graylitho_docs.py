@@ -40,7 +40,7 @@ def cli_page() -> str:
     from graylitho_cad.cli import build_parser
 
     previous = os.environ.get("COLUMNS")
-    os.environ["COLUMNS"] = "100"  # argparse wraps its help to the terminal's width
+    os.environ["COLUMNS"] = "80"  # argparse wraps its help to the terminal's width
     try:
         parser = build_parser()
         lines = ["# Command line", "",
@@ -79,8 +79,8 @@ def shapes_page() -> str:
             if entry.kind != kind:
                 continue
             fn = entry.build
-            lines += [f"### `{name}`", "", f"{entry.summary}", "",
-                      "```{eval-rst}", f".. autofunction:: {fn.__module__}.{fn.__qualname__}",
+            lines += [f"### `{name}`", "", "```{eval-rst}",
+                      f".. autofunction:: {fn.__module__}.{fn.__qualname__}",
                       "```", ""]
     return "\n".join(lines)
 
