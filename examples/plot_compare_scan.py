@@ -47,8 +47,8 @@ assert main(["compare", str(folder / "scan.txt"), "--x-unit", "um", "--z-unit", 
 report = json.loads((folder / "report.json").read_text())
 print(f"shift {report['shift']} µm, tilt {report['tilt']:.2e}, RMS {report['rms']} µm, "
       f"mean error off the top {report['mean_error']} µm")
-# The residual is of surface heights (scan − expected surface): the relief made 0.3 µm too
-# deep reads about −0.3 µm off the top.
+# The residual is a depth error (measured − expected depth, too deep is positive): the relief
+# made 0.3 µm too deep reads about +0.3 µm off the top.
 for segment in report["segments"]:
     print(f"  {segment['name']:>8}: RMS {segment['rms']:.3f} µm")
 
@@ -64,5 +64,5 @@ axes[0].invert_yaxis()
 axes[0].set(ylabel="depth (µm)")
 axes[0].legend()
 axes[1].plot(profile["u"], profile["residual"], ".", markersize=2)
-axes[1].set(xlabel="position along the line (µm)", ylabel="residual (µm, surface height)")
+axes[1].set(xlabel="position along the line (µm)", ylabel="depth error (µm, too deep is +)")
 plt.show()
