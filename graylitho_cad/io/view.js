@@ -252,16 +252,23 @@
     const canvas = $("profile"), ctx = canvas.getContext("2d");
     const L = 64, R = 12, T = 24, B = 36, w = canvas.width - L - R, h = canvas.height - T - B;
     ctx.fillStyle = "#fff"; ctx.fillRect(0, 0, canvas.width, canvas.height);
-    const top = D.depth_top, span = length || 1;
-    const X = (u) => L + u / span * w, Y = (d) => T + d / (top || 1) * h;  // depth grows down
+    // The axes span the line and the design's depths, and a scan's points where they reach
+    // beyond them (a scan longer than the line, a spike deeper than the design).
+    const reach = (a, lo, hi) => (a || []).reduce(([l, h], v) => isFinite(v)
+      ? [Math.min(l, v), Math.max(h, v)] : [l, h], [lo, hi]);  // no spread: scans are long
+    const [u0, u1] = reach(on ? scan.u : null, 0, length || 1);
+    const [d0, d1] = reach(on ? scan.depth : null, 0, D.depth_top || 1);
+    const span = u1 - u0 || 1, top = d1 - d0 || 1;
+    const X = (u) => L + (u - u0) / span * w, Y = (d) => T + (d - d0) / top * h;  // depth down
+    const clipToAxes = () => { ctx.beginPath(); ctx.rect(L, T, w, h); ctx.clip(); };
     ctx.strokeStyle = "#000"; ctx.strokeRect(L, T, w, h);
     ctx.fillStyle = "#000"; ctx.font = "12px sans-serif";
-    const su = niceStep(span), sd = niceStep(top || 1);
+    const su = niceStep(span), sd = niceStep(top);
     ctx.textAlign = "center"; ctx.textBaseline = "top";
-    for (let v = 0; v <= span + 1e-9; v += su) { ctx.fillRect(X(v), T + h, 1, 5); ctx.fillText(fmt(v, su), X(v), T + h + 7); }
+    for (let v = Math.ceil(u0 / su - 1e-9) * su; v <= u1 + 1e-9; v += su) { ctx.fillRect(X(v), T + h, 1, 5); ctx.fillText(fmt(v, su), X(v), T + h + 7); }
     ctx.fillText("distance along the line (µm)", L + w / 2, T + h + 20);
     ctx.textAlign = "right"; ctx.textBaseline = "middle";
-    for (let v = 0; v <= top + 1e-9; v += sd) { ctx.fillRect(L - 5, Y(v), 5, 1); ctx.fillText(fmt(v, sd), L - 7, Y(v)); }
+    for (let v = Math.ceil(d0 / sd - 1e-9) * sd; v <= d1 + 1e-9; v += sd) { ctx.fillRect(L - 5, Y(v), 5, 1); ctx.fillText(fmt(v, sd), L - 7, Y(v)); }
     ctx.save(); ctx.translate(12, T + h / 2); ctx.rotate(-Math.PI / 2); ctx.textAlign = "center";
     ctx.fillText("depth (µm)", 0, 0); ctx.restore();
     const curves = [["design", "#2060d0", 3], ["predicted", "#e07020", 1.5]]
@@ -276,19 +283,22 @@
         ctx.fillStyle = "#000"; ctx.fillText(k, lx + 28, 12); lx += 28 + ctx.measureText(k).width + 16;
         continue;
       }
+      ctx.save(); clipToAxes(); ctx.beginPath();
       let on = false;
       for (let i = 0; i < n; i++) {
         if (isNaN(p[k][i])) { on = false; continue; }
         if (on) ctx.lineTo(X(p.u[i]), Y(p[k][i])); else ctx.moveTo(X(p.u[i]), Y(p[k][i]));
         on = true;
       }
-      ctx.stroke();
+      ctx.stroke(); ctx.restore();
       ctx.beginPath(); ctx.moveTo(lx, 12); ctx.lineTo(lx + 24, 12); ctx.stroke();
       ctx.fillStyle = "#000"; ctx.fillText(k, lx + 28, 12); lx += 28 + ctx.measureText(k).width + 16;
     }
-    if (on) {  // the measured profile, at its own points, over the curves
+    if (on) {  // the measured profile, at its own points, over the curves, inside the axes
+      ctx.save(); clipToAxes();
       ctx.fillStyle = "#20a040";
       for (let i = 0; i < scan.u.length; i++) ctx.fillRect(X(scan.u[i]) - 1, Y(scan.depth[i]) - 1, 3, 3);
+      ctx.restore();
       ctx.fillStyle = "#000";
     }
     ctx.lineWidth = 1;

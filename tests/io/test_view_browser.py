@@ -259,6 +259,38 @@ def test_a_scan_is_drawn_aligned_along_its_line(browser, tmp_path):
                  str(scan)]) == 2
 
 
+def test_a_scan_beyond_the_line_and_the_design_stays_inside_the_profile_axes(browser, tmp_path):
+    """A scan 6 µm longer than the line, with a spike 3 µm deeper than the design's deepest:
+    the profile's axes widen to hold every point (none is lost), and nothing of the scan (its
+    green) is drawn outside the axes' box (x 64..748, y 24..224 of the 760 x 260 canvas)."""
+    recipe = tmp_path / "r.yaml"
+    recipe.write_text(RECIPE)
+    u = np.arange(0, 62.0001, 0.1)
+    z = -design(2 + u, 21.0) + 0.8
+    z[(u > 30) & (u < 31)] -= 11.0  # 3 µm below the 8 µm deepest point of the design
+    scan = tmp_path / "scan.txt"
+    scan.write_text("".join(f"{a:.4f} {b:.6f}\n" for a, b in zip(u, z)))
+    out = tmp_path / "v.html"
+    assert main(["view", str(recipe), "-o", str(out), "--scan", str(scan), "--line",
+                 "2,21,58,21", "--x-unit", "um", "--z-unit", "um", "-q"]) == 0
+    page, errors = open_page(browser, out)
+    pixels = np.array(page.evaluate("""() => {
+        const c = document.getElementById("profile");
+        return Array.from(c.getContext("2d").getImageData(0, 0, c.width, c.height).data);
+    }"""), dtype=np.int32).reshape(260, 760, 4)
+    r, g, b = pixels[..., 0], pixels[..., 1], pixels[..., 2]
+    green = (g > 120) & (r < 90) & (b < 110)
+    inside = np.zeros_like(green)
+    inside[24:225, 64:749] = True
+    legend = np.zeros_like(green)
+    legend[:24] = True  # the legend's line sample
+    assert green[inside].sum() > 300
+    assert not (green & ~inside & ~legend).any()
+    # The spike is drawn, near the bottom of the widened depth axis.
+    assert green[200:225, 64:749].any()
+    assert errors == []
+
+
 def slope_percentile(surface, step: float, q: float = 0.99) -> float:
     """The ``q`` quantile of the slope magnitude of a sampled surface (central differences)."""
     gy, gx = np.gradient(surface, step)
