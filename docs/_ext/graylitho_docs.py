@@ -100,6 +100,24 @@ def _generate(app) -> None:
     src = Path(app.srcdir)
     _write(src / "reference" / "cli.md", cli_page())
     _write(src / "reference" / "shapes.md", shapes_page())
+    _pictures(src)
+
+
+#: The pictures of docs/reference/pictures.md, drawn by docs/pictures.py at every build.
+PICTURES = "_static/pictures"
+
+
+def _pictures(src: Path) -> None:
+    """Draw every kind of picture graylitho makes into ``_static/pictures`` (docs/pictures.py,
+    in a process of its own: it runs the commands a user runs)."""
+    import subprocess
+    import sys
+
+    out = src / PICTURES
+    done = subprocess.run([sys.executable, str(src / "pictures.py"), str(out)],
+                          capture_output=True, text=True)
+    if done.returncode:
+        raise RuntimeError(f"docs/pictures.py failed:\n{done.stdout}{done.stderr}")
 
 
 def setup(app):
