@@ -100,11 +100,43 @@ def made_up(out: Path) -> None:
               out / "optics.png", force=True)
 
 
+def view_screenshot(out: Path, work: Path) -> bool:
+    """A screenshot of the HTML view of the lens-array figure (``graylitho view``) in Debian's
+    headless chromium, as the browser tests open it; False (and nothing written) where
+    chromium or Playwright is missing."""
+    import os
+    import shutil
+
+    chromium = os.environ.get("CHROMIUM", "/usr/bin/chromium")
+    if not (os.path.isfile(chromium) or shutil.which(chromium)):
+        return False
+    try:
+        from playwright.sync_api import sync_playwright
+    except ImportError:
+        return False
+    page_file = work / "view.html"
+    run("view", ROOT / "shapes" / "fig5-lens-array.yaml", "-o", page_file, "--force", "-q")
+    with sync_playwright() as playwright:
+        browser = playwright.chromium.launch(
+            executable_path=chromium, args=["--use-angle=swiftshader",
+                                            "--enable-unsafe-swiftshader", "--no-sandbox",
+                                            "--disable-gpu", "--disable-background-networking"])
+        page = browser.new_page(viewport={"width": 1400, "height": 1100})
+        page.goto(page_file.as_uri())
+        page.wait_for_function("() => window.graylitho && window.graylitho.ready",
+                               timeout=120_000)
+        page.screenshot(path=str(out / "view.png"), full_page=True)
+        browser.close()
+    return True
+
+
 def main_script() -> None:
     out = Path(sys.argv[1]) if len(sys.argv) > 1 else ROOT / "docs" / "_static" / "pictures"
     out.mkdir(parents=True, exist_ok=True)
+    (out / "view.png").unlink(missing_ok=True)
     with tempfile.TemporaryDirectory() as work:
         commands(out, Path(work))
+        view_screenshot(out, Path(work))
     made_up(out)
     for path in sorted(out.glob("*.png")):
         print(path.relative_to(ROOT) if path.is_relative_to(ROOT) else path)

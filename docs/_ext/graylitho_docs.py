@@ -118,6 +118,11 @@ def _pictures(src: Path) -> None:
                           capture_output=True, text=True)
     if done.returncode:
         raise RuntimeError(f"docs/pictures.py failed:\n{done.stdout}{done.stderr}")
+    view = ("![The HTML view of the lens-array figure](../_static/pictures/view.png)\n"
+            if (out / "view.png").exists() else
+            "(No screenshot here: these pages were built where Debian's chromium or Playwright "
+            "is missing.)\n")
+    _write(src / "reference" / "view-picture.md", view)
 
 
 def setup(app):
