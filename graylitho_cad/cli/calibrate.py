@@ -109,7 +109,7 @@ def _warn_about_fit(fit, *, what: str) -> None:
                                   direction=fit.direction, reach=float(np.ptp(depth)),
                                   model=fit.model, cv=fit.cv["models"].get(fit.model),
                                   source=what, scored=bool(fit.cv["models"])):
-        print(f"warning: {warning}", file=sys.stderr)
+        print(f"graylitho: warning: {warning}", file=sys.stderr)
 
 
 def write_fit_and_plot(fit, calibration, output, plot, *, force: bool, old=None) -> None:

@@ -155,8 +155,9 @@ def _warn_beyond_default_frame(rows: int, cols: int, pixel: float) -> None:
 
     frame = load_machine(DEFAULT_MACHINE).frame
     if frame is not None and (cols > frame[0] or rows > frame[1]):
-        print(f"warning: the {cols} x {rows} px chip is larger than the {frame[0]} x {frame[1]} "
-              f"px frame of {DEFAULT_MACHINE}: give --machine to lay it out one frame a chip",
+        print(f"graylitho: warning: the {cols} x {rows} px chip is larger than the "
+              f"{frame[0]} x {frame[1]} px frame of {DEFAULT_MACHINE}: give --machine to lay it "
+              f"out one frame a chip",
               file=sys.stderr)
 
 

@@ -154,10 +154,10 @@ def compare_command(args: argparse.Namespace) -> int:
     import sys
 
     for warning in report.get("warnings") or []:
-        print(f"warning: {warning}", file=sys.stderr)
+        print(f"graylitho: warning: {warning}", file=sys.stderr)
     blurred = _shift_against_sharp_walls(args, report, expected, line, scan)
     if blurred:
-        print(f"warning: {blurred}", file=sys.stderr)
+        print(f"graylitho: warning: {blurred}", file=sys.stderr)
     if args.fit_dose:
         from ..measure.psf_fit import fit_dose_scale
 
@@ -165,14 +165,14 @@ def compare_command(args: argparse.Namespace) -> int:
         report["dose_fit"] = fit_dose_scale(x, z, line, expected, tip_radius=args.tip_radius,
                                             shift=report["shift"], reference=reference)
         if not report["dose_fit"]["separable"]:
-            print(f"warning: {args.scan}: the dose scale k = {report['dose_fit']['scale']:.4g} "
-                  f"cannot be told from an error of the curve along this line (a scale and "
-                  f"offset of the predicted depth explain "
+            print(f"graylitho: warning: {args.scan}: the dose scale k = "
+                  f"{report['dose_fit']['scale']:.4g} cannot be told from an error of the curve "
+                  f"along this line (a scale and offset of the predicted depth explain "
                   f"{100 * report['dose_fit']['explained']:.1f} % of what k changes): it may "
                   f"absorb a calibration error", file=sys.stderr)
     lv = report.get("levelling") or {}
     if lv.get("design_depth"):
-        print(f"warning: the scan is levelled on stretches of design depth "
+        print(f"graylitho: warning: the scan is levelled on stretches of design depth "
               f"{lv['design_depth']:.4g} µm, not on the unexposed top: a depth error there is "
               f"absorbed", file=sys.stderr)
     from ..io.commit import OutputSet
@@ -404,12 +404,13 @@ def recalibrate_command(args: argparse.Namespace) -> int:
               f"{refitted['dose_scale']:.5g} of the reports' --fit-dose, on exposure through "
               f"the gray response ({refitted['response']['kind']}): f_new(e) = f_old(k e)")
         if refitted["gray"][1] < fit.g_max:
-            print(f"warning: {refitted['outside']}", file=sys.stderr)
+            print(f"graylitho: warning: {refitted['outside']}", file=sys.stderr)
         if refitted["confounded"]:
-            print(f"warning: {', '.join(refitted['confounded'])}: the scan cannot tell the dose "
-                  f"scale k from an error of the curve (a scale and offset of the predicted "
-                  f"depth explain what k changes): k may absorb a calibration error; scan "
-                  f"structures that use more of the curve (a ramp, lenses, several levels)",
+            print(f"graylitho: warning: {', '.join(refitted['confounded'])}: the scan cannot "
+                  f"tell the dose scale k from an error of the curve (a scale and offset of the "
+                  f"predicted depth explain what k changes): k may absorb a calibration error; "
+                  f"scan structures that use more of the curve (a ramp, lenses, several "
+                  f"levels)",
                   file=sys.stderr)
     elif "base" in fit.metadata:
         kept = fit.metadata["base"]["kept_gray"]

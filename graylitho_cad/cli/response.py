@@ -141,7 +141,7 @@ def _warn_about_fit(fit, depths) -> None:
     from ..exposure.fit_warnings import response_warnings
 
     for warning in response_warnings(fit, depths.square_gray, depths.square_depth):
-        print(f"warning: response: {warning}", file=sys.stderr)
+        print(f"graylitho: warning: response: {warning}", file=sys.stderr)
 
 
 def _scan_depths(args: argparse.Namespace):
