@@ -449,9 +449,8 @@ def _old_curve(spec: str):
     import numpy as np
 
     from ..exposure.calibration import resolve_calibration
-    from ..exposure.contrast import fit_curve, read_curve, read_fit
+    from ..measure.recalibrate import old_curve
 
-    path = resolve_calibration(spec)
-    old = fit_curve(read_curve(path), model="auto") if path.suffix == ".csv" else read_fit(path)
+    old = old_curve(spec)
     gray = np.linspace(0, old.measured_gray[1], 400)
-    return path.stem, gray, old.evaluate(gray)
+    return resolve_calibration(spec).stem, gray, old.evaluate(gray)

@@ -231,7 +231,7 @@ def _rows(lines: list[tuple[int, str]], header: Header, *, by_dose: bool, source
     gray_col = col["dose_mj_cm2" if by_dose else "gray"]
     for n, line in lines:
         where = f"{source} {label} {n}"
-        cells = [c.strip() for c in _csv_cells(line, where, dialect)]
+        cells = _csv_cells(line, where, dialect)  # stripped by the dialect
         if len(cells) != len(header.names):
             raise CalibrationError(f"{where}: {len(cells)} values where the header has "
                                    f"{len(header.names)} columns")
@@ -334,7 +334,7 @@ def _check_doses_against_gray(rows, col, grays, dose, response, g_max, *, source
     response = response or GrayResponse(g_max)
     ratios = []
     for (n, line), gray in zip(rows, grays):
-        cells = [c.strip() for c in _csv_cells(line, f"{source} line {n}", dialect)]
+        cells = _csv_cells(line, f"{source} line {n}", dialect)
         text = cells[col["dose_mj_cm2"]]
         if text == "" or gray <= 0:
             continue

@@ -123,19 +123,16 @@ def write_dxf(path: str | os.PathLike, gray: np.ndarray, *, pixel: float,
         ezdxf.options.write_fixed_meta_data_for_testing = saved
 
 
-def _lwpolyline(points: list, *, handle: str, owner: str, layer: str) -> str:
-    """The DXF text of a closed LWPOLYLINE (group codes as ezdxf writes them)."""
-    vertices = "".join(f" 10\n{x!r}\n 20\n{y!r}\n" for x, y in points)
-    return _polyline_head(handle, owner, layer, len(points)) + vertices
-
-
 def _polyline_head(handle: str, owner: str, layer: str, count: int) -> str:
+    """The DXF text of a closed LWPOLYLINE of ``count`` vertices before its vertices (group
+    codes as ezdxf writes them)."""
     return (f"  0\nLWPOLYLINE\n  5\n{handle}\n330\n{owner}\n100\nAcDbEntity\n  8\n{layer}\n"
             f"100\nAcDbPolyline\n 90\n{count}\n 70\n1\n")
 
 
 def _lwpolylines(polygons: list, *, handles: list[str], owner: str, layer: str) -> str:
-    """The text of :func:`_lwpolyline` for every polygon, in order, built at once: each distinct
+    """The text of a closed LWPOLYLINE (:func:`_polyline_head`, then ``10 x`` and ``20 y`` of
+    each vertex) for every polygon, in order, built at once: each distinct
     coordinate is formatted once (a mask's vertices lie on a few grid lines), the text assembled
     by index."""
     if not polygons:

@@ -17,8 +17,6 @@ from pathlib import Path
 #: The style's colours: design, predicted, measured, fit, residual, old curve, reach.
 DESIGN, PREDICTED, MEASURED = "#777777", "#2ca02c", "#1f77b4"
 FIT, RESIDUAL, OLD, REACH = "#d62728", "#d62728", "#ff7f0e", "#9467bd"
-#: The depth colour map (the previews' viridis).
-CMAP = "viridis"
 #: Dots per inch of the PNGs.
 DPI = 110
 

@@ -291,7 +291,7 @@ def recalibrate(paths: list[str], *, psf=None, margin: float | None = None,
         fit, points = _rescaled(base, reports, name=name, paths=paths)
         fit.metadata["machine"] = _machine_named(profile, reports)
         return fit, points
-    if psf is None and profile is not None and profile.psf() is not None:
+    if psf is None and profile is not None:
         psf = profile.psf()
     psf_dict = parse_psf(psf, where="--psf").describe() if psf is not None else None
     points = recalibration_points(reports, psf=psf_dict, margin=margin, min_points=min_points)

@@ -379,15 +379,6 @@ def _paraboloid(h: np.ndarray, wall: float, row: int, col: int):
                      float(np.clip(best[2][1], 0, cols - 1)))
 
 
-def _vertex(before: float, at: float, after: float) -> float:
-    """Where the parabola through three neighbouring heights peaks, pixels from the middle one
-    (within ±1/2)."""
-    curve = before + after - 2 * at
-    if curve >= 0:
-        return 0.0
-    return float(np.clip((before - after) / (2 * curve), -0.5, 0.5))
-
-
 def _phase_step(heights, wavelength, index, medium) -> float:
     """Largest phase difference between neighbouring pixels, radians (walls included): above π
     the pixel does not resolve the phase."""

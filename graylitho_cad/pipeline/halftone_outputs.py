@@ -138,10 +138,7 @@ def write_halftone(rendering, mask, spec: HalftoneSpec, *, model, reduction: flo
     mask_pixel = ht.address * reduction
     with OutputSet(mask, sidecar=sidecar_path(mask), others=(preview,), force=force) as out:
         if preview:
-            from ..io.atomic import write_bytes
-
-            write_bytes(out.part(preview), halftone_preview(rendering, ht, spec, predicted),
-                        force=True)
+            out.part(preview).write_bytes(halftone_preview(rendering, ht, spec, predicted))
         if Path(mask).suffix.lower() in (".tif", ".tiff"):
             write_bilevel_tiff(out.part(mask), ht.binary, pixel=mask_pixel, force=True)
             vector = {}
@@ -169,8 +166,6 @@ def write_halftone(rendering, mask, spec: HalftoneSpec, *, model, reduction: flo
         payload.update(describe_vector(vector, ht.binary.astype(np.uint8)) if vector else {})
         if machine is not None:
             payload["machine"] = machine.describe()
-        if preview:
-            payload["preview_file"] = Path(preview).name
         write_sidecar(out.part(sidecar_path(mask)), payload, force=True)
     return payload
 
