@@ -1019,31 +1019,13 @@ def test_a_sample_under_a_memory_cap(folder, seed_files):
 
 @pytest.fixture(scope="module")
 def compare_report(tmp_path_factory):
-    """A real compare report of a ramp (see tests/cli/test_hardening_cases.py)."""
+    """A real compare report of a ramp (tests/measure/test_recalibrate.py)."""
     import sys
 
     sys.path.insert(0, str(Path(__file__).resolve().parent / "measure"))
-    import numpy as np
     import test_recalibrate as t
 
-    from graylitho_cad.design.recipe import load_recipe
-    from graylitho_cad.exposure.calibration import FittedCalibration
-    from graylitho_cad.exposure.contrast import ContrastCurve, fit_curve
-    from graylitho_cad.pipeline.render_recipe import render as render_recipe
-
-    folder = tmp_path_factory.mktemp("report")
-    recipe = folder / "ramp.yaml"
-    recipe.write_text(t.RAMP)
-    gray = np.arange(0, 256, 5)
-    fit = fit_curve(ContrastCurve.from_points(gray, t.true_depth(gray)), model="pchip",
-                    name="true")
-    setup = (folder, recipe, render_recipe(load_recipe(recipe), keep=("depth",)),
-             FittedCalibration(fit))
-    scan = t.simulate(setup, "s.csv", sigma=1.5, shift=0.3, tilt=0.0, offset=0.0, noise=0.01,
-                      seed=1)
-    assert main(["compare", str(scan), "--design", str(recipe), "--line", t.LINE, "-o",
-                 str(folder / "r.json"), "-q", "--psf", "gaussian 1.5 um"]) == 0
-    report = json.loads((folder / "r.json").read_text())
+    report = json.loads(t.ramp_compare_report(tmp_path_factory.mktemp("report")).read_text())
     for key in ("u", "z", "depth", "gray", "edge_distance", "exposure", "expected_depth",
                 "residual"):  # a shorter profile: every point still one value of each list
         report["profile"][key] = report["profile"][key][::6]

@@ -49,8 +49,10 @@ def test_a_pixel_of_zero_or_too_small_is_one_sentence(mask, tmp_path, capfd, pix
     out = tmp_path / ("v.html" if command == "view" else "p.tif")
     err = one_sentence([command, mask, "-o", out, f"--pixel={pixel}", "--calibration", "linear",
                         "--max-depth", "5"], capfd)
-    assert "--pixel" in err and "must lie in 0.001..10000 µm" in err or \
-        f"{pixel!r} is not a" in err  # not a finite length at all
+    if pixel in ("1e999", "nan"):  # not a finite length at all: the length parser's sentence
+        assert f"{pixel!r} is not a" in err, err
+    else:
+        assert "--pixel" in err and "must lie in 0.001..10000 µm" in err, err
     assert not out.exists()
 
 
@@ -268,24 +270,8 @@ def report(tmp_path_factory):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "measure"))
     import test_recalibrate as t
 
-    from graylitho_cad.design.recipe import load_recipe
-    from graylitho_cad.exposure.calibration import FittedCalibration
-    from graylitho_cad.exposure.contrast import ContrastCurve, fit_curve
-    from graylitho_cad.pipeline.render_recipe import render
-
     folder = tmp_path_factory.mktemp("report")
-    recipe = folder / "ramp.yaml"
-    recipe.write_text(t.RAMP)
-    gray = np.arange(0, 256, 5)
-    fit = fit_curve(ContrastCurve.from_points(gray, t.true_depth(gray)), model="pchip",
-                    name="true")
-    setup = (folder, recipe, render(load_recipe(recipe), keep=("depth",)),
-             FittedCalibration(fit))
-    scan = t.simulate(setup, "s.csv", sigma=1.5, shift=0.3, tilt=0.0, offset=0.0, noise=0.01,
-                      seed=1)
-    out = folder / "r.json"
-    assert main(["compare", str(scan), "--design", str(recipe), "--line", t.LINE, "-o",
-                 str(out), "-q", "--psf", "gaussian 1.5 um"]) == 0
+    out = t.ramp_compare_report(folder)
     assert main(["recalibrate", str(out), "-o", str(folder / "ok.yaml"), "--margin", "3"]) == 0
     return json.loads(out.read_text())
 

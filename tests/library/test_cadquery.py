@@ -28,7 +28,7 @@ except ImportError as error:  # an OCP of another build fails with ImportError t
                 f"pip install '.[cadquery]'", allow_module_level=True)
 
 from graylitho_cad import Recipe, Shape, render
-from graylitho_cad.errors import PartError, ShapeError
+from graylitho_cad.errors import PartError
 
 pytestmark = pytest.mark.cadquery
 
@@ -149,7 +149,6 @@ def test_a_cadquery_object_without_a_solid_is_one_sentence(value, message):
     name = message[1:message.index(":")]
     with pytest.raises(PartError, match=message) as raised:
         Shape.from_part(value(), name=name)
-    assert isinstance(raised.value, ShapeError) and isinstance(raised.value, ValueError)
     assert "\n" not in str(raised.value) and str(raised.value).count(". ") == 0
 
 

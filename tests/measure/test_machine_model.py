@@ -79,7 +79,8 @@ def test_compare_predicts_through_the_machine_and_names_it(tmp_path, capsys):
     assert "cannot be told from an error of the curve" in err
 
 
-def test_recalibrate_refuses_reports_read_through_another_response(tmp_path, capsys):
+def _compare_flat_cube(tmp_path, capsys):
+    """The report of ``compare`` (no machine, 1 µm Gaussian) of a flat 5 µm scan of CUBE."""
     recipe = tmp_path / "cube.yaml"
     recipe.write_text(CUBE)
     out = tmp_path / "r.json"
@@ -87,6 +88,11 @@ def test_recalibrate_refuses_reports_read_through_another_response(tmp_path, cap
                         recipe, "--line", "0,20,120,20", "--psf", "gaussian 1 um", "-o", out],
                        capsys)
     assert code == 0, err
+    return out
+
+
+def test_recalibrate_refuses_reports_read_through_another_response(tmp_path, capsys):
+    out = _compare_flat_cube(tmp_path, capsys)
     code, _, err = run(["recalibrate", out, "-o", tmp_path / "new.yaml", "--machine",
                         machine(tmp_path)], capsys)
     assert code == 2 and "went through a linear gray response, not the table one" in err
@@ -95,13 +101,7 @@ def test_recalibrate_refuses_reports_read_through_another_response(tmp_path, cap
 
 
 def test_without_a_machine_the_report_says_the_response_is_linear(tmp_path, capsys):
-    recipe = tmp_path / "cube.yaml"
-    recipe.write_text(CUBE)
-    out = tmp_path / "r.json"
-    code, _, err = run(["compare", flat_scan(tmp_path / "s.csv", depth=5.0), "--design",
-                        recipe, "--line", "0,20,120,20", "--psf", "gaussian 1 um", "-o", out],
-                       capsys)
-    assert code == 0, err
+    out = _compare_flat_cube(tmp_path, capsys)
     report = json.loads(out.read_text())
     assert report["machine"]["name"] is None and "linear" in report["machine"]["note"]
     assert report["response"] == {"g_max": 255, "kind": "linear"}
@@ -232,7 +232,7 @@ def test_a_dose_scale_acts_on_exposure(tmp_path, capsys, scale):
 
 
 def test_the_damped_update_moves_within_the_trust_region(tmp_path):
-    from graylitho_cad.measure.recalibrate import TRUST, damped_update
+    from graylitho_cad.measure.recalibrate import damped_update
 
     gray = np.arange(0, 256, 5)
     base = tmp_path / "base.csv"
@@ -242,11 +242,10 @@ def test_the_damped_update_moves_within_the_trust_region(tmp_path):
     std = np.array([0.002, 0.02, 0.2, 0.02])
     new, info = damped_update(str(base), [50, 100, 150, 200], wanted.tolist(), std.tolist())
     # A small step its points agree on is taken whole; a large one stops at the trust region
-    # (a tenth of the old depth plus a tenth of the reach, 10.2 µm); one as large as the
-    # spread of its points, half way.
-    reach = 255 / 25
+    # (a tenth of the old depth, 0.4 µm, plus a hundredth of the 10.2 µm reach: 4.502 µm); one
+    # as large as the spread of its points, half way.
     assert new[0] == pytest.approx(2.05, abs=1e-3)
-    assert new[1] == pytest.approx(4.0 + TRUST * (4.0 + reach / 10), abs=2e-3)
+    assert new[1] == pytest.approx(4.502, abs=2e-3)
     assert new[2] == pytest.approx(6.0 + 0.1, abs=2e-3)
     assert new[3] == pytest.approx(8.0 - 0.2 * 0.04 / (0.04 + 0.0004), abs=2e-3)
     assert info["limited_gray"] == [100]

@@ -54,6 +54,31 @@ def setup(tmp_path_factory):
     return folder, recipe, rendering, FittedCalibration(fit)
 
 
+def ramp_compare_report(folder):
+    """The path of a real compare report, written in ``folder``: the ramp's mask exposed
+    through the pchip fit of :func:`true_depth` and a 1.5 µm Gaussian by the forward model,
+    scanned along :data:`LINE` (shift 0.3 µm, 10 nm noise) and compared with its recipe (for
+    the hand-edited reports of the hardening and fuzz tests)."""
+    from graylitho_cad.design.recipe import load_recipe
+    from graylitho_cad.exposure.calibration import FittedCalibration
+    from graylitho_cad.exposure.contrast import ContrastCurve, fit_curve
+    from graylitho_cad.pipeline.render_recipe import render
+
+    recipe = folder / "ramp.yaml"
+    recipe.write_text(RAMP)
+    gray = np.arange(0, 256, 5)
+    fit = fit_curve(ContrastCurve.from_points(gray, true_depth(gray)), model="pchip",
+                    name="true")
+    setup = (folder, recipe, render(load_recipe(recipe), keep=("depth",)),
+             FittedCalibration(fit))
+    scan = simulate(setup, "s.csv", sigma=1.5, shift=0.3, tilt=0.0, offset=0.0, noise=0.01,
+                    seed=1)
+    out = folder / "r.json"
+    assert main(["compare", str(scan), "--design", str(recipe), "--line", LINE, "-o", str(out),
+                 "-q", "--psf", "gaussian 1.5 um"]) == 0
+    return out
+
+
 def simulate(setup, name, *, sigma, shift, tilt, offset, noise, seed):
     """Write a Dektak export of the ramp exposed through the true curve with a PSF."""
     from graylitho_cad.exposure.forward import ForwardModel
