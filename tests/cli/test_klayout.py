@@ -54,7 +54,15 @@ def test_klayout_reads_the_layer_properties_beside_a_mask(tmp_path, suffix, flat
     key = "oasis" if suffix == ".oas" else "gds"
     assert sidecar[key]["layer_properties"] == "m.lyp"
     shown = layers_in_klayout(mask, lyp)
-    layers = sorted(int(layer) for layer in sidecar[key]["layers"].values())
+    # The layers the layout itself holds, read by KLayout (layer = gray level): one per level
+    # the mask uses, each named in the .lyp.
+    import klayout.db as kdb
+
+    layout = kdb.Layout()
+    layout.read(str(mask))
+    layers = sorted(info.layer for info in layout.layer_infos()
+                    if not layout.top_cell().bbox_per_layer(layout.layer(info)).empty())
+    assert len(layers) > 1
     assert [source for _, source, _ in shown] == [f"{layer}/0@1" for layer in layers]
     # The linear calibration: level g of 255 develops g/255 of max_depth (4 µm).
     for (name, _, _), layer in zip(shown, layers):
