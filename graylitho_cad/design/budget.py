@@ -51,9 +51,6 @@ MAX_KERNEL_TRIANGLES = 250_000
 MAX_RASTER_TRIANGLES = 200_000_000
 #: Sub-sample phases closer than this fraction of a sample are one (the rasterizer's quantum).
 PHASE_QUANTUM = 1 << 24
-#: Most steps of a staircase (its kernel build grows with the square of the steps: 2000 take
-#: about 10 s).
-MAX_STEPS = 2000
 #: Bounds of the tessellation tolerance, µm.
 MIN_TOLERANCE, MAX_TOLERANCE = 1e-4, 100.0
 #: Smallest positive length of a shape parameter, µm.
@@ -187,11 +184,25 @@ def check_shapes_budget(shapes, *, max_depth: float, tolerance: float, where: st
                              f"instances; use fewer or coarser arrays")
 
 
-def check_raster_budget(shapes, *, step: float, tolerance: float) -> None:
+def check_raster_budget(shapes, *, step: float, tolerance: float, exact: bool = True) -> None:
     """Refuse arrays whose instances fall on so many distinct sub-sample phases (of the grid of
-    samples ``step`` µm apart) that rasterizing each phase's mesh once is too much work."""
+    samples ``step`` µm apart) that rendering each phase once is too much work.
+
+    The work is that of the path that will run: an array the scene evaluates from its
+    closed-form columns (``exact``, see :class:`~graylitho_cad.geometry.scene.Scene`) costs
+    the samples of one member's footprint per phase, bounded by :data:`MAX_SAMPLES`; a meshed
+    array costs one member's triangles per phase, bounded by :data:`MAX_RASTER_TRIANGLES`.
+    """
     for shape in shapes:
-        for array in _arrays(shape):
+        for array, columns in _arrays(shape, exact):
+            if columns:
+                work = _phases(array, step) * _member_samples(array, step)
+                if work > MAX_SAMPLES:
+                    raise ShapeError(f"{_label(array)}: its instances fall on so many sub-pixel "
+                                     f"positions that evaluating them means about {work:.3g} "
+                                     f"samples, more than {MAX_SAMPLES:.3g}; use a pitch that "
+                                     f"is a multiple of the pixel or fewer instances")
+                continue
             work = _phases(array, step) * _instance_triangles(array, tolerance)
             if work > MAX_RASTER_TRIANGLES:
                 raise ShapeError(f"{_label(array)}: its instances fall on so many sub-pixel "
@@ -201,16 +212,26 @@ def check_raster_budget(shapes, *, step: float, tolerance: float) -> None:
                                  f"coarser tolerance")
 
 
-def _arrays(shape):
-    """The arrays and lens arrays of a shape tree."""
-    if shape.type in ("array", "lens_array"):
-        yield shape
-    if shape.type == "part":
-        return
-    for _, value in shape.params:
-        for child in value if isinstance(value, (list, tuple)) else [value]:
-            if hasattr(child, "params") and hasattr(child, "at"):
-                yield from _arrays(child)
+def _arrays(shape, exact: bool):
+    """(array, exact) for the arrays of a shape tree: whether the scene evaluates it from its
+    closed-form columns (``exact``: it may, as at the top of a scene that evaluates them)."""
+    from ..library import columns
+
+    spec = shape.spec
+    analytic = exact and columns.supported(shape)
+    if spec.kind == "array":
+        yield shape, analytic
+    if spec.members is not None and not analytic:
+        for child in spec.members(shape.params):
+            yield from _arrays(child, exact and spec.op == "union")
+
+
+def _member_samples(array, step: float) -> float:
+    """Samples ``step`` µm apart in the footprint box of one member of ``array``."""
+    from ..library import columns
+
+    x0, y0, x1, y1 = columns.box(array.spec.members(array.params)[0])
+    return (math.floor((x1 - x0) / step) + 2) * (math.floor((y1 - y0) / step) + 2)
 
 
 def _phases(array, step: float) -> float:
@@ -230,14 +251,8 @@ def _phases(array, step: float) -> float:
 
 
 def _instance_triangles(array, tolerance: float) -> float:
-    p = array.params
-    if array.type == "lens_array" and hasattr(p.lens, "at"):  # any lens shape
-        return max(estimated_triangles(p.lens, tolerance), 12.0)
-    if array.type == "lens_array":
-        from ..library.solids import lens_radius
-
-        return _segments(lens_radius(p.lens.diameter, p.lens.sag), tolerance) ** 2
-    return max(estimated_triangles(p.of, tolerance), 12.0)
+    member = array.spec.members(array.params)[0]
+    return max(estimated_triangles(member, tolerance), 12.0)
 
 
 def shape_top(shape) -> float | None:
@@ -248,32 +263,14 @@ def shape_top(shape) -> float | None:
 
 
 def _own_top(shape) -> float | None:
-    p, kind = shape.params, shape.type
-    if kind == "cube":
-        return p.size[2]
-    if kind in ("cylinder", "cone", "pyramid", "ramp"):
-        return p.height
-    if kind == "hemisphere":
-        return p.radius
-    if kind == "lens":
-        return p.sag
-    if kind == "stairs":
-        return max(p.levels) if p.levels else p.height
-    if kind == "sinusoid":
-        return (p.amplitude if p.offset is None else p.offset) + p.amplitude
-    if kind == "lens_array":
-        return shape_top(p.lens) if hasattr(p.lens, "at") else p.lens.sag
-    if kind == "array":
-        return shape_top(p.of)
-    if kind == "union":
-        tops = [shape_top(s) for s in p.shapes]
+    spec = shape.spec
+    if spec.top is not None:
+        return spec.top(shape.params)
+    if spec.kind == "array":
+        return shape_top(spec.members(shape.params)[0])
+    if spec.op == "union":
+        tops = [shape_top(s) for s in spec.members(shape.params)]
         return None if None in tops else max(cast("list[float]", tops))
-    if kind != "part":
-        from ..library import lookup
-
-        spec = lookup(kind)
-        if spec.top is not None:
-            return spec.top(p)
     return None
 
 
@@ -287,8 +284,7 @@ def _walk(shape, tolerance: float, exact: bool = True) -> int:
 
     for key, value in (("at", shape.at[0]), ("at", shape.at[1]), ("z", shape.z)):
         _check_length(value, shape, key, positive=False)
-    if shape.type == "part":
-        return 1
+    spec = shape.spec
     for key, value in shape.params:
         if key in DIMENSIONLESS or (hasattr(value, "params") and hasattr(value, "at")):
             continue
@@ -302,20 +298,14 @@ def _walk(shape, tolerance: float, exact: bool = True) -> int:
             _check_length(number, shape, key, positive=True)
     analytic = exact and columns.supported(shape)
     _check_triangles(shape, tolerance, meshed=not analytic)
+    if spec.members is None:
+        return 1
     # Members of an exact shape, and of a union, are exact as far as they go (see Scene).
-    inner_exact = analytic or (exact and shape.type == "union")
-    p = shape.params
-    if shape.type in ("array", "lens_array"):
-        member = p.of if shape.type == "array" else p.lens
-        inner = _walk(member, tolerance, inner_exact) if hasattr(member, "at") else 1
-        return p.count[0] * p.count[1] * inner
-    children = {"union": "shapes", "intersection": "shapes"}.get(shape.type)
-    if children:
-        return sum(_walk(s, tolerance, inner_exact) for s in getattr(p, children))
-    if shape.type == "difference":
-        return _walk(p.base, tolerance, inner_exact) + sum(_walk(s, tolerance, inner_exact)
-                                                           for s in p.minus)
-    return 1
+    inner_exact = analytic or (exact and spec.op == "union")
+    placed = sum(_walk(s, tolerance, inner_exact) for s in spec.members(shape.params))
+    if spec.kind == "array":
+        return shape.params.count[0] * shape.params.count[1] * placed
+    return placed
 
 
 def _numbers(value: Any):
@@ -340,48 +330,26 @@ def _check_length(value: float, shape, key: str, *, positive: bool) -> None:
                          f"{MIN_LENGTH:g} µm, the smallest length meshed")
 
 
-def _segments(radius: float, tolerance: float) -> float:
-    """Segments per full turn of a circle of ``radius`` meshed within ``tolerance``."""
-    return max(13.0, math.pi * math.sqrt(radius / (2 * tolerance)))
-
-
 def estimated_triangles(shape, tolerance: float) -> float:
-    """About how many triangles the mesh of one solid has (0 for arrays and booleans)."""
-    p, kind = shape.params, shape.type
-    if kind == "hemisphere":
-        return _segments(p.radius, tolerance) ** 2
-    if kind == "lens":
-        from ..library.solids import lens_radius
-
-        return _segments(lens_radius(p.diameter, p.sag), tolerance) ** 2
-    if kind in ("cylinder", "cone"):
-        return 4 * _segments(p.radius, tolerance)
-    if kind == "stairs":
-        return 12.0 * (len(p.levels) if p.levels else p.steps)
-    if kind == "sinusoid":
-        factors = sum(1 for period in p.period if period)
-        step = math.sqrt((4.0 if factors == 2 else 8.0) * tolerance / p.amplitude)
-        cells = 2.0
-        for length, period in zip(p.size, p.period):
-            cells *= (length / (step * period / (2 * math.pi)) + 1) if period else 1
-        return cells
-    return 0.0
+    """About how many triangles the mesh of one solid has (0 for arrays and booleans, and for
+    solids too simple to count), as its shape type estimates it."""
+    triangles = shape.spec.triangles
+    return 0.0 if triangles is None else triangles(shape.params, tolerance)
 
 
 def _check_triangles(shape, tolerance: float, *, meshed: bool = True) -> None:
     """Refuse a solid whose mesh would be too large (``meshed``: it will be meshed at all; a
-    shape evaluated from its closed form has no mesh to bound)."""
-    from ..library import lookup
-
-    if shape.type == "stairs":
-        steps = len(shape.params.levels) if shape.params.levels else shape.params.steps
-        if steps > MAX_STEPS:
-            raise ShapeError(f"{_label(shape)}: {steps:,} steps are more than the {MAX_STEPS:,} "
-                             f"a staircase may have; use fewer steps (or a ramp)")
+    shape evaluated from its closed form has no mesh to bound), or that asks for more work
+    than its own type allows (its ``limit``)."""
+    spec = shape.spec
+    if spec.limit is not None:
+        problem = spec.limit(shape.params)
+        if problem:
+            raise ShapeError(f"{_label(shape)}: {problem}")
     if not meshed:
         return
     count = estimated_triangles(shape, tolerance)
-    kernel = shape.type != "part" and lookup(shape.type).mesher is None
+    kernel = spec.mesher is None
     limit = MAX_KERNEL_TRIANGLES if kernel else MAX_TRIANGLES
     if count > limit:
         raise ShapeError(triangles_message(_label(shape), count, tolerance, kernel=kernel))

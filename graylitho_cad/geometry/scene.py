@@ -23,8 +23,7 @@ from functools import cached_property
 import numpy as np
 
 from ..errors import ShapeError
-from ..library import Shape, columns, lookup
-from ..library.arrays import grid_positions, lens_positions
+from ..library import Shape, columns
 from ..library.mesh import TriMesh, from_manifold, to_manifold
 from .cache import DiskCache
 from .tessellate import DEFAULT_TOLERANCE, tessellate
@@ -206,28 +205,25 @@ class Scene:
 
     def _solid_mesh(self, node: Shape) -> TriMesh:
         start = time.perf_counter()
-        if node.type == "part":
-            part = node.params.part
-        else:
-            spec = lookup(node.type)
-            if spec.mesher is not None:
-                mesh = spec.mesher(**dict(node.params), tolerance=self.tolerance)
-                self.timings["tessellate"] += time.perf_counter() - start
-                return mesh
-            try:
-                part = spec.build(**dict(node.params))
-            except ShapeError as error:  # found while building (a STEP file's content)
-                label = node.where or node.type
-                if str(error).startswith(label):
-                    raise
-                raise ShapeError(f"{label}: {error}") from None
+        spec = node.spec
+        if spec.mesher is not None:
+            mesh = spec.mesher(**dict(node.params), tolerance=self.tolerance)
+            self.timings["tessellate"] += time.perf_counter() - start
+            return mesh
+        try:
+            part = spec.build(**dict(node.params))
+        except ShapeError as error:  # found while building (a STEP file's content)
+            label = node.where or node.type
+            if str(error).startswith(label):
+                raise
+            raise ShapeError(f"{label}: {error}") from None
         built = time.perf_counter()
         self.timings["build"] += built - start
         mesh = tessellate(part, tolerance=self.tolerance, label=node.where or node.type,
-                          estimate=node.type in ("part", "step"))
+                          estimate=spec.foreign)
         # OCP meshes each face on its own: the welded result must be one closed manifold.
         to_manifold(mesh, label=node.where or node.type)
-        if node.type == "part":
+        if spec.centred_after:
             mesh = _centred(mesh)
         self.timings["tessellate"] += time.perf_counter() - built
         return mesh
@@ -235,40 +231,27 @@ class Scene:
     def _expand(self, node: Shape, exact: bool = True) -> list[Placement]:
         """Placements of ``node`` in its parent's frame (``exact``: as column intervals where
         the whole tree has them; members of a triangle boolean or array never are)."""
-        if exact and node.type != "union" and columns.supported(node):
+        spec = node.spec
+        if exact and spec.op != "union" and columns.supported(node):
             return [ColumnPlacement(node, IDENTITY)]
         here = transform(at=node.at, rotate=node.rotate, z=node.z)
-        if node.type == "part":
-            return [Placement(self._mesh(node), here)]
-        spec = lookup(node.type)
-        params = node.params
         if spec.kind == "solid":
             return [Placement(self._mesh(node), here)]
+        children = columns.children(node)
         if spec.kind == "array":
-            positions = lens_positions(params) if node.type == "lens_array" else \
-                grid_positions(pitch=params.pitch, count=params.count, packing=params.packing)
-            grid = np.column_stack([np.ones(len(positions)), np.zeros(len(positions)),
-                                    positions, np.zeros(len(positions))])
-            if node.type == "lens_array" and isinstance(params.lens, Shape):
-                inner = self._expand(params.lens, exact=False)
-            elif node.type == "lens_array":
-                lens = Shape.of("lens", diameter=params.lens.diameter, sag=params.lens.sag)
-                inner = [Placement(self._mesh(lens), IDENTITY)]
-            else:
-                inner = self._expand(params.of, exact=False)
+            grid = _lattice_transforms(spec.positions(node.params))
+            inner = self._expand(children[0], exact=False)
             outer = compose(here, grid)
             return [Placement(p.mesh, compose(outer, p.transforms)) for p in inner]
-        if node.type == "union":
+        if spec.op == "union":
             return [p.moved(here) if isinstance(p, ColumnPlacement) else
                     Placement(p.mesh, compose(here, p.transforms))
-                    for child in params.shapes for p in self._expand(child, exact)]
+                    for child in children for p in self._expand(child, exact)]
         key = (node.type, node.params)
         if key in self._meshes:
             return [Placement(self._meshes[key], here)]
-        children = [params.base, *params.minus] if node.type == "difference" else \
-            list(params.shapes)
         operands = [self._expand(child, exact=False) for child in children]
-        if node.type == "difference":
+        if spec.op == "difference":
             operands = [operands[0], [p for group in operands[1:] for p in group]]
         size = sum(p.triangle_count() for group in operands for p in group)
         if size > REGIONAL_TRIANGLES:
@@ -278,7 +261,7 @@ class Scene:
 
     def _boolean(self, node: Shape, operands: list[list[Placement]]) -> TriMesh:
         start = time.perf_counter()
-        mesh = evaluate_boolean(node.type, operands, label=node.where or node.type)
+        mesh = evaluate_boolean(node.spec.op, operands, label=node.where or node.type)
         self.timings["boolean"] += time.perf_counter() - start
         return mesh
 
@@ -340,7 +323,8 @@ class RegionalBoolean:
         self.label = node.where or node.type
         boxes = [np.array([p.footprint() for p in group]) for group in operands]
         spans = [np.array([b[:, 0].min(axis=0), b[:, 1].max(axis=0)]) for b in boxes if len(b)]
-        if node.type == "difference":
+        self.op = node.spec.op
+        if self.op == "difference":
             self.bounds = spans[0]
             self.top = max(p.top() for p in operands[0])
         else:
@@ -365,7 +349,7 @@ class RegionalBoolean:
             if len(self._cells) >= CELLS_KEPT:
                 self._cells.pop(next(iter(self._cells)))
             x0, y0 = index[0] * BOOLEAN_CELL, index[1] * BOOLEAN_CELL
-            mesh = evaluate_boolean(self.node.type, self.operands, label=self.label,
+            mesh = evaluate_boolean(self.op, self.operands, label=self.label,
                                     box=(x0, y0, x0 + BOOLEAN_CELL, y0 + BOOLEAN_CELL))
             self._cells[index] = mesh if len(mesh.triangles) else None
         return self._cells[index]
@@ -431,24 +415,22 @@ class ColumnPlacement:
     def triangle_count(self) -> int:
         return 0
 
-    def members(self) -> tuple[Shape, np.ndarray] | None:
-        """An array of one closed-form solid as (that solid, (n, 5) transforms of its members
-        in the canvas frame), for the rasterizer to evaluate once per sub-sample phase; None for
-        any other shape."""
+    def members(self) -> tuple[ClosedForm, np.ndarray] | None:
+        """An array of one closed-form solid as (that solid's closed form, (n, 5) transforms of
+        its members in the canvas frame), for the rasterizer to evaluate once per sub-sample
+        phase; None for any other shape."""
         node = self.node
-        if node.type not in ("array", "lens_array"):
+        spec = node.spec
+        if spec.kind != "array":
             return None
         unit = columns.children(node)[0]
-        if unit.type not in columns.FORMS:
+        if unit.spec.form is None:
             return None
-        p = node.params
-        positions = lens_positions(p) if node.type == "lens_array" else \
-            grid_positions(pitch=p.pitch, count=p.count, packing=p.packing)
-        grid = np.column_stack([np.ones(len(positions)), np.zeros(len(positions)),
-                                positions, np.zeros(len(positions))])
+        grid = _lattice_transforms(spec.positions(node.params))
         outer = compose(compose(self.transforms, transform(at=node.at, rotate=node.rotate,
                                                            z=node.z)), grid)
-        return unit, compose(outer, transform(at=unit.at, rotate=unit.rotate, z=unit.z))
+        return ClosedForm(unit), compose(outer, transform(at=unit.at, rotate=unit.rotate,
+                                                          z=unit.z))
 
     def grid_heights(self, x: np.ndarray, y: np.ndarray) -> np.ndarray | None:
         """Exact heights, µm, on the grid of columns ``x`` and rows ``y`` (canvas µm), as
@@ -457,7 +439,7 @@ class ColumnPlacement:
         its own ``rotate`` when its form has a ``turned_grid`` (to rounding); else None."""
         node = self.node
         c, s, tx, ty, tz = self.transforms[0]
-        form = columns.FORMS.get(node.type)
+        form = columns.form(node)
         turned = form.turned_grid if form is not None and node.rotate else None
         if form is None or (node.rotate and turned is None) or (c, s) != (1.0, 0.0):
             return None
@@ -483,10 +465,28 @@ class ColumnPlacement:
         return np.where(lifted > 0, lifted + tz, 0.0) if tz else lifted
 
 
+class ClosedForm:
+    """The top of one closed-form solid in its own frame, as the rasterizer takes it: the
+    half-extent ``extent`` (ax, ay) of its footprint and its ``top(u, v)``, NaN outside."""
+
+    def __init__(self, node: Shape) -> None:
+        self.node, self.form = node, node.spec.form
+        self.extent = self.form.extent(node.params)
+
+    def top(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+        return self.form.top(self.node.params, u, v)
+
+
+def _lattice_transforms(positions: np.ndarray) -> np.ndarray:
+    """(n, 5) transforms that move without turning to each of ``positions`` (n, 2)."""
+    return np.column_stack([np.ones(len(positions)), np.zeros(len(positions)), positions,
+                            np.zeros(len(positions))])
+
+
 def _has_part(node: Shape) -> bool:
     """Whether a custom build123d part or a Python function is in ``node``'s tree (neither
     has a stable cache key)."""
-    if node.type == "part":
+    if not node.spec.cacheable:
         return True
     for _, value in node.params:
         if callable(value) and not isinstance(value, (Shape, type)):

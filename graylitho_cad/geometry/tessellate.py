@@ -23,7 +23,7 @@ TRIANGLE_AREA_RT = 0.8
 STRIP_TRIANGLES = 10.0
 
 
-def estimated_triangles(shape, tolerance: float) -> float:
+def estimated_face_triangles(shape, tolerance: float) -> float:
     """About how many triangles OCP meshes ``shape`` into within ``tolerance`` (µm), from its
     faces, before meshing: none for a plane, a strip around a cylinder or cone (of the radius of
     its bounding box), and for a sphere
@@ -39,7 +39,7 @@ def estimated_triangles(shape, tolerance: float) -> float:
     from OCP.TopExp import TopExp_Explorer
     from OCP.TopoDS import TopoDS
 
-    from ..design.budget import _segments
+    from ..library.form import segments
 
     total = 0.0
     explorer = TopExp_Explorer(getattr(shape, "wrapped", shape), TopAbs_FACE)
@@ -56,7 +56,7 @@ def estimated_triangles(shape, tolerance: float) -> float:
         half = max(high.X() - low.X(), high.Y() - low.Y(), high.Z() - low.Z(), tolerance) / 2
         if kind in (GeomAbs_Cylinder, GeomAbs_Cone):
             radius = surface.Cylinder().Radius() if kind == GeomAbs_Cylinder else half
-            total += STRIP_TRIANGLES * _segments(max(radius, tolerance), tolerance)
+            total += STRIP_TRIANGLES * segments(max(radius, tolerance), tolerance)
             continue
         radius = surface.Sphere().Radius() if kind == GeomAbs_Sphere else half
         props = GProp_GProps()
@@ -82,7 +82,7 @@ def tessellate(part, *, tolerance: float = DEFAULT_TOLERANCE,
         What the solid is, for the message that refuses one of more than
         :data:`~graylitho_cad.design.budget.MAX_KERNEL_TRIANGLES` estimated triangles.
     estimate : bool
-        Estimate the triangles from the faces first (:func:`estimated_triangles`); library
+        Estimate the triangles from the faces first (:func:`estimated_face_triangles`); library
         shapes were bounded from their parameters already.
     """
     from OCP.BRep import BRep_Tool
@@ -97,7 +97,7 @@ def tessellate(part, *, tolerance: float = DEFAULT_TOLERANCE,
     from ..errors import ShapeError
 
     shape = getattr(part, "wrapped", part)
-    count = estimated_triangles(shape, tolerance) if estimate else 0.0
+    count = estimated_face_triangles(shape, tolerance) if estimate else 0.0
     if count > MAX_KERNEL_TRIANGLES:  # refused before OCP runs out of memory or crashes
         raise ShapeError(triangles_message(label, count, tolerance, kernel=True))
     BRepTools.Clean_s(shape)  # drop any cached triangulation made at another tolerance

@@ -88,7 +88,16 @@ def lens_positions(p: Params | _Jittered) -> np.ndarray:
     return positions
 
 
-@shape(kind="array", check=_check_lens_array)
+def lens_of(p: Params) -> Shape:
+    """The member of a lens array: a lens shape given with its type, or the classic
+    ``{diameter, sag}`` spherical lens."""
+    if isinstance(p.lens, Shape):
+        return p.lens
+    return Shape.of("lens", diameter=p.lens.diameter, sag=p.lens.sag)
+
+
+@shape(kind="array", check=_check_lens_array, members=lambda p: [lens_of(p)],
+       positions=lens_positions)
 def lens_array(*, lens: LensSpec | Shape, pitch: Pitch, count: Count,
                packing: Packing = "square", jitter: Length0 = 0.0,
                seed: Annotated[int, Field(ge=0)] = 0) -> Part:
@@ -120,7 +129,11 @@ def lens_array(*, lens: LensSpec | Shape, pitch: Pitch, count: Count,
     return _placed_copies(member, lens_positions(_Jittered(pitch, count, packing, jitter, seed)))
 
 
-@shape(kind="array")
+def _grid_of(p: Params) -> np.ndarray:
+    return grid_positions(pitch=p.pitch, count=p.count, packing=p.packing)
+
+
+@shape(kind="array", members=lambda p: [p.of], positions=_grid_of)
 def array(*, of: Shape, pitch: Pitch, count: Count, packing: Packing = "square") -> Part:
     """Any shape tiled on a grid whose bounding box of centres is centred on `at`.
 

@@ -18,7 +18,7 @@ if TYPE_CHECKING:
 Shapes = Annotated[tuple[Shape, ...], Field(min_length=1)]
 
 
-@shape(kind="boolean")
+@shape(kind="boolean", op="union", members=lambda p: list(p.shapes))
 def union(*, shapes: Shapes) -> Part:
     """Union of the shapes.
 
@@ -32,7 +32,7 @@ def union(*, shapes: Shapes) -> Part:
     return Part() + [build_part(s) for s in shapes]
 
 
-@shape(kind="boolean")
+@shape(kind="boolean", op="difference", members=lambda p: [p.base, *p.minus])
 def difference(*, base: Shape, minus: Shapes) -> Part:
     """The base with every shape of `minus` cut away.
 
@@ -46,7 +46,7 @@ def difference(*, base: Shape, minus: Shapes) -> Part:
     return build_part(base) - [build_part(s) for s in minus]
 
 
-@shape(kind="boolean")
+@shape(kind="boolean", op="intersection", members=lambda p: list(p.shapes))
 def intersection(*, shapes: Shapes) -> Part:
     """What all the shapes share.
 

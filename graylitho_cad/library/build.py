@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from .node import Shape
-from .registry import lookup
 
 
 def build_part(node: Shape):
@@ -11,5 +10,5 @@ def build_part(node: Shape):
     place."""
     from build123d import Location
 
-    part = node.params.part if node.type == "part" else lookup(node.type).build(**dict(node.params))
+    part = node.spec.build(**dict(node.params))
     return Location((node.at[0], node.at[1], node.z), (0, 0, 1), node.rotate) * part

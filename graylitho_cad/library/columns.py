@@ -1,9 +1,12 @@
 """Exact column intervals of library shapes: the top view without triangles.
 
 Every library solid is z-simple: a vertical line through (x, y) meets it in one interval
-[z0(x, y), z1(x, y)]. :data:`FORMS` maps a shape type to its closed form in its own frame
-(footprint centred on the origin, base on z = 0): the local half-extent of its footprint, its
+[z0(x, y), z1(x, y)]. Each shape type declares its closed form in its own frame (footprint
+centred on the origin, base on z = 0), the ``form`` of its registration
+(:class:`~graylitho_cad.library.form.ColumnForm`): the local half-extent of its footprint, its
 highest point and a vectorised top ``top(params, u, v)`` that is NaN outside the footprint.
+Composites declare their members (and arrays their positions, booleans their operation); this
+module asks the shape type for them and never names one.
 
 :func:`intervals` evaluates a whole shape tree at points of its parent's frame, with placement
 (``at``, ``rotate``, ``z``), arrays, unions, differences and intersections. A column is a set of
@@ -11,7 +14,7 @@ intervals held as layers ``lo, hi`` of shape (K, N); an empty layer is (+inf, �
 intervals, differences and intersections are exact on the intervals (a column may hold several
 after a difference): the height is the top of the top interval. This is exact to floating point.
 
-A shape type without an entry here (imports, custom build123d parts, shapes added without a
+A shape type without a form (imports, custom build123d parts, shapes added without a
 closed form) is not :func:`supported`: the scene tessellates it and the z-buffer rasterizes it,
 and so is any boolean or array that involves it.
 
@@ -25,160 +28,45 @@ and so is any boolean or array that involves it.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
-from dataclasses import dataclass
 
 import numpy as np
 
-from .arrays import lens_positions
+from .form import ColumnForm
 from .node import Shape
-from .optics_columns import OPTICS_FORMS, OPTICS_ROUND, jittered_members
-from .solids import lens_radius, stair_levels
-from .surfaces import sinusoid_height
 
 #: Slack, relative to the footprint's size, of the footprint boxes that select the points a
 #: shape is evaluated at (so a point on the edge of a turned footprint is never dropped).
 BOX_SLACK = 1e-9
 
 
-@dataclass(frozen=True)
-class ColumnForm:
-    """The closed form of one shape type, in its own frame (µm)."""
-
-    #: (params) -> (ax, ay): the footprint lies within |u| <= ax, |v| <= ay.
-    extent: Callable
-    #: (params) -> highest z of the shape.
-    height: Callable
-    #: (params, u, v) -> top z at each point, NaN outside the footprint.
-    top: Callable
-    #: Optional (params, dx, dy, cos, sin) -> the top of the shape turned by (cos, sin) on the
-    #: grid of columns dx and rows dy (1-D, µm from its centre, unturned frame), NaN outside:
-    #: for a shape whose turned top is cheaper on rows and columns than point by point.
-    turned_grid: Callable | None = None
-
-
-def _rect(u, v, ax, ay):
-    return (np.abs(u) <= ax) & (np.abs(v) <= ay)
-
-
-def _cube_top(p, u, v):
-    sx, sy, sz = p.size
-    return np.where(_rect(u, v, sx / 2, sy / 2), sz, np.nan)
-
-
-def _cylinder_top(p, u, v):
-    return np.where(np.hypot(u, v) <= p.radius, p.height, np.nan)
-
-
-def _cone_top(p, u, v):
-    r = np.hypot(u, v)
-    slope = p.height * (p.radius - r) / (p.radius - p.top_radius)
-    return np.where(r <= p.radius, np.where(r <= p.top_radius, p.height, slope), np.nan)
-
-
-def _pyramid_top(p, u, v):
-    m = np.maximum(np.abs(u), np.abs(v))
-    a, t = p.base / 2, p.top / 2
-    slope = p.height * (a - m) / (a - t)
-    return np.where(m <= a, np.where(m <= t, p.height, slope), np.nan)
-
-
-def _hemisphere_top(p, u, v):
-    r2 = u * u + v * v
-    return np.where(r2 <= p.radius * p.radius,
-                    np.sqrt(np.maximum(p.radius * p.radius - r2, 0.0)), np.nan)
-
-
-def _lens_top(p, u, v):
-    radius = lens_radius(p.diameter, p.sag)
-    a = p.diameter / 2
-    r2 = u * u + v * v
-    cap = np.sqrt(np.maximum(radius * radius - r2, 0.0)) - (radius - p.sag)
-    return np.where(r2 <= a * a, np.maximum(cap, 0.0), np.nan)
-
-
-def _ramp_top(p, u, v):
-    length, width = p.size
-    return np.where(_rect(u, v, length / 2, width / 2), p.height * (u + length / 2) / length,
-                    np.nan)
-
-
-def _stairs_top(p, u, v):
-    length, width = p.size
-    tops = np.array(stair_levels(steps=p.steps, height=p.height, levels=p.levels))
-    tread = length / len(tops)
-    k = np.clip(np.floor((u + length / 2) / tread), 0, len(tops) - 1).astype(np.int64)
-    return np.where(_rect(u, v, length / 2, width / 2), tops[k], np.nan)
-
-
-def _sinusoid_top(p, u, v):
-    sx, sy = p.size
-    offset = p.amplitude if p.offset is None else p.offset
-    z = sinusoid_height(u + sx / 2, v + sy / 2, period=p.period, amplitude=p.amplitude,
-                        offset=offset)
-    return np.where(_rect(u, v, sx / 2, sy / 2), z, np.nan)
-
-
-def _half(size):
-    return lambda p: (getattr(p, size)[0] / 2, getattr(p, size)[1] / 2)
-
-
-def _round(name):
-    return lambda p: (getattr(p, name), getattr(p, name))
-
-
-#: Shape type -> closed form. Shapes missing here take the triangle path.
-FORMS: dict[str, ColumnForm] = {
-    "cube": ColumnForm(_half("size"), lambda p: p.size[2], _cube_top),
-    "cylinder": ColumnForm(_round("radius"), lambda p: p.height, _cylinder_top),
-    "cone": ColumnForm(_round("radius"), lambda p: p.height, _cone_top),
-    "pyramid": ColumnForm(lambda p: (p.base / 2, p.base / 2), lambda p: p.height, _pyramid_top),
-    "hemisphere": ColumnForm(_round("radius"), lambda p: p.radius, _hemisphere_top),
-    "lens": ColumnForm(lambda p: (p.diameter / 2, p.diameter / 2), lambda p: p.sag, _lens_top),
-    "ramp": ColumnForm(_half("size"), lambda p: p.height, _ramp_top),
-    "stairs": ColumnForm(_half("size"), lambda p: max(stair_levels(
-        steps=p.steps, height=p.height, levels=p.levels)), _stairs_top),
-    "sinusoid": ColumnForm(_half("size"), lambda p: (p.amplitude if p.offset is None
-                                                     else p.offset) + p.amplitude,
-                           _sinusoid_top),
-    **{name: ColumnForm(*form) for name, form in OPTICS_FORMS.items()},
-}
-
-COMPOSITES = ("union", "difference", "intersection", "array", "lens_array")
-#: Shape types whose footprint is a disk of radius extent[0] about the origin.
-ROUND = ("cylinder", "cone", "hemisphere", "lens", *OPTICS_ROUND)
+def form(node: Shape) -> ColumnForm | None:
+    """The closed form of ``node``'s own type (None for composites and meshed shapes)."""
+    return node.spec.form
 
 
 def supported(node: Shape) -> bool:
     """Whether ``node`` and everything in it has exact column intervals."""
-    if node.type in FORMS:
+    spec = node.spec
+    if spec.form is not None:
         return True
-    if node.type not in COMPOSITES:
+    if spec.members is None:
         return False
     return all(supported(child) for child in children(node))
 
 
 def children(node: Shape) -> list[Shape]:
     """The member shapes of a composite node (a lens array's lens as a shape)."""
-    p = node.params
-    if node.type == "lens_array":
-        return [_lens_of(node)]
-    if node.type == "array":
-        return [p.of]
-    if node.type == "difference":
-        return [p.base, *p.minus]
-    if node.type in ("union", "intersection"):
-        return list(p.shapes)
-    return []
+    members = node.spec.members
+    return [] if members is None else members(node.params)
 
 
-def _lens_of(node: Shape) -> Shape:
-    """The member of a lens array: a lens shape given with its type, or the classic
-    ``{diameter, sag}`` spherical lens."""
-    lens = node.params.lens
-    if isinstance(lens, Shape):
-        return lens
-    return Shape.of("lens", diameter=lens.diameter, sag=lens.sag)
+def _is_array(node: Shape) -> bool:
+    return node.spec.kind == "array"
+
+
+def _round(node: Shape) -> bool:
+    own = node.spec.form
+    return own is not None and own.round
 
 
 def _turn(node: Shape):
@@ -199,13 +87,15 @@ def to_local(node: Shape, x, y):
 def _own_box(node: Shape) -> tuple[float, float, float, float]:
     """[x0, y0, x1, y1] of the footprint in the node's own frame, µm (of a solid or a boolean;
     an array's members are bounded one by one, see :func:`box`)."""
-    if node.type in FORMS:
-        ax, ay = FORMS[node.type].extent(node.params)
+    own = form(node)
+    if own is not None:
+        ax, ay = own.extent(node.params)
         return (-ax, -ay, ax, ay)
     boxes = np.array([box(child) for child in children(node)])
-    if node.type == "difference":
+    op = node.spec.op
+    if op == "difference":
         return tuple(boxes[0])
-    if node.type == "intersection":
+    if op == "intersection":
         return (*boxes[:, :2].max(axis=0), *boxes[:, 2:].min(axis=0))
     return (*boxes[:, :2].min(axis=0), *boxes[:, 2:].max(axis=0))
 
@@ -217,10 +107,10 @@ def box(node: Shape) -> tuple[float, float, float, float]:
     (or disks), each where the array puts it, rather than the box of their lattice.
     """
     grow = 0.0
-    if node.type in ROUND:
-        grow = FORMS[node.type].extent(node.params)[0]
+    if _round(node):
+        grow = node.spec.form.extent(node.params)[0]
         points = np.zeros((1, 2))
-    elif node.type in ("array", "lens_array"):
+    elif _is_array(node):
         points, grow = _member_outline(node)
     else:
         x0, y0, x1, y1 = _own_box(node)
@@ -237,7 +127,7 @@ def _member_outline(node: Shape) -> tuple[np.ndarray, float]:
     of the points' bounding box (disk centres of round members, else their boxes' corners)."""
     p = node.params
     if getattr(p, "jitter", None):
-        centres = lens_positions(p)
+        centres = node.spec.positions(p)
     else:  # a row's members lie on a line: its two ends bound it in every direction
         (offx, offy), _, (px, py), (nx, ny), hexed = _lattice(node)
         j = np.repeat(np.arange(ny), 2)
@@ -245,8 +135,8 @@ def _member_outline(node: Shape) -> tuple[np.ndarray, float]:
         centres = np.column_stack([i * px + (j % 2) * (px / 2 if hexed else 0.0) - offx,
                                    j * py - offy]).astype(np.float64)
     unit = children(node)[0]
-    if unit.type in ROUND:
-        return centres + np.array(unit.at), float(FORMS[unit.type].extent(unit.params)[0])
+    if _round(unit):
+        return centres + np.array(unit.at), float(unit.spec.form.extent(unit.params)[0])
     x0, y0, x1, y1 = box(unit)
     corners = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]])
     return (centres[:, None, :] + corners[None]).reshape(-1, 2), 0.0
@@ -254,12 +144,13 @@ def _member_outline(node: Shape) -> tuple[np.ndarray, float]:
 
 def height(node: Shape) -> float:
     """Highest z of ``node`` in its parent's frame (of a difference: of its base), µm."""
-    if node.type in FORMS:
-        own = float(FORMS[node.type].height(node.params))
-    elif node.type == "intersection":
+    spec = node.spec
+    if spec.form is not None:
+        own = float(spec.form.height(node.params))
+    elif spec.op == "intersection":
         own = min(height(child) for child in children(node))
-    elif node.type == "difference":
-        own = height(node.params.base)
+    elif spec.op == "difference":
+        own = height(children(node)[0])
     else:
         own = max(height(child) for child in children(node))
     return node.z + own
@@ -353,15 +244,16 @@ def intervals(node: Shape, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np
     """
     x, y = np.asarray(x, np.float64).ravel(), np.asarray(y, np.float64).ravel()
     u, v = to_local(node, x, y)
-    if node.type in FORMS:
-        top = FORMS[node.type].top(node.params, u, v)
+    spec = node.spec
+    if spec.form is not None:
+        top = spec.form.top(node.params, u, v)
         inside = top >= 0
         lo = np.where(inside, node.z, np.inf)[None]
         hi = np.where(inside, node.z + np.where(inside, top, 0.0), -np.inf)[None]
         return _canonical(lo, hi)
-    if node.type in ("array", "lens_array"):
+    if spec.kind == "array":
         lo, hi = _array(node, u, v)
-    elif node.type == "union":
+    elif spec.op == "union":
         lo, hi = empty(len(u))
         for child in children(node):
             idx = _select(child, u, v)
@@ -372,7 +264,7 @@ def intervals(node: Shape, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np
         lo, hi = _restricted(members[0], u, v)
         for child in members[1:]:
             clo, chi = _restricted(child, u, v)
-            lo, hi = _minus(lo, hi, clo, chi) if node.type == "difference" else \
+            lo, hi = _minus(lo, hi, clo, chi) if spec.op == "difference" else \
                 _meet(lo, hi, clo, chi)
     return _canonical(lo + node.z, hi + node.z)
 
@@ -412,15 +304,16 @@ def _tops(node: Shape, x, y) -> np.ndarray:
     The same numbers as the top of :func:`intervals`, found without interval layers where none
     are needed: a union's top is the maximum of its members' tops.
     """
-    if node.type in ("difference", "intersection"):
+    spec = node.spec
+    if spec.op in ("difference", "intersection"):
         lo, hi = intervals(node, x, y)
         return hi.max(axis=0)
     u, v = to_local(node, x, y)
-    if node.type in FORMS:
-        top = FORMS[node.type].top(node.params, u, v)
+    if spec.form is not None:
+        top = spec.form.top(node.params, u, v)
         return np.where(top >= 0, node.z + np.where(top >= 0, top, 0.0), -np.inf)
     out = np.full(len(u), -np.inf)
-    if node.type == "union":
+    if spec.op == "union":
         for child in children(node):
             idx = _select(child, u, v)
             if len(idx) == len(u):
@@ -441,8 +334,7 @@ def _members(node: Shape, u, v):
     """(which, du, dv) per candidate lattice member: the points that member's footprint box may
     hold (None: all of them) and those points in the member's frame."""
     if getattr(node.params, "jitter", None):  # members off the lattice, each at its own place
-        yield from jittered_members(node, u, v, box(children(node)[0]), _lattice(node),
-                                    BOX_SLACK)
+        yield from _jittered_members(node, u, v)
         return
     unit = children(node)[0]
     bx0, by0, bx1, by1 = box(unit)
@@ -468,3 +360,40 @@ def _members(node: Shape, u, v):
             elif count:
                 idx = np.flatnonzero(ok)
                 yield idx, u[idx] - cx[idx], v[idx] - cy[idx]
+
+
+def _jittered_members(node, u, v):
+    """(which, du, dv) per candidate member of a jittered lens array, as :func:`_members`
+    gives them for a lattice: the indices of the points that member's footprint box may hold
+    and those points in the member's frame.
+
+    The members are where the mesh path puts them (:func:`~graylitho_cad.library.arrays.
+    lens_positions`, the seed's PCG64 stream); each lies within ``jitter`` of its lattice point,
+    so the candidates are found on the lattice with the box grown by the jitter, then each point
+    is checked against its candidate's own box.
+    """
+    bx0, by0, bx1, by1 = box(children(node)[0])
+    (offx, offy), _, (px, py), (nx, ny), hexed = _lattice(node)
+    jitter = node.params.jitter
+    centres = node.spec.positions(node.params)
+    slack = BOX_SLACK * max(bx1 - bx0, by1 - by0, 1.0)
+    reach = jitter + slack
+    j_first = np.ceil((v + offy - by1 - reach) / py)
+    rows = int(math.floor((by1 - by0 + 2 * reach) / py)) + 1
+    cols = int(math.floor((bx1 - bx0 + 2 * reach) / px)) + 1
+    for dj in range(rows):
+        j = j_first + dj
+        in_row = (j >= 0) & (j <= ny - 1)
+        shift = (np.mod(j, 2) * (px / 2)) if hexed else 0.0
+        i_first = np.ceil((u + offx - shift - bx1 - reach) / px)
+        for di in range(cols):
+            i = i_first + di
+            idx = np.flatnonzero(in_row & (i >= 0) & (i <= nx - 1))
+            if not len(idx):
+                continue
+            k = (j[idx] * nx + i[idx]).astype(np.int64)
+            du, dv = u[idx] - centres[k, 0], v[idx] - centres[k, 1]
+            hit = (du >= bx0 - slack) & (du <= bx1 + slack) & (dv >= by0 - slack) & \
+                (dv <= by1 + slack)
+            if hit.any():
+                yield idx[hit], du[hit], dv[hit]

@@ -10,6 +10,7 @@ import numpy as np
 from pydantic import Field
 
 from ..errors import ShapeError
+from .form import ColumnForm, half_size, rect
 from .lenses import (
     _CHECK,
     Angle,
@@ -109,7 +110,24 @@ def fresnel_mesh(*, lens: Shape, zone_height: float | None = None,
     return revolved_mesh(r, z, segments_for(r, z, tolerance))
 
 
-@shape(check=_check_fresnel, mesher=fresnel_mesh, top=_zone)
+def _fresnel_extent(p):
+    half = lens_sag(p.lens)[0]
+    return half, half
+
+
+def _fresnel_columns(p, u, v):
+    half, sag = lens_sag(p.lens)
+    zone = _zone(p)
+    r = np.hypot(u, v)
+    return np.where(r <= half, fresnel_height(sag, zone)(np.minimum(r, half)), np.nan)
+
+
+def _radius(p) -> tuple[float, float]:
+    return p.radius, p.radius
+
+
+@shape(check=_check_fresnel, mesher=fresnel_mesh,
+       form=ColumnForm(_fresnel_extent, _zone, _fresnel_columns, round=True))
 def fresnel(*, lens: Shape, zone_height: Length | None = None, wavelength: Length | None = None,
             refractive_index: Index | None = None) -> Part:
     """Fresnel lens: the sag s(r) of a lens folded into zones, zone − mod(s(r), zone), between
@@ -161,7 +179,13 @@ def _axicon_top(p) -> float:
     return p.radius * math.tan(math.radians(axicon_angle(p)))
 
 
-@shape(check=_check_axicon, top=_axicon_top)
+def _axicon_columns(p, u, v):
+    r = np.hypot(u, v)
+    slope = math.tan(math.radians(axicon_angle(p)))
+    return np.where(r <= p.radius, slope * (p.radius - r), np.nan)
+
+
+@shape(check=_check_axicon, form=ColumnForm(_radius, _axicon_top, _axicon_columns, round=True))
 def axicon(*, radius: Length, angle: Angle | None = None, deflection: Angle | None = None,
            refractive_index: Index | None = None) -> Part:
     """Axicon: a cone of base angle α, height radius · tan α; given α, or the deflection β of
@@ -255,7 +279,24 @@ def blazed_grating_mesh(*, size, period: float, depth: float | None = None,
     return _turned(extruded_mesh(u - along / 2, z, across), _TURN[direction])
 
 
-@shape(check=_check_grating, mesher=blazed_grating_mesh, top=_grating_top)
+def _grating_columns(p, u, v):
+    """depth · frac(t / period) (or its staircase), t from the edge opposite ``direction``."""
+    sx, sy = p.size
+    along, half = (u, sx / 2) if p.direction[1] == "x" else (v, sy / 2)
+    t = along + half if p.direction[0] == "+" else half - along
+    depth = _depth(p)
+    rest = np.mod(t, p.period)
+    level = rest / p.period
+    if p.steps is not None:
+        level = np.floor(p.steps * level) / p.steps
+    # On a tooth's back wall the column holds the wall up to the previous tooth's top.
+    wall = (rest == 0) & (t > 0)
+    level = np.where(wall, 1.0 if p.steps is None else (p.steps - 1) / p.steps, level)
+    return np.where(rect(u, v, sx / 2, sy / 2), depth * level, np.nan)
+
+
+@shape(check=_check_grating, mesher=blazed_grating_mesh,
+       form=ColumnForm(half_size, _grating_top, _grating_columns))
 def blazed_grating(*, size: Size2, period: Length, depth: Length | None = None,
                    wavelength: Length | None = None, refractive_index: Index | None = None,
                    order: Annotated[int, Field(ge=1)] = 1,
@@ -356,7 +397,16 @@ def spiral_phase_plate_mesh(*, radius: float, charge: int, height: float | None 
     return polar_mesh(np.array(rings), angles, heights)
 
 
-@shape(check=_check_spiral, mesher=spiral_phase_plate_mesh, top=_plate_height)
+def _spiral_columns(p, u, v):
+    height = _plate_height(p)
+    ramp = spiral_height(np.arctan2(v, u), charge=p.charge, height=height)
+    # On a radial wall (and on the axis, where the ramps meet) the column holds the wall.
+    ramp = np.where(ramp == 0, height, ramp)
+    return np.where(u * u + v * v <= p.radius * p.radius, ramp, np.nan)
+
+
+@shape(check=_check_spiral, mesher=spiral_phase_plate_mesh,
+       form=ColumnForm(_radius, _plate_height, _spiral_columns, round=True))
 def spiral_phase_plate(*, radius: Length, charge: int = 1, height: Length | None = None,
                        wavelength: Length | None = None,
                        refractive_index: Index | None = None) -> Part:

@@ -12,6 +12,7 @@ import numpy as np
 from pydantic import Field
 
 from ..errors import ShapeError
+from .form import ColumnForm, half_size, rect
 from .lenses import Index, _Values
 from .mesh import TriMesh, heightfield
 from .registry import Length, Length0, Params, shape
@@ -192,7 +193,69 @@ def diffuser_mesh(*, size, rms: float, correlation_length: float, seed: int = 0,
     return heightfield(xs, ys, heights)
 
 
-@shape(check=_check_diffuser, mesher=diffuser_mesh, top=_diffuser_top)
+def _inside_only(inside, u, v, fn):
+    """``fn(u, v)`` where ``inside`` holds, NaN elsewhere (``fn`` sees only those points)."""
+    inside, u, v = np.broadcast_arrays(inside, u, v)
+    out = np.full(inside.shape, np.nan)
+    if inside.any():
+        out[inside] = fn(u[inside], v[inside])
+    return out
+
+
+def _grid_axes(u, v):
+    """(columns, rows) when the points are the rows and columns of a grid (u along the last
+    axis only, v along the first only), else None."""
+    if np.ndim(u) != 2 or np.ndim(v) != 2:
+        return None
+    u, v = np.asarray(u), np.asarray(v)
+    if (u.shape[0] > 1 and not np.array_equal(u, np.broadcast_to(u[:1], u.shape))) or \
+            (v.shape[1] > 1 and not np.array_equal(v, np.broadcast_to(v[:, :1], v.shape))):
+        return None
+    return u[0], v[:, 0]
+
+
+def _diffuser_columns(p, u, v):
+    """The diffuser's cosines inside its footprint: on rows and columns (an unturned diffuser)
+    as products of row and column factors, else point by point."""
+    sx, sy = p.size
+    axes = _grid_axes(u, v)
+    if axes is None:
+        return _inside_only(rect(u, v, sx / 2, sy / 2), u, v, lambda a, b: diffuser_height(
+            a, b, rms=p.rms, correlation_length=p.correlation_length, seed=p.seed,
+            offset=p.offset, modes=p.modes))
+    cols, rows = axes
+    out = np.full((len(rows), len(cols)), np.nan)
+    j = np.flatnonzero(np.abs(cols) <= sx / 2)
+    i = np.flatnonzero(np.abs(rows) <= sy / 2)
+    if len(i) and len(j):
+        out[i[0]:i[-1] + 1, j[0]:j[-1] + 1] = diffuser_grid_height(
+            cols[j[0]:j[-1] + 1], rows[i[0]:i[-1] + 1], rms=p.rms,
+            correlation_length=p.correlation_length, seed=p.seed, offset=p.offset,
+            modes=p.modes)
+    out = np.where((np.abs(rows) <= sy / 2)[:, None] & (np.abs(cols) <= sx / 2), out, np.nan)
+    return np.broadcast_to(out, np.broadcast_shapes(np.shape(u), np.shape(v)))
+
+
+def _diffuser_turned_grid(p, dx, dy, c, s):
+    """The top of the diffuser turned by (c, s) on the grid of columns ``dx`` and rows ``dy``
+    (µm from its centre, in the unturned frame): the same cosines, with turned wave vectors,
+    as row and column factors; NaN outside the turned footprint."""
+    sx, sy = p.size
+    ddx, ddy = np.broadcast_arrays(dx[None, :], dy[:, None])
+    u, v = c * ddx + s * ddy, -s * ddx + c * ddy
+    inside = rect(u, v, sx / 2, sy / 2)
+    out = np.full(inside.shape, np.nan)
+    i, j = np.flatnonzero(inside.any(axis=1)), np.flatnonzero(inside.any(axis=0))
+    if len(i):
+        rows, cols = slice(i[0], i[-1] + 1), slice(j[0], j[-1] + 1)
+        out[rows, cols] = diffuser_grid_height(
+            dx[cols], dy[rows], rms=p.rms, correlation_length=p.correlation_length,
+            seed=p.seed, offset=p.offset, modes=p.modes, turn=(c, s))
+    return np.where(inside, out, np.nan)
+
+
+@shape(check=_check_diffuser, mesher=diffuser_mesh,
+       form=ColumnForm(half_size, _diffuser_top, _diffuser_columns, _diffuser_turned_grid))
 def diffuser(*, size: Size2, rms: Length, correlation_length: Length,
              seed: Annotated[int, Field(ge=0)] = 0, offset: Length0 | None = None,
              modes: Annotated[int, Field(ge=1, le=4096)] = DIFFUSER_MODES) -> Part:
@@ -340,7 +403,13 @@ def surface_mesh(*, size, height: str | None = None, phase: str | None = None,
     return heightfield(gx, gy, checked_surface(fn)(gx[:, None], gy[None, :]))
 
 
-@shape(check=_check_surface, mesher=surface_mesh, top=_surface_top)
+def _surface_columns(p, u, v):
+    sx, sy = p.size
+    return _inside_only(rect(u, v, sx / 2, sy / 2), u, v, checked_surface(_surface_fn(p)))
+
+
+@shape(check=_check_surface, mesher=surface_mesh,
+       form=ColumnForm(half_size, _surface_top, _surface_columns))
 def surface(*, size: Size2, height: Expression | None = None, phase: Expression | None = None,
             wavelength: Length | None = None, refractive_index: Index | None = None) -> Part:
     """Free-form surface over a rectangle: the height (µm), or a phase in waves turned into

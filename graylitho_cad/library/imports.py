@@ -431,7 +431,7 @@ def _check_step(p: Params) -> str | None:
     return None
 
 
-@shape(check=_check_step)
+@shape(check=_check_step, foreign=True)
 def step(*, file: FilePath, scale: Factor = 1.0, sha256: Digest = None) -> Part:
     """The solids of a STEP file (build123d's ``import_step``; cadquery models export to STEP).
 

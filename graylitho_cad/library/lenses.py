@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 import numpy as np
 from pydantic import Field
 
+from .form import ColumnForm, half_size, rect
 from .mesh import TriMesh
 from .profiles import (
     chord_nodes,
@@ -155,8 +156,15 @@ def asphere_mesh(*, diameter: float, radius_of_curvature: float | None = None,
     return revolved_mesh(r, z, segments_for(r, z, tolerance))
 
 
+def _asphere_columns(p, u, v):
+    half = p.diameter / 2
+    r = np.hypot(u, v)
+    return np.where(r <= half, profile_height(p, half)(np.minimum(r, half)), np.nan)
+
+
 @shape(check=_check_asphere, mesher=asphere_mesh,
-       top=lambda p: _top(p, p.diameter / 2))
+       form=ColumnForm(lambda p: (p.diameter / 2, p.diameter / 2),
+                       lambda p: _top(p, p.diameter / 2), _asphere_columns, round=True))
 def asphere(*, diameter: Length, radius_of_curvature: Length | None = None,
             curvature: Curvature | None = None, conic: Conic = 0.0,
             coefficients: Coefficients = ()) -> Part:
@@ -199,8 +207,15 @@ def cylindrical_lens_mesh(*, size, sag: float | None = None,
     return extruded_mesh(x, np.concatenate([z[:0:-1], z]), size[1])
 
 
+def _cylindrical_columns(p, u, v):
+    width, length = p.size
+    half = width / 2
+    height = profile_height(p, half)(np.minimum(np.abs(u), half))
+    return np.where(rect(u, v, half, length / 2), height, np.nan)
+
+
 @shape(check=_check_cylindrical, mesher=cylindrical_lens_mesh,
-       top=lambda p: _top(p, p.size[0] / 2))
+       form=ColumnForm(half_size, lambda p: _top(p, p.size[0] / 2), _cylindrical_columns))
 def cylindrical_lens(*, size: Size2, sag: Length | None = None,
                      radius_of_curvature: Length | None = None,
                      curvature: Curvature | None = None, conic: Conic = 0.0,

@@ -23,7 +23,7 @@ from pydantic import ValidationError
 from ..errors import GrayLithoError, ShapeError, at_line, shorten
 from ..hints import key_hint
 from ..units import parse_length
-from .registry import Params, lookup
+from .registry import Params, ShapeType, lookup
 
 #: Keys every shape takes besides its own parameters.
 PLACEMENT_KEYS = ("type", "at", "rotate", "z")
@@ -159,6 +159,12 @@ class Shape:
         return cls(type="part", params=PartParams(part=part, name=name), at=at,
                    rotate=_number(rotate, "rotate"), z=z, where=name)
 
+    @property
+    def spec(self) -> ShapeType:
+        """What this shape's type is: the registered :class:`ShapeType` (for a custom part,
+        :data:`PART`)."""
+        return PART if self.type == "part" else lookup(self.type)
+
     def to_dict(self) -> dict[str, Any]:
         """The resolved recipe entry (lengths in µm), for sidecars and round trips."""
         out: dict[str, Any] = {"type": self.type, "at": list(self.at)}
@@ -185,6 +191,16 @@ class PartParams(Params):
 
     def __eq__(self, other: object) -> bool:
         return isinstance(other, PartParams) and other.part is self.part
+
+
+def _given_part(*, part: Any, name: str = "part") -> Any:
+    return part
+
+
+#: The type of a custom build123d or cadquery solid given in Python (:meth:`Shape.from_part`):
+#: not registered (a recipe cannot name it), meshed as it is, never cached.
+PART = ShapeType(name="part", kind="solid", build=_given_part, params=PartParams,
+                 cacheable=False, foreign=True, centred_after=True)
 
 
 def pydantic_message(error: Mapping[str, Any]) -> str:

@@ -12,6 +12,12 @@ stands on z = 0. A solid shape may also name a ``mesher``: a function with the s
 ``tolerance`` that returns the closed triangle mesh of the same solid directly, for surfaces that
 OCP tessellates slowly (a sinusoid at 0.005 µm chord tolerance takes BRepMesh over 15 s).
 Composite shapes (arrays, booleans) are declared the same way and expanded by the scene.
+
+A declaration is the one home of everything the package knows of a shape type: besides the
+builder and the mesher, its closed form (``form``), its work estimate (``triangles``), a bound of
+its own (``limit``), and for composites its members, positions and boolean operation (see
+:mod:`~graylitho_cad.library.form`). The budget, the scene, the column evaluator and the
+rasterizer ask the :class:`ShapeType`; none of them names a shape.
 """
 
 from __future__ import annotations
@@ -28,6 +34,7 @@ from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, create_model
 from ..errors import ShapeError, shorten
 from ..hints import key_hint
 from ..units import parse_length
+from .form import ColumnForm
 
 
 def _length(value: object) -> float:
@@ -42,6 +49,8 @@ Length0 = Annotated[float, BeforeValidator(_length), Field(ge=0)]
 Coordinate = Annotated[float, BeforeValidator(_length)]
 
 Kind = Literal["solid", "array", "boolean"]
+#: How a boolean combines its members.
+Op = Literal["union", "difference", "intersection"]
 
 
 class Params(BaseModel):
@@ -69,6 +78,26 @@ class ShapeType:
     top: Callable[[Params], float] | None = None
     summary: str = ""
     units: dict[str, str] = field(default_factory=dict)
+    #: The exact top view (None: the shape is meshed and rasterized).
+    form: ColumnForm | None = None
+    #: (params, tolerance) -> about how many triangles its mesh has (None: too few to count).
+    triangles: Callable[[Params, float], float] | None = None
+    #: (params) -> a problem with the work it asks for, or None (checked by the budget).
+    limit: Callable[[Params], str | None] | None = None
+    #: (params) -> the member shapes of a composite, in order.
+    members: Callable[[Params], list[Any]] | None = None
+    #: (params) -> the (n, 2) centres of an array's members in its own frame, µm.
+    positions: Callable[[Params], Any] | None = None
+    #: How a boolean combines its members.
+    op: Op | None = None
+    #: Its meshes may be cached on disk (False for a solid given in Python: no stable key).
+    cacheable: bool = True
+    #: A solid made outside the library (a Python part, a STEP file): its tessellation is
+    #: estimated before OCP meshes it.
+    foreign: bool = False
+    #: Its mesh is moved after tessellation so its footprint is centred on the origin and its
+    #: base is z = 0 (a Python part may stand anywhere).
+    centred_after: bool = False
 
     def validate(self, values: dict[str, Any], *, base: str | None = None,
                  files: Any = None) -> Params:
@@ -101,12 +130,20 @@ REGISTRY: dict[str, ShapeType] = {}
 
 def shape(*, kind: Kind = "solid", check: Callable[[Params], str | None] | None = None,
           mesher: Callable[..., Any] | None = None,
-          top: Callable[[Params], float] | None = None) -> Callable[[Callable], Callable]:
+          top: Callable[[Params], float] | None = None, form: ColumnForm | None = None,
+          triangles: Callable[[Params, float], float] | None = None,
+          limit: Callable[[Params], str | None] | None = None,
+          members: Callable[[Params], list[Any]] | None = None,
+          positions: Callable[[Params], Any] | None = None,
+          op: Op | None = None, foreign: bool = False) -> Callable[[Callable], Callable]:
     """Register a shape function under its own name; duplicates are refused.
 
     ``top`` gives the highest z of the solid from its parameters (µm), so that a shape taller
-    than ``max_depth`` is refused before it is meshed.
+    than ``max_depth`` is refused before it is meshed; a shape with a ``form`` has its form's
+    height as its top. The other keywords are described in :mod:`~graylitho_cad.library.form`.
     """
+    if form is not None:
+        top = form.height
 
     def register(func: Callable) -> Callable:
         name = func.__name__
@@ -122,7 +159,9 @@ def shape(*, kind: Kind = "solid", check: Callable[[Params], str | None] | None 
         model = create_model(f"{name}_params", __base__=Params, **fields)
         summary = (inspect.getdoc(func) or "").split("\n\n")[0].replace("\n", " ")
         REGISTRY[name] = ShapeType(name=name, kind=kind, build=func, params=model, check=check,
-                                   mesher=mesher, top=top, summary=summary)
+                                   mesher=mesher, top=top, summary=summary, form=form,
+                                   triangles=triangles, limit=limit, members=members,
+                                   positions=positions, op=op, foreign=foreign)
         return func
 
     return register

@@ -8,8 +8,10 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING, Annotated
 
+import numpy as np
 from pydantic import BeforeValidator, Field
 
+from .form import ColumnForm, half_size, rect, segments
 from .registry import Length, Length0, Params, shape
 
 if TYPE_CHECKING:
@@ -45,7 +47,12 @@ def _prism_xz(profile: list[tuple[float, float]], width: float) -> Part:
     return Solid.extrude(Face(wire), (0, width, 0))
 
 
-@shape()
+def _cube_top(p, u, v):
+    sx, sy, sz = p.size
+    return np.where(rect(u, v, sx / 2, sy / 2), sz, np.nan)
+
+
+@shape(form=ColumnForm(half_size, lambda p: p.size[2], _cube_top))
 def cube(*, size: Size3) -> Part:
     """Rectangular block: sz over the sx by sy footprint.
 
@@ -58,7 +65,20 @@ def cube(*, size: Size3) -> Part:
     return Box(sx, sy, sz, align=_bottom())
 
 
-@shape()
+def _round(p) -> tuple[float, float]:
+    return p.radius, p.radius
+
+
+def _cylinder_top(p, u, v):
+    return np.where(np.hypot(u, v) <= p.radius, p.height, np.nan)
+
+
+def _circle_triangles(p, tolerance: float) -> float:
+    return 4 * segments(p.radius, tolerance)
+
+
+@shape(form=ColumnForm(_round, lambda p: p.height, _cylinder_top, round=True),
+       triangles=_circle_triangles)
 def cylinder(*, radius: Length, height: Length) -> Part:
     """Right circular cylinder: flat top at height for r <= radius.
 
@@ -78,7 +98,14 @@ def _check_cone(p: Params) -> str | None:
     return None
 
 
-@shape(check=_check_cone)
+def _cone_top(p, u, v):
+    r = np.hypot(u, v)
+    slope = p.height * (p.radius - r) / (p.radius - p.top_radius)
+    return np.where(r <= p.radius, np.where(r <= p.top_radius, p.height, slope), np.nan)
+
+
+@shape(check=_check_cone, form=ColumnForm(_round, lambda p: p.height, _cone_top, round=True),
+       triangles=_circle_triangles)
 def cone(*, radius: Length, height: Length, top_radius: Length0 = 0.0) -> Part:
     """Right circular cone, or frustum when top_radius > 0: linear from height at top_radius to 0
     at radius.
@@ -101,7 +128,15 @@ def _check_pyramid(p: Params) -> str | None:
     return None
 
 
-@shape(check=_check_pyramid)
+def _pyramid_top(p, u, v):
+    m = np.maximum(np.abs(u), np.abs(v))
+    a, t = p.base / 2, p.top / 2
+    slope = p.height * (a - m) / (a - t)
+    return np.where(m <= a, np.where(m <= t, p.height, slope), np.nan)
+
+
+@shape(check=_check_pyramid,
+       form=ColumnForm(lambda p: (p.base / 2, p.base / 2), lambda p: p.height, _pyramid_top))
 def pyramid(*, base: Length, height: Length, top: Length0 = 0.0) -> Part:
     """Square pyramid, or truncated pyramid when top > 0: linear in max(|dx|, |dy|).
 
@@ -122,7 +157,14 @@ def pyramid(*, base: Length, height: Length, top: Length0 = 0.0) -> Part:
     return Solid.make_loft([square(base, 0.0), tip], ruled=True)
 
 
-@shape()
+def _hemisphere_top(p, u, v):
+    r2 = u * u + v * v
+    return np.where(r2 <= p.radius * p.radius,
+                    np.sqrt(np.maximum(p.radius * p.radius - r2, 0.0)), np.nan)
+
+
+@shape(form=ColumnForm(_round, lambda p: p.radius, _hemisphere_top, round=True),
+       triangles=lambda p, tolerance: segments(p.radius, tolerance) ** 2)
 def hemisphere(*, radius: Length) -> Part:
     """Half ball on its flat face: sqrt(radius² − r²).
 
@@ -146,7 +188,23 @@ def lens_radius(diameter: float, sag: float) -> float:
     return (a * a + sag * sag) / (2 * sag)
 
 
-@shape(check=_check_lens)
+def _lens_top(p, u, v):
+    radius = lens_radius(p.diameter, p.sag)
+    a = p.diameter / 2
+    r2 = u * u + v * v
+    cap = np.sqrt(np.maximum(radius * radius - r2, 0.0)) - (radius - p.sag)
+    return np.where(r2 <= a * a, np.maximum(cap, 0.0), np.nan)
+
+
+def lens_triangles(p, tolerance: float) -> float:
+    """About how many triangles the mesh of a spherical lens (diameter, sag) has."""
+    return segments(lens_radius(p.diameter, p.sag), tolerance) ** 2
+
+
+@shape(check=_check_lens,
+       form=ColumnForm(lambda p: (p.diameter / 2, p.diameter / 2), lambda p: p.sag, _lens_top,
+                       round=True),
+       triangles=lens_triangles)
 def lens(*, diameter: Length, sag: Length) -> Part:
     """Plano-convex microlens: a spherical cap of that diameter and sag (0 < sag <= diameter/2).
 
@@ -162,7 +220,13 @@ def lens(*, diameter: Length, sag: Length) -> Part:
     return Sphere(radius, arc_size1=start, arc_size2=90, align=_bottom())
 
 
-@shape()
+def _ramp_top(p, u, v):
+    length, width = p.size
+    return np.where(rect(u, v, length / 2, width / 2), p.height * (u + length / 2) / length,
+                    np.nan)
+
+
+@shape(form=ColumnForm(half_size, lambda p: p.height, _ramp_top))
 def ramp(*, size: Size2, height: Length) -> Part:
     """Wedge rising linearly along +x from 0 to height.
 
@@ -194,7 +258,35 @@ def stair_levels(*, steps: int | None, height: float | None,
     return tuple(height * (k + 1) / steps for k in range(steps))
 
 
-@shape(check=_check_stairs)
+#: Most steps of a staircase (its kernel build grows with the square of the steps: 2000 take
+#: about 10 s).
+MAX_STEPS = 2000
+
+
+def _stairs_top(p, u, v):
+    length, width = p.size
+    tops = np.array(stair_levels(steps=p.steps, height=p.height, levels=p.levels))
+    tread = length / len(tops)
+    k = np.clip(np.floor((u + length / 2) / tread), 0, len(tops) - 1).astype(np.int64)
+    return np.where(rect(u, v, length / 2, width / 2), tops[k], np.nan)
+
+
+def _step_count(p) -> int:
+    return len(p.levels) if p.levels else p.steps
+
+
+def _stairs_limit(p) -> str | None:
+    steps = _step_count(p)
+    if steps > MAX_STEPS:
+        return (f"{steps:,} steps are more than the {MAX_STEPS:,} a staircase may have; use "
+                f"fewer steps (or a ramp)")
+    return None
+
+
+@shape(check=_check_stairs,
+       form=ColumnForm(half_size, lambda p: max(p.levels) if p.levels else p.height,
+                       _stairs_top),
+       triangles=lambda p, tolerance: 12.0 * _step_count(p), limit=_stairs_limit)
 def stairs(*, size: Size2, steps: Annotated[int, Field(ge=1)] | None = None,
            height: Length | None = None, levels: tuple[Length, ...] | None = None) -> Part:
     """Staircase rising along +x: step k of n (from −x) at height·(k+1)/n, or at levels[k].

@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .form import ColumnForm, half_size, rect
 from .mesh import TriMesh, heightfield
 from .registry import Coordinate, Length, Params, shape
 from .solids import Size2
@@ -49,6 +50,28 @@ def _grid(length: float, period: float | None, phase_step: float) -> np.ndarray:
     return np.linspace(0.0, length, max(2, math.ceil(length / step) + 1))
 
 
+def _phase_step(period, amplitude: float, tolerance: float) -> float:
+    """The largest phase step, radians, whose linear interpolation errs by at most
+    ``tolerance`` (see :func:`sinusoid_mesh`)."""
+    factors = sum(1 for p in period if p)
+    return math.sqrt((4.0 if factors == 2 else 8.0) * tolerance / amplitude)
+
+
+def _sinusoid_triangles(p, tolerance: float) -> float:
+    step = _phase_step(p.period, p.amplitude, tolerance)
+    cells = 2.0
+    for length, period in zip(p.size, p.period):
+        cells *= (length / (step * period / (2 * math.pi)) + 1) if period else 1
+    return cells
+
+
+def _sinusoid_top(p, u, v):
+    sx, sy = p.size
+    z = sinusoid_height(u + sx / 2, v + sy / 2, period=p.period, amplitude=p.amplitude,
+                        offset=_offset(p))
+    return np.where(rect(u, v, sx / 2, sy / 2), z, np.nan)
+
+
 def sinusoid_mesh(*, size, period, amplitude: float, offset: float | None = None,
                   tolerance: float) -> TriMesh:
     """Closed mesh of the sinusoid whose top deviates from the surface by at most ``tolerance``.
@@ -60,15 +83,16 @@ def sinusoid_mesh(*, size, period, amplitude: float, offset: float | None = None
     """
     offset = amplitude if offset is None else offset
     sx, sy = size
-    factors = sum(1 for p in period if p)
-    step = math.sqrt((4.0 if factors == 2 else 8.0) * tolerance / amplitude)
+    step = _phase_step(period, amplitude, tolerance)
     us, vs = _grid(sx, period[0], step), _grid(sy, period[1], step)
     heights = sinusoid_height(us[:, None], vs[None, :], period=period, amplitude=amplitude,
                               offset=offset)
     return heightfield(us - sx / 2, vs - sy / 2, heights)
 
 
-@shape(check=_check_sinusoid, mesher=sinusoid_mesh)
+@shape(check=_check_sinusoid, mesher=sinusoid_mesh,
+       form=ColumnForm(half_size, lambda p: _offset(p) + p.amplitude, _sinusoid_top),
+       triangles=_sinusoid_triangles)
 def sinusoid(*, size: Size2, period: Period, amplitude: Length,
              offset: Coordinate | None = None) -> Part:
     """Sinusoidal surface: offset + amplitude·sin(2πu/px)·sin(2πv/py) over the footprint.

@@ -122,7 +122,7 @@ def prepare(recipe: Recipe, *, calibration: Calibration | None = None,
     check_shapes_budget(recipe.shapes, max_depth=recipe.max_depth, tolerance=recipe.tolerance,
                         where=str(recipe.source or "recipe"))
     check_raster_budget(recipe.shapes, step=recipe.canvas.pixel / recipe.antialias,
-                        tolerance=recipe.tolerance)
+                        tolerance=recipe.tolerance, exact=exact)
     if machine is None and recipe.machine:  # a bad profile fails here, naming its line
         from ..machines.profile import load_machine
 

@@ -124,13 +124,14 @@ class Group:
 
 
 class ExactUnit:
-    """A closed-form solid standing in for a mesh in a :class:`Group` (see ExactGroup)."""
+    """A closed-form solid standing in for a mesh in a :class:`Group` (see ExactGroup).
 
-    def __init__(self, node) -> None:
-        from ..library import columns
+    ``solid`` has the half-extent ``extent`` (ax, ay) of its footprint and ``top(u, v)``, its
+    top in its own frame, NaN outside (:class:`~graylitho_cad.geometry.scene.ClosedForm`)."""
 
-        self.node, self.columns = node, columns
-        self.ax, self.ay = columns.FORMS[node.type].extent(node.params)
+    def __init__(self, solid) -> None:
+        self.solid = solid
+        self.ax, self.ay = solid.extent
 
     def turned_extent(self, c: float, s: float) -> np.ndarray:
         slack = 1e-9 * max(self.ax, self.ay)
@@ -141,7 +142,7 @@ class ExactUnit:
     def heights(self, x: np.ndarray, y: np.ndarray, c: float, s: float, tz: float):
         """Heights at points (x, y) relative to a member turned by (c, s) and lifted by tz."""
         u, v = c * x + s * y, -s * x + c * y
-        top = self.columns.FORMS[self.node.type].top(self.node.params, u, v)
+        top = self.solid.top(u, v)
         return np.where(top >= 0, np.where(top >= 0, top, 0.0) + tz, 0.0)
 
 

@@ -151,8 +151,17 @@ def assert_agree(a, b, tol=TOL, walls=None):
         assert not bad.any(), f"{bad.sum()} samples differ by more than {tol} µm"
 
 
+def closed_forms(*modules: str) -> list[str]:
+    """The registered shapes that declare a closed form (of those modules of the library)."""
+    return sorted(name for name, spec in REGISTRY.items() if spec.form is not None and
+                  (not modules or spec.build.__module__.rsplit(".", 1)[1] in modules))
+
+
+OPTICS_MODULES = ("lenses", "diffractive", "freeform")
+
+
 def test_every_closed_form_has_a_case():
-    assert sorted(SOLIDS) == sorted(columns.FORMS)
+    assert sorted(SOLIDS) == closed_forms()
 
 
 @pytest.mark.parametrize("name", sorted(CASES))
@@ -204,7 +213,7 @@ def in_boolean(kind, name):
 
 
 def test_every_optics_shape_has_a_small_case():
-    assert sorted(SMALL) == sorted(columns.OPTICS_FORMS)
+    assert sorted(SMALL) == closed_forms(*OPTICS_MODULES)
 
 
 @pytest.mark.parametrize("name", sorted(SMALL))

@@ -14,7 +14,7 @@ import pytest
 
 from graylitho_cad import Recipe, Shape
 from graylitho_cad.geometry.scene import ColumnPlacement
-from graylitho_cad.library import columns
+from graylitho_cad.library import REGISTRY, columns
 from graylitho_cad.pipeline import prepare
 
 W, H, PIXEL, D = 60.0, 40.0, 0.25, 12.0
@@ -200,7 +200,9 @@ def test_exact_heights_are_the_closed_form(name, rotate):
 
 
 def test_every_optics_form_has_a_case():
-    assert {spec["type"] for spec, _ in CASES.values()} == set(columns.OPTICS_FORMS)
+    optics = {name for name, spec in REGISTRY.items() if spec.form is not None and
+              spec.build.__module__.endswith((".lenses", ".diffractive", ".freeform"))}
+    assert {spec["type"] for spec, _ in CASES.values()} == optics
 
 
 FOOTPRINTS = {  # name -> (params, kind of footprint, half-extents)
