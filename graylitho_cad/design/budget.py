@@ -221,8 +221,8 @@ def _arrays(shape, exact: bool):
     analytic = exact and columns.supported(shape)
     if spec.kind == "array":
         yield shape, analytic
-    if spec.members is not None and not analytic:
-        for child in spec.members(shape.params):
+    if not analytic:
+        for child in spec.members_of(shape.params):
             yield from _arrays(child, exact and spec.op == "union")
 
 
@@ -230,7 +230,7 @@ def _member_samples(array, step: float) -> float:
     """Samples ``step`` µm apart in the footprint box of one member of ``array``."""
     from ..library import columns
 
-    x0, y0, x1, y1 = columns.box(array.spec.members(array.params)[0])
+    x0, y0, x1, y1 = columns.box(array.spec.members_of(array.params)[0])
     return (math.floor((x1 - x0) / step) + 2) * (math.floor((y1 - y0) / step) + 2)
 
 
@@ -251,7 +251,7 @@ def _phases(array, step: float) -> float:
 
 
 def _instance_triangles(array, tolerance: float) -> float:
-    member = array.spec.members(array.params)[0]
+    member = array.spec.members_of(array.params)[0]
     return max(estimated_triangles(member, tolerance), 12.0)
 
 
@@ -267,9 +267,9 @@ def _own_top(shape) -> float | None:
     if spec.top is not None:
         return spec.top(shape.params)
     if spec.kind == "array":
-        return shape_top(spec.members(shape.params)[0])
+        return shape_top(spec.members_of(shape.params)[0])
     if spec.op == "union":
-        tops = [shape_top(s) for s in spec.members(shape.params)]
+        tops = [shape_top(s) for s in spec.members_of(shape.params)]
         return None if None in tops else max(cast("list[float]", tops))
     return None
 
@@ -302,7 +302,7 @@ def _walk(shape, tolerance: float, exact: bool = True) -> int:
         return 1
     # Members of an exact shape, and of a union, are exact as far as they go (see Scene).
     inner_exact = analytic or (exact and spec.op == "union")
-    placed = sum(_walk(s, tolerance, inner_exact) for s in spec.members(shape.params))
+    placed = sum(_walk(s, tolerance, inner_exact) for s in spec.members_of(shape.params))
     if spec.kind == "array":
         return shape.params.count[0] * shape.params.count[1] * placed
     return placed

@@ -50,7 +50,7 @@ def mesh_inputs(description: dict, tolerance: float) -> dict:
             "meshing": MESHING_REVISION, "format": ENTRY_FORMAT}
 
 
-def _inputs_key(inputs: dict) -> str:
+def _inputs_key(inputs: object) -> str:
     return hashlib.sha256(json.dumps(inputs, sort_keys=True).encode()).hexdigest()
 
 

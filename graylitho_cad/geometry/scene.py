@@ -92,6 +92,9 @@ class Placement:
     def top(self) -> float:
         return float(self.mesh.bounds[1, 2] + self.transforms[:, 4].max())
 
+    def moved(self, outer: np.ndarray) -> Placement:
+        return Placement(self.mesh, compose(outer, self.transforms))
+
     def triangle_count(self) -> int:
         return len(self.mesh.triangles) * self.count
 
@@ -101,7 +104,7 @@ class Item:
     """A top-level shape of the scene, expanded into placements."""
 
     shape: Shape
-    placements: tuple[Placement, ...]
+    placements: tuple[AnyPlacement, ...]
 
     @property
     def label(self) -> str:
@@ -172,7 +175,7 @@ class Scene:
         return scene
 
     @property
-    def placements(self) -> list[Placement]:
+    def placements(self) -> list[AnyPlacement]:
         return [p for item in self.items for p in item.placements]
 
     def unique_meshes(self) -> int:
@@ -228,7 +231,7 @@ class Scene:
         self.timings["tessellate"] += time.perf_counter() - built
         return mesh
 
-    def _expand(self, node: Shape, exact: bool = True) -> list[Placement]:
+    def _expand(self, node: Shape, exact: bool = True) -> list[AnyPlacement]:
         """Placements of ``node`` in its parent's frame (``exact``: as column intervals where
         the whole tree has them; members of a triangle boolean or array never are)."""
         spec = node.spec
@@ -239,18 +242,16 @@ class Scene:
             return [Placement(self._mesh(node), here)]
         children = columns.children(node)
         if spec.kind == "array":
-            grid = _lattice_transforms(spec.positions(node.params))
-            inner = self._expand(children[0], exact=False)
+            grid = _lattice_transforms(spec.positions_of(node.params))
+            inner = self._meshed(node, children[0])
             outer = compose(here, grid)
-            return [Placement(p.mesh, compose(outer, p.transforms)) for p in inner]
+            return [p.moved(outer) for p in inner]
         if spec.op == "union":
-            return [p.moved(here) if isinstance(p, ColumnPlacement) else
-                    Placement(p.mesh, compose(here, p.transforms))
-                    for child in children for p in self._expand(child, exact)]
+            return [p.moved(here) for child in children for p in self._expand(child, exact)]
         key = (node.type, node.params)
         if key in self._meshes:
             return [Placement(self._meshes[key], here)]
-        operands = [self._expand(child, exact=False) for child in children]
+        operands = [self._meshed(node, child) for child in children]
         if spec.op == "difference":
             operands = [operands[0], [p for group in operands[1:] for p in group]]
         size = sum(p.triangle_count() for group in operands for p in group)
@@ -259,9 +260,20 @@ class Scene:
         self._meshes[key] = self._cached(node, lambda _: self._boolean(node, operands))
         return [Placement(self._meshes[key], here)]
 
+    def _meshed(self, node: Shape, member: Shape) -> list[Placement]:
+        """The meshes of a member of an array or boolean ``node`` (repeated or combined as
+        triangles, so a member that is itself a boolean evaluated cell by cell is refused)."""
+        placements = self._expand(member, exact=False)
+        meshed = [p for p in placements if isinstance(p, Placement)]
+        if len(meshed) != len(placements):
+            raise ShapeError(f"{node.where or node.type}: a member is a boolean of over "
+                             f"{REGIONAL_TRIANGLES:,} triangles, too large to repeat or combine; "
+                             f"give its parts to the array or boolean instead")
+        return meshed
+
     def _boolean(self, node: Shape, operands: list[list[Placement]]) -> TriMesh:
         start = time.perf_counter()
-        mesh = evaluate_boolean(node.spec.op, operands, label=node.where or node.type)
+        mesh = evaluate_boolean(str(node.spec.op), operands, label=node.where or node.type)
         self.timings["boolean"] += time.perf_counter() - start
         return mesh
 
@@ -323,7 +335,7 @@ class RegionalBoolean:
         self.label = node.where or node.type
         boxes = [np.array([p.footprint() for p in group]) for group in operands]
         spans = [np.array([b[:, 0].min(axis=0), b[:, 1].max(axis=0)]) for b in boxes if len(b)]
-        self.op = node.spec.op
+        self.op = str(node.spec.op)
         if self.op == "difference":
             self.bounds = spans[0]
             self.top = max(p.top() for p in operands[0])
@@ -374,6 +386,9 @@ class RegionalPlacement:
 
     def top(self) -> float:
         return self.regional.top + float(self.transforms[0, 4])
+
+    def moved(self, outer: np.ndarray) -> RegionalPlacement:
+        return RegionalPlacement(self.regional, compose(outer, self.transforms))
 
     def triangle_count(self) -> int:
         return self.regional.triangles
@@ -426,7 +441,7 @@ class ColumnPlacement:
         unit = columns.children(node)[0]
         if unit.spec.form is None:
             return None
-        grid = _lattice_transforms(spec.positions(node.params))
+        grid = _lattice_transforms(spec.positions_of(node.params))
         outer = compose(compose(self.transforms, transform(at=node.at, rotate=node.rotate,
                                                            z=node.z)), grid)
         return ClosedForm(unit), compose(outer, transform(at=unit.at, rotate=unit.rotate,
@@ -470,8 +485,11 @@ class ClosedForm:
     half-extent ``extent`` (ax, ay) of its footprint and its ``top(u, v)``, NaN outside."""
 
     def __init__(self, node: Shape) -> None:
-        self.node, self.form = node, node.spec.form
-        self.extent = self.form.extent(node.params)
+        form = node.spec.form
+        if form is None:
+            raise TypeError(f"a {node.type} has no closed form")
+        self.node, self.form = node, form
+        self.extent = form.extent(node.params)
 
     def top(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
         return self.form.top(self.node.params, u, v)
@@ -481,6 +499,10 @@ def _lattice_transforms(positions: np.ndarray) -> np.ndarray:
     """(n, 5) transforms that move without turning to each of ``positions`` (n, 2)."""
     return np.column_stack([np.ones(len(positions)), np.zeros(len(positions)), positions,
                             np.zeros(len(positions))])
+
+
+#: Any placement the scene makes.
+AnyPlacement = Placement | ColumnPlacement | RegionalPlacement
 
 
 def _has_part(node: Shape) -> bool:

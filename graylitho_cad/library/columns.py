@@ -56,17 +56,17 @@ def supported(node: Shape) -> bool:
 
 def children(node: Shape) -> list[Shape]:
     """The member shapes of a composite node (a lens array's lens as a shape)."""
-    members = node.spec.members
-    return [] if members is None else members(node.params)
+    return node.spec.members_of(node.params)
 
 
 def _is_array(node: Shape) -> bool:
     return node.spec.kind == "array"
 
 
-def _round(node: Shape) -> bool:
+def _radius(node: Shape) -> float | None:
+    """The radius of a round footprint about the shape's origin (None: it is not round)."""
     own = node.spec.form
-    return own is not None and own.round
+    return float(own.extent(node.params)[0]) if own is not None and own.round else None
 
 
 def _turn(node: Shape):
@@ -107,8 +107,9 @@ def box(node: Shape) -> tuple[float, float, float, float]:
     (or disks), each where the array puts it, rather than the box of their lattice.
     """
     grow = 0.0
-    if _round(node):
-        grow = node.spec.form.extent(node.params)[0]
+    radius = _radius(node)
+    if radius is not None:
+        grow = radius
         points = np.zeros((1, 2))
     elif _is_array(node):
         points, grow = _member_outline(node)
@@ -127,7 +128,7 @@ def _member_outline(node: Shape) -> tuple[np.ndarray, float]:
     of the points' bounding box (disk centres of round members, else their boxes' corners)."""
     p = node.params
     if getattr(p, "jitter", None):
-        centres = node.spec.positions(p)
+        centres = node.spec.positions_of(p)
     else:  # a row's members lie on a line: its two ends bound it in every direction
         (offx, offy), _, (px, py), (nx, ny), hexed = _lattice(node)
         j = np.repeat(np.arange(ny), 2)
@@ -135,8 +136,9 @@ def _member_outline(node: Shape) -> tuple[np.ndarray, float]:
         centres = np.column_stack([i * px + (j % 2) * (px / 2 if hexed else 0.0) - offx,
                                    j * py - offy]).astype(np.float64)
     unit = children(node)[0]
-    if _round(unit):
-        return centres + np.array(unit.at), float(unit.spec.form.extent(unit.params)[0])
+    radius = _radius(unit)
+    if radius is not None:
+        return centres + np.array(unit.at), radius
     x0, y0, x1, y1 = box(unit)
     corners = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]])
     return (centres[:, None, :] + corners[None]).reshape(-1, 2), 0.0
@@ -375,7 +377,7 @@ def _jittered_members(node, u, v):
     bx0, by0, bx1, by1 = box(children(node)[0])
     (offx, offy), _, (px, py), (nx, ny), hexed = _lattice(node)
     jitter = node.params.jitter
-    centres = node.spec.positions(node.params)
+    centres = node.spec.positions_of(node.params)
     slack = BOX_SLACK * max(bx1 - bx0, by1 - by0, 1.0)
     reach = jitter + slack
     j_first = np.ceil((v + offy - by1 - reach) / py)

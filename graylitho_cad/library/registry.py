@@ -116,6 +116,16 @@ class ShapeType:
                 raise ShapeError(f"{self.name}: {problem}")
         return params
 
+    def members_of(self, params: Params) -> list[Any]:
+        """The member shapes of a composite with these parameters (none for a solid)."""
+        return [] if self.members is None else self.members(params)
+
+    def positions_of(self, params: Params) -> Any:
+        """The (n, 2) centres of an array's members in its own frame, µm."""
+        if self.positions is None:
+            raise TypeError(f"a {self.name} is not an array")
+        return self.positions(params)
+
     def parameters(self) -> list[tuple[str, str, Any]]:
         """(name, type, default) of each parameter, for ``graylitho shapes``."""
         rows = []

@@ -460,12 +460,12 @@ def write_bump(folder: Path) -> None:
     (SMALL + "shapes:\n  - {type: stairs, at: [10, 5], size: [10, 5], steps: 1000000, "
              "height: 5}\n",
      r"shapes\[0\] \(stairs\): 1,000,000 steps are more than the 2,000 a staircase may have"),
-    (SMALL + "shapes:\n  - {type: array, at: [10, 5], of: {type: sinusoid, size: [2, 2], "
+    # Evaluated from its closed form: bounded by the samples of its phases, not by triangles.
+    (SMALL + "shapes:\n  - {type: array, at: [10, 5], of: {type: sinusoid, size: [40, 40], "
              "period: [1, 1], amplitude: 1}, pitch: [0.37, 0.37], count: [3000, 3000]}\n",
      r"shapes\[0\] \(array\): its instances fall on so many sub-pixel positions that "
-     r"rasterizing them means about [0-9.]+e\+1\d triangles, more than 2e\+08; use a pitch "
-     r"that is "
-     r"a multiple of the pixel"),
+     r"evaluating them means about [0-9.]+e\+1\d samples, more than 4e\+09; use a pitch "
+     r"that is a multiple of the pixel"),
     (SMALL + "shapes:\n  - {type: pyramid, at: [5, 5], base: 4, height: 3}\n"
              "  - {type: stairs, at: [10, 5], size: [10, 5], steps: 1000000, height: 5}\n",
      r"shapes\[1\] \(stairs\): 1,000,000 steps"),

@@ -498,3 +498,34 @@ def test_rotated_box_holds_the_footprint():
     corners = [(5 + c * u - s * v, 5 + s * u + c * v) for u in (-5, 5) for v in (-2, 2)]
     assert math.isclose(x0, min(p[0] for p in corners))
     assert math.isclose(y1, max(p[1] for p in corners))
+
+
+def test_an_off_grid_lens_array_is_bounded_by_the_path_that_renders_it():
+    """A lens array at a pitch that is no multiple of the sample puts each lens on its own
+    sub-pixel phase. Meshed, that is phases x triangles of a lens (refused); from the closed
+    form it is samples, and it renders: each pixel the spherical cap of the nearest lens,
+    computed here from the cap's formula."""
+    from graylitho_cad.design.budget import check_raster_budget
+    from graylitho_cad.errors import ShapeError
+
+    diameter, sag, pitch, n, side = 9.0, 1.5, 10.31, 26, 280
+    recipe = Recipe.create(size=(side, side), pixel=0.5, max_depth=2, tolerance=1e-4, shapes=[
+        Shape.of("lens_array", at=(side / 2, side / 2), pitch=pitch, count=n,
+                 lens={"diameter": diameter, "sag": sag})])
+    with pytest.raises(ShapeError, match="rasterizing them means about .* triangles"):
+        check_raster_budget(recipe.shapes, step=0.5, tolerance=1e-4, exact=False)
+    check_raster_budget(recipe.shapes, step=0.5, tolerance=1e-4)  # exact: a few samples
+    heights = render(recipe).heights
+    x = (np.arange(2 * side) + 0.5) * 0.5
+    y = side - (np.arange(2 * side) + 0.5) * 0.5  # row 0 at the top
+    centres = side / 2 + (np.arange(n) - (n - 1) / 2) * pitch
+    dx = x[None, :, None] - centres[None, None, :]
+    dy = y[:, None, None] - centres[None, None, :]
+    ix = np.argmin(np.abs(dx), axis=2)
+    iy = np.argmin(np.abs(dy), axis=2)
+    r2 = np.take_along_axis(dx, ix[..., None], 2)[..., 0] ** 2 + \
+        np.take_along_axis(dy, iy[..., None], 2)[..., 0] ** 2
+    radius = ((diameter / 2) ** 2 + sag ** 2) / (2 * sag)
+    cap = np.where(r2 <= (diameter / 2) ** 2, np.sqrt(np.maximum(radius ** 2 - r2, 0))
+                   - (radius - sag), 0.0)
+    np.testing.assert_allclose(heights, np.maximum(cap, 0.0), rtol=0, atol=1e-7)
