@@ -7,6 +7,8 @@ error <= 0.02 µm, 99.9th percentile of |error| <= 0.1 µm and the 8-bit mask wi
 of floor(255 d / D + 0.5) on >= 99.9 % of the pixels.
 
 A new registered shape without a case here fails ``test_every_registered_shape_has_a_case``.
+A shape with a closed form (``form``) is rendered both ways: from its exact column heights, and
+from the triangles of its mesh (as it is inside a meshed boolean), each against the same height.
 """
 
 from __future__ import annotations
@@ -21,9 +23,10 @@ import numpy as np
 import pytest
 from scipy import ndimage
 
-from graylitho_cad import Recipe, render
+from graylitho_cad import Recipe
 from graylitho_cad.design.canvas import Canvas
 from graylitho_cad.library import REGISTRY
+from graylitho_cad.pipeline import prepare, render_prepared
 
 W, H, PIXEL, D = 80.0, 60.0, 0.25, 15.0
 MAX_SLOPE = math.tan(math.radians(60))
@@ -90,6 +93,20 @@ def lens_h(diameter, sag, at) -> HeightFn:
         r2 = (x - at[0]) ** 2 + (y - at[1]) ** 2
         cap = np.sqrt(np.clip(curvature ** 2 - r2, 0.0, None)) - (curvature - sag)
         return np.where(r2 <= a * a, np.clip(cap, 0.0, None), 0.0)
+    return h
+
+
+def elliptical_lens_h(sx, sy, sag, at, rotate=0.0) -> HeightFn:
+    """The ellipsoid x²/R² + y²/(kR)² + (z + R − sag)²/R² = 1 above z = 0, k = sy/sx, R the
+    radius of the sphere whose cap of diameter sx has that sag."""
+    a = sx / 2
+    radius = (a * a + sag * sag) / (2 * sag)
+    k = sy / sx
+
+    def h(x, y):
+        dx, dy = local(x, y, at, rotate)
+        inside = 1 - (dx / radius) ** 2 - (dy / (k * radius)) ** 2
+        return np.clip(radius * np.sqrt(np.clip(inside, 0.0, None)) - (radius - sag), 0.0, None)
     return h
 
 
@@ -306,6 +323,10 @@ def _cases() -> list[Case]:
     at = (40.1, 29.9)
     add(Case("lens-hemispherical", "lens", {"type": "lens", "at": at, "diameter": 24, "sag": 12},
              lens_h(24, 12, at), polarity="mold", min_cover=0.6))
+    at = (40.2, 29.8)
+    add(Case("elliptical_lens-rotated", "elliptical_lens",
+             {"type": "elliptical_lens", "at": at, "rotate": 20, "size": [30, 44], "sag": 6},
+             elliptical_lens_h(30, 44, 6, at, rotate=20)))
     at = (39.1, 30.4)
     add(Case("ramp-rotated", "ramp",
              {"type": "ramp", "at": at, "rotate": -20, "size": [40, 24], "height": 10},
@@ -616,12 +637,18 @@ def test_comparable_drops_walls_and_steep_slopes_only():
 
 # --- the test ------------------------------------------------------------------------------------
 
+#: (case, path): every case from the path a render takes, and the cases of shapes with a closed
+#: form from their triangles as well.
+PATHS = [(case, "exact") for case in CASES] + [
+    (case, "triangles") for case in CASES if REGISTRY[case.type].form is not None]
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("case", CASES, ids=[c.id for c in CASES])
-def test_depth_matches_closed_form(case: Case):
+@pytest.mark.parametrize("case, path", PATHS, ids=[f"{c.id}-{p}" for c, p in PATHS])
+def test_depth_matches_closed_form(case: Case, path: str):
     recipe = Recipe.create(size=(W, H), pixel=PIXEL, max_depth=D, shapes=[case.shape],
                            polarity=case.polarity, calibration="linear")
-    rendering = render(recipe)
+    rendering = render_prepared(prepare(recipe, exact=path == "exact"))
     assert rendering.warnings == []
     xs, ys = Canvas(W, H, PIXEL).centres()
     x, y = np.meshgrid(xs, ys)  # row 0 is the top (largest y)
