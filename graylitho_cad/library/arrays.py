@@ -9,7 +9,7 @@ import numpy as np
 from pydantic import BeforeValidator, Field
 
 from .node import Shape
-from .registry import Length, Length0, Params, shape
+from .registry import REGISTRY, Length, Length0, Params, shape
 from .solids import _check_lens
 
 if TYPE_CHECKING:
@@ -52,14 +52,15 @@ def grid_positions(*, pitch: tuple[float, float], count: tuple[int, int],
     return points - (points.min(axis=0) + points.max(axis=0)) / 2
 
 
-#: The shapes a lens array takes as its lens.
-LENS_TYPES = ("lens", "asphere", "cylindrical_lens", "fresnel", "axicon")
+def lens_types() -> list[str]:
+    """The shapes a lens array takes as its lens (those registered with ``lens=True``)."""
+    return [name for name, spec in REGISTRY.items() if spec.lens]
 
 
 def _check_lens_array(p: Params) -> str | None:
     if isinstance(p.lens, Shape):
-        if p.lens.type not in LENS_TYPES:
-            return (f"lens: a lens array takes a lens ({', '.join(LENS_TYPES)}), not a "
+        if not p.lens.spec.lens:
+            return (f"lens: a lens array takes a lens ({', '.join(lens_types())}), not a "
                     f"{p.lens.type}; use array for other shapes")
         return None
     problem = _check_lens(p.lens)

@@ -126,7 +126,7 @@ def _radius(p) -> tuple[float, float]:
     return p.radius, p.radius
 
 
-@shape(check=_check_fresnel, mesher=fresnel_mesh,
+@shape(check=_check_fresnel, mesher=fresnel_mesh, lens=True,
        form=ColumnForm(_fresnel_extent, _zone, _fresnel_columns, round=True))
 def fresnel(*, lens: Shape, zone_height: Length | None = None, wavelength: Length | None = None,
             refractive_index: Index | None = None) -> Part:
@@ -185,7 +185,8 @@ def _axicon_columns(p, u, v):
     return np.where(r <= p.radius, slope * (p.radius - r), np.nan)
 
 
-@shape(check=_check_axicon, form=ColumnForm(_radius, _axicon_top, _axicon_columns, round=True))
+@shape(check=_check_axicon, lens=True,
+       form=ColumnForm(_radius, _axicon_top, _axicon_columns, round=True))
 def axicon(*, radius: Length, angle: Angle | None = None, deflection: Angle | None = None,
            refractive_index: Index | None = None) -> Part:
     """Axicon: a cone of base angle α, height radius · tan α; given α, or the deflection β of

@@ -162,7 +162,7 @@ def _asphere_columns(p, u, v):
     return np.where(r <= half, profile_height(p, half)(np.minimum(r, half)), np.nan)
 
 
-@shape(check=_check_asphere, mesher=asphere_mesh,
+@shape(check=_check_asphere, mesher=asphere_mesh, lens=True,
        form=ColumnForm(lambda p: (p.diameter / 2, p.diameter / 2),
                        lambda p: _top(p, p.diameter / 2), _asphere_columns, round=True))
 def asphere(*, diameter: Length, radius_of_curvature: Length | None = None,
@@ -214,7 +214,7 @@ def _cylindrical_columns(p, u, v):
     return np.where(rect(u, v, half, length / 2), height, np.nan)
 
 
-@shape(check=_check_cylindrical, mesher=cylindrical_lens_mesh,
+@shape(check=_check_cylindrical, mesher=cylindrical_lens_mesh, lens=True,
        form=ColumnForm(half_size, lambda p: _top(p, p.size[0] / 2), _cylindrical_columns))
 def cylindrical_lens(*, size: Size2, sag: Length | None = None,
                      radius_of_curvature: Length | None = None,

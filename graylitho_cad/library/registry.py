@@ -95,6 +95,8 @@ class ShapeType:
     #: A solid made outside the library (a Python part, a STEP file): its tessellation is
     #: estimated before OCP meshes it.
     foreign: bool = False
+    #: A lens: a lens array takes it as its lens.
+    lens: bool = False
     #: Its mesh is moved after tessellation so its footprint is centred on the origin and its
     #: base is z = 0 (a Python part may stand anywhere).
     centred_after: bool = False
@@ -145,7 +147,8 @@ def shape(*, kind: Kind = "solid", check: Callable[[Params], str | None] | None 
           limit: Callable[[Params], str | None] | None = None,
           members: Callable[[Params], list[Any]] | None = None,
           positions: Callable[[Params], Any] | None = None,
-          op: Op | None = None, foreign: bool = False) -> Callable[[Callable], Callable]:
+          op: Op | None = None, foreign: bool = False,
+          lens: bool = False) -> Callable[[Callable], Callable]:
     """Register a shape function under its own name; duplicates are refused.
 
     ``top`` gives the highest z of the solid from its parameters (µm), so that a shape taller
@@ -171,7 +174,7 @@ def shape(*, kind: Kind = "solid", check: Callable[[Params], str | None] | None 
         REGISTRY[name] = ShapeType(name=name, kind=kind, build=func, params=model, check=check,
                                    mesher=mesher, top=top, summary=summary, form=form,
                                    triangles=triangles, limit=limit, members=members,
-                                   positions=positions, op=op, foreign=foreign)
+                                   positions=positions, op=op, foreign=foreign, lens=lens)
         return func
 
     return register

@@ -201,7 +201,7 @@ def lens_triangles(p, tolerance: float) -> float:
     return segments(lens_radius(p.diameter, p.sag), tolerance) ** 2
 
 
-@shape(check=_check_lens,
+@shape(check=_check_lens, lens=True,
        form=ColumnForm(lambda p: (p.diameter / 2, p.diameter / 2), lambda p: p.sag, _lens_top,
                        round=True),
        triangles=lens_triangles)

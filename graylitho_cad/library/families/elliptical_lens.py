@@ -54,7 +54,7 @@ def elliptical_lens_mesh(*, size, sag: float, tolerance: float) -> TriMesh:
     return TriMesh(mesh.vertices * np.array([1.0, sy / sx, 1.0]), mesh.triangles)
 
 
-@shape(check=_check, mesher=elliptical_lens_mesh,
+@shape(check=_check, mesher=elliptical_lens_mesh, lens=True,
        form=ColumnForm(half_size, lambda p: p.sag, _columns),
        triangles=lambda p, tolerance: segments(lens_radius(p.size[0], p.sag), tolerance) ** 2)
 def elliptical_lens(*, size: Size2, sag: Length) -> Part:
