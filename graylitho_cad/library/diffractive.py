@@ -16,7 +16,6 @@ from .lenses import (
     Angle,
     Index,
     _revolved_solid,
-    _sag_fn,
     _Values,
     _wave_problem,
     wave_height,
@@ -31,7 +30,7 @@ from .profiles import (
     segments_for,
 )
 from .registry import Length, Params, shape
-from .solids import Size2, _prism_xz, lens_radius
+from .solids import Size2, _prism_xz
 
 if TYPE_CHECKING:
     from build123d import Part
@@ -39,23 +38,20 @@ if TYPE_CHECKING:
 
 # --- Fresnel lens --------------------------------------------------------------------------------
 
-#: Shapes a Fresnel lens folds: rotationally symmetric sags.
-FOLDABLE = ("lens", "asphere", "axicon")
+def foldable() -> list[str]:
+    """The shapes a Fresnel lens folds: rotationally symmetric sags (those registered with a
+    ``sag``)."""
+    from .registry import REGISTRY
+
+    return [name for name, spec in REGISTRY.items() if spec.sag is not None]
 
 
 def lens_sag(node: Shape):
     """(half-aperture a, sag s(r) from the vertex) of a rotationally symmetric lens shape."""
-    p = node.params
-    if node.type == "lens":
-        radius = lens_radius(p.diameter, p.sag)
-        return p.diameter / 2, lambda r: radius - np.sqrt(np.clip(radius * radius - r * r, 0,
-                                                                   None))
-    if node.type == "asphere":
-        return p.diameter / 2, _sag_fn(p)
-    if node.type == "axicon":
-        slope = math.tan(math.radians(axicon_angle(p)))
-        return p.radius, lambda r: slope * np.asarray(r, np.float64)
-    raise ShapeError(f"a Fresnel lens folds a {', '.join(FOLDABLE)}, not a {node.type}")
+    sag = node.spec.sag
+    if sag is None:
+        raise ShapeError(f"a Fresnel lens folds a {', '.join(foldable())}, not a {node.type}")
+    return sag(node.params)
 
 
 def fresnel_zones(sag, half: float, zone: float) -> np.ndarray:
@@ -80,8 +76,8 @@ def _check_fresnel(p: Params) -> str | None:
     problem = _wave_problem(p, "zone_height")
     if problem:
         return problem
-    if p.lens.type not in FOLDABLE:
-        return f"lens: a Fresnel lens folds a {', '.join(FOLDABLE)}, not a {p.lens.type}"
+    if p.lens.spec.sag is None:
+        return f"lens: a Fresnel lens folds a {', '.join(foldable())}, not a {p.lens.type}"
     half, sag = lens_sag(p.lens)
     s = sag(np.linspace(0.0, half, _CHECK))
     if np.any(np.diff(s) < -1e-12):
@@ -185,7 +181,12 @@ def _axicon_columns(p, u, v):
     return np.where(r <= p.radius, slope * (p.radius - r), np.nan)
 
 
-@shape(check=_check_axicon, lens=True,
+def _axicon_sag(p):
+    slope = math.tan(math.radians(axicon_angle(p)))
+    return p.radius, lambda r: slope * np.asarray(r, np.float64)
+
+
+@shape(check=_check_axicon, lens=True, sag=_axicon_sag,
        form=ColumnForm(_radius, _axicon_top, _axicon_columns, round=True))
 def axicon(*, radius: Length, angle: Angle | None = None, deflection: Angle | None = None,
            refractive_index: Index | None = None) -> Part:

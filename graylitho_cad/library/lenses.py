@@ -163,6 +163,7 @@ def _asphere_columns(p, u, v):
 
 
 @shape(check=_check_asphere, mesher=asphere_mesh, lens=True,
+       sag=lambda p: (p.diameter / 2, _sag_fn(p)),
        form=ColumnForm(lambda p: (p.diameter / 2, p.diameter / 2),
                        lambda p: _top(p, p.diameter / 2), _asphere_columns, round=True))
 def asphere(*, diameter: Length, radius_of_curvature: Length | None = None,

@@ -15,11 +15,11 @@ from __future__ import annotations
 
 from . import surfaces  # noqa: F401  (registers its sinusoid first, as it always has been)
 from .diffractive import (
-    FOLDABLE,
     axicon,
     axicon_angle,
     blazed_grating,
     blazed_grating_mesh,
+    foldable,
     fresnel,
     fresnel_height,
     fresnel_mesh,
@@ -59,8 +59,8 @@ __all__ = ["asphere", "axicon", "blazed_grating", "cylindrical_lens", "diffuser"
            "spiral_phase_plate", "surface"]
 
 #: The other names kept importable from here (helpers and parameter types of the families).
-HELPERS = (Angle, Coefficients, Conic, Curvature, Index, DIFFUSER_MODES, FOLDABLE,
+HELPERS = (Angle, Coefficients, Conic, Curvature, Index, DIFFUSER_MODES,
            SURFACE_VARIABLES, asphere_mesh, axicon_angle, blazed_grating_mesh, curvature_of,
-           cylindrical_lens_mesh, diffuser_height, diffuser_mesh, diffuser_modes, fresnel_height,
-           fresnel_mesh, fresnel_zones, grating_profile, lens_sag, profile_height, spiral_height,
-           spiral_phase_plate_mesh, surface_mesh, wave_height)
+           cylindrical_lens_mesh, diffuser_height, diffuser_mesh, diffuser_modes, foldable,
+           fresnel_height, fresnel_mesh, fresnel_zones, grating_profile, lens_sag, profile_height,
+           spiral_height, spiral_phase_plate_mesh, surface_mesh, wave_height)

@@ -97,6 +97,9 @@ class ShapeType:
     foreign: bool = False
     #: A lens: a lens array takes it as its lens.
     lens: bool = False
+    #: (params) -> (half-aperture a, sag s(r) from the vertex) of a rotationally symmetric
+    #: lens, which a Fresnel lens can fold into zones.
+    sag: Callable[[Params], tuple[float, Callable[[Any], Any]]] | None = None
     #: Its mesh is moved after tessellation so its footprint is centred on the origin and its
     #: base is z = 0 (a Python part may stand anywhere).
     centred_after: bool = False
@@ -148,7 +151,9 @@ def shape(*, kind: Kind = "solid", check: Callable[[Params], str | None] | None 
           members: Callable[[Params], list[Any]] | None = None,
           positions: Callable[[Params], Any] | None = None,
           op: Op | None = None, foreign: bool = False,
-          lens: bool = False) -> Callable[[Callable], Callable]:
+          lens: bool = False,
+          sag: Callable[[Params], tuple[float, Callable[[Any], Any]]] | None = None,
+          ) -> Callable[[Callable], Callable]:
     """Register a shape function under its own name; duplicates are refused.
 
     ``top`` gives the highest z of the solid from its parameters (µm), so that a shape taller
@@ -174,7 +179,8 @@ def shape(*, kind: Kind = "solid", check: Callable[[Params], str | None] | None 
         REGISTRY[name] = ShapeType(name=name, kind=kind, build=func, params=model, check=check,
                                    mesher=mesher, top=top, summary=summary, form=form,
                                    triangles=triangles, limit=limit, members=members,
-                                   positions=positions, op=op, foreign=foreign, lens=lens)
+                                   positions=positions, op=op, foreign=foreign, lens=lens,
+                                   sag=sag)
         return func
 
     return register

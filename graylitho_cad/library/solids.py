@@ -201,7 +201,12 @@ def lens_triangles(p, tolerance: float) -> float:
     return segments(lens_radius(p.diameter, p.sag), tolerance) ** 2
 
 
-@shape(check=_check_lens, lens=True,
+def _lens_sag(p):
+    radius = lens_radius(p.diameter, p.sag)
+    return p.diameter / 2, lambda r: radius - np.sqrt(np.clip(radius * radius - r * r, 0, None))
+
+
+@shape(check=_check_lens, lens=True, sag=_lens_sag,
        form=ColumnForm(lambda p: (p.diameter / 2, p.diameter / 2), lambda p: p.sag, _lens_top,
                        round=True),
        triangles=lens_triangles)
