@@ -9,7 +9,7 @@ import numpy as np
 from pydantic import BeforeValidator, Field
 
 from .node import Shape
-from .registry import Length, Length0, Params, shape
+from .registry import REGISTRY, Length, Length0, Params, shape
 from .solids import _check_lens
 
 if TYPE_CHECKING:
@@ -52,14 +52,15 @@ def grid_positions(*, pitch: tuple[float, float], count: tuple[int, int],
     return points - (points.min(axis=0) + points.max(axis=0)) / 2
 
 
-#: The shapes a lens array takes as its lens.
-LENS_TYPES = ("lens", "asphere", "cylindrical_lens", "fresnel", "axicon")
+def lens_types() -> list[str]:
+    """The shapes a lens array takes as its lens (those registered with ``lens=True``)."""
+    return [name for name, spec in REGISTRY.items() if spec.lens]
 
 
 def _check_lens_array(p: Params) -> str | None:
     if isinstance(p.lens, Shape):
-        if p.lens.type not in LENS_TYPES:
-            return (f"lens: a lens array takes a lens ({', '.join(LENS_TYPES)}), not a "
+        if not p.lens.spec.lens:
+            return (f"lens: a lens array takes a lens ({', '.join(lens_types())}), not a "
                     f"{p.lens.type}; use array for other shapes")
         return None
     problem = _check_lens(p.lens)
@@ -88,7 +89,16 @@ def lens_positions(p: Params | _Jittered) -> np.ndarray:
     return positions
 
 
-@shape(kind="array", check=_check_lens_array)
+def lens_of(p: Params) -> Shape:
+    """The member of a lens array: a lens shape given with its type, or the classic
+    ``{diameter, sag}`` spherical lens."""
+    if isinstance(p.lens, Shape):
+        return p.lens
+    return Shape.of("lens", diameter=p.lens.diameter, sag=p.lens.sag)
+
+
+@shape(kind="array", check=_check_lens_array, members=lambda p: [lens_of(p)],
+       positions=lens_positions)
 def lens_array(*, lens: LensSpec | Shape, pitch: Pitch, count: Count,
                packing: Packing = "square", jitter: Length0 = 0.0,
                seed: Annotated[int, Field(ge=0)] = 0) -> Part:
@@ -120,7 +130,11 @@ def lens_array(*, lens: LensSpec | Shape, pitch: Pitch, count: Count,
     return _placed_copies(member, lens_positions(_Jittered(pitch, count, packing, jitter, seed)))
 
 
-@shape(kind="array")
+def _grid_of(p: Params) -> np.ndarray:
+    return grid_positions(pitch=p.pitch, count=p.count, packing=p.packing)
+
+
+@shape(kind="array", members=lambda p: [p.of], positions=_grid_of)
 def array(*, of: Shape, pitch: Pitch, count: Count, packing: Packing = "square") -> Part:
     """Any shape tiled on a grid whose bounding box of centres is centred on `at`.
 
