@@ -328,7 +328,7 @@ def srgb_to_linear(value: np.ndarray) -> np.ndarray:
 
 def ramp_stops(recipe: dict, base_dir: Path) -> list[list[float]]:
     """The ColorRamp: (position = depth / max_depth, scene-linear gray / g_max), 32 stops."""
-    from graylitho_cad.exposure.calibration import load_calibration
+    from graylitho_cad.exposure.calibration.calibrations import load_calibration
 
     depth_max = float(recipe["max_depth"])
     calibration = load_calibration(recipe["calibration"], max_depth=depth_max,

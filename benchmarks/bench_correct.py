@@ -22,7 +22,7 @@ printed ``of optimum`` is (RMS before − RMS after) / (RMS before − RMS of th
 
 Target: <= 10 s a frame (idle machine), at the same or better gain than before.
 
-The first run after a change of ``graylitho_cad/exposure/correct_kernels.py`` compiles it
+The first run after a change of ``graylitho_cad/exposure/correction/kernels.py`` compiles it
 (numba caches it beside the module): run once before measuring. The correction uses a second
 thread only when the load average leaves a processor idle, so timings under load are those of
 one thread.
@@ -89,9 +89,9 @@ def reference(recipe: Path) -> float:
     sys.path.insert(0, str(ROOT))
     from graylitho_cad import render
     from graylitho_cad.design.recipe import load_recipe
-    from graylitho_cad.exposure.correct import correct
-    from graylitho_cad.exposure.forward import ForwardModel
-    from graylitho_cad.exposure.psf import parse_psf
+    from graylitho_cad.exposure.correction.correct import correct
+    from graylitho_cad.exposure.forward.model import ForwardModel
+    from graylitho_cad.exposure.psf.spread import parse_psf
 
     loaded = load_recipe(recipe)
     rendering = render(loaded, progress=False)

@@ -39,7 +39,7 @@ def main() -> None:
 
     from graylitho_cad import render
     from graylitho_cad.design.recipe import load_recipe
-    from graylitho_cad.exposure.development import MackDevelopment
+    from graylitho_cad.exposure.forward.development import MackDevelopment
 
     model = MackDevelopment(r_max=0.1, r_min=0.0005, n=5, m_th=0.3, bleach=2.0, time=60.0,
                             thickness=10.0)
@@ -85,7 +85,7 @@ def _skfmm_times(model, exposure, pixel, dz, repeat):
     import numpy as np
     import skfmm
 
-    from graylitho_cad.exposure.development import _front_depth
+    from graylitho_cad.exposure.forward.development import _front_depth
 
     times = []
     for _ in range(repeat):

@@ -29,9 +29,9 @@ def main() -> None:
 
     from graylitho_cad import render
     from graylitho_cad.design.recipe import load_recipe
-    from graylitho_cad.exposure.correct import correct
-    from graylitho_cad.exposure.forward import ForwardModel
-    from graylitho_cad.exposure.psf import parse_psf
+    from graylitho_cad.exposure.correction.correct import correct
+    from graylitho_cad.exposure.forward.model import ForwardModel
+    from graylitho_cad.exposure.psf.spread import parse_psf
 
     psf = parse_psf("gaussian 1.5 um")
     for name in ("fig3-stairs", "fig5-lens-array"):

@@ -17,7 +17,7 @@ import time
 
 import numpy as np
 
-from graylitho_cad.exposure.response import GrayResponse
+from graylitho_cad.exposure.calibration.response import GrayResponse
 from graylitho_cad.machines.fields import (
     field_exposure_sum,
     overlap_mask,

@@ -72,10 +72,10 @@ def bench_recalibrate_and_psf(trials: int) -> None:
     from test_recalibrate import RAMP, true_depth
 
     from graylitho_cad.design.recipe import load_recipe
-    from graylitho_cad.exposure.calibration import FittedCalibration
-    from graylitho_cad.exposure.contrast import ContrastCurve, fit_curve
-    from graylitho_cad.exposure.forward import ForwardModel
-    from graylitho_cad.exposure.psf import parse_psf
+    from graylitho_cad.exposure.calibration.calibrations import FittedCalibration
+    from graylitho_cad.exposure.calibration.contrast import ContrastCurve, fit_curve
+    from graylitho_cad.exposure.forward.model import ForwardModel
+    from graylitho_cad.exposure.psf.spread import parse_psf
     from graylitho_cad.measure.compare import compare_profile
     from graylitho_cad.measure.expected import Expected
     from graylitho_cad.measure.profile import edge_distance, parse_line

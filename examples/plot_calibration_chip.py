@@ -18,7 +18,7 @@ import numpy as np
 import tifffile
 
 from graylitho_cad.cli import main
-from graylitho_cad.exposure.contrast import fit_curve, read_curve
+from graylitho_cad.exposure.calibration.contrast import fit_curve, read_curve
 
 folder = Path(tempfile.mkdtemp())
 status = main(["chip", "-o", str(folder / "chip.tif"), "--count", "8", "--levels", "10:150",

@@ -18,7 +18,7 @@ from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from graylitho_cad.cli import main
-from graylitho_cad.exposure import calibration
+from graylitho_cad.exposure.calibration import calibrations as calibration
 from graylitho_cad.machines import profile
 
 pytestmark = pytest.mark.slow

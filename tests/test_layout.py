@@ -145,9 +145,9 @@ def test_no_import_cycle():
 
 
 def test_the_check_sees_each_kind_of_violation():
-    # The walk resolves relative imports: exposure/calibration.py reads the contrast module.
-    assert ("exposure.contrast", "") in EDGES["exposure.calibration"]
-    assert ("exposure.levels", "gray_dtype") in EDGES["exposure.chip"]
+    # The walk resolves relative imports: calibration/calibrations.py reads the contrast module.
+    assert ("exposure.calibration.contrast", "") in EDGES["exposure.calibration.calibrations"]
+    assert ("exposure.levels", "gray_dtype") in EDGES["exposure.calibration.chip"]
     assert rank("pipeline") > rank("exposure") > rank("raster") > rank("geometry")
     later = violations("exposure.mask", {("pipeline.render_recipe", "render")})
     assert later == ["exposure.mask (exposure) imports pipeline.render_recipe (pipeline), a "

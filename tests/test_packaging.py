@@ -63,7 +63,7 @@ def test_every_file_of_the_source_tree_is_installed():
 
 
 def test_the_bundled_data_files_are_installed():
-    from graylitho_cad.exposure.calibration import BUNDLED_DIR as calibrations
+    from graylitho_cad.exposure.calibration.calibrations import BUNDLED_DIR as calibrations
     from graylitho_cad.machines.profile import BUNDLED_DIR as profiles
 
     assert calibrations.is_relative_to(INSTALLED) and profiles.is_relative_to(INSTALLED)

@@ -66,9 +66,9 @@ def test_subpackage_names_come_from_the_path():
     assert subpackage("design/sweep.py") == "design"
     assert subpackage("machines/profiles/x.py") == "machines"
     assert subpackage("units.py") == "graylitho_cad"
-    line = "graylitho_cad/exposure/psf.py:89: error: Unsupported operand  [operator]"
-    assert ERROR.match(line)["path"] == "exposure/psf.py"
-    assert not ERROR.match("graylitho_cad/exposure/psf.py:89: note: See the docs")
+    line = "graylitho_cad/exposure/psf/spread.py:89: error: Unsupported operand  [operator]"
+    assert ERROR.match(line)["path"] == "exposure/psf/spread.py"
+    assert not ERROR.match("graylitho_cad/exposure/psf/spread.py:89: note: See the docs")
 
 
 def test_no_subpackage_has_more_mypy_errors_than_recorded(errors):

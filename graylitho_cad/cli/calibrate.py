@@ -48,8 +48,8 @@ def calibrate_command(args: argparse.Namespace) -> int:
     """Handler of ``graylitho calibrate``."""
     from pathlib import Path
 
-    from ..exposure.calibration import FittedCalibration
-    from ..exposure.contrast import fit_curve, get_model, pool_curves, read_curve
+    from ..exposure.calibration.calibrations import FittedCalibration
+    from ..exposure.calibration.contrast import fit_curve, get_model, pool_curves, read_curve
     from ..io.atomic import check_outputs_writable
 
     if args.model != "auto":
@@ -67,7 +67,7 @@ def calibrate_command(args: argparse.Namespace) -> int:
 
         raise UsageError("--irradiance and --exposure-time go together")
     if args.irradiance is not None:
-        from ..exposure.response import DoseScale
+        from ..exposure.calibration.response import DoseScale
 
         dose = DoseScale(irradiance=args.irradiance, time=args.exposure_time)
     curves = [read_curve(path, g_max=args.g_max, meta=args.meta, dose=dose,
@@ -97,12 +97,12 @@ def calibrate_command(args: argparse.Namespace) -> int:
 
 def _warn_about_fit(fit, *, what: str) -> None:
     """Print on stderr what the fit's points and errors say about its quality (see
-    :mod:`~graylitho_cad.exposure.fit_warnings`)."""
+    :mod:`~graylitho_cad.exposure.calibration.fit_warnings`)."""
     import sys
 
     import numpy as np
 
-    from ..exposure.fit_warnings import curve_warnings
+    from ..exposure.calibration.fit_warnings import curve_warnings
 
     depth = np.asarray(fit.points["depth_um"], dtype=np.float64)
     for warning in curve_warnings(fit.points["gray"], depth, fit.points["std_um"],
@@ -116,7 +116,7 @@ def write_fit_and_plot(fit, calibration, output, plot, *, force: bool, old=None)
     """The fitted calibration and its plot (if asked; ``old``: the earlier curve drawn beside
     it, see :func:`~graylitho_cad.io.calibration_plot.write_plot`), one committed set: a plot
     never stands beside a fit it does not show."""
-    from ..exposure.contrast import write_fit
+    from ..exposure.calibration.contrast import write_fit
     from ..io.commit import OutputSet
 
     with OutputSet(output, sidecar=None, others=(plot,), force=force) as out:

@@ -25,7 +25,7 @@ def parse_levels(text: str, *, count: int | None) -> list[int]:
     >>> parse_levels("10,20,30", count=None)
     [10, 20, 30]
     """
-    from ..exposure.chip import default_levels
+    from ..exposure.calibration.chip import default_levels
 
     def integer(part: str) -> int:
         try:
@@ -91,7 +91,7 @@ def register(subparsers) -> argparse.ArgumentParser:
 
 def chip_command(args: argparse.Namespace) -> int:
     """Handler of ``graylitho chip``."""
-    from ..exposure.chip import make_chip, write_chip
+    from ..exposure.calibration.chip import make_chip, write_chip
     from ..units import parse_length
 
     levels = parse_levels(args.levels, count=args.count) if args.levels else None
@@ -212,7 +212,7 @@ def _machine_chip(args: argparse.Namespace, levels, cells) -> int:
         _say_cells(chip)
     names = [p.name for files in paths for p in files.values() if p]
     if chips[0].cells:
-        from ..exposure.chip import response_manifest_path
+        from ..exposure.calibration.chip import response_manifest_path
 
         names.insert(2, response_manifest_path(paths[0]["manifest"]).name)
     print(f"wrote {', '.join(names)}")

@@ -357,8 +357,8 @@ def recalibrate_command(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from ..errors import CalibrationError
-    from ..exposure.calibration import FittedCalibration
-    from ..exposure.contrast import get_model
+    from ..exposure.calibration.calibrations import FittedCalibration
+    from ..exposure.calibration.contrast import get_model
     from ..io.atomic import check_outputs_writable
     from ..measure.recalibrate import recalibrate
     from .calibrate import write_fit_and_plot
@@ -448,7 +448,7 @@ def _old_curve(spec: str):
     recalibration's plot: ``(name, gray, depth)``."""
     import numpy as np
 
-    from ..exposure.calibration import resolve_calibration
+    from ..exposure.calibration.calibrations import resolve_calibration
     from ..measure.recalibrate import old_curve
 
     old = old_curve(spec)

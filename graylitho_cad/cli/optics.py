@@ -174,7 +174,7 @@ def _reliefs(source, args):
             or args.machine is not None
         calibration = None
         if args.calibration:
-            from ..exposure.calibration import load_calibration
+            from ..exposure.calibration.calibrations import load_calibration
 
             calibration = load_calibration(args.calibration, max_depth=recipe.max_depth,
                                            g_max=recipe.g_max, levels=recipe.levels,
@@ -226,9 +226,9 @@ def _mask_relief(source, gray, pixel: float, args):
     import numpy as np
 
     from ..errors import UsageError
-    from ..exposure.calibration import load_calibration
-    from ..exposure.forward import ForwardModel
-    from ..exposure.psf import parse_psf
+    from ..exposure.calibration.calibrations import load_calibration
+    from ..exposure.forward.model import ForwardModel
+    from ..exposure.psf.spread import parse_psf
     from ..io.tiff_kind import mask_sentence, mask_sidecar
 
     side = mask_sidecar(source) or {}

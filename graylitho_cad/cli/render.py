@@ -404,7 +404,7 @@ def _machine_render(args: argparse.Namespace, recipe=None) -> int:
 def _profile_plot(rendering, line, *, profile=None) -> bytes:
     """The PNG of the design's cross-section along ``line`` and the predicted depth (with the
     machine's gray response and point spread when its profile states them)."""
-    from ..exposure.forward import ForwardModel
+    from ..exposure.forward.model import ForwardModel
     from ..io.preview import render_profile_plot
 
     recipe = rendering.recipe

@@ -68,7 +68,7 @@ def psf_argument(text: str) -> Any:
     as in YAML (``'{kind: sum, terms: [{weight: 0.85, kind: gaussian, sigma: 1.3}, ...]}'``,
     lorentzian, image) as the mapping; a ``.yaml`` file as the mapping it holds (alone or under
     ``psf:``), its image paths relative to the file. It is validated where it is used, by the
-    recipe's own models (:mod:`graylitho_cad.exposure.psf_spec`), so a bad one is refused in
+    recipe's own models (:mod:`graylitho_cad.exposure.psf.spec`), so a bad one is refused in
     the same words as in a recipe.
 
     >>> psf_argument("gaussian 1.5 um")

@@ -79,8 +79,8 @@ def response_command(args: argparse.Namespace) -> int:
     import numpy as np
 
     from ..errors import UsageError
-    from ..exposure.chip import response_manifest_path
-    from ..exposure.response_fit import fit_response
+    from ..exposure.calibration.chip import response_manifest_path
+    from ..exposure.calibration.response_fit import fit_response
     from ..files import read_input
     from ..io.atomic import check_writable
     from ..machines.profile import load_machine, machine_path
@@ -121,7 +121,7 @@ def _check_filled(path, depths) -> None:
     import numpy as np
 
     from ..errors import MeasurementError
-    from ..exposure.chip import response_manifest_path
+    from ..exposure.calibration.chip import response_manifest_path
 
     empty = [name for name, values in ((path.name, depths.square_depth),
                                        (response_manifest_path(path).name, depths.cell_depth))
@@ -135,10 +135,10 @@ def _check_filled(path, depths) -> None:
 
 def _warn_about_fit(fit, depths) -> None:
     """Print on stderr what the squares and cells say about the fit's quality (see
-    :func:`~graylitho_cad.exposure.fit_warnings.response_warnings`)."""
+    :func:`~graylitho_cad.exposure.calibration.fit_warnings.response_warnings`)."""
     import sys
 
-    from ..exposure.fit_warnings import response_warnings
+    from ..exposure.calibration.fit_warnings import response_warnings
 
     for warning in response_warnings(fit, depths.square_gray, depths.square_depth):
         print(f"graylitho: warning: response: {warning}", file=sys.stderr)
@@ -149,7 +149,7 @@ def _scan_depths(args: argparse.Namespace):
     from pathlib import Path
 
     from ..errors import UsageError
-    from ..exposure.chip import response_manifest_path
+    from ..exposure.calibration.chip import response_manifest_path
     from ..io.mask_read import read_image
     from ..measure.chip_scan import chip_depths, read_manifest
     from ..measure.scan import read_height_map
@@ -187,7 +187,7 @@ def _filled_manifests(path):
     import numpy as np
 
     from ..errors import UsageError
-    from ..exposure.chip import MANIFEST_COLUMNS, response_manifest_path
+    from ..exposure.calibration.chip import MANIFEST_COLUMNS, response_manifest_path
     from ..files import read_input_text
     from ..measure.chip_scan import ChipDepths, read_manifest
 

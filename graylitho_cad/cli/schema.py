@@ -45,8 +45,8 @@ def schema_command(args: argparse.Namespace) -> int:
 def json_schema(section: str) -> dict:
     """The JSON Schema of ``section`` (one of :data:`SECTIONS`)."""
     from ..design import schema
-    from ..exposure.psf_schema import psf_schema, typed_psf
-    from ..exposure.schema import calibration_schema, metadata_schema
+    from ..exposure.calibration.reference import calibration_schema, metadata_schema
+    from ..exposure.psf.reference import psf_schema, typed_psf
     from ..machines.schema import machine_schema
 
     makers = {"recipe": schema.recipe_schema, "sweep": schema.sweep_schema,
@@ -117,8 +117,8 @@ def table(keys, *, columns=("key", "type", "unit", "default", "bounds", "meaning
 def reference_page() -> str:
     """The reference page: every key of every file the package reads, as Markdown."""
     from ..design import schema
-    from ..exposure import schema as calibration
-    from ..exposure.psf_schema import psf_key
+    from ..exposure.calibration import reference as calibration
+    from ..exposure.psf.reference import psf_key
 
     recipe = [psf_key(k) for k in schema.recipe_keys()]
     shared = {(k.path, k.type, repr(k.default)) for k in recipe}
@@ -165,8 +165,8 @@ def reference_page() -> str:
 
 def psf_section() -> str:
     """The point-spread part of the reference page, from the models of each kind."""
-    from ..exposure.psf_schema import psf_keys
-    from ..exposure.psf_spec import SPECS
+    from ..exposure.psf.reference import psf_keys
+    from ..exposure.psf.spec import SPECS
 
     parts = ["\n## Point spread (`psf:` in a recipe or a machine profile, `--psf`)\n\n"
              "How the light of one pixel spreads in the resist: the text `gaussian SIGMA` "

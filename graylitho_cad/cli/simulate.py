@@ -141,10 +141,10 @@ def _model(args: argparse.Namespace, recipe, *, pixel: float, g_max: int):
     response and point spread), the depth that bounds the error (µm), the mirror to undo and the
     machine profile (or None)."""
     from ..errors import UsageError
-    from ..exposure.calibration import load_calibration
-    from ..exposure.forward import ForwardModel
+    from ..exposure.calibration.calibrations import load_calibration
+    from ..exposure.forward.model import ForwardModel
     from ..exposure.mask import Mirror
-    from ..exposure.psf import parse_psf
+    from ..exposure.psf.spread import parse_psf
     from ..units import parse_length
 
     spec = args.calibration or (recipe.calibration if recipe else None)
@@ -200,8 +200,8 @@ def _predict(args: argparse.Namespace, output: Path, gray, model, *, mirror, pix
     mask's shape."""
     import numpy as np
 
+    from ..exposure.forward.simulate import predict, predict_tiles
     from ..exposure.mask import mirrored
-    from ..exposure.simulate import predict, predict_tiles
     from ..io.sidecar import file_sha256
     from ..io.tiff import write_tiff, write_tiled_tiff
 
@@ -243,8 +243,8 @@ def _against_design(args: argparse.Namespace, report: dict, recipe, predicted, *
     the error map when asked."""
     import numpy as np
 
-    from ..exposure.forward import depth_error
-    from ..exposure.simulate import shape_errors
+    from ..exposure.forward.model import depth_error
+    from ..exposure.forward.simulate import shape_errors
     from ..io.tiff import write_tiff
     from ..pipeline.render_recipe import render
 

@@ -222,10 +222,10 @@ def mask_view(args: argparse.Namespace) -> dict:
     import numpy as np
 
     from ..errors import UsageError
-    from ..exposure.calibration import load_calibration
-    from ..exposure.forward import ForwardModel
+    from ..exposure.calibration.calibrations import load_calibration
+    from ..exposure.forward.model import ForwardModel
     from ..exposure.mask import mirrored
-    from ..exposure.psf import parse_psf
+    from ..exposure.psf.spread import parse_psf
     from ..io.mask_read import read_image
     from ..io.view import map_stride, view_data
     from ..units import parse_length
@@ -297,7 +297,7 @@ def sampled_prediction(gray, model, stride: int, *, tile: int = 2048):
     prediction."""
     import numpy as np
 
-    from ..exposure.simulate import predict_tiles
+    from ..exposure.forward.simulate import predict_tiles
 
     if stride == 1:
         return model.predict(gray)

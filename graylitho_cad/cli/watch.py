@@ -345,8 +345,8 @@ def _named_files(recipe: Path) -> tuple[Path, ...] | None:
 
 def _calibration_files(spec: str, base: Path) -> list[Path]:
     from ..errors import GrayLithoError
-    from ..exposure.calibration import resolve_calibration
-    from ..exposure.contrast import sidecar_path
+    from ..exposure.calibration.calibrations import resolve_calibration
+    from ..exposure.calibration.contrast import sidecar_path
 
     try:
         path = resolve_calibration(spec, base_dir=base)

@@ -5,7 +5,8 @@ every pixel.
 
 :func:`calibrate_window` gives exactly what the numpy path gives (:func:`~graylitho_cad.exposure.
 mask.depth_from_heights`, the calibration's ``depth_to_gray``, the tone, ``ForwardModel.predict``
-without blur and :meth:`~graylitho_cad.exposure.forward.ErrorSums.add`): the same floating-point
+without blur and :meth:`~graylitho_cad.exposure.forward.model.ErrorSums.add`): the same
+floating-point
 operations pixel by pixel, the same errors, the same sums. It answers None where it does not
 apply (numba not loaded, a falling or clipping calibration, a restricted set of linear levels,
 a measured gray response), and the caller takes the numpy path.
@@ -17,9 +18,9 @@ import sys
 
 import numpy as np
 
-from . import forward
-from .calibration import Calibration, FittedCalibration, LinearCalibration, gray_dtype
-from .forward import OFF_FRACTION, ErrorSums, ForwardModel
+from .calibration.calibrations import Calibration, FittedCalibration, LinearCalibration, gray_dtype
+from .forward import model as forward
+from .forward.model import OFF_FRACTION, ErrorSums, ForwardModel
 from .levels import LevelSearch
 from .mask import Polarity, Tone, depth_from_heights
 
@@ -35,7 +36,7 @@ def applies(calibration: Calibration, model: ForwardModel | None, *,
     :data:`FUSED_PIXELS`)."""
     if "numba" not in sys.modules or model is None or not model.gray_response.is_linear:
         return False
-    if f"{__package__}.kernels" not in sys.modules and \
+    if f"{__package__}.fused_kernels" not in sys.modules and \
             (canvas_pixels is None or canvas_pixels < FUSED_PIXELS):
         return False
     if calibration.clip or model.calibration is not calibration:
@@ -56,7 +57,7 @@ def calibrate_window(heights: np.ndarray, *, max_depth: float, polarity: Polarit
             polarity not in ("resist", "mold"):
         return None
     assert model is not None  # checked by applies
-    from .kernels import calibrate
+    from .fused_kernels import calibrate
 
     heights = np.ascontiguousarray(heights, dtype=np.float64)
     rows, cols = heights.shape
@@ -103,7 +104,7 @@ def load_in_background():
 
     def load() -> None:
         try:
-            from .kernels import calibrate
+            from .fused_kernels import calibrate
         except Exception:  # numba missing or broken: the numpy path stays
             return
         one, none = np.zeros(1), np.zeros(0)

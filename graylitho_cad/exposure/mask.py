@@ -8,7 +8,7 @@ from typing import Literal
 import numpy as np
 
 from ..errors import DepthError
-from .calibration import Calibration
+from .calibration.calibrations import Calibration
 
 Polarity = Literal["resist", "mold"]
 Tone = Literal["positive", "negative"]
@@ -62,7 +62,7 @@ def gray_from_depth(depth: np.ndarray, calibration: Calibration, *, tone: Tone =
     if dither is None or dither == "none":
         gray = calibration.depth_to_gray(depth)
     elif dither == "floyd-steinberg":
-        from .dither import floyd_steinberg
+        from .halftone.dither import floyd_steinberg
 
         return floyd_steinberg(depth, calibration, response=response, tone=tone)
     else:

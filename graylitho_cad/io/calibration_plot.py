@@ -38,8 +38,10 @@ def point_kinds(fit) -> list[tuple[str, np.ndarray]]:
 
 
 def render_plot(fit, calibration, *, old=None, size: tuple[float, float] = (11.0, 7.6)):
-    """The plot of a :class:`~graylitho_cad.exposure.contrast.CurveFit` and its inverse (the
-    :class:`~graylitho_cad.exposure.calibration.FittedCalibration` of it) as a matplotlib
+    """The plot of a :class:`~graylitho_cad.exposure.calibration.contrast.CurveFit` and its inverse
+    (the
+    :class:`~graylitho_cad.exposure.calibration.calibrations.FittedCalibration` of it) as a
+    matplotlib
     Figure; ``old`` is an earlier curve ``(name, gray, depth)`` drawn beside the new one."""
     pts = fit.points
     gray = np.asarray(pts["gray"], dtype=np.float64)

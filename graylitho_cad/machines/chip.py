@@ -1,7 +1,8 @@
 """Calibration chips for a machine: each chip fits one frame, as many chips as the levels need.
 
 The machine gives the pixel (its objective's), the canvas (its frame) and the largest level (its
-gray range). The squares are laid out as :func:`~graylitho_cad.exposure.chip.make_chip` does, with
+gray range). The squares are laid out as :func:`~graylitho_cad.exposure.calibration.chip.make_chip`
+does, with
 each square's level printed inside it at gray 0; when the levels do not fit in one frame they are
 dealt, in order, to chips 1, 2, ... of one frame each (``CHIP_1.tif``, ``CHIP_2.tif``, ...), each
 with its own orientation mark, manifest and sidecar.
@@ -12,7 +13,7 @@ from __future__ import annotations
 import math
 
 from ..errors import MachineError
-from ..exposure.chip import Chip, default_levels, make_chip
+from ..exposure.calibration.chip import Chip, default_levels, make_chip
 from .profile import MachineProfile
 
 
@@ -40,7 +41,8 @@ def machine_chips(profile: MachineProfile, *, count: int | None = None,
     pixel : float, optional
         Overrides the objective's pixel (µm); needed when the profile states none.
     response : list of int, optional
-        Levels of response cells (see :func:`~graylitho_cad.exposure.chip.make_chip`); the
+        Levels of response cells (see :func:`~graylitho_cad.exposure.calibration.chip.make_chip`);
+        the
         squares and the cells must then fit in one frame, to be exposed and developed together.
 
     >>> from graylitho_cad.machines.profile import load_machine
@@ -122,7 +124,7 @@ def write_machine_chips(chips: list[Chip], profile: MachineProfile, out, *, mani
     import numpy as np
 
     from .._version import __version__
-    from ..exposure.chip import chip_family, response_manifest_path, write_chip_parts
+    from ..exposure.calibration.chip import chip_family, response_manifest_path, write_chip_parts
     from ..io.atomic import check_outputs_writable
     from ..io.commit import OutputSet
     from ..io.mask_file import mask_format

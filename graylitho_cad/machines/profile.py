@@ -20,9 +20,10 @@ in: a profile with blanks is a template and is refused for rendering until they 
 Fields (all optional): ``frame`` [columns, rows] in pixels; ``objectives`` {name: pixel µm} and
 ``objective`` (the one used, by default the only one); ``bits``; ``gray_range`` [lowest, highest]
 level; ``response`` [[gray, relative exposure], ...] (see
-:class:`~graylitho_cad.exposure.response.GrayResponse`); ``formats`` (tiff, png, bmp, gds);
+:class:`~graylitho_cad.exposure.calibration.response.GrayResponse`); ``formats`` (tiff, png, bmp,
+gds);
 ``mirror`` (none, x, y: how the optics flip the image); ``irradiance`` (mW/cm² at full gray) and
-``time`` (s); ``psf`` (see :func:`~graylitho_cad.exposure.psf.parse_psf`); the rules of the
+``time`` (s); ``psf`` (see :func:`~graylitho_cad.exposure.psf.spread.parse_psf`); the rules of the
 vector files the machine reads (:meth:`MachineProfile.writer_rules`): ``max_vertices`` per
 polygon, ``layer_names`` (the DXF layer of each level, a pattern with ``{level}``); for a mask
 aligner, ``reduction`` (1 for contact and proximity printing, 5 for a 5x stepper) and the mask
@@ -143,9 +144,10 @@ class MachineProfile:
         return self.values.get("mirror")
 
     def response(self, g_max: int | None = None):
-        """The :class:`~graylitho_cad.exposure.response.GrayResponse` of the machine (linear
+        """The :class:`~graylitho_cad.exposure.calibration.response.GrayResponse` of the machine
+        (linear
         up to ``g_max`` when the profile gives no table)."""
-        from ..exposure.response import GrayResponse
+        from ..exposure.calibration.response import GrayResponse
 
         table = self.values.get("response")
         try:
@@ -161,17 +163,18 @@ class MachineProfile:
             raise MachineError(f"{self.label('response')}: {error}") from None
 
     def dose(self):
-        """The :class:`~graylitho_cad.exposure.response.DoseScale` (irradiance and time), or
+        """The :class:`~graylitho_cad.exposure.calibration.response.DoseScale` (irradiance and
+        time), or
         None unless both are stated."""
-        from ..exposure.response import DoseScale
+        from ..exposure.calibration.response import DoseScale
 
         if self.values.get("irradiance") is None or self.values.get("time") is None:
             return None
         return DoseScale(float(self.values["irradiance"]), float(self.values["time"]))
 
     def psf(self):
-        """The machine's :class:`~graylitho_cad.exposure.psf.PSF`, or None."""
-        from ..exposure.psf import parse_psf
+        """The machine's :class:`~graylitho_cad.exposure.psf.spread.PSF`, or None."""
+        from ..exposure.psf.spread import parse_psf
 
         spec = self.values.get("psf")
         if spec is None:

@@ -155,14 +155,15 @@ Positive = Annotated[float, BeforeValidator(_number), Field(gt=0),
 LengthValue = Annotated[float, BeforeValidator(_number), Field(gt=0), WithJsonSchema(LENGTH_JSON)]
 Reduction = Annotated[float, BeforeValidator(_number), Field(gt=0), Field(ge=1),
                       WithJsonSchema({"type": "number", "minimum": 1})]
-#: Checked by :class:`~graylitho_cad.exposure.response.GrayResponse` once the profile is read.
+#: Checked by :class:`~graylitho_cad.exposure.calibration.response.GrayResponse` once the profile is
+#: read.
 Response = Annotated[Any, WithJsonSchema({
     "type": "array", "minItems": 2, "items": {
         "type": "array", "minItems": 2, "maxItems": 2,
         "prefixItems": [{"type": "number", "minimum": 0},
                         {"type": "number", "minimum": 0, "maximum": 1}]}})]
-#: Checked by :func:`~graylitho_cad.exposure.psf.parse_psf` (the models of
-#: :mod:`~graylitho_cad.exposure.psf_spec`) once the profile is read.
+#: Checked by :func:`~graylitho_cad.exposure.psf.spread.parse_psf` (the models of
+#: :mod:`~graylitho_cad.exposure.psf.spec`) once the profile is read.
 PsfValue = Annotated[Any, WithJsonSchema({"x-graylitho": "psf"})]
 LayerNames = Annotated[str, Field(strict=True, pattern=r"\S"), AfterValidator(_layer_pattern)]
 #: Keys of a profile that are plain text, not measured values.

@@ -114,7 +114,7 @@ def entry_keys() -> list[Key]:
 
 def machine_schema() -> dict:
     """JSON Schema of a machine profile YAML."""
-    from ..exposure.psf_spec import psf_json_schema
+    from ..exposure.psf.spec import psf_json_schema
 
     entries = entry_keys()
     entry = {"type": "object", "properties": {k.path: {"description": k.description, **k.json}

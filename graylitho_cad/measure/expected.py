@@ -137,9 +137,9 @@ def load_expected(design: str | os.PathLike, *, calibration: str | None = None,
         Predict the developed depth; by default when a calibration or PSF is given (or, with a
         recipe, a mask). A recipe's prediction blurs with ``psf`` or else the recipe's own.
     """
-    from ..exposure.calibration import load_calibration
-    from ..exposure.forward import ForwardModel
-    from ..exposure.psf import parse_psf
+    from ..exposure.calibration.calibrations import load_calibration
+    from ..exposure.forward.model import ForwardModel
+    from ..exposure.psf.spread import parse_psf
 
     path = Path(design)
     if not path.is_file():

@@ -103,7 +103,7 @@ def manifest_report(path: str | os.PathLike, *, calibration: str | None = None) 
 def _chip(path: Path, rows, calibration: str | None) -> dict:
     cal = None
     if calibration is not None:
-        from ..exposure.calibration import load_calibration
+        from ..exposure.calibration.calibrations import load_calibration
 
         cal = load_calibration(calibration, max_depth=1.0, base_dir=path.parent)
     cells = []

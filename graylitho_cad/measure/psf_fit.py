@@ -83,8 +83,8 @@ def fit_gaussian_psf(x: np.ndarray, z: np.ndarray, line: Line, expected, *,
     """
     from scipy.optimize import minimize_scalar
 
-    from ..exposure.forward import ForwardModel
-    from ..exposure.psf import PSF
+    from ..exposure.forward.model import ForwardModel
+    from ..exposure.psf.spread import PSF
 
     if expected.gray is None or expected.model is None:
         raise MeasurementError("--fit-psf needs the mask's gray levels and its calibration: "

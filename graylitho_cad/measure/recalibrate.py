@@ -95,7 +95,7 @@ def level_points(report: dict, *, margin: float, where: str) -> tuple[np.ndarray
 
 def _report_response(report: dict):
     """The gray response the report's exposures went through."""
-    from ..exposure.response import GrayResponse
+    from ..exposure.calibration.response import GrayResponse
 
     described = report.get("response") or {}
     g_max = int(described.get("g_max") or report.get("g_max") or 255)
@@ -221,8 +221,8 @@ def base_points(spec: str, *, lo: int, hi: int) -> tuple[list, list, list, dict]
     import hashlib
     import math
 
-    from ..exposure.calibration import resolve_calibration
-    from ..exposure.contrast import read_curve, read_fit
+    from ..exposure.calibration.calibrations import resolve_calibration
+    from ..exposure.calibration.contrast import read_curve, read_fit
 
     path = resolve_calibration(spec)
     if path.suffix == ".csv":
@@ -250,7 +250,8 @@ def base_points(spec: str, *, lo: int, hi: int) -> tuple[list, list, list, dict]
 def recalibrate(paths: list[str], *, psf=None, margin: float | None = None,
                 model: str = "auto", name: str = "", g_max: int | None = None,
                 min_points: int = MIN_POINTS, base: str | None = None, machine=None):
-    """A new fitted curve (:class:`~graylitho_cad.exposure.contrast.CurveFit`) from reports.
+    """A new fitted curve (:class:`~graylitho_cad.exposure.calibration.contrast.CurveFit`) from
+    reports.
 
     Parameters
     ----------
@@ -281,8 +282,8 @@ def recalibrate(paths: list[str], *, psf=None, margin: float | None = None,
     (CurveFit, dict)
         The fit, and the pooled points (see :func:`recalibration_points`).
     """
-    from ..exposure.contrast import ContrastCurve, fit_curve
-    from ..exposure.psf import parse_psf
+    from ..exposure.calibration.contrast import ContrastCurve, fit_curve
+    from ..exposure.psf.spread import parse_psf
     from .report import read_report
 
     reports = [(str(p), read_report(p)) for p in paths]
@@ -364,8 +365,8 @@ def _machine_named(profile, reports: list):
 
 def old_curve(base: str):
     """The fitted curve of an earlier calibration (name, fitted YAML or measured CSV)."""
-    from ..exposure.calibration import resolve_calibration
-    from ..exposure.contrast import fit_curve, read_curve, read_fit
+    from ..exposure.calibration.calibrations import resolve_calibration
+    from ..exposure.calibration.contrast import fit_curve, read_curve, read_fit
 
     path = resolve_calibration(base)
     return fit_curve(read_curve(path), model="auto") if path.suffix == ".csv" else read_fit(path)
@@ -418,8 +419,8 @@ def _rescaled(base: str, reports: list, *, name: str, paths) -> tuple:
     beyond it: the new curve ends there, and says so); monotone PCHIP through them."""
     import hashlib
 
-    from ..exposure.calibration import resolve_calibration
-    from ..exposure.contrast import ContrastCurve, fit_curve, read_curve, read_fit
+    from ..exposure.calibration.calibrations import resolve_calibration
+    from ..exposure.calibration.contrast import ContrastCurve, fit_curve, read_curve, read_fit
 
     scales = [float(r["dose_fit"]["scale"]) for _, r in reports]
     k = float(np.mean(scales))

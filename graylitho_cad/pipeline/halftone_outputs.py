@@ -1,7 +1,7 @@
 """A rendering written as a halftone binary photomask, and the relief the aligner makes of it.
 
 The rendered gray levels (as written, after ``mirror``) give each pixel's exposure e(g) through
-the machine's gray response; :func:`~graylitho_cad.exposure.halftone.halftone` turns it into
+the machine's gray response; :func:`~graylitho_cad.exposure.halftone.binary.halftone` turns it into
 openings on the mask shop's address grid. The forward model then predicts the relief of the
 *binary* mask: the open fraction of each design pixel, blurred by the aligner's point spread,
 through the calibration curve, and reports its error against the design as a gray mask's is
@@ -19,8 +19,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import RecipeError, UsageError
-from ..exposure.forward import depth_error
-from ..exposure.halftone import HalftoneSpec, halftone
+from ..exposure.forward.model import depth_error
+from ..exposure.halftone.binary import HalftoneSpec, halftone
 from ..exposure.mask import mirrored
 
 #: Formats a halftone mask is written in.
@@ -76,7 +76,7 @@ def predict_halftone(rendering, model, ht) -> tuple[dict, np.ndarray]:
 def cell_fill(ht, spec: HalftoneSpec, pixel: float, shape: tuple[int, int]) -> np.ndarray:
     """The open fraction of the cell (dots) or element (diffusion) each design pixel lies in,
     as written (its fill factor); each pixel's own when a cell is smaller than a pixel."""
-    from ..exposure.halftone import block_mean
+    from ..exposure.halftone.binary import block_mean
 
     _, per_pixel, per_cell, _ = spec.grid(pixel)
     if per_cell % per_pixel or per_cell <= per_pixel:

@@ -328,7 +328,7 @@ def _safe(text: str) -> str:
 def predicted_error(prepared, cells: list[Unit], background: int) -> dict:
     """The predicted depth error without blur over the canvas: each cell's pixels once per
     instance, the background's pixels (none of error beyond its level's) for the rest."""
-    from ..exposure.forward import OFF_FRACTION
+    from ..exposure.forward.model import OFF_FRACTION
 
     recipe, model = prepared.recipe, prepared.model
     rows, cols = recipe.canvas.shape

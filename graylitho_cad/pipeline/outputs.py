@@ -12,7 +12,7 @@ import numpy as np
 
 from ..design.recipe import Recipe
 from ..errors import UsageError
-from ..exposure.calibration import Calibration, gray_dtype
+from ..exposure.calibration.calibrations import Calibration, gray_dtype
 from ..exposure.mask import mirrored
 from ..geometry.scene import Scene
 from ..progress import Meter

@@ -28,7 +28,7 @@ from ..design.sweep import (
 )
 from ..design.sweep_models import clean as _clean
 from ..errors import CanvasError, GrayLithoError, SweepError
-from ..exposure.calibration import Calibration, load_calibration
+from ..exposure.calibration.calibrations import Calibration, load_calibration
 from ..exposure.mask import check_heights
 from ..geometry.scene import Scene
 from ..library import Shape, lookup

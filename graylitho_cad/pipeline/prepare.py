@@ -11,10 +11,10 @@ from ..design.budget import check_raster_budget, check_shapes_budget
 from ..design.canvas import Canvas
 from ..design.recipe import Recipe
 from ..errors import CalibrationError, CanvasError, UsageError
-from ..exposure.calibration import Calibration, load_calibration
-from ..exposure.forward import ForwardModel
+from ..exposure.calibration.calibrations import Calibration, load_calibration
+from ..exposure.forward.model import ForwardModel
 from ..exposure.mask import check_heights
-from ..exposure.psf import parse_psf
+from ..exposure.psf.spread import parse_psf
 from ..geometry.cache import DiskCache
 from ..geometry.scene import Scene
 from ..raster.zbuffer import Plan
@@ -106,7 +106,7 @@ def prepare(recipe: Recipe, *, calibration: Calibration | None = None,
         Reuse tessellations from this on-disk cache (True: the one the environment names; see
         :mod:`graylitho_cad.geometry.cache`).
     psf : str or mapping, optional
-        Overrides the recipe's ``psf`` (see :func:`graylitho_cad.exposure.psf.parse_psf`).
+        Overrides the recipe's ``psf`` (see :func:`graylitho_cad.exposure.psf.spread.parse_psf`).
     machine : MachineProfile, optional
         Overrides the recipe's ``machine`` (its gray response and point spread feed the
         prediction).

@@ -16,8 +16,8 @@ import numpy as np
 from ..design.budget import check_tile
 from ..design.recipe import Recipe
 from ..errors import UsageError
-from ..exposure.calibration import Calibration
-from ..exposure.forward import ErrorSums, ForwardModel, depth_error
+from ..exposure.calibration.calibrations import Calibration
+from ..exposure.forward.model import ErrorSums, ForwardModel, depth_error
 from ..exposure.mask import depth_from_heights, gray_from_depth
 from ..geometry.cache import DiskCache
 from ..progress import Meter, reporting
@@ -161,7 +161,7 @@ def render_prepared(prepared: Prepared, *, workers: int = 1, scheduler=None,
     assert gray is not None  # chosen by the windows or the whole image
     score, correction = tally.score, None
     if correct:
-        from ..exposure.correct import correct as correct_levels
+        from ..exposure.correction.correct import correct as correct_levels
 
         start = time.perf_counter()
         assert depth is not None  # a correction needs the depth (need_depth)

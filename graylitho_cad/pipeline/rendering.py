@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..design.recipe import Recipe
-from ..exposure.calibration import Calibration
+from ..exposure.calibration.calibrations import Calibration
 from ..geometry.scene import Scene
 
 

@@ -15,8 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import processors
-from ..exposure.calibration import Calibration, gray_dtype
-from ..exposure.forward import ErrorSums, ForwardModel
+from ..exposure.calibration.calibrations import Calibration, gray_dtype
+from ..exposure.forward.model import ErrorSums, ForwardModel
 from ..exposure.fused import applies as fused_applies
 from ..exposure.fused import calibrate_window
 from ..exposure.mask import Mirror, Polarity, Tone, depth_from_heights, gray_from_depth, mirrored

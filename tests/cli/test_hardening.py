@@ -22,7 +22,7 @@ import yaml
 from graylitho_cad.cli import main
 from graylitho_cad.design.recipe import parse_recipe
 from graylitho_cad.errors import CacheWarning, one_line, shorten
-from graylitho_cad.exposure.calibration import BUNDLED_DIR
+from graylitho_cad.exposure.calibration.calibrations import BUNDLED_DIR
 from graylitho_cad.geometry import cache
 from graylitho_cad.io.sidecar import file_sha256
 
@@ -865,7 +865,7 @@ def test_psf_weights_that_overflow_are_refused(tmp_path, capsys):
 
 def test_a_kernel_that_is_not_a_finite_spread_is_refused():
     from graylitho_cad.errors import CalibrationError
-    from graylitho_cad.exposure.psf import PSF
+    from graylitho_cad.exposure.psf.spread import PSF
 
     bad = PSF("sum", terms=((1e308, PSF("gaussian", sigma=1.0)), (1e308, PSF("lorentzian",
                                                                                 gamma=1.0,
@@ -1068,7 +1068,7 @@ def test_yaml_1_1_booleans_are_not_booleans(tmp_path, capsys, line, message):
 def test_a_fitted_calibration_is_read_as_yaml_1_2(tmp_path):
     """In a fitted calibration, measured_gray: [01, 0150] is decimal 1..150 (YAML 1.1 read
     0150 as octal 104)."""
-    from graylitho_cad.exposure.contrast import read_fit
+    from graylitho_cad.exposure.calibration.contrast import read_fit
 
     text = (CALIBRATIONS / "illustrative-thick-positive.yaml").read_text()
     text = text.replace("measured_gray: [1, 150]", "measured_gray: [01, 0150]")

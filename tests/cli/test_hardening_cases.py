@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from graylitho_cad.cli import main
-from graylitho_cad.exposure.calibration import BUNDLED_DIR
+from graylitho_cad.exposure.calibration.calibrations import BUNDLED_DIR
 
 PROFILES = Path(__file__).resolve().parents[2] / "graylitho_cad" / "machines" / "profiles"
 SMALL = "canvas: {size: [30, 20], pixel: 0.5}\nmax_depth: 5\n"

@@ -81,7 +81,7 @@ def test_a_plain_render_builds_and_imports_only_what_it_uses(tmp_path):
     assert eval(built) == ["_CanvasModel", "_FieldsModel", "_RecipeModel", "cone_params"]
     unused = {"graylitho_cad.design.wafer", "graylitho_cad.design.sweep",
               "graylitho_cad.design.sweep_models", "graylitho_cad.machines.profile",
-              "graylitho_cad.machines.profile_model", "graylitho_cad.exposure.psf_spec",
+              "graylitho_cad.machines.profile_model", "graylitho_cad.exposure.psf.spec",
               "graylitho_cad.cli.watch", "graylitho_cad.cli.view", "graylitho_cad.cli.chip",
               "graylitho_cad.cli.sweep", "graylitho_cad.cli.schema"}
     assert not unused & set(eval(modules))

@@ -23,10 +23,10 @@ from graylitho_cad.design import sweep as sweep_module
 from graylitho_cad.design.recipe import parse_recipe
 from graylitho_cad.design.sweep import parse_sweep
 from graylitho_cad.errors import MachineError, RecipeError, SweepError
-from graylitho_cad.exposure import contrast
-from graylitho_cad.exposure import schema as calibration_schema
-from graylitho_cad.exposure.calibration import BUNDLED_DIR as CALIBRATIONS
-from graylitho_cad.exposure.chip import MANIFEST_COLUMNS, make_chip
+from graylitho_cad.exposure.calibration import contrast
+from graylitho_cad.exposure.calibration import reference as calibration_schema
+from graylitho_cad.exposure.calibration.calibrations import BUNDLED_DIR as CALIBRATIONS
+from graylitho_cad.exposure.calibration.chip import MANIFEST_COLUMNS, make_chip
 from graylitho_cad.library import REGISTRY
 from graylitho_cad.library.node import PLACEMENT_KEYS
 from graylitho_cad.machines import profile as machine_module
@@ -126,7 +126,7 @@ def test_the_schema_lists_exactly_the_keys_the_loaders_accept():
 def test_every_accepted_key_has_a_type_and_a_meaning():
     assert schema.undocumented() == [], "describe them in graylitho_cad/design/schema.py"
     assert calibration_schema.undocumented() == [], \
-        "describe them in graylitho_cad/exposure/schema.py"
+        "describe them in graylitho_cad/exposure/calibration/reference.py"
     assert machine_schema.undocumented() == [], "describe them in graylitho_cad/machines/schema.py"
 
 

@@ -14,8 +14,8 @@ from hypothesis import strategies as st
 from graylitho_cad.cli import main
 from graylitho_cad.cli.calibrate import register as register_calibrate
 from graylitho_cad.errors import CalibrationError, DepthError, InputFileError, OutputExistsError
-from graylitho_cad.exposure import contrast
-from graylitho_cad.exposure.calibration import (
+from graylitho_cad.exposure.calibration import contrast
+from graylitho_cad.exposure.calibration.calibrations import (
     BUNDLED_DIR,
     DEPTH_RESOLUTION,
     FittedCalibration,
@@ -23,8 +23,13 @@ from graylitho_cad.exposure.calibration import (
     allowed_levels,
     load_calibration,
 )
-from graylitho_cad.exposure.chip import make_chip, manifest_text
-from graylitho_cad.exposure.contrast import ContrastCurve, fit_curve, read_curve, read_fit
+from graylitho_cad.exposure.calibration.chip import make_chip, manifest_text
+from graylitho_cad.exposure.calibration.contrast import (
+    ContrastCurve,
+    fit_curve,
+    read_curve,
+    read_fit,
+)
 
 GRAYS = np.floor(np.linspace(1, 150, 50) + 0.5).astype(int)
 

@@ -16,7 +16,7 @@ from hypothesis import strategies as st
 from graylitho_cad.cli.chip import parse_levels
 from graylitho_cad.cli.chip import register as register_chip
 from graylitho_cad.errors import CalibrationError, CanvasError, OutputExistsError
-from graylitho_cad.exposure.chip import (
+from graylitho_cad.exposure.calibration.chip import (
     DEFAULT_CANVAS,
     MANIFEST_COLUMNS,
     default_levels,
@@ -270,7 +270,7 @@ def test_plain_chip_fits_the_default_machine_and_has_a_preview(tmp_path, capsys)
 
 def test_the_manifests_of_several_chips_calibrate_together(tmp_path, capsys):
     from graylitho_cad.cli import main
-    from graylitho_cad.exposure.contrast import read_fit
+    from graylitho_cad.exposure.calibration.contrast import read_fit
 
     assert main(["chip", "-o", str(tmp_path / "chip.tif")]) == 0
     filled = []

@@ -11,11 +11,11 @@ import pytest
 from scipy.special import erf
 
 from graylitho_cad import Recipe, Shape, render
-from graylitho_cad.exposure import correct as correction
-from graylitho_cad.exposure.calibration import FittedCalibration
-from graylitho_cad.exposure.contrast import ContrastCurve, fit_curve
-from graylitho_cad.exposure.forward import ForwardModel
-from graylitho_cad.exposure.psf import parse_psf
+from graylitho_cad.exposure.calibration.calibrations import FittedCalibration
+from graylitho_cad.exposure.calibration.contrast import ContrastCurve, fit_curve
+from graylitho_cad.exposure.correction import correct as correction
+from graylitho_cad.exposure.forward.model import ForwardModel
+from graylitho_cad.exposure.psf.spread import parse_psf
 
 PIXEL, SIGMA = 0.5, 1.5
 

@@ -12,9 +12,8 @@ import pytest
 from pydantic import ValidationError
 
 from graylitho_cad.errors import CalibrationError
-from graylitho_cad.exposure.calibration import BUNDLED_DIR
-from graylitho_cad.exposure.calibration_file import CalibrationFile, parse_file, read_fit
-from graylitho_cad.exposure.curves import (
+from graylitho_cad.exposure.calibration.calibrations import BUNDLED_DIR
+from graylitho_cad.exposure.calibration.curves import (
     MODELS,
     Curve,
     HurterDriffield,
@@ -23,7 +22,8 @@ from graylitho_cad.exposure.curves import (
     Poly,
     Sigmoid,
 )
-from graylitho_cad.exposure.points import ContrastCurve
+from graylitho_cad.exposure.calibration.fit_file import CalibrationFile, parse_file, read_fit
+from graylitho_cad.exposure.calibration.points import ContrastCurve
 
 GRAY = np.arange(5.0, 256.0, 10.0)
 FITTED = (BUNDLED_DIR / "illustrative-thick-positive.yaml").read_text(encoding="utf-8")
@@ -129,7 +129,7 @@ def test_parameters_a_model_does_not_take_are_one_sentence(model, params, messag
 
 
 def test_fit_curve_holds_a_curve_object():
-    from graylitho_cad.exposure.fitting import fit_curve
+    from graylitho_cad.exposure.calibration.fitting import fit_curve
 
     curve = ContrastCurve.from_points(GRAY.astype(int), 0.05 * GRAY)
     fit = fit_curve(curve, model="hd", cv=False)
@@ -205,8 +205,8 @@ def test_the_json_schema_takes_what_the_reader_takes(tmp_path):
     import jsonschema
     import yaml
 
-    from graylitho_cad.exposure.fitting import fit_curve
-    from graylitho_cad.exposure.schema import calibration_schema
+    from graylitho_cad.exposure.calibration.fitting import fit_curve
+    from graylitho_cad.exposure.calibration.reference import calibration_schema
 
     validator = jsonschema.Draft202012Validator(calibration_schema())
     g = np.arange(0, 200, 10)

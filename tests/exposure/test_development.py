@@ -19,8 +19,8 @@ from scipy.integrate import quad
 from scipy.optimize import brentq, minimize_scalar
 
 from graylitho_cad.errors import CalibrationError
-from graylitho_cad.exposure.development import MackDevelopment, fit_mack
-from graylitho_cad.exposure.fast_marching import travel_time
+from graylitho_cad.exposure.forward.development import MackDevelopment, fit_mack
+from graylitho_cad.exposure.forward.fast_marching import travel_time
 
 PROCESS = {"r_max": 0.1, "r_min": 0.0005, "n": 5.0, "m_th": 0.3, "bleach": 2.0, "time": 60.0,
            "thickness": 10.0}
@@ -114,10 +114,10 @@ def test_a_mask_through_the_forward_model_and_the_front():
     """A mask's levels through the linear gray response and a 1.5 µm Gaussian, developed by the
     front: far from the edges of a uniform block, the flat-front depth R(e) · t; beside a step
     between two levels, deeper than the local model on the slow side."""
-    from graylitho_cad.exposure.calibration import load_calibration
-    from graylitho_cad.exposure.development import predict_developed
-    from graylitho_cad.exposure.forward import ForwardModel
-    from graylitho_cad.exposure.psf import parse_psf
+    from graylitho_cad.exposure.calibration.calibrations import load_calibration
+    from graylitho_cad.exposure.forward.development import predict_developed
+    from graylitho_cad.exposure.forward.model import ForwardModel
+    from graylitho_cad.exposure.psf.spread import parse_psf
 
     model = ForwardModel(load_calibration("linear", max_depth=5.0), 0.5,
                          psf=parse_psf("gaussian 1.5 um"))

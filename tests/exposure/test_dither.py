@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from graylitho_cad.errors import DepthError
-from graylitho_cad.exposure.calibration import FittedCalibration, LinearCalibration
-from graylitho_cad.exposure.contrast import ContrastCurve, fit_curve
-from graylitho_cad.exposure.dither import floyd_steinberg
-from graylitho_cad.exposure.forward import ForwardModel
+from graylitho_cad.exposure.calibration.calibrations import FittedCalibration, LinearCalibration
+from graylitho_cad.exposure.calibration.contrast import ContrastCurve, fit_curve
+from graylitho_cad.exposure.forward.model import ForwardModel
+from graylitho_cad.exposure.halftone.dither import floyd_steinberg
 
 
 def block_means(a, n=8):

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from graylitho_cad.exposure import forward
-from graylitho_cad.exposure.forward import ErrorSums
+from graylitho_cad.exposure.forward import model as forward
+from graylitho_cad.exposure.forward.model import ErrorSums
 
 
 def reference(predicted: np.ndarray, design: np.ndarray, max_depth: float) -> dict:

@@ -17,14 +17,14 @@ import tifffile
 from graylitho_cad import Recipe, Shape, render
 from graylitho_cad.cli import main
 from graylitho_cad.errors import CalibrationError, GrayLithoError
-from graylitho_cad.exposure.calibration import FittedCalibration, LinearCalibration
-from graylitho_cad.exposure.contrast import ContrastCurve, fit_curve, level_table
-from graylitho_cad.exposure.correct import correct
-from graylitho_cad.exposure.dither import floyd_steinberg
-from graylitho_cad.exposure.forward import ForwardModel, depth_error
-from graylitho_cad.exposure.psf import parse_psf
-from graylitho_cad.exposure.response import DoseScale, GrayResponse
-from graylitho_cad.exposure.simulate import predict
+from graylitho_cad.exposure.calibration.calibrations import FittedCalibration, LinearCalibration
+from graylitho_cad.exposure.calibration.contrast import ContrastCurve, fit_curve, level_table
+from graylitho_cad.exposure.calibration.response import DoseScale, GrayResponse
+from graylitho_cad.exposure.correction.correct import correct
+from graylitho_cad.exposure.forward.model import ForwardModel, depth_error
+from graylitho_cad.exposure.forward.simulate import predict
+from graylitho_cad.exposure.halftone.dither import floyd_steinberg
+from graylitho_cad.exposure.psf.spread import parse_psf
 
 PIXEL = 0.5
 SIGMA = 1.5
@@ -467,7 +467,7 @@ def dose_csv(path, dose, depth):
 
 
 def test_a_curve_measured_against_dose_converts_through_the_machine(tmp_path):
-    from graylitho_cad.exposure.contrast import read_curve
+    from graylitho_cad.exposure.calibration.contrast import read_curve
 
     g = np.floor(np.linspace(1, 150, 40) + 0.5)
     depth = np.where(g > 12, 30.0 * (1 - np.exp(-(g - 12) / 80.0)), 0.0)
@@ -497,7 +497,7 @@ def test_a_dose_curve_of_another_exposure_time_is_refused(tmp_path):
     """The chip was exposed 5 s; a machine profile that says 10 s would halve every gray level
     through reciprocity. The metadata's exposure_time, or gray and dose columns together, show
     it."""
-    from graylitho_cad.exposure.contrast import read_curve
+    from graylitho_cad.exposure.calibration.contrast import read_curve
 
     g = np.floor(np.linspace(1, 150, 20) + 0.5)
     depth = np.where(g > 12, 30.0 * (1 - np.exp(-(g - 12) / 80.0)), 0.0)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from graylitho_cad.cli import main
-from graylitho_cad.exposure.calibration import BUNDLED_DIR
+from graylitho_cad.exposure.calibration.calibrations import BUNDLED_DIR
 
 
 def _calibrate(tmp_path, capsys, text: str):
@@ -90,7 +90,7 @@ def test_response_on_an_unfilled_chip_manifest_is_a_sentence(tmp_path, capsys, m
 
 def test_response_warns_of_squares_that_contradict_each_other():
     """The squares fall from 6 to 2 µm between gray 120 and 160: 4 µm, beyond 5 % of 10 µm."""
-    from graylitho_cad.exposure.fit_warnings import response_warnings
+    from graylitho_cad.exposure.calibration.fit_warnings import response_warnings
 
     class Fit:
         rms, used = 0.01, 12
@@ -115,8 +115,8 @@ def test_a_response_measured_high_up_says_it_is_extrapolated_below():
     """Cells at gray 200..255 of a gamma-1.3 machine (depth 10 e(g) µm): the lowest level they
     inform is the one whose square matches the 1/4 cell at gray 200, h = 200 · 0.25^(1/1.3)
     = 68.9: below it e(g) is extrapolated to e(0) = 0."""
-    from graylitho_cad.exposure.fit_warnings import response_warnings
-    from graylitho_cad.exposure.response_fit import fit_response
+    from graylitho_cad.exposure.calibration.fit_warnings import response_warnings
+    from graylitho_cad.exposure.calibration.response_fit import fit_response
 
     def e(g):
         return (np.asarray(g, dtype=np.float64) / 255) ** 1.3

@@ -7,15 +7,16 @@ import numpy as np
 import pytest
 
 from graylitho_cad.errors import DepthError
-from graylitho_cad.exposure import forward, fused
-from graylitho_cad.exposure.calibration import (
+from graylitho_cad.exposure import fused
+from graylitho_cad.exposure.calibration.calibrations import (
     FittedCalibration,
     LinearCalibration,
     load_calibration,
 )
-from graylitho_cad.exposure.contrast import ContrastCurve, fit_curve
-from graylitho_cad.exposure.forward import ErrorSums, ForwardModel
-from graylitho_cad.exposure.kernels import pairwise_sum
+from graylitho_cad.exposure.calibration.contrast import ContrastCurve, fit_curve
+from graylitho_cad.exposure.forward import model as forward
+from graylitho_cad.exposure.forward.model import ErrorSums, ForwardModel
+from graylitho_cad.exposure.fused_kernels import pairwise_sum
 from graylitho_cad.exposure.mask import depth_from_heights, gray_from_depth
 
 
@@ -95,7 +96,7 @@ def test_where_it_does_not_apply_the_numpy_path_renders(case):
                    "levels": LinearCalibration(10.0, levels=8)}.get(case, LinearCalibration(10.0))
     model = None if case == "no model" else ForwardModel(calibration, 0.5)
     if case == "response":
-        from graylitho_cad.exposure.response import GrayResponse
+        from graylitho_cad.exposure.calibration.response import GrayResponse
 
         model = ForwardModel(calibration, 0.5, response=GrayResponse(
             255, table=[(0, 0.0), (128, 0.3), (255, 1.0)]))
@@ -116,7 +117,7 @@ def test_a_small_canvas_waits_for_the_compiled_pass_to_be_loaded(monkeypatch):
 
     calibration = LinearCalibration(10.0)
     model = ForwardModel(calibration, 0.5)
-    monkeypatch.delitem(sys.modules, "graylitho_cad.exposure.kernels")
+    monkeypatch.delitem(sys.modules, "graylitho_cad.exposure.fused_kernels")
     assert not fused.applies(calibration, model, canvas_pixels=1920 * 1080)
     assert fused.applies(calibration, model, canvas_pixels=fused.FUSED_PIXELS)
     assert fused.calibrate_window(np.zeros((2, 2)), max_depth=10.0, polarity="resist",

@@ -272,7 +272,7 @@ def test_diffusion_elements_and_fills_are_the_block_means_of_the_address_grid(pe
     """The elements' mean exposure and the pixels' open fraction, read from the coarse grids,
     are (to the bit) the block means of the address grid filled out in memory, partial blocks
     at the right and bottom edges averaged over their part."""
-    from graylitho_cad.exposure.halftone_kernels import element_means, pixel_fill
+    from graylitho_cad.exposure.halftone.kernels import element_means, pixel_fill
 
     def block_means(fine, n):
         rows, cols = fine.shape

@@ -18,8 +18,8 @@ from scipy.ndimage import gaussian_filter
 
 from graylitho_cad.cli import main
 from graylitho_cad.errors import CalibrationError
-from graylitho_cad.exposure.chip import make_chip, response_manifest_text
-from graylitho_cad.exposure.response_fit import fit_response
+from graylitho_cad.exposure.calibration.chip import make_chip, response_manifest_text
+from graylitho_cad.exposure.calibration.response_fit import fit_response
 
 SIGMA = 1.5
 PIXEL = 1.0

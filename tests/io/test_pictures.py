@@ -155,8 +155,8 @@ def test_the_preview_with_fields_names_them():
 
 
 def curve_fit(tmp_path):
-    from graylitho_cad.exposure.calibration import FittedCalibration
-    from graylitho_cad.exposure.contrast import fit_curve, read_curve
+    from graylitho_cad.exposure.calibration.calibrations import FittedCalibration
+    from graylitho_cad.exposure.calibration.contrast import fit_curve, read_curve
 
     csv = tmp_path / "curve.csv"
     gray = np.arange(0, 256, 15)

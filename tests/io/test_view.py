@@ -122,9 +122,9 @@ def test_cli_view_of_a_mask_and_its_refusals(tmp_path, capsys):
 
 def test_a_large_mask_is_predicted_tile_by_tile_and_sampled():
     from graylitho_cad.cli.view import sampled_prediction
-    from graylitho_cad.exposure.calibration import load_calibration
-    from graylitho_cad.exposure.forward import ForwardModel
-    from graylitho_cad.exposure.psf import parse_psf
+    from graylitho_cad.exposure.calibration.calibrations import load_calibration
+    from graylitho_cad.exposure.forward.model import ForwardModel
+    from graylitho_cad.exposure.psf.spread import parse_psf
 
     rng = np.random.default_rng(5)
     gray = rng.integers(0, 256, (70, 53)).astype(np.uint8)

@@ -11,7 +11,7 @@ import tifffile
 from graylitho_cad.cli import main
 from graylitho_cad.design.recipe import load_recipe
 from graylitho_cad.errors import MachineError, RecipeError
-from graylitho_cad.exposure.response import GrayResponse
+from graylitho_cad.exposure.calibration.response import GrayResponse
 from graylitho_cad.machines.fields import (
     field_exposure_sum,
     manifest_text,

@@ -11,7 +11,7 @@ import tifffile
 
 from graylitho_cad.cli import main
 from graylitho_cad.errors import MachineError
-from graylitho_cad.exposure.chip import level_glyphs
+from graylitho_cad.exposure.calibration.chip import level_glyphs
 from graylitho_cad.machines.chip import machine_chips
 from graylitho_cad.machines.profile import load_machine
 

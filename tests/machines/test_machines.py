@@ -8,7 +8,7 @@ import pytest
 
 from graylitho_cad.cli import main
 from graylitho_cad.errors import MachineError
-from graylitho_cad.exposure.response import DoseScale, GrayResponse
+from graylitho_cad.exposure.calibration.response import DoseScale, GrayResponse
 from graylitho_cad.machines.preflight import check_limits, limits_broken
 from graylitho_cad.machines.profile import known_machines, load_machine
 

@@ -15,7 +15,7 @@ import yaml
 
 from graylitho_cad.cli.schema import json_schema
 from graylitho_cad.errors import CalibrationError, MachineError
-from graylitho_cad.exposure.psf import parse_psf
+from graylitho_cad.exposure.psf.spread import parse_psf
 from graylitho_cad.machines.profile import (
     BUNDLED_DIR,
     VALUE_KEYS,

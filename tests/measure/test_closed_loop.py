@@ -248,7 +248,7 @@ def loop(folder: Path, *, gamma: float, rounds: int = 2):
         if i < rounds:
             new = folder / f"cal-{i + 1}.yaml"
             run("recalibrate", *reports, "-o", new, "--base", cal, "--force")
-            from graylitho_cad.exposure.contrast import read_fit
+            from graylitho_cad.exposure.calibration.contrast import read_fit
 
             made = read_fit(new).metadata
             assert made["machine"] == f"test-dmd-{gamma:g}"

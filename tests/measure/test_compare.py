@@ -815,7 +815,7 @@ def test_a_dose_drift_is_fitted_over_every_scan_point(tmp_path, capsys):
     assert fit["separable"] is False and fit["explained"] > 0.999
     assert "cannot be told from an error of the curve" in err
     # Recalibrated by that scale: the old (linear) curve's levels now develop 5 % more.
-    from graylitho_cad.exposure.contrast import read_fit
+    from graylitho_cad.exposure.calibration.contrast import read_fit
 
     (tmp_path / "lin.csv").write_text("gray,depth_um\n" + "".join(
         f"{g},{6.0 * g / 255:.6f}\n" for g in range(0, 256, 5)))
@@ -839,8 +839,8 @@ def test_a_shift_fitted_against_sharp_walls_is_warned_and_the_prediction_removes
     shift is biased (about 2.3 µm: the blurred wall leans); against the blurred prediction it is
     the truth, 3.0 µm."""
     from graylitho_cad.design.recipe import load_recipe
-    from graylitho_cad.exposure.forward import ForwardModel
-    from graylitho_cad.exposure.psf import parse_psf
+    from graylitho_cad.exposure.forward.model import ForwardModel
+    from graylitho_cad.exposure.psf.spread import parse_psf
     from graylitho_cad.measure.profile import parse_line, sample_bilinear
     from graylitho_cad.pipeline.render_recipe import render
 

@@ -206,7 +206,7 @@ def _old_depth(e):
 
 @pytest.mark.parametrize("scale", [0.95, 1.05])
 def test_a_dose_scale_acts_on_exposure(tmp_path, capsys, scale):
-    from graylitho_cad.exposure.contrast import read_fit
+    from graylitho_cad.exposure.calibration.contrast import read_fit
 
     gray = np.arange(0, 256, 5)
     base = tmp_path / "base.csv"

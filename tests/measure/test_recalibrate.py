@@ -39,8 +39,8 @@ def true_depth(gray):
 @pytest.fixture(scope="module")
 def setup(tmp_path_factory):
     from graylitho_cad.design.recipe import load_recipe
-    from graylitho_cad.exposure.calibration import FittedCalibration
-    from graylitho_cad.exposure.contrast import ContrastCurve, fit_curve, write_fit
+    from graylitho_cad.exposure.calibration.calibrations import FittedCalibration
+    from graylitho_cad.exposure.calibration.contrast import ContrastCurve, fit_curve, write_fit
     from graylitho_cad.pipeline.render_recipe import render
 
     folder = tmp_path_factory.mktemp("ramp")
@@ -60,8 +60,8 @@ def ramp_compare_report(folder):
     scanned along :data:`LINE` (shift 0.3 µm, 10 nm noise) and compared with its recipe (for
     the hand-edited reports of the hardening and fuzz tests)."""
     from graylitho_cad.design.recipe import load_recipe
-    from graylitho_cad.exposure.calibration import FittedCalibration
-    from graylitho_cad.exposure.contrast import ContrastCurve, fit_curve
+    from graylitho_cad.exposure.calibration.calibrations import FittedCalibration
+    from graylitho_cad.exposure.calibration.contrast import ContrastCurve, fit_curve
     from graylitho_cad.pipeline.render_recipe import render
 
     recipe = folder / "ramp.yaml"
@@ -81,8 +81,8 @@ def ramp_compare_report(folder):
 
 def simulate(setup, name, *, sigma, shift, tilt, offset, noise, seed):
     """Write a Dektak export of the ramp exposed through the true curve with a PSF."""
-    from graylitho_cad.exposure.forward import ForwardModel
-    from graylitho_cad.exposure.psf import parse_psf
+    from graylitho_cad.exposure.forward.model import ForwardModel
+    from graylitho_cad.exposure.psf.spread import parse_psf
 
     folder, _, rendering, true_cal = setup
     model = ForwardModel(true_cal, PIXEL, psf=parse_psf(f"gaussian {sigma} um"))
@@ -124,8 +124,8 @@ def test_recalibration_recovers_the_curve(setup, capsys):
     # Without --base, what the scans could not measure is said to be lost.
     assert "warning: the scans measured gray 17..238 only: without --base" in err
 
-    from graylitho_cad.exposure.calibration import FittedCalibration
-    from graylitho_cad.exposure.contrast import read_fit
+    from graylitho_cad.exposure.calibration.calibrations import FittedCalibration
+    from graylitho_cad.exposure.calibration.contrast import read_fit
 
     fit = read_fit(new)
     cal = FittedCalibration(fit)
@@ -158,7 +158,7 @@ def test_recalibration_keeps_an_old_curve_beyond_the_scanned_levels(setup, capsy
     assert code == 0, err
     assert "kept 7 levels of true.yaml outside the measured range 17..238" in stdout
 
-    from graylitho_cad.exposure.contrast import read_fit
+    from graylitho_cad.exposure.calibration.contrast import read_fit
 
     fit = read_fit(new)
     assert fit.metadata["base"]["kept_gray"] == [5, 10, 15, 240, 245, 250, 255]
@@ -352,8 +352,8 @@ def test_recalibration_from_a_corrected_mask(setup, tmp_path, capsys, margin):
     assert code == 0, err  # before: "only 0 gray levels", or "monotone in neither direction"
     assert "scan.json: too few regions of constant level" in stdout
 
-    from graylitho_cad.exposure.calibration import FittedCalibration
-    from graylitho_cad.exposure.contrast import read_fit
+    from graylitho_cad.exposure.calibration.calibrations import FittedCalibration
+    from graylitho_cad.exposure.calibration.contrast import read_fit
 
     fit = read_fit(new)
     cal = FittedCalibration(fit)
@@ -369,7 +369,7 @@ def test_a_base_the_scans_disagree_with_points_to_fit_dose(setup, capsys):
     """The lamp brightened: the scans develop the true curve, the base is 0.6 times as deep
     (its points above gray 238, about 6.8 µm, lie below the scans' 10.2 µm at 238). Together
     they are monotone in neither direction: the refusal names --fit-dose, the way that works."""
-    from graylitho_cad.exposure.contrast import ContrastCurve, fit_curve, write_fit
+    from graylitho_cad.exposure.calibration.contrast import ContrastCurve, fit_curve, write_fit
 
     folder, recipe, _, _ = setup
     gray = np.arange(0, 256, 5)

@@ -67,7 +67,7 @@ def test_levels_checks_say_why_once():
 def test_threads_run_a_compiled_job_to_the_same_results_in_order():
     import threading
 
-    import graylitho_cad.exposure.kernels  # noqa: F401 (the compiled pass, loaded)
+    import graylitho_cad.exposure.fused_kernels  # noqa: F401 (the compiled pass, loaded)
     from graylitho_cad.raster.tiles import map_windows
     from graylitho_cad.raster.zbuffer import STAMP_MEMBERS_LOADED, Window
 

@@ -11,10 +11,10 @@ import os
 from pathlib import Path
 from typing import Any
 
-from ..errors import CalibrationError, UnitError, locate
-from ..files import read_input_text
-from ..hints import key_hint
-from ..units import parse_length
+from ...errors import CalibrationError, UnitError, locate
+from ...files import read_input_text
+from ...hints import key_hint
+from ...units import parse_length
 from .yaml_lines import load_lines
 
 #: Metadata keys of the sidecar YAML.

@@ -3,7 +3,8 @@
 :func:`travel_time` solves the eikonal equation |∇T| = 1 / F for the time T at which a front,
 starting on the zero contour of ``phi`` and moving at the local speed F > 0 along its normal,
 first reaches each node of a 1-, 2- or 3-D grid of spacing (h₀, h₁, h₂). Used by the Mack
-development model (:mod:`graylitho_cad.exposure.development`), which imports this module (and so
+development model (:mod:`graylitho_cad.exposure.forward.development`), which imports this module
+(and so
 numba) only when a front is marched.
 
 The method (Sethian's fast marching):
@@ -33,7 +34,7 @@ import math
 import numba
 import numpy as np
 
-from ..errors import CalibrationError
+from ...errors import CalibrationError
 
 #: States of a node in the march.
 _FAR, _TRIAL, _FROZEN, _BLOCKED = 0, 1, 2, 3

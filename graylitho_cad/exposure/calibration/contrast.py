@@ -4,24 +4,26 @@ A contrast curve is measured data: gray level ``g`` -> developed depth ``d(g)`` 
 resist, machine, objective, exposure time, power and development. This module gathers the names
 of the modules that handle one part each:
 
-- :mod:`~graylitho_cad.exposure.points`: the measured points (:class:`ContrastCurve`), checked
+- :mod:`~graylitho_cad.exposure.calibration.points`: the measured points (:class:`ContrastCurve`),
+  checked
   row by row, and :func:`pool_curves`;
-- :mod:`~graylitho_cad.exposure.points_csv`: reading them from a CSV as labs write it
+- :mod:`~graylitho_cad.exposure.calibration.points_csv`: reading them from a CSV as labs write it
   (:func:`read_curve`, :func:`sidecar_path`);
-- :mod:`~graylitho_cad.exposure.curve_metadata`: the metadata sidecar ``NAME.meta.yaml``
+- :mod:`~graylitho_cad.exposure.calibration.curve_metadata`: the metadata sidecar ``NAME.meta.yaml``
   (:func:`read_metadata`, :func:`check_metadata`);
-- :mod:`~graylitho_cad.exposure.curves`: the models, each a class whose ``fit(points)`` returns
+- :mod:`~graylitho_cad.exposure.calibration.curves`: the models, each a class whose ``fit(points)``
+  returns
   a curve you call (:data:`MODELS`, :func:`get_model`);
-- :mod:`~graylitho_cad.exposure.cross_validation`: leave-one-out errors (:func:`cross_validate`);
-- :mod:`~graylitho_cad.exposure.fitting`: :func:`fit_curve` -> :class:`CurveFit`,
+- :mod:`~graylitho_cad.exposure.calibration.cross_validation`: leave-one-out errors
+  (:func:`cross_validate`);
+- :mod:`~graylitho_cad.exposure.calibration.fitting`: :func:`fit_curve` -> :class:`CurveFit`,
   :func:`curve_direction`, :func:`level_table`;
-- :mod:`~graylitho_cad.exposure.calibration_file`: the fitted calibration YAML
+- :mod:`~graylitho_cad.exposure.calibration.fit_file`: the fitted calibration YAML
   (:func:`read_fit`, :func:`write_fit`, :func:`dump_fit`, :func:`fit_from_dict`).
 """
 
 from __future__ import annotations
 
-from .calibration_file import CalibrationFile, dump_fit, fit_from_dict, read_fit, write_fit
 from .cross_validation import cross_validate
 from .curve_metadata import META_KEYS, check_metadata, read_metadata
 from .curves import (
@@ -36,6 +38,7 @@ from .curves import (
     get_model,
     isotonic,
 )
+from .fit_file import CalibrationFile, dump_fit, fit_from_dict, read_fit, write_fit
 from .fitting import CurveFit, curve_direction, fit_curve, level_table
 from .points import (
     CSV_COLUMNS,

@@ -39,8 +39,8 @@ from typing import Any, ClassVar, NamedTuple
 import numpy as np
 from pydantic import BaseModel, ConfigDict, StrictFloat, StrictInt, ValidationError
 
-from ..errors import CalibrationError, shorten
-from ..hints import key_hint
+from ...errors import CalibrationError, shorten
+from ...hints import key_hint
 
 #: Highest polynomial degree a fitted calibration may carry.
 MAX_POLY_DEGREE = 32

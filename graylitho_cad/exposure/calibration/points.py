@@ -6,7 +6,7 @@ integer levels within the machine's range, each once, finite depths within
 :data:`MAX_CURVE_DEPTH`, positive standard deviations. Depths are taken from the surface at
 gray 0 (a dark loss is recorded), and negative depths beyond :data:`NEGATIVE_DEPTH_TOLERANCE`
 are refused. Reading a CSV and the lab-file dialects is
-:mod:`~graylitho_cad.exposure.points_csv`.
+:mod:`~graylitho_cad.exposure.calibration.points_csv`.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from ..errors import CalibrationError, excerpt, shorten
+from ...errors import CalibrationError, excerpt, shorten
 from .curves import Points
 
 #: Columns a contrast-curve CSV may have. ``gray`` and ``depth_um`` are required.

@@ -18,10 +18,10 @@ import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, StrictFloat, StrictInt, ValidationError
 
-from ..design.yaml_numbers import load_yaml12
-from ..errors import CalibrationError, locate, shorten
-from ..files import read_input_text
-from ..hints import key_hint
+from ...design.yaml_numbers import load_yaml12
+from ...errors import CalibrationError, locate, shorten
+from ...files import read_input_text
+from ...hints import key_hint
 from .curves import Curve, get_model
 from .fitting import FORMAT, CurveFit, plain
 from .points import MAX_CURVE_DEPTH
@@ -212,6 +212,6 @@ def dump_fit(fit: CurveFit) -> str:
 
 def write_fit(fit: CurveFit, path: str | os.PathLike, *, force: bool = False) -> Path:
     """Write a fitted calibration YAML atomically; refuse an existing file unless ``force``."""
-    from ..io.atomic import write_bytes
+    from ...io.atomic import write_bytes
 
     return write_bytes(path, dump_fit(fit).encode("utf-8"), force=force)

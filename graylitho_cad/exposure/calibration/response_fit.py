@@ -1,6 +1,7 @@
 """The machine's gray response e(g), fitted from the response cells of a calibration chip.
 
-A response cell of level g and coverage c (:mod:`~graylitho_cad.exposure.chip`) is exposed,
+A response cell of level g and coverage c (:mod:`~graylitho_cad.exposure.calibration.chip`) is
+exposed,
 through any point spread wider than its 2 x 2 pattern, to the flat exposure c · e(g). The
 chip's uniform squares give the depth D(g) each level develops, so the (fractional) level h whose
 square would develop the cell's depth, D(h) = depth, has the same exposure::
@@ -22,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import CalibrationError
+from ...errors import CalibrationError
 from .response import GrayResponse
 
 #: Levels between the knots of a fitted response (8-bit scale; scaled with g_max).

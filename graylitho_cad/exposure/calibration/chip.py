@@ -27,7 +27,8 @@ patterns of g on gray 0, tiled by 2 x 2 pixels: one pixel of every 2 x 2 at g (c
 two on a diagonal (a checkerboard, 1/2) and three (3/4). Finer than any point spread, a pattern
 of coverage c gives a flat exposure of c · e(g) (light adds up; e(0) = 0), so the square whose
 depth it develops has e(h) = c · e(g): from their depths the machine's gray response e(g) is
-fitted (:func:`~graylitho_cad.exposure.response_fit.fit_response`). They are listed in a second
+fitted (:func:`~graylitho_cad.exposure.calibration.response_fit.fit_response`). They are listed in a
+second
 manifest, ``CHIP.response.csv`` (:data:`RESPONSE_COLUMNS`).
 
 Pixels follow the SPEC convention: pixel (row r, col c) samples x = (c + 0.5) p,
@@ -44,8 +45,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import CalibrationError, CanvasError
-from .levels import gray_dtype
+from ...errors import CalibrationError, CanvasError
+from ..levels import gray_dtype
 
 #: The canvas tried first, µm (a Smart Print UV field); grown when the squares do not fit.
 DEFAULT_CANVAS = (960.0, 540.0)
@@ -362,7 +363,7 @@ def _draw_mark(image: np.ndarray, r0: int, c0: int, s_px: int, g_max: int,
 
 def level_glyphs(text: str) -> np.ndarray:
     """The dots of ``text`` in the label font: (7, 6 n − 1) bool, True where a dot is lit."""
-    from ..design.labels import GLYPH_ROWS, GLYPHS
+    from ...design.labels import GLYPH_ROWS, GLYPHS
 
     lines = [".".join(GLYPHS[char][r] for char in text) for r in range(GLYPH_ROWS)]
     return np.array([[dot == "#" for dot in line] for line in lines], dtype=bool)
@@ -447,7 +448,7 @@ def chip_family(out_tif: str | os.PathLike, manifest: str | os.PathLike | None =
 
 def write_chip_parts(chip: Chip, out, out_tif: Path, manifest: Path) -> None:
     """Write the chip's mask and manifests into the parts of the output set ``out``."""
-    from ..io.tiff import write_tiff
+    from ...io.tiff import write_tiff
 
     write_tiff(out.part(out_tif), chip.image, pixel=chip.pixel, force=True)
     out.part(manifest).write_bytes(manifest_text(chip).encode("utf-8"))
@@ -467,8 +468,8 @@ def write_chip(chip: Chip, out_tif: str | os.PathLike, *,
     names that this one does not write (``CHIP_1.tif``, ...) are removed in the same commit.
     Returns the mask's and the manifest's paths.
     """
-    from ..io.atomic import check_outputs_writable
-    from ..io.commit import OutputSet
+    from ...io.atomic import check_outputs_writable
+    from ...io.commit import OutputSet
 
     out_tif = Path(out_tif)
     manifest = Path(manifest) if manifest is not None else out_tif.with_suffix(".csv")

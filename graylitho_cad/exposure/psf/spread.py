@@ -34,8 +34,8 @@ from typing import Any, TypeVar, cast
 
 import numpy as np
 
-from ..errors import CalibrationError, GrayLithoError
-from .psf_image import read_kernel_image as _read_kernel_image
+from ...errors import CalibrationError, GrayLithoError
+from .image import read_kernel_image as _read_kernel_image
 
 #: A Gaussian is sampled out to this many sigmas.
 GAUSSIAN_TRUNCATE = 4.0
@@ -222,7 +222,7 @@ class PSF:
         else:
             import hashlib
 
-            from ..files import read_input
+            from ...files import read_input
 
             out.update(file=str(self.file), pixel=self.pixel,
                        sha256=hashlib.sha256(read_input(_given(self.file), what="psf image"))
@@ -233,7 +233,7 @@ class PSF:
 def parse_psf(spec: Any, *, where: str = "psf",
               base_dir: str | os.PathLike | None = None) -> PSF:
     """A :class:`PSF` from a recipe's ``psf:`` value (string or mapping, see the module doc),
-    validated by the model of its kind (:data:`~graylitho_cad.exposure.psf_spec.PSF_SPEC`).
+    validated by the model of its kind (:data:`~graylitho_cad.exposure.psf.spec.PSF_SPEC`).
 
     >>> parse_psf("gaussian 1.5 um").sigma
     1.5
@@ -244,7 +244,7 @@ def parse_psf(spec: Any, *, where: str = "psf",
         return spec
     from pydantic import ValidationError
 
-    from .psf_spec import PSF_SPEC, first_error, refusal
+    from .spec import PSF_SPEC, first_error, refusal
 
     try:
         model = PSF_SPEC.validate_python(spec, context={"base_dir": base_dir})
@@ -258,7 +258,7 @@ def parse_psf(spec: Any, *, where: str = "psf",
 
 
 def _from_spec(spec: Any) -> PSF:
-    """The :class:`PSF` of a validated spec (:mod:`~graylitho_cad.exposure.psf_spec`)."""
+    """The :class:`PSF` of a validated spec (:mod:`~graylitho_cad.exposure.psf.spec`)."""
     if spec.kind == "sum":
         return PSF("sum", terms=tuple((t.weight, _from_spec(t)) for t in spec.terms))
     return PSF(**spec.model_dump(exclude={"weight"}))

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import CalibrationError
+from ...errors import CalibrationError
 
 
 @dataclass(frozen=True)

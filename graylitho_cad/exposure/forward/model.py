@@ -19,10 +19,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..errors import CalibrationError
-from .calibration import Calibration
-from .psf import PSF
-from .response import GrayResponse
+from ...errors import CalibrationError
+from ..calibration.calibrations import Calibration
+from ..calibration.response import GrayResponse
+from ..psf.spread import PSF
 
 #: A predicted depth off by more than this fraction of max_depth counts as off.
 OFF_FRACTION = 0.05

@@ -7,7 +7,7 @@ from collections.abc import Iterator
 
 import numpy as np
 
-from .forward import ForwardModel
+from .model import ForwardModel
 
 
 def predict_tiles(gray: np.ndarray, model: ForwardModel, *,
@@ -41,7 +41,7 @@ def predict(gray: np.ndarray, model: ForwardModel, *, tile: int | None = None) -
 def shape_errors(predicted: np.ndarray, design: np.ndarray, items, *, pixel: float,
                  height: float, max_depth: float) -> list[dict]:
     """RMS and largest error inside each scene item's footprint (its bounding box), µm."""
-    from .forward import depth_error
+    from .model import depth_error
 
     rows, cols = design.shape
     out = []

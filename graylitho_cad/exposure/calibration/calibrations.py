@@ -7,7 +7,8 @@ Two kinds exist:
 
 - :class:`LinearCalibration` (``calibration: linear``): ``g = round(g_max · d / max_depth)``.
 - :class:`FittedCalibration`: a fitted, monotone contrast curve (see
-  :mod:`graylitho_cad.exposure.contrast`) inverted exactly through a lookup table of every usable
+  :mod:`graylitho_cad.exposure.calibration.contrast`) inverted exactly through a lookup table of
+  every usable
   level.
 
 Both take ``levels=N`` (a machine that only takes N evenly spaced levels
@@ -30,13 +31,13 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import CalibrationError, DepthError
-from ..hints import key_hint
+from ...errors import CalibrationError, DepthError
+from ...hints import key_hint
+from ..levels import DEPTH_RESOLUTION, allowed_levels, distinct_levels, gray_dtype, nearest_level  # noqa: F401 (re-exported)
 from . import contrast
-from .levels import DEPTH_RESOLUTION, allowed_levels, distinct_levels, gray_dtype, nearest_level  # noqa: F401 (re-exported)
 
 #: The calibrations bundled with the package (graylitho_cad/calibrations).
-BUNDLED_DIR = Path(__file__).resolve().parents[1] / "calibrations"
+BUNDLED_DIR = Path(__file__).resolve().parents[2] / "calibrations"
 
 #: File suffixes a calibration name may resolve to, in order of preference.
 CALIBRATION_SUFFIXES = (".yaml", ".yml", ".csv")
@@ -211,7 +212,8 @@ class FittedCalibration(Calibration):
     Parameters
     ----------
     fit : contrast.CurveFit
-        The fitted curve (from :func:`graylitho_cad.exposure.contrast.fit_curve` or a fitted YAML).
+        The fitted curve (from :func:`graylitho_cad.exposure.calibration.contrast.fit_curve` or a
+        fitted YAML).
     g_max : int, 1..65535, optional
         Largest gray level of the machine the mask is for; the fit's own ``g_max`` by default. A
         different value rescales gray levels as fractions of full scale (a curve measured at

@@ -3,7 +3,7 @@
 A curve's direction is read from its points (:func:`curve_direction`): a negative resist's
 falling curve is fitted as the depth the light keeps, which rises from 0 like a positive
 resist's. ``auto`` fits every model with enough points and keeps the one of smallest
-cross-validated error (:mod:`~graylitho_cad.exposure.cross_validation`).
+cross-validated error (:mod:`~graylitho_cad.exposure.calibration.cross_validation`).
 """
 
 from __future__ import annotations
@@ -16,10 +16,10 @@ from typing import Any, cast
 
 import numpy as np
 
-from ..errors import CalibrationError
+from ...errors import CalibrationError
+from ..levels import allowed_levels, distinct_levels
 from .cross_validation import cross_validate
 from .curves import MODELS, Curve, get_model, isotonic
-from .levels import allowed_levels, distinct_levels
 from .points import ContrastCurve
 
 #: What a fitted calibration file says it is (``format:``).
@@ -82,7 +82,7 @@ class CurveFit:
 
     def to_dict(self) -> dict:
         """The YAML-ready mapping of a fitted calibration file (see
-        :mod:`~graylitho_cad.exposure.calibration_file`)."""
+        :mod:`~graylitho_cad.exposure.calibration.fit_file`)."""
         return fit_to_dict(self)
 
 
@@ -257,7 +257,7 @@ def plain(obj: Any) -> Any:
 
 def fit_to_dict(fit: CurveFit) -> dict:
     """The YAML-ready mapping of a fitted calibration file (see
-    :class:`~graylitho_cad.exposure.calibration_file.CalibrationFile`)."""
+    :class:`~graylitho_cad.exposure.calibration.fit_file.CalibrationFile`)."""
     _, gray, depth = level_table(fit, g_max=fit.g_max)
     res = np.asarray(fit.points["residual_um"])
     return {

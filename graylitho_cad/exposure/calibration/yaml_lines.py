@@ -11,8 +11,8 @@ from typing import Any
 
 import yaml
 
-from ..design.yaml_lines import LenientLineLoader
-from ..errors import CalibrationError
+from ...design.yaml_lines import LenientLineLoader
+from ...errors import CalibrationError
 
 
 def load_lines(text: str, *, source: str) -> Any:

@@ -1,4 +1,5 @@
-"""The compiled steps of an error-diffused halftone (:mod:`graylitho_cad.exposure.halftone`): the
+"""The compiled steps of an error-diffused halftone (:mod:`graylitho_cad.exposure.halftone.binary`):
+the
 mean exposure of each element and the open fraction of each design pixel, both read straight
 from the coarser grid they come from instead of from the address grid filled out in memory.
 

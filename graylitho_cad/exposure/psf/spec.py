@@ -9,8 +9,8 @@
 :data:`PSF_SPEC` validates any of them, chosen by ``kind`` (a discriminated union); the terms of
 a sum are the same models with a ``weight``. :func:`refusal` turns the first of a
 :class:`pydantic.ValidationError`'s errors into the one sentence the user reads. A validated
-spec becomes the :class:`~graylitho_cad.exposure.psf.PSF` that blurs in
-:func:`~graylitho_cad.exposure.psf.parse_psf`.
+spec becomes the :class:`~graylitho_cad.exposure.psf.spread.PSF` that blurs in
+:func:`~graylitho_cad.exposure.psf.spread.parse_psf`.
 """
 
 from __future__ import annotations
@@ -34,10 +34,10 @@ from pydantic import (
 )
 from pydantic_core import PydanticCustomError
 
-from ..design.schema_json import LENGTH_JSON, plain_schema
-from ..errors import GrayLithoError, InputFileError, shorten
-from ..units import parse_length
-from .psf_image import read_kernel_image
+from ...design.schema_json import LENGTH_JSON, plain_schema
+from ...errors import GrayLithoError, InputFileError, shorten
+from ...units import parse_length
+from .image import read_kernel_image
 
 #: What a psf is, for the messages that refuse one.
 KINDS = ("gaussian", "lorentzian", "sum", "image")

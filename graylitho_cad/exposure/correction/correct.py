@@ -33,10 +33,10 @@ from typing import Any
 
 import numpy as np
 
-from .. import processors
-from ..errors import CalibrationError
-from ..progress import meter
-from .forward import OFF_FRACTION, ForwardModel, depth_error
+from ... import processors
+from ...errors import CalibrationError
+from ...progress import meter
+from ..forward.model import OFF_FRACTION, ForwardModel, depth_error
 
 #: The projected gradient stops when the RMS depth error improved by less than this fraction
 #: of itself over the last :data:`PATIENCE` iterations ...
@@ -149,7 +149,7 @@ def _blur(model: ForwardModel, exposure: np.ndarray) -> np.ndarray:
     terms = _symmetric_terms(model)
     if terms is None:
         return model.blur(exposure)
-    from . import correct_kernels as compiled
+    from . import kernels as compiled
 
     e = np.ascontiguousarray(exposure, dtype=np.float64)
     out, tmp = np.empty_like(e), np.empty_like(e)
@@ -167,7 +167,7 @@ def _objective(design: np.ndarray, exposure: np.ndarray, index: np.ndarray,
     n = design.size
     terms = _symmetric_terms(model)
     if terms is not None:
-        from . import correct_kernels as compiled
+        from . import kernels as compiled
 
         kernels, weights = terms
         knots, depths = np.ascontiguousarray(curve.e), np.ascontiguousarray(curve.d)
@@ -269,7 +269,7 @@ def _iterate(objective, exposure: np.ndarray, index: np.ndarray, bounds, *,
     """The iterations of :func:`_optimise` on ``objective``."""
     import time
 
-    from . import correct_kernels as compiled
+    from . import kernels as compiled
 
     lo, hi = bounds
     size = index.size

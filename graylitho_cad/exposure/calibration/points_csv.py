@@ -8,7 +8,7 @@ semicolons with decimal commas, tabs, spaces, quoted cells) sniffed by
 :func:`graylitho_cad.io.table.sniff`, the reader every command shares; a ``dose_mJ_cm2``
 column instead of ``gray``, turned into levels through the machine's irradiance, exposure time
 and gray response. The metadata sidecar ``NAME.meta.yaml`` is
-:mod:`~graylitho_cad.exposure.curve_metadata`.
+:mod:`~graylitho_cad.exposure.calibration.curve_metadata`.
 """
 
 from __future__ import annotations
@@ -23,9 +23,9 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import CalibrationError, excerpt
-from ..files import read_input
-from ..io.table import Dialect, sniff
+from ...errors import CalibrationError, excerpt
+from ...files import read_input
+from ...io.table import Dialect, sniff
 from .curve_metadata import read_metadata
 from .points import (
     CSV_COLUMNS,

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import CalibrationError, GrayLithoError
+from ...errors import CalibrationError, GrayLithoError
 
 #: Most pixels of a measured kernel image (4096 x 4096).
 PSF_IMAGE_PIXELS = 1 << 24
@@ -17,7 +17,7 @@ def read_kernel_image(file) -> np.ndarray:
     one sentence otherwise (too large, unreadable, several channels)."""
     import io
 
-    from ..files import check_image_header, check_pixels, read_input
+    from ...files import check_image_header, check_pixels, read_input
 
     path = Path(file)
     data = read_input(path, what="psf image")
@@ -25,7 +25,7 @@ def read_kernel_image(file) -> np.ndarray:
         if path.suffix.lower() in (".tif", ".tiff"):
             import tifffile
 
-            from ..io.tiff import check_page_bits
+            from ...io.tiff import check_page_bits
 
             with tifffile.TiffFile(io.BytesIO(data)) as tif:
                 check_pixels(tif.pages[0].shape, what="psf image", path=path,

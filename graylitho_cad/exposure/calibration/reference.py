@@ -2,12 +2,14 @@
 and writes them.
 
 - a measured contrast curve, CSV: the columns of
-  :data:`~graylitho_cad.exposure.contrast.CSV_COLUMNS` (``gray`` and ``depth_um`` required);
-- its metadata, ``NAME.meta.yaml``: the keys of :data:`~graylitho_cad.exposure.contrast.META_KEYS`;
+  :data:`~graylitho_cad.exposure.calibration.contrast.CSV_COLUMNS` (``gray`` and ``depth_um``
+  required);
+- its metadata, ``NAME.meta.yaml``: the keys of
+  :data:`~graylitho_cad.exposure.calibration.contrast.META_KEYS`;
 - a fitted calibration, YAML (``graylitho calibrate``): the keys of the model its reader
-  validates with, :class:`~graylitho_cad.exposure.calibration_file.CalibrationFile`;
+  validates with, :class:`~graylitho_cad.exposure.calibration.fit_file.CalibrationFile`;
 - the calibration chip (``graylitho chip``): the options of
-  :func:`~graylitho_cad.exposure.chip.make_chip` and its manifest's columns.
+  :func:`~graylitho_cad.exposure.calibration.chip.make_chip` and its manifest's columns.
 
 Meanings are written once here (:data:`DESCRIPTIONS`); :func:`undocumented` lists the columns and
 keys the code takes that still lack one.
@@ -18,7 +20,7 @@ from __future__ import annotations
 import inspect
 from typing import Any
 
-from ..design.schema import (
+from ...design.schema import (
     LENGTH,
     LENGTH_STRING,
     REQUIRED,
@@ -28,8 +30,8 @@ from ..design.schema import (
     outside_brackets,
     parameter_docs,
 )
-from .calibration_file import CalibrationFile
 from .curves import MODELS
+from .fit_file import CalibrationFile
 
 DESCRIPTIONS: dict[str, dict[str, Any]] = {
     "csv": {
@@ -131,7 +133,7 @@ def metadata_keys() -> list[Key]:
 
 def fitted_keys() -> list[Key]:
     """The keys of a fitted calibration YAML, from the model the reader validates with
-    (:class:`~graylitho_cad.exposure.calibration_file.CalibrationFile`)."""
+    (:class:`~graylitho_cad.exposure.calibration.fit_file.CalibrationFile`)."""
     properties = CalibrationFile.model_json_schema()["properties"]
     words = {"object": "mapping", "array": "list", "string": "text"}
     out = []

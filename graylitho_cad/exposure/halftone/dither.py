@@ -22,9 +22,9 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from .calibration import Calibration
-from .levels import gray_dtype
-from .response import GrayResponse
+from ..calibration.calibrations import Calibration
+from ..calibration.response import GrayResponse
+from ..levels import gray_dtype
 
 
 @numba.njit(cache=True)
@@ -98,13 +98,13 @@ def floyd_steinberg(depth: np.ndarray, calibration: Calibration, *,
 
     Examples
     --------
-    >>> from graylitho_cad.exposure.calibration import LinearCalibration
+    >>> from graylitho_cad.exposure.calibration.calibrations import LinearCalibration
     >>> ramp = np.tile(np.linspace(0.0, 1.0, 64), (4, 1))
     >>> gray = floyd_steinberg(ramp, LinearCalibration(10.0, levels=3))
     >>> sorted(set(gray.ravel().tolist()))
     [0, 128]
     """
-    from .forward import ForwardModel
+    from ..forward.model import ForwardModel
 
     depth = np.asarray(depth, dtype=np.float64)
     if depth.ndim != 2:

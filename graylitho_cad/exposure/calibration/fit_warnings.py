@@ -156,7 +156,8 @@ def _support(gray, depth, *, reach: float, model: str, cv: dict | None, source: 
 
 
 def response_warnings(fit, square_gray, square_depth) -> list[str]:
-    """The warnings of a fitted gray response (:class:`~graylitho_cad.exposure.response_fit.
+    """The warnings of a fitted gray response
+    (:class:`~graylitho_cad.exposure.calibration.response_fit.
     ResponseFit`) and the squares it read the cells against, each one sentence."""
     g = np.asarray(square_gray, dtype=np.float64)
     d = np.asarray(square_depth, dtype=np.float64)

@@ -1,4 +1,5 @@
-"""The compiled steps of :mod:`graylitho_cad.exposure.correct`: the objective f(K ⊛ x) − d and
+"""The compiled steps of :mod:`graylitho_cad.exposure.correction.correct`: the objective f(K ⊛ x) −
+d and
 its gradient in one pass (a separable, symmetric kernel: Gaussians and sums of them), and the
 vector work of the projected L-BFGS iteration. Imported only by the correction.
 

@@ -14,7 +14,8 @@ sideways, and a lens develops deeper than its pixels alone would. This model:
 
    r_max and r_min in µm/s, n > 1 the selectivity, m_th the threshold inhibitor level;
 3. the front: the arrival time T of the developer solves |∇T| = 1 / R from the resist's top,
-   by fast marching of second order (:mod:`graylitho_cad.exposure.fast_marching`) on a grid of
+   by fast marching of second order (:mod:`graylitho_cad.exposure.forward.fast_marching`) on a grid
+   of
    pixel x pixel x dz; the developed depth of a pixel is the depth where T reaches the
    development time t (the whole thickness where it passes).
 
@@ -32,10 +33,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..errors import CalibrationError
+from ...errors import CalibrationError
 
 if TYPE_CHECKING:
-    from .forward import ForwardModel
+    from .model import ForwardModel
 
 #: Most nodes of a development grid (a 1920 x 1080 frame at 16 depth steps is 3.3·10⁷).
 MAX_NODES = 60_000_000

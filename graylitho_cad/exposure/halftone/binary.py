@@ -13,7 +13,8 @@ point spread) averages the openings back into a local exposure. Two methods:
   nearest writable side (by area) and is counted as clipped.
 - ``diffusion``: the image is cut into square elements of side ``min_feature`` (rounded up to the
   address grid), each fully open or chrome, chosen by Floyd-Steinberg error diffusion of the
-  elements' mean exposure (serpentine, as :mod:`graylitho_cad.exposure.dither`): every opening
+  elements' mean exposure (serpentine, as :mod:`graylitho_cad.exposure.halftone.dither`): every
+  opening
   and every chrome line is at least one element wide.
 
 The binary mask is on the mask shop's address grid, ``address`` (a whole fraction of the design
@@ -31,7 +32,7 @@ from typing import cast
 
 import numpy as np
 
-from ..errors import RecipeError
+from ...errors import RecipeError
 
 METHODS = ("dots", "diffusion")
 #: Relative tolerance for lengths that must be whole multiples of one another.
@@ -222,7 +223,7 @@ def halftone(exposure: np.ndarray, *, pixel: float, spec: HalftoneSpec) -> Halft
                      fill_error_max=round(float(np.abs(got - want).max(initial=0.0)), 6))
     else:
         from .dither import _diffuse
-        from .halftone_kernels import element_means, pixel_fill
+        from .kernels import element_means, pixel_fill
 
         want = element_means(np.ascontiguousarray(exposure, np.float32), per_pixel, per_cell,
                              *shape)

@@ -1,6 +1,6 @@
 """The reference of a point spread (``psf:``), generated from its models.
 
-One table per ``kind`` (the fields of :data:`~graylitho_cad.exposure.psf_spec.SPECS`, with the
+One table per ``kind`` (the fields of :data:`~graylitho_cad.exposure.psf.spec.SPECS`, with the
 types and bounds of their JSON Schemas and their ``description``), the JSON Schema of a
 ``psf:`` value (``graylitho schema psf``), and the recipe's ``psf`` key typed by it.
 """
@@ -9,9 +9,9 @@ from __future__ import annotations
 
 from pydantic import BaseModel
 
-from ..design.schema import LENGTH_STRING, REQUIRED, SCHEMA_URL, Key
-from ..design.schema_json import is_length_json, json_bounds_text, json_type_text
-from .psf_spec import SPECS, psf_json_schema
+from ...design.schema import LENGTH_STRING, REQUIRED, SCHEMA_URL, Key
+from ...design.schema_json import is_length_json, json_bounds_text, json_type_text
+from .spec import SPECS, psf_json_schema
 
 
 def psf_defs() -> dict:
@@ -22,8 +22,8 @@ def psf_defs() -> dict:
 
 def psf_key(key: Key) -> Key:
     """``key`` typed by the point-spread models when it is a recipe's ``psf`` (the recipe keeps
-    the text or mapping as written; :func:`~graylitho_cad.exposure.psf.parse_psf` validates
-    it with :data:`~graylitho_cad.exposure.psf_spec.PSF_SPEC`)."""
+    the text or mapping as written; :func:`~graylitho_cad.exposure.psf.spread.parse_psf` validates
+    it with :data:`~graylitho_cad.exposure.psf.spec.PSF_SPEC`)."""
     if key.path != "psf":
         return key
     return Key(path=key.path, type="psf (see Point spread) or null", unit="µm",
@@ -43,7 +43,7 @@ def typed_psf(schema: dict) -> dict:
 
 def psf_keys(kind: str) -> list[Key]:
     """The keys of a psf of ``kind`` (a term of a sum also takes ``weight``)."""
-    from ..design.schema_json import plain_schema
+    from ...design.schema_json import plain_schema
 
     model = SPECS[kind]
     properties = plain_schema(model.model_json_schema())["properties"]
@@ -61,7 +61,7 @@ def psf_keys(kind: str) -> list[Key]:
                         info.description or (model.__doc__ or "").split("\n")[0]
                         if name == "kind" else info.description or "", schema))
     if kind == "sum":
-        from .psf_spec import GaussianTerm
+        from .spec import GaussianTerm
 
         weight = GaussianTerm.model_fields["weight"]
         schema = properties_of_term(GaussianTerm)["weight"]
@@ -72,7 +72,7 @@ def psf_keys(kind: str) -> list[Key]:
 
 def properties_of_term(model: type[BaseModel]) -> dict:
     """The JSON Schema of each field of a term model."""
-    from ..design.schema_json import plain_schema
+    from ...design.schema_json import plain_schema
 
     return plain_schema(model.model_json_schema())["properties"]
 

@@ -1,0 +1,1 @@
+"""Error diffusion in exposure and halftone binary masks."""

@@ -1,0 +1,1 @@
+"""Point spreads: the kernel, its models (``psf:``) and a measured kernel image."""
