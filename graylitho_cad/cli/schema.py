@@ -44,10 +44,10 @@ def schema_command(args: argparse.Namespace) -> int:
 
 def json_schema(section: str) -> dict:
     """The JSON Schema of ``section`` (one of :data:`SECTIONS`)."""
-    from ..design import schema
-    from ..exposure.calibration.reference import calibration_schema, metadata_schema
-    from ..exposure.psf.reference import psf_schema, typed_psf
-    from ..machines.schema import machine_schema
+    from ..design import recipe_reference as schema
+    from ..exposure.calibration.calibration_reference import calibration_schema, metadata_schema
+    from ..exposure.psf.psf_reference import psf_schema, typed_psf
+    from ..machines.profile_reference import machine_schema
 
     makers = {"recipe": schema.recipe_schema, "sweep": schema.sweep_schema,
               "shapes": schema.shapes_schema, "calibration": calibration_schema,
@@ -87,7 +87,7 @@ def _cell(value) -> str:
 
 
 def _default(value) -> str:
-    from ..design.schema import REQUIRED
+    from ..design.recipe_reference import REQUIRED
 
     if isinstance(value, str) and value == REQUIRED:
         return "required"
@@ -105,7 +105,7 @@ def _default(value) -> str:
 
 
 def table(keys, *, columns=("key", "type", "unit", "default", "bounds", "meaning")) -> str:
-    """A Markdown table of :class:`~graylitho_cad.design.schema.Key` rows."""
+    """A Markdown table of :class:`~graylitho_cad.design.recipe_reference.Key` rows."""
     get = {"key": lambda k: f"`{k.path}`", "type": lambda k: k.type, "unit": lambda k: k.unit,
            "default": lambda k: _default(k.default), "bounds": lambda k: k.bounds,
            "meaning": lambda k: k.description}
@@ -116,9 +116,9 @@ def table(keys, *, columns=("key", "type", "unit", "default", "bounds", "meaning
 
 def reference_page() -> str:
     """The reference page: every key of every file the package reads, as Markdown."""
-    from ..design import schema
-    from ..exposure.calibration import reference as calibration
-    from ..exposure.psf.reference import psf_key
+    from ..design import recipe_reference as schema
+    from ..exposure.calibration import calibration_reference as calibration
+    from ..exposure.psf.psf_reference import psf_key
 
     recipe = [psf_key(k) for k in schema.recipe_keys()]
     shared = {(k.path, k.type, repr(k.default)) for k in recipe}
@@ -165,7 +165,7 @@ def reference_page() -> str:
 
 def psf_section() -> str:
     """The point-spread part of the reference page, from the models of each kind."""
-    from ..exposure.psf.reference import psf_keys
+    from ..exposure.psf.psf_reference import psf_keys
     from ..exposure.psf.spec import SPECS
 
     parts = ["\n## Point spread (`psf:` in a recipe or a machine profile, `--psf`)\n\n"
@@ -195,7 +195,7 @@ def wafer_section() -> str:
 
 def machine_section() -> str:
     """The machine-profile part of the reference page."""
-    from ..machines import schema as machines
+    from ..machines import profile_reference as machines
 
     return "".join([
         "\n## Machine profiles (`machine:` in a recipe, `graylitho machines`)\n\n"

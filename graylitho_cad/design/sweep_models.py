@@ -2,7 +2,7 @@
 a range of values (:class:`RangeModel`), ``layout`` (:class:`LayoutModel`) and
 ``layout.labels`` (:class:`LabelsModel`).
 
-The models are what the loader validates with and what :mod:`graylitho_cad.design.schema`
+The models are what the loader validates with and what :mod:`graylitho_cad.design.recipe_reference`
 reads types, defaults and bounds from. Lengths are µm; sizes, gaps, origins, strokes and
 clearances are snapped to whole pixels of the ``pixel`` in the validation context (a value that
 is not a whole number of pixels is an error). :func:`raise_first` turns the first problem of a

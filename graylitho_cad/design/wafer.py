@@ -216,6 +216,6 @@ def parse_wafer(data: dict, *, source: str | Path) -> Wafer:
 def wafer_keys() -> list:
     """Rows of the reference page for ``wafer:``, from :class:`WaferModel` (meanings from its
     fields' descriptions)."""
-    from .schema import model_keys
+    from .recipe_reference import model_keys
 
     return model_keys(WaferModel, descriptions={}, prefix="wafer.")

@@ -18,19 +18,20 @@ import yaml
 from graylitho_cad.cli import main
 from graylitho_cad.cli.schema import SECTIONS, json_schema, reference_page
 from graylitho_cad.design import recipe as recipe_module
-from graylitho_cad.design import schema, sweep_models
+from graylitho_cad.design import recipe_reference as schema
 from graylitho_cad.design import sweep as sweep_module
+from graylitho_cad.design import sweep_models
 from graylitho_cad.design.recipe import parse_recipe
 from graylitho_cad.design.sweep import parse_sweep
 from graylitho_cad.errors import MachineError, RecipeError, SweepError
+from graylitho_cad.exposure.calibration import calibration_reference as calibration_schema
 from graylitho_cad.exposure.calibration import contrast
-from graylitho_cad.exposure.calibration import reference as calibration_schema
 from graylitho_cad.exposure.calibration.calibrations import BUNDLED_DIR as CALIBRATIONS
 from graylitho_cad.exposure.calibration.chip import MANIFEST_COLUMNS, make_chip
 from graylitho_cad.library import REGISTRY
 from graylitho_cad.library.node import PLACEMENT_KEYS
 from graylitho_cad.machines import profile as machine_module
-from graylitho_cad.machines import schema as machine_schema
+from graylitho_cad.machines import profile_reference as machine_schema
 from graylitho_cad.machines.profile import BUNDLED_DIR as PROFILES
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -124,10 +125,11 @@ def test_the_schema_lists_exactly_the_keys_the_loaders_accept():
 
 
 def test_every_accepted_key_has_a_type_and_a_meaning():
-    assert schema.undocumented() == [], "describe them in graylitho_cad/design/schema.py"
+    assert schema.undocumented() == [], "describe them in graylitho_cad/design/recipe_reference.py"
     assert calibration_schema.undocumented() == [], \
-        "describe them in graylitho_cad/exposure/calibration/reference.py"
-    assert machine_schema.undocumented() == [], "describe them in graylitho_cad/machines/schema.py"
+        "describe them in graylitho_cad/exposure/calibration/calibration_reference.py"
+    assert machine_schema.undocumented() == [], \
+        "describe them in graylitho_cad/machines/profile_reference.py"
 
 
 def test_the_fitted_calibration_keys_are_what_calibrate_writes():

@@ -7,7 +7,7 @@ from __future__ import annotations
 import pydantic
 import pytest
 
-from graylitho_cad.design import schema
+from graylitho_cad.design import recipe_reference as schema
 from graylitho_cad.design.sweep import parse_sweep
 from graylitho_cad.design.sweep_models import DEFAULT_GAP, MAX_RANGE_VALUES
 from graylitho_cad.design.wafer import parse_wafer, wafer_keys

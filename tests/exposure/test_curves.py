@@ -205,8 +205,8 @@ def test_the_json_schema_takes_what_the_reader_takes(tmp_path):
     import jsonschema
     import yaml
 
+    from graylitho_cad.exposure.calibration.calibration_reference import calibration_schema
     from graylitho_cad.exposure.calibration.fitting import fit_curve
-    from graylitho_cad.exposure.calibration.reference import calibration_schema
 
     validator = jsonschema.Draft202012Validator(calibration_schema())
     g = np.arange(0, 200, 10)

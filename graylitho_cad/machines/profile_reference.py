@@ -17,7 +17,7 @@ from typing import Annotated, Any
 
 from pydantic import TypeAdapter
 
-from ..design.schema import LENGTH_STRING, REQUIRED, SCHEMA_URL, Key
+from ..design.recipe_reference import LENGTH_STRING, REQUIRED, SCHEMA_URL, Key
 from ..design.schema_json import is_length_json, json_bounds_text, json_type_text
 
 #: Units of the values that are not lengths (a length is µm).

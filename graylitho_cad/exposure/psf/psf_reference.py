@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from pydantic import BaseModel
 
-from ...design.schema import LENGTH_STRING, REQUIRED, SCHEMA_URL, Key
+from ...design.recipe_reference import LENGTH_STRING, REQUIRED, SCHEMA_URL, Key
 from ...design.schema_json import is_length_json, json_bounds_text, json_type_text
 from .spec import SPECS, psf_json_schema
 

@@ -20,7 +20,7 @@ from __future__ import annotations
 import inspect
 from typing import Any
 
-from ...design.schema import (
+from ...design.recipe_reference import (
     LENGTH,
     LENGTH_STRING,
     REQUIRED,
