@@ -1,9 +1,16 @@
 """graylitho-cad: parametric 3D microstructures to calibrated grayscale lithography masks.
 
-The pipeline, one subpackage a stage::
+One subpackage a stage; each imports only the stages before it in this chain (and the
+modules every stage shares: errors, units, files, hints, progress, processors, _version)::
 
-    design/ (recipe) -> geometry/ (scene) -> raster/ (height map) -> exposure/ (depth, gray)
-      -> pipeline/ (render, write) -> io/ (files); cli/ is the command line over all of them
+    io/ (files) -> library/ (shapes) -> design/ (recipe) -> geometry/ (scene)
+      -> raster/ (height map) -> exposure/ (depth, gray) -> optics/ (focus, orders)
+      -> machines/ (profiles, fields) -> pipeline/ (render, write) -> measure/ (compare)
+      -> cli/ (the command line over all of them)
+
+io/ reads and writes the file formats, so every stage may use it; raster/ takes heights or
+triangles, never a shape's CAD form. This module is the facade over them all: nothing inside
+the package imports it.
 
 >>> from graylitho_cad import Recipe, Shape, render
 >>> recipe = Recipe.create(size=(20, 10), pixel=1, max_depth=5, polarity="mold",
