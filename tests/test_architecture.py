@@ -9,7 +9,7 @@ import anything and which nothing inside the package imports.
 
 Each check prints what it finds with the file and line of each import, e.g.::
 
-    graylitho_cad/raster/zbuffer.py:130: raster.zbuffer imports library.columns, but raster/ may
+    graylitho_cad/raster/tiles.py:12: raster.tiles imports library.columns, but raster/ may
     import only design, geometry, io and the foundation
 """
 
@@ -50,11 +50,7 @@ MAY_IMPORT: dict[str, set[str]] = {
 
 #: Imports allowed against MAY_IMPORT, each with the reason; delete an entry once its import
 #: is gone.
-EXCEPTIONS: dict[tuple[str, str], str] = {
-    # The z-buffer still stamps library.columns' closed forms itself; it is to take the
-    # column heights from the shape instead.
-    ("raster.zbuffer", "library.columns"): "the z-buffer reads the shapes' column forms",
-}
+EXCEPTIONS: dict[tuple[str, str], str] = {}
 
 #: One graph: importing module -> {imported module: "file:line" of the first such import}.
 Graph = dict[str, dict[str, str]]
@@ -306,7 +302,6 @@ def test_a_cycle_between_subpackages_without_one_between_modules():
 def test_each_kind_of_stage_violation_is_named():
     graph = {
         "graylitho_cad.io.tiff": {"graylitho_cad.exposure.levels": "io/tiff.py:4"},
-        "graylitho_cad.raster.zbuffer": {"graylitho_cad.library.columns": "raster/zbuffer.py:9"},
         "graylitho_cad.raster.tiles": {"graylitho_cad.library.columns": "raster/tiles.py:2",
                                        "graylitho_cad.design.canvas": "raster/tiles.py:3",
                                        "graylitho_cad.errors": "raster/tiles.py:1"},
