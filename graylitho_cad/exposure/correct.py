@@ -273,10 +273,11 @@ def _iterate(objective, exposure: np.ndarray, index: np.ndarray, bounds, *,
 
     lo, hi = bounds
     size = index.size
-    # MEMORY pairs of steps and gradient changes, and a slot for the candidate pair.
+    # MEMORY pairs of steps and gradient changes, and a slot for the candidate pair; y·y of
+    # each pair (from its change) for the scale of the direction.
     steps_s = np.empty((MEMORY + 1, size))
     changes = np.empty((MEMORY + 1, size))
-    rho = np.zeros(MEMORY + 1)
+    rho, squares = np.zeros(MEMORY + 1), np.zeros(MEMORY + 1)
     pairs: list[int] = []  # slots in use, oldest first
     x = np.clip(exposure.reshape(-1)[index], lo, hi)
     grad, trial, trial_grad = np.empty(size), np.empty(size), np.empty(size)
@@ -301,13 +302,13 @@ def _iterate(objective, exposure: np.ndarray, index: np.ndarray, bounds, *,
         if time.perf_counter() > deadline:
             reason = "time budget"
             break
-        descent = compiled.direction_from(direction, held, grad, steps_s, changes, rho,
+        descent = compiled.direction_from(direction, held, grad, steps_s, changes, rho, squares,
                                           np.array(pairs, dtype=np.intp),
                                           1.0 / max(top, 1e-12), alphas)
         if not descent < 0:  # not a descent: start the memory afresh
             pairs.clear()
             compiled.held_gradient(x, grad, lo, hi, direction, held)
-            compiled.direction_from(direction, held, grad, steps_s, changes, rho,
+            compiled.direction_from(direction, held, grad, steps_s, changes, rho, squares,
                                     np.zeros(0, dtype=np.intp), 1.0 / max(top, 1e-12), alphas)
         slot = min(set(range(MEMORY + 1)) - set(pairs))
         lam = 1.0
@@ -325,7 +326,7 @@ def _iterate(objective, exposure: np.ndarray, index: np.ndarray, bounds, *,
             break
         sy, yy = compiled.change(trial_grad, grad, changes[slot], steps_s[slot])
         if sy > 1e-12 * yy and sy > 0:
-            rho[slot] = 1.0 / sy
+            rho[slot], squares[slot] = 1.0 / sy, yy
             pairs.append(slot)
             if len(pairs) > MEMORY:
                 pairs.pop(0)

@@ -320,10 +320,11 @@ def _serial_dot(a, b):  # pragma: no cover (jit)
 
 
 @numba.njit(cache=True, nogil=True)
-def direction_from(direction, held, grad, steps, changes, rho, pairs, first_scale,
+def direction_from(direction, held, grad, steps, changes, rho, squares, pairs, first_scale,
                    alphas):  # pragma: no cover (jit)
     """The L-BFGS direction −H g (two-loop recursion over the remembered ``pairs``, slots of
-    ``steps`` / ``changes`` oldest first; the initial H scaled by s·y / y·y of the newest),
+    ``steps`` / ``changes`` oldest first; the initial H scaled by s·y / y·y of the newest,
+    ``1 / rho`` and ``squares``),
     0 on the ``held`` pixels; with no pairs, −g scaled by ``first_scale``. ``direction``
     holds the gradient with the held pixels zeroed on entry and the direction on return.
     Returns direction · grad.
@@ -339,8 +340,7 @@ def direction_from(direction, held, grad, steps, changes, rho, pairs, first_scal
         alphas[j] = rho[pairs[j]] * _update_dot(direction, -alphas[j + 1],
                                                  changes[pairs[j + 1]], 1.0, steps[pairs[j]])
     # d = gamma (d - a_0 y_0), gamma = s·y / y·y of the newest pair; then b_0 = rho_0 y_0 · d.
-    newest = changes[pairs[m - 1]]
-    gamma = 1.0 / (rho[pairs[m - 1]] * _serial_dot(newest, newest))
+    gamma = 1.0 / (rho[pairs[m - 1]] * squares[pairs[m - 1]])
     y = changes[pairs[0]]
     b = rho[pairs[0]] * _update_dot(direction, -alphas[0], y, gamma, y)
     # Forward: d += (a_k - b_k) s_k, oldest first, with b_{k+1} = rho y_{k+1} · d.
