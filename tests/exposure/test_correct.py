@@ -257,3 +257,21 @@ def test_the_objective_under_a_psf_that_is_not_separable(curve):
     x = rng.uniform(0.1, 0.5, index.size)
     assert_objective_is(squared_error, model, design, exposure, index, x,
                         rng.choice(index.size, 6, replace=False))
+
+
+@pytest.mark.parametrize("shape", [(37, 53), (5, 90), (60, 7)])
+def test_the_compiled_blur_is_the_convolution_with_nothing_outside_the_canvas(curve, shape):
+    """Every pixel up to the canvas's edges (canvases narrower and shorter than the kernel
+    too): the compiled blur against an FFT convolution with the kernel from the formula, the
+    exposure 0 beyond the canvas."""
+    r = math.ceil(4 * SIGMA / PIXEL)
+    k1 = np.diff(erf((np.arange(-r, r + 2) - 0.5) * PIXEL / (SIGMA * math.sqrt(2))))
+    kernel = np.outer(k1 / k1.sum(), k1 / k1.sum())
+    e = np.random.default_rng(5).uniform(0, 1, shape)
+    padded = (shape[0] + 2 * r, shape[1] + 2 * r)
+    expected = np.fft.irfft2(np.fft.rfft2(e, padded) * np.fft.rfft2(kernel, padded),
+                             padded)[r:r + shape[0], r:r + shape[1]]
+    model = ForwardModel(curve, PIXEL, psf=parse_psf(f"gaussian {SIGMA} um"))
+    assert correction._symmetric_terms(model) is not None  # the compiled blur
+    blurred = correction._blur(model, e)
+    assert np.abs(blurred - expected).max() < 1e-12
