@@ -9,7 +9,7 @@ every pixel to minimise the summed squared error of the predicted depth against 
 with the exact gradient ``K^T ⊛ (2 (f(K ⊛ x) − d) · f'(K ⊛ x))`` (the blur by separable or FFT
 convolution, f piecewise linear between levels) by a projected quasi-Newton method (L-BFGS
 directions, projection on the bounds), started from the uncorrected mask's exposure, until the
-RMS error gains less than a tolerance (by 0.1 % of itself over 50 iterations by default) or a
+RMS error gains less than a tolerance (by 0.2 % of itself over 50 iterations by default) or a
 time budget runs out; then each pixel is rounded to the machine level of nearest exposure.
 Where the design asks for more than light can give (a sharp step beside unexposed resist: the
 exposure cannot go below 0 around it), the optimum still errs; those pixels are counted.
@@ -38,9 +38,12 @@ from ...errors import CalibrationError
 from ...progress import meter
 from ..forward.model import OFF_FRACTION, ForwardModel, depth_error
 
-#: The projected gradient stops when the RMS depth error improved by less than this fraction
-#: of itself over the last :data:`PATIENCE` iterations ...
-TOLERANCE = 1e-3
+#: The projected gradient stops when the RMS depth error of a window improved by less than
+#: this fraction of itself over the last :data:`PATIENCE` iterations ... (Seconds against the
+#: RMS of the lens-array frame: 0.2 % stops about a fifth sooner than 0.1 % at 0.5 % more
+#: error, 0.993 of the reduction a long run reaches; shorter patience or a rule on each
+#: window's share of the error trade seconds for error along the same line.)
+TOLERANCE = 2e-3
 PATIENCE = 50
 #: ... or when the whole correction has run this many seconds (a note says so) ...
 TIME_BUDGET = 600.0
@@ -273,10 +276,11 @@ def _iterate(objective, exposure: np.ndarray, index: np.ndarray, bounds, *,
 
     lo, hi = bounds
     size = index.size
-    # MEMORY pairs of steps and gradient changes, and a slot for the candidate pair.
+    # MEMORY pairs of steps and gradient changes, and a slot for the candidate pair; y·y of
+    # each pair (from its change) for the scale of the direction.
     steps_s = np.empty((MEMORY + 1, size))
     changes = np.empty((MEMORY + 1, size))
-    rho = np.zeros(MEMORY + 1)
+    rho, squares = np.zeros(MEMORY + 1), np.zeros(MEMORY + 1)
     pairs: list[int] = []  # slots in use, oldest first
     x = np.clip(exposure.reshape(-1)[index], lo, hi)
     grad, trial, trial_grad = np.empty(size), np.empty(size), np.empty(size)
@@ -301,13 +305,13 @@ def _iterate(objective, exposure: np.ndarray, index: np.ndarray, bounds, *,
         if time.perf_counter() > deadline:
             reason = "time budget"
             break
-        descent = compiled.direction_from(direction, held, grad, steps_s, changes, rho,
+        descent = compiled.direction_from(direction, held, grad, steps_s, changes, rho, squares,
                                           np.array(pairs, dtype=np.intp),
                                           1.0 / max(top, 1e-12), alphas)
         if not descent < 0:  # not a descent: start the memory afresh
             pairs.clear()
             compiled.held_gradient(x, grad, lo, hi, direction, held)
-            compiled.direction_from(direction, held, grad, steps_s, changes, rho,
+            compiled.direction_from(direction, held, grad, steps_s, changes, rho, squares,
                                     np.zeros(0, dtype=np.intp), 1.0 / max(top, 1e-12), alphas)
         slot = min(set(range(MEMORY + 1)) - set(pairs))
         lam = 1.0
@@ -325,7 +329,7 @@ def _iterate(objective, exposure: np.ndarray, index: np.ndarray, bounds, *,
             break
         sy, yy = compiled.change(trial_grad, grad, changes[slot], steps_s[slot])
         if sy > 1e-12 * yy and sy > 0:
-            rho[slot] = 1.0 / sy
+            rho[slot], squares[slot] = 1.0 / sy, yy
             pairs.append(slot)
             if len(pairs) > MEMORY:
                 pairs.pop(0)
