@@ -20,11 +20,12 @@ from ._version import __version__
 
 if TYPE_CHECKING:
     # What type checkers and editors see; at run time the names load lazily (``__getattr__``).
+    from . import shapes
     from .design.recipe import Recipe, load_recipe
     from .library import Shape
     from .pipeline.render_recipe import Rendering, render, write_outputs
 
-__all__ = ["Recipe", "Rendering", "Shape", "load_recipe", "render", "write_outputs",
+__all__ = ["Recipe", "Rendering", "Shape", "load_recipe", "render", "shapes", "write_outputs",
            "__version__"]
 
 
@@ -43,6 +44,10 @@ def __getattr__(name: str) -> Any:
         from .library import Shape
 
         return Shape
+    if name == "shapes":  # a submodule: imported by name ("from . import" asks here again)
+        import importlib
+
+        return importlib.import_module(f"{__name__}.shapes")
     if name in ("render", "Rendering", "write_outputs"):
         from .pipeline import render_recipe
 

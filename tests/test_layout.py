@@ -17,6 +17,9 @@ PACKAGE = Path(__file__).resolve().parent.parent / "graylitho_cad"
 FOUNDATION = ("units", "errors", "hints", "files", "progress", "processors", "_version")
 STAGES = ("library", "design", "geometry", "raster", "exposure", "optics", "machines", "pipeline",
           "measure")
+#: The Python API beside the package root (the typed shape constructors): like the root, it may
+#: import any stage, and no stage imports it.
+FACADES = ("shapes",)
 
 
 def modules() -> dict[str, Path]:
@@ -76,7 +79,7 @@ EDGES = {name: imports_of(name) for name in MODULES}
 
 def test_every_module_stands_in_a_known_room():
     rooms = {room(name) for name in MODULES}
-    assert rooms <= {"", *FOUNDATION, *STAGES, "io", "cli", "calibrations"}, rooms
+    assert rooms <= {"", *FOUNDATION, *STAGES, *FACADES, "io", "cli", "calibrations"}, rooms
 
 
 def violations(name: str, edges) -> list[str]:
@@ -87,11 +90,12 @@ def violations(name: str, edges) -> list[str]:
         there = room(target)
         if target not in MODULES:
             out.append(f"{name} imports {target}, which is not a module")
-        elif there == "" and here not in ("", "cli"):
-            out.append(f"{name} imports the package root")
+        elif there in ("", *FACADES) and here not in ("", *FACADES, "cli"):
+            out.append(f"{name} imports the package root" if there == "" else
+                       f"{name} imports the Python API {target}")
         elif there == "cli" and here not in ("cli", ""):
             out.append(f"{name} imports the command line {target}")
-        elif here in ("", "cli") or there == here:
+        elif here in ("", *FACADES, "cli") or there == here:
             continue
         elif here == "io" or here in FOUNDATION:
             if there not in FOUNDATION:
@@ -157,4 +161,7 @@ def test_the_check_sees_each_kind_of_violation():
     assert violations("design.recipe", {("cli", "main")}) == [
         "design.recipe imports the command line cli"]
     assert violations("units", {("", "__version__")}) == ["units imports the package root"]
+    assert violations("design.recipe", {("shapes", "lens")}) == [
+        "design.recipe imports the Python API shapes"]
+    assert violations("shapes", {("pipeline.render_recipe", "render")}) == []
     assert violations("pipeline.render_recipe", {("exposure.levels", ""), ("io.tiff", "")}) == []
