@@ -11,9 +11,10 @@
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Annotated, Any, Literal, TypeVar, cast
+from typing import Annotated, Any, Literal, TypedDict, TypeVar, Unpack, cast
 
 import yaml
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationError
@@ -38,6 +39,8 @@ class _CanvasModel(BaseModel):
 
 
 class _FieldsModel(BaseModel):
+    """How the machine's exposure fields overlap (µm) and are blended."""
+
     model_config = ConfigDict(extra="forbid")
     overlap: Length0 = 0.0
     blend: Literal["linear"] = "linear"
@@ -109,6 +112,35 @@ def shape_keys() -> tuple[str, ...]:
                                             for k in spec.params.model_fields)}))
 
 
+class FieldsInput(TypedDict, total=False):
+    """A recipe's ``fields:``, as given in Python."""
+
+    overlap: float | str
+    blend: Literal["linear"]
+
+
+class RecipeOptions(TypedDict, total=False):
+    """The keyword options of :meth:`Recipe.create`: the top-level keys of a recipe besides
+    canvas, max_depth and shapes, as given (lengths in µm or with a unit)."""
+
+    version: Literal[1]
+    description: str
+    polarity: Polarity
+    tone: Tone
+    mirror: Mirror
+    antialias: int
+    calibration: str
+    levels: int | None
+    clip: bool
+    dither: Dither
+    bits: Literal[8, 16]
+    tolerance: float | str
+    psf: str | Mapping[str, object] | None
+    correction: bool
+    machine: str | None
+    fields: FieldsInput | None
+
+
 @dataclass(kw_only=True)
 class Settings:
     """A validated recipe or sweep: its settings, the frozen model of its top-level keys
@@ -124,11 +156,98 @@ class Settings:
     psf_where: str = "psf"  # the recipe file and line of psf:, for messages
     machine_where: str = "machine"  # the recipe file and line of machine:, for messages
 
-    def __getattr__(self, name: str) -> Any:
-        options = self.__dict__.get("options")
-        if options is None or name not in RenderOptions.model_fields and name != "g_max":
-            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
-        return getattr(options, name)
+    # The render options, read through from ``options`` (one property each, so that type
+    # checkers and editors know them; tests/design/test_recipe_api.py holds them to the model).
+
+    @property
+    def version(self) -> Literal[1]:
+        """The recipe format's version."""
+        return self.options.version
+
+    @property
+    def description(self) -> str:
+        """Free text, copied into the sidecar."""
+        return self.options.description
+
+    @property
+    def max_depth(self) -> float:
+        """D, the designed thickness of the relief, µm; depths lie in [0, D]."""
+        return self.options.max_depth
+
+    @property
+    def polarity(self) -> Polarity:
+        """Which side the design's heights are: ``resist`` or ``mold``."""
+        return self.options.polarity
+
+    @property
+    def tone(self) -> Tone:
+        """The resist's tone: ``positive`` or ``negative``."""
+        return self.options.tone
+
+    @property
+    def mirror(self) -> Mirror:
+        """The flip of the written mask: ``none``, ``x`` (left-right) or ``y`` (top-bottom)."""
+        return self.options.mirror
+
+    @property
+    def antialias(self) -> int:
+        """N: the depth is averaged over N x N sub-samples per pixel (1 to 16)."""
+        return self.options.antialias
+
+    @property
+    def calibration(self) -> str:
+        """The calibration's name or file."""
+        return self.options.calibration
+
+    @property
+    def levels(self) -> int | None:
+        """N evenly spaced gray levels used alone (a machine with fewer), or None for all."""
+        return self.options.levels
+
+    @property
+    def clip(self) -> bool:
+        """Whether depths beyond the calibration's reach are clipped instead of refused."""
+        return self.options.clip
+
+    @property
+    def dither(self) -> Dither:
+        """How the levels' rounding error is diffused: ``none`` or ``floyd-steinberg``."""
+        return self.options.dither
+
+    @property
+    def bits(self) -> Literal[8, 16]:
+        """Bits per mask pixel."""
+        return self.options.bits
+
+    @property
+    def g_max(self) -> int:
+        """The largest gray level, 2 ** bits - 1."""
+        return self.options.g_max
+
+    @property
+    def tolerance(self) -> float:
+        """Largest distance between a curved surface and its triangles, µm."""
+        return self.options.tolerance
+
+    @property
+    def psf(self) -> str | dict[str, object] | None:
+        """The point spread as given (``"gaussian 1.5 um"`` or a mapping), or None."""
+        return self.options.psf
+
+    @property
+    def correction(self) -> bool:
+        """Whether the levels are proximity-corrected."""
+        return self.options.correction
+
+    @property
+    def machine(self) -> str | None:
+        """The machine profile's name or file, or None."""
+        return self.options.machine
+
+    @property
+    def fields(self) -> _FieldsModel | None:
+        """How a design larger than the machine's frame is split into exposure fields, or None."""
+        return self.options.fields
 
     @staticmethod
     def from_model(model: RenderOptions, canvas: Canvas, data: dict,
@@ -161,11 +280,27 @@ class Recipe(Settings):
     shapes: list[Shape]
 
     @classmethod
-    def create(cls, *, size, pixel, max_depth, shapes, **options: Any) -> Recipe:
+    def create(cls, *, size: tuple[float | str, float | str], pixel: float | str,
+               max_depth: float | str, shapes: Sequence[Shape | Mapping[str, object]],
+               **options: Unpack[RecipeOptions]) -> Recipe:
         """A recipe from Python values, validated exactly like YAML.
 
-        ``shapes`` may mix :class:`Shape` objects (including custom build123d parts made with
-        :meth:`Shape.from_part`) and recipe mappings.
+        Parameters
+        ----------
+        size : (length, length), µm
+            The canvas width and height; whole numbers of pixels.
+        pixel : length > 0, µm
+            The side of one mask pixel.
+        max_depth : length > 0, µm
+            D, the designed thickness of the relief; depths lie in [0, D].
+        shapes : sequence of Shape or mapping
+            :class:`Shape` objects (:mod:`graylitho_cad.shapes`, :meth:`Shape.of`, custom
+            build123d parts made with :meth:`Shape.from_part`) and recipe mappings, mixed.
+        **options
+            Any other top-level key of a recipe, by name (:class:`RecipeOptions`: polarity,
+            tone, mirror, antialias, calibration, levels, clip, dither, bits, tolerance, psf,
+            correction, machine, fields, description, version), validated as in YAML; what is
+            not given keeps its default and is not recorded as given in the sidecar.
         """
         data = {"canvas": {"size": list(size), "pixel": pixel}, "max_depth": max_depth,
                 "shapes": list(shapes), **options}

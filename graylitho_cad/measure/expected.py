@@ -158,8 +158,8 @@ def load_expected(design: str | os.PathLike, *, calibration: str | None = None,
             profile = machine_for(recipe)
         rendering = render(recipe, keep=("depth",), machine=profile)
         depth, gray = rendering.depth, rendering.gray
-        scene = dict(scene=rendering.scene, max_depth=recipe.max_depth,
-                     polarity=recipe.polarity)
+        scene: dict = dict(scene=rendering.scene, max_depth=recipe.max_depth,
+                           polarity=recipe.polarity)  # Expected's keywords, of three types
         pixel = recipe.canvas.pixel
         if mask is not None:
             gray = _unmirrored(_read_mask(Path(mask), depth.shape), recipe.mirror)

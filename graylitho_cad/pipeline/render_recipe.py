@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import time
 import warnings as warnings_module
+from collections.abc import Callable, Mapping
 from pathlib import Path
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
@@ -20,7 +22,7 @@ from ..exposure.calibration import Calibration
 from ..exposure.forward import ErrorSums, ForwardModel, depth_error
 from ..exposure.mask import depth_from_heights, gray_from_depth
 from ..geometry.cache import DiskCache
-from ..progress import Meter, reporting
+from ..progress import Callback, Meter, reporting
 from ..raster.tiles import tile_windows
 from .outputs import (
     TiledWriter,
@@ -54,6 +56,10 @@ from .windows import (
     window_job,
 )
 
+if TYPE_CHECKING:
+    from ..exposure.psf import PSF
+    from ..machines.profile import MachineProfile
+
 __all__ = ["BAND_PIXELS", "CORRECTION_NEEDS_PSF", "DEFAULT_TILE", "STREAM_PIXELS", "Prepared",
            "Rendering", "WindowJob", "WindowResult", "calibration_for", "check_canvas",
            "check_outputs", "forward_model_for", "predict", "prediction_block",
@@ -73,10 +79,19 @@ def streams(recipe: Recipe, tile: int | None) -> bool:
     return tile is not None or rows * cols > STREAM_PIXELS
 
 
+class DaskClient(Protocol):
+    """A ``distributed.Client`` given as the scheduler (a client is told from an address by
+    its ``submit``)."""
+
+    def submit(self, func: Callable[..., object], /, *args: object,
+               pure: bool = ...) -> object: ...
+
+
 def render(recipe: Recipe, *, calibration: Calibration | None = None, workers: int = 1,
-           scheduler=None, cache: bool | DiskCache = True, psf=None, correct: bool | None = None,
-           machine=None, keep: tuple[str, ...] = ("heights", "depth"),
-           progress=None) -> Rendering:
+           scheduler: str | DaskClient | None = None, cache: bool | DiskCache = True,
+           psf: str | Mapping[str, object] | PSF | None = None, correct: bool | None = None,
+           machine: MachineProfile | None = None, keep: tuple[str, ...] = ("heights", "depth"),
+           progress: bool | Callback | None = None) -> Rendering:
     """Render a recipe in memory to heights, depth and gray levels, and predict what they develop.
 
     Parameters
@@ -87,15 +102,18 @@ def render(recipe: Recipe, *, calibration: Calibration | None = None, workers: i
     workers : int, >= 1
         Local worker processes rasterizing bands of rows.
     scheduler : str or distributed.Client, optional
-        A Dask distributed scheduler to rasterize on instead.
+        A Dask distributed scheduler to rasterize on instead: its address
+        (``tcp://host:8786``) or a client.
     cache : bool or DiskCache
         Reuse tessellations from this on-disk cache (True: the one the environment names).
-    psf : str or mapping, optional
-        Overrides the recipe's ``psf``.
+    psf : str, mapping or PSF, optional
+        Overrides the recipe's ``psf`` (``"gaussian 1.5 um"``, a mapping as in a recipe, or a
+        parsed :class:`~graylitho_cad.exposure.psf.PSF`).
     correct : bool, optional
         Proximity-correct the levels (the recipe's ``correction`` by default); needs a PSF.
     machine : MachineProfile, optional
-        Overrides the recipe's ``machine``.
+        Overrides the recipe's ``machine`` (a profile from
+        :func:`~graylitho_cad.machines.profile.load_machine`).
     keep : tuple of "heights", "depth", "predicted"
         The maps to keep besides the gray levels; leaving them out saves 8 bytes a pixel each.
     progress : None, bool or callable, optional
