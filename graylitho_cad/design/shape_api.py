@@ -132,13 +132,14 @@ def _split(text: str) -> list[str]:
     return [*out, text[start:].strip()]
 
 
-def docstring(spec: ShapeType) -> str:
-    """The numpydoc docstring of the constructor of ``spec``."""
+def docstring(spec: ShapeType, keywords: list[Argument] | None = None) -> str:
+    """The numpydoc docstring of the constructor of ``spec`` (``keywords``: its
+    :func:`arguments`, when known)."""
     lines = [*_wrap(spec.summary or f"The {spec.name} shape.", 88), "",
              *_wrap(f"Validated as ``Shape.of({spec.name!r}, ...)`` validates it; lengths are "
                     f"µm, or strings with their unit (``\"250 nm\"``).", 88), "",
              "Parameters", "----------"]
-    for argument in arguments(spec):
+    for argument in arguments(spec) if keywords is None else keywords:
         lines.append(f"{argument.name} : {argument.kind}")
         lines += [f"    {line}" for line in _wrap(argument.description, 84) if line]
     lines += ["", "Returns", "-------", "Shape", "", "Raises", "------", "ShapeError",
@@ -153,17 +154,17 @@ def _wrap(text: str, width: int) -> list[str]:
 
 def constructor(spec: ShapeType) -> collections.abc.Callable[..., Shape]:
     """``spec``'s constructor: keyword-only, validated exactly as :meth:`Shape.of` validates."""
-    name = spec.name
+    name, keywords = spec.name, arguments(spec)
 
     def make(**values: Any) -> Shape:
         return Shape.of(name, **values)
 
     make.__name__ = make.__qualname__ = name
     make.__module__ = "graylitho_cad.shapes"
-    make.__doc__ = docstring(spec)
+    make.__doc__ = docstring(spec, keywords)
     make.__signature__ = inspect.Signature(  # type: ignore[attr-defined]
         [inspect.Parameter(a.name, inspect.Parameter.KEYWORD_ONLY, default=a.default,
-                           annotation=a.hint) for a in arguments(spec)],
+                           annotation=a.hint) for a in keywords],
         return_annotation="Shape")
     return make
 
@@ -207,10 +208,11 @@ def stub() -> str:
     for name in sorted(models):
         body += ["", *_typed_dict(name, models[name]), ""]
     for spec in specs:
+        keywords = arguments(spec)
         params = [f"    {a.name}: {a.hint}" + ("" if a.required else
                                                 f" = {_default_text(a.default)}")
-                  for a in arguments(spec)]
-        doc = docstring(spec).replace("\\", "\\\\").replace('"""', '\\"\\"\\"')
+                  for a in keywords]
+        doc = docstring(spec, keywords).replace("\\", "\\\\").replace('"""', '\\"\\"\\"')
         body += ["", f"def {spec.name}(", "    *,", *(f"{p}," for p in params), ") -> Shape:",
                  *_indent(f'"""{doc}\n"""'), ""]
     text = "\n".join(body)
