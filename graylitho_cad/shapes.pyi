@@ -1,5 +1,5 @@
 """Typed constructors of the registered shapes (generated: do not edit; regenerate
-with ``python -m graylitho_cad.design.shape_api --write``)."""
+with ``python -m graylitho_cad.design.shape_api > graylitho_cad/shapes.pyi``)."""
 
 from collections.abc import Callable, Sequence
 from os import PathLike

@@ -221,6 +221,10 @@ def test_the_stub_ships_with_the_package():
     assert "*.pyi" in line and "py.typed" in line
 
 
-def test_the_writer_refuses_other_arguments(capsys):
-    assert shape_api.main(["--wrong"]) == 2
-    assert capsys.readouterr().err.startswith("usage: python -m graylitho_cad.design.shape_api")
+def test_the_generator_prints_the_stub_and_takes_no_arguments(capsys):
+    assert shape_api.main([]) == 0
+    assert capsys.readouterr().out == STUB.read_text(encoding="utf-8")
+    assert shape_api.main(["shapes.pyi"]) == 2
+    assert capsys.readouterr().err == (
+        "python -m graylitho_cad.design.shape_api takes no arguments; regenerate the stub with "
+        "`python -m graylitho_cad.design.shape_api > graylitho_cad/shapes.pyi`\n")

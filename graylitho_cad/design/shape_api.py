@@ -4,11 +4,10 @@ signatures, numpydoc docstrings and the ``.pyi`` stub type checkers read, all fr
 Each constructor is ``Shape.of(name, ...)`` with the shape's parameters as keywords; the stub
 states what a user may pass (lengths as numbers or unit strings, choices as ``Literal``, nested
 shapes as :class:`~graylitho_cad.library.node.Shape`), so that a misspelt keyword or shape name
-is a type error. Regenerate the stub after adding or changing a shape::
+is a type error. Regenerate the stub after adding or changing a shape, from the repository's
+root::
 
-    python -m graylitho_cad.design.shape_api --write
-
-(without ``--write`` the stub goes to stdout).
+    python -m graylitho_cad.design.shape_api > graylitho_cad/shapes.pyi
 """
 
 from __future__ import annotations
@@ -34,8 +33,8 @@ from .schema_text import DESCRIPTIONS
 
 #: The stub, beside the module it describes.
 STUB = Path(__file__).resolve().parent.parent / "shapes.pyi"
-#: The command that rewrites :data:`STUB`.
-REGENERATE = "python -m graylitho_cad.design.shape_api --write"
+#: The command that rewrites :data:`STUB`, from the repository's root.
+REGENERATE = "python -m graylitho_cad.design.shape_api > graylitho_cad/shapes.pyi"
 
 #: What a length takes: µm, or a string with its unit (``"250 nm"``).
 LENGTH = "float | str"
@@ -234,18 +233,13 @@ def _indent(text: str) -> list[str]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Print the stub, or with ``--write`` write it to ``graylitho_cad/shapes.pyi``."""
+    """Print the stub (redirected into ``graylitho_cad/shapes.pyi`` by :data:`REGENERATE`)."""
     args = sys.argv[1:] if argv is None else argv
-    if args not in ([], ["--write"]):
-        print(f"usage: {REGENERATE.removesuffix(' --write')} [--write]", file=sys.stderr)
-        return 2
-    text = stub()
     if args:
-        from ..io.atomic import write_bytes
-
-        write_bytes(STUB, text.encode("utf-8"), force=True)
-    else:
-        sys.stdout.write(text)
+        print(f"python -m graylitho_cad.design.shape_api takes no arguments; regenerate the "
+              f"stub with `{REGENERATE}`", file=sys.stderr)
+        return 2
+    sys.stdout.write(stub())
     return 0
 
 
