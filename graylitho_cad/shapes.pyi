@@ -8,8 +8,8 @@ from typing import Literal, TypedDict
 from graylitho_cad.library.node import Shape
 
 __all__ = ['array', 'asphere', 'axicon', 'blazed_grating', 'cone', 'cube', 'cylinder',
-    'cylindrical_lens', 'difference', 'diffuser', 'fresnel', 'heightmap', 'hemisphere',
-    'intersection', 'lens', 'lens_array', 'mesh', 'pyramid', 'ramp', 'sinusoid',
+    'cylindrical_lens', 'difference', 'diffuser', 'elliptical_lens', 'fresnel', 'heightmap',
+    'hemisphere', 'intersection', 'lens', 'lens_array', 'mesh', 'pyramid', 'ramp', 'sinusoid',
     'spiral_phase_plate', 'stairs', 'step', 'surface', 'union']
 
 def __dir__() -> list[str]: ...
@@ -462,6 +462,46 @@ def diffuser(
         Mean height, µm; default 4 · rms. The surface must stay above z = 0.
     modes : integer >= 1, default 256
         Number M of cosines; more look more random and cost more to mesh.
+    at : (length, length), µm, default (0.0, 0.0)
+        [x, y], centre of the footprint (for union, difference and intersection the origin
+        of the group's own frame).
+    rotate : number, degrees, default 0.0
+        Turn about the vertical axis through at, counter-clockwise seen from above.
+    z : length >= 0, µm, default 0.0
+        Elevation of the base.
+
+    Returns
+    -------
+    Shape
+
+    Raises
+    ------
+    ShapeError
+        A parameter out of its bounds, of the wrong type, missing or unknown (the message
+        names it and the rule).
+    """
+
+
+def elliptical_lens(
+    *,
+    size: tuple[float | str, float | str],
+    sag: float | str,
+    at: tuple[float | str, float | str] = ...,
+    rotate: float = 0.0,
+    z: float | str = 0.0,
+) -> Shape:
+    """Elliptical microlens: a spherical cap of diameter sx and that sag, stretched along y to
+    sy (an anamorphic lens: vertex radii R along x and R (sy/sx)² along y).
+
+    Validated as ``Shape.of('elliptical_lens', ...)`` validates it; lengths are µm, or
+    strings with their unit (``"250 nm"``).
+
+    Parameters
+    ----------
+    size : [length > 0, length > 0], µm
+        Diameters of the elliptical footprint along x and y, µm.
+    sag : length > 0, µm
+        Height of the vertex, µm.
     at : (length, length), µm, default (0.0, 0.0)
         [x, y], centre of the footprint (for union, difference and intersection the origin
         of the group's own frame).
