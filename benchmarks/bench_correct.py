@@ -121,9 +121,9 @@ def profile(recipe: Path) -> None:
     sys.path.insert(0, str(ROOT))
     from graylitho_cad import render
     from graylitho_cad.design.recipe import load_recipe
-    from graylitho_cad.exposure import correct as correction
-    from graylitho_cad.exposure.forward import ForwardModel
-    from graylitho_cad.exposure.psf import parse_psf
+    from graylitho_cad.exposure.correction import correct as correction
+    from graylitho_cad.exposure.forward.model import ForwardModel
+    from graylitho_cad.exposure.psf.spread import parse_psf
 
     loaded = load_recipe(recipe)
     rendering = render(loaded, progress=False)
@@ -151,7 +151,7 @@ def profile(recipe: Path) -> None:
     wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
     stats = pstats.Stats(profiler).stats  # (file, line, name): (calls, _, tottime, cumtime, _)
 
-    def spent(name: str, *, module: str = "correct", cumulative: bool = False) -> tuple:
+    def spent(name: str, *, module: str = "correction/correct", cumulative: bool = False) -> tuple:
         rows = [v for k, v in stats.items() if k[2] == name and module in k[0]]
         return (sum(v[1] for v in rows), sum(v[3 if cumulative else 2] for v in rows))
 
@@ -165,13 +165,13 @@ def profile(recipe: Path) -> None:
                   f"{sum(w[1] for w in group)} iterations, {sum(w[2] for w in group):.2f} s, "
                   f"{sum(w[3] for w in group):.2f} s CPU")
     for label, (calls, seconds) in (
-            ("objective (compiled evaluate)", spent("evaluate", module="correct_kernels")),
-            ("L-BFGS direction", spent("direction_from", module="correct_kernels")),
-            ("held gradient", spent("held_gradient", module="correct_kernels")),
+            ("objective (compiled evaluate)", spent("evaluate", module="correction/kernels")),
+            ("L-BFGS direction", spent("direction_from", module="correction/kernels")),
+            ("held gradient", spent("held_gradient", module="correction/kernels")),
             ("trial point, Armijo term, change", tuple(map(sum, zip(
-                spent("trial_point", module="correct_kernels"),
-                spent("step_dot", module="correct_kernels"),
-                spent("change", module="correct_kernels"))))),
+                spent("trial_point", module="correction/kernels"),
+                spent("step_dot", module="correction/kernels"),
+                spent("change", module="correction/kernels"))))),
             ("numba: loading kernels from the cache",
              spent("_compile_for_args", module="dispatcher", cumulative=True))):
         print(f"    {label}: {seconds:.2f} s ({calls} calls)")

@@ -27,6 +27,9 @@ PACKAGE = Path(__file__).resolve().parent.parent / ROOT
 
 #: The top-level modules every stage shares; they import only each other.
 FOUNDATION = ("_version", "errors", "files", "hints", "processors", "progress", "units")
+#: The Python API beside the package root (the typed shape constructors): like the root, it may
+#: import any stage, and nothing inside the package imports it.
+FACADES = ("shapes",)
 
 #: Which subpackage may import which (besides itself and the foundation), in the order the
 #: package docstring states: each imports only stages before it, so no two import each other.
@@ -193,14 +196,17 @@ def stage_violations(graph: Graph, may_import: dict[str, set[str]] = MAY_IMPORT,
     """Every import the stage order forbids, as ``file:line: what, and the rule``."""
     out = []
     for source, edges in sorted(graph.items()):
-        if source == ROOT:
-            continue  # the facade imports what it offers
+        if source == ROOT or stage(source) in FACADES:
+            continue  # the facades import what they offer
         here = stage(source)
         for target, where in sorted(edges.items()):
             there = stage(target)
             if target == ROOT:
                 out.append(f"{where}: {short(source)} imports the package root {ROOT}, which "
                            f"only a user imports; import the module that holds the name")
+            elif there in FACADES:
+                out.append(f"{where}: {short(source)} imports the Python API {short(target)}, "
+                           f"which only a user imports; import the module that holds the name")
             elif there == here or (short(source), short(target)) in exceptions:
                 continue
             elif here in foundation:
