@@ -235,13 +235,7 @@ def _render(args: argparse.Namespace, recipe, reliefs: list, *, prepared=None) -
     """A render in memory (or tile by tile); ``prepared`` is the recipe already prepared when
     it was found not to be writable as cells."""
     from ..errors import UsageError
-    from ..pipeline.render_recipe import (
-        render,
-        render_prepared,
-        render_tiled,
-        streams,
-        write_outputs,
-    )
+    from ..pipeline.render_recipe import render, render_prepared, render_tiled, streams
 
     options = {"workers": args.workers, "scheduler": args.scheduler, "cache": disk_cache(args),
                "psf": args.psf}
@@ -260,7 +254,7 @@ def _render(args: argparse.Namespace, recipe, reliefs: list, *, prepared=None) -
         sidecar = render_tiled(recipe, args.output, tile=args.tile, depth=args.depth,
                                preview=args.preview, force=args.force,
                                progress=not args.quiet, **options)
-        warnings = sidecar["warnings"]
+        warnings = list(sidecar.warnings)
     else:
         keep = tuple(k for k, v in (("depth", True),  # for the levels' warning too
                                     ("predicted", args.predicted or args.predicted_relief
@@ -273,22 +267,21 @@ def _render(args: argparse.Namespace, recipe, reliefs: list, *, prepared=None) -
             rendering = render(recipe, keep=keep, correct=True if args.correct else None,
                                **options)
         warnings = rendering.warnings
-        sidecar = write_outputs(rendering, args.output, depth=args.depth,
-                                preview=args.preview, predicted=args.predicted,
-                                relief=args.relief, predicted_relief=args.predicted_relief,
-                                preview_region=args.preview_region, force=args.force)
+        sidecar = rendering.write(args.output, depth=args.depth, preview=args.preview,
+                                  predicted=args.predicted, relief=args.relief,
+                                  predicted_relief=args.predicted_relief,
+                                  preview_region=args.preview_region, force=args.force)
         warnings = [*warnings, *_levels_warning(rendering)]
     for warning in warnings:
         print(f"graylitho: warning: {warning}", file=sys.stderr)
     if not args.quiet:
-        image = sidecar["image"]
-        print(f"wrote {args.output}: {image['cols']} x {image['rows']} px at "
-              f"{image['pixel_um']:g} µm, {image['bits']}-bit, gray {image['gray_min']}.."
-              f"{image['gray_max']}, {recipe.polarity}, calibration "
-              f"{sidecar['calibration'].get('name', recipe.calibration)}"
-              + (" (ILLUSTRATIVE, not measured)" if sidecar["calibration"].get("illustrative")
-                 else ""))
-        print(prediction_line(sidecar.get("prediction")))
+        image, calibration = sidecar.image, sidecar.calibration or {}
+        print(f"wrote {args.output}: {image.cols} x {image.rows} px at "
+              f"{image.pixel:g} µm, {image.bits}-bit, gray {image.gray_min}.."
+              f"{image.gray_max}, {recipe.polarity}, calibration "
+              f"{calibration.get('name', recipe.calibration)}"
+              + (" (ILLUSTRATIVE, not measured)" if calibration.get("illustrative") else ""))
+        print(prediction_line(sidecar.prediction))
         split = split_line(sidecar)
         if split:
             print(split)
@@ -363,16 +356,14 @@ def _machine_render(args: argparse.Namespace, recipe=None) -> int:
         sidecar = write_fields(rendering, args.output, profile, grid, depth=args.depth,
                                preview=args.preview, force=args.force)
     else:
+        def amend(payload: dict, _part) -> None:
+            if profile is not None:  # the sidecar also names the machine checked against
+                payload["machine"] = profile.describe()
+
         sidecar = write_outputs(rendering, args.output, depth=args.depth, preview=args.preview,
                                 predicted=args.predicted, preview_region=args.preview_region,
-                                force=args.force,
+                                force=args.force, amend=amend,
                                 rules=profile.writer_rules() if profile is not None else None)
-        if profile is not None:  # the sidecar also names the machine checked against
-            from ..io.sidecar import write_sidecar
-            from ..pipeline.render_recipe import sidecar_path
-
-            sidecar["machine"] = profile.describe()
-            write_sidecar(sidecar_path(args.output), sidecar, force=True)
     if plot:
         from ..io.atomic import write_bytes
 
@@ -380,7 +371,7 @@ def _machine_render(args: argparse.Namespace, recipe=None) -> int:
     for warning in rendering.warnings:
         print(f"graylitho: warning: {warning}", file=sys.stderr)
     if not args.quiet:
-        image = sidecar["image"]
+        image = sidecar.image
         where = f" for {profile.name}" if profile is not None else ""
         if grid is not None:
             fields = sidecar["fields"]
@@ -389,9 +380,9 @@ def _machine_render(args: argparse.Namespace, recipe=None) -> int:
                   f"{fields['overlap_um']:g} µm; {len(fields['skipped_black'])} black fields "
                   f"skipped) and {fields['manifest']}")
         else:
-            print(f"wrote {args.output}{where}: {image['cols']} x {image['rows']} px at "
-                  f"{image['pixel_um']:g} µm, {image['bits']}-bit, gray {image['gray_min']}.."
-                  f"{image['gray_max']}")
+            print(f"wrote {args.output}{where}: {image.cols} x {image.rows} px at "
+                  f"{image.pixel:g} µm, {image.bits}-bit, gray {image.gray_min}.."
+                  f"{image.gray_max}")
         print(prediction_line(rendering.prediction))
         split = split_line(sidecar)
         if split:

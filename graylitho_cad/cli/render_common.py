@@ -31,8 +31,9 @@ def load_for(args: argparse.Namespace):
     return recipe
 
 
-def split_line(sidecar: dict) -> str | None:
-    """One line on the polygons a GDSII or DXF writer fractured (None if it split none)."""
+def split_line(sidecar) -> str | None:
+    """One line on the polygons a GDSII or DXF writer fractured (None if it split none);
+    ``sidecar`` is a :class:`~graylitho_cad.pipeline.results.Sidecar` or its content."""
     for fmt in ("gds", "oasis", "dxf"):
         split = (sidecar.get(fmt) or {}).get("split")
         if split and split["polygons"]:
@@ -43,20 +44,26 @@ def split_line(sidecar: dict) -> str | None:
     return None
 
 
-def prediction_line(prediction: dict | None) -> str:
-    """One line of the predicted depth error (and the correction's gain) for the terminal."""
+def prediction_line(prediction) -> str:
+    """One line of the predicted depth error (and the correction's gain) for the terminal;
+    ``prediction`` is a :class:`~graylitho_cad.pipeline.results.Prediction`, a sidecar's
+    ``prediction`` as read from its JSON, or None."""
     if not prediction:
         return "predicted: not computed"
+    if not hasattr(prediction, "without_blur"):  # a sidecar's JSON
+        from ..pipeline.results import Prediction
+
+        prediction = Prediction.from_dict(prediction)
     parts = []
-    for key, what in (("without_blur", "as written"), ("with_blur", "with psf")):
-        stats = prediction.get(key)
+    for stats, what in ((prediction.without_blur, "as written"),
+                        (prediction.with_blur, "with psf")):
         if stats:
-            parts.append(f"{what} RMS {stats['rms_um']:.3g} µm, max {stats['max_abs_um']:.3g} "
-                         f"µm, {100 * stats['fraction_off']:.2g} % of pixels off by > 5 %")
-    correction = prediction.get("correction")
+            parts.append(f"{what} RMS {stats.rms:.3g} µm, max {stats.max_abs:.3g} "
+                         f"µm, {100 * stats.fraction_off:.2g} % of pixels off by > 5 %")
+    correction = prediction.correction
     if correction:
-        parts.append(f"corrected: RMS {correction['before']['rms_um']:.3g} -> "
-                     f"{correction['after']['rms_um']:.3g} µm")
+        parts.append(f"corrected: RMS {correction.before.rms:.3g} -> "
+                     f"{correction.after.rms:.3g} µm")
     return "predicted depth error: " + "; ".join(parts)
 
 

@@ -8,7 +8,9 @@ status and raises a :class:`~graylitho_cad.errors.GrayLithoError` for bad input.
 from __future__ import annotations
 
 import argparse
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 from .render_common import psf_argument
 
@@ -92,19 +94,21 @@ def calibration_fact(describe: dict) -> str:
     return f"{name} ({state})"
 
 
-def error_facts(prediction: dict | None) -> list[tuple[str, str]]:
-    """The predicted depth error, as written and with the psf."""
-    out = []
-    for key, what in (("without_blur", "predicted error as written"),
-                      ("with_blur", "predicted error with psf")):
-        stats = (prediction or {}).get(key)
+def error_facts(prediction) -> list[tuple[str, str]]:
+    """The predicted depth error (a :class:`~graylitho_cad.pipeline.results.Prediction` or
+    None), as written and with the psf."""
+    out: list[tuple[str, str]] = []
+    if prediction is None:
+        return out
+    for stats, what in ((prediction.without_blur, "predicted error as written"),
+                        (prediction.with_blur, "predicted error with psf")):
         if stats:
-            out.append((what, f"RMS {stats['rms_um']:.3g} µm, max {stats['max_abs_um']:.3g} µm, "
-                              f"{100 * stats['fraction_off']:.2g} % of pixels off by > 5 %"))
+            out.append((what, f"RMS {stats.rms:.3g} µm, max {stats.max_abs:.3g} µm, "
+                              f"{100 * stats.fraction_off:.2g} % of pixels off by > 5 %"))
     return out
 
 
-def psf_fact(describe: dict | None) -> str:
+def psf_fact(describe: Mapping[str, Any] | None) -> str:
     """A psf's description in one line: ``gaussian, sigma 1.5``."""
     if not describe:
         return "none"
@@ -145,7 +149,7 @@ def recipe_view(args: argparse.Namespace, recipe=None, rendering=None) -> dict:
                                correct=True if getattr(args, "correct", False) else None)
     calibration = rendering.calibration
     used = np.unique(rendering.gray)
-    psf = (rendering.prediction or {}).get("psf")
+    psf = rendering.prediction.psf if rendering.prediction is not None else None
     facts = [("recipe", recipe.source.name if recipe.source else "recipe"),
              ("canvas", f"{recipe.canvas.width:g} x {recipe.canvas.height:g} µm, "
                         f"{rendering.gray.shape[1]} x {rendering.gray.shape[0]} px at "
@@ -160,9 +164,8 @@ def recipe_view(args: argparse.Namespace, recipe=None, rendering=None) -> dict:
                              f"0..{calibration.g_max})"),
              *error_facts(rendering.prediction)]
     if rendering.correction:
-        before, after = rendering.correction["before"], rendering.correction["after"]
-        facts.append(("proximity correction", f"RMS {before['rms_um']:.3g} -> "
-                                              f"{after['rms_um']:.3g} µm"))
+        before, after = rendering.correction.before, rendering.correction.after
+        facts.append(("proximity correction", f"RMS {before.rms:.3g} -> {after.rms:.3g} µm"))
     if grid is not None:
         facts.append(("exposure fields", f"{grid.counts[0]} x {grid.counts[1]}"))
     for warning in rendering.warnings:

@@ -18,6 +18,7 @@ from ..machines.fields import FieldGrid, manifest_text, plan_fields, split_field
 from ..machines.preflight import check_limits
 from ..machines.profile import MachineProfile, load_machine
 from ..progress import meter
+from .results import Sidecar
 
 
 def machine_for(settings, override: str | None = None) -> MachineProfile | None:
@@ -97,7 +98,7 @@ def preflight(recipe, gray: np.ndarray, mask, profile: MachineProfile,
 
 
 def write_fields(rendering, mask, profile: MachineProfile, grid: FieldGrid, *, depth=None,
-                 preview=None, force: bool = False) -> dict:
+                 preview=None, force: bool = False) -> Sidecar:
     """Split the rendering into exposure fields and write them, the manifest and the sidecar
     (and the whole design's depth map and preview, if asked) as one
     :class:`~graylitho_cad.io.commit.OutputSet`: the manifest stands for the mask, the field
@@ -159,7 +160,7 @@ def write_fields(rendering, mask, profile: MachineProfile, grid: FieldGrid, *, d
             "skipped_black": [f.name(mask.stem, mask.suffix) for f in fields if f.black]}
         payload["machine"] = profile.describe()
         write_sidecar(out.part(sidecar_path(mask)), payload, force=True)
-    return payload
+    return Sidecar.of(sidecar_path(mask), payload)
 
 
 def _field_files_on_disk(mask: Path) -> list[Path]:

@@ -18,6 +18,7 @@ from ..geometry.scene import Scene
 from ..progress import Meter
 from ..raster.zbuffer import Window
 from .rendering import Rendering
+from .results import Prediction, Sidecar
 from .windows import Tally, WindowJob, stream
 
 #: The streamed preview is sampled to at most this many pixels a side.
@@ -73,7 +74,7 @@ def write_layer_properties(out, mask: str | Path, layers: dict, calibration: Cal
 def write_outputs(rendering: Rendering, mask: str | Path, *, depth=None, preview=None,
                   predicted=None, relief=None, predicted_relief=None,
                   preview_region=None, force: bool = False, rules=None, extra=None,
-                  amend=None) -> dict:
+                  amend=None) -> Sidecar:
     """Write the mask (mirrored as the recipe asks), its sidecar JSON and, if asked, the depth
     map and the predicted depth (float32 µm, before mirroring), a PNG preview and the designed
     or predicted relief as a 3D mesh (``.stl`` in µm, ``.glb`` in metres; the sidecar's
@@ -84,7 +85,7 @@ def write_outputs(rendering: Rendering, mask: str | Path, *, depth=None, preview
     profile's) bound the polygons of a GDSII or DXF mask. ``extra`` ({path: bytes}) are more
     companions of the set (a wafer's site list and map), and ``amend(payload, part)`` adds to
     the sidecar's content before it is written (``part(path)`` is the temporary of an output).
-    Return the sidecar's content."""
+    Return the sidecar written (:class:`~graylitho_cad.pipeline.results.Sidecar`)."""
     from ..io.commit import OutputSet
     from ..io.mask_file import describe_vector, write_mask
     from ..io.tiff import write_tiff
@@ -94,7 +95,7 @@ def write_outputs(rendering: Rendering, mask: str | Path, *, depth=None, preview
                 predicted_relief=predicted_relief)
     recipe, calibration = rendering.recipe, rendering.calibration
     pixel = recipe.canvas.pixel
-    written = mirrored(rendering.gray, recipe.mirror)
+    written = rendering.mask
     extra = {Path(p): data for p, data in (extra or {}).items()}
     with OutputSet(mask, sidecar=sidecar_path(mask),
                    others=(depth, preview, predicted, relief, predicted_relief,
@@ -134,7 +135,7 @@ def write_outputs(rendering: Rendering, mask: str | Path, *, depth=None, preview
         if amend is not None:
             amend(payload, out.part)
         commit_sidecar(out, mask, payload)
-    return payload
+    return Sidecar.of(sidecar_path(mask), payload)
 
 
 def _check_kept(rendering: Rendering, *, depth, predicted, relief, predicted_relief) -> None:
@@ -287,7 +288,7 @@ def provenance(settings, mask, *, gray_range: tuple[int, int], depth=None, previ
 def sidecar_payload(recipe: Recipe, scene: Scene, calibration: Calibration, mask, *,
                     gray_range: tuple[int, int], depth=None, preview=None,
                     warnings: Sequence[str] = (), tile: int | None = None, hashed=None,
-                    prediction: dict | None = None, predicted=None) -> dict:
+                    prediction: Prediction | None = None, predicted=None) -> dict:
     """The sidecar of a rendered recipe: its :func:`provenance`, calibration, scene and
     predicted error."""
     return {
@@ -298,7 +299,7 @@ def sidecar_payload(recipe: Recipe, scene: Scene, calibration: Calibration, mask
         "scene": {"shapes": len(scene.items), "unique_meshes": scene.unique_meshes(),
                   "triangles": sum(i.triangle_count() for i in scene.items),
                   "tolerance_um": recipe.tolerance},
-        "prediction": prediction,
+        "prediction": None if prediction is None else prediction.to_dict(),
         "predicted_file": Path(predicted).name if predicted else None,
     }
 

@@ -7,6 +7,7 @@ or written by :mod:`.outputs` tile by tile into a tiled BigTIFF; :mod:`.outputs`
 
 from __future__ import annotations
 
+import dataclasses
 import time
 import warnings as warnings_module
 from pathlib import Path
@@ -43,6 +44,7 @@ from .prepare import (
     prepare,
 )
 from .rendering import Rendering
+from .results import CorrectionReport, DepthError, Prediction, Sidecar
 from .windows import (
     BAND_PIXELS,
     Tally,
@@ -167,7 +169,7 @@ def render_prepared(prepared: Prepared, *, workers: int = 1, scheduler=None,
         assert depth is not None  # a correction needs the depth (need_depth)
         result = correct_levels(depth, model, max_depth=recipe.max_depth, start=gray)
         gray = result.gray
-        correction = result.describe()
+        correction = CorrectionReport.from_dict(result.describe())
         score = ErrorSums(recipe.max_depth)
         score.add(model.predict(gray, blur=False), depth)
         timings["correct"] = time.perf_counter() - start
@@ -175,7 +177,7 @@ def render_prepared(prepared: Prepared, *, workers: int = 1, scheduler=None,
     prediction, predicted = predict(model, gray, depth, max_depth=recipe.max_depth,
                                     unblurred=score.result(), keep="predicted" in keep)
     if correction is not None:
-        prediction["correction"] = correction
+        prediction = dataclasses.replace(prediction, correction=correction)
     warnings += prediction_warnings(prediction, recipe.max_depth)
     timings["predict"] = time.perf_counter() - start
     return Rendering(recipe=recipe, scene=prepared.scene, calibration=calibration,
@@ -200,7 +202,7 @@ def _whole_levels(heights: np.ndarray, recipe: Recipe, calibration: Calibration,
 
 def predict(model: ForwardModel, gray: np.ndarray, depth: np.ndarray | None, *,
             max_depth: float, unblurred: dict,
-            keep: bool = False) -> tuple[dict, np.ndarray | None]:
+            keep: bool = False) -> tuple[Prediction, np.ndarray | None]:
     """The sidecar's ``prediction``: the depth error of the written levels against the design,
     without blur and, when the model has a PSF, with it; and the predicted map if ``keep``."""
     predicted = with_blur = None
@@ -213,31 +215,32 @@ def predict(model: ForwardModel, gray: np.ndarray, depth: np.ndarray | None, *,
         predicted if keep else None
 
 
-def prediction_block(model: ForwardModel, *, unblurred: dict, with_blur: dict | None) -> dict:
+def prediction_block(model: ForwardModel, *, unblurred: dict,
+                     with_blur: dict | None) -> Prediction:
     """The ``prediction`` a sidecar records: the model, its psf and gray response, and the
-    depth error without and with blur (None when not computed)."""
-    return {"model": "d = f(K * e(g)): e the relative exposure of each level, K the psf, f the "
-                     "calibration interpolated between levels in exposure",
-            "psf": None if model.psf is None else model.psf.describe(),
-            "response": model.gray_response.describe(),
-            "without_blur": unblurred, "with_blur": with_blur}
+    depth error without and with blur (None when not computed); the errors are given in the
+    form of :func:`~graylitho_cad.exposure.forward.depth_error`."""
+    return Prediction(psf=None if model.psf is None else model.psf.describe(),
+                      response=model.gray_response.describe(),
+                      without_blur=DepthError.from_dict(unblurred),
+                      with_blur=None if with_blur is None else DepthError.from_dict(with_blur))
 
 
-def prediction_warnings(prediction: dict, max_depth: float) -> list[str]:
+def prediction_warnings(prediction: Prediction, max_depth: float) -> list[str]:
     """A warning for each prediction far from the design: RMS beyond 5 % of max_depth, or more
     than 5 % of the pixels off by more than 5 % of it."""
     out = []
     # A corrected mask is meant to be judged under its psf, not level by level.
-    keys = ("with_blur",) if prediction.get("correction") else ("without_blur", "with_blur")
-    for key in keys:
-        what = "of the levels written" if key == "without_blur" else "under the psf"
-        stats = prediction.get(key)
-        if not stats or not (stats["rms_um"] > 0.05 * max_depth or stats["fraction_off"] > 0.05):
+    errors = [("under the psf", prediction.with_blur)]
+    if prediction.correction is None:
+        errors.insert(0, ("of the levels written", prediction.without_blur))
+    for what, stats in errors:
+        if not stats or not (stats.rms > 0.05 * max_depth or stats.fraction_off > 0.05):
             continue
         out.append(f"the predicted depth {what} is far from the design: RMS "
-                   f"{stats['rms_um']:.3g} µm ({100 * stats['rms_um'] / max_depth:.1f} % of "
-                   f"max_depth), {100 * stats['fraction_off']:.1f} % of pixels off by more than "
-                   f"5 % of max_depth (largest {stats['max_abs_um']:.3g} µm)")
+                   f"{stats.rms:.3g} µm ({100 * stats.rms / max_depth:.1f} % of "
+                   f"max_depth), {100 * stats.fraction_off:.1f} % of pixels off by more than "
+                   f"5 % of max_depth (largest {stats.max_abs:.3g} µm)")
     return out
 
 
@@ -248,11 +251,11 @@ def _clip_warning(count: int, calibration: Calibration) -> str:
 
 def render_tiled(recipe: Recipe, mask: str | Path, *, tile: int | None = None, depth=None,
                  preview=None, force: bool = False, workers: int = 1, scheduler=None,
-                 cache: bool | DiskCache = True, progress: bool = False, psf=None) -> dict:
+                 cache: bool | DiskCache = True, progress: bool = False, psf=None) -> Sidecar:
     """Render ``recipe`` tile by tile straight into a tiled BigTIFF mask, with bounded memory.
 
     The bytes depend on the recipe and ``tile`` alone, not on ``workers`` or ``scheduler``.
-    Returns the sidecar's content.
+    Returns the sidecar written (:class:`~graylitho_cad.pipeline.results.Sidecar`).
 
     Parameters
     ----------
@@ -288,8 +291,9 @@ def render_tiled(recipe: Recipe, mask: str | Path, *, tile: int | None = None, d
         prediction = prediction_block(prepared.model, unblurred=tiles.tally.score.result(),
                                       with_blur=None)
         if prepared.model.psf is not None:
-            prediction["with_blur_note"] = ("not computed while streaming tiles; graylitho "
-                                            "simulate predicts the written mask tile by tile")
+            prediction = dataclasses.replace(
+                prediction, with_blur_note="not computed while streaming tiles; graylitho "
+                                           "simulate predicts the written mask tile by tile")
         warnings += prediction_warnings(prediction, recipe.max_depth)
         if preview:
             assert tiles.sampled is not None  # made when a preview is asked
@@ -302,7 +306,7 @@ def render_tiled(recipe: Recipe, mask: str | Path, *, tile: int | None = None, d
                                   hashed=out.part(mask), prediction=prediction)
         commit_sidecar(out, mask, payload)
     _warn(warnings)
-    return payload
+    return Sidecar.of(sidecar_path(mask), payload)
 
 
 def _check_tiling(recipe: Recipe, mask: str | Path, tile: int | None) -> int:

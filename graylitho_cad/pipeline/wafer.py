@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from ..design.wafer import Wafer
+from .results import Sidecar
 
 #: Side of the wafer map, pixels.
 MAP_SIDE = 1000
@@ -195,10 +196,10 @@ def sites_text(sites: np.ndarray, *, file: str) -> str:
 
 
 def write_wafer_raster(wafer: Wafer, mask, *, preview=None, force: bool = False,
-                       cache: bool = True) -> dict:
+                       cache: bool = True) -> Sidecar:
     """A wafer for a raster machine: the die's mask once (``mask``, any image format) and
     ``STEM.sites.csv``, where the machine steps it (one row a site), with the wafer map and a
-    sidecar listing the sites; returns the sidecar's content."""
+    sidecar listing the sites; returns the sidecar written."""
     from ..design.recipe import load_recipe
     from ..io.atomic import check_outputs_writable
     from ..io.sidecar import file_sha256

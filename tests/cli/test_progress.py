@@ -83,7 +83,7 @@ def test_render_reports_the_correction_to_a_callback(tmp_path):
     what, done, total = seen[-1]
     assert what.startswith("correcting")
     assert [d for _, d, _ in seen] == list(range(1, len(seen) + 1)) and done <= total
-    assert done == rendering.correction["iterations"] or total == len(seen)
+    assert done == rendering.correction.iterations or total == len(seen)
 
 
 def test_cli_bar_and_quiet(tmp_path, monkeypatch):

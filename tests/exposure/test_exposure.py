@@ -223,22 +223,22 @@ def ramp_recipe(**options):
 
 def test_every_render_predicts_its_error_and_warns_when_far():
     good = render(ramp_recipe())
-    stats = good.prediction["without_blur"]
-    assert stats["rms_um"] < 0.05 and stats["fraction_off"] == 0.0
-    assert good.prediction["with_blur"] is None and good.warnings == []
+    stats = good.prediction.without_blur
+    assert stats.rms < 0.05 and stats.fraction_off == 0.0
+    assert good.prediction.with_blur is None and good.warnings == []
     flat = render(ramp_recipe(calibration="illustrative-thick-positive", levels=4))
-    stats = flat.prediction["without_blur"]
+    stats = flat.prediction.without_blur
     # Four levels of a curve reaching 25 µm: the ramp collapses to two terraces below 15 µm.
-    assert stats["rms_um"] > 0.05 * 15
+    assert stats.rms > 0.05 * 15
     assert any("far from the design" in w for w in flat.warnings)
     blurred = render(ramp_recipe(psf="gaussian 1.5 um"), keep=("depth", "predicted"))
-    with_blur = blurred.prediction["with_blur"]
+    with_blur = blurred.prediction.with_blur
     # Blur rounds the ramp's edges: its error exceeds that of the levels alone.
-    assert with_blur["rms_um"] > 10 * good.prediction["without_blur"]["rms_um"]
-    assert with_blur["pixels"] == 240 * 80
+    assert with_blur.rms > 10 * good.prediction.without_blur.rms
+    assert with_blur.pixels == 240 * 80
     assert np.allclose(blurred.predicted, independent_prediction(blurred.gray,
                                                                  blurred.calibration))
-    assert depth_error(blurred.predicted, blurred.depth, max_depth=15) == with_blur
+    assert depth_error(blurred.predicted, blurred.depth, max_depth=15) == with_blur.to_dict()
 
 
 @pytest.mark.slow
@@ -360,9 +360,9 @@ def test_render_correct_needs_a_psf_and_reports_the_gain(tmp_path, capsys):
         render(ramp_recipe(correction=True))
     done = render(ramp_recipe(psf="gaussian 1.5 um", calibration="illustrative-thick-positive",
                               correction=True))
-    c = done.prediction["correction"]
-    assert c["after"]["rms_um"] < c["before"]["rms_um"]
-    assert done.prediction["with_blur"]["rms_um"] == pytest.approx(c["after"]["rms_um"])
+    c = done.prediction.correction
+    assert c is done.correction and c.after.rms < c.before.rms
+    assert done.prediction.with_blur.rms == pytest.approx(c.after.rms)
 
 
 # --- error diffusion in exposure ----------------------------------------------------------------
