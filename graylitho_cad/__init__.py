@@ -22,15 +22,24 @@ if TYPE_CHECKING:
     # What type checkers and editors see; at run time the names load lazily (``__getattr__``).
     from .design.recipe import Recipe, load_recipe
     from .library import Shape
+    from .pipeline.halftone_outputs import render_halftone as render_halftone
+    from .pipeline.machine_outputs import render_fields as render_fields
     from .pipeline.render_recipe import Rendering, render, write_outputs
+    from .pipeline.wafer import render_wafer as render_wafer
 
 __all__ = ["Recipe", "Rendering", "Shape", "load_recipe", "render", "write_outputs",
            "__version__"]
 
+#: The other kinds of render, importable from here like the names of ``__all__``:
+#: ``render_halftone`` (a binary photomask), ``render_fields`` (for a machine, in exposure
+#: fields), ``render_wafer`` (a wafer of dies).
+KINDS = {"render_halftone": "halftone_outputs", "render_fields": "machine_outputs",
+         "render_wafer": "wafer"}
+
 
 def __dir__() -> list[str]:
     # The public names, for dir(), completion and notebooks (they load lazily).
-    return sorted(set(__all__) | {"__doc__", "__file__", "__name__", "__path__"})
+    return sorted(set(__all__) | set(KINDS) | {"__doc__", "__file__", "__name__", "__path__"})
 
 
 def __getattr__(name: str) -> Any:
@@ -47,4 +56,8 @@ def __getattr__(name: str) -> Any:
         from .pipeline import render_recipe
 
         return getattr(render_recipe, name)
+    if name in KINDS:
+        import importlib
+
+        return getattr(importlib.import_module(f".pipeline.{KINDS[name]}", __name__), name)
     raise AttributeError(f"module 'graylitho_cad' has no attribute {name!r}")

@@ -306,14 +306,7 @@ def _machine_render(args: argparse.Namespace, recipe=None) -> int:
     """A render for a machine (pre-flight, exposure fields) or with a profile plot: in memory."""
     from ..errors import UsageError
     from ..measure.profile import parse_line
-    from ..pipeline.machine_outputs import (
-        check_machine_outputs,
-        field_grid_for,
-        machine_for,
-        preflight,
-        write_fields,
-    )
-    from ..pipeline.render_recipe import render, write_outputs
+    from ..pipeline.machine_outputs import check_machine_outputs, machine_plan, render_fields
 
     line = tuple(parse_line(args.profile[0], option="--profile").as_list()) \
         if args.profile else None
@@ -326,10 +319,7 @@ def _machine_render(args: argparse.Namespace, recipe=None) -> int:
                      where=recipe.source.name if recipe.source else "the recipe",
                      option="--profile")
     _check_region(recipe, args.preview_region)
-    profile = machine_for(recipe, args.machine)
-    if profile is not None:
-        profile.require_complete()
-    grid = field_grid_for(recipe, profile)
+    profile, grid = machine_plan(recipe, args.machine)
     if args.tile is not None:
         raise UsageError("--tile renders one tiled BigTIFF; a render for a machine or with "
                          "--profile is written in memory (leave --tile out)")
@@ -346,50 +336,46 @@ def _machine_render(args: argparse.Namespace, recipe=None) -> int:
                                 ("predicted", args.predicted or plot
                                  or ((args.correct or recipe.correction) and args.preview
                                      and grid is None))) if v)
-    rendering = render(recipe, keep=keep, workers=args.workers, scheduler=args.scheduler,
-                       cache=disk_cache(args), psf=args.psf, machine=profile,
-                       correct=True if args.correct else None)
-    if profile is not None:
-        preflight(recipe, rendering.gray, args.output, profile, grid)
+    result = render_fields(recipe, machine=profile, keep=keep, workers=args.workers,
+                           scheduler=args.scheduler, cache=disk_cache(args), psf=args.psf,
+                           correct=True if args.correct else None)
+    rendering = result.rendering
+    result.check(args.output)
     plot_png = _profile_plot(rendering, line, profile=profile) if plot else None
-    if grid is not None:
-        sidecar = write_fields(rendering, args.output, profile, grid, depth=args.depth,
-                               preview=args.preview, force=args.force)
-    else:
-        def amend(payload: dict, _part) -> None:
-            if profile is not None:  # the sidecar also names the machine checked against
-                payload["machine"] = profile.describe()
-
-        sidecar = write_outputs(rendering, args.output, depth=args.depth, preview=args.preview,
-                                predicted=args.predicted, preview_region=args.preview_region,
-                                force=args.force, amend=amend,
-                                rules=profile.writer_rules() if profile is not None else None)
-    if plot:
+    sidecar = result.write(args.output, depth=args.depth, preview=args.preview,
+                           predicted=args.predicted, preview_region=args.preview_region,
+                           force=args.force)
+    if plot is not None and plot_png is not None:
         from ..io.atomic import write_bytes
 
         write_bytes(plot, plot_png, force=args.force)
     for warning in rendering.warnings:
         print(f"graylitho: warning: {warning}", file=sys.stderr)
     if not args.quiet:
-        image = sidecar.image
-        where = f" for {profile.name}" if profile is not None else ""
-        if grid is not None:
-            fields = sidecar["fields"]
-            print(f"wrote {len(fields['files'])} exposure fields{where} ({fields['rows']} x "
-                  f"{fields['cols']} of {grid.frame[1]} x {grid.frame[0]} px, overlap "
-                  f"{fields['overlap_um']:g} µm; {len(fields['skipped_black'])} black fields "
-                  f"skipped) and {fields['manifest']}")
-        else:
-            print(f"wrote {args.output}{where}: {image.cols} x {image.rows} px at "
-                  f"{image.pixel:g} µm, {image.bits}-bit, gray {image.gray_min}.."
-                  f"{image.gray_max}")
-        print(prediction_line(rendering.prediction))
-        split = split_line(sidecar)
-        if split:
-            print(split)
-        if plot:
-            print(f"wrote {plot}")
+        _machine_lines(args, sidecar, result, plot)
     return 0
+
+
+def _machine_lines(args: argparse.Namespace, sidecar, result, plot) -> None:
+    """What a render for a machine wrote, on stdout."""
+    image, profile, grid = sidecar.image, result.machine, result.grid
+    where = f" for {profile.name}" if profile is not None else ""
+    if grid is not None:
+        fields = sidecar["fields"]
+        print(f"wrote {len(fields['files'])} exposure fields{where} ({fields['rows']} x "
+              f"{fields['cols']} of {grid.frame[1]} x {grid.frame[0]} px, overlap "
+              f"{fields['overlap_um']:g} µm; {len(fields['skipped_black'])} black fields "
+              f"skipped) and {fields['manifest']}")
+    else:
+        print(f"wrote {args.output}{where}: {image.cols} x {image.rows} px at "
+              f"{image.pixel:g} µm, {image.bits}-bit, gray {image.gray_min}.."
+              f"{image.gray_max}")
+    print(prediction_line(result.rendering.prediction))
+    split = split_line(sidecar)
+    if split:
+        print(split)
+    if plot:
+        print(f"wrote {plot}")
 
 
 def _profile_plot(rendering, line, *, profile=None) -> bytes:

@@ -26,18 +26,12 @@ def is_wafer(path) -> bool:
 
 def wafer_render(args: argparse.Namespace) -> int:
     """A wafer: the die recipe placed on every site, as GDSII or OASIS and a wafer map."""
-    from ..design.recipe import parse_yaml_mapping, read_text
-    from ..design.wafer import parse_wafer
     from ..errors import UsageError
     from ..io.mask_file import mask_format
-    from ..pipeline.machine_outputs import machine_for
     from ..pipeline.render_recipe import check_outputs
-    from ..pipeline.wafer import write_wafer
+    from ..pipeline.wafer import check_wafer_output, load_wafer, render_wafer
 
-    if mask_format(args.output) == "dxf":
-        raise UsageError(f"{args.recipe}: a wafer is written as GDSII or OASIS (-o WAFER.gds or "
-                         f"WAFER.oas), or for a raster machine as the die's image and its site "
-                         f"list (-o DIE.tif), not .dxf")
+    check_wafer_output(args.recipe, args.output)
     for flag, given in (("--correct", args.correct), ("--tile", args.tile is not None),
                         ("--predicted", args.predicted), ("--depth", args.depth),
                         ("--halftone", args.halftone), ("--profile", args.profile),
@@ -45,41 +39,27 @@ def wafer_render(args: argparse.Namespace) -> int:
         if given:
             raise UsageError(f"{flag} does not apply to a wafer; render the die's recipe "
                              f"for it")
-    wafer = parse_wafer(parse_yaml_mapping(read_text(args.recipe), source=str(args.recipe),
-                                           what="a wafer file is a mapping"),
-                        source=args.recipe)
+    wafer = load_wafer(args.recipe)
     check_outputs(args.output, preview=args.preview, force=args.force)
-    profile = machine_for(argparse.Namespace(machine=None), args.machine)
-    if profile is not None:
-        profile.require_complete()
-    if mask_format(args.output) not in ("gds", "oas"):
-        from ..pipeline.wafer import write_wafer_raster
-
-        sidecar = write_wafer_raster(wafer, args.output, preview=args.preview,
-                                     force=args.force, cache=not args.no_cache)
-        for warning in sidecar["warnings"]:
-            print(f"graylitho: warning: {warning}", file=sys.stderr)
-        if not args.quiet:
-            print(f"wrote {args.output} (the die, {wafer.die.name}) and "
-                  f"{sidecar['wafer']['sites_file']}: {sidecar['wafer']['sites']} sites on a "
-                  f"{wafer.diameter / 1000:g} mm wafer")
-            if args.preview:
-                print(f"wrote {args.preview} (wafer map)")
-        return 0
+    result = render_wafer(wafer, machine=args.machine, flat=args.flat, cache=not args.no_cache)
     start = time.perf_counter()
-    sidecar = write_wafer(wafer, args.output, preview=args.preview,
-                          rules=profile.writer_rules() if profile is not None else None,
-                          force=args.force, cache=not args.no_cache, flat=args.flat)
+    sidecar = result.write(args.output, preview=args.preview, force=args.force)
     seconds = time.perf_counter() - start
-    for warning in sidecar["warnings"]:
+    for warning in sidecar.warnings:
         print(f"graylitho: warning: {warning}", file=sys.stderr)
-    if not args.quiet:
+    if args.quiet:
+        return 0
+    if mask_format(args.output) not in ("gds", "oas"):
+        print(f"wrote {args.output} (the die, {wafer.die.name}) and "
+              f"{sidecar['wafer']['sites_file']}: {sidecar['wafer']['sites']} sites on a "
+              f"{wafer.diameter / 1000:g} mm wafer")
+    else:
         size = Path(args.output).stat().st_size
         print(f"wrote {args.output}: {sidecar['sites']['count']} dies of "
               f"{wafer.die.name} on a {wafer.diameter / 1000:g} mm wafer "
               f"({sidecar['die']['written']}; {size / 1e3:.1f} kB) in {seconds:.2f} s")
-        if args.preview:
-            print(f"wrote {args.preview} (wafer map)")
+    if args.preview:
+        print(f"wrote {args.preview} (wafer map)")
     return 0
 
 
@@ -148,10 +128,14 @@ def hierarchical_render(args: argparse.Namespace, recipe, *, strict: bool = True
 def halftone_render(args: argparse.Namespace) -> int:
     """A binary halftone photomask for a mask aligner, and its predicted relief."""
     from ..errors import GrayLithoError, UsageError
-    from ..pipeline.halftone_outputs import check_halftone_output, halftone_spec, write_halftone
+    from ..pipeline.halftone_outputs import (
+        check_halftone_machine,
+        check_halftone_output,
+        render_halftone,
+    )
     from ..pipeline.located import calibration_located
     from ..pipeline.machine_outputs import machine_for
-    from ..pipeline.render_recipe import check_outputs, forward_model_for, render
+    from ..pipeline.render_recipe import check_outputs
     from ..units import parse_length
 
     for flag, given in (("--tile", args.tile is not None),
@@ -176,46 +160,31 @@ def halftone_render(args: argparse.Namespace) -> int:
     recipe = load_for(args)
     with calibration_located(recipe):
         profile = machine_for(recipe, args.machine)
-        if profile is not None:
-            from ..io.mask_file import mask_format
-            from ..machines.preflight import check_limits
-
-            profile.require_complete()
-            check_limits(profile, what=Path(args.output).name, rows=1, cols=1,
-                         pixel=profile.pixel or 1.0, bits=1,
-                         file_format=mask_format(args.output))
-        if recipe.fields:
-            raise UsageError("fields: splits a gray mask into exposure frames; a halftone "
-                             "photomask is one file (leave fields: out)")
-        spec, reduction = halftone_spec(args.halftone, profile=profile, **lengths)
-        # --correct: the levels are chosen for the blurred relief, then become fill factors.
-        rendering = render(recipe, keep=("depth",), workers=args.workers,
-                           scheduler=args.scheduler, cache=disk_cache(args), psf=args.psf,
-                           machine=profile, correct=True if args.correct else None)
-        model = forward_model_for(recipe, rendering.calibration, psf=args.psf, machine=profile)
-        sidecar = write_halftone(rendering, args.output, spec, model=model, reduction=reduction,
-                                 rules=profile.writer_rules() if profile is not None else None,
-                                 machine=profile, force=args.force, preview=args.preview)
-    for warning in rendering.warnings:
+        check_halftone_machine(profile, args.output)
+        result = render_halftone(recipe, args.halftone, machine=profile, psf=args.psf,
+                                 correct=True if args.correct else None, workers=args.workers,
+                                 scheduler=args.scheduler, cache=disk_cache(args), **lengths)
+        sidecar = result.write(args.output, preview=args.preview, force=args.force)
+    for warning in result.rendering.warnings:
         print(f"graylitho: warning: {warning}", file=sys.stderr)
-    if model.psf is None:
+    if result.model.psf is None:
         print("graylitho: warning: no point spread known (--psf, psf: in the recipe or the "
               "machine profile): the halftone mask's relief is predicted without the aligner's "
               "blur, which is what averages its openings", file=sys.stderr)
     if not args.quiet:
-        image, ht, pred = sidecar["image"], sidecar["halftone"], sidecar["prediction"]
+        image, ht, pred = sidecar.image, sidecar["halftone"], result.prediction
         size = f"cell {ht['cell_um']:g} µm" if "cell_um" in ht else \
             f"element {ht['element_um']:g} µm"
-        print(f"wrote {args.output}: binary {args.halftone} halftone, {image['cols']} x "
-              f"{image['rows']} px at {image['pixel_um']:g} µm on the mask ({size}, min "
+        print(f"wrote {args.output}: binary {args.halftone} halftone, {image.cols} x "
+              f"{image.rows} px at {image.pixel:g} µm on the mask ({size}, min "
               f"feature {ht['min_feature_um']:g} µm, reduction {ht['reduction']:g}), open "
               f"{100 * ht['open_fraction']:.3g} %, {ht['clipped_cells']} cells clipped to the "
               f"min feature")
-        a, b = pred["halftone_vs_design"], pred["gray_mask_vs_design"]
-        c = pred["halftone_vs_gray_mask"]
-        print(f"predicted depth error: halftone RMS {a['rms_um']:.3g} µm (max "
-              f"{a['max_abs_um']:.3g}), 8-bit mask RMS {b['rms_um']:.3g} µm, halftone vs 8-bit "
-              f"RMS {c['rms_um']:.3g} µm (one level {pred['one_level_um']:.3g} µm)")
+        a, b = pred.halftone_vs_design, pred.gray_mask_vs_design
+        c = pred.halftone_vs_gray_mask
+        print(f"predicted depth error: halftone RMS {a.rms:.3g} µm (max "
+              f"{a.max_abs:.3g}), 8-bit mask RMS {b.rms:.3g} µm, halftone vs 8-bit "
+              f"RMS {c.rms:.3g} µm (one level {pred.one_level:.3g} µm)")
         split = split_line(sidecar)
         if split:
             print(split)

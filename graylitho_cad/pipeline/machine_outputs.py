@@ -9,15 +9,20 @@ levels; each field file is then mirrored as the recipe asks, like a single mask.
 from __future__ import annotations
 
 import os
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from ..errors import MachineError
+from ..design.recipe import Recipe
+from ..errors import MachineError, UsageError
+from ..geometry.cache import DiskCache
 from ..machines.fields import FieldGrid, manifest_text, plan_fields, split_fields
 from ..machines.preflight import check_limits
 from ..machines.profile import MachineProfile, load_machine
 from ..progress import meter
+from .rendering import Rendering
 from .results import Sidecar
 
 
@@ -186,3 +191,124 @@ def _preview(rendering, preview, *, force: bool, fields=()) -> None:
                   max_depth=recipe.max_depth, reach=calibration.max_reach, fields=fields,
                   title=f"{name}: {recipe.polarity}, max_depth {recipe.max_depth:g} µm, "
                         f"mirror {recipe.mirror} (preview shows the unmirrored design)")
+
+
+@dataclass(frozen=True)
+class MachineRendering:
+    """A rendering for a machine: checked against its profile when written, and split into
+    exposure fields when the recipe asks (``fields:``) or the canvas is larger than the
+    machine's frame (see :func:`render_fields`).
+
+    Attributes
+    ----------
+    rendering : Rendering
+        The whole design's render (design orientation, before ``mirror``).
+    machine : MachineProfile or None
+        The profile it is written for (None: a plain mask).
+    grid : FieldGrid or None
+        The exposure fields it is split into (None: one mask).
+    """
+
+    rendering: Rendering
+    machine: MachineProfile | None
+    grid: FieldGrid | None
+
+    def check(self, path: str | Path) -> None:
+        """Refuse, at once, every limit of the machine the mask written as ``path`` (or each of
+        its fields) breaks (nothing without a machine)."""
+        if self.machine is not None:
+            preflight(self.rendering.recipe, self.rendering.gray, path, self.machine,
+                      self.grid)
+
+    def write(self, path: str | Path, *, depth: str | Path | None = None,
+              preview: str | Path | None = None,
+              predicted: str | Path | None = None,
+              preview_region: tuple[float, float, float, float] | None = None,
+              force: bool = False) -> Sidecar:
+        """Check the mask against the machine (:meth:`check`), then write it as
+        ``graylitho render --machine`` does, as one set: with exposure fields, the field files
+        ``STEM_rRR_cCC.EXT``, the manifest ``STEM.fields.csv`` and the sidecar (and the whole
+        design's ``depth`` map and ``preview``); else the mask as
+        :meth:`Rendering.write <graylitho_cad.pipeline.rendering.Rendering.write>` writes it,
+        its polygons bound by the machine's writer rules, the sidecar naming the machine.
+
+        Raises
+        ------
+        MachineError
+            The mask breaks a limit of the machine.
+        UsageError
+            ``predicted`` or ``preview_region`` asked of a design split into fields.
+        OutputExistsError
+            An output exists and ``force`` is False, or an output is an input.
+        """
+        from .outputs import write_outputs
+
+        grid, profile, rendering = self.grid, self.machine, self.rendering
+        if grid is not None and (predicted or preview_region):
+            raise UsageError("predicted= and preview_region= work on one mask; a design split "
+                             "into exposure fields is predicted field by field with graylitho "
+                             "simulate")
+        check_machine_outputs(path, grid, depth=depth, preview=preview, force=force)
+        self.check(path)
+        if grid is not None:
+            assert profile is not None  # fields need a machine's frame
+            return write_fields(rendering, path, profile, grid, depth=depth, preview=preview,
+                                force=force)
+
+        def amend(payload: dict, _part) -> None:
+            if profile is not None:  # the sidecar also names the machine checked against
+                payload["machine"] = profile.describe()
+
+        return write_outputs(rendering, path, depth=depth, preview=preview, predicted=predicted,
+                             preview_region=preview_region, force=force, amend=amend,
+                             rules=profile.writer_rules() if profile is not None else None)
+
+
+def machine_plan(recipe: Recipe, machine: MachineProfile | str | None = None
+                 ) -> tuple[MachineProfile | None, FieldGrid | None]:
+    """The profile a render for a machine uses (``machine``, a profile or its name or path;
+    else the recipe's ``machine``), checked complete, and the exposure fields it splits into
+    (None: one mask)."""
+    profile = machine if isinstance(machine, MachineProfile) else machine_for(recipe, machine)
+    if profile is not None:
+        profile.require_complete()
+    return profile, field_grid_for(recipe, profile)
+
+
+def render_fields(recipe: Recipe, *, machine: MachineProfile | str | None = None,
+                  keep: tuple[str, ...] = ("depth",), psf: Any = None,
+                  correct: bool | None = None, workers: int = 1, scheduler: Any = None,
+                  cache: bool | DiskCache = True) -> MachineRendering:
+    """Render a recipe for a machine: through its gray response and point spread, then split
+    into exposure fields when the recipe asks (``fields:``) or its canvas is larger than the
+    machine's frame; ``.write(path)`` checks it against the machine's limits and writes it as
+    ``graylitho render --machine`` does.
+
+    Parameters
+    ----------
+    recipe : Recipe
+    machine : MachineProfile or str, optional
+        The profile, or its name or path (overrides the recipe's ``machine``; without either,
+        a plain render).
+    keep : tuple of "heights", "depth", "predicted"
+        The maps to keep (see :func:`~graylitho_cad.pipeline.render_recipe.render`); a depth
+        map or preview written needs ``"depth"``.
+    psf, correct, workers, scheduler, cache
+        As for :func:`~graylitho_cad.pipeline.render_recipe.render`.
+
+    Raises
+    ------
+    MachineError
+        ``fields:`` without a machine that states its frame, or fields that do not fit it.
+    UsageError
+        ``correct`` asked of a design split into exposure fields.
+    """
+    from .render_recipe import render
+
+    profile, grid = machine_plan(recipe, machine)
+    if grid is not None and correct:
+        raise UsageError("correct=True works on one mask; a design split into exposure "
+                         "fields is predicted field by field with graylitho simulate")
+    rendering = render(recipe, keep=keep, workers=workers, scheduler=scheduler, cache=cache,
+                       psf=psf, machine=profile, correct=correct)
+    return MachineRendering(rendering=rendering, machine=profile, grid=grid)

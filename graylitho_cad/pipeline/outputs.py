@@ -7,6 +7,7 @@ import dataclasses
 import queue
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Protocol
 
 import numpy as np
 
@@ -17,12 +18,29 @@ from ..exposure.mask import mirrored
 from ..geometry.scene import Scene
 from ..progress import Meter
 from ..raster.zbuffer import Window
-from .rendering import Rendering
-from .results import Prediction, Sidecar
+from .results import CorrectionReport, Prediction, Sidecar
 from .windows import Tally, WindowJob, stream
 
 #: The streamed preview is sampled to at most this many pixels a side.
 PREVIEW_SIDE = 2048
+
+
+class Rendered(Protocol):
+    """What :func:`write_outputs` reads of a rendering
+    (:class:`~graylitho_cad.pipeline.rendering.Rendering`, which writes itself through it)."""
+
+    recipe: Recipe
+    scene: Scene
+    calibration: Calibration
+    depth: np.ndarray | None
+    gray: np.ndarray
+    warnings: list[str]
+    prediction: Prediction | None
+    predicted: np.ndarray | None
+    correction: CorrectionReport | None
+
+    @property
+    def mask(self) -> np.ndarray: ...
 
 
 def sidecar_path(mask: str | Path) -> Path:
@@ -71,7 +89,7 @@ def write_layer_properties(out, mask: str | Path, layers: dict, calibration: Cal
         payload.setdefault(key, {})["layer_properties"] = path.name
 
 
-def write_outputs(rendering: Rendering, mask: str | Path, *, depth=None, preview=None,
+def write_outputs(rendering: Rendered, mask: str | Path, *, depth=None, preview=None,
                   predicted=None, relief=None, predicted_relief=None,
                   preview_region=None, force: bool = False, rules=None, extra=None,
                   amend=None) -> Sidecar:
@@ -138,7 +156,7 @@ def write_outputs(rendering: Rendering, mask: str | Path, *, depth=None, preview
     return Sidecar.of(sidecar_path(mask), payload)
 
 
-def _check_kept(rendering: Rendering, *, depth, predicted, relief, predicted_relief) -> None:
+def _check_kept(rendering: Rendered, *, depth, predicted, relief, predicted_relief) -> None:
     """Refuse an output whose map the rendering did not keep."""
     no_predicted = ("write_outputs: this rendering kept no predicted depth; render with "
                     "keep=('predicted',)")

@@ -10,12 +10,14 @@ the wafer, the usable circle and the sites.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ..design.wafer import Wafer
+from ..machines.profile import MachineProfile
 from .results import Sidecar
 
 #: Side of the wafer map, pixels.
@@ -125,9 +127,9 @@ def _site_labels(fig, ax, sites: np.ndarray, die_size: tuple[float, float]) -> N
 
 
 def write_wafer(wafer: Wafer, mask, *, preview=None, rules=None, force: bool = False,
-                cache: bool = True, flat: bool = False) -> dict:
+                cache: bool = True, flat: bool = False) -> Sidecar:
     """Write the wafer's GDSII or OASIS file (and its wafer map), with a sidecar listing every
-    site; returns the sidecar's content. The die is one cell placed on every site; ``flat``
+    site; returns the sidecar written. The die is one cell placed on every site; ``flat``
     writes its polygons in it, not its arrays as cells."""
     import gdstk
 
@@ -183,7 +185,7 @@ def write_wafer(wafer: Wafer, mask, *, preview=None, rules=None, force: bool = F
         write_layer_properties(out, mask, {int(k): v for k, v in info["layers"].items()},
                                calibration, payload)
         write_sidecar(out.part(sidecar_path(mask)), payload, force=True)
-    return payload
+    return Sidecar.of(sidecar_path(mask), payload)
 
 
 def sites_text(sites: np.ndarray, *, file: str) -> str:
@@ -233,3 +235,112 @@ def write_wafer_raster(wafer: Wafer, mask, *, preview=None, force: bool = False,
         payload["warnings"] = list(rendering.warnings)
 
     return write_outputs(rendering, mask, force=force, extra=extra, amend=amend)
+
+
+@dataclass(frozen=True)
+class WaferRendering:
+    """A wafer ready to write (see :func:`render_wafer`): the die is rendered by
+    :meth:`write` in the form the output's format takes (cells placed on every site for GDSII
+    or OASIS; the die's mask once and its site list for an image).
+
+    Attributes
+    ----------
+    wafer : Wafer
+        The wafer: its diameter, die recipe, pitch, edge exclusion and offset, µm.
+    machine : MachineProfile or None
+        The machine profile whose writer rules bound a GDSII or OASIS wafer's polygons.
+    flat : bool
+        Write the die's polygons in its cell, not its arrays as cells.
+    cache : bool
+        Reuse tessellations from the on-disk cache.
+    """
+
+    wafer: Wafer
+    machine: MachineProfile | None = None
+    flat: bool = False
+    cache: bool = True
+
+    def write(self, path: str | Path, *, preview: str | Path | None = None,
+              force: bool = False) -> Sidecar:
+        """Write the wafer as ``graylitho render WAFER.yaml -o PATH`` does, as one set:
+        a ``.gds`` or ``.oas`` path gets the die once as a cell placed on every site; an image
+        (``.tif``, ``.png``, ``.bmp``) gets the die's mask and ``STEM.sites.csv``, where a
+        raster machine steps it. ``preview`` is the wafer map (PNG).
+
+        ``flat`` applies to GDSII and OASIS alone.
+
+        Raises
+        ------
+        UsageError
+            A ``.dxf`` path (a wafer is not written as DXF).
+        OutputExistsError
+            An output exists and ``force`` is False, or an output is an input.
+        """
+        from ..io.mask_file import mask_format
+        from .render_recipe import check_outputs
+
+        wafer = self.wafer
+        check_wafer_output(wafer.source if wafer.source is not None else "the wafer", path)
+        check_outputs(path, preview=preview, force=force)
+        if mask_format(path) not in ("gds", "oas"):  # an image: the die's own mask
+            return write_wafer_raster(self.wafer, path, preview=preview, force=force,
+                                      cache=self.cache)
+        rules = self.machine.writer_rules() if self.machine is not None else None
+        return write_wafer(self.wafer, path, preview=preview, rules=rules, force=force,
+                           cache=self.cache, flat=self.flat)
+
+
+def check_wafer_output(where: str | Path, mask: str | Path) -> None:
+    """Refuse a DXF wafer (``where`` names the wafer file): GDSII or OASIS, or an image for a
+    raster machine."""
+    from ..errors import UsageError
+    from ..io.mask_file import mask_format
+
+    if mask_format(mask) == "dxf":
+        raise UsageError(f"{where}: a wafer is written as GDSII or OASIS (-o WAFER.gds or "
+                         f"WAFER.oas), or for a raster machine as the die's image and its site "
+                         f"list (-o DIE.tif), not .dxf")
+
+
+def load_wafer(path: str | Path) -> Wafer:
+    """The wafer of a wafer file (a YAML mapping with a ``wafer:`` key), validated."""
+    from ..design.recipe import parse_yaml_mapping, read_text
+    from ..design.wafer import parse_wafer
+
+    return parse_wafer(parse_yaml_mapping(read_text(path), source=str(path),
+                                          what="a wafer file is a mapping"), source=path)
+
+
+def render_wafer(wafer: Wafer | str | Path, *,
+                 machine: MachineProfile | str | None = None, flat: bool = False,
+                 cache: bool = True) -> WaferRendering:
+    """A wafer of dies, from a :class:`~graylitho_cad.design.wafer.Wafer` or the path of a
+    wafer file; ``.write(path)`` renders the die and writes the wafer as ``graylitho render
+    WAFER.yaml`` does (GDSII/OASIS by suffix, or an image and its site list).
+
+    Parameters
+    ----------
+    wafer : Wafer or path
+    machine : MachineProfile or str, optional
+        A profile (or its name or path), checked complete, whose writer rules bound the
+        polygons of a GDSII or OASIS wafer.
+    flat : bool
+        Write the die's polygons in one cell, not its arrays as cells.
+    cache : bool
+        Reuse tessellations from the on-disk cache.
+    """
+    from .machine_outputs import machine_for
+
+    if not isinstance(wafer, Wafer):
+        wafer = load_wafer(wafer)
+    profile = machine if isinstance(machine, MachineProfile) else \
+        machine_for(_NoMachine(), machine)
+    if profile is not None:
+        profile.require_complete()
+    return WaferRendering(wafer=wafer, machine=profile, flat=flat, cache=cache)
+
+
+class _NoMachine:
+    """Settings that name no machine (a wafer file names none: only ``machine=`` does)."""
+
+    machine = None
