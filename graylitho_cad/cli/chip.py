@@ -103,12 +103,12 @@ def chip_command(args: argparse.Namespace) -> int:
         args.machine = DEFAULT_MACHINE
         print(f"chip: no --machine or --canvas: chips of one frame of {DEFAULT_MACHINE}")
         return _machine_chip(args, levels, cells)
-    from ..design.budget import check_pixel
+    from .options import parse_pixel
 
     canvas = tuple(parse_length(v) for v in args.canvas) if args.canvas else None
     chip = make_chip(count=args.count, levels=levels, size=parse_length(args.size or "100"),
                      gap=parse_length(args.gap),
-                     pixel=check_pixel(parse_length(args.pixel or "0.5"), "--pixel"),
+                     pixel=parse_pixel(args.pixel or "0.5"),
                      canvas=canvas, order=args.order, seed=args.seed,
                      g_max=255 if args.g_max is None else args.g_max, response=cells)
     preview = None
@@ -189,9 +189,9 @@ def _machine_chip(args: argparse.Namespace, levels, cells) -> int:
     if args.canvas:
         raise UsageError("--canvas and --machine: the machine's frame is the canvas")
     profile = load_machine(args.machine, where="--machine")
-    from ..design.budget import check_pixel
+    from .options import parse_pixel
 
-    pixel = check_pixel(parse_length(args.pixel), "--pixel") if args.pixel else None
+    pixel = parse_pixel(args.pixel) if args.pixel else None
     if args.g_max is not None:
         raise UsageError("--g-max and --machine: the machine's gray range gives the levels")
     gap = parse_length(args.gap)

@@ -42,7 +42,7 @@ def register(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--z-unit", help="unit of the scan's heights (um, nm, Å, A, mm)")
     p.add_argument("--z-column", type=int, metavar="N",
                    help="1-based column of the heights in a profile export (default 2)")
-    p.add_argument("--pixel", type=_length, help="pixel size of a height map without tags, µm")
+    p.add_argument("--pixel", help="pixel size of a height map without tags, µm")
     p.add_argument("--origin", metavar="X,Y",
                    help="where a height map's lower-left corner lies on the design, µm "
                         "(default: the file's coordinates, or a 2-D alignment for a TIFF)")
@@ -132,6 +132,7 @@ def compare_command(args: argparse.Namespace) -> int:
     from ..measure.profile import parse_line
     from ..measure.report import compare_scan, write_report
     from ..measure.scan import read_scan
+    from .options import parse_pixel
 
     line = parse_line(args.line) if args.line else None
     if line is None and (args.fit_psf or args.plot or args.fit_dose):
@@ -139,7 +140,8 @@ def compare_command(args: argparse.Namespace) -> int:
     segments = parse_segments(args.segments) if args.segments else None
     reference = parse_reference(args.reference) if args.reference else None
     origin = _origin(args.origin) if args.origin else None
-    scan = read_scan(args.scan, x_unit=args.x_unit, z_unit=args.z_unit, pixel=args.pixel,
+    pixel = parse_pixel(args.pixel) if args.pixel is not None else None
+    scan = read_scan(args.scan, x_unit=args.x_unit, z_unit=args.z_unit, pixel=pixel,
                      z_column=args.z_column)
     if line is None and scan.kind != "map":
         raise UsageError(f"{args.scan}: a profile scan needs --line (only a height map is "

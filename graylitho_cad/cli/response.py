@@ -154,7 +154,9 @@ def _scan_depths(args: argparse.Namespace):
     from ..measure.chip_scan import chip_depths, read_manifest
     from ..measure.scan import read_height_map
     from ..units import parse_length
+    from .options import parse_pixel
 
+    map_pixel = parse_pixel(args.pixel) if args.pixel else None  # the options before any file
     chip = Path(args.chip)
     manifest = Path(args.manifest) if args.manifest else chip.with_suffix(".csv")
     cells_path = response_manifest_path(manifest)
@@ -168,7 +170,7 @@ def _scan_depths(args: argparse.Namespace):
     squares = read_manifest(manifest, columns)
     cells = read_manifest(cells_path, (*columns, "coverage"))
     scan = read_height_map(args.scan, x_unit=args.x_unit, z_unit=args.z_unit,
-                           pixel=parse_length(args.pixel) if args.pixel else None)
+                           pixel=map_pixel)
     if args.origin:
         from dataclasses import replace
 

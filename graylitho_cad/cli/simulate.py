@@ -101,11 +101,11 @@ def _read_mask(args: argparse.Namespace, recipe):
 
     from ..errors import UsageError
     from ..io.mask_read import read_image
-    from ..units import parse_length
+    from .options import parse_pixel
 
     gray, pixel = read_image(args.mask)
     if args.pixel is not None:
-        pixel = parse_length(args.pixel)
+        pixel = parse_pixel(args.pixel)
     if pixel is None:
         raise UsageError(f"{args.mask} carries no pixel size in its tags; give --pixel")
     from ..design.budget import check_pixel

@@ -229,12 +229,13 @@ def mask_view(args: argparse.Namespace) -> dict:
     from ..io.mask_read import read_image
     from ..io.view import map_stride, view_data
     from ..units import parse_length
+    from .options import parse_pixel
 
     if getattr(args, "correct", False):
         raise UsageError("--correct chooses the levels of a recipe; a mask is shown as written")
     gray, pixel = read_image(args.input)
     if args.pixel is not None:
-        pixel = parse_length(args.pixel)
+        pixel = parse_pixel(args.pixel)
     if pixel is None:
         raise UsageError(f"{args.input} carries no pixel size in its tags; give --pixel")
     from ..design.budget import check_pixel

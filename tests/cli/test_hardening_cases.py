@@ -43,17 +43,28 @@ def mask(tmp_path):
 
 # ----------------------------------------------------------------------------- pixels, chips
 
-@pytest.mark.parametrize("pixel", ["0", "-1", "1e-9", "1e999", "nan"])
+@pytest.mark.parametrize("pixel", ["0", "-1", "1e-9", "1e999", "nan", "inf", "-inf"])
 @pytest.mark.parametrize("command", ["view", "simulate"])
 def test_a_pixel_of_zero_or_too_small_is_one_sentence(mask, tmp_path, capfd, pixel, command):
     out = tmp_path / ("v.html" if command == "view" else "p.tif")
     err = one_sentence([command, mask, "-o", out, f"--pixel={pixel}", "--calibration", "linear",
                         "--max-depth", "5"], capfd)
-    if pixel in ("1e999", "nan"):  # not a finite length at all: the length parser's sentence
-        assert f"{pixel!r} is not a" in err, err
-    else:
-        assert "--pixel" in err and "must lie in 0.001..10000 µm" in err, err
+    assert err.startswith("graylitho: error: --pixel: ") and \
+        err.endswith("must lie in 0.001..10000 µm\n"), err
     assert not out.exists()
+
+
+@pytest.mark.parametrize("pixel", ["1e999", "nan", "inf", "0"])
+def test_every_pixel_option_names_itself_and_its_rule(tmp_path, capfd, pixel):
+    """chip, compare and response parse --pixel as view and simulate do, before any file."""
+    scan = tmp_path / "s.tif"
+    for argv in (["chip", "-o", tmp_path / "c.tif", "--canvas", "60", "40"],
+                 ["compare", scan, "--design", tmp_path / "r.yaml", "-o", tmp_path / "c.json"],
+                 ["response", scan, "--chip", tmp_path / "c.tif", "-o", tmp_path / "p.yaml"]):
+        err = one_sentence([*argv, f"--pixel={pixel}"], capfd)
+        assert err.startswith("graylitho: error: --pixel: ") and \
+            err.endswith("must lie in 0.001..10000 µm\n"), (argv[0], err)
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_chip_of_size_zero_is_one_sentence(tmp_path, capfd):
