@@ -50,6 +50,11 @@ CONSTANT_SHARE = 0.25
 TRUST = 0.1
 #: Largest tip gap, µm, of a point whose reading enters a curve (the tip follows the surface).
 TIP_GAP = 0.005
+#: A level whose mean reading lies farther than this many times the relief's thickness (the
+#: design's max_depth, else the deepest expected depth along the line) below or above the top
+#: is no reading of that relief (a wrong height unit, a hand edit): it is refused before any
+#: fit, which on such a point can take minutes.
+READING_LIMIT = 10.0
 
 
 def _sigma_of(psf: dict | None) -> float | None:
@@ -166,6 +171,43 @@ def tip_follows(report: dict) -> np.ndarray | None:
     return out
 
 
+def _thickness(report: dict) -> float | None:
+    """The relief's designed thickness, µm: the design's max_depth, else the deepest expected
+    depth along the line (None when the report states neither)."""
+    design = report.get("design")
+    value = design.get("max_depth") if isinstance(design, dict) else None
+    if isinstance(value, (int, float)) and not isinstance(value, bool) and \
+            0 < value < float("inf"):
+        return float(value)
+    try:
+        expected = np.asarray((report.get("profile") or {}).get("expected_depth"),
+                              dtype=np.float64)
+    except (TypeError, ValueError):
+        return None
+    if expected.ndim != 1:
+        return None
+    expected = np.abs(expected[np.isfinite(expected)])
+    deepest = float(expected.max()) if expected.size else 0.0
+    return deepest if deepest > 0 else None
+
+
+def _check_readings(report: dict, gray: np.ndarray, depth: np.ndarray, *, where: str) -> None:
+    """Refuse a level whose mean reading lies beyond :data:`READING_LIMIT` thicknesses of the
+    relief from its top."""
+    thickness = _thickness(report)
+    if thickness is None or not gray.size:
+        return
+    limit = READING_LIMIT * thickness
+    for level in np.unique(gray):
+        mean = float(np.mean(depth[gray == level]))
+        if not abs(mean) <= limit:
+            raise MeasurementError(
+                f"{where}: gray {int(level)} reads a depth of {mean:.4g} µm, beyond ±{limit:.4g} "
+                f"µm ({READING_LIMIT:g} times the relief's thickness of {thickness:.4g} µm), so "
+                f"it is no reading of this relief: check the scan's height unit (compare "
+                f"--z-unit) and the report's profile.z")
+
+
 def recalibration_points(reports: list[tuple[str, dict]], *, psf: dict | None = None,
                          margin: float | None = None, min_points: int = MIN_POINTS) -> dict:
     """Pool the reports' constant-level points into one row per gray level.
@@ -186,6 +228,7 @@ def recalibration_points(reports: list[tuple[str, dict]], *, psf: dict | None = 
             m = SIGMAS * sigma + float(report.get("tip_radius") or 0.0)
         used_margin = m if used_margin is None else max(used_margin, m)
         g, d, read = report_points(report, margin=m, where=where, min_points=min_points)
+        _check_readings(report, g, d, where=where)
         grays.append(g)
         depths.append(d)
         scan = report.get("scan") or {}

@@ -298,6 +298,31 @@ def test_margin_is_three_sigma_and_the_tip_radius():
     assert tipped["count"] == [np.count_nonzero((u > 29) & (u < 41))] * 2
 
 
+def test_a_level_read_beyond_ten_thicknesses_is_refused_before_the_fit():
+    """Without the design's max_depth the thickness is the deepest expected depth (5 µm): a
+    level read at 50.5 µm (beyond 50) is refused, one at 49.5 µm is a row."""
+    from graylitho_cad.measure.recalibrate import recalibration_points
+
+    u = np.arange(0.0, 100.0, 0.5)
+    gray = np.select([u < 20, u < 50, u < 80], [0, 50, 100], 0)
+    edge = np.min(np.abs(u[:, None] - np.array([20.0, 50.0, 80.0])[None, :]), axis=1)
+    expected = gray / 20.0
+    for deep, refused in ((49.5, False), (50.5, True)):
+        depth = np.where(gray == 100, deep, expected)
+        report = {"length": 100.0, "psf": {"kind": "gaussian", "sigma": 1.0}, "profile": {
+            "u": u.tolist(), "z": (-depth).tolist(), "gray": gray.tolist(),
+            "edge_distance": edge.tolist(), "depth": depth.tolist(),
+            "expected_depth": expected.tolist()}}
+        if refused:
+            with pytest.raises(MeasurementError, match=r"^r.json: gray 100 reads a depth of "
+                                                       r"50.5 µm, beyond ±50 µm \(10 times the "
+                                                       r"relief's thickness of 5 µm\)"):
+                recalibration_points([("r.json", report)])
+        else:
+            assert recalibration_points([("r.json", report)])["depth"] == \
+                pytest.approx([2.5, 49.5])
+
+
 CORRECTED = """\
 canvas: {size: [240, 24], pixel: 1}
 max_depth: 10
