@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import copy
 import json
+import re
 import shutil
 import struct
 from pathlib import Path
@@ -342,6 +343,40 @@ def test_recalibrate_names_the_edited_field(report, tmp_path, capfd):
         assert says in err, err
 
 
+def _impossible(report: dict, how: str) -> tuple[dict, str]:
+    """A report edited so that its readings cannot be of its 10 µm relief, and what the
+    refusal must say of them."""
+    data = copy.deepcopy(report)
+    profile = data["profile"]
+    if how == "one level at -2336 um":  # the top level's points, hand-edited
+        profile["z"] = [-2336.0 if g == 255 else z for g, z in zip(profile["gray"], profile["z"])]
+        return data, "gray 255 reads a depth of 2336 µm, beyond ±100 µm"
+    profile["z"] = [z * 1000 for z in profile["z"]]  # nm written as µm
+    return data, f"gray {min(g for g in profile['gray'] if g > 0)} reads a depth of "
+
+
+@pytest.mark.parametrize("how", ["one level at -2336 um", "heights in nm read as µm"])
+def test_recalibrate_refuses_impossible_readings_before_fitting(report, tmp_path, how):
+    """Such a report once made the fit run for minutes: now exit 2 and one sentence naming
+    the report, the level and the bound (10 times the design's max_depth of 10 µm), the
+    height unit to check; no output. The timeout only guards against a hang."""
+    import subprocess
+    import sys
+
+    assert report["design"]["max_depth"] == 10
+    data, says = _impossible(report, how)
+    (tmp_path / "h.json").write_text(json.dumps(data))
+    done = subprocess.run([sys.executable, "-m", "graylitho_cad.cli", "recalibrate",
+                           str(tmp_path / "h.json"), "-o", str(tmp_path / "h.yaml"), "--margin",
+                           "3"], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2, done.stderr
+    assert done.stderr.count("\n") == 1 and "Traceback" not in done.stderr, done.stderr
+    assert done.stderr.startswith(f"graylitho: error: {tmp_path / 'h.json'}: "), done.stderr
+    assert says in done.stderr and "(10 times the relief's thickness of 10 µm)" in done.stderr \
+        and "--z-unit" in done.stderr, done.stderr
+    assert not (tmp_path / "h.yaml").exists()
+
+
 # ------------------------------------------------------------------------------ response
 
 @pytest.fixture
@@ -431,3 +466,104 @@ def test_a_canvas_of_many_gigabytes_states_its_size_before_it_starts(tmp_path):
         assert line.startswith("render: 60,000 x 60,000 px: writing about 18 GB"), line
     else:
         assert "take about 18 GB but the disk of" in line, line
+
+
+# ------------------------------------------------------------------ library noise, full disk
+
+def _ascii_box_stl(path: Path) -> Path:
+    """A 10 x 6 x 4 µm box as ASCII STL whose first facet normal is MSVC's NaN ("-1.#IND00"),
+    as some exporters write it: the mesh is whole, only that normal is unreadable."""
+    import re
+
+    import trimesh
+
+    box = trimesh.creation.box(extents=(10, 6, 4))
+    text = trimesh.exchange.stl.export_stl_ascii(box)
+    text = re.sub(r"facet normal [^\n]*", "facet normal -1.#IND00 -1.#IND00 -1.#IND00", text,
+                  count=1)
+    path.write_text(text)
+    return path
+
+
+def test_an_stl_render_prints_no_traceback_and_no_library_log(tmp_path):
+    import io
+    import logging
+    import subprocess
+    import sys
+
+    import tifffile
+    import trimesh
+
+    stl = _ascii_box_stl(tmp_path / "box.stl")
+    # The premise: read on its own, trimesh logs a warning with a traceback for this file.
+    records = []
+    handler = logging.Handler()
+    handler.emit = records.append
+    logging.getLogger("trimesh").addHandler(handler)
+    try:
+        trimesh.load(io.BytesIO(stl.read_bytes()), file_type="stl", force="mesh")
+    finally:
+        logging.getLogger("trimesh").removeHandler(handler)
+    assert any(r.exc_info for r in records), [r.getMessage() for r in records]
+
+    (tmp_path / "r.yaml").write_text("canvas: {size: [30, 20], pixel: 0.5}\nmax_depth: 5\n"
+                                     "polarity: mold\nshapes:\n"
+                                     "  - {type: mesh, file: box.stl, at: [15, 10]}\n")
+    # Logging configured to show everything, as an application embedding the CLI may do.
+    code = ("import logging, sys; logging.basicConfig(level=logging.DEBUG); "
+            "from graylitho_cad.cli import main; sys.exit(main(sys.argv[1:]))")
+    done = subprocess.run([sys.executable, "-c", code, "render", str(tmp_path / "r.yaml"), "-o",
+                           str(tmp_path / "m.tif"), "-q", "--no-cache"], capture_output=True,
+                          text=True, timeout=300, cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert "Traceback" not in done.stderr and "trimesh" not in done.stderr \
+        and "face_normals" not in done.stderr, done.stderr
+    gray = tifffile.imread(tmp_path / "m.tif")
+    # The box, 4 of 5 µm high in a mold, is lit over its 10 x 6 µm footprint (20 x 12 px).
+    lit = np.argwhere(gray > 0)
+    assert gray.shape == (40, 60) and lit.size
+    rows, cols = np.ptp(lit[:, 0]) + 1, np.ptp(lit[:, 1]) + 1
+    assert (rows, cols) == (12, 20), (rows, cols)
+
+
+@pytest.mark.parametrize("command", ["render", "chip"])
+def test_a_full_disk_keeps_the_old_set_whole(tmp_path, command):
+    """A file-size limit (RLIMIT_FSIZE, in the child only) makes every write beyond 4 KB fail
+    as a full disk does: the command says so in one sentence and the set written before stays
+    byte for byte, with no temporary left beside it."""
+    import resource
+    import subprocess
+    import sys
+
+    (tmp_path / "a.yaml").write_text(CUBE)
+    (tmp_path / "b.yaml").write_text(CUBE.replace("[30, 20]", "[200, 150]"))
+
+    def argv(k: str) -> list[str]:
+        if command == "render":
+            return ["render", str(tmp_path / f"{k}.yaml"), "-o", str(tmp_path / "m.tif"),
+                    "--depth", str(tmp_path / "d.tif"), "--preview", str(tmp_path / "p.png"),
+                    "-q", "--no-cache", "--force"]
+        return ["chip", "-o", str(tmp_path / "m.tif"), "--size", "8", "--gap", "2", "--force",
+                *(["--canvas", "60", "40", "--count", "4"] if k == "a" else
+                  ["--canvas", "300", "200", "--count", "9"])]
+
+    first = subprocess.run([sys.executable, "-m", "graylitho_cad.cli", *argv("a")],
+                           capture_output=True, text=True, timeout=300)
+    assert first.returncode == 0, first.stderr
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir() if p.suffix != ".yaml"}
+    assert {"m.tif", "m.json" if command == "render" else "m.csv"} <= set(before)
+
+    def limit() -> None:
+        import signal
+
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (4096, 4096))
+
+    done = subprocess.run([sys.executable, "-m", "graylitho_cad.cli", *argv("b")],
+                          capture_output=True, text=True, timeout=300, preexec_fn=limit)
+    assert done.returncode == 2, done.stderr
+    assert re.fullmatch(r"graylitho: error: cannot write \S+ and the files beside it: the "
+                        r"(disk is full|file is larger than the file system or a file size "
+                        r"limit allows).*\n", done.stderr), done.stderr
+    after = {p.name: p.read_bytes() for p in tmp_path.iterdir() if p.suffix != ".yaml"}
+    assert after == before
