@@ -61,7 +61,7 @@ def optics_command(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from ..errors import UsageError
-    from ..io.atomic import check_outputs_writable, write_bytes
+    from ..io.atomic import check_outputs_writable
     from ..optics import analyse
     from ..units import parse_length
 
@@ -121,15 +121,18 @@ def optics_command(args: argparse.Namespace) -> int:
                                    y1 + window[1])
         report["sampling"] = result.report.pop("sampling")
         report[name] = result.report
-    write_bytes(args.output, (json.dumps(_plain(report), indent=2) + "\n").encode(),
-                force=args.force)
-    if args.plot:
-        from ..io.optics_plot import render_optics_plot
-        from ..io.profile_plot import write_png
+    from ..io.commit import OutputSet
 
-        write_png(render_optics_plot(results, title=f"{source.name}: wavelength {wavelength:g} "
-                                                    f"um, n {args.index:g}"),
-                  args.plot, force=args.force)
+    # The report and its plot: one committed set.
+    with OutputSet(args.output, sidecar=None, others=(args.plot,), force=args.force) as out:
+        out.part(args.output).write_bytes((json.dumps(_plain(report), indent=2) + "\n").encode())
+        if args.plot:
+            from ..io.optics_plot import render_optics_plot
+            from ..io.profile_plot import write_png
+
+            write_png(render_optics_plot(results, title=f"{source.name}: wavelength "
+                                                        f"{wavelength:g} um, n {args.index:g}"),
+                      out.part(args.plot), force=True)
     if not args.quiet:
         for name, result in results.items():
             r = result.report

@@ -187,6 +187,25 @@ def check_wafer(folder: Path, groups: list[Group]) -> None:
         (folder / "w.sites.csv").read_bytes()).hexdigest()
 
 
+def check_sweep(folder: Path, groups: list[Group]) -> None:
+    """The sidecar's sha256 is the mask's; the manifest it names stands and lists its cells."""
+    import csv
+
+    side = json.loads((folder / "s.json").read_text())
+    check_sidecar_hash(folder, "s.json", ("image", "sha256"), "s.tif")
+    assert side["manifest_file"] == "s.cells.csv"
+    rows = list(csv.DictReader((folder / "s.cells.csv").read_text().splitlines()))
+    assert [r["id"] for r in rows] == [c["id"] for c in side["cells"]] and rows
+
+
+def check_report_and_plot(report: str, plot: str):
+    """A JSON report that parses, and a PNG beside it."""
+    def check(folder: Path, groups: list[Group]) -> None:
+        json.loads((folder / report).read_text())
+        assert (folder / plot).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    return check
+
+
 def chip_groups(stem: str, count: int, preview: bool) -> list[Group]:
     ks = [""] if count == 1 else [f"_{k}" for k in range(1, count + 1)]
     return [Group(f"{stem}{k}.tif", (f"{stem}{k}.csv", *([f"{stem}{k}.png"] if preview else [])),
@@ -204,6 +223,15 @@ wafer:
   diameter: %s mm
   die: %s
   pitch: [100, 80]
+"""
+SWEEP = """\
+canvas: {size: [100, 60], pixel: 1}
+max_depth: 8
+base: {type: cone, radius: 3, height: 5}
+sweep:
+  params:
+    radius: %s
+layout: {cell: auto, labels: false}
 """
 RECIPE = """\
 canvas: {size: [40, 30], pixel: 0.5}
@@ -226,12 +254,50 @@ def make_inputs(folder: Path) -> None:
                    stdout=subprocess.DEVNULL)
     subprocess.run([*chip, "--levels", "40:240", "-o", str(folder / "m_b.tif")], check=True,
                    env=env(), stdout=subprocess.DEVNULL)
+    _measured_inputs(folder)
     rng = np.random.default_rng(7)
     for k, scale in (("a", 20.0), ("b", 12.0)):
         g = np.arange(0, 256, 8)
         d = scale * (1 - np.exp(-g / 90)) + rng.normal(0, 0.05, g.size)
         (folder / f"c_{k}.csv").write_text("gray,depth_um\n" + "".join(
             f"{a},{max(b, 0):.3f}\n" for a, b in zip(g, d)))
+
+
+def _measured_inputs(folder: Path) -> None:
+    """Sweeps, a response chip's filled manifests (two fillings), two line scans of a ramp
+    (the second 10 % shallower) and their compare reports."""
+    import csv
+
+    for k, radii in (("a", "[2, 3, 4]"), ("b", "[3, 5]")):
+        (folder / f"sw_{k}.yaml").write_text(SWEEP % radii)
+    for k, top in (("a", 1.8), ("b", 2.1)):
+        sub = folder / f"resp_{k}"
+        sub.mkdir()
+        subprocess.run([sys.executable, "-m", "graylitho_cad.cli", "chip", "-o",
+                        str(sub / "rc.tif"), "--canvas", "200", "100", "--size", "20", "--gap",
+                        "5", "--count", "4", "--response", "100,200"], check=True, env=env(),
+                       stdout=subprocess.DEVNULL)
+        for name in ("rc.csv", "rc.response.csv"):
+            rows = list(csv.DictReader((sub / name).read_text().splitlines()))
+            for row in rows:  # squares linear in gray; cells within the squares' depths
+                g = int(row["gray"])
+                row["depth_um"] = f"{g / 255 * 5:.3f}" if "coverage" not in row else \
+                    f"{top + float(row['coverage']) * g / 255 * 2.5:.3f}"
+            with open(sub / name, "w", newline="") as f:
+                writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+                writer.writeheader()
+                writer.writerows(rows)
+    sys.path.insert(0, str(ROOT / "tests" / "measure"))
+    import test_recalibrate as ramp
+
+    ramp.ramp_compare_report(folder)  # ramp.yaml, s.csv (scan A), r.json
+    lines = (folder / "s.csv").read_text().splitlines()
+    (folder / "s_b.csv").write_text("\n".join([lines[0], *(
+        f"{x},{float(z) * 0.9:.2f}" for x, z in (row.split(",") for row in lines[1:]))]) + "\n")
+    subprocess.run([sys.executable, "-m", "graylitho_cad.cli", "compare", str(folder / "s_b.csv"),
+                    "--design", str(folder / "ramp.yaml"), "--line", ramp.LINE, "-o",
+                    str(folder / "r_b.json"), "-q", "--psf", "gaussian 1.5 um"], check=True,
+                   env=env(), stdout=subprocess.DEVNULL)
 
 
 def cases(inputs: Path) -> list[Case]:
@@ -270,6 +336,40 @@ def cases(inputs: Path) -> list[Case]:
               "--preview", "r.png", "--force", "-q"],
              [Group("r.tif", ("r.depth.tif", "r.png"), "r.json")],
              [Group("r.tif", ("r.depth.tif", "r.png"), "r.json")]),
+        *measured_cases(inputs),
+    ]
+
+
+def measured_cases(inputs: Path) -> list[Case]:
+    """compare, recalibrate, sweep, response, view and optics."""
+    i = str(inputs)
+    compare = ["--design", f"{i}/ramp.yaml", "--line", "20,15,380,15", "--psf",
+               "gaussian 1.5 um", "-o", "rep.json", "--plot", "rep.png", "--force", "-q"]
+    optics = ["-o", "o.json", "--plot", "o.png", "--wavelength", "633nm", "--index", "1.5",
+              "--padding", "20", "--force", "-q"]
+    view = ["-o", "v.html", "--calibration", "linear", "--max-depth", "5", "--force", "-q"]
+    return [
+        Case("compare", ["compare", f"{i}/s.csv", *compare], ["compare", f"{i}/s_b.csv", *compare],
+             [Group("rep.json", ("rep.png",))], [Group("rep.json", ("rep.png",))],
+             check_report_and_plot("rep.json", "rep.png")),
+        Case("recalibrate", ["recalibrate", f"{i}/r.json", "-o", "new.yaml", "--plot", "new.png",
+                             "--margin", "3", "--force"],
+             ["recalibrate", f"{i}/r_b.json", "-o", "new.yaml", "--plot", "new.png",
+              "--margin", "3", "--force"],
+             [Group("new.yaml", ("new.png",))], [Group("new.yaml", ("new.png",))]),
+        Case("sweep", ["sweep", f"{i}/sw_a.yaml", "-o", "s.tif", "--preview", "s.png",
+                       "--force", "-q"],
+             ["sweep", f"{i}/sw_b.yaml", "-o", "s.tif", "--preview", "s.png", "--force", "-q"],
+             [Group("s.tif", ("s.cells.csv", "s.png"), "s.json")],
+             [Group("s.tif", ("s.cells.csv", "s.png"), "s.json")], check_sweep),
+        Case("response", ["response", f"{i}/resp_a/rc.csv", "-o", "p.yaml", "--force"],
+             ["response", f"{i}/resp_b/rc.csv", "-o", "p.yaml", "--force"],
+             [Group("p.yaml")], [Group("p.yaml")]),
+        Case("view", ["view", f"{i}/m_a.tif", *view], ["view", f"{i}/m_b.tif", *view],
+             [Group("v.html")], [Group("v.html")]),
+        Case("optics", ["optics", f"{i}/r_a.yaml", *optics], ["optics", f"{i}/r_b.yaml", *optics],
+             [Group("o.json", ("o.png",))], [Group("o.json", ("o.png",))],
+             check_report_and_plot("o.json", "o.png")),
     ]
 
 
