@@ -105,7 +105,8 @@ def chip_command(args: argparse.Namespace) -> int:
         return _machine_chip(args, levels, cells)
     from .options import parse_pixel
 
-    canvas = tuple(parse_length(v) for v in args.canvas) if args.canvas else None
+    canvas = (parse_length(args.canvas[0]), parse_length(args.canvas[1])) if args.canvas \
+        else None
     chip = make_chip(count=args.count, levels=levels, size=parse_length(args.size or "100"),
                      gap=parse_length(args.gap),
                      pixel=parse_pixel(args.pixel or "0.5"),
@@ -124,8 +125,7 @@ def chip_command(args: argparse.Namespace) -> int:
             title="calibration chip: colour = gray level (no calibration yet)"))
     tif, manifest = write_chip(chip, args.output, manifest=args.manifest, preview=preview,
                                force=args.force)
-    if args.preview:
-        manifest = f"{manifest} and {args.preview}"
+    written = f"{manifest} and {args.preview}" if args.preview else str(manifest)
     grays = [s.gray for s in chip.squares]
     rows, cols = chip.image.shape
     _warn_beyond_default_frame(rows, cols, chip.pixel)
@@ -134,7 +134,7 @@ def chip_command(args: argparse.Namespace) -> int:
           f"{chip.canvas[0]:g} x {chip.canvas[1]:g} µm at {chip.pixel:g} µm ({cols} x {rows} px);"
           f" orientation mark: L at gray {chip.g_max}, top-left")
     _say_cells(chip)
-    print(f"wrote {tif} and {manifest}")
+    print(f"wrote {tif} and {written}")
     return 0
 
 

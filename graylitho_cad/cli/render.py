@@ -359,7 +359,7 @@ def _machine_render(args: argparse.Namespace, recipe=None) -> int:
     if profile is not None:
         preflight(recipe, rendering.gray, args.output, profile, grid)
     plot_png = _profile_plot(rendering, line, profile=profile) if plot else None
-    if grid is not None:
+    if grid is not None and profile is not None:  # (a grid is a machine's frames)
         sidecar = write_fields(rendering, args.output, profile, grid, depth=args.depth,
                                preview=args.preview, force=args.force)
     else:
@@ -373,7 +373,7 @@ def _machine_render(args: argparse.Namespace, recipe=None) -> int:
 
             sidecar["machine"] = profile.describe()
             write_sidecar(sidecar_path(args.output), sidecar, force=True)
-    if plot:
+    if plot and plot_png is not None:
         from ..io.atomic import write_bytes
 
         write_bytes(plot, plot_png, force=args.force)

@@ -82,7 +82,7 @@ def pid_alive(pid: int) -> bool:
     return True
 
 
-def remove_stale_parts(folder: str | os.PathLike, *, names=(), suffix: str = "") -> list[Path]:
+def remove_stale_parts(folder: str | os.PathLike[str], *, names=(), suffix: str = "") -> list[Path]:
     """Delete the temporary files left in ``folder`` by processes no longer alive.
 
     Only files named like this package's temporaries (:data:`PART_NAME`) are touched; with

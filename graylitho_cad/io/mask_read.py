@@ -29,7 +29,7 @@ def read_image(path: str | os.PathLike) -> tuple[np.ndarray, float | None]:
             import tifffile
 
             with tifffile.TiffFile(path) as tif:
-                page = tif.pages[0]
+                page = tif.pages.first
                 check_pixels(page.shape, what="image", path=path, hint=hint)
                 check_page_bits(page, path=path, what="image")
                 image = page.asarray()

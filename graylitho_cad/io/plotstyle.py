@@ -13,6 +13,10 @@ from __future__ import annotations
 import io as _io
 import os
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from matplotlib.typing import RcKeyType
 
 #: The style's colours: design, predicted, measured, fit, residual, old curve, reach.
 DESIGN, PREDICTED, MEASURED = "#777777", "#2ca02c", "#1f77b4"
@@ -20,7 +24,7 @@ FIT, RESIDUAL, OLD, REACH = "#d62728", "#d62728", "#ff7f0e", "#9467bd"
 #: Dots per inch of the PNGs.
 DPI = 110
 
-STYLE = {
+STYLE: dict[RcKeyType, Any] = {
     "font.family": "DejaVu Sans",
     "font.size": 9.5,
     "axes.titlesize": 10,

@@ -329,7 +329,8 @@ class _Page:
         from PIL import Image, ImageDraw
 
         x0, y0, x1, y1 = self.draw.textbbox((0, 0), text, font=font, anchor="lt")
-        strip = Image.new("RGB", (x1 - x0 + 2, y1 - y0 + 2), self.canvas.getpixel((0, 0)))
+        strip = Image.new("RGB", (int(x1 - x0) + 2, int(y1 - y0) + 2),
+                          self.canvas.getpixel((0, 0)))
         ImageDraw.Draw(strip).text((1 - x0, 1 - y0), text, fill=fill, font=font, anchor="lt")
         strip = strip.transpose(Image.Transpose.ROTATE_90)
         left = round(centre[0] - strip.width / 2)

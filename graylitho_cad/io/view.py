@@ -50,6 +50,7 @@ def encode_map(values: np.ndarray, *, stride: int = 1, levels: bool = False) -> 
     of (max − min) / 65535 from their minimum (0.23 nm for a 15 µm range).
     """
     kept = np.asarray(values)[::stride, ::stride]
+    q: np.ndarray  # the quantized values, 8 or 16 bits
     if levels:
         bits = 8 if kept.dtype.itemsize == 1 else 16
         q, scale, offset = kept.astype(np.uint8 if bits == 8 else np.uint16), 1.0, 0.0

@@ -11,10 +11,14 @@ import hashlib
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 
 from ..errors import GrayLithoError, MeasurementError, ScanError
+
+if TYPE_CHECKING:
+    from ..geometry.scene import Scene
 
 #: Most samples of the fine raster a recipe's design is sampled on along a line.
 MAX_LINE_SAMPLES = 4_000_000
@@ -46,9 +50,9 @@ class Expected:
     model: object = None  # the ForwardModel that gave ``predicted`` (or could), if any
     g_max: int = 255
     #: The recipe's scene, max_depth and polarity: the design itself, sampled anywhere.
-    scene: object = None
+    scene: Scene | None = None
     max_depth: float = 0.0
-    polarity: str = "resist"
+    polarity: Literal["resist", "mold"] = "resist"
 
     def design_along(self, line, u: np.ndarray) -> np.ndarray | None:
         """Design depth, µm, of the recipe itself at distances ``u`` (uniform, µm) along
@@ -158,6 +162,7 @@ def load_expected(design: str | os.PathLike, *, calibration: str | None = None,
             profile = machine_for(recipe)
         rendering = render(recipe, keep=("depth",), machine=profile)
         depth, gray = rendering.depth, rendering.gray
+        assert depth is not None  # kept above
         scene = dict(scene=rendering.scene, max_depth=recipe.max_depth,
                      polarity=recipe.polarity)
         pixel = recipe.canvas.pixel
@@ -202,7 +207,7 @@ def load_expected(design: str | os.PathLike, *, calibration: str | None = None,
     model = None
     if scene:
         model = recipe_model
-        info["calibration"] = cal.describe()
+        info["calibration"] = cal.describe() if cal is not None else None
     elif cal is not None:
         response = profile.response(cal.g_max) if profile is not None else None
         model = ForwardModel(cal, pixel, psf=the_psf, response=response, tone=tone)

@@ -113,6 +113,9 @@ def _chip(path: Path, rows, calibration: str | None) -> dict:
         depth = _number(row["depth_um"], where=where, column="depth_um")
         if depth is None:
             continue
+        if gray is None:
+            raise MeasurementError(f"{where}: gray is empty; a measured square needs its gray "
+                                   f"level (as the chip's manifest was written)")
         cell = {"id": row["id"].strip(), "gray": int(gray), "measured_depth": _r(depth)}
         if cal is not None:
             expected = float(cal.gray_to_depth(np.array([int(gray)]))[0])

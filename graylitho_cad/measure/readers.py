@@ -276,7 +276,7 @@ def read_tiff_map(path: Path, *, z_unit: str | None, pixel: float | None) -> Hei
     data = read_bytes(path)
     try:
         with tifffile.TiffFile(io.BytesIO(data)) as tif:
-            page = tif.pages[0]
+            page = tif.pages.first
             check_pixels(page.shape, what="height map", path=path)
             check_page_bits(page, path=path, what="height map")
             z = page.asarray()

@@ -38,8 +38,8 @@ def map_profile(height_map, line: Line) -> tuple[np.ndarray, np.ndarray]:
     return u[ok], z[ok]
 
 
-def compare_scan(scan, expected, line: Line, *, tip_radius: float = 0.0, skip_edge: float = 0.0,
-                 segments=None, max_shift: float | None = None,
+def compare_scan(scan, expected, line: Line | None, *, tip_radius: float = 0.0,
+                 skip_edge: float = 0.0, segments=None, max_shift: float | None = None,
                  shift: float | None = None, reference=None, origin=None) -> dict:
     """The full report (with private ``_curves`` for plotting) of a scan against a design.
 

@@ -567,3 +567,12 @@ def test_a_full_disk_keeps_the_old_set_whole(tmp_path, command):
                         r"limit allows).*\n", done.stderr), done.stderr
     after = {p.name: p.read_bytes() for p in tmp_path.iterdir() if p.suffix != ".yaml"}
     assert after == before
+
+
+def test_a_chip_manifest_row_without_its_gray_is_one_sentence(tmp_path, capfd):
+    """A measured square whose gray cell was emptied (once a TypeError traceback)."""
+    manifest = tmp_path / "chip.csv"
+    manifest.write_text("id,gray,x_um,y_um,size_um,depth_um\n1,,20,20,8,1.5\n2,51,30,20,8,2\n")
+    err = one_sentence(["compare", "--manifest", manifest, "-o", tmp_path / "r.json"], capfd)
+    assert f"{manifest} line 2: gray is empty" in err, err
+    assert not (tmp_path / "r.json").exists()
