@@ -6,6 +6,7 @@ Bad input ends with one sentence on stderr and exit status 2, never a traceback.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 EXIT_BAD_INPUT = 2
@@ -75,7 +76,7 @@ def main(argv: list[str] | None = None) -> int:
     """Run the CLI; return the exit status."""
     import warnings
 
-    from ..errors import GrayLithoError, GrayLithoWarning, one_line, os_error_text
+    from ..errors import GrayLithoError, GrayLithoWarning
     from ..progress import reporting
 
     if argv is None:
@@ -108,22 +109,36 @@ def main(argv: list[str] | None = None) -> int:
                     with confined(args.confine):
                         return args.func(args)
                 return args.func(args)
-    except GrayLithoError as error:
-        print(f"graylitho: error: {one_line(error.for_command_line())}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except RecursionError:
-        print("graylitho: error: the input is nested too deeply", file=sys.stderr)
-        return EXIT_BAD_INPUT
     except BrokenPipeError:
         sys.stderr.close()  # the reader went away (e.g. `graylitho shapes | head`)
         return 0
-    except OSError as error:  # e.g. a read-only folder or a full disk while writing
-        where = f"{error.filename}: " if error.filename else ""
-        print(f"graylitho: error: {one_line(where + os_error_text(error))}", file=sys.stderr)
+    except (GrayLithoError, RecursionError, OSError) as error:
+        # OSError: e.g. a read-only folder or a full disk while writing
+        print(f"graylitho: error: {error_text(error)}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("graylitho: interrupted", file=sys.stderr)
         return 130
+
+
+def error_text(error: BaseException, where: str | os.PathLike | None = None) -> str:
+    """The one line that says what went wrong, for the errors a command reports instead of a
+    traceback: a :class:`~graylitho_cad.errors.GrayLithoError`'s own sentence, input nested
+    too deeply, too little memory, or an error of the operating system (its file, else
+    ``where``, e.g. the recipe being rendered)."""
+    from ..errors import GrayLithoError, one_line, os_error_text
+
+    if isinstance(error, GrayLithoError):
+        return one_line(error.for_command_line())
+    prefix = f"{where}: " if where is not None else ""
+    if isinstance(error, RecursionError):
+        return f"{prefix}the input is nested too deeply"
+    if isinstance(error, MemoryError):
+        return f"{prefix}the render needs more memory than there is"
+    assert isinstance(error, OSError)
+    if error.filename:
+        prefix = f"{error.filename}: "
+    return one_line(prefix + os_error_text(error))
 
 
 def _refuse_repeats(parser: argparse.ArgumentParser, args: argparse.Namespace,

@@ -88,14 +88,14 @@ def calibrate_command(args: argparse.Namespace) -> int:
           + (f" (CV RMS {chosen['rms_um']:.3g} µm; {others})" if chosen else "")
           + f", residual RMS {fit.residual_rms:.3g} µm, reach {cal.max_reach:.4g} µm at gray "
           f"{cal.reach_gray}, valid gray {cal.threshold_gray}..{cal.reach_gray}")
-    _warn_about_fit(fit, what=", ".join(Path(p).name for p in args.measured))
+    warn_about_fit(fit, what=", ".join(Path(p).name for p in args.measured))
     if fit.metadata.get("illustrative"):
         print("calibrate: note: the metadata marks this curve as illustrative, not measured")
     print(f"wrote {args.output}" + (f" and {args.plot}" if args.plot else ""))
     return 0
 
 
-def _warn_about_fit(fit, *, what: str) -> None:
+def warn_about_fit(fit, *, what: str) -> None:
     """Print on stderr what the fit's points and errors say about its quality (see
     :mod:`~graylitho_cad.exposure.fit_warnings`)."""
     import sys

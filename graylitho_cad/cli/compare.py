@@ -160,7 +160,7 @@ def compare_command(args: argparse.Namespace) -> int:
     blurred = _shift_against_sharp_walls(args, report, expected, line, scan)
     if blurred:
         print(f"graylitho: warning: {blurred}", file=sys.stderr)
-    if args.fit_dose:
+    if args.fit_dose and line is not None:  # (refused above without a line)
         from ..measure.psf_fit import fit_dose_scale
 
         x, z = _along_line(scan, report, line)
@@ -424,9 +424,9 @@ def recalibrate_command(args: argparse.Namespace) -> int:
               f"{update['largest_step_um']:.3g} µm (the scans asked for up to "
               f"{update['largest_wanted_um']:.3g} µm)"
               + (f", {len(held)} levels held at the trust region" if held else ""))
-    from .calibrate import _warn_about_fit
+    from .calibrate import warn_about_fit
 
-    _warn_about_fit(fit, what=f"recalibrate {name}")
+    warn_about_fit(fit, what=f"recalibrate {name}")
     for source in points["sources"]:
         if source.get("read_from") == "blurred exposure":
             print(f"recalibrate: {source['report']}: too few regions of constant level (a "

@@ -116,6 +116,7 @@ def optics_command(args: argparse.Namespace) -> int:
         if window and result.report.get("focus_xy_um"):  # canvas coordinates, not the window's
             fx, fy = result.report["focus_xy_um"]
             result.report["focus_xy_um"] = [fx + window[0], fy + window[1]]
+        if window and result.focal_extent is not None:
             x0, x1, y0, y1 = result.focal_extent
             result.focal_extent = (x0 + window[0], x1 + window[0], y0 + window[1],
                                    y1 + window[1])
@@ -253,9 +254,9 @@ def _mask_relief(source, gray, pixel: float, args):
     psf = parse_psf(args.psf, where="--psf") if args.psf else None
     machine = None
     if args.machine:  # its gray response, and its PSF unless --psf gives one
-        from ..machines.profile import load_machine
+        from .options import load_machine_option
 
-        machine = load_machine(args.machine, where="--machine")
+        machine = load_machine_option(args.machine)
         if psf is None:
             psf = machine.psf()
     response = machine.response(calibration.g_max) if machine is not None else None

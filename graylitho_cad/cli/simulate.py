@@ -100,18 +100,9 @@ def _read_mask(args: argparse.Namespace, recipe):
     import numpy as np
 
     from ..errors import UsageError
-    from ..io.mask_read import read_image
-    from .options import parse_pixel
+    from .options import read_mask_image
 
-    gray, pixel = read_image(args.mask)
-    if args.pixel is not None:
-        pixel = parse_pixel(args.pixel)
-    if pixel is None:
-        raise UsageError(f"{args.mask} carries no pixel size in its tags; give --pixel")
-    from ..design.budget import check_pixel
-
-    check_pixel(pixel, "--pixel" if args.pixel is not None else
-                f"{args.mask}'s resolution tags (give --pixel)")
+    gray, pixel = read_mask_image(args.mask, args.pixel)
     binary = gray.dtype == bool
     if binary:  # a 1-bit halftone photomask: open passes the full exposure, chrome none
         if recipe is not None:
@@ -187,9 +178,9 @@ def _machine(args: argparse.Namespace, recipe):
     if recipe is not None:
         return machine_for(recipe, args.machine)
     if args.machine:
-        from ..machines.profile import load_machine
+        from .options import load_machine_option
 
-        return load_machine(args.machine, base_dir=Path.cwd(), where="--machine")
+        return load_machine_option(args.machine)
     return None
 
 

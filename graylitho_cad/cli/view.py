@@ -188,13 +188,14 @@ def scan_along(args: argparse.Namespace, rendering) -> dict:
     aligns it): distances along the line and measured depths, µm."""
     from ..errors import UsageError
     from ..measure.compare import compare_profile
+    from ..measure.measured import Profile
     from ..measure.profile import parse_line
     from ..measure.scan import read_scan
     from ..units import parse_length
 
     line = parse_line(args.line, option="--line")
     scan = read_scan(args.scan, x_unit=args.x_unit, z_unit=args.z_unit)
-    if scan.kind == "map":
+    if not isinstance(scan, Profile):
         raise UsageError(f"{args.scan} is a height map; the view draws a line scan")
     max_shift = None if args.max_shift is None else parse_length(args.max_shift)
     from ..errors import MeasurementError
@@ -226,22 +227,13 @@ def mask_view(args: argparse.Namespace) -> dict:
     from ..exposure.forward import ForwardModel
     from ..exposure.mask import mirrored
     from ..exposure.psf import parse_psf
-    from ..io.mask_read import read_image
     from ..io.view import map_stride, view_data
     from ..units import parse_length
-    from .options import parse_pixel
+    from .options import read_mask_image
 
     if getattr(args, "correct", False):
         raise UsageError("--correct chooses the levels of a recipe; a mask is shown as written")
-    gray, pixel = read_image(args.input)
-    if args.pixel is not None:
-        pixel = parse_pixel(args.pixel)
-    if pixel is None:
-        raise UsageError(f"{args.input} carries no pixel size in its tags; give --pixel")
-    from ..design.budget import check_pixel
-
-    check_pixel(pixel, "--pixel" if args.pixel is not None else
-                f"{args.input}'s resolution tags (give --pixel)")
+    gray, pixel = read_mask_image(args.input, args.pixel)
     if gray.dtype.kind not in "ui":
         from ..io.tiff_kind import map_sentence
 
@@ -257,9 +249,9 @@ def mask_view(args: argparse.Namespace) -> dict:
     max_depth = max_depth or calibration.max_reach
     machine = None
     if getattr(args, "machine", None):
-        from ..machines.profile import load_machine
+        from .options import load_machine_option
 
-        machine = load_machine(args.machine, base_dir=Path.cwd(), where="--machine")
+        machine = load_machine_option(args.machine)
     psf = None if args.psf in (None, "none") else parse_psf(args.psf, where="--psf")
     if args.psf is None and machine is not None:
         psf = machine.psf()

@@ -168,17 +168,9 @@ def _publish(live, args: argparse.Namespace, outcome: Outcome) -> Outcome:
 def failure_text(error: BaseException, recipe: Path) -> str:
     """One line for a render that failed: the error's own sentence (which names the file and
     line), or for an error of Python's the recipe and what it means."""
-    from ..errors import GrayLithoError, one_line, os_error_text
+    from . import error_text
 
-    if isinstance(error, GrayLithoError):
-        return one_line(error.for_command_line())
-    if isinstance(error, RecursionError):
-        return f"{recipe}: the input is nested too deeply"
-    if isinstance(error, MemoryError):
-        return f"{recipe}: the render needs more memory than there is"
-    assert isinstance(error, OSError)
-    where = f"{error.filename}: " if error.filename else f"{recipe}: "
-    return one_line(where + os_error_text(error))
+    return error_text(error, recipe)
 
 
 def watch_recipe(recipe: str | Path, output: str | Path, *, depth=None, preview=None,
@@ -223,9 +215,12 @@ def watch_recipe(recipe: str | Path, output: str | Path, *, depth=None, preview=
                 watched = (recipe, *named)
             before = _stamps(watched)  # before rendering: a save during the render is seen
             seen = time.perf_counter()
+
+            def unchanged(w: tuple[Path, ...] = watched, b: dict = before) -> bool:
+                return _stamps(w) == b
+
             outcome = render_once(recipe, output, depth=depth, preview=preview, cache=cache,
-                                  unchanged=lambda w=watched, b=before: _stamps(w) == b,
-                                  files=files)
+                                  unchanged=unchanged, files=files)
             if not outcome.changed:
                 # Reported once the files have stayed as they were read for one interval (a
                 # save may take several writes); the mask is already written by then.
