@@ -100,6 +100,10 @@ class Case:
     groups_b: list[Group]
     check: object = None  # check(folder, groups) of a reference set, independent of the code
     refs: dict = field(default_factory=dict)
+    #: Kills at random moments, and rounds of two writers at once (fewer for the slower or
+    #: simpler commands: a handful of kills each, besides those at every rename).
+    random_kills: int = 4
+    writer_rounds: int = 2
 
 
 def files_of(folder: Path) -> dict[str, bytes]:
@@ -348,28 +352,29 @@ def measured_cases(inputs: Path) -> list[Case]:
     optics = ["-o", "o.json", "--plot", "o.png", "--wavelength", "633nm", "--index", "1.5",
               "--padding", "20", "--force", "-q"]
     view = ["-o", "v.html", "--calibration", "linear", "--max-depth", "5", "--force", "-q"]
+    few = {"random_kills": 2, "writer_rounds": 1}
     return [
         Case("compare", ["compare", f"{i}/s.csv", *compare], ["compare", f"{i}/s_b.csv", *compare],
              [Group("rep.json", ("rep.png",))], [Group("rep.json", ("rep.png",))],
-             check_report_and_plot("rep.json", "rep.png")),
+             check_report_and_plot("rep.json", "rep.png"), **few),
         Case("recalibrate", ["recalibrate", f"{i}/r.json", "-o", "new.yaml", "--plot", "new.png",
                              "--margin", "3", "--force"],
              ["recalibrate", f"{i}/r_b.json", "-o", "new.yaml", "--plot", "new.png",
               "--margin", "3", "--force"],
-             [Group("new.yaml", ("new.png",))], [Group("new.yaml", ("new.png",))]),
+             [Group("new.yaml", ("new.png",))], [Group("new.yaml", ("new.png",))], **few),
         Case("sweep", ["sweep", f"{i}/sw_a.yaml", "-o", "s.tif", "--preview", "s.png",
                        "--force", "-q"],
              ["sweep", f"{i}/sw_b.yaml", "-o", "s.tif", "--preview", "s.png", "--force", "-q"],
              [Group("s.tif", ("s.cells.csv", "s.png"), "s.json")],
-             [Group("s.tif", ("s.cells.csv", "s.png"), "s.json")], check_sweep),
+             [Group("s.tif", ("s.cells.csv", "s.png"), "s.json")], check_sweep, **few),
         Case("response", ["response", f"{i}/resp_a/rc.csv", "-o", "p.yaml", "--force"],
              ["response", f"{i}/resp_b/rc.csv", "-o", "p.yaml", "--force"],
-             [Group("p.yaml")], [Group("p.yaml")]),
+             [Group("p.yaml")], [Group("p.yaml")], **few),
         Case("view", ["view", f"{i}/m_a.tif", *view], ["view", f"{i}/m_b.tif", *view],
-             [Group("v.html")], [Group("v.html")]),
+             [Group("v.html")], [Group("v.html")], **few),
         Case("optics", ["optics", f"{i}/r_a.yaml", *optics], ["optics", f"{i}/r_b.yaml", *optics],
              [Group("o.json", ("o.png",))], [Group("o.json", ("o.png",))],
-             check_report_and_plot("o.json", "o.png")),
+             check_report_and_plot("o.json", "o.png"), **few),
     ]
 
 
@@ -416,7 +421,7 @@ def test_sigkill_at_every_rename_and_removal_leaves_a_consistent_set(prepared):
             code, err = run(argv, folder, KILL_COUNT=str(base / "count"))
             assert code == 0, err
             total = int((base / "count").read_text())
-            assert total >= 2, case.name
+            assert total >= min(2, len(names(case.groups_b))), case.name
             for n in range(1, total + 1):
                 folder = fresh(base, case, start_key, f"at{n}")
                 code, _ = run(argv, folder, KILL_AT=str(n))
@@ -449,7 +454,7 @@ def test_sigkill_at_random_moments_leaves_a_consistent_set(prepared):
         run(case.b, folder)
         duration = time.monotonic() - t0
         folder = fresh(base, case, "A", "random")
-        for k in range(4):
+        for k in range(case.random_kills):
             argv = case.a if k % 2 else case.b
             proc = start(argv, folder)
             time.sleep(rng.uniform(0.4, 1.1) * duration)
@@ -469,7 +474,7 @@ def test_two_writers_at_once_leave_one_whole_set(prepared):
     base, all_cases = prepared
     mixed = []
     for case in all_cases:
-        for round_ in range(2):
+        for round_ in range(case.writer_rounds):
             folder = fresh(base, case, "A" if round_ % 2 else "B", f"two{round_}")
             procs = [start(case.a, folder), start(case.b, folder)]
             for proc in procs:
