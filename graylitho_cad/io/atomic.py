@@ -42,8 +42,10 @@ def check_outputs_writable(paths, *, force: bool, names: str) -> list[Path]:
 
 @contextlib.contextmanager
 def atomic_path(path: str | os.PathLike, *, force: bool) -> Iterator[Path]:
-    """Yield a temporary path beside ``path``; rename it into place when the block succeeds."""
+    """Yield a temporary path beside ``path``; rename it into place when the block succeeds.
+    Temporaries of ``path`` left by processes that died are removed first."""
     path = check_writable(path, force=force)
+    remove_stale_parts(path.parent, names=[path.name])
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.{os.getpid()}.", suffix=".part",
                                dir=path.parent)
     os.close(fd)

@@ -576,3 +576,18 @@ def test_a_chip_manifest_row_without_its_gray_is_one_sentence(tmp_path, capfd):
     err = one_sentence(["compare", "--manifest", manifest, "-o", tmp_path / "r.json"], capfd)
     assert f"{manifest} line 2: gray is empty" in err, err
     assert not (tmp_path / "r.json").exists()
+
+
+def test_a_single_file_output_removes_the_temporaries_of_dead_writers(tmp_path):
+    """A writer killed before its rename leaves ``.NAME.PID.XXXXXXXX.part``: the next write of
+    that name removes it (a process id beyond Linux's largest is dead), not a live one's."""
+    from graylitho_cad.io.atomic import write_bytes
+
+    dead = tmp_path / f".v.html.{2 ** 22 + 1}.abcdefgh.part"
+    alive = tmp_path / f".v.html.{__import__('os').getpid()}.abcdefgh.part"
+    other = tmp_path / f".w.html.{2 ** 22 + 1}.abcdefgh.part"
+    for path in (dead, alive, other):
+        path.write_bytes(b"half")
+    write_bytes(tmp_path / "v.html", b"<html>", force=False)
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
+        [alive.name, other.name, "v.html"])
