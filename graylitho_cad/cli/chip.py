@@ -103,12 +103,13 @@ def chip_command(args: argparse.Namespace) -> int:
         args.machine = DEFAULT_MACHINE
         print(f"chip: no --machine or --canvas: chips of one frame of {DEFAULT_MACHINE}")
         return _machine_chip(args, levels, cells)
-    from ..design.budget import check_pixel
+    from .options import parse_pixel
 
-    canvas = tuple(parse_length(v) for v in args.canvas) if args.canvas else None
+    canvas = (parse_length(args.canvas[0]), parse_length(args.canvas[1])) if args.canvas \
+        else None
     chip = make_chip(count=args.count, levels=levels, size=parse_length(args.size or "100"),
                      gap=parse_length(args.gap),
-                     pixel=check_pixel(parse_length(args.pixel or "0.5"), "--pixel"),
+                     pixel=parse_pixel(args.pixel or "0.5"),
                      canvas=canvas, order=args.order, seed=args.seed,
                      g_max=255 if args.g_max is None else args.g_max, response=cells)
     preview = None
@@ -124,8 +125,7 @@ def chip_command(args: argparse.Namespace) -> int:
             title="calibration chip: colour = gray level (no calibration yet)"))
     tif, manifest = write_chip(chip, args.output, manifest=args.manifest, preview=preview,
                                force=args.force)
-    if args.preview:
-        manifest = f"{manifest} and {args.preview}"
+    written = f"{manifest} and {args.preview}" if args.preview else str(manifest)
     grays = [s.gray for s in chip.squares]
     rows, cols = chip.image.shape
     _warn_beyond_default_frame(rows, cols, chip.pixel)
@@ -134,7 +134,7 @@ def chip_command(args: argparse.Namespace) -> int:
           f"{chip.canvas[0]:g} x {chip.canvas[1]:g} µm at {chip.pixel:g} µm ({cols} x {rows} px);"
           f" orientation mark: L at gray {chip.g_max}, top-left")
     _say_cells(chip)
-    print(f"wrote {tif} and {manifest}")
+    print(f"wrote {tif} and {written}")
     return 0
 
 
@@ -189,9 +189,9 @@ def _machine_chip(args: argparse.Namespace, levels, cells) -> int:
     if args.canvas:
         raise UsageError("--canvas and --machine: the machine's frame is the canvas")
     profile = load_machine(args.machine, where="--machine")
-    from ..design.budget import check_pixel
+    from .options import parse_pixel
 
-    pixel = check_pixel(parse_length(args.pixel), "--pixel") if args.pixel else None
+    pixel = parse_pixel(args.pixel) if args.pixel else None
     if args.g_max is not None:
         raise UsageError("--g-max and --machine: the machine's gray range gives the levels")
     gap = parse_length(args.gap)

@@ -61,7 +61,7 @@ def optics_command(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from ..errors import UsageError
-    from ..io.atomic import check_outputs_writable, write_bytes
+    from ..io.atomic import check_outputs_writable
     from ..optics import analyse
     from ..units import parse_length
 
@@ -116,20 +116,24 @@ def optics_command(args: argparse.Namespace) -> int:
         if window and result.report.get("focus_xy_um"):  # canvas coordinates, not the window's
             fx, fy = result.report["focus_xy_um"]
             result.report["focus_xy_um"] = [fx + window[0], fy + window[1]]
+        if window and result.focal_extent is not None:
             x0, x1, y0, y1 = result.focal_extent
             result.focal_extent = (x0 + window[0], x1 + window[0], y0 + window[1],
                                    y1 + window[1])
         report["sampling"] = result.report.pop("sampling")
         report[name] = result.report
-    write_bytes(args.output, (json.dumps(_plain(report), indent=2) + "\n").encode(),
-                force=args.force)
-    if args.plot:
-        from ..io.optics_plot import render_optics_plot
-        from ..io.profile_plot import write_png
+    from ..io.commit import OutputSet
 
-        write_png(render_optics_plot(results, title=f"{source.name}: wavelength {wavelength:g} "
-                                                    f"um, n {args.index:g}"),
-                  args.plot, force=args.force)
+    # The report and its plot: one committed set.
+    with OutputSet(args.output, sidecar=None, others=(args.plot,), force=args.force) as out:
+        out.part(args.output).write_bytes((json.dumps(_plain(report), indent=2) + "\n").encode())
+        if args.plot:
+            from ..io.optics_plot import render_optics_plot
+            from ..io.profile_plot import write_png
+
+            write_png(render_optics_plot(results, title=f"{source.name}: wavelength "
+                                                        f"{wavelength:g} um, n {args.index:g}"),
+                      out.part(args.plot), force=True)
     if not args.quiet:
         for name, result in results.items():
             r = result.report
@@ -250,9 +254,9 @@ def _mask_relief(source, gray, pixel: float, args):
     psf = parse_psf(args.psf, where="--psf") if args.psf else None
     machine = None
     if args.machine:  # its gray response, and its PSF unless --psf gives one
-        from ..machines.profile import load_machine
+        from .options import load_machine_option
 
-        machine = load_machine(args.machine, where="--machine")
+        machine = load_machine_option(args.machine)
         if psf is None:
             psf = machine.psf()
     response = machine.response(calibration.g_max) if machine is not None else None
