@@ -34,6 +34,11 @@ SCRIPT = textwrap.dedent("""\
     recipe = gc.Recipe.create(size=(960, 540), pixel=0.5, max_depth=8, shapes=[lenses],
                               polarity="mold", psf="gaussian 1.5 um")
     rendering = gc.render(recipe, progress=False)
+    mask = rendering.mask
+    sidecar = rendering.write("lenses.tif", depth="lenses-depth.tif", preview="lenses.png")
+    reveal_type(mask)  # mask
+    reveal_type(rendering.depth)  # depth
+    reveal_type(sidecar)  # sidecar
     reveal_type(lenses)  # constructor
     reveal_type(recipe)  # create
     reveal_type(rendering)  # render
@@ -148,7 +153,10 @@ def test_no_parameter_a_user_passes_is_any(mypy, name):
     assert signature.startswith("def ") and not re.search(r"\bAny\b", signature), signature
 
 
-@pytest.mark.xfail(strict=True, reason="Rendering.gray is annotated np.ndarray in "
-                   "pipeline/rendering.py: its shape and dtype are Any to mypy")
-def test_the_levels_are_typed(mypy):
-    assert not re.search(r"\bAny\b", revealed(mypy, "gray"))
+@pytest.mark.parametrize("name", ["gray", "mask", "depth", "sidecar"])
+def test_the_maps_and_the_written_set_are_typed(mypy, name):
+    shown = revealed(mypy, name)
+    assert not re.search(r"\bAny\b", shown), shown
+    if name in ("gray", "mask"):  # two axes of unsigned integers
+        assert shown.startswith("numpy.ndarray[tuple[int, int], ") and \
+            "unsignedinteger[numpy._typing._nbit_base._8Bit]" in shown, shown

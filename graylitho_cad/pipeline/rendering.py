@@ -17,6 +17,11 @@ if TYPE_CHECKING:
     from ..io.gds import WriterRules
     from .results import Sidecar
 
+#: A map of gray levels, rows x columns (uint8; uint16 past 255 levels).
+Levels = np.ndarray[tuple[int, int], np.dtype[np.uint8 | np.uint16]]
+#: A map of heights or depths, rows x columns, µm.
+Map = np.ndarray[tuple[int, int], np.dtype[np.float64]]
+
 
 @dataclass
 class Rendering:
@@ -53,17 +58,17 @@ class Rendering:
     recipe: Recipe
     scene: Scene
     calibration: Calibration
-    heights: np.ndarray | None
-    depth: np.ndarray | None
-    gray: np.ndarray
+    heights: Map | None
+    depth: Map | None
+    gray: Levels
     warnings: list[str] = field(default_factory=list)
     timings: dict[str, float] = field(default_factory=dict)
     prediction: Prediction | None = None
-    predicted: np.ndarray | None = None
+    predicted: Map | None = None
     correction: CorrectionReport | None = None
 
     @property
-    def mask(self) -> np.ndarray:
+    def mask(self) -> Levels:
         """The mask as written: :attr:`gray` with the recipe's ``mirror`` applied (``x`` flips
         left-right, ``y`` top-bottom), the very array the mask file holds (uint8, uint16 past
         255 levels). A read-only view of :attr:`gray`."""
