@@ -17,7 +17,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -30,6 +30,11 @@ from ..geometry.cache import DiskCache
 from ..machines.profile import MachineProfile
 from .rendering import Rendering
 from .results import DepthError, Sidecar
+
+if TYPE_CHECKING:
+    from ..exposure.psf.spread import PSF
+    from .render_recipe import DaskClient
+
 
 #: Formats a halftone mask is written in.
 HALFTONE_SUFFIXES = (".tif", ".tiff", ".gds", ".dxf")
@@ -289,8 +294,10 @@ def check_halftone_machine(profile: MachineProfile | None, mask: str | Path) -> 
 
 def render_halftone(recipe: Recipe, method: str = "dots", *, cell: float | None = None,
                     min_feature: float | None = None, address: float | None = None,
-                    machine: MachineProfile | str | None = None, psf: Any = None,
-                    correct: bool | None = None, workers: int = 1, scheduler: Any = None,
+                    machine: MachineProfile | str | None = None,
+                    psf: str | Mapping[str, object] | PSF | None = None,
+                    correct: bool | None = None, workers: int = 1,
+                    scheduler: str | DaskClient | None = None,
                     cache: bool | DiskCache = True) -> HalftoneRendering:
     """Render a recipe and halftone it into a binary photomask for a mask aligner, predicting
     the relief it develops; ``.write(path)`` writes it as ``graylitho render --halftone`` does.

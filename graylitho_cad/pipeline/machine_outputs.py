@@ -9,9 +9,10 @@ levels; each field file is then mirrored as the recipe asks, like a single mask.
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -24,6 +25,11 @@ from ..machines.profile import MachineProfile, load_machine
 from ..progress import meter
 from .rendering import Rendering
 from .results import Sidecar
+
+if TYPE_CHECKING:
+    from ..exposure.psf.spread import PSF
+    from .render_recipe import DaskClient
+
 
 
 def machine_for(settings, override: str | None = None) -> MachineProfile | None:
@@ -276,8 +282,10 @@ def machine_plan(recipe: Recipe, machine: MachineProfile | str | None = None
 
 
 def render_fields(recipe: Recipe, *, machine: MachineProfile | str | None = None,
-                  keep: tuple[str, ...] = ("depth",), psf: Any = None,
-                  correct: bool | None = None, workers: int = 1, scheduler: Any = None,
+                  keep: tuple[str, ...] = ("depth",),
+                  psf: str | Mapping[str, object] | PSF | None = None,
+                  correct: bool | None = None, workers: int = 1,
+                  scheduler: str | DaskClient | None = None,
                   cache: bool | DiskCache = True) -> MachineRendering:
     """Render a recipe for a machine: through its gray response and point spread, then split
     into exposure fields when the recipe asks (``fields:``) or its canvas is larger than the
