@@ -1,4 +1,4 @@
-"""Every figure the README quotes, regenerated, next to the README's value.
+"""Every figure the optics page quotes, regenerated, next to the page's value.
 
     python benchmarks/readme_figures.py [--timings] [--repeat 3] [--check]
 
@@ -27,7 +27,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-README = ROOT / "README.md"
+#: The page that quotes the figures (its table of the bundled optics examples).
+README = ROOT / "docs" / "explanation" / "optics.md"
 #: Noise of a deterministic figure beyond the README's rounding, relative.
 RELATIVE_NOISE = 0.003
 

@@ -1,10 +1,12 @@
-"""Every ``graylitho`` command the README quotes works as written.
+"""Every command and code block of the README works as written.
 
-The commands are taken from the README's ``sh`` code blocks (continuation lines joined,
-comments dropped) and from its inline code spans. A command made of real words only (no
-placeholder such as ``RECIPE.yaml``, ``NAME``, ``[--force]``, ``A|B`` or ``...``) whose input
-files exist is run as written, in a fresh folder holding the repository's ``shapes/``; every
-command, synopsis or not, names only options its subcommand has.
+The README's fenced blocks are taken as a reader takes them, in order, in one fresh folder
+holding the repository's ``shapes/``: a ``yaml`` block whose first line is a comment ``# NAME``
+is saved as NAME; each line of a ``sh`` block is a command, its parts joined by ``&&`` run one
+after the other (``graylitho`` is this Python's CLI); the ``python`` block is run by
+``tests/cli/test_python_api.py``. A part that is not run here is in :data:`NOT_RUN` with the
+reason. The ``graylitho`` commands of the inline code spans name only options their subcommand
+has.
 """
 
 from __future__ import annotations
@@ -20,51 +22,35 @@ from graylitho_cad.cli import build_parser, main
 
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
+FENCE = re.compile(r"^```(\w+)\n(.*?)^```$", re.M | re.S)
+
+#: The parts of the README's commands that are not run here, and why.
+NOT_RUN = {
+    "python3 -m pip install .": "installs the package; .ci/run installs it in a fresh venv",
+    'python3 -m pip install ".[test]"': "installs the test extras; .ci/run runs it as written",
+    "python3 -P -m pytest": "the test suite itself; .ci/run runs it as written",
+}
 
 
-def readme_commands() -> list[tuple[int, str]]:
-    """(line, command) of every ``graylitho`` command in the README's sh blocks and code
-    spans, in order."""
-    lines = README.read_text(encoding="utf-8").splitlines()
-    found: list[tuple[int, str]] = []
-    block = None
-    pending = ""
-    for number, line in enumerate(lines, start=1):
-        if line.startswith("```"):
-            block = line[3:].strip() if block is None else None
-            continue
-        if block in ("sh", "bash", "shell", "console"):
-            text = pending + " " + line.split(" #", 1)[0].strip() if pending else \
-                line.split(" #", 1)[0].strip()
-            if text.endswith("\\"):
-                pending = text[:-1].strip()
-                continue
-            pending = ""
-            for part in text.split("&&"):
-                part = part.strip()
-                if part.startswith("graylitho "):
-                    found.append((number, part))
-        elif block is None:
-            found.extend((number, span) for span in re.findall(r"`(graylitho [^`]+)`", line))
-    return found
+def readme_blocks() -> list[tuple[str, str]]:
+    """The (language, text) of each fenced block of the README, in order."""
+    return [(m.group(1), m.group(2)) for m in FENCE.finditer(README.read_text(encoding="utf-8"))]
 
 
-_PLACEHOLDER = re.compile(r"[A-Z][A-Z0-9_]*(\.[a-z0-9]+)?|[A-Z0-9]+(,[A-Z0-9]+)+")
+def command_parts() -> list[str]:
+    """Every command of the README's sh blocks, its ``&&`` parts apart, in order."""
+    parts = []
+    for language, text in readme_blocks():
+        if language == "sh":
+            for line in text.splitlines():
+                parts.extend(p.strip() for p in line.split("&&") if p.strip())
+    return parts
 
 
-def is_placeholder(token: str) -> bool:
-    """Whether a word stands for something the reader supplies (``RECIPE.yaml``, ``NAME``,
-    ``calibrations/NAME.yaml``, ``X0,Y0,X1,Y1``, ``[--force]``, ``dots|diffusion``, ``...``)."""
-    if re.search(r"[\[\]|]|\.\.\.", token):
-        return True
-    return any(_PLACEHOLDER.fullmatch(part) for part in token.split("/") if part)
-
-
-def _words(command: str) -> list[str]:
-    try:
-        return shlex.split(command)
-    except ValueError:
-        return command.split()
+def inline_commands() -> list[str]:
+    """The ``graylitho`` commands of the README's code spans outside its blocks."""
+    text = FENCE.sub("", README.read_text(encoding="utf-8"))
+    return re.findall(r"`(graylitho [^`]+)`", " ".join(text.split()))
 
 
 def _subparser(name: str) -> argparse.ArgumentParser:
@@ -73,60 +59,56 @@ def _subparser(name: str) -> argparse.ArgumentParser:
     return sub.choices[name]
 
 
-def _inputs_exist(words: list[str], sub: argparse.ArgumentParser) -> bool:
-    """Whether the files the command reads (its positional words that look like files) exist
-    in the repository."""
-    takes_value = {o for a in sub._actions if a.option_strings and a.nargs != 0
-                   for o in a.option_strings}
-    skip = False
+def test_the_set_up_commands_are_what_ci_runs():
+    ci = (ROOT / ".ci" / "run").read_text(encoding="utf-8").splitlines()
+    sh = [text.strip() for language, text in readme_blocks() if language == "sh"]
+    assert sh[0] == ("python3 -m pip install . && graylitho render shapes/fig3-sinusoid.yaml "
+                     "-o sinusoid.tif --preview sinusoid.png")
+    assert sh[1] == 'python3 -m pip install ".[test]" && python3 -P -m pytest'
+    assert sh[1] in ci
+
+
+def test_every_command_is_run_or_says_why_not():
+    parts = command_parts()
+    assert set(NOT_RUN) <= set(parts)
+    others = [p for p in parts if p not in NOT_RUN]
+    assert others and all(p.startswith("graylitho ") for p in others), others
+    languages = [language for language, _ in readme_blocks()]
+    assert languages.count("python") == 1 and set(languages) <= {"sh", "yaml", "python"}
+
+
+@pytest.mark.parametrize("command", inline_commands())
+def test_every_option_an_inline_command_names_exists(command):
+    words = command.split()
+    if words[1] == "COMMAND":
+        return
+    known = {o for a in _subparser(words[1])._actions for o in a.option_strings}
     for word in words[2:]:
-        if skip:
-            skip = False
-            continue
-        if word in takes_value:
-            skip = True
-            continue
-        if not word.startswith("-") and re.search(r"\.(yaml|yml|csv|tif|txt|json)$", word) \
-                and not (ROOT / word).exists():
-            return False
-    return True
+        if word.startswith("--"):
+            assert word.split("=", 1)[0] in known, f"{words[1]} has no option {word}"
 
 
-COMMANDS = readme_commands()
-
-
-def test_the_readme_has_commands():
-    assert len(COMMANDS) > 30
-    assert any("chip --response 80:255 -o chip.tif" in c for _, c in COMMANDS)
-
-
-@pytest.mark.parametrize("line,command", COMMANDS, ids=[f"line{n}" for n, _ in COMMANDS])
-def test_every_option_the_readme_names_exists(line, command):
-    words = _words(command)
-    sub = _subparser(words[1])
-    known = {o for a in sub._actions for o in a.option_strings}
-    for word in words[2:]:
-        option = word.strip("[]").split("=", 1)[0]
-        if option.startswith("--") and not is_placeholder(option.strip("-")):
-            assert option in known, f"README line {line}: {words[1]} has no option {option}"
-
-
-RUNNABLE = [(n, c) for n, c in COMMANDS
-            if not any(is_placeholder(w) for w in _words(c)[1:])
-            and _inputs_exist(_words(c), _subparser(_words(c)[1]))]
-
-
-def test_the_chip_and_first_render_commands_are_run():
-    runnable = [c for _, c in RUNNABLE]
-    assert "graylitho chip --response 80:255 -o chip.tif" in runnable
-    assert any(c.startswith("graylitho render shapes/fig3-sinusoid.yaml") for c in runnable)
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("line,command", RUNNABLE, ids=[f"line{n}" for n, _ in RUNNABLE])
-def test_the_readme_command_runs_as_written(tmp_path, monkeypatch, capsys, line, command):
+def test_the_readme_blocks_run_in_order(tmp_path, monkeypatch, capsys):
     (tmp_path / "shapes").symlink_to(ROOT / "shapes")
     monkeypatch.chdir(tmp_path)
-    code = main(_words(command)[1:])
-    err = capsys.readouterr().err
-    assert code == 0, f"README line {line}: {command}\n{err}"
+    ran = []
+    for language, text in readme_blocks():
+        first = text.splitlines()[0]
+        if language == "yaml" and re.fullmatch(r"# [\w.-]+\.ya?ml", first):
+            (tmp_path / first[2:]).write_text(text, encoding="utf-8")
+        elif language == "sh":
+            for line in text.splitlines():
+                for part in (p.strip() for p in line.split("&&")):
+                    if part and part not in NOT_RUN:
+                        code = main(shlex.split(part)[1:])
+                        assert code == 0, f"{part}\n{capsys.readouterr().err}"
+                        ran.append(part)
+    assert len(ran) == 5
+    # What the text says of the outputs.
+    assert {"sinusoid.tif", "sinusoid.json", "sinusoid.png", "first.tif", "first.json",
+            "first-depth.tif", "first.png", "first.gds", "first.lyp",
+            "first.html"} <= {p.name for p in tmp_path.iterdir()}
+    import tifffile
+
+    assert tifffile.imread(tmp_path / "sinusoid.tif").shape == (1080, 1920)
+    assert tifffile.imread(tmp_path / "first.tif").shape == (240, 400)

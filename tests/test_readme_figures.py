@@ -1,7 +1,7 @@
-"""The README's figures are the benchmarks': ``benchmarks/readme_figures.py`` regenerates every
-deterministic figure (focal lengths, spots, Strehl ratios, efficiencies) and this test fails
-when one differs from the README's by more than its noise. Timings are measured by the script
-(``--timings``), never asserted."""
+"""The figures of ``docs/explanation/optics.md`` are the benchmarks':
+``benchmarks/readme_figures.py`` regenerates every deterministic figure (focal lengths, spots,
+Strehl ratios, efficiencies) and this test fails when one differs from the page's by more than
+its noise. Timings are measured by the script (``--timings``), never asserted."""
 
 from __future__ import annotations
 

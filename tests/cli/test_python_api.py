@@ -10,6 +10,7 @@ import runpy
 import warnings
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from graylitho_cad import Recipe, Shape, render
@@ -87,20 +88,31 @@ def test_the_command_line_prints_each_warning_once(tmp_path, capfd):
 
 def readme_example() -> str:
     text = (ROOT / "README.md").read_text(encoding="utf-8")
-    blocks = re.findall(r"```python\n(.*?)```", text, flags=re.S)
-    # The second, of cadquery, runs in tests/library/test_cadquery.py (it needs the extra).
-    assert len(blocks) == 2 and "import cadquery" in blocks[1]
-    return blocks[0]
+    (block,) = re.findall(r"```python\n(.*?)```", text, flags=re.S)
+    return block
 
 
-def test_the_readme_example_runs_twice_in_a_row(tmp_path, monkeypatch):
-    monkeypatch.chdir(tmp_path)
+def test_the_readme_example_gives_the_same_files_twice(tmp_path, monkeypatch):
     code = compile(readme_example(), "README.md", "exec")
-    exec(code, {})
-    first = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
-    exec(code, {})
-    assert sorted(first) == ["depth.tif", "mask.json", "mask.tif", "preview.png"]
-    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == first
+    files = []
+    for run in ("first", "second"):  # force=False: each run in a folder of its own
+        (tmp_path / run).mkdir()
+        monkeypatch.chdir(tmp_path / run)
+        names: dict = {}
+        exec(code, names)
+        files.append({p.name: p.read_bytes() for p in (tmp_path / run).iterdir()})
+        with pytest.raises(FileExistsError, match="lenses.tif exists"):
+            exec(code, {})  # the example's force=False refuses its own outputs
+    assert sorted(files[0]) == ["lenses-depth.tif", "lenses.json", "lenses.png", "lenses.tif"]
+    assert files[1] == files[0]
+    mask = names["mask"]
+    assert mask.dtype == np.uint8 and mask.shape == (1080, 1920)
+    # 20 x 10 lenses of 38 µm at 40.3 µm pitch centred on (480, 270), in resist (the default)
+    # through the linear curve: depth = 8 − height, gray = round(255 depth / 8). The vertex of
+    # the lower-left lens is 6 µm high (gray 64), the bare corner developed to 8 µm (gray 255).
+    x0, y0 = 480 - 9.5 * 40.3, 270 - 4.5 * 40.3
+    row, col = int((540 - y0) / 0.5), int(x0 / 0.5)  # its pixel (0.5 µm, row 0 on top)
+    assert mask[row, col] == round(255 * 2 / 8) and mask[0, 0] == 255
 
 
 @pytest.mark.slow

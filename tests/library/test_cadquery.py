@@ -171,13 +171,14 @@ def test_the_cadquery_script_renders_both_parts_at_their_heights(tmp_path, capsy
                                                     "cadquery-preview.png"}
 
 
-def test_the_readme_example_renders_both_parts_at_their_heights():
+def test_the_documented_example_renders_both_parts_at_their_heights():
     root = Path(__file__).resolve().parents[2]
-    text = (root / "README.md").read_text(encoding="utf-8")
+    page = root / "docs" / "how-to" / "imports.md"
+    text = page.read_text(encoding="utf-8")
     (code,) = [b for b in re.findall(r"```python\n(.*?)```", text, flags=re.S)
                if "import cadquery" in b]
     names: dict = {}
-    exec(compile(code, "README.md", "exec"), names)
+    exec(compile(code, str(page), "exec"), names)
     h, pixel = names["heights"], 0.5
     x, y = centres(160, 100, pixel)
     r = np.hypot(x - 65, y - 50)  # the hole: 15 µm right of the plate's centre, radius 5
