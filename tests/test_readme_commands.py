@@ -59,6 +59,12 @@ def _subparser(name: str) -> argparse.ArgumentParser:
     return sub.choices[name]
 
 
+def test_every_file_the_readme_links_to_exists():
+    links = re.findall(r"\]\(([^)#]+)(?:#[^)]*)?\)", README.read_text(encoding="utf-8"))
+    assert len(links) > 20
+    assert [link for link in links if not (ROOT / link).is_file()] == []
+
+
 def test_the_set_up_commands_are_what_ci_runs():
     ci = (ROOT / ".ci" / "run").read_text(encoding="utf-8").splitlines()
     sh = [text.strip() for language, text in readme_blocks() if language == "sh"]
