@@ -12,10 +12,10 @@ io/ reads and writes the file formats, so every stage may use it; raster/ takes 
 triangles, never a shape's CAD form. This module is the facade over them all: nothing inside
 the package imports it.
 
->>> from graylitho_cad import Recipe, Shape, render
+>>> from graylitho_cad import Recipe, render, shapes
 >>> recipe = Recipe.create(size=(20, 10), pixel=1, max_depth=5, polarity="mold",
-...                        shapes=[Shape.of("cube", size=[4, 4, 5], at=(10, 5))])
->>> render(recipe).gray[5, 8:12].tolist()
+...                        shapes=[shapes.cube(size=[4, 4, 5], at=(10, 5))])
+>>> render(recipe).mask[5, 8:12].tolist()
 [255, 255, 255, 255]
 """
 
@@ -35,8 +35,8 @@ if TYPE_CHECKING:
     from .pipeline.render_recipe import Rendering, render, write_outputs
     from .pipeline.wafer import render_wafer as render_wafer
 
-__all__ = ["Recipe", "Rendering", "Shape", "load_recipe", "render", "shapes", "write_outputs",
-           "__version__"]
+__all__ = ["Recipe", "Rendering", "Shape", "load_recipe", "render", "render_fields",
+           "render_halftone", "render_wafer", "shapes", "write_outputs", "__version__"]
 
 #: The other kinds of render, importable from here like the names of ``__all__``:
 #: ``render_halftone`` (a binary photomask), ``render_fields`` (for a machine, in exposure

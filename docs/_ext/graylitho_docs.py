@@ -61,26 +61,27 @@ def cli_page() -> str:
 
 
 def shapes_page() -> str:
-    """Every shape constructor of the library, grouped by kind, for autodoc."""
+    """Every shape constructor of ``graylitho_cad.shapes``, grouped by kind, for autodoc."""
     from graylitho_cad.library import REGISTRY
 
     lines = ["# Shape constructors", "",
-             "Every shape of the library is declared by one function whose keyword-only "
-             "signature is the shape's schema (the keys of `docs/schema.md`); "
-             "`Shape.of(\"NAME\", **params)` and a recipe's `{type: NAME, ...}` validate "
-             "against it. The functions build the shape's solid (µm) with build123d when "
-             "triangles are needed; library shapes are otherwise rendered from their closed "
-             "forms. Generated from `graylitho_cad.library.REGISTRY`.", ""]
+             "`graylitho_cad.shapes` has one typed, keyword-only constructor for every shape "
+             "of the library (`from graylitho_cad import shapes; shapes.lens(diameter=38, "
+             "sag=6)`), returning the `Shape` that `Recipe.create(shapes=[...])` takes. Its "
+             "keywords are the shape's schema (the keys of `docs/schema.md`, which a recipe's "
+             "`{type: NAME, ...}` validates against the same way), plus the placement `at`, "
+             "`rotate` and `z`; every length is µm, or a string with its unit (`\"250 nm\"`). "
+             "The stub `graylitho_cad/shapes.pyi` gives editors and mypy every parameter, so a "
+             "misspelt keyword or shape name is an error before anything runs. Generated from "
+             "`graylitho_cad.library.REGISTRY`.", ""]
     kinds = {"solid": "Solids and surfaces", "array": "Arrays", "boolean": "Booleans"}
     for kind, title in kinds.items():
         lines += [f"## {title}", ""]
         for name in sorted(REGISTRY):
-            entry = REGISTRY[name]
-            if entry.kind != kind:
+            if REGISTRY[name].kind != kind:
                 continue
-            fn = entry.build
             lines += [f"### `{name}`", "", "```{eval-rst}",
-                      f".. autofunction:: {fn.__module__}.{fn.__qualname__}",
+                      f".. autofunction:: graylitho_cad.shapes.{name}",
                       "```", ""]
     return "\n".join(lines)
 
