@@ -344,11 +344,8 @@ def _machine_render(args: argparse.Namespace, recipe=None) -> int:
     plot_png = _profile_plot(rendering, line, profile=profile) if plot else None
     sidecar = result.write(args.output, depth=args.depth, preview=args.preview,
                            predicted=args.predicted, preview_region=args.preview_region,
-                           force=args.force)
-    if plot is not None and plot_png is not None:
-        from ..io.atomic import write_bytes
-
-        write_bytes(plot, plot_png, force=args.force)
+                           force=args.force,
+                           extra={Path(plot): plot_png} if plot and plot_png else None)
     for warning in rendering.warnings:
         print(f"graylitho: warning: {warning}", file=sys.stderr)
     if not args.quiet:

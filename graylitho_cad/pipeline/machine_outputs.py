@@ -109,12 +109,14 @@ def preflight(recipe, gray: np.ndarray, mask, profile: MachineProfile,
 
 
 def write_fields(rendering, mask, profile: MachineProfile, grid: FieldGrid, *, depth=None,
-                 preview=None, force: bool = False) -> Sidecar:
+                 preview=None, force: bool = False,
+                 extra: dict[Path, bytes] | None = None) -> Sidecar:
     """Split the rendering into exposure fields and write them, the manifest and the sidecar
-    (and the whole design's depth map and preview, if asked) as one
-    :class:`~graylitho_cad.io.commit.OutputSet`: the manifest stands for the mask, the field
-    files are its companions, and field files of an older set that this one does not write
-    (fields now black, or beyond a smaller grid) are removed. Returns the sidecar's content."""
+    (and the whole design's depth map and preview, and the files of ``extra`` {path: bytes},
+    if asked) as one :class:`~graylitho_cad.io.commit.OutputSet`: the manifest stands for the
+    mask, the field files are its companions, and field files of an older set that this one
+    does not write (fields now black, or beyond a smaller grid) are removed. Returns the
+    sidecar's content."""
     from ..exposure.mask import mirrored
     from ..io.commit import OutputSet
     from ..io.mask_file import write_mask
@@ -136,8 +138,11 @@ def write_fields(rendering, mask, profile: MachineProfile, grid: FieldGrid, *, d
                if not f.black]
     kept = {p for _, p in written}
     stale = [p for p in _field_files_on_disk(mask) if p not in kept]
-    with OutputSet(manifest, sidecar=sidecar_path(mask), others=[*kept, depth, preview],
+    extra = {Path(p): data for p, data in (extra or {}).items()}
+    with OutputSet(manifest, sidecar=sidecar_path(mask), others=[*kept, depth, preview, *extra],
                    removed=stale, force=force) as out:
+        for path, data in extra.items():
+            out.part(path).write_bytes(data)
         with meter("writing exposure fields", len(written), unit="field") as progress:
             for f, path in written:
                 write_mask(out.part(path), mirrored(f.gray, recipe.mirror), pixel=pixel,
@@ -230,11 +235,12 @@ class MachineRendering:
               preview: str | Path | None = None,
               predicted: str | Path | None = None,
               preview_region: tuple[float, float, float, float] | None = None,
-              force: bool = False) -> Sidecar:
+              force: bool = False, extra: dict[Path, bytes] | None = None) -> Sidecar:
         """Check the mask against the machine (:meth:`check`), then write it as
         ``graylitho render --machine`` does, as one set: with exposure fields, the field files
         ``STEM_rRR_cCC.EXT``, the manifest ``STEM.fields.csv`` and the sidecar (and the whole
-        design's ``depth`` map and ``preview``); else the mask as
+        design's ``depth`` map and ``preview``, and the files of ``extra`` {path: bytes}, such as
+        a profile's plot); else the mask as
         :meth:`Rendering.write <graylitho_cad.pipeline.rendering.Rendering.write>` writes it,
         its polygons bound by the machine's writer rules, the sidecar naming the machine.
 
@@ -259,7 +265,7 @@ class MachineRendering:
         if grid is not None:
             assert profile is not None  # fields need a machine's frame
             return write_fields(rendering, path, profile, grid, depth=depth, preview=preview,
-                                force=force)
+                                force=force, extra=extra)
 
         def amend(payload: dict, _part) -> None:
             if profile is not None:  # the sidecar also names the machine checked against
@@ -267,7 +273,8 @@ class MachineRendering:
 
         return write_outputs(rendering, path, depth=depth, preview=preview, predicted=predicted,
                              preview_region=preview_region, force=force, amend=amend,
-                             rules=profile.writer_rules() if profile is not None else None)
+                             rules=profile.writer_rules() if profile is not None else None,
+                             extra=extra)
 
 
 def machine_plan(recipe: Recipe, machine: MachineProfile | str | None = None

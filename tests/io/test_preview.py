@@ -84,6 +84,21 @@ def test_render_profile_and_preview_cli(tmp_path):
     assert not (tmp_path / "c.tif").exists()
 
 
+def test_a_profile_plot_is_part_of_the_render_set(tmp_path, capsys):
+    """An existing plot refuses the whole render before anything is written (it is one of the
+    set's files), and with --force the set is written whole, the plot among it."""
+    recipe = tmp_path / "r.yaml"
+    recipe.write_text(RECIPE)
+    mask, plot = tmp_path / "m.tif", tmp_path / "x.png"
+    plot.write_bytes(b"not mine")
+    args = ["render", str(recipe), "-o", str(mask), "--profile", "0,20,60,20", str(plot), "-q"]
+    assert main(args) == 2
+    assert "x.png" in capsys.readouterr().err
+    assert not mask.exists() and plot.read_bytes() == b"not mine"
+    assert main([*args, "--force"]) == 0
+    assert mask.exists() and Image.open(plot).size == (900, 420)
+
+
 def test_profile_plot_is_deterministic():
     depth = np.tile(np.linspace(0, 8, 80), (20, 1))
     options = dict(line=(0.0, 5.0, 40.0, 5.0), pixel=0.5, max_depth=10.0, predicted=depth * 0.9)
