@@ -53,6 +53,38 @@ def test_sigmoid_fit_returns_the_curve_of_exact_data():
         (12.0, 90.0, 4.0), rel=1e-4)
 
 
+def test_sigmoid_fit_of_readings_no_sigmoid_follows_is_bounded(monkeypatch):
+    """A ramp's levels read through a saturating resist, the last one hand-edited 14 µm too
+    deep (and so of no spread, the heaviest by far): each start of the fit once wandered for
+    2000 evaluations (and the cross-validation repeated it for every held-out level); now each
+    stops within 400. A straight line, the slowest well-posed fit met, converges in about
+    110, the same fit as before."""
+    import scipy.optimize
+
+    spent = []
+    least_squares = scipy.optimize.least_squares
+
+    def counted(*args, **kwargs):
+        result = least_squares(*args, **kwargs)
+        spent.append(result.nfev)
+        return result
+
+    monkeypatch.setattr(scipy.optimize, "least_squares", counted)
+    gray = np.array([17, 51, 68, 85, 102, 119, 136, 153, 170, 187, 204, 221, 238, 255], float)
+    depth = np.array([0.896, 4.386, 5.698, 6.784, 7.683, 8.423, 9.041, 9.551, 9.971, 10.319,
+                      10.61, 10.851, 11.047, 25.001])
+    # Each level weighted by its inverse variance: the edited one, a constant, weighs 7e10.
+    weight = np.array([3249.4, 6209.1, 6119.5, 5826.7, 7743.6, 8956.1, 10167.1, 9378.8, 8913.7,
+                       9225.8, 7635.7, 9811.6, 9480.8, 7.18e10])
+    curve = Sigmoid.fit(Points(gray, depth, weight))
+    assert len(spent) == 3 and max(spent) == Sigmoid.MAX_EVALUATIONS == 400
+    assert math.isfinite(curve.amplitude)
+    spent.clear()
+    line = Sigmoid.fit(points(GRAY / 255 * 10))
+    assert len(spent) == 3 and 50 < max(spent) < 200
+    assert line(GRAY) == pytest.approx(GRAY / 255 * 10, abs=0.5)
+
+
 def test_poly_and_pchip_fit_a_straight_line_exactly():
     depth = 0.05 * GRAY  # a straight line through (0, 0): every monotone model holds it
     for model in (Poly, Pchip):

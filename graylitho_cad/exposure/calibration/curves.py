@@ -304,6 +304,13 @@ class Sigmoid(Curve):
     half_gray: float
     steepness: float
 
+    #: Most residual evaluations of one start of the fit. A well-posed fit of the three
+    #: parameters converges in tens of them (about 110 for a straight line); readings no
+    #: sigmoid follows (a level far off the others) keep it wandering in a flat valley, where
+    #: each start would otherwise spend 2000, and the cross-validation repeats it for every
+    #: held-out level.
+    MAX_EVALUATIONS: ClassVar[int] = 400
+
     @classmethod
     def fit(cls, points: Points) -> Sigmoid:
         from scipy.optimize import least_squares
@@ -322,7 +329,8 @@ class Sigmoid(Curve):
         best = None
         for k0 in (1.0, 3.0, 8.0):
             x0 = np.log([max(top, 1e-6) * 1.05, half, k0])
-            res = least_squares(residual, x0, method="trf", x_scale=1.0, max_nfev=2000,
+            res = least_squares(residual, x0, method="trf", x_scale=1.0,
+                                max_nfev=cls.MAX_EVALUATIONS,
                                 bounds=(np.log([1e-6, 1e-6, 0.05]), np.log([1e6, 1e7, 200.0])))
             if best is None or res.cost < best.cost:
                 best = res
