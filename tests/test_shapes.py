@@ -213,9 +213,12 @@ def test_the_stub_signature_follows_the_model(name):
 
 
 def test_the_stub_ships_with_the_package():
-    from graylitho_cad.design.shape_api import STUB as generated
+    from graylitho_cad.design.shape_api import STUB as installed
 
-    assert generated == STUB.resolve()
+    # The package imported (installed or editable) holds the stub, the same text as the
+    # checkout's.
+    assert installed.name == "shapes.pyi" and installed.parent.name == "graylitho_cad"
+    assert installed.read_text(encoding="utf-8") == STUB.read_text(encoding="utf-8")
     text = (REPO / "pyproject.toml").read_text(encoding="utf-8")
     line = next(line for line in text.splitlines() if line.startswith('"graylitho_cad" = '))
     assert "*.pyi" in line and "py.typed" in line

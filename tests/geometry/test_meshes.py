@@ -82,9 +82,12 @@ def _diffuser_volume(size, rms, correlation_length, seed, offset=None):
 SOLIDS["diffuser"] = (SOLIDS["diffuser"][0], _diffuser_volume((20, 16), 0.3, 3, 2))
 
 
-def test_every_solid_shape_has_a_case():
-    solids = sorted(name for name, spec in REGISTRY.items() if spec.kind == "solid")
-    assert sorted(SOLIDS) == solids
+def test_every_solid_shape_without_a_closed_form_has_a_case():
+    # A shape with a closed form has its mesh checked against its own height in
+    # test_shapes_accuracy.py; one whose mesh is all there is (imports) needs its volume here.
+    solids = {name for name, spec in REGISTRY.items() if spec.kind == "solid"}
+    meshed_only = {name for name in solids if REGISTRY[name].form is None}
+    assert meshed_only <= set(SOLIDS) <= solids and "mesh" in meshed_only
 
 
 @pytest.mark.parametrize("name", sorted(SOLIDS))
