@@ -340,7 +340,6 @@ def _machine_render(args: argparse.Namespace, recipe=None) -> int:
                            scheduler=args.scheduler, cache=disk_cache(args), psf=args.psf,
                            correct=True if args.correct else None)
     rendering = result.rendering
-    result.check(args.output)
     plot_png = _profile_plot(rendering, line, profile=profile) if plot else None
     sidecar = result.write(args.output, depth=args.depth, preview=args.preview,
                            predicted=args.predicted, preview_region=args.preview_region,

@@ -323,8 +323,8 @@ def _tops(node: Shape, x, y) -> np.ndarray:
             elif len(idx):
                 out[idx] = np.maximum(out[idx], _tops(child, u[idx], v[idx]))
     else:
+        unit = children(node)[0]
         for ok, du, dv in _members(node, u, v):
-            unit = children(node)[0]
             if ok is None:
                 np.maximum(out, _tops(unit, du, dv), out=out)
             else:
