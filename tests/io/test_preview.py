@@ -85,8 +85,10 @@ def test_render_profile_and_preview_cli(tmp_path):
 
 
 def test_a_profile_plot_is_part_of_the_render_set(tmp_path, capsys):
-    """An existing plot refuses the whole render before anything is written (it is one of the
-    set's files), and with --force the set is written whole, the plot among it."""
+    """An existing plot refuses the whole render before anything is written, and with --force
+    the mask and the plot are written together. (That a kill cannot part the files of one set
+    is the output set's own property, tested in tests/cli/test_output_sets.py; this test does
+    not tell the plot written in the set from one written just after it.)"""
     recipe = tmp_path / "r.yaml"
     recipe.write_text(RECIPE)
     mask, plot = tmp_path / "m.tif", tmp_path / "x.png"
