@@ -37,6 +37,12 @@ MAX_LAYER = 32767
 TIMESTAMP = datetime.datetime(1970, 1, 1)
 #: Database unit and user unit, metres.
 DATABASE_UNIT, USER_UNIT = 1e-9, 1e-6
+#: Rectangles united at once. A level of more is united in bands: each run of this many
+#: rectangles (consecutive in row order, so a band of rows) first, then the bands' polygons.
+#: The union is the same region, exactly; Clipper's joining of touching edges grows faster than
+#: their number (the frame round fig5's 64 lenses, 2,569 rectangles: 0.67 s at once, 0.02 s in
+#: bands of 256).
+UNION_BATCH = 256
 
 
 def layer_map(gray: np.ndarray, *, layers: dict[int, int] | None = None,
@@ -190,20 +196,56 @@ def fracture(polygon, *, max_vertices: int | None, simple: bool = False) -> list
     return pieces
 
 
+def alone(rects: np.ndarray) -> np.ndarray:
+    """Which of one level's rectangles [c0, r0, c1, r1] (from :func:`level_rectangles`) touch
+    no other, not even at a corner: each such rectangle is a polygon of the union by itself.
+
+    Two of them can touch only across a row line (one's r1 the other's r0): side by side in a
+    row they would be one run. The rectangles ending on a line are disjoint runs of one row, so
+    a rectangle starting on it touches one iff the last of them to begin at or before its right
+    end reaches its left end; and the same the other way.
+
+    >>> alone(np.array([[0, 0, 2, 1], [2, 1, 3, 2], [5, 0, 6, 2]])).tolist()
+    [False, False, True]
+    """
+    rects = np.asarray(rects, np.int64).reshape(-1, 4)
+    c0, r0, c1, r1 = rects.T
+    width = int(c1.max(initial=0)) + 2
+    out = np.ones(len(rects), bool)
+    for end, start in ((r1, r0), (r0, r1)):  # rectangles ending on a line; those beginning on it
+        key = end * width + c0
+        order = np.argsort(key, kind="stable")
+        last = np.searchsorted(key[order], start * width + c1, side="right") - 1
+        hit = last >= 0
+        candidate = order[np.maximum(last, 0)]
+        hit &= (end[candidate] == start) & (c1[candidate] >= c0)
+        out &= ~hit
+    return out
+
+
 def level_polygons(rects: np.ndarray, *, rows: int, pixel: float, layer: int = 0,
                    max_vertices: int | None = None, simple: bool = False,
                    splits: list | None = None) -> list:
     """The gdstk polygons of the union of pixel rectangles [c0, r0, c1, r1] (design µm) of an
     image of ``rows`` rows, each polygon of more than ``max_vertices`` vertices (or, with
     ``simple``, touching itself) fractured along pixel grid lines. Each polygon split is
-    appended to ``splits`` as ``{vertices, pieces, bbox_um}``."""
+    appended to ``splits`` as ``{vertices, pieces, bbox_um}``.
+
+    The polygons of rectangles that touch others come first, as gdstk's boolean gives them,
+    then each rectangle that touches none (:func:`alone`), in the order of ``rects``, with its
+    vertices as the boolean gives a rectangle (top right first, counter-clockwise)."""
     import gdstk
 
     if not len(rects):
         return []
+    rects = np.asarray(rects, np.int64)
+    single = alone(rects)
     # Pixel units, y up: the union is exact on the integer grid, then scaled to µm.
     boxes = [gdstk.rectangle((c0, rows - r1), (c1, rows - r0)) for c0, r0, c1, r1 in
-             rects.tolist()]
+             rects[~single].tolist()]
+    if len(boxes) > UNION_BATCH:  # bands of rows first, each united alone
+        boxes = [part for start in range(0, len(boxes), UNION_BATCH) for part in
+                 gdstk.boolean(boxes[start:start + UNION_BATCH], [], "or", precision=1e-3)]
     merged = gdstk.boolean(boxes, [], "or", precision=1e-3, layer=layer, datatype=0)
     out = []
     touching = _touching(merged) if simple else np.zeros(len(merged), bool)
@@ -219,6 +261,11 @@ def level_polygons(rects: np.ndarray, *, rows: int, pixel: float, layer: int = 0
         out += pieces
     for polygon in out:
         polygon.scale(pixel)
+    c0, r0, c1, r1 = rects[single].T.astype(np.float64)
+    x0, x1, y0, y1 = c0 * pixel, c1 * pixel, (rows - r1) * pixel, (rows - r0) * pixel
+    corners = np.stack([np.stack([x1, y1], 1), np.stack([x0, y1], 1), np.stack([x0, y0], 1),
+                        np.stack([x1, y0], 1)], 1)  # (n, 4, 2), as the boolean orders them
+    out += [gdstk.Polygon(points, layer=layer, datatype=0) for points in corners]
     return out
 
 

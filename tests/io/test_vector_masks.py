@@ -15,10 +15,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scipy import ndimage
 
 from graylitho_cad.cli import main
 from graylitho_cad.errors import MachineError, RecipeError
-from graylitho_cad.io.gds import WriterRules, level_polygons, level_rectangles
+from graylitho_cad.io.gds import UNION_BATCH, WriterRules, alone, level_polygons, level_rectangles
 from graylitho_cad.machines.profile import load_machine
 
 db = pytest.importorskip("klayout.db")
@@ -244,6 +245,42 @@ def test_fractured_pieces_tile_each_level_exactly(limit, simple):
         assert np.array_equal(coverage(points, rows, cols, 0.25), gray == level)
         assert sum(s["pieces"] for s in splits) - len(splits) == len(pieces) - len(
             level_polygons(rects[start:stop], rows=rows, pixel=0.25))
+
+
+def test_rectangles_alone_are_those_whose_closed_boxes_meet_no_other():
+    rng = np.random.default_rng(11)
+    for trial in range(20):
+        gray = rng.integers(0, 3, (23, 31)).astype(np.uint8)
+        gray[rng.random(gray.shape) < 0.3 * (trial % 3)] = 1  # from scattered to crowded
+        levels, rects = level_rectangles(gray)
+        for level in np.unique(levels):
+            r = rects[levels == level]
+            c0, r0, c1, r1 = (r[:, k][:, None] for k in range(4))
+            meet = (c0 <= c1.T) & (c1 >= c0.T) & (r0 <= r1.T) & (r1 >= r0.T)  # corners too
+            np.fill_diagonal(meet, False)
+            assert np.array_equal(alone(r), ~meet.any(axis=1))
+
+
+def test_a_level_of_many_rectangles_is_united_in_bands_exactly():
+    rng = np.random.default_rng(5)
+    rows, cols = 90, 120
+    gray = np.full((rows, cols), 4, np.uint8)  # a frame of level 4 round many holes
+    for _ in range(60):
+        r, c = rng.integers(2, rows - 6), rng.integers(2, cols - 6)
+        gray[r:r + rng.integers(1, 5), c:c + rng.integers(1, 5)] = rng.integers(0, 4)
+    gray[rng.random(gray.shape) < 0.05] = 2
+    levels, rects = level_rectangles(gray)
+    assert (levels == 4).sum() > 2 * UNION_BATCH  # three bands at least
+    for level in np.unique(gray):
+        start, stop = np.searchsorted(levels, [level, level + 1])
+        polygons = level_polygons(rects[start:stop], rows=rows, pixel=0.5)
+        points = [p.points.tolist() for p in polygons]
+        assert np.array_equal(coverage(points, rows, cols, 0.5), gray == level)
+        assert len(polygons) == ndimage.label(gray == level)[1]  # one per 4-connected region
+        pieces = level_polygons(rects[start:stop], rows=rows, pixel=0.5, simple=True)
+        points = [p.points.tolist() for p in pieces]
+        assert all(len(set(map(tuple, p))) == len(p) for p in points)
+        assert np.array_equal(coverage(points, rows, cols, 0.5), gray == level)
 
 
 def test_gdsii_never_takes_more_than_its_own_limit():
