@@ -30,11 +30,12 @@ FUSED_PIXELS = 1 << 23
 
 
 def applies(calibration: Calibration, model: ForwardModel | None, *,
-            canvas_pixels: int | None = None) -> bool:
-    """Whether :func:`calibrate_window` can render with these (numba loaded, a calibration and
-    model it knows, and the compiled pass loaded already or a canvas of ``canvas_pixels`` >=
-    :data:`FUSED_PIXELS`)."""
-    if "numba" not in sys.modules or model is None or not model.gray_response.is_linear:
+            canvas_pixels: int | None = None, loading: bool = False) -> bool:
+    """Whether :func:`calibrate_window` can render with these (numba loaded, or ``loading``: the
+    render's heights will load it; a calibration and model it knows; and the compiled pass
+    loaded already or a canvas of ``canvas_pixels`` >= :data:`FUSED_PIXELS`)."""
+    if ("numba" not in sys.modules and not loading) or model is None or \
+            not model.gray_response.is_linear:
         return False
     if f"{__package__}.fused_kernels" not in sys.modules and \
             (canvas_pixels is None or canvas_pixels < FUSED_PIXELS):

@@ -72,9 +72,11 @@ class WindowJob:
     def compiled(self) -> bool:
         """Whether a window runs in compiled kernels that release the GIL (the heights stamped
         or rasterized, the levels and their error in one pass), so threads can run windows side
-        by side."""
+        by side. Asked before the first window, when numba may not be loaded yet: it is when
+        the plan's heights will load it."""
         return self.levels and not self.plan.regional and self.polarity in ("resist", "mold") \
-            and fused_applies(self.calibration, self.model, canvas_pixels=self.rows * self.cols)
+            and fused_applies(self.calibration, self.model, canvas_pixels=self.rows * self.cols,
+                              loading=self.plan.loads_numba)
 
     def design_window(self, window: Window) -> Window:
         """The design pixels shown by a window of the written image."""

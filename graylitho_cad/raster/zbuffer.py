@@ -214,6 +214,13 @@ class Plan:
                 self._cached[index] = True
                 budget -= size
 
+    @property
+    def loads_numba(self) -> bool:
+        """Whether rendering its windows runs a compiled kernel, which loads numba: a group of
+        triangles, or an array's members stamped (:func:`stamped`, as things stand now)."""
+        return any(not isinstance(grp, ExactGroup) or (cached and stamped(grp.count))
+                   for grp, cached in zip(self.groups, self._cached.tolist()))
+
     def heights(self, window: Window | None = None) -> np.ndarray:
         """Heights (µm) of the samples of ``window`` (the whole grid by default)."""
         if window is None:

@@ -102,3 +102,33 @@ def test_threads_run_a_compiled_job_to_the_same_results_in_order():
     radius = (3.5**2 + 3**2) / 6
     top = 3 - (radius - np.sqrt(radius**2 - 2 * 0.25**2))
     assert tally.gray_range == (int(np.floor(255 * (10 - top) / 10 + 0.5)), 255)
+
+
+def test_a_large_canvas_whose_heights_load_numba_runs_in_threads_from_the_first_window():
+    """In a fresh process numba is not loaded until the first window stamps its lenses; the
+    number of threads is chosen before that, from what the plan's heights will load."""
+    import subprocess
+    import sys
+
+    child = """
+import sys
+from graylitho_cad import Recipe, Shape
+from graylitho_cad.exposure.fused import FUSED_PIXELS
+from graylitho_cad.pipeline.prepare import prepare
+from graylitho_cad.pipeline.windows import threads_for, window_job
+from graylitho_cad.raster.zbuffer import STAMP_MEMBERS
+side = 320  # members: above the count that is always stamped
+assert side * side >= STAMP_MEMBERS
+big = Recipe.create(size=(1500, 1500), pixel=0.5, max_depth=10, shapes=[Shape.of(
+    "lens_array", lens={"diameter": 4, "sag": 1}, pitch=4.5, count=side, at=(750, 750))])
+assert big.canvas.shape[0] * big.canvas.shape[1] >= FUSED_PIXELS
+small = Recipe.create(size=(200, 200), pixel=0.5, max_depth=10, shapes=[Shape.of(
+    "lens_array", lens={"diameter": 4, "sag": 1}, pitch=4.5, count=40, at=(100, 100))])
+jobs = [window_job(prepare(recipe)) for recipe in (big, small)]
+print("numba" in sys.modules, [job.compiled for job in jobs], [threads_for(job) for job in jobs])
+"""
+    done = subprocess.run([sys.executable, "-c", child], capture_output=True, text=True,
+                          check=True)
+    from graylitho_cad.pipeline.windows import threads
+
+    assert done.stdout.split("\n")[0] == f"False [True, False] [{threads()}, 1]"
