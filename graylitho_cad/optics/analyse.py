@@ -97,6 +97,9 @@ def analyse(heights: np.ndarray, *, pixel: float, wavelength: float, index: floa
         ``paraxial_focus_um``, ``note`` (why there is no focus, when the intensity still rises
         at an end of the range) and ``sampling``.
     """
+    from .propagate import load_kernels_in_background
+
+    load_kernels_in_background()  # beside the relief's passes and transforms below
     heights = np.asarray(heights, np.float64)
     if not index > medium >= 1.0:
         raise UsageError(f"the element's index {index:g} must exceed the medium's {medium:g} "
@@ -308,12 +311,11 @@ def _paraxial(heights, *, pixel, wavelength, index, medium):
     are quantised (a gray mask's relief is flat over its top few pixels). Its vertex is the
     paraboloid's, and f = n_medium / ((n − n_medium) |∇²h| / 2) with ∇²h = 4 d (a thin lens's
     phase −k ρ² / (2 f))."""
-    from .kernels import paraxial
     from .propagate import _run
 
     h = np.ascontiguousarray(heights, np.float64)
     wall = np.pi / 2 / (2 * np.pi * (index - medium) / wavelength)
-    found = _run(paraxial, h.shape[0], h, wall)
+    found = _run(_least_slope, h.shape[0], h, wall)
     slope, r, c = min(found, key=lambda f: f[0])  # the first band of equals
     if not math.isfinite(slope):
         return None, None
@@ -326,6 +328,29 @@ def _paraxial(heights, *, pixel, wavelength, index, medium):
     if focus > PARAXIAL_LIMIT * max(h.shape) * pixel:  # flat to rounding: no lens
         return None, None
     return focus, (vr, vc)
+
+
+def _least_slope(h, wall, r0, r1):
+    """Over rows [r0, r1) of the interior of ``h``: the pixel of least slope² among those where
+    the surface curves down (negative Laplacian, times pixel²), its four neighbours and itself
+    above 0 and no step between them of ``wall`` or more; (slope², row, col), slope² inf when
+    there is none; the first in row-major order of equals."""
+    rows, cols = h.shape
+    i0, i1 = max(r0, 1), min(r1, rows - 1)
+    if i1 <= i0 or cols < 3:
+        return math.inf, -1, -1
+    centre = h[i0:i1, 1:-1]
+    up, down = h[i0 - 1:i1 - 1, 1:-1], h[i0 + 1:i1 + 1, 1:-1]
+    left, right = h[i0:i1, :-2], h[i0:i1, 2:]
+    ok = (centre > 0) & (up > 0) & (down > 0) & (left > 0) & (right > 0)
+    for side in (up, down, left, right):
+        ok &= np.abs(side - centre) < wall
+    ok &= up + down + left + right - 4 * centre < 0
+    if not ok.any():
+        return math.inf, -1, -1
+    slope = np.where(ok, (down - up) ** 2 + (right - left) ** 2, math.inf)
+    r, c = divmod(int(np.argmin(slope)), slope.shape[1])
+    return float(slope[r, c]), i0 + r, 1 + c
 
 
 #: Reaches (px) of the paraboloid fitted about the vertex in :func:`_paraxial`.

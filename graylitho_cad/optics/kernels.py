@@ -1,7 +1,6 @@
 """The compiled passes of the optics: over an angular spectrum the phase rate of its waves, the
 transfer to a plane, the field at one point, the axial spectrum binned by k_z and the brightest
-pixel of a plane; over a relief its vertex and curvature, and the part of an aperture about a
-point.
+pixel of a plane; over an aperture the part of it about a point.
 
 Each kernel takes a band of rows [r0, r1) of the (padded) spectrum, runs in the calling thread
 and releases the interpreter's lock, so bands may run in threads of their own; the callers add
@@ -32,31 +31,6 @@ def phase_rate(spectrum, ky, kx, k, out, r0, r1):  # pragma: no cover (jit)
             else:
                 out[i, j] = 0.0
                 spectrum[i, j] = 0.0
-
-
-@numba.njit(cache=True, nogil=True)
-def paraxial(h, wall, r0, r1):  # pragma: no cover (jit)
-    """Over rows [r0, r1) of the interior of ``h``: the pixel of least slope² among those where
-    the surface curves down (negative Laplacian, times pixel²), its four neighbours and itself
-    above 0 and no step between them of ``wall`` or more; (slope², row, col), slope² inf when
-    there is none."""
-    rows, cols = h.shape
-    best, br, bc = np.inf, -1, -1
-    for i in range(max(r0, 1), min(r1, rows - 1)):
-        for j in range(1, cols - 1):
-            centre = h[i, j]
-            up, down, left, right = h[i - 1, j], h[i + 1, j], h[i, j - 1], h[i, j + 1]
-            if not (centre > 0 and up > 0 and down > 0 and left > 0 and right > 0):
-                continue
-            if (abs(up - centre) >= wall or abs(down - centre) >= wall
-                    or abs(left - centre) >= wall or abs(right - centre) >= wall):
-                continue
-            if up + down + left + right - 4 * centre >= 0:
-                continue
-            slope = (down - up) ** 2 + (right - left) ** 2
-            if slope < best:
-                best, br, bc = slope, i, j
-    return best, br, bc
 
 
 @numba.njit(cache=True, nogil=True)
@@ -117,12 +91,6 @@ def brightest(plane, r0, r1):  # pragma: no cover (jit)
                 best = p
                 where = i * n1 + j
     return best, where
-
-
-def bands(rows: int, count: int = 8) -> list[tuple[int, int]]:
-    """A fixed partition of ``rows`` into up to ``count`` bands (the same on any thread count)."""
-    edges = np.linspace(0, rows, min(count, rows) + 1).round().astype(int)
-    return [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:]) if b > a]
 
 
 @numba.njit(cache=True, nogil=True)

@@ -30,6 +30,35 @@ def transmitted_field(heights: np.ndarray, *, wavelength: float, index: float,
     return field
 
 
+def load_kernels_in_background() -> None:
+    """Start loading the compiled kernels (:mod:`.kernels`: numba, its compiler and one
+    kernel's cached machine code, about 0.8 s in a fresh process) in a daemon thread, unless
+    they are loaded: the relief's passes and Fourier transforms before the first kernel is
+    called release the interpreter's lock, and the loading goes on beside them. The first
+    kernel called waits only for what is left; a failure here is left for it to meet."""
+    import sys
+    import threading
+
+    if f"{__package__}.kernels" in sys.modules:
+        return
+
+    def load() -> None:
+        try:
+            from .kernels import brightest
+
+            brightest(np.zeros((1, 1), np.complex64), 0, 1)
+        except Exception:  # noqa: BLE001 (the analysis imports them again and reports)
+            pass
+
+    threading.Thread(target=load, name="optics-kernels", daemon=True).start()
+
+
+def bands(rows: int, count: int = 8) -> list[tuple[int, int]]:
+    """A fixed partition of ``rows`` into up to ``count`` bands (the same on any thread count)."""
+    edges = np.linspace(0, rows, min(count, rows) + 1).round().astype(int)
+    return [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:]) if b > a]
+
+
 def _threads() -> int:
     from ..processors import idle
 
@@ -39,8 +68,6 @@ def _threads() -> int:
 def _run(kernel, rows: int, *args):
     """``kernel(*args, r0, r1)`` over the fixed bands of ``rows``, in threads when processors
     are idle; the bands' results in band order."""
-    from .kernels import bands
-
     parts = bands(rows)
     threads = min(_threads(), len(parts))
     if threads <= 1:
@@ -94,13 +121,8 @@ class AngularSpectrum:
         padded grid; complex64."""
         import scipy.fft
 
-        from .kernels import combine
-
-        phase = self.rate * np.float32(z)
-        cos, sin = np.cos(phase), np.sin(phase, out=phase)
         out = np.empty_like(self.spectrum)
-        _run(combine, out.shape[0], self.spectrum, cos, sin, out)
-        del cos, sin, phase
+        _run(_transfer, out.shape[0], self.spectrum, self.rate, np.float32(z), out)
         out = scipy.fft.ifft2(out, overwrite_x=True, workers=_threads())
         if crop and self.padding:
             p = self.padding
@@ -177,6 +199,16 @@ class AngularSpectrum:
         value, flat = brightest_of(plane)
         row, col = divmod(flat, plane.shape[1])
         return value, row - self.padding, col - self.padding
+
+
+def _transfer(spectrum, rate, z, out, r0, r1):
+    """out = spectrum exp(i z rate) over rows [r0, r1), the phase in single precision: a band's
+    phases, cosines and sines at a time, so that no array of the whole grid is made for them."""
+    from .kernels import combine
+
+    phase = rate[r0:r1] * z
+    cos, sin = np.cos(phase), np.sin(phase, out=phase)
+    combine(spectrum[r0:r1], cos, sin, out[r0:r1], 0, r1 - r0)
 
 
 def _binned(kernel, count, spectrum, rate, k, er, ec, dq, r0, r1):
