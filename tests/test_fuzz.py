@@ -943,7 +943,9 @@ def test_mutated_files_of_every_kind(capsys, folder, seed_files, data):
                                                                  "simulate"))))
 
 
-@settings(derandomize=True, max_examples=60, deadline=None, database=None,
+#: Each STEP file is imported in a child process of its own (build123d's kernel loaded anew,
+#: 2-3 s): 25 of them, not the hundreds of the other file kinds.
+@settings(derandomize=True, max_examples=25, deadline=None, database=None,
           suppress_health_check=HEALTH)
 @given(data=st.data())
 def test_mutated_step_files(capsys, folder, seed_files, data):
