@@ -99,7 +99,6 @@ def analyse(heights: np.ndarray, *, pixel: float, wavelength: float, index: floa
     """
     from .propagate import load_kernels_in_background
 
-    load_kernels_in_background()  # beside the relief's passes and transforms below
     heights = np.asarray(heights, np.float64)
     if not index > medium >= 1.0:
         raise UsageError(f"the element's index {index:g} must exceed the medium's {medium:g} "
@@ -107,6 +106,7 @@ def analyse(heights: np.ndarray, *, pixel: float, wavelength: float, index: floa
     if heights.ndim != 2 or min(heights.shape) < 4:
         raise UsageError(f"the relief must be an image of at least 4 x 4 px, not "
                          f"{' x '.join(map(str, heights.shape))}")
+    load_kernels_in_background()  # beside the relief's passes and transforms below
     rows, cols = heights.shape
     padding = default_padding(heights.shape) if padding is None else padding
     paraxial, axis = _paraxial(heights, pixel=pixel, wavelength=wavelength, index=index,
