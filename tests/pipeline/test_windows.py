@@ -104,7 +104,7 @@ def test_threads_run_a_compiled_job_to_the_same_results_in_order():
     assert tally.gray_range == (int(np.floor(255 * (10 - top) / 10 + 0.5)), 255)
 
 
-def test_a_large_canvas_whose_heights_load_numba_runs_in_threads_from_the_first_window():
+def test_a_large_canvas_whose_heights_load_numba_runs_in_threads_from_the_first_window(tmp_path):
     """In a fresh process numba is not loaded until the first window stamps its lenses; the
     number of threads is chosen before that, from what the plan's heights will load."""
     import subprocess
@@ -128,7 +128,7 @@ jobs = [window_job(prepare(recipe)) for recipe in (big, small)]
 print("numba" in sys.modules, [job.compiled for job in jobs], [threads_for(job) for job in jobs])
 """
     done = subprocess.run([sys.executable, "-c", child], capture_output=True, text=True,
-                          check=True)
+                          check=True, cwd=tmp_path)  # the installed package, not the checkout
     from graylitho_cad.pipeline.windows import threads
 
     assert done.stdout.split("\n")[0] == f"False [True, False] [{threads()}, 1]"
