@@ -1,9 +1,15 @@
 """How many processors this process may use, and how many of them the machine leaves idle:
-the one rule for the threads of a render and of a correction."""
+the one rule for the threads of a render and of a correction; and the thread that loads
+compiled kernels beside other work."""
 
 from __future__ import annotations
 
 import os
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    import threading
+    from collections.abc import Callable
 
 
 def usable() -> int:
@@ -22,3 +28,19 @@ def idle() -> int:
     except (AttributeError, OSError):  # not known here: take them as idle
         others = 0.0
     return max(1, min(count, round(count - others)))
+
+
+def in_background(load: Callable[[], object], name: str) -> threading.Thread:
+    """Run ``load()`` in a daemon thread called ``name`` and return the thread: the loading of
+    compiled kernels (numba and their cached machine code) beside other work. An exception in
+    it is dropped: the caller meets it again, and reports it, when it calls the kernel itself."""
+    import contextlib
+    import threading
+
+    def run() -> None:
+        with contextlib.suppress(Exception):  # met again where the kernel is called
+            load()
+
+    thread = threading.Thread(target=run, name=name, daemon=True)
+    thread.start()
+    return thread

@@ -100,14 +100,12 @@ def load_in_background():
     """Start loading the compiled pass in a thread of its own (numba, and the kernel from its
     cache), for a process that renders again and again (``graylitho watch``): once it is
     loaded, the next renders take it (the same numbers, in one pass instead of a dozen).
-    Returns the thread."""
-    import threading
+    Returns the thread; where numba is missing or broken, the numpy path stays."""
+    from ..processors import in_background
 
     def load() -> None:
-        try:
-            from .fused_kernels import calibrate
-        except Exception:  # numba missing or broken: the numpy path stays
-            return
+        from .fused_kernels import calibrate
+
         one, none = np.zeros(1), np.zeros(0)
         for dtype in (np.uint8, np.uint16):  # 8-bit and deeper masks
             calibrate(one, 1.0, True, True, 1.0, 255, np.zeros(1, dtype=np.intp),
@@ -115,6 +113,4 @@ def load_in_background():
                       False, np.zeros(256), 1.0, np.zeros(1, dtype=dtype), none,
                       forward.SUM_BLOCK)
 
-    thread = threading.Thread(target=load, name="graylitho-load-compiled", daemon=True)
-    thread.start()
-    return thread
+    return in_background(load, "graylitho-load-compiled")

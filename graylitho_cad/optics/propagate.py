@@ -37,20 +37,18 @@ def load_kernels_in_background() -> None:
     called release the interpreter's lock, and the loading goes on beside them. The first
     kernel called waits only for what is left; a failure here is left for it to meet."""
     import sys
-    import threading
+
+    from ..processors import in_background
 
     if f"{__package__}.kernels" in sys.modules:
         return
 
     def load() -> None:
-        try:
-            from .kernels import brightest
+        from .kernels import brightest
 
-            brightest(np.zeros((1, 1), np.complex64), 0, 1)
-        except Exception:  # noqa: BLE001 (the analysis imports them again and reports)
-            pass
+        brightest(np.zeros((1, 1), np.complex64), 0, 1)
 
-    threading.Thread(target=load, name="optics-kernels", daemon=True).start()
+    in_background(load, "graylitho-load-optics")
 
 
 def bands(rows: int, count: int = 8) -> list[tuple[int, int]]:
