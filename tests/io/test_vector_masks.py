@@ -270,7 +270,7 @@ def test_a_level_of_many_rectangles_is_united_in_bands_exactly():
         gray[r:r + rng.integers(1, 5), c:c + rng.integers(1, 5)] = rng.integers(0, 4)
     gray[rng.random(gray.shape) < 0.05] = 2
     levels, rects = level_rectangles(gray)
-    assert (levels == 4).sum() > 2 * UNION_BATCH  # three bands at least
+    assert (~alone(rects[levels == 4])).sum() > 2 * UNION_BATCH  # three bands, at least
     for level in np.unique(gray):
         start, stop = np.searchsorted(levels, [level, level + 1])
         polygons = level_polygons(rects[start:stop], rows=rows, pixel=0.5)
