@@ -61,6 +61,7 @@ def optics_command(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from ..errors import UsageError
+    from ..exposure.calibration.fitting import plain
     from ..io.atomic import check_outputs_writable
     from ..optics import analyse
     from ..units import parse_length
@@ -126,7 +127,7 @@ def optics_command(args: argparse.Namespace) -> int:
 
     # The report and its plot: one committed set.
     with OutputSet(args.output, sidecar=None, others=(args.plot,), force=args.force) as out:
-        out.part(args.output).write_bytes((json.dumps(_plain(report), indent=2) + "\n").encode())
+        out.part(args.output).write_bytes((json.dumps(plain(report), indent=2) + "\n").encode())
         if args.plot:
             from ..io.optics_plot import render_optics_plot
             from ..io.profile_plot import write_png
@@ -296,14 +297,3 @@ def _window(text, heights, predicted, pixel):
 def _g(value) -> str:
     return "n/a" if value is None else f"{value:.4g}"
 
-
-def _plain(value):
-    import numpy as np
-
-    if isinstance(value, dict):
-        return {k: _plain(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_plain(v) for v in value]
-    if isinstance(value, np.generic):
-        return value.item()
-    return value
