@@ -249,11 +249,11 @@ class HalftoneRendering:
                                                                self.predicted))
             if Path(path).suffix.lower() in (".tif", ".tiff"):
                 write_bilevel_tiff(out.part(path), ht.binary, pixel=mask_pixel, force=True)
-                vector = {}
+                vector, levels = {}, None
             else:
-                vector = write_mask(out.part(path), ht.binary.astype(np.uint8),
-                                    pixel=mask_pixel, force=True, name=Path(path).stem,
-                                    rules=rules)
+                levels = ht.binary.astype(np.uint8)
+                vector = write_mask(out.part(path), levels, pixel=mask_pixel, force=True,
+                                    name=Path(path).stem, rules=rules)
             rows, cols = ht.binary.shape
             payload = provenance(recipe, path, gray_range=(0, 1), warnings=rendering.warnings,
                                  hashed=out.part(path))
@@ -272,7 +272,7 @@ class HalftoneRendering:
                 **ht.stats}
             payload["prediction"] = self.prediction.to_dict()
             payload["preview_file"] = Path(preview).name if preview else None
-            payload.update(describe_vector(vector, ht.binary.astype(np.uint8)) if vector else {})
+            payload.update(describe_vector(vector, levels) if levels is not None else {})
             if self.machine is not None:
                 payload["machine"] = self.machine.describe()
             write_sidecar(out.part(sidecar_path(path)), payload, force=True)
